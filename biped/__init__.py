@@ -1,0 +1,1 @@
+"""Omnidirectional biped walking: robot spec, kinematics, gait, simulation, analysis."""

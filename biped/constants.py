@@ -1,0 +1,46 @@
+"""Names and paths that the rest of the package refers to. No logic lives here."""
+
+from __future__ import annotations
+
+from models import MODELS_DIR
+
+ROBOT_NAME = "mou_biped"
+ROBOT_DIR = MODELS_DIR / ROBOT_NAME
+MJCF_ROBOT_PATH = ROBOT_DIR / "robot.xml"
+MJCF_SCENE_PATH = ROBOT_DIR / "scene.xml"
+URDF_PATH = ROBOT_DIR / "robot.urdf"
+
+SIDES = ("left", "right")
+LEG_JOINT_KINDS = ("hip_yaw", "hip_roll", "hip_pitch", "knee_pitch", "ankle_pitch")
+#: Actuated joints, in the order used by every array in the toolkit (qpos[7:], actions, ...).
+JOINT_NAMES: tuple[str, ...] = tuple(f"{side}_{kind}" for side in SIDES for kind in LEG_JOINT_KINDS)
+#: The 10 upper-body joints of the paper's 20-DoF robot; locked (fixed in URDF, welded in MJCF).
+LOCKED_JOINT_NAMES: tuple[str, ...] = ("waist_yaw", "neck_yaw") + tuple(
+    f"{side}_{kind}"
+    for side in SIDES
+    for kind in ("shoulder_pitch", "shoulder_roll", "shoulder_yaw", "elbow_pitch")
+)
+
+#: Root link (the pelvis). placo's HumanoidRobot requires this name.
+TRUNK_FRAME = "trunk"
+#: Sole-centre frames (z = 0 on the sole surface). placo's HumanoidRobot requires these names.
+FOOT_FRAMES = {"left": "left_foot", "right": "right_foot"}
+FOOT_LINKS = {"left": "left_foot_link", "right": "right_foot_link"}
+IMU_FRAME = "imu"
+REQUIRED_URDF_FRAMES = (TRUNK_FRAME, FOOT_FRAMES["left"], FOOT_FRAMES["right"])
+
+#: MuJoCo sensor names (see docs/robot.md for frames and units).
+SENSOR_NAMES = (
+    "imu_quat",
+    "imu_gyro",
+    "imu_vel",
+    "imu_acc",
+    "left_foot_force",
+    "right_foot_force",
+    "left_foot_pos",
+    "right_foot_pos",
+    "left_foot_quat",
+    "right_foot_quat",
+)
+
+GRAVITY = 9.81  # [m/s^2]

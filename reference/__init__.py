@@ -1,0 +1,1 @@
+"""Reference gaits: footstep planning, walk pattern generation, datasets."""
