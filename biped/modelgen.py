@@ -159,7 +159,7 @@ def _frames() -> list[tuple[str, str, tuple[float, float, float]]]:
 
 def _f(x: float) -> str:
     """Format a float deterministically and compactly (no '-0')."""
-    text = f"{x:.9g}"
+    text = f"{x:.12g}"
     return "0" if text in ("-0", "0") else text
 
 

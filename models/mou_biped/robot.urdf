@@ -5,7 +5,7 @@
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0"/>
       <mass value="4"/>
-      <inertia ixx="0.0225333333" ixy="0" ixz="0" iyy="0.00986666667" iyz="0" izz="0.0257333333"/>
+      <inertia ixx="0.0225333333333" ixy="0" ixz="0" iyy="0.00986666666667" iyz="0" izz="0.0257333333333"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -20,7 +20,7 @@
     <inertial>
       <origin xyz="0 0 0.16" rpy="0 0 0"/>
       <mass value="8"/>
-      <inertia ixx="0.129333333" ixy="0" ixz="0" iyy="0.0941333333" iyz="0" izz="0.0693333333"/>
+      <inertia ixx="0.129333333333" ixy="0" ixz="0" iyy="0.0941333333333" iyz="0" izz="0.0693333333333"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0.16" rpy="0 0 0"/>
@@ -40,7 +40,7 @@
     <inertial>
       <origin xyz="0 0 0.02" rpy="0 0 0"/>
       <mass value="0.2"/>
-      <inertia ixx="7.16666667e-05" ixy="0" ixz="0" iyy="7.16666667e-05" iyz="0" izz="9e-05"/>
+      <inertia ixx="7.16666666667e-05" ixy="0" ixz="0" iyy="7.16666666667e-05" iyz="0" izz="9e-05"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0.02" rpy="0 0 0"/>
@@ -240,14 +240,14 @@
     <child link="left_hip_yaw_link"/>
     <origin xyz="0 0.08 -0.05" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-1.57079633" upper="1.57079633" effort="133" velocity="4.1887902"/>
+    <limit lower="-1.57079632679" upper="1.57079632679" effort="133" velocity="4.18879020479"/>
     <dynamics damping="1" friction="0"/>
   </joint>
   <link name="left_hip_roll_link">
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0"/>
       <mass value="0.4"/>
-      <inertia ixx="0.000173333333" ixy="0" ixz="0" iyy="0.000173333333" iyz="0" izz="0.00024"/>
+      <inertia ixx="0.000173333333333" ixy="0" ixz="0" iyy="0.000173333333333" iyz="0" izz="0.00024"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -263,7 +263,7 @@
     <child link="left_hip_roll_link"/>
     <origin xyz="0 0 -0.06" rpy="0 0 0"/>
     <axis xyz="1 0 0"/>
-    <limit lower="-0.174532925" upper="0.174532925" effort="50" velocity="2.0943951"/>
+    <limit lower="-0.174532925199" upper="0.174532925199" effort="50" velocity="2.09439510239"/>
     <dynamics damping="1.5" friction="0"/>
   </joint>
   <link name="left_thigh">
@@ -286,7 +286,7 @@
     <child link="left_thigh"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
-    <limit lower="-1.04719755" upper="1.57079633" effort="45.9" velocity="10.0530965"/>
+    <limit lower="-1.0471975512" upper="1.57079632679" effort="45.9" velocity="10.0530964915"/>
     <dynamics damping="1" friction="0"/>
   </joint>
   <link name="left_shank">
@@ -309,14 +309,14 @@
     <child link="left_shank"/>
     <origin xyz="0 0 -0.3" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
-    <limit lower="-2.44346095" upper="0" effort="48.6" velocity="9.42477796"/>
+    <limit lower="-2.44346095279" upper="0" effort="48.6" velocity="9.42477796077"/>
     <dynamics damping="1.5" friction="0"/>
   </joint>
   <link name="left_foot_link">
     <inertial>
       <origin xyz="0.02 0 -0.045" rpy="0 0 0"/>
       <mass value="0.8"/>
-      <inertia ixx="0.000866666667" ixy="0" ixz="0" iyy="0.00328666667" iyz="0" izz="0.00403333333"/>
+      <inertia ixx="0.000866666666667" ixy="0" ixz="0" iyy="0.00328666666667" iyz="0" izz="0.00403333333333"/>
     </inertial>
     <visual>
       <origin xyz="0.02 0 -0.045" rpy="0 0 0"/>
@@ -332,7 +332,7 @@
     <child link="left_foot_link"/>
     <origin xyz="0 0 -0.3" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
-    <limit lower="-1.3962634" upper="1.3962634" effort="28.8" velocity="16.0221225"/>
+    <limit lower="-1.3962634016" upper="1.3962634016" effort="28.8" velocity="16.0221225333"/>
     <dynamics damping="0.1" friction="0"/>
   </joint>
   <link name="right_hip_yaw_link">
@@ -355,14 +355,14 @@
     <child link="right_hip_yaw_link"/>
     <origin xyz="0 -0.08 -0.05" rpy="0 0 0"/>
     <axis xyz="0 0 -1"/>
-    <limit lower="-1.57079633" upper="1.57079633" effort="133" velocity="4.1887902"/>
+    <limit lower="-1.57079632679" upper="1.57079632679" effort="133" velocity="4.18879020479"/>
     <dynamics damping="1" friction="0"/>
   </joint>
   <link name="right_hip_roll_link">
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0"/>
       <mass value="0.4"/>
-      <inertia ixx="0.000173333333" ixy="0" ixz="0" iyy="0.000173333333" iyz="0" izz="0.00024"/>
+      <inertia ixx="0.000173333333333" ixy="0" ixz="0" iyy="0.000173333333333" iyz="0" izz="0.00024"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -378,7 +378,7 @@
     <child link="right_hip_roll_link"/>
     <origin xyz="0 0 -0.06" rpy="0 0 0"/>
     <axis xyz="-1 0 0"/>
-    <limit lower="-0.174532925" upper="0.174532925" effort="50" velocity="2.0943951"/>
+    <limit lower="-0.174532925199" upper="0.174532925199" effort="50" velocity="2.09439510239"/>
     <dynamics damping="1.5" friction="0"/>
   </joint>
   <link name="right_thigh">
@@ -401,7 +401,7 @@
     <child link="right_thigh"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
-    <limit lower="-1.04719755" upper="1.57079633" effort="45.9" velocity="10.0530965"/>
+    <limit lower="-1.0471975512" upper="1.57079632679" effort="45.9" velocity="10.0530964915"/>
     <dynamics damping="1" friction="0"/>
   </joint>
   <link name="right_shank">
@@ -424,14 +424,14 @@
     <child link="right_shank"/>
     <origin xyz="0 0 -0.3" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
-    <limit lower="-2.44346095" upper="0" effort="48.6" velocity="9.42477796"/>
+    <limit lower="-2.44346095279" upper="0" effort="48.6" velocity="9.42477796077"/>
     <dynamics damping="1.5" friction="0"/>
   </joint>
   <link name="right_foot_link">
     <inertial>
       <origin xyz="0.02 0 -0.045" rpy="0 0 0"/>
       <mass value="0.8"/>
-      <inertia ixx="0.000866666667" ixy="0" ixz="0" iyy="0.00328666667" iyz="0" izz="0.00403333333"/>
+      <inertia ixx="0.000866666666667" ixy="0" ixz="0" iyy="0.00328666666667" iyz="0" izz="0.00403333333333"/>
     </inertial>
     <visual>
       <origin xyz="0.02 0 -0.045" rpy="0 0 0"/>
@@ -447,7 +447,7 @@
     <child link="right_foot_link"/>
     <origin xyz="0 0 -0.3" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
-    <limit lower="-1.3962634" upper="1.3962634" effort="28.8" velocity="16.0221225"/>
+    <limit lower="-1.3962634016" upper="1.3962634016" effort="28.8" velocity="16.0221225333"/>
     <dynamics damping="0.1" friction="0"/>
   </joint>
   <link name="imu"/>

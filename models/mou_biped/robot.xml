@@ -8,16 +8,16 @@
   <worldbody>
     <body name="trunk" pos="0 0 0.77">
       <freejoint name="root"/>
-      <inertial pos="0 0 0" mass="4" diaginertia="0.0225333333 0.00986666667 0.0257333333"/>
+      <inertial pos="0 0 0" mass="4" diaginertia="0.0225333333333 0.00986666666667 0.0257333333333"/>
       <geom name="trunk_geom" type="box" size="0.07 0.12 0.05" pos="0 0 0" rgba="0.55 0.6 0.7 1"/>
       <site name="imu" pos="0 0 0" size="0.01"/>
       <body name="torso" pos="0 0 0.06">
         <!-- waist_yaw: locked -->
-        <inertial pos="0 0 0.16" mass="8" diaginertia="0.129333333 0.0941333333 0.0693333333"/>
+        <inertial pos="0 0 0.16" mass="8" diaginertia="0.129333333333 0.0941333333333 0.0693333333333"/>
         <geom name="torso_geom" type="box" size="0.08 0.14 0.17" pos="0 0 0.16" rgba="0.55 0.6 0.7 1"/>
         <body name="neck" pos="0 0 0.33">
           <!-- neck_yaw: locked -->
-          <inertial pos="0 0 0.02" mass="0.2" diaginertia="7.16666667e-05 7.16666667e-05 9e-05"/>
+          <inertial pos="0 0 0.02" mass="0.2" diaginertia="7.16666666667e-05 7.16666666667e-05 9e-05"/>
           <geom name="neck_geom" type="capsule" size="0.03 0.001" pos="0 0 0.02" rgba="0.7 0.7 0.75 1"/>
           <body name="head" pos="0 0 0.04">
             <!-- neck_pitch: locked -->
@@ -65,24 +65,24 @@
         </body>
       </body>
       <body name="left_hip_yaw_link" pos="0 0.08 -0.05">
-        <joint name="left_hip_yaw" axis="0 0 1" range="-1.57079633 1.57079633" stiffness="0.0001" damping="1" armature="0.01"/>
+        <joint name="left_hip_yaw" axis="0 0 1" range="-1.57079632679 1.57079632679" stiffness="0.0001" damping="1" armature="0.01"/>
         <inertial pos="0 0 -0.03" mass="0.8" diaginertia="0.00056 0.00056 0.00064"/>
         <geom name="left_hip_yaw_link_geom" type="capsule" size="0.04 0.001" pos="0 0 -0.03" rgba="0.25 0.27 0.3 1"/>
         <body name="left_hip_roll_link" pos="0 0 -0.06">
-          <joint name="left_hip_roll" axis="1 0 0" range="-0.174532925 0.174532925" stiffness="0.0001" damping="1.5" armature="0.01"/>
-          <inertial pos="0 0 0" mass="0.4" diaginertia="0.000173333333 0.000173333333 0.00024"/>
+          <joint name="left_hip_roll" axis="1 0 0" range="-0.174532925199 0.174532925199" stiffness="0.0001" damping="1.5" armature="0.01"/>
+          <inertial pos="0 0 0" mass="0.4" diaginertia="0.000173333333333 0.000173333333333 0.00024"/>
           <geom name="left_hip_roll_link_geom" type="box" size="0.03 0.03 0.02" pos="0 0 0" rgba="0.25 0.27 0.3 1"/>
           <body name="left_thigh" pos="0 0 0">
-            <joint name="left_hip_pitch" axis="0 -1 0" range="-1.04719755 1.57079633" stiffness="0.0001" damping="1" armature="0.01"/>
+            <joint name="left_hip_pitch" axis="0 -1 0" range="-1.0471975512 1.57079632679" stiffness="0.0001" damping="1" armature="0.01"/>
             <inertial pos="0 0 -0.15" mass="2.6" diaginertia="0.021125 0.021125 0.00325"/>
             <geom name="left_thigh_geom" type="capsule" size="0.05 0.1" pos="0 0 -0.15" rgba="0.75 0.75 0.8 1"/>
             <body name="left_shank" pos="0 0 -0.3">
-              <joint name="left_knee_pitch" axis="0 -1 0" range="-2.44346095 0" stiffness="0.001" damping="1.5" armature="0.01"/>
+              <joint name="left_knee_pitch" axis="0 -1 0" range="-2.44346095279 0" stiffness="0.001" damping="1.5" armature="0.01"/>
               <inertial pos="0 0 -0.15" mass="1.6" diaginertia="0.01264 0.01264 0.00128"/>
               <geom name="left_shank_geom" type="capsule" size="0.04 0.11" pos="0 0 -0.15" rgba="0.75 0.75 0.8 1"/>
               <body name="left_foot_link" pos="0 0 -0.3">
-                <joint name="left_ankle_pitch" axis="0 -1 0" range="-1.3962634 1.3962634" stiffness="1e-05" damping="0.1" armature="0.01"/>
-                <inertial pos="0.02 0 -0.045" mass="0.8" diaginertia="0.000866666667 0.00328666667 0.00403333333"/>
+                <joint name="left_ankle_pitch" axis="0 -1 0" range="-1.3962634016 1.3962634016" stiffness="1e-05" damping="0.1" armature="0.01"/>
+                <inertial pos="0.02 0 -0.045" mass="0.8" diaginertia="0.000866666666667 0.00328666666667 0.00403333333333"/>
                 <geom name="left_foot_link_geom" type="box" size="0.11 0.055 0.015" pos="0.02 0 -0.045" rgba="0.25 0.27 0.3 1"/>
                 <site name="left_foot" pos="0.02 0 -0.06" size="0.01"/>
                 <site name="left_foot_touch" type="box" pos="0.02 0 -0.045" size="0.115 0.06 0.03" rgba="0 0 0 0"/>
@@ -92,24 +92,24 @@
         </body>
       </body>
       <body name="right_hip_yaw_link" pos="0 -0.08 -0.05">
-        <joint name="right_hip_yaw" axis="0 0 -1" range="-1.57079633 1.57079633" stiffness="0.0001" damping="1" armature="0.01"/>
+        <joint name="right_hip_yaw" axis="0 0 -1" range="-1.57079632679 1.57079632679" stiffness="0.0001" damping="1" armature="0.01"/>
         <inertial pos="0 0 -0.03" mass="0.8" diaginertia="0.00056 0.00056 0.00064"/>
         <geom name="right_hip_yaw_link_geom" type="capsule" size="0.04 0.001" pos="0 0 -0.03" rgba="0.25 0.27 0.3 1"/>
         <body name="right_hip_roll_link" pos="0 0 -0.06">
-          <joint name="right_hip_roll" axis="-1 0 0" range="-0.174532925 0.174532925" stiffness="0.0001" damping="1.5" armature="0.01"/>
-          <inertial pos="0 0 0" mass="0.4" diaginertia="0.000173333333 0.000173333333 0.00024"/>
+          <joint name="right_hip_roll" axis="-1 0 0" range="-0.174532925199 0.174532925199" stiffness="0.0001" damping="1.5" armature="0.01"/>
+          <inertial pos="0 0 0" mass="0.4" diaginertia="0.000173333333333 0.000173333333333 0.00024"/>
           <geom name="right_hip_roll_link_geom" type="box" size="0.03 0.03 0.02" pos="0 0 0" rgba="0.25 0.27 0.3 1"/>
           <body name="right_thigh" pos="0 0 0">
-            <joint name="right_hip_pitch" axis="0 -1 0" range="-1.04719755 1.57079633" stiffness="0.0001" damping="1" armature="0.01"/>
+            <joint name="right_hip_pitch" axis="0 -1 0" range="-1.0471975512 1.57079632679" stiffness="0.0001" damping="1" armature="0.01"/>
             <inertial pos="0 0 -0.15" mass="2.6" diaginertia="0.021125 0.021125 0.00325"/>
             <geom name="right_thigh_geom" type="capsule" size="0.05 0.1" pos="0 0 -0.15" rgba="0.75 0.75 0.8 1"/>
             <body name="right_shank" pos="0 0 -0.3">
-              <joint name="right_knee_pitch" axis="0 -1 0" range="-2.44346095 0" stiffness="0.001" damping="1.5" armature="0.01"/>
+              <joint name="right_knee_pitch" axis="0 -1 0" range="-2.44346095279 0" stiffness="0.001" damping="1.5" armature="0.01"/>
               <inertial pos="0 0 -0.15" mass="1.6" diaginertia="0.01264 0.01264 0.00128"/>
               <geom name="right_shank_geom" type="capsule" size="0.04 0.11" pos="0 0 -0.15" rgba="0.75 0.75 0.8 1"/>
               <body name="right_foot_link" pos="0 0 -0.3">
-                <joint name="right_ankle_pitch" axis="0 -1 0" range="-1.3962634 1.3962634" stiffness="1e-05" damping="0.1" armature="0.01"/>
-                <inertial pos="0.02 0 -0.045" mass="0.8" diaginertia="0.000866666667 0.00328666667 0.00403333333"/>
+                <joint name="right_ankle_pitch" axis="0 -1 0" range="-1.3962634016 1.3962634016" stiffness="1e-05" damping="0.1" armature="0.01"/>
+                <inertial pos="0.02 0 -0.045" mass="0.8" diaginertia="0.000866666666667 0.00328666666667 0.00403333333333"/>
                 <geom name="right_foot_link_geom" type="box" size="0.11 0.055 0.015" pos="0.02 0 -0.045" rgba="0.25 0.27 0.3 1"/>
                 <site name="right_foot" pos="0.02 0 -0.06" size="0.01"/>
                 <site name="right_foot_touch" type="box" pos="0.02 0 -0.045" size="0.115 0.06 0.03" rgba="0 0 0 0"/>
@@ -121,16 +121,16 @@
     </body>
   </worldbody>
   <actuator>
-    <position name="left_hip_yaw" joint="left_hip_yaw" kp="200" kv="10" ctrlrange="-1.57079633 1.57079633" forcerange="-133 133"/>
-    <position name="left_hip_roll" joint="left_hip_roll" kp="200" kv="10" ctrlrange="-0.174532925 0.174532925" forcerange="-50 50"/>
-    <position name="left_hip_pitch" joint="left_hip_pitch" kp="300" kv="10" ctrlrange="-1.04719755 1.57079633" forcerange="-45.9 45.9"/>
-    <position name="left_knee_pitch" joint="left_knee_pitch" kp="400" kv="10" ctrlrange="-2.44346095 0" forcerange="-48.6 48.6"/>
-    <position name="left_ankle_pitch" joint="left_ankle_pitch" kp="200" kv="10" ctrlrange="-1.3962634 1.3962634" forcerange="-28.8 28.8"/>
-    <position name="right_hip_yaw" joint="right_hip_yaw" kp="200" kv="10" ctrlrange="-1.57079633 1.57079633" forcerange="-133 133"/>
-    <position name="right_hip_roll" joint="right_hip_roll" kp="200" kv="10" ctrlrange="-0.174532925 0.174532925" forcerange="-50 50"/>
-    <position name="right_hip_pitch" joint="right_hip_pitch" kp="300" kv="10" ctrlrange="-1.04719755 1.57079633" forcerange="-45.9 45.9"/>
-    <position name="right_knee_pitch" joint="right_knee_pitch" kp="400" kv="10" ctrlrange="-2.44346095 0" forcerange="-48.6 48.6"/>
-    <position name="right_ankle_pitch" joint="right_ankle_pitch" kp="200" kv="10" ctrlrange="-1.3962634 1.3962634" forcerange="-28.8 28.8"/>
+    <position name="left_hip_yaw" joint="left_hip_yaw" kp="200" kv="10" ctrlrange="-1.57079632679 1.57079632679" forcerange="-133 133"/>
+    <position name="left_hip_roll" joint="left_hip_roll" kp="200" kv="10" ctrlrange="-0.174532925199 0.174532925199" forcerange="-50 50"/>
+    <position name="left_hip_pitch" joint="left_hip_pitch" kp="300" kv="10" ctrlrange="-1.0471975512 1.57079632679" forcerange="-45.9 45.9"/>
+    <position name="left_knee_pitch" joint="left_knee_pitch" kp="400" kv="10" ctrlrange="-2.44346095279 0" forcerange="-48.6 48.6"/>
+    <position name="left_ankle_pitch" joint="left_ankle_pitch" kp="200" kv="10" ctrlrange="-1.3962634016 1.3962634016" forcerange="-28.8 28.8"/>
+    <position name="right_hip_yaw" joint="right_hip_yaw" kp="200" kv="10" ctrlrange="-1.57079632679 1.57079632679" forcerange="-133 133"/>
+    <position name="right_hip_roll" joint="right_hip_roll" kp="200" kv="10" ctrlrange="-0.174532925199 0.174532925199" forcerange="-50 50"/>
+    <position name="right_hip_pitch" joint="right_hip_pitch" kp="300" kv="10" ctrlrange="-1.0471975512 1.57079632679" forcerange="-45.9 45.9"/>
+    <position name="right_knee_pitch" joint="right_knee_pitch" kp="400" kv="10" ctrlrange="-2.44346095279 0" forcerange="-48.6 48.6"/>
+    <position name="right_ankle_pitch" joint="right_ankle_pitch" kp="200" kv="10" ctrlrange="-1.3962634016 1.3962634016" forcerange="-28.8 28.8"/>
   </actuator>
   <sensor>
     <framequat name="imu_quat" objtype="site" objname="imu"/>
@@ -145,6 +145,6 @@
     <framequat name="right_foot_quat" objtype="site" objname="right_foot"/>
   </sensor>
   <keyframe>
-    <key name="stand" qpos="0 0 0.733623628 1 0 0 0 0 0 0.35 -0.7 0.35 0 0 0.35 -0.7 0.35" ctrl="0 0 0.35 -0.7 0.35 0 0 0.35 -0.7 0.35"/>
+    <key name="stand" qpos="0 0 0.733623627708 1 0 0 0 0 0 0.35 -0.7 0.35 0 0 0.35 -0.7 0.35" ctrl="0 0 0.35 -0.7 0.35 0 0 0.35 -0.7 0.35"/>
   </keyframe>
 </mujoco>

@@ -1,0 +1,95 @@
+"""The ``biped`` command line. Each subcommand is registered once in ``_COMMANDS``; heavy imports are lazy."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+
+from biped.constants import LEG_JOINT_KINDS
+
+
+@dataclass(frozen=True)
+class _Command:
+    help: str
+    add_arguments: Callable[[argparse.ArgumentParser], None]
+    run: Callable[[argparse.Namespace], int]
+
+
+# ------------------------------------------------------------------------------------------- model
+
+
+def _model_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--seconds", type=float, default=10.0, help="stand duration [s] (default 10)")
+    parser.add_argument("--paper-gains", action="store_true", help="also stand with the paper's kp 80 / kd 5")
+    parser.add_argument("--json", action="store_true", help="print one JSON object instead of text")
+
+
+def _model_run(args: argparse.Namespace) -> int:
+    from biped.modelcheck import damping_table, robot_facts, stand_test
+    from biped.robot import PAPER_KD, PAPER_KP, default_spec
+
+    spec = default_spec()
+    facts = robot_facts()
+    stand = stand_test(spec, args.seconds)
+    paper = None
+    if args.paper_gains:
+        paper_spec = default_spec({k: PAPER_KP for k in LEG_JOINT_KINDS}, {k: PAPER_KD for k in LEG_JOINT_KINDS})
+        paper = stand_test(paper_spec, args.seconds)
+    if args.json:
+        out = {
+            "facts": {**asdict(facts), "p_world_com_stand": facts.p_world_com_stand.tolist()},
+            "stand": asdict(stand),
+            "stand_paper_gains": asdict(paper) if paper else None,
+            "damping": damping_table(),
+        }
+        print(json.dumps(out))
+        return 0 if stand.stood else 1
+    print(f"robot: {facts.total_mass:.3f} kg, {facts.standing_height:.3f} m tall (straight legs), "
+          f"{facts.actuated_dof} actuated leg joints (+10 locked upper-body joints)")
+    print(f"stand pose: trunk at {facts.stand_trunk_height:.4f} m, CoM at "
+          f"({facts.p_world_com_stand[0]:+.4f}, {facts.p_world_com_stand[1]:+.4f}, {facts.p_world_com_stand[2]:.4f}) m")
+    print(f"{'joint':<20}{'range [rad]':>18}{'torque [Nm]':>13}{'vel [rad/s]':>13}{'kp':>7}{'kd':>6}")
+    for j in spec.joints:
+        print(f"{j.name:<20}{j.lower:>+8.3f} .. {j.upper:<+7.3f}{j.peak_torque:>13.1f}{j.max_velocity:>13.2f}"
+              f"{j.kp:>7.0f}{j.kd:>6.0f}")
+    for label, result in (("default gains", stand), ("paper gains kp 80 / kd 5", paper)):
+        if result is None:
+            continue
+        if result.stood:
+            print(f"stand {result.seconds:.0f} s ({label}): stood; drift {100 * result.drift_xy:.2f} cm horizontal, "
+                  f"{100 * result.drift_z:+.2f} cm vertical, {100 * result.late_drift:.3f} cm in the last half, "
+                  f"tilt {result.tilt * 180 / 3.141592653589793:.2f} deg")
+        else:
+            print(f"stand {result.seconds:.0f} s ({label}): FELL at {result.fell_at:.2f} s")
+    return 0 if stand.stood else 1
+
+
+_COMMANDS: dict[str, _Command] = {
+    "model": _Command(
+        "print the robot's facts and stand it in MuJoCo (model check)", _model_arguments, _model_run
+    ),
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Build the ``biped`` argument parser with every registered subcommand."""
+    parser = argparse.ArgumentParser(prog="biped", description="Omnidirectional biped walking toolkit.")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for name, command in _COMMANDS.items():
+        command.add_arguments(sub.add_parser(name, help=command.help, description=command.help))
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``biped`` console script."""
+    args = build_parser().parse_args(argv)
+    try:
+        return _COMMANDS[args.command].run(args)
+    except (ValueError, FileNotFoundError) as err:
+        print(f"biped {args.command}: error: {err}", file=sys.stderr)
+        return 2
+
+
