@@ -32,6 +32,7 @@ class GaitConfig:
         swing_steps: ``T_swi``, single-support (swing) steps in each half period.
         swing_height: ``h_max``, peak sole height above the floor at mid-swing [m].
         dt: policy period [s].
+
     """
 
     period_steps: int = 30

@@ -31,6 +31,7 @@ def mujoco_to_pinocchio(qpos: np.ndarray, qvel: np.ndarray | None = None) -> tup
 
     Returns:
         ``(q, v)`` with the quaternion xyzw and the linear velocity in the trunk frame (v None if qvel is).
+
     """
     qpos = np.asarray(qpos, dtype=np.float64)
     q = qpos.copy()
@@ -92,6 +93,7 @@ def zmp_from_centroidal(
 
     Returns:
         ``(..., 2)`` ZMP x, y in the world frame [m].
+
     """
     c = np.asarray(p_world_com, dtype=np.float64)
     f = np.asarray(dh_linear, dtype=np.float64).copy()
@@ -165,6 +167,7 @@ class CentroidalState:
         v_world_com: CoM velocity [m/s].
         h_linear: linear momentum [kg·m/s]; ``h_angular`` angular momentum about the CoM [kg·m^2/s].
         dh_linear: rate of linear momentum [N]; ``dh_angular`` its angular part [N·m].
+
     """
 
     p_world_com: np.ndarray

@@ -71,6 +71,7 @@ class StandResult:
         drift_z: vertical trunk displacement [m].
         late_drift: trunk displacement over the second half of the run [m] (settled or not).
         tilt: final trunk tilt from upright [rad].
+
     """
 
     seconds: float

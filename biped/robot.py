@@ -83,6 +83,7 @@ class JointSpec:
         damping: passive viscous damping [N·m·s/rad].
         kp: PD stiffness [N·m/rad].
         kd: PD damping [N·m·s/rad].
+
     """
 
     name: str
@@ -144,6 +145,7 @@ class RobotSpec:
         sole_size: sole length (x) and width (y) [m].
         physics_dt: MuJoCo timestep [s] (500 Hz).
         control_dt: policy period [s] (50 Hz).
+
     """
 
     joints: tuple[JointSpec, ...]
