@@ -42,5 +42,12 @@ SENSOR_NAMES = (
     "left_foot_quat",
     "right_foot_quat",
 )
+#: Bodies whose contact with the floor ends an episode (the upper body is fused into ``trunk``).
+NON_FOOT_BODIES = (
+    "trunk",
+    *(f"{side}_{link}" for side in SIDES for link in ("hip_yaw_link", "hip_roll_link", "thigh", "shank")),
+)
+#: Scene sensors (they need the floor): number of floor contacts of each non-foot body.
+SCENE_SENSOR_NAMES = tuple(f"{body}_floor_contact" for body in NON_FOOT_BODIES)
 
 GRAVITY = 9.81  # [m/s^2]

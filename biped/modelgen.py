@@ -24,6 +24,7 @@ from biped.constants import (
     IMU_FRAME,
     MJCF_ROBOT_PATH,
     MJCF_SCENE_PATH,
+    NON_FOOT_BODIES,
     ROBOT_NAME,
     TRUNK_FRAME,
     URDF_PATH,
@@ -293,6 +294,12 @@ def generate_scene() -> str:
             '    <light name="sun" pos="0 0 4" dir="0 0 -1" directional="true"/>',
             '    <geom name="floor" type="plane" size="0 0 0.05" material="grid" contype="1" conaffinity="1"/>',
             "  </worldbody>",
+            "  <sensor>",
+            *(
+                f'    <contact name="{body}_floor_contact" body1="{body}" geom2="floor" data="found"/>'
+                for body in NON_FOOT_BODIES
+            ),
+            "  </sensor>",
             "</mujoco>",
             "",
         ]

@@ -11,6 +11,7 @@ from biped.constants import (
     JOINT_NAMES,
     LOCKED_JOINT_NAMES,
     MJCF_SCENE_PATH,
+    SCENE_SENSOR_NAMES,
     SENSOR_NAMES,
     URDF_PATH,
 )
@@ -93,7 +94,7 @@ def test_facts_mass_height():
 def test_sites_and_sensors(mj_model):
     for name in ("imu", *FOOT_FRAMES.values()):
         assert mj_model.site(name) is not None
-    assert tuple(mj_model.sensor(i).name for i in range(mj_model.nsensor)) == SENSOR_NAMES
+    assert tuple(mj_model.sensor(i).name for i in range(mj_model.nsensor)) == SENSOR_NAMES + SCENE_SENSOR_NAMES
     data = mujoco.MjData(mj_model)
     mujoco.mj_resetDataKeyframe(mj_model, data, mj_model.key("stand").id)
     mujoco.mj_kinematics(mj_model, data)
