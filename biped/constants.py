@@ -41,6 +41,7 @@ SENSOR_NAMES = (
     "right_foot_pos",
     "left_foot_quat",
     "right_foot_quat",
+    *(f"{joint}_torque" for joint in JOINT_NAMES),
 )
 #: Bodies whose contact with the floor ends an episode (the upper body is fused into ``trunk``).
 NON_FOOT_BODIES = (

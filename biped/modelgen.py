@@ -247,6 +247,7 @@ def generate_mjcf(spec: RobotSpec | None = None) -> str:
         sensors.append(f'    <framepos name="{side}_foot_pos" objtype="site" objname="{FOOT_FRAMES[side]}"/>')
     for side in ("left", "right"):
         sensors.append(f'    <framequat name="{side}_foot_quat" objtype="site" objname="{FOOT_FRAMES[side]}"/>')
+    sensors += [f'    <actuatorfrc name="{j.name}_torque" actuator="{j.name}"/>' for j in spec.joints]
     qpos = np.concatenate([[0.0, 0.0, trunk_z, 1.0, 0.0, 0.0, 0.0], stand])
     return "\n".join(
         [

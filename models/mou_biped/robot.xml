@@ -143,6 +143,16 @@
     <framepos name="right_foot_pos" objtype="site" objname="right_foot"/>
     <framequat name="left_foot_quat" objtype="site" objname="left_foot"/>
     <framequat name="right_foot_quat" objtype="site" objname="right_foot"/>
+    <actuatorfrc name="left_hip_yaw_torque" actuator="left_hip_yaw"/>
+    <actuatorfrc name="left_hip_roll_torque" actuator="left_hip_roll"/>
+    <actuatorfrc name="left_hip_pitch_torque" actuator="left_hip_pitch"/>
+    <actuatorfrc name="left_knee_pitch_torque" actuator="left_knee_pitch"/>
+    <actuatorfrc name="left_ankle_pitch_torque" actuator="left_ankle_pitch"/>
+    <actuatorfrc name="right_hip_yaw_torque" actuator="right_hip_yaw"/>
+    <actuatorfrc name="right_hip_roll_torque" actuator="right_hip_roll"/>
+    <actuatorfrc name="right_hip_pitch_torque" actuator="right_hip_pitch"/>
+    <actuatorfrc name="right_knee_pitch_torque" actuator="right_knee_pitch"/>
+    <actuatorfrc name="right_ankle_pitch_torque" actuator="right_ankle_pitch"/>
   </sensor>
   <keyframe>
     <key name="stand" qpos="0 0 0.733623627708 1 0 0 0 0 0 0.35 -0.7 0.35 0 0 0.35 -0.7 0.35" ctrl="0 0 0.35 -0.7 0.35 0 0 0.35 -0.7 0.35"/>
