@@ -344,7 +344,7 @@ class PlannerConfig:
     turn_weight: float = 0.1
     goal_tolerance_xy: float = 0.05
     goal_tolerance_theta: float = 0.1
-    time_budget_s: float = 2.0
+    time_budget_s: float = 1.0
     epsilon_initial: float = 3.0
     epsilon_final: float = 1.0
     epsilon_step: float = 0.5
@@ -902,20 +902,32 @@ class GridMap:
             out[rest] = ~hit.any(axis=1)
         return out
 
-    def _distance_field(self, goal_xy: tuple[float, float]) -> np.ndarray:
-        """8-connected Dijkstra distance [m] over free cells to the goal cell (inf where unreachable)."""
+    def _distance_field(self, goal_xy: tuple[float, float]) -> tuple[np.ndarray, float]:
+        """Return an 8-connected Dijkstra distance field [m] to the goal and its cell size [m].
+
+        Large maps are coarsened first (a coarse cell is free when any of its cells is free, which keeps
+        the distances optimistic) so that one field stays around 250k cells. Unreachable cells are inf.
+        """
         key = ("field", goal_xy)
-        fld = self._cache.get(key)
-        if fld is not None:
-            return fld  # type: ignore[return-value]
-        rows, cols = self._occ.shape
-        nodes = ~self._occ
-        gx, gy = self.world_to_cell(goal_xy[0], goal_xy[1])
-        gx, gy = int(np.clip(gx, 0, cols - 1)), int(np.clip(gy, 0, rows - 1))
-        nodes = nodes.copy()
+        hit = self._cache.get(key)
+        if hit is not None:
+            return hit  # type: ignore[return-value]
+        k = max(1, math.ceil(math.sqrt(self._occ.size / 250_000)))
+        free = ~self._occ
+        if k > 1:
+            rows0, cols0 = free.shape
+            pad = np.zeros((-(-rows0 // k) * k, -(-cols0 // k) * k), dtype=bool)
+            pad[:rows0, :cols0] = free
+            free = pad.reshape(pad.shape[0] // k, k, pad.shape[1] // k, k).any(axis=(1, 3))
+        cell = self._res * k
+        rows, cols = free.shape
+        gx = int(np.clip(math.floor((goal_xy[0] - self._origin[0]) / cell), 0, cols - 1))
+        gy = int(np.clip(math.floor((goal_xy[1] - self._origin[1]) / cell), 0, rows - 1))
+        nodes = free.copy()
         nodes[gy, gx] = True
+        n = int(nodes.sum())
         index = np.full((rows, cols), -1, dtype=np.int64)
-        index[nodes] = np.arange(int(nodes.sum()))
+        index[nodes] = np.arange(n)
         src: list[np.ndarray] = []
         dst: list[np.ndarray] = []
         wts: list[np.ndarray] = []
@@ -925,30 +937,40 @@ class GridMap:
             m = (a >= 0) & (b >= 0)
             src.append(a[m])
             dst.append(b[m])
-            wts.append(np.full(int(m.sum()), w * self._res))
-        n = int(nodes.sum())
+            wts.append(np.full(int(m.sum()), w * cell))
         graph = coo_matrix(
             (np.concatenate(wts), (np.concatenate(src), np.concatenate(dst))), shape=(n, n)
         ).tocsr()
         dist = dijkstra(graph, directed=False, indices=int(index[gy, gx]))
         fld = np.full((rows, cols), np.inf)
         fld[nodes] = dist
-        if len(self._cache) > 64:  # keep per-goal fields from piling up in long-lived maps
-            for k in [k for k in self._cache if isinstance(k, tuple) and k[0] == "field"]:
-                del self._cache[k]
-        self._cache[key] = fld
-        return fld
+        fld.setflags(write=False)
+        fields_cached = [c for c in self._cache if isinstance(c, tuple) and c[0] == "field"]
+        if len(fields_cached) >= 16:  # keep per-goal fields from piling up in long-lived maps
+            for c in fields_cached:
+                del self._cache[c]
+        self._cache[key] = (fld, cell)
+        return fld, cell
 
-    def _foot_components(self, radius: float) -> np.ndarray:
-        """Label cells that sole centres can reach by chains of jumps no longer than ``2 * radius``."""
-        key = ("components", round(radius, 9))
+    def _foot_components(self, radius: float, half_width: float) -> np.ndarray:
+        """Label cells that sole centres can reach by chains of jumps no longer than ``2 * radius``.
+
+        A sole contains the disc of radius ``half_width`` around its centre, so no free sole centre lies
+        in a cell closer than ``half_width - res*sqrt(2)`` to a raw-occupied cell (or the map edge). Growing
+        the remaining cells by ``radius`` and labelling the result connects every pair of centres within
+        ``2 * radius``: different labels prove that no footstep chain joins two cells.
+        """
+        key = ("components", round(radius, 9), round(half_width, 9))
         lab = self._cache.get(key)
         if lab is None:
-            dil = self._dilated()
-            if dil.all():
-                lab = np.zeros(dil.shape, dtype=np.int32)
+            res = self._res
+            padded = np.pad(~self._occ, 1, constant_values=False)  # outside the map is occupied
+            clear = ndimage.distance_transform_edt(padded)[1:-1, 1:-1] * res
+            centres = clear > half_width - res * math.sqrt(2.0)
+            if not centres.any():
+                lab = np.zeros(centres.shape, dtype=np.int32)
             else:
-                grown = ndimage.distance_transform_edt(dil) * self._res <= radius
+                grown = ndimage.distance_transform_edt(~centres) * res <= radius
                 lab, _ = ndimage.label(grown, structure=np.ones((3, 3), bool))
             self._cache[key] = lab
         return lab  # type: ignore[return-value]
@@ -963,10 +985,6 @@ class GridMap:
 # --------------------------------------------------------------------------------------------------
 # Plan checking and cost
 # --------------------------------------------------------------------------------------------------
-
-
-def _steps_tuple(steps: Sequence[Footstep]) -> list[tuple[float, float, float]]:
-    return [(s.x, s.y, s.theta) for s in steps]
 
 
 def plan_cost(steps: Sequence[Footstep], config: PlannerConfig = DEFAULT_CONFIG) -> float:
@@ -1080,8 +1098,8 @@ class _Heuristic:
         self.inv_turn = 1.0 / max(cfg.dtheta_max, -cfg.dtheta_min)
         self.field: np.ndarray | None = None
         if grid is not None and cfg.grid_heuristic and not grid.is_empty:
-            self.field = grid._distance_field((goal[0], goal[1]))
-            self.grid = grid
+            self.field, self.cell = grid._distance_field((goal[0], goal[1]))
+            self.ox, self.oy = grid.origin[0], grid.origin[1]
 
     def __call__(
         self, x: np.ndarray, y: np.ndarray, c: np.ndarray, s: np.ndarray, th: np.ndarray, sign: int
@@ -1090,16 +1108,15 @@ class _Heuristic:
         my = y - (sign * self.h) * c
         d = np.hypot(mx - self.gx, my - self.gy)
         if self.field is not None:
-            g = self.grid
-            ix = np.floor((mx - g._origin[0]) / g._res).astype(np.intp)
-            iy = np.floor((my - g._origin[1]) / g._res).astype(np.intp)
+            ix = np.floor((mx - self.ox) / self.cell).astype(np.intp)
+            iy = np.floor((my - self.oy) / self.cell).astype(np.intp)
             rows, cols = self.field.shape
             inside = (ix >= 0) & (iy >= 0) & (ix < cols) & (iy < rows)
             f = np.full(d.shape, -np.inf)
             f[inside] = self.field[iy[inside], ix[inside]]
             # Both the state and the goal sit anywhere inside their cells; inf (cut off from the goal on
             # the raw grid, e.g. straddling a thin obstacle) falls back to the straight line.
-            f = np.where(np.isfinite(f), f / _OCTILE_OVERESTIMATE - g._res * math.sqrt(2.0), -np.inf)
+            f = np.where(np.isfinite(f), f / _OCTILE_OVERESTIMATE - self.cell * math.sqrt(2.0), -np.inf)
             d = np.maximum(d, f)
         dth = np.abs(_wrap_np(th - self.gth))
         return self.wd * d + self.wt * dth + self.ws * np.maximum(d * self.inv_shift, dth * self.inv_turn)
@@ -1134,11 +1151,16 @@ def _greedy(
     first: int,
     cfg: PlannerConfig,
     max_steps: int,
+    pace_turn: bool,
 ) -> tuple[list[tuple[float, float, float]], float] | None:
     """Construct steps directly: each swing foot reaches for its goal pose, clipped to the limits.
 
+    With ``pace_turn`` the turn is spread over the estimated number of remaining translation steps
+    instead of being taken as early as possible (turning early makes a diagonal walk sideways, slowly).
     Returns the swing-foot poses and their total cost, or None if it does not converge in ``max_steps``.
     """
+    h = cfg.hip_offset
+    lat_cap = 0.5 * (cfg.dy_max - cfg.dy_min)  # average lateral midpoint travel per step [m]
     prep = _prepared(cfg)
     feet = dict(start_feet)
     out: list[tuple[float, float, float]] = []
@@ -1151,10 +1173,19 @@ def _greedy(
     for _ in range(max_steps):
         stance = feet[-sign]
         want = _relative(stance, goal_feet[sign], sign)
+        turn = want[2]
+        if pace_turn:
+            # Remaining midpoint travel in the stance frame, in steps (an ellipse of per-step capacity).
+            gx = goal_feet[sign][0] - sign * h * math.sin(goal_feet[sign][2])
+            gy = goal_feet[sign][1] + sign * h * math.cos(goal_feet[sign][2])
+            m = _relative(stance, (gx, gy, 0.0), 1)
+            lx = m[0] / (cfg.dx_max if m[0] >= 0 else -cfg.dx_min)
+            ly = (m[1] - h) / lat_cap
+            turn /= max(1.0, math.hypot(lx, ly))
         d = (
             min(max(want[0], cfg.dx_min), cfg.dx_max),
             min(max(want[1], cfg.dy_min), cfg.dy_max),
-            min(max(want[2], cfg.dtheta_min), cfg.dtheta_max),
+            min(max(turn, cfg.dtheta_min), cfg.dtheta_max),
         )
         exact = d == want
         if _soles_overlap(d[0], d[1], d[2], prep.hl, prep.hw):
@@ -1191,8 +1222,8 @@ def _fast_path(
     lb = max(math.dist(start[:2], goal[:2]) * heur.inv_shift, abs(_wrap(goal[2] - start[2])) * heur.inv_turn)
     max_steps = int(3.0 * lb) + 12
     best: tuple[list[Footstep], float] | None = None
-    for first in (1, -1):
-        res = _greedy(start_feet, goal_feet, first, cfg, max_steps)
+    for first, pace in ((1, False), (-1, False), (1, True), (-1, True)):
+        res = _greedy(start_feet, goal_feet, first, cfg, max_steps, pace)
         if res is None or (best is not None and res[1] >= best[1]):
             continue
         side0: Side = "left" if first == 1 else "right"
@@ -1328,10 +1359,8 @@ class _AraStar:
             idxs = np.flatnonzero(valid)
             if idxs.size == 0:
                 continue
-            gf = goal_feet = self.goal_feet[sign]
-            near = (np.hypot(sx - gf[0], sy - gf[1]) <= tol_xy) & (
-                np.abs(_wrap_np(sth - goal_feet[2])) <= tol_th
-            )
+            gf = self.goal_feet[sign]
+            near = (np.hypot(sx - gf[0], sy - gf[1]) <= tol_xy) & (np.abs(_wrap_np(sth - gf[2])) <= tol_th)
             kx = np.floor(sx * inv_lat + 0.5) + offset
             ky = np.floor(sy * inv_lat + 0.5) + offset
             kt = np.floor(sth * inv_bin + 0.5) % nbins
@@ -1462,17 +1491,19 @@ def plan(
         # Already there: just the two stance feet.
         return result([Footstep(*start_feet[1], "left"), Footstep(*start_feet[-1], "right")], 0.0, 0, 1.0)
 
-    heur = _Heuristic(g, config, grid)
+    plain = _Heuristic(g, config, None)  # straight-line bounds: cheap, and all the fast path needs
     if config.fast_path:
-        fast = _fast_path(s, g, grid, config, heur)
+        fast = _fast_path(s, g, grid, config, plain)
         if fast is not None:
             steps, cost = fast
-            lower = heur.scalar(start_feet[1], 1)
+            lower = plain.scalar(start_feet[1], 1)
             return result(steps, cost, 0, max(1.0, cost / lower) if lower > 0 else 1.0)
 
     if grid is not None and config.reachability_check and not grid.is_empty:
         prep = _prepared(config)
-        lab = grid._foot_components(0.5 * (prep.jump + grid.resolution * math.sqrt(2.0)) + grid.resolution)
+        lab = grid._foot_components(
+            0.5 * (prep.jump + grid.resolution * math.sqrt(2.0)) + grid.resolution, 0.5 * config.sole_width
+        )
         for sign, name in ((1, "left"), (-1, "right")):
             a = grid.world_to_cell(start_feet[sign][0], start_feet[sign][1])
             b = grid.world_to_cell(goal_feet[sign][0], goal_feet[sign][1])
@@ -1483,7 +1514,7 @@ def plan(
                     f"obstacles between them (map connectivity, max foot travel {prep.jump:.2f} m)"
                 )
 
-    search = _AraStar(s, g, grid, config, heur)
+    search = _AraStar(s, g, grid, config, _Heuristic(g, config, grid))
     eps = config.epsilon_initial
     search.seed(eps)
     proven = math.inf  # best proven bound of the incumbent

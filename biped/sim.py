@@ -1,0 +1,184 @@
+"""Batched MuJoCo stepping through ``mujoco.rollout``: one call per policy step, PD targets held.
+
+``BatchedSim`` keeps the full physics state of ``num_envs`` robots in one ``(N, nstate)`` array
+(``mjSTATE_FULLPHYSICS``: time, qpos, qvel, act, plugin state). A step hands that array, the held
+controls and preallocated outputs to a persistent ``mujoco.rollout.Rollout`` thread pool, which runs
+``substeps`` physics steps per robot. No per-robot Python loop runs on this path.
+
+Divergence is detected per robot, never silently: MuJoCo's rollout stops integrating a robot whose
+simulation diverges (bad accelerations) and pads its remaining substeps with the last state, so its
+clock stops. A robot whose clock did not advance by ``substeps * dt``, or whose state is not finite,
+is reported in ``StepResult.diverged``.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+from mujoco import rollout
+
+_STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
+_CTRL_SPEC = mujoco.mjtState.mjSTATE_CTRL.value
+
+
+@dataclass
+class StepResult:
+    """Views into the simulator's buffers after one policy step (valid until the next step).
+
+    Attributes:
+        qpos: ``(N, nq)`` positions after the step (MuJoCo layout, wxyz quaternion).
+        qvel: ``(N, nv)`` velocities after the step (free joint: world linear, body angular).
+        sensordata: ``(N, substeps, nsensordata)`` sensor values at every substep.
+        diverged: ``(N,)`` bool, robots whose simulation diverged during this step.
+    """
+
+    qpos: np.ndarray
+    qvel: np.ndarray
+    sensordata: np.ndarray
+    diverged: np.ndarray
+
+
+class BatchedSim:
+    """``num_envs`` copies of one MuJoCo model stepped together on a persistent thread pool.
+
+    Args:
+        model: the compiled model, or one model per env (same sizes; domain randomization).
+        num_envs: number of robots.
+        substeps: physics steps per call of :meth:`step`.
+        nthread: rollout threads; default: the machine's cores.
+    """
+
+    def __init__(
+        self,
+        model: mujoco.MjModel | Sequence[mujoco.MjModel],
+        num_envs: int,
+        substeps: int,
+        nthread: int | None = None,
+    ) -> None:
+        models = [model] * num_envs if isinstance(model, mujoco.MjModel) else list(model)
+        if len(models) != num_envs:
+            raise ValueError(f"BatchedSim: got {len(models)} models for {num_envs} envs")
+        if num_envs < 1 or substeps < 1:
+            raise ValueError(f"BatchedSim: num_envs and substeps must be >= 1, got {num_envs}, {substeps}")
+        self.models = models
+        self.model = models[0]
+        self.num_envs = num_envs
+        self.substeps = substeps
+        self.nthread = nthread or os.cpu_count() or 1
+        self._datas = [mujoco.MjData(self.model) for _ in range(self.nthread)]
+        self._pool = rollout.Rollout(nthread=self.nthread)
+        self.nstate = mujoco.mj_stateSize(self.model, _STATE_SPEC)
+        m = self.model
+        self.nq, self.nv, self.nu, self.nsensordata = m.nq, m.nv, m.nu, m.nsensordata
+        self._qpos = slice(1, 1 + m.nq)
+        self._qvel = slice(1 + m.nq, 1 + m.nq + m.nv)
+        self.state = np.zeros((num_envs, self.nstate))
+        default = mujoco.MjData(self.model)
+        row = np.empty(self.nstate)
+        mujoco.mj_getState(self.model, default, row, _STATE_SPEC)
+        self.state[:] = row
+        self._ctrl = np.zeros((num_envs, substeps, m.nu))
+        self._out_state = np.zeros((num_envs, substeps, self.nstate))
+        self._out_sensor = np.zeros((num_envs, substeps, m.nsensordata))
+        self._chunk = max(1, num_envs // (self.nthread * 4))
+        self.dt = float(m.opt.timestep)
+
+    # -- state access --------------------------------------------------------------------------------
+    @property
+    def qpos(self) -> np.ndarray:
+        """``(N, nq)`` view of the current positions."""
+        return self.state[:, self._qpos]
+
+    @property
+    def qvel(self) -> np.ndarray:
+        """``(N, nv)`` view of the current velocities."""
+        return self.state[:, self._qvel]
+
+    @property
+    def time(self) -> np.ndarray:
+        """``(N,)`` view of each robot's simulation clock [s]."""
+        return self.state[:, 0]
+
+    def get_state(self, env_ids: np.ndarray | None = None) -> np.ndarray:
+        """Copy of the full physics states ``(n, nstate)`` of ``env_ids`` (all if None)."""
+        return self.state.copy() if env_ids is None else self.state[env_ids].copy()
+
+    def set_state(self, env_ids: np.ndarray, states: np.ndarray) -> None:
+        """Overwrite the full physics states of ``env_ids`` with ``states`` ``(n, nstate)``."""
+        self.state[env_ids] = states
+
+    def set_qpos_qvel(self, env_ids: np.ndarray, qpos: np.ndarray, qvel: np.ndarray, time: float = 0.0) -> None:
+        """Set positions and velocities of ``env_ids`` (actuator/plugin state cleared, clock set)."""
+        rows = np.zeros((len(env_ids), self.nstate))
+        rows[:, 0] = time
+        rows[:, self._qpos] = qpos
+        rows[:, self._qvel] = qvel
+        self.state[env_ids] = rows
+
+    # -- stepping -------------------------------------------------------------------------------------
+    def step(self, ctrl: np.ndarray) -> StepResult:
+        """Advance every robot by ``substeps`` physics steps holding ``ctrl`` ``(N, nu)``."""
+        self._ctrl[:] = ctrl[:, None, :]
+        expected_time = self.state[:, 0] + self.substeps * self.dt
+        self._pool.rollout(
+            self.models,
+            self._datas,
+            self.state,
+            self._ctrl,
+            control_spec=_CTRL_SPEC,
+            skip_checks=True,
+            nstep=self.substeps,
+            initial_warmstart=None,
+            state=self._out_state,
+            sensordata=self._out_sensor,
+            chunk_size=self._chunk,
+        )
+        self.state[:] = self._out_state[:, -1]
+        stalled = np.abs(self.state[:, 0] - expected_time) > 0.5 * self.dt
+        not_finite = ~np.isfinite(self.state).all(axis=1)
+        return StepResult(
+            qpos=self.state[:, self._qpos],
+            qvel=self.state[:, self._qvel],
+            sensordata=self._out_sensor,
+            diverged=stalled | not_finite,
+        )
+
+    def sensors_at(self, qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray:
+        """Sensor values ``(n, nsensordata)`` at the given states, without changing the simulator.
+
+        Batched forward kinematics for resets: the sensors of a rollout's first substep are
+        evaluated at its initial state.
+        """
+        n = len(qpos)
+        states = np.zeros((n, self.nstate))
+        states[:, self._qpos] = qpos
+        states[:, self._qvel] = qvel
+        _, sensordata = self._pool.rollout(
+            self.models[:n] if len(self.models) >= n else [self.model] * n,
+            self._datas,
+            states,
+            np.zeros((n, 1, self.nu)),
+            control_spec=_CTRL_SPEC,
+            nstep=1,
+        )
+        return sensordata[:, 0]
+
+    def close(self) -> None:
+        """Stop the thread pool."""
+        if self._pool is not None:
+            self._pool.close()
+            self._pool = None
+
+    def __del__(self) -> None:
+        try:
+            self.close()
+        except Exception:  # noqa: BLE001 - interpreter shutdown
+            pass
+
+    def memory_bytes(self) -> int:
+        """Bytes held by the per-env buffers (state, controls, outputs), for ``biped bench env``."""
+        return sum(a.nbytes for a in (self.state, self._ctrl, self._out_state, self._out_sensor))
