@@ -18,6 +18,7 @@ and commands instead of the uniform sampler.
 from __future__ import annotations
 
 import dataclasses
+import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -217,14 +218,15 @@ def _rotate2d(yaw: np.ndarray, xy: np.ndarray) -> np.ndarray:
 def path_displacement(command: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Pose change after ``tau`` [s] at a constant heading-frame command (exact arc).
 
-    Returns ``(dp_heading (N, 2), dyaw (N,))``: the displacement in the start heading frame.
+    ``command`` is ``(N, 3)``, ``tau`` ``(N,)`` or ``(N, K)``. Returns ``(dp_heading (..., 2), dyaw (...))``:
+    the displacement in the start heading frame. Uses ``sin(x)/ω = τ sinc(x/π)`` and
+    ``(1 - cos x)/ω = τ (x/2) sinc²(x/2π)`` so that ω = 0 needs no special case.
     """
-    vx, vy, wz = command[:, 0], command[:, 1], command[:, 2]
+    extra = (None,) * (np.ndim(tau) - 1)
+    vx, vy, wz = (command[(slice(None), i, *extra)] for i in range(3))
     dyaw = wz * tau
-    small = np.abs(dyaw) < 1e-6
-    safe = np.where(small, 1.0, wz)
-    sin_term = np.where(small, tau, np.sin(dyaw) / safe)
-    cos_term = np.where(small, 0.5 * wz * tau**2, (1.0 - np.cos(dyaw)) / safe)
+    sin_term = tau * np.sinc(dyaw / np.pi)
+    cos_term = tau * 0.5 * dyaw * np.sinc(dyaw / (2.0 * np.pi)) ** 2
     return np.stack([vx * sin_term - vy * cos_term, vy * sin_term + vx * cos_term], axis=-1), dyaw
 
 
@@ -244,16 +246,18 @@ def footstep_targets(
     next_side = np.where(first_half, 1, 0)  # the foot swinging now lands next
     taus = (half - in_half)[:, None] + half * np.array([-1.0, 0.0, 1.0])[None, :]
     sides = np.stack([1 - next_side, next_side, 1 - next_side], axis=1)
-    targets = np.empty((len(gait_time), 3, 3))
-    path = np.empty((len(gait_time), 3, 2))
-    for k in range(3):  # three fixed slots, not a per-env loop
-        dp, dyaw = path_displacement(command, taus[:, k] * gait.dt)
-        p = path[:, k] = p_world_ref + _rotate2d(yaw_ref, dp)
-        yaw = yaw_ref + dyaw
-        lateral = np.where(sides[:, k] == 0, HIP_LATERAL, -HIP_LATERAL)
-        offset = _rotate2d(yaw, np.stack([np.full_like(lateral, SOLE_FORWARD), lateral], axis=-1))
-        targets[:, k, :2] = p + offset
-        targets[:, k, 2] = _wrap(yaw)
+    dp, dyaw = path_displacement(command, taus * gait.dt)  # (N, 3, 2), (N, 3)
+    c, s = np.cos(yaw_ref)[:, None], np.sin(yaw_ref)[:, None]
+    path = np.empty(taus.shape + (2,))
+    path[..., 0] = p_world_ref[:, None, 0] + c * dp[..., 0] - s * dp[..., 1]
+    path[..., 1] = p_world_ref[:, None, 1] + s * dp[..., 0] + c * dp[..., 1]
+    yaw = yaw_ref[:, None] + dyaw
+    lateral = np.where(sides == 0, HIP_LATERAL, -HIP_LATERAL)
+    cy, sy = np.cos(yaw), np.sin(yaw)
+    targets = np.empty(taus.shape + (3,))
+    targets[..., 0] = path[..., 0] + cy * SOLE_FORWARD - sy * lateral
+    targets[..., 1] = path[..., 1] + sy * SOLE_FORWARD + cy * lateral
+    targets[..., 2] = _wrap(yaw)
     return targets, sides, path
 
 
@@ -442,6 +446,9 @@ class OmniWalkTask:
         self.episode_step = np.zeros(n, dtype=np.int64)
         self.episode_return = np.zeros(n)
         self._state: TaskState | None = None
+        self._obs = np.zeros((n, 0), dtype=np.float32)
+        #: accumulated wall time [s] of each part of :meth:`step` (read by ``biped bench env``)
+        self.timings = {"physics": 0.0, "task": 0.0, "reset": 0.0}
         obs = self.reset()
         self.obs_layout = observation_layout(observation_terms(self.state, spec, cfg))
         self.obs_dim = obs.shape[1]
@@ -453,12 +460,14 @@ class OmniWalkTask:
         assert self._state is not None
         return self._state
 
-    def _compute_state(self) -> TaskState:
-        qpos, qvel = self.sim.qpos, self.sim.qvel
+    def _compute_state(self, ids: np.ndarray | None = None) -> TaskState:
+        """State of all robots, or of ``ids`` only."""
+        sel = slice(None) if ids is None else ids
+        qpos, qvel = self.sim.qpos[sel], self.sim.qvel[sel]
         quat = qpos[:, 3:7]
         R = Rotation.from_quat(quat, scalar_first=True).as_matrix()
         footsteps, sides, path = footstep_targets(
-            self.p_world_ref, self.yaw_ref, self.command, self.gait_time, self.cfg.gait
+            self.p_world_ref[sel], self.yaw_ref[sel], self.command[sel], self.gait_time[sel], self.cfg.gait
         )
         return TaskState(
             p_world_trunk=qpos[:, 0:3].copy(),
@@ -469,20 +478,22 @@ class OmniWalkTask:
             w_trunk=qvel[:, 3:6].copy(),
             q=qpos[:, 7:].copy(),
             qd=qvel[:, 6:].copy(),
-            q_target=self.q_target.copy(),
-            command=self.command.copy(),
-            p_world_ref=self.p_world_ref.copy(),
-            yaw_ref=self.yaw_ref.copy(),
-            gait_time=self.gait_time.copy(),
+            q_target=self.q_target[sel].copy(),
+            command=self.command[sel].copy(),
+            p_world_ref=self.p_world_ref[sel].copy(),
+            yaw_ref=self.yaw_ref[sel].copy(),
+            gait_time=self.gait_time[sel].copy(),
             footsteps=footsteps,
             footstep_sides=sides,
             footstep_path=path,
         )
 
+    def _observe(self, state: TaskState) -> np.ndarray:
+        return np.concatenate(list(observation_terms(state, self.spec, self.cfg).values()), axis=1).astype(np.float32)
+
     def observation(self) -> np.ndarray:
         """``(N, obs_dim)`` float32 observation of the current state."""
-        terms = observation_terms(self.state, self.spec, self.cfg)
-        return np.concatenate(list(terms.values()), axis=1).astype(np.float32)
+        return self._observe(self.state)
 
     # -- commands and initial states ------------------------------------------------------------------
     def sample_commands(self, n: int) -> np.ndarray:
@@ -512,8 +523,15 @@ class OmniWalkTask:
         if len(ids):
             init = initial_states or self.default_initial_states(len(ids))
             self._apply_reset(ids, init)
-        self._state = self._compute_state()
-        return self.observation()
+        if self._state is None or len(ids) == self.num_envs:
+            self._state = self._compute_state()
+            self._obs = self._observe(self._state)
+        elif len(ids):
+            sub = self._compute_state(ids)
+            for f in dataclasses.fields(sub):
+                getattr(self._state, f.name)[ids] = getattr(sub, f.name)
+            self._obs[ids] = self._observe(sub)
+        return self._obs.copy()
 
     def _apply_reset(self, ids: np.ndarray, init: InitialStates) -> None:
         n = len(ids)
@@ -558,10 +576,13 @@ class OmniWalkTask:
         if bad.any():
             raise ValueError(f"step: non-finite action for env index {int(np.flatnonzero(bad)[0])}")
         cfg = self.cfg
+        t0 = time.perf_counter()
         actions = np.clip(actions, -1.0, 1.0)
         self.q_target = np.clip(self.q_target + cfg.action_scale * actions, self._lower, self._upper)
         ctrl = self._delayed_targets()
+        t1 = time.perf_counter()
         result = self.sim.step(ctrl)
+        t2 = time.perf_counter()
         self._apply_pushes()
         # advance the reference path (midpoint heading) and the gait clock
         dt = self.spec.control_dt
@@ -597,7 +618,7 @@ class OmniWalkTask:
         self.last_torque = torque
         self._torque_valid[:] = True
         self.episode_return += reward
-        obs = self.observation()
+        obs = self._obs = self._observe(state)
         obs[result.diverged] = 0.0
         done = terminated | truncated
         info: dict[str, Any] = {
@@ -610,17 +631,21 @@ class OmniWalkTask:
             "contact": contact,
             "sole_pos": sole_pos,
         }
+        t3 = time.perf_counter()
         if done.any():
             ids = np.flatnonzero(done)
             final_obs = obs.copy()
-            self.reset(ids)
-            obs = self.observation()
+            obs = self.reset(ids)
             info["final_obs"] = final_obs
         if cfg.command_resample_steps:
             due = (self.episode_step > 0) & (self.episode_step % cfg.command_resample_steps == 0)
             if due.any():
                 ids = np.flatnonzero(due)
                 self.set_commands(ids, self.sample_commands(len(ids)))
+        t4 = time.perf_counter()
+        self.timings["physics"] += t2 - t1
+        self.timings["task"] += (t1 - t0) + (t3 - t2)
+        self.timings["reset"] += t4 - t3
         return obs, reward.astype(np.float32), terminated, truncated, info
 
     def _reward_terms(

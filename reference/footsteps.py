@@ -1209,7 +1209,6 @@ def _greedy(
         at_goal[sign] = exact
         if at_goal[sign] and at_goal[-sign]:
             return out, cost
-        sign = -sign
     return None
 
 

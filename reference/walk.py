@@ -241,7 +241,9 @@ class WalkValidation:
 
     def as_dict(self) -> dict[str, float]:
         """Plain dict (JSON-ready)."""
-        return {k: (int(v) if isinstance(v, (int, np.integer)) else float(v)) for k, v in asdict(self).items()}
+        return {
+            k: (int(v) if isinstance(v, (int, np.integer)) else float(v)) for k, v in asdict(self).items()
+        }
 
     def failures(
         self, landing_tol: float = 0.01, joint_tol: float = 1e-6, velocity_tol: float = 1.0 + 1e-3
@@ -287,7 +289,7 @@ class WalkTrajectory:
         support: ``(T,)`` int8, ``SUPPORT_CODES``: 0 double, 1 left only, 2 right only.
         phase: ``(T,)`` gait phase in policy steps, ``[0, gait.period_steps)``, ``biped.gait`` convention.
         command: ``(T, 3)`` equivalent command (vx [m/s], vy [m/s], ωz [rad/s]) in the trunk heading frame.
-        next_step: ``(T,)`` int, index in ``footsteps`` of the next footstep to land (``K`` when none is left).
+        next_step: ``(T,)`` int, index in ``footsteps`` of the next footstep to land (``K``: none left).
         footsteps: ``(K, 3)`` planned sole poses (x [m], y [m], θ [rad]), plan order.
         footstep_sides: ``(K,)`` int8, ``SIDE_CODES``.
         start: Start midpoint pose of the plan (x, y, θ), or None.
@@ -342,7 +344,7 @@ class WalkTrajectory:
 
 
 def signed_distances(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
-    """Signed distances ``(N,)`` [m] of ``points`` ``(N, 2)`` to a convex CCW ``polygon`` ``(K, 2)``; > 0 inside.
+    """Signed distances ``(N,)`` [m] of ``points`` ``(N, 2)`` to a convex CCW polygon ``(K, 2)``, > 0 inside.
 
     Vectorized :func:`biped.kinematics.polygon_signed_distance` (same values); an empty polygon gives -inf.
     """
@@ -430,7 +432,9 @@ def finite_difference_states(q: np.ndarray, dt: float) -> tuple[np.ndarray, np.n
     p_ddot = _second_difference(q[:, :3], dt)
     R_dot = np.gradient(R, dt, axis=0)
     W = np.einsum("nji,njk->nik", R, R_dot)  # R^T Ṙ = [ω]x, body frame
-    omega = 0.5 * np.stack([W[:, 2, 1] - W[:, 1, 2], W[:, 0, 2] - W[:, 2, 0], W[:, 1, 0] - W[:, 0, 1]], axis=1)
+    omega = 0.5 * np.stack(
+        [W[:, 2, 1] - W[:, 1, 2], W[:, 0, 2] - W[:, 2, 0], W[:, 1, 0] - W[:, 0, 1]], axis=1
+    )
     v_lin = np.einsum("nji,nj->ni", R, p_dot)
     a_lin = np.einsum("nji,nj->ni", R, p_ddot) - np.cross(omega, v_lin)
     v = np.concatenate([v_lin, omega, np.gradient(q[:, 7:], dt, axis=0)], axis=1)
@@ -464,17 +468,95 @@ class _Part:
     polygon: np.ndarray
 
 
+class _Context:
+    """Per-plan lookups shared by the IK passes and the output: support parts, contacts, output samples."""
+
+    def __init__(
+        self,
+        steps: list[FootstepLike],
+        parts: list[_Part],
+        part_idx: np.ndarray,
+        out: np.ndarray,
+        ground_z: float,
+    ) -> None:
+        self.steps = steps
+        self.parts = parts
+        self.part_idx = part_idx
+        self.out = out
+        self.footsteps = np.array([[float(s.x), float(s.y), float(s.theta)] for s in steps])
+        self.sides = np.array([SIDE_CODES[s.side] for s in steps], dtype=np.int8)
+        self.ground_z = ground_z
+        # footstep index each foot stands on, per part (-1 while it swings)
+        on = np.full((len(parts), 2), -1, dtype=np.int64)
+        for i, part in enumerate(parts):
+            for side_i, side in enumerate(("left", "right")):
+                if part.contact[side_i]:
+                    on[i, side_i] = _footstep_in_contact(steps, part, side)
+        self.contact_step = on[part_idx]  # (n, 2)
+        # output samples grouped by part, for one polygon query per part
+        out_part = part_idx[out]
+        self.out_groups = [(i, np.flatnonzero(out_part == i)) for i in range(len(parts))]
+        self.out_groups = [(i, g) for i, g in self.out_groups if len(g)]
+
+    def distances(self, zmps: np.ndarray) -> np.ndarray:
+        """Signed distances ``(m, n_out)`` [m] of ZMP tracks ``(m, n_out, 2)`` to the support polygons."""
+        m = zmps.shape[0]
+        d = np.empty(zmps.shape[:2])
+        for i, g in self.out_groups:
+            d[:, g] = signed_distances(zmps[:, g].reshape(-1, 2), self.parts[i].polygon).reshape(m, len(g))
+        return d
+
+    def contact_errors(self, feet: np.ndarray) -> tuple[float, float]:
+        """Largest position (xyz) [m] and yaw [rad] error of a foot in contact w.r.t. its planned footstep."""
+        pos_err, yaw_err = 0.0, 0.0
+        for side_i in range(2):
+            k = self.contact_step[:, side_i]
+            sel = k >= 0
+            target = self.footsteps[k[sel]]
+            p = feet[sel, side_i, :3, 3]
+            dp = np.sqrt(
+                (p[:, 0] - target[:, 0]) ** 2 + (p[:, 1] - target[:, 1]) ** 2 + (p[:, 2] - self.ground_z) ** 2
+            )
+            dyaw = np.abs(_wrap(_yaw(feet[sel, side_i, :3, :3]) - target[:, 2]))
+            pos_err = max(pos_err, float(dp.max(initial=0.0)))
+            yaw_err = max(yaw_err, float(dyaw.max(initial=0.0)))
+        return pos_err, yaw_err
+
+
+def _footstep_in_contact(steps: list[FootstepLike], part: _Part, side: str) -> int:
+    """Index of the footstep that foot ``side`` stands on during ``part`` (it must be in contact)."""
+    n = len(steps)
+    if part.kind == "start":
+        return 0 if steps[0].side == side else 1
+    if part.kind == "end":
+        return n - 1 if steps[n - 1].side == side else n - 2
+    k = part.landing  # single support k-1 swings the other foot to k; double support k-2, k-1 precede k
+    if part.kind == "single":
+        return k - 1
+    return k - 1 if steps[k - 1].side == side else k - 2
+
+
 @dataclass
 class _Pass:
-    """One IK pass at the IK rate."""
+    """One IK pass at the IK rate, with the checks used to pick the best pass."""
 
     q: np.ndarray
     v: np.ndarray
     a: np.ndarray
-    feet: np.ndarray  # (n, 2, 4, 4)
+    feet: np.ndarray  # (n, 2, 4, 4) T_world_left, T_world_right
     com: np.ndarray  # (n, 3)
+    com_target: np.ndarray  # (n, 3)
     zmp: np.ndarray  # (n, 2) full body
-    zmp_lipm: np.ndarray  # (n, 2)
+    zmp_lipm: np.ndarray  # (n, 2) point mass
+    distance: np.ndarray  # (2, n_out) signed distances of zmp, zmp_lipm at the output samples
+    landing_error: float
+    landing_yaw_error: float
+
+    @property
+    def score(self) -> tuple[bool, float, float]:
+        """Sort key: feet on their footsteps, then the full-body ZMP inside share, then its worst margin."""
+        ok = self.landing_error <= 0.01 and self.landing_yaw_error <= 0.05
+        return (ok, float(np.mean(self.distance[0] > 0.0)), float(np.min(self.distance[0])))
 
 
 # ------------------------------------------------------------------------------------------- generator
@@ -516,7 +598,9 @@ class WalkGenerator:
         w = self.config
         self.tasks.left_foot_task.position().configure("left_foot_position", "hard", 1.0)
         self.tasks.right_foot_task.position().configure("right_foot_position", "hard", 1.0)
-        self.tasks.left_foot_task.orientation().configure("left_foot_orientation", "soft", w.foot_orientation_weight)
+        self.tasks.left_foot_task.orientation().configure(
+            "left_foot_orientation", "soft", w.foot_orientation_weight
+        )
         self.tasks.right_foot_task.orientation().configure(
             "right_foot_orientation", "soft", w.foot_orientation_weight
         )
@@ -547,8 +631,11 @@ class WalkGenerator:
         """Nominal stand with the trunk at the origin frame; also ``T_mid_trunk`` (feet midpoint → trunk)."""
         from biped.modelgen import stand_trunk_height  # modelgen is heavy-ish; only needed here
 
-        q = self.kin.configuration(np.array([0.0, 0.0, stand_trunk_height(self.spec)]), np.array([0, 0, 0, 1.0]),
-                                   self.spec.nominal_q())
+        q = self.kin.configuration(
+            np.array([0.0, 0.0, stand_trunk_height(self.spec)]),
+            np.array([0, 0, 0, 1.0]),
+            self.spec.nominal_q(),
+        )
         feet = self.kin.foot_poses(q)
         mid = 0.5 * (feet["left"][:3, 3] + feet["right"][:3, 3])
         self._p_mid_trunk = q[:3] - mid  # trunk origin relative to the feet midpoint, stand pose (yaw 0)
@@ -563,7 +650,9 @@ class WalkGenerator:
             except TypeError:
                 return str(p)
 
-        return f"plan start={fmt(start)} goal={fmt(goal)} steps={max(len(steps) - 2, 0)}; {self.config.short()}"
+        return (
+            f"plan start={fmt(start)} goal={fmt(goal)} steps={max(len(steps) - 2, 0)}; {self.config.short()}"
+        )
 
     # -- main entry -------------------------------------------------------------------------------------
     def generate(self, plan: object) -> WalkTrajectory:
@@ -647,17 +736,23 @@ class WalkGenerator:
         com_ref = np.array([traj.get_p_world_CoM(ti) for ti in t_eval])
         R_trunk = np.array([traj.get_R_world_trunk(ti) for ti in t_eval])
         zmp_planned = np.array([traj.get_p_world_ZMP(ti, cfg.omega) for ti in t_eval])
-        part_idx = np.searchsorted(np.array([p.t0 for p in parts]), t + 1e-9, side="right") - 1
-        # -- IK passes with the ZMP correction ------------------------------------------------------------
+        # a sample on a boundary belongs to the part that ends there: placo constrains the LIPM ZMP at the
+        # last knot of each support, and at that instant the swing foot is still on (or already on) the floor
+        part_idx = np.searchsorted(np.array([p.t1 for p in parts]), t - 1e-9, side="left")
+        part_idx = np.minimum(part_idx, len(parts) - 1)
+        ctx = _Context(steps, parts, part_idx, np.arange(0, n, cfg.output_stride), cfg.ground_z)
+        # -- IK passes with the ZMP correction; keep the best pass ----------------------------------------
         offset = np.zeros((n, 3))
-        first = self._ik_pass(q_init, T_left, T_right, com_ref, R_trunk, offset)
-        last = first
+        passes = [self._ik_pass(q_init, T_left, T_right, com_ref, R_trunk, offset, ctx)]
         for _ in range(cfg.correction_iterations):
-            error = last.zmp - zmp_planned
+            error = passes[-1].zmp - zmp_planned
+            offset = offset.copy()
             offset[:, :2] -= cfg.correction_gain * _lipm_smoother(error, cfg.omega, dt)
-            last = self._ik_pass(q_init, T_left, T_right, com_ref, R_trunk, offset)
-        return self._assemble(steps, start, goal, parts, part_idx, t, first, last, T_left, T_right,
-                              com_ref + offset, R_trunk, zmp_planned)
+            passes.append(self._ik_pass(q_init, T_left, T_right, com_ref, R_trunk, offset, ctx))
+        best = max(passes, key=lambda p: p.score)
+        return self._assemble(
+            ctx, start, goal, t, passes[0], best, len(passes) - 1, T_left, T_right, R_trunk, zmp_planned
+        )
 
     def _parts(self, steps: list[FootstepLike]) -> list[_Part]:
         """The support phases that ``make_supports(start, middle, end)`` builds, with their times."""
@@ -698,8 +793,9 @@ class WalkGenerator:
         com_ref: np.ndarray,
         R_trunk: np.ndarray,
         offset: np.ndarray,
+        ctx: _Context,
     ) -> _Pass:
-        """Run the IK over the whole walk from the stand pose, then the full-body ZMP of the result."""
+        """Run the IK over the whole walk from the stand pose, then the ZMPs and checks of the result."""
         robot, solver, tasks = self.robot, self.solver, self.tasks
         n = len(T_left)
         dt = 1.0 / self.config.ik_rate
@@ -713,16 +809,20 @@ class WalkGenerator:
             robot.update_kinematics()
         q = np.empty((n, robot.model.nq))
         feet = np.empty((n, 2, 4, 4))
+        update, solve, kinematics = tasks.update_tasks, solver.solve, robot.update_kinematics
+        left, right, state = robot.get_T_world_left, robot.get_T_world_right, robot.state
         for i in range(n):
-            tasks.update_tasks(T_left[i], T_right[i], com_target[i], R_trunk[i])
-            solver.solve(True)
-            robot.update_kinematics()
-            q[i] = robot.state.q
-            feet[i, 0] = robot.get_T_world_left()
-            feet[i, 1] = robot.get_T_world_right()
+            update(T_left[i], T_right[i], com_target[i], R_trunk[i])
+            solve(True)
+            kinematics()
+            q[i] = state.q
+            feet[i, 0] = left()
+            feet[i, 1] = right()
         v, a = finite_difference_states(q, dt)
         com, zmp, zmp_lipm = self._zmp(q, v, a)
-        return _Pass(q, v, a, feet, com, zmp, zmp_lipm)
+        distance = ctx.distances(np.stack([zmp[ctx.out], zmp_lipm[ctx.out]]))
+        landing, landing_yaw = ctx.contact_errors(feet)
+        return _Pass(q, v, a, feet, com, com_target, zmp, zmp_lipm, distance, landing, landing_yaw)
 
     def _zmp(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """CoM, full-body ZMP (centroidal momentum rate, Pinocchio) and point-mass ZMP along a trajectory."""
@@ -745,58 +845,53 @@ class WalkGenerator:
     # -- outputs ----------------------------------------------------------------------------------------
     def _assemble(
         self,
-        steps: list[FootstepLike],
+        ctx: _Context,
         start: object,
         goal: object,
-        parts: list[_Part],
-        part_idx: np.ndarray,
         t: np.ndarray,
         first: _Pass,
-        last: _Pass,
+        best: _Pass,
+        iterations: int,
         T_left: np.ndarray,
         T_right: np.ndarray,
-        com_target: np.ndarray,
         R_trunk: np.ndarray,
         zmp_planned: np.ndarray,
     ) -> WalkTrajectory:
         cfg = self.config
         gait = cfg.gait
-        kin = self.kin
+        parts, part_idx, out = ctx.parts, ctx.part_idx, ctx.out
         n = len(t)
-        K = len(steps)
-        fs = np.array([[float(s.x), float(s.y), float(s.theta)] for s in steps])
-        sides = np.array([SIDE_CODES[s.side] for s in steps], dtype=np.int8)
+        K = len(ctx.steps)
+        fs, sides = ctx.footsteps, ctx.sides
         # -- per-sample plan quantities --------------------------------------------------------------------
-        contact = np.array([parts[i].contact for i in part_idx], dtype=bool)
+        contact = np.array([p.contact for p in parts], dtype=bool)[part_idx]
         support = np.where(contact.all(axis=1), 0, np.where(contact[:, 0], 1, 2)).astype(np.int8)
-        next_step = np.array([parts[i].landing for i in part_idx], dtype=np.int64)
+        next_step = np.array([p.landing for p in parts], dtype=np.int64)[part_idx]
         phase = np.empty(n)
         half, stance, swing = gait.half_steps, gait.stance_steps, gait.swing_steps
+        right = SIDE_CODES["right"]
         for i, part in enumerate(parts):
             sel = part_idx == i
-            frac = (t[sel] - part.t0) / (part.t1 - part.t0)
-            if part.kind == "end":
-                base = half if sides[K - 1] == SIDE_CODES["right"] else 0
-                dur = (t[sel] - part.t0) / gait.dt
-                phase[sel] = base + half + np.minimum(dur, stance - 1e-6)
+            if part.kind == "end":  # after the last landing: run the double-support window, then hold
+                base = 0 if sides[K - 1] == right else half
+                phase[sel] = base + half + np.minimum((t[sel] - part.t0) / gait.dt, stance - 1e-6)
                 continue
-            base = 0 if sides[part.landing] == SIDE_CODES["right"] else half
+            base = 0 if sides[part.landing] == right else half  # right swings in the first half period
+            frac = (t[sel] - part.t0) / (part.t1 - part.t0)
             if part.kind == "single":
                 phase[sel] = base + stance + swing * frac
             elif part.kind == "double":
                 phase[sel] = base + stance * frac
-            else:  # start: hold at the cycle start, then run the last `stance` steps of the double support
-                to_go = (part.t1 - t[sel]) / gait.dt
-                phase[sel] = base + np.clip(stance - to_go, 0.0, None)
+            else:  # start: hold at the half-period start, then run its last `stance` steps
+                phase[sel] = base + np.clip(stance - (part.t1 - t[sel]) / gait.dt, 0.0, None)
         phase = np.mod(phase, gait.period_steps)
         # -- base, joints, feet, CoM ------------------------------------------------------------------------
-        q, v = last.q, last.v
-        qpos, qvel = self._to_mujoco(q, v)
-        joints = qpos[:, 7:]
-        qd = qvel[:, 6:]
-        feet_pos = last.feet[:, :, :3, 3]
-        feet_yaw = _yaw(last.feet[:, :, :3, :3])
-        v_com = np.gradient(last.com, 1.0 / cfg.ik_rate, axis=0)
+        q = best.q
+        qpos, qvel = self._to_mujoco(q, best.v)
+        joints, qd = qpos[:, 7:], qvel[:, 6:]
+        feet_pos = best.feet[:, :, :3, 3]
+        feet_yaw = _yaw(best.feet[:, :, :3, :3])
+        v_com = np.gradient(best.com, 1.0 / cfg.ik_rate, axis=0)
         trunk_yaw = _yaw(Rotation.from_quat(q[:, 3:7]).as_matrix())
         # -- equivalent command: half the swing-foot displacement per half period, in the heading frame ----
         command = np.zeros((n, 3))
@@ -812,64 +907,44 @@ class WalkGenerator:
             command[sel, 1] = -s * d_world[0] + c * d_world[1]
             command[sel, 2] = float(_wrap(fs[k, 2] - fs[k - 2, 2])) / (2.0 * t_half)
         # -- validation -------------------------------------------------------------------------------------
-        stride = cfg.output_stride
-        out = np.arange(0, n, stride)
-        dist = {name: np.empty(n) for name in ("planned", "lipm0", "lipm", "fb0", "fb")}
-        for i, part in enumerate(parts):
-            sel = part_idx == i
-            for name, z in (("planned", zmp_planned), ("lipm0", first.zmp_lipm), ("lipm", last.zmp_lipm),
-                            ("fb0", first.zmp), ("fb", last.zmp)):
-                dist[name][sel] = signed_distances(z[sel], part.polygon)
-        share = {k: float(np.mean(d[out] > 0.0)) for k, d in dist.items()}
-        # foot in contact vs its planned footstep
-        landing_err = 0.0
-        yaw_err = 0.0
-        for i, part in enumerate(parts):
-            sel = part_idx == i
-            for side_i, side in enumerate(("left", "right")):
-                if not part.contact[side_i]:
-                    continue
-                k = self._footstep_in_contact(steps, part, side, i, parts)
-                target = np.array([fs[k, 0], fs[k, 1], cfg.ground_z])
-                err = np.linalg.norm(feet_pos[sel, side_i] - target, axis=1)
-                landing_err = max(landing_err, float(err.max(initial=0.0)))
-                yerr = np.abs(_wrap(feet_yaw[sel, side_i] - fs[k, 2]))
-                yaw_err = max(yaw_err, float(np.max(yerr, initial=0.0)))
+        d_planned = ctx.distances(zmp_planned[out][None])[0]
         foot_res = max(
-            float(np.linalg.norm(last.feet[:, 0, :3, 3] - T_left[:, :3, 3], axis=1).max()),
-            float(np.linalg.norm(last.feet[:, 1, :3, 3] - T_right[:, :3, 3], axis=1).max()),
+            float(np.linalg.norm(best.feet[:, 0, :3, 3] - T_left[:, :3, 3], axis=1).max()),
+            float(np.linalg.norm(best.feet[:, 1, :3, 3] - T_right[:, :3, 3], axis=1).max()),
         )
-        up = last.feet[:, :, :3, 2]  # sole normals; flat target = +z
-        tilt = float(np.arccos(np.clip(up[..., 2], -1.0, 1.0)).max())
-        com_res = float(np.linalg.norm(last.com - com_target, axis=1).max())
-        R_actual = Rotation.from_quat(q[:, 3:7])
-        trunk_res = float((Rotation.from_matrix(R_trunk).inv() * R_actual).magnitude().max())
+        tilt = float(np.arccos(np.clip(best.feet[:, :, 2, 2], -1.0, 1.0)).max())  # sole normal vs +z
+        com_res = float(np.linalg.norm(best.com - best.com_target, axis=1).max())
+        trunk_res = float(
+            (Rotation.from_matrix(R_trunk).inv() * Rotation.from_quat(q[:, 3:7])).magnitude().max()
+        )
         limit_violation = float(np.maximum(np.maximum(self._lower - joints, joints - self._upper), 0.0).max())
         velocity_ratio = float((np.abs(qd) / self._vmax).max())
-        err0 = first.zmp - zmp_planned
-        err1 = last.zmp - zmp_planned
+
+        def rms(err: np.ndarray) -> float:
+            return float(np.sqrt(np.mean(np.sum(err[out] ** 2, axis=1))))
+
         validation = WalkValidation(
             samples=len(out),
-            zmp_planned_inside=share["planned"],
-            zmp_lipm_inside_before=share["lipm0"],
-            zmp_lipm_inside=share["lipm"],
-            zmp_inside_before=share["fb0"],
-            zmp_inside=share["fb"],
-            zmp_margin_min=float(dist["fb"][out].min()),
-            zmp_error_rms_before=float(np.sqrt(np.mean(np.sum(err0[out] ** 2, axis=1)))),
-            zmp_error_rms=float(np.sqrt(np.mean(np.sum(err1[out] ** 2, axis=1)))),
-            landing_error_max=landing_err,
-            landing_yaw_error_max=yaw_err,
+            zmp_planned_inside=float(np.mean(d_planned > 0.0)),
+            zmp_lipm_inside_before=float(np.mean(first.distance[1] > 0.0)),
+            zmp_lipm_inside=float(np.mean(best.distance[1] > 0.0)),
+            zmp_inside_before=float(np.mean(first.distance[0] > 0.0)),
+            zmp_inside=float(np.mean(best.distance[0] > 0.0)),
+            zmp_margin_min=float(best.distance[0].min()),
+            zmp_error_rms_before=rms(first.zmp - zmp_planned),
+            zmp_error_rms=rms(best.zmp - zmp_planned),
+            landing_error_max=best.landing_error,
+            landing_yaw_error_max=best.landing_yaw_error,
             foot_position_residual_max=foot_res,
             foot_tilt_max=tilt,
             com_residual_max=com_res,
             trunk_orientation_residual_max=trunk_res,
             joint_limit_violation_max=limit_violation,
             velocity_ratio_max=velocity_ratio,
-            correction_iterations=cfg.correction_iterations,
+            correction_iterations=iterations,
         )
 
-        def tup(p: object) -> tuple[float, float, float] | None:
+        def pose(p: object) -> tuple[float, float, float] | None:
             if p is None:
                 return None
             vals = [float(x) for x in p]  # type: ignore[attr-defined]
@@ -886,11 +961,11 @@ class WalkGenerator:
             base_ang_vel=qvel[out, 3:6],
             feet_pos=feet_pos[out],
             feet_yaw=feet_yaw[out],
-            com=last.com[out],
+            com=best.com[out],
             com_vel=v_com[out],
             zmp_planned=zmp_planned[out],
-            zmp=last.zmp[out],
-            zmp_lipm=last.zmp_lipm[out],
+            zmp=best.zmp[out],
+            zmp_lipm=best.zmp_lipm[out],
             contact=contact[out],
             support=support[out],
             phase=phase[out],
@@ -898,8 +973,8 @@ class WalkGenerator:
             next_step=next_step[out],
             footsteps=fs,
             footstep_sides=sides,
-            start=tup(start),
-            goal=tup(goal),
+            start=pose(start),
+            goal=pose(goal),
             validation=validation,
         )
 
@@ -910,22 +985,6 @@ class WalkGenerator:
         qpos, qvel = pinocchio_to_mujoco(q_std, v_std)
         assert qvel is not None
         return qpos, qvel
-
-    @staticmethod
-    def _footstep_in_contact(
-        steps: list[FootstepLike], part: _Part, side: str, index: int, parts: list[_Part]
-    ) -> int:
-        """Index of the footstep that foot ``side`` stands on during ``part``."""
-        if part.kind == "start":
-            return 0 if steps[0].side == side else 1
-        if part.kind == "end":
-            n = len(steps)
-            return n - 1 if steps[n - 1].side == side else n - 2
-        # single support lands `landing`; its stance foot is landing-1. Double before landing k: k-1 and k-2.
-        k = part.landing
-        if part.kind == "single":
-            return k - 1
-        return k - 1 if steps[k - 1].side == side else k - 2
 
 
 _GENERATORS: dict[tuple[WalkConfig, int], WalkGenerator] = {}
@@ -946,4 +1005,3 @@ def generate_walk(plan: object, config: WalkConfig | None = None) -> WalkTraject
     if key not in _GENERATORS:
         _GENERATORS[key] = WalkGenerator(config)
     return _GENERATORS[key].generate(plan)
-

@@ -1,0 +1,79 @@
+"""Benchmarks behind ``biped bench``: each prints ratios measured in one run, never a pass/fail test."""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import mujoco
+import numpy as np
+from mujoco import rollout
+
+from biped.task import OmniWalkTask, default_config
+
+
+def _raw_rollout_rate(task: OmniWalkTask, steps: int) -> float:
+    """Policy steps/s of bare ``mujoco.rollout`` on the task's model, threads and substeps."""
+    sim = task.sim
+    n, nstep = sim.num_envs, sim.substeps
+    state = sim.get_state()
+    ctrl = np.ascontiguousarray(np.repeat(task.q_target[:, None, :], nstep, axis=1))
+    out_state = np.zeros((n, nstep, sim.nstate))
+    out_sensor = np.zeros((n, nstep, sim.nsensordata))
+    datas = [mujoco.MjData(sim.model) for _ in range(sim.nthread)]
+    models = sim.models
+    with rollout.Rollout(nthread=sim.nthread) as pool:
+        start = time.perf_counter()
+        for _ in range(steps):
+            pool.rollout(models, datas, state, ctrl, control_spec=mujoco.mjtState.mjSTATE_CTRL.value,
+                         skip_checks=True, nstep=nstep, initial_warmstart=None, state=out_state,
+                         sensordata=out_sensor, chunk_size=max(1, n // (sim.nthread * 4)))
+            state[:] = out_state[:, -1]
+        return n * steps / (time.perf_counter() - start)
+
+
+def _env_rate(task: OmniWalkTask, steps: int, rng: np.random.Generator) -> tuple[float, dict[str, float]]:
+    for key in task.timings:
+        task.timings[key] = 0.0
+    actions = rng.uniform(-0.3, 0.3, size=(steps, task.num_envs, task.action_dim))
+    start = time.perf_counter()
+    for k in range(steps):
+        task.step(actions[k])
+    elapsed = time.perf_counter() - start
+    return task.num_envs * steps / elapsed, {key: value / elapsed for key, value in task.timings.items()}
+
+
+def bench_env(env_counts: tuple[int, ...] = (64, 256), steps: int = 150, rounds: int = 3,
+              nthread: int | None = None) -> dict[str, Any]:
+    """Raw ``mujoco.rollout`` physics against the full task step, interleaved, best of ``rounds``.
+
+    Returns per env count: ``raw_samples_per_s``, ``env_samples_per_s``, ``ratio``, the env step's
+    time shares (physics / task / reset) and memory per env; the top level repeats the figures of the
+    largest count.
+    """
+    results: dict[str, Any] = {"per_num_envs": {}}
+    rng = np.random.default_rng(0)
+    for n in env_counts:
+        task = OmniWalkTask(default_config(num_envs=n, nthread=nthread))
+        _env_rate(task, 10, rng)  # warm-up
+        raw, env, shares = [], [], {}
+        for _ in range(rounds):
+            raw.append(_raw_rollout_rate(task, steps))
+            rate, shares_k = _env_rate(task, steps, rng)
+            env.append(rate)
+            shares = shares_k if rate >= max(env) else shares
+        entry = {
+            "num_envs": n,
+            "nthread": task.sim.nthread,
+            "substeps": task.sim.substeps,
+            "raw_samples_per_s": max(raw),
+            "env_samples_per_s": max(env),
+            "ratio": max(env) / max(raw),
+            "time_shares": shares,
+            "memory_per_env_bytes": task.memory_per_env_bytes(),
+        }
+        results["per_num_envs"][str(n)] = entry
+        task.close()
+    last = results["per_num_envs"][str(env_counts[-1])]
+    results.update({k: last[k] for k in ("raw_samples_per_s", "env_samples_per_s", "ratio")})
+    return results
