@@ -1,0 +1,289 @@
+"""The walking task: observation layout, reward terms by hand, terminations, resets, determinism."""
+
+import math
+
+import numpy as np
+import pytest
+
+from biped.gait import GaitConfig
+from biped.modelgen import HIP_LATERAL, SOLE_FORWARD, stand_trunk_height
+from biped.task import (
+    InitialStates,
+    OmniWalkTask,
+    config_from_dict,
+    default_config,
+    footstep_targets,
+    path_displacement,
+    reward_action_smoothness,
+    reward_alive,
+    reward_contact_phase,
+    reward_foot_height,
+    reward_footstep,
+    reward_forward_progress,
+    reward_orientation,
+    reward_torque_smoothness,
+    reward_velocity_tracking,
+)
+
+
+@pytest.fixture(scope="module")
+def task():
+    t = OmniWalkTask(default_config(num_envs=4, nthread=1))
+    yield t
+    t.close()
+
+
+def _stand_states(task, n, command=(0.0, 0.0, 0.0), yaw=0.0, xy=(0.0, 0.0)):
+    qpos = np.zeros((n, 17))
+    qpos[:, :2] = xy
+    qpos[:, 2] = stand_trunk_height(task.spec)
+    qpos[:, 3], qpos[:, 6] = math.cos(yaw / 2), math.sin(yaw / 2)
+    qpos[:, 7:] = task.spec.nominal_q()
+    return InitialStates(qpos=qpos, qvel=np.zeros((n, 16)), command=np.tile(command, (n, 1)),
+                         gait_time=np.zeros(n))
+
+
+# -------------------------------------------------------------------------------- observation
+
+
+def test_observation_layout_and_size(task):
+    layout = task.obs_layout
+    sizes = {name: s.stop - s.start for name, s in layout.items()}
+    paper_state = ["trunk_rpy", "trunk_lin_vel", "trunk_ang_vel", "trunk_target_pos", "joint_pos", "joint_vel",
+                   "command", "footsteps"]
+    assert list(layout)[:8] == paper_state
+    assert sum(sizes[n] for n in paper_state) == 41  # the paper's 41-D state
+    assert sizes["phase"] == 2 and sizes["foot_height_targets"] == 2 and sizes["joint_targets"] == 10
+    assert task.obs_dim == sum(sizes.values()) == layout["joint_targets"].stop
+    small = OmniWalkTask(default_config(num_envs=1, nthread=1, include_joint_targets=False))
+    assert small.obs_dim == task.obs_dim - 10  # derived, not declared
+    small.close()
+
+
+def test_observation_values_on_a_crafted_state(task):
+    yaw = 0.7
+    obs = task.reset(initial_states=_stand_states(task, 4, command=(0.3, -0.1, 0.2), yaw=yaw, xy=(1.0, 2.0)))
+    L = task.obs_layout
+    o = obs[0]
+    np.testing.assert_allclose(o[L["trunk_rpy"]], [0.0, 0.0, 0.0], atol=1e-6)  # yaw relative to the reference
+    np.testing.assert_allclose(o[L["command"]], [0.3, -0.1, 0.2], atol=1e-6)
+    np.testing.assert_allclose(o[L["phase"]], [0.0, 1.0], atol=1e-6)
+    np.testing.assert_allclose(o[L["joint_pos"]], 0.0, atol=1e-6)
+    np.testing.assert_allclose(o[L["trunk_target_pos"]], 0.0, atol=1e-6)
+    # next footstep: the right foot, half a period ahead on the commanded arc, in the pelvis frame
+    tau = GaitConfig().half_steps * GaitConfig().dt
+    dp, dyaw = path_displacement(np.array([[0.3, -0.1, 0.2]]), np.array([tau]))
+    c, s = math.cos(dyaw[0]), math.sin(dyaw[0])
+    expected = dp[0] + np.array([c * SOLE_FORWARD + s * HIP_LATERAL, s * SOLE_FORWARD - c * HIP_LATERAL])
+    steps = o[L["footsteps"]].reshape(2, 3)
+    np.testing.assert_allclose(steps[0, :2], expected, atol=1e-5)
+    assert steps[0, 2] == pytest.approx(dyaw[0], abs=1e-6)
+
+
+def test_path_displacement_arc_by_hand():
+    # quarter circle: v = 1 m/s, w = pi/2 rad/s for 1 s -> radius 2/pi, end at (2/pi, 2/pi)
+    dp, dyaw = path_displacement(np.array([[1.0, 0.0, math.pi / 2]]), np.array([1.0]))
+    np.testing.assert_allclose(dp[0], [2 / math.pi, 2 / math.pi], atol=1e-12)
+    assert dyaw[0] == pytest.approx(math.pi / 2)
+    dp, _ = path_displacement(np.array([[0.5, -0.2, 0.0]]), np.array([2.0]))  # straight line, no special case
+    np.testing.assert_allclose(dp[0], [1.0, -0.4], atol=1e-12)
+
+
+def test_footstep_sides_alternate():
+    gait = GaitConfig()
+    t = np.array([0.0, 14.0, 15.0, 29.0])
+    targets, sides, _ = footstep_targets(np.zeros((4, 2)), np.zeros(4), np.zeros((4, 3)), t, gait)
+    assert sides[:, 1].tolist() == [1, 1, 0, 0]  # right lands at the end of the first half
+    assert np.all(sides[:, 0] != sides[:, 1]) and np.all(sides[:, 2] == sides[:, 0])
+    np.testing.assert_allclose(targets[0, 1, :2], [SOLE_FORWARD, -HIP_LATERAL])  # standing still
+
+
+# ------------------------------------------------------------------------------- reward terms
+
+
+def test_reward_terms_by_hand():
+    cmd = np.array([[0.5, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    v = np.array([[0.4, 0.1], [0.0, 0.0]])
+    r = reward_velocity_tracking(v, np.array([0.0, 0.1]), cmd, delta=0.2, sigma_min=0.01)
+    assert r[0] == pytest.approx(math.exp(-(0.01 + 0.01) / (0.2 * 0.25)))
+    assert r[1] == pytest.approx(math.exp(-0.01 / 0.01))
+    # orientation: a 0.2 rad roll against an upright target, 1 - <q, q_hat>^2 = sin^2(0.1)
+    q = np.array([[math.cos(0.1), math.sin(0.1), 0.0, 0.0]])
+    assert reward_orientation(q, np.zeros(1), 0.02)[0] == pytest.approx(math.exp(-math.sin(0.1) ** 2 / 0.02))
+    q_yaw = np.array([[math.cos(0.3), 0.0, 0.0, math.sin(0.3)]])  # yaw 0.6 matches a 0.6 reference
+    assert reward_orientation(q_yaw, np.array([0.6]), 0.02)[0] == pytest.approx(1.0)
+    a, a_last = np.array([[0.5, -0.5]]), np.array([[0.0, 0.0]])
+    assert reward_action_smoothness(a, a_last, 1.0)[0] == pytest.approx(math.exp(-0.5))
+    tau, tau_last, peak = np.array([[10.0, 0.0]]), np.array([[0.0, 0.0]]), np.array([20.0, 20.0])
+    assert reward_torque_smoothness(tau, tau_last, peak, 0.5)[0] == pytest.approx(math.exp(-0.25 / 0.5))
+    assert reward_alive(np.array([True, False])).tolist() == [-1.0, 0.0]
+    h, h_tar = np.array([[0.05, 0.0]]), np.array([[0.07, 0.0]])
+    assert reward_foot_height(h, h_tar, 0.0025)[0] == pytest.approx(math.exp(-0.0004 / 0.0025))
+    feet = np.array([[[0.0, 0.1], [0.2, -0.1]]])
+    tgt = np.array([[[0.0, 0.1], [0.3, -0.1]]])
+    assert reward_footstep(feet, tgt, 0.05)[0] == pytest.approx(math.exp(-0.01 / 0.05))
+    assert reward_forward_progress(np.zeros((1, 2)), np.array([[0.3, 0.4]]), 0.25)[0] == pytest.approx(math.exp(-1))
+    contact = np.array([[True, False], [True, True]])
+    stance = np.array([[True, False], [True, False]])
+    assert reward_contact_phase(contact, stance).tolist() == [1.0, 0.5]
+
+
+def test_standing_earns_little_velocity_reward():
+    # the standing-still trap (DESIGN): with a 0.5 m/s command, standing must earn almost nothing
+    r = reward_velocity_tracking(np.zeros((1, 2)), np.zeros(1), np.array([[0.5, 0.0, 0.0]]), 0.2, 0.01)
+    assert r[0] < 0.01
+
+
+def test_step_reports_every_term_and_the_scaled_sum(task):
+    task.reset(initial_states=_stand_states(task, 4))
+    obs, reward, term, trunc, info = task.step(np.zeros((4, 10)))
+    assert set(info["reward_terms"]) == set(task.cfg.reward_scales)
+    expected = sum(task.cfg.reward_scales[n] * v for n, v in info["reward_terms"].items())
+    np.testing.assert_allclose(reward, expected, rtol=1e-6)
+
+
+# ------------------------------------------------------------------------- terminations, resets
+
+
+def test_truncation_is_not_termination():
+    t = OmniWalkTask(default_config(num_envs=2, nthread=1, episode_steps=5))
+    t.reset(initial_states=_stand_states(t, 2))
+    for k in range(5):
+        _, _, term, trunc, info = t.step(np.zeros((2, 10)))
+        if k < 4:
+            assert not trunc.any() and not term.any()
+    assert trunc.all() and not term.any() and info["time_outs"].all()
+    assert info["reward_terms"]["alive"].tolist() == [0.0, 0.0]
+    t.close()
+
+
+def test_fall_terminates(task):
+    init = _stand_states(task, 4)
+    init.qpos[1, 2] = 0.3  # trunk far below the height limit, legs through the floor is fine: no lift
+    init.lift_to_floor = False
+    task.reset(initial_states=init)
+    _, reward, term, trunc, info = task.step(np.zeros((4, 10)))
+    assert term.tolist() == [False, True, False, False] and not trunc.any()
+    assert info["reward_terms"]["alive"][1] == -1.0
+    assert task.episode_step[1] == 0  # reset in the same step
+
+
+def test_reset_reproduces_given_state_exactly(task):
+    rng = np.random.default_rng(3)
+    init = _stand_states(task, 4)
+    init.qpos[:, 7:] += rng.uniform(-0.05, 0.05, size=(4, 10))
+    init.qvel[:] = rng.normal(size=(4, 16)) * 0.1
+    init.lift_to_floor = False
+    task.reset(initial_states=init)
+    np.testing.assert_array_equal(task.sim.qpos, init.qpos)
+    np.testing.assert_array_equal(task.sim.qvel, init.qvel)
+
+
+def test_lift_to_floor_puts_lowest_sole_on_floor(task):
+    init = _stand_states(task, 4)
+    init.qpos[:, 2] -= 0.04  # 4 cm inside the floor, the reset bug DESIGN warns about
+    task.reset(initial_states=init)
+    np.testing.assert_allclose(task.sim.qpos[:, 2], stand_trunk_height(task.spec), atol=1e-9)
+
+
+def _rollout(seed, n, actions, nthread=1):
+    t = OmniWalkTask(default_config(num_envs=n, nthread=nthread, seed=seed))
+    obs = [t.reset()]
+    for a in actions:
+        obs.append(t.step(a[:n])[0])
+    qpos = t.sim.qpos.copy()
+    t.close()
+    return np.array(obs), qpos
+
+
+def test_same_seed_same_trajectory():
+    actions = np.random.default_rng(0).uniform(-0.5, 0.5, size=(30, 3, 10))
+    a, qa = _rollout(7, 3, actions)
+    b, qb = _rollout(7, 3, actions, nthread=2)
+    np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(qa, qb)
+    c, _ = _rollout(8, 3, actions)
+    assert not np.array_equal(a, c)
+
+
+def test_batched_equals_one_by_one():
+    rng = np.random.default_rng(1)
+    actions = rng.uniform(-0.5, 0.5, size=(25, 3, 10))
+    batched = OmniWalkTask(default_config(num_envs=3, nthread=2, episode_steps=1000))
+    init = batched.default_initial_states(3)
+    batched.reset(initial_states=init)
+    for a in actions:
+        batched.step(a)
+    for i in range(3):
+        single = OmniWalkTask(default_config(num_envs=1, nthread=1, episode_steps=1000))
+        one = InitialStates(qpos=init.qpos[i:i + 1], qvel=init.qvel[i:i + 1], command=init.command[i:i + 1],
+                            gait_time=init.gait_time[i:i + 1])
+        single.reset(initial_states=one)
+        for a in actions:
+            single.step(a[i:i + 1])
+        np.testing.assert_array_equal(single.sim.qpos[0], batched.sim.qpos[i])
+        single.close()
+    batched.close()
+
+
+# ----------------------------------------------------------------------------------- bad input
+
+
+def test_non_finite_action_names_env(task):
+    task.reset()
+    actions = np.zeros((4, 10))
+    actions[2, 3] = np.nan
+    with pytest.raises(ValueError, match="env index 2"):
+        task.step(actions)
+    actions[2, 3] = np.inf
+    with pytest.raises(ValueError, match="env index 2"):
+        task.step(actions)
+    with pytest.raises(ValueError, match="shape"):
+        task.step(np.zeros((3, 10)))
+
+
+def test_out_of_range_actions_are_clipped(task):
+    init = _stand_states(task, 4)
+    task.reset(initial_states=init)
+    task.step(np.full((4, 10), 5.0))
+    after_big = task.q_target.copy()
+    task.reset(initial_states=init)
+    task.step(np.full((4, 10), 1.0))
+    np.testing.assert_array_equal(task.q_target, after_big)
+    assert np.all(task.q_target <= task.spec.array("upper"))
+
+
+def test_injected_divergence_terminates_only_that_env(task):
+    init = _stand_states(task, 4)
+    init.qvel[2, 6:] = 1e12
+    init.lift_to_floor = False
+    task.reset(initial_states=init)
+    obs, reward, term, trunc, info = task.step(np.zeros((4, 10)))
+    assert info["diverged"].tolist() == [False, False, True, False]
+    assert term.tolist() == [False, False, True, False]
+    assert np.all(np.isfinite(obs)) and np.all(np.isfinite(reward))
+    obs, reward, term, trunc, info = task.step(np.zeros((4, 10)))  # the others go on, the reset one too
+    assert not info["diverged"].any() and not term.any()
+
+
+def test_config_errors_name_the_key():
+    with pytest.raises(ValueError, match="unknown key 'num_env'"):
+        config_from_dict({"num_env": 3})
+    with pytest.raises(ValueError, match="kernels.sigma"):
+        config_from_dict({"kernels": {"sigma": 1.0}})
+    with pytest.raises(ValueError, match="unknown term"):
+        config_from_dict({"reward_scales": {"speed": 1.0}})
+    cfg = config_from_dict({"num_envs": 3, "gait": {"swing_height": 0.05}, "command_low": [-0.1, -0.1, -0.1]})
+    assert cfg.num_envs == 3 and cfg.gait.swing_height == 0.05 and cfg.command_low == (-0.1, -0.1, -0.1)
+
+
+def test_domain_randomization_off_by_default_and_applies_when_on():
+    t = OmniWalkTask(default_config(num_envs=2, nthread=1))
+    assert t.sim.models[0] is t.sim.models[1]
+    t.close()
+    t = OmniWalkTask(config_from_dict({"num_envs": 2, "nthread": 1, "domain_randomization": {"enabled": True}}))
+    m0, m1 = t.sim.models
+    assert m0 is not m1 and m0.geom_friction[0, 0] != m1.geom_friction[0, 0]
+    assert 0.6 <= m0.geom_friction[0, 0] <= 1.2
+    t.step(np.zeros((2, 10)))
+    t.close()
