@@ -43,33 +43,39 @@ def _env_rate(task: OmniWalkTask, steps: int, rng: np.random.Generator) -> tuple
     return task.num_envs * steps / elapsed, {key: value / elapsed for key, value in task.timings.items()}
 
 
-def bench_env(env_counts: tuple[int, ...] = (64, 256), steps: int = 150, rounds: int = 3,
+def bench_env(env_counts: tuple[int, ...] = (64, 256), steps: int = 150, rounds: int = 5,
               nthread: int | None = None) -> dict[str, Any]:
-    """Raw ``mujoco.rollout`` physics against the full task step, interleaved, best of ``rounds``.
+    """Raw ``mujoco.rollout`` physics against the full task step, in interleaved pairs.
 
-    Returns per env count: ``raw_samples_per_s``, ``env_samples_per_s``, ``ratio``, the env step's
-    time shares (physics / task / reset) and memory per env; the top level repeats the figures of the
-    largest count.
+    Each round measures raw physics and then the env back to back, so that load changes on the
+    machine hit both; the reported ratio is the median of the per-round ratios, the rates are
+    medians too. Returns per env count: ``raw_samples_per_s``, ``env_samples_per_s``, ``ratio``, the
+    env step's time shares (physics / task / reset) and memory per env; the top level repeats the
+    figures of the largest count.
     """
     results: dict[str, Any] = {"per_num_envs": {}}
     rng = np.random.default_rng(0)
     for n in env_counts:
         task = OmniWalkTask(default_config(num_envs=n, nthread=nthread))
         _env_rate(task, 10, rng)  # warm-up
-        raw, env, shares = [], [], {}
+        raw, env, shares = [], [], []
         for _ in range(rounds):
             raw.append(_raw_rollout_rate(task, steps))
             rate, shares_k = _env_rate(task, steps, rng)
             env.append(rate)
-            shares = shares_k if rate >= max(env) else shares
+            shares.append(shares_k)
+        ratios = np.array(env) / np.array(raw)
+        mid = int(np.argsort(ratios)[len(ratios) // 2])
         entry = {
             "num_envs": n,
             "nthread": task.sim.nthread,
             "substeps": task.sim.substeps,
-            "raw_samples_per_s": max(raw),
-            "env_samples_per_s": max(env),
-            "ratio": max(env) / max(raw),
-            "time_shares": shares,
+            "raw_samples_per_s": float(np.median(raw)),
+            "env_samples_per_s": float(np.median(env)),
+            "ratio": float(np.median(ratios)),
+            "ratio_min": float(ratios.min()),
+            "ratio_max": float(ratios.max()),
+            "time_shares": shares[mid],
             "memory_per_env_bytes": task.memory_per_env_bytes(),
         }
         results["per_num_envs"][str(n)] = entry

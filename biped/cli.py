@@ -67,10 +67,44 @@ def _model_run(args: argparse.Namespace) -> int:
     return 0 if stand.stood else 1
 
 
+# ------------------------------------------------------------------------------------------- bench
+
+_BENCHES = ("env",)
+
+
+def _bench_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("target", choices=_BENCHES, help="what to measure")
+    parser.add_argument("--envs", type=int, nargs="+", default=[64, 256], help="env counts (default 64 256)")
+    parser.add_argument("--steps", type=int, default=150, help="policy steps per measurement round")
+    parser.add_argument("--rounds", type=int, default=5, help="interleaved raw/env pairs (medians reported)")
+    parser.add_argument("--threads", type=int, default=None, help="rollout threads (default: all cores)")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def _bench_run(args: argparse.Namespace) -> int:
+    from biped.bench import bench_env
+
+    result = bench_env(tuple(args.envs), args.steps, args.rounds, args.threads)
+    if args.json:
+        print(json.dumps(result))
+        return 0
+    print("env step vs raw mujoco.rollout (same model, threads, substeps; medians of interleaved pairs)")
+    print(f"{'envs':>6}{'raw [samples/s]':>18}{'env [samples/s]':>18}{'ratio':>8}{'(min-max)':>12}"
+          f"{'physics':>9}{'task':>7}{'reset':>7}{'mem/env':>10}")
+    for entry in result["per_num_envs"].values():
+        shares = entry["time_shares"]
+        print(f"{entry['num_envs']:>6}{entry['raw_samples_per_s']:>18.0f}{entry['env_samples_per_s']:>18.0f}"
+              f"{entry['ratio']:>8.3f}{entry['ratio_min']:>6.2f}-{entry['ratio_max']:<5.2f}{shares['physics']:>9.1%}{shares['task']:>7.1%}{shares['reset']:>7.1%}"
+              f"{entry['memory_per_env_bytes'] / 1024:>8.1f}kB")
+    print("target: ratio >= 0.8")
+    return 0
+
+
 _COMMANDS: dict[str, _Command] = {
     "model": _Command(
         "print the robot's facts and stand it in MuJoCo (model check)", _model_arguments, _model_run
     ),
+    "bench": _Command("measure throughput against its targets (prints ratios)", _bench_arguments, _bench_run),
 }
 
 

@@ -36,7 +36,13 @@ from scipy.spatial.transform import Rotation
 
 from biped.constants import GRAVITY, JOINT_NAMES, URDF_PATH
 from biped.gait import GaitConfig
-from biped.kinematics import RobotKinematics, pinocchio_to_mujoco, support_polygon, zmp_from_centroidal
+from biped.kinematics import (
+    RobotKinematics,
+    pinocchio_to_mujoco,
+    sole_corners,
+    support_polygon,
+    zmp_from_centroidal,
+)
 from biped.robot import RobotSpec, default_spec
 
 __all__ = [
@@ -116,9 +122,9 @@ class WalkConfig:
     com_weight: float = 1.0
     ik_rate: float = 100.0
     output_rate: float = 50.0
-    settle_iterations: int = 40
+    settle_iterations: int = 20
     correction_iterations: int = 2
-    correction_gain: float = 1.0
+    correction_gain: float = 0.5
     joint_limits: bool = True
     velocity_limits: bool = True
     ground_z: float = 0.0
@@ -493,18 +499,35 @@ class _Context:
                 if part.contact[side_i]:
                     on[i, side_i] = _footstep_in_contact(steps, part, side)
         self.contact_step = on[part_idx]  # (n, 2)
-        # output samples grouped by part, for one polygon query per part
+        # per output sample, the edges of its support polygon, padded to a common count by repeating the
+        # first edge (a repeated edge changes neither the inside test nor the nearest-edge distance)
+        k_max = max(len(p.polygon) for p in parts)
+        a = np.empty((len(parts), k_max, 2))
+        for i, part in enumerate(parts):
+            poly = np.concatenate([part.polygon, np.repeat(part.polygon[:1], k_max - len(part.polygon), 0)])
+            shift = np.roll(part.polygon, -1, axis=0)
+            shift = np.concatenate([shift, np.repeat(shift[:1], k_max - len(part.polygon), 0)])
+            a[i] = poly
+            if i == 0:
+                edges = np.empty_like(a)
+            edges[i] = shift - poly
         out_part = part_idx[out]
-        self.out_groups = [(i, np.flatnonzero(out_part == i)) for i in range(len(parts))]
-        self.out_groups = [(i, g) for i, g in self.out_groups if len(g)]
+        self._a = a[out_part]  # (n_out, k, 2)
+        self._edge = edges[out_part]
+        self._length = np.linalg.norm(self._edge, axis=2)
 
     def distances(self, zmps: np.ndarray) -> np.ndarray:
-        """Signed distances ``(m, n_out)`` [m] of ZMP tracks ``(m, n_out, 2)`` to the support polygons."""
-        m = zmps.shape[0]
-        d = np.empty(zmps.shape[:2])
-        for i, g in self.out_groups:
-            d[:, g] = signed_distances(zmps[:, g].reshape(-1, 2), self.parts[i].polygon).reshape(m, len(g))
-        return d
+        """Signed distances ``(m, n_out)`` [m] of ZMP tracks ``(m, n_out, 2)`` to the support polygons.
+
+        Same values as :func:`signed_distances` sample by sample (> 0 inside), in one vectorized pass.
+        """
+        a, edge, length = self._a[None], self._edge[None], self._length[None]
+        rel = zmps[:, :, None, :] - a  # (m, n, k, 2)
+        cross = (edge[..., 0] * rel[..., 1] - edge[..., 1] * rel[..., 0]) / length
+        s = np.clip((rel[..., 0] * edge[..., 0] + rel[..., 1] * edge[..., 1]) / length**2, 0.0, 1.0)
+        gap = rel - s[..., None] * edge
+        outside = -np.sqrt(gap[..., 0] ** 2 + gap[..., 1] ** 2).min(axis=-1)
+        return np.where(np.all(cross >= 0.0, axis=-1), cross.min(axis=-1), outside)
 
     def contact_errors(self, feet: np.ndarray) -> tuple[float, float]:
         """Largest position (xyz) [m] and yaw [rad] error of a foot in contact w.r.t. its planned footstep."""
@@ -540,15 +563,15 @@ def _footstep_in_contact(steps: list[FootstepLike], part: _Part, side: str) -> i
 class _Pass:
     """One IK pass at the IK rate, with the checks used to pick the best pass."""
 
-    q: np.ndarray
-    v: np.ndarray
-    a: np.ndarray
+    q: np.ndarray  # (n, nq) at the IK rate
+    v: np.ndarray  # (n, nv)
     feet: np.ndarray  # (n, 2, 4, 4) T_world_left, T_world_right
-    com: np.ndarray  # (n, 3)
-    com_target: np.ndarray  # (n, 3)
-    zmp: np.ndarray  # (n, 2) full body
-    zmp_lipm: np.ndarray  # (n, 2) point mass
-    distance: np.ndarray  # (2, n_out) signed distances of zmp, zmp_lipm at the output samples
+    com: np.ndarray  # (n_out, 3), this and below at the output samples
+    com_vel: np.ndarray  # (n_out, 3)
+    com_target: np.ndarray  # (n_out, 3)
+    zmp: np.ndarray  # (n_out, 2) full body
+    zmp_lipm: np.ndarray  # (n_out, 2) point mass
+    distance: np.ndarray  # (2, n_out) signed distances of zmp, zmp_lipm
     landing_error: float
     landing_yaw_error: float
 
@@ -735,7 +758,7 @@ class WalkGenerator:
         T_right = np.array([traj.get_T_world_right(ti) for ti in t_eval])
         com_ref = np.array([traj.get_p_world_CoM(ti) for ti in t_eval])
         R_trunk = np.array([traj.get_R_world_trunk(ti) for ti in t_eval])
-        zmp_planned = np.array([traj.get_p_world_ZMP(ti, cfg.omega) for ti in t_eval])
+        zmp_planned = np.array([traj.get_p_world_ZMP(ti, cfg.omega) for ti in t_eval[:: cfg.output_stride]])
         # a sample on a boundary belongs to the part that ends there: placo constrains the LIPM ZMP at the
         # last knot of each support, and at that instant the swing foot is still on (or already on) the floor
         part_idx = np.searchsorted(np.array([p.t1 for p in parts]), t - 1e-9, side="left")
@@ -744,10 +767,15 @@ class WalkGenerator:
         # -- IK passes with the ZMP correction; keep the best pass ----------------------------------------
         offset = np.zeros((n, 3))
         passes = [self._ik_pass(q_init, T_left, T_right, com_ref, R_trunk, offset, ctx)]
+        t_out = t[ctx.out]
         for _ in range(cfg.correction_iterations):
-            error = passes[-1].zmp - zmp_planned
+            if passes[-1].score[1] >= 1.0:
+                break  # the full-body ZMP is already inside everywhere
+            # the ZMP error at the output rate, inverted through the LIPM, then back onto the IK samples
+            shift = _lipm_smoother(passes[-1].zmp - zmp_planned, cfg.omega, 1.0 / cfg.output_rate)
             offset = offset.copy()
-            offset[:, :2] -= cfg.correction_gain * _lipm_smoother(error, cfg.omega, dt)
+            offset[:, 0] -= cfg.correction_gain * np.interp(t, t_out, shift[:, 0])
+            offset[:, 1] -= cfg.correction_gain * np.interp(t, t_out, shift[:, 1])
             passes.append(self._ik_pass(q_init, T_left, T_right, com_ref, R_trunk, offset, ctx))
         best = max(passes, key=lambda p: p.score)
         return self._assemble(
@@ -765,10 +793,10 @@ class WalkGenerator:
         frames = [_frame(float(s.x), float(s.y), float(s.theta), cfg.ground_z) for s in steps]
 
         def polygon(i: int, j: int | None = None) -> np.ndarray:
-            idx = [i] if j is None else [i, j]
-            T = {steps[k].side: frames[k] for k in idx}
-            eye = np.eye(4)
-            return support_polygon(T.get("left", eye), T.get("right", eye), "left" in T, "right" in T, sole)
+            if j is None:  # one sole: its corners are already counter-clockwise, no hull needed
+                return sole_corners(frames[i], sole)
+            T = {steps[k].side: frames[k] for k in (i, j)}
+            return support_polygon(T["left"], T["right"], True, True, sole)
 
         both = (True, True)
         parts = [_Part("start", 0.0, d_se, both, 2, polygon(0, 1))]
@@ -819,28 +847,36 @@ class WalkGenerator:
             feet[i, 0] = left()
             feet[i, 1] = right()
         v, a = finite_difference_states(q, dt)
-        com, zmp, zmp_lipm = self._zmp(q, v, a)
-        distance = ctx.distances(np.stack([zmp[ctx.out], zmp_lipm[ctx.out]]))
+        out = ctx.out
+        com, com_vel, zmp, zmp_lipm = self._zmp(q[out], v[out], a[out])
+        distance = ctx.distances(np.stack([zmp, zmp_lipm]))
         landing, landing_yaw = ctx.contact_errors(feet)
-        return _Pass(q, v, a, feet, com, com_target, zmp, zmp_lipm, distance, landing, landing_yaw)
+        return _Pass(q, v, feet, com, com_vel, com_target[out], zmp, zmp_lipm, distance, landing, landing_yaw)
 
-    def _zmp(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """CoM, full-body ZMP (centroidal momentum rate, Pinocchio) and point-mass ZMP along a trajectory."""
+    def _zmp(
+        self, q: np.ndarray, v: np.ndarray, a: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """CoM, CoM velocity, full-body ZMP (Pinocchio centroidal momentum rate) and point-mass ZMP.
+
+        The loop is :meth:`RobotKinematics.centroidal` without its per-call copies (same model and data).
+        """
         model, data = self.kin.model, self.kin.data
         n = len(q)
         com = np.empty((n, 3))
+        h_lin = np.empty((n, 3))
         dh_lin = np.empty((n, 3))
         dh_ang = np.empty((n, 3))
         for i in range(n):
             pin.computeCentroidalMomentumTimeVariation(model, data, q[i], v[i], a[i])
             com[i] = data.com[0]
+            h_lin[i] = data.hg.linear
             dh_lin[i] = data.dhg.linear
             dh_ang[i] = data.dhg.angular
         gz = self.config.ground_z
         zmp = zmp_from_centroidal(com, dh_lin, dh_ang, self.kin.mass, gz)
         # point mass at the CoM: the same formula without the angular momentum
         zmp_lipm = zmp_from_centroidal(com, dh_lin, np.zeros_like(dh_ang), self.kin.mass, gz)
-        return com, zmp, zmp_lipm
+        return com, h_lin / self.kin.mass, zmp, zmp_lipm
 
     # -- outputs ----------------------------------------------------------------------------------------
     def _assemble(
@@ -891,7 +927,6 @@ class WalkGenerator:
         joints, qd = qpos[:, 7:], qvel[:, 6:]
         feet_pos = best.feet[:, :, :3, 3]
         feet_yaw = _yaw(best.feet[:, :, :3, :3])
-        v_com = np.gradient(best.com, 1.0 / cfg.ik_rate, axis=0)
         trunk_yaw = _yaw(Rotation.from_quat(q[:, 3:7]).as_matrix())
         # -- equivalent command: half the swing-foot displacement per half period, in the heading frame ----
         command = np.zeros((n, 3))
@@ -907,7 +942,7 @@ class WalkGenerator:
             command[sel, 1] = -s * d_world[0] + c * d_world[1]
             command[sel, 2] = float(_wrap(fs[k, 2] - fs[k - 2, 2])) / (2.0 * t_half)
         # -- validation -------------------------------------------------------------------------------------
-        d_planned = ctx.distances(zmp_planned[out][None])[0]
+        d_planned = ctx.distances(zmp_planned[None])[0]
         foot_res = max(
             float(np.linalg.norm(best.feet[:, 0, :3, 3] - T_left[:, :3, 3], axis=1).max()),
             float(np.linalg.norm(best.feet[:, 1, :3, 3] - T_right[:, :3, 3], axis=1).max()),
@@ -921,7 +956,7 @@ class WalkGenerator:
         velocity_ratio = float((np.abs(qd) / self._vmax).max())
 
         def rms(err: np.ndarray) -> float:
-            return float(np.sqrt(np.mean(np.sum(err[out] ** 2, axis=1))))
+            return float(np.sqrt(np.mean(np.sum(err**2, axis=1))))
 
         validation = WalkValidation(
             samples=len(out),
@@ -961,11 +996,11 @@ class WalkGenerator:
             base_ang_vel=qvel[out, 3:6],
             feet_pos=feet_pos[out],
             feet_yaw=feet_yaw[out],
-            com=best.com[out],
-            com_vel=v_com[out],
-            zmp_planned=zmp_planned[out],
-            zmp=best.zmp[out],
-            zmp_lipm=best.zmp_lipm[out],
+            com=best.com,
+            com_vel=best.com_vel,
+            zmp_planned=zmp_planned,
+            zmp=best.zmp,
+            zmp_lipm=best.zmp_lipm,
             contact=contact[out],
             support=support[out],
             phase=phase[out],

@@ -340,7 +340,7 @@ def test_default_action_set():
 def test_custom_action_set_is_used():
     acts = ((0.1, 0.16, 0.0), (0.0, 0.16, 0.0), (0.0, 0.3, 0.0), (0.0, 0.13, 0.0))
     cfg = replace(CFG, actions=acts, fast_path=False, time_budget_s=0.5)
-    assert np.allclose(cfg.action_set(), sorted(acts))
+    assert np.allclose(cfg.action_set(), acts)
     p = plan((0, 0, 0), (0.4, 0.0, 0.0), config=cfg)
     assert check_plan(p, config=cfg) == []
 
