@@ -1,8 +1,9 @@
 """Gymnasium front ends of the walking task: a batched ``VectorEnv`` and a single-robot ``Env``.
 
 ``gymnasium.make("biped:BipedOmni-v0")`` imports ``biped``, whose ``__init__`` registers the id
-(string entry points: nothing heavy is imported until the env is made); ``gymnasium.make_vec("biped:BipedOmni-v0", num_envs=N,
-vectorization_mode="vector_entry_point")`` gives the batched env without per-robot wrappers.
+(string entry points: nothing heavy is imported until the env is made);
+``gymnasium.make_vec("biped:BipedOmni-v0", num_envs=N, vectorization_mode="vector_entry_point")``
+gives the batched env without per-robot wrappers.
 """
 
 from __future__ import annotations
@@ -15,7 +16,6 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 
 from biped.task import OmniWalkTask, TaskConfig, default_config
-
 
 #: Finite observation bounds (gymnasium warns on infinite ones); no physical observation comes near them.
 OBS_BOUND = 1e3

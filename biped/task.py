@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -447,6 +447,8 @@ class OmniWalkTask:
         self.episode_return = np.zeros(n)
         self._state: TaskState | None = None
         self._obs = np.zeros((n, 0), dtype=np.float32)
+        #: chooses what resets start from: ``env_ids -> InitialStates`` (the initial-state agent's hook)
+        self.initial_state_fn: Callable[[np.ndarray], InitialStates] = lambda ids: self.default_initial_states(len(ids))
         #: accumulated wall time [s] of each part of :meth:`step` (read by ``biped bench env``)
         self.timings = {"physics": 0.0, "task": 0.0, "reset": 0.0}
         obs = self.reset()
@@ -500,6 +502,22 @@ class OmniWalkTask:
         """``(n, 3)`` commands uniform in ``[command_low, command_high]``."""
         return self.rng.uniform(self.cfg.command_low, self.cfg.command_high, size=(n, 3))
 
+    def level_commands(self, levels: np.ndarray, num_levels: int) -> np.ndarray:
+        """Commands for curriculum levels (§4.5): level ``l`` of ``L`` turns at |ωz| in [l, l+1)·ωmax/L.
+
+        Difficulty is the turning-rate magnitude; vx, vy stay uniform in their ranges and the turn's sign
+        is random. Level 0 walks (nearly) straight; level L−1 turns at up to the command range's limit.
+        """
+        levels = np.asarray(levels)
+        if np.any((levels < 0) | (levels >= num_levels)):
+            raise ValueError(f"level_commands: levels must be in [0, {num_levels - 1}], got {levels}")
+        commands = self.sample_commands(len(levels))
+        wz_max = max(abs(self.cfg.command_low[2]), abs(self.cfg.command_high[2]))
+        magnitude = (levels + self.rng.uniform(size=len(levels))) * wz_max / num_levels
+        sign = np.where(self.rng.uniform(size=len(levels)) < 0.5, -1.0, 1.0)
+        commands[:, 2] = np.clip(sign * magnitude, self.cfg.command_low[2], self.cfg.command_high[2])
+        return commands
+
     def set_commands(self, env_ids: np.ndarray, commands: np.ndarray) -> None:
         """Replace the commands of ``env_ids`` (the reference path continues from where it is)."""
         self.command[env_ids] = commands
@@ -521,7 +539,7 @@ class OmniWalkTask:
         """
         ids = np.arange(self.num_envs) if env_ids is None else np.asarray(env_ids, dtype=np.int64)
         if len(ids):
-            init = initial_states or self.default_initial_states(len(ids))
+            init = initial_states or self.initial_state_fn(ids)
             self._apply_reset(ids, init)
         if self._state is None or len(ids) == self.num_envs:
             self._state = self._compute_state()
@@ -630,6 +648,7 @@ class OmniWalkTask:
             "episode_length": np.where(done, self.episode_step, 0),
             "contact": contact,
             "sole_pos": sole_pos,
+            "tracking_abs_err": self._tracking_abs_err(state),
         }
         t3 = time.perf_counter()
         if done.any():
@@ -658,8 +677,7 @@ class OmniWalkTask:
         terminated: np.ndarray,
     ) -> dict[str, np.ndarray]:
         k = self.cfg.kernels
-        v_heading = _rotate2d(-s.yaw, s.v_world_trunk[:, :2])
-        wz_world = np.einsum("nij,nj->ni", s.R_world_trunk, s.w_trunk)[:, 2]
+        v_heading, wz_world = self._heading_velocity(s)
         # each foot's current target: the next touch-down for the swinging foot, the last for the other
         left_slot = np.where(s.footstep_sides[:, 1] == 0, 1, 0)
         rows = np.arange(self.num_envs)
@@ -680,6 +698,18 @@ class OmniWalkTask:
             "contact_phase": reward_contact_phase(contact, stance),
         }
         return {name: terms[name] for name in self.reward_terms}
+
+    @staticmethod
+    def _heading_velocity(s: TaskState) -> tuple[np.ndarray, np.ndarray]:
+        """Trunk (vx, vy) in the heading frame [m/s] and the world yaw rate ωz [rad/s]."""
+        v_heading = _rotate2d(-s.yaw, s.v_world_trunk[:, :2])
+        wz_world = np.einsum("nij,nj->ni", s.R_world_trunk, s.w_trunk)[:, 2]
+        return v_heading, wz_world
+
+    def _tracking_abs_err(self, s: TaskState) -> np.ndarray:
+        """``(N, 3)`` |vx − vx_cmd|, |vy − vy_cmd| [m/s], |ωz − ωz_cmd| [rad/s]."""
+        v_heading, wz = self._heading_velocity(s)
+        return np.abs(np.concatenate([v_heading, wz[:, None]], axis=1) - s.command)
 
     def _limit_path_lag(self, s: TaskState) -> None:
         """Keep the reference path within ``max_path_lag`` of the trunk, so a slow robot is not left behind."""
@@ -705,6 +735,34 @@ class OmniWalkTask:
         due = (self.episode_step + 1) % dr.push_interval_steps == 0
         if due.any():
             self.sim.qvel[due, 0:2] += push_velocities(int(due.sum()), self.rng, dr)
+
+    _STATE_ARRAYS = ("q_target", "_target_history", "last_action", "last_torque", "_torque_valid", "command",
+                     "p_world_ref", "yaw_ref", "gait_time", "episode_step", "episode_return", "_delay")
+
+    def state_dict(self) -> dict[str, Any]:
+        """Everything needed to continue bit-identically: physics states, task arrays, generator."""
+        return {
+            "sim_state": self.sim.get_state(),
+            "rng": self.rng.bit_generator.state,
+            **{name: getattr(self, name).copy() for name in self._STATE_ARRAYS},
+        }
+
+    def load_state_dict(self, state: Mapping[str, Any]) -> None:
+        """Restore :meth:`state_dict` (shapes must match this task's)."""
+        for name in ("sim_state", "rng", *self._STATE_ARRAYS):
+            if name not in state:
+                raise KeyError(name)
+        if np.shape(state["sim_state"]) != self.sim.state.shape:
+            raise ValueError(f"size mismatch for sim_state: {np.shape(state['sim_state'])} vs {self.sim.state.shape}")
+        self.sim.state[:] = state["sim_state"]
+        self.rng.bit_generator.state = state["rng"]
+        for name in self._STATE_ARRAYS:
+            current = getattr(self, name)
+            if np.shape(state[name]) != current.shape:
+                raise ValueError(f"size mismatch for {name}: {np.shape(state[name])} vs {current.shape}")
+            setattr(self, name, np.array(state[name], dtype=current.dtype))
+        self._state = self._compute_state()
+        self._obs = self._observe(self._state)
 
     def close(self) -> None:
         """Release the simulator threads."""
