@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from pathlib import Path
 from typing import Any
 
 import mujoco
@@ -83,3 +84,34 @@ def bench_env(env_counts: tuple[int, ...] = (64, 256), steps: int = 150, rounds:
     last = results["per_num_envs"][str(env_counts[-1])]
     results.update({k: last[k] for k in ("raw_samples_per_s", "env_samples_per_s", "ratio")})
     return results
+
+
+def bench_train(algo: str = "ppo", iterations: int = 2, num_envs: int = 64, num_steps: int = 512,
+                learner: dict[str, Any] | None = None) -> dict[str, Any]:
+    """End-to-end training samples/s at the defaults (all of collection and update), with its breakdown.
+
+    Runs ``iterations`` full iterations in a temporary folder and reports the last one (the first
+    carries start-up costs).
+    """
+    import tempfile
+
+    from biped.training import TrainSettings, _build
+
+    settings = TrainSettings(algo=algo, total_samples=iterations * num_envs * num_steps, num_envs=num_envs,
+                             learner={"num_steps": num_steps, **(learner or {})}, checkpoint_every=10**6)
+    with tempfile.TemporaryDirectory() as folder:
+        runner, env = _build(settings, Path(folder), progress=False)
+        try:
+            summary = runner.train()
+        finally:
+            env.task.close()
+    last = summary["last"]
+    return {
+        "algo": algo,
+        "num_envs": num_envs,
+        "num_steps": num_steps,
+        "samples_per_s": last["perf/samples_per_s"],
+        "physics_share": last["perf/physics_share"],
+        "inference_share": last["perf/inference_share"],
+        "update_share": last["perf/update_share"],
+    }

@@ -69,7 +69,7 @@ def _model_run(args: argparse.Namespace) -> int:
 
 # ------------------------------------------------------------------------------------------- bench
 
-_BENCHES = ("env",)
+_BENCHES = ("env", "train")
 
 
 def _bench_arguments(parser: argparse.ArgumentParser) -> None:
@@ -78,10 +78,29 @@ def _bench_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--steps", type=int, default=150, help="policy steps per measurement round")
     parser.add_argument("--rounds", type=int, default=5, help="interleaved raw/env pairs (medians reported)")
     parser.add_argument("--threads", type=int, default=None, help="rollout threads (default: all cores)")
+    parser.add_argument("--algo", default="ppo", help="train: algorithm (default ppo)")
+    parser.add_argument("--iterations", type=int, default=2, help="train: iterations; the last is reported")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
 
 
+def _bench_train(args: argparse.Namespace) -> int:
+    from biped.bench import bench_train
+
+    num_envs = args.envs[0] if args.envs != [64, 256] else 64
+    result = bench_train(args.algo, args.iterations, num_envs)
+    if args.json:
+        print(json.dumps(result))
+        return 0
+    print(f"train {result['algo']}: {result['num_envs']} envs x {result['num_steps']} steps per update")
+    print(f"end-to-end {result['samples_per_s']:.0f} samples/s (physics {result['physics_share']:.1%}, "
+          f"inference {result['inference_share']:.1%}, update {result['update_share']:.1%})")
+    print("target: >= 8000 samples/s")
+    return 0
+
+
 def _bench_run(args: argparse.Namespace) -> int:
+    if args.target == "train":
+        return _bench_train(args)
     from biped.bench import bench_env
 
     result = bench_env(tuple(args.envs), args.steps, args.rounds, args.threads)
@@ -100,10 +119,97 @@ def _bench_run(args: argparse.Namespace) -> int:
     return 0
 
 
+# ------------------------------------------------------------------------------------------- train
+
+
+def _json_arg(text: str) -> dict:
+    """A JSON object given inline or as a file path."""
+    from pathlib import Path
+
+    path = Path(text)
+    try:
+        value = json.loads(path.read_text() if path.is_file() else text)
+    except json.JSONDecodeError as err:
+        raise argparse.ArgumentTypeError(f"not JSON ({err.msg} at line {err.lineno})") from None
+    if not isinstance(value, dict):
+        raise argparse.ArgumentTypeError("expected a JSON object")
+    return value
+
+
+def _train_arguments(parser: argparse.ArgumentParser) -> None:
+    from learning.registry import ALGORITHMS
+
+    parser.add_argument("--algo", choices=list(ALGORITHMS), default="ppo", help="algorithm (default ppo)")
+    parser.add_argument("--steps", type=int, default=5_000_000, help="total samples (env steps, all envs)")
+    parser.add_argument("--envs", type=int, default=64, help="parallel robots (default 64, the paper's)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", default=None, help="run folder (default runs/<algo>-<seed>)")
+    parser.add_argument("--resume", default=None, metavar="RUN", help="continue the run in this folder")
+    parser.add_argument("--rollout", type=int, default=None, help="steps per env per update (default 512)")
+    parser.add_argument("--task", type=_json_arg, default={}, help="task config overrides (JSON or file)")
+    parser.add_argument("--learner", type=_json_arg, default={}, help="learner config overrides (JSON or file)")
+    parser.add_argument("--checkpoint-every", type=int, default=10, help="iterations between checkpoints")
+    parser.add_argument("--device", default=None, help="torch device for the learner (default: cuda if available)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _train_run(args: argparse.Namespace) -> int:
+    from biped.training import TrainSettings, default_train_settings, train
+
+    learner = dict(args.learner)
+    if args.rollout is not None:
+        learner["num_steps"] = args.rollout
+    if args.resume:
+        out = args.resume
+        settings = TrainSettings(total_samples=args.steps)
+    else:
+        out = args.out or f"runs/{args.algo}-{args.seed}"
+        settings = default_train_settings(algo=args.algo, total_samples=args.steps, num_envs=args.envs,
+                                          seed=args.seed, task=args.task, learner=learner,
+                                          checkpoint_every=args.checkpoint_every, device=args.device)
+    summary = train(settings, out, resume=bool(args.resume), progress=not args.no_progress)
+    last = summary["last"]
+    print(f"{summary['reason']}: {summary['samples']} samples, {summary['iteration']} iterations in {out}")
+    if last:
+        print(f"last iteration: {last['perf/samples_per_s']:.0f} samples/s, episode length "
+              f"{last['episode/length']:.1f}, velocity reward {last.get('reward/velocity_tracking', float('nan')):.3f}")
+    print(f"policy: {out}/policy.onnx (onnxruntime vs torch max |diff| {summary['onnx_max_abs_diff']:.2e})")
+    return 0
+
+
+# -------------------------------------------------------------------------------------------- play
+
+
+def _play_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--policy", required=True, help="policy.onnx, or a run / policy folder")
+    parser.add_argument("--video", default="runs/play.mp4", help="output MP4 (default runs/play.mp4)")
+    parser.add_argument("--steps", type=int, default=500, help="policy steps (default 500 = 10 s)")
+    parser.add_argument("--command", type=float, nargs=3, default=None, metavar=("VX", "VY", "WZ"),
+                        help="fixed command (default: sampled)")
+    parser.add_argument("--seed", type=int, default=0)
+
+
+def _play_run(args: argparse.Namespace) -> int:
+    from biped.play import OnnxPolicy, render_video, resolve_policy, rollout_policy
+
+    path, task_cfg = resolve_policy(args.policy)
+    policy = OnnxPolicy(path)
+    task, qpos, records = rollout_policy(policy, task_cfg, args.steps, args.command, args.seed)
+    video = render_video(task, qpos, args.video)
+    err = records["tracking_abs_err"].mean(axis=0)
+    print(f"{video}: {args.steps} steps, falls {int(records['fell'].sum())}, mean |err| vx {err[0]:.3f} m/s, "
+          f"vy {err[1]:.3f} m/s, wz {err[2]:.3f} rad/s")
+    task.close()
+    return 0
+
+
 _COMMANDS: dict[str, _Command] = {
     "model": _Command(
         "print the robot's facts and stand it in MuJoCo (model check)", _model_arguments, _model_run
     ),
+    "train": _Command("train a policy (ppo, clppo, ...) with checkpoints and exact resume", _train_arguments,
+                      _train_run),
+    "play": _Command("run a policy in MuJoCo and render an MP4", _play_arguments, _play_run),
     "bench": _Command("measure throughput against its targets (prints ratios)", _bench_arguments, _bench_run),
 }
 
@@ -111,7 +217,7 @@ _COMMANDS: dict[str, _Command] = {
 def build_parser() -> argparse.ArgumentParser:
     """Build the ``biped`` argument parser with every registered subcommand."""
     parser = argparse.ArgumentParser(prog="biped", description="Omnidirectional biped walking toolkit.")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    sub = parser.add_subparsers(dest="subcommand", metavar="COMMAND", required=True)
     for name, command in _COMMANDS.items():
         command.add_arguments(sub.add_parser(name, help=command.help, description=command.help))
     return parser
@@ -121,9 +227,9 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``biped`` console script."""
     args = build_parser().parse_args(argv)
     try:
-        return _COMMANDS[args.command].run(args)
-    except (ValueError, FileNotFoundError) as err:
-        print(f"biped {args.command}: error: {err}", file=sys.stderr)
+        return _COMMANDS[args.subcommand].run(args)
+    except (ValueError, FileNotFoundError, RuntimeError) as err:
+        print(f"biped {args.subcommand}: error: {err}", file=sys.stderr)
         return 2
 
 

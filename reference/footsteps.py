@@ -348,8 +348,8 @@ class PlannerConfig:
     epsilon_initial: float = 3.0
     epsilon_final: float = 1.0
     epsilon_step: float = 0.5
-    lattice_xy: float = 0.01
-    lattice_theta_bins: int = 128
+    lattice_xy: float = 0.02
+    lattice_theta_bins: int = 64
     fast_path: bool = True
     grid_heuristic: bool = True
     reachability_check: bool = True
@@ -380,9 +380,10 @@ class PlannerConfig:
         need(self.sole_length > 0, "sole_length", "must be > 0")
         need(self.sole_width > 0, "sole_width", "must be > 0")
         need(self.sole_clearance >= 0, "sole_clearance", "must be >= 0")
-        need(self.dx_min < self.dx_max, "dx_min", f"must be < dx_max={self.dx_max}")
-        need(self.dx_min <= 0 <= self.dx_max, "dx_max", "must be >= 0 with dx_min <= 0")
-        need(self.dy_min < self.dy_max, "dy_min", f"must be < dy_max={self.dy_max}")
+        need(self.dx_max >= 0, "dx_max", "must be >= 0")
+        need(self.dx_min <= 0, "dx_min", "must be <= 0")
+        need(self.dx_max > self.dx_min, "dx_max", f"must exceed dx_min={self.dx_min}")
+        need(self.dy_max > self.dy_min, "dy_max", f"must exceed dy_min={self.dy_min}")
         # With dy_min below this, two parallel soles would overlap (or be closer than the clearance).
         need(
             self.dy_min > self.sole_width + self.sole_clearance,
@@ -902,24 +903,36 @@ class GridMap:
             out[rest] = ~hit.any(axis=1)
         return out
 
-    def _distance_field(self, goal_xy: tuple[float, float]) -> tuple[np.ndarray, float]:
+    def _distance_field(self, goal_xy: tuple[float, float], passage: float) -> tuple[np.ndarray, float]:
         """Return an 8-connected Dijkstra distance field [m] to the goal and its cell size [m].
 
-        Large maps are coarsened first (a coarse cell is free when any of its cells is free, which keeps
-        the distances optimistic) so that one field stays around 250k cells. Unreachable cells are inf.
+        The field runs through cells farther than ``passage`` [m] from every occupied cell (and the map
+        edge), since the midpoint between two soles cannot pass closer to a wall than about half a sole
+        length; cells within ``passage`` of the goal are let in so the goal always connects. Cells outside
+        the field take the value of the nearest field cell minus the distance to it, so there is no cheap
+        "hole" for a weighted search to dive into. Large maps are coarsened first (a coarse cell belongs
+        to the field when any of its cells does, keeping the distances optimistic) to stay near 250k cells.
+        Cells cut off from the goal are inf.
         """
-        key = ("field", goal_xy)
+        key = ("field", goal_xy, round(passage, 9))
         hit = self._cache.get(key)
         if hit is not None:
             return hit  # type: ignore[return-value]
+        res = self._res
+        raw_free = ~self._occ
+        clear = ndimage.distance_transform_edt(np.pad(raw_free, 1, constant_values=False))[1:-1, 1:-1] * res
+        rows0, cols0 = raw_free.shape
+        yy, xx = np.ogrid[0:rows0, 0:cols0]
+        near_goal = np.hypot(
+            self._origin[0] + (xx + 0.5) * res - goal_xy[0], self._origin[1] + (yy + 0.5) * res - goal_xy[1]
+        ) <= passage + res
+        free = (clear > passage) | (raw_free & near_goal)
         k = max(1, math.ceil(math.sqrt(self._occ.size / 250_000)))
-        free = ~self._occ
         if k > 1:
-            rows0, cols0 = free.shape
             pad = np.zeros((-(-rows0 // k) * k, -(-cols0 // k) * k), dtype=bool)
             pad[:rows0, :cols0] = free
             free = pad.reshape(pad.shape[0] // k, k, pad.shape[1] // k, k).any(axis=(1, 3))
-        cell = self._res * k
+        cell = res * k
         rows, cols = free.shape
         gx = int(np.clip(math.floor((goal_xy[0] - self._origin[0]) / cell), 0, cols - 1))
         gy = int(np.clip(math.floor((goal_xy[1] - self._origin[1]) / cell), 0, rows - 1))
@@ -944,6 +957,9 @@ class GridMap:
         dist = dijkstra(graph, directed=False, indices=int(index[gy, gx]))
         fld = np.full((rows, cols), np.inf)
         fld[nodes] = dist
+        if not nodes.all():
+            gap, (iy, ix) = ndimage.distance_transform_edt(~nodes, return_indices=True)
+            fld = np.where(nodes, fld, np.maximum(fld[iy, ix] - gap * cell, 0.0))
         fld.setflags(write=False)
         fields_cached = [c for c in self._cache if isinstance(c, tuple) and c[0] == "field"]
         if len(fields_cached) >= 16:  # keep per-goal fields from piling up in long-lived maps
@@ -1098,7 +1114,8 @@ class _Heuristic:
         self.inv_turn = 1.0 / max(cfg.dtheta_max, -cfg.dtheta_min)
         self.field: np.ndarray | None = None
         if grid is not None and cfg.grid_heuristic and not grid.is_empty:
-            self.field, self.cell = grid._distance_field((goal[0], goal[1]))
+            passage = 0.5 * cfg.sole_length - grid.resolution
+            self.field, self.cell = grid._distance_field((goal[0], goal[1]), passage)
             self.ox, self.oy = grid.origin[0], grid.origin[1]
 
     def __call__(
@@ -1152,15 +1169,21 @@ def _greedy(
     cfg: PlannerConfig,
     max_steps: int,
     pace_turn: bool,
+    scale: float = 1.0,
 ) -> tuple[list[tuple[float, float, float]], float] | None:
     """Construct steps directly: each swing foot reaches for its goal pose, clipped to the limits.
 
     With ``pace_turn`` the turn is spread over the estimated number of remaining translation steps
     instead of being taken as early as possible (turning early makes a diagonal walk sideways, slowly).
+    ``scale`` < 1 shrinks the limits toward the nominal stance (used to even out step lengths).
     Returns the swing-foot poses and their total cost, or None if it does not converge in ``max_steps``.
     """
     h = cfg.hip_offset
-    lat_cap = 0.5 * (cfg.dy_max - cfg.dy_min)  # average lateral midpoint travel per step [m]
+    sep = cfg.foot_separation
+    dx_lo, dx_hi = scale * cfg.dx_min, scale * cfg.dx_max
+    dy_lo, dy_hi = sep - scale * (sep - cfg.dy_min), sep + scale * (cfg.dy_max - sep)
+    th_lo, th_hi = scale * cfg.dtheta_min, scale * cfg.dtheta_max
+    lat_cap = 0.5 * (dy_hi - dy_lo)  # average lateral midpoint travel per step [m]
     prep = _prepared(cfg)
     feet = dict(start_feet)
     out: list[tuple[float, float, float]] = []
@@ -1179,13 +1202,13 @@ def _greedy(
             gx = goal_feet[sign][0] - sign * h * math.sin(goal_feet[sign][2])
             gy = goal_feet[sign][1] + sign * h * math.cos(goal_feet[sign][2])
             m = _relative(stance, (gx, gy, 0.0), 1)
-            lx = m[0] / (cfg.dx_max if m[0] >= 0 else -cfg.dx_min)
+            lx = m[0] / (dx_hi if m[0] >= 0 else -dx_lo) if dx_hi > 0 and dx_lo < 0 else 0.0
             ly = (m[1] - h) / lat_cap
             turn /= max(1.0, math.hypot(lx, ly))
         d = (
-            min(max(want[0], cfg.dx_min), cfg.dx_max),
-            min(max(want[1], cfg.dy_min), cfg.dy_max),
-            min(max(turn, cfg.dtheta_min), cfg.dtheta_max),
+            min(max(want[0], dx_lo), dx_hi),
+            min(max(want[1], dy_lo), dy_hi),
+            min(max(turn, th_lo), th_hi),
         )
         exact = d == want
         if _soles_overlap(d[0], d[1], d[2], prep.hl, prep.hw):
@@ -1209,35 +1232,61 @@ def _greedy(
         at_goal[sign] = exact
         if at_goal[sign] and at_goal[-sign]:
             return out, cost
+        sign = -sign
     return None
 
 
 def _fast_path(
     start: Pose, goal: Pose, grid: GridMap | None, cfg: PlannerConfig, heur: _Heuristic
 ) -> tuple[list[Footstep], float] | None:
+    """Return the cheapest collision-free direct construction (steps, cost), or None.
+
+    Four variants (either first swing foot, eager or paced turning) at the full limits; the cheapest is
+    then evened out: the limits are shrunk (bisection) as far as the step count and cost (+1 %) allow, so
+    that a 3 m walk takes 17 equal steps rather than 16 maximal ones and a short one.
+    """
     h = cfg.hip_offset
     start_feet = _feet_at(start, h)
     goal_feet = _feet_at(goal, h)
     lb = max(math.dist(start[:2], goal[:2]) * heur.inv_shift, abs(_wrap(goal[2] - start[2])) * heur.inv_turn)
     max_steps = int(3.0 * lb) + 12
-    best: tuple[list[Footstep], float] | None = None
-    for first, pace in ((1, False), (-1, False), (1, True), (-1, True)):
-        res = _greedy(start_feet, goal_feet, first, cfg, max_steps, pace)
-        if res is None or (best is not None and res[1] >= best[1]):
-            continue
-        side0: Side = "left" if first == 1 else "right"
-        side1: Side = "right" if first == 1 else "left"
-        steps = [Footstep(*start_feet[first], side0), Footstep(*start_feet[-first], side1)]
+
+    def build(first: int, poses: list[tuple[float, float, float]]) -> list[Footstep] | None:
+        name: dict[int, Side] = {1: "left", -1: "right"}
+        steps = [Footstep(*start_feet[first], name[first]), Footstep(*start_feet[-first], name[-first])]
         sign = first
-        for pose in res[0]:
-            steps.append(Footstep(pose[0], pose[1], pose[2], "left" if sign == 1 else "right"))
+        for pose in poses:
+            steps.append(Footstep(pose[0], pose[1], pose[2], name[sign]))
             sign = -sign
         if grid is not None:
             arr = np.array([(s.x, s.y, s.theta) for s in steps[2:]])
             if not grid.soles_free(arr[:, 0], arr[:, 1], arr[:, 2], cfg.sole_length, cfg.sole_width).all():
-                continue
-        best = (steps, res[1])
-    return best
+                return None
+        return steps
+
+    best: tuple[list[Footstep], float, int, bool] | None = None
+    for first, pace in ((1, False), (-1, False), (1, True), (-1, True)):
+        res = _greedy(start_feet, goal_feet, first, cfg, max_steps, pace)
+        if res is None or (best is not None and res[1] >= best[1]):
+            continue
+        steps = build(first, res[0])
+        if steps is not None:
+            best = (steps, res[1], first, pace)
+    if best is None:
+        return None
+    steps, cost, first, pace = best
+    n = len(steps) - 2
+    lo, hi = 0.5, 1.0
+    for _ in range(6):
+        mid = 0.5 * (lo + hi)
+        res = _greedy(start_feet, goal_feet, first, cfg, n, pace, mid)
+        cand = build(first, res[0]) if res is not None and res[1] <= 1.01 * best[1] else None
+        if cand is None or res is None:
+            lo = mid
+        else:
+            hi = mid
+            steps, cost = cand, res[1]
+    return steps, cost
 
 
 class _AraStar:

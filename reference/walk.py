@@ -34,7 +34,7 @@ import placo
 from scipy.signal import lfilter
 from scipy.spatial.transform import Rotation
 
-from biped.constants import GRAVITY, JOINT_NAMES, URDF_PATH
+from biped.constants import FOOT_FRAMES, GRAVITY, JOINT_NAMES, URDF_PATH
 from biped.gait import GaitConfig
 from biped.kinematics import (
     RobotKinematics,
@@ -95,21 +95,27 @@ class WalkConfig:
         swing_rise_ratio: Share of the swing spent rising/descending vertically at lift-off/touch-down [-].
         zmp_margin: Margin kept by the LIPM ZMP inside the support polygon [m].
         zmp_reference_weight: Weight of the LIPM ZMP-to-support-centre objective [-].
-        foot_orientation_weight: Soft weight of the foot orientation tasks (positions are hard) [-].
+        foot_orientation_weight: Soft weight of the foot roll/pitch tasks (positions are hard) [-]; low, since
+            without ankle roll a foot placed off its hip's line must roll with the leg.
+            at its ±10° limit is not worked around by yawing the foot (0.2 rad landing errors otherwise).
+            at its ±10° limit is not worked around by yawing the foot (0.2 rad landing errors otherwise).
         trunk_orientation_weight: Soft weight of the trunk orientation task [-].
         com_weight: Soft weight of the CoM task [-].
         ik_rate: IK rate [Hz]; velocities and accelerations for the full-body ZMP are finite differences at
             this rate. Must be an integer multiple of ``output_rate``.
         output_rate: Rate of the returned trajectory [Hz] (50 Hz = the policy rate; finer on request).
         settle_iterations: IK iterations on the first target before t = 0 (from the nominal stand).
-        correction_iterations: ZMP-correction passes (each re-solves the IK with a shifted CoM target).
-        correction_gain: Fraction of the (LIPM-inverted) ZMP error removed per pass [-].
+        correction_iterations: At most this many ZMP-correction passes, each re-solving the IK with a shifted
+            CoM target; they stop once the full-body ZMP is inside on every output sample, and the best pass
+            (feet on their footsteps, then the largest inside share) is kept.
+        correction_gain: Share of the LIPM-inverted ZMP error removed per pass [-]. The full-body ZMP moves
+            about 2.3x what the LIPM predicts for a CoM shift (the legs' angular momentum), hence 0.4.
         joint_limits: Enforce joint position limits in the IK QP.
         velocity_limits: Enforce joint velocity limits in the IK QP (dt = 1 / ik_rate).
         ground_z: Floor height [m].
     """
 
-    com_height: float = 0.66
+    com_height: float = 0.67
     trunk_pitch: float = 0.0
     gait: GaitConfig = field(default_factory=GaitConfig)
     startend_double_support_duration: float = 0.36
@@ -118,13 +124,14 @@ class WalkConfig:
     zmp_margin: float = 0.02
     zmp_reference_weight: float = 0.1
     foot_orientation_weight: float = 0.01
+    foot_yaw_weight: float = 1.0
     trunk_orientation_weight: float = 1.0
     com_weight: float = 1.0
     ik_rate: float = 100.0
     output_rate: float = 50.0
     settle_iterations: int = 20
     correction_iterations: int = 2
-    correction_gain: float = 0.5
+    correction_gain: float = 0.4
     joint_limits: bool = True
     velocity_limits: bool = True
     ground_z: float = 0.0
@@ -138,7 +145,13 @@ class WalkConfig:
         for name in positive:
             if not getattr(self, name) > 0:
                 raise ValueError(f"WalkConfig.{name} must be > 0, got {getattr(self, name)!r}")
-        for name in ("zmp_margin", "foot_orientation_weight", "trunk_orientation_weight", "com_weight"):
+        for name in (
+            "zmp_margin",
+            "foot_orientation_weight",
+            "foot_yaw_weight",
+            "trunk_orientation_weight",
+            "com_weight",
+        ):
             if getattr(self, name) < 0:
                 raise ValueError(f"WalkConfig.{name} must be >= 0, got {getattr(self, name)!r}")
         if not 0.0 <= self.swing_rise_ratio < 0.5:
@@ -252,16 +265,27 @@ class WalkValidation:
         }
 
     def failures(
-        self, landing_tol: float = 0.01, joint_tol: float = 1e-6, velocity_tol: float = 1.0 + 1e-3
+        self,
+        landing_tol: float = 0.01,
+        yaw_tol: float = 0.05,
+        joint_tol: float = 1e-6,
+        velocity_tol: float = 1.0 + 1e-3,
+        com_tol: float = 0.06,
     ) -> list[str]:
-        """Names of the hard checks this trajectory fails (empty if it passes).
+        """Descriptions of the hard checks this trajectory fails (empty if it passes).
 
         Args:
             landing_tol: Largest accepted foot-to-footstep distance [m].
+            yaw_tol: Largest accepted foot-to-footstep yaw error [rad].
             joint_tol: Largest accepted joint limit excursion [rad].
             velocity_tol: Largest accepted ``|q̇| / max_velocity`` [-].
+            com_tol: Largest accepted CoM residual (the IK could not place the CoM) [m].
         """
         out = []
+        if not self.landing_yaw_error_max <= yaw_tol:
+            out.append(f"landing yaw error {self.landing_yaw_error_max:.3f} rad > {yaw_tol:.3f} rad")
+        if not self.com_residual_max <= com_tol:
+            out.append(f"CoM residual {100 * self.com_residual_max:.1f} cm > {100 * com_tol:.1f} cm")
         if not self.landing_error_max <= landing_tol:
             out.append(f"landing error {100 * self.landing_error_max:.2f} cm > {100 * landing_tol:.2f} cm")
         if not self.joint_limit_violation_max <= joint_tol:
@@ -281,9 +305,9 @@ class WalkTrajectory:
         q: ``(T, 10)`` joint positions, toolkit order [rad].
         qd: ``(T, 10)`` joint velocities [rad/s].
         base_pos: ``(T, 3)`` trunk position ``p_world_trunk`` [m].
-        base_quat: ``(T, 4)`` trunk orientation, quaternion wxyz (MuJoCo order).
-        base_lin_vel: ``(T, 3)`` trunk linear velocity in the world frame [m/s] (MuJoCo ``qvel[0:3]``).
-        base_ang_vel: ``(T, 3)`` trunk angular velocity in the trunk frame [rad/s] (MuJoCo ``qvel[3:6]``).
+        base_quat: ``(T, 4)`` trunk orientation, quaternion xyzw (Pinocchio's free flyer).
+        base_vel: ``(T, 6)`` trunk twist in the trunk frame (Pinocchio's free flyer ``v[0:6]``): linear
+            [m/s], angular [rad/s]. :meth:`qpos` / :meth:`qvel` give the MuJoCo layout.
         feet_pos: ``(T, 2, 3)`` sole centres (left, right) [m].
         feet_yaw: ``(T, 2)`` sole yaw (left, right) [rad].
         com: ``(T, 3)`` CoM ``p_world_com`` [m].
@@ -309,8 +333,7 @@ class WalkTrajectory:
     qd: np.ndarray
     base_pos: np.ndarray
     base_quat: np.ndarray
-    base_lin_vel: np.ndarray
-    base_ang_vel: np.ndarray
+    base_vel: np.ndarray
     feet_pos: np.ndarray
     feet_yaw: np.ndarray
     com: np.ndarray
@@ -339,11 +362,14 @@ class WalkTrajectory:
 
     def qpos(self) -> np.ndarray:
         """``(T, 17)`` MuJoCo ``qpos``: [p_world_trunk, quat wxyz, joints]."""
-        return np.concatenate([self.base_pos, self.base_quat, self.q], axis=1)
+        return pinocchio_to_mujoco(np.concatenate([self.base_pos, self.base_quat, self.q], axis=1))[0]
 
     def qvel(self) -> np.ndarray:
         """``(T, 16)`` MuJoCo ``qvel``: [world linear velocity, trunk-frame angular velocity, joint rates]."""
-        return np.concatenate([self.base_lin_vel, self.base_ang_vel, self.qd], axis=1)
+        q = np.concatenate([self.base_pos, self.base_quat, self.q], axis=1)
+        qvel = pinocchio_to_mujoco(q, np.concatenate([self.base_vel, self.qd], axis=1))[1]
+        assert qvel is not None
+        return qvel
 
 
 # ------------------------------------------------------------------------------------------- helpers
@@ -627,6 +653,14 @@ class WalkGenerator:
         self.tasks.right_foot_task.orientation().configure(
             "right_foot_orientation", "soft", w.foot_orientation_weight
         )
+        # the WalkTasks foot orientation keeps roll and pitch (world x, y); yaw gets its own, stiffer task
+        self.yaw_tasks = []
+        for side, task in (("left", self.tasks.left_foot_task), ("right", self.tasks.right_foot_task)):
+            task.orientation().mask.set_axises("xy", "world")
+            yaw = self.solver.add_orientation_task(FOOT_FRAMES[side], np.eye(3))
+            yaw.configure(f"{side}_foot_yaw", "soft", w.foot_yaw_weight)
+            yaw.mask.set_axises("z", "world")
+            self.yaw_tasks.append(yaw)
         self.tasks.trunk_orientation_task.configure("trunk_orientation", "soft", w.trunk_orientation_weight)
         self.tasks.com_task.configure("com", "soft", w.com_weight)
 
@@ -670,8 +704,20 @@ class WalkGenerator:
         def fmt(p: object) -> str:
             try:
                 return "(" + ", ".join(f"{float(v):.3f}" for v in p) + ")"  # type: ignore[union-attr]
-            except TypeError:
+            except (TypeError, ValueError):
                 return str(p)
+
+        def midpoint(pair: Sequence[FootstepLike]) -> tuple[float, float, float] | None:
+            try:
+                a, b = pair
+                yaw = math.atan2(math.sin(a.theta) + math.sin(b.theta), math.cos(a.theta) + math.cos(b.theta))
+                return ((a.x + b.x) / 2, (a.y + b.y) / 2, yaw)
+            except (AttributeError, TypeError, ValueError):
+                return None
+
+        # hand-made footstep lists have no start/goal: use the first and last foot pairs
+        start = start if start is not None else midpoint(steps[:2])
+        goal = goal if goal is not None else midpoint(steps[-2:]) if len(steps) >= 4 else None
 
         return (
             f"plan start={fmt(start)} goal={fmt(goal)} steps={max(len(steps) - 2, 0)}; {self.config.short()}"
@@ -759,10 +805,14 @@ class WalkGenerator:
         com_ref = np.array([traj.get_p_world_CoM(ti) for ti in t_eval])
         R_trunk = np.array([traj.get_R_world_trunk(ti) for ti in t_eval])
         zmp_planned = np.array([traj.get_p_world_ZMP(ti, cfg.omega) for ti in t_eval[:: cfg.output_stride]])
-        # a sample on a boundary belongs to the part that ends there: placo constrains the LIPM ZMP at the
-        # last knot of each support, and at that instant the swing foot is still on (or already on) the floor
-        part_idx = np.searchsorted(np.array([p.t1 for p in parts]), t - 1e-9, side="left")
-        part_idx = np.minimum(part_idx, len(parts) - 1)
+        # parts cover [t0, t1) (the gait function's convention), except that the lift-off instant of a single
+        # support stays in the double support before it: both feet are still on the floor there, and placo
+        # constrains the LIPM ZMP at that knot to the double-support polygon
+        t0s = np.array([p.t0 for p in parts])
+        part_idx = np.searchsorted(t0s, t + 1e-9, side="right") - 1
+        single = np.array([p.kind == "single" for p in parts])
+        lift_off = single[part_idx] & (np.abs(t - t0s[part_idx]) < 1e-9)
+        part_idx[lift_off] -= 1
         ctx = _Context(steps, parts, part_idx, np.arange(0, n, cfg.output_stride), cfg.ground_z)
         # -- IK passes with the ZMP correction; keep the best pass ----------------------------------------
         offset = np.zeros((n, 3))
@@ -831,6 +881,11 @@ class WalkGenerator:
         robot.state.q = q_init.copy()
         robot.state.qd = np.zeros(robot.model.nv)
         robot.update_kinematics()
+        yaw_left, yaw_right = self.yaw_tasks
+        R_left = np.ascontiguousarray(T_left[:, :3, :3])
+        R_right = np.ascontiguousarray(T_right[:, :3, :3])
+        yaw_left.R_world_frame = R_left[0]
+        yaw_right.R_world_frame = R_right[0]
         tasks.update_tasks(T_left[0], T_right[0], com_target[0], R_trunk[0])
         for _ in range(self.config.settle_iterations):
             solver.solve(True)
@@ -840,6 +895,8 @@ class WalkGenerator:
         update, solve, kinematics = tasks.update_tasks, solver.solve, robot.update_kinematics
         left, right, state = robot.get_T_world_left, robot.get_T_world_right, robot.state
         for i in range(n):
+            yaw_left.R_world_frame = R_left[i]
+            yaw_right.R_world_frame = R_right[i]
             update(T_left[i], T_right[i], com_target[i], R_trunk[i])
             solve(True)
             kinematics()
@@ -923,8 +980,8 @@ class WalkGenerator:
         phase = np.mod(phase, gait.period_steps)
         # -- base, joints, feet, CoM ------------------------------------------------------------------------
         q = best.q
-        qpos, qvel = self._to_mujoco(q, best.v)
-        joints, qd = qpos[:, 7:], qvel[:, 6:]
+        joints = self.kin.joint_positions(q)  # toolkit order
+        qd = best.v[:, self._idx_v]
         feet_pos = best.feet[:, :, :3, 3]
         feet_yaw = _yaw(best.feet[:, :, :3, :3])
         trunk_yaw = _yaw(Rotation.from_quat(q[:, 3:7]).as_matrix())
@@ -990,10 +1047,9 @@ class WalkGenerator:
             t=t[out],
             q=joints[out],
             qd=qd[out],
-            base_pos=qpos[out, 0:3],
-            base_quat=qpos[out, 3:7],
-            base_lin_vel=qvel[out, 0:3],
-            base_ang_vel=qvel[out, 3:6],
+            base_pos=q[out, 0:3],
+            base_quat=q[out, 3:7],
+            base_vel=best.v[out, 0:6],
             feet_pos=feet_pos[out],
             feet_yaw=feet_yaw[out],
             com=best.com,
@@ -1012,14 +1068,6 @@ class WalkGenerator:
             goal=pose(goal),
             validation=validation,
         )
-
-    def _to_mujoco(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Pinocchio ``(q, v)`` (model joint order) → MuJoCo ``(qpos, qvel)`` (toolkit joint order)."""
-        q_std = np.concatenate([q[:, :7], self.kin.joint_positions(q)], axis=1)
-        v_std = np.concatenate([v[:, :6], v[:, self._idx_v]], axis=1)
-        qpos, qvel = pinocchio_to_mujoco(q_std, v_std)
-        assert qvel is not None
-        return qpos, qvel
 
 
 _GENERATORS: dict[tuple[WalkConfig, int], WalkGenerator] = {}

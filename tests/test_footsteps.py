@@ -40,7 +40,9 @@ def _box(occ: np.ndarray, res: float, x0: float, x1: float, y0: float, y1: float
 
 def _local(stance: Footstep, foot: Footstep) -> tuple[float, float, float]:
     """Swing foot in the stance frame, mirrored for a right swing foot (written independently)."""
-    rot = np.array([[math.cos(stance.theta), math.sin(stance.theta)], [-math.sin(stance.theta), math.cos(stance.theta)]])
+    rot = np.array(
+        [[math.cos(stance.theta), math.sin(stance.theta)], [-math.sin(stance.theta), math.cos(stance.theta)]]
+    )
     dx, dy = rot @ np.array([foot.x - stance.x, foot.y - stance.y])
     dth = math.atan2(math.sin(foot.theta - stance.theta), math.cos(foot.theta - stance.theta))
     sign = 1.0 if foot.side == "left" else -1.0
@@ -72,7 +74,9 @@ def _lower_bound(start, goal, cfg=CFG) -> float:
     dist = math.dist(start[:2], goal[:2])
     turn = abs(math.atan2(math.sin(goal[2] - start[2]), math.cos(goal[2] - start[2])))
     # Largest midpoint travel of any in-bounds step (a forward-outward diagonal step, ~0.253 m).
-    max_shift = math.hypot(cfg.dx_max + cfg.hip_offset * math.sin(cfg.dtheta_max), cfg.dy_max - cfg.foot_separation)
+    max_shift = math.hypot(
+        cfg.dx_max + cfg.hip_offset * math.sin(cfg.dtheta_max), cfg.dy_max - cfg.foot_separation
+    )
     return (
         cfg.distance_weight * dist
         + cfg.turn_weight * turn
@@ -149,7 +153,9 @@ def test_many_random_goals_are_valid_and_fast():
         assert p.cost >= _lower_bound((0, 0, 0), g) - 1e-9
 
 
-@pytest.mark.parametrize("goal", [(0.0, 0.0, math.pi / 2), (0.0, -0.8, 0.0), (-0.5, 0.0, 0.0), (0.0, 0.0, math.pi)])
+@pytest.mark.parametrize(
+    "goal", [(0.0, 0.0, math.pi / 2), (0.0, -0.8, 0.0), (-0.5, 0.0, 0.0), (0.0, 0.0, math.pi)]
+)
 def test_turn_sidestep_and_backward(goal):
     p = plan((0, 0, 0), goal)
     assert check_plan(p) == []
@@ -305,7 +311,9 @@ def test_bad_start_pose():
 @pytest.mark.parametrize(
     ("changes", "field"),
     [
-        ({"dx_max": -0.2}, "dx_min"),
+        ({"dx_max": -0.2}, "dx_max"),
+        ({"dx_min": 0.05}, "dx_min"),
+        ({"dy_max": 0.125}, "dy_max"),
         ({"dy_min": 0.10}, "dy_min"),
         ({"foot_separation": 0.35}, "foot_separation"),
         ({"dtheta_max": 2.0}, "dtheta_max"),
@@ -322,7 +330,7 @@ def test_bad_start_pose():
 )
 def test_bad_config_names_the_field(changes, field):
     with pytest.raises(ValueError, match=rf"PlannerConfig\.{field}") as info:
-        replace(CFG, **changes)
+        PlannerConfig(**changes)
     assert "\n" not in str(info.value)
 
 

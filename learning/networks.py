@@ -1,0 +1,111 @@
+"""Networks shared by the learners: running observation normaliser, MLPs, Gaussian actor, critic."""
+
+from __future__ import annotations
+
+import math
+
+import torch
+from torch import nn
+
+
+class RunningNormalizer(nn.Module):
+    """Running mean/variance of observations (parallel Welford), saved with the model.
+
+    ``forward`` returns ``clip((x - mean) / sqrt(var + eps), ±clip)``; ``update`` folds in a batch.
+    """
+
+    def __init__(self, size: int, clip: float = 10.0, eps: float = 1e-8) -> None:
+        super().__init__()
+        self.register_buffer("mean", torch.zeros(size, dtype=torch.float64))
+        self.register_buffer("var", torch.ones(size, dtype=torch.float64))
+        self.register_buffer("count", torch.tensor(eps, dtype=torch.float64))
+        self.clip = clip
+        self.eps = eps
+
+    @torch.no_grad()
+    def update(self, x: torch.Tensor) -> None:
+        """Fold a batch ``(B, size)`` into the running moments (Chan et al.'s parallel update)."""
+        x = x.detach().to(torch.float64).reshape(-1, self.mean.shape[0])
+        batch_mean, batch_var, n = x.mean(0), x.var(0, unbiased=False), x.shape[0]
+        delta = batch_mean - self.mean
+        total = self.count + n
+        self.mean += delta * n / total
+        m2 = self.var * self.count + batch_var * n + delta**2 * self.count * n / total
+        self.var.copy_(m2 / total)
+        self.count.copy_(total)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """Normalise ``x`` with the current moments."""
+        mean = self.mean.to(x.dtype)
+        std = torch.sqrt(self.var + self.eps).to(x.dtype)
+        return torch.clamp((x - mean) / std, -self.clip, self.clip)
+
+
+def mlp(in_dim: int, hidden: tuple[int, ...], out_dim: int, activation: type[nn.Module] = nn.ELU) -> nn.Sequential:
+    """``in → hidden… → out`` with ``activation`` between layers and a linear output."""
+    layers: list[nn.Module] = []
+    last = in_dim
+    for width in hidden:
+        layers += [nn.Linear(last, width), activation()]
+        last = width
+    layers.append(nn.Linear(last, out_dim))
+    return nn.Sequential(*layers)
+
+
+class GaussianActor(nn.Module):
+    """Diagonal Gaussian policy π(a | s) = N(μ_θ(s), diag(σ²)) with a learned, state-independent log σ."""
+
+    def __init__(
+        self, obs_dim: int, action_dim: int, hidden: tuple[int, ...] = (256, 256), init_std: float = 1.0
+    ) -> None:
+        super().__init__()
+        self.mean = mlp(obs_dim, hidden, action_dim)
+        self.log_std = nn.Parameter(torch.full((action_dim,), math.log(init_std)))
+        with torch.no_grad():  # small initial actions: a fresh policy should not kick the robot over
+            self.mean[-1].weight.mul_(0.01)
+            self.mean[-1].bias.zero_()
+
+    def distribution(self, obs: torch.Tensor) -> torch.distributions.Normal:
+        """The action distribution at normalised observations ``obs``."""
+        return torch.distributions.Normal(self.mean(obs), self.log_std.exp().expand(obs.shape[0], -1))
+
+
+class Critic(nn.Module):
+    """State-value network V_φ(s)."""
+
+    def __init__(self, obs_dim: int, hidden: tuple[int, ...] = (256, 256)) -> None:
+        super().__init__()
+        self.net = mlp(obs_dim, hidden, 1)
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        """``(B,)`` values at normalised observations."""
+        return self.net(obs).squeeze(-1)
+
+
+class ActorCritic(nn.Module):
+    """Normaliser + Gaussian actor + critic: the model PPO trains and the runner exports."""
+
+    def __init__(
+        self, obs_dim: int, action_dim: int, hidden: tuple[int, ...] = (256, 256), init_std: float = 1.0
+    ) -> None:
+        super().__init__()
+        self.normalizer = RunningNormalizer(obs_dim)
+        self.actor = GaussianActor(obs_dim, action_dim, hidden, init_std)
+        self.critic = Critic(obs_dim, hidden)
+
+    def policy_mean(self, obs: torch.Tensor) -> torch.Tensor:
+        """Deterministic action μ(s) from raw observations (what ``policy.onnx`` computes)."""
+        return self.actor.mean(self.normalizer(obs))
+
+
+class DeterministicPolicy(nn.Module):
+    """Raw observation → mean action, normaliser included: the exported policy."""
+
+    def __init__(self, model: ActorCritic) -> None:
+        super().__init__()
+        self.normalizer = model.normalizer
+        self.mean = model.actor.mean
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        """Mean action for raw observations ``(B, obs_dim)``."""
+        return self.mean(self.normalizer(obs))

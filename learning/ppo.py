@@ -1,0 +1,233 @@
+"""Proximal policy optimisation (clipped surrogate, clipped value loss, entropy bonus, optional adaptive KL).
+
+Public surface, as in rsl_rl: :meth:`PPO.act`, :meth:`PPO.process_step`, :meth:`PPO.update`,
+:meth:`PPO.state_dict` / :meth:`PPO.load_state_dict`. The runner owns the loop.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import torch
+
+from learning.networks import ActorCritic, DeterministicPolicy
+from learning.storage import RolloutStorage
+
+
+@dataclass(frozen=True)
+class PPOConfig:
+    """PPO hyper-parameters; defaults are the paper's (§5.1) where it gives them.
+
+    Attributes:
+        num_steps: steps per env between updates (512; × 64 envs = 32,768 samples).
+        learning_rate: Adam step size (3e-4).
+        gamma: discount (0.98).
+        lam: GAE λ.
+        clip: surrogate and value clipping ε.
+        epochs: passes over each rollout.
+        num_minibatches: minibatches per pass.
+        value_coef: weight of the value loss.
+        entropy_coef: weight of the entropy bonus.
+        max_grad_norm: gradient clipping.
+        desired_kl: adaptive learning rate toward this KL per update (None: fixed rate).
+        hidden: hidden layer widths of actor and critic (2 × 256).
+        init_std: initial action standard deviation.
+        inference_threads: torch threads while collecting (one was faster than two here).
+        update_threads: torch threads during the update (None: all cores).
+    """
+
+    num_steps: int = 512
+    learning_rate: float = 3e-4
+    gamma: float = 0.98
+    lam: float = 0.95
+    clip: float = 0.2
+    epochs: int = 5
+    num_minibatches: int = 4
+    value_coef: float = 1.0
+    entropy_coef: float = 0.0
+    max_grad_norm: float = 1.0
+    desired_kl: float | None = None
+    hidden: tuple[int, ...] = (256, 256)
+    init_std: float = 0.5
+    inference_threads: int = 1
+    update_threads: int | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("num_steps", "epochs", "num_minibatches"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"PPOConfig.{name} must be >= 1, got {getattr(self, name)}")
+        if not 0.0 < self.gamma <= 1.0 or not 0.0 <= self.lam <= 1.0:
+            raise ValueError(f"PPOConfig.gamma/lam must be in (0, 1] / [0, 1], got {self.gamma}/{self.lam}")
+        if self.learning_rate <= 0 or self.clip <= 0:
+            raise ValueError("PPOConfig.learning_rate and clip must be > 0")
+
+
+def pick_device(device: str | None = None) -> torch.device:
+    """CUDA when available (and not overridden), else CPU."""
+    if device:
+        return torch.device(device)
+    return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+
+
+def clipped_surrogate_loss(log_probs: torch.Tensor, old_log_probs: torch.Tensor, advantages: torch.Tensor,
+                           clip: float) -> torch.Tensor:
+    """``−E[min(ρ A, clip(ρ, 1 − ε, 1 + ε) A)]`` with ``ρ = π(a|s) / π_old(a|s)``."""
+    ratio = torch.exp(log_probs - old_log_probs)
+    return -torch.min(ratio * advantages, torch.clamp(ratio, 1.0 - clip, 1.0 + clip) * advantages).mean()
+
+
+def clipped_value_loss(values: torch.Tensor, old_values: torch.Tensor, returns: torch.Tensor,
+                       clip: float) -> torch.Tensor:
+    """``E[max((V − R)², (V_old + clip(V − V_old, ±ε) − R)²)]``."""
+    clipped = old_values + torch.clamp(values - old_values, -clip, clip)
+    return torch.max((values - returns) ** 2, (clipped - returns) ** 2).mean()
+
+
+def gaussian_kl(mu_old: torch.Tensor, sigma_old: torch.Tensor, mu: torch.Tensor, sigma: torch.Tensor) -> torch.Tensor:
+    """Mean KL(π_old ‖ π) of diagonal Gaussians, summed over action dimensions."""
+    kl = torch.log(sigma / sigma_old) + (sigma_old**2 + (mu_old - mu) ** 2) / (2.0 * sigma**2) - 0.5
+    return kl.sum(-1).mean()
+
+
+class PPO:
+    """PPO on a batched env with ``num_envs`` robots.
+
+    Args:
+        obs_dim: observation size.
+        action_dim: action size.
+        num_envs: robots per step.
+        cfg: hyper-parameters.
+        seed: seeds the model initialisation, action noise and minibatch order.
+        device: torch device (default: CUDA if available).
+    """
+
+    name = "ppo"
+
+    def __init__(self, obs_dim: int, action_dim: int, num_envs: int, cfg: PPOConfig | None = None, seed: int = 0,
+                 device: str | None = None) -> None:
+        self.cfg = cfg = cfg or PPOConfig()
+        self.device = pick_device(device)
+        torch.manual_seed(seed)
+        self.model = ActorCritic(obs_dim, action_dim, cfg.hidden, cfg.init_std).to(self.device)
+        self.optimizer = torch.optim.Adam(self.model.parameters(), lr=cfg.learning_rate)
+        self.learning_rate = cfg.learning_rate
+        self.storage = RolloutStorage(cfg.num_steps, num_envs, obs_dim, action_dim, self.device)
+        self.generator = torch.Generator(device="cpu").manual_seed(seed)
+        self.num_envs, self.obs_dim, self.action_dim = num_envs, obs_dim, action_dim
+
+    # -- acting -----------------------------------------------------------------------------------------
+    def _tensor(self, x: np.ndarray) -> torch.Tensor:
+        return torch.as_tensor(np.asarray(x, dtype=np.float32), device=self.device)
+
+    @torch.no_grad()
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        """Sample actions for raw observations ``(N, obs_dim)`` and record them for the update."""
+        torch.set_num_threads(self.cfg.inference_threads)
+        x = self._tensor(obs)
+        self.model.normalizer.update(x)
+        x = self.model.normalizer(x)
+        dist = self.model.actor.distribution(x)
+        noise = torch.randn(dist.mean.shape, generator=self.generator).to(self.device)
+        actions = dist.mean + dist.stddev * noise
+        values = self.model.critic(x)
+        self.storage.add_policy_output(x, actions, dist.log_prob(actions).sum(-1), values, dist.mean, dist.stddev)
+        return actions.cpu().numpy()
+
+    @torch.no_grad()
+    def act_inference(self, obs: np.ndarray) -> np.ndarray:
+        """Deterministic mean actions (evaluation), no recording."""
+        return self.model.policy_mean(self._tensor(obs)).cpu().numpy()
+
+    @torch.no_grad()
+    def process_step(self, rewards: np.ndarray, terminated: np.ndarray, truncated: np.ndarray,
+                     info: dict[str, Any]) -> None:
+        """Record the outcome of the last :meth:`act`; time-outs are bootstrapped with V(final_obs)."""
+        r = self._tensor(rewards)
+        truncated_t = torch.as_tensor(np.asarray(truncated), device=self.device)
+        if truncated_t.any():
+            final = self.model.normalizer(self._tensor(info["final_obs"]))
+            r = r + self.cfg.gamma * self.model.critic(final) * truncated_t.float()
+        dones = torch.as_tensor(np.asarray(terminated) | np.asarray(truncated), device=self.device).float()
+        self.storage.add_outcome(r, dones)
+
+    @property
+    def ready(self) -> bool:
+        """True when a full rollout is stored and :meth:`update` should run."""
+        return self.storage.full
+
+    # -- learning ---------------------------------------------------------------------------------------
+    def update(self, last_obs: np.ndarray) -> dict[str, float]:
+        """One PPO update on the stored rollout; returns the losses and statistics to log."""
+        cfg = self.cfg
+        torch.set_num_threads(cfg.update_threads or os.cpu_count() or 1)
+        with torch.no_grad():
+            last_values = self.model.critic(self.model.normalizer(self._tensor(last_obs)))
+        self.storage.compute_returns(last_values, cfg.gamma, cfg.lam)
+        sums = {"surrogate": 0.0, "value": 0.0, "entropy": 0.0, "kl": 0.0, "clip_fraction": 0.0}
+        count = 0
+        for batch in self.storage.minibatches(cfg.num_minibatches, cfg.epochs, self.generator):
+            dist = self.model.actor.distribution(batch.obs)
+            log_probs = dist.log_prob(batch.actions).sum(-1)
+            entropy = dist.entropy().sum(-1).mean()
+            adv = (batch.advantages - batch.advantages.mean()) / (batch.advantages.std() + 1e-8)
+            with torch.no_grad():
+                kl = gaussian_kl(batch.mu, batch.sigma, dist.mean, dist.stddev)
+            if cfg.desired_kl is not None:
+                if kl > 2.0 * cfg.desired_kl:
+                    self.learning_rate = max(1e-5, self.learning_rate / 1.5)
+                elif kl < 0.5 * cfg.desired_kl:
+                    self.learning_rate = min(1e-2, self.learning_rate * 1.5)
+                for group in self.optimizer.param_groups:
+                    group["lr"] = self.learning_rate
+            surrogate = clipped_surrogate_loss(log_probs, batch.log_probs, adv, cfg.clip)
+            value_loss = clipped_value_loss(self.model.critic(batch.obs), batch.values, batch.returns, cfg.clip)
+            loss = surrogate + cfg.value_coef * value_loss - cfg.entropy_coef * entropy
+            self.optimizer.zero_grad()
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(self.model.parameters(), cfg.max_grad_norm)
+            self.optimizer.step()
+            with torch.no_grad():
+                ratio = torch.exp(log_probs - batch.log_probs)
+                clip_fraction = ((ratio - 1.0).abs() > cfg.clip).float().mean()
+            for key, value in (("surrogate", surrogate), ("value", value_loss), ("entropy", entropy), ("kl", kl),
+                               ("clip_fraction", clip_fraction)):
+                sums[key] += float(value.detach())
+            count += 1
+        self.storage.clear()
+        stats = {f"loss/{k}": v / count for k, v in sums.items() if k in ("surrogate", "value")}
+        stats.update({
+            "policy/entropy": sums["entropy"] / count,
+            "policy/kl": sums["kl"] / count,
+            "policy/clip_fraction": sums["clip_fraction"] / count,
+            "policy/std": float(self.model.actor.log_std.detach().exp().mean()),
+            "learning_rate": self.learning_rate,
+        })
+        return stats
+
+    # -- persistence ------------------------------------------------------------------------------------
+    def export_policy(self) -> torch.nn.Module:
+        """Raw observation → mean action, normaliser inside (for ONNX)."""
+        return DeterministicPolicy(self.model)
+
+    def state_dict(self) -> dict[str, Any]:
+        """Model (with normaliser), optimiser, generator, learning rate and the partial rollout."""
+        return {
+            "model": self.model.state_dict(),
+            "optimizer": self.optimizer.state_dict(),
+            "generator": self.generator.get_state(),
+            "learning_rate": self.learning_rate,
+            "storage": self.storage.state_dict(),
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Restore :meth:`state_dict`."""
+        self.model.load_state_dict(state["model"])
+        self.optimizer.load_state_dict(state["optimizer"])
+        self.generator.set_state(state["generator"])
+        self.learning_rate = float(state["learning_rate"])
+        for group in self.optimizer.param_groups:
+            group["lr"] = self.learning_rate
+        self.storage.load_state_dict(state["storage"])

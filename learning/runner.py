@@ -1,0 +1,375 @@
+"""The one training loop for every algorithm: collection, updates, logging, checkpoints, resume.
+
+The runner sees a batched env through :class:`VecEnv` (sizes, reward-term names, reset requests)
+and knows nothing about bipeds. An algorithm is a learner (``act / process_step / update /
+state_dict``) plus optional episode-level parts (curriculum, initial-state agent) that choose what
+each reset starts from and learn from the episodes that end.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+import signal
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+import torch
+
+CHECKPOINT_FORMAT = "biped-omni-checkpoint"
+CHECKPOINT_VERSION = 1
+CHECKPOINT_KEYS = ("format", "version", "algo_name", "algo", "parts", "env", "runner", "config")
+
+
+class VecEnv(Protocol):
+    """What the runner needs from a batched environment."""
+
+    num_envs: int
+    obs_dim: int
+    action_dim: int
+    reward_terms: tuple[str, ...]
+
+    def reset(self) -> np.ndarray:
+        """Reset every env; return ``(N, obs_dim)`` observations."""
+
+    def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        """Step; ``info`` has ``reward_terms``, ``final_obs`` and ``episodes`` (the episodes that ended)."""
+
+    def set_reset_request(self, fn: Callable[[np.ndarray], dict[str, np.ndarray]] | None) -> None:
+        """Install the function that chooses what each reset of ``env_ids`` starts from."""
+
+    def state_dict(self) -> dict[str, Any]:
+        """Everything needed to continue bit-identically."""
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Restore :meth:`state_dict`."""
+
+
+class Learner(Protocol):
+    """The learner's public surface (PPO, the entropy-regularised actor-critic)."""
+
+    name: str
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        """Actions to take (recorded for learning)."""
+
+    def process_step(self, rewards: np.ndarray, terminated: np.ndarray, truncated: np.ndarray,
+                     info: dict[str, Any]) -> None:
+        """Record the step's outcome."""
+
+    @property
+    def ready(self) -> bool:
+        """True when an update is due."""
+
+    def update(self, last_obs: np.ndarray) -> dict[str, float]:
+        """Learn; return scalars to log."""
+
+    def state_dict(self) -> dict[str, Any]:
+        """Checkpoint content."""
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Restore :meth:`state_dict`."""
+
+    def export_policy(self) -> torch.nn.Module:
+        """Raw observation → action module for ONNX."""
+
+
+class EpisodePart(Protocol):
+    """An episode-level part: chooses reset requests and learns from ended episodes."""
+
+    name: str
+
+    def request(self, env_ids: np.ndarray) -> dict[str, np.ndarray]:
+        """Reset requests for ``env_ids`` (e.g. ``{"level": ...}``)."""
+
+    def on_episodes(self, episodes: dict[str, np.ndarray]) -> None:
+        """Ended episodes: ``return``, ``length``, ``completed`` and the requests they started from."""
+
+    def update(self) -> dict[str, float]:
+        """Per-iteration learning step; scalars to log."""
+
+    def state_dict(self) -> dict[str, Any]:
+        """Checkpoint content."""
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Restore :meth:`state_dict`."""
+
+
+@dataclass(frozen=True)
+class RunnerConfig:
+    """Loop settings.
+
+    Attributes:
+        total_samples: stop after this many env steps (all envs counted).
+        checkpoint_every: iterations between checkpoints.
+        keep_checkpoints: how many recent checkpoints to keep.
+        progress: show a progress bar with ETA.
+    """
+
+    total_samples: int = 1_000_000
+    checkpoint_every: int = 10
+    keep_checkpoints: int = 3
+    progress: bool = True
+
+
+class CheckpointError(ValueError):
+    """A checkpoint file that cannot be used; the message names the file and the problem."""
+
+
+def load_checkpoint(path: Path | str) -> dict[str, Any]:
+    """Read a checkpoint and check its format, version and keys (one-line errors naming the file)."""
+    path = Path(path)
+    if not path.is_file():
+        raise CheckpointError(f"checkpoint {path}: not found")
+    if path.stat().st_size == 0:
+        raise CheckpointError(f"checkpoint {path}: empty file (0 bytes)")
+    try:
+        data = torch.load(path, map_location="cpu", weights_only=False)
+    except Exception as err:  # noqa: BLE001 - torch raises many types for a damaged file
+        reason = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+        raise CheckpointError(f"checkpoint {path}: truncated or corrupt ({reason[:160]})") from None
+    if not isinstance(data, dict) or data.get("format") != CHECKPOINT_FORMAT:
+        raise CheckpointError(f"checkpoint {path}: not a {CHECKPOINT_FORMAT} file")
+    missing = [key for key in CHECKPOINT_KEYS if key not in data]
+    if missing:
+        raise CheckpointError(f"checkpoint {path}: missing key '{missing[0]}'")
+    if data["version"] != CHECKPOINT_VERSION:
+        raise CheckpointError(f"checkpoint {path}: version {data['version']}, expected {CHECKPOINT_VERSION}")
+    return data
+
+
+def latest_checkpoint(run_dir: Path | str) -> Path | None:
+    """The newest ``checkpoints/ckpt_*.pt`` of a run folder, or None."""
+    files = sorted((Path(run_dir) / "checkpoints").glob("ckpt_*.pt"))
+    return files[-1] if files else None
+
+
+def _apply(target: Any, state: Any, path: Path, what: str) -> None:
+    """``target.load_state_dict(state)`` with shape and key errors turned into one line naming the file."""
+    try:
+        target.load_state_dict(state)
+    except (RuntimeError, KeyError, ValueError, TypeError) as err:
+        text = " ".join(str(err).split())
+        if "size mismatch" in text:
+            reason = "wrong shape: " + text[text.index("size mismatch"):][:200]
+        elif isinstance(err, KeyError):
+            reason = f"missing key {err}"
+        else:
+            reason = text[:200]
+        raise CheckpointError(f"checkpoint {path}: {what}: {reason}") from None
+
+
+class Runner:
+    """Owns the loop for ``learner`` (+ ``parts``) on ``env``, writing into ``out_dir``.
+
+    ``out_dir`` receives ``tb/`` (TensorBoard), ``metrics.csv``, ``checkpoints/`` and whatever the
+    caller writes there (config, exports). SIGINT/SIGTERM stop the loop after the current step with a
+    checkpoint that resumes exactly.
+    """
+
+    def __init__(self, env: VecEnv, learner: Learner, parts: list[EpisodePart], cfg: RunnerConfig,
+                 out_dir: Path | str, config: dict[str, Any]) -> None:
+        self.env, self.learner, self.parts, self.cfg = env, learner, parts, cfg
+        self.out_dir = Path(out_dir)
+        self.config = config
+        self.iteration = 0
+        self.samples = 0
+        self.wall_time = 0.0
+        self.obs: np.ndarray | None = None
+        self._stop = False
+        self._timers = {"physics": 0.0, "inference": 0.0, "update": 0.0}
+        self._reset_stats()
+        env.set_reset_request(self._request if parts else None)
+        self._writer = None
+        self._csv_keys: list[str] | None = None
+
+    # -- reset requests and episodes ---------------------------------------------------------------
+    def _request(self, env_ids: np.ndarray) -> dict[str, np.ndarray]:
+        merged: dict[str, np.ndarray] = {}
+        for part in self.parts:
+            merged.update(part.request(env_ids))
+        return merged
+
+    def _reset_stats(self) -> None:
+        self._term_sums = {name: 0.0 for name in self.env.reward_terms}
+        self._steps_in_iter = 0
+        self._episodes: dict[str, list[np.ndarray]] = {}
+
+    # -- persistence -------------------------------------------------------------------------------
+    def state_dict(self) -> dict[str, Any]:
+        """The full checkpoint: learner, parts, env, loop counters, current observations, config."""
+        return {
+            "format": CHECKPOINT_FORMAT,
+            "version": CHECKPOINT_VERSION,
+            "algo_name": self.learner.name,
+            "algo": self.learner.state_dict(),
+            "parts": {part.name: part.state_dict() for part in self.parts},
+            "env": self.env.state_dict(),
+            "runner": {
+                "iteration": self.iteration,
+                "samples": self.samples,
+                "wall_time": self.wall_time,
+                "obs": self.obs,
+                "term_sums": dict(self._term_sums),
+                "steps_in_iter": self._steps_in_iter,
+                "episodes": {k: list(v) for k, v in self._episodes.items()},
+                "timers": dict(self._timers),
+                "csv_keys": self._csv_keys,
+            },
+            "config": self.config,
+        }
+
+    def save(self, path: Path | str | None = None) -> Path:
+        """Write a checkpoint atomically (default: ``checkpoints/ckpt_<iteration>.pt``); prune old ones."""
+        folder = self.out_dir / "checkpoints"
+        folder.mkdir(parents=True, exist_ok=True)
+        path = Path(path) if path else folder / f"ckpt_{self.iteration:06d}_{self.samples:010d}.pt"
+        tmp = path.with_suffix(".tmp")
+        torch.save(self.state_dict(), tmp)
+        os.replace(tmp, path)
+        for old in sorted(folder.glob("ckpt_*.pt"))[: -self.cfg.keep_checkpoints]:
+            old.unlink()
+        return path
+
+    def load(self, path: Path | str) -> None:
+        """Continue from a checkpoint written by :meth:`save` (errors name the file and the problem)."""
+        path = Path(path)
+        data = load_checkpoint(path)
+        if data["algo_name"] != self.learner.name:
+            raise CheckpointError(f"checkpoint {path}: algorithm '{data['algo_name']}', not '{self.learner.name}'")
+        _apply(self.learner, data["algo"], path, "algo")
+        for part in self.parts:
+            if part.name not in data["parts"]:
+                raise CheckpointError(f"checkpoint {path}: missing key 'parts.{part.name}'")
+            _apply(part, data["parts"][part.name], path, f"parts.{part.name}")
+        _apply(self.env, data["env"], path, "env")
+        r = data["runner"]
+        try:
+            self.iteration, self.samples, self.wall_time = int(r["iteration"]), int(r["samples"]), float(r["wall_time"])
+            self.obs = r["obs"]
+            self._term_sums, self._steps_in_iter = dict(r["term_sums"]), int(r["steps_in_iter"])
+            self._episodes = {k: list(v) for k, v in r["episodes"].items()}
+            self._timers, self._csv_keys = dict(r["timers"]), r["csv_keys"]
+        except KeyError as err:
+            raise CheckpointError(f"checkpoint {path}: missing key 'runner.{err.args[0]}'") from None
+        if self.obs is None or np.shape(self.obs) != (self.env.num_envs, self.env.obs_dim):
+            raise CheckpointError(f"checkpoint {path}: wrong shape for runner.obs: {np.shape(self.obs)}")
+
+    # -- logging -----------------------------------------------------------------------------------
+    def _log(self, row: dict[str, float]) -> None:
+        if self._writer is None:
+            from torch.utils.tensorboard import SummaryWriter
+
+            self._writer = SummaryWriter(str(self.out_dir / "tb"), purge_step=self.iteration)
+        for key, value in row.items():
+            if key != "iteration" and value is not None and np.isfinite(value):
+                self._writer.add_scalar(key, value, self.samples)
+        path = self.out_dir / "metrics.csv"
+        if self._csv_keys is None:
+            self._csv_keys = list(row)
+        write_header = not path.exists()
+        with path.open("a", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=self._csv_keys, extrasaction="ignore")
+            if write_header:
+                writer.writeheader()
+            writer.writerow({k: row.get(k, math.nan) for k in self._csv_keys})
+
+    def _iteration_row(self, update_stats: dict[str, float], part_stats: dict[str, float], elapsed: float,
+                       samples: int) -> dict[str, float]:
+        steps = max(self._steps_in_iter, 1)
+        row: dict[str, float] = {"iteration": self.iteration, "samples": self.samples, "wall_time": self.wall_time}
+        row["perf/samples_per_s"] = samples / max(elapsed, 1e-9)
+        for key, value in self._timers.items():
+            row[f"perf/{key}_share"] = value / max(elapsed, 1e-9)
+        for name, total in self._term_sums.items():
+            row[f"reward/{name}"] = total / steps
+        episodes = {k: np.concatenate(v) for k, v in self._episodes.items() if v}
+        for key in ("return", "length", "completed", "vx_abs_err", "vy_abs_err", "wz_abs_err"):
+            values = episodes.get(key)
+            row[f"episode/{key}"] = float(np.mean(values)) if values is not None and len(values) else math.nan
+        row["episode/count"] = float(len(episodes.get("length", [])))
+        row.update(update_stats)
+        row.update(part_stats)
+        return row
+
+    # -- the loop ----------------------------------------------------------------------------------
+    def _on_signal(self, signum: int, frame: Any) -> None:
+        self._stop = True
+
+    def train(self) -> dict[str, Any]:
+        """Run until ``total_samples`` (or a signal); return the last logged row and the stop reason."""
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        previous = {s: signal.signal(s, self._on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+        bar = None
+        if self.cfg.progress:
+            from tqdm import tqdm
+
+            bar = tqdm(total=self.cfg.total_samples, initial=min(self.samples, self.cfg.total_samples), unit="sample",
+                       unit_scale=True, dynamic_ncols=True)
+        if self.obs is None:
+            self.obs = self.env.reset()
+        last_row: dict[str, float] = {}
+        reason = "done"
+        try:
+            iter_start, iter_samples = time.perf_counter(), 0
+            while self.samples < self.cfg.total_samples:
+                if self._stop:
+                    reason = "signal"
+                    break
+                t0 = time.perf_counter()
+                actions = self.learner.act(self.obs)
+                t1 = time.perf_counter()
+                obs, reward, terminated, truncated, info = self.env.step(actions)
+                t2 = time.perf_counter()
+                self.learner.process_step(reward, terminated, truncated, info)
+                t3 = time.perf_counter()
+                self._timers["inference"] += (t1 - t0) + (t3 - t2)
+                self._timers["physics"] += t2 - t1
+                self.obs = obs
+                self.samples += self.env.num_envs
+                iter_samples += self.env.num_envs
+                self._steps_in_iter += 1
+                for name in self._term_sums:
+                    self._term_sums[name] += float(np.mean(info["reward_terms"][name]))
+                episodes = info.get("episodes")
+                if episodes is not None and len(episodes.get("length", ())):
+                    for key, value in episodes.items():
+                        self._episodes.setdefault(key, []).append(np.asarray(value))
+                    for part in self.parts:
+                        part.on_episodes(episodes)
+                if bar is not None:
+                    bar.update(self.env.num_envs)
+                if self.learner.ready:
+                    t4 = time.perf_counter()
+                    stats = self.learner.update(self.obs)
+                    part_stats: dict[str, float] = {}
+                    for part in self.parts:
+                        part_stats.update(part.update())
+                    self._timers["update"] += time.perf_counter() - t4
+                    self.iteration += 1
+                    elapsed = time.perf_counter() - iter_start
+                    self.wall_time += elapsed
+                    last_row = self._iteration_row(stats, part_stats, elapsed, iter_samples)
+                    self._log(last_row)
+                    if bar is not None:
+                        bar.set_postfix(len=f"{last_row['episode/length']:.0f}",
+                                        vel=f"{last_row.get('reward/velocity_tracking', math.nan):.2f}")
+                    self._timers = dict.fromkeys(self._timers, 0.0)
+                    self._reset_stats()
+                    if self.iteration % self.cfg.checkpoint_every == 0:
+                        self.save()
+                    iter_start, iter_samples = time.perf_counter(), 0
+            self.save()
+        finally:
+            for s, handler in previous.items():
+                signal.signal(s, handler)
+            if bar is not None:
+                bar.close()
+            if self._writer is not None:
+                self._writer.flush()
+        return {"reason": reason, "last": last_row, "samples": self.samples, "iteration": self.iteration}

@@ -1,0 +1,182 @@
+"""Reference dataset: round trip, reset API, and clear one-line errors for bad files."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from reference import dataset as D
+from reference.dataset import DatasetError, ReferenceDataset, generate_dataset, load_dataset
+
+
+@pytest.fixture(scope="module")
+def generated(tmp_path_factory):
+    out = tmp_path_factory.mktemp("ref") / "tiny"
+    ds = generate_dataset(n_goals=3, seed=0, out_dir=out, progress=False)
+    return out, ds
+
+
+def _copy(generated, tmp_path):
+    src, _ = generated
+    dst = tmp_path / "copy"
+    shutil.copytree(src, dst)
+    return dst
+
+
+def _one_line_naming(exc: Exception, path) -> None:
+    msg = str(exc)
+    assert "\n" not in msg
+    assert str(path) in msg
+
+
+def test_round_trip(generated):
+    out, ds = generated
+    assert (out / "reference.npz").is_file() and (out / "reference.json").is_file()
+    loaded = load_dataset(out)
+    assert set(loaded.arrays) == set(ds.arrays)
+    for name, arr in ds.arrays.items():
+        np.testing.assert_array_equal(loaded.arrays[name], arr, err_msg=name)
+        assert loaded.arrays[name].dtype == arr.dtype
+    assert loaded.n_trajectories == ds.n_trajectories == 3 - len(ds.meta["rejected"])
+    assert loaded.n_samples == int(loaded.offsets[-1]) == len(loaded["t"])
+    meta = loaded.meta
+    assert meta["version"] == D.DATASET_VERSION and meta["robot_hash"] == D.robot_hash()
+    assert meta["parameters"]["n_goals"] == 3 and meta["parameters"]["seed"] == 0
+    for key in ("numpy", "placo", "pinocchio", "mujoco"):
+        assert key in meta["packages"]
+    assert 0.0 <= meta["validation"]["zmp_inside"] <= 1.0
+    assert loaded.dt == pytest.approx(0.02)
+
+
+def test_state_matches_trajectory(generated):
+    _, ds = generated
+    rng = np.random.default_rng(1)
+    traj, tidx = ds.sample(rng, 64)
+    assert traj.shape == tidx.shape == (64,)
+    assert np.all(tidx < ds.lengths[traj])
+    qpos, qvel = ds.state(traj, tidx)
+    assert qpos.shape == (64, 17) and qvel.shape == (64, 16)
+    np.testing.assert_allclose(np.linalg.norm(qpos[:, 3:7], axis=1), 1.0, atol=1e-12)
+    one = ds.trajectory(int(traj[0]))
+    np.testing.assert_allclose(qpos[0, 7:], one["q"][tidx[0]], atol=1e-6)
+    np.testing.assert_allclose(qpos[0, :3], one["base_pos"][tidx[0]], atol=1e-6)
+    q1, v1 = ds.state(int(traj[0]), int(tidx[0]))
+    assert q1.shape == (17,) and v1.shape == (16,)
+    np.testing.assert_allclose(q1, qpos[0])
+    # the state of sample 0 of trajectory 0 equals the walk generator's MuJoCo layout
+    from reference.footsteps import plan, sample_goals
+    from reference.walk import WalkGenerator
+
+    goal_index = next(i for i in range(3) if i not in {r["index"] for r in ds.meta["rejected"]})
+    walk = WalkGenerator().generate(plan((0.0, 0.0, 0.0), sample_goals(3, seed=0)[goal_index]))
+    q0, v0 = ds.state(0, 5)
+    np.testing.assert_allclose(q0, walk.qpos()[5], atol=1e-5)
+    np.testing.assert_allclose(v0, walk.qvel()[5], atol=1e-4)
+
+
+def test_entry_and_upcoming_footsteps(generated):
+    _, ds = generated
+    one = ds.trajectory(0)
+    steps, sides = ds.upcoming_footsteps(0, 0, n=2)
+    np.testing.assert_allclose(steps, one["footsteps"][2:4], atol=1e-6)
+    np.testing.assert_array_equal(sides, one["footstep_sides"][2:4])
+    last = len(one["t"]) - 1
+    steps, _ = ds.upcoming_footsteps(0, last, n=2)
+    np.testing.assert_allclose(steps, np.repeat(one["footsteps"][-1:], 2, axis=0), atol=1e-6)
+    e = ds.entry(0, 10)
+    assert e.qpos.shape == (17,) and e.footsteps.shape == (2, 3) and e.command.shape == (3,)
+    assert 0.0 <= e.phase < 30.0
+    with pytest.raises(IndexError):
+        ds.state(0, last + 1)
+
+
+def test_weighted_sampling(generated):
+    _, ds = generated
+    w = np.zeros(ds.n_trajectories)
+    w[-1] = 1.0
+    traj, tidx = ds.sample(np.random.default_rng(0), 50, weights=w)
+    assert np.all(traj == ds.n_trajectories - 1) and np.all(tidx < ds.lengths[-1])
+    with pytest.raises(ValueError, match="weights"):
+        ds.sample(np.random.default_rng(0), 5, weights=np.ones(ds.n_trajectories + 1))
+
+
+def test_corrupt_npz(generated, tmp_path):
+    d = _copy(generated, tmp_path)
+    npz = d / "reference.npz"
+    npz.write_bytes(b"not a zip file at all" * 10)
+    with pytest.raises(DatasetError, match="checksum") as info:
+        load_dataset(d)
+    _one_line_naming(info.value, npz)
+    # without the checksum the zip reader reports it
+    meta = json.loads((d / "reference.json").read_text())
+    del meta["npz_sha256"]
+    (d / "reference.json").write_text(json.dumps(meta))
+    with pytest.raises(DatasetError, match="corrupt") as info:
+        load_dataset(d)
+    _one_line_naming(info.value, npz)
+
+
+def test_corrupt_json(generated, tmp_path):
+    d = _copy(generated, tmp_path)
+    (d / "reference.json").write_text("{ this is not json")
+    with pytest.raises(DatasetError, match="corrupt metadata") as info:
+        load_dataset(d)
+    _one_line_naming(info.value, d / "reference.json")
+
+
+def test_version_mismatch(generated, tmp_path):
+    d = _copy(generated, tmp_path)
+    meta = json.loads((d / "reference.json").read_text())
+    meta["version"] = D.DATASET_VERSION + 1
+    (d / "reference.json").write_text(json.dumps(meta))
+    with pytest.raises(DatasetError, match="version") as info:
+        load_dataset(d / "reference.npz")
+    _one_line_naming(info.value, d / "reference.json")
+
+
+def test_robot_hash_mismatch(generated, tmp_path):
+    d = _copy(generated, tmp_path)
+    meta = json.loads((d / "reference.json").read_text())
+    meta["robot_hash"] = "0" * 64
+    (d / "reference.json").write_text(json.dumps(meta))
+    with pytest.raises(DatasetError, match="robot hash") as info:
+        load_dataset(d)
+    _one_line_naming(info.value, d / "reference.json")
+    assert load_dataset(d, check_robot=False).n_trajectories > 0
+
+
+def test_shape_mismatch(generated, tmp_path):
+    _, ds = generated
+    arrays = dict(ds.arrays)
+    arrays["q"] = arrays["q"][:, :9]
+    d = tmp_path / "bad_shape"
+    D.save_dataset(ReferenceDataset(arrays, dict(ds.meta)), d)
+    with pytest.raises(DatasetError, match="'q' has shape") as info:
+        load_dataset(d)
+    _one_line_naming(info.value, d / "reference.npz")
+
+
+def test_missing_dataset(tmp_path):
+    with pytest.raises(DatasetError, match="not found") as info:
+        load_dataset(tmp_path / "nowhere")
+    _one_line_naming(info.value, tmp_path / "nowhere" / "reference.json")
+
+
+def test_load_or_generate_reuses(generated):
+    out, ds = generated
+    again = D.load_or_generate(out, progress=False)
+    assert again.meta["created"] == ds.meta["created"]
+
+
+def test_cli_glue(tmp_path, capsys):
+    parser = argparse.ArgumentParser()
+    D.add_reference_arguments(parser)
+    args = parser.parse_args(["--goals", "2", "--seed", "3", "--out", str(tmp_path / "cli"), "--no-progress"])
+    assert D.run_reference(args) == 0
+    out = capsys.readouterr().out
+    assert f"wrote {tmp_path / 'cli'}" in out and "full-body" in out and "landing error" in out
+    assert load_dataset(tmp_path / "cli").meta["parameters"]["seed"] == 3

@@ -1,0 +1,197 @@
+"""The learning stack: GAE and bootstrapping by hand, PPO loss pieces, determinism, resume, checkpoints."""
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from learning.export import export_onnx, verify_onnx
+from learning.networks import RunningNormalizer
+from learning.ppo import PPO, PPOConfig, clipped_surrogate_loss, clipped_value_loss, gaussian_kl
+from learning.runner import CheckpointError, Runner, RunnerConfig, latest_checkpoint, load_checkpoint
+from learning.storage import gae
+from tests.toy_env import PointTargetEnv
+
+
+def test_gae_by_hand():
+    gamma, lam = 0.9, 0.8
+    rewards = torch.tensor([[1.0], [2.0], [3.0]])
+    values = torch.tensor([[0.5], [0.4], [0.3]])
+    dones = torch.tensor([[0.0], [1.0], [0.0]])
+    last = torch.tensor([0.2])
+    adv, ret = gae(rewards, values, dones, last, gamma, lam)
+    d2 = 3.0 + 0.9 * 0.2 - 0.3  # no done after step 2
+    a2 = d2
+    d1 = 2.0 - 0.4  # episode ended after step 1: no bootstrap, no carry
+    a1 = d1
+    d0 = 1.0 + 0.9 * 0.4 - 0.5
+    a0 = d0 + 0.9 * 0.8 * a1
+    np.testing.assert_allclose(adv[:, 0].numpy(), [a0, a1, a2], rtol=1e-6)
+    np.testing.assert_allclose(ret[:, 0].numpy(), [a0 + 0.5, a1 + 0.4, a2 + 0.3], rtol=1e-6)
+
+
+def test_time_out_bootstrapping():
+    ppo = PPO(2, 1, 3, PPOConfig(num_steps=4, gamma=0.9), seed=0)
+    obs = np.zeros((3, 2), dtype=np.float32)
+    ppo.act(obs)
+    final = np.array([[0.3, -0.2], [1.0, 1.0], [0.5, 0.5]], dtype=np.float32)
+    rewards = np.array([1.0, 1.0, 1.0])
+    terminated = np.array([False, True, False])
+    truncated = np.array([True, False, False])
+    ppo.process_step(rewards, terminated, truncated, {"final_obs": final})
+    with torch.no_grad():
+        v_final = ppo.model.critic(ppo.model.normalizer(torch.from_numpy(final)))
+    stored = ppo.storage.rewards[0]
+    assert stored[0].item() == pytest.approx(1.0 + 0.9 * v_final[0].item(), rel=1e-6)  # time-out: bootstrapped
+    assert stored[1].item() == pytest.approx(1.0) and stored[2].item() == pytest.approx(1.0)  # fall / running
+    assert ppo.storage.dones[0].tolist() == [1.0, 1.0, 0.0]
+
+
+def test_ppo_loss_pieces_by_hand():
+    old = torch.log(torch.tensor([0.5, 0.5]))
+    new = torch.log(torch.tensor([0.75, 0.25]))  # ratios 1.5 and 0.5
+    adv = torch.tensor([1.0, 1.0])
+    # min(1.5*1, 1.2*1) = 1.2 ; min(0.5, 0.8) = 0.5 -> loss = -(1.2 + 0.5)/2
+    assert clipped_surrogate_loss(new, old, adv, 0.2).item() == pytest.approx(-0.85)
+    adv = torch.tensor([-1.0, -1.0])  # min(-1.5, -1.2) = -1.5 ; min(-0.5, -0.8) = -0.8
+    assert clipped_surrogate_loss(new, old, adv, 0.2).item() == pytest.approx(1.15)
+    v, v_old, ret = torch.tensor([2.0]), torch.tensor([1.0]), torch.tensor([3.0])
+    # unclipped (2-3)^2 = 1 ; clipped 1.2 -> (1.2-3)^2 = 3.24 ; max = 3.24
+    assert clipped_value_loss(v, v_old, ret, 0.2).item() == pytest.approx(3.24)
+    mu0, s0, mu1, s1 = torch.tensor([[0.0, 1.0]]), torch.tensor([[1.0, 0.5]]), torch.tensor([[0.5, 1.0]]), torch.tensor(
+        [[2.0, 0.5]])
+    expected = torch.distributions.kl_divergence(torch.distributions.Normal(mu0, s0),
+                                                 torch.distributions.Normal(mu1, s1)).sum()
+    assert gaussian_kl(mu0, s0, mu1, s1).item() == pytest.approx(expected.item(), rel=1e-6)
+
+
+def test_running_normalizer_matches_numpy():
+    rng = np.random.default_rng(0)
+    data = rng.normal(3.0, 2.0, size=(1000, 4))
+    norm = RunningNormalizer(4)
+    for chunk in np.array_split(data, 7):
+        norm.update(torch.from_numpy(chunk))
+    np.testing.assert_allclose(norm.mean.numpy(), data.mean(0), rtol=1e-6)
+    np.testing.assert_allclose(norm.var.numpy(), data.var(0), rtol=1e-5)
+
+
+def _runner(tmp_path, seed=0, total=4 * 16 * 8, num_envs=16):
+    env = PointTargetEnv(num_envs, seed=seed)
+    cfg = PPOConfig(num_steps=16, epochs=2, num_minibatches=2)
+    ppo = PPO(env.obs_dim, env.action_dim, env.num_envs, cfg, seed=seed)
+    return Runner(env, ppo, [], RunnerConfig(total, checkpoint_every=1, keep_checkpoints=10, progress=False), tmp_path,
+                  {"seed": seed})
+
+
+def _weights(runner):
+    return torch.cat([p.detach().flatten() for p in runner.learner.model.parameters()])
+
+
+def test_determinism_same_seed_same_weights(tmp_path):
+    a = _runner(tmp_path / "a", seed=1, total=2 * 16 * 16)
+    a.train()
+    b = _runner(tmp_path / "b", seed=1, total=2 * 16 * 16)
+    b.train()
+    c = _runner(tmp_path / "c", seed=2, total=2 * 16 * 16)
+    c.train()
+    assert torch.equal(_weights(a), _weights(b))
+    assert not torch.equal(_weights(a), _weights(c))
+
+
+def test_resume_is_bit_identical(tmp_path):
+    straight = _runner(tmp_path / "straight", total=4 * 16 * 16)
+    straight.train()
+    first = _runner(tmp_path / "resumed", total=2 * 16 * 16)
+    first.train()
+    second = _runner(tmp_path / "resumed", total=4 * 16 * 16)  # a new process would build these objects anew
+    second.load(latest_checkpoint(tmp_path / "resumed"))
+    second.train()
+    assert torch.equal(_weights(straight), _weights(second))
+
+
+def test_interrupted_mid_iteration_resumes_exactly(tmp_path):
+    straight = _runner(tmp_path / "straight", total=3 * 16 * 16)
+    straight.train()
+    interrupted = _runner(tmp_path / "cut", total=3 * 16 * 16)
+    original_step = interrupted.env.step
+    calls = {"n": 0}
+
+    def step_then_signal(actions):
+        calls["n"] += 1
+        if calls["n"] == 21:  # mid-way through the second iteration, as SIGTERM would
+            interrupted._on_signal(15, None)
+        return original_step(actions)
+
+    interrupted.env.step = step_then_signal
+    summary = interrupted.train()
+    assert summary["reason"] == "signal" and interrupted.iteration == 1
+    resumed = _runner(tmp_path / "cut", total=3 * 16 * 16)
+    resumed.load(latest_checkpoint(tmp_path / "cut"))
+    resumed.train()
+    assert torch.equal(_weights(straight), _weights(resumed))
+
+
+def test_bad_checkpoints_give_one_line_errors(tmp_path):
+    runner = _runner(tmp_path / "run", total=16 * 16)
+    runner.train()
+    good = latest_checkpoint(tmp_path / "run")
+    empty = tmp_path / "empty.pt"
+    empty.write_bytes(b"")
+    truncated = tmp_path / "truncated.pt"
+    truncated.write_bytes(good.read_bytes()[: good.stat().st_size // 2])
+    cases = {empty: "empty file", truncated: "truncated or corrupt", tmp_path / "nope.pt": "not found"}
+    for path, reason in cases.items():
+        with pytest.raises(CheckpointError) as err:
+            runner.load(path)
+        assert str(path) in str(err.value) and reason in str(err.value) and "\n" not in str(err.value)
+    data = load_checkpoint(good)
+    del data["algo"]
+    missing = tmp_path / "missing.pt"
+    torch.save(data, missing)
+    with pytest.raises(CheckpointError, match="missing key 'algo'"):
+        runner.load(missing)
+    data = load_checkpoint(good)
+    data["algo"]["model"]["actor.mean.0.weight"] = torch.zeros(3, 3)
+    wrong = tmp_path / "wrong.pt"
+    torch.save(data, wrong)
+    with pytest.raises(CheckpointError) as err:
+        runner.load(wrong)
+    assert "wrong shape" in str(err.value) and str(wrong) in str(err.value) and "\n" not in str(err.value)
+
+
+def test_learns_tiny_task_within_seconds(tmp_path):
+    env = PointTargetEnv(32, seed=0)
+    ppo = PPO(2, 1, 32, PPOConfig(num_steps=50, epochs=5, num_minibatches=4, learning_rate=1e-3, hidden=(64, 64)),
+              seed=0)
+    runner = Runner(env, ppo, [], RunnerConfig(32 * 50 * 40, checkpoint_every=1000, progress=False), tmp_path, {})
+    first = None
+    env_eval = PointTargetEnv(64, seed=123)
+    def evaluate():
+        obs = env_eval.reset()
+        total = 0.0
+        for _ in range(50):
+            obs, r, *_ = env_eval.step(ppo.act_inference(obs))
+            total += r.mean()
+        return total
+    first = evaluate()
+    runner.train()
+    last = evaluate()
+    # random policy: about -0.67 per step; the optimum is near 0 once the point reaches the target
+    assert first < -20 and last > 0.5 * first + 12, (first, last)
+
+
+def test_onnx_export_matches_torch(tmp_path):
+    ppo = PPO(55, 10, 4, PPOConfig(num_steps=4), seed=0)
+    ppo.model.normalizer.update(torch.randn(500, 55) * 3 + 1)
+    policy = ppo.export_policy()
+    path = export_onnx(policy, 55, tmp_path / "policy.onnx")
+    assert verify_onnx(policy, path, 55, samples=1000) <= 1e-5
+
+
+def test_config_validation():
+    with pytest.raises(ValueError, match="num_steps"):
+        PPOConfig(num_steps=0)
+    with pytest.raises(ValueError, match="gamma"):
+        PPOConfig(gamma=1.5)
+    assert math.isclose(PPOConfig().gamma, 0.98) and PPOConfig().learning_rate == 3e-4
