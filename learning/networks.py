@@ -67,7 +67,9 @@ class GaussianActor(nn.Module):
 
     def distribution(self, obs: torch.Tensor) -> torch.distributions.Normal:
         """The action distribution at normalised observations ``obs``."""
-        return torch.distributions.Normal(self.mean(obs), self.log_std.exp().expand(obs.shape[0], -1))
+        return torch.distributions.Normal(
+            self.mean(obs), self.log_std.exp().expand(obs.shape[0], -1), validate_args=False
+        )
 
 
 class Critic(nn.Module):

@@ -111,6 +111,7 @@ class PPO:
         self.cfg = cfg = cfg or PPOConfig()
         self.device = pick_device(device)
         torch.manual_seed(seed)
+        torch.set_flush_denormal(True)  # denormal gradients slow CPU updates several-fold
         self.model = ActorCritic(obs_dim, action_dim, cfg.hidden, cfg.init_std).to(self.device)
         self.optimizer = torch.optim.Adam(self.model.parameters(), lr=cfg.learning_rate)
         self.learning_rate = cfg.learning_rate

@@ -923,9 +923,13 @@ class GridMap:
         clear = ndimage.distance_transform_edt(np.pad(raw_free, 1, constant_values=False))[1:-1, 1:-1] * res
         rows0, cols0 = raw_free.shape
         yy, xx = np.ogrid[0:rows0, 0:cols0]
-        near_goal = np.hypot(
-            self._origin[0] + (xx + 0.5) * res - goal_xy[0], self._origin[1] + (yy + 0.5) * res - goal_xy[1]
-        ) <= passage + res
+        near_goal = (
+            np.hypot(
+                self._origin[0] + (xx + 0.5) * res - goal_xy[0],
+                self._origin[1] + (yy + 0.5) * res - goal_xy[1],
+            )
+            <= passage + res
+        )
         free = (clear > passage) | (raw_free & near_goal)
         k = max(1, math.ceil(math.sqrt(self._occ.size / 250_000)))
         if k > 1:

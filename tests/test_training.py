@@ -1,0 +1,70 @@
+"""Training on the real task: episodes reach the parts, CLPPO resumes bit-identically, train/play CLI."""
+
+import json
+
+import numpy as np
+import torch
+
+from biped.cli import main
+from biped.task import OmniWalkTask, default_config
+from biped.training import TaskEnv, TrainSettings, _build
+from learning.runner import latest_checkpoint
+
+
+def test_task_env_reports_episodes_with_levels():
+    env = TaskEnv(OmniWalkTask(default_config(num_envs=4, nthread=1, episode_steps=3)), num_levels=6)
+    env.set_reset_request(lambda ids: {"level": np.full(len(ids), 5)})
+    env.reset()
+    for _ in range(3):
+        obs, reward, term, trunc, info = env.step(np.zeros((4, 10)))
+    episodes = info["episodes"]
+    assert episodes["level"].tolist() == [5, 5, 5, 5] and episodes["length"].tolist() == [3, 3, 3, 3]
+    assert set(episodes) >= {"return", "completed", "vx_abs_err", "vy_abs_err", "wz_abs_err", "env_ids"}
+    # level 5 of 6 turns at |wz| in [5/6, 1) * 0.5 rad/s
+    assert np.all(np.abs(env.task.command[:, 2]) >= 0.5 * 5 / 6 - 1e-9)
+    env.task.close()
+
+
+def _weights(runner):
+    return torch.cat([p.detach().flatten() for p in runner.learner.model.parameters()])
+
+
+def test_clppo_resume_on_the_task_is_bit_identical(tmp_path):
+    def settings(total):
+        return TrainSettings(algo="clppo", total_samples=total, num_envs=4, seed=3,
+                             learner={"num_steps": 8, "epochs": 1, "num_minibatches": 1},
+                             task={"nthread": 1}, checkpoint_every=1)
+    straight, env_a = _build(settings(4 * 32), tmp_path / "a", progress=False)
+    straight.train()
+    first, env_b = _build(settings(2 * 32), tmp_path / "b", progress=False)
+    first.train()
+    second, env_c = _build(settings(4 * 32), tmp_path / "b", progress=False)
+    second.load(latest_checkpoint(tmp_path / "b"))
+    second.train()
+    assert torch.equal(_weights(straight), _weights(second))
+    np.testing.assert_array_equal(env_a.task.sim.state, env_c.task.sim.state)
+    assert straight.parts[0].state_dict()["level"] == second.parts[0].state_dict()["level"]
+    for env in (env_a, env_b, env_c):
+        env.task.close()
+
+
+def test_train_cli_writes_run_folder_and_resumes(tmp_path, capsys):
+    out = tmp_path / "run"
+    args = ["train", "--algo", "ppo", "--steps", "64", "--envs", "4", "--rollout", "8", "--out", str(out),
+            "--no-progress", "--task", '{"nthread": 1}']
+    assert main(args) == 0
+    for name in ("config.json", "metrics.csv", "policy.onnx", "summary.json"):
+        assert (out / name).is_file(), name
+    assert json.loads((out / "summary.json").read_text())["onnx_max_abs_diff"] <= 1e-5
+    header = (out / "metrics.csv").read_text().splitlines()[0].split(",")
+    assert {f"reward/{t}" for t in OmniWalkTask.__module__ and default_config().reward_scales} <= set(header)
+    assert main(["train", "--resume", str(out), "--steps", "128", "--no-progress"]) == 0
+    rows = (out / "metrics.csv").read_text().splitlines()
+    assert len(rows) == 1 + 4  # header + 4 iterations, 2 of them after the resume
+    assert main(args) == 2  # the run exists: refuse to overwrite it
+    assert "already exists" in capsys.readouterr().err
+
+
+def test_train_cli_rejects_bad_config_key(capsys):
+    assert main(["train", "--task", '{"num_env": 3}', "--steps", "8", "--no-progress"]) == 2
+    assert "unknown key 'num_env'" in capsys.readouterr().err
