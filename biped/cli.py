@@ -69,7 +69,7 @@ def _model_run(args: argparse.Namespace) -> int:
 
 # ------------------------------------------------------------------------------------------- bench
 
-_BENCHES = ("env", "train")
+_BENCHES = ("env", "train", "footsteps")
 
 
 def _bench_arguments(parser: argparse.ArgumentParser) -> None:
@@ -101,6 +101,11 @@ def _bench_train(args: argparse.Namespace) -> int:
 def _bench_run(args: argparse.Namespace) -> int:
     if args.target == "train":
         return _bench_train(args)
+    if args.target == "footsteps":
+        from benchmarks.bench_footsteps import run
+
+        result = run(json_out=args.json)
+        return 0 if result["pass_straight"] and result["pass_goals"] else 1
     from biped.bench import bench_env
 
     result = bench_env(tuple(args.envs), args.steps, args.rounds, args.threads)

@@ -1,0 +1,1 @@
+"""Benchmarks behind ``biped bench`` (each prints figures measured in one run)."""
