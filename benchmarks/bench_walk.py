@@ -11,16 +11,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from reference.footsteps import plan, sample_goals  # noqa: E402
-from reference.walk import WalkConfig, WalkGenerator  # noqa: E402
+from reference.footsteps import plan, sample_goals
+from reference.walk import WalkConfig, WalkGenerator
 
 
 def run(json_out: bool = False, goals: int = 12, repeats: int = 3, seed: int = 0) -> dict:

@@ -690,3 +690,16 @@ def run_reference(args: argparse.Namespace) -> int:
         f"velocity {stats['velocity_ratio_max']:.2f}x limit"
     )
     return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m reference.dataset`` = ``biped reference``."""
+    parser = argparse.ArgumentParser(
+        prog="python -m reference.dataset", description="Generate a reference dataset."
+    )
+    add_reference_arguments(parser)
+    return run_reference(parser.parse_args(argv))
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

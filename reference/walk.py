@@ -12,11 +12,13 @@ support ``stance_steps`` (3 × 20 ms = 0.06 s), so one gait cycle is 0.6 s, and 
 gait function (right foot swinging) is matched to every right swing. placo adds a longer double support
 at the start and at the end of a walk (``startend_double_support_duration``).
 
-The legs have no ankle roll (5 DoF each): the foot position tasks are hard, the foot orientation tasks soft
-(weight 0.01), so a foot may roll slightly about its long axis; the roll is reported.
+The legs have no ankle roll (5 DoF each): the foot position tasks are hard, the foot roll/pitch tasks soft
+(weight 0.01), so a foot placed off its hip's line rolls with the leg (up to about 0.2 rad; reported as
+``foot_tilt_max``); the foot yaw has its own stiffer task (weight 1).
 
-Frames: world x forward, y left, z up. MuJoCo layout for base states: quaternion wxyz, linear velocity in
-the world frame, angular velocity in the trunk frame.
+Frames: world x forward, y left, z up. A :class:`WalkTrajectory` stores the base in Pinocchio's free-flyer
+convention (quaternion xyzw, twist in the trunk frame); ``qpos()`` / ``qvel()`` give MuJoCo's layout
+(quaternion wxyz, world-frame linear velocity, trunk-frame angular velocity).
 """
 
 from __future__ import annotations
@@ -49,6 +51,7 @@ __all__ = [
     "SIDE_CODES",
     "SUPPORT_CODES",
     "FootstepLike",
+    "finite_difference_states",
     "WalkConfig",
     "WalkGenerationError",
     "WalkGenerator",
@@ -271,6 +274,7 @@ class WalkValidation:
         joint_tol: float = 1e-6,
         velocity_tol: float = 1.0 + 1e-3,
         com_tol: float = 0.06,
+        tilt_tol: float = 0.3,
     ) -> list[str]:
         """Descriptions of the hard checks this trajectory fails (empty if it passes).
 
@@ -280,10 +284,13 @@ class WalkValidation:
             joint_tol: Largest accepted joint limit excursion [rad].
             velocity_tol: Largest accepted ``|q̇| / max_velocity`` [-].
             com_tol: Largest accepted CoM residual (the IK could not place the CoM) [m].
+            tilt_tol: Largest accepted foot roll/pitch (soft task; ~0.2 rad is normal without ankle roll) [rad].
         """
         out = []
         if not self.landing_yaw_error_max <= yaw_tol:
             out.append(f"landing yaw error {self.landing_yaw_error_max:.3f} rad > {yaw_tol:.3f} rad")
+        if not self.foot_tilt_max <= tilt_tol:
+            out.append(f"foot tilt {self.foot_tilt_max:.2f} rad > {tilt_tol:.2f} rad")
         if not self.com_residual_max <= com_tol:
             out.append(f"CoM residual {100 * self.com_residual_max:.1f} cm > {100 * com_tol:.1f} cm")
         if not self.landing_error_max <= landing_tol:
@@ -677,7 +684,7 @@ class WalkGenerator:
         p.walk_trunk_pitch = cfg.trunk_pitch
         p.walk_foot_rise_ratio = cfg.swing_rise_ratio
         p.foot_length, p.foot_width = self.spec.sole_size
-        p.feet_spacing = 0.16
+        p.feet_spacing = self._feet_spacing
         p.zmp_margin = cfg.zmp_margin
         p.zmp_reference_weight = cfg.zmp_reference_weight
         p.foot_zmp_target_x = 0.0
@@ -685,17 +692,16 @@ class WalkGenerator:
         return p
 
     def _stand_configuration(self) -> np.ndarray:
-        """Nominal stand with the trunk at the origin frame; also ``T_mid_trunk`` (feet midpoint → trunk)."""
-        from biped.modelgen import stand_trunk_height  # modelgen is heavy-ish; only needed here
+        """Nominal stand (``spec.nominal_q()``) with the soles on the floor under a trunk at x = y = yaw = 0.
 
-        q = self.kin.configuration(
-            np.array([0.0, 0.0, stand_trunk_height(self.spec)]),
-            np.array([0, 0, 0, 1.0]),
-            self.spec.nominal_q(),
-        )
+        Also sets ``_p_mid_trunk`` (trunk origin relative to the soles' midpoint) and ``_feet_spacing`` [m].
+        """
+        q = self.kin.configuration(np.zeros(3), np.array([0.0, 0.0, 0.0, 1.0]), self.spec.nominal_q())
         feet = self.kin.foot_poses(q)
-        mid = 0.5 * (feet["left"][:3, 3] + feet["right"][:3, 3])
-        self._p_mid_trunk = q[:3] - mid  # trunk origin relative to the feet midpoint, stand pose (yaw 0)
+        q[2] = -0.5 * (feet["left"][2, 3] + feet["right"][2, 3])  # lift the trunk until the soles touch z = 0
+        mid = 0.5 * (feet["left"][:3, 3] + feet["right"][:3, 3]) + np.array([0.0, 0.0, q[2]])
+        self._p_mid_trunk = q[:3] - mid
+        self._feet_spacing = float(abs(feet["left"][1, 3] - feet["right"][1, 3]))
         return q
 
     def describe(self, steps: Sequence[FootstepLike], start: object = None, goal: object = None) -> str:

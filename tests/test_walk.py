@@ -286,3 +286,17 @@ def test_deterministic(generator):
     a = generator.generate(PLANS["lateral"])
     b = generator.generate(PLANS["lateral"])
     np.testing.assert_array_equal(a.q, b.q)
+
+
+def test_plots_write_pngs(walks, tmp_path):
+    from biped.plots import plot_foot_heights, plot_top_view
+    from reference.footsteps import GridMap
+
+    occupancy = np.zeros((40, 40), bool)
+    occupancy[30:35, 10:20] = True
+    grid = GridMap(occupancy, 0.025, (-0.2, -0.5, 0.0))
+    for path in (
+        plot_top_view(walks["turn"], tmp_path / "top.png", grid=grid, title="turn"),
+        plot_foot_heights(walks["turn"], tmp_path / "heights.png"),
+    ):
+        assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
