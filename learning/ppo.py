@@ -188,7 +188,10 @@ class PPO:
             loss = surrogate + cfg.value_coef * value_loss - cfg.entropy_coef * entropy
             self.optimizer.zero_grad()
             loss.backward()
-            torch.nn.utils.clip_grad_norm_(self.model.parameters(), cfg.max_grad_norm)
+            # Clip actor and critic apart: returns here are O(100), and one global norm would let the
+            # critic's large gradients shrink the actor's step to almost nothing.
+            torch.nn.utils.clip_grad_norm_(self.model.actor.parameters(), cfg.max_grad_norm)
+            torch.nn.utils.clip_grad_norm_(self.model.critic.parameters(), cfg.max_grad_norm)
             self.optimizer.step()
             with torch.no_grad():
                 ratio = torch.exp(log_probs - batch.log_probs)

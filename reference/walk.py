@@ -832,7 +832,10 @@ class WalkGenerator:
             offset = offset.copy()
             offset[:, 0] -= cfg.correction_gain * np.interp(t, t_out, shift[:, 0])
             offset[:, 1] -= cfg.correction_gain * np.interp(t, t_out, shift[:, 1])
-            passes.append(self._ik_pass(q_init, T_left, T_right, com_ref, R_trunk, offset, ctx))
+            try:
+                passes.append(self._ik_pass(q_init, T_left, T_right, com_ref, R_trunk, offset, ctx))
+            except RuntimeError:
+                break  # the shifted CoM made the IK QP infeasible: keep the passes that worked
         best = max(passes, key=lambda p: p.score)
         return self._assemble(
             ctx, start, goal, t, passes[0], best, len(passes) - 1, T_left, T_right, R_trunk, zmp_planned
