@@ -57,12 +57,16 @@ def test_train_cli_writes_run_folder_and_resumes(tmp_path, capsys):
         assert (out / name).is_file(), name
     assert json.loads((out / "summary.json").read_text())["onnx_max_abs_diff"] <= 1e-5
     header = (out / "metrics.csv").read_text().splitlines()[0].split(",")
-    assert {f"reward/{t}" for t in OmniWalkTask.__module__ and default_config().reward_scales} <= set(header)
+    assert {f"reward/{t}" for t in default_config().reward_scales} <= set(header)
     assert main(["train", "--resume", str(out), "--steps", "128", "--no-progress"]) == 0
     rows = (out / "metrics.csv").read_text().splitlines()
     assert len(rows) == 1 + 4  # header + 4 iterations, 2 of them after the resume
     assert main(args) == 2  # the run exists: refuse to overwrite it
     assert "already exists" in capsys.readouterr().err
+    video = tmp_path / "play.mp4"
+    assert main(["play", "--policy", str(out), "--video", str(video), "--steps", "20", "--command", "0.3", "0", "0"]) == 0
+    assert video.stat().st_size > 1000 and "falls" in capsys.readouterr().out
+    assert main(["play", "--policy", str(tmp_path / "missing.onnx")]) == 2
 
 
 def test_train_cli_rejects_bad_config_key(capsys):
