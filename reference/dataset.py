@@ -356,8 +356,9 @@ def _summary(trajs: list[WalkTrajectory]) -> dict[str, float]:
         "zmp_inside": weighted("zmp_inside"),
         "zmp_inside_min": worst("zmp_inside", min),
         "trajectories_zmp_inside_95": float(np.mean([w.validation.zmp_inside >= 0.95 for w in trajs])),
-        "zmp_error_rms_before": weighted("zmp_error_rms_before"),
-        "zmp_error_rms": weighted("zmp_error_rms"),
+        # medians: a few walks whose IK saturates have ZMP spikes of metres that swamp any mean
+        "zmp_error_rms_median_before": float(np.median([w.validation.zmp_error_rms_before for w in trajs])),
+        "zmp_error_rms_median": float(np.median([w.validation.zmp_error_rms for w in trajs])),
         "landing_error_max": worst("landing_error_max"),
         "landing_yaw_error_max": worst("landing_yaw_error_max"),
         "foot_position_residual_max": worst("foot_position_residual_max"),

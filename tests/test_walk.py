@@ -259,9 +259,16 @@ def test_placo_failure_is_wrapped(generator):
 
 
 def test_absurd_parameter_is_wrapped():
-    """A 1.5 m CoM height on a 0.7 m leg: the IK QP is infeasible → WalkGenerationError."""
-    with pytest.raises(WalkGenerationError, match=r"com_height=1\.5.*Infeasible|com_height=1\.5.*QP"):
-        WalkGenerator(WalkConfig(com_height=1.5)).generate(PLANS["straight"])
+    """A 10 cm ZMP margin on an 11 cm wide sole leaves no room for the ZMP: placo's LIPM QP fails."""
+    with pytest.raises(WalkGenerationError, match=r"zmp_margin=0\.1.*Failed to plan CoM") as info:
+        WalkGenerator(WalkConfig(zmp_margin=0.1)).generate(PLANS["straight"])
+    assert "\n" not in str(info.value)
+
+
+def test_unreachable_com_fails_validation():
+    """A 1.5 m CoM height on 0.7 m legs cannot be tracked: the walk comes back but fails its checks."""
+    walk = WalkGenerator(WalkConfig(com_height=1.5)).generate(PLANS["straight"])
+    assert any("CoM residual" in f for f in walk.validation.failures())
 
 
 def test_malformed_plan_is_rejected(generator):
