@@ -69,7 +69,7 @@ def _model_run(args: argparse.Namespace) -> int:
 
 # ------------------------------------------------------------------------------------------- bench
 
-_BENCHES = ("env", "train", "footsteps")
+_BENCHES = ("env", "train", "footsteps", "walk")
 
 
 def _bench_arguments(parser: argparse.ArgumentParser) -> None:
@@ -106,6 +106,11 @@ def _bench_run(args: argparse.Namespace) -> int:
 
         result = run(json_out=args.json)
         return 0 if result["pass_straight"] and result["pass_goals"] else 1
+    if args.target == "walk":
+        from benchmarks.bench_walk import run as run_walk
+
+        run_walk(json_out=args.json)
+        return 0
     from biped.bench import bench_env
 
     result = bench_env(tuple(args.envs), args.steps, args.rounds, args.threads)
@@ -122,6 +127,21 @@ def _bench_run(args: argparse.Namespace) -> int:
               f"{entry['memory_per_env_bytes'] / 1024:>8.1f}kB")
     print("target: ratio >= 0.8")
     return 0
+
+
+# --------------------------------------------------------------------------------------- reference
+
+
+def _reference_arguments(parser: argparse.ArgumentParser) -> None:
+    from reference.dataset import add_reference_arguments
+
+    add_reference_arguments(parser)
+
+
+def _reference_run(args: argparse.Namespace) -> int:
+    from reference.dataset import run_reference
+
+    return run_reference(args)
 
 
 # ------------------------------------------------------------------------------------------- train
@@ -212,6 +232,8 @@ _COMMANDS: dict[str, _Command] = {
     "model": _Command(
         "print the robot's facts and stand it in MuJoCo (model check)", _model_arguments, _model_run
     ),
+    "reference": _Command("plan footsteps, generate and validate ZMP-feasible reference gaits (dataset)",
+                          _reference_arguments, _reference_run),
     "train": _Command("train a policy (ppo, clppo, ...) with checkpoints and exact resume", _train_arguments,
                       _train_run),
     "play": _Command("run a policy in MuJoCo and render an MP4", _play_arguments, _play_run),

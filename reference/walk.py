@@ -284,7 +284,7 @@ class WalkValidation:
             joint_tol: Largest accepted joint limit excursion [rad].
             velocity_tol: Largest accepted ``|q̇| / max_velocity`` [-].
             com_tol: Largest accepted CoM residual (the IK could not place the CoM) [m].
-            tilt_tol: Largest accepted foot roll/pitch (soft task; ~0.2 rad is normal without ankle roll) [rad].
+            tilt_tol: Largest accepted foot roll/pitch (soft task; ~0.2 rad is normal, no ankle roll) [rad].
         """
         out = []
         if not self.landing_yaw_error_max <= yaw_tol:

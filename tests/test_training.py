@@ -64,7 +64,8 @@ def test_train_cli_writes_run_folder_and_resumes(tmp_path, capsys):
     assert main(args) == 2  # the run exists: refuse to overwrite it
     assert "already exists" in capsys.readouterr().err
     video = tmp_path / "play.mp4"
-    assert main(["play", "--policy", str(out), "--video", str(video), "--steps", "20", "--command", "0.3", "0", "0"]) == 0
+    play = ["play", "--policy", str(out), "--video", str(video), "--steps", "20", "--command", "0.3", "0", "0"]
+    assert main(play) == 0
     assert video.stat().st_size > 1000 and "falls" in capsys.readouterr().out
     assert main(["play", "--policy", str(tmp_path / "missing.onnx")]) == 2
 

@@ -1,0 +1,457 @@
+"""Entropy-regularised off-policy actor-critic ("ours", agent 1): soft actor-critic on the replay of §4.4.
+
+The locomotion agent π(a | s, g) maximises reward plus policy entropy (Eq. 7) with an automatically
+tuned coefficient ϑ (Eq. 8). It is trained from the heterogeneous replay (Eq. 11-12,
+:class:`learning.replay.HeteroReplay`) or, for the ``--no-replay`` ablation, a uniform one. The
+update cadence is the paper's: one round of ``num_steps`` steps × ``num_envs`` robots is collected,
+the round is split into the pools, then ``gradient_steps`` minibatch steps follow (docs/method.md).
+
+Public surface as :class:`learning.ppo.PPO`: :meth:`SAC.act`, :meth:`SAC.process_step`,
+:attr:`SAC.ready`, :meth:`SAC.update`, :meth:`SAC.state_dict` / :meth:`SAC.load_state_dict`,
+:meth:`SAC.export_policy`. The runner owns the loop.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import os
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from learning.networks import RunningNormalizer, mlp
+from learning.ppo import pick_device
+from learning.replay import HeteroReplay, HeteroReplayConfig, UniformReplay, UniformReplayConfig
+
+#: Bounds on the actor's log σ: below −5 the tanh-Gaussian is numerically a point mass, above 2 it is
+#: a coin flip between ±1 (CleanRL / SpinningUp use the same window).
+LOG_STD_MIN, LOG_STD_MAX = -5.0, 2.0
+REPLAY_KINDS = ("hetero", "uniform")
+_LOG_SQRT_2PI = 0.5 * math.log(2.0 * math.pi)
+
+
+@dataclass(frozen=True)
+class SACConfig:
+    """Hyper-parameters of the entropy-regularised actor-critic; paper values (§5.1) where it gives them.
+
+    Attributes:
+        num_steps: steps per env between updates (512; × 64 envs = 32,768 samples = one round).
+        batch_size: transitions per gradient step.
+        utd_ratio: update-to-data ratio in samples: each round makes
+            ``round(utd_ratio · num_steps · num_envs / batch_size)`` gradient steps, i.e. every collected
+            transition is drawn ``utd_ratio`` times on average.
+        learning_rate: Adam step size of actor and critics (3e-4).
+        alpha_learning_rate: Adam step size on log ϑ.
+        gamma: discount (0.98).
+        tau: Polyak factor of the target critics, ``θ_targ ← (1 − τ) θ_targ + τ θ``.
+        init_alpha: initial entropy coefficient ϑ.
+        fixed_alpha: keep ϑ at this value (the ``--fixed-entropy`` ablation); None tunes it by Eq. 8.
+        target_entropy: the entropy ϑ steers toward; None gives SAC's −|A| (Eq. 8's ϱ, see docs/method.md).
+        hidden: hidden widths of actor and both critics (2 × 256).
+        warmup_steps: steps per env with uniform random actions in [−1, 1] before the policy acts.
+        replay: ``"hetero"`` (§4.4) or ``"uniform"`` (the ``--no-replay`` ablation).
+        replay_capacity: transitions kept in all; hetero splits it evenly between LOW and HIGH pools.
+        replay_high_prob: the paper's α of §4.4, the share of each minibatch drawn from the HIGH pool.
+        replay_baseline_rule: how the hetero baseline sample moves each round (see learning/replay.py).
+        replay_obs_scale: divide Eq. 11's state difference by the observation std (False: Eq. 11 raw).
+        inference_threads: torch threads while collecting (one was faster than two on this machine).
+        update_threads: torch threads during the update (None: all cores).
+    """
+
+    num_steps: int = 512
+    batch_size: int = 1024
+    utd_ratio: float = 2.0
+    learning_rate: float = 3e-4
+    alpha_learning_rate: float = 3e-3
+    gamma: float = 0.98
+    tau: float = 0.005
+    init_alpha: float = 0.2
+    fixed_alpha: float | None = None
+    target_entropy: float | None = None
+    hidden: tuple[int, ...] = (256, 256)
+    warmup_steps: int = 512
+    replay: str = "hetero"
+    replay_capacity: int = 262_144
+    replay_high_prob: float = 0.6
+    replay_baseline_rule: str = "mean_distance"
+    replay_obs_scale: bool = True
+    inference_threads: int = 1
+    update_threads: int | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("num_steps", "batch_size", "replay_capacity", "inference_threads"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"SACConfig.{name} must be an integer >= 1, got {value!r}")
+        if self.warmup_steps < 0:
+            raise ValueError(f"SACConfig.warmup_steps must be >= 0, got {self.warmup_steps!r}")
+        if self.update_threads is not None and self.update_threads < 1:
+            raise ValueError(f"SACConfig.update_threads must be >= 1 or None, got {self.update_threads!r}")
+        for name in ("utd_ratio", "learning_rate", "alpha_learning_rate", "init_alpha"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"SACConfig.{name} must be > 0, got {getattr(self, name)!r}")
+        if not 0.0 < self.gamma <= 1.0:
+            raise ValueError(f"SACConfig.gamma must be in (0, 1], got {self.gamma!r}")
+        if not 0.0 < self.tau <= 1.0:
+            raise ValueError(f"SACConfig.tau must be in (0, 1], got {self.tau!r}")
+        if self.fixed_alpha is not None and not self.fixed_alpha >= 0:
+            raise ValueError(f"SACConfig.fixed_alpha must be >= 0 or None, got {self.fixed_alpha!r}")
+        if not self.hidden or any(w < 1 for w in self.hidden):
+            raise ValueError(f"SACConfig.hidden must be non-empty positive widths, got {self.hidden!r}")
+        if self.replay not in REPLAY_KINDS:
+            raise ValueError(f"SACConfig.replay must be one of {REPLAY_KINDS}, got {self.replay!r}")
+        if not 0.0 <= self.replay_high_prob <= 1.0:
+            raise ValueError(f"SACConfig.replay_high_prob must be in [0, 1], got {self.replay_high_prob!r}")
+        if self.replay == "hetero" and self.replay_capacity < 2:
+            raise ValueError(f"SACConfig.replay_capacity must be >= 2 for two pools, got {self.replay_capacity}")
+
+    def gradient_steps(self, num_envs: int) -> int:
+        """Gradient steps per round: ``max(1, round(utd_ratio · num_steps · num_envs / batch_size))``."""
+        return max(1, round(self.utd_ratio * self.num_steps * num_envs / self.batch_size))
+
+
+# -- the tanh-squashed Gaussian ------------------------------------------------------------------------
+def tanh_log_det_jacobian(u: torch.Tensor) -> torch.Tensor:
+    """``log(1 − tanh(u)²)`` per element, in the overflow-free form ``2 (log 2 − u − softplus(−2u))``."""
+    return 2.0 * (math.log(2.0) - u - F.softplus(-2.0 * u))
+
+
+def squashed_gaussian_log_prob(u: torch.Tensor, mu: torch.Tensor, log_std: torch.Tensor) -> torch.Tensor:
+    """``log π(a|s)`` of ``a = tanh(u)``, ``u ~ N(μ, σ²)`` (diagonal), summed over action dimensions.
+
+    Change of variables: ``log π(a) = Σ_i [log N(u_i; μ_i, σ_i) − log(1 − tanh(u_i)²)]``, so that
+    Eq. 7's ``ε(π) = −log π(a|s)`` is the entropy of the *squashed* action, the one the env sees.
+    """
+    z = (u - mu) * torch.exp(-log_std)
+    gaussian = -0.5 * z.pow(2) - log_std - _LOG_SQRT_2PI
+    return (gaussian - tanh_log_det_jacobian(u)).sum(-1)
+
+
+def squashed_gaussian_sample(mu: torch.Tensor, log_std: torch.Tensor,
+                             noise: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """Reparameterised draw ``a = tanh(μ + σ ξ)`` with ``ξ = noise``; returns ``(a, log π(a|s))``."""
+    u = mu + torch.exp(log_std) * noise
+    gaussian = -0.5 * noise.pow(2) - log_std - _LOG_SQRT_2PI  # (u − μ)/σ = ξ exactly
+    return torch.tanh(u), (gaussian - tanh_log_det_jacobian(u)).sum(-1)
+
+
+def soft_q_target(reward: torch.Tensor, terminated: torch.Tensor, next_q1: torch.Tensor, next_q2: torch.Tensor,
+                  next_log_prob: torch.Tensor, alpha: torch.Tensor | float, gamma: float) -> torch.Tensor:
+    """Clipped double-Q soft target ``y = r + γ (1 − terminated)(min(Q1', Q2') − ϑ log π(a'|s'))``.
+
+    The soft value in the bracket is Eq. 7's reward-plus-entropy objective one step ahead. Time-outs
+    are not terminations: a truncated episode still bootstraps from ``s'`` (its ``terminated`` is 0).
+    """
+    soft_value = torch.min(next_q1, next_q2) - alpha * next_log_prob
+    return reward + gamma * (1.0 - terminated) * soft_value
+
+
+def alpha_loss(log_alpha: torch.Tensor, log_prob: torch.Tensor, target_entropy: float) -> torch.Tensor:
+    """Eq. 8 as minimised on ``log ϑ``: ``−E[log ϑ · (log π(a|s) + H̄)]`` with ``log π`` detached.
+
+    Its gradient ``∂/∂ log ϑ = E[−log π] − H̄`` is the policy entropy's excess over the target ``H̄``:
+    gradient descent lowers ϑ when the policy is more random than ``H̄`` and raises it when less.
+    """
+    return -(log_alpha * (log_prob.detach() + target_entropy)).mean()
+
+
+class SquashedGaussianActor(nn.Module):
+    """π(a | s) = tanh(N(μ_θ(s), diag σ_θ(s)²)), a state-dependent σ bounded to [e^−5, e^2]."""
+
+    def __init__(self, obs_dim: int, action_dim: int, hidden: tuple[int, ...] = (256, 256)) -> None:
+        super().__init__()
+        self.trunk = mlp(obs_dim, hidden[:-1], hidden[-1], nn.ReLU)
+        self.trunk.append(nn.ReLU())
+        self.mu = nn.Linear(hidden[-1], action_dim)
+        self.log_std = nn.Linear(hidden[-1], action_dim)
+
+    def forward(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """``(μ, log σ)`` at normalised observations ``obs``."""
+        h = self.trunk(obs)
+        return self.mu(h), torch.clamp(self.log_std(h), LOG_STD_MIN, LOG_STD_MAX)
+
+
+class TwinQ(nn.Module):
+    """Two independent critics Q_φ1(s, a), Q_φ2(s, a) (clipped double Q)."""
+
+    def __init__(self, obs_dim: int, action_dim: int, hidden: tuple[int, ...] = (256, 256)) -> None:
+        super().__init__()
+        self.q1 = mlp(obs_dim + action_dim, hidden, 1, nn.ReLU)
+        self.q2 = mlp(obs_dim + action_dim, hidden, 1, nn.ReLU)
+
+    def forward(self, obs: torch.Tensor, action: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """``(Q1, Q2)``, each ``(B,)``, at normalised observations and actions in [−1, 1]."""
+        x = torch.cat([obs, action], dim=-1)
+        return self.q1(x).squeeze(-1), self.q2(x).squeeze(-1)
+
+
+class SquashedMeanPolicy(nn.Module):
+    """Raw observation → ``tanh(μ(normalised obs))``, normaliser included: the exported policy."""
+
+    def __init__(self, normalizer: RunningNormalizer, actor: SquashedGaussianActor) -> None:
+        super().__init__()
+        self.normalizer = normalizer
+        self.trunk = actor.trunk
+        self.mu = actor.mu
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        """Deterministic action in [−1, 1] for raw observations ``(B, obs_dim)``."""
+        return torch.tanh(self.mu(self.trunk(self.normalizer(obs))))
+
+
+class SAC:
+    """Soft actor-critic with automatic entropy tuning, fed by the heterogeneous replay.
+
+    Args:
+        obs_dim: observation size.
+        action_dim: action size (actions live in [−1, 1]).
+        num_envs: robots per step.
+        cfg: hyper-parameters.
+        seed: seeds the initialisation, the action/reparameterisation noise and replay sampling.
+        device: torch device (default: CUDA if available).
+        replay: a ready replay (anything with HeteroReplay's interface); None builds the one
+            ``cfg.replay`` names, its filter unit sized to one round.
+    """
+
+    name = "sac"
+
+    def __init__(self, obs_dim: int, action_dim: int, num_envs: int, cfg: SACConfig | None = None, seed: int = 0,
+                 device: str | None = None, replay: HeteroReplay | UniformReplay | None = None) -> None:
+        self.cfg = cfg = cfg or SACConfig()
+        self.device = pick_device(device)
+        self.num_envs, self.obs_dim, self.action_dim = num_envs, obs_dim, action_dim
+        torch.manual_seed(seed)
+        torch.set_flush_denormal(True)  # denormal gradients slow CPU updates several-fold
+        self.normalizer = RunningNormalizer(obs_dim).to(self.device)
+        self.actor = SquashedGaussianActor(obs_dim, action_dim, cfg.hidden).to(self.device)
+        self.critic = TwinQ(obs_dim, action_dim, cfg.hidden).to(self.device)
+        self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
+        self.actor_optimizer = torch.optim.Adam(self.actor.parameters(), lr=cfg.learning_rate)
+        self.critic_optimizer = torch.optim.Adam(self.critic.parameters(), lr=cfg.learning_rate)
+        init_alpha = cfg.fixed_alpha if cfg.fixed_alpha is not None else cfg.init_alpha
+        # log ϑ keeps ϑ > 0 without a constraint; a fixed ϑ = 0 (no entropy term) is log 0 = −inf.
+        self.log_alpha = torch.tensor(math.log(init_alpha) if init_alpha > 0 else -math.inf, device=self.device,
+                                      requires_grad=cfg.fixed_alpha is None)
+        self.alpha_optimizer = (torch.optim.Adam([self.log_alpha], lr=cfg.alpha_learning_rate)
+                                if cfg.fixed_alpha is None else None)
+        self.target_entropy = float(-action_dim if cfg.target_entropy is None else cfg.target_entropy)
+        self.replay = replay if replay is not None else self._build_replay(num_envs)
+        self.generator = torch.Generator(device="cpu").manual_seed(seed)
+        self.rng = np.random.default_rng(seed)
+        self.gradient_steps = cfg.gradient_steps(num_envs)
+        self.total_steps = 0  # steps per env so far (act calls)
+        self.steps_in_round = 0
+        self.updates = 0
+        self._pending: tuple[np.ndarray, np.ndarray] | None = None
+
+    def _build_replay(self, num_envs: int) -> HeteroReplay | UniformReplay:
+        cfg = self.cfg
+        if cfg.replay == "uniform":
+            return UniformReplay(UniformReplayConfig(cfg.replay_capacity), self.obs_dim, self.action_dim)
+        half = cfg.replay_capacity // 2
+        hetero = HeteroReplayConfig(low_capacity=half, high_capacity=cfg.replay_capacity - half,
+                                    alpha=cfg.replay_high_prob, max_round_size=cfg.num_steps * num_envs,
+                                    baseline_rule=cfg.replay_baseline_rule)
+        return HeteroReplay(hetero, self.obs_dim, self.action_dim)
+
+    # -- acting -----------------------------------------------------------------------------------------
+    def _tensor(self, x: np.ndarray) -> torch.Tensor:
+        return torch.as_tensor(np.asarray(x, dtype=np.float32), device=self.device)
+
+    def _noise(self, *shape: int) -> torch.Tensor:
+        # Drawn on the CPU generator whatever the device, so a CUDA run and its resume see the same noise.
+        return torch.randn(shape, generator=self.generator).to(self.device)
+
+    @property
+    def alpha(self) -> float:
+        """The current entropy coefficient ϑ."""
+        return float(self.log_alpha.detach().exp())
+
+    @torch.no_grad()
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        """Sample ``a = tanh(μ + σ ξ)`` for raw observations ``(N, obs_dim)`` (uniform in warm-up); remember (s, a)."""
+        torch.set_num_threads(self.cfg.inference_threads)
+        obs = np.array(obs, dtype=np.float32)  # a copy: the env may reuse its buffer
+        x = self._tensor(obs)
+        self.normalizer.update(x)
+        if self.total_steps < self.cfg.warmup_steps:
+            actions = torch.rand((len(obs), self.action_dim), generator=self.generator) * 2.0 - 1.0
+        else:
+            mu, log_std = self.actor(self.normalizer(x))
+            actions, _ = squashed_gaussian_sample(mu, log_std, self._noise(*mu.shape))
+        actions = actions.cpu().numpy()
+        self._pending = (obs, actions)
+        self.total_steps += 1
+        return actions
+
+    @torch.no_grad()
+    def act_inference(self, obs: np.ndarray) -> np.ndarray:
+        """Deterministic ``tanh(μ(s))`` (evaluation), no recording."""
+        mu, _ = self.actor(self.normalizer(self._tensor(obs)))
+        return torch.tanh(mu).cpu().numpy()
+
+    def process_step(self, rewards: np.ndarray, terminated: np.ndarray, truncated: np.ndarray,
+                     info: dict[str, Any]) -> None:
+        """Complete the transitions of the last :meth:`act` and put them into the replay's round.
+
+        ``next_obs`` is ``info["final_obs"]``, the observation before any autoreset, for every env;
+        ``done`` is ``terminated`` only, ``time_out`` is ``truncated`` (bootstrapped, see :func:`soft_q_target`).
+        """
+        if self._pending is None:
+            raise RuntimeError("SAC.process_step: no pending act(); call act() first")
+        obs, actions = self._pending
+        self.replay.add({
+            "obs": obs,
+            "action": actions,
+            "reward": np.asarray(rewards, dtype=np.float32),
+            "next_obs": np.asarray(info["final_obs"], dtype=np.float32),
+            "done": np.asarray(terminated, dtype=np.float32),
+            "time_out": np.asarray(truncated, dtype=np.float32),
+        })
+        self._pending = None
+        self.steps_in_round += 1
+
+    @property
+    def ready(self) -> bool:
+        """True once a round of ``num_steps`` steps per env is in the replay's filter unit."""
+        return self.steps_in_round >= self.cfg.num_steps
+
+    # -- learning ---------------------------------------------------------------------------------------
+    def _obs_scale(self) -> np.ndarray | None:
+        if not self.cfg.replay_obs_scale:
+            return None
+        return torch.sqrt(self.normalizer.var + self.normalizer.eps).cpu().numpy()
+
+    def _batch(self) -> dict[str, torch.Tensor]:
+        raw = self.replay.sample(self.cfg.batch_size, self.rng)
+        batch = {k: torch.from_numpy(v).to(self.device) for k, v in raw.items()}
+        batch["obs"] = self.normalizer(batch["obs"])
+        batch["next_obs"] = self.normalizer(batch["next_obs"])
+        return batch
+
+    def soft_target(self, batch: dict[str, torch.Tensor], noise: torch.Tensor) -> torch.Tensor:
+        """Eq. 7's soft Bellman target for a normalised batch, ``a' = tanh(μ(s') + σ(s') · noise)``."""
+        with torch.no_grad():
+            mu, log_std = self.actor(batch["next_obs"])
+            next_action, next_log_prob = squashed_gaussian_sample(mu, log_std, noise)
+            q1, q2 = self.critic_target(batch["next_obs"], next_action)
+            return soft_q_target(batch["reward"], batch["done"], q1, q2, next_log_prob, self.log_alpha.exp(),
+                                 self.cfg.gamma)
+
+    def _gradient_step(self) -> dict[str, torch.Tensor]:
+        batch = self._batch()
+        noise = self._noise(2, self.cfg.batch_size, self.action_dim)
+        alpha = self.log_alpha.detach().exp()
+
+        # Critics: regress both on the clipped double-Q soft target.
+        target = self.soft_target(batch, noise[0])
+        q1, q2 = self.critic(batch["obs"], batch["action"])
+        q_loss = F.mse_loss(q1, target) + F.mse_loss(q2, target)
+        self.critic_optimizer.zero_grad(set_to_none=True)
+        q_loss.backward()
+        self.critic_optimizer.step()
+
+        # Actor: maximise E[min Q(s, a) − ϑ log π(a|s)] (Eq. 7); the critics are frozen so their
+        # weight gradients are not computed at all (a third of the backward pass).
+        self.critic.requires_grad_(False)
+        mu, log_std = self.actor(batch["obs"])
+        action, log_prob = squashed_gaussian_sample(mu, log_std, noise[1])
+        q1_pi, q2_pi = self.critic(batch["obs"], action)
+        actor_loss = (alpha * log_prob - torch.min(q1_pi, q2_pi)).mean()
+        self.actor_optimizer.zero_grad(set_to_none=True)
+        actor_loss.backward()
+        self.actor_optimizer.step()
+        self.critic.requires_grad_(True)
+
+        # ϑ: Eq. 8 on log ϑ.
+        if self.alpha_optimizer is not None:
+            a_loss = alpha_loss(self.log_alpha, log_prob, self.target_entropy)
+            self.alpha_optimizer.zero_grad(set_to_none=True)
+            a_loss.backward()
+            self.alpha_optimizer.step()
+        else:
+            a_loss = torch.full((), math.nan)
+
+        with torch.no_grad():
+            for p_targ, p in zip(self.critic_target.parameters(), self.critic.parameters(), strict=True):
+                p_targ.lerp_(p, self.cfg.tau)
+        return {"loss/q": q_loss.detach(), "loss/actor": actor_loss.detach(), "loss/alpha": a_loss.detach(),
+                "policy/entropy": -log_prob.detach().mean(), "q/mean": q1.detach().mean()}
+
+    def update(self, last_obs: np.ndarray | None = None) -> dict[str, float]:
+        """End the round (split it into the pools, §4.4) and make ``gradient_steps`` SAC steps.
+
+        ``last_obs`` is unused: every transition already carries its own next observation.
+        """
+        del last_obs
+        torch.set_num_threads(self.cfg.update_threads or os.cpu_count() or 1)
+        self.replay.end_round(obs_scale=self._obs_scale())
+        sums: dict[str, float] = {}
+        totals: dict[str, torch.Tensor] = {}
+        for _ in range(self.gradient_steps):
+            for key, value in self._gradient_step().items():
+                totals[key] = totals[key] + value if key in totals else value
+        # One device sync per update rather than one per gradient step.
+        sums = {key: float(value) / self.gradient_steps for key, value in totals.items()}
+        self.steps_in_round = 0
+        self.updates += 1
+        stats = dict(sums)
+        stats["policy/alpha"] = self.alpha
+        stats["policy/target_entropy"] = self.target_entropy
+        stats["perf/gradient_steps"] = float(self.gradient_steps)
+        stats.update(self.replay.stats())
+        stats["replay/memory_bytes"] = float(self.replay.memory_bytes())
+        return stats
+
+    # -- persistence ------------------------------------------------------------------------------------
+    def export_policy(self) -> torch.nn.Module:
+        """Raw observation → ``tanh(μ)``, normaliser inside, as a CPU copy (for ONNX; training is untouched)."""
+        return copy.deepcopy(SquashedMeanPolicy(self.normalizer, self.actor)).cpu().eval()
+
+    def state_dict(self) -> dict[str, Any]:
+        """Networks, targets, optimisers, log ϑ, normaliser, generators, replay, counters, pending (s, a)."""
+        return {
+            "actor": self.actor.state_dict(),
+            "critic": self.critic.state_dict(),
+            "critic_target": self.critic_target.state_dict(),
+            "normalizer": self.normalizer.state_dict(),
+            "actor_optimizer": self.actor_optimizer.state_dict(),
+            "critic_optimizer": self.critic_optimizer.state_dict(),
+            "log_alpha": self.log_alpha.detach().cpu().clone(),
+            "alpha_optimizer": None if self.alpha_optimizer is None else self.alpha_optimizer.state_dict(),
+            "generator": self.generator.get_state(),
+            "rng": copy.deepcopy(self.rng.bit_generator.state),
+            "replay": self.replay.state_dict(),
+            "total_steps": self.total_steps,
+            "steps_in_round": self.steps_in_round,
+            "updates": self.updates,
+            "pending": None if self._pending is None else (self._pending[0].copy(), self._pending[1].copy()),
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Restore :meth:`state_dict`."""
+        self.actor.load_state_dict(state["actor"])
+        self.critic.load_state_dict(state["critic"])
+        self.critic_target.load_state_dict(state["critic_target"])
+        self.normalizer.load_state_dict(state["normalizer"])
+        self.actor_optimizer.load_state_dict(state["actor_optimizer"])
+        self.critic_optimizer.load_state_dict(state["critic_optimizer"])
+        if (state["alpha_optimizer"] is None) != (self.alpha_optimizer is None):
+            raise ValueError("SAC.load_state_dict: fixed_alpha differs between the checkpoint and this config")
+        with torch.no_grad():
+            self.log_alpha.copy_(torch.as_tensor(state["log_alpha"]))
+        if self.alpha_optimizer is not None:
+            self.alpha_optimizer.load_state_dict(state["alpha_optimizer"])
+        self.generator.set_state(state["generator"])
+        self.rng.bit_generator.state = copy.deepcopy(state["rng"])
+        self.replay.load_state_dict(state["replay"])
+        self.total_steps = int(state["total_steps"])
+        self.steps_in_round = int(state["steps_in_round"])
+        self.updates = int(state["updates"])
+        pending = state["pending"]
+        self._pending = None if pending is None else (np.array(pending[0]), np.array(pending[1]))

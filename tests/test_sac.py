@@ -1,0 +1,245 @@
+"""The entropy-regularised actor-critic (Eq. 7-8): squashed log-prob, soft target, ϑ tuning, determinism,
+exact resume through the runner (replay pools and ϑ included), learnability, ONNX export."""
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from learning.export import export_onnx, verify_onnx
+from learning.replay import HeteroReplay, UniformReplay
+from learning.runner import Runner, RunnerConfig, latest_checkpoint
+from learning.sac import (
+    SAC,
+    SACConfig,
+    alpha_loss,
+    soft_q_target,
+    squashed_gaussian_log_prob,
+    squashed_gaussian_sample,
+)
+from tests.toy_env import PointTargetEnv
+
+SMALL = dict(hidden=(32, 32), batch_size=64, num_steps=8, replay_capacity=4096, warmup_steps=8, utd_ratio=2.0)
+
+
+def _fill_round(sac, rng, obs_dim):
+    for _ in range(sac.cfg.num_steps):
+        obs = rng.standard_normal((sac.num_envs, obs_dim)).astype(np.float32)
+        sac.act(obs)
+        sac.process_step(rng.standard_normal(sac.num_envs), np.zeros(sac.num_envs, bool),
+                         np.zeros(sac.num_envs, bool), {"final_obs": obs + 0.1})
+
+
+# -- the squashed Gaussian -----------------------------------------------------------------------------
+def test_squashed_log_prob_matches_numerical_change_of_variables():
+    mu = torch.tensor([[0.3, -1.2, 0.0]], dtype=torch.float64)
+    log_std = torch.tensor([[-0.5, 0.4, 1.5]], dtype=torch.float64)
+    a = torch.tensor([[0.6, -0.95, 0.999]], dtype=torch.float64)
+    u = torch.atanh(a)
+    analytic = squashed_gaussian_log_prob(u, mu, log_std).item()
+    # Numerical density of a = tanh(u) from its CDF, P(A ≤ x) = Φ((atanh x − μ)/σ), by central differences.
+    normal = torch.distributions.Normal(mu, log_std.exp())
+    h = 1e-6
+    cdf = lambda x: normal.cdf(torch.atanh(x))  # noqa: E731
+    numeric = torch.log((cdf(a + h) - cdf(a - h)) / (2 * h)).sum().item()
+    assert analytic == pytest.approx(numeric, abs=1e-4)
+    # The reparameterised draw reports the same log-prob for the action it returns.
+    noise = torch.randn(5, 3, dtype=torch.float64, generator=torch.Generator().manual_seed(0))
+    action, logp = squashed_gaussian_sample(mu.expand(5, 3), log_std.expand(5, 3), noise)
+    u = mu + log_std.exp() * noise
+    torch.testing.assert_close(action, torch.tanh(u))
+    torch.testing.assert_close(logp, squashed_gaussian_log_prob(u, mu, log_std))
+
+
+def test_squashed_density_integrates_to_one_and_is_stable_for_large_u():
+    mu, log_std = torch.tensor([[0.7]], dtype=torch.float64), torch.tensor([[0.2]], dtype=torch.float64)
+    a = torch.linspace(-1 + 1e-9, 1 - 1e-9, 200_001, dtype=torch.float64)[:, None]
+    density = squashed_gaussian_log_prob(torch.atanh(a), mu, log_std).exp()
+    assert torch.trapezoid(density, a[:, 0]).item() == pytest.approx(1.0, abs=1e-4)
+    big = squashed_gaussian_log_prob(torch.tensor([[40.0]]), torch.tensor([[40.0]]), torch.tensor([[0.0]]))
+    assert torch.isfinite(big).all()  # log(1 − tanh²) computed without forming 1 − tanh² = 0
+
+
+# -- the soft target (Eq. 7) ---------------------------------------------------------------------------
+def test_soft_target_terminated_vs_time_out_by_hand():
+    r = torch.tensor([1.0, 1.0, 0.5])
+    terminated = torch.tensor([1.0, 0.0, 0.0])  # a fall, a time-out, a running step
+    q1, q2 = torch.tensor([2.0, 3.0, -1.0]), torch.tensor([4.0, 1.0, 0.0])
+    logp = torch.tensor([0.5, 0.5, -2.0])
+    y = soft_q_target(r, terminated, q1, q2, logp, 0.1, 0.9)
+    expected = [1.0, 1.0 + 0.9 * (1.0 - 0.05), 0.5 + 0.9 * (-1.0 + 0.2)]
+    np.testing.assert_allclose(y.numpy(), expected, rtol=1e-6)
+
+
+def test_time_outs_are_stored_and_bootstrapped_terminations_are_not():
+    sac = SAC(2, 1, 2, SACConfig(**{**SMALL, "num_steps": 1, "replay": "uniform"}), seed=0)
+    obs = np.array([[0.1, 0.2], [0.3, 0.4]], np.float32)
+    sac.act(obs)
+    final = np.array([[1.0, 1.0], [2.0, 2.0]], np.float32)
+    sac.process_step(np.array([1.0, 2.0]), np.array([True, False]), np.array([False, True]), {"final_obs": final})
+    stored = sac.replay.buffer.view()
+    np.testing.assert_array_equal(stored["done"], [1.0, 0.0])
+    np.testing.assert_array_equal(stored["time_out"], [0.0, 1.0])
+    np.testing.assert_array_equal(stored["next_obs"], final)  # the pre-reset observation, not the reset one
+    batch = {k: torch.from_numpy(v.copy()) for k, v in stored.items()}
+    batch["next_obs"] = sac.normalizer(batch["next_obs"])
+    noise = torch.zeros(2, 1)
+    y = sac.soft_target(batch, noise)
+    with torch.no_grad():
+        mu, log_std = sac.actor(batch["next_obs"])
+        a, logp = squashed_gaussian_sample(mu, log_std, noise)
+        q1, q2 = sac.critic_target(batch["next_obs"], a)
+    assert y[0].item() == pytest.approx(1.0)  # fall: no bootstrap
+    soft_v = min(q1[1].item(), q2[1].item()) - sac.alpha * logp[1].item()
+    assert y[1].item() == pytest.approx(2.0 + sac.cfg.gamma * soft_v, rel=1e-5)  # time-out: bootstrapped
+
+
+# -- ϑ (Eq. 8) ----------------------------------------------------------------------------------------
+@pytest.mark.parametrize(("log_std", "direction"), [(-5.0, +1), (1.5, -1)])
+def test_alpha_rises_below_target_entropy_and_falls_above(log_std, direction):
+    sac = SAC(4, 3, 8, SACConfig(**{**SMALL, "warmup_steps": 0, "utd_ratio": 64 / (8 * 8)}), seed=0)
+    assert sac.gradient_steps == 1
+    with torch.no_grad():  # σ(s) = e^log_std everywhere: entropy ≈ 3·(1.42 − 5) ≪ −3, or ≈ 3·0.9 ≫ −3
+        sac.actor.log_std.weight.zero_()
+        sac.actor.log_std.bias.fill_(log_std)
+        sac.actor.mu.weight.zero_()
+    _fill_round(sac, np.random.default_rng(0), 4)
+    before = sac.alpha
+    stats = sac.update()
+    assert (stats["policy/entropy"] - sac.target_entropy) * direction < -2.0
+    assert (sac.alpha - before) * direction > 0
+    # Adam's first step moves log ϑ by the learning rate, in the direction of −(H − H̄).
+    assert math.log(sac.alpha / before) == pytest.approx(direction * sac.cfg.alpha_learning_rate, rel=1e-3)
+
+
+def test_alpha_loss_gradient_is_entropy_excess():
+    log_alpha = torch.tensor(0.3, requires_grad=True)
+    logp = torch.tensor([-1.0, -3.0])  # entropy estimate 2
+    alpha_loss(log_alpha, logp, target_entropy=-1.0).backward()
+    assert log_alpha.grad.item() == pytest.approx(2.0 - (-1.0))
+
+
+def test_fixed_alpha_stays_fixed_and_uniform_replay_switch():
+    sac = SAC(4, 2, 8, SACConfig(**{**SMALL, "fixed_alpha": 0.05, "replay": "uniform"}), seed=0)
+    assert isinstance(sac.replay, UniformReplay)
+    _fill_round(sac, np.random.default_rng(0), 4)
+    stats = sac.update()
+    assert sac.alpha == pytest.approx(0.05) and math.isnan(stats["loss/alpha"])
+    assert stats["replay/size"] == 64 and stats["replay/memory_bytes"] > 0
+    hetero = SAC(4, 2, 8, SACConfig(**SMALL), seed=0)
+    assert isinstance(hetero.replay, HeteroReplay) and hetero.replay.config.max_round_size == 64
+    _fill_round(hetero, np.random.default_rng(0), 4)
+    stats = hetero.update()
+    expected = {"loss/q", "loss/actor", "loss/alpha", "policy/entropy", "policy/alpha", "replay/low_size",
+                "replay/high_size", "replay/phi", "replay/memory_bytes"}
+    assert expected <= set(stats) and all(np.isfinite(stats[k]) for k in expected)
+    assert stats["replay/low_size"] + stats["replay/high_size"] == 64
+
+
+def test_config_validation_names_the_field():
+    for kwargs, field in [({"num_steps": 0}, "num_steps"), ({"gamma": 1.5}, "gamma"), ({"tau": 0.0}, "tau"),
+                          ({"replay": "prioritised"}, "replay"), ({"fixed_alpha": -1.0}, "fixed_alpha"),
+                          ({"batch_size": 2.5}, "batch_size"), ({"utd_ratio": 0}, "utd_ratio")]:
+        with pytest.raises(ValueError, match=f"SACConfig.{field}") as err:
+            SACConfig(**kwargs)
+        assert "\n" not in str(err.value)
+    cfg = SACConfig()
+    assert cfg.gamma == 0.98 and cfg.learning_rate == 3e-4 and cfg.hidden == (256, 256)
+    assert cfg.gradient_steps(64) == round(cfg.utd_ratio * 512 * 64 / cfg.batch_size)
+
+
+# -- determinism and resume ---------------------------------------------------------------------------
+def _runner(path, seed=0, rounds=2, num_envs=4):
+    env = PointTargetEnv(num_envs, seed=seed)
+    sac = SAC(env.obs_dim, env.action_dim, env.num_envs, SACConfig(**SMALL), seed=seed)
+    total = rounds * SMALL["num_steps"] * num_envs
+    return Runner(env, sac, [], RunnerConfig(total, checkpoint_every=1, keep_checkpoints=10, progress=False), path,
+                  {"seed": seed})
+
+
+def _weights(runner):
+    sac = runner.learner
+    parts = [p.detach().flatten() for m in (sac.actor, sac.critic, sac.critic_target) for p in m.parameters()]
+    return torch.cat([*parts, sac.log_alpha.detach().reshape(1), sac.normalizer.mean.float()])
+
+
+def test_determinism_same_seed_same_weights(tmp_path):
+    a, b, c = _runner(tmp_path / "a", seed=1), _runner(tmp_path / "b", seed=1), _runner(tmp_path / "c", seed=2)
+    for r in (a, b, c):
+        r.train()
+    assert a.learner.updates == 2
+    assert torch.equal(_weights(a), _weights(b))
+    assert not torch.equal(_weights(a), _weights(c))
+
+
+def _replay_arrays(sac):
+    state = sac.replay.state_dict()
+    return [state[pool]["data"][k] for pool in ("low", "high") for k in sorted(state[pool]["data"])]
+
+
+def test_resume_is_bit_identical_including_replay_and_alpha(tmp_path):
+    straight = _runner(tmp_path / "straight", rounds=4)
+    straight.train()
+    first = _runner(tmp_path / "resumed", rounds=2)
+    first.train()
+    second = _runner(tmp_path / "resumed", rounds=4)  # a new process would build these objects anew
+    second.load(latest_checkpoint(tmp_path / "resumed"))
+    second.train()
+    assert torch.equal(_weights(straight), _weights(second))
+    assert straight.learner.alpha == second.learner.alpha != SACConfig().init_alpha
+    for x, y in zip(_replay_arrays(straight.learner), _replay_arrays(second.learner), strict=True):
+        np.testing.assert_array_equal(x, y)
+    assert straight.learner.rng.random() == second.learner.rng.random()
+    assert torch.equal(torch.randn(3, generator=straight.learner.generator),
+                       torch.randn(3, generator=second.learner.generator))
+
+
+def test_pending_transition_survives_a_state_dict_round_trip():
+    rng = np.random.default_rng(0)
+    a = SAC(2, 1, 3, SACConfig(**SMALL), seed=0)
+    obs = rng.standard_normal((3, 2)).astype(np.float32)
+    a.act(obs)
+    b = SAC(2, 1, 3, SACConfig(**SMALL), seed=5)
+    b.load_state_dict(a.state_dict())
+    outcome = (np.ones(3), np.zeros(3, bool), np.zeros(3, bool), {"final_obs": obs})
+    a.process_step(*outcome)
+    b.process_step(*outcome)
+    for k, v in a.replay.filter.view().items():
+        np.testing.assert_array_equal(v, b.replay.filter.view()[k])
+
+
+# -- learning and export ------------------------------------------------------------------------------
+def test_learns_tiny_task_within_seconds(tmp_path):
+    env = PointTargetEnv(16, seed=0)
+    cfg = SACConfig(hidden=(64, 64), num_steps=25, batch_size=256, utd_ratio=8.0, learning_rate=1e-3,
+                    replay_capacity=20_000, warmup_steps=25)
+    sac = SAC(2, 1, 16, cfg, seed=0)
+    runner = Runner(env, sac, [], RunnerConfig(16 * 25 * 16, checkpoint_every=1000, progress=False), tmp_path, {})
+    env_eval = PointTargetEnv(64, seed=123)
+
+    def evaluate():
+        obs = env_eval.reset()
+        total = 0.0
+        for _ in range(50):
+            obs, r, *_ = env_eval.step(sac.act_inference(obs))
+            total += r.mean()
+        return total
+
+    first = evaluate()
+    runner.train()
+    last = evaluate()
+    # a random or untrained policy loses about 0.67 per step; reaching the target and staying earns ≈ −5
+    assert first < -20 and last > 0.5 * first + 12, (first, last)
+
+
+def test_onnx_export_matches_torch(tmp_path):
+    sac = SAC(55, 10, 4, SACConfig(**SMALL), seed=0)
+    sac.normalizer.update(torch.randn(500, 55) * 3 + 1)
+    policy = sac.export_policy()
+    path = export_onnx(policy, 55, tmp_path / "policy.onnx")
+    assert verify_onnx(policy, path, 55, samples=1000) <= 1e-5
+    obs = np.random.default_rng(0).standard_normal((7, 55)).astype(np.float32)
+    with torch.no_grad():
+        np.testing.assert_allclose(policy(torch.from_numpy(obs)).numpy(), sac.act_inference(obs), rtol=1e-6)
+    assert next(sac.actor.parameters()).device == sac.device  # exporting leaves the learner where it was
