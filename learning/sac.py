@@ -60,7 +60,8 @@ class SACConfig:
         replay_baseline_rule: how the hetero baseline sample moves each round (see learning/replay.py).
         replay_obs_scale: divide Eq. 11's state difference by the observation std (False: Eq. 11 raw).
         inference_threads: torch threads while collecting (one was faster than two on this machine).
-        update_threads: torch threads during the update (None: all cores).
+        update_threads: torch threads during the update (None: all cores). One: on this shared 2-core
+            machine two threads made a gradient step 6-12× slower (docs/method.md).
     """
 
     num_steps: int = 512
@@ -81,7 +82,7 @@ class SACConfig:
     replay_baseline_rule: str = "mean_distance"
     replay_obs_scale: bool = True
     inference_threads: int = 1
-    update_threads: int | None = None
+    update_threads: int | None = 1
 
     def __post_init__(self) -> None:
         for name in ("num_steps", "batch_size", "replay_capacity", "inference_threads"):

@@ -334,10 +334,13 @@ class PlannerConfig:
     foot_separation: float = 0.16
     dx_min: float = -0.12
     dx_max: float = 0.18
-    dy_min: float = 0.13
-    dy_max: float = 0.30
-    dtheta_min: float = -0.35
-    dtheta_max: float = 0.35
+    # Narrower than the legs can reach: with hip roll limited to ±10°, wider or narrower stances and
+    # larger turns put the full-body ZMP outside the soles (800-goal dataset: 97.6 % inside after
+    # correction with 0.13-0.30 m / ±0.35 rad, 99.6 % with these bounds; docs/reference.md).
+    dy_min: float = 0.15
+    dy_max: float = 0.26
+    dtheta_min: float = -0.25
+    dtheta_max: float = 0.25
     actions: tuple[tuple[float, float, float], ...] = ()
     step_cost: float = 0.1
     distance_weight: float = 1.0

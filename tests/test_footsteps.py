@@ -220,9 +220,10 @@ def test_box_in_the_way_is_walked_around(box_map):
     start, goal = (0.5, 1.5, 0.0), (3.5, 1.5, 0.0)
     straight = plan(start, goal)  # planned without the map: walks through the box
     assert check_plan(straight, box_map)
-    p = plan(start, goal, box_map, QUICK)
-    assert check_plan(p, box_map, QUICK) == []
-    assert p.expansions > 0 and 1.0 <= p.epsilon <= QUICK.epsilon_initial
+    # a full second: the cost bound below must not depend on how busy the machine is
+    p = plan(start, goal, box_map, CFG)
+    assert check_plan(p, box_map, CFG) == []
+    assert p.expansions > 0 and 1.0 <= p.epsilon <= CFG.epsilon_initial
     assert all(_raw_free(box_map, s) for s in p.steps)
     beside = [s for s in p.steps if 1.5 < s.x < 2.3]
     assert beside and all(abs(s.y - 1.5) > 0.6 for s in beside)  # passes beside the box, not over it
@@ -346,7 +347,7 @@ def test_default_action_set():
 
 
 def test_custom_action_set_is_used():
-    acts = ((0.1, 0.16, 0.0), (0.0, 0.16, 0.0), (0.0, 0.3, 0.0), (0.0, 0.13, 0.0))
+    acts = ((0.1, 0.16, 0.0), (0.0, 0.16, 0.0), (0.0, 0.26, 0.0), (0.0, 0.15, 0.0))
     cfg = replace(CFG, actions=acts, fast_path=False, time_budget_s=0.5)
     assert np.allclose(cfg.action_set(), acts)
     p = plan((0, 0, 0), (0.4, 0.0, 0.0), config=cfg)

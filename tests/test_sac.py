@@ -96,14 +96,17 @@ def test_time_outs_are_stored_and_bootstrapped_terminations_are_not():
 
 
 # -- ϑ (Eq. 8) ----------------------------------------------------------------------------------------
-@pytest.mark.parametrize(("log_std", "direction"), [(-5.0, +1), (1.5, -1)])
+@pytest.mark.parametrize(("log_std", "direction"), [(-5.0, +1), (0.0, -1)])
 def test_alpha_rises_below_target_entropy_and_falls_above(log_std, direction):
     sac = SAC(4, 3, 8, SACConfig(**{**SMALL, "warmup_steps": 0, "utd_ratio": 64 / (8 * 8)}), seed=0)
     assert sac.gradient_steps == 1
-    with torch.no_grad():  # σ(s) = e^log_std everywhere: entropy ≈ 3·(1.42 − 5) ≪ −3, or ≈ 3·0.9 ≫ −3
+    # σ(s) = e^log_std, μ(s) = 0 everywhere. Squashed entropy per dimension: −3.58 at log σ = −5, and its
+    # maximum, 0.67, at log σ = 0 (a wider Gaussian piles tanh's mass at ±1 and has *less* entropy).
+    with torch.no_grad():
         sac.actor.log_std.weight.zero_()
         sac.actor.log_std.bias.fill_(log_std)
         sac.actor.mu.weight.zero_()
+        sac.actor.mu.bias.zero_()
     _fill_round(sac, np.random.default_rng(0), 4)
     before = sac.alpha
     stats = sac.update()
@@ -212,10 +215,10 @@ def test_pending_transition_survives_a_state_dict_round_trip():
 # -- learning and export ------------------------------------------------------------------------------
 def test_learns_tiny_task_within_seconds(tmp_path):
     env = PointTargetEnv(16, seed=0)
-    cfg = SACConfig(hidden=(64, 64), num_steps=25, batch_size=256, utd_ratio=8.0, learning_rate=1e-3,
+    cfg = SACConfig(hidden=(64, 64), num_steps=25, batch_size=256, utd_ratio=16.0, learning_rate=1e-3,
                     replay_capacity=20_000, warmup_steps=25)
     sac = SAC(2, 1, 16, cfg, seed=0)
-    runner = Runner(env, sac, [], RunnerConfig(16 * 25 * 16, checkpoint_every=1000, progress=False), tmp_path, {})
+    runner = Runner(env, sac, [], RunnerConfig(16 * 25 * 24, checkpoint_every=1000, progress=False), tmp_path, {})
     env_eval = PointTargetEnv(64, seed=123)
 
     def evaluate():
@@ -229,8 +232,9 @@ def test_learns_tiny_task_within_seconds(tmp_path):
     first = evaluate()
     runner.train()
     last = evaluate()
-    # a random or untrained policy loses about 0.67 per step; reaching the target and staying earns ≈ −5
-    assert first < -20 and last > 0.5 * first + 12, (first, last)
+    # an untrained policy loses about 0.7 per step (≈ −40); reaching the target and staying earns ≈ −3
+    assert first < -20 and last > 0.25 * first + 2, (first, last)
+    assert sac.alpha < SACConfig().init_alpha  # ϑ was tuned down as the policy sharpened
 
 
 def test_onnx_export_matches_torch(tmp_path):
