@@ -21,7 +21,7 @@ import dataclasses
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -38,6 +38,9 @@ from biped.randomization import (
 )
 from biped.robot import RobotSpec, default_spec
 from biped.sim import BatchedSim
+
+if TYPE_CHECKING:
+    from reference.dataset import ReferenceDataset
 
 # ----------------------------------------------------------------------------------------- config
 
@@ -104,6 +107,10 @@ class TaskConfig:
         reset_joint_noise: uniform joint noise at a default reset [rad].
         reset_velocity_noise: uniform base/joint velocity noise at a default reset.
         include_joint_targets: add ``q_tar`` to the observation (the increments of Eq. 19 need it).
+        reference_dataset: where default resets draw reference states from: a dataset folder,
+            ``"auto"`` (the default folder of ``biped reference`` if a dataset is there, else none),
+            ``"default"`` (that folder, generated on first use) or None (stand only).
+        dataset_reset_fraction: share of default resets drawn from the dataset (the rest stand).
         solver_iterations: MuJoCo solver iterations (None: the model's).
         domain_randomization: off by default.
         seed: seed of the task's random generator.
@@ -127,6 +134,8 @@ class TaskConfig:
     reset_joint_noise: float = 0.03
     reset_velocity_noise: float = 0.05
     include_joint_targets: bool = True
+    reference_dataset: str | None = "auto"
+    dataset_reset_fraction: float = 0.5
     solver_iterations: int | None = None
     domain_randomization: DomainRandomizationConfig = field(default_factory=DomainRandomizationConfig)
     seed: int = 0
@@ -140,6 +149,8 @@ class TaskConfig:
             raise ValueError(f"TaskConfig.action_scale must be > 0 [rad], got {self.action_scale}")
         if any(lo > hi for lo, hi in zip(self.command_low, self.command_high, strict=True)):
             raise ValueError(f"TaskConfig.command_low {self.command_low} exceeds command_high {self.command_high}")
+        if not 0.0 <= self.dataset_reset_fraction <= 1.0:
+            raise ValueError(f"TaskConfig.dataset_reset_fraction must be in [0, 1], got {self.dataset_reset_fraction}")
         unknown = set(self.reward_scales) - set(REWARD_TERMS)
         if unknown:
             raise ValueError(f"TaskConfig.reward_scales: unknown term(s) {sorted(unknown)}; known: {REWARD_TERMS}")
@@ -407,13 +418,30 @@ class InitialStates:
 # ------------------------------------------------------------------------------------------ the task
 
 
+def resolve_dataset(source: str | None) -> ReferenceDataset | None:
+    """The reference dataset a ``TaskConfig.reference_dataset`` names (see there); None for none."""
+    if source is None:
+        return None
+    from reference.dataset import JSON_NAME, default_dataset_dir, load_dataset, load_or_generate
+
+    if source == "auto":
+        folder = default_dataset_dir()
+        return load_dataset(folder) if (folder / JSON_NAME).is_file() else None
+    if source == "default":
+        return load_or_generate()
+    return load_dataset(source)
+
+
+
 class OmniWalkTask:
     """``num_envs`` robots walking to commanded velocities and footsteps; batched numpy in, numpy out."""
 
-    def __init__(self, cfg: TaskConfig | None = None, spec: RobotSpec | None = None) -> None:
+    def __init__(self, cfg: TaskConfig | None = None, spec: RobotSpec | None = None,
+                 dataset: ReferenceDataset | None = None) -> None:
         self.cfg = cfg = cfg or default_config()
         self.spec = spec = spec or default_spec()
         self.rng = np.random.default_rng(cfg.seed)
+        self.dataset = dataset if dataset is not None else resolve_dataset(cfg.reference_dataset)
         base = load_scene(spec)
         if cfg.solver_iterations is not None:
             base.opt.iterations = cfg.solver_iterations
@@ -523,6 +551,27 @@ class OmniWalkTask:
         self.command[env_ids] = commands
 
     def default_initial_states(self, n: int) -> InitialStates:
+        """Default resets: a ``dataset_reset_fraction`` share from the reference dataset, the rest standing."""
+        init = self.stand_initial_states(n)
+        if self.dataset is None or self.cfg.dataset_reset_fraction == 0.0:
+            return init
+        from_data = np.flatnonzero(self.rng.uniform(size=n) < self.cfg.dataset_reset_fraction)
+        if len(from_data):
+            traj, time_idx = self.dataset.sample(self.rng, len(from_data))
+            ref = self.dataset_initial_states(traj, time_idx)
+            for name in ("qpos", "qvel", "command", "gait_time"):
+                getattr(init, name)[from_data] = getattr(ref, name)
+        return init
+
+    def dataset_initial_states(self, traj_idx: np.ndarray, time_idx: np.ndarray) -> InitialStates:
+        """Reference states, their equivalent commands and gait phases (``reference.dataset``)."""
+        if self.dataset is None:
+            raise ValueError("dataset_initial_states: this task has no reference dataset")
+        qpos, qvel = self.dataset.state(traj_idx, time_idx)
+        return InitialStates(qpos=qpos, qvel=qvel, command=self.dataset.command(traj_idx, time_idx),
+                             gait_time=self.dataset.phase(traj_idx, time_idx))
+
+    def stand_initial_states(self, n: int) -> InitialStates:
         """Stand keyframe with small joint and velocity noise, double support, sampled commands."""
         qpos = np.zeros((n, self.sim.nq))
         qpos[:, 2] = stand_trunk_height(self.spec)

@@ -287,3 +287,39 @@ def test_domain_randomization_off_by_default_and_applies_when_on():
     assert 0.6 <= m0.geom_friction[0, 0] <= 1.2
     t.step(np.zeros((2, 10)))
     t.close()
+
+
+@pytest.fixture(scope="module")
+def tiny_dataset(tmp_path_factory):
+    from reference.dataset import generate_dataset
+
+    folder = tmp_path_factory.mktemp("reference")
+    generate_dataset(n_goals=3, seed=0, out_dir=folder, progress=False)
+    return folder
+
+
+def test_default_resets_draw_from_the_reference_dataset(tiny_dataset):
+    t = OmniWalkTask(default_config(num_envs=6, nthread=1, reference_dataset=str(tiny_dataset),
+                                    dataset_reset_fraction=1.0))
+    assert t.dataset is not None
+    state = t.rng.bit_generator.state
+    obs = t.reset()
+    t.rng.bit_generator.state = state  # replay the same draws by hand: stand noise, the mask, the samples
+    t.stand_initial_states(6)
+    assert np.all(t.rng.uniform(size=6) < 1.0)
+    traj, time_idx = t.dataset.sample(t.rng, 6)
+    qpos, _ = t.dataset.state(traj, time_idx)
+    np.testing.assert_allclose(t.sim.qpos[:, 7:], qpos[:, 7:])
+    np.testing.assert_allclose(t.sim.qpos[:, :2], qpos[:, :2])
+    np.testing.assert_allclose(t.command, t.dataset.command(traj, time_idx))
+    np.testing.assert_allclose(t.gait_time, t.dataset.phase(traj, time_idx))
+    assert np.all(np.isfinite(obs))
+    t.close()
+
+
+def test_auto_dataset_falls_back_to_standing():
+    t = OmniWalkTask(default_config(num_envs=2, nthread=1))  # conftest keeps the default folder empty
+    assert t.dataset is None
+    t.close()
+    with pytest.raises(ValueError, match="reference.json|not found|No such"):
+        OmniWalkTask(default_config(num_envs=2, nthread=1, reference_dataset="/nonexistent/ref"))
