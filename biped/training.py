@@ -18,14 +18,88 @@ from learning.export import export_onnx, verify_onnx
 from learning.registry import CURRICULUM, build, get_algorithm, learner_config
 from learning.runner import Runner, RunnerConfig, latest_checkpoint
 
+#: Motion groups of reference walks, by their dominant mean command (scaled by the command range).
+MOTIONS = ("forward", "backward", "left", "right", "turn_left", "turn_right")
+
+
+class StartBank:
+    """The K candidate initial states the initial-state agent chooses among (p_ω(s0), Eq. 9).
+
+    Candidate 0 is the stand keyframe. With a reference dataset, the others are cells of (motion group
+    of the walk × gait-phase bin): a start drawn from a cell is a reference sample of a walk of that
+    group at a phase in that bin. Without one, the others start standing with the gait clock at each
+    phase bin.
+    """
+
+    def __init__(self, task: OmniWalkTask, phase_bins: int = 5) -> None:
+        self.task = task
+        self.phase_bins = phase_bins
+        period = task.cfg.gait.period_steps
+        self.labels = ["stand"]
+        self._cells: list[np.ndarray] = [np.zeros(0, dtype=np.int64)]
+        self._phase_starts: list[float] = [0.0]
+        ds = task.dataset
+        if ds is None:
+            for b in range(1, phase_bins):
+                self.labels.append(f"stand/phase{b}")
+                self._cells.append(np.zeros(0, dtype=np.int64))
+                self._phase_starts.append(b * period / phase_bins)
+        else:
+            lo, hi = np.array(task.cfg.command_low), np.array(task.cfg.command_high)
+            scale = np.maximum(np.abs(lo), np.abs(hi))
+            group_of_traj = []
+            for i in range(ds.n_trajectories):
+                mean = ds.trajectory(i)["command"].mean(axis=0) / scale
+                axis = int(np.argmax(np.abs(mean)))
+                group_of_traj.append(2 * axis + int(mean[axis] < 0))
+            traj_of_sample = np.repeat(np.arange(ds.n_trajectories), ds.lengths)
+            group = np.asarray(group_of_traj)[traj_of_sample]
+            phase_bin = np.minimum((np.asarray(ds["phase"]) % period) * phase_bins // period, phase_bins - 1)
+            for g, motion in enumerate(MOTIONS):
+                for b in range(phase_bins):
+                    members = np.flatnonzero((group == g) & (phase_bin == b))
+                    if len(members):
+                        self.labels.append(f"{motion}/phase{b}")
+                        self._cells.append(members)
+                        self._phase_starts.append(0.0)
+        self._offsets = None if ds is None else np.asarray(ds.offsets)
+        # all cells' members in one array, so a batch of picks needs no Python loop
+        self._sizes = np.array([len(c) for c in self._cells])
+        self._cell_start = np.concatenate([[0], np.cumsum(self._sizes)[:-1]])
+        self._members = np.concatenate(self._cells)
+
+    def __len__(self) -> int:
+        return len(self.labels)
+
+    def initial_states(self, start_index: np.ndarray) -> InitialStates:
+        """Initial states for the chosen candidates ``start_index`` ``(n,)``."""
+        task = self.task
+        start_index = np.asarray(start_index, dtype=np.int64)
+        if np.any((start_index < 0) | (start_index >= len(self))):
+            raise ValueError(f"StartBank: start_index must be in [0, {len(self) - 1}]")
+        init = task.stand_initial_states(len(start_index))
+        init.gait_time = np.asarray(self._phase_starts)[start_index]
+        rows = np.flatnonzero(self._sizes[start_index] > 0)
+        if len(rows):
+            k = start_index[rows]
+            pick = self._cell_start[k] + np.floor(task.rng.random(len(k)) * self._sizes[k]).astype(np.int64)
+            flat = self._members[pick]
+            traj = np.searchsorted(self._offsets, flat, side="right") - 1
+            ref = task.dataset_initial_states(traj, flat - self._offsets[traj])
+            for name in ("qpos", "qvel", "command", "gait_time"):
+                getattr(init, name)[rows] = getattr(ref, name)
+        return init
+
 
 class TaskEnv:
     """``OmniWalkTask`` as the runner's ``VecEnv``: reset requests in, ended episodes out.
 
-    Reset requests: ``level`` (a curriculum level → a command at that turning rate). Ended episodes
-    are reported in ``info["episodes"]``: ``env_ids``, ``return``, ``length``, ``completed`` (reached
-    the time-out with a mean velocity-tracking reward ≥ ``completion_tracking``), the mean
-    |vx|, |vy|, |ωz| tracking errors, and the requests the episode started from.
+    Reset requests: ``level`` (a curriculum level → a command at that turning rate), ``start_index``
+    (a :class:`StartBank` candidate, the initial-state agent's choice) and ``perturbation`` (a joint
+    noise scale [rad] for that start). Ended episodes are reported in ``info["episodes"]``:
+    ``env_ids``, ``return``, ``length``, ``completed`` (reached the time-out with a mean
+    velocity-tracking reward ≥ ``completion_tracking``), the mean |vx|, |vy|, |ωz| tracking errors,
+    and the requests the episode started from (−1 where none was made).
     """
 
     def __init__(self, task: OmniWalkTask, num_levels: int = 6, completion_tracking: float = 0.5) -> None:
@@ -37,6 +111,10 @@ class TaskEnv:
         self._request_fn: Callable[[np.ndarray], dict[str, np.ndarray]] | None = None
         n = self.num_envs
         self._level = np.full(n, -1, dtype=np.int64)
+        self._start = np.full(n, -1, dtype=np.int64)
+        self._perturbation = np.zeros(n)
+        self.bank = StartBank(task)
+        self.num_initial_states = len(self.bank)
         self._err_sum = np.zeros((n, 3))
         self._track_sum = np.zeros(n)
         task.initial_state_fn = self._initial_states
@@ -46,11 +124,20 @@ class TaskEnv:
         self._request_fn = fn
 
     def _initial_states(self, env_ids: np.ndarray) -> InitialStates:
-        init = self.task.default_initial_states(len(env_ids))
         request = self._request_fn(env_ids) if self._request_fn is not None else {}
-        unknown = set(request) - {"level"}
+        unknown = set(request) - {"level", "start_index", "perturbation"}
         if unknown:
             raise ValueError(f"TaskEnv: unknown reset request(s) {sorted(unknown)}")
+        if "start_index" in request:
+            start = np.asarray(request["start_index"], dtype=np.int64)
+            init = self.bank.initial_states(start)
+            self._start[env_ids] = start
+        else:
+            init = self.task.default_initial_states(len(env_ids))
+        if "perturbation" in request:
+            scale = np.asarray(request["perturbation"], dtype=np.float64)
+            init.qpos[:, 7:] += self.task.rng.standard_normal(init.qpos[:, 7:].shape) * scale[:, None]
+            self._perturbation[env_ids] = scale
         if "level" in request:
             levels = np.asarray(request["level"], dtype=np.int64)
             init.command = self.task.level_commands(levels, self.num_levels)
@@ -65,7 +152,8 @@ class TaskEnv:
 
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         """Step the task; add ``info["episodes"]`` for the episodes that ended."""
-        levels_before = self._level.copy()
+        levels_before, starts_before = self._level.copy(), self._start.copy()
+        perturbation_before = self._perturbation.copy()
         obs, reward, terminated, truncated, info = self.task.step(actions)
         self._err_sum += info["tracking_abs_err"]
         self._track_sum += info["reward_terms"]["velocity_tracking"]
@@ -83,6 +171,8 @@ class TaskEnv:
                 "vy_abs_err": mean_err[:, 1],
                 "wz_abs_err": mean_err[:, 2],
                 "level": levels_before[ids],
+                "start_index": starts_before[ids],
+                "perturbation": perturbation_before[ids],
             }
             self._err_sum[ids] = 0.0
             self._track_sum[ids] = 0.0
@@ -90,13 +180,16 @@ class TaskEnv:
 
     def state_dict(self) -> dict[str, Any]:
         """Task state plus the episode accumulators."""
-        return {"task": self.task.state_dict(), "level": self._level.copy(), "err_sum": self._err_sum.copy(),
+        return {"task": self.task.state_dict(), "level": self._level.copy(), "start": self._start.copy(),
+                "perturbation": self._perturbation.copy(), "err_sum": self._err_sum.copy(),
                 "track_sum": self._track_sum.copy()}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         """Restore :meth:`state_dict`."""
         self.task.load_state_dict(state["task"])
         self._level[:] = state["level"]
+        self._start[:] = state["start"]
+        self._perturbation[:] = state["perturbation"]
         self._err_sum[:] = state["err_sum"]
         self._track_sum[:] = state["track_sum"]
 

@@ -239,9 +239,9 @@ class InitStatePart:
             self.logits += delta[:-1]
             self.logits -= self.logits.mean()  # softmax is shift-invariant; keep ω bounded for float64
             if cfg.learn_perturbation:
-                bound = math.log(cfg.max_perturbation)
-                centre = math.log(cfg.init_perturbation)
-                self.log_perturbation = float(np.clip(self.log_perturbation + delta[-1], centre - bound, centre + bound))
+                bound, centre = math.log(cfg.max_perturbation), math.log(cfg.init_perturbation)
+                self.log_perturbation = float(np.clip(self.log_perturbation + delta[-1], centre - bound,
+                                                      centre + bound))
             self.baseline = cfg.baseline_decay * baseline + (1.0 - cfg.baseline_decay) * mean_return
             self.updates += 1
             self.episodes_seen += n

@@ -26,7 +26,7 @@ from torch import nn
 
 from learning.networks import RunningNormalizer, mlp
 from learning.ppo import pick_device
-from learning.replay import HeteroReplay, HeteroReplayConfig, UniformReplay, UniformReplayConfig
+from learning.replay import BASELINE_RULES, HeteroReplay, HeteroReplayConfig, UniformReplay, UniformReplayConfig
 
 #: Bounds on the actor's log σ: below −5 the tanh-Gaussian is numerically a point mass, above 2 it is
 #: a coin flip between ±1 (CleanRL / SpinningUp use the same window).
@@ -108,6 +108,9 @@ class SACConfig:
             raise ValueError(f"SACConfig.replay must be one of {REPLAY_KINDS}, got {self.replay!r}")
         if not 0.0 <= self.replay_high_prob <= 1.0:
             raise ValueError(f"SACConfig.replay_high_prob must be in [0, 1], got {self.replay_high_prob!r}")
+        if self.replay_baseline_rule not in BASELINE_RULES:
+            raise ValueError(f"SACConfig.replay_baseline_rule must be one of {BASELINE_RULES}, "
+                             f"got {self.replay_baseline_rule!r}")
         if self.replay == "hetero" and self.replay_capacity < 2:
             raise ValueError(f"SACConfig.replay_capacity must be >= 2 for two pools, got {self.replay_capacity}")
 
@@ -392,16 +395,14 @@ class SAC:
         del last_obs
         torch.set_num_threads(self.cfg.update_threads or os.cpu_count() or 1)
         self.replay.end_round(obs_scale=self._obs_scale())
-        sums: dict[str, float] = {}
         totals: dict[str, torch.Tensor] = {}
         for _ in range(self.gradient_steps):
             for key, value in self._gradient_step().items():
                 totals[key] = totals[key] + value if key in totals else value
-        # One device sync per update rather than one per gradient step.
-        sums = {key: float(value) / self.gradient_steps for key, value in totals.items()}
         self.steps_in_round = 0
         self.updates += 1
-        stats = dict(sums)
+        # Means over the update's gradient steps, read once (one device sync per update, not per step).
+        stats = {key: float(value) / self.gradient_steps for key, value in totals.items()}
         stats["policy/alpha"] = self.alpha
         stats["policy/target_entropy"] = self.target_entropy
         stats["perf/gradient_steps"] = float(self.gradient_steps)

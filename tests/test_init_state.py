@@ -221,3 +221,14 @@ def test_part_learns_through_the_runner(tmp_path):
     runner.train()
     assert part.probabilities()[:2].sum() > 0.8
     assert part.updates == 15
+
+
+def test_log_histograms_writes_tensorboard_events(tmp_path):
+    from torch.utils.tensorboard import SummaryWriter
+
+    part = InitStatePart(6, InitStateConfig(seed=0))
+    part.logits[:] = np.arange(6.0)
+    writer = SummaryWriter(str(tmp_path))
+    part.log_histograms(writer, step=3, shape=(2, 3), names=("gait", "phase"))
+    writer.close()
+    assert any(p.name.startswith("events.out.tfevents") and p.stat().st_size > 0 for p in tmp_path.iterdir())

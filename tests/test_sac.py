@@ -143,7 +143,8 @@ def test_fixed_alpha_stays_fixed_and_uniform_replay_switch():
 def test_config_validation_names_the_field():
     for kwargs, field in [({"num_steps": 0}, "num_steps"), ({"gamma": 1.5}, "gamma"), ({"tau": 0.0}, "tau"),
                           ({"replay": "prioritised"}, "replay"), ({"fixed_alpha": -1.0}, "fixed_alpha"),
-                          ({"batch_size": 2.5}, "batch_size"), ({"utd_ratio": 0}, "utd_ratio")]:
+                          ({"batch_size": 2.5}, "batch_size"), ({"utd_ratio": 0}, "utd_ratio"),
+                          ({"replay_baseline_rule": "median"}, "replay_baseline_rule")]:
         with pytest.raises(ValueError, match=f"SACConfig.{field}") as err:
             SACConfig(**kwargs)
         assert "\n" not in str(err.value)

@@ -73,3 +73,28 @@ def test_train_cli_writes_run_folder_and_resumes(tmp_path, capsys):
 def test_train_cli_rejects_bad_config_key(capsys):
     assert main(["train", "--task", '{"num_env": 3}', "--steps", "8", "--no-progress"]) == 2
     assert "unknown key 'num_env'" in capsys.readouterr().err
+
+
+def test_start_bank_with_and_without_dataset(tmp_path):
+    from reference.dataset import generate_dataset
+
+    task = OmniWalkTask(default_config(num_envs=3, nthread=1))
+    env = TaskEnv(task)
+    assert env.num_initial_states == 5 and env.bank.labels[0] == "stand"  # phase bins of a standing start
+    env.set_reset_request(lambda ids: {"start_index": np.array([0, 2, 4])[: len(ids)]})
+    env.reset()
+    np.testing.assert_allclose(task.gait_time, [0.0, 12.0, 24.0])
+    task.close()
+    folder = tmp_path / "ref"
+    generate_dataset(n_goals=4, seed=1, out_dir=folder, progress=False)
+    task = OmniWalkTask(default_config(num_envs=3, nthread=1, reference_dataset=str(folder)))
+    env = TaskEnv(task)
+    assert len(env.bank) > 1 and all("/phase" in label for label in env.bank.labels[1:])
+    env.set_reset_request(lambda ids: {"start_index": np.full(len(ids), 1), "perturbation": np.zeros(len(ids))})
+    env.reset()
+    motion, phase_bin = env.bank.labels[1].split("/phase")
+    assert motion in ("forward", "backward", "left", "right", "turn_left", "turn_right")
+    bin_of = np.minimum(task.gait_time % 30 * 5 // 30, 4)
+    assert np.all(bin_of == int(phase_bin))  # the starts come from the chosen phase bin
+    obs, *_ , info = env.step(np.zeros((3, 10)))
+    task.close()
