@@ -164,7 +164,8 @@ def _json_arg(text: str) -> dict:
 def _train_arguments(parser: argparse.ArgumentParser) -> None:
     from learning.registry import ALGORITHMS
 
-    parser.add_argument("--algo", choices=list(ALGORITHMS), default="ppo", help="algorithm (default ppo)")
+    parser.add_argument("--algo", choices=list(ALGORITHMS), default="ppo",
+                        help="algorithm: " + "; ".join(f"{k}: {v.description}" for k, v in ALGORITHMS.items()))
     parser.add_argument("--steps", type=int, default=5_000_000, help="total samples (env steps, all envs)")
     parser.add_argument("--envs", type=int, default=64, help="parallel robots (default 64, the paper's)")
     parser.add_argument("--seed", type=int, default=0)
@@ -174,6 +175,11 @@ def _train_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--task", type=_json_arg, default={}, help="task config overrides (JSON or file)")
     parser.add_argument("--learner", type=_json_arg, default={}, help="learner config overrides (JSON or file)")
     parser.add_argument("--checkpoint-every", type=int, default=10, help="iterations between checkpoints")
+    parser.add_argument("--no-replay", action="store_true", help="ablation (ours): a uniform replay buffer")
+    parser.add_argument("--no-init-agent", action="store_true", help="ablation: no initial-state agent")
+    parser.add_argument("--no-curriculum", action="store_true", help="ablation: no curriculum")
+    parser.add_argument("--fixed-entropy", type=float, default=None, metavar="THETA",
+                        help="ablation (ours): fixed entropy coefficient instead of tuning it (Eq. 8)")
     parser.add_argument("--device", default=None, help="torch device for the learner (default: cuda if available)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -189,9 +195,13 @@ def _train_run(args: argparse.Namespace) -> int:
         settings = TrainSettings(total_samples=args.steps)
     else:
         out = args.out or f"runs/{args.algo}-{args.seed}"
+        ablations = {name: True for name in ("no_replay", "no_init_agent", "no_curriculum") if getattr(args, name)}
+        if args.fixed_entropy is not None:
+            ablations["fixed_entropy"] = args.fixed_entropy
         settings = default_train_settings(algo=args.algo, total_samples=args.steps, num_envs=args.envs,
                                           seed=args.seed, task=args.task, learner=learner,
-                                          checkpoint_every=args.checkpoint_every, device=args.device)
+                                          checkpoint_every=args.checkpoint_every, device=args.device,
+                                          ablations=ablations)
     summary = train(settings, out, resume=bool(args.resume), progress=not args.no_progress)
     last = summary["last"]
     print(f"{summary['reason']}: {summary['samples']} samples, {summary['iteration']} iterations in {out}")

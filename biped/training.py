@@ -15,7 +15,7 @@ import numpy as np
 
 from biped.task import InitialStates, OmniWalkTask, config_from_dict, config_to_dict, default_config
 from learning.export import export_onnx, verify_onnx
-from learning.registry import CURRICULUM, build, get_algorithm, learner_config
+from learning.registry import CURRICULUM, ablate, build, get_algorithm, learner_config
 from learning.runner import Runner, RunnerConfig, latest_checkpoint
 
 #: Motion groups of reference walks, by their dominant mean command (scaled by the command range).
@@ -207,18 +207,22 @@ class TrainSettings:
     checkpoint_every: int = 10
     keep_checkpoints: int = 3
     device: str | None = None
+    ablations: dict[str, Any] = dataclasses.field(default_factory=dict)
 
 
 def _build(settings: TrainSettings, out_dir: Path, progress: bool) -> tuple[Runner, TaskEnv]:
-    spec = get_algorithm(settings.algo)
+    spec, ablation_overrides = ablate(get_algorithm(settings.algo), settings.ablations)
+    learner_overrides = {**ablation_overrides, **settings.learner}
     task_cfg = config_from_dict({**settings.task, "num_envs": settings.num_envs, "seed": settings.seed})
     env = TaskEnv(OmniWalkTask(task_cfg), num_levels=CURRICULUM.num_levels)
-    learner, parts = build(spec, env.obs_dim, env.action_dim, env.num_envs, settings.seed, settings.learner,
-                           settings.device)
+    learner, parts = build(spec, env.obs_dim, env.action_dim, env.num_envs, settings.seed, learner_overrides,
+                           settings.device, num_initial_states=env.num_initial_states)
     config = {
         "settings": dataclasses.asdict(settings),
         "task": config_to_dict(task_cfg),
-        "learner": dataclasses.asdict(learner_config(spec, settings.learner)),
+        "algorithm": spec.name,
+        "learner": dataclasses.asdict(learner_config(spec, learner_overrides)),
+        "start_bank": env.bank.labels,
         "obs_layout": {k: [v.start, v.stop] for k, v in env.task.obs_layout.items()},
     }
     runner_cfg = RunnerConfig(settings.total_samples, settings.checkpoint_every, settings.keep_checkpoints, progress)

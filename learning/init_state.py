@@ -5,11 +5,12 @@ command) and tells K; this part only ever sees indices. Each reset draws ``start
 
     q_ω(k) = (1 − ε) softmax(ω)_k + ε / K,                                       (floor)
 
-and, with ``learn_perturbation``, a perturbation scale ``x ~ LogNormal(m, s²)``, ``m = log σ_p``, which the
-env multiplies into its nominal reset noise. Agent 2 shares agent 1's reward (Eq. 10): its objective is
-the episode return G, and it climbs Eq. 9's score-function gradient once per round,
+and, with ``learn_perturbation``, a perturbation scale ``x ~ LogNormal(m, s²)``, ``m = log σ_p``, in the
+env's units (``biped.training.TaskEnv``: the std of the joint-position noise added to the start [rad]).
+Agent 2 shares agent 1's reward (Eq. 10): its objective is the episode return G, and it climbs Eq. 9's
+score-function gradient once per round,
 
-    ∇_ω J = E_episodes[∇_ω log q_ω(k) (G − b)] + β ∇_ω H(q_ω),                   (Eq. 9 + entropy bonus)
+    ∇_ω J = E_episodes[∇_ω log q_ω(k) (G − b)] + β ∇_ω H(softmax ω),             (Eq. 9 + entropy bonus)
 
 with b a running mean of returns. See docs/method.md for the readings behind each choice.
 """
@@ -73,7 +74,7 @@ class InitStateConfig:
         uniform_mix: ε, share of every draw taken uniformly over the K candidates (a hard floor ε / K).
         return_key: the ``episodes`` field used as G (the env's undiscounted ``return`` by default).
         learn_perturbation: also learn a perturbation scale σ_p and send ``perturbation`` in requests.
-        init_perturbation: σ_p at the start (1 = the env's nominal reset noise).
+        init_perturbation: σ_p at the start, in the env's units (TaskEnv: joint noise std [rad]; 0.05 rad).
         perturbation_spread: s, the log-normal's fixed log-space standard deviation per episode.
         max_perturbation: σ_p stays within a factor ``max_perturbation`` of ``init_perturbation``.
         adam_betas: Adam's (β1, β2).
@@ -88,7 +89,7 @@ class InitStateConfig:
     uniform_mix: float = 0.05
     return_key: str = "return"
     learn_perturbation: bool = False
-    init_perturbation: float = 1.0
+    init_perturbation: float = 0.05
     perturbation_spread: float = 0.3
     max_perturbation: float = 4.0
     adam_betas: tuple[float, float] = (0.9, 0.999)

@@ -4,6 +4,11 @@
 |---------|---------|-----------------------------------------|
 | `ppo`   | PPO     | –                                       |
 | `clppo` | PPO     | curriculum (Eq. 13-18, Algorithm 1)     |
+| `mppo`  | PPO     | initial-state agent (Eq. 9-10)          |
+| `ours`  | SAC     | initial-state agent, curriculum; heterogeneous replay (Eq. 7-12) |
+
+Ablations switch pieces off: ``no_replay`` (a uniform buffer), ``no_init_agent``, ``no_curriculum``,
+``fixed_entropy`` (a fixed ϑ).
 """
 
 from __future__ import annotations
@@ -14,9 +19,11 @@ from dataclasses import dataclass
 from typing import Any
 
 from learning.curriculum import CurriculumConfig
+from learning.init_state import InitStateConfig, InitStatePart
 from learning.parts import CurriculumPart
 from learning.ppo import PPO, PPOConfig
 from learning.runner import EpisodePart, Learner
+from learning.sac import SAC, SACConfig
 
 
 @dataclass(frozen=True)
@@ -32,13 +39,18 @@ class AlgorithmSpec:
 ALGORITHMS: dict[str, AlgorithmSpec] = {
     "ppo": AlgorithmSpec("ppo", "ppo", (), "PPO (the paper's baseline)"),
     "clppo": AlgorithmSpec("clppo", "ppo", ("curriculum",), "PPO + discretized-Gaussian curriculum"),
+    "mppo": AlgorithmSpec("mppo", "ppo", ("init_state",), "PPO + initial-state agent"),
+    "ours": AlgorithmSpec("ours", "sac", ("init_state", "curriculum"),
+                          "entropy-regularised actor-critic + initial-state agent + heterogeneous replay + curriculum"),
 }
+
+ABLATIONS = ("no_replay", "no_init_agent", "no_curriculum", "fixed_entropy")
 
 #: Curriculum used by the registered algorithms. σ = 1.5 rather than 1: with σ = 1, Eq. 16 puts 96 % of
 #: resets on the current level, which is barely a distribution (docs/learning-components.md).
 CURRICULUM = CurriculumConfig(num_levels=6, sigma=1.5, threshold=0.8, window=100, min_episodes=50)
 
-_LEARNER_CONFIGS = {"ppo": PPOConfig}
+_LEARNER_CONFIGS = {"ppo": PPOConfig, "sac": SACConfig}
 
 
 def get_algorithm(name: str) -> AlgorithmSpec:
@@ -46,6 +58,30 @@ def get_algorithm(name: str) -> AlgorithmSpec:
     if name not in ALGORITHMS:
         raise ValueError(f"unknown algorithm '{name}' (known: {', '.join(ALGORITHMS)})")
     return ALGORITHMS[name]
+
+
+def ablate(spec: AlgorithmSpec, ablations: Mapping[str, Any] | None) -> tuple[AlgorithmSpec, dict[str, Any]]:
+    """Apply ablations to ``spec``: the reduced spec and the learner overrides they imply.
+
+    ``ablations`` maps a name of :data:`ABLATIONS` to True (or, for ``fixed_entropy``, the fixed ϑ).
+    """
+    ablations = dict(ablations or {})
+    bad = sorted(set(ablations) - set(ABLATIONS))
+    if bad:
+        raise ValueError(f"unknown ablation '{bad[0]}' (known: {', '.join(ABLATIONS)})")
+    dropped = {"init_state"} if ablations.get("no_init_agent") else set()
+    dropped |= {"curriculum"} if ablations.get("no_curriculum") else set()
+    parts = tuple(p for p in spec.parts if p not in dropped)
+    overrides: dict[str, Any] = {}
+    if ablations.get("no_replay") or ablations.get("fixed_entropy") is not None:
+        if spec.learner != "sac":
+            raise ValueError(f"{spec.name}: no_replay / fixed_entropy apply to the entropy-regularised learner only")
+        if ablations.get("no_replay"):
+            overrides["replay"] = "uniform"
+        if ablations.get("fixed_entropy") is not None:
+            overrides["fixed_alpha"] = float(ablations["fixed_entropy"])
+    name = spec.name + "".join(f"-{a.replace('_', '-')}" for a in ABLATIONS if ablations.get(a) not in (None, False))
+    return AlgorithmSpec(name, spec.learner, parts, spec.description), overrides
 
 
 def learner_config(spec: AlgorithmSpec, overrides: Mapping[str, Any] | None = None) -> Any:
@@ -62,11 +98,14 @@ def learner_config(spec: AlgorithmSpec, overrides: Mapping[str, Any] | None = No
 
 def build(spec: AlgorithmSpec, obs_dim: int, action_dim: int, num_envs: int, seed: int,
           learner_overrides: Mapping[str, Any] | None = None, device: str | None = None,
-          part_options: Mapping[str, Any] | None = None) -> tuple[Learner, list[EpisodePart]]:
-    """Build the learner and the parts of ``spec``."""
+          part_options: Mapping[str, Any] | None = None,
+          num_initial_states: int | None = None) -> tuple[Learner, list[EpisodePart]]:
+    """Build the learner and the parts of ``spec`` (``num_initial_states``: the env's start bank size)."""
     cfg = learner_config(spec, learner_overrides)
     if spec.learner == "ppo":
         learner: Learner = PPO(obs_dim, action_dim, num_envs, cfg, seed=seed, device=device)
+    elif spec.learner == "sac":
+        learner = SAC(obs_dim, action_dim, num_envs, cfg, seed=seed, device=device)
     else:  # pragma: no cover - guarded by the registry
         raise ValueError(f"unknown learner '{spec.learner}'")
     options = dict(part_options or {})
@@ -74,6 +113,11 @@ def build(spec: AlgorithmSpec, obs_dim: int, action_dim: int, num_envs: int, see
     for part in spec.parts:
         if part == "curriculum":
             parts.append(CurriculumPart(options.get("curriculum", dataclasses.replace(CURRICULUM, seed=seed))))
+        elif part == "init_state":
+            if not num_initial_states:
+                raise ValueError(f"{spec.name}: the env offers no initial-state candidates for the initial-state agent")
+            config = options.get("init_state", InitStateConfig(seed=seed + 1))
+            parts.append(InitStatePart(num_initial_states, config))
         else:  # pragma: no cover - guarded by the registry
             raise ValueError(f"unknown part '{part}'")
     return learner, parts

@@ -44,7 +44,8 @@ class SACConfig:
         batch_size: transitions per gradient step.
         utd_ratio: update-to-data ratio in samples: each round makes
             ``round(utd_ratio · num_steps · num_envs / batch_size)`` gradient steps, i.e. every collected
-            transition is drawn ``utd_ratio`` times on average.
+            transition is drawn ``utd_ratio`` times on average. 3 at batch 1024 = 96 steps ≈ 3.1 s per update on
+            one CPU thread here, 1.3× the 2.5 s it takes to collect a round (docs/method.md).
         learning_rate: Adam step size of actor and critics (3e-4).
         alpha_learning_rate: Adam step size on log ϑ.
         gamma: discount (0.98).
@@ -66,7 +67,7 @@ class SACConfig:
 
     num_steps: int = 512
     batch_size: int = 1024
-    utd_ratio: float = 2.0
+    utd_ratio: float = 3.0
     learning_rate: float = 3e-4
     alpha_learning_rate: float = 3e-3
     gamma: float = 0.98

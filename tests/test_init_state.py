@@ -120,18 +120,21 @@ def test_state_dict_round_trip_gives_identical_samples():
 
 
 def test_requests_and_learned_perturbation():
-    part = InitStatePart(40, InitStateConfig(learn_perturbation=True, learning_rate=0.05, seed=0))
+    cfg = InitStateConfig(learn_perturbation=True, learning_rate=0.05, seed=0)
+    part = InitStatePart(40, cfg)
     req = part.request(np.arange(1000))
     assert req["start_index"].dtype == np.int64 and req["start_index"].shape == (1000,)
     assert req["start_index"].min() >= 0 and req["start_index"].max() < 40
-    assert np.all(req["perturbation"] >= 0) and np.median(req["perturbation"]) == pytest.approx(1.0, rel=0.1)
+    assert np.all(req["perturbation"] >= 0)
+    assert np.median(req["perturbation"]) == pytest.approx(cfg.init_perturbation, rel=0.1)
     rng = np.random.default_rng(0)
     for _ in range(30):  # smaller perturbations give higher returns: σ_p should shrink
         req = part.request(np.arange(64))
-        ret = -req["perturbation"] + 0.05 * rng.standard_normal(64)
+        ret = -req["perturbation"] / cfg.init_perturbation + 0.05 * rng.standard_normal(64)
         part.on_episodes({"start_index": req["start_index"], "return": ret, "perturbation": req["perturbation"]})
         stats = part.update()
-    assert part.perturbation_scale < 0.6 and stats["init_state/perturbation"] == part.perturbation_scale
+    assert part.perturbation_scale < 0.6 * cfg.init_perturbation
+    assert stats["init_state/perturbation"] == part.perturbation_scale
     assert "init_state/top10_share" in stats and "init_state/prob_0" not in stats  # K > 32: a summary
 
 

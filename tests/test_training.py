@@ -3,6 +3,7 @@
 import json
 
 import numpy as np
+import pytest
 import torch
 
 from biped.cli import main
@@ -98,3 +99,53 @@ def test_start_bank_with_and_without_dataset(tmp_path):
     assert np.all(bin_of == int(phase_bin))  # the starts come from the chosen phase bin
     obs, *_ , info = env.step(np.zeros((3, 10)))
     task.close()
+
+
+def _learner_weights(runner):
+    module = runner.learner.model if hasattr(runner.learner, "model") else None
+    params = module.parameters() if module is not None else [
+        p for m in (runner.learner.actor, runner.learner.critic) for p in m.parameters()]
+    return torch.cat([p.detach().flatten() for p in params])
+
+
+@pytest.mark.parametrize("algo", ["ours", "mppo"])
+def test_composed_algorithms_resume_bit_identically(tmp_path, algo):
+    learner = {"num_steps": 8}
+    learner.update({"batch_size": 16, "warmup_steps": 8, "utd_ratio": 0.5} if algo == "ours"
+                   else {"epochs": 1, "num_minibatches": 1})
+
+    def settings(total, seed=5):
+        return TrainSettings(algo=algo, total_samples=total, num_envs=4, seed=seed, learner=learner,
+                             task={"nthread": 1, "episode_steps": 12}, checkpoint_every=1)
+    straight, env_a = _build(settings(4 * 32), tmp_path / "a", progress=False)
+    straight.train()
+    first, env_b = _build(settings(2 * 32), tmp_path / "b", progress=False)
+    first.train()
+    second, env_c = _build(settings(4 * 32), tmp_path / "b", progress=False)
+    second.load(latest_checkpoint(tmp_path / "b"))
+    second.train()
+    other, env_d = _build(settings(4 * 32, seed=6), tmp_path / "c", progress=False)
+    other.train()
+    assert torch.equal(_learner_weights(straight), _learner_weights(second))
+    assert not torch.equal(_learner_weights(straight), _learner_weights(other))
+    parts_a = {p.name: p for p in straight.parts}
+    parts_c = {p.name: p for p in second.parts}
+    np.testing.assert_array_equal(parts_a["init_state"].probabilities(), parts_c["init_state"].probabilities())
+    if algo == "ours":
+        assert straight.learner.alpha == second.learner.alpha
+        a, c = straight.learner.state_dict()["replay"], second.learner.state_dict()["replay"]
+        assert a.keys() == c.keys()
+    for env in (env_a, env_b, env_c, env_d):
+        env.task.close()
+
+
+def test_ablation_flags_reach_the_learner(tmp_path):
+    from learning.registry import ablate, get_algorithm
+
+    spec, overrides = ablate(get_algorithm("ours"), {"no_replay": True, "no_init_agent": True, "fixed_entropy": 0.2})
+    assert spec.parts == ("curriculum",) and overrides == {"replay": "uniform", "fixed_alpha": 0.2}
+    assert spec.name == "ours-no-replay-no-init-agent-fixed-entropy"
+    with pytest.raises(ValueError, match="entropy-regularised learner only"):
+        ablate(get_algorithm("ppo"), {"no_replay": True})
+    with pytest.raises(ValueError, match="unknown ablation"):
+        ablate(get_algorithm("ours"), {"no_repaly": True})
