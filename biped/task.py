@@ -214,6 +214,10 @@ class TaskState:
     footsteps: np.ndarray  # (N, 3, 3) previous, next, next-but-one targets (x, y, θ) in the world
     footstep_sides: np.ndarray  # (N, 3) 0 left, 1 right
     footstep_path: np.ndarray  # (N, 3, 2) reference pelvis position at those touch-downs [m]
+    v_heading: np.ndarray  # (N, 2) trunk (vx, vy) in the heading frame [m/s]
+    wz: np.ndarray  # (N,) world yaw rate [rad/s]
+    foot_height_target: np.ndarray  # (N, 2) periodic gait function targets (left, right) [m]
+    stance: np.ndarray  # (N, 2) bool, feet the gait function puts in stance
 
 
 def _wrap(angle: np.ndarray) -> np.ndarray:
@@ -305,7 +309,7 @@ def observation_terms(s: TaskState, spec: RobotSpec, cfg: TaskConfig) -> dict[st
         "command": s.command,
         "footsteps": footsteps,
         "phase": phase_features(s.gait_time, cfg.gait),
-        "foot_height_targets": foot_height_targets(s.gait_time, cfg.gait),
+        "foot_height_targets": s.foot_height_target,
     }
     if cfg.include_joint_targets:
         terms["joint_targets"] = s.q_target - nominal
@@ -496,14 +500,16 @@ class OmniWalkTask:
         qpos, qvel = self.sim.qpos[sel], self.sim.qvel[sel]
         quat = qpos[:, 3:7]
         R = Rotation.from_quat(quat, scalar_first=True).as_matrix()
+        gait_time = self.gait_time[sel]
         footsteps, sides, path = footstep_targets(
-            self.p_world_ref[sel], self.yaw_ref[sel], self.command[sel], self.gait_time[sel], self.cfg.gait
+            self.p_world_ref[sel], self.yaw_ref[sel], self.command[sel], gait_time, self.cfg.gait
         )
+        yaw = np.arctan2(R[:, 1, 0], R[:, 0, 0])
         return TaskState(
             p_world_trunk=qpos[:, 0:3].copy(),
             R_world_trunk=R,
             quat_wxyz=quat.copy(),
-            yaw=np.arctan2(R[:, 1, 0], R[:, 0, 0]),
+            yaw=yaw,
             v_world_trunk=qvel[:, 0:3].copy(),
             w_trunk=qvel[:, 3:6].copy(),
             q=qpos[:, 7:].copy(),
@@ -512,10 +518,14 @@ class OmniWalkTask:
             command=self.command[sel].copy(),
             p_world_ref=self.p_world_ref[sel].copy(),
             yaw_ref=self.yaw_ref[sel].copy(),
-            gait_time=self.gait_time[sel].copy(),
+            gait_time=gait_time.copy(),
             footsteps=footsteps,
             footstep_sides=sides,
             footstep_path=path,
+            v_heading=_rotate2d(-yaw, qvel[:, 0:2]),
+            wz=np.einsum("nj,nj->n", R[:, 2, :], qvel[:, 3:6]),  # world z of the trunk-frame ω
+            foot_height_target=foot_height_targets(gait_time, self.cfg.gait),
+            stance=stance_mask(gait_time, self.cfg.gait),
         )
 
     def _observe(self, state: TaskState) -> np.ndarray:
@@ -726,12 +736,11 @@ class OmniWalkTask:
         terminated: np.ndarray,
     ) -> dict[str, np.ndarray]:
         k = self.cfg.kernels
-        v_heading, wz_world = self._heading_velocity(s)
+        v_heading, wz_world = s.v_heading, s.wz
         # each foot's current target: the next touch-down for the swinging foot, the last for the other
         left_slot = np.where(s.footstep_sides[:, 1] == 0, 1, 0)
         rows = np.arange(self.num_envs)
         per_foot = np.stack([s.footsteps[rows, left_slot, :2], s.footsteps[rows, 1 - left_slot, :2]], axis=1)
-        stance = stance_mask(s.gait_time, self.cfg.gait)
         last_torque = np.where(self._torque_valid[:, None], self.last_torque, torque)
         terms = {
             "velocity_tracking": reward_velocity_tracking(v_heading, wz_world, s.command, k.velocity_delta,
@@ -740,25 +749,17 @@ class OmniWalkTask:
             "action_smoothness": reward_action_smoothness(actions, self.last_action, k.action),
             "torque_smoothness": reward_torque_smoothness(torque, last_torque, self._peak, k.torque),
             "alive": reward_alive(terminated),
-            "foot_height": reward_foot_height(sole_pos[:, :, 2], foot_height_targets(s.gait_time, self.cfg.gait),
+            "foot_height": reward_foot_height(sole_pos[:, :, 2], s.foot_height_target,
                                               k.foot_height),
             "footstep": reward_footstep(sole_pos[:, :, :2], per_foot, k.footstep),
             "forward_progress": reward_forward_progress(s.p_world_trunk[:, :2], s.footstep_path[:, 1], k.forward),
-            "contact_phase": reward_contact_phase(contact, stance),
+            "contact_phase": reward_contact_phase(contact, s.stance),
         }
         return {name: terms[name] for name in self.reward_terms}
 
-    @staticmethod
-    def _heading_velocity(s: TaskState) -> tuple[np.ndarray, np.ndarray]:
-        """Trunk (vx, vy) in the heading frame [m/s] and the world yaw rate ωz [rad/s]."""
-        v_heading = _rotate2d(-s.yaw, s.v_world_trunk[:, :2])
-        wz_world = np.einsum("nij,nj->ni", s.R_world_trunk, s.w_trunk)[:, 2]
-        return v_heading, wz_world
-
     def _tracking_abs_err(self, s: TaskState) -> np.ndarray:
         """``(N, 3)`` |vx − vx_cmd|, |vy − vy_cmd| [m/s], |ωz − ωz_cmd| [rad/s]."""
-        v_heading, wz = self._heading_velocity(s)
-        return np.abs(np.concatenate([v_heading, wz[:, None]], axis=1) - s.command)
+        return np.abs(np.concatenate([s.v_heading, s.wz[:, None]], axis=1) - s.command)
 
     def _limit_path_lag(self, s: TaskState) -> None:
         """Keep the reference path within ``max_path_lag`` of the trunk, so a slow robot is not left behind."""
