@@ -98,7 +98,8 @@ def bench_train(algo: str = "ppo", iterations: int = 2, num_envs: int = 64, num_
     from biped.training import TrainSettings, _build
 
     settings = TrainSettings(algo=algo, total_samples=iterations * num_envs * num_steps, num_envs=num_envs,
-                             learner={"num_steps": num_steps, **(learner or {})}, checkpoint_every=10**6)
+                             learner={"num_steps": num_steps, **(learner or {})}, checkpoint_every=10**6,
+                             task={"reference_dataset": None})
     with tempfile.TemporaryDirectory() as folder:
         runner, env = _build(settings, Path(folder), progress=False)
         try:

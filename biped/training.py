@@ -213,7 +213,9 @@ class TrainSettings:
 def _build(settings: TrainSettings, out_dir: Path, progress: bool) -> tuple[Runner, TaskEnv]:
     spec, ablation_overrides = ablate(get_algorithm(settings.algo), settings.ablations)
     learner_overrides = {**ablation_overrides, **settings.learner}
-    task_cfg = config_from_dict({**settings.task, "num_envs": settings.num_envs, "seed": settings.seed})
+    # Training draws starts from the reference dataset (generated on first use, ~30 s) unless told otherwise.
+    task_cfg = config_from_dict({"reference_dataset": "default", **settings.task, "num_envs": settings.num_envs,
+                                 "seed": settings.seed})
     env = TaskEnv(OmniWalkTask(task_cfg), num_levels=CURRICULUM.num_levels)
     learner, parts = build(spec, env.obs_dim, env.action_dim, env.num_envs, settings.seed, learner_overrides,
                            settings.device, num_initial_states=env.num_initial_states)

@@ -34,7 +34,7 @@ def test_clppo_resume_on_the_task_is_bit_identical(tmp_path):
     def settings(total):
         return TrainSettings(algo="clppo", total_samples=total, num_envs=4, seed=3,
                              learner={"num_steps": 8, "epochs": 1, "num_minibatches": 1},
-                             task={"nthread": 1}, checkpoint_every=1)
+                             task={"nthread": 1, "reference_dataset": None}, checkpoint_every=1)
     straight, env_a = _build(settings(4 * 32), tmp_path / "a", progress=False)
     straight.train()
     first, env_b = _build(settings(2 * 32), tmp_path / "b", progress=False)
@@ -52,7 +52,7 @@ def test_clppo_resume_on_the_task_is_bit_identical(tmp_path):
 def test_train_cli_writes_run_folder_and_resumes(tmp_path, capsys):
     out = tmp_path / "run"
     args = ["train", "--algo", "ppo", "--steps", "64", "--envs", "4", "--rollout", "8", "--out", str(out),
-            "--no-progress", "--task", '{"nthread": 1}']
+            "--no-progress", "--task", '{"nthread": 1, "reference_dataset": null}']
     assert main(args) == 0
     for name in ("config.json", "metrics.csv", "policy.onnx", "summary.json"):
         assert (out / name).is_file(), name
@@ -116,7 +116,8 @@ def test_composed_algorithms_resume_bit_identically(tmp_path, algo):
 
     def settings(total, seed=5):
         return TrainSettings(algo=algo, total_samples=total, num_envs=4, seed=seed, learner=learner,
-                             task={"nthread": 1, "episode_steps": 12}, checkpoint_every=1)
+                             task={"nthread": 1, "episode_steps": 12, "reference_dataset": None},
+                             checkpoint_every=1)
     straight, env_a = _build(settings(4 * 32), tmp_path / "a", progress=False)
     straight.train()
     first, env_b = _build(settings(2 * 32), tmp_path / "b", progress=False)
