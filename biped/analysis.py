@@ -54,6 +54,7 @@ __all__ = [
     "evaluate_policy",
     "exact_zmp",
     "heading_velocity",
+    "main",
     "pd_tracking_trace",
     "reference_trace",
     "rollout_scenario",
@@ -1216,14 +1217,15 @@ def add_analyze_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print metrics.json to stdout")
 
 
-def _fmt(value: Any, scale: float = 1.0, digits: int = 3) -> str:
+def _fmt(value: Any, scale: float = 1.0, digits: int = 3, unit: str = "") -> str:
     if value is None or (isinstance(value, float) and not math.isfinite(value)):
         return "n/a"
-    return f"{value * scale:.{digits}f}"
+    return f"{value * scale:.{digits}f}{' ' + unit if unit else ''}"
 
 
 def run_analyze(args: argparse.Namespace) -> int:
     """Run ``biped analyze``; raises ``ValueError`` / ``FileNotFoundError`` with one-line messages (exit 2)."""
+    t0 = time.perf_counter()
     if args.episodes < 1 or args.steps < 1:
         raise ValueError(f"--episodes and --steps must be >= 1, got {args.episodes} and {args.steps}")
     if args.run is not None and not (Path(args.run) / "metrics.csv").is_file():
@@ -1255,12 +1257,31 @@ def run_analyze(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(_jsonable(metrics)))
         return 0
-    print(f"{out}/metrics.json, report.md and figures written ({metrics['wall_time_s']:.1f} s)")
-    print(f"falls {metrics['falls']} in {metrics['episodes']} episodes; |err| vx {_fmt(metrics['vx_abs_err'])} m/s, "
-          f"vy {_fmt(metrics['vy_abs_err'])} m/s, wz {_fmt(metrics['wz_abs_err'])} rad/s")
-    print(f"ZMP ({metrics['zmp_source']}) inside {_fmt(metrics['zmp_inside_frac'], 100, 1)} %, margin p5 "
-          f"{_fmt(metrics['zmp_margin_p5'], 100, 1)} cm, median {_fmt(metrics['zmp_margin_median'], 100, 1)} cm; "
-          f"foot height RMS {_fmt(metrics['foot_height_rms'], 100, 1)} cm; landing error median "
-          f"{_fmt(metrics['footstep_err_median'], 100, 1)} cm; sway switch/straight "
+    print(f"{out}/metrics.json, report.md and figures written ({time.perf_counter() - t0:.1f} s)")
+    print(f"falls {metrics['falls']} in {metrics['episodes']} episodes; |err| vx "
+          f"{_fmt(metrics['vx_abs_err'], unit='m/s')}, vy {_fmt(metrics['vy_abs_err'], unit='m/s')}, wz "
+          f"{_fmt(metrics['wz_abs_err'], unit='rad/s')}")
+    print(f"ZMP ({metrics['zmp_source']}) inside {_fmt(metrics['zmp_inside_frac'], 100, 1, '%')}, margin p5 "
+          f"{_fmt(metrics['zmp_margin_p5'], 100, 1, 'cm')}, median {_fmt(metrics['zmp_margin_median'], 100, 1, 'cm')}; "
+          f"foot height RMS {_fmt(metrics['foot_height_rms'], 100, 1, 'cm')}; landing error median "
+          f"{_fmt(metrics['footstep_err_median'], 100, 1, 'cm')}; sway switch/straight "
           f"{_fmt(metrics['sway_switch_over_straight'], 1, 2)}")
     return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m biped.analysis`` (the same as ``biped analyze``): exit 2 with one line on bad input."""
+    import sys
+
+    parser = argparse.ArgumentParser(prog="biped analyze", description="Evaluate a policy or reference walks.")
+    add_analyze_arguments(parser)
+    args = parser.parse_args(argv)
+    try:
+        return run_analyze(args)
+    except (ValueError, FileNotFoundError, RuntimeError) as err:
+        print(f"biped analyze: error: {err}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -144,6 +144,33 @@ def _reference_run(args: argparse.Namespace) -> int:
     return run_reference(args)
 
 
+# ---------------------------------------------------------------------------------- analyze, demo
+
+
+def _analyze_arguments(parser: argparse.ArgumentParser) -> None:
+    from biped.analysis import add_analyze_arguments
+
+    add_analyze_arguments(parser)
+
+
+def _analyze_run(args: argparse.Namespace) -> int:
+    from biped.analysis import run_analyze
+
+    return run_analyze(args)
+
+
+def _demo_arguments(parser: argparse.ArgumentParser) -> None:
+    from biped.demo import add_demo_arguments
+
+    add_demo_arguments(parser)
+
+
+def _demo_run(args: argparse.Namespace) -> int:
+    from biped.demo import run_demo
+
+    return run_demo(args)
+
+
 # ------------------------------------------------------------------------------------------- train
 
 
@@ -230,7 +257,7 @@ def _play_run(args: argparse.Namespace) -> int:
     path, task_cfg = resolve_policy(args.policy)
     policy = OnnxPolicy(path)
     task, qpos, records = rollout_policy(policy, task_cfg, args.steps, args.command, args.seed)
-    video = render_video(task, qpos, args.video)
+    video = render_video(task.model, qpos, args.video, every=1)
     err = records["tracking_abs_err"].mean(axis=0)
     print(f"{video}: {args.steps} steps, falls {int(records['fell'].sum())}, mean |err| vx {err[0]:.3f} m/s, "
           f"vy {err[1]:.3f} m/s, wz {err[2]:.3f} rad/s")
@@ -239,6 +266,8 @@ def _play_run(args: argparse.Namespace) -> int:
 
 
 _COMMANDS: dict[str, _Command] = {
+    "demo": _Command("the main job: plan, generate, validate, play and analyse a walk (runs/demo/)", _demo_arguments,
+                     _demo_run),
     "model": _Command(
         "print the robot's facts and stand it in MuJoCo (model check)", _model_arguments, _model_run
     ),
@@ -247,6 +276,8 @@ _COMMANDS: dict[str, _Command] = {
     "train": _Command("train a policy (ppo, clppo, ...) with checkpoints and exact resume", _train_arguments,
                       _train_run),
     "play": _Command("run a policy in MuJoCo and render an MP4", _play_arguments, _play_run),
+    "analyze": _Command("ZMP / COM / feet / tracking analysis of a policy or a reference dataset; --compare runs",
+                        _analyze_arguments, _analyze_run),
     "bench": _Command("measure throughput against its targets (prints ratios)", _bench_arguments, _bench_run),
 }
 

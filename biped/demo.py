@@ -18,67 +18,12 @@ import time
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from models import MODELS_DIR
 
-__all__ = ["DEFAULT_POLICY", "add_demo_arguments", "render_mp4", "run_demo", "run_demo_pipeline"]
+__all__ = ["DEFAULT_POLICY", "add_demo_arguments", "main", "run_demo", "run_demo_pipeline"]
 
 #: Where the project ships its trained policy.
 DEFAULT_POLICY = MODELS_DIR / "policies" / "omni-v1" / "policy.onnx"
-
-
-def render_mp4(
-    model: Any,
-    qpos: np.ndarray,
-    path: str | Path,
-    fps: int = 50,
-    every: int = 2,
-    size: tuple[int, int] = (360, 480),
-) -> Path:
-    """Render ``qpos`` frames (``(T, nq)``, one per ``1/fps`` s) to an MP4, following the trunk.
-
-    Shadows and reflections are off: with Mesa's software EGL they cost 4x the rest of a frame.
-
-    Args:
-        model: The ``MjModel`` (the scene).
-        qpos: MuJoCo positions per frame.
-        path: Output MP4.
-        fps: Rate of ``qpos`` [Hz].
-        every: Render every ``every``-th frame (the video plays at ``fps / every``).
-        size: ``(height, width)`` [px].
-
-    Raises:
-        RuntimeError: No offscreen OpenGL backend (one line).
-    """
-    import imageio_ffmpeg
-    import mujoco
-
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    try:
-        renderer = mujoco.Renderer(model, *size)
-    except Exception as err:  # noqa: BLE001 - MuJoCo raises FatalError without a GL platform
-        raise RuntimeError(f"cannot render {path}: no OpenGL backend (set MUJOCO_GL=egl): {err}") from None
-    data = mujoco.MjData(model)
-    camera = mujoco.MjvCamera()
-    camera.distance, camera.azimuth, camera.elevation = 3.0, 140.0, -15.0
-    writer = imageio_ffmpeg.write_frames(str(path), (size[1], size[0]), fps=max(1, fps // every), quality=7,
-                                         macro_block_size=8)
-    writer.send(None)
-    try:
-        for frame in qpos[::every]:
-            data.qpos[:] = frame
-            mujoco.mj_forward(model, data)
-            camera.lookat[:] = [frame[0], frame[1], 0.6]
-            renderer.update_scene(data, camera)
-            renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
-            renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
-            writer.send(np.ascontiguousarray(renderer.render()))
-    finally:
-        writer.close()
-        renderer.close()
-    return path
 
 
 def _pct(x: float | None) -> str:
@@ -103,6 +48,7 @@ def run_demo_pipeline(
     """
     from biped.analysis import analyze_trace, pd_tracking_trace, reference_trace, summarize, write_analysis
     from biped.modelcheck import load_scene
+    from biped.play import render_video
     from biped.playback import pd_replay
     from biped.plots import plot_foot_heights, plot_top_view
     from biped.robot import default_spec
@@ -183,11 +129,11 @@ def run_demo_pipeline(
         t0 = time.perf_counter()
         model = load_scene(default_spec())
         try:
-            outputs.append(render_mp4(model, walk.qpos(), out / "demo.mp4"))
+            outputs.append(render_video(model, walk.qpos(), out / "demo.mp4"))
             videos.append("demo.mp4")
             if policy_analyses:
                 qpos = policy_analyses[0].trace.qpos
-                outputs.append(render_mp4(model, qpos[: min(len(qpos), 600)], out / "policy.mp4"))
+                outputs.append(render_video(model, qpos[: min(len(qpos), 600)], out / "policy.mp4"))
                 videos.append("policy.mp4")
         except RuntimeError as err:
             log(f"video skipped: {err}")
@@ -218,6 +164,10 @@ def run_demo_pipeline(
     return result
 
 
+def _pose(p: list[float]) -> str:
+    return ", ".join(f"{v:.3g}" for v in p)
+
+
 def _write_demo_report(path: Path, result: dict[str, Any]) -> Path:
     """The demo's top-level ``report.md``: what ran, the headline numbers, links to the sub-reports."""
     v = result["validation"]
@@ -228,8 +178,9 @@ def _write_demo_report(path: Path, result: dict[str, Any]) -> Path:
     lines = [
         "# biped demo",
         "",
-        f"Wall time {result['wall_time_s']:.1f} s. Route: from {tuple(r['start'])} to {tuple(r['goal'])} around the "
-        f"box x/y {tuple(r['box'])} m: {r['footsteps']} footsteps, a {r['walk_duration_s']:.2f} s walk.",
+        f"Wall time {result['wall_time_s']:.1f} s. Route: from ({_pose(r['start'])}) to ({_pose(r['goal'])}) "
+        f"around the box x ∈ [{r['box'][0]:g}, {r['box'][1]:g}], y ∈ [{r['box'][2]:g}, {r['box'][3]:g}] m: "
+        f"{r['footsteps']} footsteps, a {r['walk_duration_s']:.2f} s walk.",
         "",
         "## Reference walk",
         "",
@@ -299,3 +250,21 @@ def run_demo(args: argparse.Namespace) -> int:
 
         print(json.dumps(_jsonable(result)))
     return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m biped.demo`` (the same as ``biped demo``): exit 2 with one line on bad input."""
+    import sys
+
+    parser = argparse.ArgumentParser(prog="biped demo", description=__doc__.splitlines()[0])
+    add_demo_arguments(parser)
+    args = parser.parse_args(argv)
+    try:
+        return run_demo(args)
+    except (ValueError, FileNotFoundError, RuntimeError) as err:
+        print(f"biped demo: error: {err}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

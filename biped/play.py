@@ -65,31 +65,55 @@ def rollout_policy(policy: OnnxPolicy, task_overrides: dict[str, Any], steps: in
     return task, np.array(qpos), {k: np.array(v) for k, v in records.items()}
 
 
-def render_video(task: OmniWalkTask, qpos: np.ndarray, path: Path | str, fps: int = 50,
-                 size: tuple[int, int] = (480, 640), every: int = 1) -> Path:
-    """Render ``qpos`` frames of ``task``'s model to an MP4 (ffmpeg from imageio-ffmpeg)."""
+def render_video(
+    model: Any,
+    qpos: np.ndarray,
+    path: str | Path,
+    fps: int = 50,
+    every: int = 2,
+    size: tuple[int, int] = (360, 480),
+) -> Path:
+    """Render ``qpos`` frames (``(T, nq)``, one per ``1/fps`` s) to an MP4, following the trunk.
+
+    Shadows and reflections are off: with Mesa's software EGL they cost 4x the rest of a frame.
+
+    Args:
+        model: The ``MjModel`` (the scene).
+        qpos: MuJoCo positions per frame.
+        path: Output MP4.
+        fps: Rate of ``qpos`` [Hz].
+        every: Render every ``every``-th frame (the video plays at ``fps / every``).
+        size: ``(height, width)`` [px].
+
+    Raises:
+        RuntimeError: No offscreen OpenGL backend (one line).
+    """
     import imageio_ffmpeg
     import mujoco
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     try:
-        renderer = mujoco.Renderer(task.model, *size)
+        renderer = mujoco.Renderer(model, *size)
     except Exception as err:  # noqa: BLE001 - MuJoCo raises FatalError without a GL platform
-        raise RuntimeError(f"cannot render {path}: no OpenGL backend (set MUJOCO_GL=egl or osmesa): {err}") from None
-    data = mujoco.MjData(task.model)
+        raise RuntimeError(f"cannot render {path}: no OpenGL backend (set MUJOCO_GL=egl): {err}") from None
+    data = mujoco.MjData(model)
     camera = mujoco.MjvCamera()
     camera.distance, camera.azimuth, camera.elevation = 3.0, 140.0, -15.0
-    writer = imageio_ffmpeg.write_frames(str(path), (size[1], size[0]), fps=fps // every, quality=7,
+    writer = imageio_ffmpeg.write_frames(str(path), (size[1], size[0]), fps=max(1, fps // every), quality=7,
                                          macro_block_size=8)
     writer.send(None)
-    for frame in qpos[::every]:
-        data.qpos[:] = frame
-        mujoco.mj_forward(task.model, data)
-        camera.lookat[:] = [frame[0], frame[1], 0.6]
-        renderer.update_scene(data, camera)
-        writer.send(np.ascontiguousarray(renderer.render()))
-    writer.close()
-    renderer.close()
+    try:
+        for frame in qpos[::every]:
+            data.qpos[:] = frame
+            mujoco.mj_forward(model, data)
+            camera.lookat[:] = [frame[0], frame[1], 0.6]
+            renderer.update_scene(data, camera)
+            renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
+            renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
+            writer.send(np.ascontiguousarray(renderer.render()))
+    finally:
+        writer.close()
+        renderer.close()
     return path
 
