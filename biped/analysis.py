@@ -54,7 +54,6 @@ __all__ = [
     "evaluate_policy",
     "exact_zmp",
     "heading_velocity",
-    "main",
     "pd_tracking_trace",
     "reference_trace",
     "rollout_scenario",
@@ -1267,21 +1266,3 @@ def run_analyze(args: argparse.Namespace) -> int:
           f"{_fmt(metrics['footstep_err_median'], 100, 1, 'cm')}; sway switch/straight "
           f"{_fmt(metrics['sway_switch_over_straight'], 1, 2)}")
     return 0
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m biped.analysis`` (the same as ``biped analyze``): exit 2 with one line on bad input."""
-    import sys
-
-    parser = argparse.ArgumentParser(prog="biped analyze", description="Evaluate a policy or reference walks.")
-    add_analyze_arguments(parser)
-    args = parser.parse_args(argv)
-    try:
-        return run_analyze(args)
-    except (ValueError, FileNotFoundError, RuntimeError) as err:
-        print(f"biped analyze: error: {err}", file=sys.stderr)
-        return 2
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

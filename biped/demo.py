@@ -20,7 +20,7 @@ from typing import Any
 
 from models import MODELS_DIR
 
-__all__ = ["DEFAULT_POLICY", "add_demo_arguments", "main", "run_demo", "run_demo_pipeline"]
+__all__ = ["DEFAULT_POLICY", "add_demo_arguments", "run_demo", "run_demo_pipeline"]
 
 #: Where the project ships its trained policy.
 DEFAULT_POLICY = MODELS_DIR / "policies" / "omni-v1" / "policy.onnx"
@@ -250,21 +250,3 @@ def run_demo(args: argparse.Namespace) -> int:
 
         print(json.dumps(_jsonable(result)))
     return 0
-
-
-def main(argv: list[str] | None = None) -> int:
-    """``python -m biped.demo`` (the same as ``biped demo``): exit 2 with one line on bad input."""
-    import sys
-
-    parser = argparse.ArgumentParser(prog="biped demo", description=__doc__.splitlines()[0])
-    add_demo_arguments(parser)
-    args = parser.parse_args(argv)
-    try:
-        return run_demo(args)
-    except (ValueError, FileNotFoundError, RuntimeError) as err:
-        print(f"biped demo: error: {err}", file=sys.stderr)
-        return 2
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -28,6 +28,28 @@ __all__ = ["plot_foot_heights", "plot_top_view"]
 _SIDE_COLOURS = ("tab:blue", "tab:red")  # left, right
 
 
+def square_top_view(ax: plt.Axes, points: np.ndarray, pad: float) -> None:
+    """Equal-aspect x/y [m] axes around ``points`` ``(K, 2)`` with ``pad`` [m] of room, gridded."""
+    lo, hi = points.min(axis=0) - pad, points.max(axis=0) + pad
+    centre, half = (lo + hi) / 2.0, float(np.max(hi - lo)) / 2.0
+    ax.set_xlim(centre[0] - half, centre[0] + half)
+    ax.set_ylim(centre[1] - half, centre[1] + half)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.grid(alpha=0.3)
+
+
+def save_figure(fig: plt.Figure, path: Path | str, dpi: int = 120) -> Path:
+    """Lay out, write (creating the folder) and close ``fig``; return the path."""
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.tight_layout()
+    fig.savefig(out, dpi=dpi)
+    plt.close(fig)
+    return out
+
+
 def _field(walk: object, name: str) -> np.ndarray:
     if isinstance(walk, dict):
         return np.asarray(walk[name])
@@ -92,23 +114,11 @@ def plot_top_view(
     ax.plot([], [], color=_SIDE_COLOURS[0], lw=6, alpha=0.3, label="left sole")
     ax.plot([], [], color=_SIDE_COLOURS[1], lw=6, alpha=0.3, label="right sole")
     pts = np.concatenate([steps[:, :2], com[:, :2], zmp_planned])
-    lo, hi = pts.min(axis=0) - 0.25, pts.max(axis=0) + 0.25
-    centre, half = (lo + hi) / 2.0, float(np.max(hi - lo)) / 2.0
-    ax.set_xlim(centre[0] - half, centre[0] + half)
-    ax.set_ylim(centre[1] - half, centre[1] + half)
-    ax.set_aspect("equal")
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.grid(alpha=0.3)
+    square_top_view(ax, pts, pad=0.25)
     ax.legend(loc="best", fontsize=8)
     if title:
         ax.set_title(title)
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
-    return out
+    return save_figure(fig, path)
 
 
 def plot_foot_heights(
@@ -150,9 +160,4 @@ def plot_foot_heights(
     axes[-1].set_xlabel("t [s]")
     if title:
         axes[0].set_title(title)
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
-    return out
+    return save_figure(fig, path)

@@ -30,6 +30,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Polygon  # noqa: E402
 
+from biped.plots import save_figure, square_top_view  # noqa: E402
 from biped.robot import default_spec  # noqa: E402
 
 if TYPE_CHECKING:
@@ -62,11 +63,7 @@ _ZMP_STYLE = {
 
 
 def _save(fig: plt.Figure, path: Path) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=110)
 
 
 def _sole(x: float, y: float, theta: float, size: tuple[float, float]) -> np.ndarray:
@@ -137,14 +134,7 @@ def plot_zmp_top_view(a: TraceAnalysis, path: str | Path, grid: object = None, t
     ax.plot([], [], color=_SIDE_COLOURS[0], lw=6, alpha=0.3, label="left sole at touch-down")
     ax.plot([], [], color=_SIDE_COLOURS[1], lw=6, alpha=0.3, label="right sole at touch-down")
     allp = np.concatenate([p for p in pts if len(p)])
-    lo, hi = allp.min(axis=0) - 0.2, allp.max(axis=0) + 0.2
-    centre, half = (lo + hi) / 2.0, float(np.max(hi - lo)) / 2.0
-    ax.set_xlim(centre[0] - half, centre[0] + half)
-    ax.set_ylim(centre[1] - half, centre[1] + half)
-    ax.set_aspect("equal")
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.grid(alpha=0.3)
+    square_top_view(ax, allp, pad=0.2)
     ax.legend(loc="best", fontsize=7)
     ax.set_title(title or f"ZMP and footholds: {tr.name}, first round ({(sel.stop - sel.start) * tr.dt:.1f} s)",
                  fontsize=10)
