@@ -25,26 +25,22 @@ MOTIONS = ("forward", "backward", "left", "right", "turn_left", "turn_right")
 class StartBank:
     """The K candidate initial states the initial-state agent chooses among (p_ω(s0), Eq. 9).
 
-    Candidate 0 is the stand keyframe. With a reference dataset, the others are cells of (motion group
-    of the walk × gait-phase bin): a start drawn from a cell is a reference sample of a walk of that
-    group at a phase in that bin. Without one, the others start standing with the gait clock at each
-    phase bin.
+    A grid of (motion × gait-phase bin) cells, K = rows × ``phase_bins``: row 0 stands (the stand
+    keyframe with the gait clock started in that phase bin); with a reference dataset, the rows after it
+    are the walks' motion groups (:data:`MOTIONS`), and a start drawn from such a cell is a reference
+    sample of a walk of that group at a phase in that bin. An empty cell starts standing, like row 0.
     """
 
     def __init__(self, task: OmniWalkTask, phase_bins: int = 5) -> None:
         self.task = task
         self.phase_bins = phase_bins
         period = task.cfg.gait.period_steps
-        self.labels = ["stand"]
-        self._cells: list[np.ndarray] = [np.zeros(0, dtype=np.int64)]
-        self._phase_starts: list[float] = [0.0]
         ds = task.dataset
-        if ds is None:
-            for b in range(1, phase_bins):
-                self.labels.append(f"stand/phase{b}")
-                self._cells.append(np.zeros(0, dtype=np.int64))
-                self._phase_starts.append(b * period / phase_bins)
-        else:
+        self.motions = ("stand",) if ds is None else ("stand", *MOTIONS)
+        self.labels = [f"{m}/phase{b}" for m in self.motions for b in range(phase_bins)]
+        self._phase_starts = np.tile(np.arange(phase_bins) * period / phase_bins, len(self.motions))
+        cells: list[np.ndarray] = [np.zeros(0, dtype=np.int64)] * phase_bins
+        if ds is not None:
             lo, hi = np.array(task.cfg.command_low), np.array(task.cfg.command_high)
             scale = np.maximum(np.abs(lo), np.abs(hi))
             group_of_traj = []
@@ -52,24 +48,23 @@ class StartBank:
                 mean = ds.trajectory(i)["command"].mean(axis=0) / scale
                 axis = int(np.argmax(np.abs(mean)))
                 group_of_traj.append(2 * axis + int(mean[axis] < 0))
-            traj_of_sample = np.repeat(np.arange(ds.n_trajectories), ds.lengths)
-            group = np.asarray(group_of_traj)[traj_of_sample]
+            group = np.asarray(group_of_traj)[np.repeat(np.arange(ds.n_trajectories), ds.lengths)]
             phase_bin = np.minimum((np.asarray(ds["phase"]) % period) * phase_bins // period, phase_bins - 1)
-            for g, motion in enumerate(MOTIONS):
-                for b in range(phase_bins):
-                    members = np.flatnonzero((group == g) & (phase_bin == b))
-                    if len(members):
-                        self.labels.append(f"{motion}/phase{b}")
-                        self._cells.append(members)
-                        self._phase_starts.append(0.0)
+            cells += [np.flatnonzero((group == g) & (phase_bin == b)) for g in range(len(MOTIONS))
+                      for b in range(phase_bins)]
         self._offsets = None if ds is None else np.asarray(ds.offsets)
         # all cells' members in one array, so a batch of picks needs no Python loop
-        self._sizes = np.array([len(c) for c in self._cells])
+        self._sizes = np.array([len(c) for c in cells])
         self._cell_start = np.concatenate([[0], np.cumsum(self._sizes)[:-1]])
-        self._members = np.concatenate(self._cells)
+        self._members = np.concatenate(cells)
 
     def __len__(self) -> int:
         return len(self.labels)
+
+    @property
+    def grid(self) -> tuple[tuple[int, int], tuple[str, str]]:
+        """``((motions, phase_bins), ("motion", "phase"))``: the bank's shape, for marginal histograms."""
+        return (len(self.motions), self.phase_bins), ("motion", "phase")
 
     def initial_states(self, start_index: np.ndarray) -> InitialStates:
         """Initial states for the chosen candidates ``start_index`` ``(n,)``."""
@@ -78,7 +73,7 @@ class StartBank:
         if np.any((start_index < 0) | (start_index >= len(self))):
             raise ValueError(f"StartBank: start_index must be in [0, {len(self) - 1}]")
         init = task.stand_initial_states(len(start_index))
-        init.gait_time = np.asarray(self._phase_starts)[start_index]
+        init.gait_time = self._phase_starts[start_index]
         rows = np.flatnonzero(self._sizes[start_index] > 0)
         if len(rows):
             k = start_index[rows]
@@ -115,6 +110,7 @@ class TaskEnv:
         self._perturbation = np.zeros(n)
         self.bank = StartBank(task)
         self.num_initial_states = len(self.bank)
+        self.initial_state_grid = self.bank.grid
         self._err_sum = np.zeros((n, 3))
         self._track_sum = np.zeros(n)
         task.initial_state_fn = self._initial_states

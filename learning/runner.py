@@ -269,6 +269,10 @@ class Runner:
         for key, value in row.items():
             if key != "iteration" and value is not None and np.isfinite(value):
                 self._writer.add_scalar(key, value, self.samples)
+        for part in self.parts:  # distributions (the initial-state agent's) as TensorBoard histograms
+            if hasattr(part, "log_histograms"):
+                shape, names = getattr(self.env, "initial_state_grid", (None, None))
+                part.log_histograms(self._writer, self.samples, shape, names)
         path = self.out_dir / "metrics.csv"
         if self._csv_keys is None:
             self._csv_keys = list(row)

@@ -81,7 +81,8 @@ def test_start_bank_with_and_without_dataset(tmp_path):
 
     task = OmniWalkTask(default_config(num_envs=3, nthread=1))
     env = TaskEnv(task)
-    assert env.num_initial_states == 5 and env.bank.labels[0] == "stand"  # phase bins of a standing start
+    assert env.num_initial_states == 5 and env.bank.labels[0] == "stand/phase0"  # a standing start per phase bin
+    assert env.initial_state_grid == ((1, 5), ("motion", "phase"))
     env.set_reset_request(lambda ids: {"start_index": np.array([0, 2, 4])[: len(ids)]})
     env.reset()
     np.testing.assert_allclose(task.gait_time, [0.0, 12.0, 24.0])
@@ -90,10 +91,11 @@ def test_start_bank_with_and_without_dataset(tmp_path):
     generate_dataset(n_goals=4, seed=1, out_dir=folder, progress=False)
     task = OmniWalkTask(default_config(num_envs=3, nthread=1, reference_dataset=str(folder)))
     env = TaskEnv(task)
-    assert len(env.bank) > 1 and all("/phase" in label for label in env.bank.labels[1:])
-    env.set_reset_request(lambda ids: {"start_index": np.full(len(ids), 1), "perturbation": np.zeros(len(ids))})
+    assert len(env.bank) == 7 * 5 and env.initial_state_grid == ((7, 5), ("motion", "phase"))
+    cell = int(np.flatnonzero(env.bank._sizes)[0])  # a non-empty reference cell
+    env.set_reset_request(lambda ids: {"start_index": np.full(len(ids), cell), "perturbation": np.zeros(len(ids))})
     env.reset()
-    motion, phase_bin = env.bank.labels[1].split("/phase")
+    motion, phase_bin = env.bank.labels[cell].split("/phase")
     assert motion in ("forward", "backward", "left", "right", "turn_left", "turn_right")
     bin_of = np.minimum(task.gait_time % 30 * 5 // 30, 4)
     assert np.all(bin_of == int(phase_bin))  # the starts come from the chosen phase bin
