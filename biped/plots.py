@@ -21,6 +21,7 @@ import numpy as np  # noqa: E402
 from matplotlib.patches import Polygon  # noqa: E402
 
 from biped.gait import GaitConfig, foot_height_targets  # noqa: E402
+from biped.kinematics import sole_corners  # noqa: E402
 from biped.robot import default_spec  # noqa: E402
 
 __all__ = ["plot_foot_heights", "plot_top_view"]
@@ -56,11 +57,20 @@ def _field(walk: object, name: str) -> np.ndarray:
     return np.asarray(getattr(walk, name))
 
 
-def _sole(x: float, y: float, theta: float, size: tuple[float, float]) -> np.ndarray:
-    hl, hw = size[0] / 2.0, size[1] / 2.0
-    local = np.array([[hl, hw], [-hl, hw], [-hl, -hw], [hl, -hw]])
+def sole_outline(x: float, y: float, theta: float, size: tuple[float, float]) -> np.ndarray:
+    """``(4, 2)`` corners [m] of a sole at (x, y) [m] with yaw ``theta`` [rad] on the floor."""
     c, s = np.cos(theta), np.sin(theta)
-    return local @ np.array([[c, s], [-s, c]]) + (x, y)
+    T_world_sole = np.array([[c, -s, 0.0, x], [s, c, 0.0, y], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
+    return sole_corners(T_world_sole, size)
+
+
+def draw_grid(ax: plt.Axes, grid: object) -> None:
+    """Draw a ``GridMap``'s occupied cells (grey) under the rest of a top view."""
+    occ = np.asarray(grid.occupancy)  # type: ignore[attr-defined]
+    res = float(grid.resolution)  # type: ignore[attr-defined]
+    ox, oy, _ = grid.origin  # type: ignore[attr-defined]
+    extent = (ox, ox + occ.shape[1] * res, oy, oy + occ.shape[0] * res)
+    ax.imshow(occ, origin="lower", extent=extent, cmap="Greys", vmin=0, vmax=1.6, alpha=0.8, zorder=0)
 
 
 def plot_top_view(
@@ -88,17 +98,13 @@ def plot_top_view(
     zmp, zmp_planned, com = _field(walk, "zmp"), _field(walk, "zmp_planned"), _field(walk, "com")
     fig, ax = plt.subplots(figsize=(7, 7))
     if grid is not None:
-        occ = np.asarray(grid.occupancy)  # type: ignore[attr-defined]
-        res = float(grid.resolution)  # type: ignore[attr-defined]
-        ox, oy, _ = grid.origin  # type: ignore[attr-defined]
-        extent = (ox, ox + occ.shape[1] * res, oy, oy + occ.shape[0] * res)
-        ax.imshow(occ, origin="lower", extent=extent, cmap="Greys", vmin=0, vmax=1.6, alpha=0.8, zorder=0)
+        draw_grid(ax, grid)
     for k, (x, y, theta) in enumerate(steps):
         colour = _SIDE_COLOURS[int(sides[k])]
         initial = k < 2
         ax.add_patch(
             Polygon(
-                _sole(x, y, theta, size),
+                sole_outline(x, y, theta, size),
                 closed=True,
                 facecolor="none" if initial else colour,
                 alpha=0.9 if initial else 0.18,

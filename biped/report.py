@@ -30,7 +30,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Polygon  # noqa: E402
 
-from biped.plots import save_figure, square_top_view  # noqa: E402
+from biped.plots import draw_grid, save_figure, sole_outline, square_top_view  # noqa: E402
 from biped.robot import default_spec  # noqa: E402
 
 if TYPE_CHECKING:
@@ -66,13 +66,6 @@ def _save(fig: plt.Figure, path: Path) -> Path:
     return save_figure(fig, path, dpi=110)
 
 
-def _sole(x: float, y: float, theta: float, size: tuple[float, float]) -> np.ndarray:
-    hl, hw = size[0] / 2.0, size[1] / 2.0
-    local = np.array([[hl, hw], [-hl, hw], [-hl, -hw], [hl, -hw]])
-    c, s = np.cos(theta), np.sin(theta)
-    return local @ np.array([[c, s], [-s, c]]) + (x, y)
-
-
 def _first_round(a: TraceAnalysis) -> slice:
     seg = a.trace.segment
     stop = int(np.argmax(seg != seg[0])) if np.any(seg != seg[0]) else len(seg)
@@ -102,27 +95,23 @@ def plot_zmp_top_view(a: TraceAnalysis, path: str | Path, grid: object = None, t
     sel = _first_round(a)
     fig, ax = plt.subplots(figsize=(7, 6.5))
     if grid is not None:
-        occ = np.asarray(grid.occupancy)  # type: ignore[attr-defined]
-        res = float(grid.resolution)  # type: ignore[attr-defined]
-        ox, oy, _ = grid.origin  # type: ignore[attr-defined]
-        extent = (ox, ox + occ.shape[1] * res, oy, oy + occ.shape[0] * res)
-        ax.imshow(occ, origin="lower", extent=extent, cmap="Greys", vmin=0, vmax=1.6, alpha=0.8, zorder=0)
+        draw_grid(ax, grid)
     tr = a.trace
     if tr.footsteps is not None and tr.footstep_sides is not None:
         for (x, y, th), s in zip(tr.footsteps, tr.footstep_sides, strict=True):
-            ax.add_patch(Polygon(_sole(x, y, th, size), closed=True, fill=False, ls="--", lw=0.8,
+            ax.add_patch(Polygon(sole_outline(x, y, th, size), closed=True, fill=False, ls="--", lw=0.8,
                                  edgecolor=_SIDE_COLOURS[int(s)], alpha=0.7, zorder=1))
         ax.plot([], [], color="0.3", ls="--", lw=0.8, label="planned footsteps")
     in_round = (a.td_index >= sel.start) & (a.td_index < sel.stop)
     for k, s in zip(a.td_index[in_round], a.td_side[in_round], strict=True):
         T = a.T_feet[k, s]
         yaw = math.atan2(T[1, 0], T[0, 0])
-        ax.add_patch(Polygon(_sole(T[0, 3], T[1, 3], yaw, size), closed=True, facecolor=_SIDE_COLOURS[s],
+        ax.add_patch(Polygon(sole_outline(T[0, 3], T[1, 3], yaw, size), closed=True, facecolor=_SIDE_COLOURS[s],
                              alpha=0.2, edgecolor=_SIDE_COLOURS[s], zorder=1))
     # the feet at the start of the round (they stand there before the first touch-down)
     for s in range(2):
         T = a.T_feet[sel.start, s]
-        ax.add_patch(Polygon(_sole(T[0, 3], T[1, 3], math.atan2(T[1, 0], T[0, 0]), size), closed=True,
+        ax.add_patch(Polygon(sole_outline(T[0, 3], T[1, 3], math.atan2(T[1, 0], T[0, 0]), size), closed=True,
                              facecolor="none", edgecolor=_SIDE_COLOURS[s], lw=1.2, zorder=1))
     pts = [a.com[sel, :2], a.p_world_feet[sel, :, :2].reshape(-1, 2)]
     for name, z in _zmps(a).items():

@@ -11,7 +11,7 @@ from learning.networks import RunningNormalizer
 from learning.ppo import PPO, PPOConfig, clipped_surrogate_loss, clipped_value_loss, gaussian_kl
 from learning.runner import CheckpointError, Runner, RunnerConfig, latest_checkpoint, load_checkpoint
 from learning.storage import gae
-from tests.toy_env import PointTargetEnv
+from tests.toy_env import PointTargetEnv, evaluate
 
 
 def test_gae_by_hand():
@@ -165,18 +165,9 @@ def test_learns_tiny_task_within_seconds(tmp_path):
     ppo = PPO(2, 1, 32, PPOConfig(num_steps=50, epochs=5, num_minibatches=4, learning_rate=1e-3, hidden=(64, 64)),
               seed=0)
     runner = Runner(env, ppo, [], RunnerConfig(32 * 50 * 40, checkpoint_every=1000, progress=False), tmp_path, {})
-    first = None
-    env_eval = PointTargetEnv(64, seed=123)
-    def evaluate():
-        obs = env_eval.reset()
-        total = 0.0
-        for _ in range(50):
-            obs, r, *_ = env_eval.step(ppo.act_inference(obs))
-            total += r.mean()
-        return total
-    first = evaluate()
+    first = evaluate(ppo.act_inference)
     runner.train()
-    last = evaluate()
+    last = evaluate(ppo.act_inference)
     # random policy: about -0.67 per step; the optimum is near 0 once the point reaches the target
     assert first < -20 and last > 0.5 * first + 12, (first, last)
 

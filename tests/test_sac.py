@@ -18,7 +18,7 @@ from learning.sac import (
     squashed_gaussian_log_prob,
     squashed_gaussian_sample,
 )
-from tests.toy_env import PointTargetEnv
+from tests.toy_env import PointTargetEnv, evaluate
 
 SMALL = dict(hidden=(32, 32), batch_size=64, num_steps=8, replay_capacity=4096, warmup_steps=8, utd_ratio=2.0)
 
@@ -220,19 +220,9 @@ def test_learns_tiny_task_within_seconds(tmp_path):
                     replay_capacity=20_000, warmup_steps=25)
     sac = SAC(2, 1, 16, cfg, seed=0)
     runner = Runner(env, sac, [], RunnerConfig(16 * 25 * 24, checkpoint_every=1000, progress=False), tmp_path, {})
-    env_eval = PointTargetEnv(64, seed=123)
-
-    def evaluate():
-        obs = env_eval.reset()
-        total = 0.0
-        for _ in range(50):
-            obs, r, *_ = env_eval.step(sac.act_inference(obs))
-            total += r.mean()
-        return total
-
-    first = evaluate()
+    first = evaluate(sac.act_inference)
     runner.train()
-    last = evaluate()
+    last = evaluate(sac.act_inference)
     # an untrained policy loses about 0.7 per step (≈ −40); reaching the target and staying earns ≈ −3
     assert first < -20 and last > 0.25 * first + 2, (first, last)
     assert sac.alpha < SACConfig().init_alpha  # ϑ was tuned down as the policy sharpened

@@ -59,3 +59,14 @@ class PointTargetEnv:
     def load_state_dict(self, state):
         self.x, self.target, self.t, self.ret = (state[k].copy() for k in ("x", "target", "t", "ret"))
         self.rng.bit_generator.state = state["rng"]
+
+
+def evaluate(act, num_envs: int = 64, seed: int = 123, steps: int = 50) -> float:
+    """Summed mean reward of ``act(obs) -> actions`` over one ``steps``-long episode on fresh envs."""
+    env = PointTargetEnv(num_envs, seed=seed)
+    obs = env.reset()
+    total = 0.0
+    for _ in range(steps):
+        obs, r, *_ = env.step(act(obs))
+        total += r.mean()
+    return total
