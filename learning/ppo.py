@@ -133,8 +133,8 @@ class PPO:
         dist = self.model.actor.distribution(x)
         noise = torch.randn(dist.mean.shape, generator=self.generator).to(self.device)
         actions = dist.mean + dist.stddev * noise
-        values = self.model.critic(x)
-        self.storage.add_policy_output(x, actions, dist.log_prob(actions).sum(-1), values, dist.mean, dist.stddev)
+        # V(s_t) is filled in at update time, in one batch: the critic does not change during a rollout.
+        self.storage.add_policy_output(x, actions, dist.log_prob(actions).sum(-1), None, dist.mean, dist.stddev)
         return actions.cpu().numpy()
 
     @torch.no_grad()
@@ -166,6 +166,8 @@ class PPO:
         torch.set_num_threads(cfg.update_threads or os.cpu_count() or 1)
         with torch.no_grad():
             last_values = self.model.critic(self.model.normalizer(self._tensor(last_obs)))
+            self.storage.values.copy_(self.model.critic(self.storage.obs.reshape(-1, self.obs_dim)).reshape(
+                self.storage.values.shape))
         self.storage.compute_returns(last_values, cfg.gamma, cfg.lam)
         sums = {"surrogate": 0.0, "value": 0.0, "entropy": 0.0, "kl": 0.0, "clip_fraction": 0.0}
         count = 0

@@ -84,14 +84,16 @@ class RolloutStorage:
         return self.step >= self.num_steps
 
     def add_policy_output(
-        self, obs: torch.Tensor, actions: torch.Tensor, log_probs: torch.Tensor, values: torch.Tensor,
+        self, obs: torch.Tensor, actions: torch.Tensor, log_probs: torch.Tensor, values: torch.Tensor | None,
         mu: torch.Tensor, sigma: torch.Tensor,
     ) -> None:
-        """Record what the policy saw and did at the current step."""
+        """Record what the policy saw and did at the current step (``values`` may be filled in later)."""
         if self.full:
             raise RuntimeError("RolloutStorage is full: call compute_returns() and clear() first")
         t = self.step
-        self.obs[t], self.actions[t], self.log_probs[t], self.values[t] = obs, actions, log_probs, values
+        self.obs[t], self.actions[t], self.log_probs[t] = obs, actions, log_probs
+        if values is not None:
+            self.values[t] = values
         self.mu[t], self.sigma[t] = mu, sigma
 
     def add_outcome(self, rewards: torch.Tensor, dones: torch.Tensor) -> None:
