@@ -668,9 +668,8 @@ class OmniWalkTask:
         self.yaw_ref = _wrap(self.yaw_ref + dyaw)
         self.gait_time += 1.0
         self.episode_step += 1
-        state = self._compute_state()
-        self._state = state
-        self._limit_path_lag(state)
+        self._limit_path_lag()
+        state = self._state = self._compute_state()
         sensors = result.sensordata
         torque = sensors[:, :, self._torque_cols].mean(axis=1)
         contact = np.stack(
@@ -761,15 +760,14 @@ class OmniWalkTask:
         """``(N, 3)`` |vx − vx_cmd|, |vy − vy_cmd| [m/s], |ωz − ωz_cmd| [rad/s]."""
         return np.abs(np.concatenate([s.v_heading, s.wz[:, None]], axis=1) - s.command)
 
-    def _limit_path_lag(self, s: TaskState) -> None:
+    def _limit_path_lag(self) -> None:
         """Keep the reference path within ``max_path_lag`` of the trunk, so a slow robot is not left behind."""
-        lag = self.p_world_ref - s.p_world_trunk[:, :2]
+        p_trunk = self.sim.qpos[:, :2]
+        lag = self.p_world_ref - p_trunk
         dist = np.linalg.norm(lag, axis=1)
         over = dist > self.cfg.max_path_lag
         if over.any():
-            scale = self.cfg.max_path_lag / dist[over]
-            self.p_world_ref[over] = s.p_world_trunk[over, :2] + lag[over] * scale[:, None]
-            s.p_world_ref[over] = self.p_world_ref[over]
+            self.p_world_ref[over] = p_trunk[over] + lag[over] * (self.cfg.max_path_lag / dist[over])[:, None]
 
     def _delayed_targets(self) -> np.ndarray:
         if self._target_history.shape[1] == 1:

@@ -323,3 +323,15 @@ def test_auto_dataset_falls_back_to_standing():
     t.close()
     with pytest.raises(ValueError, match="reference.json|not found|No such"):
         OmniWalkTask(default_config(num_envs=2, nthread=1, reference_dataset="/nonexistent/ref"))
+
+
+def test_reference_path_stays_within_the_lag_limit():
+    t = OmniWalkTask(default_config(num_envs=2, nthread=1, episode_steps=1000, reference_dataset=None))
+    t.reset(initial_states=_stand_states(t, 2, command=(0.5, 0.0, 0.3)))
+    for _ in range(80):  # a robot that does not walk: the path would run 0.8 m ahead without the limit
+        obs, *_ = t.step(np.zeros((2, 10)))
+    lag = np.linalg.norm(t.p_world_ref - t.sim.qpos[:, :2], axis=1)
+    assert np.all(lag <= t.cfg.max_path_lag + 1e-9) and np.all(lag > 0.4)
+    np.testing.assert_allclose(np.linalg.norm(obs[:, t.obs_layout["trunk_target_pos"]][:, :2], axis=1), lag,
+                               rtol=1e-5)  # the observation sees the clamped path
+    t.close()
