@@ -74,7 +74,7 @@ class RewardKernels:
         forward: σ of r_for [m²].
     """
 
-    velocity_delta: float = 0.2
+    velocity_delta: float = 1.0
     velocity_sigma_min: float = 0.01
     orientation: float = 0.02
     action: float = 1.0
