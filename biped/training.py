@@ -53,6 +53,9 @@ class StartBank:
             cells += [np.flatnonzero((group == g) & (phase_bin == b)) for g in range(len(MOTIONS))
                       for b in range(phase_bins)]
         self._offsets = None if ds is None else np.asarray(ds.offsets)
+        # a dataset row's empty cell (e.g. no backward walks among the goals) starts standing: say so
+        self.labels = [label if k < phase_bins or len(cells[k]) else f"{label} (empty: stands)"
+                       for k, label in enumerate(self.labels)]
         # all cells' members in one array, so a batch of picks needs no Python loop
         self._sizes = np.array([len(c) for c in cells])
         self._cell_start = np.concatenate([[0], np.cumsum(self._sizes)[:-1]])
