@@ -30,11 +30,8 @@ def _weights(runner):
     return torch.cat([p.detach().flatten() for p in runner.learner.model.parameters()])
 
 
-def test_clppo_resume_on_the_task_is_bit_identical(tmp_path):
-    def settings(total):
-        return TrainSettings(algo="clppo", total_samples=total, num_envs=4, seed=3,
-                             learner={"num_steps": 8, "epochs": 1, "num_minibatches": 1},
-                             task={"nthread": 1, "reference_dataset": None}, checkpoint_every=1)
+def _straight_and_resumed(settings, tmp_path):
+    """4 iterations in one go, and 2 + a fresh process's resume + 2: ``(runner, env)`` of each, and the first env."""
     straight, env_a = _build(settings(4 * 32), tmp_path / "a", progress=False)
     straight.train()
     first, env_b = _build(settings(2 * 32), tmp_path / "b", progress=False)
@@ -42,6 +39,15 @@ def test_clppo_resume_on_the_task_is_bit_identical(tmp_path):
     second, env_c = _build(settings(4 * 32), tmp_path / "b", progress=False)
     second.load(latest_checkpoint(tmp_path / "b"))
     second.train()
+    return (straight, env_a), (second, env_c), env_b
+
+
+def test_clppo_resume_on_the_task_is_bit_identical(tmp_path):
+    def settings(total):
+        return TrainSettings(algo="clppo", total_samples=total, num_envs=4, seed=3,
+                             learner={"num_steps": 8, "epochs": 1, "num_minibatches": 1},
+                             task={"nthread": 1, "reference_dataset": None}, checkpoint_every=1)
+    (straight, env_a), (second, env_c), env_b = _straight_and_resumed(settings, tmp_path)
     assert torch.equal(_weights(straight), _weights(second))
     np.testing.assert_array_equal(env_a.task.sim.state, env_c.task.sim.state)
     assert straight.parts[0].state_dict()["level"] == second.parts[0].state_dict()["level"]
@@ -120,13 +126,7 @@ def test_composed_algorithms_resume_bit_identically(tmp_path, algo):
         return TrainSettings(algo=algo, total_samples=total, num_envs=4, seed=seed, learner=learner,
                              task={"nthread": 1, "episode_steps": 12, "reference_dataset": None},
                              checkpoint_every=1)
-    straight, env_a = _build(settings(4 * 32), tmp_path / "a", progress=False)
-    straight.train()
-    first, env_b = _build(settings(2 * 32), tmp_path / "b", progress=False)
-    first.train()
-    second, env_c = _build(settings(4 * 32), tmp_path / "b", progress=False)
-    second.load(latest_checkpoint(tmp_path / "b"))
-    second.train()
+    (straight, env_a), (second, env_c), env_b = _straight_and_resumed(settings, tmp_path)
     other, env_d = _build(settings(4 * 32, seed=6), tmp_path / "c", progress=False)
     other.train()
     assert torch.equal(_learner_weights(straight), _learner_weights(second))
