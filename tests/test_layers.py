@@ -12,14 +12,17 @@ ROOT = Path(__file__).resolve().parents[1]
 # module prefix -> prefixes it must never import
 FORBIDDEN = {
     "learning": ("biped", "reference"),
-    "reference": ("biped.task", "biped.sim", "biped.env", "biped.analysis", "biped.cli", "learning"),
+    "reference": ("biped.task", "biped.sim", "biped.env", "biped.analysis", "biped.cli", "biped.training",
+                  "biped.play", "learning"),
     "biped.robot": ("reference", "learning", "biped.task", "biped.sim"),
     "biped.kinematics": ("reference", "learning", "biped.task", "biped.sim"),
     "biped.gait": ("reference", "learning", "biped.task", "biped.sim"),
     "biped.modelgen": ("reference", "learning", "biped.task", "biped.sim"),
     "biped.constants": ("reference", "learning", "biped.task", "biped.sim"),
     "biped.sim": ("learning", "biped.analysis", "biped.cli"),
-    "biped.task": ("learning", "biped.analysis", "biped.cli"),
+    "biped.task": ("learning", "biped.analysis", "biped.cli", "biped.training"),
+    "biped.analysis": ("learning", "biped.cli", "biped.training"),
+    "biped.env": ("learning", "biped.cli", "biped.training"),
 }
 
 
