@@ -645,18 +645,18 @@ def add_reference_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run_reference(args: argparse.Namespace) -> int:
-    """Run ``biped reference``: generate the dataset, print where it went and its validation statistics."""
-    try:
-        ds = generate_dataset(
-            n_goals=args.goals,
-            seed=args.seed,
-            out_dir=args.out,
-            min_zmp_inside=args.min_zmp_inside,
-            progress=not args.no_progress,
-        )
-    except (DatasetError, ValueError) as exc:
-        print(f"biped reference: {exc}")
-        return 1
+    """Run ``biped reference``: generate the dataset, print where it went and its validation statistics.
+
+    Errors (``DatasetError`` and other ``ValueError``s) propagate: the ``biped`` CLI prints them as one
+    line on stderr with exit code 2, like every other subcommand.
+    """
+    ds = generate_dataset(
+        n_goals=args.goals,
+        seed=args.seed,
+        out_dir=args.out,
+        min_zmp_inside=args.min_zmp_inside,
+        progress=not args.no_progress,
+    )
     meta = ds.meta
     stats = meta["validation"]
     gen = meta["generation"]
@@ -691,16 +691,3 @@ def run_reference(args: argparse.Namespace) -> int:
         f"velocity {stats['velocity_ratio_max']:.2f}x limit"
     )
     return 0
-
-
-def main(argv: list[str] | None = None) -> int:
-    """``python -m reference.dataset`` = ``biped reference``."""
-    parser = argparse.ArgumentParser(
-        prog="python -m reference.dataset", description="Generate a reference dataset."
-    )
-    add_reference_arguments(parser)
-    return run_reference(parser.parse_args(argv))
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())
