@@ -34,6 +34,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.spatial.transform import Rotation
 
+from biped.argtypes import json_object_arg
 from biped.constants import FOOT_LINKS, GRAVITY, MJCF_SCENE_PATH, SIDES
 from biped.gait import GaitConfig, foot_height_targets
 from biped.kinematics import RobotKinematics, polygon_signed_distance, support_polygon, zmp_from_centroidal
@@ -1041,8 +1042,12 @@ def evaluate_policy(
     episodes: int = 3,
     steps: int = 1800,
     seed: int = 0,
+    task_overrides: dict[str, Any] | None = None,
 ) -> tuple[dict[str, Any], list[TraceAnalysis], Scenario]:
     """Roll a policy out on a scenario and analyse it: ``(metrics, analyses, scenario)``; writes nothing.
+
+    ``task_overrides`` go on top of the policy's training task config (e.g. ``{"physics_dt": 0.002}``
+    to evaluate a policy trained at 250 Hz physics at the paper's 500 Hz).
 
     Raises:
         FileNotFoundError: No policy file (one line).
@@ -1054,12 +1059,13 @@ def evaluate_policy(
     onnx_path, task_cfg = resolve_policy(policy_path)
     policy = OnnxPolicy(onnx_path)
     sc = get_scenario(scenario, seed) if isinstance(scenario, str) else scenario
-    traces = rollout_scenario(policy, sc, episodes, steps, task_cfg, seed)
+    traces = rollout_scenario(policy, sc, episodes, steps, {**(task_cfg or {}), **(task_overrides or {})}, seed)
     analyses = [analyze_trace(tr) for tr in traces]
     metrics = summarize(analyses, episodes)
     metrics["source"] = {"kind": "policy", "path": str(onnx_path), "obs_dim": int(policy.obs_dim)}
     metrics["scenario"] = sc.as_dict()
     metrics["seed"] = seed
+    metrics["task_overrides"] = dict(task_overrides or {})
     metrics["wall_time_s"] = time.perf_counter() - t0
     return metrics, analyses, sc
 
@@ -1073,6 +1079,7 @@ def analyze_policy(
     out_dir: str | Path | None = None,
     run_dir: str | Path | None = None,
     figures: bool = True,
+    task_overrides: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Roll a policy out on a scenario, analyse it and (with ``out_dir``) write metrics, report and figures.
 
@@ -1085,6 +1092,7 @@ def analyze_policy(
         out_dir: Output folder (nothing is written if None).
         run_dir: Training run folder whose ``metrics.csv`` is plotted (default: the policy's folder if it has one).
         figures: Write the PNG figures.
+        task_overrides: Task config keys on top of the policy's training config.
 
     Returns:
         The metrics dict (also in ``out_dir/metrics.json``).
@@ -1093,7 +1101,7 @@ def analyze_policy(
         FileNotFoundError: No policy file (one line).
         ValueError: Not an ONNX policy, or its sizes do not fit the task (one line).
     """
-    metrics, analyses, sc = evaluate_policy(policy_path, scenario, episodes, steps, seed)
+    metrics, analyses, sc = evaluate_policy(policy_path, scenario, episodes, steps, seed, task_overrides)
     if run_dir is None and Path(policy_path).is_dir() and (Path(policy_path) / "metrics.csv").is_file():
         run_dir = policy_path
     if out_dir is not None:
@@ -1211,6 +1219,8 @@ def add_analyze_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--steps", type=int, default=1800, help="policy steps per episode (default 1800 = 3 x 600)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--run", default=None, metavar="DIR", help="training run folder: plot its metrics.csv")
+    parser.add_argument("--task", type=json_object_arg, default={}, metavar="JSON",
+                        help="policy: task config overrides on top of its training config (JSON or file)")
     parser.add_argument("--out", default=None, help="output folder (default runs/analyze/<scenario|reference|compare>)")
     parser.add_argument("--no-figures", action="store_true", help="metrics.json and report.md only")
     parser.add_argument("--json", action="store_true", help="print metrics.json to stdout")
@@ -1249,7 +1259,7 @@ def run_analyze(args: argparse.Namespace) -> int:
     if args.policy is not None:
         out = Path(args.out or f"runs/analyze/{args.scenario}")
         metrics = analyze_policy(args.policy, args.scenario, args.episodes, args.steps, args.seed, out, args.run,
-                                 not args.no_figures)
+                                 not args.no_figures, args.task)
     else:
         out = Path(args.out or "runs/analyze/reference")
         metrics = analyze_reference(args.reference, args.episodes, out, args.run, not args.no_figures)

@@ -8,6 +8,7 @@ import sys
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 
+from biped.argtypes import json_object_arg
 from biped.constants import LEG_JOINT_KINDS
 
 
@@ -174,20 +175,6 @@ def _demo_run(args: argparse.Namespace) -> int:
 # ------------------------------------------------------------------------------------------- train
 
 
-def _json_arg(text: str) -> dict:
-    """A JSON object given inline or as a file path."""
-    from pathlib import Path
-
-    path = Path(text)
-    try:
-        value = json.loads(path.read_text() if path.is_file() else text)
-    except json.JSONDecodeError as err:
-        raise argparse.ArgumentTypeError(f"not JSON ({err.msg} at line {err.lineno})") from None
-    if not isinstance(value, dict):
-        raise argparse.ArgumentTypeError("expected a JSON object")
-    return value
-
-
 def _train_arguments(parser: argparse.ArgumentParser) -> None:
     from learning.registry import ALGORITHMS
 
@@ -199,8 +186,8 @@ def _train_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", default=None, help="run folder (default runs/<algo>-<seed>)")
     parser.add_argument("--resume", default=None, metavar="RUN", help="continue the run in this folder")
     parser.add_argument("--rollout", type=int, default=None, help="steps per env per update (default 512)")
-    parser.add_argument("--task", type=_json_arg, default={}, help="task config overrides (JSON or file)")
-    parser.add_argument("--learner", type=_json_arg, default={}, help="learner config overrides (JSON or file)")
+    parser.add_argument("--task", type=json_object_arg, default={}, help="task config overrides (JSON or file)")
+    parser.add_argument("--learner", type=json_object_arg, default={}, help="learner config overrides (JSON or file)")
     parser.add_argument("--checkpoint-every", type=int, default=10, help="iterations between checkpoints")
     parser.add_argument("--no-replay", action="store_true", help="ablation (ours): a uniform replay buffer")
     parser.add_argument("--no-init-agent", action="store_true", help="ablation: no initial-state agent")

@@ -112,6 +112,9 @@ class TaskConfig:
             ``"default"`` (that folder, generated on first use) or None (stand only).
         dataset_reset_fraction: share of default resets drawn from the dataset (the rest stand).
         solver_iterations: MuJoCo solver iterations (None: the model's).
+        physics_dt: MuJoCo timestep [s]; None takes the model's 0.002 s (the paper's 500 Hz). The default
+            0.004 s (250 Hz) halves the physics cost; a policy trained at 500 Hz scores the same at 250 Hz
+            and back (docs/task.md). The policy period stays ``control_dt``, a whole number of timesteps.
         domain_randomization: off by default.
         seed: seed of the task's random generator.
     """
@@ -137,6 +140,7 @@ class TaskConfig:
     reference_dataset: str | None = "auto"
     dataset_reset_fraction: float = 0.5
     solver_iterations: int | None = None
+    physics_dt: float | None = 0.004
     domain_randomization: DomainRandomizationConfig = field(default_factory=DomainRandomizationConfig)
     seed: int = 0
 
@@ -149,6 +153,8 @@ class TaskConfig:
             raise ValueError(f"TaskConfig.action_scale must be > 0 [rad], got {self.action_scale}")
         if any(lo > hi for lo, hi in zip(self.command_low, self.command_high, strict=True)):
             raise ValueError(f"TaskConfig.command_low {self.command_low} exceeds command_high {self.command_high}")
+        if self.physics_dt is not None and self.physics_dt <= 0:
+            raise ValueError(f"TaskConfig.physics_dt must be > 0 [s], got {self.physics_dt}")
         if not 0.0 <= self.dataset_reset_fraction <= 1.0:
             raise ValueError(f"TaskConfig.dataset_reset_fraction must be in [0, 1], got {self.dataset_reset_fraction}")
         unknown = set(self.reward_scales) - set(REWARD_TERMS)
@@ -449,8 +455,14 @@ class OmniWalkTask:
         base = load_scene(spec)
         if cfg.solver_iterations is not None:
             base.opt.iterations = cfg.solver_iterations
+        if cfg.physics_dt is not None:
+            base.opt.timestep = cfg.physics_dt
+        substeps = round(spec.control_dt / base.opt.timestep)
+        if abs(substeps * base.opt.timestep - spec.control_dt) > 1e-9:
+            raise ValueError(f"TaskConfig.physics_dt {base.opt.timestep} s does not divide the policy period "
+                             f"{spec.control_dt} s")
         models = randomized_models(base, cfg.num_envs, self.rng, cfg.domain_randomization)
-        self.sim = BatchedSim(models, cfg.num_envs, spec.substeps, cfg.nthread)
+        self.sim = BatchedSim(models, cfg.num_envs, substeps, cfg.nthread)
         self.model = base
         self.num_envs = n = cfg.num_envs
         self.action_dim = spec.num_joints

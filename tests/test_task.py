@@ -277,6 +277,21 @@ def test_config_errors_name_the_key():
     assert cfg.num_envs == 3 and cfg.gait.swing_height == 0.05 and cfg.command_low == (-0.1, -0.1, -0.1)
 
 
+def test_physics_dt_sets_timestep_and_derives_substeps():
+    t = OmniWalkTask(default_config(num_envs=1, nthread=1))
+    assert t.sim.dt == pytest.approx(0.004) and t.sim.substeps == 5  # the default 250 Hz, 50 Hz policy
+    t.close()
+    t = OmniWalkTask(default_config(num_envs=1, nthread=1, physics_dt=None))
+    assert t.sim.dt == pytest.approx(0.002) and t.sim.substeps == 10  # the model file's 500 Hz
+    t.step(np.zeros((1, 10)))
+    assert t.sim.state[0, 0] == pytest.approx(0.02)  # one policy step is 20 ms of physics either way
+    t.close()
+    with pytest.raises(ValueError, match="physics_dt 0.003 s does not divide"):
+        OmniWalkTask(default_config(num_envs=1, nthread=1, physics_dt=0.003))
+    with pytest.raises(ValueError, match="physics_dt must be > 0"):
+        default_config(physics_dt=0.0)
+
+
 def test_domain_randomization_off_by_default_and_applies_when_on():
     t = OmniWalkTask(default_config(num_envs=2, nthread=1))
     assert t.sim.models[0] is t.sim.models[1]
