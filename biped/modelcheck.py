@@ -15,9 +15,21 @@ from biped.modelgen import STRAIGHT_TRUNK_HEIGHT
 from biped.robot import TABLE1, TABLE1_PASSIVE_SCALE, RobotSpec, default_spec
 
 
-def load_scene(spec: RobotSpec | None = None) -> mujoco.MjModel:
-    """Load the MuJoCo scene; with ``spec``, override its PD gains (the files hold the defaults)."""
-    model = mujoco.MjModel.from_xml_path(str(MJCF_SCENE_PATH))
+def load_scene(spec: RobotSpec | None = None, drop_sensors: tuple[str, ...] = ()) -> mujoco.MjModel:
+    """Load the MuJoCo scene; with ``spec``, override its PD gains (the files hold the defaults).
+
+    ``drop_sensors`` names sensors to leave out of the compiled model (an unknown name is a one-line error).
+    """
+    if drop_sensors:
+        mj_spec = mujoco.MjSpec.from_file(str(MJCF_SCENE_PATH))
+        by_name = {s.name: s for s in mj_spec.sensors}
+        for name in drop_sensors:
+            if name not in by_name:
+                raise ValueError(f"{MJCF_SCENE_PATH}: no sensor named '{name}' to drop")
+            mj_spec.delete(by_name[name])
+        model = mj_spec.compile()
+    else:
+        model = mujoco.MjModel.from_xml_path(str(MJCF_SCENE_PATH))
     if spec is not None:
         for i, joint in enumerate(spec.joints):
             assert model.actuator(i).name == joint.name

@@ -452,7 +452,9 @@ class OmniWalkTask:
         self.spec = spec = spec or default_spec()
         self.rng = np.random.default_rng(cfg.seed)
         self.dataset = dataset if dataset is not None else resolve_dataset(cfg.reference_dataset)
-        base = load_scene(spec)
+        # The task reads no accelerations; an accelerometer alone makes MuJoCo run its post-constraint
+        # RNE at every substep (7.5 % of a physics step here).
+        base = load_scene(spec, drop_sensors=("imu_acc",))
         if cfg.solver_iterations is not None:
             base.opt.iterations = cfg.solver_iterations
         if cfg.physics_dt is not None:
