@@ -391,7 +391,7 @@ def rollout_scenario(
         episodes: Robots (one trace each).
         steps: Policy steps per robot.
         task_overrides: Task config of the policy's training run (``resolve_policy``); run-specific keys
-            (envs, threads, seed, episode length, resampling, randomization) are replaced.
+            (envs, threads, seed, episode length, resampling, randomization, reference dataset) are replaced.
         seed: Task seed (reset noise).
         nthread: Rollout threads (default: min(episodes, cores)).
 
@@ -408,8 +408,10 @@ def rollout_scenario(
     drop = ("num_envs", "nthread", "seed", "episode_steps", "command_resample_steps", "domain_randomization")
     keep = {k: v for k, v in (task_overrides or {}).items() if k not in drop}
     threads = nthread or max(1, min(episodes, os.cpu_count() or 1))
+    # Every round starts from the noisy stand, so no reference dataset is loaded (or generated).
     cfg = config_from_dict({**keep, "num_envs": episodes, "nthread": threads, "seed": seed,
-                            "episode_steps": scenario.round_steps, "command_resample_steps": 0})
+                            "episode_steps": scenario.round_steps, "command_resample_steps": 0,
+                            "reference_dataset": None})
     task = OmniWalkTask(cfg)
     try:
         n = episodes

@@ -9,7 +9,7 @@ from collections.abc import Callable
 from dataclasses import asdict, dataclass
 
 from biped.argtypes import json_object_arg
-from biped.constants import LEG_JOINT_KINDS
+from biped.constants import DEFAULT_POLICY, LEG_JOINT_KINDS
 
 
 @dataclass(frozen=True)
@@ -230,7 +230,8 @@ def _train_run(args: argparse.Namespace) -> int:
 
 
 def _play_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--policy", required=True, help="policy.onnx, or a run / policy folder")
+    parser.add_argument("--policy", default=str(DEFAULT_POLICY),
+                        help="policy.onnx, or a run / policy folder (default: the shipped omni-v1 policy)")
     parser.add_argument("--video", default="runs/play.mp4", help="output MP4 (default runs/play.mp4)")
     parser.add_argument("--steps", type=int, default=500, help="policy steps (default 500 = 10 s)")
     parser.add_argument("--command", type=float, nargs=3, default=None, metavar=("VX", "VY", "WZ"),

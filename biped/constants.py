@@ -9,6 +9,9 @@ ROBOT_DIR = MODELS_DIR / ROBOT_NAME
 MJCF_ROBOT_PATH = ROBOT_DIR / "robot.xml"
 MJCF_SCENE_PATH = ROBOT_DIR / "scene.xml"
 URDF_PATH = ROBOT_DIR / "robot.urdf"
+#: The shipped omnidirectional policy (``biped demo`` and ``biped play`` use it by default).
+POLICY_DIR = MODELS_DIR / "policies" / "omni-v1"
+DEFAULT_POLICY = POLICY_DIR / "policy.onnx"
 
 SIDES = ("left", "right")
 LEG_JOINT_KINDS = ("hip_yaw", "hip_roll", "hip_pitch", "knee_pitch", "ankle_pitch")

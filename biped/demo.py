@@ -18,13 +18,9 @@ import time
 from pathlib import Path
 from typing import Any
 
-from models import MODELS_DIR
+from biped.constants import DEFAULT_POLICY
 
 __all__ = ["DEFAULT_POLICY", "add_demo_arguments", "run_demo", "run_demo_pipeline"]
-
-#: Where the project ships its trained policy.
-DEFAULT_POLICY = MODELS_DIR / "policies" / "omni-v1" / "policy.onnx"
-
 
 def _pct(x: float | None) -> str:
     return "n/a" if x is None or not math.isfinite(x) else f"{100 * x:.1f}"

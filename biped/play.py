@@ -47,7 +47,8 @@ def rollout_policy(policy: OnnxPolicy, task_overrides: dict[str, Any], steps: in
                    seed: int = 0) -> tuple[OmniWalkTask, np.ndarray, dict[str, np.ndarray]]:
     """One robot for ``steps`` policy steps; returns the task, qpos per step and per-step records."""
     keep = {k: v for k, v in task_overrides.items() if k not in ("num_envs", "nthread", "seed", "episode_steps")}
-    cfg = config_from_dict({**keep, "num_envs": 1, "nthread": 1, "seed": seed, "episode_steps": steps + 1})
+    cfg = config_from_dict({**keep, "num_envs": 1, "nthread": 1, "seed": seed, "episode_steps": steps + 1,
+                            "reference_dataset": None})
     task = OmniWalkTask(cfg)
     if command is not None:
         init = task.default_initial_states(1)

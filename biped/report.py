@@ -440,24 +440,58 @@ _RUN_KEYS = ("samples", "wall_time", "episode/length", "episode/return", "episod
              "episode/vy_abs_err", "episode/wz_abs_err")
 
 
+#: "Walking" in a training curve: a 5-row mean episode length of at least this many steps (of 600) ...
+WALK_MIN_EPISODE_LENGTH = 400.0
+#: ... while the stepping pattern follows the gait function (contact-phase reward, 1 = perfect), which rules out
+#: the standing-still trap: a robot that stands lives as long but scores about 0.5 on this term.
+WALK_MIN_CONTACT_PHASE = 0.8
+
+
+def time_to_walk(cols: dict[str, np.ndarray], window: int = 5) -> dict[str, float]:
+    """First row where the ``window``-row means reach both walking thresholds: its samples and wall time [s].
+
+    NaN where the run never walks (or lacks the columns).
+    """
+    keys = ("episode/length", "reward/contact_phase", "samples", "wall_time")
+    if any(k not in cols for k in keys) or len(cols["samples"]) < window:
+        return {"samples_to_walk": math.nan, "time_to_walk_s": math.nan}
+    kernel = np.ones(window) / window
+    length = np.convolve(np.nan_to_num(cols["episode/length"]), kernel, mode="valid")
+    phase = np.convolve(np.nan_to_num(cols["reward/contact_phase"]), kernel, mode="valid")
+    hits = np.flatnonzero((length >= WALK_MIN_EPISODE_LENGTH) & (phase >= WALK_MIN_CONTACT_PHASE))
+    if len(hits) == 0:
+        return {"samples_to_walk": math.nan, "time_to_walk_s": math.nan}
+    row = hits[0] + window - 1
+    return {"samples_to_walk": float(cols["samples"][row]), "time_to_walk_s": float(cols["wall_time"][row])}
+
+
 def _run_summary(cols: dict[str, np.ndarray], last: int = 5) -> dict[str, float]:
-    """Final values of a run: the last row's samples and wall time, the mean of the last ``last`` rows otherwise."""
+    """Final values of a run, with its samples/s and :func:`time_to_walk`.
+
+    Samples and wall time are the last row's, the rest the mean of the last ``last`` rows.
+    """
     out = {}
     for k in _RUN_KEYS:
         if k in cols:
             v = cols[k]
             out[k] = float(v[-1]) if k in ("samples", "wall_time") else float(np.nanmean(v[-last:]))
-    return out
+    if "samples" in cols and "wall_time" in cols and cols["wall_time"][-1] > 0:
+        out["samples_per_s"] = float(cols["samples"][-1] / cols["wall_time"][-1])
+    return {**out, **time_to_walk(cols)}
 
 
-def plot_compare_training(runs: dict[str, dict[str, np.ndarray]], path: str | Path) -> Path:
-    """Overlaid training curves (episode length, return, velocity reward, tracking error) against samples."""
+def plot_compare_training(runs: dict[str, dict[str, np.ndarray]], path: str | Path, x: str = "samples") -> Path:
+    """Overlaid training curves (episode length, return, velocity reward, tracking error).
+
+    ``x`` is ``"samples"`` or ``"wall_time"``.
+    """
+    scale, xlabel = (1e6, "samples [millions]") if x == "samples" else (60.0, "wall time [min]")
     panels = (("episode/length", "episode length [steps]"), ("episode/return", "episode return"),
               ("reward/velocity_tracking", "velocity tracking reward"),
               (None, "tracking error vx+vy [m/s], ωz [rad/s]"))
     fig, axes = plt.subplots(2, 2, figsize=(11, 7), sharex=True)
     for name, cols in runs.items():
-        xs = cols["samples"] / 1e6
+        xs = cols[x] / scale
         for ax, (key, _) in zip(axes.ravel(), panels, strict=True):
             if key is None:
                 if "episode/vx_abs_err" in cols:
@@ -470,7 +504,7 @@ def plot_compare_training(runs: dict[str, dict[str, np.ndarray]], path: str | Pa
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
     for ax in axes[-1]:
-        ax.set_xlabel("samples [millions]")
+        ax.set_xlabel(xlabel)
     return _save(fig, Path(path))
 
 
@@ -523,14 +557,16 @@ def write_compare(dirs: Sequence[Path], out_dir: Path) -> dict[str, Any]:
         lines.append("")
     summaries = {name: _run_summary(cols) for name, cols in runs.items()}
     if runs:
+        columns = (*_RUN_KEYS, "samples_per_s", "samples_to_walk", "time_to_walk_s")
         lines += ["## Training runs (last row; means of the last 5 rows)", "",
-                  "| run | " + " | ".join(_RUN_KEYS) + " |", "|---|" + "---|" * len(_RUN_KEYS)]
+                  "| run | " + " | ".join(columns) + " |", "|---|" + "---|" * len(columns)]
         for name, s in summaries.items():
-            lines.append(f"| {name} | " + " | ".join(_cell(s.get(k)) for k in _RUN_KEYS) + " |")
+            lines.append(f"| {name} | " + " | ".join(_cell(s.get(k)) for k in columns) + " |")
         lines.append("")
     figures = []
     if runs:
         figures.append(plot_compare_training(runs, out_dir / "compare_training.png"))
+        figures.append(plot_compare_training(runs, out_dir / "compare_training_wall_time.png", x="wall_time"))
     if curves:
         figures.append(plot_compare_analysis(curves, out_dir / "compare_analysis.png"))
     lines += [f"![{p.stem}]({p.name})" for p in figures]

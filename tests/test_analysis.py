@@ -314,8 +314,23 @@ def test_compare(analyze_out, tmp_path):
     table = (out / "compare.md").read_text()
     assert "| out | switch |" in table and "| run |" in table
     assert (out / "compare_training.png").is_file() and (out / "compare_analysis.png").is_file()
+    assert (out / "compare_training_wall_time.png").is_file() and "time_to_walk_s" in table
     with pytest.raises(FileNotFoundError, match="neither a run folder"):
         run_analyze(_parser().parse_args(["--compare", str(tmp_path), "--out", str(out)]))
+
+
+def test_time_to_walk_needs_long_episodes_and_stepping():
+    from biped.report import time_to_walk
+
+    rows = 12
+    cols = {"samples": np.arange(1, rows + 1) * 1000.0, "wall_time": np.arange(1, rows + 1) * 2.0,
+            "episode/length": np.full(rows, 600.0), "reward/contact_phase": np.full(rows, 0.5)}
+    # Standing still: full-length episodes, but the feet do not follow the gait: never walking.
+    assert math.isnan(time_to_walk(cols)["time_to_walk_s"])
+    cols["reward/contact_phase"][6:] = 0.9  # stepping from row 6: the 5-row mean first reaches 0.8 at row 9
+    assert time_to_walk(cols) == {"samples_to_walk": 10000.0, "time_to_walk_s": 20.0}
+    cols["episode/length"][:] = 300.0  # stepping but falling
+    assert math.isnan(time_to_walk(cols)["samples_to_walk"])
 
 
 def test_analyze_reference_dataset(tmp_path):
