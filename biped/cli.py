@@ -226,6 +226,23 @@ def _train_run(args: argparse.Namespace) -> int:
     return 0
 
 
+# -------------------------------------------------------------------------------------------- ship
+
+
+def _ship_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("run", help="finished training run folder")
+    parser.add_argument("--out", default=str(DEFAULT_POLICY.parent),
+                        help=f"policy folder to write (default {DEFAULT_POLICY.parent.name}, the shipped one)")
+
+
+def _ship_run(args: argparse.Namespace) -> int:
+    from biped.training import ship_policy
+
+    for path in ship_policy(args.run, args.out):
+        print(f"{path} ({path.stat().st_size / 1e6:.2f} MB)")
+    return 0
+
+
 # -------------------------------------------------------------------------------------------- play
 
 
@@ -263,6 +280,8 @@ _COMMANDS: dict[str, _Command] = {
                           _reference_arguments, _reference_run),
     "train": _Command("train a policy (ppo, clppo, ...) with checkpoints and exact resume", _train_arguments,
                       _train_run),
+    "ship": _Command("copy a run's policy (ONNX, weights, config, curves) into a small policy folder",
+                     _ship_arguments, _ship_run),
     "play": _Command("run a policy in MuJoCo and render an MP4", _play_arguments, _play_run),
     "analyze": _Command("ZMP / COM / feet / tracking analysis of a policy or a reference dataset; --compare runs",
                         _analyze_arguments, _analyze_run),

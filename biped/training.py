@@ -16,7 +16,7 @@ import numpy as np
 from biped.task import InitialStates, OmniWalkTask, config_from_dict, config_to_dict, default_config
 from learning.export import export_onnx, verify_onnx
 from learning.registry import CURRICULUM, ablate, build, get_algorithm, learner_config
-from learning.runner import Runner, RunnerConfig, latest_checkpoint
+from learning.runner import Runner, RunnerConfig, latest_checkpoint, save_weights
 
 #: Motion groups of reference walks, by their dominant mean command (scaled by the command range).
 MOTIONS = ("forward", "backward", "left", "right", "turn_left", "turn_right")
@@ -258,6 +258,28 @@ def train(settings: TrainSettings, out_dir: Path | str, resume: bool = False, pr
     summary["onnx_max_abs_diff"] = verify_onnx(policy, onnx_path, env.obs_dim)
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
     return summary
+
+
+#: What a shipped policy folder holds, copied from its run (``policy.pt`` is written from the last checkpoint).
+SHIPPED_FILES = ("policy.onnx", "config.json", "summary.json", "metrics.csv")
+
+
+def ship_policy(run_dir: Path | str, out_dir: Path | str) -> list[Path]:
+    """Copy a finished run's policy into a small folder that ``biped play/analyze/demo`` take as ``--policy``.
+
+    Writes :data:`SHIPPED_FILES` and ``policy.pt`` (networks and normaliser of the last checkpoint,
+    :func:`learning.runner.save_weights`). Raises ``FileNotFoundError`` (one line) if the run lacks one.
+    """
+    import shutil
+
+    run_dir, out_dir = Path(run_dir), Path(out_dir)
+    missing = [name for name in SHIPPED_FILES if not (run_dir / name).is_file()]
+    checkpoint = latest_checkpoint(run_dir)
+    if missing or checkpoint is None:
+        raise FileNotFoundError(f"{run_dir}: not a finished run (missing {', '.join(missing) or 'checkpoints/'})")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written = [Path(shutil.copy2(run_dir / name, out_dir / name)) for name in SHIPPED_FILES]
+    return [*written, save_weights(checkpoint, out_dir / "policy.pt")]
 
 
 def default_train_settings(**overrides: Any) -> TrainSettings:

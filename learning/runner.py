@@ -117,6 +117,11 @@ class RunnerConfig:
     progress: bool = True
 
 
+#: Learner entries a weights file keeps: networks, normaliser and ϑ; no optimiser, rollout, replay or env state.
+WEIGHT_KEYS = ("model", "actor", "critic", "critic_target", "normalizer", "log_alpha")
+WEIGHTS_FORMAT = "biped-omni-weights"
+
+
 class CheckpointError(ValueError):
     """A checkpoint file that cannot be used; the message names the file and the problem."""
 
@@ -162,6 +167,23 @@ def _apply(target: Any, state: Any, path: Path, what: str) -> None:
         else:
             reason = text[:200]
         raise CheckpointError(f"checkpoint {path}: {what}: {reason}") from None
+
+
+def save_weights(checkpoint: Path | str, path: Path | str) -> Path:
+    """Write the networks (and normaliser) of a checkpoint to ``path``: the small file a policy ships with.
+
+    Keeps :data:`WEIGHT_KEYS` of the learner's state, the algorithm name, the run config and the sample count;
+    it is not a resume point (``biped train --resume`` needs the full checkpoint).
+    """
+    data = load_checkpoint(checkpoint)
+    weights = {k: v for k, v in data["algo"].items() if k in WEIGHT_KEYS}
+    if not weights:
+        raise CheckpointError(f"checkpoint {checkpoint}: no network weights (none of {', '.join(WEIGHT_KEYS)})")
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    torch.save({"format": WEIGHTS_FORMAT, "version": CHECKPOINT_VERSION, "algo_name": data["algo_name"],
+                "algo": weights, "samples": int(data["runner"]["samples"]), "config": data["config"]}, path)
+    return path
 
 
 class Runner:

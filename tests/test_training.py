@@ -75,6 +75,17 @@ def test_train_cli_writes_run_folder_and_resumes(tmp_path, capsys):
     assert main(play) == 0
     assert video.stat().st_size > 1000 and "falls" in capsys.readouterr().out
     assert main(["play", "--policy", str(tmp_path / "missing.onnx")]) == 2
+    shipped = tmp_path / "shipped"
+    assert main(["ship", str(out), "--out", str(shipped)]) == 0
+    weights = torch.load(shipped / "policy.pt", weights_only=False)
+    checkpoint = torch.load(latest_checkpoint(out), weights_only=False)
+    assert weights["samples"] == 128 and set(weights["algo"]) == {"model"}
+    for key, value in checkpoint["algo"]["model"].items():
+        assert torch.equal(weights["algo"]["model"][key], value), key
+    assert (shipped / "policy.onnx").read_bytes() == (out / "policy.onnx").read_bytes()
+    assert main(["play", "--policy", str(shipped), "--video", str(video), "--steps", "5"]) == 0
+    assert main(["ship", str(tmp_path / "nothing"), "--out", str(shipped)]) == 2
+    assert "not a finished run" in capsys.readouterr().err
 
 
 def test_train_cli_rejects_bad_config_key(capsys):
