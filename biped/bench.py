@@ -45,19 +45,19 @@ def _env_rate(task: OmniWalkTask, steps: int, rng: np.random.Generator) -> tuple
 
 
 def bench_env(env_counts: tuple[int, ...] = (64, 256), steps: int = 150, rounds: int = 5,
-              nthread: int | None = None) -> dict[str, Any]:
+              nthread: int | None = None, task_overrides: dict[str, Any] | None = None) -> dict[str, Any]:
     """Raw ``mujoco.rollout`` physics against the full task step, in interleaved pairs.
 
     Each round measures raw physics and then the env back to back, so that load changes on the
     machine hit both; the reported ratio is the median of the per-round ratios, the rates are
     medians too. Returns per env count: ``raw_samples_per_s``, ``env_samples_per_s``, ``ratio``, the
     env step's time shares (physics / task / reset) and memory per env; the top level repeats the
-    figures of the largest count.
+    figures of the largest count. ``task_overrides`` change the task config (e.g. ``physics_dt``).
     """
-    results: dict[str, Any] = {"per_num_envs": {}}
+    results: dict[str, Any] = {"per_num_envs": {}, "task_overrides": dict(task_overrides or {})}
     rng = np.random.default_rng(0)
     for n in env_counts:
-        task = OmniWalkTask(default_config(num_envs=n, nthread=nthread))
+        task = OmniWalkTask(default_config(**{**(task_overrides or {}), "num_envs": n, "nthread": nthread}))
         _env_rate(task, 10, rng)  # warm-up
         raw, env, shares = [], [], []
         for _ in range(rounds):
@@ -71,6 +71,7 @@ def bench_env(env_counts: tuple[int, ...] = (64, 256), steps: int = 150, rounds:
             "num_envs": n,
             "nthread": task.sim.nthread,
             "substeps": task.sim.substeps,
+            "physics_dt": task.sim.dt,
             "raw_samples_per_s": float(np.median(raw)),
             "env_samples_per_s": float(np.median(env)),
             "ratio": float(np.median(ratios)),
@@ -87,7 +88,7 @@ def bench_env(env_counts: tuple[int, ...] = (64, 256), steps: int = 150, rounds:
 
 
 def bench_train(algo: str = "ppo", iterations: int = 2, num_envs: int = 64, num_steps: int = 512,
-                learner: dict[str, Any] | None = None) -> dict[str, Any]:
+                learner: dict[str, Any] | None = None, task_overrides: dict[str, Any] | None = None) -> dict[str, Any]:
     """End-to-end training samples/s at the defaults (all of collection and update), with its breakdown.
 
     Runs ``iterations`` full iterations in a temporary folder and reports the last one (the first
@@ -99,7 +100,7 @@ def bench_train(algo: str = "ppo", iterations: int = 2, num_envs: int = 64, num_
 
     settings = TrainSettings(algo=algo, total_samples=iterations * num_envs * num_steps, num_envs=num_envs,
                              learner={"num_steps": num_steps, **(learner or {})}, checkpoint_every=10**6,
-                             task={"reference_dataset": None})
+                             task={"reference_dataset": None, **(task_overrides or {})})
     with tempfile.TemporaryDirectory() as folder:
         runner, env = _build(settings, Path(folder), progress=False)
         try:

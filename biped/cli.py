@@ -77,10 +77,13 @@ def _bench_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("target", choices=_BENCHES, help="what to measure")
     parser.add_argument("--envs", type=int, nargs="+", default=[64, 256], help="env counts (default 64 256)")
     parser.add_argument("--steps", type=int, default=150, help="policy steps per measurement round")
-    parser.add_argument("--rounds", type=int, default=5, help="interleaved raw/env pairs (medians reported)")
+    parser.add_argument("--rounds", type=int, default=5,
+                        help="env: interleaved raw/env pairs; train: runs (medians reported)")
     parser.add_argument("--threads", type=int, default=None, help="rollout threads (default: all cores)")
     parser.add_argument("--algo", default="ppo", help="train: algorithm (default ppo)")
     parser.add_argument("--iterations", type=int, default=2, help="train: iterations; the last is reported")
+    parser.add_argument("--task", type=json_object_arg, default={}, metavar="JSON",
+                        help='env/train: task config overrides, e.g. {"physics_dt": 0.002} for 500 Hz physics')
     parser.add_argument("--json", action="store_true", help="print one JSON object")
 
 
@@ -88,13 +91,18 @@ def _bench_train(args: argparse.Namespace) -> int:
     from biped.bench import bench_train
 
     num_envs = args.envs[0] if args.envs != [64, 256] else 64
-    result = bench_train(args.algo, args.iterations, num_envs)
+    runs = [bench_train(args.algo, args.iterations, num_envs, task_overrides=args.task) for _ in range(args.rounds)]
+    rates = sorted(r["samples_per_s"] for r in runs)
+    result = {**sorted(runs, key=lambda r: r["samples_per_s"])[len(runs) // 2], "rounds": len(runs),
+              "samples_per_s_min": rates[0], "samples_per_s_max": rates[-1]}
     if args.json:
         print(json.dumps(result))
         return 0
-    print(f"train {result['algo']}: {result['num_envs']} envs x {result['num_steps']} steps per update")
-    print(f"end-to-end {result['samples_per_s']:.0f} samples/s (physics {result['physics_share']:.1%}, "
-          f"inference {result['inference_share']:.1%}, update {result['update_share']:.1%})")
+    print(f"train {result['algo']}: {result['num_envs']} envs x {result['num_steps']} steps per update, "
+          f"median of {len(runs)} runs")
+    print(f"end-to-end {result['samples_per_s']:.0f} samples/s (min-max {rates[0]:.0f}-{rates[-1]:.0f}; physics "
+          f"{result['physics_share']:.1%}, inference {result['inference_share']:.1%}, "
+          f"update {result['update_share']:.1%})")
     print("target: >= 8000 samples/s")
     return 0
 
@@ -114,7 +122,7 @@ def _bench_run(args: argparse.Namespace) -> int:
         return 0
     from biped.bench import bench_env
 
-    result = bench_env(tuple(args.envs), args.steps, args.rounds, args.threads)
+    result = bench_env(tuple(args.envs), args.steps, args.rounds, args.threads, args.task)
     if args.json:
         print(json.dumps(result))
         return 0

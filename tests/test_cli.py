@@ -23,3 +23,16 @@ def test_model_check_json(capsys):
 def test_console_script_entry_point():
     result = subprocess.run([sys.executable, "-m", "biped", "--help"], capture_output=True, text=True, check=False)
     assert result.returncode == 0 and "model" in result.stdout
+
+
+def test_bench_env_reports_the_physics_rate_it_ran(capsys):
+    args = ["bench", "env", "--envs", "2", "--steps", "3", "--rounds", "1", "--threads", "1", "--json"]
+    assert main(args) == 0
+    default = json.loads(capsys.readouterr().out)["per_num_envs"]["2"]
+    assert default["physics_dt"] == 0.004 and default["substeps"] == 5
+    assert main([*args, "--task", '{"physics_dt": 0.002}']) == 0
+    paper = json.loads(capsys.readouterr().out)["per_num_envs"]["2"]
+    assert paper["physics_dt"] == 0.002 and paper["substeps"] == 10
+    assert paper["raw_samples_per_s"] > 0 and paper["env_samples_per_s"] > 0
+    assert main([*args, "--task", '{"physics_dt": 0.003}']) == 2
+    assert "does not divide" in capsys.readouterr().err
