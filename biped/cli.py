@@ -196,6 +196,9 @@ def _train_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--rollout", type=int, default=None, help="steps per env per update (default 512)")
     parser.add_argument("--task", type=json_object_arg, default={}, help="task config overrides (JSON or file)")
     parser.add_argument("--learner", type=json_object_arg, default={}, help="learner config overrides (JSON or file)")
+    parser.add_argument("--init-from", default=None, metavar="RUN",
+                        help="start from this run's (or checkpoint's) weights and optimiser: fine-tune a policy, "
+                             "e.g. with other --task settings; counters and envs start fresh")
     parser.add_argument("--checkpoint-every", type=int, default=10, help="iterations between checkpoints")
     parser.add_argument("--no-replay", action="store_true", help="ablation (ours): a uniform replay buffer")
     parser.add_argument("--no-init-agent", action="store_true", help="ablation: no initial-state agent")
@@ -223,7 +226,7 @@ def _train_run(args: argparse.Namespace) -> int:
         settings = default_train_settings(algo=args.algo, total_samples=args.steps, num_envs=args.envs,
                                           seed=args.seed, task=args.task, learner=learner,
                                           checkpoint_every=args.checkpoint_every, device=args.device,
-                                          ablations=ablations)
+                                          ablations=ablations, init_from=args.init_from)
     summary = train(settings, out, resume=bool(args.resume), progress=not args.no_progress)
     last = summary["last"]
     print(f"{summary['reason']}: {summary['samples']} samples, {summary['iteration']} iterations in {out}")

@@ -207,6 +207,7 @@ class TrainSettings:
     keep_checkpoints: int = 3
     device: str | None = None
     ablations: dict[str, Any] = dataclasses.field(default_factory=dict)
+    init_from: str | None = None
 
 
 def _build(settings: TrainSettings, out_dir: Path, progress: bool) -> tuple[Runner, TaskEnv]:
@@ -247,6 +248,8 @@ def train(settings: TrainSettings, out_dir: Path | str, resume: bool = False, pr
         if checkpoint is None:
             raise FileNotFoundError(f"{out_dir}/checkpoints: no checkpoint to resume from")
         runner.load(checkpoint)
+    elif settings.init_from is not None:
+        runner.init_from(settings.init_from)
     out_dir.mkdir(parents=True, exist_ok=True)
     config_path.write_text(json.dumps(runner.config, indent=2, default=str))
     try:

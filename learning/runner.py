@@ -120,6 +120,8 @@ class RunnerConfig:
 #: Learner entries a weights file keeps: networks, normaliser and ϑ; no optimiser, rollout, replay or env state.
 WEIGHT_KEYS = ("model", "actor", "critic", "critic_target", "normalizer", "log_alpha")
 WEIGHTS_FORMAT = "biped-omni-weights"
+#: What a run started from another run's checkpoint takes over: the weights and the optimiser moments.
+INIT_KEYS = (*WEIGHT_KEYS, "optimizer", "actor_optimizer", "critic_optimizer", "alpha_optimizer", "learning_rate")
 
 
 class CheckpointError(ValueError):
@@ -257,6 +259,25 @@ class Runner:
         for old in sorted(folder.glob("ckpt_*.pt"))[: -self.cfg.keep_checkpoints]:
             old.unlink()
         return path
+
+    def init_from(self, path: Path | str) -> None:
+        """Start this (new) run from another run's learner: :data:`INIT_KEYS` of its checkpoint (fine-tuning).
+
+        Counters, environments, parts, rollouts and replay start fresh; ``path`` is a checkpoint file or a run
+        folder (its newest checkpoint). Errors name the file and the problem.
+        """
+        path = Path(path)
+        if path.is_dir():
+            found = latest_checkpoint(path)
+            if found is None:
+                raise CheckpointError(f"checkpoint {path}/checkpoints: no checkpoint to start from")
+            path = found
+        data = load_checkpoint(path)
+        if data["algo_name"] != self.learner.name:
+            raise CheckpointError(f"checkpoint {path}: algorithm '{data['algo_name']}', not '{self.learner.name}'")
+        state = self.learner.state_dict()
+        state.update({k: v for k, v in data["algo"].items() if k in INIT_KEYS})
+        _apply(self.learner, state, path, "algo")
 
     def load(self, path: Path | str) -> None:
         """Continue from a checkpoint written by :meth:`save` (errors name the file and the problem)."""

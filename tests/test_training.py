@@ -88,6 +88,34 @@ def test_train_cli_writes_run_folder_and_resumes(tmp_path, capsys):
     assert "not a finished run" in capsys.readouterr().err
 
 
+def test_init_from_takes_weights_and_optimiser_but_starts_fresh(tmp_path):
+    from learning.runner import CheckpointError
+
+    task = {"nthread": 1, "reference_dataset": None}
+    source = TrainSettings(algo="ppo", total_samples=64, num_envs=4, task=task, learner={"num_steps": 8})
+    runner, env = _build(source, tmp_path / "a", progress=False)
+    runner.train()
+    env.task.close()
+    trained = {k: v.clone() for k, v in runner.learner.model.state_dict().items()}
+    fine = TrainSettings(algo="ppo", total_samples=64, num_envs=4, task={**task, "max_path_lag": 0.1},
+                         learner={"num_steps": 8}, seed=1, init_from=str(tmp_path / "a"))
+    other, env = _build(fine, tmp_path / "b", progress=False)
+    assert not all(torch.equal(trained[k], v) for k, v in other.learner.model.state_dict().items())
+    other.init_from(tmp_path / "a")
+    for key, value in other.learner.model.state_dict().items():
+        assert torch.equal(trained[key], value), key
+    assert other.samples == 0 and other.iteration == 0
+    assert env.task.cfg.max_path_lag == 0.1
+    with pytest.raises(CheckpointError, match="algorithm 'ppo', not 'sac'"):
+        ours, env_ours = _build(TrainSettings(algo="ours", total_samples=64, num_envs=4, task=task,
+                                              learner={"num_steps": 8}), tmp_path / "c", progress=False)
+        env_ours.task.close()
+        ours.init_from(tmp_path / "a")
+    with pytest.raises(CheckpointError, match="no checkpoint to start from"):
+        other.init_from(tmp_path)
+    env.task.close()
+
+
 def test_train_cli_rejects_bad_config_key(capsys):
     assert main(["train", "--task", '{"num_env": 3}', "--steps", "8", "--no-progress"]) == 2
     assert "unknown key 'num_env'" in capsys.readouterr().err
