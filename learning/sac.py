@@ -45,7 +45,8 @@ class SACConfig:
         utd_ratio: update-to-data ratio in samples: each round makes
             ``round(utd_ratio · num_steps · num_envs / batch_size)`` gradient steps, i.e. every collected
             transition is drawn ``utd_ratio`` times on average. 3 at batch 1024 = 96 steps ≈ 3.1 s per update on
-            one CPU thread here, 1.3× the 2.5 s it takes to collect a round (docs/method.md).
+            one CPU thread here, 1.3× the 2.5 s it takes to collect a round at 500 Hz physics, about 2× at
+            250 Hz (docs/method.md).
         learning_rate: Adam step size of actor and critics (3e-4).
         alpha_learning_rate: Adam step size on log ϑ.
         gamma: discount (0.98).
