@@ -121,6 +121,18 @@ def _joint_spec(side: str, kind: str, kp: dict[str, float], kd: dict[str, float]
 STAND_KNEE = -0.70  # [rad]
 
 
+def substeps_per_policy_step(control_dt: float, physics_dt: float) -> int:
+    """Physics steps per policy step: ``control_dt / physics_dt`` [s / s], which must be a whole number.
+
+    Raises:
+        ValueError: ``physics_dt`` does not divide ``control_dt`` (one line).
+    """
+    substeps = round(control_dt / physics_dt)
+    if substeps < 1 or abs(substeps * physics_dt - control_dt) > 1e-9:
+        raise ValueError(f"physics_dt {physics_dt} s does not divide the policy period {control_dt} s")
+    return substeps
+
+
 def stand_pose() -> dict[str, float]:
     """Return the ``stand`` keyframe's joint positions [rad] by joint name."""
     half = -STAND_KNEE / 2.0
@@ -169,7 +181,7 @@ class RobotSpec:
     @property
     def substeps(self) -> int:
         """Physics steps per policy step."""
-        return round(self.control_dt / self.physics_dt)
+        return substeps_per_policy_step(self.control_dt, self.physics_dt)
 
     def array(self, attribute: str) -> np.ndarray:
         """Return one ``JointSpec`` attribute for all joints as a float array, in toolkit order."""

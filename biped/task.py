@@ -36,7 +36,7 @@ from biped.randomization import (
     push_velocities,
     randomized_models,
 )
-from biped.robot import RobotSpec, default_spec
+from biped.robot import RobotSpec, default_spec, substeps_per_policy_step
 from biped.sim import BatchedSim
 
 if TYPE_CHECKING:
@@ -459,10 +459,10 @@ class OmniWalkTask:
             base.opt.iterations = cfg.solver_iterations
         if cfg.physics_dt is not None:
             base.opt.timestep = cfg.physics_dt
-        substeps = round(spec.control_dt / base.opt.timestep)
-        if abs(substeps * base.opt.timestep - spec.control_dt) > 1e-9:
-            raise ValueError(f"TaskConfig.physics_dt {base.opt.timestep} s does not divide the policy period "
-                             f"{spec.control_dt} s")
+        try:
+            substeps = substeps_per_policy_step(spec.control_dt, base.opt.timestep)
+        except ValueError as err:
+            raise ValueError(f"TaskConfig.{err}") from None
         models = randomized_models(base, cfg.num_envs, self.rng, cfg.domain_randomization)
         self.sim = BatchedSim(models, cfg.num_envs, substeps, cfg.nthread)
         self.model = base
