@@ -157,13 +157,20 @@ class BatchedSim:
         states = np.zeros((n, self.nstate))
         states[:, self._qpos] = qpos
         states[:, self._qvel] = qvel
-        _, sensordata = self._pool.rollout(
+        out_state, sensordata = np.empty((n, 1, self.nstate)), np.empty((n, 1, self.nsensordata))
+        # shapes are built right here, so the wrapper's per-model compatibility checks can be skipped
+        self._pool.rollout(
             self.models[:n] if len(self.models) >= n else [self.model] * n,
             self._datas,
             states,
             np.zeros((n, 1, self.nu)),
             control_spec=_CTRL_SPEC,
+            skip_checks=True,
             nstep=1,
+            initial_warmstart=None,
+            state=out_state,
+            sensordata=sensordata,
+            chunk_size=max(1, n // (self.nthread * 4)),
         )
         return sensordata[:, 0]
 

@@ -8,6 +8,27 @@ import torch
 from torch import nn
 
 
+def native_bf16_matmul() -> bool:
+    """True where the CPU multiplies bfloat16 matrices natively (AMX tiles): there bf16 GEMMs are ~10× fp32."""
+    try:
+        return bool(torch.cpu._is_amx_tile_supported())
+    except AttributeError:  # a torch without the probe: assume no
+        return False
+
+
+def forward_mixed(net: nn.Sequential, x: torch.Tensor, hidden_dtype: torch.dtype | None) -> torch.Tensor:
+    """``net(x)`` with its hidden layers under ``autocast(hidden_dtype)`` and its output layer in float32.
+
+    ``hidden_dtype`` None runs everything in float32. Keeping the last layer in float32 keeps outputs of
+    O(100) (values) from being rounded to bfloat16's 1-in-256 steps.
+    """
+    if hidden_dtype is None:
+        return net(x)
+    with torch.autocast(x.device.type, dtype=hidden_dtype):
+        hidden = net[:-1](x)
+    return net[-1](hidden.float())
+
+
 class RunningNormalizer(nn.Module):
     """Running mean/variance of observations (parallel Welford), saved with the model.
 
@@ -26,7 +47,8 @@ class RunningNormalizer(nn.Module):
     def update(self, x: torch.Tensor) -> None:
         """Fold a batch ``(B, size)`` into the running moments (Chan et al.'s parallel update)."""
         x = x.detach().to(torch.float64).reshape(-1, self.mean.shape[0])
-        batch_mean, batch_var, n = x.mean(0), x.var(0, unbiased=False), x.shape[0]
+        batch_var, batch_mean = torch.var_mean(x, 0, correction=0)
+        n = x.shape[0]
         delta = batch_mean - self.mean
         total = self.count + n
         self.mean += delta * n / total
@@ -79,9 +101,9 @@ class Critic(nn.Module):
         super().__init__()
         self.net = mlp(obs_dim, hidden, 1)
 
-    def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        """``(B,)`` values at normalised observations."""
-        return self.net(obs).squeeze(-1)
+    def forward(self, obs: torch.Tensor, hidden_dtype: torch.dtype | None = None) -> torch.Tensor:
+        """``(B,)`` values at normalised observations (hidden layers in ``hidden_dtype``, see :func:`forward_mixed`)."""
+        return forward_mixed(self.net, obs, hidden_dtype).squeeze(-1)
 
 
 class ActorCritic(nn.Module):

@@ -6,6 +6,7 @@ Public surface, as in rsl_rl: :meth:`PPO.act`, :meth:`PPO.process_step`, :meth:`
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass
 from typing import Any
@@ -13,8 +14,10 @@ from typing import Any
 import numpy as np
 import torch
 
-from learning.networks import ActorCritic, DeterministicPolicy
+from learning.networks import ActorCritic, DeterministicPolicy, native_bf16_matmul
 from learning.storage import RolloutStorage
+
+CRITIC_DTYPES = {"auto": None, "float32": None, "bfloat16": torch.bfloat16}
 
 
 @dataclass(frozen=True)
@@ -37,6 +40,9 @@ class PPOConfig:
         init_std: initial action standard deviation.
         inference_threads: torch threads while collecting (one was faster than two here).
         update_threads: torch threads during the update (None: all cores).
+        critic_dtype: precision of the critic's hidden layers in the value regression: ``"float32"``,
+            ``"bfloat16"``, or ``"auto"`` (bfloat16 on a CPU that multiplies it natively, else float32).
+            The actor, the likelihood ratios and the values behind GAE stay float32.
     """
 
     num_steps: int = 512
@@ -54,8 +60,12 @@ class PPOConfig:
     init_std: float = 0.5
     inference_threads: int = 1
     update_threads: int | None = None
+    critic_dtype: str = "auto"
 
     def __post_init__(self) -> None:
+        if self.critic_dtype not in CRITIC_DTYPES:
+            raise ValueError(f"PPOConfig.critic_dtype must be one of {sorted(CRITIC_DTYPES)}, "
+                             f"got {self.critic_dtype!r}")
         for name in ("num_steps", "epochs", "num_minibatches"):
             if getattr(self, name) < 1:
                 raise ValueError(f"PPOConfig.{name} must be >= 1, got {getattr(self, name)}")
@@ -70,6 +80,18 @@ def pick_device(device: str | None = None) -> torch.device:
     if device:
         return torch.device(device)
     return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+
+
+def critic_hidden_dtype(choice: str, device: torch.device) -> torch.dtype | None:
+    """Resolve :attr:`PPOConfig.critic_dtype`: None means float32 throughout."""
+    if choice == "auto":
+        return torch.bfloat16 if device.type == "cpu" and native_bf16_matmul() else None
+    return CRITIC_DTYPES[choice]
+
+
+def gaussian_log_prob_from_noise(noise: torch.Tensor, log_std: torch.Tensor) -> torch.Tensor:
+    """``log N(μ + σε; μ, σ)`` summed over action dimensions: ``−½ Σ ε² − Σ log σ − (d/2) log 2π``."""
+    return -0.5 * (noise**2).sum(-1) - log_std.sum() - 0.5 * noise.shape[-1] * math.log(2.0 * math.pi)
 
 
 def clipped_surrogate_loss(log_probs: torch.Tensor, old_log_probs: torch.Tensor, advantages: torch.Tensor,
@@ -113,6 +135,7 @@ class PPO:
         torch.manual_seed(seed)
         torch.set_flush_denormal(True)  # denormal gradients slow CPU updates several-fold
         self.model = ActorCritic(obs_dim, action_dim, cfg.hidden, cfg.init_std).to(self.device)
+        self.critic_hidden_dtype = critic_hidden_dtype(cfg.critic_dtype, self.device)
         self.optimizer = torch.optim.Adam(self.model.parameters(), lr=cfg.learning_rate)
         self.learning_rate = cfg.learning_rate
         self.storage = RolloutStorage(cfg.num_steps, num_envs, obs_dim, action_dim, self.device)
@@ -126,15 +149,18 @@ class PPO:
     @torch.no_grad()
     def act(self, obs: np.ndarray) -> np.ndarray:
         """Sample actions for raw observations ``(N, obs_dim)`` and record them for the update."""
-        torch.set_num_threads(self.cfg.inference_threads)
+        if torch.get_num_threads() != self.cfg.inference_threads:
+            torch.set_num_threads(self.cfg.inference_threads)
         x = self._tensor(obs)
         self.model.normalizer.update(x)
         x = self.model.normalizer(x)
-        dist = self.model.actor.distribution(x)
-        noise = torch.randn(dist.mean.shape, generator=self.generator).to(self.device)
-        actions = dist.mean + dist.stddev * noise
+        actor = self.model.actor
+        mean = actor.mean(x)
+        std = actor.log_std.exp().expand_as(mean)
+        noise = torch.randn(mean.shape, generator=self.generator).to(self.device)
+        actions = mean + std * noise
         # V(s_t) is filled in at update time, in one batch: the critic does not change during a rollout.
-        self.storage.add_policy_output(x, actions, dist.log_prob(actions).sum(-1), None, dist.mean, dist.stddev)
+        self.storage.add_policy_output(x, actions, gaussian_log_prob_from_noise(noise, actor.log_std), None, mean, std)
         return actions.cpu().numpy()
 
     @torch.no_grad()
@@ -186,7 +212,8 @@ class PPO:
                 for group in self.optimizer.param_groups:
                     group["lr"] = self.learning_rate
             surrogate = clipped_surrogate_loss(log_probs, batch.log_probs, adv, cfg.clip)
-            value_loss = clipped_value_loss(self.model.critic(batch.obs), batch.values, batch.returns, cfg.clip)
+            values = self.model.critic(batch.obs, self.critic_hidden_dtype)
+            value_loss = clipped_value_loss(values, batch.values, batch.returns, cfg.clip)
             loss = surrogate + cfg.value_coef * value_loss - cfg.entropy_coef * entropy
             self.optimizer.zero_grad()
             loss.backward()
