@@ -92,7 +92,9 @@ def bench_train(algo: str = "ppo", iterations: int = 2, num_envs: int = 64, num_
     """End-to-end training samples/s at the defaults (all of collection and update), with its breakdown.
 
     Runs ``iterations`` full iterations in a temporary folder and reports the last one (the first
-    carries start-up costs).
+    carries start-up costs). Right after, bare ``mujoco.rollout`` on the same task gives
+    ``raw_physics_samples_per_s``: this machine's speed in the same minutes (a shared VM drifts), so
+    that ``train_vs_raw`` compares runs taken at different times.
     """
     import tempfile
 
@@ -105,6 +107,7 @@ def bench_train(algo: str = "ppo", iterations: int = 2, num_envs: int = 64, num_
         runner, env = _build(settings, Path(folder), progress=False)
         try:
             summary = runner.train()
+            raw = _raw_rollout_rate(env.task, 150)
         finally:
             env.task.close()
     last = summary["last"]
@@ -116,4 +119,6 @@ def bench_train(algo: str = "ppo", iterations: int = 2, num_envs: int = 64, num_
         "physics_share": last["perf/physics_share"],
         "inference_share": last["perf/inference_share"],
         "update_share": last["perf/update_share"],
+        "raw_physics_samples_per_s": raw,
+        "train_vs_raw": last["perf/samples_per_s"] / raw,
     }

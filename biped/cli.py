@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import statistics
 import sys
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
@@ -94,7 +95,8 @@ def _bench_train(args: argparse.Namespace) -> int:
     runs = [bench_train(args.algo, args.iterations, num_envs, task_overrides=args.task) for _ in range(args.rounds)]
     rates = sorted(r["samples_per_s"] for r in runs)
     result = {**sorted(runs, key=lambda r: r["samples_per_s"])[len(runs) // 2], "rounds": len(runs),
-              "samples_per_s_min": rates[0], "samples_per_s_max": rates[-1]}
+              "samples_per_s_min": rates[0], "samples_per_s_max": rates[-1],
+              "train_vs_raw_median": statistics.median(r["train_vs_raw"] for r in runs)}
     if args.json:
         print(json.dumps(result))
         return 0
@@ -103,6 +105,8 @@ def _bench_train(args: argparse.Namespace) -> int:
     print(f"end-to-end {result['samples_per_s']:.0f} samples/s (min-max {rates[0]:.0f}-{rates[-1]:.0f}; physics "
           f"{result['physics_share']:.1%}, inference {result['inference_share']:.1%}, "
           f"update {result['update_share']:.1%})")
+    print(f"machine speed: bare mujoco.rollout {result['raw_physics_samples_per_s']:.0f} samples/s right after; "
+          f"training runs at {result['train_vs_raw_median']:.2f} of it (median)")
     print("target: >= 8000 samples/s")
     return 0
 

@@ -7,8 +7,16 @@ import pytest
 import torch
 
 from learning.export import export_onnx, verify_onnx
-from learning.networks import RunningNormalizer
-from learning.ppo import PPO, PPOConfig, clipped_surrogate_loss, clipped_value_loss, gaussian_kl
+from learning.networks import RunningNormalizer, forward_mixed, mlp, native_bf16_matmul
+from learning.ppo import (
+    PPO,
+    PPOConfig,
+    clipped_surrogate_loss,
+    clipped_value_loss,
+    critic_hidden_dtype,
+    gaussian_kl,
+    gaussian_log_prob_from_noise,
+)
 from learning.runner import CheckpointError, Runner, RunnerConfig, latest_checkpoint, load_checkpoint
 from learning.storage import gae
 from tests.toy_env import PointTargetEnv, evaluate
@@ -64,6 +72,35 @@ def test_ppo_loss_pieces_by_hand():
     expected = torch.distributions.kl_divergence(torch.distributions.Normal(mu0, s0),
                                                  torch.distributions.Normal(mu1, s1)).sum()
     assert gaussian_kl(mu0, s0, mu1, s1).item() == pytest.approx(expected.item(), rel=1e-6)
+
+
+def test_log_prob_from_noise_matches_normal():
+    mean, log_std = torch.tensor([[0.3, -1.0, 2.0]]), torch.tensor([-2.0, 0.0, 0.5])
+    noise = torch.tensor([[1.5, -0.2, 0.0]])
+    std = log_std.exp()
+    expected = torch.distributions.Normal(mean, std).log_prob(mean + std * noise).sum(-1)
+    # by hand: -0.5 * (2.25 + 0.04 + 0) - (-2 + 0 + 0.5) - 1.5 * log(2π)
+    by_hand = -0.5 * 2.29 + 1.5 - 1.5 * math.log(2 * math.pi)
+    assert gaussian_log_prob_from_noise(noise, log_std).item() == pytest.approx(by_hand, abs=1e-6)
+    assert gaussian_log_prob_from_noise(noise, log_std).item() == pytest.approx(expected.item(), abs=1e-5)
+
+
+def test_mixed_precision_critic_keeps_float32_outputs():
+    torch.manual_seed(0)
+    net, x = mlp(55, (256, 256), 1), torch.randn(512, 55)
+    exact = net(x)
+    assert torch.equal(forward_mixed(net, x, None), exact)
+    mixed = forward_mixed(net, x, torch.bfloat16)
+    assert mixed.dtype == torch.float32
+    # bf16 hidden layers: a few parts per thousand of the output scale, not bf16's rounding of the output itself
+    assert (mixed - exact).abs().max().item() < 0.02 * exact.abs().max().item() + 1e-3
+    mixed.sum().backward()
+    assert all(p.grad is not None and p.grad.dtype == torch.float32 for p in net.parameters())
+    assert critic_hidden_dtype("float32", torch.device("cpu")) is None
+    assert critic_hidden_dtype("bfloat16", torch.device("cpu")) is torch.bfloat16
+    expected_auto = torch.bfloat16 if native_bf16_matmul() else None
+    assert critic_hidden_dtype("auto", torch.device("cpu")) is expected_auto
+    assert critic_hidden_dtype("auto", torch.device("cuda")) is None
 
 
 def test_running_normalizer_matches_numpy():
@@ -185,4 +222,6 @@ def test_config_validation():
         PPOConfig(num_steps=0)
     with pytest.raises(ValueError, match="gamma"):
         PPOConfig(gamma=1.5)
+    with pytest.raises(ValueError, match="critic_dtype"):
+        PPOConfig(critic_dtype="float16")
     assert math.isclose(PPOConfig().gamma, 0.98) and PPOConfig().learning_rate == 3e-4
