@@ -16,6 +16,17 @@ def native_bf16_matmul() -> bool:
         return False
 
 
+#: ``critic_dtype`` choices of the learners: the dtype of the critics' hidden layers (None: float32)
+CRITIC_DTYPES = {"auto": None, "float32": None, "bfloat16": torch.bfloat16}
+
+
+def critic_hidden_dtype(choice: str, device: torch.device) -> torch.dtype | None:
+    """Resolve a learner's ``critic_dtype``: ``"auto"`` is bfloat16 on a CPU with native bf16 matmul, else None."""
+    if choice == "auto":
+        return torch.bfloat16 if device.type == "cpu" and native_bf16_matmul() else None
+    return CRITIC_DTYPES[choice]
+
+
 def forward_mixed(net: nn.Sequential, x: torch.Tensor, hidden_dtype: torch.dtype | None) -> torch.Tensor:
     """``net(x)`` with its hidden layers under ``autocast(hidden_dtype)`` and its output layer in float32.
 

@@ -14,10 +14,8 @@ from typing import Any
 import numpy as np
 import torch
 
-from learning.networks import ActorCritic, DeterministicPolicy, native_bf16_matmul
+from learning.networks import CRITIC_DTYPES, ActorCritic, DeterministicPolicy, critic_hidden_dtype
 from learning.storage import RolloutStorage
-
-CRITIC_DTYPES = {"auto": None, "float32": None, "bfloat16": torch.bfloat16}
 
 
 @dataclass(frozen=True)
@@ -80,13 +78,6 @@ def pick_device(device: str | None = None) -> torch.device:
     if device:
         return torch.device(device)
     return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-
-
-def critic_hidden_dtype(choice: str, device: torch.device) -> torch.dtype | None:
-    """Resolve :attr:`PPOConfig.critic_dtype`: None means float32 throughout."""
-    if choice == "auto":
-        return torch.bfloat16 if device.type == "cpu" and native_bf16_matmul() else None
-    return CRITIC_DTYPES[choice]
 
 
 def gaussian_log_prob_from_noise(noise: torch.Tensor, log_std: torch.Tensor) -> torch.Tensor:

@@ -24,7 +24,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from learning.networks import RunningNormalizer, mlp
+from learning.networks import CRITIC_DTYPES, RunningNormalizer, critic_hidden_dtype, forward_mixed, mlp
 from learning.ppo import pick_device
 from learning.replay import BASELINE_RULES, HeteroReplay, HeteroReplayConfig, UniformReplay, UniformReplayConfig
 
@@ -64,6 +64,9 @@ class SACConfig:
         inference_threads: torch threads while collecting (one was faster than two on this machine).
         update_threads: torch threads during the update (None: all cores). One: on this shared 2-core
             machine two threads made a gradient step 6-12× slower (docs/method.md).
+        critic_dtype: precision of both critics' (and their targets') hidden layers: ``"float32"``,
+            ``"bfloat16"``, or ``"auto"`` (bfloat16 on a CPU that multiplies it natively, else float32);
+            their output layers and the actor stay float32 (docs/learning.md).
     """
 
     num_steps: int = 512
@@ -85,8 +88,12 @@ class SACConfig:
     replay_obs_scale: bool = True
     inference_threads: int = 1
     update_threads: int | None = 1
+    critic_dtype: str = "auto"
 
     def __post_init__(self) -> None:
+        if self.critic_dtype not in CRITIC_DTYPES:
+            raise ValueError(f"SACConfig.critic_dtype must be one of {sorted(CRITIC_DTYPES)}, "
+                             f"got {self.critic_dtype!r}")
         for name in ("num_steps", "batch_size", "replay_capacity", "inference_threads"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
@@ -185,15 +192,18 @@ class SquashedGaussianActor(nn.Module):
 class TwinQ(nn.Module):
     """Two independent critics Q_φ1(s, a), Q_φ2(s, a) (clipped double Q)."""
 
-    def __init__(self, obs_dim: int, action_dim: int, hidden: tuple[int, ...] = (256, 256)) -> None:
+    def __init__(self, obs_dim: int, action_dim: int, hidden: tuple[int, ...] = (256, 256),
+                 hidden_dtype: torch.dtype | None = None) -> None:
         super().__init__()
         self.q1 = mlp(obs_dim + action_dim, hidden, 1, nn.ReLU)
         self.q2 = mlp(obs_dim + action_dim, hidden, 1, nn.ReLU)
+        self.hidden_dtype = hidden_dtype  # see networks.forward_mixed; not saved: a run's config sets it
 
     def forward(self, obs: torch.Tensor, action: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """``(Q1, Q2)``, each ``(B,)``, at normalised observations and actions in [−1, 1]."""
         x = torch.cat([obs, action], dim=-1)
-        return self.q1(x).squeeze(-1), self.q2(x).squeeze(-1)
+        return (forward_mixed(self.q1, x, self.hidden_dtype).squeeze(-1),
+                forward_mixed(self.q2, x, self.hidden_dtype).squeeze(-1))
 
 
 class SquashedMeanPolicy(nn.Module):
@@ -235,7 +245,8 @@ class SAC:
         torch.set_flush_denormal(True)  # denormal gradients slow CPU updates several-fold
         self.normalizer = RunningNormalizer(obs_dim).to(self.device)
         self.actor = SquashedGaussianActor(obs_dim, action_dim, cfg.hidden).to(self.device)
-        self.critic = TwinQ(obs_dim, action_dim, cfg.hidden).to(self.device)
+        self.critic = TwinQ(obs_dim, action_dim, cfg.hidden,
+                            critic_hidden_dtype(cfg.critic_dtype, self.device)).to(self.device)
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
         self.actor_optimizer = torch.optim.Adam(self.actor.parameters(), lr=cfg.learning_rate)
         self.critic_optimizer = torch.optim.Adam(self.critic.parameters(), lr=cfg.learning_rate)

@@ -7,13 +7,12 @@ import pytest
 import torch
 
 from learning.export import export_onnx, verify_onnx
-from learning.networks import RunningNormalizer, forward_mixed, mlp, native_bf16_matmul
+from learning.networks import RunningNormalizer, critic_hidden_dtype, forward_mixed, mlp, native_bf16_matmul
 from learning.ppo import (
     PPO,
     PPOConfig,
     clipped_surrogate_loss,
     clipped_value_loss,
-    critic_hidden_dtype,
     gaussian_kl,
     gaussian_log_prob_from_noise,
 )

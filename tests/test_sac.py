@@ -144,13 +144,27 @@ def test_config_validation_names_the_field():
     for kwargs, field in [({"num_steps": 0}, "num_steps"), ({"gamma": 1.5}, "gamma"), ({"tau": 0.0}, "tau"),
                           ({"replay": "prioritised"}, "replay"), ({"fixed_alpha": -1.0}, "fixed_alpha"),
                           ({"batch_size": 2.5}, "batch_size"), ({"utd_ratio": 0}, "utd_ratio"),
-                          ({"replay_baseline_rule": "median"}, "replay_baseline_rule")]:
+                          ({"replay_baseline_rule": "median"}, "replay_baseline_rule"),
+                          ({"critic_dtype": "float16"}, "critic_dtype")]:
         with pytest.raises(ValueError, match=f"SACConfig.{field}") as err:
             SACConfig(**kwargs)
         assert "\n" not in str(err.value)
     cfg = SACConfig()
     assert cfg.gamma == 0.98 and cfg.learning_rate == 3e-4 and cfg.hidden == (256, 256)
     assert cfg.gradient_steps(64) == round(cfg.utd_ratio * 512 * 64 / cfg.batch_size)
+
+
+def test_bf16_critics_stay_close_to_float32_and_targets_follow():
+    fp32 = SAC(55, 10, 4, SACConfig(**SMALL, critic_dtype="float32"), seed=0)
+    bf16 = SAC(55, 10, 4, SACConfig(**SMALL, critic_dtype="bfloat16"), seed=0)
+    assert fp32.critic.hidden_dtype is None and bf16.critic.hidden_dtype is torch.bfloat16
+    assert bf16.critic_target.hidden_dtype is torch.bfloat16  # the target is a copy of the critic
+    obs, action = torch.randn(256, 55), torch.rand(256, 10) * 2 - 1
+    with torch.no_grad():
+        q_exact, q_mixed = fp32.critic(obs, action), bf16.critic(obs, action)  # same seed: same weights
+    for exact, mixed in zip(q_exact, q_mixed, strict=True):
+        assert mixed.dtype == torch.float32
+        assert (mixed - exact).abs().max().item() < 0.02 * exact.abs().max().item() + 1e-3
 
 
 # -- determinism and resume ---------------------------------------------------------------------------
