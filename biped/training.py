@@ -224,6 +224,8 @@ def _build(settings: TrainSettings, out_dir: Path, progress: bool) -> tuple[Runn
         "task": config_to_dict(task_cfg),
         "algorithm": spec.name,
         "learner": dataclasses.asdict(learner_config(spec, learner_overrides)),
+        # what critic_dtype "auto" became on this machine (it depends on the CPU)
+        "critic_hidden_dtype": str(learner.critic_hidden_dtype or "float32").removeprefix("torch."),
         "start_bank": env.bank.labels,
         "obs_layout": {k: [v.start, v.stop] for k, v in env.task.obs_layout.items()},
     }

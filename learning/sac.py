@@ -285,6 +285,11 @@ class SAC:
         return torch.randn(shape, generator=self.generator).to(self.device)
 
     @property
+    def critic_hidden_dtype(self) -> torch.dtype | None:
+        """The critics' hidden-layer dtype that ``cfg.critic_dtype`` resolved to on this machine (None: float32)."""
+        return self.critic.hidden_dtype
+
+    @property
     def alpha(self) -> float:
         """The current entropy coefficient ϑ."""
         return float(self.log_alpha.detach().exp())

@@ -9,6 +9,7 @@ import torch
 from biped.cli import main
 from biped.task import OmniWalkTask, default_config
 from biped.training import TaskEnv, TrainSettings, _build
+from learning.networks import native_bf16_matmul
 from learning.runner import latest_checkpoint
 
 
@@ -63,6 +64,12 @@ def test_train_cli_writes_run_folder_and_resumes(tmp_path, capsys):
     for name in ("config.json", "metrics.csv", "policy.onnx", "summary.json"):
         assert (out / name).is_file(), name
     assert json.loads((out / "summary.json").read_text())["onnx_max_abs_diff"] <= 1e-5
+    config = json.loads((out / "config.json").read_text())
+    assert config["learner"]["critic_dtype"] == "auto"
+    assert config["critic_hidden_dtype"] == ("bfloat16" if native_bf16_matmul() else "float32")
+    fp32 = tmp_path / "fp32"
+    assert main([*args[:-5], "--out", str(fp32), *args[-3:], "--learner", '{"critic_dtype": "float32"}']) == 0
+    assert json.loads((fp32 / "config.json").read_text())["critic_hidden_dtype"] == "float32"
     header = (out / "metrics.csv").read_text().splitlines()[0].split(",")
     assert {f"reward/{t}" for t in default_config().reward_scales} <= set(header)
     assert main(["train", "--resume", str(out), "--steps", "128", "--no-progress"]) == 0
