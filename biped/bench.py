@@ -107,7 +107,7 @@ def bench_train(algo: str = "ppo", iterations: int = 2, num_envs: int = 64, num_
         runner, env = _build(settings, Path(folder), progress=False)
         try:
             summary = runner.train()
-            raw = _raw_rollout_rate(env.task, 150)
+            raw = _raw_rollout_rate(env.task, 300)
         finally:
             env.task.close()
     last = summary["last"]

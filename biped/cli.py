@@ -107,7 +107,7 @@ def _bench_train(args: argparse.Namespace) -> int:
           f"update {result['update_share']:.1%})")
     print(f"machine speed: bare mujoco.rollout {result['raw_physics_samples_per_s']:.0f} samples/s right after; "
           f"training runs at {result['train_vs_raw_median']:.2f} of it (median)")
-    print("target: >= 8000 samples/s")
+    print("target (ppo at the defaults): >= 8000 samples/s")
     return 0
 
 
