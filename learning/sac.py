@@ -44,9 +44,10 @@ class SACConfig:
         batch_size: transitions per gradient step.
         utd_ratio: update-to-data ratio in samples: each round makes
             ``round(utd_ratio · num_steps · num_envs / batch_size)`` gradient steps, i.e. every collected
-            transition is drawn ``utd_ratio`` times on average. 3 at batch 1024 = 96 steps ≈ 3.1 s per update on
-            one CPU thread here, 1.3× the 2.5 s it takes to collect a round at 500 Hz physics, about 2× at
-            250 Hz (docs/method.md).
+            transition is drawn ``utd_ratio`` times on average. 5 at batch 1024 = 160 steps ≈ 3.7 s per update
+            on one CPU thread with bf16 critics (about what 96 fp32 steps cost); 10 M samples at 5 walked
+            from 3.4 M samples and fell 16 times in the omni evaluation, against 6.3 M and 49 at 3
+            (docs/results.md).
         learning_rate: Adam step size of actor and critics (3e-4).
         alpha_learning_rate: Adam step size on log ϑ.
         gamma: discount (0.98).
@@ -71,7 +72,7 @@ class SACConfig:
 
     num_steps: int = 512
     batch_size: int = 1024
-    utd_ratio: float = 3.0
+    utd_ratio: float = 5.0
     learning_rate: float = 3e-4
     alpha_learning_rate: float = 3e-3
     gamma: float = 0.98
