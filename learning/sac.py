@@ -44,9 +44,9 @@ class SACConfig:
         batch_size: transitions per gradient step.
         utd_ratio: update-to-data ratio in samples: each round makes
             ``round(utd_ratio · num_steps · num_envs / batch_size)`` gradient steps, i.e. every collected
-            transition is drawn ``utd_ratio`` times on average. 5 at batch 1024 = 160 steps ≈ 3.7 s per update
-            on one CPU thread with bf16 critics (about what 96 fp32 steps cost); 10 M samples at 5 walked
-            from 3.4 M samples and fell 16 times in the omni evaluation, against 6.3 M and 49 at 3
+            transition is drawn ``utd_ratio`` times on average. 5 at batch 1024 = 160 steps, 4.4 s per update
+            on one CPU thread here with bf16 critics (about 1.1× what 96 fp32 steps cost); 10 M samples at 5
+            walked from 3.4 M samples and fell 16 times in the omni evaluation, against 6.3 M and 49 at 3
             (docs/results.md).
         learning_rate: Adam step size of actor and critics (3e-4).
         alpha_learning_rate: Adam step size on log ϑ.
