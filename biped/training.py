@@ -7,15 +7,16 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from biped.task import InitialStates, OmniWalkTask, config_from_dict, config_to_dict, default_config
+from biped.task import InitialStates, OmniWalkTask, TaskConfig, config_from_dict, config_to_dict, default_config
 from learning.export import export_onnx, verify_onnx
-from learning.registry import CURRICULUM, ablate, build, get_algorithm, learner_config
+from learning.registry import CURRICULUM, AlgorithmSpec, ablate, build, get_algorithm, learner_config
 from learning.runner import Runner, RunnerConfig, latest_checkpoint, save_weights
 
 #: Motion groups of reference walks, by their dominant mean command (scaled by the command range).
@@ -210,12 +211,39 @@ class TrainSettings:
     init_from: str | None = None
 
 
-def _build(settings: TrainSettings, out_dir: Path, progress: bool) -> tuple[Runner, TaskEnv]:
+def _configs(settings: TrainSettings) -> tuple[AlgorithmSpec, dict[str, Any], TaskConfig]:
+    """The algorithm spec, the learner overrides and the task config that ``settings`` ask for."""
     spec, ablation_overrides = ablate(get_algorithm(settings.algo), settings.ablations)
-    learner_overrides = {**ablation_overrides, **settings.learner}
     # Training draws starts from the reference dataset (generated on first use, ~30 s) unless told otherwise.
     task_cfg = config_from_dict({"reference_dataset": "default", **settings.task, "num_envs": settings.num_envs,
                                  "seed": settings.seed})
+    return spec, {**ablation_overrides, **settings.learner}, task_cfg
+
+
+def _differing(saved: dict[str, Any], current: dict[str, Any]) -> dict[str, Any]:
+    """Saved values that ``current`` (today's defaults plus the overrides) would change, compared as JSON."""
+    now = json.loads(json.dumps(current, default=str))
+    return {key: value for key, value in saved.items() if key in now and now[key] != value}
+
+
+def keep_saved_config(settings: TrainSettings, saved_config: dict[str, Any]) -> tuple[TrainSettings, list[str]]:
+    """Pin the task and learner values a run was started with, where today's defaults differ.
+
+    A resume rebuilds its configs from the defaults plus the run's overrides; a default changed since the
+    run started (a new physics rate, a new ``utd_ratio``) would otherwise change the algorithm halfway.
+    Returns the settings with those values as overrides, and their names. Keys the run's config.json
+    lacks (options added since) take today's defaults.
+    """
+    spec, learner_overrides, task_cfg = _configs(settings)
+    learner = _differing(saved_config.get("learner", {}),
+                         dataclasses.asdict(learner_config(spec, learner_overrides)))
+    task = _differing(saved_config.get("task", {}), config_to_dict(task_cfg))
+    pinned = dataclasses.replace(settings, learner={**settings.learner, **learner}, task={**settings.task, **task})
+    return pinned, [f"learner.{k}" for k in learner] + [f"task.{k}" for k in task]
+
+
+def _build(settings: TrainSettings, out_dir: Path, progress: bool) -> tuple[Runner, TaskEnv]:
+    spec, learner_overrides, task_cfg = _configs(settings)
     env = TaskEnv(OmniWalkTask(task_cfg), num_levels=CURRICULUM.num_levels)
     learner, parts = build(spec, env.obs_dim, env.action_dim, env.num_envs, settings.seed, learner_overrides,
                            settings.device, num_initial_states=env.num_initial_states)
@@ -240,8 +268,12 @@ def train(settings: TrainSettings, out_dir: Path | str, resume: bool = False, pr
     if resume:
         if not config_path.is_file():
             raise FileNotFoundError(f"{config_path}: no run to resume (config.json missing)")
-        saved = json.loads(config_path.read_text())["settings"]
+        saved_config = json.loads(config_path.read_text())
+        saved = saved_config["settings"]
         settings = TrainSettings(**{**saved, "total_samples": max(settings.total_samples, saved["total_samples"])})
+        settings, pinned = keep_saved_config(settings, saved_config)
+        if pinned:
+            print(f"resume: keeping this run's {', '.join(pinned)} (today's defaults differ)", file=sys.stderr)
     elif config_path.exists():
         raise ValueError(f"{out_dir}: a run already exists there (use --resume, or another --out)")
     runner, env = _build(settings, out_dir, progress)

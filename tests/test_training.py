@@ -95,6 +95,26 @@ def test_train_cli_writes_run_folder_and_resumes(tmp_path, capsys):
     assert "not a finished run" in capsys.readouterr().err
 
 
+def test_resume_keeps_the_runs_own_config_where_defaults_changed(tmp_path, capsys):
+    out = tmp_path / "run"
+    args = ["train", "--algo", "ppo", "--steps", "64", "--envs", "4", "--rollout", "8", "--out", str(out),
+            "--no-progress", "--task", '{"nthread": 1, "reference_dataset": null}']
+    assert main(args) == 0
+    # as if the run had started under other defaults (an older version of the toolkit)
+    config = json.loads((out / "config.json").read_text())
+    config["learner"]["epochs"], config["task"]["action_scale"] = 3, 0.05
+    config["learner"].pop("critic_dtype")  # an option the older version did not have: today's default
+    (out / "config.json").write_text(json.dumps(config))
+    capsys.readouterr()
+    assert main(["train", "--resume", str(out), "--steps", "128", "--no-progress"]) == 0
+    assert "keeping this run's learner.epochs, task.action_scale (today's defaults differ)" in capsys.readouterr().err
+    resumed = json.loads((out / "config.json").read_text())
+    assert resumed["learner"]["epochs"] == 3 and resumed["task"]["action_scale"] == 0.05
+    assert resumed["settings"]["learner"] == {"num_steps": 8, "epochs": 3}
+    assert resumed["learner"]["critic_dtype"] == "auto"
+    assert len((out / "metrics.csv").read_text().splitlines()) == 1 + 4
+
+
 def test_init_from_takes_weights_and_optimiser_but_starts_fresh(tmp_path):
     from learning.runner import CheckpointError
 
