@@ -28,7 +28,7 @@ def _raw_rollout_rate(task: OmniWalkTask, steps: int) -> float:
         for _ in range(steps):
             pool.rollout(models, datas, state, ctrl, control_spec=mujoco.mjtState.mjSTATE_CTRL.value,
                          skip_checks=True, nstep=nstep, initial_warmstart=None, state=out_state,
-                         sensordata=out_sensor, chunk_size=max(1, n // (sim.nthread * 4)))
+                         sensordata=out_sensor, chunk_size=sim.chunk_size(n))
             state[:] = out_state[:, -1]
         return n * steps / (time.perf_counter() - start)
 

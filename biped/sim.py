@@ -84,8 +84,12 @@ class BatchedSim:
         self._ctrl = np.zeros((num_envs, substeps, m.nu))
         self._out_state = np.zeros((num_envs, substeps, self.nstate))
         self._out_sensor = np.zeros((num_envs, substeps, m.nsensordata))
-        self._chunk = max(1, num_envs // (self.nthread * 4))
+        self._chunk = self.chunk_size(num_envs)
         self.dt = float(m.opt.timestep)
+
+    def chunk_size(self, n: int) -> int:
+        """Robots per thread-pool task for a rollout of ``n`` robots: about four tasks per thread."""
+        return max(1, n // (self.nthread * 4))
 
     # -- state access --------------------------------------------------------------------------------
     @property
@@ -170,7 +174,7 @@ class BatchedSim:
             initial_warmstart=None,
             state=out_state,
             sensordata=sensordata,
-            chunk_size=max(1, n // (self.nthread * 4)),
+            chunk_size=self.chunk_size(n),
         )
         return sensordata[:, 0]
 
