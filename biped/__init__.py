@@ -18,7 +18,8 @@ def register_envs() -> None:
     import gymnasium
 
     if ENV_ID not in gymnasium.registry:
-        gymnasium.register(id=ENV_ID, entry_point="biped.env:BipedEnv", vector_entry_point="biped.env:BipedVectorEnv")
+        gymnasium.register(id=ENV_ID, entry_point="biped.task.env:BipedEnv",
+                           vector_entry_point="biped.task.env:BipedVectorEnv")
 
 
 register_envs()

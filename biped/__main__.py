@@ -2,6 +2,6 @@
 
 import sys
 
-from biped.cli import main
+from biped.apps.cli import main
 
 sys.exit(main())

@@ -6,7 +6,7 @@ command) and tells K; this part only ever sees indices. Each reset draws ``start
     q_ω(k) = (1 − ε) softmax(ω)_k + ε / K,                                       (floor)
 
 and, with ``learn_perturbation``, a perturbation scale ``x ~ LogNormal(m, s²)``, ``m = log σ_p``, in the
-env's units (``biped.training.TaskEnv``: the std of the joint-position noise added to the start [rad]).
+env's units (``biped.task.vec_env.TaskEnv``: the std of the joint-position noise added to the start [rad]).
 Agent 2 shares agent 1's reward (Eq. 10): its objective is the episode return G, and it climbs Eq. 9's
 score-function gradient once per round,
 

@@ -1,1 +1,0 @@
-"""Benchmarks behind ``biped bench`` (each prints figures measured in one run)."""

@@ -1,0 +1,198 @@
+"""``biped analyze``: evaluate a policy or a reference dataset and write ``metrics.json``, ``report.md`` and figures.
+
+The evaluation itself is ``biped.eval`` (it writes nothing); this module writes its outputs with
+``biped.viz`` and puts run folders and analyze outputs side by side (``--compare``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from biped.apps.args import json_object_arg
+from biped.core.io import jsonable, save_json
+from biped.eval.analysis import TraceAnalysis
+from biped.eval.evaluate import evaluate_policy, evaluate_reference
+from biped.eval.scenarios import SCENARIOS, Scenario
+from biped.eval.summary import save_curves
+from biped.viz.figures import analysis_figures
+from biped.viz.report import write_compare, write_report
+from biped.viz.training import training_figures
+
+
+def analyze_policy(
+    policy_path: str | Path,
+    scenario: str | Scenario = "straight",
+    episodes: int = 3,
+    steps: int = 1800,
+    seed: int = 0,
+    out_dir: str | Path | None = None,
+    run_dir: str | Path | None = None,
+    figures: bool = True,
+    task_overrides: dict[str, Any] | None = None,
+) -> dict[str, Any]:
+    """Roll a policy out on a scenario, analyse it and (with ``out_dir``) write metrics, report and figures.
+
+    Args:
+        policy_path: ``policy.onnx``, or a run / policy folder holding it (and its ``config.json``).
+        scenario: A scenario name or object.
+        episodes: Robots, batched in one task.
+        steps: Policy steps per robot (1800 = 3 rounds of 600).
+        seed: Task and scenario seed.
+        out_dir: Output folder (nothing is written if None).
+        run_dir: Training run folder whose ``metrics.csv`` is plotted (default: the policy's folder if it has one).
+        figures: Write the PNG figures.
+        task_overrides: Task config keys on top of the policy's training config.
+
+    Returns:
+        The metrics dict (also in ``out_dir/metrics.json``).
+
+    Raises:
+        FileNotFoundError: No policy file (one line).
+        ValueError: Not an ONNX policy, or its sizes do not fit the task (one line).
+    """
+    metrics, analyses, sc = evaluate_policy(policy_path, scenario, episodes, steps, seed, task_overrides)
+    if run_dir is None and Path(policy_path).is_dir() and (Path(policy_path) / "metrics.csv").is_file():
+        run_dir = policy_path
+    if out_dir is not None:
+        grid = sc.route.grid if sc.route is not None else None
+        write_analysis(Path(out_dir), metrics, analyses, grid, run_dir, figures,
+                       title=f"Policy on scenario `{sc.name}`")
+    return metrics
+
+
+def analyze_reference(
+    dataset_path: str | Path,
+    episodes: int = 3,
+    out_dir: str | Path | None = None,
+    run_dir: str | Path | None = None,
+    figures: bool = True,
+) -> dict[str, Any]:
+    """Analyse the first ``episodes`` walks of a reference dataset (``biped.eval.evaluate.evaluate_reference``).
+
+    With ``out_dir``, writes metrics, report and figures there.
+
+    Raises:
+        reference.dataset.DatasetError: Missing or invalid dataset (a ``ValueError``, one line).
+    """
+    metrics, analyses = evaluate_reference(dataset_path, episodes)
+    if out_dir is not None:
+        write_analysis(Path(out_dir), metrics, analyses, None, run_dir, figures, title="Reference walks")
+    return metrics
+
+
+def write_analysis(
+    out: Path,
+    metrics: dict[str, Any],
+    analyses: Sequence[TraceAnalysis],
+    grid: object = None,
+    run_dir: str | Path | None = None,
+    figures: bool = True,
+    title: str | None = None,
+    notes: Sequence[str] = (),
+) -> list[Path]:
+    """Write ``metrics.json``, ``curves.npz``, the figures (and training curves of ``run_dir``) and ``report.md``."""
+    out.mkdir(parents=True, exist_ok=True)
+    paths = [save_json(out / "metrics.json", metrics), save_curves(out / "curves.npz", analyses)]
+    figs: list[Path] = []
+    if figures:
+        figs = analysis_figures(out, analyses, grid=grid)
+        if run_dir is not None:
+            figs += training_figures(run_dir, out)
+    paths.append(write_report(out / "report.md", metrics, figs, title=title, notes=notes))
+    return paths + figs
+
+
+def compare_dirs(dirs: Sequence[str | Path], out_dir: str | Path) -> dict[str, Any]:
+    """Put run folders (``metrics.csv``) and analyze outputs (``metrics.json``) side by side.
+
+    Writes ``compare.md`` (a table), ``compare.json`` and overlaid curves (``compare_training.png`` for run
+    folders, ``compare_analysis.png`` for analyze outputs) into ``out_dir``.
+
+    Raises:
+        FileNotFoundError: A folder is missing or holds neither file (one line).
+    """
+    entries = []
+    for d in dirs:
+        p = Path(d)
+        if not p.is_dir():
+            raise FileNotFoundError(f"{p}: no such folder")
+        if not (p / "metrics.json").is_file() and not (p / "metrics.csv").is_file():
+            raise FileNotFoundError(f"{p}: neither a run folder (metrics.csv) nor an analyze output (metrics.json)")
+        entries.append(p)
+    return write_compare(entries, Path(out_dir))
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Arguments of ``biped analyze``."""
+    src = parser.add_mutually_exclusive_group()
+    src.add_argument("--policy", default=None, help="policy.onnx, or a run / policy folder holding it")
+    src.add_argument("--reference", default=None, metavar="DATASET", help="reference dataset folder: analyse its walks")
+    src.add_argument("--compare", nargs="+", default=None, metavar="DIR",
+                     help="run folders and/or analyze outputs to put side by side")
+    parser.add_argument("--scenario", choices=SCENARIOS, default="straight", help="policy scenario (default straight)")
+    parser.add_argument("--episodes", type=int, default=3,
+                        help="robots, batched (policy), or walks (reference); default 3")
+    parser.add_argument("--steps", type=int, default=1800, help="policy steps per episode (default 1800 = 3 x 600)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--run", default=None, metavar="DIR", help="training run folder: plot its metrics.csv")
+    parser.add_argument("--task", type=json_object_arg, default={}, metavar="JSON",
+                        help="policy: task config overrides on top of its training config (JSON or file)")
+    parser.add_argument("--out", default=None, help="output folder (default runs/analyze/<scenario|reference|compare>)")
+    parser.add_argument("--no-figures", action="store_true", help="metrics.json and report.md only")
+    parser.add_argument("--json", action="store_true", help="print metrics.json to stdout")
+
+
+def _fmt(value: Any, scale: float = 1.0, digits: int = 3, unit: str = "") -> str:
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return "n/a"
+    return f"{value * scale:.{digits}f}{' ' + unit if unit else ''}"
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``biped analyze``; raises ``ValueError`` / ``FileNotFoundError`` with one-line messages (exit 2)."""
+    t0 = time.perf_counter()
+    if args.episodes < 1 or args.steps < 1:
+        raise ValueError(f"--episodes and --steps must be >= 1, got {args.episodes} and {args.steps}")
+    if args.run is not None and not (Path(args.run) / "metrics.csv").is_file():
+        raise FileNotFoundError(f"{args.run}: not a run folder (no metrics.csv)")
+    if args.compare:
+        out = Path(args.out or "runs/analyze/compare")
+        result = compare_dirs(args.compare, out)
+        if args.json:
+            print(json.dumps(jsonable(result)))
+        else:
+            print(f"compared {len(args.compare)} folders: {out / 'compare.md'}")
+        return 0
+    if args.policy is None and args.reference is None:
+        if args.run is None:
+            raise ValueError("give --policy PATH, --reference DATASET, --compare DIR... or --run DIR")
+        out = Path(args.out or "runs/analyze/training")
+        figs = training_figures(args.run, out)
+        print("\n".join(str(p) for p in figs))
+        return 0
+    if args.policy is not None:
+        out = Path(args.out or f"runs/analyze/{args.scenario}")
+        metrics = analyze_policy(args.policy, args.scenario, args.episodes, args.steps, args.seed, out, args.run,
+                                 not args.no_figures, args.task)
+    else:
+        out = Path(args.out or "runs/analyze/reference")
+        metrics = analyze_reference(args.reference, args.episodes, out, args.run, not args.no_figures)
+    if args.json:
+        print(json.dumps(jsonable(metrics)))
+        return 0
+    print(f"{out}/metrics.json, report.md and figures written ({time.perf_counter() - t0:.1f} s)")
+    print(f"falls {metrics['falls']} in {metrics['episodes']} episodes; |err| vx "
+          f"{_fmt(metrics['vx_abs_err'], unit='m/s')}, vy {_fmt(metrics['vy_abs_err'], unit='m/s')}, wz "
+          f"{_fmt(metrics['wz_abs_err'], unit='rad/s')}")
+    print(f"ZMP ({metrics['zmp_source']}) inside {_fmt(metrics['zmp_inside_frac'], 100, 1, '%')}, margin p5 "
+          f"{_fmt(metrics['zmp_margin_p5'], 100, 1, 'cm')}, median {_fmt(metrics['zmp_margin_median'], 100, 1, 'cm')}; "
+          f"foot height RMS {_fmt(metrics['foot_height_rms'], 100, 1, 'cm')}; landing error median "
+          f"{_fmt(metrics['footstep_err_median'], 100, 1, 'cm')}; sway switch/straight "
+          f"{_fmt(metrics['sway_switch_over_straight'], 1, 2)}")
+    return 0

@@ -1,0 +1,1 @@
+"""Benchmarks behind ``biped bench``: each prints ratios measured in one run."""

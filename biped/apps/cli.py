@@ -1,0 +1,62 @@
+"""The ``biped`` command line: each subcommand is one ``biped.apps`` module with ``add_arguments`` and ``run``.
+
+Modules are imported only when their subcommand runs (or builds its parser), so ``biped --help`` stays fast.
+Every error a subcommand raises as ``ValueError``, ``FileNotFoundError`` or ``RuntimeError`` is printed
+as one line on stderr with exit code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass
+from types import ModuleType
+
+
+@dataclass(frozen=True)
+class _Command:
+    help: str
+    module: str  # a biped.apps module
+    add_arguments: str = "add_arguments"
+    run: str = "run"
+
+    def load(self) -> tuple[Callable[[argparse.ArgumentParser], None], Callable[[argparse.Namespace], int]]:
+        module: ModuleType = importlib.import_module(f"biped.apps.{self.module}")
+        return getattr(module, self.add_arguments), getattr(module, self.run)
+
+
+_COMMANDS: dict[str, _Command] = {
+    "demo": _Command("the main job: plan, generate, validate, play and analyse a walk (runs/demo/)", "demo"),
+    "model": _Command("print the robot's facts and stand it in MuJoCo (model check)", "model"),
+    "reference": _Command("plan footsteps, generate and validate ZMP-feasible reference gaits (dataset)", "reference"),
+    "train": _Command("train a policy (ppo, clppo, ...) with checkpoints and exact resume", "train"),
+    "ship": _Command("copy a run's policy (ONNX, weights, config, curves) into a small policy folder", "train",
+                     "add_ship_arguments", "run_ship"),
+    "play": _Command("run a policy in MuJoCo and render an MP4", "play"),
+    "analyze": _Command("ZMP / COM / feet / tracking analysis of a policy or a reference dataset; --compare runs",
+                        "analyze"),
+    "bench": _Command("measure throughput against its targets (prints ratios)", "bench.command"),
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Build the ``biped`` argument parser with every registered subcommand."""
+    parser = argparse.ArgumentParser(prog="biped", description="Omnidirectional biped walking toolkit.")
+    sub = parser.add_subparsers(dest="subcommand", metavar="COMMAND", required=True)
+    for name, command in _COMMANDS.items():
+        add_arguments, _ = command.load()
+        add_arguments(sub.add_parser(name, help=command.help, description=command.help))
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``biped`` console script."""
+    args = build_parser().parse_args(argv)
+    _, run = _COMMANDS[args.subcommand].load()
+    try:
+        return run(args)
+    except (ValueError, FileNotFoundError, RuntimeError) as err:
+        print(f"biped {args.subcommand}: error: {err}", file=sys.stderr)
+        return 2

@@ -1,0 +1,246 @@
+"""``biped demo``: the README's main job on embedded defaults, offline, in well under 3 minutes.
+
+1. plan footsteps from (0, 0, 0) to (2.0, 0.5, 0.8) around a box on a small grid map;
+2. generate and validate the placo reference walk;
+3. replay it kinematically (ZMP from centroidal dynamics beside placo's, COM, feet) and render an MP4;
+4. track it open loop with the PD actuators in MuJoCo (survival, and the contact-force ZMP);
+5. run the shipped policy (``models/policies/omni-v1/policy.onnx``) on the ``footsteps`` scenario along
+   the same route, if it exists (otherwise say so and skip);
+6. write ``report.md``, ``metrics.json``, the figures and the videos to ``runs/demo/`` (``--out``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+from biped.apps.analyze import write_analysis
+from biped.core.constants import DEFAULT_POLICY
+from biped.core.io import jsonable, save_json
+from biped.core.robot import default_spec
+from biped.eval.analysis import analyze_trace
+from biped.eval.evaluate import evaluate_policy
+from biped.eval.replay import pd_replay, replay_summary
+from biped.eval.scenarios import DEFAULT_BOX, DEFAULT_ROUTE_GOAL, default_route
+from biped.eval.summary import summarize
+from biped.eval.trace import reference_trace
+from biped.model.scene import load_scene
+from biped.viz.plots import plot_foot_heights, plot_top_view
+from biped.viz.video import render_video
+
+__all__ = ["add_arguments", "run", "run_demo_pipeline"]
+
+
+def _pct(x: float | None) -> str:
+    return "n/a" if x is None or not math.isfinite(x) else f"{100 * x:.1f}"
+
+
+def run_demo_pipeline(
+    out_dir: str | Path = "runs/demo",
+    policy: str | Path | None = DEFAULT_POLICY,
+    video: bool = True,
+    policy_steps: int = 600,
+    log: Any = print,
+) -> dict[str, Any]:
+    """Run the demo (see the module docstring) and return what ``metrics.json`` holds.
+
+    Args:
+        out_dir: Output folder.
+        policy: Policy file or folder; skipped (with a note) if it does not exist; None skips it.
+        video: Render the MP4s.
+        policy_steps: Policy steps on the ``footsteps`` scenario (one 600-step round by default).
+        log: Where progress lines go.
+    """
+    t_start = time.perf_counter()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    outputs: list[Path] = []
+    timings: dict[str, float] = {}
+    # -- 1-2: plan, generate, validate ----------------------------------------------------------------
+    t0 = time.perf_counter()
+    route = default_route()
+    walk, plan = route.walk, route.plan
+    plan.save(out / "plan.json")
+    outputs.append(out / "plan.json")
+    failures = walk.validation.failures()
+    timings["plan_and_generate_s"] = time.perf_counter() - t0
+    log(f"planned {plan.num_steps} footsteps to {DEFAULT_ROUTE_GOAL} around the box {DEFAULT_BOX} "
+        f"({plan.planning_time_s:.2f} s); walk of {walk.duration:.2f} s: "
+        f"{'valid' if not failures else 'INVALID: ' + '; '.join(failures)}")
+    # -- 3: kinematic replay --------------------------------------------------------------------------
+    t0 = time.perf_counter()
+    kin = analyze_trace(reference_trace(walk, "reference walk (kinematic replay)"))
+    kin_metrics = summarize([kin])
+    kin_metrics["source"] = {"kind": "reference", "path": str(out / "plan.json")}
+    kin_metrics["validation"] = walk.validation.as_dict()
+    outputs += write_analysis(out / "reference", kin_metrics, [kin], route.grid,
+                              title="Reference walk, kinematic replay")
+    outputs.append(plot_top_view(walk, out / "reference" / "walk_top_view.png", route.grid,
+                                 "Reference walk: footsteps, placo and full-body ZMP, CoM"))
+    outputs.append(plot_foot_heights(walk, out / "reference" / "walk_foot_heights.png",
+                                     title="Reference walk: sole heights"))
+    timings["reference_analysis_s"] = time.perf_counter() - t0
+    zmp = kin_metrics["zmp"]
+    log(f"kinematic replay: centroidal ZMP inside {_pct(kin_metrics['zmp_inside_frac'])} %, margin p5 "
+        f"{_pct(kin_metrics['zmp_margin_p5'])} cm; placo ZMP inside {_pct(zmp['planned']['inside_frac'])} %; "
+        f"centroidal vs placo RMS {_pct(zmp['centroidal_vs_planned_rms'])} cm")
+    # -- 4: open-loop PD tracking ---------------------------------------------------------------------
+    t0 = time.perf_counter()
+    pd_trace, replay = pd_replay(walk, name="reference walk (open-loop PD tracking)")
+    pd = analyze_trace(pd_trace)
+    pd_metrics = summarize([pd])
+    pd_metrics["pd_replay"] = replay_summary([replay])
+    outputs += write_analysis(out / "pd_tracking", pd_metrics, [pd], route.grid,
+                              title="Reference walk, open-loop PD tracking in MuJoCo")
+    timings["pd_tracking_s"] = time.perf_counter() - t0
+    state = f"fell ({replay.reason}) at {replay.survived_s:.2f} s" if replay.fell else "stayed up"
+    log(f"open-loop PD replay ({replay.duration_s:.2f} s with the 1 s hold): {state}; CoP vs centroidal ZMP RMS "
+        f"{_pct(pd_metrics['zmp']['centroidal_vs_contact_rms'])} cm, exact-acceleration ZMP vs CoP "
+        f"{pd_metrics['zmp']['exact_vs_contact_rms']:.1e} m")
+    # -- 5: the shipped policy --------------------------------------------------------------------------
+    policy_metrics: dict[str, Any] | None = None
+    policy_note = ""
+    policy_analyses = []
+    if policy is None:
+        policy_note = "no policy requested (--no-policy)"
+    else:
+        path = Path(policy)
+        onnx = path / "policy.onnx" if path.is_dir() else path
+        if not onnx.is_file():
+            policy_note = f"no shipped policy at {onnx}: policy evaluation skipped"
+        else:
+            t0 = time.perf_counter()
+            policy_metrics, policy_analyses, sc = evaluate_policy(path, "footsteps", episodes=1, steps=policy_steps)
+            outputs += write_analysis(out / "policy", policy_metrics, policy_analyses, route.grid,
+                                      title="Shipped policy on the footsteps scenario")
+            timings["policy_s"] = time.perf_counter() - t0
+            policy_note = (f"policy {onnx}: {policy_metrics['falls']} falls in {policy_steps} steps, landing error "
+                           f"median {_pct(policy_metrics['footstep_err_median'])} cm")
+    log(policy_note)
+    # -- videos -------------------------------------------------------------------------------------------
+    videos: list[str] = []
+    if video:
+        t0 = time.perf_counter()
+        model = load_scene(default_spec())
+        try:
+            outputs.append(render_video(model, walk.qpos(), out / "demo.mp4"))
+            videos.append("demo.mp4")
+            if policy_analyses:
+                qpos = policy_analyses[0].trace.qpos
+                outputs.append(render_video(model, qpos[: min(len(qpos), 600)], out / "policy.mp4"))
+                videos.append("policy.mp4")
+        except RuntimeError as err:
+            log(f"video skipped: {err}")
+        timings["video_s"] = time.perf_counter() - t0
+    # -- report -----------------------------------------------------------------------------------------
+    wall = time.perf_counter() - t_start
+    result = {
+        "wall_time_s": wall,
+        "timings_s": timings,
+        "route": {"start": list(plan.start), "goal": list(plan.goal), "box": list(DEFAULT_BOX),
+                  "footsteps": plan.num_steps, "walk_duration_s": walk.duration},
+        "validation": walk.validation.as_dict(),
+        "validation_failures": failures,
+        "pd_replay": replay.as_dict(),
+        "reference": kin_metrics,
+        "pd_tracking": pd_metrics,
+        "policy": policy_metrics,
+        "policy_note": policy_note,
+        "videos": videos,
+    }
+    outputs.append(save_json(out / "metrics.json", result))
+    outputs.append(_write_demo_report(out / "report.md", result))
+    log(f"demo finished in {wall:.1f} s; outputs in {out}/:")
+    for p in sorted({q.relative_to(out) for q in outputs if q.is_relative_to(out)}):
+        log(f"  {p}")
+    return result
+
+
+def _pose(p: list[float]) -> str:
+    return ", ".join(f"{v:.3g}" for v in p)
+
+
+def _write_demo_report(path: Path, result: dict[str, Any]) -> Path:
+    """The demo's top-level ``report.md``: what ran, the headline numbers, links to the sub-reports."""
+    v = result["validation"]
+    ref, pdm, pol = result["reference"], result["pd_tracking"], result["policy"]
+    r = result["route"]
+    rp = result["pd_replay"]
+    fell = f"fell ({rp['reason']}) at {rp['survived_s']:.2f} s" if rp["fell"] else "stayed up"
+    lines = [
+        "# biped demo",
+        "",
+        f"Wall time {result['wall_time_s']:.1f} s. Route: from ({_pose(r['start'])}) to ({_pose(r['goal'])}) "
+        f"around the box x ∈ [{r['box'][0]:g}, {r['box'][1]:g}], y ∈ [{r['box'][2]:g}, {r['box'][3]:g}] m: "
+        f"{r['footsteps']} footsteps, a {r['walk_duration_s']:.2f} s walk.",
+        "",
+        "## Reference walk",
+        "",
+        f"Validation: {'passed' if not result['validation_failures'] else '; '.join(result['validation_failures'])}"
+        f" (landing error max {100 * v['landing_error_max']:.2f} cm, foot tilt max {v['foot_tilt_max']:.2f} rad, "
+        f"velocity ratio max {v['velocity_ratio_max']:.2f}).",
+        "",
+        "| | kinematic replay | open-loop PD tracking |",
+        "|---|---|---|",
+        f"| ZMP used for the headline | {ref['zmp_source']} | {pdm['zmp_source']} |",
+        f"| ZMP inside the support polygon [%] | {_pct(ref['zmp_inside_frac'])} | {_pct(pdm['zmp_inside_frac'])} |",
+        f"| ZMP margin p5 / median [cm] | {_pct(ref['zmp_margin_p5'])} / {_pct(ref['zmp_margin_median'])} | "
+        f"{_pct(pdm['zmp_margin_p5'])} / {_pct(pdm['zmp_margin_median'])} |",
+        f"| placo ZMP inside [%] | {_pct(ref['zmp']['planned']['inside_frac'])} | |",
+        f"| centroidal vs placo ZMP, RMS / p95 [cm] | {_pct(ref['zmp']['centroidal_vs_planned_rms'])} / "
+        f"{_pct(ref['zmp']['centroidal_vs_planned_p95'])} | |",
+        f"| centroidal (50 Hz differences) vs the walk's own full-body ZMP, RMS [cm] | "
+        f"{_pct(ref['zmp']['centroidal_vs_stored_rms'])} | |",
+        f"| centroidal vs contact ZMP (CoP), RMS [cm] | | {_pct(pdm['zmp']['centroidal_vs_contact_rms'])} |",
+        f"| foot height RMS vs the gait function [cm] | {_pct(ref['foot_height_rms'])} | "
+        f"{_pct(pdm['foot_height_rms'])} |",
+        f"| landing error median vs planned footsteps [cm] | {_pct(ref['footstep_err_median'])} | "
+        f"{_pct(pdm['footstep_err_median'])} |",
+        f"| falls | | {pdm['falls']} ({fell}) |",
+        "",
+        "Details: [reference/report.md](reference/report.md) (kinematic replay, with `walk_top_view.png` and "
+        "`walk_foot_heights.png` from `biped.viz.plots`), [pd_tracking/report.md](pd_tracking/report.md).",
+        "",
+        "## Policy",
+        "",
+        result["policy_note"],
+    ]
+    if pol:
+        lines += [
+            "",
+            f"Falls {pol['falls']}; tracking |err| vx {pol['vx_abs_err']:.3f} m/s, vy {pol['vy_abs_err']:.3f} m/s, "
+            f"ωz {pol['wz_abs_err']:.3f} rad/s; ZMP inside {_pct(pol['zmp_inside_frac'])} %; landing error median "
+            f"{_pct(pol['footstep_err_median'])} cm. Details: [policy/report.md](policy/report.md).",
+        ]
+    if result["videos"]:
+        lines += ["", "## Videos", ""] + [f"- [{name}]({name})" for name in result["videos"]]
+    lines += ["", "## Timings [s]", "", "| step | s |", "|---|---|"]
+    lines += [f"| {k.removesuffix('_s').replace('_', ' ')} | {t:.1f} |" for k, t in result["timings_s"].items()]
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Arguments of ``biped demo``."""
+    parser.add_argument("--out", default="runs/demo", help="output folder (default runs/demo)")
+    parser.add_argument("--policy", default=str(DEFAULT_POLICY),
+                        help="policy to evaluate if it exists (default: the shipped omni-v1)")
+    parser.add_argument("--no-policy", action="store_true", help="skip the policy evaluation")
+    parser.add_argument("--policy-steps", type=int, default=600, help="policy steps on the footsteps scenario")
+    parser.add_argument("--no-video", action="store_true", help="skip the MP4s")
+    parser.add_argument("--json", action="store_true", help="print metrics.json to stdout at the end")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``biped demo``; raises ``ValueError`` with a one-line message on bad arguments (exit 2)."""
+    if args.policy_steps < 1:
+        raise ValueError(f"--policy-steps must be >= 1, got {args.policy_steps}")
+    result = run_demo_pipeline(args.out, None if args.no_policy else args.policy, not args.no_video,
+                               args.policy_steps, log=(lambda *_: None) if args.json else print)
+    if args.json:
+        print(json.dumps(jsonable(result)))
+    return 0

@@ -1,0 +1,57 @@
+"""``biped model``: the robot's facts, a stand in MuJoCo, and the passive-damping table (the model check)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from dataclasses import asdict
+
+from biped.core.constants import LEG_JOINT_KINDS
+from biped.core.robot import PAPER_KD, PAPER_KP, default_spec
+from biped.model.checks import damping_table, robot_facts, stand_test
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Arguments of ``biped model``."""
+    parser.add_argument("--seconds", type=float, default=10.0, help="stand duration [s] (default 10)")
+    parser.add_argument("--paper-gains", action="store_true", help="also stand with the paper's kp 80 / kd 5")
+    parser.add_argument("--json", action="store_true", help="print one JSON object instead of text")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Print the robot's facts and stand it; exit 1 if it fell."""
+    spec = default_spec()
+    facts = robot_facts()
+    stand = stand_test(spec, args.seconds)
+    paper = None
+    if args.paper_gains:
+        paper_spec = default_spec({k: PAPER_KP for k in LEG_JOINT_KINDS}, {k: PAPER_KD for k in LEG_JOINT_KINDS})
+        paper = stand_test(paper_spec, args.seconds)
+    if args.json:
+        out = {
+            "facts": {**asdict(facts), "p_world_com_stand": facts.p_world_com_stand.tolist()},
+            "stand": asdict(stand),
+            "stand_paper_gains": asdict(paper) if paper else None,
+            "damping": damping_table(),
+        }
+        print(json.dumps(out))
+        return 0 if stand.stood else 1
+    print(f"robot: {facts.total_mass:.3f} kg, {facts.standing_height:.3f} m tall (straight legs), "
+          f"{facts.actuated_dof} actuated leg joints (+10 locked upper-body joints)")
+    print(f"stand pose: trunk at {facts.stand_trunk_height:.4f} m, CoM at "
+          f"({facts.p_world_com_stand[0]:+.4f}, {facts.p_world_com_stand[1]:+.4f}, {facts.p_world_com_stand[2]:.4f}) m")
+    print(f"{'joint':<20}{'range [rad]':>18}{'torque [Nm]':>13}{'vel [rad/s]':>13}{'kp':>7}{'kd':>6}")
+    for j in spec.joints:
+        print(f"{j.name:<20}{j.lower:>+8.3f} .. {j.upper:<+7.3f}{j.peak_torque:>13.1f}{j.max_velocity:>13.2f}"
+              f"{j.kp:>7.0f}{j.kd:>6.0f}")
+    for label, result in (("default gains", stand), ("paper gains kp 80 / kd 5", paper)):
+        if result is None:
+            continue
+        if result.stood:
+            print(f"stand {result.seconds:.0f} s ({label}): stood; drift {100 * result.drift_xy:.2f} cm horizontal, "
+                  f"{100 * result.drift_z:+.2f} cm vertical, {100 * result.late_drift:.3f} cm in the last half, "
+                  f"tilt {math.degrees(result.tilt):.2f} deg")
+        else:
+            print(f"stand {result.seconds:.0f} s ({label}): FELL at {result.fell_at:.2f} s")
+    return 0 if stand.stood else 1

@@ -1,0 +1,34 @@
+"""``biped play``: run a policy (default: the shipped one) on one robot and render an MP4."""
+
+from __future__ import annotations
+
+import argparse
+
+from biped.core.constants import DEFAULT_POLICY
+from biped.eval.policy import OnnxPolicy, resolve_policy
+from biped.eval.rollout import rollout_policy
+from biped.viz.video import render_video
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Arguments of ``biped play``."""
+    parser.add_argument("--policy", default=str(DEFAULT_POLICY),
+                        help="policy.onnx, or a run / policy folder (default: the shipped omni-v1 policy)")
+    parser.add_argument("--video", default="runs/play.mp4", help="output MP4 (default runs/play.mp4)")
+    parser.add_argument("--steps", type=int, default=500, help="policy steps (default 500 = 10 s)")
+    parser.add_argument("--command", type=float, nargs=3, default=None, metavar=("VX", "VY", "WZ"),
+                        help="fixed command (default: sampled)")
+    parser.add_argument("--seed", type=int, default=0)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Roll the policy out on one robot, render the MP4 and print falls and tracking errors."""
+    path, task_cfg = resolve_policy(args.policy)
+    policy = OnnxPolicy(path)
+    task, qpos, records = rollout_policy(policy, task_cfg, args.steps, args.command, args.seed)
+    video = render_video(task.model, qpos, args.video, every=1)
+    err = records["tracking_abs_err"].mean(axis=0)
+    print(f"{video}: {args.steps} steps, falls {int(records['fell'].sum())}, mean |err| vx {err[0]:.3f} m/s, "
+          f"vy {err[1]:.3f} m/s, wz {err[2]:.3f} rad/s")
+    task.close()
+    return 0

@@ -1,0 +1,78 @@
+"""``biped reference``: plan footsteps, generate and validate the reference dataset, print its statistics."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from reference.dataset import generate_dataset
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Arguments of ``biped reference``."""
+    parser.add_argument("--goals", type=int, default=800, help="number of sampled goals (default 800)")
+    parser.add_argument("--seed", type=int, default=0, help="goal sampling seed (default 0)")
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="output directory (default $BIPED_REFERENCE_DIR or ~/.cache/...)",
+    )
+    parser.add_argument(
+        "--min-zmp-inside",
+        type=float,
+        default=0.0,
+        help="reject walks whose full-body ZMP is inside less often than this (default 0)",
+    )
+    parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    parser.add_argument("--json", action="store_true", help="print the metadata's statistics as JSON")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``biped reference``: generate the dataset, print where it went and its validation statistics.
+
+    Errors (``DatasetError`` and other ``ValueError``s) propagate: the ``biped`` CLI prints them as one
+    line on stderr with exit code 2, like every other subcommand.
+    """
+    ds = generate_dataset(
+        n_goals=args.goals,
+        seed=args.seed,
+        out_dir=args.out,
+        min_zmp_inside=args.min_zmp_inside,
+        progress=not args.no_progress,
+    )
+    meta = ds.meta
+    stats = meta["validation"]
+    gen = meta["generation"]
+    rejected = meta["rejected"]
+    assert isinstance(stats, dict) and isinstance(gen, dict) and isinstance(rejected, list)
+    if getattr(args, "json", False):
+        print(
+            json.dumps(
+                {"path": str(ds.path), "validation": stats, "generation": gen, "rejected": len(rejected)}
+            )
+        )
+        return 0
+    size = sum(f.stat().st_size for f in Path(ds.path or ".").glob("reference.*"))
+    print(
+        f"wrote {ds.path} ({ds.n_trajectories} walks, {ds.n_samples} samples at {1 / ds.dt:g} Hz, "
+        f"{stats['duration_s']:.0f} s of gait, {size / 1e6:.1f} MB) in {gen['wall_s']:.1f} s "
+        f"({gen['realtime_ratio_cpu']:.0f}x real time per core); "
+        f"{len(rejected)} of {args.goals} goals rejected"
+    )
+    print(
+        f"ZMP inside the support polygon: planned {stats['zmp_planned_inside']:.3f}; point-mass (LIPM) "
+        f"{stats['zmp_lipm_inside_before']:.3f} -> {stats['zmp_lipm_inside']:.3f}; full-body "
+        f"{stats['zmp_inside_before']:.3f} -> {stats['zmp_inside']:.3f} after correction "
+        f"(worst walk {stats['zmp_inside_min']:.3f}; "
+        f"{100 * stats['trajectories_zmp_inside_95']:.0f}% of walks >= 0.95)"
+    )
+    print(
+        f"landing error max {1000 * stats['landing_error_max']:.2f} mm, "
+        f"yaw {stats['landing_yaw_error_max']:.3f} rad; foot tilt max {stats['foot_tilt_max']:.3f} rad; "
+        f"CoM residual max {1000 * stats['com_residual_max']:.1f} mm; "
+        f"joint limit excess {stats['joint_limit_violation_max']:.1e} rad; "
+        f"velocity {stats['velocity_ratio_max']:.2f}x limit"
+    )
+    return 0

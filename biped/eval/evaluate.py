@@ -1,0 +1,79 @@
+"""Evaluations end to end, writing nothing: a policy on a scenario, and the walks of a reference dataset."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any
+
+from biped.eval.analysis import TraceAnalysis, analyze_trace
+from biped.eval.policy import OnnxPolicy, resolve_policy
+from biped.eval.replay import pd_replay, replay_summary
+from biped.eval.rollout import rollout_scenario
+from biped.eval.scenarios import Scenario, get_scenario
+from biped.eval.summary import summarize
+from biped.eval.trace import reference_trace
+from reference.dataset import load_dataset
+
+
+def evaluate_policy(
+    policy_path: str | Path,
+    scenario: str | Scenario = "straight",
+    episodes: int = 3,
+    steps: int = 1800,
+    seed: int = 0,
+    task_overrides: dict[str, Any] | None = None,
+) -> tuple[dict[str, Any], list[TraceAnalysis], Scenario]:
+    """Roll a policy out on a scenario and analyse it: ``(metrics, analyses, scenario)``; writes nothing.
+
+    ``task_overrides`` go on top of the policy's training task config (e.g. ``{"physics_dt": 0.002}``
+    to evaluate a policy trained at 250 Hz physics at the paper's 500 Hz).
+
+    Raises:
+        FileNotFoundError: No policy file (one line).
+        ValueError: Not an ONNX policy, or its sizes do not fit the task (one line).
+    """
+    t0 = time.perf_counter()
+    onnx_path, task_cfg = resolve_policy(policy_path)
+    policy = OnnxPolicy(onnx_path)
+    sc = get_scenario(scenario, seed) if isinstance(scenario, str) else scenario
+    traces = rollout_scenario(policy, sc, episodes, steps, {**(task_cfg or {}), **(task_overrides or {})}, seed)
+    analyses = [analyze_trace(tr) for tr in traces]
+    metrics = summarize(analyses, episodes)
+    metrics["source"] = {"kind": "policy", "path": str(onnx_path), "obs_dim": int(policy.obs_dim)}
+    metrics["scenario"] = sc.as_dict()
+    metrics["seed"] = seed
+    metrics["task_overrides"] = dict(task_overrides or {})
+    metrics["wall_time_s"] = time.perf_counter() - t0
+    return metrics, analyses, sc
+
+
+def evaluate_reference(
+    dataset_path: str | Path, episodes: int = 3
+) -> tuple[dict[str, Any], list[TraceAnalysis]]:
+    """Analyse the first ``episodes`` walks of a reference dataset: kinematic replay, with PD replay falls.
+
+    ZMP, COM, feet and landings come from the kinematic replay (centroidal ZMP beside the placo ZMP);
+    ``falls`` counts the walks whose open-loop PD replay (``biped.eval.replay.pd_replay``) fell. Writes nothing.
+
+    Raises:
+        reference.dataset.DatasetError: Missing or invalid dataset (a ``ValueError``, one line).
+    """
+    t0 = time.perf_counter()
+    path = Path(dataset_path)
+    if not path.exists():
+        raise FileNotFoundError(f"{path}: no such reference dataset folder")
+    dataset = load_dataset(path)
+    count = min(max(1, episodes), dataset.n_trajectories)
+    analyses, replays = [], []
+    for i in range(count):
+        analyses.append(analyze_trace(reference_trace((dataset, i))))
+        replays.append(pd_replay((dataset, i))[1])
+    metrics = summarize(analyses, count)
+    metrics["falls"] = int(sum(r.fell for r in replays))
+    metrics["falls_source"] = "open-loop PD-tracked replay"
+    metrics["pd_replay"] = replay_summary(replays)
+    metrics["source"] = {"kind": "reference", "path": str(path), "n_trajectories": dataset.n_trajectories}
+    metrics["scenario"] = None
+    metrics["wall_time_s"] = time.perf_counter() - t0
+    return metrics, analyses

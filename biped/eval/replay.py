@@ -1,0 +1,159 @@
+"""Open-loop PD replay of a reference walk in MuJoCo: the one replay loop, recorded as a trace and summarised.
+
+The replay starts from the reference's first state and, every reference period, sends the reference
+joint angles as position-actuator targets, then runs the physics steps of that period at the scene's
+PD gains, without any feedback. After the reference ends its last targets are held for ``hold_s``. It
+stops at the first fall (``biped.core.falls``). It is not a pass/fail gate: it measures how long the
+robot stays up, and (through the recorded contacts) the contact-force ZMP of a dynamically replayed walk.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from biped.core.constants import MJCF_SCENE_PATH
+from biped.core.falls import fall_reason, is_fallen
+from biped.core.frames import tilt_from_quat
+from biped.core.robot import substeps_per_policy_step
+from biped.eval.contact_zmp import ContactZmp
+from biped.eval.trace import Trace, reference_arrays, reference_fields
+
+
+@dataclass(frozen=True)
+class ReplayResult:
+    """Outcome of an open-loop PD replay.
+
+    Attributes:
+        duration_s: Replayed time: the reference plus the hold at its last target [s].
+        survived_s: Time until the first fall (``duration_s`` if it never fell) [s].
+        fell: Whether it fell.
+        reason: ``"height"`` or ``"tilt"`` when it fell, else ``""``.
+        reference_s: Duration of the reference itself [s].
+        trunk_height_min: Lowest trunk height before the fall [m].
+        tilt_max: Largest trunk tilt before the fall [rad].
+        drift_xy: Horizontal trunk distance to the reference at the end (or at the fall) [m].
+        joint_rms: RMS joint tracking error before the fall [rad].
+    """
+
+    duration_s: float
+    survived_s: float
+    fell: bool
+    reason: str
+    reference_s: float
+    trunk_height_min: float
+    tilt_max: float
+    drift_xy: float
+    joint_rms: float
+
+    def as_dict(self) -> dict[str, object]:
+        """Plain dict (JSON-ready)."""
+        return asdict(self)
+
+
+def pd_replay(
+    reference: object,
+    hold_s: float = 1.0,
+    contact_threshold: float = 5.0,
+    name: str | None = None,
+    model_path: str | Path = MJCF_SCENE_PATH,
+) -> tuple[Trace, ReplayResult]:
+    """Replay a reference open loop (see the module docstring): the trace, one sample per period, and its summary.
+
+    Sample 0 is the reference's first state; sample ``k`` the state after ``k`` periods, with the contact
+    forces, the centre of pressure and MuJoCo's accelerations at it (``mj_forward``).
+
+    Args:
+        reference: A ``WalkTrajectory`` or ``(ReferenceDataset, traj_idx)``.
+        hold_s: Hold at the final targets [s].
+        contact_threshold: A sole is in contact above this normal force [N].
+        name: Label of the trace.
+        model_path: MuJoCo scene; its timestep must divide the reference period.
+
+    Raises:
+        ValueError: The model's timestep does not divide the reference period (one line).
+    """
+    qpos_ref, qvel_ref, targets, dt = reference_arrays(reference)
+    fields, default_name = reference_fields(reference)
+    model = mujoco.MjModel.from_xml_path(str(model_path))
+    try:
+        substeps = substeps_per_policy_step(dt, model.opt.timestep)
+    except ValueError as err:
+        raise ValueError(f"{model_path}: {err}") from None
+    cop = ContactZmp(model)
+    data = cop.data
+    data.qpos[:] = qpos_ref[0]
+    data.qvel[:] = qvel_ref[0]
+    data.ctrl[:] = targets[0]
+    n_ref = len(qpos_ref)
+    n_total = n_ref + int(round(hold_s / dt))
+    ref_idx = np.minimum(np.arange(n_total + 1), n_ref - 1)
+    qpos, qvel, qacc, p_cop, force = [], [], [], [], []
+    fell = False
+    for k in range(n_total + 1):
+        if k > 0:
+            data.ctrl[:] = targets[ref_idx[k - 1]]
+            for _ in range(substeps):
+                mujoco.mj_step(model, data)
+        mujoco.mj_forward(model, data)  # contacts and forces at the recorded state
+        p, f = cop.from_data(data)
+        qpos.append(data.qpos.copy())
+        qvel.append(data.qvel.copy())
+        qacc.append(data.qacc.copy())
+        p_cop.append(p)
+        force.append(f)
+        if k > 0 and bool(is_fallen(data.qpos[2], data.qpos[3:7])):
+            fell = True
+            break
+    count = len(qpos)
+    idx = ref_idx[:count]
+    force_arr = np.array(force)
+    trace = Trace(
+        name=name or f"{default_name} (PD tracking)",
+        kind="pd_tracking",
+        dt=dt,
+        qpos=np.array(qpos),
+        qvel=np.array(qvel),
+        command=fields("command").astype(np.float64)[idx],
+        gait_time=fields("phase").astype(np.float64)[idx],
+        contact=force_arr > contact_threshold,
+        segment=np.zeros(count, dtype=np.int64),
+        falls=int(fell),
+        fall_times=[(count - 1) * dt] if fell else [],
+        p_world_cop=np.array(p_cop),
+        foot_force=force_arr,
+        qacc=np.array(qacc),
+        zmp_planned=fields("zmp_planned").astype(np.float64)[idx],
+        footsteps=fields("footsteps").astype(np.float64),
+        footstep_sides=fields("footstep_sides").astype(np.int64),
+    )
+    # the states after each period, short of the fall, against the reference samples they should match
+    before = slice(1, count - 1 if fell else count)
+    q, q_ref = trace.qpos[before], qpos_ref[idx[before]]
+    result = ReplayResult(
+        duration_s=n_total * dt,
+        survived_s=(count - 1) * dt if fell else n_total * dt,
+        fell=fell,
+        reason=fall_reason(float(trace.qpos[-1, 2])) if fell else "",
+        reference_s=(n_ref - 1) * dt,
+        trunk_height_min=float(q[:, 2].min()) if len(q) else math.inf,
+        tilt_max=float(tilt_from_quat(q[:, 3:7]).max()) if len(q) else 0.0,
+        drift_xy=float(np.hypot(*(trace.qpos[-1, :2] - qpos_ref[idx[-1], :2]))),
+        joint_rms=math.sqrt(float(np.mean((q[:, 7:] - q_ref[:, 7:]) ** 2))) if len(q) else math.nan,
+    )
+    return trace, result
+
+
+def replay_summary(results: list[ReplayResult]) -> dict[str, object]:
+    """The ``pd_replay`` block of ``metrics.json``: walks, falls, mean survival and duration, and each walk."""
+    return {
+        "walks": len(results),
+        "fell": int(sum(r.fell for r in results)),
+        "survived_s_mean": float(np.mean([r.survived_s for r in results])),
+        "duration_s_mean": float(np.mean([r.duration_s for r in results])),
+        "per_walk": [r.as_dict() for r in results],
+    }

@@ -1,0 +1,182 @@
+"""Policies in the walking task: one robot for ``biped play``, and N robots on a scenario, recorded as traces."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from biped.eval.contact_zmp import ContactZmp
+from biped.eval.policy import check_policy
+from biped.eval.scenarios import Scenario
+from biped.eval.trace import Trace
+from biped.task.config import TaskConfig, config_from_dict
+from biped.task.starts import InitialStates
+from biped.task.walking import OmniWalkTask
+
+#: Task config keys of a policy's training run that an evaluation replaces with its own.
+RUN_SPECIFIC_KEYS = ("num_envs", "nthread", "seed", "episode_steps", "command_resample_steps",
+                     "domain_randomization", "reference_dataset")
+
+
+def evaluation_config(task_overrides: dict[str, Any] | None, num_envs: int, nthread: int, seed: int,
+                      episode_steps: int) -> TaskConfig:
+    """The task config of an evaluation: a policy's training config without its :data:`RUN_SPECIFIC_KEYS`.
+
+    Evaluations start every round from the noisy stand (no reference dataset is loaded or generated),
+    keep the commands they set (no resampling) and run without domain randomization.
+    """
+    keep = {k: v for k, v in (task_overrides or {}).items() if k not in RUN_SPECIFIC_KEYS}
+    return config_from_dict({**keep, "num_envs": num_envs, "nthread": nthread, "seed": seed,
+                             "episode_steps": episode_steps, "command_resample_steps": 0, "reference_dataset": None})
+
+
+def rollout_policy(policy: Callable[[np.ndarray], np.ndarray], task_overrides: dict[str, Any], steps: int,
+                   command: np.ndarray | None, seed: int = 0) -> tuple[OmniWalkTask, np.ndarray, dict[str, np.ndarray]]:
+    """One robot for ``steps`` policy steps; returns the task, qpos per step and per-step records."""
+    task = OmniWalkTask(evaluation_config(task_overrides, 1, 1, seed, steps + 1))
+    if command is not None:
+        init = task.default_initial_states(1)
+        init = InitialStates(init.qpos, init.qvel, np.asarray(command, dtype=np.float64)[None], init.gait_time)
+        obs = task.reset(initial_states=init)
+    else:
+        obs = task.reset()
+    qpos, records = [task.sim.qpos[0].copy()], {"command": [], "tracking_abs_err": [], "fell": []}
+    for _ in range(steps):
+        obs, _, terminated, _, info = task.step(policy(obs))
+        qpos.append(task.sim.qpos[0].copy())
+        records["command"].append(task.command[0].copy())
+        records["tracking_abs_err"].append(info["tracking_abs_err"][0])
+        records["fell"].append(bool(terminated[0]))
+    return task, np.array(qpos), {k: np.array(v) for k, v in records.items()}
+
+
+def rollout_scenario(
+    policy: Any,
+    scenario: Scenario,
+    episodes: int = 3,
+    steps: int = 1800,
+    task_overrides: dict[str, Any] | None = None,
+    seed: int = 0,
+    nthread: int | None = None,
+) -> list[Trace]:
+    """Run a policy on a scenario: ``episodes`` robots batched in one task, ``steps`` policy steps each.
+
+    Rounds last ``scenario.round_steps`` (the task truncates and resets then, and after falls); the scenario's
+    commands are set after every step for the next one (the task's own command resampling is off), so the
+    policy sees a new command one step after it starts, as it does in training. Domain randomization is off.
+
+    Args:
+        policy: Callable ``(N, obs_dim) float32 → (N, 10)``, e.g. ``biped.eval.policy.OnnxPolicy``.
+        scenario: The command schedule.
+        episodes: Robots (one trace each).
+        steps: Policy steps per robot.
+        task_overrides: Task config of the policy's training run (``resolve_policy``); run-specific keys
+            (envs, threads, seed, episode length, resampling, randomization, reference dataset) are replaced.
+        seed: Task seed (reset noise).
+        nthread: Rollout threads (default: min(episodes, cores)).
+
+    Returns:
+        One :class:`Trace` per robot, ``steps + 1`` samples (the initial state first).
+
+    Raises:
+        ValueError: The policy's input or output size does not fit the task (one line).
+    """
+    if episodes < 1 or steps < 1:
+        raise ValueError(f"episodes and steps must be >= 1, got {episodes} and {steps}")
+    threads = nthread or max(1, min(episodes, os.cpu_count() or 1))
+    cfg = evaluation_config(task_overrides, episodes, threads, seed, scenario.round_steps)
+    task = OmniWalkTask(cfg)
+    try:
+        n = episodes
+        ids = np.arange(n)
+        round_index = np.zeros(n, dtype=np.int64)
+
+        def initial_states(env_ids: np.ndarray) -> InitialStates:
+            init = task.default_initial_states(len(env_ids))
+            cmd = scenario.commands(env_ids, round_index[env_ids], np.zeros(len(env_ids), dtype=np.int64),
+                                    init.qpos[:, :3], np.zeros(len(env_ids)))
+            return InitialStates(init.qpos, init.qvel, cmd, init.gait_time)
+
+        obs = task.reset(initial_states=initial_states(ids))
+        check_policy(policy, obs, task.action_dim)
+
+        def on_reset(env_ids: np.ndarray) -> InitialStates:
+            round_index[env_ids] += 1
+            return initial_states(env_ids)
+
+        task.initial_state_fn = on_reset
+        cops = [ContactZmp(m) for m in task.sim.models]
+        threshold = cfg.contact_force_threshold
+        T = steps + 1
+        rec = {
+            "qpos": np.zeros((T, n, task.sim.nq)),
+            "qvel": np.zeros((T, n, task.sim.nv)),
+            "command": np.zeros((T, n, 3)),
+            "gait_time": np.zeros((T, n)),
+            "cop": np.zeros((T, n, 2)),
+            "force": np.zeros((T, n, 2)),
+            "qacc": np.zeros((T, n, task.sim.nv)),
+            "targets": np.zeros((T, n, 3, 3)),
+            "target_sides": np.zeros((T, n, 3), dtype=np.int64),
+            "segment": np.zeros((T, n), dtype=np.int64),
+        }
+        falls = np.zeros(n, dtype=np.int64)
+        fall_times: list[list[float]] = [[] for _ in range(n)]
+
+        def record(k: int, active_command: np.ndarray) -> None:
+            s = task.state
+            rec["qpos"][k] = task.sim.qpos
+            rec["qvel"][k] = task.sim.qvel
+            rec["command"][k] = active_command
+            rec["gait_time"][k] = task.gait_time
+            rec["targets"][k] = s.footsteps
+            rec["target_sides"][k] = s.footstep_sides
+            rec["segment"][k] = round_index
+            for i in range(n):
+                rec["cop"][k, i], rec["force"][k, i] = cops[i](task.sim.qpos[i], task.sim.qvel[i], task.q_target[i])
+                rec["qacc"][k, i] = cops[i].data.qacc
+
+        record(0, task.command.copy())
+        for k in range(1, T):
+            active = task.command.copy()
+            obs, _, terminated, truncated, _ = task.step(policy(obs))
+            for i in np.flatnonzero(terminated):
+                falls[i] += 1
+                fall_times[i].append(k * task.spec.control_dt)
+            done = terminated | truncated
+            # a robot that ended this step was reset inside it: the sample is its next round's first state
+            record(k, np.where(done[:, None], task.command, active))
+            nxt = scenario.commands(ids, round_index, task.episode_step, task.state.p_world_trunk, task.state.yaw)
+            task.set_commands(ids, nxt)
+        traces = []
+        for i in range(n):
+            traces.append(
+                Trace(
+                    name=f"{scenario.name} env {i}",
+                    kind="policy",
+                    dt=task.spec.control_dt,
+                    qpos=rec["qpos"][:, i].copy(),
+                    qvel=rec["qvel"][:, i].copy(),
+                    command=rec["command"][:, i].copy(),
+                    gait_time=rec["gait_time"][:, i].copy(),
+                    contact=rec["force"][:, i] > threshold,
+                    segment=rec["segment"][:, i].copy(),
+                    falls=int(falls[i]),
+                    gait=cfg.gait,
+                    p_world_cop=rec["cop"][:, i].copy(),
+                    foot_force=rec["force"][:, i].copy(),
+                    qacc=rec["qacc"][:, i].copy(),
+                    targets=rec["targets"][:, i].copy(),
+                    target_sides=rec["target_sides"][:, i].copy(),
+                    footsteps=scenario.footsteps,
+                    footstep_sides=scenario.footstep_sides,
+                    has_switches=scenario.has_switches,
+                    fall_times=fall_times[i],
+                )
+            )
+        return traces
+    finally:
+        task.close()

@@ -1,0 +1,309 @@
+"""Named, seeded evaluation scenarios (§5): command schedules per policy step, plus a footstep route.
+
+A scenario is played in rounds of ``round_steps`` policy steps (600 = 12 s, the paper's episode); the
+paper's tests are 3 rounds = 1800 steps, with a reset between rounds. Each round starts the schedule
+again from its first step (a robot that falls mid-round restarts the schedule after its reset).
+Commands are ``(vx [m/s], vy [m/s], ωz [rad/s])`` in the heading frame, as the task takes them.
+
+=============  =================================================================================
+``straight``   v = [0.5, 0, 0] throughout (Figs 4, 6-8).
+``steer``      v = [0.5, 0.1, 0.1] throughout (Figs 11-14).
+``switch``     straight [0.5, 0, 0] for 4 s → turn [0.5, 0, 0.4] for 4 s → straight for 4 s (Figs 15-16).
+``omni``       a new command uniform in [-0.5, 0.5]³ every 3 s, seeded per (seed, env, round).
+``footsteps``  follow a planned footstep route around a box (``default_route``): the placo walk's
+               equivalent command plus a feedback on the walk's pelvis path (see :class:`RouteFollower`);
+               landing errors are measured against the planned footsteps.
+=============  =================================================================================
+
+    scenario = get_scenario("switch", seed=0)
+    cmd = scenario.commands(env_ids, round_index, round_step, state)   # (n, 3)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from biped.core.constants import CONTROL_DT
+from biped.core.frames import rotate2d, wrap_angle, yaw_from_matrix
+from biped.task.config import COMMAND_HIGH, COMMAND_LOW, EPISODE_STEPS
+
+if TYPE_CHECKING:  # only for annotations: planning and walk generation are imported lazily
+    from reference.footsteps import FootstepPlan, GridMap
+    from reference.walk import WalkTrajectory
+
+__all__ = [
+    "DEFAULT_ROUTE_GOAL",
+    "ROUND_STEPS",
+    "SCENARIOS",
+    "Route",
+    "RouteFollower",
+    "Scenario",
+    "default_route",
+    "get_scenario",
+]
+
+#: Policy steps per round: the task's episode (600 steps, 12 s at 50 Hz).
+ROUND_STEPS = EPISODE_STEPS
+#: Names of the scenarios :func:`get_scenario` knows, in the order of the docs.
+SCENARIOS = ("straight", "steer", "switch", "omni", "footsteps")
+#: Goal midpoint pose of the default route (x [m], y [m], θ [rad]): 2 m ahead, turned left, past a box.
+DEFAULT_ROUTE_GOAL = (2.0, 0.5, 0.8)
+#: The box of the default route, (x_min, x_max, y_min, y_max) [m]: in the way of the straight line.
+DEFAULT_BOX = (0.9, 1.2, -0.25, 0.2)
+
+_COMMAND_LOW = np.array(COMMAND_LOW)
+_COMMAND_HIGH = np.array(COMMAND_HIGH)
+
+
+# ------------------------------------------------------------------------------------------ route
+
+
+@dataclass
+class Route:
+    """A planned footstep route and its placo walk (all in the frame of the robot's reset pose).
+
+    Attributes:
+        grid: Occupancy grid the plan avoids (the obstacles are for planning only; the MuJoCo scene is flat).
+        plan: The footstep plan.
+        walk: The generated whole-body walk (its pelvis path and equivalent commands).
+        footsteps: ``(K, 3)`` planned sole poses (x [m], y [m], θ [rad]), the two initial feet first.
+        footstep_sides: ``(K,)`` 0 left, 1 right.
+    """
+
+    grid: GridMap
+    plan: FootstepPlan
+    walk: WalkTrajectory
+    footsteps: np.ndarray = field(init=False)
+    footstep_sides: np.ndarray = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.footsteps = np.asarray(self.walk.footsteps, dtype=np.float64)
+        self.footstep_sides = np.asarray(self.walk.footstep_sides, dtype=np.int64)
+
+
+def box_grid(
+    box: tuple[float, float, float, float] = DEFAULT_BOX,
+    origin: tuple[float, float] = (-1.0, -1.5),
+    size: tuple[float, float] = (4.0, 3.0),
+    resolution: float = 0.05,
+) -> GridMap:
+    """A ``size`` [m] grid map from ``origin`` [m] with one occupied box ``(x0, x1, y0, y1)`` [m]."""
+    from reference.footsteps import GridMap
+
+    nx, ny = round(size[0] / resolution), round(size[1] / resolution)
+    occ = np.zeros((ny, nx), dtype=bool)
+    x0, x1, y0, y1 = box
+    ix0, ix1 = int(np.floor((x0 - origin[0]) / resolution)), int(np.ceil((x1 - origin[0]) / resolution))
+    iy0, iy1 = int(np.floor((y0 - origin[1]) / resolution)), int(np.ceil((y1 - origin[1]) / resolution))
+    occ[max(iy0, 0) : max(iy1, 0), max(ix0, 0) : max(ix1, 0)] = True
+    return GridMap.from_array(occ, resolution, (origin[0], origin[1], 0.0))
+
+
+_ROUTES: dict[tuple[float, ...], Route] = {}
+
+
+def default_route(
+    goal: tuple[float, float, float] = DEFAULT_ROUTE_GOAL, box: tuple[float, float, float, float] = DEFAULT_BOX
+) -> Route:
+    """Plan footsteps from (0, 0, 0) to ``goal`` around ``box`` and generate the walk (cached per process).
+
+    Raises:
+        reference.footsteps.PlanningError: No plan (one line).
+        reference.walk.WalkGenerationError: placo could not generate the walk (one line).
+    """
+    key = (*goal, *box)
+    if key not in _ROUTES:
+        from reference.footsteps import plan
+        from reference.walk import generate_walk
+
+        grid = box_grid(box)
+        footstep_plan = plan((0.0, 0.0, 0.0), goal, grid)
+        _ROUTES[key] = Route(grid=grid, plan=footstep_plan, walk=generate_walk(footstep_plan))
+    return _ROUTES[key]
+
+
+class RouteFollower:
+    """Commands that make the task's reference follow a walk's pelvis path.
+
+    At round step ``k`` the command is the walk's equivalent command at ``k`` (feed-forward) plus a
+    proportional pull toward the walk's pelvis pose at ``k``, in the heading frame::
+
+        v = v_walk[k] + k_p · R(-ψ) (p_walk[k] - p_trunk),    ωz = ωz_walk[k] + k_ψ · wrap(ψ_walk[k] - ψ)
+
+    clipped to the task's command range. After the walk ends its last pose is held (v_walk = 0).
+
+    Args:
+        walk: The route's walk (``base_pos``, ``base_quat`` xyzw, ``command``).
+        gain: ``k_p`` [1/s].
+        yaw_gain: ``k_ψ`` [1/s].
+    """
+
+    def __init__(self, walk: WalkTrajectory, gain: float = 1.0, yaw_gain: float = 1.0) -> None:
+        self.p_walk = np.asarray(walk.base_pos, dtype=np.float64)[:, :2]
+        R = Rotation.from_quat(np.asarray(walk.base_quat, dtype=np.float64)).as_matrix()
+        self.yaw_walk = yaw_from_matrix(R)
+        self.command_walk = np.asarray(walk.command, dtype=np.float64).copy()
+        self.command_walk[-1] = 0.0
+        self.gain, self.yaw_gain = gain, yaw_gain
+
+    def __call__(self, round_step: np.ndarray, p_world_trunk: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+        """``(n, 3)`` commands for ``round_step`` ``(n,)``, trunk positions ``(n, 2+)`` [m], yaws ``(n,)`` [rad]."""
+        k = np.minimum(np.asarray(round_step, dtype=np.int64), len(self.p_walk) - 1)
+        ended = np.asarray(round_step) >= len(self.p_walk) - 1
+        ff = np.where(ended[:, None], 0.0, self.command_walk[k])
+        err = self.p_walk[k] - p_world_trunk[:, :2]
+        err_heading = rotate2d(-yaw, err)
+        cmd = ff.copy()
+        cmd[:, :2] += self.gain * err_heading
+        cmd[:, 2] += self.yaw_gain * wrap_angle(self.yaw_walk[k] - yaw)
+        return np.clip(cmd, _COMMAND_LOW, _COMMAND_HIGH)
+
+
+# --------------------------------------------------------------------------------------- scenario
+
+
+@dataclass
+class Scenario:
+    """A named, seeded command schedule.
+
+    Attributes:
+        name: One of :data:`SCENARIOS` (or a custom name).
+        description: One line for reports.
+        seed: Seeds the random schedules (``omni``).
+        round_steps: Steps per round; the schedule restarts at every reset.
+        segments: Piecewise-constant schedule: ``(start step in the round, (vx, vy, ωz))``, sorted.
+        random_every: ``omni``: steps between random commands (0: not random).
+        has_switches: The schedule switches commands on purpose (the sway-at-switch metric applies).
+        route: ``footsteps``: the planned route; commands come from a :class:`RouteFollower`.
+    """
+
+    name: str
+    description: str
+    seed: int = 0
+    round_steps: int = ROUND_STEPS
+    segments: tuple[tuple[int, tuple[float, float, float]], ...] = ()
+    random_every: int = 0
+    has_switches: bool = False
+    route: Route | None = None
+    _follower: RouteFollower | None = field(default=None, init=False, repr=False)
+    _random_cache: dict[tuple[int, int], np.ndarray] = field(default_factory=dict, init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if self.route is not None:
+            self._follower = RouteFollower(self.route.walk)
+
+    @property
+    def footsteps(self) -> np.ndarray | None:
+        """``(K, 3)`` planned footsteps of the route, or None."""
+        return None if self.route is None else self.route.footsteps
+
+    @property
+    def footstep_sides(self) -> np.ndarray | None:
+        """``(K,)`` sides (0 left, 1 right) of the planned footsteps, or None."""
+        return None if self.route is None else self.route.footstep_sides
+
+    def _random_commands(self, env: int, round_index: int) -> np.ndarray:
+        key = (int(env), int(round_index))
+        if key not in self._random_cache:
+            rng = np.random.default_rng([self.seed, int(env), int(round_index)])
+            count = -(-self.round_steps // self.random_every)
+            self._random_cache[key] = rng.uniform(_COMMAND_LOW, _COMMAND_HIGH, size=(count, 3))
+        return self._random_cache[key]
+
+    def commands(
+        self,
+        env_ids: np.ndarray,
+        round_index: np.ndarray,
+        round_step: np.ndarray,
+        p_world_trunk: np.ndarray | None = None,
+        yaw: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """Commands ``(n, 3)`` for the next step of each env.
+
+        Args:
+            env_ids: ``(n,)`` env indices (seed the random schedules).
+            round_index: ``(n,)`` rounds started so far by each env, minus one (0 in the first round).
+            round_step: ``(n,)`` steps already taken in the current round (0 right after a reset).
+            p_world_trunk: ``(n, 3)`` trunk positions [m] (``footsteps`` only; None → at the route's start).
+            yaw: ``(n,)`` trunk yaws [rad] (``footsteps`` only).
+        """
+        env_ids = np.asarray(env_ids, dtype=np.int64)
+        step = np.mod(np.asarray(round_step, dtype=np.int64), self.round_steps)
+        n = len(env_ids)
+        if self._follower is not None:
+            p = np.zeros((n, 3)) if p_world_trunk is None else np.asarray(p_world_trunk, dtype=np.float64)
+            psi = np.zeros(n) if yaw is None else np.asarray(yaw, dtype=np.float64)
+            return self._follower(step, p, psi)
+        if self.random_every:
+            rounds = np.asarray(round_index, dtype=np.int64)
+            return np.array(
+                [self._random_commands(e, r)[s // self.random_every] for e, r, s in zip(env_ids, rounds, step,
+                                                                                         strict=True)]
+            ).reshape(n, 3)
+        starts = np.array([s for s, _ in self.segments])
+        values = np.array([c for _, c in self.segments], dtype=np.float64)
+        return values[np.searchsorted(starts, step, side="right") - 1]
+
+    def schedule(self, env: int = 0, round_index: int = 0) -> np.ndarray:
+        """``(round_steps, 3)`` open-loop commands of one round (the follower at the route's path, for plots)."""
+        steps = np.arange(self.round_steps)
+        if self._follower is not None:
+            walk = self._follower
+            k = np.minimum(steps, len(walk.p_walk) - 1)
+            p = np.concatenate([walk.p_walk[k], np.zeros((len(k), 1))], axis=1)
+            return self._follower(steps, p, walk.yaw_walk[k])
+        return self.commands(np.full(len(steps), env), np.full(len(steps), round_index), steps)
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready description."""
+        out: dict[str, Any] = {
+            "name": self.name,
+            "description": self.description,
+            "seed": self.seed,
+            "round_steps": self.round_steps,
+            "has_switches": self.has_switches,
+        }
+        if self.segments:
+            out["segments"] = [{"start_step": s, "command": list(c)} for s, c in self.segments]
+        if self.random_every:
+            out["random_every_steps"] = self.random_every
+            out["command_range"] = [_COMMAND_LOW.tolist(), _COMMAND_HIGH.tolist()]
+        if self.route is not None:
+            out["route"] = {
+                "start": list(self.route.plan.start),
+                "goal": list(self.route.plan.goal),
+                "footsteps": int(len(self.route.footsteps)),
+                "walk_duration_s": float(self.route.walk.duration),
+            }
+        return out
+
+
+def get_scenario(name: str, seed: int = 0, round_steps: int = ROUND_STEPS) -> Scenario:
+    """The scenario called ``name`` (see the module docstring).
+
+    Raises:
+        ValueError: Unknown name (one line listing the known ones).
+    """
+    if name == "straight":
+        return Scenario(name, "straight walking, v = [0.5, 0, 0]", seed, round_steps, ((0, (0.5, 0.0, 0.0)),))
+    if name == "steer":
+        return Scenario(name, "steering, v = [0.5, 0.1, 0.1]", seed, round_steps, ((0, (0.5, 0.1, 0.1)),))
+    if name == "switch":
+        third = round_steps // 3
+        segments = ((0, (0.5, 0.0, 0.0)), (third, (0.5, 0.0, 0.4)), (2 * third, (0.5, 0.0, 0.0)))
+        return Scenario(name, f"straight → turn [0.5, 0, 0.4] → straight, {third * CONTROL_DT:g} s each", seed,
+                        round_steps, segments, has_switches=True)
+    if name == "omni":
+        every = round(3.0 / CONTROL_DT)
+        return Scenario(name, "random commands in [-0.5, 0.5]^3, a new one every 3 s", seed, round_steps,
+                        random_every=every, has_switches=True)
+    if name == "footsteps":
+        route = default_route()
+        goal = ", ".join(f"{v:g}" for v in route.plan.goal)
+        return Scenario(name, f"follow {route.plan.num_steps} planned footsteps around a box to ({goal})", seed,
+                        round_steps, route=route)
+    raise ValueError(f"unknown scenario '{name}' (known: {', '.join(SCENARIOS)})")

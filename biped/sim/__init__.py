@@ -1,0 +1,1 @@
+"""Batched MuJoCo stepping (``mujoco.rollout``) and domain randomization. Imports only ``biped.core``."""

@@ -1,0 +1,134 @@
+"""The walking task's typed config: ``default_config()`` and its JSON round trip.
+
+The command range, the episode length and the reward scales are defined here (the scales in the reward
+table, ``biped.task.rewards``); scenarios, the start bank and the CLI read them from here.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+from biped.core.falls import FALL_MAX_TILT, FALL_MIN_TRUNK_HEIGHT
+from biped.core.gait import GaitConfig
+from biped.sim.randomization import DomainRandomizationConfig
+from biped.task.rewards import REWARDS, RewardKernels, default_reward_scales
+
+#: Lower bounds of the commands (vx [m/s], vy [m/s], ωz [rad/s]) in the heading frame (§5.1).
+COMMAND_LOW: tuple[float, float, float] = (-0.5, -0.5, -0.5)
+#: Upper bounds of the commands.
+COMMAND_HIGH: tuple[float, float, float] = (0.5, 0.5, 0.5)
+#: Policy steps per episode: 600 = 12 s at 50 Hz (§5.1); the evaluation scenarios play rounds of this length.
+EPISODE_STEPS = 600
+
+
+@dataclass(frozen=True)
+class TaskConfig:
+    """Everything the task needs; ``default_config()`` returns the shipped defaults.
+
+    Attributes:
+        num_envs: robots stepped together.
+        episode_steps: truncation length (:data:`EPISODE_STEPS`).
+        nthread: rollout threads (None: all cores).
+        action_scale: joint-target increment for ``|a| = 1`` [rad per policy step].
+        command_low: lower bounds of (vx [m/s], vy [m/s], ωz [rad/s]) (:data:`COMMAND_LOW`).
+        command_high: upper bounds.
+        command_resample_steps: draw a new command every so many steps (0: once per episode).
+        max_path_lag: the reference pelvis path is kept within this distance of the trunk [m].
+        gait: periodic gait function timing and height.
+        reward_scales: weight of each reward term, keyed by term name.
+        kernels: kernel widths of the reward terms.
+        min_trunk_height: terminate below this trunk height [m] (``biped.core.falls``).
+        max_tilt: terminate beyond this trunk tilt [rad] (``biped.core.falls``).
+        terminate_on_non_foot_contact: terminate when a non-foot body touches the floor.
+        contact_force_threshold: a sole is in contact above this normal force [N].
+        reset_joint_noise: uniform joint noise at a default reset [rad].
+        reset_velocity_noise: uniform base/joint velocity noise at a default reset.
+        include_joint_targets: add ``q_tar`` to the observation (the increments of Eq. 19 need it).
+        reference_dataset: where default resets draw reference states from: a dataset folder,
+            ``"auto"`` (the default folder of ``biped reference`` if a dataset is there, else none),
+            ``"default"`` (that folder, generated on first use) or None (stand only).
+        dataset_reset_fraction: share of default resets drawn from the dataset (the rest stand).
+        solver_iterations: MuJoCo solver iterations (None: the model's).
+        physics_dt: MuJoCo timestep [s]; None takes the model's 0.002 s (the paper's 500 Hz). The default
+            0.004 s (250 Hz) halves the physics cost; a policy trained at 500 Hz scores the same at 250 Hz
+            and back (docs/task.md). The policy period stays ``control_dt``, a whole number of timesteps.
+        domain_randomization: off by default.
+        seed: seed of the task's random generator.
+    """
+
+    num_envs: int = 64
+    episode_steps: int = EPISODE_STEPS
+    nthread: int | None = None
+    action_scale: float = 0.08
+    command_low: tuple[float, float, float] = COMMAND_LOW
+    command_high: tuple[float, float, float] = COMMAND_HIGH
+    command_resample_steps: int = 0
+    max_path_lag: float = 0.5
+    gait: GaitConfig = field(default_factory=GaitConfig)
+    reward_scales: dict[str, float] = field(default_factory=default_reward_scales)
+    kernels: RewardKernels = field(default_factory=RewardKernels)
+    min_trunk_height: float = FALL_MIN_TRUNK_HEIGHT
+    max_tilt: float = FALL_MAX_TILT
+    terminate_on_non_foot_contact: bool = True
+    contact_force_threshold: float = 5.0
+    reset_joint_noise: float = 0.03
+    reset_velocity_noise: float = 0.05
+    include_joint_targets: bool = True
+    reference_dataset: str | None = "auto"
+    dataset_reset_fraction: float = 0.5
+    solver_iterations: int | None = None
+    physics_dt: float | None = 0.004
+    domain_randomization: DomainRandomizationConfig = field(default_factory=DomainRandomizationConfig)
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.num_envs < 1:
+            raise ValueError(f"TaskConfig.num_envs must be >= 1, got {self.num_envs}")
+        if self.episode_steps < 1:
+            raise ValueError(f"TaskConfig.episode_steps must be >= 1, got {self.episode_steps}")
+        if self.action_scale <= 0:
+            raise ValueError(f"TaskConfig.action_scale must be > 0 [rad], got {self.action_scale}")
+        if any(lo > hi for lo, hi in zip(self.command_low, self.command_high, strict=True)):
+            raise ValueError(f"TaskConfig.command_low {self.command_low} exceeds command_high {self.command_high}")
+        if self.physics_dt is not None and self.physics_dt <= 0:
+            raise ValueError(f"TaskConfig.physics_dt must be > 0 [s], got {self.physics_dt}")
+        if not 0.0 <= self.dataset_reset_fraction <= 1.0:
+            raise ValueError(f"TaskConfig.dataset_reset_fraction must be in [0, 1], got {self.dataset_reset_fraction}")
+        unknown = set(self.reward_scales) - set(REWARDS)
+        if unknown:
+            raise ValueError(f"TaskConfig.reward_scales: unknown term(s) {sorted(unknown)}; known: {tuple(REWARDS)}")
+
+
+def default_config(**overrides: Any) -> TaskConfig:
+    """The shipped task config, with keyword overrides (unknown keys raise a one-line error)."""
+    return config_from_dict(overrides)
+
+
+def config_from_dict(values: Mapping[str, Any]) -> TaskConfig:
+    """Build a ``TaskConfig`` from a (possibly nested) mapping, e.g. a JSON file's content."""
+    known = {f.name: f for f in dataclasses.fields(TaskConfig)}
+    kwargs: dict[str, Any] = {}
+    for key, value in values.items():
+        if key not in known:
+            raise ValueError(f"task config: unknown key '{key}' (known: {', '.join(sorted(known))})")
+        nested = {"gait": GaitConfig, "kernels": RewardKernels, "domain_randomization": DomainRandomizationConfig}
+        if key in nested and isinstance(value, Mapping):
+            sub = {f.name for f in dataclasses.fields(nested[key])}
+            bad = set(value) - sub
+            if bad:
+                raise ValueError(f"task config: unknown key '{key}.{sorted(bad)[0]}' (known: {', '.join(sorted(sub))})")
+            value = nested[key](**value)
+        elif key == "reward_scales":
+            value = {**default_reward_scales(), **value}
+        elif isinstance(value, list):
+            value = tuple(value)
+        kwargs[key] = value
+    return TaskConfig(**kwargs)
+
+
+def config_to_dict(cfg: TaskConfig) -> dict[str, Any]:
+    """JSON-ready dict of a config (the inverse of :func:`config_from_dict`)."""
+    return dataclasses.asdict(cfg)

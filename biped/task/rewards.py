@@ -1,0 +1,166 @@
+r"""The reward: one pure function per term (Table 2, Eq. 21, signs fixed) and the table that weighs them.
+
+Every term is ``exp(-err / σ)`` in [0, 1] except ``alive`` (−1 at a fall); the step reward is
+
+.. math::
+
+    r_t = \sum_i w_i \, r_i(s_t, a_t),
+
+with the weights ``w_i`` of :data:`REWARDS` (overridable per term by ``TaskConfig.reward_scales``). The
+table is the only list of terms: the term names, the default scales and the ``reward/<name>`` log keys all
+come from it. To add a term, write its function here and add one :class:`RewardTerm` row.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from biped.task.path import current_foot_targets
+from biped.task.state import TaskState
+
+
+@dataclass(frozen=True)
+class RewardKernels:
+    """Widths of the exponential kernels ``exp(-err² / σ)`` of Table 2 (signs fixed, docs/task.md).
+
+    Attributes:
+        velocity_delta: ``δ`` of r_vel; σ = max(δ · |v_cmd|², velocity_sigma_min).
+        velocity_sigma_min: floor of r_vel's σ [(m/s)²].
+        orientation: σ of r_o on ``1 - <q, q̂>²``.
+        action: σ of r_ad on the summed squared action change.
+        torque: σ of r_τ on the summed squared change of torque / peak torque.
+        foot_height: σ of r_per [m²] (wide on purpose: a narrow kernel pays standing still, docs/task.md).
+        footstep: σ of r_imi [m²].
+        forward: σ of r_for [m²].
+    """
+
+    velocity_delta: float = 1.0
+    velocity_sigma_min: float = 0.01
+    orientation: float = 0.02
+    action: float = 1.0
+    torque: float = 0.2
+    foot_height: float = 0.0025
+    footstep: float = 0.05
+    forward: float = 0.25
+
+
+
+def reward_velocity_tracking(
+    v_heading: np.ndarray, wz: np.ndarray, command: np.ndarray, delta: float, sigma_min: float
+) -> np.ndarray:
+    """r_vel = exp(-|v - v_cmd|² / max(δ |v_cmd|², σ_min)) over (vx, vy, ωz) (Table 2, sign fixed)."""
+    err = np.sum((v_heading - command[:, :2]) ** 2, axis=1) + (wz - command[:, 2]) ** 2
+    sigma = np.maximum(delta * np.sum(command**2, axis=1), sigma_min)
+    return np.exp(-err / sigma)
+
+
+def reward_orientation(quat_wxyz: np.ndarray, yaw_ref: np.ndarray, sigma: float) -> np.ndarray:
+    """r_o = exp(-(1 - <q, q̂>²) / σ), q̂ upright with the reference heading (Table 2, sign fixed)."""
+    half = 0.5 * yaw_ref
+    dot = quat_wxyz[:, 0] * np.cos(half) + quat_wxyz[:, 3] * np.sin(half)
+    return np.exp(-(1.0 - dot**2) / sigma)
+
+
+def reward_action_smoothness(action: np.ndarray, last_action: np.ndarray, sigma: float) -> np.ndarray:
+    """r_ad = exp(-Σ (a_{t-1} - a_t)² / σ)."""
+    return np.exp(-np.sum((last_action - action) ** 2, axis=1) / sigma)
+
+
+def reward_torque_smoothness(torque: np.ndarray, last_torque: np.ndarray, peak: np.ndarray, sigma: float) -> np.ndarray:
+    """r_τ = exp(-Σ ((τ_{t-1} - τ_t) / τ_peak)² / σ)."""
+    return np.exp(-np.sum(((last_torque - torque) / peak) ** 2, axis=1) / sigma)
+
+
+def reward_alive(terminated: np.ndarray) -> np.ndarray:
+    """r_alive = -1 at a termination (a fall), 0 otherwise; a time-out is not a termination."""
+    return -terminated.astype(np.float64)
+
+
+def reward_foot_height(height: np.ndarray, target: np.ndarray, sigma: float) -> np.ndarray:
+    """r_per = exp(-Σ_feet (h_tar - h)² / σ), targets from the periodic gait function (Eq. 4-5)."""
+    return np.exp(-np.sum((target - height) ** 2, axis=1) / sigma)
+
+
+def reward_footstep(p_feet_xy: np.ndarray, p_targets_xy: np.ndarray, sigma: float) -> np.ndarray:
+    """r_imi = exp(-Σ_feet |p_tar - p|² / σ): each foot toward its current target foothold."""
+    return np.exp(-np.sum((p_targets_xy - p_feet_xy) ** 2, axis=(1, 2)) / sigma)
+
+
+def reward_forward_progress(p_root_xy: np.ndarray, p_target_xy: np.ndarray, sigma: float) -> np.ndarray:
+    """r_for = exp(-|p_tar - p_root|² / σ): the trunk's ground projection toward the next foothold."""
+    return np.exp(-np.sum((p_target_xy - p_root_xy) ** 2, axis=1) / sigma)
+
+
+def reward_contact_phase(contact: np.ndarray, stance: np.ndarray) -> np.ndarray:
+    """Share of feet whose contact matches the gait function (stance: contact, swing: none).
+
+    Not in Table 2: without it standing still beats stepping (docs/task.md).
+    """
+    return np.mean(contact == stance, axis=1)
+
+
+@dataclass(frozen=True)
+class RewardInputs:
+    """What the reward terms read after one step (all ``(N, ...)``), beside the new :class:`TaskState`.
+
+    Attributes:
+        state: The state after the step.
+        actions: ``(N, 10)`` actions of this step (clipped to [-1, 1]).
+        last_action: ``(N, 10)`` actions of the previous step (zeros after a reset).
+        torque: ``(N, 10)`` mean actuator torque over the step's substeps [N·m].
+        last_torque: ``(N, 10)`` the previous step's (this step's after a reset) [N·m].
+        peak_torque: ``(10,)`` Table 1 peak torques [N·m].
+        contact: ``(N, 2)`` bool, soles in contact (left, right).
+        sole_pos: ``(N, 2, 3)`` sole centres at the end of the step [m].
+        terminated: ``(N,)`` bool, episodes that ended in a fall.
+    """
+
+    state: TaskState
+    actions: np.ndarray
+    last_action: np.ndarray
+    torque: np.ndarray
+    last_torque: np.ndarray
+    peak_torque: np.ndarray
+    contact: np.ndarray
+    sole_pos: np.ndarray
+    terminated: np.ndarray
+
+
+@dataclass(frozen=True)
+class RewardTerm:
+    """One row of the reward table: its default weight and how it reads :class:`RewardInputs`."""
+
+    scale: float
+    compute: Callable[[RewardInputs, RewardKernels], np.ndarray]
+
+
+#: The reward table: term name → default scale and inputs. Its order is the order of the sum.
+REWARDS: dict[str, RewardTerm] = {
+    "velocity_tracking": RewardTerm(2.0, lambda x, k: reward_velocity_tracking(
+        x.state.v_heading, x.state.wz, x.state.command, k.velocity_delta, k.velocity_sigma_min)),
+    "orientation": RewardTerm(1.0, lambda x, k: reward_orientation(x.state.quat_wxyz, x.state.yaw_ref, k.orientation)),
+    "action_smoothness": RewardTerm(0.3, lambda x, k: reward_action_smoothness(x.actions, x.last_action, k.action)),
+    "torque_smoothness": RewardTerm(0.3, lambda x, k: reward_torque_smoothness(
+        x.torque, x.last_torque, x.peak_torque, k.torque)),
+    "alive": RewardTerm(10.0, lambda x, k: reward_alive(x.terminated)),
+    "foot_height": RewardTerm(1.0, lambda x, k: reward_foot_height(
+        x.sole_pos[:, :, 2], x.state.foot_height_target, k.foot_height)),
+    "footstep": RewardTerm(0.5, lambda x, k: reward_footstep(
+        x.sole_pos[:, :, :2], current_foot_targets(x.state.footsteps, x.state.footstep_sides), k.footstep)),
+    "forward_progress": RewardTerm(0.3, lambda x, k: reward_forward_progress(
+        x.state.p_world_trunk[:, :2], x.state.footstep_path[:, 1], k.forward)),
+    "contact_phase": RewardTerm(1.0, lambda x, k: reward_contact_phase(x.contact, x.state.stance)),
+}
+
+
+def default_reward_scales() -> dict[str, float]:
+    """``{term: default scale}`` of :data:`REWARDS`."""
+    return {name: term.scale for name, term in REWARDS.items()}
+
+
+def reward_terms(inputs: RewardInputs, kernels: RewardKernels, names: tuple[str, ...]) -> dict[str, np.ndarray]:
+    """The unscaled terms ``names`` (of :data:`REWARDS`), each ``(N,)``."""
+    return {name: REWARDS[name].compute(inputs, kernels) for name in names}

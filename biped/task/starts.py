@@ -1,0 +1,46 @@
+"""Where episodes start: the initial states a reset takes, and the reference dataset they may come from."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from reference.dataset import ReferenceDataset
+
+
+@dataclass
+class InitialStates:
+    """Initial states chosen by the caller for :meth:`OmniWalkTask.reset` (the initial-state agent's hook).
+
+    Attributes:
+        qpos: ``(n, 17)`` MuJoCo positions (wxyz quaternion).
+        qvel: ``(n, 16)`` MuJoCo velocities (world linear, trunk angular).
+        command: ``(n, 3)`` heading-frame command.
+        gait_time: ``(n,)`` policy steps into the gait cycle at the start.
+        q_target: ``(n, 10)`` initial joint targets (default: the joint positions).
+        lift_to_floor: shift the base so that the lowest sole touches the floor.
+    """
+
+    qpos: np.ndarray
+    qvel: np.ndarray
+    command: np.ndarray
+    gait_time: np.ndarray
+    q_target: np.ndarray | None = None
+    lift_to_floor: bool = True
+
+
+def resolve_dataset(source: str | None) -> ReferenceDataset | None:
+    """The reference dataset a ``TaskConfig.reference_dataset`` names (see there); None for none."""
+    if source is None:
+        return None
+    from reference.dataset import JSON_NAME, default_dataset_dir, load_dataset, load_or_generate
+
+    if source == "auto":
+        folder = default_dataset_dir()
+        return load_dataset(folder) if (folder / JSON_NAME).is_file() else None
+    if source == "default":
+        return load_or_generate()
+    return load_dataset(source)

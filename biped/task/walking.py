@@ -1,0 +1,409 @@
+"""The omnidirectional walking task (§4.6, §5.1, Table 2): a batched MDP over ``BatchedSim``.
+
+One module, one task, as in MuJoCo Playground: the typed config is ``biped.task.config``, the
+observation ``biped.task.observation``, the reward table ``biped.task.rewards``, and
+:class:`OmniWalkTask` owns the batched state and the order of a step.
+
+Per policy step (50 Hz): the action ``a ∈ [-1, 1]^10`` is an increment of the joint targets
+(Eq. 19), ``q_tar,t = clip(q_tar,t-1 + action_scale · a, joint range)``; the targets are held for the
+step's physics substeps by MuJoCo's position actuators (implicit PD, torque clipped to Table 1 peaks).
+
+Commands ``(vx, vy, ωz)`` are in the heading frame. From the command the task integrates a reference
+pelvis path ``p_ref, ψ_ref`` (``biped.task.path``); the target footsteps are the sole poses on it at the
+gait function's touch-down times (§4.2). A reference dataset (``reference.dataset``) can supply initial
+states and commands instead of the uniform sampler.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from biped.core.constants import JOINT_NAMES, NON_FOOT_BODIES, SIDES
+from biped.core.falls import is_fallen
+from biped.core.frames import yaw_from_matrix
+from biped.core.geometry import stand_trunk_height
+from biped.core.robot import RobotSpec, default_spec, substeps_per_policy_step
+from biped.model.scene import load_scene
+from biped.sim.batched import BatchedSim
+from biped.sim.randomization import action_delays, push_velocities, randomized_models
+from biped.task.commands import level_commands, sample_commands
+from biped.task.config import TaskConfig, default_config
+from biped.task.observation import flatten, observation_layout, observation_terms
+from biped.task.path import advance_path, limit_path_lag
+from biped.task.rewards import REWARDS, RewardInputs, reward_terms
+from biped.task.starts import InitialStates, resolve_dataset
+from biped.task.state import TaskState, compute_state
+
+if TYPE_CHECKING:
+    from reference.dataset import ReferenceDataset
+
+
+@dataclass(frozen=True)
+class Sensed:
+    """What one step's sensors report (all ``(N, ...)``).
+
+    Attributes:
+        torque: ``(N, 10)`` actuator torque averaged over the substeps [N·m].
+        contact: ``(N, 2)`` bool, sole normal force above ``contact_force_threshold`` on average (left, right).
+        sole_pos: ``(N, 2, 3)`` sole centres at the last substep [m].
+        non_foot_contact: ``(N,)`` bool, a non-foot body touched the floor during the step.
+    """
+
+    torque: np.ndarray
+    contact: np.ndarray
+    sole_pos: np.ndarray
+    non_foot_contact: np.ndarray
+
+
+class OmniWalkTask:
+    """``num_envs`` robots walking to commanded velocities and footsteps; batched numpy in, numpy out."""
+
+    def __init__(self, cfg: TaskConfig | None = None, spec: RobotSpec | None = None,
+                 dataset: ReferenceDataset | None = None) -> None:
+        self.cfg = cfg = cfg or default_config()
+        self.spec = spec = spec or default_spec()
+        self.rng = np.random.default_rng(cfg.seed)
+        self.dataset = dataset if dataset is not None else resolve_dataset(cfg.reference_dataset)
+        # The task reads no accelerations; an accelerometer alone makes MuJoCo run its post-constraint
+        # RNE at every substep (7.5 % of a physics step here).
+        base = load_scene(spec, drop_sensors=("imu_acc",))
+        if cfg.solver_iterations is not None:
+            base.opt.iterations = cfg.solver_iterations
+        if cfg.physics_dt is not None:
+            base.opt.timestep = cfg.physics_dt
+        try:
+            substeps = substeps_per_policy_step(spec.control_dt, base.opt.timestep)
+        except ValueError as err:
+            raise ValueError(f"TaskConfig.{err}") from None
+        models = randomized_models(base, cfg.num_envs, self.rng, cfg.domain_randomization)
+        self.sim = BatchedSim(models, cfg.num_envs, substeps, cfg.nthread)
+        self.model = base
+        self.num_envs = n = cfg.num_envs
+        self.action_dim = spec.num_joints
+        #: the reward terms this task computes, in the reward table's order (those with a scale)
+        self.reward_terms = tuple(name for name in REWARDS if name in cfg.reward_scales)
+        self._sensor = {
+            base.sensor(i).name: slice(base.sensor_adr[i], base.sensor_adr[i] + base.sensor_dim[i])
+            for i in range(base.nsensor)
+        }
+        columns = np.arange(base.nsensordata)
+        self._torque_cols = np.concatenate([columns[self._sensor[f"{j}_torque"]] for j in JOINT_NAMES])
+        self._contact_cols = np.concatenate([columns[self._sensor[f"{b}_floor_contact"]] for b in NON_FOOT_BODIES])
+        self._lower, self._upper = spec.array("lower"), spec.array("upper")
+        self._peak = spec.array("peak_torque")
+        self._delay = action_delays(n, self.rng, cfg.domain_randomization)
+        # batched task state
+        self.q_target = np.tile(spec.nominal_q(), (n, 1))
+        self._target_history = np.repeat(self.q_target[:, None], cfg.domain_randomization.max_action_delay_steps + 1, 1)
+        self.last_action = np.zeros((n, self.action_dim))
+        self.last_torque = np.zeros((n, self.action_dim))
+        self._torque_valid = np.zeros(n, dtype=bool)
+        self.command = np.zeros((n, 3))
+        self.p_world_ref = np.zeros((n, 2))
+        self.yaw_ref = np.zeros(n)
+        self.gait_time = np.zeros(n)
+        self.episode_step = np.zeros(n, dtype=np.int64)
+        self.episode_return = np.zeros(n)
+        self._state: TaskState | None = None
+        self._obs = np.zeros((n, 0), dtype=np.float32)
+        #: chooses what resets start from: ``env_ids -> InitialStates`` (the initial-state agent's hook)
+        self.initial_state_fn: Callable[[np.ndarray], InitialStates] = lambda ids: self.default_initial_states(len(ids))
+        #: accumulated wall time [s] of each part of :meth:`step` (read by ``biped bench env``)
+        self.timings = {"physics": 0.0, "task": 0.0, "reset": 0.0}
+        obs = self.reset()
+        self.obs_layout = observation_layout(self._observation_terms(self.state))
+        self.obs_dim = obs.shape[1]
+
+    # -- state ----------------------------------------------------------------------------------------
+    @property
+    def state(self) -> TaskState:
+        """The current ``TaskState`` (computed from the simulator after each step or reset)."""
+        assert self._state is not None
+        return self._state
+
+    def _compute_state(self, ids: np.ndarray | None = None) -> TaskState:
+        """State of all robots, or of ``ids`` only."""
+        sel = slice(None) if ids is None else ids
+        return compute_state(self.sim.qpos[sel], self.sim.qvel[sel], self.q_target[sel], self.command[sel],
+                             self.p_world_ref[sel], self.yaw_ref[sel], self.gait_time[sel], self.cfg.gait)
+
+    def _observation_terms(self, state: TaskState) -> dict[str, np.ndarray]:
+        return observation_terms(state, self.spec, self.cfg.gait, self.cfg.include_joint_targets)
+
+    def observation(self) -> np.ndarray:
+        """``(N, obs_dim)`` float32 observation of the current state."""
+        return flatten(self._observation_terms(self.state))
+
+    # -- commands and initial states ------------------------------------------------------------------
+    def sample_commands(self, n: int) -> np.ndarray:
+        """``(n, 3)`` commands uniform in ``[command_low, command_high]``."""
+        return sample_commands(self.rng, n, self.cfg.command_low, self.cfg.command_high)
+
+    def level_commands(self, levels: np.ndarray, num_levels: int) -> np.ndarray:
+        """Commands for curriculum levels (``biped.task.commands.level_commands``)."""
+        return level_commands(self.rng, levels, num_levels, self.cfg.command_low, self.cfg.command_high)
+
+    def set_commands(self, env_ids: np.ndarray, commands: np.ndarray) -> None:
+        """Replace the commands of ``env_ids`` (the reference path continues from where it is)."""
+        self.command[env_ids] = commands
+
+    def default_initial_states(self, n: int) -> InitialStates:
+        """Default resets: a ``dataset_reset_fraction`` share from the reference dataset, the rest standing."""
+        init = self.stand_initial_states(n)
+        if self.dataset is None or self.cfg.dataset_reset_fraction == 0.0:
+            return init
+        from_data = np.flatnonzero(self.rng.uniform(size=n) < self.cfg.dataset_reset_fraction)
+        if len(from_data):
+            traj, time_idx = self.dataset.sample(self.rng, len(from_data))
+            ref = self.dataset_initial_states(traj, time_idx)
+            for name in ("qpos", "qvel", "command", "gait_time"):
+                getattr(init, name)[from_data] = getattr(ref, name)
+        return init
+
+    def dataset_initial_states(self, traj_idx: np.ndarray, time_idx: np.ndarray) -> InitialStates:
+        """Reference states, their equivalent commands and gait phases (``reference.dataset``)."""
+        if self.dataset is None:
+            raise ValueError("dataset_initial_states: this task has no reference dataset")
+        qpos, qvel = self.dataset.state(traj_idx, time_idx)
+        return InitialStates(qpos=qpos, qvel=qvel, command=self.dataset.command(traj_idx, time_idx),
+                             gait_time=self.dataset.phase(traj_idx, time_idx))
+
+    def stand_initial_states(self, n: int) -> InitialStates:
+        """Stand keyframe with small joint and velocity noise, double support, sampled commands."""
+        qpos = np.zeros((n, self.sim.nq))
+        qpos[:, 2] = stand_trunk_height(self.spec)
+        qpos[:, 3] = 1.0
+        noise = self.cfg.reset_joint_noise
+        qpos[:, 7:] = self.spec.nominal_q() + self.rng.uniform(-noise, noise, size=(n, self.action_dim))
+        qvel = self.rng.uniform(-1.0, 1.0, size=(n, self.sim.nv)) * self.cfg.reset_velocity_noise
+        return InitialStates(qpos=qpos, qvel=qvel, command=self.sample_commands(n), gait_time=np.zeros(n))
+
+    def reset(self, env_ids: np.ndarray | None = None, initial_states: InitialStates | None = None) -> np.ndarray:
+        """Reset ``env_ids`` (all if None) to ``initial_states`` (default: :meth:`default_initial_states`).
+
+        Returns the full ``(N, obs_dim)`` observation.
+        """
+        ids = np.arange(self.num_envs) if env_ids is None else np.asarray(env_ids, dtype=np.int64)
+        if len(ids):
+            init = initial_states or self.initial_state_fn(ids)
+            self._apply_reset(ids, init)
+        if self._state is None or len(ids) == self.num_envs:
+            self._state = self._compute_state()
+            self._obs = self.observation()
+        elif len(ids):
+            sub = self._compute_state(ids)
+            for f in dataclasses.fields(sub):
+                getattr(self._state, f.name)[ids] = getattr(sub, f.name)
+            self._obs[ids] = flatten(self._observation_terms(sub))
+        return self._obs.copy()
+
+    def _apply_reset(self, ids: np.ndarray, init: InitialStates) -> None:
+        n = len(ids)
+        for name, arr, width in (("qpos", init.qpos, self.sim.nq), ("qvel", init.qvel, self.sim.nv),
+                                 ("command", init.command, 3)):
+            if np.shape(arr) != (n, width):
+                raise ValueError(f"reset: initial_states.{name} must have shape {(n, width)}, got {np.shape(arr)}")
+            if not np.all(np.isfinite(arr)):
+                raise ValueError(f"reset: initial_states.{name} is not finite")
+        qpos = np.array(init.qpos, dtype=np.float64)
+        if init.lift_to_floor:
+            # Joint noise can put a sole inside the floor: lift the base by the lowest sole.
+            sensors = self.sim.sensors_at(qpos, np.zeros((n, self.sim.nv)))
+            sole_z = np.stack([sensors[:, self._sensor[f"{side}_foot_pos"]][:, 2] for side in SIDES], axis=1)
+            qpos[:, 2] -= sole_z.min(axis=1)
+        self.sim.set_qpos_qvel(ids, qpos, init.qvel)
+        q_target = qpos[:, 7:] if init.q_target is None else init.q_target
+        self.q_target[ids] = np.clip(q_target, self._lower, self._upper)
+        self._target_history[ids] = self.q_target[ids][:, None]
+        self.last_action[ids] = 0.0
+        self._torque_valid[ids] = False
+        self.command[ids] = init.command
+        self.yaw_ref[ids] = yaw_from_matrix(Rotation.from_quat(qpos[:, 3:7], scalar_first=True).as_matrix())
+        self.p_world_ref[ids] = qpos[:, :2]
+        self.gait_time[ids] = init.gait_time
+        self.episode_step[ids] = 0
+        self.episode_return[ids] = 0.0
+
+    # -- stepping -------------------------------------------------------------------------------------
+    def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        """Apply ``(N, 10)`` actions in [-1, 1]; returns ``obs, reward, terminated, truncated, info``.
+
+        Ended robots are reset in the same call; ``info["final_obs"]`` holds their last observation
+        (and the current one for the others), ``info["time_outs"]`` the truncations for bootstrapping,
+        ``info["reward_terms"]`` each unscaled term, ``info["diverged"]`` the robots whose physics diverged.
+        """
+        t0 = time.perf_counter()
+        actions = self._check_actions(actions)
+        ctrl = self._apply_actions(actions)
+        t1 = time.perf_counter()
+        result = self.sim.step(ctrl)
+        t2 = time.perf_counter()
+        self._apply_pushes()
+        self._advance_clocks()
+        state = self._state = self._compute_state()
+        sensed = self._read_sensors(result.sensordata)
+        terminated = self._terminations(state, sensed, result.diverged)
+        truncated = (self.episode_step >= self.cfg.episode_steps) & ~terminated
+        terms, reward = self._rewards(state, actions, sensed, terminated, result.diverged)
+        self.last_action = actions
+        self.last_torque = sensed.torque
+        self._torque_valid[:] = True
+        self.episode_return += reward
+        obs = self._obs = self.observation()
+        obs[result.diverged] = 0.0
+        done = terminated | truncated
+        info: dict[str, Any] = {
+            "reward_terms": terms,
+            "time_outs": truncated.copy(),
+            "diverged": result.diverged.copy(),
+            "final_obs": obs,
+            "episode_return": np.where(done, self.episode_return, np.nan),
+            "episode_length": np.where(done, self.episode_step, 0),
+            "contact": sensed.contact,
+            "sole_pos": sensed.sole_pos,
+            "tracking_abs_err": state.tracking_abs_err(),
+        }
+        t3 = time.perf_counter()
+        if done.any():
+            info["final_obs"] = obs.copy()
+            obs = self.reset(np.flatnonzero(done))
+        self._resample_commands()
+        t4 = time.perf_counter()
+        self.timings["physics"] += t2 - t1
+        self.timings["task"] += (t1 - t0) + (t3 - t2)
+        self.timings["reset"] += t4 - t3
+        return obs, reward.astype(np.float32), terminated, truncated, info
+
+    def _check_actions(self, actions: np.ndarray) -> np.ndarray:
+        """``(N, 10)`` finite actions clipped to [-1, 1]; a wrong shape or a non-finite action is a one-line error."""
+        actions = np.asarray(actions, dtype=np.float64)
+        if actions.shape != (self.num_envs, self.action_dim):
+            raise ValueError(f"step: actions must have shape {(self.num_envs, self.action_dim)}, got {actions.shape}")
+        bad = ~np.isfinite(actions).all(axis=1)
+        if bad.any():
+            raise ValueError(f"step: non-finite action for env index {int(np.flatnonzero(bad)[0])}")
+        return np.clip(actions, -1.0, 1.0)
+
+    def _apply_actions(self, actions: np.ndarray) -> np.ndarray:
+        """Integrate the target increments (Eq. 19) and return the (possibly delayed) targets to send."""
+        self.q_target = np.clip(self.q_target + self.cfg.action_scale * actions, self._lower, self._upper)
+        if self._target_history.shape[1] == 1:
+            return self.q_target
+        self._target_history = np.roll(self._target_history, 1, axis=1)
+        self._target_history[:, 0] = self.q_target
+        return self._target_history[np.arange(self.num_envs), self._delay]
+
+    def _apply_pushes(self) -> None:
+        dr = self.cfg.domain_randomization
+        if not dr.enabled or dr.push_interval_steps == 0:
+            return
+        due = (self.episode_step + 1) % dr.push_interval_steps == 0
+        if due.any():
+            self.sim.qvel[due, 0:2] += push_velocities(int(due.sum()), self.rng, dr)
+
+    def _advance_clocks(self) -> None:
+        """One policy period along the reference path (kept near the trunk), the gait clock and the episode."""
+        self.p_world_ref, self.yaw_ref = advance_path(self.p_world_ref, self.yaw_ref, self.command,
+                                                      self.spec.control_dt)
+        self.gait_time += 1.0
+        self.episode_step += 1
+        self.p_world_ref = limit_path_lag(self.p_world_ref, self.sim.qpos[:, :2], self.cfg.max_path_lag)
+
+    def _read_sensors(self, sensordata: np.ndarray) -> Sensed:
+        """Decode one step's ``(N, substeps, nsensordata)`` sensor values."""
+        contact = np.stack(
+            [sensordata[:, :, self._sensor[f"{side}_foot_force"]][..., 0].mean(axis=1) for side in SIDES], axis=1
+        ) > self.cfg.contact_force_threshold
+        return Sensed(
+            torque=sensordata[:, :, self._torque_cols].mean(axis=1),
+            contact=contact,
+            sole_pos=np.stack([sensordata[:, -1, self._sensor[f"{side}_foot_pos"]] for side in SIDES], axis=1),
+            non_foot_contact=(sensordata[:, :, self._contact_cols] > 0).any(axis=(1, 2)),
+        )
+
+    def _terminations(self, state: TaskState, sensed: Sensed, diverged: np.ndarray) -> np.ndarray:
+        """Falls (``biped.core.falls``), non-foot floor contacts (if configured) and diverged physics."""
+        cfg = self.cfg
+        fallen = is_fallen(state.p_world_trunk[:, 2], state.quat_wxyz, cfg.min_trunk_height, cfg.max_tilt)
+        return fallen | (cfg.terminate_on_non_foot_contact & sensed.non_foot_contact) | diverged
+
+    def _rewards(self, state: TaskState, actions: np.ndarray, sensed: Sensed, terminated: np.ndarray,
+                 diverged: np.ndarray) -> tuple[dict[str, np.ndarray], np.ndarray]:
+        """The unscaled reward terms and the weighted sum (a diverged robot earns only the fall penalty)."""
+        inputs = RewardInputs(
+            state=state,
+            actions=actions,
+            last_action=self.last_action,
+            torque=sensed.torque,
+            last_torque=np.where(self._torque_valid[:, None], self.last_torque, sensed.torque),
+            peak_torque=self._peak,
+            contact=sensed.contact,
+            sole_pos=sensed.sole_pos,
+            terminated=terminated,
+        )
+        terms = reward_terms(inputs, self.cfg.kernels, self.reward_terms)
+        if diverged.any():  # a diverged robot's physics is garbage
+            for name in terms:
+                terms[name] = np.where(diverged, -1.0 if name == "alive" else 0.0, terms[name])
+        reward = sum(self.cfg.reward_scales[name] * terms[name] for name in self.reward_terms)
+        return terms, reward
+
+    def _resample_commands(self) -> None:
+        """Draw new commands every ``command_resample_steps`` steps of an episode (0: never)."""
+        every = self.cfg.command_resample_steps
+        if not every:
+            return
+        due = (self.episode_step > 0) & (self.episode_step % every == 0)
+        if due.any():
+            ids = np.flatnonzero(due)
+            self.set_commands(ids, self.sample_commands(len(ids)))
+
+    # -- checkpoints ----------------------------------------------------------------------------------
+    _STATE_ARRAYS = ("q_target", "_target_history", "last_action", "last_torque", "_torque_valid", "command",
+                     "p_world_ref", "yaw_ref", "gait_time", "episode_step", "episode_return", "_delay")
+
+    def state_dict(self) -> dict[str, Any]:
+        """Everything needed to continue bit-identically: physics states, task arrays, generator."""
+        return {
+            "sim_state": self.sim.get_state(),
+            "rng": self.rng.bit_generator.state,
+            **{name: getattr(self, name).copy() for name in self._STATE_ARRAYS},
+        }
+
+    def load_state_dict(self, state: Mapping[str, Any]) -> None:
+        """Restore :meth:`state_dict` (shapes must match this task's)."""
+        for name in ("sim_state", "rng", *self._STATE_ARRAYS):
+            if name not in state:
+                raise KeyError(name)
+        if np.shape(state["sim_state"]) != self.sim.state.shape:
+            raise ValueError(f"size mismatch for sim_state: {np.shape(state['sim_state'])} vs {self.sim.state.shape}")
+        self.sim.state[:] = state["sim_state"]
+        self.rng.bit_generator.state = state["rng"]
+        for name in self._STATE_ARRAYS:
+            current = getattr(self, name)
+            if np.shape(state[name]) != current.shape:
+                raise ValueError(f"size mismatch for {name}: {np.shape(state[name])} vs {current.shape}")
+            setattr(self, name, np.array(state[name], dtype=current.dtype))
+        self._state = self._compute_state()
+        self._obs = self.observation()
+
+    def close(self) -> None:
+        """Release the simulator threads."""
+        self.sim.close()
+
+    def memory_per_env_bytes(self) -> int:
+        """Approximate bytes per robot: simulator buffers plus the task's arrays."""
+        task_arrays = sum(
+            a.nbytes for a in (self.q_target, self._target_history, self.last_action, self.last_torque, self.command,
+                               self.p_world_ref, self.yaw_ref, self.gait_time, self.episode_step)
+        )
+        models = self.sim.models
+        model_bytes = 0 if models[0] is models[-1] else models[0].nbuffer  # per-env models under DR
+        return (self.sim.memory_bytes() + task_arrays) // self.num_envs + model_bytes

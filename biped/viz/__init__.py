@@ -1,0 +1,1 @@
+"""Figures, reports and videos. The only subpackage that imports matplotlib; never imports ``apps`` or ``learning``."""

@@ -1,0 +1,154 @@
+"""Markdown reports: ``report.md`` of an analysis and ``compare.md`` / ``compare.json`` of several folders."""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from biped.core.io import save_json
+from biped.viz.training import RUN_KEYS, plot_compare_analysis, plot_compare_training, read_metrics_csv, run_summary
+
+#: (key, unit, scale, meaning) rows of the report's metric table.
+_REPORT_ROWS = (
+    ("episodes", "", 1.0, "robots (policy) or walks (reference)"),
+    ("falls", "", 1.0, "terminations (reference: open-loop PD replays that fell)"),
+    ("rounds", "", 1.0, "rounds started (600-step episodes, resets after falls)"),
+    ("vx_abs_err", "m/s", 1.0, "mean |vx − vx_cmd|, heading frame"),
+    ("vy_abs_err", "m/s", 1.0, "mean |vy − vy_cmd|"),
+    ("wz_abs_err", "rad/s", 1.0, "mean |ωz − ωz_cmd|"),
+    ("zmp_inside_frac", "%", 100.0, "samples with the ZMP inside the support polygon"),
+    ("zmp_margin_p5", "cm", 100.0, "5th percentile of the ZMP's distance to the polygon edge (> 0 inside)"),
+    ("zmp_margin_median", "cm", 100.0, "median of that distance"),
+    ("foot_height_rms", "cm", 100.0, "RMS of sole height − gait function target, both feet"),
+    ("swing_apex_left", "cm", 100.0, "mean highest left sole height per swing"),
+    ("swing_apex_right", "cm", 100.0, "mean highest right sole height per swing"),
+    ("foot_height_asymmetry", "%", 100.0, "|apex left − apex right| / mean apex"),
+    ("footstep_err_median", "cm", 100.0, "median landing distance to the foot's target"),
+    ("footstep_err_p95", "cm", 100.0, "95th percentile of that distance"),
+    ("touchdowns", "", 1.0, "touch-downs counted"),
+    ("sway_rms", "deg", 180.0 / math.pi, "RMS pelvis roll/pitch deviation, steady samples"),
+    ("sway_switch", "deg", 180.0 / math.pi, "the same within ±1 s of command switches"),
+    ("sway_straight", "deg", 180.0 / math.pi, "the same on straight-walking samples away from switches"),
+    ("sway_switch_over_straight", "", 1.0, "switch sway / straight sway"),
+    ("com_z_mean", "m", 1.0, "mean COM height"),
+    ("com_z_std", "cm", 100.0, "COM height standard deviation"),
+)
+
+
+def _cell(value: Any, scale: float = 1.0) -> str:
+    if value is None or isinstance(value, str):
+        return "n/a" if value is None else value
+    if isinstance(value, float) and not math.isfinite(value):
+        return "n/a"
+    if isinstance(value, (int, np.integer)) and scale == 1.0:
+        return str(int(value))
+    v = float(value) * scale
+    return f"{v:.3g}" if abs(v) < 100 else f"{v:.0f}"
+
+
+def write_report(path: str | Path, metrics: dict[str, Any], figures: Sequence[Path], title: str | None = None,
+                 notes: Sequence[str] = ()) -> Path:
+    """Write ``report.md``: source, scenario, the metric table, the ZMP comparison and the figures."""
+    out = Path(path)
+    src = metrics.get("source") or {}
+    sc = metrics.get("scenario") or {}
+    lines = [f"# {title or 'Analysis report'}", ""]
+    if src:
+        lines.append(f"- source: {src.get('kind')} `{src.get('path')}`")
+    if sc:
+        lines.append(f"- scenario: `{sc.get('name')}`: {sc.get('description')} (seed {sc.get('seed')}, "
+                     f"rounds of {sc.get('round_steps')} steps)")
+    lines.append(f"- headline ZMP: {metrics.get('zmp_source')}; landing errors against "
+                 f"{metrics.get('footstep_err_reference')}; sway baseline {metrics.get('sway_baseline')}")
+    if "wall_time_s" in metrics:
+        lines.append(f"- wall time: {metrics['wall_time_s']:.1f} s")
+    lines += ["", "Definitions: docs/analysis.md. n/a: not applicable (null in metrics.json).", "",
+              "| metric | value | unit | meaning |", "|---|---|---|---|"]
+    for key, unit, scale, meaning in _REPORT_ROWS:
+        if key in metrics:
+            lines.append(f"| `{key}` | {_cell(metrics[key], scale)} | {unit} | {meaning} |")
+    zmp = metrics.get("zmp") or {}
+    lines += ["", "## ZMP, three ways", "", "| ZMP | inside [%] | margin p5 [cm] | median [cm] | min [cm] | "
+              "flight [%] | samples |", "|---|---|---|---|---|---|---|"]
+    for name in ("contact", "centroidal", "planned"):
+        s = zmp.get(name)
+        if s:
+            lines.append(f"| {name} | {_cell(s['inside_frac'], 100)} | {_cell(s['margin_p5'], 100)} | "
+                         f"{_cell(s['margin_median'], 100)} | {_cell(s['margin_min'], 100)} | "
+                         f"{_cell(s['flight_frac'], 100)} | {s['samples']} |")
+    lines += ["", "| agreement | RMS [cm] | p95 [cm] |", "|---|---|---|",
+              f"| centroidal vs contact (CoP) | {_cell(zmp.get('centroidal_vs_contact_rms'), 100)} | "
+              f"{_cell(zmp.get('centroidal_vs_contact_p95'), 100)} |",
+              f"| centroidal vs placo plan | {_cell(zmp.get('centroidal_vs_planned_rms'), 100)} | "
+              f"{_cell(zmp.get('centroidal_vs_planned_p95'), 100)} |"]
+    pd_replay = metrics.get("pd_replay")
+    if pd_replay:
+        lines += ["", "## Open-loop PD replay", "",
+                  f"{pd_replay['fell']} of {pd_replay['walks']} walks fell; survived "
+                  f"{pd_replay['survived_s_mean']:.2f} s "
+                  f"on average of {pd_replay['duration_s_mean']:.2f} s (walk + 1 s hold)."]
+    if notes:
+        lines += ["", "## Notes", ""] + [f"- {n}" for n in notes]
+    if figures:
+        lines += ["", "## Figures", ""]
+        for fig in figures:
+            rel = Path(fig).relative_to(out.parent) if Path(fig).is_relative_to(out.parent) else Path(fig)
+            lines += [f"### {Path(fig).stem.replace('_', ' ')}", "", f"![{Path(fig).stem}]({rel.as_posix()})", ""]
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text("\n".join(lines).rstrip() + "\n")
+    return out
+
+
+_COMPARE_KEYS = ("episodes", "falls", "vx_abs_err", "vy_abs_err", "wz_abs_err", "zmp_inside_frac", "zmp_margin_p5",
+                 "foot_height_rms", "footstep_err_median", "sway_switch_over_straight")
+
+
+def write_compare(dirs: Sequence[Path], out_dir: Path) -> dict[str, Any]:
+    """Table and overlaid curves of run folders and analyze outputs; returns what ``compare.json`` holds."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    names: list[str] = []
+    for d in dirs:  # unique labels: the folder name, with its parent when two collide
+        name = d.name or str(d)
+        names.append(f"{d.parent.name}/{name}" if name in names else name)
+    analyses, runs, curves = {}, {}, {}
+    for d, name in zip(dirs, names, strict=True):
+        if (d / "metrics.json").is_file():
+            analyses[name] = json.loads((d / "metrics.json").read_text())
+            if (d / "curves.npz").is_file():
+                with np.load(d / "curves.npz") as npz:
+                    curves[name] = {k: npz[k] for k in npz.files}
+        if (d / "metrics.csv").is_file():
+            runs[name] = read_metrics_csv(d)
+    lines = ["# Comparison", ""]
+    if analyses:
+        lines += ["## Analyses", "", "| folder | scenario | " + " | ".join(_COMPARE_KEYS) + " |",
+                  "|---|---|" + "---|" * len(_COMPARE_KEYS)]
+        for name, m in analyses.items():
+            scen = (m.get("scenario") or {}).get("name", (m.get("source") or {}).get("kind", ""))
+            lines.append(f"| {name} | {scen} | " + " | ".join(_cell(m.get(k)) for k in _COMPARE_KEYS) + " |")
+        lines.append("")
+    summaries = {name: run_summary(cols) for name, cols in runs.items()}
+    if runs:
+        columns = (*RUN_KEYS, "samples_per_s", "samples_to_walk", "time_to_walk_s")
+        lines += ["## Training runs (last row; means of the last 5 rows)", "",
+                  "| run | " + " | ".join(columns) + " |", "|---|" + "---|" * len(columns)]
+        for name, s in summaries.items():
+            lines.append(f"| {name} | " + " | ".join(_cell(s.get(k)) for k in columns) + " |")
+        lines.append("")
+    figures = []
+    if runs:
+        figures.append(plot_compare_training(runs, out_dir / "compare_training.png"))
+        figures.append(plot_compare_training(runs, out_dir / "compare_training_wall_time.png", x="wall_time"))
+    if curves:
+        figures.append(plot_compare_analysis(curves, out_dir / "compare_analysis.png"))
+    lines += [f"![{p.stem}]({p.name})" for p in figures]
+    (out_dir / "compare.md").write_text("\n".join(lines).rstrip() + "\n")
+    result = {"analyses": {n: {k: m.get(k) for k in _COMPARE_KEYS} for n, m in analyses.items()},
+              "runs": summaries, "figures": [str(p) for p in figures]}
+    save_json(out_dir / "compare.json", result)
+    return result
