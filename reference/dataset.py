@@ -12,13 +12,13 @@ checksum), and :class:`ReferenceDataset` serves reset states to the walking task
 ``(traj_idx, time_idx)`` pairs and ``state`` returns MuJoCo ``qpos`` / ``qvel`` with the command, phase
 and upcoming footsteps of each sample.
 
-``add_reference_arguments`` / ``run_reference`` implement ``biped reference --goals 800 --seed 0 --out DIR``.
+``biped reference --goals 800 --seed 0 --out DIR`` (``biped.apps.reference``) writes one from the command line.
 """
 
 from __future__ import annotations
 
-import argparse
 import hashlib
+import io
 import json
 import math
 import os
@@ -30,8 +30,9 @@ from pathlib import Path
 
 import numpy as np
 
-from biped.constants import MJCF_ROBOT_PATH, URDF_PATH
-from biped.kinematics import pinocchio_to_mujoco
+from biped.core.constants import MJCF_ROBOT_PATH, URDF_PATH
+from biped.core.io import jsonable, one_line, save_json, write_atomic
+from biped.core.kinematics import pinocchio_to_mujoco
 from reference.walk import WalkConfig, WalkGenerationError, WalkGenerator, WalkTrajectory, WalkValidation
 
 __all__ = [
@@ -40,13 +41,11 @@ __all__ = [
     "DatasetError",
     "ReferenceDataset",
     "ReferenceSample",
-    "add_reference_arguments",
     "default_dataset_dir",
     "generate_dataset",
     "load_dataset",
     "load_or_generate",
     "robot_hash",
-    "run_reference",
 ]
 
 DATASET_FORMAT = "biped-omni reference dataset"
@@ -254,7 +253,7 @@ class ReferenceDataset:
         """MuJoCo ``(qpos, qvel)`` of samples: ``(17,)``/``(16,)``, or ``(n, 17)``/``(n, 16)`` when batched.
 
         ``qpos`` = [p_world_trunk, quat wxyz, joints], ``qvel`` = [world-frame linear velocity, trunk-frame
-        angular velocity, joint rates], converted with :func:`biped.kinematics.pinocchio_to_mujoco`.
+        angular velocity, joint rates], converted with :func:`biped.core.kinematics.pinocchio_to_mujoco`.
         """
         k = self._flat(traj_idx, time_idx)
         a = self.arrays
@@ -271,7 +270,7 @@ class ReferenceDataset:
         return self.arrays["command"][self._flat(traj_idx, time_idx)].astype(np.float64)
 
     def phase(self, traj_idx: np.ndarray | int, time_idx: np.ndarray | int) -> np.ndarray:
-        """Gait phase in policy steps (``biped.gait`` convention)."""
+        """Gait phase in policy steps (``biped.core.gait`` convention)."""
         return self.arrays["phase"][self._flat(traj_idx, time_idx)].astype(np.float64)
 
     def upcoming_footsteps(
@@ -432,7 +431,7 @@ def generate_dataset(
             else:
                 trajs.append(walk)
         except (footsteps.PlanningError, WalkGenerationError) as exc:
-            reason = f"{type(exc).__name__}: {' '.join(str(exc).split())}"
+            reason = f"{type(exc).__name__}: {one_line(exc)}"
         if reason is not None:
             rejected.append({"index": i, "goal": [float(g) for g in goal], "reason": reason})
         if bar is not None:
@@ -456,7 +455,7 @@ def generate_dataset(
             "start": [float(s) for s in start],
             "min_zmp_inside": float(min_zmp_inside),
             "walk": config.as_dict(),
-            "planner": _jsonable(pcfg),
+            "planner": jsonable(pcfg),
         },
         "packages": _package_versions(),
         "validation": stats,
@@ -472,30 +471,20 @@ def generate_dataset(
     return dataset
 
 
-def _jsonable(obj: object) -> object:
-    try:
-        from dataclasses import asdict, is_dataclass
-
-        if is_dataclass(obj) and not isinstance(obj, type):
-            return json.loads(json.dumps(asdict(obj), default=str))
-    except (TypeError, ValueError):
-        pass
-    return str(obj)
-
-
 def save_dataset(dataset: ReferenceDataset, out_dir: str | Path) -> Path:
-    """Write ``reference.npz`` and ``reference.json`` into ``out_dir`` (created if needed); return it."""
+    """Write ``reference.npz`` and ``reference.json`` into ``out_dir`` (created if needed); return it.
+
+    Each file is written atomically (a temporary file, then a rename), the arrays first.
+    """
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    npz_path = out / NPZ_NAME
-    tmp = out / (NPZ_NAME + ".tmp")
-    with tmp.open("wb") as fh:  # a file handle keeps numpy from appending ".npz"
-        np.savez_compressed(fh, **dataset.arrays)
-    tmp.replace(npz_path)
+    buffer = io.BytesIO()
+    np.savez_compressed(buffer, **dataset.arrays)
+    npz = buffer.getvalue()
+    write_atomic(out / NPZ_NAME, npz)
     meta = dict(dataset.meta)
-    meta["npz_sha256"] = _sha256_files(npz_path)
+    meta["npz_sha256"] = hashlib.sha256(npz).hexdigest()
     meta["arrays"] = {k: {"shape": list(v.shape), "dtype": str(v.dtype)} for k, v in dataset.arrays.items()}
-    (out / JSON_NAME).write_text(json.dumps(meta, indent=1, default=str) + "\n")
+    save_json(out / JSON_NAME, meta, indent=1)
     dataset.meta = meta
     dataset.path = out
     return out
@@ -525,7 +514,7 @@ def load_dataset(path: str | Path, check_robot: bool = True) -> ReferenceDataset
     try:
         meta = json.loads(json_path.read_text())
     except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise DatasetError(f"{json_path}: corrupt metadata ({' '.join(str(exc).split())})") from None
+        raise DatasetError(f"{json_path}: corrupt metadata ({one_line(exc)})") from None
     if not isinstance(meta, dict) or meta.get("format") != DATASET_FORMAT:
         raise DatasetError(
             f"{json_path}: not a {DATASET_FORMAT} (format={meta.get('format')!r})"
@@ -553,7 +542,7 @@ def load_dataset(path: str | Path, check_robot: bool = True) -> ReferenceDataset
         with np.load(npz_path, allow_pickle=False) as npz:
             arrays = {k: npz[k] for k in npz.files}
     except (zipfile.BadZipFile, OSError, ValueError, EOFError, KeyError) as exc:
-        raise DatasetError(f"{npz_path}: corrupt arrays ({' '.join(str(exc).split())})") from None
+        raise DatasetError(f"{npz_path}: corrupt arrays ({one_line(exc)})") from None
     _check_arrays(npz_path, arrays)
     if "dt" not in meta:
         raise DatasetError(f"{json_path}: missing 'dt'")
@@ -619,75 +608,3 @@ def load_or_generate(
             if not stale:
                 raise
     return generate_dataset(out_dir=directory, progress=progress, **kwargs)  # type: ignore[arg-type]
-
-
-# ----------------------------------------------------------------------------------------------- CLI glue
-
-
-def add_reference_arguments(parser: argparse.ArgumentParser) -> None:
-    """Arguments of ``biped reference``."""
-    parser.add_argument("--goals", type=int, default=800, help="number of sampled goals (default 800)")
-    parser.add_argument("--seed", type=int, default=0, help="goal sampling seed (default 0)")
-    parser.add_argument(
-        "--out",
-        type=Path,
-        default=None,
-        help="output directory (default $BIPED_REFERENCE_DIR or ~/.cache/...)",
-    )
-    parser.add_argument(
-        "--min-zmp-inside",
-        type=float,
-        default=0.0,
-        help="reject walks whose full-body ZMP is inside less often than this (default 0)",
-    )
-    parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
-    parser.add_argument("--json", action="store_true", help="print the metadata's statistics as JSON")
-
-
-def run_reference(args: argparse.Namespace) -> int:
-    """Run ``biped reference``: generate the dataset, print where it went and its validation statistics.
-
-    Errors (``DatasetError`` and other ``ValueError``s) propagate: the ``biped`` CLI prints them as one
-    line on stderr with exit code 2, like every other subcommand.
-    """
-    ds = generate_dataset(
-        n_goals=args.goals,
-        seed=args.seed,
-        out_dir=args.out,
-        min_zmp_inside=args.min_zmp_inside,
-        progress=not args.no_progress,
-    )
-    meta = ds.meta
-    stats = meta["validation"]
-    gen = meta["generation"]
-    rejected = meta["rejected"]
-    assert isinstance(stats, dict) and isinstance(gen, dict) and isinstance(rejected, list)
-    if getattr(args, "json", False):
-        print(
-            json.dumps(
-                {"path": str(ds.path), "validation": stats, "generation": gen, "rejected": len(rejected)}
-            )
-        )
-        return 0
-    size = sum(f.stat().st_size for f in Path(ds.path or ".").glob("reference.*"))
-    print(
-        f"wrote {ds.path} ({ds.n_trajectories} walks, {ds.n_samples} samples at {1 / ds.dt:g} Hz, "
-        f"{stats['duration_s']:.0f} s of gait, {size / 1e6:.1f} MB) in {gen['wall_s']:.1f} s "
-        f"({gen['realtime_ratio_cpu']:.0f}x real time per core); "
-        f"{len(rejected)} of {args.goals} goals rejected"
-    )
-    print(
-        f"ZMP inside the support polygon: planned {stats['zmp_planned_inside']:.3f}; point-mass (LIPM) "
-        f"{stats['zmp_lipm_inside_before']:.3f} -> {stats['zmp_lipm_inside']:.3f}; full-body "
-        f"{stats['zmp_inside_before']:.3f} -> {stats['zmp_inside']:.3f} after correction "
-        f"(worst walk {stats['zmp_inside_min']:.3f}; "
-        f"{100 * stats['trajectories_zmp_inside_95']:.0f}% of walks >= 0.95)"
-    )
-    print(
-        f"landing error max {1000 * stats['landing_error_max']:.2f} mm, "
-        f"yaw {stats['landing_yaw_error_max']:.3f} rad; foot tilt max {stats['foot_tilt_max']:.3f} rad; "
-        f"CoM residual max {1000 * stats['com_residual_max']:.1f} mm; "
-        f"joint limit excess {stats['joint_limit_violation_max']:.1e} rad; "
-        f"velocity {stats['velocity_ratio_max']:.2f}x limit"
-    )
-    return 0

@@ -173,10 +173,12 @@ def test_load_or_generate_reuses(generated):
 
 
 def test_cli_glue(tmp_path, capsys):
+    from biped.apps import reference as app
+
     parser = argparse.ArgumentParser()
-    D.add_reference_arguments(parser)
+    app.add_arguments(parser)
     args = parser.parse_args(["--goals", "2", "--seed", "3", "--out", str(tmp_path / "cli"), "--no-progress"])
-    assert D.run_reference(args) == 0
+    assert app.run(args) == 0
     out = capsys.readouterr().out
     assert f"wrote {tmp_path / 'cli'}" in out and "full-body" in out and "landing error" in out
     assert load_dataset(tmp_path / "cli").meta["parameters"]["seed"] == 3

@@ -13,18 +13,13 @@ import mujoco
 import numpy as np
 import pytest
 
-from biped.constants import MJCF_SCENE_PATH
-from biped.gait import GaitConfig, foot_height_targets, stance_mask
-from biped.kinematics import RobotKinematics, polygon_signed_distance, support_polygon
-from biped.robot import default_spec
+from biped.core.constants import MJCF_SCENE_PATH
+from biped.core.gait import GaitConfig, foot_height_targets, stance_mask
+from biped.core.kinematics import RobotKinematics
+from biped.core.robot import default_spec
+from biped.core.support import polygon_signed_distance, signed_distances, support_polygon
 from reference.footsteps import Footstep
-from reference.walk import (
-    WalkConfig,
-    WalkGenerationError,
-    WalkGenerator,
-    finite_difference_states,
-    signed_distances,
-)
+from reference.walk import WalkConfig, WalkGenerationError, WalkGenerator, finite_difference_states
 
 
 def _frame(x, y, theta):
@@ -205,7 +200,7 @@ def test_timing_matches_gait_config(walks):
 
 @pytest.mark.parametrize("name", list(PLANS))
 def test_phase_follows_gait_function(walks, name):
-    """Contact agrees with biped.gait.stance_mask(phase) except at lift-off instants; heights track."""
+    """Contact agrees with biped.core.gait.stance_mask(phase) except at lift-off instants; heights track."""
     w = walks[name]
     mask = stance_mask(w.phase)
     lift_off = np.zeros(len(w), bool)
@@ -296,7 +291,7 @@ def test_deterministic(generator):
 
 
 def test_plots_write_pngs(walks, tmp_path):
-    from biped.plots import plot_foot_heights, plot_top_view
+    from biped.viz.plots import plot_foot_heights, plot_top_view
     from reference.footsteps import GridMap
 
     occupancy = np.zeros((40, 40), bool)

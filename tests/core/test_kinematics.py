@@ -4,17 +4,11 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from biped.constants import GRAVITY, URDF_PATH
-from biped.kinematics import (
-    RobotKinematics,
-    mujoco_to_pinocchio,
-    pinocchio_to_mujoco,
-    polygon_signed_distance,
-    sole_corners,
-    support_polygon,
-    zmp_from_centroidal,
-)
-from biped.robot import default_spec
+from biped.core.constants import GRAVITY, URDF_PATH
+from biped.core.kinematics import RobotKinematics, mujoco_to_pinocchio, pinocchio_to_mujoco
+from biped.core.robot import default_spec
+from biped.core.support import polygon_signed_distance, sole_corners, support_polygon
+from biped.core.zmp import zmp_from_centroidal
 
 
 @pytest.fixture(scope="module")

@@ -18,7 +18,7 @@ from learning.sac import (
     squashed_gaussian_log_prob,
     squashed_gaussian_sample,
 )
-from tests.toy_env import PointTargetEnv, evaluate
+from tests.learning.toy_env import PointTargetEnv, evaluate
 
 SMALL = dict(hidden=(32, 32), batch_size=64, num_steps=8, replay_capacity=4096, warmup_steps=8, utd_ratio=2.0)
 

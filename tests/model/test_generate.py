@@ -6,7 +6,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from biped.constants import (
+from biped.core.constants import (
     FOOT_FRAMES,
     JOINT_NAMES,
     LOCKED_JOINT_NAMES,
@@ -15,10 +15,10 @@ from biped.constants import (
     SENSOR_NAMES,
     URDF_PATH,
 )
-from biped.kinematics import RobotKinematics
-from biped.modelcheck import damping_table, robot_facts, stand_test
-from biped.modelgen import generated_files
-from biped.robot import PAPER_KD, PAPER_KP, TABLE1, default_spec
+from biped.core.kinematics import RobotKinematics
+from biped.core.robot import PAPER_KD, PAPER_KP, TABLE1, default_spec
+from biped.model.checks import damping_table, robot_facts, stand_test
+from biped.model.generate import generated_files
 
 
 @pytest.fixture(scope="module")
@@ -28,7 +28,7 @@ def mj_model():
 
 def test_committed_files_equal_generated():
     for path, text in generated_files().items():
-        assert path.read_text() == text, f"{path} is stale: run python -m biped.modelgen"
+        assert path.read_text() == text, f"{path} is stale: run python -m biped.model.generate"
 
 
 def test_joint_names_identical_in_both_files(mj_model):

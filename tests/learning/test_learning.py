@@ -18,7 +18,7 @@ from learning.ppo import (
 )
 from learning.runner import CheckpointError, Runner, RunnerConfig, latest_checkpoint, load_checkpoint
 from learning.storage import gae
-from tests.toy_env import PointTargetEnv, evaluate
+from tests.learning.toy_env import PointTargetEnv, evaluate
 
 
 def test_gae_by_hand():

@@ -4,7 +4,7 @@ import json
 import subprocess
 import sys
 
-from biped.cli import build_parser, main
+from biped.apps.cli import build_parser, main
 
 
 def test_help_lists_registered_commands(capsys):

@@ -6,9 +6,11 @@ import numpy as np
 import pytest
 import torch
 
-from biped.cli import main
-from biped.task import OmniWalkTask, default_config
-from biped.training import TaskEnv, TrainSettings, _build
+from biped.apps.cli import main
+from biped.apps.train import TrainSettings, build_runner
+from biped.task.config import default_config
+from biped.task.vec_env import TaskEnv
+from biped.task.walking import OmniWalkTask
 from learning.networks import native_bf16_matmul
 from learning.runner import latest_checkpoint
 
@@ -33,11 +35,11 @@ def _weights(runner):
 
 def _straight_and_resumed(settings, tmp_path):
     """4 iterations in one go, and 2 + a fresh process's resume + 2: ``(runner, env)`` of each, and the first env."""
-    straight, env_a = _build(settings(4 * 32), tmp_path / "a", progress=False)
+    straight, env_a = build_runner(settings(4 * 32), tmp_path / "a", progress=False)
     straight.train()
-    first, env_b = _build(settings(2 * 32), tmp_path / "b", progress=False)
+    first, env_b = build_runner(settings(2 * 32), tmp_path / "b", progress=False)
     first.train()
-    second, env_c = _build(settings(4 * 32), tmp_path / "b", progress=False)
+    second, env_c = build_runner(settings(4 * 32), tmp_path / "b", progress=False)
     second.load(latest_checkpoint(tmp_path / "b"))
     second.train()
     return (straight, env_a), (second, env_c), env_b
@@ -120,13 +122,13 @@ def test_init_from_takes_weights_and_optimiser_but_starts_fresh(tmp_path):
 
     task = {"nthread": 1, "reference_dataset": None}
     source = TrainSettings(algo="ppo", total_samples=64, num_envs=4, task=task, learner={"num_steps": 8})
-    runner, env = _build(source, tmp_path / "a", progress=False)
+    runner, env = build_runner(source, tmp_path / "a", progress=False)
     runner.train()
     env.task.close()
     trained = {k: v.clone() for k, v in runner.learner.model.state_dict().items()}
     fine = TrainSettings(algo="ppo", total_samples=64, num_envs=4, task={**task, "max_path_lag": 0.1},
                          learner={"num_steps": 8}, seed=1, init_from=str(tmp_path / "a"))
-    other, env = _build(fine, tmp_path / "b", progress=False)
+    other, env = build_runner(fine, tmp_path / "b", progress=False)
     assert not all(torch.equal(trained[k], v) for k, v in other.learner.model.state_dict().items())
     other.init_from(tmp_path / "a")
     for key, value in other.learner.model.state_dict().items():
@@ -134,7 +136,7 @@ def test_init_from_takes_weights_and_optimiser_but_starts_fresh(tmp_path):
     assert other.samples == 0 and other.iteration == 0
     assert env.task.cfg.max_path_lag == 0.1
     with pytest.raises(CheckpointError, match="algorithm 'ppo', not 'sac'"):
-        ours, env_ours = _build(TrainSettings(algo="ours", total_samples=64, num_envs=4, task=task,
+        ours, env_ours = build_runner(TrainSettings(algo="ours", total_samples=64, num_envs=4, task=task,
                                               learner={"num_steps": 8}), tmp_path / "c", progress=False)
         env_ours.task.close()
         ours.init_from(tmp_path / "a")
@@ -193,7 +195,7 @@ def test_composed_algorithms_resume_bit_identically(tmp_path, algo):
                              task={"nthread": 1, "episode_steps": 12, "reference_dataset": None},
                              checkpoint_every=1)
     (straight, env_a), (second, env_c), env_b = _straight_and_resumed(settings, tmp_path)
-    other, env_d = _build(settings(4 * 32, seed=6), tmp_path / "c", progress=False)
+    other, env_d = build_runner(settings(4 * 32, seed=6), tmp_path / "c", progress=False)
     other.train()
     assert torch.equal(_learner_weights(straight), _learner_weights(second))
     assert not torch.equal(_learner_weights(straight), _learner_weights(other))

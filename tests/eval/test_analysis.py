@@ -1,4 +1,4 @@
-"""Tests of biped.analysis, biped.scenarios, biped.report and biped.demo's pieces (issue 7)."""
+"""Evaluation end to end: traces, analysis, summary, scenarios, and the analyze/demo apps that write them."""
 
 from __future__ import annotations
 
@@ -10,22 +10,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from biped.analysis import (
-    METRIC_KEYS,
-    Trace,
-    add_analyze_arguments,
-    analyze_trace,
-    pd_tracking_trace,
-    reference_trace,
-    rollout_scenario,
-    run_analyze,
-    summarize,
-    tracking_errors,
-)
-from biped.constants import GRAVITY
-from biped.modelgen import stand_trunk_height
-from biped.robot import default_spec
-from biped.scenarios import SCENARIOS, Scenario, get_scenario
+from biped.apps.analyze import add_arguments as add_analyze_arguments
+from biped.apps.analyze import run as run_analyze
+from biped.core.constants import GRAVITY
+from biped.core.geometry import stand_trunk_height
+from biped.core.robot import default_spec
+from biped.eval.analysis import analyze_trace, tracking_errors
+from biped.eval.replay import pd_replay
+from biped.eval.rollout import rollout_scenario
+from biped.eval.scenarios import SCENARIOS, Scenario, get_scenario
+from biped.eval.summary import METRIC_KEYS, summarize
+from biped.eval.trace import Trace, reference_trace
 
 # Measured on the planned walk of ``short_walk`` (and the demo's route): the centroidal ZMP from 50 Hz
 # finite differences against placo's LIPM ZMP has an RMS of 4-5 cm and a median of 2-3 cm; the walk's own
@@ -61,7 +56,8 @@ def short_walk():
 
 @pytest.fixture(scope="module")
 def obs_dim() -> int:
-    from biped.task import OmniWalkTask, default_config
+    from biped.task.config import default_config
+    from biped.task.walking import OmniWalkTask
 
     task = OmniWalkTask(default_config(num_envs=1, nthread=1))
     dim = task.obs_dim
@@ -180,7 +176,8 @@ def test_standing_contact_zmp_is_the_com_projection(obs_dim):
 
 
 def test_tracking_errors_match_the_task():
-    from biped.task import OmniWalkTask, default_config
+    from biped.task.config import default_config
+    from biped.task.walking import OmniWalkTask
 
     task = OmniWalkTask(default_config(num_envs=2, nthread=1, seed=3))
     try:
@@ -222,7 +219,7 @@ def test_reference_centroidal_matches_the_walk_generator(short_walk):
 
 
 def test_pd_tracking_contact_zmp(short_walk):
-    trace = pd_tracking_trace(short_walk)
+    trace, _ = pd_replay(short_walk)
     a = analyze_trace(trace)
     finite = np.all(np.isfinite(trace.p_world_cop), axis=1)
     assert finite[1:].mean() > 0.9
@@ -259,7 +256,7 @@ def test_scenarios_are_named_and_seeded():
 
 def test_footstep_route_follower_reaches_the_goal():
     """A robot that tracked the commands perfectly ends at the route's goal, having passed the box."""
-    from biped.task import path_displacement
+    from biped.task.path import path_displacement
     from reference.footsteps import DEFAULT_CONFIG
 
     sc = get_scenario("footsteps")
@@ -320,7 +317,7 @@ def test_compare(analyze_out, tmp_path):
 
 
 def test_time_to_walk_needs_long_episodes_and_stepping():
-    from biped.report import time_to_walk
+    from biped.viz.training import time_to_walk
 
     rows = 12
     cols = {"samples": np.arange(1, rows + 1) * 1000.0, "wall_time": np.arange(1, rows + 1) * 2.0,
@@ -377,7 +374,9 @@ def test_bad_paths_and_incompatible_policy(tmp_path, obs_dim):
 
 
 def test_demo_arguments():
-    from biped.demo import DEFAULT_POLICY, add_demo_arguments, run_demo
+    from biped.apps.demo import add_arguments as add_demo_arguments
+    from biped.apps.demo import run as run_demo
+    from biped.core.constants import DEFAULT_POLICY
 
     parser = argparse.ArgumentParser()
     add_demo_arguments(parser)

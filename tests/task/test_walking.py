@@ -5,15 +5,11 @@ import math
 import numpy as np
 import pytest
 
-from biped.gait import GaitConfig
-from biped.modelgen import HIP_LATERAL, SOLE_FORWARD, stand_trunk_height
-from biped.task import (
-    InitialStates,
-    OmniWalkTask,
-    config_from_dict,
-    default_config,
-    footstep_targets,
-    path_displacement,
+from biped.core.gait import GaitConfig
+from biped.core.geometry import HIP_LATERAL, SOLE_FORWARD, stand_trunk_height
+from biped.task.config import config_from_dict, default_config
+from biped.task.path import footstep_targets, path_displacement
+from biped.task.rewards import (
     reward_action_smoothness,
     reward_alive,
     reward_contact_phase,
@@ -24,6 +20,8 @@ from biped.task import (
     reward_torque_smoothness,
     reward_velocity_tracking,
 )
+from biped.task.starts import InitialStates
+from biped.task.walking import OmniWalkTask
 
 
 @pytest.fixture(scope="module")

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from biped.gait import GaitConfig, foot_height_targets, phase_features, stance_mask
+from biped.core.gait import GaitConfig, foot_height_targets, phase_features, stance_mask
 
 CFG = GaitConfig()
 

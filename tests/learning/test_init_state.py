@@ -14,7 +14,7 @@ from learning.init_state import (
     score_function_gradient,
 )
 from learning.runner import Runner, RunnerConfig
-from tests.toy_env import PointTargetEnv
+from tests.learning.toy_env import PointTargetEnv
 
 
 def _play_round(part, n_episodes, reward_fn, rng):

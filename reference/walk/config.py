@@ -1,0 +1,141 @@
+"""Parameters of the walk pattern generator, the IK and the ZMP correction (:class:`WalkConfig`)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field, fields
+
+from biped.core.constants import GRAVITY
+from biped.core.gait import GaitConfig
+
+__all__ = ["WalkConfig"]
+
+
+@dataclass(frozen=True)
+class WalkConfig:
+    """Parameters of the walk pattern generator, the IK and the ZMP correction.
+
+    Attributes:
+        com_height: CoM height of the LIPM and of the IK CoM target [m] (the stand pose has 0.689 m).
+        trunk_pitch: Trunk (pelvis) pitch during the walk [rad], positive leans forward.
+        gait: Timing and swing height source; single support = ``swing_steps * dt``, double support =
+            ``stance_steps * dt``, swing apex = ``swing_height``.
+        startend_double_support_duration: Double support at the start and end of a walk [s].
+        lipm_dt: Time step of placo's LIPM QP [s]; it must divide both support durations. Coarser is faster
+            (the QP grows with the number of steps); 0.03 s gives 8 samples per single support.
+        swing_rise_ratio: Share of the swing spent rising/descending vertically at lift-off/touch-down [-].
+        zmp_margin: Margin kept by the LIPM ZMP inside the support polygon [m].
+        zmp_reference_weight: Weight of the LIPM ZMP-to-support-centre objective [-].
+        foot_orientation_weight: Soft weight of the foot roll/pitch tasks (positions are hard) [-]; low, since
+            without ankle roll a foot placed off its hip's line must roll with the leg.
+        foot_yaw_weight: Soft weight of the foot yaw task [-] (its own task, stiffer), so that a hip yaw
+            at its ±10° limit is not worked around by yawing the foot (0.2 rad landing errors otherwise).
+        trunk_orientation_weight: Soft weight of the trunk orientation task [-].
+        com_weight: Soft weight of the CoM task [-].
+        ik_rate: IK rate [Hz]; velocities and accelerations for the full-body ZMP are finite differences at
+            this rate. Must be an integer multiple of ``output_rate``.
+        output_rate: Rate of the returned trajectory [Hz] (50 Hz = the policy rate; finer on request).
+        settle_iterations: IK iterations on the first target before t = 0 (from the nominal stand).
+        correction_iterations: At most this many ZMP-correction passes, each re-solving the IK with a shifted
+            CoM target; they stop once the full-body ZMP is inside on every output sample, and the best pass
+            (feet on their footsteps, then the largest inside share) is kept.
+        correction_gain: Share of the LIPM-inverted ZMP error removed per pass [-]. The full-body ZMP moves
+            about 2.3x what the LIPM predicts for a CoM shift (the legs' angular momentum), hence 0.4.
+        joint_limits: Enforce joint position limits in the IK QP.
+        velocity_limits: Enforce joint velocity limits in the IK QP (dt = 1 / ik_rate).
+        ground_z: Floor height [m].
+    """
+
+    com_height: float = 0.67
+    trunk_pitch: float = 0.0
+    gait: GaitConfig = field(default_factory=GaitConfig)
+    startend_double_support_duration: float = 0.36
+    lipm_dt: float = 0.03
+    swing_rise_ratio: float = 0.0
+    zmp_margin: float = 0.02
+    zmp_reference_weight: float = 0.1
+    foot_orientation_weight: float = 0.01
+    foot_yaw_weight: float = 1.0
+    trunk_orientation_weight: float = 1.0
+    com_weight: float = 1.0
+    ik_rate: float = 100.0
+    output_rate: float = 50.0
+    settle_iterations: int = 20
+    correction_iterations: int = 2
+    correction_gain: float = 0.4
+    joint_limits: bool = True
+    velocity_limits: bool = True
+    ground_z: float = 0.0
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, float) and not math.isfinite(value):
+                raise ValueError(f"WalkConfig.{f.name} must be finite, got {value!r}")
+        positive = ("com_height", "startend_double_support_duration", "lipm_dt", "ik_rate", "output_rate")
+        for name in positive:
+            if not getattr(self, name) > 0:
+                raise ValueError(f"WalkConfig.{name} must be > 0, got {getattr(self, name)!r}")
+        for name in (
+            "zmp_margin",
+            "foot_orientation_weight",
+            "foot_yaw_weight",
+            "trunk_orientation_weight",
+            "com_weight",
+        ):
+            if getattr(self, name) < 0:
+                raise ValueError(f"WalkConfig.{name} must be >= 0, got {getattr(self, name)!r}")
+        if not 0.0 <= self.swing_rise_ratio < 0.5:
+            raise ValueError(f"WalkConfig.swing_rise_ratio must lie in [0, 0.5), got {self.swing_rise_ratio}")
+        if self.settle_iterations < 0 or self.correction_iterations < 0:
+            raise ValueError("WalkConfig.settle_iterations and correction_iterations must be >= 0")
+        ratio = self.ik_rate / self.output_rate
+        if ratio < 1.0 - 1e-9 or abs(ratio - round(ratio)) > 1e-9:
+            raise ValueError(
+                f"WalkConfig.ik_rate ({self.ik_rate:g} Hz) must be an integer multiple of output_rate "
+                f"({self.output_rate:g} Hz); for a finer output raise ik_rate too"
+            )
+        for name, duration in (
+            ("single support", self.single_support_duration),
+            ("double support", self.double_support_duration),
+            ("start/end double support", self.startend_double_support_duration),
+        ):
+            steps = duration / self.lipm_dt
+            if duration > 0 and (abs(steps - round(steps)) > 1e-6 or round(steps) < 1):
+                raise ValueError(
+                    f"WalkConfig.lipm_dt={self.lipm_dt:g} s must divide the {name} duration {duration:g} s"
+                )
+
+    @property
+    def single_support_duration(self) -> float:
+        """Single-support duration [s] (``gait.swing_steps * gait.dt``)."""
+        return self.gait.swing_steps * self.gait.dt
+
+    @property
+    def double_support_duration(self) -> float:
+        """Double-support duration between steps [s] (``gait.stance_steps * gait.dt``)."""
+        return self.gait.stance_steps * self.gait.dt
+
+    @property
+    def omega(self) -> float:
+        """LIPM natural frequency ``sqrt(g / com_height)`` [1/s]."""
+        return math.sqrt(GRAVITY / self.com_height)
+
+    @property
+    def output_stride(self) -> int:
+        """IK samples per output sample."""
+        return round(self.ik_rate / self.output_rate)
+
+    def short(self) -> str:
+        """One-line summary of the parameters (for error messages and metadata)."""
+        parts = []
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, GaitConfig):
+                value = f"{value.stance_steps}+{value.swing_steps}x{value.dt:g}s/h{value.swing_height:g}"
+            parts.append(f"{f.name}={value:g}" if isinstance(value, float) else f"{f.name}={value}")
+        return "WalkConfig(" + ", ".join(parts) + ")"
+
+    def as_dict(self) -> dict[str, object]:
+        """JSON-ready dict of the parameters (the gait config nested)."""
+        return asdict(self)
