@@ -9,17 +9,6 @@ from biped.core.gait import GaitConfig
 from biped.core.geometry import HIP_LATERAL, SOLE_FORWARD, stand_trunk_height
 from biped.task.config import config_from_dict, default_config
 from biped.task.path import footstep_targets, path_displacement
-from biped.task.rewards import (
-    reward_action_smoothness,
-    reward_alive,
-    reward_contact_phase,
-    reward_foot_height,
-    reward_footstep,
-    reward_forward_progress,
-    reward_orientation,
-    reward_torque_smoothness,
-    reward_velocity_tracking,
-)
 from biped.task.starts import InitialStates
 from biped.task.walking import OmniWalkTask
 
@@ -97,39 +86,6 @@ def test_footstep_sides_alternate():
 
 
 # ------------------------------------------------------------------------------- reward terms
-
-
-def test_reward_terms_by_hand():
-    cmd = np.array([[0.5, 0.0, 0.0], [0.0, 0.0, 0.0]])
-    v = np.array([[0.4, 0.1], [0.0, 0.0]])
-    r = reward_velocity_tracking(v, np.array([0.0, 0.1]), cmd, delta=0.2, sigma_min=0.01)
-    assert r[0] == pytest.approx(math.exp(-(0.01 + 0.01) / (0.2 * 0.25)))
-    assert r[1] == pytest.approx(math.exp(-0.01 / 0.01))
-    # orientation: a 0.2 rad roll against an upright target, 1 - <q, q_hat>^2 = sin^2(0.1)
-    q = np.array([[math.cos(0.1), math.sin(0.1), 0.0, 0.0]])
-    assert reward_orientation(q, np.zeros(1), 0.02)[0] == pytest.approx(math.exp(-math.sin(0.1) ** 2 / 0.02))
-    q_yaw = np.array([[math.cos(0.3), 0.0, 0.0, math.sin(0.3)]])  # yaw 0.6 matches a 0.6 reference
-    assert reward_orientation(q_yaw, np.array([0.6]), 0.02)[0] == pytest.approx(1.0)
-    a, a_last = np.array([[0.5, -0.5]]), np.array([[0.0, 0.0]])
-    assert reward_action_smoothness(a, a_last, 1.0)[0] == pytest.approx(math.exp(-0.5))
-    tau, tau_last, peak = np.array([[10.0, 0.0]]), np.array([[0.0, 0.0]]), np.array([20.0, 20.0])
-    assert reward_torque_smoothness(tau, tau_last, peak, 0.5)[0] == pytest.approx(math.exp(-0.25 / 0.5))
-    assert reward_alive(np.array([True, False])).tolist() == [-1.0, 0.0]
-    h, h_tar = np.array([[0.05, 0.0]]), np.array([[0.07, 0.0]])
-    assert reward_foot_height(h, h_tar, 0.0025)[0] == pytest.approx(math.exp(-0.0004 / 0.0025))
-    feet = np.array([[[0.0, 0.1], [0.2, -0.1]]])
-    tgt = np.array([[[0.0, 0.1], [0.3, -0.1]]])
-    assert reward_footstep(feet, tgt, 0.05)[0] == pytest.approx(math.exp(-0.01 / 0.05))
-    assert reward_forward_progress(np.zeros((1, 2)), np.array([[0.3, 0.4]]), 0.25)[0] == pytest.approx(math.exp(-1))
-    contact = np.array([[True, False], [True, True]])
-    stance = np.array([[True, False], [True, False]])
-    assert reward_contact_phase(contact, stance).tolist() == [1.0, 0.5]
-
-
-def test_standing_earns_little_velocity_reward():
-    # the standing-still trap (DESIGN): with a 0.5 m/s command, standing must earn almost nothing
-    r = reward_velocity_tracking(np.zeros((1, 2)), np.zeros(1), np.array([[0.5, 0.0, 0.0]]), 0.2, 0.01)
-    assert r[0] < 0.01
 
 
 def test_step_reports_every_term_and_the_scaled_sum(task):

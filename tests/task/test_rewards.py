@@ -1,0 +1,85 @@
+"""The reward table: every term by hand through its table row, the defaults derived from it, the sum's weights."""
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from biped.task.config import TaskConfig, default_config
+from biped.task.rewards import REWARDS, RewardInputs, RewardKernels, default_reward_scales, reward_velocity_tracking
+
+K = RewardKernels(velocity_delta=1.0, velocity_sigma_min=0.01, orientation=0.02, action=1.0, torque=0.2,
+                  foot_height=0.0025, footstep=0.05, forward=0.25)
+
+
+def _inputs(**changes):
+    """One robot standing upright at the origin, everything zero, then ``changes`` (state fields as ``state_*``)."""
+    state = dict(
+        v_heading=np.zeros((1, 2)), wz=np.zeros(1), command=np.zeros((1, 3)),
+        quat_wxyz=np.array([[1.0, 0.0, 0.0, 0.0]]), yaw_ref=np.zeros(1),
+        foot_height_target=np.zeros((1, 2)), stance=np.ones((1, 2), dtype=bool),
+        footsteps=np.array([[[0.0, 0.1, 0.0], [0.0, -0.1, 0.0], [0.0, 0.1, 0.0]]]),
+        footstep_sides=np.array([[0, 1, 0]]),  # the right foot swings: it lands next
+        p_world_trunk=np.zeros((1, 3)), footstep_path=np.zeros((1, 3, 2)),
+    )
+    state.update({k.removeprefix("state_"): v for k, v in changes.items() if k.startswith("state_")})
+    fields = dict(actions=np.zeros((1, 10)), last_action=np.zeros((1, 10)), torque=np.zeros((1, 10)),
+                  last_torque=np.zeros((1, 10)), peak_torque=np.full(10, 10.0),
+                  contact=np.ones((1, 2), dtype=bool),
+                  sole_pos=np.array([[[0.0, 0.1, 0.0], [0.0, -0.1, 0.0]]]), terminated=np.zeros(1, dtype=bool))
+    fields.update({k: v for k, v in changes.items() if not k.startswith("state_")})
+    return RewardInputs(state=SimpleNamespace(**state), **fields)
+
+
+#: term -> (inputs, the value computed by hand)
+CASES = {
+    # err = 0.1² + 0.1² + 0.1², σ = max(1.0 · 0.5², 0.01)
+    "velocity_tracking": (_inputs(state_v_heading=np.array([[0.4, 0.1]]), state_wz=np.array([0.1]),
+                                  state_command=np.array([[0.5, 0.0, 0.0]])), math.exp(-0.03 / 0.25)),
+    # a 0.1 rad roll: 1 - <q, q̂>² = sin²(0.05)
+    "orientation": (_inputs(state_quat_wxyz=np.array([[math.cos(0.05), math.sin(0.05), 0.0, 0.0]])),
+                    math.exp(-math.sin(0.05) ** 2 / 0.02)),
+    "action_smoothness": (_inputs(actions=np.full((1, 10), 0.1)), math.exp(-0.1 / 1.0)),
+    # each joint's torque changed by a tenth of its peak: Σ 0.1² = 0.1
+    "torque_smoothness": (_inputs(torque=np.full((1, 10), 1.0)), math.exp(-0.1 / 0.2)),
+    "alive": (_inputs(terminated=np.array([True])), -1.0),
+    "foot_height": (_inputs(state_foot_height_target=np.array([[0.02, 0.0]])), math.exp(-0.0004 / 0.0025)),
+    # the swinging right foot aims at the next footstep, 0.1 m ahead of it; the left stays on its own
+    "footstep": (_inputs(state_footsteps=np.array([[[0.0, 0.1, 0.0], [0.1, -0.1, 0.0], [0.0, 0.1, 0.0]]])),
+                 math.exp(-0.01 / 0.05)),
+    "forward_progress": (_inputs(state_footstep_path=np.array([[[0.0, 0.0], [0.3, 0.4], [0.0, 0.0]]])),
+                         math.exp(-0.25 / 0.25)),
+    "contact_phase": (_inputs(contact=np.array([[True, False]])), 0.5),
+}
+
+
+def test_every_term_has_a_case():
+    assert set(CASES) == set(REWARDS)
+
+
+@pytest.mark.parametrize("name", sorted(REWARDS))
+def test_term_by_hand(name):
+    inputs, expected = CASES[name]
+    assert REWARDS[name].compute(inputs, K)[0] == pytest.approx(expected, rel=1e-12)
+
+
+@pytest.mark.parametrize("name", sorted(set(REWARDS) - {"alive"}))
+def test_kernel_terms_are_one_when_perfect(name):
+    assert REWARDS[name].compute(_inputs(), K)[0] == pytest.approx(1.0)
+
+
+def test_alive_is_zero_without_a_fall():
+    assert REWARDS["alive"].compute(_inputs(), K)[0] == 0.0
+
+
+def test_scales_and_term_list_come_from_the_table():
+    assert default_config().reward_scales == default_reward_scales() == {n: t.scale for n, t in REWARDS.items()}
+    with pytest.raises(ValueError, match="unknown term"):
+        TaskConfig(reward_scales={"not_a_term": 1.0})
+
+
+def test_standing_earns_little_velocity_reward():
+    # the standing-still trap: with a 0.5 m/s command, standing must earn almost nothing
+    r = reward_velocity_tracking(np.zeros((1, 2)), np.zeros(1), np.array([[0.5, 0.0, 0.0]]), 0.2, 0.01)
+    assert r[0] < 0.01
