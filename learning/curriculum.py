@@ -32,11 +32,7 @@ from typing import Any
 
 import numpy as np
 
-
-def _check_int(owner: str, name: str, value: object, minimum: int) -> None:
-    # bool is an Integral; a True/False slipped into a size is a bug, not a 1/0.
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < minimum:
-        raise ValueError(f"{owner}.{name} must be an integer >= {minimum}, got {value!r}")
+from learning.validation import check_int
 
 
 @dataclass(frozen=True)
@@ -63,24 +59,24 @@ class CurriculumConfig:
     seed: int | None = None
 
     def __post_init__(self) -> None:
-        _check_int("CurriculumConfig", "num_levels", self.num_levels, 1)
+        check_int("CurriculumConfig", "num_levels", self.num_levels, 1)
         if not (isinstance(self.sigma, numbers.Real) and math.isfinite(self.sigma) and self.sigma > 0):
             raise ValueError(f"CurriculumConfig.sigma must be finite and > 0, got {self.sigma!r}")
         if not (isinstance(self.threshold, numbers.Real) and 0.0 <= self.threshold <= 1.0):
             raise ValueError(f"CurriculumConfig.threshold must be in [0, 1], got {self.threshold!r}")
-        _check_int("CurriculumConfig", "window", self.window, 1)
-        _check_int("CurriculumConfig", "min_episodes", self.min_episodes, 1)
+        check_int("CurriculumConfig", "window", self.window, 1)
+        check_int("CurriculumConfig", "min_episodes", self.min_episodes, 1)
         if self.min_episodes > self.window:
             raise ValueError(
                 f"CurriculumConfig.min_episodes must be <= window ({self.window}), got {self.min_episodes}"
             )
-        _check_int("CurriculumConfig", "start_level", self.start_level, 0)
+        check_int("CurriculumConfig", "start_level", self.start_level, 0)
         if self.start_level >= self.num_levels:
             raise ValueError(
                 f"CurriculumConfig.start_level must be < num_levels ({self.num_levels}), got {self.start_level}"
             )
         if self.seed is not None:
-            _check_int("CurriculumConfig", "seed", self.seed, 0)
+            check_int("CurriculumConfig", "seed", self.seed, 0)
 
 
 _STATE_KEYS = ("level", "randomized", "windows", "ptr", "count", "total", "rng_state")
@@ -135,7 +131,7 @@ class GaussianCurriculum:
 
     def sample(self, n: int) -> np.ndarray:
         """Draw ``n`` levels i.i.d. from D (Eq. 18), one per env reset; int64 array of shape ``(n,)``."""
-        _check_int("GaussianCurriculum.sample", "n", n, 0)
+        check_int("GaussianCurriculum.sample", "n", n, 0)
         return self._rng.choice(self.config.num_levels, size=int(n), p=self.probabilities()).astype(np.int64)
 
     # ------------------------------------------------------- completion rate
@@ -176,7 +172,7 @@ class GaussianCurriculum:
 
     def completion_rate(self, level: int) -> float:
         """Pr(l) = Σ_i S_l(i) / N over the last N ≤ ``window`` episodes at ``level`` (Eq. 15); NaN if none."""
-        _check_int("GaussianCurriculum.completion_rate", "level", level, 0)
+        check_int("GaussianCurriculum.completion_rate", "level", level, 0)
         if level >= self.config.num_levels:
             raise ValueError(f"completion_rate: level must be < {self.config.num_levels}, got {level}")
         cnt = int(self._count[level])

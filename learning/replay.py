@@ -36,16 +36,12 @@ from typing import Any
 
 import numpy as np
 
+from learning.validation import check_int
+
 #: Fields every transition has, with their per-transition shapes relative to (obs_dim, act_dim).
 CORE_FIELDS = ("obs", "action", "reward", "next_obs", "done", "time_out")
 
 BASELINE_RULES = ("mean_distance", "centroid")
-
-
-def _check_int(owner: str, name: str, value: object, minimum: int) -> None:
-    # bool is an Integral; a True/False slipped into a size is a bug, not a 1/0.
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < minimum:
-        raise ValueError(f"{owner}.{name} must be an integer >= {minimum}, got {value!r}")
 
 
 def _to_numpy(x: Any) -> np.ndarray:
@@ -68,8 +64,8 @@ def transition_fields(
 
     An extra field given as an int ``k`` has shape ``(k,)``; ``()`` is a scalar per transition.
     """
-    _check_int("transition_fields", "obs_dim", obs_dim, 1)
-    _check_int("transition_fields", "act_dim", act_dim, 1)
+    check_int("transition_fields", "obs_dim", obs_dim, 1)
+    check_int("transition_fields", "act_dim", act_dim, 1)
     fields: dict[str, tuple[int, ...]] = {
         "obs": (int(obs_dim),),
         "action": (int(act_dim),),
@@ -97,7 +93,7 @@ class RingBuffer:
     """
 
     def __init__(self, fields: Mapping[str, tuple[int, ...]], capacity: int) -> None:
-        _check_int("RingBuffer", "capacity", capacity, 1)
+        check_int("RingBuffer", "capacity", capacity, 1)
         self.fields = {k: tuple(v) for k, v in fields.items()}
         self.capacity = int(capacity)
         self.data = {k: np.zeros((self.capacity, *shape), dtype=np.float32) for k, shape in self.fields.items()}
@@ -227,11 +223,11 @@ class HeteroReplayConfig:
     baseline_rule: str = "mean_distance"
 
     def __post_init__(self) -> None:
-        _check_int("HeteroReplayConfig", "low_capacity", self.low_capacity, 1)
-        _check_int("HeteroReplayConfig", "high_capacity", self.high_capacity, 1)
+        check_int("HeteroReplayConfig", "low_capacity", self.low_capacity, 1)
+        check_int("HeteroReplayConfig", "high_capacity", self.high_capacity, 1)
         if not (isinstance(self.alpha, numbers.Real) and 0.0 <= self.alpha <= 1.0):
             raise ValueError(f"HeteroReplayConfig.alpha must be in [0, 1], got {self.alpha!r}")
-        _check_int("HeteroReplayConfig", "max_round_size", self.max_round_size, 1)
+        check_int("HeteroReplayConfig", "max_round_size", self.max_round_size, 1)
         if self.baseline_rule not in BASELINE_RULES:
             raise ValueError(
                 f"HeteroReplayConfig.baseline_rule must be one of {BASELINE_RULES}, got {self.baseline_rule!r}"
@@ -373,7 +369,7 @@ class HeteroReplay(_TransitionStore):
             Dict of float32 arrays, one per field, each of leading size ``batch_size``.
 
         """
-        _check_int("HeteroReplay.sample", "batch_size", batch_size, 1)
+        check_int("HeteroReplay.sample", "batch_size", batch_size, 1)
         gen = _generator(rng)
         nl, nh = self.low.size, self.high.size
         if nl + nh == 0:
@@ -453,7 +449,7 @@ class UniformReplayConfig:
     capacity: int = 262_144
 
     def __post_init__(self) -> None:
-        _check_int("UniformReplayConfig", "capacity", self.capacity, 1)
+        check_int("UniformReplayConfig", "capacity", self.capacity, 1)
 
 
 _UNIFORM_KEYS = ("fields", "buffer", "rounds", "added")
@@ -495,7 +491,7 @@ class UniformReplay(_TransitionStore):
 
     def sample(self, batch_size: int, rng: np.random.Generator | int | None = None) -> dict[str, np.ndarray]:
         """Minibatch of ``batch_size`` transitions drawn uniformly with replacement."""
-        _check_int("UniformReplay.sample", "batch_size", batch_size, 1)
+        check_int("UniformReplay.sample", "batch_size", batch_size, 1)
         if self.buffer.size == 0:
             raise ValueError("sample: the buffer is empty")
         return self.buffer.take(_generator(rng).integers(0, self.buffer.size, size=batch_size))

@@ -135,7 +135,7 @@ def test_reset_reproduces_given_state_exactly(task):
 
 def test_lift_to_floor_puts_lowest_sole_on_floor(task):
     init = _stand_states(task, 4)
-    init.qpos[:, 2] -= 0.04  # 4 cm inside the floor, the reset bug DESIGN warns about
+    init.qpos[:, 2] -= 0.04  # 4 cm inside the floor: a reset must not start a sole inside it
     task.reset(initial_states=init)
     np.testing.assert_allclose(task.sim.qpos[:, 2], stand_trunk_height(task.spec), atol=1e-9)
 
