@@ -6,7 +6,7 @@ import argparse
 import json
 from pathlib import Path
 
-from reference.dataset import generate_dataset
+from reference.generate import generate_dataset
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -36,7 +36,8 @@ def resolve_dataset(source: str | None) -> ReferenceDataset | None:
     """The reference dataset a ``TaskConfig.reference_dataset`` names (see there); None for none."""
     if source is None:
         return None
-    from reference.dataset import JSON_NAME, default_dataset_dir, load_dataset, load_or_generate
+    from reference.dataset import JSON_NAME, default_dataset_dir, load_dataset
+    from reference.generate import load_or_generate
 
     if source == "auto":
         folder = default_dataset_dir()

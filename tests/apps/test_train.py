@@ -151,7 +151,7 @@ def test_train_cli_rejects_bad_config_key(capsys):
 
 
 def test_start_bank_with_and_without_dataset(tmp_path):
-    from reference.dataset import generate_dataset
+    from reference.generate import generate_dataset
 
     task = OmniWalkTask(default_config(num_envs=3, nthread=1))
     env = TaskEnv(task)

@@ -331,7 +331,7 @@ def test_time_to_walk_needs_long_episodes_and_stepping():
 
 
 def test_analyze_reference_dataset(tmp_path):
-    from reference.dataset import generate_dataset
+    from reference.generate import generate_dataset
 
     generate_dataset(n_goals=2, seed=0, out_dir=tmp_path / "ds", progress=False)
     out = tmp_path / "out"

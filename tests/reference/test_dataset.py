@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from reference import dataset as D
-from reference.dataset import DatasetError, ReferenceDataset, generate_dataset, load_dataset
+from reference.dataset import DatasetError, ReferenceDataset, load_dataset
+from reference.generate import generate_dataset, load_or_generate
 
 
 @pytest.fixture(scope="module")
@@ -168,7 +169,7 @@ def test_missing_dataset(tmp_path):
 
 def test_load_or_generate_reuses(generated):
     out, ds = generated
-    again = D.load_or_generate(out, progress=False)
+    again = load_or_generate(out, progress=False)
     assert again.meta["created"] == ds.meta["created"]
 
 

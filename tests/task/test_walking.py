@@ -260,7 +260,7 @@ def test_domain_randomization_off_by_default_and_applies_when_on():
 
 @pytest.fixture(scope="module")
 def tiny_dataset(tmp_path_factory):
-    from reference.dataset import generate_dataset
+    from reference.generate import generate_dataset
 
     folder = tmp_path_factory.mktemp("reference")
     generate_dataset(n_goals=3, seed=0, out_dir=folder, progress=False)
