@@ -1,6 +1,7 @@
 """The ``biped`` command line: each subcommand is one ``biped.apps`` module with ``add_arguments`` and ``run``.
 
-Modules are imported only when their subcommand runs (or builds its parser), so ``biped --help`` stays fast.
+A subcommand's module is imported only when that subcommand is asked for, so ``biped --help`` and
+``biped model`` do not load torch, placo or matplotlib.
 Every error a subcommand raises as ``ValueError``, ``FileNotFoundError`` or ``RuntimeError`` is printed
 as one line on stderr with exit code 2.
 """
@@ -10,7 +11,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Collection
 from dataclasses import dataclass
 from types import ModuleType
 
@@ -41,19 +42,23 @@ _COMMANDS: dict[str, _Command] = {
 }
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """Build the ``biped`` argument parser with every registered subcommand."""
+def build_parser(commands: Collection[str] | None = None) -> argparse.ArgumentParser:
+    """Build the ``biped`` argument parser: every subcommand listed, the options of ``commands`` (None: all)."""
     parser = argparse.ArgumentParser(prog="biped", description="Omnidirectional biped walking toolkit.")
     sub = parser.add_subparsers(dest="subcommand", metavar="COMMAND", required=True)
     for name, command in _COMMANDS.items():
-        add_arguments, _ = command.load()
-        add_arguments(sub.add_parser(name, help=command.help, description=command.help))
+        subparser = sub.add_parser(name, help=command.help, description=command.help)
+        if commands is None or name in commands:
+            add_arguments, _ = command.load()
+            add_arguments(subparser)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``biped`` console script."""
-    args = build_parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else argv
+    asked = [argv[0]] if argv and argv[0] in _COMMANDS else []
+    args = build_parser(asked).parse_args(argv)
     _, run = _COMMANDS[args.subcommand].load()
     try:
         return run(args)
