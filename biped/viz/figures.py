@@ -29,7 +29,7 @@ from matplotlib.patches import Polygon  # noqa: E402
 
 from biped.core.frames import yaw_from_matrix  # noqa: E402
 from biped.core.robot import default_spec  # noqa: E402
-from biped.viz.plots import draw_grid, save_figure, sole_outline, square_top_view  # noqa: E402
+from biped.viz.plots import REPORT_DPI, SIDE_COLOURS, draw_grid, save_figure, sole_outline, square_top_view  # noqa: E402
 
 if TYPE_CHECKING:
     from biped.eval.analysis import TraceAnalysis
@@ -45,16 +45,12 @@ __all__ = [
     "plot_zmp_top_view",
 ]
 
-_SIDE_COLOURS = ("tab:blue", "tab:red")  # left, right
 _ZMP_STYLE = {
     "contact": {"color": "tab:orange", "lw": 1.2, "label": "ZMP, contact forces (CoP)"},
     "centroidal": {"color": "tab:purple", "lw": 0.9, "label": "ZMP, centroidal dynamics"},
     "planned": {"color": "black", "lw": 1.2, "label": "ZMP, placo plan (LIPM)"},
 }
 
-
-def _save(fig: plt.Figure, path: Path) -> Path:
-    return save_figure(fig, path, dpi=110)
 
 
 def _first_round(a: TraceAnalysis) -> slice:
@@ -91,19 +87,19 @@ def plot_zmp_top_view(a: TraceAnalysis, path: str | Path, grid: object = None, t
     if tr.footsteps is not None and tr.footstep_sides is not None:
         for (x, y, th), s in zip(tr.footsteps, tr.footstep_sides, strict=True):
             ax.add_patch(Polygon(sole_outline(x, y, th, size), closed=True, fill=False, ls="--", lw=0.8,
-                                 edgecolor=_SIDE_COLOURS[int(s)], alpha=0.7, zorder=1))
+                                 edgecolor=SIDE_COLOURS[int(s)], alpha=0.7, zorder=1))
         ax.plot([], [], color="0.3", ls="--", lw=0.8, label="planned footsteps")
     in_round = (a.td_index >= sel.start) & (a.td_index < sel.stop)
     for k, s in zip(a.td_index[in_round], a.td_side[in_round], strict=True):
         T = a.T_feet[k, s]
         yaw = float(yaw_from_matrix(T[:3, :3]))
-        ax.add_patch(Polygon(sole_outline(T[0, 3], T[1, 3], yaw, size), closed=True, facecolor=_SIDE_COLOURS[s],
-                             alpha=0.2, edgecolor=_SIDE_COLOURS[s], zorder=1))
+        ax.add_patch(Polygon(sole_outline(T[0, 3], T[1, 3], yaw, size), closed=True, facecolor=SIDE_COLOURS[s],
+                             alpha=0.2, edgecolor=SIDE_COLOURS[s], zorder=1))
     # the feet at the start of the round (they stand there before the first touch-down)
     for s in range(2):
         T = a.T_feet[sel.start, s]
         ax.add_patch(Polygon(sole_outline(T[0, 3], T[1, 3], float(yaw_from_matrix(T[:3, :3])), size), closed=True,
-                             facecolor="none", edgecolor=_SIDE_COLOURS[s], lw=1.2, zorder=1))
+                             facecolor="none", edgecolor=SIDE_COLOURS[s], lw=1.2, zorder=1))
     pts = [a.com[sel, :2], a.p_world_feet[sel, :, :2].reshape(-1, 2)]
     for name, z in _zmps(a).items():
         style = _ZMP_STYLE[name]
@@ -111,14 +107,14 @@ def plot_zmp_top_view(a: TraceAnalysis, path: str | Path, grid: object = None, t
         if name != "centroidal":
             pts.append(z[sel][np.all(np.isfinite(z[sel]), axis=1)])
     ax.plot(a.com[sel, 0], a.com[sel, 1], color="tab:green", lw=1.5, label="COM", zorder=3)
-    ax.plot([], [], color=_SIDE_COLOURS[0], lw=6, alpha=0.3, label="left sole at touch-down")
-    ax.plot([], [], color=_SIDE_COLOURS[1], lw=6, alpha=0.3, label="right sole at touch-down")
+    ax.plot([], [], color=SIDE_COLOURS[0], lw=6, alpha=0.3, label="left sole at touch-down")
+    ax.plot([], [], color=SIDE_COLOURS[1], lw=6, alpha=0.3, label="right sole at touch-down")
     allp = np.concatenate([p for p in pts if len(p)])
     square_top_view(ax, allp, pad=0.2)
     ax.legend(loc="best", fontsize=7)
     ax.set_title(title or f"ZMP and footholds: {tr.name}, first round ({(sel.stop - sel.start) * tr.dt:.1f} s)",
                  fontsize=10)
-    return _save(fig, Path(path))
+    return save_figure(fig, path, dpi=REPORT_DPI)
 
 
 def plot_zmp_time(a: TraceAnalysis, path: str | Path, seconds: float = 6.0) -> Path:
@@ -130,7 +126,7 @@ def plot_zmp_time(a: TraceAnalysis, path: str | Path, seconds: float = 6.0) -> P
     for i, (ax, label) in enumerate(zip(axes, ("x [m]", "y [m]"), strict=True)):
         for s in range(2):
             pos = np.where(a.trace.contact[:n, s], a.p_world_feet[:n, s, i], np.nan)
-            ax.plot(t, pos, color=_SIDE_COLOURS[s], lw=5, alpha=0.25,
+            ax.plot(t, pos, color=SIDE_COLOURS[s], lw=5, alpha=0.25,
                     label=f"{('left', 'right')[s]} sole in contact")
         bounds = [a.p_world_feet[:n, :, i].ravel()]
         for name, z in _zmps(a).items():
@@ -144,7 +140,7 @@ def plot_zmp_time(a: TraceAnalysis, path: str | Path, seconds: float = 6.0) -> P
     axes[0].legend(loc="best", fontsize=7, ncol=2)
     axes[-1].set_xlabel("t [s]")
     axes[0].set_title(f"ZMP against the feet: {a.trace.name}", fontsize=10)
-    return _save(fig, Path(path))
+    return save_figure(fig, path, dpi=REPORT_DPI)
 
 
 def plot_com(analyses: Sequence[TraceAnalysis], path: str | Path) -> Path:
@@ -160,7 +156,7 @@ def plot_com(analyses: Sequence[TraceAnalysis], path: str | Path) -> Path:
     axes[0].legend(loc="best", fontsize=7)
     axes[-1].set_xlabel("t [s]")
     axes[0].set_title("COM position", fontsize=10)
-    return _save(fig, Path(path))
+    return save_figure(fig, path, dpi=REPORT_DPI)
 
 
 def plot_foot_heights_trace(a: TraceAnalysis, path: str | Path, seconds: float = 4.0) -> Path:
@@ -173,7 +169,7 @@ def plot_foot_heights_trace(a: TraceAnalysis, path: str | Path, seconds: float =
     fig, axes = plt.subplots(2, 1, figsize=(10, 5), sharex=True)
     for s, (ax, name) in enumerate(zip(axes, ("left", "right"), strict=True)):
         ax.fill_between(t, 0, h_max, where=a.trace.contact[sel, s], color="0.9", step="mid", label="in contact")
-        ax.plot(t, a.foot_height[sel, s], color=_SIDE_COLOURS[s], lw=1.5, label=f"{name} sole")
+        ax.plot(t, a.foot_height[sel, s], color=SIDE_COLOURS[s], lw=1.5, label=f"{name} sole")
         ax.plot(t, a.foot_height_target[sel, s], color="black", lw=1.0, ls="--", label="gait function target")
         ax.set_ylabel("height [m]")
         ax.set_ylim(-0.01, h_max)
@@ -181,7 +177,7 @@ def plot_foot_heights_trace(a: TraceAnalysis, path: str | Path, seconds: float =
         ax.grid(alpha=0.3)
     axes[-1].set_xlabel("t [s]")
     axes[0].set_title(f"Foot heights: {a.trace.name}", fontsize=10)
-    return _save(fig, Path(path))
+    return save_figure(fig, path, dpi=REPORT_DPI)
 
 
 def plot_margins(analyses: Sequence[TraceAnalysis], path: str | Path) -> Path:
@@ -207,7 +203,7 @@ def plot_margins(analyses: Sequence[TraceAnalysis], path: str | Path) -> Path:
     ax.set_ylabel("samples")
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
-    return _save(fig, Path(path))
+    return save_figure(fig, path, dpi=REPORT_DPI)
 
 
 def plot_tracking(a: TraceAnalysis, path: str | Path) -> Path:
@@ -224,7 +220,7 @@ def plot_tracking(a: TraceAnalysis, path: str | Path) -> Path:
     axes[0].legend(loc="best", fontsize=7)
     axes[-1].set_xlabel("t [s]")
     axes[0].set_title(f"Velocity tracking: {a.trace.name}", fontsize=10)
-    return _save(fig, Path(path))
+    return save_figure(fig, path, dpi=REPORT_DPI)
 
 
 def plot_sway(a: TraceAnalysis, path: str | Path) -> Path:
@@ -244,7 +240,7 @@ def plot_sway(a: TraceAnalysis, path: str | Path) -> Path:
     axes[2].grid(alpha=0.3)
     axes[-1].set_xlabel("t [s]")
     axes[0].set_title(f"Pelvis sway: {a.trace.name}", fontsize=10)
-    return _save(fig, Path(path))
+    return save_figure(fig, path, dpi=REPORT_DPI)
 
 
 def analysis_figures(out_dir: str | Path, analyses: Sequence[TraceAnalysis], grid: object = None) -> list[Path]:

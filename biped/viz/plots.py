@@ -28,7 +28,8 @@ from biped.eval.trace import reference_fields  # noqa: E402
 
 __all__ = ["plot_foot_heights", "plot_top_view"]
 
-_SIDE_COLOURS = ("tab:blue", "tab:red")  # left, right
+#: Colours of the left and right foot in every figure.
+SIDE_COLOURS = ("tab:blue", "tab:red")
 
 
 def square_top_view(ax: plt.Axes, points: np.ndarray, pad: float) -> None:
@@ -41,6 +42,10 @@ def square_top_view(ax: plt.Axes, points: np.ndarray, pad: float) -> None:
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.grid(alpha=0.3)
+
+
+#: Resolution of the analysis and training figures (the reference walk figures use save_figure's default).
+REPORT_DPI = 110
 
 
 def save_figure(fig: plt.Figure, path: Path | str, dpi: int = 120) -> Path:
@@ -97,7 +102,7 @@ def plot_top_view(
     if grid is not None:
         draw_grid(ax, grid)
     for k, (x, y, theta) in enumerate(steps):
-        colour = _SIDE_COLOURS[int(sides[k])]
+        colour = SIDE_COLOURS[int(sides[k])]
         initial = k < 2
         ax.add_patch(
             Polygon(
@@ -114,8 +119,8 @@ def plot_top_view(
     ax.plot(zmp_planned[:, 0], zmp_planned[:, 1], color="black", lw=1.2, label="ZMP planned (LIPM)", zorder=3)
     ax.plot(zmp[:, 0], zmp[:, 1], color="tab:orange", lw=0.9, label="ZMP full body", zorder=2)
     ax.plot(com[:, 0], com[:, 1], color="tab:green", lw=1.5, label="CoM", zorder=3)
-    ax.plot([], [], color=_SIDE_COLOURS[0], lw=6, alpha=0.3, label="left sole")
-    ax.plot([], [], color=_SIDE_COLOURS[1], lw=6, alpha=0.3, label="right sole")
+    ax.plot([], [], color=SIDE_COLOURS[0], lw=6, alpha=0.3, label="left sole")
+    ax.plot([], [], color=SIDE_COLOURS[1], lw=6, alpha=0.3, label="right sole")
     pts = np.concatenate([steps[:, :2], com[:, :2], zmp_planned])
     square_top_view(ax, pts, pad=0.25)
     ax.legend(loc="best", fontsize=8)
@@ -155,7 +160,7 @@ def plot_foot_heights(
             step="mid",
             label="planned contact",
         )
-        ax.plot(t, z[:, s], color=_SIDE_COLOURS[s], lw=1.5, label=f"{name} sole (reference)")
+        ax.plot(t, z[:, s], color=SIDE_COLOURS[s], lw=1.5, label=f"{name} sole (reference)")
         ax.plot(t, target[:, s], color="black", lw=1.0, ls="--", label="gait function target")
         ax.set_ylabel("height [m]")
         ax.set_ylim(-0.005, gait.swing_height * 1.15)

@@ -17,15 +17,12 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from biped.viz.plots import save_figure  # noqa: E402
+from biped.viz.plots import REPORT_DPI, save_figure  # noqa: E402
 
 #: Columns of a run's ``metrics.csv`` that comparisons report.
 RUN_KEYS = ("samples", "wall_time", "episode/length", "episode/return", "episode/vx_abs_err",
              "episode/vy_abs_err", "episode/wz_abs_err")
 
-
-def _save(fig: plt.Figure, path: Path) -> Path:
-    return save_figure(fig, path, dpi=110)
 
 
 
@@ -80,7 +77,7 @@ def plot_training(columns: dict[str, np.ndarray], path: str | Path, x: str = "sa
         ax.set_xlabel("samples [millions]" if x == "samples" else "wall time [min]")
     if title:
         fig.suptitle(title, fontsize=10)
-    return _save(fig, Path(path))
+    return save_figure(fig, path, dpi=REPORT_DPI)
 
 
 def training_figures(run_dir: str | Path, out_dir: str | Path) -> list[Path]:
@@ -157,7 +154,7 @@ def plot_compare_training(runs: dict[str, dict[str, np.ndarray]], path: str | Pa
         ax.legend(fontsize=7)
     for ax in axes[-1]:
         ax.set_xlabel(xlabel)
-    return _save(fig, Path(path))
+    return save_figure(fig, path, dpi=REPORT_DPI)
 
 
 def plot_compare_analysis(curves: dict[str, dict[str, np.ndarray]], path: str | Path) -> Path:
@@ -180,4 +177,4 @@ def plot_compare_analysis(curves: dict[str, dict[str, np.ndarray]], path: str | 
     for ax in axes:
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
-    return _save(fig, Path(path))
+    return save_figure(fig, path, dpi=REPORT_DPI)
