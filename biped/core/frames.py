@@ -29,6 +29,11 @@ def wrap_angle(angle: Angle) -> Angle:
     return (angle + math.pi) % _TWO_PI - math.pi
 
 
+def mean_angle(a: float, b: float) -> float:
+    """The angle [rad] halfway between two angles, by the direction of the sum of their unit vectors."""
+    return math.atan2(math.sin(a) + math.sin(b), math.cos(a) + math.cos(b))
+
+
 def yaw_from_matrix(R: np.ndarray) -> np.ndarray:
     """Yaw ψ [rad] of rotation matrices ``(..., 3, 3)`` (ZYX convention)."""
     return np.arctan2(R[..., 1, 0], R[..., 0, 0])

@@ -149,6 +149,10 @@ class RobotKinematics:
         """Joint positions in toolkit order from a Pinocchio configuration."""
         return np.asarray(q)[..., self._idx_q]
 
+    def joint_velocities(self, v: np.ndarray) -> np.ndarray:
+        """Joint velocities in toolkit order from a Pinocchio velocity."""
+        return np.asarray(v)[..., self._idx_v]
+
     def from_mujoco(self, qpos: np.ndarray, qvel: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray | None]:
         """MuJoCo ``(qpos, qvel)`` with joints in toolkit order → Pinocchio ``(q, v)`` in Pinocchio order."""
         q_std, v_std = mujoco_to_pinocchio(qpos, qvel)

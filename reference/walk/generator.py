@@ -17,7 +17,8 @@ import numpy as np
 import placo
 from scipy.spatial.transform import Rotation
 
-from biped.core.constants import FOOT_FRAMES, JOINT_NAMES, URDF_PATH
+from biped.core.constants import FOOT_FRAMES, URDF_PATH
+from biped.core.frames import mean_angle
 from biped.core.io import one_line
 from biped.core.kinematics import RobotKinematics
 from biped.core.robot import RobotSpec, default_spec
@@ -74,8 +75,6 @@ class WalkGenerator:
         for j in self.spec.joints:
             self.robot.set_joint_limits(j.name, j.lower, j.upper)
             self.robot.set_velocity_limit(j.name, j.max_velocity)
-        model = self.kin.model
-        self._idx_v = np.array([model.joints[model.getJointId(name)].idx_v for name in JOINT_NAMES])
         self._q_stand = self._stand_configuration()
         self.params = self._parameters()
         self.wpg = placo.WalkPatternGenerator(self.robot, self.params)
@@ -150,7 +149,7 @@ class WalkGenerator:
         def midpoint(pair: Sequence[FootstepLike]) -> tuple[float, float, float] | None:
             try:
                 a, b = pair
-                yaw = math.atan2(math.sin(a.theta) + math.sin(b.theta), math.cos(a.theta) + math.cos(b.theta))
+                yaw = mean_angle(a.theta, b.theta)
                 return ((a.x + b.x) / 2, (a.y + b.y) / 2, yaw)
             except (AttributeError, TypeError, ValueError):
                 return None
@@ -209,7 +208,7 @@ class WalkGenerator:
         # -- initial stand on the plan's first two feet ---------------------------------------------
         fl = next(s for s in steps[:2] if s.side == "left")
         fr = next(s for s in steps[:2] if s.side == "right")
-        yaw0 = math.atan2(math.sin(fl.theta) + math.sin(fr.theta), math.cos(fl.theta) + math.cos(fr.theta))
+        yaw0 = mean_angle(fl.theta, fr.theta)
         mid = np.array([(fl.x + fr.x) / 2, (fl.y + fr.y) / 2, cfg.ground_z])
         R0 = Rotation.from_euler("z", yaw0)
         q_init = self._q_stand.copy()
@@ -318,7 +317,7 @@ class WalkGenerator:
         com, com_vel, zmp, zmp_lipm = self._zmp(q[out], v[out], a[out])
         distance = schedule.distances(np.stack([zmp, zmp_lipm]))
         landing, landing_yaw = schedule.contact_errors(feet)
-        joints, qd = self.kin.joint_positions(q), v[:, self._idx_v]  # toolkit order
+        joints, qd = self.kin.joint_positions(q), self.kin.joint_velocities(v)  # toolkit order
         return IKPass(
             q, v, joints, qd, feet, com, com_vel, com_target[out], zmp, zmp_lipm, distance, landing, landing_yaw
         )

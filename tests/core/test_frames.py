@@ -52,3 +52,10 @@ def test_fall_rule():
     assert is_fallen(0.8, tilted) and 0.9 > FALL_MAX_TILT
     np.testing.assert_array_equal(is_fallen(np.array([0.8, 0.3]), np.stack([upright, upright])), [False, True])
     assert fall_reason(0.3) == "height" and fall_reason(0.8) == "tilt"
+
+
+def test_mean_angle_across_the_wrap():
+    from biped.core.frames import mean_angle
+
+    assert mean_angle(0.2, 0.6) == pytest.approx(0.4)
+    assert abs(wrap_angle(mean_angle(math.pi - 0.1, -math.pi + 0.1) - math.pi)) < 1e-12  # not 0
