@@ -22,6 +22,7 @@ from biped.core.frames import tilt_from_quat
 from biped.core.robot import substeps_per_policy_step
 from biped.eval.contact_zmp import ContactZmp
 from biped.eval.trace import Trace, reference_arrays, reference_fields
+from biped.task.config import CONTACT_FORCE_THRESHOLD
 
 
 @dataclass(frozen=True)
@@ -58,7 +59,7 @@ class ReplayResult:
 def pd_replay(
     reference: object,
     hold_s: float = 1.0,
-    contact_threshold: float = 5.0,
+    contact_threshold: float = CONTACT_FORCE_THRESHOLD,
     name: str | None = None,
     model_path: str | Path = MJCF_SCENE_PATH,
 ) -> tuple[Trace, ReplayResult]:

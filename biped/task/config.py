@@ -22,6 +22,8 @@ COMMAND_LOW: tuple[float, float, float] = (-0.5, -0.5, -0.5)
 COMMAND_HIGH: tuple[float, float, float] = (0.5, 0.5, 0.5)
 #: Policy steps per episode: 600 = 12 s at 50 Hz (§5.1); the evaluation scenarios play rounds of this length.
 EPISODE_STEPS = 600
+#: A sole is in contact above this normal force [N] (the task's contact flags and the PD replay's alike).
+CONTACT_FORCE_THRESHOLD = 5.0
 
 
 @dataclass(frozen=True)
@@ -73,7 +75,7 @@ class TaskConfig:
     min_trunk_height: float = FALL_MIN_TRUNK_HEIGHT
     max_tilt: float = FALL_MAX_TILT
     terminate_on_non_foot_contact: bool = True
-    contact_force_threshold: float = 5.0
+    contact_force_threshold: float = CONTACT_FORCE_THRESHOLD
     reset_joint_noise: float = 0.03
     reset_velocity_noise: float = 0.05
     include_joint_targets: bool = True
