@@ -18,10 +18,12 @@ the config insists on ``2·(T_std + T_swi) = T``.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
 from biped.core.constants import CONTROL_DT
+from biped.core.validate import NON_NEGATIVE, POSITIVE, Bound, check_fields
 
 
 @dataclass(frozen=True)
@@ -43,7 +45,11 @@ class GaitConfig:
     swing_height: float = 0.07
     dt: float = CONTROL_DT
 
+    BOUNDS: ClassVar[dict[str, Bound]] = {"period_steps": Bound(2), "stance_steps": NON_NEGATIVE,
+                                          "swing_steps": Bound(1), "swing_height": POSITIVE, "dt": POSITIVE}
+
     def __post_init__(self) -> None:
+        check_fields(self)
         if self.period_steps <= 0 or self.period_steps % 2:
             raise ValueError(f"GaitConfig.period_steps must be a positive even number, got {self.period_steps}")
         if self.stance_steps < 0 or self.swing_steps <= 0:

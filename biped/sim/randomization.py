@@ -9,9 +9,12 @@ from __future__ import annotations
 
 import copy
 from dataclasses import dataclass
+from typing import ClassVar
 
 import mujoco
 import numpy as np
+
+from biped.core.validate import NON_NEGATIVE, POSITIVE, Bound, check_fields
 
 
 @dataclass(frozen=True)
@@ -38,7 +41,13 @@ class DomainRandomizationConfig:
     push_velocity: float = 0.3
     max_action_delay_steps: int = 1
 
+    BOUNDS: ClassVar[dict[str, Bound]] = {
+        "friction": POSITIVE, "mass_scale": POSITIVE, "kp_scale": POSITIVE, "trunk_com_offset": NON_NEGATIVE,
+        "push_interval_steps": NON_NEGATIVE, "push_velocity": NON_NEGATIVE, "max_action_delay_steps": NON_NEGATIVE,
+    }
+
     def __post_init__(self) -> None:
+        check_fields(self)
         for name in ("friction", "mass_scale", "kp_scale"):
             lo, hi = getattr(self, name)
             if not 0.0 < lo <= hi:

@@ -7,12 +7,15 @@ table, ``biped.task.rewards``); scenarios, the start bank and the CLI read them 
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, ClassVar
 
+from biped.core.constants import CONTROL_DT
 from biped.core.falls import FALL_MAX_TILT, FALL_MIN_TRUNK_HEIGHT
 from biped.core.gait import GaitConfig
+from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE, POSITIVE, UNIT, Bound, check_fields, check_values
 from biped.sim.randomization import DomainRandomizationConfig
 from biped.task.rewards import REWARDS, RewardKernels, default_reward_scales
 
@@ -86,19 +89,29 @@ class TaskConfig:
     domain_randomization: DomainRandomizationConfig = field(default_factory=DomainRandomizationConfig)
     seed: int = 0
 
+    #: Allowed ranges of the numbers (types and finiteness come from the annotations).
+    BOUNDS: ClassVar[dict[str, Bound]] = {
+        "num_envs": AT_LEAST_ONE,
+        "episode_steps": AT_LEAST_ONE,
+        "nthread": AT_LEAST_ONE,
+        "action_scale": Bound(0.0, 1.0, low_open=True),  # [rad per policy step]; 1 rad in 20 ms is already absurd
+        "command_resample_steps": NON_NEGATIVE,
+        "max_path_lag": POSITIVE,
+        "min_trunk_height": NON_NEGATIVE,
+        "max_tilt": Bound(0.0, math.pi, low_open=True),  # [rad]
+        "contact_force_threshold": NON_NEGATIVE,
+        "reset_joint_noise": NON_NEGATIVE,
+        "reset_velocity_noise": NON_NEGATIVE,
+        "dataset_reset_fraction": UNIT,
+        "solver_iterations": AT_LEAST_ONE,
+        "physics_dt": Bound(0.0, CONTROL_DT, low_open=True),  # [s]; the policy period is a whole number of them
+        "seed": NON_NEGATIVE,
+    }
+
     def __post_init__(self) -> None:
-        if self.num_envs < 1:
-            raise ValueError(f"TaskConfig.num_envs must be >= 1, got {self.num_envs}")
-        if self.episode_steps < 1:
-            raise ValueError(f"TaskConfig.episode_steps must be >= 1, got {self.episode_steps}")
-        if self.action_scale <= 0:
-            raise ValueError(f"TaskConfig.action_scale must be > 0 [rad], got {self.action_scale}")
+        check_fields(self)
         if any(lo > hi for lo, hi in zip(self.command_low, self.command_high, strict=True)):
             raise ValueError(f"TaskConfig.command_low {self.command_low} exceeds command_high {self.command_high}")
-        if self.physics_dt is not None and self.physics_dt <= 0:
-            raise ValueError(f"TaskConfig.physics_dt must be > 0 [s], got {self.physics_dt}")
-        if not 0.0 <= self.dataset_reset_fraction <= 1.0:
-            raise ValueError(f"TaskConfig.dataset_reset_fraction must be in [0, 1], got {self.dataset_reset_fraction}")
         unknown = set(self.reward_scales) - set(REWARDS)
         if unknown:
             raise ValueError(f"TaskConfig.reward_scales: unknown term(s) {sorted(unknown)}; known: {tuple(REWARDS)}")
@@ -110,24 +123,25 @@ def default_config(**overrides: Any) -> TaskConfig:
 
 
 def config_from_dict(values: Mapping[str, Any]) -> TaskConfig:
-    """Build a ``TaskConfig`` from a (possibly nested) mapping, e.g. a JSON file's content."""
-    known = {f.name: f for f in dataclasses.fields(TaskConfig)}
+    """Build a ``TaskConfig`` from a (possibly nested) mapping, e.g. a JSON file's content.
+
+    Every value is checked (type, finiteness, range) before anything is built: errors are one line naming
+    the key and what it allows.
+    """
+    if not isinstance(values, Mapping):
+        raise ValueError(f"task: must be a JSON object, got {values!r}")
+    nested = {"gait": GaitConfig, "kernels": RewardKernels, "domain_randomization": DomainRandomizationConfig}
     kwargs: dict[str, Any] = {}
     for key, value in values.items():
-        if key not in known:
-            raise ValueError(f"task config: unknown key '{key}' (known: {', '.join(sorted(known))})")
-        nested = {"gait": GaitConfig, "kernels": RewardKernels, "domain_randomization": DomainRandomizationConfig}
         if key in nested and isinstance(value, Mapping):
-            sub = {f.name for f in dataclasses.fields(nested[key])}
-            bad = set(value) - sub
-            if bad:
-                raise ValueError(f"task config: unknown key '{key}.{sorted(bad)[0]}' (known: {', '.join(sorted(sub))})")
+            check_values(nested[key], value, owner=f"task.{key}")
             value = nested[key](**value)
-        elif key == "reward_scales":
+        elif key == "reward_scales" and isinstance(value, Mapping):
             value = {**default_reward_scales(), **value}
         elif isinstance(value, list):
             value = tuple(value)
         kwargs[key] = value
+    check_values(TaskConfig, kwargs, owner="task")
     return TaskConfig(**kwargs)
 
 

@@ -15,9 +15,11 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
+from biped.core.validate import POSITIVE, Bound, check_fields
 from biped.task.path import current_foot_targets
 from biped.task.state import TaskState
 
@@ -45,6 +47,13 @@ class RewardKernels:
     foot_height: float = 0.0025
     footstep: float = 0.05
     forward: float = 0.25
+
+    BOUNDS: ClassVar[dict[str, Bound]] = dict.fromkeys(
+        ("velocity_delta", "velocity_sigma_min", "orientation", "action", "torque", "foot_height", "footstep",
+         "forward"), POSITIVE)
+
+    def __post_init__(self) -> None:
+        check_fields(self)
 
 
 

@@ -223,7 +223,7 @@ def test_injected_divergence_terminates_only_that_env(task):
 def test_config_errors_name_the_key():
     with pytest.raises(ValueError, match="unknown key 'num_env'"):
         config_from_dict({"num_env": 3})
-    with pytest.raises(ValueError, match="kernels.sigma"):
+    with pytest.raises(ValueError, match="task.kernels: unknown key 'sigma'"):
         config_from_dict({"kernels": {"sigma": 1.0}})
     with pytest.raises(ValueError, match="unknown term"):
         config_from_dict({"reward_scales": {"speed": 1.0}})
@@ -242,7 +242,7 @@ def test_physics_dt_sets_timestep_and_derives_substeps():
     t.close()
     with pytest.raises(ValueError, match="physics_dt 0.003 s does not divide"):
         OmniWalkTask(default_config(num_envs=1, nthread=1, physics_dt=0.003))
-    with pytest.raises(ValueError, match="physics_dt must be > 0"):
+    with pytest.raises(ValueError, match=r"physics_dt must be in \(0, 0.02\]"):
         default_config(physics_dt=0.0)
 
 
