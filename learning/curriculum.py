@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from learning.validation import check_int
+from learning.validation import check_finite, check_int
 
 
 @dataclass(frozen=True)
@@ -59,6 +59,7 @@ class CurriculumConfig:
     seed: int | None = None
 
     def __post_init__(self) -> None:
+        check_finite(self)
         check_int("CurriculumConfig", "num_levels", self.num_levels, 1)
         if not (isinstance(self.sigma, numbers.Real) and math.isfinite(self.sigma) and self.sigma > 0):
             raise ValueError(f"CurriculumConfig.sigma must be finite and > 0, got {self.sigma!r}")

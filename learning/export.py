@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import warnings
 from pathlib import Path
 
@@ -10,10 +11,23 @@ import torch
 
 
 def export_onnx(policy: torch.nn.Module, obs_dim: int, path: Path | str) -> Path:
-    """Write ``policy`` (raw observation ``(B, obs_dim)`` → action ``(B, A)``) to ``path`` as ONNX."""
+    """Write ``policy`` (raw observation ``(B, obs_dim)`` → action ``(B, A)``) to ``path`` as ONNX, atomically.
+
+    The export goes to a temporary file beside ``path`` that replaces it only when complete.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     policy = policy.cpu().eval()
+    try:
+        _export(policy, obs_dim, tmp)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return path
+
+
+def _export(policy: torch.nn.Module, obs_dim: int, path: Path) -> None:
     with warnings.catch_warnings():
         # torch 2.9+ prefers the torch.export-based exporter, which needs onnxscript; the TorchScript one
         # is enough for an MLP and needs nothing extra.
@@ -28,7 +42,6 @@ def export_onnx(policy: torch.nn.Module, obs_dim: int, path: Path | str) -> Path
             dynamic_axes={"obs": {0: "batch"}, "action": {0: "batch"}},
             opset_version=17,
         )
-    return path
 
 
 def verify_onnx(policy: torch.nn.Module, path: Path | str, obs_dim: int, samples: int = 1000, seed: int = 0,

@@ -23,6 +23,8 @@ from typing import Any
 
 import numpy as np
 
+from learning.validation import check_finite
+
 OPTIMIZERS = ("adam", "sgd")
 _STATE_KEYS = ("logits", "log_perturbation", "baseline", "rng", "optimizer", "pending", "updates", "episodes_seen")
 
@@ -96,6 +98,7 @@ class InitStateConfig:
     seed: int | None = None
 
     def __post_init__(self) -> None:
+        check_finite(self)
         def bad(field: str, rule: str) -> ValueError:
             return ValueError(f"InitStateConfig.{field} must be {rule}, got {getattr(self, field)!r}")
 

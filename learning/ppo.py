@@ -16,6 +16,7 @@ import torch
 
 from learning.networks import CRITIC_DTYPES, ActorCritic, DeterministicPolicy, critic_hidden_dtype
 from learning.storage import RolloutStorage
+from learning.validation import check_finite
 
 
 @dataclass(frozen=True)
@@ -61,6 +62,7 @@ class PPOConfig:
     critic_dtype: str = "auto"
 
     def __post_init__(self) -> None:
+        check_finite(self)
         if self.critic_dtype not in CRITIC_DTYPES:
             raise ValueError(f"PPOConfig.critic_dtype must be one of {sorted(CRITIC_DTYPES)}, "
                              f"got {self.critic_dtype!r}")
@@ -69,12 +71,34 @@ class PPOConfig:
                 raise ValueError(f"PPOConfig.{name} must be >= 1, got {getattr(self, name)}")
         if not 0.0 < self.gamma <= 1.0 or not 0.0 <= self.lam <= 1.0:
             raise ValueError(f"PPOConfig.gamma/lam must be in (0, 1] / [0, 1], got {self.gamma}/{self.lam}")
-        if self.learning_rate <= 0 or self.clip <= 0:
+        if not (self.learning_rate > 0 and self.clip > 0):
             raise ValueError("PPOConfig.learning_rate and clip must be > 0")
+        if not self.hidden or any(w < 1 for w in self.hidden):
+            raise ValueError(f"PPOConfig.hidden must be non-empty positive widths, got {self.hidden!r}")
+
+
+def check_device(device: str | None) -> None:
+    """Raise ``ValueError`` (one line) unless ``device`` is None or a torch device this machine has."""
+    if device is None:
+        return
+    if not isinstance(device, str):
+        raise ValueError(f"device must be a string such as 'cpu' or 'cuda:0', got {device!r}")
+    try:
+        parsed = torch.device(device)
+    except (RuntimeError, ValueError):
+        raise ValueError(f"device '{device}': not a torch device (e.g. 'cpu', 'cuda', 'cuda:0')") from None
+    if parsed.type == "cuda":
+        if not torch.cuda.is_available():
+            raise ValueError(f"device '{device}': CUDA is not available on this machine (use 'cpu' or leave it out)")
+        if parsed.index is not None and parsed.index >= torch.cuda.device_count():
+            raise ValueError(f"device '{device}': this machine has {torch.cuda.device_count()} CUDA device(s)")
+    elif parsed.type != "cpu":
+        raise ValueError(f"device '{device}': only 'cpu' and 'cuda' devices are supported")
 
 
 def pick_device(device: str | None = None) -> torch.device:
-    """CUDA when available (and not overridden), else CPU."""
+    """CUDA when available (and not overridden), else CPU; a device this machine lacks is a one-line error."""
+    check_device(device)
     if device:
         return torch.device(device)
     return torch.device("cuda" if torch.cuda.is_available() else "cpu")

@@ -84,6 +84,11 @@ def ablate(spec: AlgorithmSpec, ablations: Mapping[str, Any] | None) -> tuple[Al
     return AlgorithmSpec(name, spec.learner, parts, spec.description), overrides
 
 
+def learner_config_class(spec: AlgorithmSpec) -> type:
+    """The config dataclass of ``spec``'s learner (``PPOConfig``, ``SACConfig``)."""
+    return _LEARNER_CONFIGS[spec.learner]
+
+
 def learner_config(spec: AlgorithmSpec, overrides: Mapping[str, Any] | None = None) -> Any:
     """The learner's config with ``overrides`` (unknown keys raise a one-line error naming them)."""
     cls = _LEARNER_CONFIGS[spec.learner]

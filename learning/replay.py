@@ -36,7 +36,7 @@ from typing import Any
 
 import numpy as np
 
-from learning.validation import check_int
+from learning.validation import check_finite, check_int
 
 #: Fields every transition has, with their per-transition shapes relative to (obs_dim, act_dim).
 CORE_FIELDS = ("obs", "action", "reward", "next_obs", "done", "time_out")
@@ -223,6 +223,7 @@ class HeteroReplayConfig:
     baseline_rule: str = "mean_distance"
 
     def __post_init__(self) -> None:
+        check_finite(self)
         check_int("HeteroReplayConfig", "low_capacity", self.low_capacity, 1)
         check_int("HeteroReplayConfig", "high_capacity", self.high_capacity, 1)
         if not (isinstance(self.alpha, numbers.Real) and 0.0 <= self.alpha <= 1.0):

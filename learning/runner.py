@@ -10,8 +10,6 @@ from __future__ import annotations
 
 import csv
 import math
-import os
-import signal
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -21,9 +19,20 @@ from typing import Any, Protocol
 import numpy as np
 import torch
 
-CHECKPOINT_FORMAT = "biped-omni-checkpoint"
-CHECKPOINT_VERSION = 1
-CHECKPOINT_KEYS = ("format", "version", "algo_name", "algo", "parts", "env", "runner", "config")
+from learning.checkpoint import (
+    CHECKPOINT_FORMAT,
+    CHECKPOINT_VERSION,
+    INIT_KEYS,
+    CheckpointError,
+    checkpoint_files,
+    latest_checkpoint,
+    load_checkpoint,
+    newest_readable_checkpoint,
+    save_checkpoint,
+    write_atomic_bytes,
+)
+from learning.interrupts import DeferredSignals
+from learning.validation import check_int
 
 
 class VecEnv(Protocol):
@@ -116,44 +125,9 @@ class RunnerConfig:
     keep_checkpoints: int = 3
     progress: bool = True
 
-
-#: Learner entries a weights file keeps: networks, normaliser and ϑ; no optimiser, rollout, replay or env state.
-WEIGHT_KEYS = ("model", "actor", "critic", "critic_target", "normalizer", "log_alpha")
-WEIGHTS_FORMAT = "biped-omni-weights"
-#: What a run started from another run's checkpoint takes over: the weights and the optimiser moments.
-INIT_KEYS = (*WEIGHT_KEYS, "optimizer", "actor_optimizer", "critic_optimizer", "alpha_optimizer", "learning_rate")
-
-
-class CheckpointError(ValueError):
-    """A checkpoint file that cannot be used; the message names the file and the problem."""
-
-
-def load_checkpoint(path: Path | str) -> dict[str, Any]:
-    """Read a checkpoint and check its format, version and keys (one-line errors naming the file)."""
-    path = Path(path)
-    if not path.is_file():
-        raise CheckpointError(f"checkpoint {path}: not found")
-    if path.stat().st_size == 0:
-        raise CheckpointError(f"checkpoint {path}: empty file (0 bytes)")
-    try:
-        data = torch.load(path, map_location="cpu", weights_only=False)
-    except Exception as err:  # noqa: BLE001 - torch raises many types for a damaged file
-        reason = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
-        raise CheckpointError(f"checkpoint {path}: truncated or corrupt ({reason[:160]})") from None
-    if not isinstance(data, dict) or data.get("format") != CHECKPOINT_FORMAT:
-        raise CheckpointError(f"checkpoint {path}: not a {CHECKPOINT_FORMAT} file")
-    missing = [key for key in CHECKPOINT_KEYS if key not in data]
-    if missing:
-        raise CheckpointError(f"checkpoint {path}: missing key '{missing[0]}'")
-    if data["version"] != CHECKPOINT_VERSION:
-        raise CheckpointError(f"checkpoint {path}: version {data['version']}, expected {CHECKPOINT_VERSION}")
-    return data
-
-
-def latest_checkpoint(run_dir: Path | str) -> Path | None:
-    """The newest ``checkpoints/ckpt_*.pt`` of a run folder, or None."""
-    files = sorted((Path(run_dir) / "checkpoints").glob("ckpt_*.pt"))
-    return files[-1] if files else None
+    def __post_init__(self) -> None:
+        for name in ("total_samples", "checkpoint_every", "keep_checkpoints"):
+            check_int("RunnerConfig", name, getattr(self, name), 1)
 
 
 def _apply(target: Any, state: Any, path: Path, what: str) -> None:
@@ -171,29 +145,12 @@ def _apply(target: Any, state: Any, path: Path, what: str) -> None:
         raise CheckpointError(f"checkpoint {path}: {what}: {reason}") from None
 
 
-def save_weights(checkpoint: Path | str, path: Path | str) -> Path:
-    """Write the networks (and normaliser) of a checkpoint to ``path``: the small file a policy ships with.
-
-    Keeps :data:`WEIGHT_KEYS` of the learner's state, the algorithm name, the run config and the sample count;
-    it is not a resume point (``biped train --resume`` needs the full checkpoint).
-    """
-    data = load_checkpoint(checkpoint)
-    weights = {k: v for k, v in data["algo"].items() if k in WEIGHT_KEYS}
-    if not weights:
-        raise CheckpointError(f"checkpoint {checkpoint}: no network weights (none of {', '.join(WEIGHT_KEYS)})")
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    torch.save({"format": WEIGHTS_FORMAT, "version": CHECKPOINT_VERSION, "algo_name": data["algo_name"],
-                "algo": weights, "samples": int(data["runner"]["samples"]), "config": data["config"]}, path)
-    return path
-
-
 class Runner:
     """Owns the loop for ``learner`` (+ ``parts``) on ``env``, writing into ``out_dir``.
 
     ``out_dir`` receives ``tb/`` (TensorBoard), ``metrics.csv``, ``checkpoints/`` and whatever the
     caller writes there (config, exports). SIGINT/SIGTERM stop the loop after the current step with a
-    checkpoint that resumes exactly.
+    checkpoint that resumes exactly (:class:`learning.interrupts.DeferredSignals`).
     """
 
     def __init__(self, env: VecEnv, learner: Learner, parts: list[EpisodePart], cfg: RunnerConfig,
@@ -211,6 +168,8 @@ class Runner:
         env.set_reset_request(self._request if parts else None)
         self._writer = None
         self._csv_keys: list[str] | None = None
+        self._resumed = False
+        self._metrics_trimmed = False
 
     # -- reset requests and episodes ---------------------------------------------------------------
     def _request(self, env_ids: np.ndarray) -> dict[str, np.ndarray]:
@@ -249,14 +208,11 @@ class Runner:
         }
 
     def save(self, path: Path | str | None = None) -> Path:
-        """Write a checkpoint atomically (default: ``checkpoints/ckpt_<iteration>.pt``); prune old ones."""
-        folder = self.out_dir / "checkpoints"
-        folder.mkdir(parents=True, exist_ok=True)
-        path = Path(path) if path else folder / f"ckpt_{self.iteration:06d}_{self.samples:010d}.pt"
-        tmp = path.with_suffix(".tmp")
-        torch.save(self.state_dict(), tmp)
-        os.replace(tmp, path)
-        for old in sorted(folder.glob("ckpt_*.pt"))[: -self.cfg.keep_checkpoints]:
+        """Write a checkpoint atomically (default: ``checkpoints/ckpt_<iteration>_<samples>.pt``); prune old ones."""
+        name = f"ckpt_{self.iteration:06d}_{self.samples:010d}.pt"
+        path = Path(path) if path else self.out_dir / "checkpoints" / name
+        save_checkpoint(self.state_dict(), path)
+        for old in checkpoint_files(self.out_dir)[: -self.cfg.keep_checkpoints]:
             old.unlink()
         return path
 
@@ -279,10 +235,13 @@ class Runner:
         state.update({k: v for k, v in data["algo"].items() if k in INIT_KEYS})
         _apply(self.learner, state, path, "algo")
 
-    def load(self, path: Path | str) -> None:
-        """Continue from a checkpoint written by :meth:`save` (errors name the file and the problem)."""
+    def load(self, path: Path | str, data: dict[str, Any] | None = None) -> None:
+        """Continue from a checkpoint written by :meth:`save` (errors name the file and the problem).
+
+        ``data``: the file's content when the caller has already read it.
+        """
         path = Path(path)
-        data = load_checkpoint(path)
+        data = load_checkpoint(path) if data is None else data
         if data["algo_name"] != self.learner.name:
             raise CheckpointError(f"checkpoint {path}: algorithm '{data['algo_name']}', not '{self.learner.name}'")
         _apply(self.learner, data["algo"], path, "algo")
@@ -298,17 +257,35 @@ class Runner:
             self._term_sums, self._steps_in_iter = dict(r["term_sums"]), int(r["steps_in_iter"])
             self._episodes = {k: list(v) for k, v in r["episodes"].items()}
             self._timers, self._csv_keys = dict(r["timers"]), r["csv_keys"]
-        except KeyError as err:
-            raise CheckpointError(f"checkpoint {path}: missing key 'runner.{err.args[0]}'") from None
+        except (KeyError, TypeError, ValueError, AttributeError) as err:
+            raise CheckpointError(f"checkpoint {path}: bad 'runner' entry ({type(err).__name__}: {err})") from None
         if self.obs is None or np.shape(self.obs) != (self.env.num_envs, self.env.obs_dim):
             raise CheckpointError(f"checkpoint {path}: wrong shape for runner.obs: {np.shape(self.obs)}")
+        self._resumed = True
+
+    def resume(self) -> tuple[Path, list[str]] | None:
+        """Continue from the newest readable checkpoint of ``out_dir``: its path and the newer ones skipped.
+
+        A truncated or corrupt newer checkpoint (a crash while the disk filled up) is set aside as
+        ``*.corrupt`` and the next older one is used (:func:`learning.checkpoint.newest_readable_checkpoint`).
+        None when the run has no checkpoint yet.
+        """
+        found = newest_readable_checkpoint(self.out_dir)
+        if found is None:
+            return None
+        path, data, skipped = found
+        self.load(path, data)
+        return path, skipped
 
     # -- logging -----------------------------------------------------------------------------------
     def _log(self, row: dict[str, float]) -> None:
         if self._writer is None:
             from torch.utils.tensorboard import SummaryWriter
 
-            self._writer = SummaryWriter(str(self.out_dir / "tb"), purge_step=self.iteration)
+            # Scalars are logged at the sample count: a resumed run hides what the lost iterations logged
+            # after its checkpoint (steps > samples), so its curves read as one uninterrupted run.
+            purge_step = self.samples + 1 if self._resumed else None
+            self._writer = SummaryWriter(str(self.out_dir / "tb"), purge_step=purge_step)
         for key, value in row.items():
             if key != "iteration" and value is not None and np.isfinite(value):
                 self._writer.add_scalar(key, value, self.samples)
@@ -317,6 +294,8 @@ class Runner:
                 shape, names = getattr(self.env, "initial_state_grid", (None, None))
                 part.log_histograms(self._writer, self.samples, shape, names)
         path = self.out_dir / "metrics.csv"
+        if self._resumed and not self._metrics_trimmed:
+            self._trim_metrics(path)
         if self._csv_keys is None:
             self._csv_keys = list(row)
         write_header = not path.exists()
@@ -325,6 +304,24 @@ class Runner:
             if write_header:
                 writer.writeheader()
             writer.writerow({k: row.get(k, math.nan) for k in self._csv_keys})
+
+    def _trim_metrics(self, path: Path) -> None:
+        """Drop the rows of iterations after the checkpoint (and a half-written last line) from ``metrics.csv``."""
+        self._metrics_trimmed = True
+        if not path.is_file():
+            return
+        lines = path.read_text().splitlines(keepends=True)
+        if lines and not lines[-1].endswith("\n"):
+            lines.pop()  # killed mid-row
+        kept = lines[:1]
+        for line in lines[1:]:
+            first = line.split(",", 1)[0]
+            try:
+                if int(float(first)) <= self.iteration:
+                    kept.append(line)
+            except ValueError:
+                continue
+        write_atomic_bytes("".join(kept).encode(), path)
 
     def _iteration_row(self, update_stats: dict[str, float], part_stats: dict[str, float], elapsed: float,
                        samples: int) -> dict[str, float]:
@@ -345,13 +342,14 @@ class Runner:
         return row
 
     # -- the loop ----------------------------------------------------------------------------------
-    def _on_signal(self, signum: int, frame: Any) -> None:
+    def request_stop(self) -> None:
+        """Stop after the current step with a checkpoint that resumes exactly (what SIGINT/SIGTERM do)."""
         self._stop = True
 
     def train(self) -> dict[str, Any]:
         """Run until ``total_samples`` (or a signal); return the last logged row and the stop reason."""
         self.out_dir.mkdir(parents=True, exist_ok=True)
-        previous = {s: signal.signal(s, self._on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+        signals = DeferredSignals().__enter__()
         bar = None
         if self.cfg.progress:
             from tqdm import tqdm
@@ -365,7 +363,7 @@ class Runner:
         try:
             iter_start, iter_samples = time.perf_counter(), 0
             while self.samples < self.cfg.total_samples:
-                if self._stop:
+                if self._stop or signals.received is not None:
                     reason = "signal"
                     break
                 t0 = time.perf_counter()
@@ -413,8 +411,7 @@ class Runner:
                     iter_start, iter_samples = time.perf_counter(), 0
             self.save()
         finally:
-            for s, handler in previous.items():
-                signal.signal(s, handler)
+            signals.__exit__(None, None, None)
             if bar is not None:
                 bar.close()
             if self._writer is not None:

@@ -27,6 +27,7 @@ from torch import nn
 from learning.networks import CRITIC_DTYPES, RunningNormalizer, critic_hidden_dtype, forward_mixed, mlp
 from learning.ppo import pick_device
 from learning.replay import BASELINE_RULES, HeteroReplay, HeteroReplayConfig, UniformReplay, UniformReplayConfig
+from learning.validation import check_finite
 
 #: Bounds on the actor's log σ: below −5 the tanh-Gaussian is numerically a point mass, above 2 it is
 #: a coin flip between ±1 (CleanRL / SpinningUp use the same window).
@@ -92,6 +93,7 @@ class SACConfig:
     critic_dtype: str = "auto"
 
     def __post_init__(self) -> None:
+        check_finite(self)
         if self.critic_dtype not in CRITIC_DTYPES:
             raise ValueError(f"SACConfig.critic_dtype must be one of {sorted(CRITIC_DTYPES)}, "
                              f"got {self.critic_dtype!r}")

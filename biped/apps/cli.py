@@ -2,8 +2,8 @@
 
 A subcommand's module is imported only when that subcommand is asked for, so ``biped --help`` and
 ``biped model`` do not load torch, placo or matplotlib.
-Every error a subcommand raises as ``ValueError``, ``FileNotFoundError`` or ``RuntimeError`` is printed
-as one line on stderr with exit code 2.
+Every error a subcommand raises is printed as one line on stderr with exit code 2 (1 for Ctrl-C before a
+safe point could be reached); ``--debug`` shows the traceback instead.
 """
 
 from __future__ import annotations
@@ -14,6 +14,8 @@ import sys
 from collections.abc import Callable, Collection
 from dataclasses import dataclass
 from types import ModuleType
+
+from biped.core.io import one_line
 
 
 @dataclass(frozen=True)
@@ -33,8 +35,8 @@ _COMMANDS: dict[str, _Command] = {
     "model": _Command("print the robot's facts and stand it in MuJoCo (model check)", "model"),
     "reference": _Command("plan footsteps, generate and validate ZMP-feasible reference gaits (dataset)", "reference"),
     "train": _Command("train a policy (ppo, clppo, ...) with checkpoints and exact resume", "train"),
-    "ship": _Command("copy a run's policy (ONNX, weights, config, curves) into a small policy folder", "train",
-                     "add_ship_arguments", "run_ship"),
+    "ship": _Command("a run's policy (ONNX, weights, config, curves) from one checkpoint into a policy folder",
+                     "ship"),
     "play": _Command("run a policy in MuJoCo and render an MP4", "play"),
     "analyze": _Command("ZMP / COM / feet / tracking analysis of a policy or a reference dataset; --compare runs",
                         "analyze"),
@@ -45,6 +47,7 @@ _COMMANDS: dict[str, _Command] = {
 def build_parser(commands: Collection[str] | None = None) -> argparse.ArgumentParser:
     """Build the ``biped`` argument parser: every subcommand listed, the options of ``commands`` (None: all)."""
     parser = argparse.ArgumentParser(prog="biped", description="Omnidirectional biped walking toolkit.")
+    parser.add_argument("--debug", action="store_true", help="show the traceback of an error")
     sub = parser.add_subparsers(dest="subcommand", metavar="COMMAND", required=True)
     for name, command in _COMMANDS.items():
         subparser = sub.add_parser(name, help=command.help, description=command.help)
@@ -57,11 +60,30 @@ def build_parser(commands: Collection[str] | None = None) -> argparse.ArgumentPa
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``biped`` console script."""
     argv = sys.argv[1:] if argv is None else argv
-    asked = [argv[0]] if argv and argv[0] in _COMMANDS else []
+    asked = [a for a in argv if a in _COMMANDS][:1]
     args = build_parser(asked).parse_args(argv)
     _, run = _COMMANDS[args.subcommand].load()
     try:
         return run(args)
-    except (ValueError, FileNotFoundError, RuntimeError) as err:
-        print(f"biped {args.subcommand}: error: {err}", file=sys.stderr)
+    except KeyboardInterrupt:
+        if args.debug:
+            raise
+        print(f"biped {args.subcommand}: interrupted", file=sys.stderr)
+        return 1
+    except Exception as err:  # noqa: BLE001 - every error ends as one line (the traceback with --debug)
+        if args.debug:
+            raise
+        print(f"biped {args.subcommand}: error: {_message(err)}", file=sys.stderr)
         return 2
+
+
+def _message(err: Exception) -> str:
+    """One line for any error: its text, with the type where the text alone would not say what went wrong."""
+    text = one_line(err)
+    if isinstance(err, OSError) and err.strerror and err.filename:
+        return f"{err.filename}: {err.strerror}"
+    if isinstance(err, MemoryError):
+        return "out of memory (ask for fewer envs, episodes or steps)"
+    if isinstance(err, (ValueError, FileNotFoundError, RuntimeError, OSError)):
+        return text
+    return f"{type(err).__name__}: {text}"

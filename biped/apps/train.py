@@ -9,18 +9,33 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import shutil
 import sys
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 from biped.apps.args import json_object_arg
-from biped.core.constants import DEFAULT_POLICY
-from biped.task.config import TaskConfig, config_from_dict, config_to_dict, default_config
+from biped.core.io import save_json
+from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE, Bound, check_fields, check_values
+from biped.task.config import TaskConfig, config_from_dict, config_to_dict
 from biped.task.vec_env import TaskEnv
 from biped.task.walking import OmniWalkTask
+from learning.checkpoint import latest_checkpoint
 from learning.export import export_onnx, verify_onnx
-from learning.registry import ALGORITHMS, CURRICULUM, AlgorithmSpec, ablate, build, get_algorithm, learner_config
-from learning.runner import Runner, RunnerConfig, latest_checkpoint, save_weights
+from learning.interrupts import DeferredSignals
+from learning.ppo import check_device
+from learning.registry import (
+    ALGORITHMS,
+    CURRICULUM,
+    AlgorithmSpec,
+    ablate,
+    build,
+    get_algorithm,
+    learner_config,
+    learner_config_class,
+)
+from learning.run_lock import RunLock
+from learning.runner import Runner, RunnerConfig
 
 
 @dataclasses.dataclass(frozen=True)
@@ -39,10 +54,19 @@ class TrainSettings:
     ablations: dict[str, Any] = dataclasses.field(default_factory=dict)
     init_from: str | None = None
 
+    BOUNDS: ClassVar[dict[str, Bound]] = {"total_samples": AT_LEAST_ONE, "num_envs": AT_LEAST_ONE,
+                                          "seed": NON_NEGATIVE, "checkpoint_every": AT_LEAST_ONE,
+                                          "keep_checkpoints": AT_LEAST_ONE}
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+
 
 def _configs(settings: TrainSettings) -> tuple[AlgorithmSpec, dict[str, Any], TaskConfig]:
-    """The algorithm spec, the learner overrides and the task config that ``settings`` ask for."""
+    """The algorithm spec, the learner overrides and the task config that ``settings`` ask for (all checked)."""
     spec, ablation_overrides = ablate(get_algorithm(settings.algo), settings.ablations)
+    check_values(learner_config_class(spec), settings.learner, owner="learner")
+    check_device(settings.device)
     # Training draws starts from the reference dataset (generated on first use, ~30 s) unless told otherwise.
     task_cfg = config_from_dict({"reference_dataset": "default", **settings.task, "num_envs": settings.num_envs,
                                  "seed": settings.seed})
@@ -91,90 +115,157 @@ def build_runner(settings: TrainSettings, out_dir: Path, progress: bool) -> tupl
     return Runner(env, learner, parts, runner_cfg, out_dir, config), env
 
 
-def train(settings: TrainSettings, out_dir: Path | str, resume: bool = False, progress: bool = True) -> dict[str, Any]:
-    """Train (or resume) in ``out_dir``; export ``policy.onnx`` at the end. Returns the runner's summary."""
-    out_dir = Path(out_dir)
-    config_path = out_dir / "config.json"
-    if resume:
-        if not config_path.is_file():
-            raise FileNotFoundError(f"{config_path}: no run to resume (config.json missing)")
-        saved_config = json.loads(config_path.read_text())
-        saved = saved_config["settings"]
-        settings = TrainSettings(**{**saved, "total_samples": max(settings.total_samples, saved["total_samples"])})
-        settings, pinned = keep_saved_config(settings, saved_config)
-        if pinned:
-            print(f"resume: keeping this run's {', '.join(pinned)} (today's defaults differ)", file=sys.stderr)
-    elif config_path.exists():
-        raise ValueError(f"{out_dir}: a run already exists there (use --resume, or another --out)")
-    runner, env = build_runner(settings, out_dir, progress)
-    if resume:
-        checkpoint = latest_checkpoint(out_dir)
-        if checkpoint is None:
-            raise FileNotFoundError(f"{out_dir}/checkpoints: no checkpoint to resume from")
-        runner.load(checkpoint)
-    elif settings.init_from is not None:
-        runner.init_from(settings.init_from)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    config_path.write_text(json.dumps(runner.config, indent=2, default=str))
+def read_run_config(run_dir: Path | str) -> dict[str, Any]:
+    """A run folder's ``config.json``, checked: a JSON object whose ``settings`` are valid :class:`TrainSettings`.
+
+    Settings the file lacks (options added since the run started) take today's defaults; unknown ones are
+    refused. Errors are one line naming the file.
+    """
+    path = Path(run_dir) / "config.json"
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no run there (config.json missing)")
     try:
-        summary = runner.train()
-    finally:
-        env.task.close()
-    policy = runner.learner.export_policy()
-    onnx_path = export_onnx(policy, env.obs_dim, out_dir / "policy.onnx")
-    summary["onnx_max_abs_diff"] = verify_onnx(policy, onnx_path, env.obs_dim)
-    (out_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
+        config = json.loads(path.read_text())
+    except (UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise ValueError(f"{path}: not valid JSON ({err})") from None
+    if not isinstance(config, dict) or not isinstance(config.get("settings"), dict):
+        raise ValueError(f"{path}: not a run config (no 'settings' object)")
+    for key in ("task", "learner"):
+        if not isinstance(config.get(key, {}), dict):
+            raise ValueError(f"{path}: '{key}' must be an object")
+    try:
+        check_values(TrainSettings, config["settings"], owner="settings")
+    except ValueError as err:
+        raise ValueError(f"{path}: {err}") from None
+    return config
+
+
+def _report(message: str) -> None:
+    print(message, file=sys.stderr)
+
+
+def _clear_logs(out_dir: Path) -> None:
+    """Forget the logs of a start that never reached its first checkpoint (it is started over)."""
+    (out_dir / "metrics.csv").unlink(missing_ok=True)
+    shutil.rmtree(out_dir / "tb", ignore_errors=True)
+
+
+def _finish(runner: Runner, env: TaskEnv, out_dir: Path, summary: dict[str, Any]) -> dict[str, Any]:
+    """Export ``policy.onnx`` and write ``summary.json`` atomically, with Ctrl-C deferred until both exist."""
+    with DeferredSignals() as signals:
+        policy = runner.learner.export_policy()
+        onnx_path = export_onnx(policy, env.obs_dim, out_dir / "policy.onnx")
+        summary["onnx_max_abs_diff"] = verify_onnx(policy, onnx_path, env.obs_dim)
+        save_json(out_dir / "summary.json", summary)
+    if signals.received is not None:
+        summary["reason"] = "signal"
     return summary
 
 
-#: What a shipped policy folder holds, copied from its run (``policy.pt`` is written from the last checkpoint).
-SHIPPED_FILES = ("policy.onnx", "config.json", "summary.json", "metrics.csv")
+def train(settings: TrainSettings, out_dir: Path | str, progress: bool = True) -> dict[str, Any]:
+    """Start a run in ``out_dir``; export ``policy.onnx`` at the end. Returns the runner's summary.
 
-
-def ship_policy(run_dir: Path | str, out_dir: Path | str) -> list[Path]:
-    """Copy a finished run's policy into a small folder that ``biped play/analyze/demo`` take as ``--policy``.
-
-    Writes :data:`SHIPPED_FILES` and ``policy.pt`` (networks and normaliser of the last checkpoint,
-    :func:`learning.runner.save_weights`). Raises ``FileNotFoundError`` (one line) if the run lacks one.
+    Holds the folder's lock throughout (:class:`learning.run_lock.RunLock`). A folder that already holds
+    a run is refused, unless that run stopped before its first checkpoint (then it is started over).
     """
-    import shutil
+    out_dir = Path(out_dir)
+    with RunLock(out_dir):
+        if (out_dir / "config.json").exists():
+            if latest_checkpoint(out_dir) is not None:
+                raise ValueError(f"{out_dir}: a run already exists there (use --resume, or another --out)")
+            _report(f"train: {out_dir} holds a run that stopped before its first checkpoint; starting it over")
+            _clear_logs(out_dir)
+        runner, env = build_runner(settings, out_dir, progress)
+        try:
+            if settings.init_from is not None:
+                runner.init_from(settings.init_from)
+            save_json(out_dir / "config.json", runner.config)
+            summary = runner.train()
+        finally:
+            env.task.close()
+        return _finish(runner, env, out_dir, summary)
 
-    run_dir, out_dir = Path(run_dir), Path(out_dir)
-    missing = [name for name in SHIPPED_FILES if not (run_dir / name).is_file()]
-    checkpoint = latest_checkpoint(run_dir)
-    if missing or checkpoint is None:
-        raise FileNotFoundError(f"{run_dir}: not a finished run (missing {', '.join(missing) or 'checkpoints/'})")
-    out_dir.mkdir(parents=True, exist_ok=True)
-    written = [Path(shutil.copy2(run_dir / name, out_dir / name)) for name in SHIPPED_FILES]
-    return [*written, save_weights(checkpoint, out_dir / "policy.pt")]
+
+def resume(out_dir: Path | str, total_samples: int | None = None, device: str | None = None,
+           progress: bool = True) -> dict[str, Any]:
+    """Continue the run in ``out_dir`` from its newest readable checkpoint, with the run's own settings.
+
+    ``total_samples`` (None: the run's own target) and ``device`` are the only things a resume may change.
+    A newer checkpoint that cannot be read (a crash while the disk filled up) is set aside and reported; a
+    run without a checkpoint starts from the beginning. A finished run only re-exports its policy.
+    """
+    out_dir = Path(out_dir)
+    with RunLock(out_dir):
+        saved_config = read_run_config(out_dir)
+        saved = {**saved_config["settings"]}
+        if total_samples is not None:
+            saved["total_samples"] = total_samples
+        if device is not None:
+            saved["device"] = device
+        settings, pinned = keep_saved_config(TrainSettings(**saved), saved_config)
+        if pinned:
+            _report(f"resume: keeping this run's {', '.join(pinned)} (today's defaults differ)")
+        runner, env = build_runner(settings, out_dir, progress)
+        try:
+            found = runner.resume()
+            if found is None:
+                _report(f"resume: {out_dir} has no checkpoint yet; starting the run from the beginning")
+                _clear_logs(out_dir)
+                if settings.init_from is not None:
+                    runner.init_from(settings.init_from)
+            else:
+                for skipped in found[1]:
+                    _report(f"resume: skipped {skipped}; set aside as *.corrupt")
+                if found[1]:
+                    _report(f"resume: continuing from {found[0]}")
+            save_json(out_dir / "config.json", runner.config)
+            summary = runner.train()
+        finally:
+            env.task.close()
+        return _finish(runner, env, out_dir, summary)
 
 
 def default_train_settings(**overrides: Any) -> TrainSettings:
-    """``TrainSettings`` with overrides; the task part is validated by building its config."""
+    """``TrainSettings`` with overrides, every part checked (task, learner, ablations, device) before any work."""
     settings = TrainSettings(**overrides)
-    default_config(**settings.task)  # fail early, naming the bad key
+    spec, learner_overrides, _ = _configs(settings)
+    learner_config(spec, learner_overrides)
     return settings
 
 
 # ------------------------------------------------------------------------------------------- CLI
 
 
+#: Flags that shape a run: a resume keeps the run's own (``dest`` → flag).
+RUN_FLAGS = {"algo": "--algo", "envs": "--envs", "seed": "--seed", "out": "--out", "rollout": "--rollout",
+             "task": "--task", "learner": "--learner", "init_from": "--init-from",
+             "checkpoint_every": "--checkpoint-every", "no_replay": "--no-replay", "no_init_agent": "--no-init-agent",
+             "no_curriculum": "--no-curriculum", "fixed_entropy": "--fixed-entropy"}
+DEFAULT_STEPS = 5_000_000
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Arguments of ``biped train``."""
-    parser.add_argument("--algo", choices=list(ALGORITHMS), default="ppo",
-                        help="algorithm: " + "; ".join(f"{k}: {v.description}" for k, v in ALGORITHMS.items()))
-    parser.add_argument("--steps", type=int, default=5_000_000, help="total samples (env steps, all envs)")
-    parser.add_argument("--envs", type=int, default=64, help="parallel robots (default 64, the paper's)")
-    parser.add_argument("--seed", type=int, default=0)
+    """Arguments of ``biped train`` (the run-shaping ones default to None, so a resume can tell them apart)."""
+    parser.add_argument("--algo", choices=list(ALGORITHMS), default=None,
+                        help="algorithm (default ppo): "
+                             + "; ".join(f"{k}: {v.description}" for k, v in ALGORITHMS.items()))
+    parser.add_argument("--steps", type=int, default=None,
+                        help=f"total samples (env steps, all envs); default {DEFAULT_STEPS:,}, or the run's own "
+                             "target with --resume")
+    parser.add_argument("--envs", type=int, default=None, help="parallel robots (default 64, the paper's)")
+    parser.add_argument("--seed", type=int, default=None, help="default 0")
     parser.add_argument("--out", default=None, help="run folder (default runs/<algo>-<seed>)")
-    parser.add_argument("--resume", default=None, metavar="RUN", help="continue the run in this folder")
+    parser.add_argument("--resume", default=None, metavar="RUN",
+                        help="continue the run in this folder with its own settings (only --steps, --device "
+                             "and --no-progress may be given with it)")
     parser.add_argument("--rollout", type=int, default=None, help="steps per env per update (default 512)")
-    parser.add_argument("--task", type=json_object_arg, default={}, help="task config overrides (JSON or file)")
-    parser.add_argument("--learner", type=json_object_arg, default={}, help="learner config overrides (JSON or file)")
+    parser.add_argument("--task", type=json_object_arg, default=None, help="task config overrides (JSON or file)")
+    parser.add_argument("--learner", type=json_object_arg, default=None,
+                        help="learner config overrides (JSON or file)")
     parser.add_argument("--init-from", default=None, metavar="RUN",
                         help="start from this run's (or checkpoint's) weights and optimiser: fine-tune a policy, "
                              "e.g. with other --task settings; counters and envs start fresh")
-    parser.add_argument("--checkpoint-every", type=int, default=10, help="iterations between checkpoints")
+    parser.add_argument("--checkpoint-every", type=int, default=None, help="iterations between checkpoints (10)")
     parser.add_argument("--no-replay", action="store_true", help="ablation (ours): a uniform replay buffer")
     parser.add_argument("--no-init-agent", action="store_true", help="ablation: no initial-state agent")
     parser.add_argument("--no-curriculum", action="store_true", help="ablation: no curriculum")
@@ -184,42 +275,40 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
+def _given(args: argparse.Namespace, dest: str) -> bool:
+    return getattr(args, dest) not in (None, False)
+
+
 def run(args: argparse.Namespace) -> int:
     """Train or resume a run and print where its policy went."""
-    learner = dict(args.learner)
-    if args.rollout is not None:
-        learner["num_steps"] = args.rollout
     if args.resume:
+        conflicting = [flag for dest, flag in RUN_FLAGS.items() if _given(args, dest)]
+        if conflicting:
+            raise ValueError(f"--resume {args.resume} continues the run with its own settings; "
+                             f"{', '.join(conflicting)} cannot change it (start a new run with --out, or "
+                             "fine-tune with --init-from)")
         out = args.resume
-        settings = TrainSettings(total_samples=args.steps)
+        summary = resume(out, args.steps, args.device, progress=not args.no_progress)
     else:
-        out = args.out or f"runs/{args.algo}-{args.seed}"
+        algo, seed = args.algo or "ppo", 0 if args.seed is None else args.seed
+        out = args.out or f"runs/{algo}-{seed}"
+        learner = dict(args.learner or {})
+        if args.rollout is not None:
+            learner["num_steps"] = args.rollout
         ablations = {name: True for name in ("no_replay", "no_init_agent", "no_curriculum") if getattr(args, name)}
         if args.fixed_entropy is not None:
             ablations["fixed_entropy"] = args.fixed_entropy
-        settings = default_train_settings(algo=args.algo, total_samples=args.steps, num_envs=args.envs,
-                                          seed=args.seed, task=args.task, learner=learner,
-                                          checkpoint_every=args.checkpoint_every, device=args.device,
-                                          ablations=ablations, init_from=args.init_from)
-    summary = train(settings, out, resume=bool(args.resume), progress=not args.no_progress)
+        defaults = TrainSettings()
+        settings = default_train_settings(
+            algo=algo, total_samples=DEFAULT_STEPS if args.steps is None else args.steps,
+            num_envs=defaults.num_envs if args.envs is None else args.envs, seed=seed, task=args.task or {},
+            learner=learner, device=args.device, ablations=ablations, init_from=args.init_from,
+            checkpoint_every=defaults.checkpoint_every if args.checkpoint_every is None else args.checkpoint_every)
+        summary = train(settings, out, progress=not args.no_progress)
     last = summary["last"]
     print(f"{summary['reason']}: {summary['samples']} samples, {summary['iteration']} iterations in {out}")
     if last:
         print(f"last iteration: {last['perf/samples_per_s']:.0f} samples/s, episode length "
               f"{last['episode/length']:.1f}, velocity reward {last.get('reward/velocity_tracking', float('nan')):.3f}")
     print(f"policy: {out}/policy.onnx (onnxruntime vs torch max |diff| {summary['onnx_max_abs_diff']:.2e})")
-    return 0
-
-
-def add_ship_arguments(parser: argparse.ArgumentParser) -> None:
-    """Arguments of ``biped ship``."""
-    parser.add_argument("run", help="finished training run folder")
-    parser.add_argument("--out", default=str(DEFAULT_POLICY.parent),
-                        help=f"policy folder to write (default {DEFAULT_POLICY.parent.name}, the shipped one)")
-
-
-def run_ship(args: argparse.Namespace) -> int:
-    """Copy a run's policy into a policy folder and list what was written."""
-    for path in ship_policy(args.run, args.out):
-        print(f"{path} ({path.stat().st_size / 1e6:.2f} MB)")
     return 0

@@ -11,7 +11,7 @@ layer width is refused with one line naming the key and what it allows. The rule
 - ``X | None``: None, or an ``X``.
 - ``tuple[T, T]`` / ``tuple[T, ...]``: a tuple (or list) of that many (at least one) ``T``.
 - ``dict[str, T]``: string keys, ``T`` values.
-- a dataclass: an instance (it checks itself).
+- a dataclass: an instance (it checks itself); ``Any``: anything (checked where it is used).
 
 A :class:`Bound` per field name adds the range; it applies to a number, to each element of a tuple and
 to each value of a dict. A config class keeps its bounds beside its fields, as ``BOUNDS: ClassVar[dict[str,
@@ -81,6 +81,8 @@ def _describe(hint: Any) -> str:
 
 def _problem(hint: Any, value: Any, bound: Bound | None) -> str | None:
     """Why ``value`` is not a ``hint`` within ``bound``, or None when it is."""
+    if hint is Any:
+        return None
     origin, args = typing.get_origin(hint), typing.get_args(hint)
     if origin in (typing.Union, types.UnionType):
         problems = [_problem(a, value, bound) for a in args]

@@ -11,8 +11,8 @@ from biped.apps.train import TrainSettings, build_runner
 from biped.task.config import default_config
 from biped.task.vec_env import TaskEnv
 from biped.task.walking import OmniWalkTask
+from learning.checkpoint import latest_checkpoint, load_checkpoint, load_weights
 from learning.networks import native_bf16_matmul
-from learning.runner import latest_checkpoint
 
 
 def test_task_env_reports_episodes_with_levels():
@@ -86,15 +86,15 @@ def test_train_cli_writes_run_folder_and_resumes(tmp_path, capsys):
     assert main(["play", "--policy", str(tmp_path / "missing.onnx")]) == 2
     shipped = tmp_path / "shipped"
     assert main(["ship", str(out), "--out", str(shipped)]) == 0
-    weights = torch.load(shipped / "policy.pt", weights_only=False)
-    checkpoint = torch.load(latest_checkpoint(out), weights_only=False)
+    weights = load_weights(shipped / "policy.pt")
+    checkpoint = load_checkpoint(latest_checkpoint(out))
     assert weights["samples"] == 128 and set(weights["algo"]) == {"model"}
     for key, value in checkpoint["algo"]["model"].items():
         assert torch.equal(weights["algo"]["model"][key], value), key
     assert (shipped / "policy.onnx").read_bytes() == (out / "policy.onnx").read_bytes()
     assert main(["play", "--policy", str(shipped), "--video", str(video), "--steps", "5"]) == 0
     assert main(["ship", str(tmp_path / "nothing"), "--out", str(shipped)]) == 2
-    assert "not a finished run" in capsys.readouterr().err
+    assert "not a training run" in capsys.readouterr().err
 
 
 def test_resume_keeps_the_runs_own_config_where_defaults_changed(tmp_path, capsys):
@@ -118,7 +118,7 @@ def test_resume_keeps_the_runs_own_config_where_defaults_changed(tmp_path, capsy
 
 
 def test_init_from_takes_weights_and_optimiser_but_starts_fresh(tmp_path):
-    from learning.runner import CheckpointError
+    from learning.checkpoint import CheckpointError
 
     task = {"nthread": 1, "reference_dataset": None}
     source = TrainSettings(algo="ppo", total_samples=64, num_envs=4, task=task, learner={"num_steps": 8})

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 import torch
 
+from learning.checkpoint import CheckpointError, latest_checkpoint, load_checkpoint
 from learning.export import export_onnx, verify_onnx
 from learning.networks import RunningNormalizer, critic_hidden_dtype, forward_mixed, mlp, native_bf16_matmul
 from learning.ppo import (
@@ -16,7 +17,7 @@ from learning.ppo import (
     gaussian_kl,
     gaussian_log_prob_from_noise,
 )
-from learning.runner import CheckpointError, Runner, RunnerConfig, latest_checkpoint, load_checkpoint
+from learning.runner import Runner, RunnerConfig
 from learning.storage import gae
 from tests.learning.toy_env import PointTargetEnv, evaluate
 
@@ -156,7 +157,7 @@ def test_interrupted_mid_iteration_resumes_exactly(tmp_path):
     def step_then_signal(actions):
         calls["n"] += 1
         if calls["n"] == 21:  # mid-way through the second iteration, as SIGTERM would
-            interrupted._on_signal(15, None)
+            interrupted.request_stop()
         return original_step(actions)
 
     interrupted.env.step = step_then_signal

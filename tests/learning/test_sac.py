@@ -7,9 +7,10 @@ import numpy as np
 import pytest
 import torch
 
+from learning.checkpoint import latest_checkpoint
 from learning.export import export_onnx, verify_onnx
 from learning.replay import HeteroReplay, UniformReplay
-from learning.runner import Runner, RunnerConfig, latest_checkpoint
+from learning.runner import Runner, RunnerConfig
 from learning.sac import (
     SAC,
     SACConfig,

@@ -1,0 +1,135 @@
+"""``biped ship``: a run's policy, from one checkpoint, into a small folder that the other commands take.
+
+The folder (``policy.onnx``, ``policy.pt``, ``config.json``, ``summary.json``, ``metrics.csv``) is built
+beside its target and swapped in only once complete, so a failure or Ctrl-C leaves the old folder as it
+was. Everything in it comes from one checkpoint, the run's newest readable one: the ONNX is exported from
+that checkpoint's networks (not copied from the run, whose ``policy.onnx`` may be older after a killed
+resume), ``metrics.csv`` stops at its iteration, and ``summary.json`` names it with its SHA-256.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import dataclasses
+import hashlib
+import os
+import shutil
+from pathlib import Path
+from typing import Any
+
+from biped.core.constants import DEFAULT_POLICY
+from biped.core.io import save_json
+from learning.checkpoint import newest_readable_checkpoint, save_weights
+from learning.export import export_onnx, verify_onnx
+from learning.interrupts import DeferredSignals
+from learning.registry import ablate, build, get_algorithm
+from learning.run_lock import RunLock
+
+#: What a shipped policy folder holds.
+SHIPPED_FILES = ("policy.onnx", "policy.pt", "config.json", "summary.json", "metrics.csv")
+
+
+def _sizes(config: dict[str, Any]) -> tuple[int, int]:
+    """Observation and action sizes of a run, derived from its observation layout (one joint target per joint)."""
+    layout = config.get("obs_layout")
+    if not isinstance(layout, dict) or "joint_pos" not in layout:
+        raise ValueError("checkpoint config: no 'obs_layout' with 'joint_pos' (not a biped run)")
+    start, stop = layout["joint_pos"]
+    return max(int(s) for _, s in layout.values()), int(stop) - int(start)
+
+
+def _policy_from(data: dict[str, Any]) -> tuple[Any, int]:
+    """The export module of a checkpoint's learner and its observation size."""
+    config = data["config"]
+    settings = config["settings"]
+    spec, _ = ablate(get_algorithm(settings["algo"]), settings.get("ablations", {}))
+    obs_dim, action_dim = _sizes(config)
+    learner, _ = build(dataclasses.replace(spec, parts=()), obs_dim, action_dim, int(settings["num_envs"]),
+                       int(settings["seed"]), config["learner"], device="cpu")
+    learner.load_state_dict(data["algo"])
+    return learner.export_policy(), obs_dim
+
+
+def _metrics_until(source: Path, iteration: int, target: Path) -> dict[str, str]:
+    """Copy ``source``'s rows up to ``iteration`` into ``target``; return the last row kept."""
+    last: dict[str, str] = {}
+    with source.open(newline="") as f_in, target.open("w", newline="") as f_out:
+        reader = csv.DictReader(f_in)
+        writer = csv.DictWriter(f_out, fieldnames=reader.fieldnames or [])
+        writer.writeheader()
+        for row in reader:
+            try:
+                if int(float(row.get("iteration") or "nan")) > iteration:
+                    continue
+            except ValueError:
+                continue
+            writer.writerow(row)
+            last = row
+    return last
+
+
+def _swap_in(staging: Path, out_dir: Path) -> None:
+    """Replace ``out_dir`` by the complete ``staging`` folder (two renames; the old one is removed after)."""
+    old = out_dir.with_name(f".{out_dir.name}.old-{os.getpid()}")
+    if out_dir.exists():
+        out_dir.rename(old)
+    try:
+        staging.rename(out_dir)
+    except OSError:
+        if old.exists() and not out_dir.exists():
+            old.rename(out_dir)
+        raise
+    shutil.rmtree(old, ignore_errors=True)
+
+
+def ship_policy(run_dir: Path | str, out_dir: Path | str) -> list[Path]:
+    """Write :data:`SHIPPED_FILES` of ``run_dir``'s newest readable checkpoint into ``out_dir``, atomically.
+
+    Holds the run's lock (a run still training is refused). Errors are one line naming the run.
+    """
+    run_dir, out_dir = Path(run_dir), Path(out_dir)
+    if not (run_dir / "config.json").is_file() or not (run_dir / "metrics.csv").is_file():
+        raise FileNotFoundError(f"{run_dir}: not a training run (config.json or metrics.csv missing)")
+    if out_dir.exists() and not out_dir.is_dir():
+        raise NotADirectoryError(f"{out_dir}: exists and is not a folder")
+    with RunLock(run_dir):
+        found = newest_readable_checkpoint(run_dir)
+        if found is None:
+            raise FileNotFoundError(f"{run_dir}: not a finished run (no checkpoint)")
+        checkpoint, data, _ = found
+        out_dir.parent.mkdir(parents=True, exist_ok=True)
+        staging = out_dir.with_name(f".{out_dir.name}.staging-{os.getpid()}")
+        shutil.rmtree(staging, ignore_errors=True)
+        staging.mkdir()
+        try:
+            policy, obs_dim = _policy_from(data)
+            onnx_path = export_onnx(policy, obs_dim, staging / "policy.onnx")
+            save_weights(data, staging / "policy.pt")
+            save_json(staging / "config.json", data["config"])
+            iteration, samples = int(data["runner"]["iteration"]), int(data["runner"]["samples"])
+            last = _metrics_until(run_dir / "metrics.csv", iteration, staging / "metrics.csv")
+            save_json(staging / "summary.json", {"checkpoint": checkpoint.name,
+                       "checkpoint_sha256": hashlib.sha256(checkpoint.read_bytes()).hexdigest(),
+                       "iteration": iteration, "samples": samples,
+                       "last": {k: float(v) for k, v in last.items() if v not in ("", None)},
+                       "onnx_max_abs_diff": verify_onnx(policy, onnx_path, obs_dim)})
+            with DeferredSignals():
+                _swap_in(staging, out_dir)
+        finally:
+            shutil.rmtree(staging, ignore_errors=True)
+    return [out_dir / name for name in SHIPPED_FILES]
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Arguments of ``biped ship``."""
+    parser.add_argument("run", help="training run folder")
+    parser.add_argument("--out", default=str(DEFAULT_POLICY.parent),
+                        help=f"policy folder to write (default {DEFAULT_POLICY.parent.name}, the shipped one)")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Ship a run's policy and list what was written."""
+    for path in ship_policy(args.run, args.out):
+        print(f"{path} ({path.stat().st_size / 1e6:.2f} MB)")
+    return 0

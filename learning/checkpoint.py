@@ -1,0 +1,166 @@
+"""Checkpoint files: written atomically, loaded without running code, the newest readable one found.
+
+A checkpoint is a ``torch.save`` of nested dicts of tensors, numpy arrays and plain Python values. It is
+read with ``torch.load(weights_only=True)``: torch's restricted unpickler, which builds only tensors,
+containers and the globals of :data:`SAFE_GLOBALS` (the numpy array reconstructors). A crafted file that
+asks for any other global (``os.system``, a class with a ``__reduce__``) is refused with a one-line
+:class:`CheckpointError` before anything is built; nothing in it runs.
+
+Writes serialise to memory first, check the free space of the target file system, write a temporary file
+beside the target, ``fsync`` it and rename it into place, so a crash, a kill or a full disk leaves either
+the old file set or the new one, never a partial file under a checkpoint's name.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import shutil
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+CHECKPOINT_FORMAT = "biped-omni-checkpoint"
+CHECKPOINT_VERSION = 1
+CHECKPOINT_KEYS = ("format", "version", "algo_name", "algo", "parts", "env", "runner", "config")
+#: Learner entries a weights file keeps: networks, normaliser and ϑ; no optimiser, rollout, replay or env state.
+WEIGHT_KEYS = ("model", "actor", "critic", "critic_target", "normalizer", "log_alpha")
+WEIGHTS_FORMAT = "biped-omni-weights"
+#: What a run started from another run's checkpoint takes over: the weights and the optimiser moments.
+INIT_KEYS = (*WEIGHT_KEYS, "optimizer", "actor_optimizer", "critic_optimizer", "alpha_optimizer", "learning_rate")
+#: The only globals a checkpoint may name: numpy's array and scalar reconstructors (data, no behaviour).
+#: ``bytes`` comes from numpy's pickled dtypes and random-generator states.
+SAFE_GLOBALS = (np._core.multiarray._reconstruct, np._core.multiarray.scalar, np.ndarray, np.dtype, bytes,
+                *{type(np.dtype(c)) for c in "?bBhHiIlLqQefdgFDGSUV"})
+#: Free space kept beyond a file's own size when writing [bytes].
+FREE_SPACE_MARGIN = 16 * 2**20
+
+
+class CheckpointError(ValueError):
+    """A checkpoint file that cannot be used; the message names the file and the problem."""
+
+
+def _reason(err: BaseException) -> str:
+    text = str(err).strip()
+    return " ".join(text.split())[:200] if text else type(err).__name__
+
+
+def write_atomic_bytes(data: bytes, path: Path | str) -> Path:
+    """Write ``data`` to ``path`` through a temporary file, ``fsync`` and rename (no partial file, ever).
+
+    Raises ``OSError`` (one line naming the file) when the file system lacks the space for it plus
+    :data:`FREE_SPACE_MARGIN`, or when the write fails; the temporary file is removed either way.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    free = shutil.disk_usage(path.parent).free
+    if free < len(data) + FREE_SPACE_MARGIN:
+        raise OSError(f"{path}: not enough free space ({free / 2**20:.0f} MiB free, "
+                      f"{(len(data) + FREE_SPACE_MARGIN) / 2**20:.0f} MiB needed); nothing was written")
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        with tmp.open("wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException as err:
+        tmp.unlink(missing_ok=True)
+        if isinstance(err, OSError):
+            raise OSError(f"{path}: cannot write ({err.strerror or _reason(err)}); the previous file is kept") from None
+        raise
+    return path
+
+
+def save_checkpoint(state: dict[str, Any], path: Path | str) -> Path:
+    """``torch.save`` ``state`` to ``path`` atomically (:func:`write_atomic_bytes`)."""
+    buffer = io.BytesIO()
+    torch.save(state, buffer)
+    return write_atomic_bytes(buffer.getvalue(), path)
+
+
+def safe_load(path: Path | str, what: str = "checkpoint") -> Any:
+    """``torch.load`` with ``weights_only=True`` and :data:`SAFE_GLOBALS`: one-line errors naming the file."""
+    path = Path(path)
+    if not path.is_file():
+        raise CheckpointError(f"{what} {path}: not found")
+    if path.stat().st_size == 0:
+        raise CheckpointError(f"{what} {path}: empty file (0 bytes)")
+    try:
+        with torch.serialization.safe_globals(list(SAFE_GLOBALS)):
+            return torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as err:  # noqa: BLE001 - torch raises many types for a damaged or crafted file
+        text = _reason(err)
+        if "Unsupported global" in text or "Unsupported operand" in text:
+            detail = text[text.index("Unsupported"):].split(" was not")[0]
+            raise CheckpointError(f"{what} {path}: refused: it needs code to load ({detail}); only tensors, "
+                                  "numpy arrays and plain values are loaded (a file from an older version or "
+                                  "another tool is not read)") from None
+        raise CheckpointError(f"{what} {path}: truncated or corrupt ({text[:160]})") from None
+
+
+def load_checkpoint(path: Path | str) -> dict[str, Any]:
+    """Read a checkpoint safely and check its format, version and keys (one-line errors naming the file)."""
+    data = safe_load(path)
+    if not isinstance(data, dict) or data.get("format") != CHECKPOINT_FORMAT:
+        raise CheckpointError(f"checkpoint {path}: not a {CHECKPOINT_FORMAT} file")
+    missing = [key for key in CHECKPOINT_KEYS if key not in data]
+    if missing:
+        raise CheckpointError(f"checkpoint {path}: missing key '{missing[0]}'")
+    if data["version"] != CHECKPOINT_VERSION:
+        raise CheckpointError(f"checkpoint {path}: version {data['version']}, expected {CHECKPOINT_VERSION}")
+    return data
+
+
+def checkpoint_files(run_dir: Path | str) -> list[Path]:
+    """A run folder's ``checkpoints/ckpt_*.pt``, oldest first (the names sort by iteration)."""
+    return sorted((Path(run_dir) / "checkpoints").glob("ckpt_*.pt"))
+
+
+def latest_checkpoint(run_dir: Path | str) -> Path | None:
+    """The newest ``checkpoints/ckpt_*.pt`` of a run folder, or None."""
+    files = checkpoint_files(run_dir)
+    return files[-1] if files else None
+
+
+def newest_readable_checkpoint(run_dir: Path | str) -> tuple[Path, dict[str, Any], list[str]] | None:
+    """The newest checkpoint of ``run_dir`` that loads, its content, and why each newer one was skipped.
+
+    Each unreadable newer file is renamed to ``<name>.corrupt`` (kept for inspection, never pruned into
+    the good ones' place). None when the run has no checkpoint; :class:`CheckpointError` when none loads.
+    """
+    skipped: list[str] = []
+    files = checkpoint_files(run_dir)
+    for path in reversed(files):
+        try:
+            return path, load_checkpoint(path), skipped
+        except CheckpointError as err:
+            skipped.append(str(err))
+            path.replace(path.with_name(path.name + ".corrupt"))
+    if files:
+        raise CheckpointError(f"{Path(run_dir) / 'checkpoints'}: no readable checkpoint ({skipped[0]})")
+    return None
+
+
+def save_weights(data: dict[str, Any], path: Path | str) -> Path:
+    """Write the networks (and normaliser) of checkpoint content ``data`` to ``path`` atomically.
+
+    Keeps :data:`WEIGHT_KEYS` of the learner's state, the algorithm name, the run config and the sample count:
+    the small file a policy ships with, not a resume point (``biped train --resume`` needs the checkpoint).
+    """
+    weights = {k: v for k, v in data["algo"].items() if k in WEIGHT_KEYS}
+    if not weights:
+        raise CheckpointError(f"checkpoint: no network weights (none of {', '.join(WEIGHT_KEYS)})")
+    return save_checkpoint({"format": WEIGHTS_FORMAT, "version": CHECKPOINT_VERSION, "algo_name": data["algo_name"],
+                            "algo": weights, "samples": int(data["runner"]["samples"]), "config": data["config"]},
+                           path)
+
+
+def load_weights(path: Path | str) -> dict[str, Any]:
+    """Read a weights file of :func:`save_weights` safely (one-line errors naming the file)."""
+    data = safe_load(path, "weights file")
+    if not isinstance(data, dict) or data.get("format") != WEIGHTS_FORMAT or "algo" not in data:
+        raise CheckpointError(f"weights file {path}: not a {WEIGHTS_FORMAT} file")
+    return data
