@@ -142,9 +142,9 @@ class OmniWalkTask:
         return flatten(self._observation_terms(self.state))
 
     # -- commands and initial states ------------------------------------------------------------------
-    def sample_commands(self, n: int) -> np.ndarray:
-        """``(n, 3)`` commands uniform in ``[command_low, command_high]``."""
-        return sample_commands(self.rng, n, self.cfg.command_low, self.cfg.command_high)
+    def sample_commands(self, n: int, rng: np.random.Generator | None = None) -> np.ndarray:
+        """``(n, 3)`` commands uniform in ``[command_low, command_high]`` (drawn from ``rng``, default the task's)."""
+        return sample_commands(self.rng if rng is None else rng, n, self.cfg.command_low, self.cfg.command_high)
 
     def level_commands(self, levels: np.ndarray, num_levels: int) -> np.ndarray:
         """Commands for curriculum levels (``biped.task.commands.level_commands``)."""
@@ -154,14 +154,18 @@ class OmniWalkTask:
         """Replace the commands of ``env_ids`` (the reference path continues from where it is)."""
         self.command[env_ids] = commands
 
-    def default_initial_states(self, n: int) -> InitialStates:
-        """Default resets: a ``dataset_reset_fraction`` share from the reference dataset, the rest standing."""
-        init = self.stand_initial_states(n)
+    def default_initial_states(self, n: int, rng: np.random.Generator | None = None) -> InitialStates:
+        """Default resets: a ``dataset_reset_fraction`` share from the reference dataset, the rest standing.
+
+        ``rng``: the generator to draw from (default the task's own).
+        """
+        rng = self.rng if rng is None else rng
+        init = self.stand_initial_states(n, rng)
         if self.dataset is None or self.cfg.dataset_reset_fraction == 0.0:
             return init
-        from_data = np.flatnonzero(self.rng.uniform(size=n) < self.cfg.dataset_reset_fraction)
+        from_data = np.flatnonzero(rng.uniform(size=n) < self.cfg.dataset_reset_fraction)
         if len(from_data):
-            traj, time_idx = self.dataset.sample(self.rng, len(from_data))
+            traj, time_idx = self.dataset.sample(rng, len(from_data))
             ref = self.dataset_initial_states(traj, time_idx)
             for name in ("qpos", "qvel", "command", "gait_time"):
                 getattr(init, name)[from_data] = getattr(ref, name)
@@ -175,15 +179,16 @@ class OmniWalkTask:
         return InitialStates(qpos=qpos, qvel=qvel, command=self.dataset.command(traj_idx, time_idx),
                              gait_time=self.dataset.phase(traj_idx, time_idx))
 
-    def stand_initial_states(self, n: int) -> InitialStates:
-        """Stand keyframe with small joint and velocity noise, double support, sampled commands."""
+    def stand_initial_states(self, n: int, rng: np.random.Generator | None = None) -> InitialStates:
+        """Stand keyframe with small joint and velocity noise, double support, sampled commands (from ``rng``)."""
+        rng = self.rng if rng is None else rng
         qpos = np.zeros((n, self.sim.nq))
         qpos[:, 2] = stand_trunk_height(self.spec)
         qpos[:, 3] = 1.0
         noise = self.cfg.reset_joint_noise
-        qpos[:, 7:] = self.spec.nominal_q() + self.rng.uniform(-noise, noise, size=(n, self.action_dim))
-        qvel = self.rng.uniform(-1.0, 1.0, size=(n, self.sim.nv)) * self.cfg.reset_velocity_noise
-        return InitialStates(qpos=qpos, qvel=qvel, command=self.sample_commands(n), gait_time=np.zeros(n))
+        qpos[:, 7:] = self.spec.nominal_q() + rng.uniform(-noise, noise, size=(n, self.action_dim))
+        qvel = rng.uniform(-1.0, 1.0, size=(n, self.sim.nv)) * self.cfg.reset_velocity_noise
+        return InitialStates(qpos=qpos, qvel=qvel, command=self.sample_commands(n, rng), gait_time=np.zeros(n))
 
     def reset(self, env_ids: np.ndarray | None = None, initial_states: InitialStates | None = None) -> np.ndarray:
         """Reset ``env_ids`` (all if None) to ``initial_states`` (default: :meth:`default_initial_states`).
