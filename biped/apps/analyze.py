@@ -14,8 +14,9 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from biped.apps.args import json_object_arg
+from biped.apps.args import json_object_arg, number_arg
 from biped.core.io import jsonable, save_json
+from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE
 from biped.eval.analysis import TraceAnalysis
 from biped.eval.evaluate import evaluate_policy, evaluate_reference
 from biped.eval.scenarios import SCENARIOS, Scenario
@@ -136,10 +137,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     src.add_argument("--compare", nargs="+", default=None, metavar="DIR",
                      help="run folders and/or analyze outputs to put side by side")
     parser.add_argument("--scenario", choices=SCENARIOS, default="straight", help="policy scenario (default straight)")
-    parser.add_argument("--episodes", type=int, default=3,
+    parser.add_argument("--episodes", type=number_arg(int, AT_LEAST_ONE), default=3,
                         help="robots, batched (policy), or walks (reference); default 3")
-    parser.add_argument("--steps", type=int, default=1800, help="policy steps per episode (default 1800 = 3 x 600)")
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--steps", type=number_arg(int, AT_LEAST_ONE), default=1800,
+                        help="policy steps per episode (default 1800 = 3 x 600)")
+    parser.add_argument("--seed", type=number_arg(int, NON_NEGATIVE), default=0)
     parser.add_argument("--run", default=None, metavar="DIR", help="training run folder: plot its metrics.csv")
     parser.add_argument("--task", type=json_object_arg, default={}, metavar="JSON",
                         help="policy: task config overrides on top of its training config (JSON or file)")

@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import argparse
 import json
+from collections.abc import Callable
 from pathlib import Path
+
+from biped.core.validate import Bound, value_problem
 
 
 def json_object_arg(text: str) -> dict:
@@ -17,3 +20,38 @@ def json_object_arg(text: str) -> dict:
     if not isinstance(value, dict):
         raise argparse.ArgumentTypeError("expected a JSON object")
     return value
+
+
+def number_arg(kind: type, bound: Bound | None = None) -> Callable[[str], float | int]:
+    """``argparse`` type: an ``int`` or a finite ``float`` within ``bound``.
+
+    ``nan``, ``inf``, ``10.5`` for an integer or ``0`` where ``>= 1`` is asked are one-line errors naming the flag.
+    """
+    def parse(text: str) -> float | int:
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"must be {'an integer' if kind is int else 'a number'}{' ' + bound.describe() if bound else ''}, "
+                f"got {text!r}") from None
+        problem = value_problem(kind, value, bound)
+        if problem:
+            raise argparse.ArgumentTypeError(problem)
+        return value
+
+    parse.__name__ = kind.__name__
+    return parse
+
+
+def output_file_arg(*suffixes: str) -> Callable[[str], Path]:
+    """``argparse`` type: a file to write, ending in one of ``suffixes``, that is not an existing folder."""
+    def parse(text: str) -> Path:
+        path = Path(text)
+        if path.is_dir():
+            raise argparse.ArgumentTypeError(f"{text} is a folder; give a file name ending in {' or '.join(suffixes)}")
+        if path.suffix.lower() not in suffixes:
+            raise argparse.ArgumentTypeError(f"{text}: the file name must end in {' or '.join(suffixes)}")
+        return path
+
+    parse.__name__ = "file"
+    return parse

@@ -83,7 +83,7 @@ def _message(err: Exception) -> str:
     if isinstance(err, OSError) and err.strerror and err.filename:
         return f"{err.filename}: {err.strerror}"
     if isinstance(err, MemoryError):
-        return "out of memory (ask for fewer envs, episodes or steps)"
+        return text if text != "MemoryError" else "out of memory (ask for fewer envs, episodes or steps)"
     if isinstance(err, (ValueError, FileNotFoundError, RuntimeError, OSError)):
         return text
     return f"{type(err).__name__}: {text}"

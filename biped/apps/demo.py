@@ -19,9 +19,11 @@ from pathlib import Path
 from typing import Any
 
 from biped.apps.analyze import write_analysis
+from biped.apps.args import number_arg
 from biped.core.constants import DEFAULT_POLICY
 from biped.core.io import jsonable, save_json
 from biped.core.robot import default_spec
+from biped.core.validate import AT_LEAST_ONE
 from biped.eval.analysis import analyze_trace
 from biped.eval.evaluate import evaluate_policy
 from biped.eval.replay import pd_replay, replay_summary
@@ -230,15 +232,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--policy", default=str(DEFAULT_POLICY),
                         help="policy to evaluate if it exists (default: the shipped omni-v1)")
     parser.add_argument("--no-policy", action="store_true", help="skip the policy evaluation")
-    parser.add_argument("--policy-steps", type=int, default=600, help="policy steps on the footsteps scenario")
+    parser.add_argument("--policy-steps", type=number_arg(int, AT_LEAST_ONE), default=600,
+                        help="policy steps on the footsteps scenario")
     parser.add_argument("--no-video", action="store_true", help="skip the MP4s")
     parser.add_argument("--json", action="store_true", help="print metrics.json to stdout at the end")
 
 
 def run(args: argparse.Namespace) -> int:
     """Run ``biped demo``; raises ``ValueError`` with a one-line message on bad arguments (exit 2)."""
-    if args.policy_steps < 1:
-        raise ValueError(f"--policy-steps must be >= 1, got {args.policy_steps}")
+    policy = Path(args.policy)
+    onnx = policy / "policy.onnx" if policy.is_dir() else policy
+    if not args.no_policy and policy != DEFAULT_POLICY and not onnx.is_file():
+        raise FileNotFoundError(f"--policy {args.policy}: no policy.onnx there (a typo? --no-policy skips the policy)")
     result = run_demo_pipeline(args.out, None if args.no_policy else args.policy, not args.no_video,
                                args.policy_steps, log=(lambda *_: None) if args.json else print)
     if args.json:

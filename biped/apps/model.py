@@ -7,14 +7,17 @@ import json
 import math
 from dataclasses import asdict
 
+from biped.apps.args import number_arg
 from biped.core.constants import LEG_JOINT_KINDS
 from biped.core.robot import PAPER_KD, PAPER_KP, default_spec
+from biped.core.validate import Bound
 from biped.model.checks import damping_table, robot_facts, stand_test
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``biped model``."""
-    parser.add_argument("--seconds", type=float, default=10.0, help="stand duration [s] (default 10)")
+    parser.add_argument("--seconds", type=number_arg(float, Bound(0.0, 3600.0, low_open=True)), default=10.0,
+                        help="stand duration [s] (default 10)")
     parser.add_argument("--paper-gains", action="store_true", help="also stand with the paper's kp 80 / kd 5")
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of text")
 

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import argparse
 
+from biped.apps.args import number_arg, output_file_arg
 from biped.core.constants import DEFAULT_POLICY
+from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE
 from biped.eval.policy import OnnxPolicy, resolve_policy
 from biped.eval.rollout import rollout_policy
 from biped.viz.video import render_video
@@ -14,11 +16,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``biped play``."""
     parser.add_argument("--policy", default=str(DEFAULT_POLICY),
                         help="policy.onnx, or a run / policy folder (default: the shipped omni-v1 policy)")
-    parser.add_argument("--video", default="runs/play.mp4", help="output MP4 (default runs/play.mp4)")
-    parser.add_argument("--steps", type=int, default=500, help="policy steps (default 500 = 10 s)")
-    parser.add_argument("--command", type=float, nargs=3, default=None, metavar=("VX", "VY", "WZ"),
+    parser.add_argument("--video", type=output_file_arg(".mp4"), default="runs/play.mp4",
+                        help="output MP4 (default runs/play.mp4)")
+    parser.add_argument("--steps", type=number_arg(int, AT_LEAST_ONE), default=500,
+                        help="policy steps (default 500 = 10 s)")
+    parser.add_argument("--command", type=number_arg(float), nargs=3, default=None, metavar=("VX", "VY", "WZ"),
                         help="fixed command (default: sampled)")
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seed", type=number_arg(int, NON_NEGATIVE), default=0)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -6,13 +6,16 @@ import argparse
 import json
 from pathlib import Path
 
+from biped.apps.args import number_arg
+from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE, UNIT
 from reference.generate import generate_dataset
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``biped reference``."""
-    parser.add_argument("--goals", type=int, default=800, help="number of sampled goals (default 800)")
-    parser.add_argument("--seed", type=int, default=0, help="goal sampling seed (default 0)")
+    parser.add_argument("--goals", type=number_arg(int, AT_LEAST_ONE), default=800,
+                        help="number of sampled goals (default 800)")
+    parser.add_argument("--seed", type=number_arg(int, NON_NEGATIVE), default=0, help="goal sampling seed (default 0)")
     parser.add_argument(
         "--out",
         type=Path,
@@ -21,7 +24,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--min-zmp-inside",
-        type=float,
+        type=number_arg(float, UNIT),
         default=0.0,
         help="reject walks whose full-body ZMP is inside less often than this (default 0)",
     )

@@ -14,7 +14,7 @@ import sys
 from pathlib import Path
 from typing import Any, ClassVar
 
-from biped.apps.args import json_object_arg
+from biped.apps.args import json_object_arg, number_arg
 from biped.core.io import save_json
 from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE, Bound, check_fields, check_values
 from biped.task.config import TaskConfig, config_from_dict, config_to_dict
@@ -249,27 +249,30 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--algo", choices=list(ALGORITHMS), default=None,
                         help="algorithm (default ppo): "
                              + "; ".join(f"{k}: {v.description}" for k, v in ALGORITHMS.items()))
-    parser.add_argument("--steps", type=int, default=None,
+    parser.add_argument("--steps", type=number_arg(int, AT_LEAST_ONE), default=None,
                         help=f"total samples (env steps, all envs); default {DEFAULT_STEPS:,}, or the run's own "
                              "target with --resume")
-    parser.add_argument("--envs", type=int, default=None, help="parallel robots (default 64, the paper's)")
-    parser.add_argument("--seed", type=int, default=None, help="default 0")
+    parser.add_argument("--envs", type=number_arg(int, AT_LEAST_ONE), default=None,
+                        help="parallel robots (default 64, the paper's)")
+    parser.add_argument("--seed", type=number_arg(int, NON_NEGATIVE), default=None, help="default 0")
     parser.add_argument("--out", default=None, help="run folder (default runs/<algo>-<seed>)")
     parser.add_argument("--resume", default=None, metavar="RUN",
                         help="continue the run in this folder with its own settings (only --steps, --device "
                              "and --no-progress may be given with it)")
-    parser.add_argument("--rollout", type=int, default=None, help="steps per env per update (default 512)")
+    parser.add_argument("--rollout", type=number_arg(int, AT_LEAST_ONE), default=None,
+                        help="steps per env per update (default 512)")
     parser.add_argument("--task", type=json_object_arg, default=None, help="task config overrides (JSON or file)")
     parser.add_argument("--learner", type=json_object_arg, default=None,
                         help="learner config overrides (JSON or file)")
     parser.add_argument("--init-from", default=None, metavar="RUN",
                         help="start from this run's (or checkpoint's) weights and optimiser: fine-tune a policy, "
                              "e.g. with other --task settings; counters and envs start fresh")
-    parser.add_argument("--checkpoint-every", type=int, default=None, help="iterations between checkpoints (10)")
+    parser.add_argument("--checkpoint-every", type=number_arg(int, AT_LEAST_ONE), default=None,
+                        help="iterations between checkpoints (10)")
     parser.add_argument("--no-replay", action="store_true", help="ablation (ours): a uniform replay buffer")
     parser.add_argument("--no-init-agent", action="store_true", help="ablation: no initial-state agent")
     parser.add_argument("--no-curriculum", action="store_true", help="ablation: no curriculum")
-    parser.add_argument("--fixed-entropy", type=float, default=None, metavar="THETA",
+    parser.add_argument("--fixed-entropy", type=number_arg(float, NON_NEGATIVE), default=None, metavar="THETA",
                         help="ablation (ours): fixed entropy coefficient instead of tuning it (Eq. 8)")
     parser.add_argument("--device", default=None, help="torch device for the learner (default: cuda if available)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")

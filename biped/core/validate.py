@@ -135,6 +135,11 @@ def _problem(hint: Any, value: Any, bound: Bound | None) -> str | None:
     return None
 
 
+def value_problem(hint: Any, value: Any, bound: Bound | None = None) -> str | None:
+    """Why ``value`` is not a ``hint`` (an annotation such as ``int`` or ``float | None``) within ``bound``."""
+    return _problem(hint, value, bound)
+
+
 def check_values(cls: type, values: Mapping[str, Any], bounds: Mapping[str, Bound] | None = None,
                  owner: str | None = None) -> None:
     """Raise ``ValueError`` on the first value of ``values`` that ``cls``'s annotation and bounds refuse.

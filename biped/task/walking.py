@@ -29,6 +29,7 @@ from biped.core.constants import JOINT_NAMES, NON_FOOT_BODIES, SIDES
 from biped.core.falls import is_fallen
 from biped.core.frames import yaw_from_matrix
 from biped.core.geometry import stand_trunk_height
+from biped.core.memory import check_memory
 from biped.core.robot import RobotSpec, default_spec, substeps_per_policy_step
 from biped.model.scene import load_scene
 from biped.sim.batched import BatchedSim
@@ -62,6 +63,11 @@ class Sensed:
     non_foot_contact: np.ndarray
 
 
+#: Memory one robot of the task takes [bytes], measured at 4096 robots (about 10 kB), with a margin;
+#: with domain randomization each robot also holds its own ``MjModel`` copy.
+BYTES_PER_ROBOT = 16_000
+
+
 class OmniWalkTask:
     """``num_envs`` robots walking to commanded velocities and footsteps; batched numpy in, numpy out."""
 
@@ -82,6 +88,8 @@ class OmniWalkTask:
             substeps = substeps_per_policy_step(spec.control_dt, base.opt.timestep)
         except ValueError as err:
             raise ValueError(f"TaskConfig.{err}") from None
+        per_robot = BYTES_PER_ROBOT + (base.nbuffer if cfg.domain_randomization.enabled else 0)
+        check_memory(cfg.num_envs * per_robot, f"task.num_envs={cfg.num_envs}")
         models = randomized_models(base, cfg.num_envs, self.rng, cfg.domain_randomization)
         self.sim = BatchedSim(models, cfg.num_envs, substeps, cfg.nthread)
         self.model = base

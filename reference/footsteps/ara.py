@@ -22,6 +22,38 @@ from reference.footsteps.grid import GridMap
 from reference.footsteps.heuristic import _Heuristic
 from reference.footsteps.plans import Footstep, Pose
 
+# A lattice key packs (x index, y index, heading bin, side) into one int64: bit 0 the side, bits 1-18 the
+# heading bin, bits 19-39 the y index and bits 40-62 the x index, both indices offset by this so that they
+# are non-negative. The y field holds 21 bits, so keys are unique only for indices in
+# [-_KEY_OFFSET, _KEY_OFFSET), i.e. within about _KEY_OFFSET * lattice_xy (21 km at 0.02 m) of the origin.
+_KEY_OFFSET = 1 << 20
+
+
+def _key_range(cfg: PlannerConfig) -> float:
+    """Return the largest |x| and |y| [m] of a foot pose whose lattice key is unique.
+
+    One cell is kept in reserve for the rounding of ``floor(x / lattice_xy + 0.5)``.
+    """
+    return (_KEY_OFFSET - 1) * cfg.lattice_xy
+
+
+def _expand_limit(cfg: PlannerConfig) -> float:
+    """Return the largest |x| and |y| [m] of a foot the search expands.
+
+    Its successors then lie at most one action displacement farther out, still within :func:`_key_range`.
+    """
+    acts = _prepared(cfg).actions
+    return _key_range(cfg) - float(np.hypot(acts[:, 0], acts[:, 1]).max())
+
+
+def _pose_range(cfg: PlannerConfig) -> float:
+    """Return the largest |x| and |y| [m] of a start or goal midpoint pose the planner accepts.
+
+    Both feet (a hip offset from the midpoint) then lie within :func:`_expand_limit`, so that the search
+    can expand the start feet and every state next to the goal feet gets a unique lattice key.
+    """
+    return _expand_limit(cfg) - cfg.hip_offset
+
 
 def _final_step(
     foot: tuple[float, float, float],
@@ -77,10 +109,11 @@ class _AraStar:
         self.expansions = 0
         self.inv_lat = 1.0 / cfg.lattice_xy
         self.inv_bin = cfg.lattice_theta_bins / (2.0 * math.pi)
+        self.expand_limit = _expand_limit(cfg)
 
     def _key(self, x: float, y: float, th: float, sign: int) -> int:
-        ix = int(math.floor(x * self.inv_lat + 0.5)) + (1 << 20)
-        iy = int(math.floor(y * self.inv_lat + 0.5)) + (1 << 20)
+        ix = int(math.floor(x * self.inv_lat + 0.5)) + _KEY_OFFSET
+        iy = int(math.floor(y * self.inv_lat + 0.5)) + _KEY_OFFSET
         it = int(math.floor(th * self.inv_bin + 0.5)) % self.cfg.lattice_theta_bins
         return (ix << 40) | (iy << 19) | (it << 1) | (sign > 0)
 
@@ -129,7 +162,8 @@ class _AraStar:
         length, width = cfg.sole_length, cfg.sole_width
         tol_xy, tol_th = cfg.goal_tolerance_xy, cfg.goal_tolerance_theta
         inv_lat, inv_bin, nbins = self.inv_lat, self.inv_bin, cfg.lattice_theta_bins
-        offset = float(1 << 20)
+        offset = float(_KEY_OFFSET)
+        limit = self.expand_limit
         perf = time.perf_counter
         heappush, heappop = heapq.heappush, heapq.heappop
         while heap:
@@ -143,8 +177,10 @@ class _AraStar:
                 continue  # stale entry: the key was improved or already expanded in this iteration
             open_keys.discard(key)
             closed.add(key)
-            self.expansions += 1
             x, y, th, g = nx[n], ny[n], nth[n], ng[n]
+            if abs(x) > limit or abs(y) > limit:
+                continue  # a dead end: its successors could leave the range of unique lattice keys
+            self.expansions += 1
             sign = -nsign[n]
             adx, ady, adth = swing[sign]
             c, s = math.cos(th), math.sin(th)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 
@@ -30,13 +31,15 @@ def _greedy(
     max_steps: int,
     pace_turn: bool,
     scale: float = 1.0,
+    deadline: float = math.inf,
 ) -> tuple[list[tuple[float, float, float]], float] | None:
     """Construct steps directly: each swing foot reaches for its goal pose, clipped to the limits.
 
     With ``pace_turn`` the turn is spread over the estimated number of remaining translation steps
     instead of being taken as early as possible (turning early makes a diagonal walk sideways, slowly).
     ``scale`` < 1 shrinks the limits toward the nominal stance (used to even out step lengths).
-    Returns the swing-foot poses and their total cost, or None if it does not converge in ``max_steps``.
+    Returns the swing-foot poses and their total cost, or None if it does not converge in ``max_steps``
+    or before ``deadline`` (a :func:`time.perf_counter` time [s]).
     """
     h = cfg.hip_offset
     sep = cfg.foot_separation
@@ -53,7 +56,10 @@ def _greedy(
         s: math.dist(feet[s][:2], goal_feet[s][:2]) < 1e-9 and abs(wrap_angle(feet[s][2] - goal_feet[s][2])) < 1e-9
         for s in (1, -1)
     }
+    perf = time.perf_counter
     for _ in range(max_steps):
+        if perf() > deadline:
+            return None
         stance = feet[-sign]
         want = _relative(stance, goal_feet[sign], sign)
         turn = want[2]
@@ -97,13 +103,22 @@ def _greedy(
 
 
 def _fast_path(
-    start: Pose, goal: Pose, grid: GridMap | None, cfg: PlannerConfig, heur: _Heuristic
+    start: Pose,
+    goal: Pose,
+    grid: GridMap | None,
+    cfg: PlannerConfig,
+    heur: _Heuristic,
+    deadline: float = math.inf,
 ) -> tuple[list[Footstep], float] | None:
     """Return the cheapest collision-free direct construction (steps, cost), or None.
 
     Four variants (either first swing foot, eager or paced turning) at the full limits; the cheapest is
     then evened out: the limits are shrunk (bisection) as far as the step count and cost (+1 %) allow, so
     that a 3 m walk takes 17 equal steps rather than 16 maximal ones and a short one.
+
+    Each construction takes time proportional to the number of steps, so all of them stop at ``deadline``
+    (a :func:`time.perf_counter` time [s]): the best construction found by then is returned, not evened
+    out any further, or None if there is none yet.
     """
     h = cfg.hip_offset
     start_feet = _feet_at(start, h)
@@ -126,7 +141,7 @@ def _fast_path(
 
     best: tuple[list[Footstep], float, int, bool] | None = None
     for first, pace in ((1, False), (-1, False), (1, True), (-1, True)):
-        res = _greedy(start_feet, goal_feet, first, cfg, max_steps, pace)
+        res = _greedy(start_feet, goal_feet, first, cfg, max_steps, pace, deadline=deadline)
         if res is None or (best is not None and res[1] >= best[1]):
             continue
         steps = build(first, res[0])
@@ -139,7 +154,7 @@ def _fast_path(
     lo, hi = 0.5, 1.0
     for _ in range(6):
         mid = 0.5 * (lo + hi)
-        res = _greedy(start_feet, goal_feet, first, cfg, n, pace, mid)
+        res = _greedy(start_feet, goal_feet, first, cfg, n, pace, mid, deadline)
         cand = build(first, res[0]) if res is not None and res[1] <= 1.01 * best[1] else None
         if cand is None or res is None:
             lo = mid

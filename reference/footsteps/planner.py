@@ -9,7 +9,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from biped.core.frames import wrap_angle
-from reference.footsteps.ara import _AraStar
+from biped.core.io import one_line
+from reference.footsteps.ara import _AraStar, _pose_range
 from reference.footsteps.check import plan_cost
 from reference.footsteps.config import DEFAULT_CONFIG, PlannerConfig, _feet_at, _prepared
 from reference.footsteps.fast_path import _fast_path
@@ -19,17 +20,42 @@ from reference.footsteps.plans import (
     Footstep,
     FootstepPlan,
     GoalInCollision,
-    PlanningError,
     PlanningTimeout,
     Pose,
     Unreachable,
 )
 
 
-def _as_pose(v: Sequence[float] | np.ndarray, name: str) -> Pose:
-    arr = np.asarray(v, dtype=np.float64).reshape(-1)
+def _brief(v: object, limit: int = 80) -> str:
+    """Return ``repr(v)`` on one line, shortened to about ``limit`` characters."""
+    text = " ".join(repr(v).split())
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _as_pose(v: Sequence[float] | np.ndarray, name: str, config: PlannerConfig) -> Pose:
+    """Return ``v`` as an (x, y, theta) pose with theta wrapped.
+
+    Raises:
+        ValueError: One line naming ``name``: not three real numbers, not finite, or x or y outside the
+            planner's range (see :func:`~reference.footsteps.ara._pose_range`).
+
+    """
+    what = f"{name} must be a finite (x, y, theta) pose"
+    try:
+        raw = np.asarray(v)
+        if raw.dtype.kind not in "iufO":  # not bool, complex, strings, bytes, dates or records
+            raise TypeError(f"elements of type {raw.dtype}")
+        arr = raw.astype(np.float64).reshape(-1)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{what}, got {_brief(v)} ({one_line(exc)})") from None
     if arr.shape != (3,) or not np.isfinite(arr).all():
-        raise ValueError(f"{name} must be a finite (x, y, theta) pose, got {v!r}")
+        raise ValueError(f"{what}, got {_brief(v)}")
+    limit = _pose_range(config)
+    if max(abs(arr[0]), abs(arr[1])) > limit:
+        raise ValueError(
+            f"{name} {_brief(v)} lies outside the planner's range |x|, |y| <= {limit:.1f} m around the world "
+            f"origin (where the search lattice keys of lattice_xy={config.lattice_xy:g} m stay unique)"
+        )
     return (float(arr[0]), float(arr[1]), wrap_angle(float(arr[2])))
 
 
@@ -62,14 +88,17 @@ def plan(
     Raises:
         GoalInCollision: Start or goal feet overlap an obstacle or leave the map.
         Unreachable: No footstep sequence connects start and goal.
-        PlanningTimeout: The time budget ran out before any solution was found.
-        ValueError: Malformed start or goal.
+        PlanningTimeout: The time budget ran out before any solution was found (also when a goal is too far
+            to reach within it: every stage of planning stops at the budget).
+        ValueError: Malformed start or goal: not three finite real numbers, or x or y so far from the
+            origin that search states would lose their unique lattice keys (about 21 km at the default
+            ``lattice_xy``).
 
     """
     t0 = time.perf_counter()
     deadline = t0 + config.time_budget_s
-    s = _as_pose(start, "start")
-    g = _as_pose(goal, "goal")
+    s = _as_pose(start, "start", config)
+    g = _as_pose(goal, "goal", config)
     h = config.hip_offset
     start_feet = _feet_at(s, h)
     goal_feet = _feet_at(g, h)
@@ -97,11 +126,16 @@ def plan(
 
     plain = _Heuristic(g, config, None)  # straight-line bounds: cheap, and all the fast path needs
     if config.fast_path:
-        fast = _fast_path(s, g, grid, config, plain)
+        fast = _fast_path(s, g, grid, config, plain, deadline)
         if fast is not None:
             steps, cost = fast
             lower = plain.scalar(start_feet[1], 1)
             return result(steps, cost, 0, max(1.0, cost / lower) if lower > 0 else 1.0)
+        if time.perf_counter() > deadline:  # e.g. a goal too far to walk to within the budget
+            raise PlanningTimeout(
+                f"no footstep plan from {_fmt(s)} to {_fmt(g)} within the {config.time_budget_s:g} s budget "
+                f"(0 expansions: the direct step construction over {math.dist(s[:2], g[:2]):.6g} m used it up)"
+            )
 
     if grid is not None and config.reachability_check and not grid.is_empty:
         prep = _prepared(config)
@@ -169,6 +203,7 @@ def plan_many(
 
     Raises:
         PlanningError: The first failing goal, with its index prefixed to the message.
+        ValueError: A malformed goal (see :func:`plan`), with its index prefixed to the message.
 
     """
     arr = np.asarray(goals, dtype=np.float64)
@@ -178,6 +213,6 @@ def plan_many(
     for i, goal in enumerate(arr):
         try:
             out.append(plan(start, goal, grid, config))
-        except PlanningError as exc:
+        except ValueError as exc:  # PlanningError included
             raise type(exc)(f"goal {i} {_fmt(tuple(goal))}: {exc}") from exc
     return out

@@ -382,5 +382,7 @@ def test_demo_arguments():
     add_demo_arguments(parser)
     args = parser.parse_args([])
     assert args.out == "runs/demo" and Path(args.policy) == DEFAULT_POLICY and not args.no_video
-    with pytest.raises(ValueError, match="--policy-steps"):
-        run_demo(parser.parse_args(["--policy-steps", "0"]))
+    with pytest.raises(SystemExit):
+        parser.parse_args(["--policy-steps", "0"])
+    with pytest.raises(FileNotFoundError, match="--policy runs/no-such-policy: no policy.onnx there"):
+        run_demo(parser.parse_args(["--policy", "runs/no-such-policy"]))

@@ -6,10 +6,11 @@ import argparse
 import json
 import statistics
 
-from biped.apps.args import json_object_arg
+from biped.apps.args import json_object_arg, number_arg
 from biped.apps.bench.env import bench_env, bench_train
 from biped.apps.bench.footsteps import run as bench_footsteps
 from biped.apps.bench.walk import run as bench_walk
+from biped.core.validate import AT_LEAST_ONE
 
 _BENCHES = ("env", "train", "footsteps", "walk")
 
@@ -17,13 +18,17 @@ _BENCHES = ("env", "train", "footsteps", "walk")
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``biped bench``."""
     parser.add_argument("target", choices=_BENCHES, help="what to measure")
-    parser.add_argument("--envs", type=int, nargs="+", default=[64, 256], help="env counts (default 64 256)")
-    parser.add_argument("--steps", type=int, default=150, help="policy steps per measurement round")
-    parser.add_argument("--rounds", type=int, default=5,
+    parser.add_argument("--envs", type=number_arg(int, AT_LEAST_ONE), nargs="+", default=[64, 256],
+                        help="env counts (default 64 256)")
+    parser.add_argument("--steps", type=number_arg(int, AT_LEAST_ONE), default=150,
+                        help="policy steps per measurement round")
+    parser.add_argument("--rounds", type=number_arg(int, AT_LEAST_ONE), default=5,
                         help="env: interleaved raw/env pairs; train: runs (medians reported)")
-    parser.add_argument("--threads", type=int, default=None, help="rollout threads (default: all cores)")
+    parser.add_argument("--threads", type=number_arg(int, AT_LEAST_ONE), default=None,
+                        help="rollout threads (default: all cores)")
     parser.add_argument("--algo", default="ppo", help="train: algorithm (default ppo)")
-    parser.add_argument("--iterations", type=int, default=2, help="train: iterations; the last is reported")
+    parser.add_argument("--iterations", type=number_arg(int, AT_LEAST_ONE), default=2,
+                        help="train: iterations; the last is reported")
     parser.add_argument("--task", type=json_object_arg, default={}, metavar="JSON",
                         help='env/train: task config overrides, e.g. {"physics_dt": 0.002} for 500 Hz physics')
     parser.add_argument("--json", action="store_true", help="print one JSON object")
