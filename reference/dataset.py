@@ -380,8 +380,9 @@ def load_dataset(path: str | Path, check_robot: bool = True) -> ReferenceDataset
     except (zipfile.BadZipFile, OSError, ValueError, EOFError, KeyError) as exc:
         raise DatasetError(f"{npz_path}: corrupt arrays ({one_line(exc)})") from None
     _check_arrays(npz_path, arrays)
-    if "dt" not in meta:
-        raise DatasetError(f"{json_path}: missing 'dt'")
+    dt = meta.get("dt")
+    if isinstance(dt, bool) or not isinstance(dt, (int, float)) or not math.isfinite(dt) or dt <= 0:
+        raise DatasetError(f"{json_path}: 'dt' must be a finite number > 0 [s], got {dt!r}")
     return ReferenceDataset(arrays, meta, directory)
 
 
@@ -423,5 +424,7 @@ def _check_arrays(path: Path, a: dict[str, np.ndarray]) -> None:
     for name, arr in a.items():
         if arr.dtype.kind not in "fiub":
             fail(f"array '{name}' has dtype {arr.dtype}")
+        if arr.dtype.kind == "f" and not np.all(np.isfinite(arr)):
+            fail(f"array '{name}' holds NaN or inf (at flat index {int(np.flatnonzero(~np.isfinite(arr))[0])})")
     if np.any(a["next_step"] < 0) or np.any(a["next_step"] > np.repeat(np.diff(foff), np.diff(offsets))):
         fail("'next_step' points outside its trajectory's footsteps")

@@ -40,6 +40,7 @@ def number_arg(kind: type, bound: Bound | None = None) -> Callable[[str], float 
         return value
 
     parse.__name__ = kind.__name__
+    parse.kind, parse.bound = kind, bound  # type: ignore[attr-defined] - read by the fault tests
     return parse
 
 

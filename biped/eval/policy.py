@@ -9,9 +9,17 @@ from typing import Any
 
 import numpy as np
 
+#: Largest |action| a sound policy outputs: the task clips to [-1, 1], and a network whose outputs go far
+#: beyond (a bit-damaged file gives 1e35) is broken, not ambitious.
+MAX_ABS_ACTION = 100.0
+
 
 class OnnxPolicy:
-    """An exported ``policy.onnx`` (raw observation → action, normaliser inside) on onnxruntime."""
+    """An exported ``policy.onnx`` (raw observation → action, normaliser inside) on onnxruntime.
+
+    Every call checks the actions: NaN, inf or ``|a| >`` :data:`MAX_ABS_ACTION` is a one-line ``ValueError``
+    naming the file (a damaged policy is never evaluated as if it were one).
+    """
 
     def __init__(self, path: Path | str) -> None:
         import onnxruntime
@@ -23,13 +31,21 @@ class OnnxPolicy:
             self.session = onnxruntime.InferenceSession(str(self.path), providers=["CPUExecutionProvider"])
         except Exception as err:  # noqa: BLE001 - onnxruntime raises its own exception types
             raise ValueError(f"{self.path}: not a loadable ONNX policy ({str(err).splitlines()[0][:120]})") from None
-        self.obs_dim = int(self.session.get_inputs()[0].shape[1])
+        inputs = self.session.get_inputs()
+        if len(inputs) != 1 or len(inputs[0].shape) != 2 or not isinstance(inputs[0].shape[1], int):
+            raise ValueError(f"{self.path}: not a policy (expects one (batch, obs_dim) input)")
+        self.obs_dim, self._input = int(inputs[0].shape[1]), inputs[0].name
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         """Actions for ``(N, obs_dim)`` observations."""
         if obs.shape[1] != self.obs_dim:
             raise ValueError(f"{self.path}: policy expects {self.obs_dim} observations, the task gives {obs.shape[1]}")
-        return self.session.run(None, {"obs": obs.astype(np.float32)})[0]
+        actions = self.session.run(None, {self._input: obs.astype(np.float32)})[0]
+        peak = float(np.max(np.abs(actions))) if actions.size else 0.0
+        if not np.isfinite(peak) or peak > MAX_ABS_ACTION:
+            raise ValueError(f"{self.path}: the policy outputs broken actions (max |a| = {peak:.3g}, a sound one "
+                             f"stays within {MAX_ABS_ACTION:g}; the file may be damaged)")
+        return actions
 
 
 def resolve_policy(path: Path | str) -> tuple[Path, dict[str, Any]]:
@@ -37,8 +53,18 @@ def resolve_policy(path: Path | str) -> tuple[Path, dict[str, Any]]:
     path = Path(path)
     if path.is_dir():
         path = path / "policy.onnx"
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: policy file not found")
     config_path = path.parent / "config.json"
-    task_cfg = json.loads(config_path.read_text()).get("task", {}) if config_path.is_file() else {}
+    if not config_path.is_file():
+        return path, {}
+    try:
+        config = json.loads(config_path.read_text())
+    except (UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise ValueError(f"{config_path}: not valid JSON ({err})") from None
+    task_cfg = config.get("task", {}) if isinstance(config, dict) else None
+    if not isinstance(task_cfg, dict):
+        raise ValueError(f"{config_path}: 'task' must be an object")
     return path, task_cfg
 
 

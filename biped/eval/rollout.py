@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from biped.core.memory import check_memory
 from biped.eval.contact_zmp import ContactZmp
 from biped.eval.policy import check_policy
 from biped.eval.scenarios import Scenario
@@ -33,10 +34,29 @@ def evaluation_config(task_overrides: dict[str, Any] | None, num_envs: int, nthr
                              "episode_steps": episode_steps, "command_resample_steps": 0, "reference_dataset": None})
 
 
+def check_command(command: Any, cfg: TaskConfig) -> None:
+    """Raise ``ValueError`` (one line) unless ``command`` is (vx, vy, ωz) within the range the policy trained on.
+
+    A policy knows nothing of commands outside ``[cfg.command_low, cfg.command_high]``; what it does there
+    is not a measurement of it.
+    """
+    cmd = np.asarray(command, dtype=np.float64)
+    low, high = np.asarray(cfg.command_low), np.asarray(cfg.command_high)
+    if cmd.shape != (3,) or not np.all(np.isfinite(cmd)):
+        raise ValueError(f"command must be three finite numbers (vx [m/s], vy [m/s], wz [rad/s]), got {command!r}")
+    if np.any(cmd < low) or np.any(cmd > high):
+        ranges = ", ".join(f"{n} in [{lo:g}, {hi:g}]" for n, lo, hi in zip(("vx", "vy", "wz"), low, high, strict=True))
+        raise ValueError(f"command ({', '.join(f'{c:g}' for c in cmd)}) lies outside what the policy was trained "
+                         f"for: {ranges}")
+
+
 def rollout_policy(policy: Callable[[np.ndarray], np.ndarray], task_overrides: dict[str, Any], steps: int,
                    command: np.ndarray | None, seed: int = 0) -> tuple[OmniWalkTask, np.ndarray, dict[str, np.ndarray]]:
     """One robot for ``steps`` policy steps; returns the task, qpos per step and per-step records."""
-    task = OmniWalkTask(evaluation_config(task_overrides, 1, 1, seed, steps + 1))
+    cfg = evaluation_config(task_overrides, 1, 1, seed, steps + 1)
+    if command is not None:
+        check_command(command, cfg)
+    task = OmniWalkTask(cfg)
     if command is not None:
         init = task.default_initial_states(1)
         init = InitialStates(init.qpos, init.qvel, np.asarray(command, dtype=np.float64)[None], init.gait_time)
@@ -88,6 +108,8 @@ def rollout_scenario(
         raise ValueError(f"episodes and steps must be >= 1, got {episodes} and {steps}")
     threads = nthread or max(1, min(episodes, os.cpu_count() or 1))
     cfg = evaluation_config(task_overrides, episodes, threads, seed, scenario.round_steps)
+    # the records below and the traces copied from them: about 2 x 60 float64 per robot and sample
+    check_memory(2 * 60 * 8 * (steps + 1) * episodes, f"{episodes} episodes of {steps} steps")
     task = OmniWalkTask(cfg)
     try:
         n = episodes

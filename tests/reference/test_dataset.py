@@ -183,3 +183,29 @@ def test_cli_glue(tmp_path, capsys):
     out = capsys.readouterr().out
     assert f"wrote {tmp_path / 'cli'}" in out and "full-body" in out and "landing error" in out
     assert load_dataset(tmp_path / "cli").meta["parameters"]["seed"] == 3
+
+
+@pytest.mark.parametrize("dt", [0, -0.02, float("inf"), float("nan"), "0.02", True, None])
+def test_bad_dt_is_refused(generated, tmp_path, dt):
+    d = _copy(generated, tmp_path)
+    meta = json.loads((d / "reference.json").read_text())
+    meta["dt"] = dt
+    (d / "reference.json").write_text(json.dumps(meta))
+    with pytest.raises(DatasetError, match="'dt' must be a finite number > 0") as info:
+        load_dataset(d)
+    _one_line_naming(info.value, d / "reference.json")
+
+
+@pytest.mark.parametrize("value", [np.inf, np.nan])
+def test_non_finite_arrays_are_refused(generated, tmp_path, value):
+    d = _copy(generated, tmp_path)
+    with np.load(d / "reference.npz") as npz:
+        arrays = {k: npz[k] for k in npz.files}
+    arrays["command"][3, 1] = value
+    np.savez(d / "reference.npz", **arrays)
+    meta = json.loads((d / "reference.json").read_text())
+    del meta["npz_sha256"]  # as if written by another tool: the arrays themselves are checked
+    (d / "reference.json").write_text(json.dumps(meta))
+    with pytest.raises(DatasetError, match="array 'command' holds NaN or inf") as info:
+        load_dataset(d)
+    _one_line_naming(info.value, d / "reference.npz")
