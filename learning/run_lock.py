@@ -22,7 +22,10 @@ class RunLockedError(RuntimeError):
 
 
 class RunLock:
-    """Context manager holding ``run_dir``'s lock; creates ``run_dir`` if needed."""
+    """Context manager holding ``run_dir``'s lock; creates ``run_dir`` if needed.
+
+    A folder it created is removed again if the block fails before anything else was written there.
+    """
 
     def __init__(self, run_dir: Path | str) -> None:
         self.run_dir = Path(run_dir)
@@ -39,6 +42,7 @@ class RunLock:
     def __enter__(self) -> RunLock:
         if self.run_dir.exists() and not self.run_dir.is_dir():
             raise NotADirectoryError(f"{self.run_dir}: exists and is not a folder")
+        self._created = not self.run_dir.exists()
         self.run_dir.mkdir(parents=True, exist_ok=True)
         try:
             self._lock.acquire()
@@ -54,3 +58,8 @@ class RunLock:
                  tb: TracebackType | None) -> None:
         self._pid_file.unlink(missing_ok=True)
         self._lock.release()
+        if exc is not None and self._created:  # a run that failed before writing anything leaves no folder
+            leftovers = {p.name for p in self.run_dir.iterdir()} - {".lock"}
+            if not leftovers:
+                (self.run_dir / ".lock").unlink(missing_ok=True)
+                self.run_dir.rmdir()

@@ -66,6 +66,9 @@ def _configs(settings: TrainSettings) -> tuple[AlgorithmSpec, dict[str, Any], Ta
     """The algorithm spec, the learner overrides and the task config that ``settings`` ask for (all checked)."""
     spec, ablation_overrides = ablate(get_algorithm(settings.algo), settings.ablations)
     check_values(learner_config_class(spec), settings.learner, owner="learner")
+    for key, flag in (("num_envs", "--envs"), ("seed", "--seed")):
+        if key in settings.task:
+            raise ValueError(f"task.{key}: a run sets it with {flag} (TrainSettings.{key}), not in the task config")
     check_device(settings.device)
     # Training draws starts from the reference dataset (generated on first use, ~30 s) unless told otherwise.
     task_cfg = config_from_dict({"reference_dataset": "default", **settings.task, "num_envs": settings.num_envs,
