@@ -4,7 +4,9 @@ A checkpoint is a ``torch.save`` of nested dicts of tensors, numpy arrays and pl
 read with ``torch.load(weights_only=True)``: torch's restricted unpickler, which builds only tensors,
 containers and the globals of :data:`SAFE_GLOBALS` (the numpy array reconstructors). A crafted file that
 asks for any other global (``os.system``, a class with a ``__reduce__``) is refused with a one-line
-:class:`CheckpointError` before anything is built; nothing in it runs.
+:class:`CheckpointError` before anything is built; nothing in it runs. Before that, the CRC-32 of every
+member of the zip archive is checked (torch does not), so a bit flipped on disk or in transfer is a
+clear error instead of silently damaged weights.
 
 Writes serialise to memory first, check the free space of the target file system, write a temporary file
 beside the target, ``fsync`` it and rename it into place, so a crash, a kill or a full disk leaves either
@@ -16,6 +18,7 @@ from __future__ import annotations
 import io
 import os
 import shutil
+import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -81,6 +84,17 @@ def save_checkpoint(state: dict[str, Any], path: Path | str) -> Path:
     return write_atomic_bytes(buffer.getvalue(), path)
 
 
+def _damaged_member(path: Path) -> str | None:
+    """The first member of a torch zip file whose CRC-32 does not match (torch itself does not check them)."""
+    if not zipfile.is_zipfile(path):
+        return None  # a legacy or foreign file: the restricted unpickler judges it
+    try:
+        with zipfile.ZipFile(path) as archive:
+            return archive.testzip()
+    except (zipfile.BadZipFile, OSError, EOFError, ValueError, NotImplementedError) as err:
+        return f"the archive ({_reason(err)})"
+
+
 def safe_load(path: Path | str, what: str = "checkpoint") -> Any:
     """``torch.load`` with ``weights_only=True`` and :data:`SAFE_GLOBALS`: one-line errors naming the file."""
     path = Path(path)
@@ -88,6 +102,9 @@ def safe_load(path: Path | str, what: str = "checkpoint") -> Any:
         raise CheckpointError(f"{what} {path}: not found")
     if path.stat().st_size == 0:
         raise CheckpointError(f"{what} {path}: empty file (0 bytes)")
+    damaged = _damaged_member(path)
+    if damaged:
+        raise CheckpointError(f"{what} {path}: corrupt (checksum mismatch in {damaged})")
     try:
         with torch.serialization.safe_globals(list(SAFE_GLOBALS)):
             return torch.load(path, map_location="cpu", weights_only=True)

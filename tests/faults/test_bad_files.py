@@ -1,0 +1,228 @@
+"""Bad files, by command: checkpoints, weights, policies and configs that are empty, cut, random, foreign or crafted.
+
+A crafted pickle must never run (its payload would create a marker file); every case ends in one line.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import pickle
+import shutil
+from pathlib import Path
+
+import numpy as np
+import onnx
+import pytest
+import torch
+
+from learning.checkpoint import checkpoint_files, latest_checkpoint, load_checkpoint, load_weights
+from tests.faults.helpers import TINY_TRAIN, assert_one_line_error, run_cli
+
+
+class _Payload:
+    """Unpickling this calls ``os.system``: what a malicious checkpoint does."""
+
+    def __init__(self, marker: Path) -> None:
+        self.marker = marker
+
+    def __reduce__(self):
+        return os.system, (f"touch {self.marker}",)
+
+
+def _bad_file(kind: str, good: Path, dst: Path, marker: Path) -> Path:
+    """Write a bad variant ``kind`` of the good checkpoint ``good`` to ``dst``."""
+    data = good.read_bytes()
+    if kind == "empty":
+        dst.write_bytes(b"")
+    elif kind == "truncated":
+        dst.write_bytes(data[: len(data) // 2])
+    elif kind == "random":
+        dst.write_bytes(np.random.default_rng(0).bytes(4096))
+    elif kind == "json":
+        dst.write_text(json.dumps({"format": "biped-omni-checkpoint"}))
+    elif kind == "foreign":  # a valid torch file of something else
+        torch.save([1, 2, 3], dst)
+    elif kind == "crafted-zip":  # a torch file whose pickle runs code
+        torch.save({"format": "biped-omni-checkpoint", "algo": _Payload(marker)}, dst)
+    elif kind == "crafted-pickle":  # a plain (legacy) pickle that runs code
+        dst.write_bytes(pickle.dumps({"x": _Payload(marker)}))
+    elif kind == "bitflip":
+        flipped = bytearray(data)
+        for i in range(len(flipped) // 3, len(flipped) // 3 + 64):
+            flipped[i] ^= 0xFF
+        dst.write_bytes(bytes(flipped))
+    else:  # pragma: no cover
+        raise ValueError(kind)
+    return dst
+
+
+pytestmark = pytest.mark.filterwarnings("ignore:Detected pickle protocol")  # the crafted legacy pickle
+
+KINDS = ("empty", "truncated", "random", "json", "foreign", "crafted-zip", "crafted-pickle", "bitflip")
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory) -> Path:
+    """A finished tiny PPO run with three checkpoints."""
+    out = tmp_path_factory.mktemp("faults") / "run"
+    from biped.apps.cli import main
+
+    assert main(["train", "--out", str(out), "--steps", "96", "--rollout", "8", *TINY_TRAIN]) == 0
+    assert len(checkpoint_files(out)) == 3
+    return out
+
+
+def _copy_run(run_dir: Path, tmp_path: Path) -> Path:
+    dst = tmp_path / "run"
+    shutil.copytree(run_dir, dst, ignore=shutil.ignore_patterns(".lock*"))
+    return dst
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_init_from_refuses_a_bad_checkpoint(kind, run_dir, capsys, tmp_path):
+    marker = tmp_path / "pwned"
+    bad = _bad_file(kind, latest_checkpoint(run_dir), tmp_path / "bad.pt", marker)
+    line = assert_one_line_error(capsys, "train", "--out", str(tmp_path / "new"), "--steps", "8", "--rollout", "8",
+                                 *TINY_TRAIN, "--init-from", str(bad), naming=(str(bad),))
+    assert not marker.exists(), "a checkpoint ran code"
+    if kind.startswith("crafted"):
+        assert "refused" in line or "corrupt" in line
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_resume_falls_back_to_the_newest_readable_checkpoint(kind, run_dir, capsys, tmp_path):
+    run = _copy_run(run_dir, tmp_path)
+    marker = tmp_path / "pwned"
+    newest = latest_checkpoint(run)
+    older = checkpoint_files(run)[-2]
+    _bad_file(kind, newest, newest, marker)
+    code, _ = run_cli(capsys, "train", "--resume", str(run), "--steps", "112", "--no-progress")
+    assert code == 0 and not marker.exists()
+    assert (newest.with_name(newest.name + ".corrupt")).is_file()
+    assert load_checkpoint(latest_checkpoint(run))["runner"]["samples"] == 112
+    assert older.is_file() or older not in checkpoint_files(run)  # pruned by age, never replaced by a bad one
+
+
+def test_resume_with_no_readable_checkpoint_is_one_line(run_dir, capsys, tmp_path):
+    run = _copy_run(run_dir, tmp_path)
+    for path in checkpoint_files(run):
+        path.write_bytes(b"\0" * 100)
+    assert_one_line_error(capsys, "train", "--resume", str(run), "--no-progress", naming=("no readable checkpoint",))
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_ship_never_pairs_or_runs_a_bad_checkpoint(kind, run_dir, capsys, tmp_path):
+    run = _copy_run(run_dir, tmp_path)
+    marker = tmp_path / "pwned"
+    for path in checkpoint_files(run):
+        _bad_file(kind, path, path, marker)
+    shipped = tmp_path / "shipped"
+    shipped.mkdir()
+    (shipped / "policy.onnx").write_text("the old policy")
+    assert_one_line_error(capsys, "ship", str(run), "--out", str(shipped), naming=("checkpoint",))
+    assert not marker.exists()
+    assert sorted(p.name for p in shipped.iterdir()) == ["policy.onnx"]  # untouched
+    assert (shipped / "policy.onnx").read_text() == "the old policy"
+
+
+def test_ship_builds_everything_from_one_checkpoint(run_dir, capsys, tmp_path):
+    run = _copy_run(run_dir, tmp_path)
+    (run / "policy.onnx").write_bytes(b"stale export from another checkpoint")  # as after a killed resume
+    shipped = tmp_path / "shipped"
+    code, _ = run_cli(capsys, "ship", str(run), "--out", str(shipped))
+    assert code == 0
+    summary = json.loads((shipped / "summary.json").read_text())
+    newest = latest_checkpoint(run)
+    assert summary["checkpoint"] == newest.name and summary["samples"] == 96
+    assert summary["onnx_max_abs_diff"] <= 1e-5
+    weights = load_weights(shipped / "policy.pt")
+    for key, value in load_checkpoint(newest)["algo"]["model"].items():
+        assert torch.equal(weights["algo"]["model"][key], value)
+    rows = (shipped / "metrics.csv").read_text().splitlines()
+    assert len(rows) == 1 + summary["iteration"]
+
+
+@pytest.mark.parametrize("kind", ("empty", "truncated", "random", "crafted-zip", "crafted-pickle"))
+def test_weights_file_is_loaded_safely(kind, run_dir, tmp_path):
+    marker = tmp_path / "pwned"
+    bad = _bad_file(kind, latest_checkpoint(run_dir), tmp_path / "policy.pt", marker)
+    with pytest.raises(ValueError, match=str(bad)) as err:
+        load_weights(bad)
+    assert "\n" not in str(err.value) and not marker.exists()
+
+
+def _damaged_onnx(src: Path, dst: Path) -> Path:
+    """The policy with its last layer's weights scaled by 1e35 (bit damage in the exponent bytes)."""
+    model = onnx.load(str(src))
+    weight = model.graph.node[-1].input[1]  # the output layer's weight matrix
+    last = next(i for i in model.graph.initializer if i.name == weight)
+    array = onnx.numpy_helper.to_array(last) * np.float32(1e35)
+    last.CopyFrom(onnx.numpy_helper.from_array(array.astype(np.float32), last.name))
+    onnx.save(model, str(dst))
+    return dst
+
+
+POLICY_pytestmark = pytest.mark.filterwarnings("ignore:Detected pickle protocol")  # the crafted legacy pickle
+
+KINDS = ("empty", "truncated", "random", "json", "foreign", "damaged")
+
+
+@pytest.mark.parametrize("command", ("play", "analyze"))
+@pytest.mark.parametrize("kind", POLICY_KINDS)
+def test_play_and_analyze_refuse_a_bad_policy(command, kind, run_dir, capsys, tmp_path):
+    folder = tmp_path / "policy"
+    folder.mkdir()
+    shutil.copy(run_dir / "config.json", folder / "config.json")
+    onnx_path = folder / "policy.onnx"
+    if kind == "damaged":
+        _damaged_onnx(run_dir / "policy.onnx", onnx_path)
+    else:
+        _bad_file(kind, run_dir / "policy.onnx", onnx_path, tmp_path / "pwned")
+    args = ["--steps", "3"] + (["--video", str(tmp_path / "v.mp4")] if command == "play" else
+                               ["--episodes", "1", "--no-figures", "--out", str(tmp_path / "a")])
+    line = assert_one_line_error(capsys, command, "--policy", str(folder), *args, naming=(str(onnx_path),))
+    if kind == "damaged":
+        assert "broken actions" in line
+    assert not (tmp_path / "v.mp4").exists() and not (tmp_path / "a").exists()
+
+
+@pytest.mark.parametrize("config", ["not json", "[1, 2]", '{"task": 5}', '{"task": {"action_scale": "x"}}',
+                                    '{"task": {"no_such_key": 1}}'])
+def test_policy_folder_with_a_bad_config(config, run_dir, capsys, tmp_path):
+    folder = tmp_path / "policy"
+    folder.mkdir()
+    shutil.copy(run_dir / "policy.onnx", folder / "policy.onnx")
+    (folder / "config.json").write_text(config)
+    assert_one_line_error(capsys, "play", "--policy", str(folder), "--steps", "2", "--video", str(tmp_path / "v.mp4"))
+
+
+@pytest.mark.parametrize("edit", ["not json", "settings-missing", "settings-extra", "settings-not-object",
+                                  "task-not-object", "empty"])
+def test_resume_refuses_a_bad_run_config(edit, run_dir, capsys, tmp_path):
+    run = _copy_run(run_dir, tmp_path)
+    path = run / "config.json"
+    config = json.loads(path.read_text())
+    if edit == "not json":
+        path.write_text("{not json")
+    elif edit == "empty":
+        path.write_text("")
+    elif edit == "settings-missing":
+        path.write_text(json.dumps({k: v for k, v in config.items() if k != "settings"}))
+    elif edit == "settings-extra":
+        config["settings"]["turbo"] = True
+        path.write_text(json.dumps(config))
+    elif edit == "settings-not-object":
+        config["settings"] = [1]
+        path.write_text(json.dumps(config))
+    else:
+        config["task"] = "fast"
+        path.write_text(json.dumps(config))
+    assert_one_line_error(capsys, "train", "--resume", str(run), "--no-progress", naming=("config.json",))
+
+
+@pytest.mark.parametrize("text", ["{", "[1]", "nan", '"string"'])
+def test_task_json_file_that_is_not_an_object(text, capsys, tmp_path):
+    path = tmp_path / "task.json"
+    path.write_text(text)
+    assert_one_line_error(capsys, "train", "--task", str(path), naming=("--task",))
