@@ -64,13 +64,18 @@ def render_video(
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    # the encoder writes a temporary file beside the target, renamed once complete (never half a video);
+    # creating it first turns an unwritable folder into one clear OSError before ffmpeg starts
+    tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp{path.suffix}")
+    tmp.touch()
     renderer = offscreen_renderer(model, size[1], size[0])
     data = mujoco.MjData(model)
     camera = mujoco.MjvCamera()
     camera.distance, camera.azimuth, camera.elevation = 3.0, 140.0, -15.0
-    writer = imageio_ffmpeg.write_frames(str(path), (size[1], size[0]), fps=max(1, fps // every), quality=7,
+    writer = imageio_ffmpeg.write_frames(str(tmp), (size[1], size[0]), fps=max(1, fps // every), quality=7,
                                          macro_block_size=8)
     writer.send(None)
+    complete = False
     try:
         for frame in qpos[::every]:
             data.qpos[:] = frame
@@ -80,9 +85,14 @@ def render_video(
             renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
             renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
             writer.send(np.ascontiguousarray(renderer.render()))
+        complete = True
     finally:
         writer.close()
         renderer.close()
+        if complete:
+            os.replace(tmp, path)
+        else:
+            tmp.unlink(missing_ok=True)
     return path
 
 

@@ -163,9 +163,7 @@ def _damaged_onnx(src: Path, dst: Path) -> Path:
     return dst
 
 
-POLICY_pytestmark = pytest.mark.filterwarnings("ignore:Detected pickle protocol")  # the crafted legacy pickle
-
-KINDS = ("empty", "truncated", "random", "json", "foreign", "damaged")
+POLICY_KINDS = ("empty", "truncated", "random", "json", "foreign", "damaged")
 
 
 @pytest.mark.parametrize("command", ("play", "analyze"))
