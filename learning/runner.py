@@ -407,6 +407,7 @@ class Runner:
                     self._timers = dict.fromkeys(self._timers, 0.0)
                     self._reset_stats()
                     if self.iteration % self.cfg.checkpoint_every == 0:
+                        self._writer.flush()  # what a checkpoint covers is on disk before it: kill -9 loses no log
                         self.save()
                     iter_start, iter_samples = time.perf_counter(), 0
             self.save()

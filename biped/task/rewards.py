@@ -19,6 +19,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from biped.core.numerics import ordered_sum
 from biped.core.validate import POSITIVE, Bound, check_fields
 from biped.task.path import current_foot_targets
 from biped.task.state import TaskState
@@ -61,8 +62,8 @@ def reward_velocity_tracking(
     v_heading: np.ndarray, wz: np.ndarray, command: np.ndarray, delta: float, sigma_min: float
 ) -> np.ndarray:
     """r_vel = exp(-|v - v_cmd|² / max(δ |v_cmd|², σ_min)) over (vx, vy, ωz) (Table 2, sign fixed)."""
-    err = np.sum((v_heading - command[:, :2]) ** 2, axis=1) + (wz - command[:, 2]) ** 2
-    sigma = np.maximum(delta * np.sum(command**2, axis=1), sigma_min)
+    err = ordered_sum((v_heading - command[:, :2]) ** 2, axis=1) + (wz - command[:, 2]) ** 2
+    sigma = np.maximum(delta * ordered_sum(command**2, axis=1), sigma_min)
     return np.exp(-err / sigma)
 
 
@@ -75,12 +76,12 @@ def reward_orientation(quat_wxyz: np.ndarray, yaw_ref: np.ndarray, sigma: float)
 
 def reward_action_smoothness(action: np.ndarray, last_action: np.ndarray, sigma: float) -> np.ndarray:
     """r_ad = exp(-Σ (a_{t-1} - a_t)² / σ)."""
-    return np.exp(-np.sum((last_action - action) ** 2, axis=1) / sigma)
+    return np.exp(-ordered_sum((last_action - action) ** 2, axis=1) / sigma)
 
 
 def reward_torque_smoothness(torque: np.ndarray, last_torque: np.ndarray, peak: np.ndarray, sigma: float) -> np.ndarray:
     """r_τ = exp(-Σ ((τ_{t-1} - τ_t) / τ_peak)² / σ)."""
-    return np.exp(-np.sum(((last_torque - torque) / peak) ** 2, axis=1) / sigma)
+    return np.exp(-ordered_sum(((last_torque - torque) / peak) ** 2, axis=1) / sigma)
 
 
 def reward_alive(terminated: np.ndarray) -> np.ndarray:
@@ -90,17 +91,17 @@ def reward_alive(terminated: np.ndarray) -> np.ndarray:
 
 def reward_foot_height(height: np.ndarray, target: np.ndarray, sigma: float) -> np.ndarray:
     """r_per = exp(-Σ_feet (h_tar - h)² / σ), targets from the periodic gait function (Eq. 4-5)."""
-    return np.exp(-np.sum((target - height) ** 2, axis=1) / sigma)
+    return np.exp(-ordered_sum((target - height) ** 2, axis=1) / sigma)
 
 
 def reward_footstep(p_feet_xy: np.ndarray, p_targets_xy: np.ndarray, sigma: float) -> np.ndarray:
     """r_imi = exp(-Σ_feet |p_tar - p|² / σ): each foot toward its current target foothold."""
-    return np.exp(-np.sum((p_targets_xy - p_feet_xy) ** 2, axis=(1, 2)) / sigma)
+    return np.exp(-ordered_sum((p_targets_xy - p_feet_xy) ** 2, axis=(1, 2)) / sigma)
 
 
 def reward_forward_progress(p_root_xy: np.ndarray, p_target_xy: np.ndarray, sigma: float) -> np.ndarray:
     """r_for = exp(-|p_tar - p_root|² / σ): the trunk's ground projection toward the next foothold."""
-    return np.exp(-np.sum((p_target_xy - p_root_xy) ** 2, axis=1) / sigma)
+    return np.exp(-ordered_sum((p_target_xy - p_root_xy) ** 2, axis=1) / sigma)
 
 
 def reward_contact_phase(contact: np.ndarray, stance: np.ndarray) -> np.ndarray:

@@ -59,3 +59,17 @@ def test_mean_angle_across_the_wrap():
 
     assert mean_angle(0.2, 0.6) == pytest.approx(0.4)
     assert abs(wrap_angle(mean_angle(math.pi - 0.1, -math.pi + 0.1) - math.pi)) < 1e-12  # not 0
+
+
+def test_ordered_sum_is_a_left_fold_independent_of_memory_layout():
+    from biped.core.numerics import ordered_sum
+
+    x = np.array([[1e16, 1.0, -1e16, 1.0], [0.1, 0.2, 0.3, 0.4]])
+    # ((1e16 + 1) - 1e16) + 1 = 0 + 1 in float64 (the 1 is lost in the first addition): 1.0
+    assert ordered_sum(x, axis=1).tolist() == [1.0, ((0.1 + 0.2) + 0.3) + 0.4]
+    shifted = np.empty(x.size + 1)[1:].reshape(x.shape)  # the same numbers at another alignment
+    shifted[:] = x
+    assert np.array_equal(ordered_sum(shifted, axis=1), ordered_sum(x, axis=1))
+    cube = np.arange(24.0).reshape(2, 3, 4)
+    assert ordered_sum(cube, axis=(1, 2)).tolist() == [66.0, 210.0]
+    assert ordered_sum(cube, axis=0).tolist() == (cube[0] + cube[1]).tolist()

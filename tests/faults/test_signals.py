@@ -1,0 +1,157 @@
+"""Signals, for ``biped train``: kill -9, SIGTERM and SIGINT at random points, then ``--resume``.
+
+Each interrupted run, once resumed, must end bit-identical to an uninterrupted one: every tensor and array
+of its final checkpoint, every row of ``metrics.csv`` and every TensorBoard scalar (timings aside), and the
+exported policy. The interruption point is drawn at random (seeded per case) among the run's checkpoints,
+plus a random delay, so it lands anywhere: mid-rollout, mid-update, mid-write.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import random
+import signal
+import time
+import zlib
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from learning.checkpoint import latest_checkpoint, load_checkpoint
+from tests.faults.helpers import TINY_TRAIN, biped_process
+
+STEPS = 512  # 16 iterations of 4 robots x 8 steps
+ALGOS = {
+    "ppo": ["--algo", "ppo", "--rollout", "8"],
+    "ours": ["--algo", "ours", "--learner",
+             json.dumps({"num_steps": 8, "batch_size": 16, "warmup_steps": 8, "utd_ratio": 0.5})],
+}
+CASES = [("ppo", signal.SIGKILL), ("ppo", signal.SIGTERM), ("ppo", signal.SIGINT),
+         ("ours", signal.SIGKILL), ("ours", signal.SIGTERM), ("ours", signal.SIGINT)]
+#: Logged values that measure the machine, not the run.
+TIMING = ("wall_time", "perf/")
+
+
+def _train(out: Path, algo: str) -> list[str]:
+    return ["train", "--out", str(out), "--steps", str(STEPS), "--seed", "7", *ALGOS[algo], *TINY_TRAIN]
+
+
+def _finish(process) -> str:
+    _, err = process.communicate(timeout=120)
+    return err
+
+
+@pytest.fixture(scope="module")
+def straight(tmp_path_factory) -> dict[str, Path]:
+    """One uninterrupted run per algorithm."""
+    runs = {}
+    for algo in ALGOS:
+        out = tmp_path_factory.mktemp("straight") / algo
+        process = biped_process(*_train(out, algo))
+        err = _finish(process)
+        assert process.returncode == 0, err
+        runs[algo] = out
+    return runs
+
+
+def _wait_for_checkpoint(out: Path, iteration: int, process, timeout: float = 60.0) -> bool:
+    """Wait until checkpoint ``iteration`` exists; False if the process ended first."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if list((out / "checkpoints").glob(f"ckpt_{iteration:06d}_*.pt")):
+            return True
+        if process.poll() is not None:
+            return False
+        time.sleep(0.002)
+    raise TimeoutError(f"checkpoint {iteration} of {out} did not appear")
+
+
+def _flatten(tree, prefix=""):
+    """``{path: leaf}`` of a nested checkpoint, leaves as numpy arrays or plain values."""
+    if isinstance(tree, dict):
+        out = {}
+        for key, value in tree.items():
+            out.update(_flatten(value, f"{prefix}/{key}"))
+        return out
+    if isinstance(tree, (list, tuple)) and tree and not isinstance(tree[0], (int, float, str)):
+        out = {}
+        for i, value in enumerate(tree):
+            out.update(_flatten(value, f"{prefix}[{i}]"))
+        return out
+    if isinstance(tree, torch.Tensor):
+        return {prefix: tree.detach().cpu().numpy()}
+    return {prefix: tree}
+
+
+def _state(run: Path) -> dict:
+    data = load_checkpoint(latest_checkpoint(run))
+    data["runner"] = {k: v for k, v in data["runner"].items() if k not in ("wall_time", "timers")}
+    data.pop("config")
+    return _flatten(data)
+
+
+def _metrics(run: Path) -> list[dict[str, str]]:
+    with (run / "metrics.csv").open(newline="") as f:
+        return [{k: v for k, v in row.items() if not k.startswith(TIMING)} for row in csv.DictReader(f)]
+
+
+def _scalars(run: Path) -> dict[str, list[tuple[int, float]]]:
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    acc = EventAccumulator(str(run / "tb"), size_guidance={"scalars": 0})
+    acc.Reload()
+    return {tag: [(e.step, e.value) for e in acc.Scalars(tag)] for tag in acc.Tags()["scalars"]
+            if not tag.startswith(TIMING)}
+
+
+@pytest.mark.parametrize(("algo", "signum"), CASES, ids=lambda x: getattr(x, "name", x))
+def test_interrupted_and_resumed_equals_uninterrupted(algo, signum, straight, tmp_path):
+    rng = random.Random(zlib.crc32(f"{algo}-{signum.name}".encode()))
+    out = tmp_path / "run"
+    iteration, delay = rng.randint(3, 12), rng.uniform(0.0, 0.06)
+    process = biped_process(*_train(out, algo))
+    assert _wait_for_checkpoint(out, iteration, process), "the run ended before the interruption"
+    time.sleep(delay)
+    process.send_signal(signum)
+    err = _finish(process)
+    if signum == signal.SIGKILL:
+        assert process.returncode == -signal.SIGKILL
+    else:  # a clean stop: checkpoint, export, exit 0
+        assert process.returncode == 0 and "Traceback" not in err, err
+    resumed = biped_process("train", "--resume", str(out), "--no-progress")
+    err = _finish(resumed)
+    assert resumed.returncode == 0, err
+    a, b = _state(straight[algo]), _state(out)
+    assert a.keys() == b.keys()
+    for key in a:
+        if isinstance(a[key], np.ndarray):
+            np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+        else:
+            assert a[key] == b[key], key
+    assert _metrics(out) == _metrics(straight[algo])
+    assert _scalars(out) == _scalars(straight[algo])
+    assert (out / "policy.onnx").read_bytes() == (straight[algo] / "policy.onnx").read_bytes()
+
+
+def test_ctrl_c_during_the_final_export_still_leaves_a_policy(tmp_path, monkeypatch, capsys):
+    import os
+
+    import biped.apps.train as train_app
+    from tests.faults.helpers import run_cli
+
+    real_export = train_app.export_onnx
+
+    def interrupted_export(*args, **kwargs):
+        os.kill(os.getpid(), signal.SIGINT)  # Ctrl-C lands while the ONNX is being written
+        return real_export(*args, **kwargs)
+
+    monkeypatch.setattr(train_app, "export_onnx", interrupted_export)
+    out = tmp_path / "run"
+    code, _ = run_cli(capsys, "train", "--out", str(out), "--steps", "32", "--rollout", "8", *TINY_TRAIN)
+    assert code == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["reason"] == "signal" and summary["onnx_max_abs_diff"] <= 1e-5
+    assert (out / "policy.onnx").stat().st_size > 1000 and not list(out.glob(".*.tmp"))
