@@ -155,13 +155,11 @@ def _clear_logs(out_dir: Path) -> None:
 
 def _finish(runner: Runner, env: TaskEnv, out_dir: Path, summary: dict[str, Any]) -> dict[str, Any]:
     """Export ``policy.onnx`` and write ``summary.json`` atomically, with Ctrl-C deferred until both exist."""
-    with DeferredSignals() as signals:
+    with DeferredSignals():  # a stop request here waits for the few seconds the export takes
         policy = runner.learner.export_policy()
         onnx_path = export_onnx(policy, env.obs_dim, out_dir / "policy.onnx")
         summary["onnx_max_abs_diff"] = verify_onnx(policy, onnx_path, env.obs_dim)
         save_json(out_dir / "summary.json", summary)
-    if signals.received is not None:
-        summary["reason"] = "signal"
     return summary
 
 

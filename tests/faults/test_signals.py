@@ -153,5 +153,5 @@ def test_ctrl_c_during_the_final_export_still_leaves_a_policy(tmp_path, monkeypa
     code, _ = run_cli(capsys, "train", "--out", str(out), "--steps", "32", "--rollout", "8", *TINY_TRAIN)
     assert code == 0
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["reason"] == "signal" and summary["onnx_max_abs_diff"] <= 1e-5
+    assert summary["reason"] == "done" and summary["onnx_max_abs_diff"] <= 1e-5  # the run had finished
     assert (out / "policy.onnx").stat().st_size > 1000 and not list(out.glob(".*.tmp"))
