@@ -115,6 +115,10 @@ def test_numeric_flag_refuses_bad_value(command, flag, text, capsys):
     ["train", "--algo", "nope"],
     ["train", "--fixed-entropy", "0.1", "--steps", "8", *TINY_TRAIN],  # ppo has no entropy coefficient to fix
     ["train", "--steps", "8", "--rollout", "8", *TINY_TRAIN[2:], "--envs", "100000000"],
+    ["play", "--steps", "2", "--video", "."],  # a folder
+    ["play", "--steps", "2", "--video", "clip"],  # no extension
+    ["play", "--steps", "2", "--video", "clip.gif"],  # not what the encoder writes
+    ["demo", "--policy", "no-such-policy", "--no-video"],  # a typo is not "no policy"
 ], ids=lambda a: " ".join(a[:3]))
 def test_semantic_bad_values(args, capsys, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)

@@ -42,15 +42,17 @@ def _run_files(path: Path) -> list[str]:
     return sorted(str(p.relative_to(path)) for p in path.rglob("*") if p.is_file())
 
 
-def test_train_on_a_full_disk_keeps_the_run_rerunnable(tmpfs, capsys):
+@pytest.mark.parametrize("again", ["rerun", "resume"])
+def test_train_on_a_full_disk_keeps_the_run_rerunnable(again, tmpfs, capsys):
     run = tmpfs / "run"
     args = ["train", "--out", str(run), "--steps", "96", "--rollout", "8", *TINY_TRAIN]
     line = assert_one_line_error(capsys, *args, naming=("not enough free space",))
     assert "Traceback" not in line
     assert not [f for f in _run_files(run) if f.endswith(".tmp")], "a temporary file was left behind"
     assert (run / "config.json").is_file() and not checkpoint_files(run)
-    _remount(tmpfs, "size=64m")  # space freed: the same command starts the run over
-    code, _ = run_cli(capsys, *args)
+    _remount(tmpfs, "size=64m")  # space freed: the same command, or a resume, starts the run over
+    code, _ = run_cli(capsys, *args) if again == "rerun" else run_cli(capsys, "train", "--resume", str(run),
+                                                                       "--no-progress")
     assert code == 0 and len(checkpoint_files(run)) == 3 and (run / "policy.onnx").is_file()
 
 
