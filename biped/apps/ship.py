@@ -83,16 +83,22 @@ def _swap_in(staging: Path, out_dir: Path) -> None:
     shutil.rmtree(old, ignore_errors=True)
 
 
-def ship_policy(run_dir: Path | str, out_dir: Path | str) -> list[Path]:
+def ship_policy(run_dir: Path | str, out_dir: Path | str, replace: bool = False) -> list[Path]:
     """Write :data:`SHIPPED_FILES` of ``run_dir``'s newest readable checkpoint into ``out_dir``, atomically.
 
-    Holds the run's lock (a run still training is refused). Errors are one line naming the run.
+    Holds the run's lock (a run still training is refused). An ``out_dir`` that holds more than a
+    shipped policy (an evaluation of the policy it held, say) is replaced only with ``replace``: the
+    whole folder is swapped, and what it held goes. Errors are one line naming the folder.
     """
     run_dir, out_dir = Path(run_dir), Path(out_dir)
     if not (run_dir / "config.json").is_file() or not (run_dir / "metrics.csv").is_file():
         raise FileNotFoundError(f"{run_dir}: not a training run (config.json or metrics.csv missing)")
     if out_dir.exists() and not out_dir.is_dir():
         raise NotADirectoryError(f"{out_dir}: exists and is not a folder")
+    extra = sorted(p.name for p in out_dir.iterdir() if p.name not in SHIPPED_FILES) if out_dir.is_dir() else []
+    if extra and not replace:
+        raise FileExistsError(f"{out_dir}: also holds {', '.join(extra[:5])}{' ...' if len(extra) > 5 else ''}, "
+                              "which ship does not write; move them, or pass --replace to replace the folder")
     with RunLock(run_dir):
         found = newest_readable_checkpoint(run_dir)
         if found is None:
@@ -126,10 +132,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("run", help="training run folder")
     parser.add_argument("--out", default=str(DEFAULT_POLICY.parent),
                         help=f"policy folder to write (default {DEFAULT_POLICY.parent.name}, the shipped one)")
+    parser.add_argument("--replace", action="store_true",
+                        help="replace an --out folder that holds more than a policy (its other files go)")
 
 
 def run(args: argparse.Namespace) -> int:
     """Ship a run's policy and list what was written."""
-    for path in ship_policy(args.run, args.out):
+    for path in ship_policy(args.run, args.out, replace=args.replace):
         print(f"{path} ({path.stat().st_size / 1e6:.2f} MB)")
     return 0

@@ -16,6 +16,7 @@ import onnx
 import pytest
 import torch
 
+from biped.apps.ship import SHIPPED_FILES
 from learning.checkpoint import checkpoint_files, latest_checkpoint, load_checkpoint, load_weights
 from tests.faults.helpers import TINY_TRAIN, assert_one_line_error, run_cli
 
@@ -141,6 +142,11 @@ def test_ship_builds_everything_from_one_checkpoint(run_dir, capsys, tmp_path):
         assert torch.equal(weights["algo"]["model"][key], value)
     rows = (shipped / "metrics.csv").read_text().splitlines()
     assert len(rows) == 1 + summary["iteration"]
+    (shipped / "evaluation").mkdir()  # what a user adds beside a policy is never removed without --replace
+    line = assert_one_line_error(capsys, "ship", str(run), "--out", str(shipped), naming=("evaluation", "--replace"))
+    assert (shipped / "evaluation").is_dir() and "which ship does not write" in line
+    assert run_cli(capsys, "ship", str(run), "--out", str(shipped), "--replace")[0] == 0
+    assert sorted(p.name for p in shipped.iterdir()) == sorted(SHIPPED_FILES)
 
 
 @pytest.mark.parametrize("kind", ("empty", "truncated", "random", "crafted-zip", "crafted-pickle"))
