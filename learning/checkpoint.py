@@ -77,6 +77,16 @@ def write_atomic_bytes(data: bytes, path: Path | str) -> Path:
     return path
 
 
+def remove_temporaries(folder: Path | str) -> list[Path]:
+    """Delete the ``.*.tmp`` files a killed writer left in ``folder`` (call it holding the folder's lock)."""
+    removed = []
+    for tmp in Path(folder).glob(".*.tmp"):
+        if tmp.is_file():
+            tmp.unlink(missing_ok=True)
+            removed.append(tmp)
+    return removed
+
+
 def save_checkpoint(state: dict[str, Any], path: Path | str) -> Path:
     """``torch.save`` ``state`` to ``path`` atomically (:func:`write_atomic_bytes`)."""
     buffer = io.BytesIO()

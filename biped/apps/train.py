@@ -11,6 +11,7 @@ import dataclasses
 import json
 import shutil
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -20,7 +21,7 @@ from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE, Bound, check_fields,
 from biped.task.config import TaskConfig, config_from_dict, config_to_dict
 from biped.task.vec_env import TaskEnv
 from biped.task.walking import OmniWalkTask
-from learning.checkpoint import latest_checkpoint
+from learning.checkpoint import latest_checkpoint, remove_temporaries
 from learning.export import export_onnx, verify_onnx
 from learning.interrupts import DeferredSignals
 from learning.ppo import check_device
@@ -163,6 +164,23 @@ def _finish(runner: Runner, env: TaskEnv, out_dir: Path, summary: dict[str, Any]
     return summary
 
 
+def _run_and_finish(runner: Runner, env: TaskEnv, out_dir: Path, before: Callable[[], None]) -> dict[str, Any]:
+    """``before()`` (loading, reports), write ``config.json``, train, then export; the env is closed either way."""
+    try:
+        before()
+        save_json(out_dir / "config.json", runner.config)
+        summary = runner.train()
+    finally:
+        env.task.close()
+    return _finish(runner, env, out_dir, summary)
+
+
+def _remove_temporaries(out_dir: Path) -> None:
+    for folder in (out_dir, out_dir / "checkpoints"):
+        for tmp in remove_temporaries(folder):
+            _report(f"{tmp}: removed (left by a writer that was killed)")
+
+
 def train(settings: TrainSettings, out_dir: Path | str, progress: bool = True) -> dict[str, Any]:
     """Start a run in ``out_dir``; export ``policy.onnx`` at the end. Returns the runner's summary.
 
@@ -176,15 +194,14 @@ def train(settings: TrainSettings, out_dir: Path | str, progress: bool = True) -
                 raise ValueError(f"{out_dir}: a run already exists there (use --resume, or another --out)")
             _report(f"train: {out_dir} holds a run that stopped before its first checkpoint; starting it over")
             _clear_logs(out_dir)
+        _remove_temporaries(out_dir)
         runner, env = build_runner(settings, out_dir, progress)
-        try:
+
+        def start() -> None:
             if settings.init_from is not None:
                 runner.init_from(settings.init_from)
-            save_json(out_dir / "config.json", runner.config)
-            summary = runner.train()
-        finally:
-            env.task.close()
-        return _finish(runner, env, out_dir, summary)
+
+        return _run_and_finish(runner, env, out_dir, start)
 
 
 def resume(out_dir: Path | str, total_samples: int | None = None, device: str | None = None,
@@ -206,24 +223,23 @@ def resume(out_dir: Path | str, total_samples: int | None = None, device: str | 
         settings, pinned = keep_saved_config(TrainSettings(**saved), saved_config)
         if pinned:
             _report(f"resume: keeping this run's {', '.join(pinned)} (today's defaults differ)")
+        _remove_temporaries(out_dir)
         runner, env = build_runner(settings, out_dir, progress)
-        try:
+
+        def load() -> None:
             found = runner.resume()
             if found is None:
                 _report(f"resume: {out_dir} has no checkpoint yet; starting the run from the beginning")
                 _clear_logs(out_dir)
                 if settings.init_from is not None:
                     runner.init_from(settings.init_from)
-            else:
-                for skipped in found[1]:
-                    _report(f"resume: skipped {skipped}; set aside as *.corrupt")
-                if found[1]:
-                    _report(f"resume: continuing from {found[0]}")
-            save_json(out_dir / "config.json", runner.config)
-            summary = runner.train()
-        finally:
-            env.task.close()
-        return _finish(runner, env, out_dir, summary)
+                return
+            for skipped in found[1]:
+                _report(f"resume: skipped {skipped}; set aside as *.corrupt")
+            if found[1]:
+                _report(f"resume: continuing from {found[0]}")
+
+        return _run_and_finish(runner, env, out_dir, load)
 
 
 def default_train_settings(**overrides: Any) -> TrainSettings:

@@ -98,8 +98,10 @@ def test_resume_falls_back_to_the_newest_readable_checkpoint(kind, run_dir, caps
     newest = latest_checkpoint(run)
     older = checkpoint_files(run)[-2]
     _bad_file(kind, newest, newest, marker)
+    stale = run / "checkpoints" / ".ckpt_000004_0000000128.pt.999.tmp"  # a write that kill -9 cut short
+    stale.write_bytes(b"partial")
     code, _ = run_cli(capsys, "train", "--resume", str(run), "--steps", "112", "--no-progress")
-    assert code == 0 and not marker.exists()
+    assert code == 0 and not marker.exists() and not stale.exists()
     assert (newest.with_name(newest.name + ".corrupt")).is_file()
     assert load_checkpoint(latest_checkpoint(run))["runner"]["samples"] == 112
     assert older.is_file() or older not in checkpoint_files(run)  # pruned by age, never replaced by a bad one
