@@ -35,7 +35,8 @@ WEIGHTS_FORMAT = "biped-omni-weights"
 INIT_KEYS = (*WEIGHT_KEYS, "optimizer", "actor_optimizer", "critic_optimizer", "alpha_optimizer", "learning_rate")
 #: The only globals a checkpoint may name: numpy's array and scalar reconstructors (data, no behaviour).
 #: ``bytes`` comes from numpy's pickled dtypes and random-generator states.
-SAFE_GLOBALS = (np._core.multiarray._reconstruct, np._core.multiarray.scalar, np.ndarray, np.dtype, bytes,
+_multiarray = (np._core if hasattr(np, "_core") else np.core).multiarray  # numpy 2 / numpy 1.26
+SAFE_GLOBALS = (_multiarray._reconstruct, _multiarray.scalar, np.ndarray, np.dtype, bytes,
                 *{type(np.dtype(c)) for c in "?bBhHiIlLqQefdgFDGSUV"})
 #: Free space kept beyond a file's own size when writing [bytes].
 FREE_SPACE_MARGIN = 16 * 2**20
