@@ -36,7 +36,11 @@ from learning.validation import check_int
 
 
 class VecEnv(Protocol):
-    """What the runner needs from a batched environment."""
+    """What the runner needs from a batched environment.
+
+    Optionally it keeps ``timings``, a dict of cumulative seconds per part of its step (say physics,
+    task code, resets), which the runner logs as ``perf/env_<part>_share``.
+    """
 
     num_envs: int
     obs_dim: int
@@ -109,6 +113,12 @@ class EpisodePart(Protocol):
         """Restore :meth:`state_dict`."""
 
 
+#: What the loop times per iteration (logged as ``perf/<name>_share``): the env's step as a whole, the
+#: learner's ``act`` and ``process_step``, and its update. An env with a ``timings`` dict (cumulative
+#: seconds, e.g. physics / task / reset) adds ``perf/env_<name>_share``.
+TIMERS = ("env", "inference", "update")
+
+
 @dataclass(frozen=True)
 class RunnerConfig:
     """Loop settings.
@@ -163,13 +173,14 @@ class Runner:
         self.wall_time = 0.0
         self.obs: np.ndarray | None = None
         self._stop = False
-        self._timers = {"physics": 0.0, "inference": 0.0, "update": 0.0}
+        self._timers = dict.fromkeys(TIMERS, 0.0)
         self._reset_stats()
         env.set_reset_request(self._request if parts else None)
         self._writer = None
         self._csv_keys: list[str] | None = None
         self._resumed = False
         self._metrics_trimmed = False
+        self._env_timings: dict[str, float] = dict(getattr(env, "timings", None) or {})
 
     # -- reset requests and episodes ---------------------------------------------------------------
     def _request(self, env_ids: np.ndarray) -> dict[str, np.ndarray]:
@@ -256,7 +267,8 @@ class Runner:
             self.obs = r["obs"]
             self._term_sums, self._steps_in_iter = dict(r["term_sums"]), int(r["steps_in_iter"])
             self._episodes = {k: list(v) for k, v in r["episodes"].items()}
-            self._timers, self._csv_keys = dict(r["timers"]), r["csv_keys"]
+            self._timers = {**dict.fromkeys(TIMERS, 0.0), **{k: v for k, v in r["timers"].items() if k in TIMERS}}
+            self._csv_keys = r["csv_keys"]
         except (KeyError, TypeError, ValueError, AttributeError) as err:
             raise CheckpointError(f"checkpoint {path}: bad 'runner' entry ({type(err).__name__}: {err})") from None
         if self.obs is None or np.shape(self.obs) != (self.env.num_envs, self.env.obs_dim):
@@ -330,6 +342,11 @@ class Runner:
         row["perf/samples_per_s"] = samples / max(elapsed, 1e-9)
         for key, value in self._timers.items():
             row[f"perf/{key}_share"] = value / max(elapsed, 1e-9)
+        env_timings = getattr(self.env, "timings", None)  # the env's own split of its step, if it keeps one
+        if env_timings is not None:
+            for key, value in env_timings.items():
+                row[f"perf/env_{key}_share"] = (value - self._env_timings.get(key, 0.0)) / max(elapsed, 1e-9)
+            self._env_timings = dict(env_timings)
         for name, total in self._term_sums.items():
             row[f"reward/{name}"] = total / steps
         episodes = {k: np.concatenate(v) for k, v in self._episodes.items() if v}
@@ -374,7 +391,7 @@ class Runner:
                 self.learner.process_step(reward, terminated, truncated, info)
                 t3 = time.perf_counter()
                 self._timers["inference"] += (t1 - t0) + (t3 - t2)
-                self._timers["physics"] += t2 - t1
+                self._timers["env"] += t2 - t1
                 self.obs = obs
                 self.samples += self.env.num_envs
                 iter_samples += self.env.num_envs

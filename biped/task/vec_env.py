@@ -45,6 +45,11 @@ class TaskEnv:
         self._track_sum = np.zeros(n)
         task.initial_state_fn = self._initial_states
 
+    @property
+    def timings(self) -> dict[str, float]:
+        """Cumulative seconds of the task step's parts (physics, task, reset): the runner logs their shares."""
+        return self.task.timings
+
     def set_reset_request(self, fn: Callable[[np.ndarray], dict[str, np.ndarray]] | None) -> None:
         """Install the function choosing what resets start from (curriculum, initial-state agent)."""
         self._request_fn = fn

@@ -225,3 +225,32 @@ def test_config_validation():
     with pytest.raises(ValueError, match="critic_dtype"):
         PPOConfig(critic_dtype="float16")
     assert math.isclose(PPOConfig().gamma, 0.98) and PPOConfig().learning_rate == 3e-4
+
+
+def test_runner_logs_the_envs_own_time_split(tmp_path):
+    import csv
+    import time
+
+    class TimedEnv(PointTargetEnv):
+        """Sleeps 2 ms per step in 'physics' and counts it, as the walking task's timings do."""
+
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            self.timings = {"physics": 0.0}
+
+        def step(self, actions):
+            t0 = time.perf_counter()
+            time.sleep(0.002)
+            self.timings["physics"] += time.perf_counter() - t0
+            return super().step(actions)
+
+    env = TimedEnv(16, seed=0)
+    ppo = PPO(env.obs_dim, env.action_dim, env.num_envs, PPOConfig(num_steps=16, epochs=1, num_minibatches=1))
+    Runner(env, ppo, [], RunnerConfig(2 * 16 * 16, progress=False), tmp_path, {}).train()
+    with (tmp_path / "metrics.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    for row in rows:
+        physics, whole = float(row["perf/env_physics_share"]), float(row["perf/env_share"])
+        assert 0.0 < physics <= whole <= 1.0  # the env's part is inside its step, the step inside the iteration
+        total = whole + float(row["perf/inference_share"]) + float(row["perf/update_share"])
+        assert 0.5 < total <= 1.0 + 1e-6

@@ -5,12 +5,14 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
+from typing import Any
 
 from biped.apps.args import json_object_arg, number_arg
 from biped.apps.bench.env import bench_env, bench_train
 from biped.apps.bench.footsteps import run as bench_footsteps
 from biped.apps.bench.walk import run as bench_walk
 from biped.core.validate import AT_LEAST_ONE
+from learning.registry import ALGORITHMS
 
 _BENCHES = ("env", "train", "footsteps", "walk")
 
@@ -26,7 +28,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="env: interleaved raw/env pairs; train: runs (medians reported)")
     parser.add_argument("--threads", type=number_arg(int, AT_LEAST_ONE), default=None,
                         help="rollout threads (default: all cores)")
-    parser.add_argument("--algo", default="ppo", help="train: algorithm (default ppo)")
+    parser.add_argument("--algo", nargs="+", choices=list(ALGORITHMS), default=["ppo", "ours"],
+                        help="train: algorithms (default ppo ours)")
     parser.add_argument("--iterations", type=number_arg(int, AT_LEAST_ONE), default=2,
                         help="train: iterations; the last is reported")
     parser.add_argument("--task", type=json_object_arg, default={}, metavar="JSON",
@@ -34,24 +37,40 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print one JSON object")
 
 
+#: What ``bench train`` reports as the median over rounds, per algorithm.
+_TRAIN_MEDIANS = ("samples_per_s", "train_vs_raw", "env_vs_raw", "physics_vs_raw", "raw_physics_samples_per_s",
+                  "env_share", "physics_share", "task_share", "reset_share", "inference_share", "update_share",
+                  "update_s_per_1k_samples")
+
+
 def _run_train(args: argparse.Namespace) -> int:
     num_envs = args.envs[0] if args.envs != [64, 256] else 64
-    runs = [bench_train(args.algo, args.iterations, num_envs, task_overrides=args.task) for _ in range(args.rounds)]
-    rates = sorted(r["samples_per_s"] for r in runs)
-    result = {**sorted(runs, key=lambda r: r["samples_per_s"])[len(runs) // 2], "rounds": len(runs),
-              "samples_per_s_min": rates[0], "samples_per_s_max": rates[-1],
-              "train_vs_raw_median": statistics.median(r["train_vs_raw"] for r in runs)}
+    runs: dict[str, list[dict]] = {algo: [] for algo in args.algo}
+    for _ in range(args.rounds):  # interleaved, so that a drifting machine hits every algorithm alike
+        for algo in args.algo:
+            runs[algo].append(bench_train(algo, args.iterations, num_envs, task_overrides=args.task))
+    result: dict[str, Any] = {"num_envs": num_envs, "rounds": args.rounds, "per_algo": {}}
+    for algo, rows in runs.items():
+        entry = {key: statistics.median(r[key] for r in rows) for key in _TRAIN_MEDIANS}
+        entry.update(num_steps=rows[0]["num_steps"], samples_per_s_min=min(r["samples_per_s"] for r in rows),
+                     samples_per_s_max=max(r["samples_per_s"] for r in rows))
+        result["per_algo"][algo] = entry
+    if "ppo" in runs and "ours" in runs:
+        result["ours_vs_ppo"] = result["per_algo"]["ours"]["samples_per_s"] / result["per_algo"]["ppo"]["samples_per_s"]
     if args.json:
         print(json.dumps(result))
         return 0
-    print(f"train {result['algo']}: {result['num_envs']} envs x {result['num_steps']} steps per update, "
-          f"median of {len(runs)} runs")
-    print(f"end-to-end {result['samples_per_s']:.0f} samples/s (min-max {rates[0]:.0f}-{rates[-1]:.0f}; physics "
-          f"{result['physics_share']:.1%}, inference {result['inference_share']:.1%}, "
-          f"update {result['update_share']:.1%})")
-    print(f"machine speed: bare mujoco.rollout {result['raw_physics_samples_per_s']:.0f} samples/s right after; "
-          f"training runs at {result['train_vs_raw_median']:.2f} of it (median)")
-    print("target (ppo at the defaults): >= 8000 samples/s")
+    print(f"train: {num_envs} envs, medians of {args.rounds} interleaved rounds; raw = bare mujoco.rollout right after")
+    print(f"{'algo':>6}{'samples/s':>11}{'(min-max)':>14}{'train/raw':>11}{'env/raw':>9}{'phys/raw':>10}"
+          f"{'physics':>9}{'task':>7}{'reset':>7}{'infer':>7}{'update':>8}{'upd s/1k':>10}")
+    for algo, e in result["per_algo"].items():
+        print(f"{algo:>6}{e['samples_per_s']:>11.0f}{e['samples_per_s_min']:>7.0f}-{e['samples_per_s_max']:<6.0f}"
+              f"{e['train_vs_raw']:>11.2f}{e['env_vs_raw']:>9.2f}{e['physics_vs_raw']:>10.2f}"
+              f"{e['physics_share']:>9.1%}{e['task_share']:>7.1%}{e['reset_share']:>7.1%}"
+              f"{e['inference_share']:>7.1%}{e['update_share']:>8.1%}{e['update_s_per_1k_samples']:>10.3f}")
+    if "ours_vs_ppo" in result:
+        print(f"ours vs ppo samples/s: {result['ours_vs_ppo']:.2f}")
+    print("targets (ppo at the defaults): train/raw >= 0.6; ours vs ppo >= 0.8")
     return 0
 
 

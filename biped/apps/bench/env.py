@@ -112,14 +112,22 @@ def bench_train(algo: str = "ppo", iterations: int = 2, num_envs: int = 64, num_
         finally:
             env.task.close()
     last = summary["last"]
+    rate = last["perf/samples_per_s"]
     return {
         "algo": algo,
         "num_envs": num_envs,
         "num_steps": num_steps,
-        "samples_per_s": last["perf/samples_per_s"],
-        "physics_share": last["perf/physics_share"],
+        "samples_per_s": rate,
+        "env_share": last["perf/env_share"],
+        "physics_share": last["perf/env_physics_share"],
+        "task_share": last["perf/env_task_share"],
+        "reset_share": last["perf/env_reset_share"],
         "inference_share": last["perf/inference_share"],
         "update_share": last["perf/update_share"],
         "raw_physics_samples_per_s": raw,
-        "train_vs_raw": last["perf/samples_per_s"] / raw,
+        "train_vs_raw": rate / raw,
+        # the env step inside training (physics, task code, resets) and its physics alone, against bare rollout
+        "env_vs_raw": rate / last["perf/env_share"] / raw,
+        "physics_vs_raw": rate / last["perf/env_physics_share"] / raw,
+        "update_s_per_1k_samples": 1000.0 * last["perf/update_share"] / rate,
     }
