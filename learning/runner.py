@@ -8,6 +8,7 @@ each reset starts from and learn from the episodes that end.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import math
 import time
@@ -366,7 +367,8 @@ class Runner:
     def train(self) -> dict[str, Any]:
         """Run until ``total_samples`` (or a signal); return the last logged row and the stop reason."""
         self.out_dir.mkdir(parents=True, exist_ok=True)
-        signals = DeferredSignals().__enter__()
+        stack = contextlib.ExitStack()
+        signals = stack.enter_context(DeferredSignals())
         bar = None
         if self.cfg.progress:
             from tqdm import tqdm
@@ -429,7 +431,7 @@ class Runner:
                     iter_start, iter_samples = time.perf_counter(), 0
             self.save()
         finally:
-            signals.__exit__(None, None, None)
+            stack.close()
             if bar is not None:
                 bar.close()
             if self._writer is not None:
