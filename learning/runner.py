@@ -179,7 +179,7 @@ class Runner:
         env.set_reset_request(self._request if parts else None)
         self._writer = None
         self._csv_keys: list[str] | None = None
-        self._resumed = False
+        self._resumed_at: tuple[int, int] | None = None  # (iteration, samples) of the checkpoint resumed from
         self._metrics_trimmed = False
         self._env_timings: dict[str, float] = dict(getattr(env, "timings", None) or {})
 
@@ -274,7 +274,8 @@ class Runner:
             raise CheckpointError(f"checkpoint {path}: bad 'runner' entry ({type(err).__name__}: {err})") from None
         if self.obs is None or np.shape(self.obs) != (self.env.num_envs, self.env.obs_dim):
             raise CheckpointError(f"checkpoint {path}: wrong shape for runner.obs: {np.shape(self.obs)}")
-        self._resumed = True
+        # what the logs keep: the checkpoint's iterations and samples (a killed run logged beyond them)
+        self._resumed_at = (self.iteration, self.samples)
 
     def resume(self) -> tuple[Path, list[str]] | None:
         """Continue from the newest readable checkpoint of ``out_dir``: its path and the newer ones skipped.
@@ -297,7 +298,7 @@ class Runner:
 
             # Scalars are logged at the sample count: a resumed run hides what the lost iterations logged
             # after its checkpoint (steps > samples), so its curves read as one uninterrupted run.
-            purge_step = self.samples + 1 if self._resumed else None
+            purge_step = self._resumed_at[1] + 1 if self._resumed_at else None
             self._writer = SummaryWriter(str(self.out_dir / "tb"), purge_step=purge_step)
         for key, value in row.items():
             if key != "iteration" and value is not None and np.isfinite(value):
@@ -307,8 +308,8 @@ class Runner:
                 shape, names = getattr(self.env, "initial_state_grid", (None, None))
                 part.log_histograms(self._writer, self.samples, shape, names)
         path = self.out_dir / "metrics.csv"
-        if self._resumed and not self._metrics_trimmed:
-            self._trim_metrics(path)
+        if self._resumed_at and not self._metrics_trimmed:
+            self._trim_metrics(path, self._resumed_at[0])
         if self._csv_keys is None:
             self._csv_keys = list(row)
         write_header = not path.exists()
@@ -318,8 +319,8 @@ class Runner:
                 writer.writeheader()
             writer.writerow({k: row.get(k, math.nan) for k in self._csv_keys})
 
-    def _trim_metrics(self, path: Path) -> None:
-        """Drop the rows of iterations after the checkpoint (and a half-written last line) from ``metrics.csv``."""
+    def _trim_metrics(self, path: Path, iteration: int) -> None:
+        """Drop the rows after ``iteration`` (the checkpoint's) and a half-written last line from ``metrics.csv``."""
         self._metrics_trimmed = True
         if not path.is_file():
             return
@@ -330,7 +331,7 @@ class Runner:
         for line in lines[1:]:
             first = line.split(",", 1)[0]
             try:
-                if int(float(first)) <= self.iteration:
+                if int(float(first)) <= iteration:
                     kept.append(line)
             except ValueError:
                 continue

@@ -36,7 +36,9 @@ TIMING = ("wall_time", "perf/")
 
 
 def _train(out: Path, algo: str) -> list[str]:
-    return ["train", "--out", str(out), "--steps", str(STEPS), "--seed", "7", *ALGOS[algo], *TINY_TRAIN]
+    # a checkpoint every second iteration: the odd ones are logged with no checkpoint behind them
+    return ["train", "--out", str(out), "--steps", str(STEPS), "--seed", "7", *ALGOS[algo], *TINY_TRAIN,
+            "--checkpoint-every", "2"]
 
 
 def _finish(process) -> str:
@@ -69,6 +71,19 @@ def _wait_for_checkpoint(out: Path, iteration: int, process, timeout: float = 60
     raise TimeoutError(f"checkpoint {iteration} of {out} did not appear")
 
 
+def _wait_for_row(out: Path, iteration: int, process, timeout: float = 60.0) -> bool:
+    """Wait until ``metrics.csv`` holds the row of ``iteration``; False if the process ended first."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        path = out / "metrics.csv"
+        if path.is_file() and any(line.split(",", 1)[0] == str(iteration) for line in path.read_text().splitlines()):
+            return True
+        if process.poll() is not None:
+            return False
+        time.sleep(0.002)
+    raise TimeoutError(f"row {iteration} of {out}/metrics.csv did not appear")
+
+
 def _flatten(tree, prefix=""):
     """``{path: leaf}`` of a nested checkpoint, leaves as numpy arrays or plain values."""
     if isinstance(tree, dict):
@@ -99,21 +114,35 @@ def _metrics(run: Path) -> list[dict[str, str]]:
 
 
 def _scalars(run: Path) -> dict[str, list[tuple[int, float]]]:
-    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+    """Every scalar series of the run's TensorBoard files as TensorBoard reads them, timings aside.
 
-    acc = EventAccumulator(str(run / "tb"), size_guidance={"scalars": 0})
-    acc.Reload()
-    return {tag: [(e.step, e.value) for e in acc.Scalars(tag)] for tag in acc.Tags()["scalars"]
-            if not tag.startswith(TIMING)}
+    Only the writer's own purge marks (a ``SessionLog.START`` at ``purge_step``) hide earlier events
+    at or beyond their step; TensorBoard's other heuristic, dropping whatever precedes a step that goes
+    backwards, is not applied, so a wrong ``purge_step`` shows as a duplicate or a gap.
+    """
+    from tensorboard.backend.event_processing.event_file_loader import EventFileLoader
+    from tensorboard.compat.proto.event_pb2 import SessionLog
+
+    series: dict[str, list[tuple[int, float]]] = {}
+    for path in sorted((run / "tb").glob("events.out.tfevents.*")):  # named by their start time
+        for event in EventFileLoader(str(path)).Load():
+            if event.HasField("session_log") and event.session_log.status == SessionLog.START:
+                series = {tag: [(s, v) for s, v in points if s < event.step] for tag, points in series.items()}
+            for value in event.summary.value:
+                if value.HasField("simple_value") and not value.tag.startswith(TIMING):
+                    series.setdefault(value.tag, []).append((event.step, value.simple_value))
+    return series
 
 
 @pytest.mark.parametrize(("algo", "signum"), CASES, ids=lambda x: getattr(x, "name", x))
 def test_interrupted_and_resumed_equals_uninterrupted(algo, signum, straight, tmp_path):
     rng = random.Random(zlib.crc32(f"{algo}-{signum.name}".encode()))
     out = tmp_path / "run"
-    iteration, delay = rng.randint(3, 12), rng.uniform(0.0, 0.06)
+    iteration, delay = 2 * rng.randint(2, 6), rng.uniform(0.0, 0.06)
     process = biped_process(*_train(out, algo))
     assert _wait_for_checkpoint(out, iteration, process), "the run ended before the interruption"
+    if signum == signal.SIGKILL:  # after a row the next checkpoint does not cover: the resume must drop it
+        assert _wait_for_row(out, iteration + 1, process), "the run ended before the interruption"
     time.sleep(delay)
     process.send_signal(signum)
     err = _finish(process)
