@@ -361,6 +361,12 @@ class Runner:
         return row
 
     # -- the loop ----------------------------------------------------------------------------------
+    def _checkpoint(self) -> None:
+        """Flush the logs, then save: what a checkpoint covers is on disk before it (kill -9 loses no log)."""
+        if self._writer is not None:
+            self._writer.flush()
+        self.save()
+
     def request_stop(self) -> None:
         """Stop after the current step with a checkpoint that resumes exactly (what SIGINT/SIGTERM do)."""
         self._stop = True
@@ -427,10 +433,9 @@ class Runner:
                     self._timers = dict.fromkeys(self._timers, 0.0)
                     self._reset_stats()
                     if self.iteration % self.cfg.checkpoint_every == 0:
-                        self._writer.flush()  # what a checkpoint covers is on disk before it: kill -9 loses no log
-                        self.save()
+                        self._checkpoint()
                     iter_start, iter_samples = time.perf_counter(), 0
-            self.save()
+            self._checkpoint()
         finally:
             stack.close()
             if bar is not None:
