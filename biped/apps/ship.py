@@ -69,6 +69,13 @@ def _metrics_until(source: Path, iteration: int, target: Path) -> dict[str, str]
     return last
 
 
+def _number(text: str) -> float | str:
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
 def _swap_in(staging: Path, out_dir: Path) -> None:
     """Replace ``out_dir`` by the complete ``staging`` folder (two renames; the old one is removed after)."""
     old = out_dir.with_name(f".{out_dir.name}.old-{os.getpid()}")
@@ -109,7 +116,11 @@ def ship_policy(run_dir: Path | str, out_dir: Path | str, replace: bool = False)
         shutil.rmtree(staging, ignore_errors=True)
         staging.mkdir()
         try:
-            policy, obs_dim = _policy_from(data)
+            try:
+                policy, obs_dim = _policy_from(data)
+            except (KeyError, TypeError, ValueError, RuntimeError) as err:
+                raise ValueError(f"checkpoint {checkpoint}: cannot rebuild its policy ({type(err).__name__}: "
+                                 f"{' '.join(str(err).split())[:200]})") from None
             onnx_path = export_onnx(policy, obs_dim, staging / "policy.onnx")
             save_weights(data, staging / "policy.pt")
             save_json(staging / "config.json", data["config"])
@@ -118,7 +129,7 @@ def ship_policy(run_dir: Path | str, out_dir: Path | str, replace: bool = False)
             save_json(staging / "summary.json", {"checkpoint": checkpoint.name,
                        "checkpoint_sha256": hashlib.sha256(checkpoint.read_bytes()).hexdigest(),
                        "iteration": iteration, "samples": samples,
-                       "last": {k: float(v) for k, v in last.items() if v not in ("", None)},
+                       "last": {k: _number(v) for k, v in last.items() if v not in ("", None)},
                        "onnx_max_abs_diff": verify_onnx(policy, onnx_path, obs_dim)})
             with DeferredSignals():
                 _swap_in(staging, out_dir)
