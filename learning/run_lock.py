@@ -10,6 +10,7 @@ depends on the server (docs/reliability.md).
 
 from __future__ import annotations
 
+import contextlib
 import os
 from pathlib import Path
 from types import TracebackType
@@ -61,5 +62,6 @@ class RunLock:
         if exc is not None and self._created:  # a run that failed before writing anything leaves no folder
             leftovers = {p.name for p in self.run_dir.iterdir()} - {".lock"}
             if not leftovers:
-                (self.run_dir / ".lock").unlink(missing_ok=True)
-                self.run_dir.rmdir()
+                with contextlib.suppress(OSError):  # another process got in meanwhile: its folder now
+                    (self.run_dir / ".lock").unlink(missing_ok=True)
+                    self.run_dir.rmdir()
