@@ -51,6 +51,19 @@ def _reason(err: BaseException) -> str:
     return " ".join(text.split())[:200] if text else type(err).__name__
 
 
+def _fsync_folder(folder: Path) -> None:
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:  # a platform or file system without folder handles: the rename is still atomic
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
 def write_atomic_bytes(data: bytes, path: Path | str) -> Path:
     """Write ``data`` to ``path`` through a temporary file, ``fsync`` and rename (no partial file, ever).
 
@@ -70,6 +83,7 @@ def write_atomic_bytes(data: bytes, path: Path | str) -> Path:
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)
+        _fsync_folder(path.parent)  # the rename itself survives a power cut
     except BaseException as err:
         tmp.unlink(missing_ok=True)
         if isinstance(err, OSError):
