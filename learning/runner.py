@@ -141,6 +141,28 @@ class RunnerConfig:
             check_int("RunnerConfig", name, getattr(self, name), 1)
 
 
+def metrics_until(path: Path | str, iteration: int) -> str:
+    """The text of a ``metrics.csv``: its header and its rows of iterations ``<= iteration``, as written.
+
+    A half-written last line (a process killed mid-row) and rows that do not parse are left out.
+    """
+    lines = Path(path).read_text().splitlines(keepends=True)
+    if lines and not lines[-1].endswith("\n"):
+        lines.pop()
+    if not lines:
+        return ""
+    column = lines[0].rstrip("\r\n").split(",").index("iteration")
+    kept = lines[:1]
+    for line in lines[1:]:
+        fields = line.split(",")
+        try:
+            if len(fields) > column and int(float(fields[column])) <= iteration:
+                kept.append(line)
+        except ValueError:
+            continue
+    return "".join(kept)
+
+
 def _apply(target: Any, state: Any, path: Path, what: str) -> None:
     """``target.load_state_dict(state)`` with shape and key errors turned into one line naming the file."""
     try:
@@ -322,20 +344,8 @@ class Runner:
     def _trim_metrics(self, path: Path, iteration: int) -> None:
         """Drop the rows after ``iteration`` (the checkpoint's) and a half-written last line from ``metrics.csv``."""
         self._metrics_trimmed = True
-        if not path.is_file():
-            return
-        lines = path.read_text().splitlines(keepends=True)
-        if lines and not lines[-1].endswith("\n"):
-            lines.pop()  # killed mid-row
-        kept = lines[:1]
-        for line in lines[1:]:
-            first = line.split(",", 1)[0]
-            try:
-                if int(float(first)) <= iteration:
-                    kept.append(line)
-            except ValueError:
-                continue
-        write_atomic_bytes("".join(kept).encode(), path)
+        if path.is_file():
+            write_atomic_bytes(metrics_until(path, iteration).encode(), path)
 
     def _iteration_row(self, update_stats: dict[str, float], part_stats: dict[str, float], elapsed: float,
                        samples: int) -> dict[str, float]:

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import hashlib
 import io
-import json
 import math
 import os
 import zipfile
@@ -29,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from biped.core.constants import MJCF_ROBOT_PATH, URDF_PATH
-from biped.core.io import one_line, save_json, write_atomic
+from biped.core.io import one_line, read_json, save_json, write_atomic
 from biped.core.kinematics import pinocchio_to_mujoco
 from reference.walk import WalkTrajectory, WalkValidation
 
@@ -347,10 +346,7 @@ def load_dataset(path: str | Path, check_robot: bool = True) -> ReferenceDataset
     json_path, npz_path = directory / JSON_NAME, directory / NPZ_NAME
     if not json_path.is_file():
         raise DatasetError(f"{json_path}: dataset metadata not found")
-    try:
-        meta = json.loads(json_path.read_text())
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise DatasetError(f"{json_path}: corrupt metadata ({one_line(exc)})") from None
+    meta = read_json(json_path, DatasetError, "corrupt metadata")
     if not isinstance(meta, dict) or meta.get("format") != DATASET_FORMAT:
         raise DatasetError(
             f"{json_path}: not a {DATASET_FORMAT} (format={meta.get('format')!r})"

@@ -13,6 +13,7 @@ import argparse
 import csv
 import dataclasses
 import hashlib
+import io
 import os
 import shutil
 from pathlib import Path
@@ -25,6 +26,7 @@ from learning.export import export_onnx, verify_onnx
 from learning.interrupts import DeferredSignals
 from learning.registry import ablate, build, get_algorithm
 from learning.run_lock import RunLock
+from learning.runner import metrics_until
 
 #: What a shipped policy folder holds.
 SHIPPED_FILES = ("policy.onnx", "policy.pt", "config.json", "summary.json", "metrics.csv")
@@ -53,20 +55,10 @@ def _policy_from(data: dict[str, Any]) -> tuple[Any, int]:
 
 def _metrics_until(source: Path, iteration: int, target: Path) -> dict[str, str]:
     """Copy ``source``'s rows up to ``iteration`` into ``target``; return the last row kept."""
-    last: dict[str, str] = {}
-    with source.open(newline="") as f_in, target.open("w", newline="") as f_out:
-        reader = csv.DictReader(f_in)
-        writer = csv.DictWriter(f_out, fieldnames=reader.fieldnames or [])
-        writer.writeheader()
-        for row in reader:
-            try:
-                if int(float(row.get("iteration") or "nan")) > iteration:
-                    continue
-            except ValueError:
-                continue
-            writer.writerow(row)
-            last = row
-    return last
+    text = metrics_until(source, iteration)
+    target.write_text(text)
+    rows = list(csv.DictReader(io.StringIO(text)))
+    return rows[-1] if rows else {}
 
 
 def _number(text: str) -> float | str:

@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any, ClassVar
 
 from biped.apps.args import json_object_arg, number_arg
-from biped.core.io import save_json
+from biped.core.io import read_json, save_json
 from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE, Bound, check_fields, check_values
 from biped.task.config import TaskConfig, config_from_dict, config_to_dict
 from biped.task.vec_env import TaskEnv
@@ -128,10 +128,7 @@ def read_run_config(run_dir: Path | str) -> dict[str, Any]:
     path = Path(run_dir) / "config.json"
     if not path.is_file():
         raise FileNotFoundError(f"{path}: no run there (config.json missing)")
-    try:
-        config = json.loads(path.read_text())
-    except (UnicodeDecodeError, json.JSONDecodeError) as err:
-        raise ValueError(f"{path}: not valid JSON ({err})") from None
+    config = read_json(path)
     if not isinstance(config, dict) or not isinstance(config.get("settings"), dict):
         raise ValueError(f"{path}: not a run config (no 'settings' object)")
     for key in ("task", "learner"):

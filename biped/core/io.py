@@ -57,6 +57,14 @@ def save_json(path: str | Path, obj: Any, indent: int | None = 1) -> Path:
     return write_atomic(path, json.dumps(jsonable(obj), indent=indent, allow_nan=False) + "\n")
 
 
+def read_json(path: str | Path, error: type[ValueError] = ValueError, what: str = "not valid JSON") -> Any:
+    """Parse a JSON file; a file that is not JSON (or not text) raises ``error``: ``path: what (reason)``."""
+    try:
+        return json.loads(Path(path).read_text())
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise error(f"{path}: {what} ({one_line(exc)})") from None
+
+
 def one_line(exc: BaseException) -> str:
     """An exception's message on one line (whitespace collapsed), or its type name if it has none."""
     text = " ".join(str(exc).split())

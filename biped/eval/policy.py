@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
-import json
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from biped.core.io import read_json
 
 #: Largest |action| a sound policy outputs: the task clips to [-1, 1], and a network whose outputs go far
 #: beyond (a bit-damaged file gives 1e35) is broken, not ambitious.
@@ -53,21 +54,14 @@ def resolve_policy(path: Path | str) -> tuple[Path, dict[str, Any]]:
     path = Path(path)
     if path.is_dir():
         path = path / "policy.onnx"
-    if not path.is_file():
-        raise FileNotFoundError(f"{path}: policy file not found")
     config_path = path.parent / "config.json"
     if not config_path.is_file():
         return path, {}
-    try:
-        config = json.loads(config_path.read_text())
-    except (UnicodeDecodeError, json.JSONDecodeError) as err:
-        raise ValueError(f"{config_path}: not valid JSON ({err})") from None
+    config = read_json(config_path)
     task_cfg = config.get("task", {}) if isinstance(config, dict) else None
     if not isinstance(task_cfg, dict):
         raise ValueError(f"{config_path}: 'task' must be an object")
     return path, task_cfg
-
-
 
 
 def check_policy(policy: Callable[[np.ndarray], np.ndarray], obs: np.ndarray, action_dim: int) -> None:

@@ -10,7 +10,7 @@ from typing import Literal
 
 import numpy as np
 
-from biped.core.io import one_line
+from biped.core.io import one_line, read_json
 
 Side = Literal["left", "right"]
 Pose = tuple[float, float, float]
@@ -190,10 +190,7 @@ def load_plan(path: str | Path) -> FootstepPlan:
     if not p.is_file():
         raise ValueError(f"{p}: no such plan file")
     if suffix == ".json":
-        try:
-            doc = json.loads(p.read_text())
-        except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-            raise ValueError(f"{p}: corrupt JSON plan ({one_line(exc)})") from None
+        doc = read_json(p, what="corrupt JSON plan")
         if not isinstance(doc, dict):
             raise ValueError(f"{p}: plan JSON must be an object, got {type(doc).__name__}")
         steps = doc.get("steps")
