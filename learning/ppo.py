@@ -6,8 +6,10 @@ Public surface, as in rsl_rl: :meth:`PPO.act`, :meth:`PPO.process_step`, :meth:`
 
 from __future__ import annotations
 
+import copy
 import math
 import os
+import threading
 from dataclasses import dataclass
 from typing import Any
 
@@ -42,6 +44,9 @@ class PPOConfig:
         critic_dtype: precision of the critic's hidden layers in the value regression: ``"float32"``,
             ``"bfloat16"``, or ``"auto"`` (bfloat16 on a CPU that multiplies it natively, else float32).
             The actor, the likelihood ratios and the values behind GAE stay float32.
+        async_update: learn from each rollout in a background thread while the next one is collected by
+            the policy of the update before (one iteration of policy lag, as in APPO; docs/learning.md).
+            Torch then runs one thread in each of collection and update.
     """
 
     num_steps: int = 512
@@ -60,9 +65,12 @@ class PPOConfig:
     inference_threads: int = 1
     update_threads: int | None = None
     critic_dtype: str = "auto"
+    async_update: bool = False
 
     def __post_init__(self) -> None:
         check_finite(self)
+        if not isinstance(self.async_update, bool):
+            raise ValueError(f"PPOConfig.async_update must be true or false, got {self.async_update!r}")
         if self.critic_dtype not in CRITIC_DTYPES:
             raise ValueError(f"PPOConfig.critic_dtype must be one of {sorted(CRITIC_DTYPES)}, "
                              f"got {self.critic_dtype!r}")
@@ -129,6 +137,11 @@ def gaussian_kl(mu_old: torch.Tensor, sigma_old: torch.Tensor, mu: torch.Tensor,
     return kl.sum(-1).mean()
 
 
+#: The statistics :meth:`PPO.update` returns (logged per iteration).
+UPDATE_STATS = ("loss/surrogate", "loss/value", "policy/entropy", "policy/kl", "policy/clip_fraction", "policy/std",
+                "learning_rate")
+
+
 class PPO:
     """PPO on a batched env with ``num_envs`` robots.
 
@@ -156,6 +169,18 @@ class PPO:
         self.storage = RolloutStorage(cfg.num_steps, num_envs, obs_dim, action_dim, self.device)
         self.generator = torch.Generator(device="cpu").manual_seed(seed)
         self.num_envs, self.obs_dim, self.action_dim = num_envs, obs_dim, action_dim
+        if cfg.async_update:
+            # The behaviour model acts while ``model`` learns from the previous rollout in ``_learning``;
+            # the update shuffles with its own generator, so the two threads share no state.
+            self.behaviour = copy.deepcopy(self.model)
+            self._learning = RolloutStorage(cfg.num_steps, num_envs, obs_dim, action_dim, self.device)
+            self.update_generator = torch.Generator(device="cpu").manual_seed(seed + 1)
+            self._thread: threading.Thread | None = None
+            self._result: dict[str, Any] = {}  # the background update's stats or error
+            self._pending_stats: dict[str, float] = {}  # a finished update's stats, not yet returned
+            self._launched = False  # an update has run: from then on the two models differ
+        else:
+            self.behaviour, self.update_generator = self.model, self.generator
 
     # -- acting -----------------------------------------------------------------------------------------
     def _tensor(self, x: np.ndarray) -> torch.Tensor:
@@ -164,12 +189,13 @@ class PPO:
     @torch.no_grad()
     def act(self, obs: np.ndarray) -> np.ndarray:
         """Sample actions for raw observations ``(N, obs_dim)`` and record them for the update."""
-        if torch.get_num_threads() != self.cfg.inference_threads:
-            torch.set_num_threads(self.cfg.inference_threads)
+        threads = 1 if self.cfg.async_update else self.cfg.inference_threads
+        if torch.get_num_threads() != threads:
+            torch.set_num_threads(threads)
         x = self._tensor(obs)
-        self.model.normalizer.update(x)
-        x = self.model.normalizer(x)
-        actor = self.model.actor
+        self.behaviour.normalizer.update(x)
+        x = self.behaviour.normalizer(x)
+        actor = self.behaviour.actor
         mean = actor.mean(x)
         std = actor.log_std.exp().expand_as(mean)
         noise = torch.randn(mean.shape, generator=self.generator).to(self.device)
@@ -181,6 +207,7 @@ class PPO:
     @torch.no_grad()
     def act_inference(self, obs: np.ndarray) -> np.ndarray:
         """Deterministic mean actions (evaluation), no recording."""
+        self._finish_learning()
         return self.model.policy_mean(self._tensor(obs)).cpu().numpy()
 
     @torch.no_grad()
@@ -190,8 +217,8 @@ class PPO:
         r = self._tensor(rewards)
         truncated_t = torch.as_tensor(np.asarray(truncated), device=self.device)
         if truncated_t.any():
-            final = self.model.normalizer(self._tensor(info["final_obs"]))
-            r = r + self.cfg.gamma * self.model.critic(final) * truncated_t.float()
+            final = self.behaviour.normalizer(self._tensor(info["final_obs"]))
+            r = r + self.cfg.gamma * self.behaviour.critic(final) * truncated_t.float()
         dones = torch.as_tensor(np.asarray(terminated) | np.asarray(truncated), device=self.device).float()
         self.storage.add_outcome(r, dones)
 
@@ -202,17 +229,64 @@ class PPO:
 
     # -- learning ---------------------------------------------------------------------------------------
     def update(self, last_obs: np.ndarray) -> dict[str, float]:
-        """One PPO update on the stored rollout; returns the losses and statistics to log."""
+        """One PPO update on the stored rollout; returns the losses and statistics to log.
+
+        With ``async_update`` the update of this rollout starts in the background and the statistics
+        returned are those of the previous rollout's update (empty the first time).
+        """
+        if not self.cfg.async_update:
+            torch.set_num_threads(self.cfg.update_threads or os.cpu_count() or 1)
+            return self._learn(self.storage, self._last_values(last_obs), self.generator)
+        stats = self._finish_learning()
+        self._sync_behaviour()
+        last_values = self._last_values(last_obs)
+        self.storage, self._learning = self._learning, self.storage
+        self._launched = True
+        self._thread = threading.Thread(target=self._learn_in_background, args=(last_values,), daemon=True,
+                                        name="ppo-update")
+        self._thread.start()
+        return stats
+
+    @torch.no_grad()
+    def _last_values(self, last_obs: np.ndarray) -> torch.Tensor:
+        """V(s_T) of the observations after the rollout, for GAE's bootstrap."""
+        return self.model.critic(self.model.normalizer(self._tensor(last_obs)))
+
+    def _learn_in_background(self, last_values: torch.Tensor) -> None:
+        try:
+            self._result = {"stats": self._learn(self._learning, last_values, self.update_generator)}
+        except BaseException as err:  # noqa: BLE001 - re-raised on the collecting thread by _finish_learning
+            self._result = {"error": err}
+
+    def _finish_learning(self) -> dict[str, float]:
+        """Wait for the background update (if one runs) and return its statistics; re-raise its error."""
+        if not self.cfg.async_update:
+            return {}
+        if self._thread is not None:
+            self._thread.join()
+            self._thread = None
+        result, self._result = self._result, {}
+        if "error" in result:
+            raise result["error"]
+        stats, self._pending_stats = result.get("stats", self._pending_stats), {}
+        return stats or dict.fromkeys(UPDATE_STATS, math.nan)  # nothing learned yet: the same keys, no values
+
+    def _sync_behaviour(self) -> None:
+        """The behaviour model takes the learned networks; the learner takes the normaliser collection moved."""
+        self.model.normalizer.load_state_dict(self.behaviour.normalizer.state_dict())
+        self.behaviour.load_state_dict(self.model.state_dict())
+
+    def _learn(self, storage: RolloutStorage, last_values: torch.Tensor,
+               generator: torch.Generator) -> dict[str, float]:
+        """Epochs of clipped-surrogate minibatch steps on ``storage``; the statistics to log."""
         cfg = self.cfg
-        torch.set_num_threads(cfg.update_threads or os.cpu_count() or 1)
         with torch.no_grad():
-            last_values = self.model.critic(self.model.normalizer(self._tensor(last_obs)))
-            self.storage.values.copy_(self.model.critic(self.storage.obs.reshape(-1, self.obs_dim)).reshape(
-                self.storage.values.shape))
-        self.storage.compute_returns(last_values, cfg.gamma, cfg.lam)
+            storage.values.copy_(self.model.critic(storage.obs.reshape(-1, self.obs_dim)).reshape(
+                storage.values.shape))
+        storage.compute_returns(last_values, cfg.gamma, cfg.lam)
         sums = {"surrogate": 0.0, "value": 0.0, "entropy": 0.0, "kl": 0.0, "clip_fraction": 0.0}
         count = 0
-        for batch in self.storage.minibatches(cfg.num_minibatches, cfg.epochs, self.generator):
+        for batch in storage.minibatches(cfg.num_minibatches, cfg.epochs, generator):
             dist = self.model.actor.distribution(batch.obs)
             log_probs = dist.log_prob(batch.actions).sum(-1)
             entropy = dist.entropy().sum(-1).mean()
@@ -244,7 +318,7 @@ class PPO:
                                ("clip_fraction", clip_fraction)):
                 sums[key] += float(value.detach())
             count += 1
-        self.storage.clear()
+        storage.clear()
         stats = {f"loss/{k}": v / count for k, v in sums.items() if k in ("surrogate", "value")}
         stats.update({
             "policy/entropy": sums["entropy"] / count,
@@ -257,21 +331,42 @@ class PPO:
 
     # -- persistence ------------------------------------------------------------------------------------
     def export_policy(self) -> torch.nn.Module:
-        """Raw observation → mean action, normaliser inside (for ONNX)."""
+        """Raw observation → mean action, normaliser inside (for ONNX); the newest learned networks."""
+        self._finish_learning_keep_stats()
         return DeterministicPolicy(self.model)
 
+    def _finish_learning_keep_stats(self) -> None:
+        """Let a background update finish; its statistics stay for the next :meth:`update` to return."""
+        if self.cfg.async_update:
+            self._pending_stats = self._finish_learning()
+
     def state_dict(self) -> dict[str, Any]:
-        """Model (with normaliser), optimiser, generator, learning rate and the partial rollout."""
-        return {
+        """Model (with normaliser), optimiser, generator, learning rate and the partial rollout.
+
+        With ``async_update``: a running update is finished first, and the behaviour model, the update's
+        generator and the statistics not yet returned are saved too, so a resume continues exactly.
+        """
+        self._finish_learning_keep_stats()
+        state = {
             "model": self.model.state_dict(),
             "optimizer": self.optimizer.state_dict(),
             "generator": self.generator.get_state(),
             "learning_rate": self.learning_rate,
             "storage": self.storage.state_dict(),
         }
+        if self.cfg.async_update:
+            # before the first update the behaviour model is the model (None: so fine-tuning from another
+            # run's weights, which loads them into a fresh learner's state, acts with them too)
+            state["async"] = {"behaviour": self.behaviour.state_dict() if self._launched else None,
+                              "update_generator": self.update_generator.get_state(),
+                              "pending_stats": dict(self._pending_stats)}
+        return state
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
-        """Restore :meth:`state_dict`."""
+        """Restore :meth:`state_dict` (a checkpoint of the other ``async_update`` mode is refused)."""
+        if ("async" in state) != self.cfg.async_update:
+            raise ValueError("async_update differs from the checkpoint's (a run keeps its update mode)")
+        self._finish_learning()
         self.model.load_state_dict(state["model"])
         self.optimizer.load_state_dict(state["optimizer"])
         self.generator.set_state(state["generator"])
@@ -279,3 +374,9 @@ class PPO:
         for group in self.optimizer.param_groups:
             group["lr"] = self.learning_rate
         self.storage.load_state_dict(state["storage"])
+        if self.cfg.async_update:
+            extra = state["async"]
+            self._launched = extra["behaviour"] is not None
+            self.behaviour.load_state_dict(extra["behaviour"] if self._launched else state["model"])
+            self.update_generator.set_state(extra["update_generator"])
+            self._pending_stats = {str(k): float(v) for k, v in extra["pending_stats"].items()}

@@ -254,7 +254,7 @@ def default_train_settings(**overrides: Any) -> TrainSettings:
 RUN_FLAGS = {"algo": "--algo", "envs": "--envs", "seed": "--seed", "out": "--out", "rollout": "--rollout",
              "task": "--task", "learner": "--learner", "init_from": "--init-from",
              "checkpoint_every": "--checkpoint-every", "no_replay": "--no-replay", "no_init_agent": "--no-init-agent",
-             "no_curriculum": "--no-curriculum", "fixed_entropy": "--fixed-entropy"}
+             "no_curriculum": "--no-curriculum", "fixed_entropy": "--fixed-entropy", "async_update": "--async-update"}
 DEFAULT_STEPS = 5_000_000
 
 
@@ -288,6 +288,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-curriculum", action="store_true", help="ablation: no curriculum")
     parser.add_argument("--fixed-entropy", type=number_arg(float, NON_NEGATIVE), default=None, metavar="THETA",
                         help="ablation (ours): fixed entropy coefficient instead of tuning it (Eq. 8)")
+    parser.add_argument("--async-update", action="store_true",
+                        help="PPO-based algorithms: learn in the background while the next rollout is collected "
+                             "(one iteration of policy lag)")
     parser.add_argument("--device", default=None, help="torch device for the learner (default: cuda if available)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -312,6 +315,11 @@ def run(args: argparse.Namespace) -> int:
         learner = dict(args.learner or {})
         if args.rollout is not None:
             learner["num_steps"] = args.rollout
+        if args.async_update:
+            if get_algorithm(algo).learner != "ppo":
+                raise ValueError(f"--async-update: only the PPO-based algorithms (ppo, clppo, mppo) have it, "
+                                 f"not {algo}")
+            learner["async_update"] = True
         ablations = {name: True for name in ("no_replay", "no_init_agent", "no_curriculum") if getattr(args, name)}
         if args.fixed_entropy is not None:
             ablations["fixed_entropy"] = args.fixed_entropy

@@ -59,4 +59,4 @@ def observation_layout(terms: Mapping[str, np.ndarray]) -> dict[str, slice]:
 
 def flatten(terms: Mapping[str, np.ndarray]) -> np.ndarray:
     """The flat ``(N, obs_dim)`` float32 observation of the blocks, in their order."""
-    return np.concatenate(list(terms.values()), axis=1).astype(np.float32)
+    return np.concatenate(list(terms.values()), axis=1, dtype=np.float32)

@@ -57,21 +57,22 @@ def compute_state(
 ) -> TaskState:
     """The :class:`TaskState` of ``N`` robots from MuJoCo ``qpos`` ``(N, 17)``, ``qvel`` ``(N, 16)`` and task arrays.
 
-    Every array is copied: the state stays valid after the simulator and the task move on.
+    Every array is a copy or a view of one: the state stays valid after the simulator and the task move on.
     """
+    qpos, qvel = np.array(qpos), np.array(qvel)  # one copy each; the fields below are views of them
     quat = qpos[:, 3:7]
     R = Rotation.from_quat(quat, scalar_first=True).as_matrix()
     footsteps, sides, path = footstep_targets(p_world_ref, yaw_ref, command, gait_time, gait)
     velocity = heading_velocity(R, qvel[:, 0:3], qvel[:, 3:6])
     return TaskState(
-        p_world_trunk=qpos[:, 0:3].copy(),
+        p_world_trunk=qpos[:, 0:3],
         R_world_trunk=R,
-        quat_wxyz=quat.copy(),
+        quat_wxyz=quat,
         yaw=yaw_from_matrix(R),
-        v_world_trunk=qvel[:, 0:3].copy(),
-        w_trunk=qvel[:, 3:6].copy(),
-        q=qpos[:, 7:].copy(),
-        qd=qvel[:, 6:].copy(),
+        v_world_trunk=qvel[:, 0:3],
+        w_trunk=qvel[:, 3:6],
+        q=qpos[:, 7:],
+        qd=qvel[:, 6:],
         q_target=q_target.copy(),
         command=command.copy(),
         p_world_ref=p_world_ref.copy(),

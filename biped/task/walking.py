@@ -104,6 +104,9 @@ class OmniWalkTask:
         columns = np.arange(base.nsensordata)
         self._torque_cols = np.concatenate([columns[self._sensor[f"{j}_torque"]] for j in JOINT_NAMES])
         self._contact_cols = np.concatenate([columns[self._sensor[f"{b}_floor_contact"]] for b in NON_FOOT_BODIES])
+        # each sole's normal force (the first component of its force sensor) and its position, left then right
+        self._force_cols = np.array([columns[self._sensor[f"{side}_foot_force"]][0] for side in SIDES])
+        self._sole_cols = np.concatenate([columns[self._sensor[f"{side}_foot_pos"]] for side in SIDES])
         self._lower, self._upper = spec.array("lower"), spec.array("upper")
         self._peak = spec.array("peak_torque")
         self._delay = action_delays(n, self.rng, cfg.domain_randomization)
@@ -307,7 +310,7 @@ class OmniWalkTask:
     def _apply_actions(self, actions: np.ndarray) -> np.ndarray:
         """Integrate the target increments (Eq. 19) and return the (possibly delayed) targets to send."""
         self.q_target = np.clip(self.q_target + self.cfg.action_scale * actions, self._lower, self._upper)
-        if self._target_history.shape[1] == 1:
+        if self._target_history.shape[1] == 1 or not self._delay.any():  # no robot is delayed: the history is unread
             return self.q_target
         self._target_history = np.roll(self._target_history, 1, axis=1)
         self._target_history[:, 0] = self.q_target
@@ -331,13 +334,11 @@ class OmniWalkTask:
 
     def _read_sensors(self, sensordata: np.ndarray) -> Sensed:
         """Decode one step's ``(N, substeps, nsensordata)`` sensor values."""
-        contact = np.stack(
-            [sensordata[:, :, self._sensor[f"{side}_foot_force"]][..., 0].mean(axis=1) for side in SIDES], axis=1
-        ) > self.cfg.contact_force_threshold
+        n = len(sensordata)
         return Sensed(
             torque=sensordata[:, :, self._torque_cols].mean(axis=1),
-            contact=contact,
-            sole_pos=np.stack([sensordata[:, -1, self._sensor[f"{side}_foot_pos"]] for side in SIDES], axis=1),
+            contact=sensordata[:, :, self._force_cols].mean(axis=1) > self.cfg.contact_force_threshold,
+            sole_pos=sensordata[:, -1, self._sole_cols].reshape(n, len(SIDES), 3),
             non_foot_contact=(sensordata[:, :, self._contact_cols] > 0).any(axis=(1, 2)),
         )
 

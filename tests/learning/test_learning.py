@@ -11,6 +11,7 @@ from learning.export import export_onnx, verify_onnx
 from learning.networks import RunningNormalizer, critic_hidden_dtype, forward_mixed, mlp, native_bf16_matmul
 from learning.ppo import (
     PPO,
+    UPDATE_STATS,
     PPOConfig,
     clipped_surrogate_loss,
     clipped_value_loss,
@@ -113,9 +114,9 @@ def test_running_normalizer_matches_numpy():
     np.testing.assert_allclose(norm.var.numpy(), data.var(0), rtol=1e-5)
 
 
-def _runner(tmp_path, seed=0, total=4 * 16 * 8, num_envs=16):
+def _runner(tmp_path, seed=0, total=4 * 16 * 8, num_envs=16, async_update=False):
     env = PointTargetEnv(num_envs, seed=seed)
-    cfg = PPOConfig(num_steps=16, epochs=2, num_minibatches=2)
+    cfg = PPOConfig(num_steps=16, epochs=2, num_minibatches=2, async_update=async_update)
     ppo = PPO(env.obs_dim, env.action_dim, env.num_envs, cfg, seed=seed)
     return Runner(env, ppo, [], RunnerConfig(total, checkpoint_every=1, keep_checkpoints=10, progress=False), tmp_path,
                   {"seed": seed})
@@ -169,6 +170,47 @@ def test_interrupted_mid_iteration_resumes_exactly(tmp_path):
     assert torch.equal(_weights(straight), _weights(resumed))
 
 
+def test_async_update_is_deterministic_and_resumes_bit_identically(tmp_path):
+    a = _runner(tmp_path / "a", total=4 * 16 * 16, async_update=True)
+    a.train()
+    b = _runner(tmp_path / "b", total=4 * 16 * 16, async_update=True)
+    b.train()
+    serial = _runner(tmp_path / "serial", total=4 * 16 * 16)
+    serial.train()
+    assert torch.equal(_weights(a), _weights(b))
+    assert not torch.equal(_weights(a), _weights(serial))  # one iteration of policy lag changes what is learned
+    first = _runner(tmp_path / "resumed", total=2 * 16 * 16, async_update=True)
+    first.train()
+    second = _runner(tmp_path / "resumed", total=4 * 16 * 16, async_update=True)
+    second.load(latest_checkpoint(tmp_path / "resumed"))
+    second.train()
+    assert torch.equal(_weights(a), _weights(second))
+    with pytest.raises(CheckpointError, match="async_update differs"):
+        _runner(tmp_path / "mixed", total=4 * 16 * 16).load(latest_checkpoint(tmp_path / "resumed"))
+
+
+def test_async_update_acts_with_the_previous_update_and_logs_one_iteration_late():
+    ppo = PPO(2, 1, 4, PPOConfig(num_steps=2, epochs=1, num_minibatches=1, async_update=True), seed=0)
+    obs = np.ones((4, 2), dtype=np.float32)
+
+    def rollout():
+        for _ in range(2):
+            ppo.act(obs)
+            ppo.process_step(np.ones(4), np.zeros(4, bool), np.zeros(4, bool), {"final_obs": obs})
+
+    def actor(model):
+        return torch.cat([p.detach().flatten() for p in model.actor.parameters()])
+
+    rollout()
+    first = ppo.update(obs)  # starts learning from rollout 1 and returns at once
+    assert set(first) == set(UPDATE_STATS) and all(math.isnan(v) for v in first.values())
+    before = actor(ppo.behaviour)
+    rollout()  # collected by the initial policy while rollout 1 is learned from
+    second = ppo.update(obs)  # rollout 1's statistics; the behaviour model takes its result
+    assert all(math.isfinite(second[k]) for k in UPDATE_STATS)
+    assert not torch.equal(actor(ppo.behaviour), before)
+
+
 def test_bad_checkpoints_give_one_line_errors(tmp_path):
     runner = _runner(tmp_path / "run", total=16 * 16)
     runner.train()
@@ -197,10 +239,11 @@ def test_bad_checkpoints_give_one_line_errors(tmp_path):
     assert "wrong shape" in str(err.value) and str(wrong) in str(err.value) and "\n" not in str(err.value)
 
 
-def test_learns_tiny_task_within_seconds(tmp_path):
+@pytest.mark.parametrize("async_update", [False, True])
+def test_learns_tiny_task_within_seconds(tmp_path, async_update):
     env = PointTargetEnv(32, seed=0)
-    ppo = PPO(2, 1, 32, PPOConfig(num_steps=50, epochs=5, num_minibatches=4, learning_rate=1e-3, hidden=(64, 64)),
-              seed=0)
+    ppo = PPO(2, 1, 32, PPOConfig(num_steps=50, epochs=5, num_minibatches=4, learning_rate=1e-3, hidden=(64, 64),
+                                  async_update=async_update), seed=0)
     runner = Runner(env, ppo, [], RunnerConfig(32 * 50 * 40, checkpoint_every=1000, progress=False), tmp_path, {})
     first = evaluate(ppo.act_inference)
     runner.train()
