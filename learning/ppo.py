@@ -187,8 +187,8 @@ class PPO:
         return torch.as_tensor(np.asarray(x, dtype=np.float32), device=self.device)
 
     @torch.no_grad()
-    def act(self, obs: np.ndarray) -> np.ndarray:
-        """Sample actions for raw observations ``(N, obs_dim)`` and record them for the update."""
+    def act(self, obs: np.ndarray, envs: slice = slice(None)) -> np.ndarray:
+        """Sample actions for raw observations ``(n, obs_dim)`` of ``envs`` and record them for the update."""
         threads = 1 if self.cfg.async_update else self.cfg.inference_threads
         if torch.get_num_threads() != threads:
             torch.set_num_threads(threads)
@@ -201,7 +201,8 @@ class PPO:
         noise = torch.randn(mean.shape, generator=self.generator).to(self.device)
         actions = mean + std * noise
         # V(s_t) is filled in at update time, in one batch: the critic does not change during a rollout.
-        self.storage.add_policy_output(x, actions, gaussian_log_prob_from_noise(noise, actor.log_std), None, mean, std)
+        self.storage.add_policy_output(x, actions, gaussian_log_prob_from_noise(noise, actor.log_std), None, mean, std,
+                                       envs)
         return actions.cpu().numpy()
 
     @torch.no_grad()
@@ -212,15 +213,15 @@ class PPO:
 
     @torch.no_grad()
     def process_step(self, rewards: np.ndarray, terminated: np.ndarray, truncated: np.ndarray,
-                     info: dict[str, Any]) -> None:
-        """Record the outcome of the last :meth:`act`; time-outs are bootstrapped with V(final_obs)."""
+                     info: dict[str, Any], envs: slice = slice(None)) -> None:
+        """Record the outcome of the last :meth:`act` of ``envs``; time-outs are bootstrapped with V(final_obs)."""
         r = self._tensor(rewards)
         truncated_t = torch.as_tensor(np.asarray(truncated), device=self.device)
         if truncated_t.any():
             final = self.behaviour.normalizer(self._tensor(info["final_obs"]))
             r = r + self.cfg.gamma * self.behaviour.critic(final) * truncated_t.float()
         dones = torch.as_tensor(np.asarray(terminated) | np.asarray(truncated), device=self.device).float()
-        self.storage.add_outcome(r, dones)
+        self.storage.add_outcome(r, dones, envs)
 
     @property
     def ready(self) -> bool:

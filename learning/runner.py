@@ -54,6 +54,10 @@ class VecEnv(Protocol):
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         """Step; ``info`` has ``reward_terms``, ``final_obs`` and ``episodes`` (the episodes that ended)."""
 
+    # With ``RunnerConfig.env_groups`` > 1 the env also needs ``step_async(actions, envs)`` and
+    # ``step_wait(envs)``: the step of the envs of one slice, started and finished apart (``episodes``
+    # then name envs by their global index).
+
     def set_reset_request(self, fn: Callable[[np.ndarray], dict[str, np.ndarray]] | None) -> None:
         """Install the function that chooses what each reset of ``env_ids`` starts from."""
 
@@ -69,12 +73,12 @@ class Learner(Protocol):
 
     name: str
 
-    def act(self, obs: np.ndarray) -> np.ndarray:
-        """Actions to take (recorded for learning)."""
+    def act(self, obs: np.ndarray, envs: slice = slice(None)) -> np.ndarray:
+        """Actions to take for the envs ``envs`` (recorded for learning)."""
 
     def process_step(self, rewards: np.ndarray, terminated: np.ndarray, truncated: np.ndarray,
-                     info: dict[str, Any]) -> None:
-        """Record the step's outcome."""
+                     info: dict[str, Any], envs: slice = slice(None)) -> None:
+        """Record the step's outcome for ``envs``; the group that ends at the last env completes the step."""
 
     @property
     def ready(self) -> bool:
@@ -129,16 +133,28 @@ class RunnerConfig:
         checkpoint_every: iterations between checkpoints.
         keep_checkpoints: how many recent checkpoints to keep.
         progress: show a progress bar with ETA.
+        env_groups: split the envs into this many groups, stepped as a pipeline: one group's physics
+            runs in the background while the learner acts for the next group and the env finishes the
+            previous one (double-buffered sampling; docs/learning.md).
     """
 
     total_samples: int = 1_000_000
     checkpoint_every: int = 10
     keep_checkpoints: int = 3
     progress: bool = True
+    env_groups: int = 1
 
     def __post_init__(self) -> None:
-        for name in ("total_samples", "checkpoint_every", "keep_checkpoints"):
+        for name in ("total_samples", "checkpoint_every", "keep_checkpoints", "env_groups"):
             check_int("RunnerConfig", name, getattr(self, name), 1)
+
+
+def group_slices(num_envs: int, groups: int) -> list[slice]:
+    """``groups`` contiguous slices covering ``num_envs`` envs, sizes differing by at most one."""
+    if not 1 <= groups <= num_envs:
+        raise ValueError(f"env_groups must be in [1, num_envs={num_envs}], got {groups}")
+    bounds = np.linspace(0, num_envs, groups + 1).round().astype(int)
+    return [slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
 
 
 def metrics_until(path: Path | str, iteration: int) -> str:
@@ -204,6 +220,7 @@ class Runner:
         self._resumed_at: tuple[int, int] | None = None  # (iteration, samples) of the checkpoint resumed from
         self._metrics_trimmed = False
         self._env_timings: dict[str, float] = dict(getattr(env, "timings", None) or {})
+        self._groups = group_slices(env.num_envs, cfg.env_groups)
 
     # -- reset requests and episodes ---------------------------------------------------------------
     def _request(self, env_ids: np.ndarray) -> dict[str, np.ndarray]:
@@ -371,6 +388,58 @@ class Runner:
         return row
 
     # -- the loop ----------------------------------------------------------------------------------
+    def _step_all(self) -> None:
+        """One step of every env: act, step, record."""
+        t0 = time.perf_counter()
+        actions = self.learner.act(self.obs)
+        t1 = time.perf_counter()
+        obs, reward, terminated, truncated, info = self.env.step(actions)
+        t2 = time.perf_counter()
+        self.learner.process_step(reward, terminated, truncated, info)
+        t3 = time.perf_counter()
+        self._timers["inference"] += (t1 - t0) + (t3 - t2)
+        self._timers["env"] += t2 - t1
+        self.obs = obs
+        self._record(info, 1.0)
+
+    def _step_groups(self) -> None:
+        """One step of every env, group by group, as a pipeline.
+
+        Each group's physics starts as soon as its actions are known, so it runs while the learner acts
+        for the next group and while the env finishes the previous one. The order of every call on this
+        thread is fixed, so a run is the same whether the env steps its physics in the background or not.
+        """
+        assert self.obs is not None
+        env, learner, timers = self.env, self.learner, self._timers
+        for envs in self._groups:
+            t0 = time.perf_counter()
+            actions = learner.act(self.obs[envs], envs)
+            t1 = time.perf_counter()
+            env.step_async(actions, envs)
+            timers["inference"] += t1 - t0
+            timers["env"] += time.perf_counter() - t1
+        obs = np.empty_like(self.obs)
+        for envs in self._groups:
+            t1 = time.perf_counter()
+            obs[envs], reward, terminated, truncated, info = env.step_wait(envs)
+            t2 = time.perf_counter()
+            learner.process_step(reward, terminated, truncated, info, envs)
+            timers["env"] += t2 - t1
+            timers["inference"] += time.perf_counter() - t2
+            self._record(info, len(reward) / env.num_envs)
+        self.obs = obs
+
+    def _record(self, info: dict[str, Any], share: float) -> None:
+        """Fold one step's reward terms (of a ``share`` of the envs) and ended episodes into the iteration."""
+        for name in self._term_sums:
+            self._term_sums[name] += share * float(np.mean(info["reward_terms"][name]))
+        episodes = info.get("episodes")
+        if episodes is not None and len(episodes.get("length", ())):
+            for key, value in episodes.items():
+                self._episodes.setdefault(key, []).append(np.asarray(value))
+            for part in self.parts:
+                part.on_episodes(episodes)
+
     def _checkpoint(self) -> None:
         """Flush the logs, then save: what a checkpoint covers is on disk before it (kill -9 loses no log)."""
         if self._writer is not None:
@@ -402,27 +471,13 @@ class Runner:
                 if self._stop or signals.received is not None:
                     reason = "signal"
                     break
-                t0 = time.perf_counter()
-                actions = self.learner.act(self.obs)
-                t1 = time.perf_counter()
-                obs, reward, terminated, truncated, info = self.env.step(actions)
-                t2 = time.perf_counter()
-                self.learner.process_step(reward, terminated, truncated, info)
-                t3 = time.perf_counter()
-                self._timers["inference"] += (t1 - t0) + (t3 - t2)
-                self._timers["env"] += t2 - t1
-                self.obs = obs
+                if len(self._groups) == 1:
+                    self._step_all()
+                else:
+                    self._step_groups()
                 self.samples += self.env.num_envs
                 iter_samples += self.env.num_envs
                 self._steps_in_iter += 1
-                for name in self._term_sums:
-                    self._term_sums[name] += float(np.mean(info["reward_terms"][name]))
-                episodes = info.get("episodes")
-                if episodes is not None and len(episodes.get("length", ())):
-                    for key, value in episodes.items():
-                        self._episodes.setdefault(key, []).append(np.asarray(value))
-                    for part in self.parts:
-                        part.on_episodes(episodes)
                 if bar is not None:
                     bar.update(self.env.num_envs)
                 if self.learner.ready:

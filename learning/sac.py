@@ -267,7 +267,8 @@ class SAC:
         self.total_steps = 0  # steps per env so far (act calls)
         self.steps_in_round = 0
         self.updates = 0
-        self._pending: tuple[np.ndarray, np.ndarray] | None = None
+        self._pending: tuple[np.ndarray, np.ndarray] | None = None  # (s, a) of the step's groups so far
+        self._outcomes: list[list[np.ndarray]] = []  # (r, s', done, time-out) of the step's groups so far
 
     def _build_replay(self, num_envs: int) -> HeteroReplay | UniformReplay:
         cfg = self.cfg
@@ -298,8 +299,11 @@ class SAC:
         return float(self.log_alpha.detach().exp())
 
     @torch.no_grad()
-    def act(self, obs: np.ndarray) -> np.ndarray:
-        """Sample ``a = tanh(μ + σ ξ)`` for raw observations ``(N, obs_dim)`` (uniform in warm-up); remember (s, a)."""
+    def act(self, obs: np.ndarray, envs: slice = slice(None)) -> np.ndarray:
+        """Sample ``a = tanh(μ + σ ξ)`` for raw observations ``(n, obs_dim)`` of ``envs`` (uniform in warm-up).
+
+        Remembers (s, a) until :meth:`process_step` of the same ``envs``.
+        """
         torch.set_num_threads(self.cfg.inference_threads)
         obs = np.array(obs, dtype=np.float32)  # a copy: the env may reuse its buffer
         x = self._tensor(obs)
@@ -310,8 +314,10 @@ class SAC:
             mu, log_std = self.actor(self.normalizer(x))
             actions, _ = squashed_gaussian_sample(mu, log_std, self._noise(*mu.shape))
         actions = actions.cpu().numpy()
-        self._pending = (obs, actions)
-        self.total_steps += 1
+        self._pending = (obs, actions) if self._pending is None else (np.concatenate([self._pending[0], obs]),
+                                                                      np.concatenate([self._pending[1], actions]))
+        if envs.indices(self.num_envs)[1] == self.num_envs:  # the group that ends at the last env ends the step
+            self.total_steps += 1
         return actions
 
     @torch.no_grad()
@@ -321,24 +327,25 @@ class SAC:
         return torch.tanh(mu).cpu().numpy()
 
     def process_step(self, rewards: np.ndarray, terminated: np.ndarray, truncated: np.ndarray,
-                     info: dict[str, Any]) -> None:
-        """Complete the transitions of the last :meth:`act` and put them into the replay's round.
+                     info: dict[str, Any], envs: slice = slice(None)) -> None:
+        """Complete the transitions of the last :meth:`act` of ``envs``; with the last group, add the step's.
 
         ``next_obs`` is ``info["final_obs"]``, the observation before any autoreset, for every env;
         ``done`` is ``terminated`` only, ``time_out`` is ``truncated`` (bootstrapped, see :func:`soft_q_target`).
+        Groups of envs come in order (the runner's); the replay gets one step of all envs at a time.
         """
         if self._pending is None:
             raise RuntimeError("SAC.process_step: no pending act(); call act() first")
+        outcome = [np.asarray(rewards, dtype=np.float32), np.asarray(info["final_obs"], dtype=np.float32),
+                   np.asarray(terminated, dtype=np.float32), np.asarray(truncated, dtype=np.float32)]
+        self._outcomes.append(outcome)
+        if envs.indices(self.num_envs)[1] != self.num_envs:
+            return
         obs, actions = self._pending
-        self.replay.add({
-            "obs": obs,
-            "action": actions,
-            "reward": np.asarray(rewards, dtype=np.float32),
-            "next_obs": np.asarray(info["final_obs"], dtype=np.float32),
-            "done": np.asarray(terminated, dtype=np.float32),
-            "time_out": np.asarray(truncated, dtype=np.float32),
-        })
-        self._pending = None
+        reward, next_obs, done, time_out = (np.concatenate(parts) for parts in zip(*self._outcomes, strict=True))
+        self.replay.add({"obs": obs, "action": actions, "reward": reward, "next_obs": next_obs, "done": done,
+                         "time_out": time_out})
+        self._pending, self._outcomes = None, []
         self.steps_in_round += 1
 
     @property
@@ -478,3 +485,4 @@ class SAC:
         self.updates = int(state["updates"])
         pending = state["pending"]
         self._pending = None if pending is None else (np.array(pending[0]), np.array(pending[1]))
+        self._outcomes = []

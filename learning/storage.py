@@ -85,21 +85,25 @@ class RolloutStorage:
 
     def add_policy_output(
         self, obs: torch.Tensor, actions: torch.Tensor, log_probs: torch.Tensor, values: torch.Tensor | None,
-        mu: torch.Tensor, sigma: torch.Tensor,
+        mu: torch.Tensor, sigma: torch.Tensor, envs: slice = slice(None),
     ) -> None:
-        """Record what the policy saw and did at the current step (``values`` may be filled in later)."""
+        """Record what the policy saw and did at the current step for ``envs`` (``values`` may come later)."""
         if self.full:
             raise RuntimeError("RolloutStorage is full: call compute_returns() and clear() first")
         t = self.step
-        self.obs[t], self.actions[t], self.log_probs[t] = obs, actions, log_probs
+        self.obs[t, envs], self.actions[t, envs], self.log_probs[t, envs] = obs, actions, log_probs
         if values is not None:
-            self.values[t] = values
-        self.mu[t], self.sigma[t] = mu, sigma
+            self.values[t, envs] = values
+        self.mu[t, envs], self.sigma[t, envs] = mu, sigma
 
-    def add_outcome(self, rewards: torch.Tensor, dones: torch.Tensor) -> None:
-        """Record the step's rewards (time-outs already bootstrapped) and dones; advance."""
-        self.rewards[self.step], self.dones[self.step] = rewards, dones
-        self.step += 1
+    def add_outcome(self, rewards: torch.Tensor, dones: torch.Tensor, envs: slice = slice(None)) -> None:
+        """Record the step's rewards (time-outs already bootstrapped) and dones for ``envs``.
+
+        The step is complete, and the storage advances, with the group that ends at the last env.
+        """
+        self.rewards[self.step, envs], self.dones[self.step, envs] = rewards, dones
+        if envs.indices(self.num_envs)[1] == self.num_envs:
+            self.step += 1
 
     def compute_returns(self, last_values: torch.Tensor, gamma: float, lam: float) -> None:
         """Fill ``advantages`` and ``returns`` with :func:`gae`."""

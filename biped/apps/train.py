@@ -54,13 +54,16 @@ class TrainSettings:
     device: str | None = None
     ablations: dict[str, Any] = dataclasses.field(default_factory=dict)
     init_from: str | None = None
+    env_groups: int = 1
 
     BOUNDS: ClassVar[dict[str, Bound]] = {"total_samples": AT_LEAST_ONE, "num_envs": AT_LEAST_ONE,
                                           "seed": NON_NEGATIVE, "checkpoint_every": AT_LEAST_ONE,
-                                          "keep_checkpoints": AT_LEAST_ONE}
+                                          "keep_checkpoints": AT_LEAST_ONE, "env_groups": AT_LEAST_ONE}
 
     def __post_init__(self) -> None:
         check_fields(self)
+        if self.env_groups > self.num_envs:
+            raise ValueError(f"env_groups must be at most num_envs={self.num_envs}, got {self.env_groups}")
 
 
 def _configs(settings: TrainSettings) -> tuple[AlgorithmSpec, dict[str, Any], TaskConfig]:
@@ -115,7 +118,8 @@ def build_runner(settings: TrainSettings, out_dir: Path, progress: bool) -> tupl
         "start_bank": env.bank.labels,
         "obs_layout": {k: [v.start, v.stop] for k, v in env.task.obs_layout.items()},
     }
-    runner_cfg = RunnerConfig(settings.total_samples, settings.checkpoint_every, settings.keep_checkpoints, progress)
+    runner_cfg = RunnerConfig(settings.total_samples, settings.checkpoint_every, settings.keep_checkpoints, progress,
+                              settings.env_groups)
     return Runner(env, learner, parts, runner_cfg, out_dir, config), env
 
 
@@ -254,7 +258,8 @@ def default_train_settings(**overrides: Any) -> TrainSettings:
 RUN_FLAGS = {"algo": "--algo", "envs": "--envs", "seed": "--seed", "out": "--out", "rollout": "--rollout",
              "task": "--task", "learner": "--learner", "init_from": "--init-from",
              "checkpoint_every": "--checkpoint-every", "no_replay": "--no-replay", "no_init_agent": "--no-init-agent",
-             "no_curriculum": "--no-curriculum", "fixed_entropy": "--fixed-entropy", "async_update": "--async-update"}
+             "no_curriculum": "--no-curriculum", "fixed_entropy": "--fixed-entropy", "async_update": "--async-update",
+             "env_groups": "--env-groups"}
 DEFAULT_STEPS = 5_000_000
 
 
@@ -288,6 +293,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-curriculum", action="store_true", help="ablation: no curriculum")
     parser.add_argument("--fixed-entropy", type=number_arg(float, NON_NEGATIVE), default=None, metavar="THETA",
                         help="ablation (ours): fixed entropy coefficient instead of tuning it (Eq. 8)")
+    parser.add_argument("--env-groups", type=number_arg(int, AT_LEAST_ONE), default=None, metavar="G",
+                        help="step the robots in G groups as a pipeline, one group's physics in the background "
+                             "while the policy acts for the next (default 1: all together)")
     parser.add_argument("--async-update", action="store_true",
                         help="PPO-based algorithms: learn in the background while the next rollout is collected "
                              "(one iteration of policy lag)")
@@ -328,7 +336,8 @@ def run(args: argparse.Namespace) -> int:
             algo=algo, total_samples=DEFAULT_STEPS if args.steps is None else args.steps,
             num_envs=defaults.num_envs if args.envs is None else args.envs, seed=seed, task=args.task or {},
             learner=learner, device=args.device, ablations=ablations, init_from=args.init_from,
-            checkpoint_every=defaults.checkpoint_every if args.checkpoint_every is None else args.checkpoint_every)
+            checkpoint_every=defaults.checkpoint_every if args.checkpoint_every is None else args.checkpoint_every,
+            env_groups=defaults.env_groups if args.env_groups is None else args.env_groups)
         summary = train(settings, out, progress=not args.no_progress)
     last = summary["last"]
     print(f"{summary['reason']}: {summary['samples']} samples, {summary['iteration']} iterations in {out}")

@@ -5,6 +5,11 @@
 controls and preallocated outputs to a persistent ``mujoco.rollout.Rollout`` thread pool, which runs
 ``substeps`` physics steps per robot. No per-robot Python loop runs on this path.
 
+Robots can also be stepped in groups of rows, in the background: :meth:`BatchedSim.step_async` starts
+the physics of a row range on one worker thread (``mujoco.rollout`` releases the GIL, and the calls of
+several groups run one after another on it) and :meth:`BatchedSim.step_wait` returns its result. Rows
+are independent robots, so a robot's trajectory is the same whichever groups it is stepped in.
+
 Divergence is detected per robot, never silently: MuJoCo's rollout stops integrating a robot whose
 simulation diverges (bad accelerations) and pads its remaining substeps with the last state, so its
 clock stops. A robot whose clock did not advance by ``substeps * dt``, or whose state is not finite,
@@ -15,6 +20,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Sequence
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 
 import mujoco
@@ -86,6 +92,9 @@ class BatchedSim:
         self._out_sensor = np.zeros((num_envs, substeps, m.nsensordata))
         self._chunk = self.chunk_size(num_envs)
         self.dt = float(m.opt.timestep)
+        self._reset_data = mujoco.MjData(self.model)  # sensors_at's own: it may run while a group steps
+        self._worker: ThreadPoolExecutor | None = None  # the background physics thread, made on first use
+        self._pending: dict[tuple[int, int], Future] = {}
 
     def chunk_size(self, n: int) -> int:
         """Robots per thread-pool task for a rollout of ``n`` robots: about four tasks per thread."""
@@ -124,32 +133,53 @@ class BatchedSim:
         self.state[env_ids] = rows
 
     # -- stepping -------------------------------------------------------------------------------------
-    def step(self, ctrl: np.ndarray) -> StepResult:
-        """Advance every robot by ``substeps`` physics steps holding ``ctrl`` ``(N, nu)``."""
-        self._ctrl[:] = ctrl[:, None, :]
-        expected_time = self.state[:, 0] + self.substeps * self.dt
+    def step(self, ctrl: np.ndarray, rows: slice = slice(None)) -> StepResult:
+        """Advance the robots of ``rows`` (default all) by ``substeps`` physics steps holding ``ctrl`` ``(n, nu)``."""
+        self._ctrl[rows] = ctrl[:, None, :]
+        state, out_state, out_sensor = self.state[rows], self._out_state[rows], self._out_sensor[rows]
+        expected_time = state[:, 0] + self.substeps * self.dt
+        n = len(state)
         self._pool.rollout(
-            self.models,
+            self.models if n == self.num_envs else self.models[rows],
             self._datas,
-            self.state,
-            self._ctrl,
+            state,
+            self._ctrl[rows],
             control_spec=_CTRL_SPEC,
             skip_checks=True,
             nstep=self.substeps,
             initial_warmstart=None,
-            state=self._out_state,
-            sensordata=self._out_sensor,
-            chunk_size=self._chunk,
+            state=out_state,
+            sensordata=out_sensor,
+            chunk_size=self._chunk if n == self.num_envs else self.chunk_size(n),
         )
-        self.state[:] = self._out_state[:, -1]
-        stalled = np.abs(self.state[:, 0] - expected_time) > 0.5 * self.dt
-        not_finite = ~np.isfinite(self.state).all(axis=1)
+        state[:] = out_state[:, -1]
+        stalled = np.abs(state[:, 0] - expected_time) > 0.5 * self.dt
+        not_finite = ~np.isfinite(state).all(axis=1)
         return StepResult(
-            qpos=self.state[:, self._qpos],
-            qvel=self.state[:, self._qvel],
-            sensordata=self._out_sensor,
+            qpos=state[:, self._qpos],
+            qvel=state[:, self._qvel],
+            sensordata=out_sensor,
             diverged=stalled | not_finite,
         )
+
+    def step_async(self, ctrl: np.ndarray, rows: slice) -> None:
+        """Start :meth:`step` of ``rows`` (a slice) on the background thread; :meth:`step_wait` collects it.
+
+        Until then, the caller must not touch those rows' state (other rows are free).
+        """
+        key = rows.indices(self.num_envs)[:2]
+        if key in self._pending:
+            raise RuntimeError(f"BatchedSim.step_async: rows {key[0]}:{key[1]} are already stepping")
+        if self._worker is None:
+            self._worker = ThreadPoolExecutor(1, thread_name_prefix="physics")
+        self._pending[key] = self._worker.submit(self.step, np.array(ctrl), rows)
+
+    def step_wait(self, rows: slice) -> StepResult:
+        """The result of the :meth:`step_async` of ``rows`` (waits for it; re-raises its error)."""
+        key = rows.indices(self.num_envs)[:2]
+        if key not in self._pending:
+            raise RuntimeError(f"BatchedSim.step_wait: rows {key[0]}:{key[1]} are not stepping")
+        return self._pending.pop(key).result()
 
     def sensors_at(self, qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray:
         """Sensor values ``(n, nsensordata)`` at the given states, without changing the simulator.
@@ -162,10 +192,11 @@ class BatchedSim:
         states[:, self._qpos] = qpos
         states[:, self._qvel] = qvel
         out_state, sensordata = np.empty((n, 1, self.nstate)), np.empty((n, 1, self.nsensordata))
-        # shapes are built right here, so the wrapper's per-model compatibility checks can be skipped
-        self._pool.rollout(
+        # On the calling thread with its own MjData, so that it can run while a group steps in the
+        # background; shapes are built right here, so the wrapper's per-model checks can be skipped.
+        rollout.rollout(
             self.models[:n] if len(self.models) >= n else [self.model] * n,
-            self._datas,
+            self._reset_data,
             states,
             np.zeros((n, 1, self.nu)),
             control_spec=_CTRL_SPEC,
@@ -174,12 +205,15 @@ class BatchedSim:
             initial_warmstart=None,
             state=out_state,
             sensordata=sensordata,
-            chunk_size=self.chunk_size(n),
         )
         return sensordata[:, 0]
 
     def close(self) -> None:
-        """Stop the thread pool."""
+        """Stop the thread pool (after any physics still running in the background)."""
+        if self._worker is not None:
+            self._worker.shutdown(wait=True)
+            self._worker = None
+            self._pending.clear()
         if self._pool is not None:
             self._pool.close()
             self._pool = None

@@ -1,7 +1,8 @@
 """The walking task as the learning runner's ``VecEnv``: reset requests in, ended episodes out.
 
 ``learning`` knows nothing about bipeds; this adapter speaks its protocol (``num_envs``, ``obs_dim``,
-``action_dim``, ``reset``, ``step``, ``set_reset_request``, ``state_dict``) without importing it.
+``action_dim``, ``reset``, ``step``, ``step_async`` / ``step_wait`` for groups of robots,
+``set_reset_request``, ``state_dict``) without importing it.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ import numpy as np
 
 from biped.task.start_bank import StartBank
 from biped.task.starts import InitialStates
-from biped.task.walking import OmniWalkTask
+from biped.task.walking import ALL_ROWS, OmniWalkTask
 
 
 class TaskEnv:
@@ -43,6 +44,9 @@ class TaskEnv:
         self.initial_state_grid = self.bank.grid
         self._err_sum = np.zeros((n, 3))
         self._track_sum = np.zeros(n)
+        self._before: dict[tuple[int, int], tuple[np.ndarray, ...]] = {}  # requests of the rows now stepping
+        #: groups' physics on the simulator's background thread (False: the same steps, one after another)
+        self.background_physics = True
         task.initial_state_fn = self._initial_states
 
     @property
@@ -83,21 +87,35 @@ class TaskEnv:
 
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         """Step the task; add ``info["episodes"]`` for the episodes that ended."""
-        levels_before, starts_before = self._level.copy(), self._start.copy()
-        perturbation_before = self._perturbation.copy()
-        obs, reward, terminated, truncated, info = self.task.step(actions)
-        self._err_sum += info["tracking_abs_err"]
-        self._track_sum += info["reward_terms"]["velocity_tracking"]
+        self.step_async(actions, ALL_ROWS, background=False)
+        return self.step_wait(ALL_ROWS)
+
+    def step_async(self, actions: np.ndarray, envs: slice, background: bool | None = None) -> None:
+        """Start the step of the robots ``envs`` (a slice).
+
+        Their physics runs in the background unless ``background`` (default :attr:`background_physics`) is False.
+        """
+        self._before[envs.indices(self.num_envs)[:2]] = (self._level[envs].copy(), self._start[envs].copy(),
+                                                         self._perturbation[envs].copy())
+        self.task.step_async(actions, envs, self.background_physics if background is None else background)
+
+    def step_wait(self, envs: slice) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        """Finish the step of ``envs``; ``info["episodes"]`` has the episodes that ended (global ``env_ids``)."""
+        levels_before, starts_before, perturbation_before = self._before.pop(envs.indices(self.num_envs)[:2])
+        obs, reward, terminated, truncated, info = self.task.step_wait(envs)
+        err_sum, track_sum = self._err_sum[envs], self._track_sum[envs]  # views
+        err_sum += info["tracking_abs_err"]
+        track_sum += info["reward_terms"]["velocity_tracking"]
         done = terminated | truncated
         if done.any():
             ids = np.flatnonzero(done)
             length = info["episode_length"][ids].astype(np.float64)
-            mean_err = self._err_sum[ids] / length[:, None]
+            mean_err = err_sum[ids] / length[:, None]
             info["episodes"] = {
-                "env_ids": ids,
+                "env_ids": envs.indices(self.num_envs)[0] + ids,
                 "return": info["episode_return"][ids],
                 "length": length,
-                "completed": (truncated[ids] & (self._track_sum[ids] / length >= self.completion_tracking)),
+                "completed": (truncated[ids] & (track_sum[ids] / length >= self.completion_tracking)),
                 "vx_abs_err": mean_err[:, 0],
                 "vy_abs_err": mean_err[:, 1],
                 "wz_abs_err": mean_err[:, 2],
@@ -105,8 +123,8 @@ class TaskEnv:
                 "start_index": starts_before[ids],
                 "perturbation": perturbation_before[ids],
             }
-            self._err_sum[ids] = 0.0
-            self._track_sum[ids] = 0.0
+            err_sum[ids] = 0.0
+            track_sum[ids] = 0.0
         return obs, reward, terminated, truncated, info
 
     def state_dict(self) -> dict[str, Any]:

@@ -63,6 +63,9 @@ class Sensed:
     non_foot_contact: np.ndarray
 
 
+#: The rows of every robot: :meth:`OmniWalkTask.step` is one group of all of them.
+ALL_ROWS = slice(None)
+
 #: Memory one robot of the task takes [bytes], measured at 4096 robots (about 10 kB), with a margin;
 #: with domain randomization each robot also holds its own ``MjModel`` copy.
 BYTES_PER_ROBOT = 16_000
@@ -128,6 +131,7 @@ class OmniWalkTask:
         self.initial_state_fn: Callable[[np.ndarray], InitialStates] = lambda ids: self.default_initial_states(len(ids))
         #: accumulated wall time [s] of each part of :meth:`step` (read by ``biped bench env``)
         self.timings = {"physics": 0.0, "task": 0.0, "reset": 0.0}
+        self._stepping: dict[tuple[int, int], tuple[np.ndarray, Any]] = {}  # rows started, not yet finished
         obs = self.reset()
         self.obs_layout = observation_layout(self._observation_terms(self.state))
         self.obs_dim = obs.shape[1]
@@ -139,8 +143,8 @@ class OmniWalkTask:
         assert self._state is not None
         return self._state
 
-    def _compute_state(self, ids: np.ndarray | None = None) -> TaskState:
-        """State of all robots, or of ``ids`` only."""
+    def _compute_state(self, ids: np.ndarray | slice | None = None) -> TaskState:
+        """State of all robots, or of ``ids`` (indices or a slice) only."""
         sel = slice(None) if ids is None else ids
         return compute_state(self.sim.qpos[sel], self.sim.qvel[sel], self.q_target[sel], self.command[sel],
                              self.p_world_ref[sel], self.yaw_ref[sel], self.gait_time[sel], self.cfg.gait)
@@ -255,33 +259,64 @@ class OmniWalkTask:
         (and the current one for the others), ``info["time_outs"]`` the truncations for bootstrapping,
         ``info["reward_terms"]`` each unscaled term, ``info["diverged"]`` the robots whose physics diverged.
         """
+        self.step_async(actions, ALL_ROWS, background=False)
+        return self.step_wait(ALL_ROWS)
+
+    def step_async(self, actions: np.ndarray, rows: slice, background: bool = True) -> None:
+        """Start the step of the robots ``rows`` (a slice) with their ``(n, 10)`` actions.
+
+        The physics runs on the simulator's background thread (``background``) while the caller works
+        on other rows; :meth:`step_wait` finishes the step. A robot's step is the same whichever groups
+        it is stepped in; what the task's shared generator draws (resets, pushes, commands) follows the
+        order in which groups are finished.
+        """
         t0 = time.perf_counter()
-        actions = self._check_actions(actions)
-        ctrl = self._apply_actions(actions)
+        n = len(range(*rows.indices(self.num_envs)))
+        actions = self._check_actions(actions, n)
+        ctrl = self._apply_actions(actions, rows)
         t1 = time.perf_counter()
-        result = self.sim.step(ctrl)
+        if background:
+            self.sim.step_async(ctrl, rows)
+            self._stepping[rows.indices(self.num_envs)[:2]] = (actions, None)
+        else:
+            self._stepping[rows.indices(self.num_envs)[:2]] = (actions, self.sim.step(ctrl, rows))
         t2 = time.perf_counter()
-        self._apply_pushes()
-        self._advance_clocks()
-        state = self._state = self._compute_state()
+        self.timings["task"] += t1 - t0
+        self.timings["physics"] += t2 - t1
+
+    def step_wait(self, rows: slice) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        """Finish the :meth:`step_async` of ``rows``: what :meth:`step` returns, for those robots."""
+        key = rows.indices(self.num_envs)[:2]
+        if key not in self._stepping:
+            raise RuntimeError(f"step_wait: rows {key[0]}:{key[1]} were not started with step_async")
+        t1 = time.perf_counter()
+        actions, result = self._stepping.pop(key)
+        if result is None:
+            result = self.sim.step_wait(rows)
+        t2 = time.perf_counter()
+        self._apply_pushes(rows)
+        self._advance_clocks(rows)
+        state = self._compute_state(rows)
+        self._store_state(rows, state)
         sensed = self._read_sensors(result.sensordata)
         terminated = self._terminations(state, sensed, result.diverged)
-        truncated = (self.episode_step >= self.cfg.episode_steps) & ~terminated
-        terms, reward = self._rewards(state, actions, sensed, terminated, result.diverged)
-        self.last_action = actions
-        self.last_torque = sensed.torque
-        self._torque_valid[:] = True
-        self.episode_return += reward
-        obs = self._obs = self.observation()
+        truncated = (self.episode_step[rows] >= self.cfg.episode_steps) & ~terminated
+        terms, reward = self._rewards(state, actions, sensed, terminated, result.diverged, rows)
+        self.last_action[rows] = actions
+        self.last_torque[rows] = sensed.torque
+        self._torque_valid[rows] = True
+        self.episode_return[rows] += reward
+        obs = flatten(self._observation_terms(state))
         obs[result.diverged] = 0.0
+        self._obs[rows] = obs
         done = terminated | truncated
         info: dict[str, Any] = {
             "reward_terms": terms,
             "time_outs": truncated.copy(),
             "diverged": result.diverged.copy(),
             "final_obs": obs,
-            "episode_return": np.where(done, self.episode_return, np.nan),
-            "episode_length": np.where(done, self.episode_step, 0),
+            "episode_return": np.where(done, self.episode_return[rows], np.nan),
+            "episode_length": np.where(done, self.episode_step[rows], 0),
             "contact": sensed.contact,
             "sole_pos": sensed.sole_pos,
             "tracking_abs_err": state.tracking_abs_err(),
@@ -289,51 +324,63 @@ class OmniWalkTask:
         t3 = time.perf_counter()
         if done.any():
             info["final_obs"] = obs.copy()
-            obs = self.reset(np.flatnonzero(done))
-        self._resample_commands()
+            self.reset(key[0] + np.flatnonzero(done))
+            obs = self._obs[rows].copy()
+        self._resample_commands(rows)
         t4 = time.perf_counter()
         self.timings["physics"] += t2 - t1
-        self.timings["task"] += (t1 - t0) + (t3 - t2)
+        self.timings["task"] += t3 - t2
         self.timings["reset"] += t4 - t3
         return obs, reward.astype(np.float32), terminated, truncated, info
 
-    def _check_actions(self, actions: np.ndarray) -> np.ndarray:
-        """``(N, 10)`` finite actions clipped to [-1, 1]; a wrong shape or a non-finite action is a one-line error."""
+    def _store_state(self, rows: slice, state: TaskState) -> None:
+        """Make ``state`` (of ``rows``) the current state of those robots."""
+        if self._state is None or state.q.shape[0] == self.num_envs:
+            self._state = state
+            return
+        for f in dataclasses.fields(state):
+            getattr(self._state, f.name)[rows] = getattr(state, f.name)
+
+    def _check_actions(self, actions: np.ndarray, n: int) -> np.ndarray:
+        """``(n, 10)`` finite actions clipped to [-1, 1]; a wrong shape or a non-finite action is a one-line error."""
         actions = np.asarray(actions, dtype=np.float64)
-        if actions.shape != (self.num_envs, self.action_dim):
-            raise ValueError(f"step: actions must have shape {(self.num_envs, self.action_dim)}, got {actions.shape}")
+        if actions.shape != (n, self.action_dim):
+            raise ValueError(f"step: actions must have shape {(n, self.action_dim)}, got {actions.shape}")
         bad = ~np.isfinite(actions).all(axis=1)
         if bad.any():
             raise ValueError(f"step: non-finite action for env index {int(np.flatnonzero(bad)[0])}")
         return np.clip(actions, -1.0, 1.0)
 
-    def _apply_actions(self, actions: np.ndarray) -> np.ndarray:
+    def _apply_actions(self, actions: np.ndarray, rows: slice) -> np.ndarray:
         """Integrate the target increments (Eq. 19) and return the (possibly delayed) targets to send."""
-        self.q_target = np.clip(self.q_target + self.cfg.action_scale * actions, self._lower, self._upper)
-        if self._target_history.shape[1] == 1 or not self._delay.any():  # no robot is delayed: the history is unread
-            return self.q_target
-        self._target_history = np.roll(self._target_history, 1, axis=1)
-        self._target_history[:, 0] = self.q_target
-        return self._target_history[np.arange(self.num_envs), self._delay]
+        q_target = self.q_target[rows] = np.clip(self.q_target[rows] + self.cfg.action_scale * actions,
+                                                 self._lower, self._upper)
+        delay = self._delay[rows]
+        if self._target_history.shape[1] == 1 or not delay.any():  # no robot is delayed: the history is unread
+            return q_target
+        history = self._target_history[rows]  # a view: the rolled history is written back into it
+        history[:] = np.roll(history, 1, axis=1)
+        history[:, 0] = q_target
+        return history[np.arange(len(delay)), delay]
 
-    def _apply_pushes(self) -> None:
+    def _apply_pushes(self, rows: slice) -> None:
         dr = self.cfg.domain_randomization
         if not dr.enabled or dr.push_interval_steps == 0:
             return
-        due = (self.episode_step + 1) % dr.push_interval_steps == 0
+        due = (self.episode_step[rows] + 1) % dr.push_interval_steps == 0
         if due.any():
-            self.sim.qvel[due, 0:2] += push_velocities(int(due.sum()), self.rng, dr)
+            self.sim.qvel[rows][due, 0:2] += push_velocities(int(due.sum()), self.rng, dr)
 
-    def _advance_clocks(self) -> None:
+    def _advance_clocks(self, rows: slice) -> None:
         """One policy period along the reference path (kept near the trunk), the gait clock and the episode."""
-        self.p_world_ref, self.yaw_ref = advance_path(self.p_world_ref, self.yaw_ref, self.command,
-                                                      self.spec.control_dt)
-        self.gait_time += 1.0
-        self.episode_step += 1
-        self.p_world_ref = limit_path_lag(self.p_world_ref, self.sim.qpos[:, :2], self.cfg.max_path_lag)
+        p_world_ref, self.yaw_ref[rows] = advance_path(self.p_world_ref[rows], self.yaw_ref[rows], self.command[rows],
+                                                       self.spec.control_dt)
+        self.gait_time[rows] += 1.0
+        self.episode_step[rows] += 1
+        self.p_world_ref[rows] = limit_path_lag(p_world_ref, self.sim.qpos[rows, :2], self.cfg.max_path_lag)
 
     def _read_sensors(self, sensordata: np.ndarray) -> Sensed:
-        """Decode one step's ``(N, substeps, nsensordata)`` sensor values."""
+        """Decode one step's ``(n, substeps, nsensordata)`` sensor values."""
         n = len(sensordata)
         return Sensed(
             torque=sensordata[:, :, self._torque_cols].mean(axis=1),
@@ -349,14 +396,14 @@ class OmniWalkTask:
         return fallen | (cfg.terminate_on_non_foot_contact & sensed.non_foot_contact) | diverged
 
     def _rewards(self, state: TaskState, actions: np.ndarray, sensed: Sensed, terminated: np.ndarray,
-                 diverged: np.ndarray) -> tuple[dict[str, np.ndarray], np.ndarray]:
+                 diverged: np.ndarray, rows: slice) -> tuple[dict[str, np.ndarray], np.ndarray]:
         """The unscaled reward terms and the weighted sum (a diverged robot earns only the fall penalty)."""
         inputs = RewardInputs(
             state=state,
             actions=actions,
-            last_action=self.last_action,
+            last_action=self.last_action[rows],
             torque=sensed.torque,
-            last_torque=np.where(self._torque_valid[:, None], self.last_torque, sensed.torque),
+            last_torque=np.where(self._torque_valid[rows, None], self.last_torque[rows], sensed.torque),
             peak_torque=self._peak,
             contact=sensed.contact,
             sole_pos=sensed.sole_pos,
@@ -369,14 +416,15 @@ class OmniWalkTask:
         reward = sum(self.cfg.reward_scales[name] * terms[name] for name in self.reward_terms)
         return terms, reward
 
-    def _resample_commands(self) -> None:
+    def _resample_commands(self, rows: slice) -> None:
         """Draw new commands every ``command_resample_steps`` steps of an episode (0: never)."""
         every = self.cfg.command_resample_steps
         if not every:
             return
-        due = (self.episode_step > 0) & (self.episode_step % every == 0)
+        steps = self.episode_step[rows]
+        due = (steps > 0) & (steps % every == 0)
         if due.any():
-            ids = np.flatnonzero(due)
+            ids = rows.indices(self.num_envs)[0] + np.flatnonzero(due)
             self.set_commands(ids, self.sample_commands(len(ids)))
 
     # -- checkpoints ----------------------------------------------------------------------------------

@@ -1,5 +1,6 @@
 """Training on the real task: episodes reach the parts, CLPPO resumes bit-identically, train/play CLI."""
 
+import dataclasses
 import json
 
 import numpy as np
@@ -145,6 +146,22 @@ def test_init_from_takes_weights_and_optimiser_but_starts_fresh(tmp_path):
     env.task.close()
 
 
+def test_async_update_on_the_task_resumes_bit_identically_and_is_refused_where_absent(tmp_path, capsys):
+    def settings(total):
+        return TrainSettings(algo="ppo", total_samples=total, num_envs=4, seed=3,
+                             learner={"num_steps": 8, "epochs": 1, "num_minibatches": 1, "async_update": True},
+                             task={"nthread": 1, "reference_dataset": None}, checkpoint_every=1)
+    (straight, env_a), (second, env_c), env_b = _straight_and_resumed(settings, tmp_path)
+    assert torch.equal(_weights(straight), _weights(second))
+    np.testing.assert_array_equal(env_a.task.sim.state, env_c.task.sim.state)
+    for env in (env_a, env_b, env_c):
+        env.task.close()
+    assert main(["train", "--algo", "ours", "--async-update", "--steps", "8", "--no-progress"]) == 2
+    assert "only the PPO-based algorithms" in capsys.readouterr().err
+    assert main(["train", "--resume", str(tmp_path / "b"), "--async-update"]) == 2
+    assert "--async-update cannot change it" in capsys.readouterr().err
+
+
 def test_train_cli_rejects_bad_config_key(capsys):
     assert main(["train", "--task", '{"num_env": 3}', "--steps", "8", "--no-progress"]) == 2
     assert "unknown key 'num_env'" in capsys.readouterr().err
@@ -220,3 +237,31 @@ def test_ablation_flags_reach_the_learner(tmp_path):
         ablate(get_algorithm("ppo"), {"no_replay": True})
     with pytest.raises(ValueError, match="unknown ablation"):
         ablate(get_algorithm("ours"), {"no_repaly": True})
+
+
+@pytest.mark.parametrize("algo", ["ppo", "ours"])
+def test_env_groups_pipeline_equals_the_groups_stepped_in_turn_and_resumes(tmp_path, algo):
+    learner = {"num_steps": 8}
+    learner.update({"batch_size": 16, "warmup_steps": 4, "utd_ratio": 0.5} if algo == "ours"
+                   else {"epochs": 1, "num_minibatches": 1})
+
+    def settings(total):
+        return TrainSettings(algo=algo, total_samples=total, num_envs=5, seed=2, learner=learner, env_groups=2,
+                             task={"nthread": 2, "episode_steps": 12, "reference_dataset": None},
+                             checkpoint_every=1)
+
+    serial, env_s = build_runner(settings(4 * 40), tmp_path / "serial", progress=False)
+    env_s.background_physics = False
+    serial.train()
+    (straight, env_a), (second, env_c), env_b = _straight_and_resumed(
+        lambda total: settings(total // 32 * 40), tmp_path)
+    for runner, env in ((straight, env_a), (second, env_c)):
+        assert runner.samples == serial.samples == 4 * 40
+        assert torch.equal(_learner_weights(runner), _learner_weights(serial))
+        np.testing.assert_array_equal(env.task.sim.state, env_s.task.sim.state)
+    plain, env_p = build_runner(dataclasses.replace(settings(4 * 40), env_groups=1), tmp_path / "plain",
+                                progress=False)
+    plain.train()  # one group draws resets and normaliser updates in another order: another run
+    assert not torch.equal(_learner_weights(plain), _learner_weights(serial))
+    for env in (env_s, env_a, env_b, env_c, env_p):
+        env.task.close()

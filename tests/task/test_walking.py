@@ -180,6 +180,76 @@ def test_batched_equals_one_by_one():
     batched.close()
 
 
+def _grouped_rollout(background, steps=120, n=6, groups=(slice(0, 2), slice(2, 6))):
+    """Steps of a task in two groups (the runner's pipeline order): obs, rewards, physics, draws."""
+    cfg = config_from_dict({"num_envs": n, "nthread": 2, "seed": 5, "episode_steps": 40, "reference_dataset": None,
+                            "command_resample_steps": 25, "domain_randomization": {"enabled": True}})
+    task = OmniWalkTask(cfg)
+    rng = np.random.default_rng(0)
+    out = []
+    for _ in range(steps):
+        actions = rng.uniform(-1.0, 1.0, size=(n, 10))
+        for rows in groups:
+            task.step_async(actions[rows], rows, background=background)
+        for rows in groups:
+            obs, reward, terminated, truncated, info = task.step_wait(rows)
+            out += [obs, reward, terminated, truncated, info["final_obs"]]
+        out += [task.sim.state.copy(), task.command.copy()]
+    task.close()
+    return out
+
+
+def test_groups_stepped_in_the_background_equal_the_same_groups_stepped_in_turn():
+    background, serial = _grouped_rollout(True), _grouped_rollout(False)
+    assert sum(np.count_nonzero(a) for a in background[3::12]) > 0  # episodes ended (resets drew) on the way
+    for a, b in zip(background, serial, strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_one_group_of_all_robots_is_the_plain_step():
+    cfg = default_config(num_envs=3, nthread=1, reference_dataset=None)
+    plain, grouped = OmniWalkTask(cfg), OmniWalkTask(cfg)
+    actions = np.random.default_rng(2).uniform(-1.0, 1.0, size=(60, 3, 10))
+    for a in actions:
+        expected = plain.step(a)
+        grouped.step_async(a, slice(0, 3))
+        got = grouped.step_wait(slice(0, 3))
+        for x, y in zip(expected[:4], got[:4], strict=True):
+            np.testing.assert_array_equal(x, y)
+    np.testing.assert_array_equal(plain.sim.state, grouped.sim.state)
+    with pytest.raises(RuntimeError, match="were not started"):
+        grouped.step_wait(slice(0, 3))
+    grouped.step_async(actions[0], slice(0, 3))
+    with pytest.raises(RuntimeError, match="already stepping"):
+        grouped.sim.step_async(np.zeros((3, 10)), slice(0, 3))
+    grouped.step_wait(slice(0, 3))
+    plain.close()
+    grouped.close()
+
+
+def test_action_delay_sends_the_previous_targets():
+    t = OmniWalkTask(config_from_dict({"num_envs": 8, "nthread": 1, "reference_dataset": None,
+                                       "domain_randomization": {"enabled": True, "max_action_delay_steps": 1}}))
+    delayed = t._delay == 1
+    assert delayed.any() and (~delayed).any()
+    sent = []
+    original = t.sim.step
+
+    def record(ctrl, rows=slice(None)):
+        sent.append(np.array(ctrl))
+        return original(ctrl, rows)
+
+    t.sim.step = record
+    targets = []
+    for k in range(3):
+        t.step(np.full((8, 10), 0.5 * (-1) ** k))
+        targets.append(t.q_target.copy())
+    for k in (1, 2):
+        np.testing.assert_array_equal(sent[k][delayed], targets[k - 1][delayed])
+        np.testing.assert_array_equal(sent[k][~delayed], targets[k][~delayed])
+    t.close()
+
+
 # ----------------------------------------------------------------------------------- bad input
 
 

@@ -12,7 +12,7 @@ from biped.apps.bench.env import bench_env, bench_train
 from biped.apps.bench.footsteps import run as bench_footsteps
 from biped.apps.bench.walk import run as bench_walk
 from biped.core.validate import AT_LEAST_ONE
-from learning.registry import ALGORITHMS
+from learning.registry import ALGORITHMS, get_algorithm
 
 _BENCHES = ("env", "train", "footsteps", "walk")
 
@@ -30,6 +30,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="rollout threads (default: all cores)")
     parser.add_argument("--algo", nargs="+", choices=list(ALGORITHMS), default=["ppo", "ours"],
                         help="train: algorithms (default ppo ours)")
+    parser.add_argument("--async-update", action="store_true",
+                        help="train: also measure each PPO-based algorithm with --async-update (as ALGO/async)")
+    parser.add_argument("--env-groups", type=number_arg(int, AT_LEAST_ONE), default=None, metavar="G",
+                        help="train: also measure each algorithm with --env-groups G (as ALGO/gG)")
     parser.add_argument("--iterations", type=number_arg(int, AT_LEAST_ONE), default=2,
                         help="train: iterations; the last is reported")
     parser.add_argument("--task", type=json_object_arg, default={}, metavar="JSON",
@@ -45,10 +49,17 @@ _TRAIN_MEDIANS = ("samples_per_s", "train_vs_raw", "env_vs_raw", "physics_vs_raw
 
 def _run_train(args: argparse.Namespace) -> int:
     num_envs = args.envs[0] if args.envs != [64, 256] else 64
-    runs: dict[str, list[dict]] = {algo: [] for algo in args.algo}
-    for _ in range(args.rounds):  # interleaved, so that a drifting machine hits every algorithm alike
-        for algo in args.algo:
-            runs[algo].append(bench_train(algo, args.iterations, num_envs, task_overrides=args.task))
+    variants = {algo: (algo, {}, 1) for algo in args.algo}  # name: (algorithm, learner overrides, env groups)
+    for algo in args.algo:
+        if args.async_update and get_algorithm(algo).learner == "ppo":
+            variants[f"{algo}/async"] = (algo, {"async_update": True}, 1)
+        if args.env_groups and args.env_groups > 1:
+            variants[f"{algo}/g{args.env_groups}"] = (algo, {}, args.env_groups)
+    runs: dict[str, list[dict]] = {name: [] for name in variants}
+    for _ in range(args.rounds):  # interleaved, so that a drifting machine hits every variant alike
+        for name, (algo, learner, groups) in variants.items():
+            runs[name].append(bench_train(algo, args.iterations, num_envs, learner=learner, task_overrides=args.task,
+                                          env_groups=groups))
     result: dict[str, Any] = {"num_envs": num_envs, "rounds": args.rounds, "per_algo": {}}
     for algo, rows in runs.items():
         entry = {key: statistics.median(r[key] for r in rows) for key in _TRAIN_MEDIANS}
@@ -57,19 +68,27 @@ def _run_train(args: argparse.Namespace) -> int:
         result["per_algo"][algo] = entry
     if "ppo" in runs and "ours" in runs:
         result["ours_vs_ppo"] = result["per_algo"]["ours"]["samples_per_s"] / result["per_algo"]["ppo"]["samples_per_s"]
+    for name in runs:  # each variant against its plain twin, pair by pair (same round, same minutes)
+        if "/" in name:
+            base = name.split("/")[0]
+            pairs = [a["samples_per_s"] / b["samples_per_s"] for a, b in zip(runs[name], runs[base], strict=True)]
+            result["per_algo"][name]["vs_plain"] = statistics.median(pairs)
     if args.json:
         print(json.dumps(result))
         return 0
     print(f"train: {num_envs} envs, medians of {args.rounds} interleaved rounds; raw = bare mujoco.rollout right after")
-    print(f"{'algo':>6}{'samples/s':>11}{'(min-max)':>14}{'train/raw':>11}{'env/raw':>9}{'phys/raw':>10}"
+    print(f"{'algo':>10}{'samples/s':>11}{'(min-max)':>14}{'train/raw':>11}{'env/raw':>9}{'phys/raw':>10}"
           f"{'physics':>9}{'task':>7}{'reset':>7}{'infer':>7}{'update':>8}{'upd s/1k':>10}")
     for algo, e in result["per_algo"].items():
-        print(f"{algo:>6}{e['samples_per_s']:>11.0f}{e['samples_per_s_min']:>7.0f}-{e['samples_per_s_max']:<6.0f}"
+        print(f"{algo:>10}{e['samples_per_s']:>11.0f}{e['samples_per_s_min']:>7.0f}-{e['samples_per_s_max']:<6.0f}"
               f"{e['train_vs_raw']:>11.2f}{e['env_vs_raw']:>9.2f}{e['physics_vs_raw']:>10.2f}"
               f"{e['physics_share']:>9.1%}{e['task_share']:>7.1%}{e['reset_share']:>7.1%}"
               f"{e['inference_share']:>7.1%}{e['update_share']:>8.1%}{e['update_s_per_1k_samples']:>10.3f}")
     if "ours_vs_ppo" in result:
         print(f"ours vs ppo samples/s: {result['ours_vs_ppo']:.2f}")
+    for name, e in result["per_algo"].items():
+        if "vs_plain" in e:
+            print(f"{name} vs {name.split('/')[0]} samples/s (median of same-round pairs): {e['vs_plain']:.2f}")
     print("targets (ppo at the defaults): train/raw >= 0.6; ours vs ppo >= 0.8")
     return 0
 

@@ -89,11 +89,13 @@ def bench_env(env_counts: tuple[int, ...] = (64, 256), steps: int = 150, rounds:
 
 
 def bench_train(algo: str = "ppo", iterations: int = 2, num_envs: int = 64, num_steps: int = 512,
-                learner: dict[str, Any] | None = None, task_overrides: dict[str, Any] | None = None) -> dict[str, Any]:
+                learner: dict[str, Any] | None = None, task_overrides: dict[str, Any] | None = None,
+                env_groups: int = 1) -> dict[str, Any]:
     """End-to-end training samples/s at the defaults (all of collection and update), with its breakdown.
 
     Runs ``iterations`` full iterations in a temporary folder and reports the last one (the first
-    carries start-up costs). Right after, bare ``mujoco.rollout`` on the same task gives
+    carries start-up costs; with ``async_update`` in ``learner``, the last iteration's collection overlaps
+    the update of the one before, as in a long run). Right after, bare ``mujoco.rollout`` on the same task gives
     ``raw_physics_samples_per_s``: this machine's speed in the same minutes (a shared VM drifts), so
     that ``train_vs_raw`` compares runs taken at different times.
     """
@@ -103,7 +105,7 @@ def bench_train(algo: str = "ppo", iterations: int = 2, num_envs: int = 64, num_
 
     settings = TrainSettings(algo=algo, total_samples=iterations * num_envs * num_steps, num_envs=num_envs,
                              learner={"num_steps": num_steps, **(learner or {})}, checkpoint_every=10**6,
-                             task={"reference_dataset": None, **(task_overrides or {})})
+                             task={"reference_dataset": None, **(task_overrides or {})}, env_groups=env_groups)
     with tempfile.TemporaryDirectory() as folder:
         runner, env = build_runner(settings, Path(folder), progress=False)
         try:
