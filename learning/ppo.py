@@ -118,10 +118,15 @@ def gaussian_log_prob_from_noise(noise: torch.Tensor, log_std: torch.Tensor) -> 
 
 
 def clipped_surrogate_loss(log_probs: torch.Tensor, old_log_probs: torch.Tensor, advantages: torch.Tensor,
-                           clip: float) -> torch.Tensor:
-    """``−E[min(ρ A, clip(ρ, 1 − ε, 1 + ε) A)]`` with ``ρ = π(a|s) / π_old(a|s)``."""
+                           clip: float, weights: torch.Tensor | None = None) -> torch.Tensor:
+    """``−E[w · min(ρ A, clip(ρ, 1 − ε, 1 + ε) A)]`` with ``ρ = π(a|s) / π_old(a|s)`` (``w`` = 1 by default).
+
+    With a lagged update, ``π_old`` is the proximal policy (the one the update starts from) and ``w`` the
+    truncated importance weight of the behaviour policy (:data:`MAX_IMPORTANCE_WEIGHT`).
+    """
     ratio = torch.exp(log_probs - old_log_probs)
-    return -torch.min(ratio * advantages, torch.clamp(ratio, 1.0 - clip, 1.0 + clip) * advantages).mean()
+    surrogate = torch.min(ratio * advantages, torch.clamp(ratio, 1.0 - clip, 1.0 + clip) * advantages)
+    return -(surrogate if weights is None else weights * surrogate).mean()
 
 
 def clipped_value_loss(values: torch.Tensor, old_values: torch.Tensor, returns: torch.Tensor,
@@ -137,9 +142,15 @@ def gaussian_kl(mu_old: torch.Tensor, sigma_old: torch.Tensor, mu: torch.Tensor,
     return kl.sum(-1).mean()
 
 
-#: The statistics :meth:`PPO.update` returns (logged per iteration).
+#: The statistics :meth:`PPO.update` returns (logged per iteration); a lagged update adds the mean of its
+#: importance weights, ``policy/importance_weight``.
 UPDATE_STATS = ("loss/surrogate", "loss/value", "policy/entropy", "policy/kl", "policy/clip_fraction", "policy/std",
                 "learning_rate")
+ASYNC_STATS = (*UPDATE_STATS, "policy/importance_weight")
+
+#: Truncation ρ̄ of the behaviour policy's importance weights ``π_prox / π_behaviour`` in a lagged update
+#: (V-trace's ρ̄ = 1): a sample the learner already favours more than the behaviour policy did counts once.
+MAX_IMPORTANCE_WEIGHT = 1.0
 
 
 class PPO:
@@ -208,7 +219,7 @@ class PPO:
     @torch.no_grad()
     def act_inference(self, obs: np.ndarray) -> np.ndarray:
         """Deterministic mean actions (evaluation), no recording."""
-        self._finish_learning()
+        self._finish_learning_keep_stats()
         return self.model.policy_mean(self._tensor(obs)).cpu().numpy()
 
     @torch.no_grad()
@@ -233,7 +244,7 @@ class PPO:
         """One PPO update on the stored rollout; returns the losses and statistics to log.
 
         With ``async_update`` the update of this rollout starts in the background and the statistics
-        returned are those of the previous rollout's update (empty the first time).
+        returned are those of the previous rollout's update (NaN the first time: nothing was learned yet).
         """
         if not self.cfg.async_update:
             torch.set_num_threads(self.cfg.update_threads or os.cpu_count() or 1)
@@ -270,7 +281,7 @@ class PPO:
         if "error" in result:
             raise result["error"]
         stats, self._pending_stats = result.get("stats", self._pending_stats), {}
-        return stats or dict.fromkeys(UPDATE_STATS, math.nan)  # nothing learned yet: the same keys, no values
+        return stats or dict.fromkeys(ASYNC_STATS, math.nan)  # nothing learned yet: the same keys, no values
 
     def _sync_behaviour(self) -> None:
         """The behaviour model takes the learned networks; the learner takes the normaliser collection moved."""
@@ -285,6 +296,7 @@ class PPO:
             storage.values.copy_(self.model.critic(storage.obs.reshape(-1, self.obs_dim)).reshape(
                 storage.values.shape))
         storage.compute_returns(last_values, cfg.gamma, cfg.lam)
+        weights = self._decouple(storage) if cfg.async_update else None
         sums = {"surrogate": 0.0, "value": 0.0, "entropy": 0.0, "kl": 0.0, "clip_fraction": 0.0}
         count = 0
         for batch in storage.minibatches(cfg.num_minibatches, cfg.epochs, generator):
@@ -301,7 +313,8 @@ class PPO:
                     self.learning_rate = min(1e-2, self.learning_rate * 1.5)
                 for group in self.optimizer.param_groups:
                     group["lr"] = self.learning_rate
-            surrogate = clipped_surrogate_loss(log_probs, batch.log_probs, adv, cfg.clip)
+            surrogate = clipped_surrogate_loss(log_probs, batch.log_probs, adv, cfg.clip,
+                                               None if weights is None else batch.weights)
             values = self.model.critic(batch.obs, self.critic_hidden_dtype)
             value_loss = clipped_value_loss(values, batch.values, batch.returns, cfg.clip)
             loss = surrogate + cfg.value_coef * value_loss - cfg.entropy_coef * entropy
@@ -328,7 +341,36 @@ class PPO:
             "policy/std": float(self.model.actor.log_std.detach().exp().mean()),
             "learning_rate": self.learning_rate,
         })
+        if weights is not None:
+            stats["policy/importance_weight"] = weights
         return stats
+
+    @torch.no_grad()
+    def _decouple(self, storage: RolloutStorage) -> float:
+        r"""Make a rollout of the behaviour policy learnable from the model's current policy (decoupled PPO).
+
+        The rollout was collected one update ago; the model has moved since, and clipping around the
+        behaviour policy would leave it almost no room. As in decoupled PPO (Hilton et al. 2022), the
+        ratio is taken against the *proximal* policy, the model at the start of this update, and each
+        sample is weighted by the behaviour policy's importance weight, truncated at ρ̄:
+
+        .. math::
+
+            L = -\mathbb{E}_{\pi_b}\Big[\min\big(\bar\rho, \tfrac{\pi_{prox}}{\pi_b}\big)
+                \min\big(r A, \operatorname{clip}(r, 1 \pm ε) A\big)\Big], \quad r = \frac{\pi_θ}{\pi_{prox}}.
+
+        The stored log-probabilities, means and σ become the proximal policy's (the KL and the clip
+        fraction are then measured from it). Returns the weights' mean.
+        """
+        flat_obs = storage.obs.reshape(-1, self.obs_dim)
+        dist = self.model.actor.distribution(flat_obs)
+        shape = storage.log_probs.shape
+        proximal = dist.log_prob(storage.actions.reshape(flat_obs.shape[0], -1)).sum(-1).reshape(shape)
+        storage.weights.copy_(torch.exp(proximal - storage.log_probs).clamp(max=MAX_IMPORTANCE_WEIGHT))
+        storage.log_probs.copy_(proximal)
+        storage.mu.copy_(dist.mean.reshape(storage.mu.shape))
+        storage.sigma.copy_(dist.stddev.reshape(storage.sigma.shape))
+        return float(storage.weights.mean())
 
     # -- persistence ------------------------------------------------------------------------------------
     def export_policy(self) -> torch.nn.Module:

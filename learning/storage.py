@@ -58,6 +58,7 @@ class Batch:
     returns: torch.Tensor
     mu: torch.Tensor
     sigma: torch.Tensor
+    weights: torch.Tensor
 
 
 class RolloutStorage:
@@ -76,6 +77,8 @@ class RolloutStorage:
         self.sigma = torch.zeros(*shape, action_dim, device=device)
         self.advantages = torch.zeros(shape, device=device)
         self.returns = torch.zeros(shape, device=device)
+        #: per-transition weights of the surrogate (1; the truncated importance weights of a lagged update)
+        self.weights = torch.ones(shape, device=device)
         self.step = 0
 
     @property

@@ -10,8 +10,8 @@ from learning.checkpoint import CheckpointError, latest_checkpoint, load_checkpo
 from learning.export import export_onnx, verify_onnx
 from learning.networks import RunningNormalizer, critic_hidden_dtype, forward_mixed, mlp, native_bf16_matmul
 from learning.ppo import (
+    ASYNC_STATS,
     PPO,
-    UPDATE_STATS,
     PPOConfig,
     clipped_surrogate_loss,
     clipped_value_loss,
@@ -65,6 +65,8 @@ def test_ppo_loss_pieces_by_hand():
     assert clipped_surrogate_loss(new, old, adv, 0.2).item() == pytest.approx(-0.85)
     adv = torch.tensor([-1.0, -1.0])  # min(-1.5, -1.2) = -1.5 ; min(-0.5, -0.8) = -0.8
     assert clipped_surrogate_loss(new, old, adv, 0.2).item() == pytest.approx(1.15)
+    # importance-weighted (a lagged update): -(0.5 * -1.5 + 1.0 * -0.8) / 2
+    assert clipped_surrogate_loss(new, old, adv, 0.2, torch.tensor([0.5, 1.0])).item() == pytest.approx(0.775)
     v, v_old, ret = torch.tensor([2.0]), torch.tensor([1.0]), torch.tensor([3.0])
     # unclipped (2-3)^2 = 1 ; clipped 1.2 -> (1.2-3)^2 = 3.24 ; max = 3.24
     assert clipped_value_loss(v, v_old, ret, 0.2).item() == pytest.approx(3.24)
@@ -203,11 +205,12 @@ def test_async_update_acts_with_the_previous_update_and_logs_one_iteration_late(
 
     rollout()
     first = ppo.update(obs)  # starts learning from rollout 1 and returns at once
-    assert set(first) == set(UPDATE_STATS) and all(math.isnan(v) for v in first.values())
+    assert set(first) == set(ASYNC_STATS) and all(math.isnan(v) for v in first.values())
     before = actor(ppo.behaviour)
     rollout()  # collected by the initial policy while rollout 1 is learned from
     second = ppo.update(obs)  # rollout 1's statistics; the behaviour model takes its result
-    assert all(math.isfinite(second[k]) for k in UPDATE_STATS)
+    assert all(math.isfinite(second[k]) for k in ASYNC_STATS)
+    assert 0.0 < second["policy/importance_weight"] <= 1.0
     assert not torch.equal(actor(ppo.behaviour), before)
 
 
