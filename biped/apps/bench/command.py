@@ -31,7 +31,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--algo", nargs="+", choices=list(ALGORITHMS), default=["ppo", "ours"],
                         help="train: algorithms (default ppo ours)")
     parser.add_argument("--async-update", action="store_true",
-                        help="train: also measure each PPO-based algorithm with --async-update (as ALGO/async)")
+                        help="train: also measure each PPO-based algorithm with --async-update (as ALGO/async; "
+                             "at least 3 iterations, the last reported)")
     parser.add_argument("--env-groups", type=number_arg(int, AT_LEAST_ONE), default=None, metavar="G",
                         help="train: also measure each algorithm with --env-groups G (as ALGO/gG)")
     parser.add_argument("--iterations", type=number_arg(int, AT_LEAST_ONE), default=2,
@@ -58,7 +59,9 @@ def _run_train(args: argparse.Namespace) -> int:
     runs: dict[str, list[dict]] = {name: [] for name in variants}
     for _ in range(args.rounds):  # interleaved, so that a drifting machine hits every variant alike
         for name, (algo, learner, groups) in variants.items():
-            runs[name].append(bench_train(algo, args.iterations, num_envs, learner=learner, task_overrides=args.task,
+            # an async update reaches its steady state (collection beside the update before) at iteration 3
+            iterations = max(args.iterations, 3) if learner.get("async_update") else args.iterations
+            runs[name].append(bench_train(algo, iterations, num_envs, learner=learner, task_overrides=args.task,
                                           env_groups=groups))
     result: dict[str, Any] = {"num_envs": num_envs, "rounds": args.rounds, "per_algo": {}}
     for algo, rows in runs.items():

@@ -130,6 +130,7 @@ def bench_train(algo: str = "ppo", iterations: int = 2, num_envs: int = 64, num_
         "train_vs_raw": rate / raw,
         # the env step inside training (physics, task code, resets) and its physics alone, against bare rollout
         "env_vs_raw": rate / last["perf/env_share"] / raw,
-        "physics_vs_raw": rate / last["perf/env_physics_share"] / raw,
+        # with groups, the env's physics timer holds the main thread's wait for physics, not physics
+        "physics_vs_raw": rate / last["perf/env_physics_share"] / raw if env_groups == 1 else float("nan"),
         "update_s_per_1k_samples": 1000.0 * last["perf/update_share"] / rate,
     }
