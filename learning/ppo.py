@@ -254,8 +254,8 @@ class PPO:
         last_values = self._last_values(last_obs)
         self.storage, self._learning = self._learning, self.storage
         self._launched = True
-        self._thread = threading.Thread(target=self._learn_in_background, args=(last_values,), daemon=True,
-                                        name="ppo-update")
+        # not a daemon: an interpreter that exits waits for the update instead of killing it inside torch
+        self._thread = threading.Thread(target=self._learn_in_background, args=(last_values,), name="ppo-update")
         self._thread.start()
         return stats
 

@@ -189,6 +189,11 @@ def test_async_update_is_deterministic_and_resumes_bit_identically(tmp_path):
     assert torch.equal(_weights(a), _weights(second))
     with pytest.raises(CheckpointError, match="async_update differs"):
         _runner(tmp_path / "mixed", total=4 * 16 * 16).load(latest_checkpoint(tmp_path / "resumed"))
+    tuned = _runner(tmp_path / "tuned", total=16 * 16, async_update=True)
+    tuned.init_from(tmp_path / "resumed")  # fine-tuning acts with the weights it starts from
+    for behaviour, model in zip(tuned.learner.behaviour.parameters(), tuned.learner.model.parameters(), strict=True):
+        assert torch.equal(behaviour, model)
+    assert torch.equal(_weights(tuned), _weights(second))
 
 
 def test_async_update_acts_with_the_previous_update_and_logs_one_iteration_late():
