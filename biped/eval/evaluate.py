@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Any
 
 from biped.eval.analysis import TraceAnalysis, analyze_trace
+from biped.eval.hardware import hardware_hints
 from biped.eval.policy import OnnxPolicy, resolve_policy
 from biped.eval.replay import pd_replay, replay_summary
 from biped.eval.rollout import rollout_scenario
@@ -40,6 +41,7 @@ def evaluate_policy(
     traces = rollout_scenario(policy, sc, episodes, steps, {**(task_cfg or {}), **(task_overrides or {})}, seed)
     analyses = [analyze_trace(tr) for tr in traces]
     metrics = summarize(analyses, episodes)
+    metrics["hardware"] = hardware_hints(analyses, metrics["zmp_margin_p5"], metrics["zmp_margin_median"])
     metrics["source"] = {"kind": "policy", "path": str(onnx_path), "obs_dim": int(policy.obs_dim)}
     metrics["scenario"] = sc.as_dict()
     metrics["seed"] = seed

@@ -108,8 +108,8 @@ def rollout_scenario(
         raise ValueError(f"episodes and steps must be >= 1, got {episodes} and {steps}")
     threads = nthread or max(1, min(episodes, os.cpu_count() or 1))
     cfg = evaluation_config(task_overrides, episodes, threads, seed, scenario.round_steps)
-    # the records below and the traces copied from them: about 2 x 60 float64 per robot and sample
-    check_memory(2 * 60 * 8 * (steps + 1) * episodes, f"{episodes} episodes of {steps} steps")
+    # the records below and the traces copied from them: about 2 x 80 float64 per robot and sample
+    check_memory(2 * 80 * 8 * (steps + 1) * episodes, f"{episodes} episodes of {steps} steps")
     task = OmniWalkTask(cfg)
     try:
         n = episodes
@@ -144,6 +144,8 @@ def rollout_scenario(
             "targets": np.zeros((T, n, 3, 3)),
             "target_sides": np.zeros((T, n, 3), dtype=np.int64),
             "segment": np.zeros((T, n), dtype=np.int64),
+            "torque": np.zeros((T, n, task.action_dim)),
+            "q_target": np.zeros((T, n, task.action_dim)),
         }
         falls = np.zeros(n, dtype=np.int64)
         fall_times: list[list[float]] = [[] for _ in range(n)]
@@ -157,6 +159,8 @@ def rollout_scenario(
             rec["targets"][k] = s.footsteps
             rec["target_sides"][k] = s.footstep_sides
             rec["segment"][k] = round_index
+            rec["torque"][k] = task.last_torque
+            rec["q_target"][k] = task.q_target
             for i in range(n):
                 rec["cop"][k, i], rec["force"][k, i] = cops[i](task.sim.qpos[i], task.sim.qvel[i], task.q_target[i])
                 rec["qacc"][k, i] = cops[i].data.qacc
@@ -197,6 +201,8 @@ def rollout_scenario(
                     footstep_sides=scenario.footstep_sides,
                     has_switches=scenario.has_switches,
                     fall_times=fall_times[i],
+                    torque=rec["torque"][:, i].copy(),
+                    q_target=rec["q_target"][:, i].copy(),
                 )
             )
         return traces

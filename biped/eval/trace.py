@@ -47,6 +47,8 @@ class Trace:
         footstep_sides: ``(K,)`` their sides, or None.
         has_switches: The commands switch on purpose (sway at switches applies).
         fall_times: Time of each fall since the start of the rollout [s].
+        torque: ``(T, 10)`` actuator torque averaged over the step that ended at the sample [N·m], or None.
+        q_target: ``(T, 10)`` the PD targets after the sample's step [rad], or None.
     """
 
     name: str
@@ -71,6 +73,8 @@ class Trace:
     footstep_sides: np.ndarray | None = None
     has_switches: bool = False
     fall_times: list[float] = field(default_factory=list)
+    torque: np.ndarray | None = None
+    q_target: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.qpos)

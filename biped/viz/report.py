@@ -51,6 +51,32 @@ def _cell(value: Any, scale: float = 1.0) -> str:
     return f"{v:.3g}" if abs(v) < 100 else f"{v:.0f}"
 
 
+def _hardware_lines(hints: dict[str, Any] | None) -> list[str]:
+    """The report's sim-to-real section (``biped.eval.hardware``), or nothing."""
+    if not hints:
+        return []
+    robot = hints["robot"]
+    lines = ["", "## Before hardware (sim-to-real hints)", "",
+             "What this gait asks of the actuators and soles (p99 over every step; torque is the step's mean "
+             "over its physics substeps). Flags use the thresholds in docs/analysis.md.", "",
+             "| joint | torque p99 [N·m] | limit | share | at limit | speed p99 [rad/s] | limit | share | "
+             "power p99 [W] | target rate p99 [rad/s] |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for name, j in hints["joints"].items():
+        lines.append(f"| {name} | {_cell(j['torque_p99'])} | {_cell(j['torque_limit'])} | "
+                     f"{_cell(j['torque_share'], 100)} % | {_cell(j['saturated_frac'], 100)} % | "
+                     f"{_cell(j['velocity_p99'])} | {_cell(j['velocity_limit'])} | "
+                     f"{_cell(j['velocity_share'], 100)} % | {_cell(j['power_p99'])} | {_cell(j['target_rate_p99'])} |")
+    lines += ["", f"- mechanical power (positive, all joints): mean {_cell(robot['power_mean_W'])} W, "
+              f"p99 {_cell(robot['power_p99_W'])} W",
+              f"- touch-down speed: median {_cell(robot['impact_velocity_median'])} m/s, "
+              f"p95 {_cell(robot['impact_velocity_p95'])} m/s ({robot['touchdowns']} touch-downs)",
+              f"- peak normal force on one sole: {_cell(robot['peak_contact_force_over_weight'])} body weights",
+              f"- ZMP margin to the support polygon's edge: p5 {_cell(robot['zmp_margin_p5'], 100)} cm, "
+              f"median {_cell(robot['zmp_margin_median'], 100)} cm", ""]
+    lines += [f"- **flag**: {f}" for f in hints["flags"]] or ["- no flags"]
+    return lines
+
+
 def write_report(path: str | Path, metrics: dict[str, Any], figures: Sequence[Path], title: str | None = None,
                  notes: Sequence[str] = ()) -> Path:
     """Write ``report.md``: source, scenario, the metric table, the ZMP comparison and the figures."""
@@ -86,6 +112,7 @@ def write_report(path: str | Path, metrics: dict[str, Any], figures: Sequence[Pa
               f"{_cell(zmp.get('centroidal_vs_contact_p95'), 100)} |",
               f"| centroidal vs placo plan | {_cell(zmp.get('centroidal_vs_planned_rms'), 100)} | "
               f"{_cell(zmp.get('centroidal_vs_planned_p95'), 100)} |"]
+    lines += _hardware_lines(metrics.get("hardware"))
     pd_replay = metrics.get("pd_replay")
     if pd_replay:
         lines += ["", "## Open-loop PD replay", "",
