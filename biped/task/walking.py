@@ -210,7 +210,12 @@ class OmniWalkTask:
 
         Returns the full ``(N, obs_dim)`` observation.
         """
-        ids = np.arange(self.num_envs) if env_ids is None else np.asarray(env_ids, dtype=np.int64)
+        self._reset(np.arange(self.num_envs) if env_ids is None else np.asarray(env_ids, dtype=np.int64),
+                    initial_states)
+        return self._obs.copy()
+
+    def _reset(self, ids: np.ndarray, initial_states: InitialStates | None = None) -> None:
+        """:meth:`reset` of ``ids`` without the copy of the observation (a step reads its rows itself)."""
         if len(ids):
             init = initial_states or self.initial_state_fn(ids)
             self._apply_reset(ids, init)
@@ -222,7 +227,6 @@ class OmniWalkTask:
             for f in dataclasses.fields(sub):
                 getattr(self._state, f.name)[ids] = getattr(sub, f.name)
             self._obs[ids] = flatten(self._observation_terms(sub))
-        return self._obs.copy()
 
     def _apply_reset(self, ids: np.ndarray, init: InitialStates) -> None:
         n = len(ids)
@@ -324,7 +328,7 @@ class OmniWalkTask:
         t3 = time.perf_counter()
         if done.any():
             info["final_obs"] = obs.copy()
-            self.reset(key[0] + np.flatnonzero(done))
+            self._reset(key[0] + np.flatnonzero(done))
             obs = self._obs[rows].copy()
         self._resample_commands(rows)
         t4 = time.perf_counter()
