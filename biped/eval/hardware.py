@@ -29,10 +29,9 @@ from typing import Any
 
 import numpy as np
 
+from biped.core.constants import GRAVITY
 from biped.core.robot import RobotSpec, default_spec
 from biped.eval.analysis import TraceAnalysis
-
-GRAVITY = 9.81  # [m/s²]
 
 
 @dataclass(frozen=True)

@@ -3,10 +3,11 @@
 import numpy as np
 import pytest
 
+from biped.core.constants import GRAVITY
 from biped.core.geometry import stand_trunk_height
 from biped.core.robot import default_spec
 from biped.eval.analysis import analyze_trace
-from biped.eval.hardware import GRAVITY, hardware_hints
+from biped.eval.hardware import hardware_hints
 from biped.eval.trace import Trace
 
 SPEC = default_spec()
