@@ -28,6 +28,7 @@ from learning.checkpoint import (
     checkpoint_files,
     latest_checkpoint,
     load_checkpoint,
+    load_weights,
     newest_readable_checkpoint,
     save_checkpoint,
     write_atomic_bytes,
@@ -270,8 +271,9 @@ class Runner:
     def init_from(self, path: Path | str) -> None:
         """Start this (new) run from another run's learner: :data:`INIT_KEYS` of its checkpoint (fine-tuning).
 
-        Counters, environments, parts, rollouts and replay start fresh; ``path`` is a checkpoint file or a run
-        folder (its newest checkpoint). Errors name the file and the problem.
+        Counters, environments, parts, rollouts and replay start fresh; ``path`` is a checkpoint file, a run
+        folder (its newest checkpoint) or a shipped weights file (``policy.pt``: the networks and normaliser,
+        with a fresh optimiser). Errors name the file and the problem.
         """
         path = Path(path)
         if path.is_dir():
@@ -279,7 +281,12 @@ class Runner:
             if found is None:
                 raise CheckpointError(f"checkpoint {path}/checkpoints: no checkpoint to start from")
             path = found
-        data = load_checkpoint(path)
+        try:
+            data = load_checkpoint(path)
+        except CheckpointError as err:
+            if "not a biped-omni-checkpoint" not in str(err):
+                raise
+            data = load_weights(path)
         if data["algo_name"] != self.learner.name:
             raise CheckpointError(f"checkpoint {path}: algorithm '{data['algo_name']}', not '{self.learner.name}'")
         state = self.learner.state_dict()

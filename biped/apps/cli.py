@@ -40,6 +40,8 @@ _COMMANDS: dict[str, _Command] = {
     "play": _Command("run a policy in MuJoCo and render an MP4", "play"),
     "analyze": _Command("ZMP / COM / feet / tracking analysis of a policy or a reference dataset; --compare runs",
                         "analyze"),
+    "stress": _Command("a policy through named perturbations (pushes, latency, noise, terrain, model errors)",
+                       "stress"),
     "bench": _Command("measure throughput against its targets (prints ratios)", "bench.command"),
 }
 

@@ -14,6 +14,7 @@ from biped.eval.rollout import rollout_scenario
 from biped.eval.scenarios import Scenario, get_scenario
 from biped.eval.summary import summarize
 from biped.eval.trace import reference_trace
+from biped.eval.tracking import tracking_summary
 from reference.dataset import load_dataset
 
 
@@ -24,11 +25,13 @@ def evaluate_policy(
     steps: int = 1800,
     seed: int = 0,
     task_overrides: dict[str, Any] | None = None,
+    conditions: dict[str, Any] | None = None,
 ) -> tuple[dict[str, Any], list[TraceAnalysis], Scenario]:
     """Roll a policy out on a scenario and analyse it: ``(metrics, analyses, scenario)``; writes nothing.
 
     ``task_overrides`` go on top of the policy's training task config (e.g. ``{"physics_dt": 0.002}``
-    to evaluate a policy trained at 250 Hz physics at the paper's 500 Hz).
+    to evaluate a policy trained at 250 Hz physics at the paper's 500 Hz); ``conditions`` are task keys applied
+    after the training run's own randomization and terrain are dropped (a stress condition).
 
     Raises:
         FileNotFoundError: No policy file (one line).
@@ -38,14 +41,18 @@ def evaluate_policy(
     onnx_path, task_cfg = resolve_policy(policy_path)
     policy = OnnxPolicy(onnx_path)
     sc = get_scenario(scenario, seed) if isinstance(scenario, str) else scenario
-    traces = rollout_scenario(policy, sc, episodes, steps, {**(task_cfg or {}), **(task_overrides or {})}, seed)
+    traces = rollout_scenario(policy, sc, episodes, steps, {**(task_cfg or {}), **(task_overrides or {})}, seed,
+                              conditions=conditions)
     analyses = [analyze_trace(tr) for tr in traces]
     metrics = summarize(analyses, episodes)
+    if sc.random_every or sc.has_switches:
+        metrics["tracking"] = tracking_summary(analyses)
     metrics["hardware"] = hardware_hints(analyses, metrics["zmp_margin_p5"], metrics["zmp_margin_median"])
     metrics["source"] = {"kind": "policy", "path": str(onnx_path), "obs_dim": int(policy.obs_dim)}
     metrics["scenario"] = sc.as_dict()
     metrics["seed"] = seed
     metrics["task_overrides"] = dict(task_overrides or {})
+    metrics["conditions"] = dict(conditions or {})
     metrics["wall_time_s"] = time.perf_counter() - t0
     return metrics, analyses, sc
 

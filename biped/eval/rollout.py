@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
@@ -19,19 +19,22 @@ from biped.task.walking import OmniWalkTask
 
 #: Task config keys of a policy's training run that an evaluation replaces with its own.
 RUN_SPECIFIC_KEYS = ("num_envs", "nthread", "seed", "episode_steps", "command_resample_steps",
-                     "domain_randomization", "reference_dataset")
+                     "domain_randomization", "terrain", "reference_dataset")
 
 
 def evaluation_config(task_overrides: dict[str, Any] | None, num_envs: int, nthread: int, seed: int,
-                      episode_steps: int) -> TaskConfig:
+                      episode_steps: int, conditions: Mapping[str, Any] | None = None) -> TaskConfig:
     """The task config of an evaluation: a policy's training config without its :data:`RUN_SPECIFIC_KEYS`.
 
     Evaluations start every round from the noisy stand (no reference dataset is loaded or generated),
-    keep the commands they set (no resampling) and run without domain randomization.
+    keep the commands they set (no resampling) and run on flat ground without domain randomization, unless
+    ``conditions`` (task keys such as ``domain_randomization``, ``terrain``, ``physics_dt``: a stress
+    condition, ``biped.eval.stress``) say otherwise; they go on last.
     """
     keep = {k: v for k, v in (task_overrides or {}).items() if k not in RUN_SPECIFIC_KEYS}
     return config_from_dict({**keep, "num_envs": num_envs, "nthread": nthread, "seed": seed,
-                             "episode_steps": episode_steps, "command_resample_steps": 0, "reference_dataset": None})
+                             "episode_steps": episode_steps, "command_resample_steps": 0, "reference_dataset": None,
+                             **(conditions or {})})
 
 
 def check_command(command: Any, cfg: TaskConfig) -> None:
@@ -81,6 +84,7 @@ def rollout_scenario(
     task_overrides: dict[str, Any] | None = None,
     seed: int = 0,
     nthread: int | None = None,
+    conditions: Mapping[str, Any] | None = None,
 ) -> list[Trace]:
     """Run a policy on a scenario: ``episodes`` robots batched in one task, ``steps`` policy steps each.
 
@@ -97,6 +101,7 @@ def rollout_scenario(
             (envs, threads, seed, episode length, resampling, randomization, reference dataset) are replaced.
         seed: Task seed (reset noise).
         nthread: Rollout threads (default: min(episodes, cores)).
+        conditions: Task keys applied last (:func:`evaluation_config`): a perturbation, terrain, physics rate.
 
     Returns:
         One :class:`Trace` per robot, ``steps + 1`` samples (the initial state first).
@@ -107,7 +112,7 @@ def rollout_scenario(
     if episodes < 1 or steps < 1:
         raise ValueError(f"episodes and steps must be >= 1, got {episodes} and {steps}")
     threads = nthread or max(1, min(episodes, os.cpu_count() or 1))
-    cfg = evaluation_config(task_overrides, episodes, threads, seed, scenario.round_steps)
+    cfg = evaluation_config(task_overrides, episodes, threads, seed, scenario.round_steps, conditions)
     # the records below and the traces copied from them: about 2 x 80 float64 per robot and sample
     check_memory(2 * 80 * 8 * (steps + 1) * episodes, f"{episodes} episodes of {steps} steps")
     task = OmniWalkTask(cfg)

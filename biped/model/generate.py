@@ -296,7 +296,7 @@ def generate_scene() -> str:
             "  </worldbody>",
             "  <sensor>",
             *(
-                f'    <contact name="{body}_floor_contact" body1="{body}" geom2="floor" data="found"/>'
+                f'    <contact name="{body}_floor_contact" body1="{body}" body2="world" data="found"/>'
                 for body in NON_FOOT_BODIES
             ),
             "  </sensor>",

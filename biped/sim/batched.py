@@ -29,6 +29,7 @@ from mujoco import rollout
 
 _STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
 _CTRL_SPEC = mujoco.mjtState.mjSTATE_CTRL.value
+_XFRC_SPEC = _CTRL_SPEC | mujoco.mjtState.mjSTATE_XFRC_APPLIED.value
 
 
 @dataclass
@@ -56,6 +57,8 @@ class BatchedSim:
         num_envs: number of robots.
         substeps: physics steps per call of :meth:`step`.
         nthread: rollout threads; default: the machine's cores.
+        push_body: a body that :meth:`step` can push with a force (``xfrc_applied``) per substep; None: no
+            pushes, and the controls are the actuators' alone.
     """
 
     def __init__(
@@ -64,6 +67,7 @@ class BatchedSim:
         num_envs: int,
         substeps: int,
         nthread: int | None = None,
+        push_body: int | None = None,
     ) -> None:
         models = [model] * num_envs if isinstance(model, mujoco.MjModel) else list(model)
         if len(models) != num_envs:
@@ -87,7 +91,9 @@ class BatchedSim:
         row = np.empty(self.nstate)
         mujoco.mj_getState(self.model, default, row, _STATE_SPEC)
         self.state[:] = row
-        self._ctrl = np.zeros((num_envs, substeps, m.nu))
+        self._control_spec = _CTRL_SPEC if push_body is None else _XFRC_SPEC
+        self._force_cols = None if push_body is None else slice(m.nu + 6 * push_body, m.nu + 6 * push_body + 3)
+        self._ctrl = np.zeros((num_envs, substeps, mujoco.mj_stateSize(m, self._control_spec)))
         self._out_state = np.zeros((num_envs, substeps, self.nstate))
         self._out_sensor = np.zeros((num_envs, substeps, m.nsensordata))
         self._chunk = self.chunk_size(num_envs)
@@ -133,9 +139,16 @@ class BatchedSim:
         self.state[env_ids] = rows
 
     # -- stepping -------------------------------------------------------------------------------------
-    def step(self, ctrl: np.ndarray, rows: slice = slice(None)) -> StepResult:
-        """Advance the robots of ``rows`` (default all) by ``substeps`` physics steps holding ``ctrl`` ``(n, nu)``."""
-        self._ctrl[rows] = ctrl[:, None, :]
+    def step(self, ctrl: np.ndarray, rows: slice = slice(None), force: np.ndarray | None = None) -> StepResult:
+        """Advance the robots of ``rows`` (default all) by ``substeps`` physics steps holding ``ctrl`` ``(n, nu)``.
+
+        ``force``: ``(n, substeps, 3)`` world-frame force [N] on the push body at each substep (None: none).
+        """
+        self._ctrl[rows, :, : self.nu] = ctrl[:, None, :]
+        if self._force_cols is not None:
+            self._ctrl[rows, :, self._force_cols] = 0.0 if force is None else force
+        elif force is not None:
+            raise ValueError("BatchedSim.step: a force was given to a simulator made without push_body")
         state, out_state, out_sensor = self.state[rows], self._out_state[rows], self._out_sensor[rows]
         expected_time = state[:, 0] + self.substeps * self.dt
         n = len(state)
@@ -144,7 +157,7 @@ class BatchedSim:
             self._datas,
             state,
             self._ctrl[rows],
-            control_spec=_CTRL_SPEC,
+            control_spec=self._control_spec,
             skip_checks=True,
             nstep=self.substeps,
             initial_warmstart=None,
@@ -162,7 +175,7 @@ class BatchedSim:
             diverged=stalled | not_finite,
         )
 
-    def step_async(self, ctrl: np.ndarray, rows: slice) -> None:
+    def step_async(self, ctrl: np.ndarray, rows: slice, force: np.ndarray | None = None) -> None:
         """Start :meth:`step` of ``rows`` (a slice) on the background thread; :meth:`step_wait` collects it.
 
         Until then, the caller must not touch those rows' state (other rows are free).
@@ -172,7 +185,8 @@ class BatchedSim:
             raise RuntimeError(f"BatchedSim.step_async: rows {key[0]}:{key[1]} are already stepping")
         if self._worker is None:
             self._worker = ThreadPoolExecutor(1, thread_name_prefix="physics")
-        self._pending[key] = self._worker.submit(self.step, np.array(ctrl), rows)
+        force = None if force is None else np.array(force)
+        self._pending[key] = self._worker.submit(self.step, np.array(ctrl), rows, force)
 
     def step_wait(self, rows: slice) -> StepResult:
         """The result of the :meth:`step_async` of ``rows`` (waits for it; re-raises its error)."""

@@ -1,20 +1,30 @@
-"""Domain randomization for the walking task: off by default, every range explicit.
+"""Domain randomization and fixed perturbations: one set of ranges, drawn per robot; off by default.
 
-Model parameters (friction, link masses, trunk CoM, PD gains) are randomized by giving each robot
-its own ``MjModel`` copy, which ``mujoco.rollout`` accepts per robot at no extra stepping cost.
-Pushes and action delay act on the task's state and are applied by ``biped.task``.
+A range ``(low, high)`` is drawn uniformly per robot; ``low == high`` fixes the value, which is how the
+stress test (``biped.eval.stress``) sets one perturbation for every robot with the same code that
+randomizes training. :meth:`DomainRandomizationConfig.neutral` is the config that changes nothing.
+
+Model parameters (friction, link masses, trunk mass and CoM, PD gains, motor strength) give each robot its
+own ``MjModel`` copy (:func:`perturbed_model`), which ``mujoco.rollout`` accepts per robot at no extra
+stepping cost. Pushes (a force at the trunk), action and observation delays and observation noise act on
+the task's state and are applied by ``biped.task``.
 """
 
 from __future__ import annotations
 
 import copy
+import dataclasses
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import mujoco
 import numpy as np
 
 from biped.core.validate import NON_NEGATIVE, POSITIVE, Bound, check_fields
+
+#: The observation blocks that can carry sensor noise: ``noise_<block>`` fields of the config.
+NOISY_BLOCKS = ("trunk_rpy", "trunk_lin_vel", "trunk_ang_vel", "trunk_target_pos", "joint_pos", "joint_vel",
+                "footsteps")
 
 
 @dataclass(frozen=True)
@@ -23,72 +33,143 @@ class DomainRandomizationConfig:
 
     Attributes:
         enabled: master switch.
-        friction: floor/sole sliding friction range.
-        mass_scale: multiplicative range applied to every link mass (and inertia).
+        friction_scale: multiplies the sliding friction of every geom (the floor's and the robot's).
+        mass_scale: multiplies every link's mass and inertia (one draw per link).
+        trunk_mass_scale: multiplies the trunk's mass and inertia, on top of ``mass_scale``.
         trunk_com_offset: +- range of the trunk CoM shift per axis [m].
-        kp_scale: multiplicative range on the PD stiffness (kd scaled alike).
+        kp_scale: multiplies the PD stiffness (the damping is scaled alike).
+        motor_strength: multiplies every actuator's torque limit.
         push_interval_steps: policy steps between pushes (0: no pushes).
-        push_velocity: +- range of the horizontal velocity kick of a push [m/s].
-        max_action_delay_steps: each robot's targets are delayed by 0..this many policy steps.
+        push_force: range of a push's horizontal force at the trunk [N].
+        push_duration: how long a push lasts [s].
+        push_direction: the push's direction in the world frame [rad]; None: uniform per push.
+        action_delay_steps: range of each robot's action delay [policy steps] (its targets arrive this late).
+        observation_delay_steps: range of each robot's observation delay [policy steps].
+        noise_trunk_rpy ... noise_footsteps: standard deviation of the Gaussian noise on each observation
+            block of :data:`NOISY_BLOCKS`, in the block's units ([rad], [m/s], [rad/s], [m]).
     """
 
     enabled: bool = False
-    friction: tuple[float, float] = (0.6, 1.2)
+    friction_scale: tuple[float, float] = (0.5, 1.5)
     mass_scale: tuple[float, float] = (0.9, 1.1)
+    trunk_mass_scale: tuple[float, float] = (0.8, 1.2)
     trunk_com_offset: float = 0.02
-    kp_scale: tuple[float, float] = (0.85, 1.15)
-    push_interval_steps: int = 250
-    push_velocity: float = 0.3
-    max_action_delay_steps: int = 1
+    kp_scale: tuple[float, float] = (0.8, 1.2)
+    motor_strength: tuple[float, float] = (0.9, 1.1)
+    push_interval_steps: int = 150
+    push_force: tuple[float, float] = (0.0, 150.0)
+    push_duration: float = 0.1
+    push_direction: float | None = None
+    action_delay_steps: tuple[int, int] = (0, 1)
+    observation_delay_steps: tuple[int, int] = (0, 0)
+    noise_trunk_rpy: float = 0.01
+    noise_trunk_lin_vel: float = 0.05
+    noise_trunk_ang_vel: float = 0.05
+    noise_trunk_target_pos: float = 0.01
+    noise_joint_pos: float = 0.01
+    noise_joint_vel: float = 0.1
+    noise_footsteps: float = 0.01
 
     BOUNDS: ClassVar[dict[str, Bound]] = {
-        "friction": POSITIVE, "mass_scale": POSITIVE, "kp_scale": POSITIVE, "trunk_com_offset": NON_NEGATIVE,
-        "push_interval_steps": NON_NEGATIVE, "push_velocity": NON_NEGATIVE, "max_action_delay_steps": NON_NEGATIVE,
+        "friction_scale": POSITIVE, "mass_scale": POSITIVE, "trunk_mass_scale": POSITIVE, "kp_scale": POSITIVE,
+        "motor_strength": POSITIVE, "trunk_com_offset": Bound(0.0, 0.2), "push_interval_steps": NON_NEGATIVE,
+        "push_force": Bound(0.0, 10_000.0), "push_duration": Bound(0.0, 10.0, low_open=True),
+        "push_direction": Bound(-10.0, 10.0), "action_delay_steps": Bound(0, 50),
+        "observation_delay_steps": Bound(0, 50),
+        **{f"noise_{block}": Bound(0.0, 10.0) for block in NOISY_BLOCKS},
     }
 
     def __post_init__(self) -> None:
         check_fields(self)
-        for name in ("friction", "mass_scale", "kp_scale"):
-            lo, hi = getattr(self, name)
-            if not 0.0 < lo <= hi:
-                raise ValueError(f"DomainRandomizationConfig.{name} must satisfy 0 < low <= high, got {(lo, hi)}")
-        if self.trunk_com_offset < 0 or self.push_velocity < 0:
-            raise ValueError("DomainRandomizationConfig.trunk_com_offset/push_velocity must be >= 0")
-        if self.push_interval_steps < 0 or self.max_action_delay_steps < 0:
-            raise ValueError("DomainRandomizationConfig.push_interval_steps/max_action_delay_steps must be >= 0")
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, tuple) and value[0] > value[1]:
+                raise ValueError(f"DomainRandomizationConfig.{f.name} must satisfy low <= high, got {value}")
+
+    @classmethod
+    def neutral(cls, **changes: Any) -> DomainRandomizationConfig:
+        """Enabled, with every range at its identity (nothing changes) except ``changes``."""
+        identity: dict[str, Any] = {
+            "enabled": True, "friction_scale": (1.0, 1.0), "mass_scale": (1.0, 1.0), "trunk_mass_scale": (1.0, 1.0),
+            "trunk_com_offset": 0.0, "kp_scale": (1.0, 1.0), "motor_strength": (1.0, 1.0), "push_interval_steps": 0,
+            "action_delay_steps": (0, 0), "observation_delay_steps": (0, 0),
+            **{f"noise_{block}": 0.0 for block in NOISY_BLOCKS},
+        }
+        return cls(**{**identity, **changes})
+
+    def changes_models(self) -> bool:
+        """Whether any model parameter is perturbed (else every robot shares the base model)."""
+        scales = (self.friction_scale, self.mass_scale, self.trunk_mass_scale, self.kp_scale, self.motor_strength)
+        return self.enabled and (any(s != (1.0, 1.0) for s in scales) or self.trunk_com_offset > 0.0)
+
+    def noise(self) -> dict[str, float]:
+        """``{block: std}`` of the noisy observation blocks (empty when disabled or all zero)."""
+        if not self.enabled:
+            return {}
+        return {b: getattr(self, f"noise_{b}") for b in NOISY_BLOCKS if getattr(self, f"noise_{b}") > 0.0}
+
+    def pushes(self) -> bool:
+        """Whether robots are pushed."""
+        return self.enabled and self.push_interval_steps > 0 and self.push_force[1] > 0.0
+
+
+def perturbed_model(base: mujoco.MjModel, friction_scale: float = 1.0, mass_scale: np.ndarray | float = 1.0,
+                    trunk_mass_scale: float = 1.0, trunk_com_offset: np.ndarray | None = None, kp_scale: np.ndarray |
+                    float = 1.0, motor_strength: float = 1.0) -> mujoco.MjModel:
+    """A copy of ``base`` with friction, masses, trunk mass and CoM, PD gains and torque limits changed.
+
+    ``mass_scale`` is one factor or one per body, ``kp_scale`` one or one per actuator; ``trunk_com_offset``
+    [m] shifts the trunk's CoM. ``base`` is unchanged.
+    """
+    m = copy.copy(base)  # MjModel copies are deep
+    trunk = base.body("trunk").id
+    scale = np.broadcast_to(np.asarray(mass_scale, dtype=np.float64), (base.nbody,)).copy()
+    scale[0] = 1.0  # the world body
+    scale[trunk] *= trunk_mass_scale
+    m.geom_friction[:, 0] = base.geom_friction[:, 0] * friction_scale
+    m.body_mass[:] = base.body_mass * scale
+    m.body_inertia[:] = base.body_inertia * scale[:, None]
+    if trunk_com_offset is not None:
+        m.body_ipos[trunk] = base.body_ipos[trunk] + trunk_com_offset
+    k = np.broadcast_to(np.asarray(kp_scale, dtype=np.float64), (base.nu,))
+    m.actuator_gainprm[:, 0] = base.actuator_gainprm[:, 0] * k
+    m.actuator_biasprm[:, 1] = base.actuator_biasprm[:, 1] * k
+    m.actuator_biasprm[:, 2] = base.actuator_biasprm[:, 2] * k
+    m.actuator_forcerange[:] = base.actuator_forcerange * motor_strength
+    return m
 
 
 def randomized_models(
     base: mujoco.MjModel, num_envs: int, rng: np.random.Generator, cfg: DomainRandomizationConfig
 ) -> list[mujoco.MjModel]:
-    """One model per robot with friction, masses, trunk CoM and PD gains drawn from ``cfg``."""
-    if not cfg.enabled:
+    """One model per robot with friction, masses, trunk mass and CoM, PD gains and strength drawn from ``cfg``.
+
+    Every robot shares ``base`` when no model parameter is perturbed.
+    """
+    if not cfg.changes_models():
         return [base] * num_envs
-    trunk = base.body("trunk").id
-    models = []
-    for _ in range(num_envs):
-        m = copy.copy(base)  # MjModel copies are deep
-        m.geom_friction[:, 0] = rng.uniform(*cfg.friction)
-        scale = rng.uniform(*cfg.mass_scale, size=m.nbody)
-        scale[0] = 1.0
-        m.body_mass[:] = base.body_mass * scale
-        m.body_inertia[:] = base.body_inertia * scale[:, None]
-        m.body_ipos[trunk] = base.body_ipos[trunk] + rng.uniform(-cfg.trunk_com_offset, cfg.trunk_com_offset, 3)
-        k = rng.uniform(*cfg.kp_scale, size=m.nu)
-        m.actuator_gainprm[:, 0] = base.actuator_gainprm[:, 0] * k
-        m.actuator_biasprm[:, 1] = base.actuator_biasprm[:, 1] * k
-        m.actuator_biasprm[:, 2] = base.actuator_biasprm[:, 2] * k
-        models.append(m)
-    return models
+    return [perturbed_model(base,
+                            friction_scale=rng.uniform(*cfg.friction_scale),
+                            mass_scale=rng.uniform(*cfg.mass_scale, size=base.nbody),
+                            trunk_mass_scale=rng.uniform(*cfg.trunk_mass_scale),
+                            trunk_com_offset=rng.uniform(-cfg.trunk_com_offset, cfg.trunk_com_offset, 3),
+                            kp_scale=rng.uniform(*cfg.kp_scale, size=base.nu),
+                            motor_strength=rng.uniform(*cfg.motor_strength))
+            for _ in range(num_envs)]
 
 
-def action_delays(num_envs: int, rng: np.random.Generator, cfg: DomainRandomizationConfig) -> np.ndarray:
-    """``(N,)`` int delay in policy steps per robot (zeros when disabled)."""
-    if not cfg.enabled or cfg.max_action_delay_steps == 0:
+def delays(num_envs: int, rng: np.random.Generator, steps: tuple[int, int], enabled: bool) -> np.ndarray:
+    """``(N,)`` int delays [policy steps] drawn in ``steps`` (zeros when disabled)."""
+    if not enabled or steps[1] == 0:
         return np.zeros(num_envs, dtype=np.int64)
-    return rng.integers(0, cfg.max_action_delay_steps + 1, size=num_envs)
+    return rng.integers(steps[0], steps[1] + 1, size=num_envs)
 
 
-def push_velocities(num_envs: int, rng: np.random.Generator, cfg: DomainRandomizationConfig) -> np.ndarray:
-    """``(N, 2)`` horizontal velocity kicks [m/s] for a push event."""
-    return rng.uniform(-cfg.push_velocity, cfg.push_velocity, size=(num_envs, 2))
+def push_forces(num_envs: int, rng: np.random.Generator, cfg: DomainRandomizationConfig) -> np.ndarray:
+    """``(N, 3)`` world-frame forces [N] of a push event: horizontal, magnitude and direction from ``cfg``."""
+    magnitude = rng.uniform(*cfg.push_force, size=num_envs)
+    if cfg.push_direction is None:
+        angle = rng.uniform(-np.pi, np.pi, size=num_envs)
+    else:
+        angle = np.full(num_envs, cfg.push_direction)
+    return np.stack([magnitude * np.cos(angle), magnitude * np.sin(angle), np.zeros(num_envs)], axis=1)

@@ -16,8 +16,10 @@ from biped.core.constants import CONTROL_DT
 from biped.core.falls import FALL_MAX_TILT, FALL_MIN_TRUNK_HEIGHT
 from biped.core.gait import GaitConfig
 from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE, POSITIVE, UNIT, Bound, check_fields, check_values
+from biped.model.terrain import TerrainConfig
 from biped.sim.randomization import DomainRandomizationConfig
 from biped.task.rewards import REWARDS, RewardKernels, default_reward_scales
+from biped.task.sensing import OBSERVATION_PRESETS
 
 #: Lower bounds of the commands (vx [m/s], vy [m/s], ωz [rad/s]) in the heading frame (§5.1).
 COMMAND_LOW: tuple[float, float, float] = (-0.5, -0.5, -0.5)
@@ -52,6 +54,10 @@ class TaskConfig:
         reset_joint_noise: uniform joint noise at a default reset [rad].
         reset_velocity_noise: uniform base/joint velocity noise at a default reset.
         include_joint_targets: add ``q_tar`` to the observation (the increments of Eq. 19 need it).
+        observation: the actor's observation preset (``biped.task.sensing.OBSERVATION_PRESETS``): ``"paper"``
+            (exact trunk velocity), ``"measurable"`` (a modelled velocity estimate) or ``"proprioceptive"``.
+        velocity_estimate_tau: time constant of the modelled velocity estimate [s] (``measurable``).
+        velocity_estimate_noise: measurement noise σ of the velocity estimate [m/s] (``measurable``).
         reference_dataset: where default resets draw reference states from: a dataset folder,
             ``"auto"`` (the default folder of ``biped reference`` if a dataset is there, else none),
             ``"default"`` (that folder, generated on first use) or None (stand only).
@@ -61,6 +67,7 @@ class TaskConfig:
             0.004 s (250 Hz) halves the physics cost; a policy trained at 500 Hz scores the same at 250 Hz
             and back (docs/task.md). The policy period stays ``control_dt``, a whole number of timesteps.
         domain_randomization: off by default.
+        terrain: the ground (``biped.model.terrain``; flat by default).
         seed: seed of the task's random generator.
     """
 
@@ -82,11 +89,15 @@ class TaskConfig:
     reset_joint_noise: float = 0.03
     reset_velocity_noise: float = 0.05
     include_joint_targets: bool = True
+    observation: str = "paper"
+    velocity_estimate_tau: float = 0.05
+    velocity_estimate_noise: float = 0.15
     reference_dataset: str | None = "auto"
     dataset_reset_fraction: float = 0.5
     solver_iterations: int | None = None
     physics_dt: float | None = 0.004
     domain_randomization: DomainRandomizationConfig = field(default_factory=DomainRandomizationConfig)
+    terrain: TerrainConfig = field(default_factory=TerrainConfig)
     seed: int = 0
 
     #: Allowed ranges of the numbers (types and finiteness come from the annotations).
@@ -103,6 +114,8 @@ class TaskConfig:
         "reset_joint_noise": NON_NEGATIVE,
         "reset_velocity_noise": NON_NEGATIVE,
         "dataset_reset_fraction": UNIT,
+        "velocity_estimate_tau": NON_NEGATIVE,
+        "velocity_estimate_noise": Bound(0.0, 10.0),
         "solver_iterations": AT_LEAST_ONE,
         "physics_dt": Bound(0.0, CONTROL_DT, low_open=True),  # [s]; the policy period is a whole number of them
         "seed": NON_NEGATIVE,
@@ -112,6 +125,9 @@ class TaskConfig:
         check_fields(self)
         if any(lo > hi for lo, hi in zip(self.command_low, self.command_high, strict=True)):
             raise ValueError(f"TaskConfig.command_low {self.command_low} exceeds command_high {self.command_high}")
+        if self.observation not in OBSERVATION_PRESETS:
+            raise ValueError(f"TaskConfig.observation must be one of {tuple(OBSERVATION_PRESETS)}, "
+                             f"got {self.observation!r}")
         unknown = set(self.reward_scales) - set(REWARDS)
         if unknown:
             raise ValueError(f"TaskConfig.reward_scales: unknown term(s) {sorted(unknown)}; known: {tuple(REWARDS)}")
@@ -130,7 +146,8 @@ def config_from_dict(values: Mapping[str, Any]) -> TaskConfig:
     """
     if not isinstance(values, Mapping):
         raise ValueError(f"task: must be a JSON object, got {values!r}")
-    nested = {"gait": GaitConfig, "kernels": RewardKernels, "domain_randomization": DomainRandomizationConfig}
+    nested = {"gait": GaitConfig, "kernels": RewardKernels, "domain_randomization": DomainRandomizationConfig,
+              "terrain": TerrainConfig}
     kwargs: dict[str, Any] = {}
     for key, value in values.items():
         if key in nested and isinstance(value, Mapping):

@@ -2,7 +2,9 @@
 
 The first ten blocks are the paper's 41-D state (§4.6); ``phase`` and ``foot_height_targets`` are the
 goal ``g_t``; ``joint_targets`` is our addition (the policy outputs increments of it, Eq. 19).
-Positions and headings are relative to the trunk, in its heading frame; docs/task.md has the layout.
+Positions and headings are relative to the trunk, in its heading frame, and the height is above the ground
+under the trunk; docs/task.md has the layout. ``biped.task.sensing`` turns these exact blocks into what the
+sensors report (the preset's blocks, a velocity estimate, noise, latency).
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ def observation_terms(
     yaw_error = wrap_angle(s.yaw - s.yaw_ref)
     v_trunk = np.einsum("nji,nj->ni", s.R_world_trunk, s.v_world_trunk)
     to_ref = rotate2d(-s.yaw, s.p_world_ref - s.p_world_trunk[:, :2])
-    target_pos = np.concatenate([to_ref, (stand_trunk_height(spec) - s.p_world_trunk[:, 2])[:, None]], axis=1)
+    target_pos = np.concatenate([to_ref, (stand_trunk_height(spec) - s.trunk_height)[:, None]], axis=1)
     steps_xy = rotate2d(-s.yaw[:, None], s.footsteps[:, 1:, :2] - s.p_world_trunk[:, None, :2])
     steps_theta = wrap_angle(s.footsteps[:, 1:, 2] - s.yaw[:, None])
     footsteps = np.concatenate([steps_xy, steps_theta[..., None]], axis=-1).reshape(len(roll), 6)

@@ -39,6 +39,12 @@ class TaskState:
     wz: np.ndarray  # (N,) world yaw rate [rad/s]
     foot_height_target: np.ndarray  # (N, 2) periodic gait function targets (left, right) [m]
     stance: np.ndarray  # (N, 2) bool, feet the gait function puts in stance
+    ground_z: np.ndarray  # (N,) ground height under the trunk [m] (``biped.model.terrain``)
+
+    @property
+    def trunk_height(self) -> np.ndarray:
+        """``(N,)`` trunk height above the ground under it [m]: what the height input and fall detection read."""
+        return self.p_world_trunk[:, 2] - self.ground_z
 
     def tracking_abs_err(self) -> np.ndarray:
         """``(N, 3)`` |vx − vx_cmd|, |vy − vy_cmd| [m/s], |ωz − ωz_cmd| [rad/s] in the heading frame."""
@@ -54,9 +60,11 @@ def compute_state(
     yaw_ref: np.ndarray,
     gait_time: np.ndarray,
     gait: GaitConfig,
+    ground_z: np.ndarray | None = None,
 ) -> TaskState:
     """The :class:`TaskState` of ``N`` robots from MuJoCo ``qpos`` ``(N, 17)``, ``qvel`` ``(N, 16)`` and task arrays.
 
+    ``ground_z``: ``(N,)`` ground height under each trunk [m] (None: flat ground at 0).
     Every array is a copy or a view of one: the state stays valid after the simulator and the task move on.
     """
     qpos, qvel = np.array(qpos), np.array(qvel)  # one copy each; the fields below are views of them
@@ -85,4 +93,5 @@ def compute_state(
         wz=velocity[:, 2],
         foot_height_target=foot_height_targets(gait_time, gait),
         stance=stance_mask(gait_time, gait),
+        ground_z=np.zeros(len(qpos)) if ground_z is None else np.array(ground_z, dtype=np.float64),
     )

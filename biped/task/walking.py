@@ -16,6 +16,7 @@ states and commands instead of the uniform sampler.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import time
 from collections.abc import Callable, Mapping
@@ -32,13 +33,16 @@ from biped.core.geometry import stand_trunk_height
 from biped.core.memory import check_memory
 from biped.core.robot import RobotSpec, default_spec, substeps_per_policy_step
 from biped.model.scene import load_scene
+from biped.model.terrain import Terrain
 from biped.sim.batched import BatchedSim
-from biped.sim.randomization import action_delays, push_velocities, randomized_models
+from biped.sim.randomization import delays, randomized_models
 from biped.task.commands import level_commands, sample_commands
 from biped.task.config import TaskConfig, default_config
 from biped.task.observation import flatten, observation_layout, observation_terms
 from biped.task.path import advance_path, limit_path_lag
+from biped.task.pushes import Pushes
 from biped.task.rewards import REWARDS, RewardInputs, reward_terms
+from biped.task.sensing import Sensing
 from biped.task.starts import InitialStates, resolve_dataset
 from biped.task.state import TaskState, compute_state
 
@@ -82,7 +86,7 @@ class OmniWalkTask:
         self.dataset = dataset if dataset is not None else resolve_dataset(cfg.reference_dataset)
         # The task reads no accelerations; an accelerometer alone makes MuJoCo run its post-constraint
         # RNE at every substep (7.5 % of a physics step here).
-        base = load_scene(spec, drop_sensors=("imu_acc",))
+        base = load_scene(spec, drop_sensors=("imu_acc",), terrain=cfg.terrain)
         if cfg.solver_iterations is not None:
             base.opt.iterations = cfg.solver_iterations
         if cfg.physics_dt is not None:
@@ -91,10 +95,20 @@ class OmniWalkTask:
             substeps = substeps_per_policy_step(spec.control_dt, base.opt.timestep)
         except ValueError as err:
             raise ValueError(f"TaskConfig.{err}") from None
-        per_robot = BYTES_PER_ROBOT + (base.nbuffer if cfg.domain_randomization.enabled else 0)
-        check_memory(cfg.num_envs * per_robot, f"task.num_envs={cfg.num_envs}")
-        models = randomized_models(base, cfg.num_envs, self.rng, cfg.domain_randomization)
-        self.sim = BatchedSim(models, cfg.num_envs, substeps, cfg.nthread)
+        dr = cfg.domain_randomization
+        self.terrain = Terrain(cfg.terrain, cfg.num_envs, self.rng)
+        own_models = dr.changes_models() or self.terrain.needs_own_models()
+        check_memory(cfg.num_envs * (BYTES_PER_ROBOT + (base.nbuffer if own_models else 0)),
+                     f"task.num_envs={cfg.num_envs}")
+        models = randomized_models(base, cfg.num_envs, self.rng, dr)
+        if self.terrain.needs_own_models() and models[0] is models[-1]:
+            models = [copy.copy(base) for _ in range(cfg.num_envs)]  # MjModel copies are deep
+        self.terrain.apply(models)
+        self.pushes = Pushes(dr, cfg.num_envs, substeps, base.opt.timestep)
+        self.sim = BatchedSim(models, cfg.num_envs, substeps, cfg.nthread,
+                              push_body=base.body("trunk").id if self.pushes.enabled else None)
+        self.sensing = Sensing(cfg.observation, cfg.velocity_estimate_tau, cfg.velocity_estimate_noise, dr,
+                               cfg.num_envs, spec.control_dt, self.rng)
         self.model = base
         self.num_envs = n = cfg.num_envs
         self.action_dim = spec.num_joints
@@ -112,10 +126,10 @@ class OmniWalkTask:
         self._sole_cols = np.concatenate([columns[self._sensor[f"{side}_foot_pos"]] for side in SIDES])
         self._lower, self._upper = spec.array("lower"), spec.array("upper")
         self._peak = spec.array("peak_torque")
-        self._delay = action_delays(n, self.rng, cfg.domain_randomization)
+        self._delay = delays(n, self.rng, dr.action_delay_steps, dr.enabled)
         # batched task state
         self.q_target = np.tile(spec.nominal_q(), (n, 1))
-        self._target_history = np.repeat(self.q_target[:, None], cfg.domain_randomization.max_action_delay_steps + 1, 1)
+        self._target_history = np.repeat(self.q_target[:, None], int(self._delay.max(initial=0)) + 1, 1)
         self.last_action = np.zeros((n, self.action_dim))
         self.last_torque = np.zeros((n, self.action_dim))
         self._torque_valid = np.zeros(n, dtype=bool)
@@ -133,7 +147,7 @@ class OmniWalkTask:
         self.timings = {"physics": 0.0, "task": 0.0, "reset": 0.0}
         self._stepping: dict[tuple[int, int], tuple[np.ndarray, Any]] = {}  # rows started, not yet finished
         obs = self.reset()
-        self.obs_layout = observation_layout(self._observation_terms(self.state))
+        self.obs_layout = observation_layout(self.sensing.kept(self._observation_terms(self.state)))
         self.obs_dim = obs.shape[1]
 
     # -- state ----------------------------------------------------------------------------------------
@@ -146,15 +160,23 @@ class OmniWalkTask:
     def _compute_state(self, ids: np.ndarray | slice | None = None) -> TaskState:
         """State of all robots, or of ``ids`` (indices or a slice) only."""
         sel = slice(None) if ids is None else ids
-        return compute_state(self.sim.qpos[sel], self.sim.qvel[sel], self.q_target[sel], self.command[sel],
-                             self.p_world_ref[sel], self.yaw_ref[sel], self.gait_time[sel], self.cfg.gait)
+        qpos = self.sim.qpos[sel]
+        ground_z = self.terrain.height(qpos[:, :2], sel)
+        return compute_state(qpos, self.sim.qvel[sel], self.q_target[sel], self.command[sel], self.p_world_ref[sel],
+                             self.yaw_ref[sel], self.gait_time[sel], self.cfg.gait, ground_z)
 
     def _observation_terms(self, state: TaskState) -> dict[str, np.ndarray]:
+        """The exact observation blocks of a state (``biped.task.observation``)."""
         return observation_terms(state, self.spec, self.cfg.gait, self.cfg.include_joint_targets)
 
     def observation(self) -> np.ndarray:
-        """``(N, obs_dim)`` float32 observation of the current state."""
-        return flatten(self._observation_terms(self.state))
+        """``(N, obs_dim)`` float32 copy of what the robots observe now (their last step's or reset's)."""
+        return self._obs.copy()
+
+    def _observe(self, state: TaskState, rows: slice | np.ndarray, reset: bool) -> np.ndarray:
+        """What the robots ``rows`` in ``state`` observe: their sensors' report (``biped.task.sensing``), flat."""
+        obs = flatten(self.sensing.blocks(self._observation_terms(state), rows, reset))
+        return self.sensing.delayed(obs, rows, reset)
 
     # -- commands and initial states ------------------------------------------------------------------
     def sample_commands(self, n: int, rng: np.random.Generator | None = None) -> np.ndarray:
@@ -221,12 +243,12 @@ class OmniWalkTask:
             self._apply_reset(ids, init)
         if self._state is None or len(ids) == self.num_envs:
             self._state = self._compute_state()
-            self._obs = self.observation()
+            self._obs = self._observe(self._state, ALL_ROWS, reset=True)
         elif len(ids):
             sub = self._compute_state(ids)
             for f in dataclasses.fields(sub):
                 getattr(self._state, f.name)[ids] = getattr(sub, f.name)
-            self._obs[ids] = flatten(self._observation_terms(sub))
+            self._obs[ids] = self._observe(sub, ids, reset=True)
 
     def _apply_reset(self, ids: np.ndarray, init: InitialStates) -> None:
         n = len(ids)
@@ -237,11 +259,12 @@ class OmniWalkTask:
             if not np.all(np.isfinite(arr)):
                 raise ValueError(f"reset: initial_states.{name} is not finite")
         qpos = np.array(init.qpos, dtype=np.float64)
+        qpos[:, 2] += self.terrain.height(qpos[:, :2], ids)  # the start's height is above the ground under it
         if init.lift_to_floor:
-            # Joint noise can put a sole inside the floor: lift the base by the lowest sole.
+            # Joint noise can put a sole inside the ground: lift the base by the lowest sole.
             sensors = self.sim.sensors_at(qpos, np.zeros((n, self.sim.nv)))
-            sole_z = np.stack([sensors[:, self._sensor[f"{side}_foot_pos"]][:, 2] for side in SIDES], axis=1)
-            qpos[:, 2] -= sole_z.min(axis=1)
+            soles = np.stack([sensors[:, self._sensor[f"{side}_foot_pos"]] for side in SIDES], axis=1)
+            qpos[:, 2] -= (soles[..., 2] - self.terrain.height(soles[..., :2], ids)).min(axis=1)
         self.sim.set_qpos_qvel(ids, qpos, init.qvel)
         q_target = qpos[:, 7:] if init.q_target is None else init.q_target
         self.q_target[ids] = np.clip(q_target, self._lower, self._upper)
@@ -254,6 +277,7 @@ class OmniWalkTask:
         self.gait_time[ids] = init.gait_time
         self.episode_step[ids] = 0
         self.episode_return[ids] = 0.0
+        self.pushes.reset(ids)
 
     # -- stepping -------------------------------------------------------------------------------------
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
@@ -278,12 +302,13 @@ class OmniWalkTask:
         n = len(range(*rows.indices(self.num_envs)))
         actions = self._check_actions(actions, n)
         ctrl = self._apply_actions(actions, rows)
+        force = self.pushes.forces(rows)
         t1 = time.perf_counter()
         if background:
-            self.sim.step_async(ctrl, rows)
+            self.sim.step_async(ctrl, rows, force)
             self._stepping[rows.indices(self.num_envs)[:2]] = (actions, None)
         else:
-            self._stepping[rows.indices(self.num_envs)[:2]] = (actions, self.sim.step(ctrl, rows))
+            self._stepping[rows.indices(self.num_envs)[:2]] = (actions, self.sim.step(ctrl, rows, force))
         t2 = time.perf_counter()
         self.timings["task"] += t1 - t0
         self.timings["physics"] += t2 - t1
@@ -298,7 +323,7 @@ class OmniWalkTask:
         if result is None:
             result = self.sim.step_wait(rows)
         t2 = time.perf_counter()
-        self._apply_pushes(rows)
+        self.pushes.schedule(self.episode_step[rows], rows, self.rng)
         self._advance_clocks(rows)
         state = self._compute_state(rows)
         self._store_state(rows, state)
@@ -310,7 +335,7 @@ class OmniWalkTask:
         self.last_torque[rows] = sensed.torque
         self._torque_valid[rows] = True
         self.episode_return[rows] += reward
-        obs = flatten(self._observation_terms(state))
+        obs = self._observe(state, rows, reset=False)
         obs[result.diverged] = 0.0
         self._obs[rows] = obs
         done = terminated | truncated
@@ -367,14 +392,6 @@ class OmniWalkTask:
         history[:, 0] = q_target
         return history[np.arange(len(delay)), delay]
 
-    def _apply_pushes(self, rows: slice) -> None:
-        dr = self.cfg.domain_randomization
-        if not dr.enabled or dr.push_interval_steps == 0:
-            return
-        due = (self.episode_step[rows] + 1) % dr.push_interval_steps == 0
-        if due.any():
-            self.sim.qvel[rows][due, 0:2] += push_velocities(int(due.sum()), self.rng, dr)
-
     def _advance_clocks(self, rows: slice) -> None:
         """One policy period along the reference path (kept near the trunk), the gait clock and the episode."""
         p_world_ref, self.yaw_ref[rows] = advance_path(self.p_world_ref[rows], self.yaw_ref[rows], self.command[rows],
@@ -396,7 +413,7 @@ class OmniWalkTask:
     def _terminations(self, state: TaskState, sensed: Sensed, diverged: np.ndarray) -> np.ndarray:
         """Falls (``biped.core.falls``), non-foot floor contacts (if configured) and diverged physics."""
         cfg = self.cfg
-        fallen = is_fallen(state.p_world_trunk[:, 2], state.quat_wxyz, cfg.min_trunk_height, cfg.max_tilt)
+        fallen = is_fallen(state.trunk_height, state.quat_wxyz, cfg.min_trunk_height, cfg.max_tilt)
         return fallen | (cfg.terminate_on_non_foot_contact & sensed.non_foot_contact) | diverged
 
     def _rewards(self, state: TaskState, actions: np.ndarray, sensed: Sensed, terminated: np.ndarray,
@@ -433,19 +450,21 @@ class OmniWalkTask:
 
     # -- checkpoints ----------------------------------------------------------------------------------
     _STATE_ARRAYS = ("q_target", "_target_history", "last_action", "last_torque", "_torque_valid", "command",
-                     "p_world_ref", "yaw_ref", "gait_time", "episode_step", "episode_return", "_delay")
+                     "p_world_ref", "yaw_ref", "gait_time", "episode_step", "episode_return", "_delay", "_obs")
 
     def state_dict(self) -> dict[str, Any]:
         """Everything needed to continue bit-identically: physics states, task arrays, generator."""
         return {
             "sim_state": self.sim.get_state(),
             "rng": self.rng.bit_generator.state,
+            "pushes": self.pushes.state_dict(),
+            "sensing": self.sensing.state_dict(),
             **{name: getattr(self, name).copy() for name in self._STATE_ARRAYS},
         }
 
     def load_state_dict(self, state: Mapping[str, Any]) -> None:
         """Restore :meth:`state_dict` (shapes must match this task's)."""
-        for name in ("sim_state", "rng", *self._STATE_ARRAYS):
+        for name in ("sim_state", "rng", "pushes", "sensing", *self._STATE_ARRAYS):
             if name not in state:
                 raise KeyError(name)
         if np.shape(state["sim_state"]) != self.sim.state.shape:
@@ -457,8 +476,9 @@ class OmniWalkTask:
             if np.shape(state[name]) != current.shape:
                 raise ValueError(f"size mismatch for {name}: {np.shape(state[name])} vs {current.shape}")
             setattr(self, name, np.array(state[name], dtype=current.dtype))
+        self.pushes.load_state_dict(state["pushes"])
+        self.sensing.load_state_dict(state["sensing"])
         self._state = self._compute_state()
-        self._obs = self.observation()
 
     def close(self) -> None:
         """Release the simulator threads."""

@@ -40,7 +40,8 @@ _REPORT_ROWS = (
 )
 
 
-def _cell(value: Any, scale: float = 1.0) -> str:
+def format_cell(value: Any, scale: float = 1.0) -> str:
+    """A table cell: ``n/a`` for missing or non-finite values, integers as they are, 3 significant digits else."""
     if value is None or isinstance(value, str):
         return "n/a" if value is None else value
     if isinstance(value, float) and not math.isfinite(value):
@@ -51,7 +52,7 @@ def _cell(value: Any, scale: float = 1.0) -> str:
     return f"{v:.3g}" if abs(v) < 100 else f"{v:.0f}"
 
 
-def _hardware_lines(hints: dict[str, Any] | None) -> list[str]:
+def hardware_lines(hints: dict[str, Any] | None) -> list[str]:
     """The report's sim-to-real section (``biped.eval.hardware``), or nothing."""
     if not hints:
         return []
@@ -62,19 +63,36 @@ def _hardware_lines(hints: dict[str, Any] | None) -> list[str]:
              "| joint | torque p99 [N·m] | limit | share | at limit | speed p99 [rad/s] | limit | share | "
              "power p99 [W] | target rate p99 [rad/s] |", "|---|---|---|---|---|---|---|---|---|---|"]
     for name, j in hints["joints"].items():
-        lines.append(f"| {name} | {_cell(j['torque_p99'])} | {_cell(j['torque_limit'])} | "
-                     f"{_cell(j['torque_share'], 100)} % | {_cell(j['saturated_frac'], 100)} % | "
-                     f"{_cell(j['velocity_p99'])} | {_cell(j['velocity_limit'])} | "
-                     f"{_cell(j['velocity_share'], 100)} % | {_cell(j['power_p99'])} | {_cell(j['target_rate_p99'])} |")
-    lines += ["", f"- mechanical power (positive, all joints): mean {_cell(robot['power_mean_W'])} W, "
-              f"p99 {_cell(robot['power_p99_W'])} W",
-              f"- touch-down speed: median {_cell(robot['impact_velocity_median'])} m/s, "
-              f"p95 {_cell(robot['impact_velocity_p95'])} m/s ({robot['touchdowns']} touch-downs)",
-              f"- peak normal force on one sole: {_cell(robot['peak_contact_force_over_weight'])} body weights",
-              f"- ZMP margin to the support polygon's edge: p5 {_cell(robot['zmp_margin_p5'], 100)} cm, "
-              f"median {_cell(robot['zmp_margin_median'], 100)} cm", ""]
+        lines.append(f"| {name} | {format_cell(j['torque_p99'])} | {format_cell(j['torque_limit'])} | "
+                     f"{format_cell(j['torque_share'], 100)} % | {format_cell(j['saturated_frac'], 100)} % | "
+                     f"{format_cell(j['velocity_p99'])} | {format_cell(j['velocity_limit'])} | "
+                     f"{format_cell(j['velocity_share'], 100)} % | {format_cell(j['power_p99'])} | "
+                     f"{format_cell(j['target_rate_p99'])} |")
+    lines += ["", f"- mechanical power (positive, all joints): mean {format_cell(robot['power_mean_W'])} W, "
+              f"p99 {format_cell(robot['power_p99_W'])} W",
+              f"- touch-down speed: median {format_cell(robot['impact_velocity_median'])} m/s, "
+              f"p95 {format_cell(robot['impact_velocity_p95'])} m/s ({robot['touchdowns']} touch-downs)",
+              f"- peak normal force on one sole: {format_cell(robot['peak_contact_force_over_weight'])} body weights",
+              f"- ZMP margin to the support polygon's edge: p5 {format_cell(robot['zmp_margin_p5'], 100)} cm, "
+              f"median {format_cell(robot['zmp_margin_median'], 100)} cm", ""]
     lines += [f"- **flag**: {f}" for f in hints["flags"]] or ["- no flags"]
     return lines
+
+
+def tracking_lines(tracking: dict[str, Any] | None) -> list[str]:
+    """The report's command-tracking section (``biped.eval.tracking``), or nothing."""
+    if not tracking:
+        return []
+    gains = tracking["speed_gain"]
+    return ["", "## Command tracking", "",
+            "Per command window (docs/analysis.md): settled = the window's last second; gains for |command| ≥ 0.3.",
+            "", r"| settled \|vx err\| [m/s] | \|vy err\| [m/s] | \|ωz err\| [rad/s] | response median [s] | "
+            "reached [%] | windows |", "|---|---|---|---|---|---|",
+            f"| {format_cell(tracking['settled_vx_abs_err'])} | {format_cell(tracking['settled_vy_abs_err'])} | "
+            f"{format_cell(tracking['settled_wz_abs_err'])} | {format_cell(tracking['response_time_median_s'])} | "
+            f"{format_cell(tracking['response_reached'], 100)} | {tracking['windows']} |",
+            "", "| speed gain | " + " | ".join(gains) + " |", "|---" * (len(gains) + 1) + "|",
+            "| settled v / v_cmd | " + " | ".join(format_cell(g) for g in gains.values()) + " |"]
 
 
 def write_report(path: str | Path, metrics: dict[str, Any], figures: Sequence[Path], title: str | None = None,
@@ -97,22 +115,23 @@ def write_report(path: str | Path, metrics: dict[str, Any], figures: Sequence[Pa
               "| metric | value | unit | meaning |", "|---|---|---|---|"]
     for key, unit, scale, meaning in _REPORT_ROWS:
         if key in metrics:
-            lines.append(f"| `{key}` | {_cell(metrics[key], scale)} | {unit} | {meaning} |")
+            lines.append(f"| `{key}` | {format_cell(metrics[key], scale)} | {unit} | {meaning} |")
     zmp = metrics.get("zmp") or {}
     lines += ["", "## ZMP, three ways", "", "| ZMP | inside [%] | margin p5 [cm] | median [cm] | min [cm] | "
               "flight [%] | samples |", "|---|---|---|---|---|---|---|"]
     for name in ("contact", "centroidal", "planned"):
         s = zmp.get(name)
         if s:
-            lines.append(f"| {name} | {_cell(s['inside_frac'], 100)} | {_cell(s['margin_p5'], 100)} | "
-                         f"{_cell(s['margin_median'], 100)} | {_cell(s['margin_min'], 100)} | "
-                         f"{_cell(s['flight_frac'], 100)} | {s['samples']} |")
+            lines.append(f"| {name} | {format_cell(s['inside_frac'], 100)} | {format_cell(s['margin_p5'], 100)} | "
+                         f"{format_cell(s['margin_median'], 100)} | {format_cell(s['margin_min'], 100)} | "
+                         f"{format_cell(s['flight_frac'], 100)} | {s['samples']} |")
     lines += ["", "| agreement | RMS [cm] | p95 [cm] |", "|---|---|---|",
-              f"| centroidal vs contact (CoP) | {_cell(zmp.get('centroidal_vs_contact_rms'), 100)} | "
-              f"{_cell(zmp.get('centroidal_vs_contact_p95'), 100)} |",
-              f"| centroidal vs placo plan | {_cell(zmp.get('centroidal_vs_planned_rms'), 100)} | "
-              f"{_cell(zmp.get('centroidal_vs_planned_p95'), 100)} |"]
-    lines += _hardware_lines(metrics.get("hardware"))
+              f"| centroidal vs contact (CoP) | {format_cell(zmp.get('centroidal_vs_contact_rms'), 100)} | "
+              f"{format_cell(zmp.get('centroidal_vs_contact_p95'), 100)} |",
+              f"| centroidal vs placo plan | {format_cell(zmp.get('centroidal_vs_planned_rms'), 100)} | "
+              f"{format_cell(zmp.get('centroidal_vs_planned_p95'), 100)} |"]
+    lines += tracking_lines(metrics.get("tracking"))
+    lines += hardware_lines(metrics.get("hardware"))
     pd_replay = metrics.get("pd_replay")
     if pd_replay:
         lines += ["", "## Open-loop PD replay", "",
@@ -157,7 +176,7 @@ def write_compare(dirs: Sequence[Path], out_dir: Path) -> dict[str, Any]:
                   "|---|---|" + "---|" * len(_COMPARE_KEYS)]
         for name, m in analyses.items():
             scen = (m.get("scenario") or {}).get("name", (m.get("source") or {}).get("kind", ""))
-            lines.append(f"| {name} | {scen} | " + " | ".join(_cell(m.get(k)) for k in _COMPARE_KEYS) + " |")
+            lines.append(f"| {name} | {scen} | " + " | ".join(format_cell(m.get(k)) for k in _COMPARE_KEYS) + " |")
         lines.append("")
     summaries = {name: run_summary(cols) for name, cols in runs.items()}
     if runs:
@@ -165,7 +184,7 @@ def write_compare(dirs: Sequence[Path], out_dir: Path) -> dict[str, Any]:
         lines += ["## Training runs (last row; means of the last 5 rows)", "",
                   "| run | " + " | ".join(columns) + " |", "|---|" + "---|" * len(columns)]
         for name, s in summaries.items():
-            lines.append(f"| {name} | " + " | ".join(_cell(s.get(k)) for k in columns) + " |")
+            lines.append(f"| {name} | " + " | ".join(format_cell(s.get(k)) for k in columns) + " |")
         lines.append("")
     figures = []
     if runs:

@@ -12,14 +12,14 @@
     <geom name="floor" type="plane" size="0 0 0.05" material="grid" contype="1" conaffinity="1"/>
   </worldbody>
   <sensor>
-    <contact name="trunk_floor_contact" body1="trunk" geom2="floor" data="found"/>
-    <contact name="left_hip_yaw_link_floor_contact" body1="left_hip_yaw_link" geom2="floor" data="found"/>
-    <contact name="left_hip_roll_link_floor_contact" body1="left_hip_roll_link" geom2="floor" data="found"/>
-    <contact name="left_thigh_floor_contact" body1="left_thigh" geom2="floor" data="found"/>
-    <contact name="left_shank_floor_contact" body1="left_shank" geom2="floor" data="found"/>
-    <contact name="right_hip_yaw_link_floor_contact" body1="right_hip_yaw_link" geom2="floor" data="found"/>
-    <contact name="right_hip_roll_link_floor_contact" body1="right_hip_roll_link" geom2="floor" data="found"/>
-    <contact name="right_thigh_floor_contact" body1="right_thigh" geom2="floor" data="found"/>
-    <contact name="right_shank_floor_contact" body1="right_shank" geom2="floor" data="found"/>
+    <contact name="trunk_floor_contact" body1="trunk" body2="world" data="found"/>
+    <contact name="left_hip_yaw_link_floor_contact" body1="left_hip_yaw_link" body2="world" data="found"/>
+    <contact name="left_hip_roll_link_floor_contact" body1="left_hip_roll_link" body2="world" data="found"/>
+    <contact name="left_thigh_floor_contact" body1="left_thigh" body2="world" data="found"/>
+    <contact name="left_shank_floor_contact" body1="left_shank" body2="world" data="found"/>
+    <contact name="right_hip_yaw_link_floor_contact" body1="right_hip_yaw_link" body2="world" data="found"/>
+    <contact name="right_hip_roll_link_floor_contact" body1="right_hip_roll_link" body2="world" data="found"/>
+    <contact name="right_thigh_floor_contact" body1="right_thigh" body2="world" data="found"/>
+    <contact name="right_shank_floor_contact" body1="right_shank" body2="world" data="found"/>
   </sensor>
 </mujoco>

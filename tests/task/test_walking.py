@@ -229,15 +229,15 @@ def test_one_group_of_all_robots_is_the_plain_step():
 
 def test_action_delay_sends_the_previous_targets():
     t = OmniWalkTask(config_from_dict({"num_envs": 8, "nthread": 1, "reference_dataset": None,
-                                       "domain_randomization": {"enabled": True, "max_action_delay_steps": 1}}))
+                                       "domain_randomization": {"enabled": True, "action_delay_steps": [0, 1]}}))
     delayed = t._delay == 1
     assert delayed.any() and (~delayed).any()
     sent = []
     original = t.sim.step
 
-    def record(ctrl, rows=slice(None)):
+    def record(ctrl, rows=slice(None), force=None):
         sent.append(np.array(ctrl))
-        return original(ctrl, rows)
+        return original(ctrl, rows, force)
 
     t.sim.step = record
     targets = []
@@ -323,7 +323,7 @@ def test_domain_randomization_off_by_default_and_applies_when_on():
     t = OmniWalkTask(config_from_dict({"num_envs": 2, "nthread": 1, "domain_randomization": {"enabled": True}}))
     m0, m1 = t.sim.models
     assert m0 is not m1 and m0.geom_friction[0, 0] != m1.geom_friction[0, 0]
-    assert 0.6 <= m0.geom_friction[0, 0] <= 1.2
+    assert 0.5 <= m0.geom_friction[0, 0] <= 1.5  # the floor's friction is 1
     t.step(np.zeros((2, 10)))
     t.close()
 

@@ -1,0 +1,79 @@
+"""``biped stress``: a policy through named perturbations (``biped.eval.stress``): metrics.json, report.md, stress.png.
+
+biped stress --policy models/policies/omni-v2 --episodes 50 --out runs/stress/v2
+biped stress --policy models/policies/omni-v1 --conditions nominal,push_150 --baseline runs/stress/v2
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+from biped.apps.args import number_arg
+from biped.core.constants import POLICY_DIR
+from biped.core.io import jsonable, save_json
+from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE
+from biped.eval.stress import run_stress, stress_conditions
+from biped.viz.stress import plot_stress, write_stress_report
+
+
+def read_stress(path: str | Path) -> dict[str, Any]:
+    """A stress ``metrics.json`` (a file or the folder holding it); one-line errors for anything else."""
+    p = Path(path)
+    p = p / "metrics.json" if p.is_dir() else p
+    if not p.is_file():
+        raise FileNotFoundError(f"{p}: no stress metrics.json")
+    try:
+        data = json.loads(p.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise ValueError(f"{p}: not readable JSON ({err})") from None
+    if not isinstance(data, dict) or data.get("schema") != "biped-stress/1" or not isinstance(data.get("conditions"),
+                                                                                               list):
+        raise ValueError(f"{p}: not the metrics.json of biped stress (schema biped-stress/1)")
+    return data
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Arguments of ``biped stress``."""
+    parser.add_argument("--policy", default=str(POLICY_DIR),
+                        help=f"policy.onnx, or a run / policy folder (default: the shipped {POLICY_DIR.name})")
+    parser.add_argument("--conditions", default=None, metavar="A,B,...",
+                        help=f"comma-separated conditions (default: all): {', '.join(stress_conditions())}")
+    parser.add_argument("--episodes", type=number_arg(int, AT_LEAST_ONE), default=20,
+                        help="robots per condition (default 20)")
+    parser.add_argument("--steps", type=number_arg(int, AT_LEAST_ONE), default=1800,
+                        help="policy steps per continuous episode (default 1800 = 36 s)")
+    parser.add_argument("--seed", type=number_arg(int, NON_NEGATIVE), default=0, help="command schedule and reset seed")
+    parser.add_argument("--baseline", default=None, metavar="DIR",
+                        help="another policy's stress output: shown beside this one in the table and figure")
+    parser.add_argument("--out", default="runs/stress", help="output folder (default runs/stress)")
+    parser.add_argument("--no-figures", action="store_true", help="metrics.json and report.md only")
+    parser.add_argument("--json", action="store_true", help="print metrics.json to stdout")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``biped stress``; one-line errors (exit 2) for bad names, folders and files."""
+    t0 = time.perf_counter()
+    names = None if args.conditions is None else [n.strip() for n in args.conditions.split(",") if n.strip()]
+    if names is not None and not names:
+        raise ValueError("--conditions: give at least one condition name")
+    baseline = read_stress(args.baseline) if args.baseline is not None else None
+    result = run_stress(args.policy, names, args.episodes, args.steps, args.seed,
+                        progress=None if args.json else print)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    result.pop("nominal_analyses")
+    save_json(out / "metrics.json", result)
+    figures = [] if args.no_figures else [plot_stress(out, result, baseline)]
+    write_stress_report(out, result, figures, baseline)
+    if args.json:
+        print(json.dumps(jsonable(result)))
+        return 0
+    worst = max(result["conditions"], key=lambda r: r["episodes_with_fall"])
+    print(f"{out}/metrics.json, report.md{' and stress.png' if figures else ''} written "
+          f"({time.perf_counter() - t0:.0f} s); most falls: {worst['name']} "
+          f"({worst['episodes_with_fall']}/{args.episodes} episodes)")
+    return 0

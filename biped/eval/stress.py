@@ -1,0 +1,149 @@
+"""The stress test: one policy through named perturbations on one seeded command schedule.
+
+Every condition plays the ``omni`` scenario as continuous episodes (one round of ``steps``; a new uniform
+command every 3 s, seeded per robot), so the conditions are paired: robot ``i`` receives the same
+commands in every condition until it falls. A condition is a set of task keys applied after the policy's
+own training randomization is dropped (``biped.eval.rollout.evaluation_config``): a fixed
+``domain_randomization`` (its ranges collapsed to one value, ``DomainRandomizationConfig.neutral``),
+a ``terrain`` and the physics rate. :func:`stress_conditions` lists them; :func:`run_stress` returns one
+row of metrics per condition, with the sim-to-real hints of each.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from biped.eval.evaluate import evaluate_policy
+from biped.eval.scenarios import get_scenario
+from biped.sim.randomization import DomainRandomizationConfig
+
+#: The stress test's scenario: random commands, a new one every 3 s.
+STRESS_SCENARIO = "omni"
+
+
+@dataclass(frozen=True)
+class Condition:
+    """One named perturbation: a line for the report and the task keys that make it."""
+
+    name: str
+    description: str
+    task: dict[str, Any]
+
+
+def _perturbed(**changes: Any) -> dict[str, Any]:
+    """Task keys of a fixed perturbation: the neutral randomization with ``changes``."""
+    return {"domain_randomization": dataclasses.asdict(DomainRandomizationConfig.neutral(**changes))}
+
+
+def _push(force: float, direction: float | None = None) -> dict[str, Any]:
+    return _perturbed(push_interval_steps=150, push_force=(force, force), push_duration=0.1, push_direction=direction)
+
+
+def _slope(direction: float) -> dict[str, Any]:
+    # a plane is exact at any heightfield resolution: coarse cells keep the collisions cheap
+    return {"terrain": {"kind": "slope", "slope_deg": [5.0, 5.0], "slope_direction": direction, "cell": 0.5}}
+
+
+#: Observation noise of the stress test: 0.01 rad and 0.1 rad/s on the joints, 0.05 rad/s gyro, 0.01 rad tilt.
+_NOISE = {"noise_joint_pos": 0.01, "noise_joint_vel": 0.1, "noise_trunk_ang_vel": 0.05, "noise_trunk_rpy": 0.01}
+
+
+def stress_conditions() -> dict[str, Condition]:
+    """The named conditions, in report order (``nominal`` first)."""
+    rows = [
+        Condition("nominal", "flat ground, exact model, no perturbation", {}),
+        Condition("push_100", "100 N x 0.1 s at the trunk every 3 s, random direction", _push(100.0)),
+        Condition("push_150", "150 N x 0.1 s at the trunk every 3 s, random direction", _push(150.0)),
+        Condition("push_150_side", "150 N x 0.1 s every 3 s, towards +y of the world (sideways at the start)",
+                  _push(150.0, math.pi / 2)),
+        Condition("action_latency_20ms", "joint targets arrive one policy step (20 ms) late",
+                  _perturbed(action_delay_steps=(1, 1))),
+        Condition("obs_latency_20ms", "the observation is one policy step (20 ms) old",
+                  _perturbed(observation_delay_steps=(1, 1))),
+        Condition("obs_noise", "Gaussian noise: joints 0.01 rad and 0.1 rad/s, gyro 0.05 rad/s, tilt 0.01 rad",
+                  _perturbed(**_NOISE)),
+        Condition("slope_up_5deg", "5 deg slope rising along +x (uphill at the start heading)", _slope(0.0)),
+        Condition("slope_down_5deg", "5 deg slope falling along +x (downhill at the start heading)", _slope(math.pi)),
+        Condition("slope_across_5deg", "5 deg slope rising along +y (across the start heading)", _slope(math.pi / 2)),
+        Condition("steps_2cm", "1 m squares, every other one 2 cm higher", {"terrain": {"kind": "steps"}}),
+        Condition("rough_2cm", "0.25 m squares at random heights in [0, 2] cm", {"terrain": {"kind": "rough"}}),
+        Condition("friction_0.3", "friction x 0.3", _perturbed(friction_scale=(0.3, 0.3))),
+        Condition("friction_1.5", "friction x 1.5", _perturbed(friction_scale=(1.5, 1.5))),
+        Condition("trunk_mass_0.8", "trunk mass x 0.8", _perturbed(trunk_mass_scale=(0.8, 0.8))),
+        Condition("trunk_mass_1.2", "trunk mass x 1.2", _perturbed(trunk_mass_scale=(1.2, 1.2))),
+        Condition("link_mass_1.1", "every link's mass x 1.1", _perturbed(mass_scale=(1.1, 1.1))),
+        Condition("kp_0.8", "PD gains x 0.8", _perturbed(kp_scale=(0.8, 0.8))),
+        Condition("kp_1.2", "PD gains x 1.2", _perturbed(kp_scale=(1.2, 1.2))),
+        Condition("motor_0.8", "motor torque limits x 0.8", _perturbed(motor_strength=(0.8, 0.8))),
+        Condition("combined", "push 100 N, 20 ms action latency, noise, friction x 0.5, kp x 0.9, trunk mass x 1.1",
+                  _perturbed(push_interval_steps=150, push_force=(100.0, 100.0), action_delay_steps=(1, 1),
+                             friction_scale=(0.5, 0.5), kp_scale=(0.9, 0.9), trunk_mass_scale=(1.1, 1.1), **_NOISE)),
+        Condition("physics_500hz", "the paper's 500 Hz physics", {"physics_dt": 0.002}),
+    ]
+    return {c.name: c for c in rows}
+
+
+def resolve_conditions(names: Sequence[str] | None) -> list[Condition]:
+    """The conditions ``names`` (all when None), ``nominal`` always first; an unknown name is a one-line error."""
+    known = stress_conditions()
+    if names is None:
+        return list(known.values())
+    unknown = [n for n in names if n not in known]
+    if unknown:
+        raise ValueError(f"stress: unknown condition(s) {', '.join(unknown)}; known: {', '.join(known)}")
+    chosen = ["nominal", *[n for n in names if n != "nominal"]]
+    return [known[n] for n in dict.fromkeys(chosen)]
+
+
+#: The per-condition numbers of the stress table (keys of ``evaluate_policy``'s metrics, dotted for nesting).
+ROW_KEYS = ("falls", "episodes_with_fall", "vx_abs_err", "vy_abs_err", "wz_abs_err", "tracking.settled_vx_abs_err",
+            "tracking.settled_vy_abs_err", "tracking.settled_wz_abs_err", "tracking.response_time_median_s",
+            "zmp_inside_frac", "zmp_margin_median", "foot_height_rms", "footstep_err_median")
+
+
+def _row(metrics: dict[str, Any], condition: Condition, episodes_with_fall: int) -> dict[str, Any]:
+    row: dict[str, Any] = {"name": condition.name, "description": condition.description, "task": condition.task}
+    for key in ROW_KEYS:
+        value: Any = {**metrics, "episodes_with_fall": episodes_with_fall}
+        for part in key.split("."):
+            value = value.get(part, float("nan")) if isinstance(value, dict) else float("nan")
+        row[key.split(".")[-1]] = value
+    row["speed_gain"] = metrics.get("tracking", {}).get("speed_gain", {})
+    row["hardware_flags"] = list(metrics["hardware"]["flags"])
+    row["power_mean_W"] = metrics["hardware"]["robot"]["power_mean_W"]
+    row["peak_contact_force_over_weight"] = metrics["hardware"]["robot"]["peak_contact_force_over_weight"]
+    return row
+
+
+def run_stress(policy_path: str | Path, conditions: Sequence[str] | None = None, episodes: int = 20,
+               steps: int = 1800, seed: int = 0, progress: Callable[[str], None] | None = None) -> dict[str, Any]:
+    """Run the policy through each condition; returns ``{"conditions": [rows], "nominal": metrics, ...}``.
+
+    Raises:
+        ValueError: Unknown condition names or bad sizes (one line).
+    """
+    if episodes < 1 or steps < 1:
+        raise ValueError(f"stress: episodes and steps must be >= 1, got {episodes} and {steps}")
+    chosen = resolve_conditions(conditions)
+    scenario = get_scenario(STRESS_SCENARIO, seed, round_steps=steps)
+    t0 = time.perf_counter()
+    rows, nominal, analyses = [], None, None
+    for c in chosen:
+        t1 = time.perf_counter()
+        metrics, found, _ = evaluate_policy(policy_path, scenario, episodes, steps, seed, conditions=c.task)
+        rows.append(_row(metrics, c, sum(a.trace.falls > 0 for a in found)))
+        rows[-1]["wall_time_s"] = time.perf_counter() - t1
+        if c.name == "nominal":
+            nominal, analyses = metrics, found
+        if progress is not None:
+            progress(f"{c.name}: {rows[-1]['falls']} falls, {rows[-1]['episodes_with_fall']}/{episodes} episodes "
+                     f"with a fall ({rows[-1]['wall_time_s']:.0f} s)")
+    return {"schema": "biped-stress/1", "policy": str(policy_path), "episodes": episodes, "steps": steps, "seed": seed,
+            "scenario": scenario.as_dict(), "conditions": rows, "nominal": nominal,
+            "nominal_analyses": analyses, "wall_time_s": time.perf_counter() - t0}

@@ -1,0 +1,107 @@
+"""The stress test's outputs: ``report.md`` (one table, one row per condition) and its figure.
+
+With a second policy's stress ``metrics.json`` (``biped stress --baseline``), both are side by side:
+each cell reads ``this (baseline)``, and the figure has both bars.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from biped.viz.plots import plt, save_figure
+from biped.viz.report import format_cell, hardware_lines
+
+#: (row key, header, scale) of the stress table.
+_COLUMNS = (
+    ("episodes_with_fall", "episodes with a fall", 1.0),
+    ("falls", "falls", 1.0),
+    ("vx_abs_err", "\\|vx err\\| [m/s]", 1.0),
+    ("vy_abs_err", "\\|vy err\\| [m/s]", 1.0),
+    ("wz_abs_err", "\\|ωz err\\| [rad/s]", 1.0),
+    ("settled_vx_abs_err", "settled vx [m/s]", 1.0),
+    ("settled_vy_abs_err", "settled vy [m/s]", 1.0),
+    ("settled_wz_abs_err", "settled ωz [rad/s]", 1.0),
+    ("response_time_median_s", "response [s]", 1.0),
+    ("zmp_margin_median", "ZMP margin median [cm]", 100.0),
+)
+_GAINS = ("forward", "backward", "left", "right", "turn_left", "turn_right")
+
+
+def _pair(value: Any, other: Any, scale: float) -> str:
+    return format_cell(value, scale) if other is None else f"{format_cell(value, scale)} ({format_cell(other, scale)})"
+
+
+def write_stress_report(out: Path, result: dict[str, Any], figures: Sequence[Path],
+                        baseline: dict[str, Any] | None = None) -> Path:
+    """Write ``report.md`` of a stress test (``baseline``: another policy's result, shown in brackets)."""
+    base_rows = {r["name"]: r for r in (baseline or {}).get("conditions", [])}
+    lines = ["# Stress test", "", f"- policy: `{result['policy']}`",
+             f"- {result['episodes']} episodes x {result['steps']} steps per condition, continuous; scenario "
+             f"`{result['scenario']['name']}` (a new command in [-0.5, 0.5]^3 every 3 s, seed {result['seed']}): "
+             "the same commands in every condition until a robot falls",
+             f"- wall time: {result['wall_time_s']:.0f} s"]
+    if baseline:
+        lines.append(f"- in brackets: `{baseline['policy']}` ({baseline['episodes']} episodes x {baseline['steps']})")
+    lines += ["", "Definitions: docs/analysis.md (stress test). n/a: not applicable.", "",
+              "| condition | " + " | ".join(h for _, h, _ in _COLUMNS) + " |", "|---" * (len(_COLUMNS) + 1) + "|"]
+    for row in result["conditions"]:
+        other = base_rows.get(row["name"])
+        cells = [_pair(row[k], None if other is None else other.get(k), s) for k, _, s in _COLUMNS]
+        lines.append(f"| `{row['name']}` | " + " | ".join(cells) + " |")
+    lines += ["", "## Speed gains (settled v / v_cmd, |command| ≥ 0.3)", "",
+              "| condition | " + " | ".join(_GAINS) + " |", "|---" * (len(_GAINS) + 1) + "|"]
+    for row in result["conditions"]:
+        other = base_rows.get(row["name"])
+        cells = [_pair(row["speed_gain"].get(g), None if other is None else other["speed_gain"].get(g), 1.0)
+                 for g in _GAINS]
+        lines.append(f"| `{row['name']}` | " + " | ".join(cells) + " |")
+    lines += ["", "## Conditions", ""] + [f"- `{r['name']}`: {r['description']}" for r in result["conditions"]]
+    lines += ["", "## Hardware flags per condition", ""]
+    for row in result["conditions"]:
+        flags = row["hardware_flags"]
+        lines.append(f"- `{row['name']}`: " + ("; ".join(flags) if flags else "none"))
+    nominal = result.get("nominal") or {}
+    lines += hardware_lines(nominal.get("hardware"))
+    if figures:
+        lines += ["", "## Figures", ""]
+        for fig in figures:
+            lines += [f"![{Path(fig).stem}]({Path(fig).name})", ""]
+    path = out / "report.md"
+    path.write_text("\n".join(lines).rstrip() + "\n")
+    return path
+
+
+def plot_stress(out: Path, result: dict[str, Any], baseline: dict[str, Any] | None = None) -> Path:
+    """``stress.png``: episodes with a fall and the mean velocity error per condition (baseline beside)."""
+    rows = result["conditions"]
+    names = [r["name"] for r in rows]
+    base_rows = {r["name"]: r for r in (baseline or {}).get("conditions", [])}
+    y = np.arange(len(rows))
+    fig, (ax_fall, ax_err) = plt.subplots(1, 2, figsize=(12, 0.35 * len(rows) + 1.5), sharey=True)
+    height = 0.38 if baseline else 0.7
+
+    def bars(ax: plt.Axes, value: Callable[[dict[str, Any]], float]) -> None:
+        ax.barh(y - (height / 2 if baseline else 0.0), [value(r) for r in rows], height,
+                label=Path(result["policy"]).name, color="C0")
+        if baseline:
+            theirs = [value(base_rows[n]) if n in base_rows else math.nan for n in names]
+            ax.barh(y + height / 2, theirs, height, label=Path(baseline["policy"]).name, color="C7")
+
+    bars(ax_fall, lambda r: r["episodes_with_fall"])
+    ax_fall.set_xlabel(f"episodes with a fall (of {result['episodes']})")
+    ax_fall.set_xlim(0, result["episodes"])
+    bars(ax_err, lambda r: (r["vx_abs_err"] + r["vy_abs_err"]) / 2)
+    ax_err.set_xlabel("mean of |vx err| and |vy err| over all steps [m/s]")
+    ax_fall.set_yticks(y, names)
+    ax_fall.invert_yaxis()
+    for ax in (ax_fall, ax_err):
+        ax.grid(axis="x", alpha=0.3)
+    if baseline:
+        ax_err.legend(loc="lower right")
+    fig.suptitle("Stress test: paired conditions, continuous omni episodes")
+    return save_figure(fig, out / "stress.png")
