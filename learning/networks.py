@@ -73,6 +73,10 @@ class RunningNormalizer(nn.Module):
         std = torch.sqrt(self.var + self.eps).to(x.dtype)
         return torch.clamp((x - mean) / std, -self.clip, self.clip)
 
+    def denormalize(self, z: torch.Tensor) -> torch.Tensor:
+        """The raw observations behind normalised ``z`` (inside the clip range, the inverse of ``forward``)."""
+        return z * torch.sqrt(self.var + self.eps).to(z.dtype) + self.mean.to(z.dtype)
+
 
 def mlp(in_dim: int, hidden: tuple[int, ...], out_dim: int, activation: type[nn.Module] = nn.ELU) -> nn.Sequential:
     """``in → hidden… → out`` with ``activation`` between layers and a linear output."""

@@ -44,6 +44,9 @@ class PPOConfig:
         critic_dtype: precision of the critic's hidden layers in the value regression: ``"float32"``,
             ``"bfloat16"``, or ``"auto"`` (bfloat16 on a CPU that multiplies it natively, else float32).
             The actor, the likelihood ratios and the values behind GAE stay float32.
+        symmetry_coef: weight of the mirror loss (0: none), which asks the policy to act mirrored in mirrored
+            states: ``mean |μ(M_o s) − M_a μ(s)|²`` with the env's mirror maps (``PPO(mirror=...)``;
+            docs/learning.md).
         async_update: learn from each rollout in a background thread while the next one is collected by
             the policy of the update before (one iteration of policy lag, as in APPO; docs/learning.md).
             Torch then runs one thread in each of collection and update.
@@ -65,6 +68,7 @@ class PPOConfig:
     inference_threads: int = 1
     update_threads: int | None = None
     critic_dtype: str = "auto"
+    symmetry_coef: float = 0.0
     async_update: bool = False
 
     def __post_init__(self) -> None:
@@ -79,6 +83,8 @@ class PPOConfig:
                 raise ValueError(f"PPOConfig.{name} must be >= 1, got {getattr(self, name)}")
         if not 0.0 < self.gamma <= 1.0 or not 0.0 <= self.lam <= 1.0:
             raise ValueError(f"PPOConfig.gamma/lam must be in (0, 1] / [0, 1], got {self.gamma}/{self.lam}")
+        if self.symmetry_coef < 0:
+            raise ValueError(f"PPOConfig.symmetry_coef must be >= 0, got {self.symmetry_coef}")
         if not (self.learning_rate > 0 and self.clip > 0):
             raise ValueError("PPOConfig.learning_rate and clip must be > 0")
         if not self.hidden or any(w < 1 for w in self.hidden):
@@ -163,14 +169,17 @@ class PPO:
         cfg: hyper-parameters.
         seed: seeds the model initialisation, action noise and minibatch order.
         device: torch device (default: CUDA if available).
+        mirror: ``(obs_index, obs_sign, action_index, action_sign)``: the env's mirror as permutations with
+            signs, ``(M x)_i = sign_i · x[index_i]`` (needed when ``cfg.symmetry_coef`` > 0).
     """
 
     name = "ppo"
 
     def __init__(self, obs_dim: int, action_dim: int, num_envs: int, cfg: PPOConfig | None = None, seed: int = 0,
-                 device: str | None = None) -> None:
+                 device: str | None = None, mirror: tuple[np.ndarray, ...] | None = None) -> None:
         self.cfg = cfg = cfg or PPOConfig()
         self.device = pick_device(device)
+        self.mirror = None if cfg.symmetry_coef == 0.0 else self._mirror_tensors(mirror, obs_dim, action_dim)
         torch.manual_seed(seed)
         torch.set_flush_denormal(True)  # denormal gradients slow CPU updates several-fold
         self.model = ActorCritic(obs_dim, action_dim, cfg.hidden, cfg.init_std).to(self.device)
@@ -192,6 +201,30 @@ class PPO:
             self._launched = False  # an update has run: from then on the two models differ
         else:
             self.behaviour, self.update_generator = self.model, self.generator
+
+    def _mirror_tensors(self, mirror: tuple[np.ndarray, ...] | None, obs_dim: int,
+                        action_dim: int) -> tuple[torch.Tensor, ...]:
+        """The mirror maps as tensors, checked: permutations of the right sizes with signs ±1."""
+        if mirror is None:
+            raise ValueError("PPOConfig.symmetry_coef > 0 needs the env's mirror maps (PPO(mirror=...))")
+        obs_index, obs_sign, action_index, action_sign = (np.asarray(m) for m in mirror)
+        for name, index, sign, n in (("observation", obs_index, obs_sign, obs_dim),
+                                     ("action", action_index, action_sign, action_dim)):
+            if sorted(index.tolist()) != list(range(n)) or sign.shape != (n,) or not np.all(np.abs(sign) == 1.0):
+                raise ValueError(f"PPO: the {name} mirror must be a permutation of {n} entries with signs ±1")
+        return (torch.as_tensor(obs_index, dtype=torch.long, device=self.device),
+                torch.as_tensor(obs_sign, dtype=torch.float32, device=self.device),
+                torch.as_tensor(action_index, dtype=torch.long, device=self.device),
+                torch.as_tensor(action_sign, dtype=torch.float32, device=self.device))
+
+    def _symmetry_loss(self, normalized_obs: torch.Tensor, mu: torch.Tensor) -> torch.Tensor:
+        r"""``mean |μ(M_o s) − M_a μ(s)|²`` at the raw states behind normalised observations (both sides learn)."""
+        assert self.mirror is not None
+        obs_index, obs_sign, action_index, action_sign = self.mirror
+        normalizer = self.model.normalizer
+        raw = normalizer.denormalize(normalized_obs)
+        mirrored = normalizer(raw[:, obs_index] * obs_sign)
+        return ((self.model.actor.mean(mirrored) - mu[:, action_index] * action_sign) ** 2).mean()
 
     # -- acting -----------------------------------------------------------------------------------------
     def _tensor(self, x: np.ndarray) -> torch.Tensor:
@@ -297,7 +330,7 @@ class PPO:
                 storage.values.shape))
         storage.compute_returns(last_values, cfg.gamma, cfg.lam)
         weights = self._decouple(storage) if cfg.async_update else None
-        sums = {"surrogate": 0.0, "value": 0.0, "entropy": 0.0, "kl": 0.0, "clip_fraction": 0.0}
+        sums = {"surrogate": 0.0, "value": 0.0, "entropy": 0.0, "kl": 0.0, "clip_fraction": 0.0, "symmetry": 0.0}
         count = 0
         for batch in storage.minibatches(cfg.num_minibatches, cfg.epochs, generator):
             dist = self.model.actor.distribution(batch.obs)
@@ -318,6 +351,10 @@ class PPO:
             values = self.model.critic(batch.obs, self.critic_hidden_dtype)
             value_loss = clipped_value_loss(values, batch.values, batch.returns, cfg.clip)
             loss = surrogate + cfg.value_coef * value_loss - cfg.entropy_coef * entropy
+            if self.mirror is not None:
+                symmetry = self._symmetry_loss(batch.obs, dist.mean)
+                loss = loss + cfg.symmetry_coef * symmetry
+                sums["symmetry"] += float(symmetry.detach())
             self.optimizer.zero_grad()
             loss.backward()
             # Clip actor and critic apart: returns here are O(100), and one global norm would let the
@@ -334,6 +371,8 @@ class PPO:
             count += 1
         storage.clear()
         stats = {f"loss/{k}": v / count for k, v in sums.items() if k in ("surrogate", "value")}
+        if self.mirror is not None:
+            stats["loss/symmetry"] = sums["symmetry"] / count
         stats.update({
             "policy/entropy": sums["entropy"] / count,
             "policy/kl": sums["kl"] / count,

@@ -18,6 +18,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from learning.curriculum import CurriculumConfig
 from learning.init_state import InitStateConfig, InitStatePart
 from learning.parts import CurriculumPart
@@ -104,11 +106,15 @@ def learner_config(spec: AlgorithmSpec, overrides: Mapping[str, Any] | None = No
 def build(spec: AlgorithmSpec, obs_dim: int, action_dim: int, num_envs: int, seed: int,
           learner_overrides: Mapping[str, Any] | None = None, device: str | None = None,
           part_options: Mapping[str, Any] | None = None,
-          num_initial_states: int | None = None) -> tuple[Learner, list[EpisodePart]]:
-    """Build the learner and the parts of ``spec`` (``num_initial_states``: the env's start bank size)."""
+          num_initial_states: int | None = None,
+          mirror: tuple[np.ndarray, ...] | None = None) -> tuple[Learner, list[EpisodePart]]:
+    """Build the learner and the parts of ``spec``.
+
+    ``num_initial_states``: the env's start bank size; ``mirror``: the env's mirror maps (PPO's symmetry loss).
+    """
     cfg = learner_config(spec, learner_overrides)
     if spec.learner == "ppo":
-        learner: Learner = PPO(obs_dim, action_dim, num_envs, cfg, seed=seed, device=device)
+        learner: Learner = PPO(obs_dim, action_dim, num_envs, cfg, seed=seed, device=device, mirror=mirror)
     elif spec.learner == "sac":
         learner = SAC(obs_dim, action_dim, num_envs, cfg, seed=seed, device=device)
     else:  # pragma: no cover - guarded by the registry

@@ -107,7 +107,7 @@ def build_runner(settings: TrainSettings, out_dir: Path, progress: bool) -> tupl
     spec, learner_overrides, task_cfg = _configs(settings)
     env = TaskEnv(OmniWalkTask(task_cfg), num_levels=CURRICULUM.num_levels)
     learner, parts = build(spec, env.obs_dim, env.action_dim, env.num_envs, settings.seed, learner_overrides,
-                           settings.device, num_initial_states=env.num_initial_states)
+                           settings.device, num_initial_states=env.num_initial_states, mirror=env.mirror)
     config = {
         "settings": dataclasses.asdict(settings),
         "task": config_to_dict(task_cfg),

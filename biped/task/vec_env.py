@@ -14,6 +14,7 @@ import numpy as np
 
 from biped.task.start_bank import StartBank
 from biped.task.starts import InitialStates
+from biped.task.symmetry import mirror_maps
 from biped.task.walking import ALL_ROWS, OmniWalkTask
 
 
@@ -39,6 +40,8 @@ class TaskEnv:
         self._level = np.full(n, -1, dtype=np.int64)
         self._start = np.full(n, -1, dtype=np.int64)
         self._perturbation = np.zeros(n)
+        #: the left/right mirror of observations and actions (``biped.task.symmetry``), for a symmetry loss
+        self.mirror = mirror_maps(task.obs_layout, task.action_dim)
         self.bank = StartBank(task)
         self.num_initial_states = len(self.bank)
         self.initial_state_grid = self.bank.grid

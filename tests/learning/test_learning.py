@@ -305,3 +305,43 @@ def test_runner_logs_the_envs_own_time_split(tmp_path):
         assert 0.0 < physics <= whole <= 1.0  # the env's part is inside its step, the step inside the iteration
         total = whole + float(row["perf/inference_share"]) + float(row["perf/update_share"])
         assert 0.5 < total <= 1.0 + 1e-6
+
+
+#: The point task's mirror: x -> -x and target -> -target, action -> -action.
+_POINT_MIRROR = (np.array([0, 1]), np.array([-1.0, -1.0]), np.array([0]), np.array([-1.0]))
+
+
+def test_symmetry_loss_by_hand():
+    ppo = PPO(2, 1, 4, PPOConfig(num_steps=4, hidden=(8,), symmetry_coef=1.0), seed=0, mirror=_POINT_MIRROR)
+    ppo.model.normalizer.update(torch.tensor([[0.5, -1.0], [1.5, 3.0]]))
+    raw = torch.tensor([[0.2, -0.7], [1.0, 0.4]])
+    z = ppo.model.normalizer(raw)
+    torch.testing.assert_close(ppo.model.normalizer.denormalize(z), raw)
+    mu = ppo.model.policy_mean(raw)
+    expected = ((ppo.model.policy_mean(-raw) - (-mu)) ** 2).mean()
+    torch.testing.assert_close(ppo._symmetry_loss(z, mu), expected)
+
+
+def test_symmetry_loss_makes_the_policy_symmetric(tmp_path):
+    def asymmetry(coef):
+        env = PointTargetEnv(32, seed=0)
+        ppo = PPO(2, 1, 32, PPOConfig(num_steps=50, learning_rate=1e-3, hidden=(64, 64), symmetry_coef=coef), seed=0,
+                  mirror=_POINT_MIRROR)
+        runner = Runner(env, ppo, [], RunnerConfig(32 * 50 * 10, checkpoint_every=1000, progress=False),
+                        tmp_path / str(coef), {})
+        last = runner.train()
+        obs = np.random.default_rng(1).uniform(-1, 1, size=(256, 2)).astype(np.float32)
+        return float(np.abs(ppo.act_inference(obs) + ppo.act_inference(-obs)).mean()), last
+
+    (without, _), (with_loss, stats) = asymmetry(0.0), asymmetry(10.0)
+    assert with_loss < 0.3 * without, (with_loss, without)
+    assert stats["last"]["loss/symmetry"] < 0.01
+
+
+def test_symmetry_needs_a_valid_mirror():
+    with pytest.raises(ValueError, match="needs the env's mirror"):
+        PPO(2, 1, 4, PPOConfig(symmetry_coef=0.5))
+    with pytest.raises(ValueError, match="observation mirror must be a permutation"):
+        PPO(2, 1, 4, PPOConfig(symmetry_coef=0.5), mirror=(np.array([0, 0]), np.ones(2), np.array([0]), np.ones(1)))
+    with pytest.raises(ValueError, match="symmetry_coef must be >= 0"):
+        PPOConfig(symmetry_coef=-1.0)

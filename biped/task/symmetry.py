@@ -1,0 +1,68 @@
+r"""The robot's left/right mirror: the reflection of observations and actions through the sagittal plane.
+
+The robot and its gait are symmetric: the right leg's yaw and roll axes are the left's reflected (the
+model's files give them opposite signs), so a mirrored joint state is the other leg's, unchanged in sign;
+the right foot's gait is the left's half a period later. Reflecting ``y`` maps, per observation block,
+
+==========================  ===========================================================================
+``trunk_rpy``               (roll, pitch, yaw error) → (−roll, pitch, −yaw error)
+``trunk_lin_vel``           (vx, vy, vz) → (vx, −vy, vz); ``trunk_target_pos`` and ``command`` alike,
+                            with the command's ωz negated
+``trunk_ang_vel``           (ωx, ωy, ωz) → (−ωx, ωy, −ωz)
+joints, targets, actions    left ↔ right
+``footsteps``               each (x, y, θ) → (x, −y, −θ)
+``phase``                   (sin, cos) → (−sin, −cos): half a period later
+``foot_height_targets``     left ↔ right
+==========================  ===========================================================================
+
+:func:`mirror_maps` builds the maps as index permutations with signs, :math:`(M x)_i = s_i \, x_{p_i}`,
+from the observation layout (sizes are derived from it). Each map is an involution; the learner's
+symmetry loss (``learning``) reads them without knowing what they mean.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+
+#: Sign of each component of a block under the mirror (blocks of joints are swapped instead).
+_SIGNS: dict[str, tuple[float, ...]] = {
+    "trunk_rpy": (-1.0, 1.0, -1.0),
+    "trunk_lin_vel": (1.0, -1.0, 1.0),
+    "trunk_ang_vel": (-1.0, 1.0, -1.0),
+    "trunk_target_pos": (1.0, -1.0, 1.0),
+    "command": (1.0, -1.0, -1.0),
+    "phase": (-1.0, -1.0),
+}
+#: Blocks whose two halves are the left and right legs (or feet): mirrored by swapping them.
+_SWAPPED = ("joint_pos", "joint_vel", "joint_targets", "foot_height_targets")
+
+
+def swap_halves(n: int) -> np.ndarray:
+    """Index permutation of ``n`` (even) entries, left half first: the halves exchanged."""
+    if n % 2:
+        raise ValueError(f"mirror: a block of left and right halves needs an even size, got {n}")
+    return np.concatenate([np.arange(n // 2, n), np.arange(n // 2)])
+
+
+def mirror_maps(obs_layout: Mapping[str, slice], action_dim: int) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                                             np.ndarray]:
+    """``(obs_index, obs_sign, action_index, action_sign)`` of the mirror, for an observation layout.
+
+    Raises:
+        ValueError: A block the mirror does not know (one line).
+    """
+    size = max(s.stop for s in obs_layout.values())
+    index, sign = np.arange(size), np.ones(size)
+    for name, block in obs_layout.items():
+        width = block.stop - block.start
+        if name in _SIGNS:
+            sign[block] = _SIGNS[name]
+        elif name in _SWAPPED:
+            index[block] = block.start + swap_halves(width)
+        elif name == "footsteps":
+            sign[block] = np.tile([1.0, -1.0, -1.0], width // 3)
+        else:
+            raise ValueError(f"mirror: no reflection known for observation block '{name}'")
+    return index, sign, swap_halves(action_dim), np.ones(action_dim)

@@ -1,0 +1,56 @@
+"""The stress conditions: names, valid task configs, a tiny paired run, and the CLI's outputs and errors."""
+
+import json
+
+import pytest
+
+from biped.apps.cli import main
+from biped.core.constants import MODELS_DIR
+from biped.eval.rollout import evaluation_config
+from biped.eval.stress import resolve_conditions, run_stress, stress_conditions
+
+V1 = MODELS_DIR / "policies" / "omni-v1"
+
+
+def test_every_condition_is_a_valid_task_config_and_nominal_comes_first():
+    conditions = stress_conditions()
+    assert next(iter(conditions)) == "nominal" and len(conditions) >= 20
+    for c in conditions.values():
+        cfg = evaluation_config({}, 2, 1, 0, 100, c.task)
+        if c.name == "nominal":
+            assert not cfg.domain_randomization.enabled and cfg.terrain.kind == "flat"
+        elif "push" in c.name:
+            assert cfg.domain_randomization.pushes()
+    assert [c.name for c in resolve_conditions(["kp_0.8", "nominal"])] == ["nominal", "kp_0.8"]
+    with pytest.raises(ValueError, match="unknown condition"):
+        resolve_conditions(["lava"])
+
+
+def test_a_training_runs_randomization_is_not_carried_into_a_condition():
+    trained = {"domain_randomization": {"enabled": True}, "terrain": {"kind": "rough"}, "observation": "measurable"}
+    cfg = evaluation_config(trained, 1, 1, 0, 100, stress_conditions()["kp_0.8"].task)
+    assert cfg.observation == "measurable" and cfg.terrain.kind == "flat"
+    assert cfg.domain_randomization.kp_scale == (0.8, 0.8) and not cfg.domain_randomization.pushes()
+
+
+def test_tiny_stress_run_pairs_conditions_and_writes_its_outputs(tmp_path):
+    out = run_stress(V1, ["nominal", "push_150"], episodes=2, steps=40)
+    rows = {r["name"]: r for r in out["conditions"]}
+    assert set(rows) == {"nominal", "push_150"} and rows["nominal"]["falls"] == 0
+    assert out["scenario"]["round_steps"] == 40  # continuous episodes
+    code = main(["stress", "--policy", str(V1), "--conditions", "nominal,kp_1.2", "--episodes", "2", "--steps", "30",
+                 "--out", str(tmp_path / "a"), "--no-figures"])
+    assert code == 0
+    saved = json.loads((tmp_path / "a" / "metrics.json").read_text())
+    assert saved["schema"] == "biped-stress/1" and [r["name"] for r in saved["conditions"]] == ["nominal", "kp_1.2"]
+    assert "| `kp_1.2` |" in (tmp_path / "a" / "report.md").read_text()
+
+
+def test_bad_stress_arguments_are_one_line_errors(tmp_path, capsys):
+    assert main(["stress", "--conditions", "nominal,lava", "--out", str(tmp_path)]) == 2
+    assert main(["stress", "--baseline", str(tmp_path / "missing")]) == 2
+    (tmp_path / "metrics.json").write_text('{"schema": "biped-analyze/1"}')
+    assert main(["stress", "--baseline", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 3 and "unknown condition(s) lava" in err[0] and "no stress metrics.json" in err[1]
+    assert "schema biped-stress/1" in err[2]
