@@ -83,7 +83,7 @@ class DomainRandomizationConfig:
         check_fields(self)
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
-            if isinstance(value, tuple) and value[0] > value[1]:
+            if isinstance(value, (tuple, list)) and value[0] > value[1]:
                 raise ValueError(f"DomainRandomizationConfig.{f.name} must satisfy low <= high, got {value}")
 
     @classmethod

@@ -265,3 +265,17 @@ def test_env_groups_pipeline_equals_the_groups_stepped_in_turn_and_resumes(tmp_p
     assert not torch.equal(_learner_weights(plain), _learner_weights(serial))
     for env in (env_s, env_a, env_b, env_c, env_p):
         env.task.close()
+
+
+def test_init_from_a_shipped_weights_file_takes_its_networks(tmp_path):
+    from biped.core.constants import POLICY_DIR
+    from learning.checkpoint import load_weights
+
+    settings = TrainSettings(algo="ppo", total_samples=64, num_envs=2, task={"nthread": 1, "reference_dataset": None},
+                             learner={"num_steps": 8})
+    runner, env = build_runner(settings, tmp_path / "ft", progress=False)
+    runner.init_from(POLICY_DIR / "policy.pt")
+    shipped = load_weights(POLICY_DIR / "policy.pt")["algo"]["model"]
+    for key, value in runner.learner.model.state_dict().items():
+        assert torch.equal(shipped[key].to(value.dtype), value), key
+    env.task.close()

@@ -75,3 +75,10 @@ def test_bad_ranges_are_one_line_errors():
         DomainRandomizationConfig(push_force=(0.0, float("inf")))
     with pytest.raises(ValueError, match="action_delay_steps"):
         DomainRandomizationConfig(action_delay_steps=(0, 1.5))
+
+
+def test_ranges_from_json_lists_are_checked_too():
+    from biped.task.config import config_from_dict
+
+    with pytest.raises(ValueError, match="kp_scale must satisfy low <= high"):
+        config_from_dict({"domain_randomization": {"kp_scale": [1.2, 0.8]}})
