@@ -21,6 +21,7 @@ from typing import Any
 
 from biped.core.constants import DEFAULT_POLICY
 from biped.core.io import save_json
+from biped.task.symmetry import mirror_maps
 from learning.checkpoint import newest_readable_checkpoint, save_weights
 from learning.export import export_onnx, verify_onnx
 from learning.interrupts import DeferredSignals
@@ -47,8 +48,9 @@ def _policy_from(data: dict[str, Any]) -> tuple[Any, int]:
     settings = config["settings"]
     spec, _ = ablate(get_algorithm(settings["algo"]), settings.get("ablations", {}))
     obs_dim, action_dim = _sizes(config)
+    layout = {name: slice(int(a), int(b)) for name, (a, b) in config["obs_layout"].items()}
     learner, _ = build(dataclasses.replace(spec, parts=()), obs_dim, action_dim, int(settings["num_envs"]),
-                       int(settings["seed"]), config["learner"], device="cpu")
+                       int(settings["seed"]), config["learner"], device="cpu", mirror=mirror_maps(layout, action_dim))
     learner.load_state_dict(data["algo"])
     return learner.export_policy(), obs_dim
 
