@@ -4,7 +4,7 @@
 2. generate and validate the placo reference walk;
 3. replay it kinematically (ZMP from centroidal dynamics beside placo's, COM, feet) and render an MP4;
 4. track it open loop with the PD actuators in MuJoCo (survival, and the contact-force ZMP);
-5. run the shipped policy (``models/policies/omni-v1/policy.onnx``) on the ``footsteps`` scenario along
+5. run the shipped policy (``models/policies/omni-v2/policy.onnx``) on the ``footsteps`` scenario along
    the same route, if it exists (otherwise say so and skip);
 6. write ``report.md``, ``metrics.json``, the figures and the videos to ``runs/demo/`` (``--out``).
 """
@@ -230,7 +230,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``biped demo``."""
     parser.add_argument("--out", default="runs/demo", help="output folder (default runs/demo)")
     parser.add_argument("--policy", default=str(DEFAULT_POLICY),
-                        help="policy to evaluate if it exists (default: the shipped omni-v1)")
+                        help=f"policy to evaluate if it exists (default: the shipped {DEFAULT_POLICY.parent.name})")
     parser.add_argument("--no-policy", action="store_true", help="skip the policy evaluation")
     parser.add_argument("--policy-steps", type=number_arg(int, AT_LEAST_ONE), default=600,
                         help="policy steps on the footsteps scenario")

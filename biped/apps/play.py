@@ -20,8 +20,9 @@ MP4_STEPS = 500
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``biped play``."""
+    shipped = DEFAULT_POLICY.parent.name
     parser.add_argument("--policy", default=str(DEFAULT_POLICY),
-                        help="policy.onnx, or a run / policy folder (default: the shipped omni-v1 policy)")
+                        help=f"policy.onnx, or a run / policy folder (default: the shipped {shipped})")
     parser.add_argument("--video", type=output_file_arg(".mp4"), default="runs/play.mp4",
                         help="output MP4 (default runs/play.mp4)")
     parser.add_argument("--steps", type=number_arg(int, AT_LEAST_ONE), default=None,

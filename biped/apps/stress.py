@@ -1,7 +1,7 @@
 """``biped stress``: a policy through named perturbations (``biped.eval.stress``): metrics.json, report.md, stress.png.
 
 biped stress --policy models/policies/omni-v2 --episodes 50 --out runs/stress/v2
-biped stress --policy models/policies/omni-v1 --conditions nominal,push_150 --baseline runs/stress/v2
+biped stress --policy models/policies/omni-v1 --episodes 50 --out runs/stress/v1 --baseline runs/stress/v2
 """
 
 from __future__ import annotations

@@ -9,8 +9,9 @@ ROBOT_DIR = MODELS_DIR / ROBOT_NAME
 MJCF_ROBOT_PATH = ROBOT_DIR / "robot.xml"
 MJCF_SCENE_PATH = ROBOT_DIR / "scene.xml"
 URDF_PATH = ROBOT_DIR / "robot.urdf"
-#: The shipped omnidirectional policy (``biped demo`` and ``biped play`` use it by default).
-POLICY_DIR = MODELS_DIR / "policies" / "omni-v1"
+#: The shipped omnidirectional policy (``biped demo``, ``play`` and ``stress`` use it by default); ``omni-v1``
+#: beside it stays for comparison.
+POLICY_DIR = MODELS_DIR / "policies" / "omni-v2"
 DEFAULT_POLICY = POLICY_DIR / "policy.onnx"
 
 SIDES = ("left", "right")

@@ -279,3 +279,13 @@ def test_init_from_a_shipped_weights_file_takes_its_networks(tmp_path):
     for key, value in runner.learner.model.state_dict().items():
         assert torch.equal(shipped[key].to(value.dtype), value), key
     env.task.close()
+
+
+def test_a_run_with_the_symmetry_loss_ships(tmp_path, capsys):
+    task = json.dumps({"nthread": 1, "reference_dataset": None})
+    assert main(["train", "--steps", "16", "--envs", "2", "--rollout", "8", "--out", str(tmp_path / "sym"), "--task",
+                 task, "--learner", '{"symmetry_coef": 0.5}', "--no-progress"]) == 0
+    metrics = (tmp_path / "sym" / "metrics.csv").read_text().splitlines()
+    assert "loss/symmetry" in metrics[0].split(",")
+    assert main(["ship", str(tmp_path / "sym"), "--out", str(tmp_path / "policy")]) == 0
+    assert (tmp_path / "policy" / "policy.onnx").is_file()
