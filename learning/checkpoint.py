@@ -145,7 +145,19 @@ def safe_load(path: Path | str, what: str = "checkpoint") -> Any:
 
 def load_checkpoint(path: Path | str) -> dict[str, Any]:
     """Read a checkpoint safely and check its format, version and keys (one-line errors naming the file)."""
+    return _checked_checkpoint(safe_load(path), path)
+
+
+def load_networks(path: Path | str) -> dict[str, Any]:
+    """Read a checkpoint or a weights file of :func:`save_weights` (read once, checked as what it says it is)."""
     data = safe_load(path)
+    if isinstance(data, dict) and data.get("format") == WEIGHTS_FORMAT:
+        return _checked_weights(data, path)
+    return _checked_checkpoint(data, path)
+
+
+def _checked_checkpoint(data: Any, path: Path | str) -> dict[str, Any]:
+    """``data`` if it is a complete checkpoint of this version (one-line errors naming ``path``)."""
     if not isinstance(data, dict) or data.get("format") != CHECKPOINT_FORMAT:
         raise CheckpointError(f"checkpoint {path}: not a {CHECKPOINT_FORMAT} file")
     missing = [key for key in CHECKPOINT_KEYS if key not in data]
@@ -202,7 +214,11 @@ def save_weights(data: dict[str, Any], path: Path | str) -> Path:
 
 def load_weights(path: Path | str) -> dict[str, Any]:
     """Read a weights file of :func:`save_weights` safely (one-line errors naming the file)."""
-    data = safe_load(path, "weights file")
+    return _checked_weights(safe_load(path, "weights file"), path)
+
+
+def _checked_weights(data: Any, path: Path | str) -> dict[str, Any]:
+    """``data`` if it is a weights file's content (one-line error naming ``path``)."""
     if not isinstance(data, dict) or data.get("format") != WEIGHTS_FORMAT or "algo" not in data:
         raise CheckpointError(f"weights file {path}: not a {WEIGHTS_FORMAT} file")
     return data

@@ -28,7 +28,7 @@ from learning.checkpoint import (
     checkpoint_files,
     latest_checkpoint,
     load_checkpoint,
-    load_weights,
+    load_networks,
     newest_readable_checkpoint,
     save_checkpoint,
     write_atomic_bytes,
@@ -281,12 +281,7 @@ class Runner:
             if found is None:
                 raise CheckpointError(f"checkpoint {path}/checkpoints: no checkpoint to start from")
             path = found
-        try:
-            data = load_checkpoint(path)
-        except CheckpointError as err:
-            if "not a biped-omni-checkpoint" not in str(err):
-                raise
-            data = load_weights(path)
+        data = load_networks(path)
         if data["algo_name"] != self.learner.name:
             raise CheckpointError(f"checkpoint {path}: algorithm '{data['algo_name']}', not '{self.learner.name}'")
         state = self.learner.state_dict()

@@ -97,11 +97,11 @@ class OmniWalkTask:
             raise ValueError(f"TaskConfig.{err}") from None
         dr = cfg.domain_randomization
         self.terrain = Terrain(cfg.terrain, cfg.num_envs, self.rng)
-        own_models = dr.changes_models() or self.terrain.needs_own_models()
-        check_memory(cfg.num_envs * (BYTES_PER_ROBOT + (base.nbuffer if own_models else 0)),
+        own_ground = self.terrain.needs_own_models()
+        check_memory(cfg.num_envs * (BYTES_PER_ROBOT + (base.nbuffer if own_ground or dr.changes_models() else 0)),
                      f"task.num_envs={cfg.num_envs}")
         models = randomized_models(base, cfg.num_envs, self.rng, dr)
-        if self.terrain.needs_own_models() and models[0] is models[-1]:
+        if own_ground and models[0] is models[-1]:
             models = [copy.copy(base) for _ in range(cfg.num_envs)]  # MjModel copies are deep
         self.terrain.apply(models)
         self.pushes = Pushes(dr, cfg.num_envs, substeps, base.opt.timestep)
