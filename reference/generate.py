@@ -6,9 +6,11 @@ loads one, generating it first where it is missing or stale.
 
 from __future__ import annotations
 
+import os
 import platform
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -45,6 +47,11 @@ def _package_versions() -> dict[str, str]:
         pass
     return versions
 
+
+def _cpu_seconds() -> float:
+    """CPU time of this process and its finished worker processes [s]."""
+    t = os.times()
+    return t.user + t.system + t.children_user + t.children_system
 
 
 def _summary(trajs: list[WalkTrajectory]) -> dict[str, float]:
@@ -83,6 +90,59 @@ def _summary(trajs: list[WalkTrajectory]) -> dict[str, float]:
     }
 
 
+#: Planner bounds of the repair pass: a walk the default plan makes infeasible is re-planned with turns of at
+#: most this much per step [rad] (the infeasible steps are long, wide and turned inward at once; docs/reference.md).
+REPAIR_TURN = 0.15
+
+
+def _repair_planner(pcfg: Any) -> Any:  # noqa: ANN401 - a PlannerConfig (reference.footsteps imports late)
+    """The planner config of the repair pass: ``pcfg`` with the turn per step bounded by :data:`REPAIR_TURN`."""
+    import dataclasses
+
+    lo = max(pcfg.dtheta_min, -REPAIR_TURN)
+    hi = min(pcfg.dtheta_max, REPAIR_TURN)
+    return dataclasses.replace(pcfg, dtheta_min=lo, dtheta_max=hi)  # type: ignore[type-var]
+
+
+_WORKER: dict[str, object] = {}
+
+
+def _init_worker(config: WalkConfig, pcfg: object, start: tuple[float, float, float], min_zmp_inside: float) -> None:
+    _WORKER.update(
+        generator=WalkGenerator(config), pcfg=pcfg, repair=_repair_planner(pcfg), start=start, min_inside=min_zmp_inside
+    )
+
+
+def _failures(walk: WalkTrajectory, min_zmp_inside: float) -> list[str]:
+    fails = walk.validation.failures()
+    if walk.validation.zmp_inside < min_zmp_inside:
+        fails.append(f"full-body ZMP inside {walk.validation.zmp_inside:.3f} < {min_zmp_inside:.3f}")
+    return fails
+
+
+def _one_goal(goal: np.ndarray) -> tuple[WalkTrajectory | None, str | None, bool]:
+    """Plan and generate one goal in a worker: ``(walk, rejection reason, repaired)``.
+
+    A walk that fails its checks is re-planned once with the repair planner (:data:`REPAIR_TURN`).
+    """
+    from reference import footsteps
+
+    generator: WalkGenerator = _WORKER["generator"]  # type: ignore[assignment]
+    start, min_inside = _WORKER["start"], float(_WORKER["min_inside"])  # type: ignore[arg-type]
+    reason = None
+    for attempt, pcfg in enumerate((_WORKER["pcfg"], _WORKER["repair"])):
+        try:
+            walk = generator.generate(footsteps.plan(start, goal, None, pcfg))
+        except (footsteps.PlanningError, WalkGenerationError) as exc:
+            reason = f"{type(exc).__name__}: {one_line(exc)}"
+            continue
+        fails = _failures(walk, min_inside)
+        if not fails:
+            return walk, None, attempt > 0
+        reason = "; ".join(fails)
+    return None, reason, False
+
+
 def generate_dataset(
     n_goals: int = 800,
     seed: int = 0,
@@ -92,13 +152,16 @@ def generate_dataset(
     start: tuple[float, float, float] = (0.0, 0.0, 0.0),
     min_zmp_inside: float = 0.0,
     progress: bool = True,
+    workers: int | None = None,
 ) -> ReferenceDataset:
     """Plan, generate, validate and save reference walks to ``n_goals`` sampled goals.
 
     Goals come from ``reference.footsteps.sample_goals(n_goals, seed=seed)``, plans from
-    ``reference.footsteps.plan``. A goal is rejected (and listed in the metadata) when planning or walk
-    generation fails, when a trajectory fails :meth:`WalkValidation.failures` (landing error > 1 cm, joint
-    limits, velocity limits), or when its full-body ZMP inside share is below ``min_zmp_inside``.
+    ``reference.footsteps.plan``. A walk that fails :meth:`WalkValidation.failures` (landing error, joint
+    limits, velocity limits, the full-body ZMP outside its supports, contact forces that cannot realise it,
+    torques over the limits) or whose full-body ZMP inside share is below ``min_zmp_inside`` is re-planned
+    once with turns of at most :data:`REPAIR_TURN` per step; if that fails too the goal is rejected (and
+    listed in the metadata). The result does not depend on ``workers``.
 
     Args:
         n_goals: Number of goals to sample.
@@ -109,52 +172,62 @@ def generate_dataset(
         start: Start midpoint pose (x [m], y [m], θ [rad]).
         min_zmp_inside: Reject trajectories whose full-body ZMP is inside less often than this [-].
         progress: Show a tqdm progress bar.
+        workers: Worker processes (None: one per CPU core the process may use; 1: in this process).
 
     Returns:
         The dataset (also written to ``out_dir``).
 
     Raises:
         DatasetError: Nothing could be generated.
+        ValueError: ``workers`` is not a positive int.
     """
     from reference import footsteps
 
+    if workers is None:
+        workers = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"workers must be an int >= 1, got {workers!r}")
     config = config or WalkConfig()
     out = Path(out_dir) if out_dir is not None else default_dataset_dir()
     goals = footsteps.sample_goals(n_goals, seed=seed)
-    generator = WalkGenerator(config)
     pcfg = planner_config if planner_config is not None else footsteps.PlannerConfig()
     trajs: list[WalkTrajectory] = []
     rejected: list[dict[str, object]] = []
+    repaired: list[int] = []
     t0 = time.perf_counter()
-    cpu0 = time.process_time()
-    iterator = enumerate(goals)
+    cpu0 = _cpu_seconds()
     bar = None
     if progress:
         from tqdm import tqdm
 
         bar = tqdm(total=len(goals), desc="reference walks", unit="goal", leave=False)
-    for i, goal in iterator:
-        reason = None
-        try:
-            plan = footsteps.plan(start, goal, None, pcfg)
-            walk = generator.generate(plan)
-            fails = walk.validation.failures()
-            if walk.validation.zmp_inside < min_zmp_inside:
-                fails.append(f"full-body ZMP inside {walk.validation.zmp_inside:.3f} < {min_zmp_inside:.3f}")
-            if fails:
-                reason = "; ".join(fails)
-            else:
+    initargs = (config, pcfg, tuple(float(v) for v in start), float(min_zmp_inside))
+    if workers == 1:
+        _init_worker(*initargs)
+        results: object = map(_one_goal, goals)
+        pool = None
+    else:
+        from concurrent.futures import ProcessPoolExecutor
+
+        pool = ProcessPoolExecutor(max_workers=workers, initializer=_init_worker, initargs=initargs)
+        results = pool.map(_one_goal, goals, chunksize=max(1, len(goals) // (8 * workers)))
+    try:
+        for i, (walk, reason, was_repaired) in enumerate(results):  # type: ignore[arg-type]
+            if walk is not None:
                 trajs.append(walk)
-        except (footsteps.PlanningError, WalkGenerationError) as exc:
-            reason = f"{type(exc).__name__}: {one_line(exc)}"
-        if reason is not None:
-            rejected.append({"index": i, "goal": [float(g) for g in goal], "reason": reason})
-        if bar is not None:
-            bar.update(1)
-            bar.set_postfix(kept=len(trajs), rejected=len(rejected))
+                if was_repaired:
+                    repaired.append(i)
+            else:
+                rejected.append({"index": i, "goal": [float(g) for g in goals[i]], "reason": reason})
+            if bar is not None:
+                bar.update(1)
+                bar.set_postfix(kept=len(trajs), rejected=len(rejected))
+    finally:
+        if pool is not None:
+            pool.shutdown()
     if bar is not None:
         bar.close()
-    wall, cpu = time.perf_counter() - t0, time.process_time() - cpu0
+    wall, cpu = time.perf_counter() - t0, _cpu_seconds() - cpu0
     if not trajs:
         raise DatasetError(f"{out}: no trajectory could be generated ({len(rejected)} goals rejected)")
     stats = _summary(trajs)
@@ -178,7 +251,9 @@ def generate_dataset(
             "wall_s": wall,
             "cpu_s": cpu,
             "realtime_ratio_cpu": stats["duration_s"] / cpu if cpu > 0 else None,
+            "workers": workers,
         },
+        "repaired": repaired,
         "rejected": rejected,
     }
     dataset = ReferenceDataset.from_trajectories(trajs, meta)
@@ -186,9 +261,7 @@ def generate_dataset(
     return dataset
 
 
-def load_or_generate(
-    path: str | Path | None = None, progress: bool = True, **kwargs: object
-) -> ReferenceDataset:
+def load_or_generate(path: str | Path | None = None, progress: bool = True, **kwargs: object) -> ReferenceDataset:
     """Load the dataset at ``path`` (default :func:`default_dataset_dir`), generating it first if absent.
 
     A dataset of another version or robot is regenerated; a corrupt one raises :class:`DatasetError`.

@@ -48,12 +48,14 @@ class IKPass:
     """One IK pass at the IK rate, with the checks used to pick the best pass."""
 
     q: np.ndarray  # (n, nq) at the IK rate
-    v: np.ndarray  # (n, nv)
-    joints: np.ndarray  # (n, 10) joint positions, toolkit order
-    qd: np.ndarray  # (n, 10) joint velocities, toolkit order
-    feet: np.ndarray  # (n, 2, 4, 4) T_world_left, T_world_right
+    v: np.ndarray  # (n_out, nv), this and the next four at the output samples (differences at that rate)
+    a: np.ndarray  # (n_out, nv)
+    joints: np.ndarray  # (n_out, 10) joint positions, toolkit order
+    qd: np.ndarray  # (n_out, 10) joint velocities, toolkit order
+    feet: np.ndarray  # (n, 2, 4, 4) T_world_left, T_world_right at the IK rate
     com: np.ndarray  # (n_out, 3), this and below at the output samples
     com_vel: np.ndarray  # (n_out, 3)
+    force: np.ndarray  # (n_out, 3) total contact force m c̈ + m g e_z [N]
     com_target: np.ndarray  # (n_out, 3)
     zmp: np.ndarray  # (n_out, 2) full body
     zmp_lipm: np.ndarray  # (n_out, 2) point mass
@@ -106,11 +108,11 @@ def assemble_walk(
     return WalkTrajectory(
         dt=1.0 / config.output_rate,
         t=targets.t[out],
-        q=best.joints[out],
-        qd=best.qd[out],
+        q=best.joints,
+        qd=best.qd,
         base_pos=q[out, 0:3],
         base_quat=q[out, 3:7],
-        base_vel=best.v[out, 0:6],
+        base_vel=best.v[:, 0:6],
         feet_pos=feet_pos[out],
         feet_yaw=feet_yaw[out],
         com=best.com,

@@ -36,13 +36,21 @@ class WalkConfig:
             this rate. Must be an integer multiple of ``output_rate``.
         output_rate: Rate of the returned trajectory [Hz] (50 Hz = the policy rate; finer on request).
         settle_iterations: IK iterations on the first target before t = 0 (from the nominal stand).
-        correction_iterations: At most this many ZMP-correction passes, each re-solving the IK with a shifted
-            CoM target; they stop once the full-body ZMP is inside on every output sample, and the best pass
-            (feet on their footsteps, then the largest inside share) is kept.
-        correction_gain: Share of the LIPM-inverted ZMP error removed per pass [-]. The full-body ZMP moves
-            about 2.3x what the LIPM predicts for a CoM shift (the legs' angular momentum), hence 0.4.
+        correction_iterations: At most this many passes of the sequential ZMP QP (``reference.walk.zmp_qp``),
+            each re-solving the IK with the corrected CoM targets; they stop once the full-body ZMP keeps
+            ``zmp_qp_margin`` (less ``zmp_qp_tolerance``) everywhere, and the best pass (feet on their
+            footsteps, then the largest inside share, then the worst margin) is kept.
+        zmp_qp_margin: Margin the QP asks of the full-body ZMP inside each support polygon [m].
+        zmp_qp_tolerance: Convergence tolerance on that margin [m].
+        zmp_qp_offset_weight: Weight of the CoM offset ``‖δ‖²`` (the smallest change of the plan) [1/m²].
+        zmp_qp_acceleration_weight: Weight of the offset's acceleration ``‖Dδ‖²`` (smoothness) [s⁴/m²].
+        zmp_qp_step_weight: Weight of the change per pass ``‖δ − δ_i‖²`` (damping of the SQP) [1/m²].
+        zmp_qp_slack_weight: Weight of the squared margin violation of a sample [1/m²].
+        zmp_qp_trust_region: Largest change of an offset in one pass [m].
         joint_limits: Enforce joint position limits in the IK QP.
         velocity_limits: Enforce joint velocity limits in the IK QP (dt = 1 / ik_rate).
+        velocity_limit_scale: The IK's velocity limits as a share of Table 1's [-]; below 1 so that the
+            walk leaves the policy and the PD loop headroom (the dataset's target: ≤ 0.9x everywhere).
         ground_z: Floor height [m].
     """
 
@@ -61,10 +69,17 @@ class WalkConfig:
     ik_rate: float = 100.0
     output_rate: float = 50.0
     settle_iterations: int = 20
-    correction_iterations: int = 2
-    correction_gain: float = 0.4
+    correction_iterations: int = 4
+    zmp_qp_margin: float = 0.015
+    zmp_qp_tolerance: float = 0.003
+    zmp_qp_offset_weight: float = 1.0
+    zmp_qp_acceleration_weight: float = 1e-4
+    zmp_qp_step_weight: float = 1.0
+    zmp_qp_slack_weight: float = 1e3
+    zmp_qp_trust_region: float = 0.05
     joint_limits: bool = True
     velocity_limits: bool = True
+    velocity_limit_scale: float = 0.9
     ground_z: float = 0.0
 
     def __post_init__(self) -> None:
@@ -82,9 +97,19 @@ class WalkConfig:
             "foot_yaw_weight",
             "trunk_orientation_weight",
             "com_weight",
+            "zmp_qp_margin",
+            "zmp_qp_tolerance",
+            "zmp_qp_offset_weight",
+            "zmp_qp_acceleration_weight",
+            "zmp_qp_step_weight",
         ):
             if getattr(self, name) < 0:
                 raise ValueError(f"WalkConfig.{name} must be >= 0, got {getattr(self, name)!r}")
+        for name in ("zmp_qp_slack_weight", "zmp_qp_trust_region"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"WalkConfig.{name} must be > 0, got {getattr(self, name)!r}")
+        if not 0.0 < self.velocity_limit_scale <= 1.0:
+            raise ValueError(f"WalkConfig.velocity_limit_scale must lie in (0, 1], got {self.velocity_limit_scale}")
         if not 0.0 <= self.swing_rise_ratio < 0.5:
             raise ValueError(f"WalkConfig.swing_rise_ratio must lie in [0, 0.5), got {self.swing_rise_ratio}")
         if self.settle_iterations < 0 or self.correction_iterations < 0:

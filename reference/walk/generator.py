@@ -17,7 +17,7 @@ import numpy as np
 import placo
 from scipy.spatial.transform import Rotation
 
-from biped.core.constants import FOOT_FRAMES, URDF_PATH
+from biped.core.constants import FOOT_FRAMES, GRAVITY, URDF_PATH
 from biped.core.frames import mean_angle
 from biped.core.io import one_line
 from biped.core.kinematics import RobotKinematics
@@ -25,9 +25,10 @@ from biped.core.robot import RobotSpec, default_spec
 from biped.core.zmp import zmp_from_centroidal
 from reference.walk.assemble import IKPass, IKTargets, assemble_walk
 from reference.walk.config import WalkConfig
-from reference.walk.signals import finite_difference_states, lipm_smoother
+from reference.walk.signals import finite_difference_states
 from reference.walk.supports import SupportSchedule, footstep_frame, support_parts
 from reference.walk.trajectory import SIDE_CODES, FootstepLike, WalkGenerationError, WalkTrajectory
+from reference.walk.zmp_qp import linearise_zmp, solve_zmp_qp
 
 __all__ = ["WalkGenerator", "generate_walk"]
 
@@ -74,7 +75,7 @@ class WalkGenerator:
             raise RuntimeError("placo and Pinocchio models disagree on the joint order")
         for j in self.spec.joints:
             self.robot.set_joint_limits(j.name, j.lower, j.upper)
-            self.robot.set_velocity_limit(j.name, j.max_velocity)
+            self.robot.set_velocity_limit(j.name, self.config.velocity_limit_scale * j.max_velocity)
         self._q_stand = self._stand_configuration()
         self.params = self._parameters()
         self.wpg = placo.WalkPatternGenerator(self.robot, self.params)
@@ -87,12 +88,8 @@ class WalkGenerator:
         w = self.config
         self.tasks.left_foot_task.position().configure("left_foot_position", "hard", 1.0)
         self.tasks.right_foot_task.position().configure("right_foot_position", "hard", 1.0)
-        self.tasks.left_foot_task.orientation().configure(
-            "left_foot_orientation", "soft", w.foot_orientation_weight
-        )
-        self.tasks.right_foot_task.orientation().configure(
-            "right_foot_orientation", "soft", w.foot_orientation_weight
-        )
+        self.tasks.left_foot_task.orientation().configure("left_foot_orientation", "soft", w.foot_orientation_weight)
+        self.tasks.right_foot_task.orientation().configure("right_foot_orientation", "soft", w.foot_orientation_weight)
         # the WalkTasks foot orientation keeps roll and pitch (world x, y); yaw gets its own, stiffer task
         self.yaw_tasks = []
         for side, task in (("left", self.tasks.left_foot_task), ("right", self.tasks.right_foot_task)):
@@ -158,9 +155,7 @@ class WalkGenerator:
         start = start if start is not None else midpoint(steps[:2])
         goal = goal if goal is not None else midpoint(steps[-2:]) if len(steps) >= 4 else None
 
-        return (
-            f"plan start={fmt(start)} goal={fmt(goal)} steps={max(len(steps) - 2, 0)}; {self.config.short()}"
-        )
+        return f"plan start={fmt(start)} goal={fmt(goal)} steps={max(len(steps) - 2, 0)}; {self.config.short()}"
 
     # -- main entry -------------------------------------------------------------------------------------
     def generate(self, plan: object) -> WalkTrajectory:
@@ -255,22 +250,47 @@ class WalkGenerator:
             zmp_planned=np.array([traj.get_p_world_ZMP(ti, cfg.omega) for ti in t_eval[:: cfg.output_stride]]),
         )
         schedule = SupportSchedule(steps, parts, t, np.arange(0, n, cfg.output_stride), cfg.ground_z, d_ss + d_ds)
-        # -- IK passes with the ZMP correction; keep the best pass ----------------------------------------
-        offset = np.zeros((n, 3))
-        passes = [self._ik_pass(q_init, targets, offset, schedule)]
+        # -- IK passes with the ZMP correction (sequential QP); keep the best pass ---------------------------
         t_out = t[schedule.out]
+        normals, offsets = schedule.halfspaces()
+        dt_out = 1.0 / cfg.output_rate
+
+        def offset_of(delta: np.ndarray) -> np.ndarray:
+            off = np.zeros((n, 3))
+            off[:, 0] = np.interp(t, t_out, delta[:, 0])
+            off[:, 1] = np.interp(t, t_out, delta[:, 1])
+            return off
+
+        delta = np.zeros((len(t_out), 2))
+        previous_shortfall = np.inf
+        passes = [self._ik_pass(q_init, targets, offset_of(delta), schedule)]
         for _ in range(cfg.correction_iterations):
-            if passes[-1].score[1] >= 1.0:
-                break  # the full-body ZMP is already inside everywhere
-            # the ZMP error at the output rate, inverted through the LIPM, then back onto the IK samples
-            shift = lipm_smoother(passes[-1].zmp - targets.zmp_planned, cfg.omega, 1.0 / cfg.output_rate)
-            offset = offset.copy()
-            offset[:, 0] -= cfg.correction_gain * np.interp(t, t_out, shift[:, 0])
-            offset[:, 1] -= cfg.correction_gain * np.interp(t, t_out, shift[:, 1])
+            current = passes[-1]
+            shortfall = np.maximum(cfg.zmp_qp_margin - current.distance[0], 0.0)
+            if float(shortfall.max()) <= cfg.zmp_qp_tolerance:
+                break  # the full-body ZMP keeps the margin everywhere
+            if len(passes) > 1 and shortfall.sum() > 0.9 * previous_shortfall:
+                break  # the last pass gained less than 10 %: what is left is not the CoM's to fix
+            previous_shortfall = float(shortfall.sum())
+            lin = linearise_zmp(self.kin, current.q[schedule.out], current.com, current.force, dt_out, cfg.ground_z)
             try:
-                passes.append(self._ik_pass(q_init, targets, offset, schedule))
+                delta = solve_zmp_qp(
+                    lin,
+                    current.zmp,
+                    delta,
+                    normals,
+                    offsets,
+                    dt_out,
+                    margin=cfg.zmp_qp_margin,
+                    offset_weight=cfg.zmp_qp_offset_weight,
+                    acceleration_weight=cfg.zmp_qp_acceleration_weight,
+                    step_weight=cfg.zmp_qp_step_weight,
+                    slack_weight=cfg.zmp_qp_slack_weight,
+                    trust_region=cfg.zmp_qp_trust_region,
+                )
+                passes.append(self._ik_pass(q_init, targets, offset_of(delta), schedule))
             except RuntimeError:
-                break  # the shifted CoM made the IK QP infeasible: keep the passes that worked
+                break  # the QP or the shifted CoM's IK failed: keep the passes that worked
         best = max(passes, key=lambda p: p.score)
         return assemble_walk(cfg, self.spec, schedule, targets, passes, best, start, goal)
 
@@ -285,7 +305,6 @@ class WalkGenerator:
         robot, solver, tasks = self.robot, self.solver, self.tasks
         T_left, T_right, R_trunk = targets.T_left, targets.T_right, targets.R_trunk
         n = len(T_left)
-        dt = 1.0 / self.config.ik_rate
         com_target = targets.com + offset
         robot.state.q = q_init.copy()
         robot.state.qd = np.zeros(robot.model.nv)
@@ -312,26 +331,43 @@ class WalkGenerator:
             q[i] = state.q
             feet[i, 0] = left()
             feet[i, 1] = right()
-        v, a = finite_difference_states(q, dt)
+        # velocities, accelerations and ZMPs of the stored samples, by differences at the stored rate: the
+        # stored zmp is then the full-body ZMP of the stored trajectory (what the dataset audit recomputes)
         out = schedule.out
-        com, com_vel, zmp, zmp_lipm = self._zmp(q[out], v[out], a[out])
+        v, a = finite_difference_states(q[out], 1.0 / self.config.output_rate)
+        com, com_vel, force, zmp, zmp_lipm = self._zmp(q[out], v, a)
         distance = schedule.distances(np.stack([zmp, zmp_lipm]))
         landing, landing_yaw = schedule.contact_errors(feet)
-        joints, qd = self.kin.joint_positions(q), self.kin.joint_velocities(v)  # toolkit order
+        joints, qd = self.kin.joint_positions(q[out]), self.kin.joint_velocities(v)  # toolkit order
         return IKPass(
-            q, v, joints, qd, feet, com, com_vel, com_target[out], zmp, zmp_lipm, distance, landing, landing_yaw
+            q,
+            v,
+            a,
+            joints,
+            qd,
+            feet,
+            com,
+            com_vel,
+            force,
+            com_target[out],
+            zmp,
+            zmp_lipm,
+            distance,
+            landing,
+            landing_yaw,
         )
 
     def _zmp(
         self, q: np.ndarray, v: np.ndarray, a: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """CoM, CoM velocity, full-body ZMP (Pinocchio centroidal momentum rate) and point-mass ZMP."""
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """CoM, CoM velocity, total contact force, full-body ZMP (centroidal momentum rate), point-mass ZMP."""
         c = self.kin.centroidal_trajectory(q, v, a)
         mass, gz = self.kin.mass, self.config.ground_z
         zmp = zmp_from_centroidal(c.p_world_com, c.dh_linear, c.dh_angular, mass, gz)
         # point mass at the CoM: the same formula without the angular momentum
         zmp_lipm = zmp_from_centroidal(c.p_world_com, c.dh_linear, np.zeros_like(c.dh_angular), mass, gz)
-        return c.p_world_com, c.v_world_com, zmp, zmp_lipm
+        force = c.dh_linear + np.array([0.0, 0.0, mass * GRAVITY])
+        return c.p_world_com, c.v_world_com, force, zmp, zmp_lipm
 
 
 _GENERATORS: dict[tuple[WalkConfig, int], WalkGenerator] = {}

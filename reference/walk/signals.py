@@ -1,17 +1,11 @@
-"""Signals along a sampled walk: finite-difference free-flyer states and the LIPM inverse smoother.
-
-The smoother turns a ZMP error into the CoM shift that removes it (what each correction pass applies).
-"""
+"""Signals along a sampled walk: finite-difference free-flyer states."""
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
-from scipy.signal import lfilter
 from scipy.spatial.transform import Rotation
 
-__all__ = ["finite_difference_states", "lipm_smoother"]
+__all__ = ["finite_difference_states"]
 
 
 def _second_difference(x: np.ndarray, dt: float) -> np.ndarray:
@@ -45,19 +39,3 @@ def finite_difference_states(q: np.ndarray, dt: float) -> tuple[np.ndarray, np.n
     v = np.concatenate([v_lin, omega, np.gradient(q[:, 7:], dt, axis=0)], axis=1)
     a = np.concatenate([a_lin, np.gradient(omega, dt, axis=0), _second_difference(q[:, 7:], dt)], axis=1)
     return v, a
-
-
-def lipm_smoother(x: np.ndarray, omega: float, dt: float) -> np.ndarray:
-    """Convolve ``x`` ``(T, d)`` with the LIPM inverse kernel ``(ω/2) exp(−ω|t|)`` (unit DC gain).
-
-    ``δ = K * z`` is the bounded CoM offset whose LIPM ZMP ``δ − δ̈/ω²`` equals ``z``; a CoM shifted by
-    ``K * (−e)`` therefore moves the ZMP by ``−e``. Implemented as a forward and a backward first-order
-    recursion, with the signal padded by its edge values over 6 time constants.
-    """
-    a = math.exp(-omega * dt)
-    pad = int(math.ceil(6.0 / (omega * dt)))
-    xp = np.concatenate([np.repeat(x[:1], pad, axis=0), x, np.repeat(x[-1:], pad, axis=0)])
-    forward = lfilter([1.0], [1.0, -a], xp, axis=0, zi=xp[:1] * (1.0 / (1.0 - a)) * a)[0]
-    backward = lfilter([1.0], [1.0, -a], xp[::-1], axis=0, zi=xp[-1:] * (1.0 / (1.0 - a)) * a)[0][::-1]
-    y = (forward + backward - xp) * (1.0 - a) / (1.0 + a)
-    return y[pad : pad + len(x)]

@@ -166,6 +166,16 @@ class SupportSchedule:
         """
         return edge_signed_distances(zmps, self._vertices, self._edges)
 
+    def halfspaces(self) -> tuple[np.ndarray, np.ndarray]:
+        """Inward unit normals ``(n_out, k, 2)`` and offsets ``(n_out, k)`` [m] of each output sample's polygon.
+
+        A point ``z`` is inside when ``normals @ z >= offsets`` on every edge; ``normals @ z − offsets`` is the
+        distance to each edge's line (what :func:`~biped.core.support.edge_signed_distances` takes the minimum of).
+        """
+        e = self._edges
+        normals = np.stack([-e[..., 1], e[..., 0]], axis=-1) / np.linalg.norm(e, axis=-1, keepdims=True)
+        return normals, np.einsum("nki,nki->nk", normals, self._vertices)
+
     def contact_errors(self, feet: np.ndarray) -> tuple[float, float]:
         """Largest position (xyz) [m] and yaw [rad] error of a foot in contact w.r.t. its planned footstep."""
         pos_err, yaw_err = 0.0, 0.0
@@ -174,9 +184,7 @@ class SupportSchedule:
             sel = k >= 0
             target = self.footsteps[k[sel]]
             p = feet[sel, side_i, :3, 3]
-            dp = np.sqrt(
-                (p[:, 0] - target[:, 0]) ** 2 + (p[:, 1] - target[:, 1]) ** 2 + (p[:, 2] - self.ground_z) ** 2
-            )
+            dp = np.sqrt((p[:, 0] - target[:, 0]) ** 2 + (p[:, 1] - target[:, 1]) ** 2 + (p[:, 2] - self.ground_z) ** 2)
             dyaw = np.abs(wrap_angle(yaw_from_matrix(feet[sel, side_i, :3, :3]) - target[:, 2]))
             pos_err = max(pos_err, float(dp.max(initial=0.0)))
             yaw_err = max(yaw_err, float(dyaw.max(initial=0.0)))

@@ -84,9 +84,7 @@ class WalkValidation:
 
     def as_dict(self) -> dict[str, float]:
         """Plain dict (JSON-ready)."""
-        return {
-            k: (int(v) if isinstance(v, (int, np.integer)) else float(v)) for k, v in asdict(self).items()
-        }
+        return {k: (int(v) if isinstance(v, (int, np.integer)) else float(v)) for k, v in asdict(self).items()}
 
     def failures(
         self,
@@ -96,6 +94,7 @@ class WalkValidation:
         velocity_tol: float = 1.0 + 1e-3,
         com_tol: float = 0.06,
         tilt_tol: float = 0.3,
+        zmp_outside_tol: float = 0.02,
     ) -> list[str]:
         """Descriptions of the hard checks this trajectory fails (empty if it passes).
 
@@ -106,6 +105,7 @@ class WalkValidation:
             velocity_tol: Largest accepted ``|q̇| / max_velocity`` [-].
             com_tol: Largest accepted CoM residual (the IK could not place the CoM) [m].
             tilt_tol: Largest accepted foot roll/pitch (soft task; ~0.2 rad is normal, no ankle roll) [rad].
+            zmp_outside_tol: Largest accepted distance of the full-body ZMP outside its support polygon [m].
         """
         out = []
         if not self.landing_yaw_error_max <= yaw_tol:
@@ -118,6 +118,8 @@ class WalkValidation:
             out.append(f"landing error {100 * self.landing_error_max:.2f} cm > {100 * landing_tol:.2f} cm")
         if not self.joint_limit_violation_max <= joint_tol:
             out.append(f"joint limit exceeded by {self.joint_limit_violation_max:.2e} rad")
+        if not self.zmp_margin_min >= -zmp_outside_tol:
+            out.append(f"full-body ZMP {100 * -self.zmp_margin_min:.1f} cm outside its support polygon")
         if not self.velocity_ratio_max <= velocity_tol:
             out.append(f"joint velocity at {self.velocity_ratio_max:.2f}x the limit")
         return out
