@@ -30,6 +30,7 @@ import numpy as np
 from biped.core.constants import MJCF_ROBOT_PATH, URDF_PATH
 from biped.core.io import one_line, read_json, save_json, write_atomic
 from biped.core.kinematics import pinocchio_to_mujoco
+from biped.core.robot import default_spec
 from reference.walk import WalkTrajectory, WalkValidation
 
 __all__ = [
@@ -44,7 +45,7 @@ __all__ = [
 ]
 
 DATASET_FORMAT = "biped-omni reference dataset"
-DATASET_VERSION = 1
+DATASET_VERSION = 2
 NPZ_NAME = "reference.npz"
 JSON_NAME = "reference.json"
 
@@ -68,10 +69,15 @@ SAMPLE_FIELDS: dict[str, tuple[int, ...]] = {
     "phase": (),
     "command": (3,),
     "next_step": (),
+    "foot_force": (2, 3),
+    "cop": (2, 2),
+    "torque_ff": (10,),
+    "feasible": (),
 }
-_INT_FIELDS = {"support": np.int8, "next_step": np.int32, "contact": np.bool_}
+_INT_FIELDS = {"support": np.int8, "next_step": np.int32, "contact": np.bool_, "feasible": np.bool_}
 #: Per-trajectory validation statistics stored as columns of ``validation``.
 VALIDATION_FIELDS: tuple[str, ...] = tuple(f.name for f in fields(WalkValidation))
+SOLE_SIZE = default_spec().sole_size
 
 
 class DatasetError(ValueError):
@@ -145,6 +151,10 @@ class ReferenceDataset:
         self.path = path
         self.offsets = arrays["offsets"]
         self.footstep_offsets = arrays["footstep_offsets"]
+        # the samples a reset may start from (ZMP inside, contact forces feasible, torques within limits),
+        # and where each trajectory's run of them starts in that list
+        self.feasible_idx = np.flatnonzero(arrays["feasible"])
+        self._feasible_start = np.searchsorted(self.feasible_idx, self.offsets)
 
     # -- sizes --------------------------------------------------------------------------------------------
     @property
@@ -206,25 +216,35 @@ class ReferenceDataset:
     ) -> tuple[np.ndarray, np.ndarray]:
         """Draw ``n`` reset points ``(traj_idx, time_idx)``.
 
+        Only feasible samples (``feasible``: full-body ZMP inside, contact forces that realise the motion,
+        torques within the limits) are drawn, so every reset is a state the robot can be in.
+
         Args:
             rng: Random generator.
             n: Number of draws.
             weights: Optional ``(n_trajectories,)`` non-negative trajectory weights (the initial-state
-                agent's distribution); None draws every sample with the same probability.
+                agent's distribution); None draws every feasible sample with the same probability.
 
         Returns:
             ``(traj_idx, time_idx)`` int64 arrays of shape ``(n,)``.
+
+        Raises:
+            ValueError: Bad weights, or weight on trajectories without a feasible sample.
         """
         if weights is None:
-            flat = rng.integers(0, self.n_samples, size=n)
+            flat = self.feasible_idx[rng.integers(0, len(self.feasible_idx), size=n)]
             traj = np.searchsorted(self.offsets, flat, side="right") - 1
             return traj.astype(np.int64), (flat - self.offsets[traj]).astype(np.int64)
         w = np.asarray(weights, dtype=np.float64)
-        if w.shape != (self.n_trajectories,) or np.any(w < 0) or not w.sum() > 0:
-            raise ValueError(f"weights must be ({self.n_trajectories},) non-negative with a positive sum")
+        if w.shape != (self.n_trajectories,) or not np.all(np.isfinite(w)) or np.any(w < 0) or not w.sum() > 0:
+            raise ValueError(f"weights must be ({self.n_trajectories},) finite, non-negative with a positive sum")
+        count = np.diff(self._feasible_start)
+        if np.any((w > 0) & (count == 0)):
+            raise ValueError("weights put probability on a trajectory without a feasible sample")
         traj = rng.choice(self.n_trajectories, size=n, p=w / w.sum())
-        time_idx = np.floor(rng.random(n) * self.lengths[traj]).astype(np.int64)
-        return traj.astype(np.int64), time_idx
+        pick = self._feasible_start[traj] + np.floor(rng.random(n) * count[traj]).astype(np.int64)
+        flat = self.feasible_idx[pick]
+        return traj.astype(np.int64), (flat - self.offsets[traj]).astype(np.int64)
 
     def state(self, traj_idx: np.ndarray | int, time_idx: np.ndarray | int) -> tuple[np.ndarray, np.ndarray]:
         """MuJoCo ``(qpos, qvel)`` of samples: ``(17,)``/``(16,)``, or ``(n, 17)``/``(n, 16)`` when batched.
@@ -424,3 +444,16 @@ def _check_arrays(path: Path, a: dict[str, np.ndarray]) -> None:
             fail(f"array '{name}' holds NaN or inf (at flat index {int(np.flatnonzero(~np.isfinite(arr))[0])})")
     if np.any(a["next_step"] < 0) or np.any(a["next_step"] > np.repeat(np.diff(foff), np.diff(offsets))):
         fail("'next_step' points outside its trajectory's footsteps")
+    for name in ("contact", "feasible"):
+        if a[name].dtype != np.bool_:
+            fail(f"array '{name}' must be bool, got {a[name].dtype}")
+    fz = a["foot_force"][..., 2]
+    if np.any(fz < -1e-3):
+        fail(f"'foot_force' pulls on the floor (vertical force {float(fz.min()):.3g} N < 0)")
+    if np.any(~a["contact"] & (np.abs(a["foot_force"]).max(axis=-1) > 1e-3)):
+        fail("'foot_force' is non-zero on a foot out of contact")
+    # a foot's CoP lies on its sole: within the sole's half diagonal of the sole centre, plus 2 cm for a
+    # tilted sole (corners up to ~1 cm above or below the centre shift the CoP by that height x F_xy / F_z)
+    reach = np.linalg.norm(a["cop"] - a["feet_pos"][..., :2], axis=-1)
+    if np.any(reach > 0.5 * math.hypot(*SOLE_SIZE) + 0.02):
+        fail(f"'cop' lies {float(reach.max()):.3f} m from its sole centre, off the sole")

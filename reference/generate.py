@@ -87,6 +87,13 @@ def _summary(trajs: list[WalkTrajectory]) -> dict[str, float]:
         "com_residual_max": worst("com_residual_max"),
         "joint_limit_violation_max": worst("joint_limit_violation_max"),
         "velocity_ratio_max": worst("velocity_ratio_max"),
+        "contact_feasible": weighted("contact_feasible"),
+        "contact_feasible_min": worst("contact_feasible", min),
+        "friction_use_max": worst("friction_use_max"),
+        "cop_margin_min": worst("cop_margin_min", min),
+        "torque_within": weighted("torque_within"),
+        "torque_ratio_max": worst("torque_ratio_max"),
+        "feasible_samples": float(np.mean(np.concatenate([w.feasible for w in trajs]))),
     }
 
 

@@ -62,6 +62,7 @@ def pd_replay(
     contact_threshold: float = CONTACT_FORCE_THRESHOLD,
     name: str | None = None,
     model_path: str | Path = MJCF_SCENE_PATH,
+    feedforward: bool = False,
 ) -> tuple[Trace, ReplayResult]:
     """Replay a reference open loop (see the module docstring): the trace, one sample per period, and its summary.
 
@@ -74,13 +75,26 @@ def pd_replay(
         contact_threshold: A sole is in contact above this normal force [N].
         name: Label of the trace.
         model_path: MuJoCo scene; its timestep must divide the reference period.
+        feedforward: Add the reference's feed-forward joint torques (``torque_ff``, the inverse dynamics of
+            the motion with its contact forces) to the PD: sent as a target offset ``τ_ff / kp`` so that a
+            position actuator applies ``kp (q_ref − q) − kd q̇ + τ_ff``, within its force and control ranges.
 
     Raises:
-        ValueError: The model's timestep does not divide the reference period (one line).
+        ValueError: The model's timestep does not divide the reference period, or ``feedforward`` is asked
+            of a reference without finite ``torque_ff`` of the right shape (one line).
     """
     qpos_ref, qvel_ref, targets, dt = reference_arrays(reference)
     fields, default_name = reference_fields(reference)
     model = mujoco.MjModel.from_xml_path(str(model_path))
+    if feedforward:
+        try:
+            torque_ff = np.asarray(fields("torque_ff"), dtype=np.float64)
+        except (KeyError, AttributeError):
+            raise ValueError(f"{default_name}: feedforward needs the reference's 'torque_ff' (dataset v2)") from None
+        if torque_ff.shape != targets.shape or not np.all(np.isfinite(torque_ff)):
+            raise ValueError(f"{default_name}: 'torque_ff' must be finite with shape {targets.shape}")
+        kp = model.actuator_gainprm[:, 0]
+        targets = targets + torque_ff / kp
     try:
         substeps = substeps_per_policy_step(dt, model.opt.timestep)
     except ValueError as err:
@@ -114,7 +128,7 @@ def pd_replay(
     idx = ref_idx[:count]
     force_arr = np.array(force)
     trace = Trace(
-        name=name or f"{default_name} (PD tracking)",
+        name=name or f"{default_name} (PD{' + feed-forward' if feedforward else ''} tracking)",
         kind="pd_tracking",
         dt=dt,
         qpos=np.array(qpos),

@@ -39,7 +39,9 @@ class StartBank:
                 group_of_traj.append(2 * axis + int(mean[axis] < 0))
             group = np.asarray(group_of_traj)[np.repeat(np.arange(ds.n_trajectories), ds.lengths)]
             phase_bin = np.minimum((np.asarray(ds["phase"]) % period) * phase_bins // period, phase_bins - 1)
-            cells += [np.flatnonzero((group == g) & (phase_bin == b)) for g in range(len(MOTIONS))
+            # only feasible reference samples (ZMP inside, contact forces feasible, torques within limits)
+            feasible = np.asarray(ds["feasible"], dtype=bool)
+            cells += [np.flatnonzero((group == g) & (phase_bin == b) & feasible) for g in range(len(MOTIONS))
                       for b in range(phase_bins)]
         self._offsets = None if ds is None else np.asarray(ds.offsets)
         # a dataset row's empty cell (e.g. no backward walks among the goals) starts standing: say so

@@ -15,6 +15,7 @@ from scipy.spatial.transform import Rotation
 
 from biped.core.frames import wrap_angle, yaw_from_matrix
 from biped.core.robot import RobotSpec
+from reference.dynamics.contact_wrench import ContactWrenches
 from reference.walk.config import WalkConfig
 from reference.walk.supports import SupportSchedule
 from reference.walk.trajectory import WalkTrajectory, WalkValidation
@@ -33,6 +34,7 @@ class IKTargets:
         com: ``(n, 3)`` CoM of the LIPM plan, before any correction [m].
         R_trunk: ``(n, 3, 3)`` trunk orientation target.
         zmp_planned: ``(n_out, 2)`` ZMP of the LIPM plan at the output samples [m].
+        angular_momentum: ``(n, 3)`` angular momentum target about the CoM (centroidal path), or None.
     """
 
     t: np.ndarray
@@ -41,6 +43,7 @@ class IKTargets:
     com: np.ndarray
     R_trunk: np.ndarray
     zmp_planned: np.ndarray
+    angular_momentum: np.ndarray | None = None
 
 
 @dataclass
@@ -77,6 +80,7 @@ def assemble_walk(
     targets: IKTargets,
     passes: Sequence[IKPass],
     best: IKPass,
+    wrenches: ContactWrenches,
     start: object,
     goal: object,
 ) -> WalkTrajectory:
@@ -89,6 +93,7 @@ def assemble_walk(
         targets: placo's plan at the IK rate.
         passes: Every IK pass run, the uncorrected one first.
         best: The pass kept (one of ``passes``).
+        wrenches: The contact forces and feed-forward torques of the kept pass (at the output samples).
         start: Start midpoint pose of the plan, or None.
         goal: Goal midpoint pose of the plan, or None.
     """
@@ -104,7 +109,11 @@ def assemble_walk(
     feet_yaw = yaw_from_matrix(best.feet[:, :, :3, :3])
     trunk_yaw = yaw_from_matrix(Rotation.from_quat(q[:, 3:7]).as_matrix())
     command = _equivalent_command(schedule, trunk_yaw)
-    validation = _validate(spec, schedule, targets, passes, best)
+    validation = _validate(spec, schedule, targets, passes, best, wrenches)
+    # per foot: its total force, and its CoP (the sole centre where it carries nothing)
+    foot_force = wrenches.foot_wrench[:, :, :3]
+    cop = np.where(wrenches.loaded[..., None], wrenches.cop, feet_pos[out][..., :2])
+    feasible = wrenches.feasible & (best.distance[0] > 0.0) & (wrenches.torque_ratio <= 1.0)
     return WalkTrajectory(
         dt=1.0 / config.output_rate,
         t=targets.t[out],
@@ -125,6 +134,10 @@ def assemble_walk(
         phase=phase[out],
         command=command[out],
         next_step=next_step[out],
+        foot_force=foot_force,
+        cop=cop,
+        torque_ff=wrenches.torques,
+        feasible=feasible,
         footsteps=schedule.footsteps,
         footstep_sides=schedule.sides,
         start=_pose(start),
@@ -156,6 +169,7 @@ def _validate(
     targets: IKTargets,
     passes: Sequence[IKPass],
     best: IKPass,
+    wrenches: ContactWrenches,
 ) -> WalkValidation:
     """The checks of the kept pass, with the uncorrected pass's figures beside (see :class:`WalkValidation`)."""
     first = passes[0]
@@ -196,6 +210,11 @@ def _validate(
         joint_limit_violation_max=limit_violation,
         velocity_ratio_max=velocity_ratio,
         correction_iterations=len(passes) - 1,
+        contact_feasible=float(np.mean(wrenches.feasible)),
+        friction_use_max=float(np.nanmax(wrenches.friction_use, initial=0.0)),
+        cop_margin_min=float(np.nanmin(wrenches.cop_margin, initial=np.inf)),
+        torque_ratio_max=float(wrenches.torque_ratio.max()),
+        torque_within=float(np.mean(wrenches.torque_ratio <= 1.0)),
     )
 
 

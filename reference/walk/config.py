@@ -8,7 +8,10 @@ from dataclasses import asdict, dataclass, field, fields
 from biped.core.constants import GRAVITY
 from biped.core.gait import GaitConfig
 
-__all__ = ["WalkConfig"]
+__all__ = ["OPTIMIZERS", "WalkConfig"]
+
+#: CoM sources of the walk generator (``WalkConfig.optimizer``).
+OPTIMIZERS = ("lipm", "centroidal")
 
 
 @dataclass(frozen=True)
@@ -47,6 +50,11 @@ class WalkConfig:
         zmp_qp_step_weight: Weight of the change per pass ``‖δ − δ_i‖²`` (damping of the SQP) [1/m²].
         zmp_qp_slack_weight: Weight of the squared margin violation of a sample [1/m²].
         zmp_qp_trust_region: Largest change of an offset in one pass [m].
+        optimizer: ``"lipm"``: the IK tracks placo's LIPM CoM; ``"centroidal"``: it tracks the CoM and angular
+            momentum of a centroidal trajectory optimisation over the same plan (``reference.dynamics.centroidal``,
+            casadi + IPOPT, warm-started from the LIPM). The ZMP QP corrects either.
+        centroidal_dt: Knot spacing of the centroidal optimisation [s].
+        momentum_weight: Soft weight of the IK's angular momentum task (centroidal path only) [-].
         joint_limits: Enforce joint position limits in the IK QP.
         velocity_limits: Enforce joint velocity limits in the IK QP (dt = 1 / ik_rate).
         velocity_limit_scale: The IK's velocity limits as a share of Table 1's [-]; below 1 so that the
@@ -77,6 +85,9 @@ class WalkConfig:
     zmp_qp_step_weight: float = 1.0
     zmp_qp_slack_weight: float = 1e3
     zmp_qp_trust_region: float = 0.05
+    optimizer: str = "lipm"
+    centroidal_dt: float = 0.03
+    momentum_weight: float = 0.0
     joint_limits: bool = True
     velocity_limits: bool = True
     velocity_limit_scale: float = 0.9
@@ -102,10 +113,13 @@ class WalkConfig:
             "zmp_qp_offset_weight",
             "zmp_qp_acceleration_weight",
             "zmp_qp_step_weight",
+            "momentum_weight",
         ):
             if getattr(self, name) < 0:
                 raise ValueError(f"WalkConfig.{name} must be >= 0, got {getattr(self, name)!r}")
-        for name in ("zmp_qp_slack_weight", "zmp_qp_trust_region"):
+        if self.optimizer not in OPTIMIZERS:
+            raise ValueError(f"WalkConfig.optimizer must be one of {', '.join(OPTIMIZERS)}, got {self.optimizer!r}")
+        for name in ("zmp_qp_slack_weight", "zmp_qp_trust_region", "centroidal_dt"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"WalkConfig.{name} must be > 0, got {getattr(self, name)!r}")
         if not 0.0 < self.velocity_limit_scale <= 1.0:

@@ -9,6 +9,7 @@ the best pass to :func:`reference.walk.assemble.assemble_walk`.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import math
 import os
 from collections.abc import Iterator, Sequence
@@ -23,7 +24,10 @@ from biped.core.io import one_line
 from biped.core.kinematics import RobotKinematics
 from biped.core.robot import RobotSpec, default_spec
 from biped.core.zmp import zmp_from_centroidal
+from reference.dynamics.centroidal import CentroidalConfig, CentroidalPlan
+from reference.dynamics.contact_wrench import ContactWrenchConfig, contact_wrenches, model_friction
 from reference.walk.assemble import IKPass, IKTargets, assemble_walk
+from reference.walk.centroidal_targets import centroidal_targets
 from reference.walk.config import WalkConfig
 from reference.walk.signals import finite_difference_states
 from reference.walk.supports import SupportSchedule, footstep_frame, support_parts
@@ -77,6 +81,7 @@ class WalkGenerator:
             self.robot.set_joint_limits(j.name, j.lower, j.upper)
             self.robot.set_velocity_limit(j.name, self.config.velocity_limit_scale * j.max_velocity)
         self._q_stand = self._stand_configuration()
+        self.wrench_config = ContactWrenchConfig(friction=model_friction())
         self.params = self._parameters()
         self.wpg = placo.WalkPatternGenerator(self.robot, self.params)
         self.solver = placo.KinematicsSolver(self.robot)
@@ -100,6 +105,13 @@ class WalkGenerator:
             self.yaw_tasks.append(yaw)
         self.tasks.trunk_orientation_task.configure("trunk_orientation", "soft", w.trunk_orientation_weight)
         self.tasks.com_task.configure("com", "soft", w.com_weight)
+        # angular momentum about the CoM: tracks the centroidal optimisation's (only on that path)
+        self.momentum_task = None
+        if w.optimizer == "centroidal":
+            self.momentum_task = self.solver.add_centroidal_momentum_task(np.zeros(3))
+            self.momentum_task.configure("angular_momentum", "soft", w.momentum_weight)
+        self.centroidal_config = CentroidalConfig(friction=self.wrench_config.friction)
+        self.last_centroidal: CentroidalPlan | None = None
 
     # -- setup ------------------------------------------------------------------------------------------
     def _parameters(self) -> placo.HumanoidParameters:
@@ -250,6 +262,25 @@ class WalkGenerator:
             zmp_planned=np.array([traj.get_p_world_ZMP(ti, cfg.omega) for ti in t_eval[:: cfg.output_stride]]),
         )
         schedule = SupportSchedule(steps, parts, t, np.arange(0, n, cfg.output_stride), cfg.ground_z, d_ss + d_ds)
+        self.last_centroidal = None
+        if cfg.optimizer == "centroidal":
+            optimised = centroidal_targets(
+                schedule,
+                t,
+                targets.com,
+                self.kin.mass,
+                cfg.com_height,
+                cfg.centroidal_dt,
+                self.spec.sole_size,
+                cfg.ground_z,
+                self.centroidal_config,
+            )
+            self.last_centroidal = optimised.plan
+            t_out = t[schedule.out]
+            zmp_plan = np.stack([np.interp(t_out, optimised.plan.t, optimised.plan.zmp[:, i]) for i in range(2)], 1)
+            targets = dataclasses.replace(
+                targets, com=optimised.com, angular_momentum=optimised.angular_momentum, zmp_planned=zmp_plan
+            )
         # -- IK passes with the ZMP correction (sequential QP); keep the best pass ---------------------------
         t_out = t[schedule.out]
         normals, offsets = schedule.halfspaces()
@@ -292,7 +323,18 @@ class WalkGenerator:
             except RuntimeError:
                 break  # the QP or the shifted CoM's IK failed: keep the passes that worked
         best = max(passes, key=lambda p: p.score)
-        return assemble_walk(cfg, self.spec, schedule, targets, passes, best, start, goal)
+        contact = schedule.contact_at_output()
+        wrenches = contact_wrenches(
+            self.kin,
+            best.q[schedule.out],
+            best.v,
+            best.a,
+            contact,
+            self.spec.array("peak_torque"),
+            self.spec.sole_size,
+            self.wrench_config,
+        )
+        return assemble_walk(cfg, self.spec, schedule, targets, passes, best, wrenches, start, goal)
 
     def _ik_pass(
         self,
@@ -322,9 +364,12 @@ class WalkGenerator:
         feet = np.empty((n, 2, 4, 4))
         update, solve, kinematics = tasks.update_tasks, solver.solve, robot.update_kinematics
         left, right, state = robot.get_T_world_left, robot.get_T_world_right, robot.state
+        momentum, L_target = self.momentum_task, targets.angular_momentum
         for i in range(n):
             yaw_left.R_world_frame = R_left[i]
             yaw_right.R_world_frame = R_right[i]
+            if momentum is not None and L_target is not None:
+                momentum.L_world = L_target[i]
             update(T_left[i], T_right[i], com_target[i], R_trunk[i])
             solve(True)
             kinematics()

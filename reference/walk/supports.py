@@ -17,7 +17,14 @@ from biped.core.gait import GaitConfig
 from biped.core.support import edge_signed_distances, polygon_edges, sole_corners, support_polygon
 from reference.walk.trajectory import SIDE_CODES, FootstepLike
 
-__all__ = ["SupportPart", "SupportSchedule", "footstep_frame", "part_indices", "support_parts"]
+__all__ = [
+    "SupportPart",
+    "SupportSchedule",
+    "footstep_frame",
+    "footstep_in_contact",
+    "part_indices",
+    "support_parts",
+]
 
 
 def footstep_frame(x: float, y: float, theta: float, z: float = 0.0) -> np.ndarray:
@@ -143,7 +150,7 @@ class SupportSchedule:
         for i, part in enumerate(parts):
             for side_i, side in enumerate(("left", "right")):
                 if part.contact[side_i]:
-                    on[i, side_i] = _footstep_in_contact(steps, part, side)
+                    on[i, side_i] = footstep_in_contact(steps, part, side)
         self.contact_step = on[self.part_idx]  # (n, 2)
         # per output sample, the vertices and edges of its support polygon, padded to a common count by
         # repeating the first edge (a repeated edge changes neither the inside test nor the nearest-edge distance)
@@ -165,6 +172,11 @@ class SupportSchedule:
         :func:`biped.core.support.edge_signed_distances` with each output sample's own polygon (> 0 inside).
         """
         return edge_signed_distances(zmps, self._vertices, self._edges)
+
+    def contact_at_output(self) -> np.ndarray:
+        """``(n_out, 2)`` bool planned contacts (left, right) at the output samples."""
+        contact = np.array([p.contact for p in self.parts], dtype=bool)
+        return contact[self.part_idx[self.out]]
 
     def halfspaces(self) -> tuple[np.ndarray, np.ndarray]:
         """Inward unit normals ``(n_out, k, 2)`` and offsets ``(n_out, k)`` [m] of each output sample's polygon.
@@ -217,7 +229,7 @@ class SupportSchedule:
         return np.mod(phase, gait.period_steps)
 
 
-def _footstep_in_contact(steps: list[FootstepLike], part: SupportPart, side: str) -> int:
+def footstep_in_contact(steps: list[FootstepLike], part: SupportPart, side: str) -> int:
     """Index of the footstep that foot ``side`` stands on during ``part`` (it must be in contact)."""
     n = len(steps)
     if part.kind == "start":

@@ -61,6 +61,12 @@ class WalkValidation:
         joint_limit_violation_max: Largest excursion beyond a joint position limit (0 if none) [rad].
         velocity_ratio_max: Largest ``|q̇| / max_velocity`` over joints and samples [-].
         correction_iterations: Correction passes run.
+        contact_feasible: Share of samples whose motion some contact forces realise (friction pyramid,
+            unilateral, CoP in the soles; ``reference.dynamics.contact_wrench``) [-].
+        friction_use_max: Largest ``|F_xy| / (μ F_z)`` of a loaded foot [-].
+        cop_margin_min: Smallest distance of a loaded foot's CoP to its sole edge (> 0 inside) [m].
+        torque_ratio_max: Largest feed-forward ``|τ_j| / τ_max,j`` [-].
+        torque_within: Share of samples with every feed-forward torque within Table 1 [-].
     """
 
     samples: int
@@ -81,6 +87,11 @@ class WalkValidation:
     joint_limit_violation_max: float
     velocity_ratio_max: float
     correction_iterations: int
+    contact_feasible: float
+    friction_use_max: float
+    cop_margin_min: float
+    torque_ratio_max: float
+    torque_within: float
 
     def as_dict(self) -> dict[str, float]:
         """Plain dict (JSON-ready)."""
@@ -95,6 +106,8 @@ class WalkValidation:
         com_tol: float = 0.06,
         tilt_tol: float = 0.3,
         zmp_outside_tol: float = 0.02,
+        min_contact_feasible: float = 0.9,
+        min_torque_within: float = 0.0,
     ) -> list[str]:
         """Descriptions of the hard checks this trajectory fails (empty if it passes).
 
@@ -106,6 +119,10 @@ class WalkValidation:
             com_tol: Largest accepted CoM residual (the IK could not place the CoM) [m].
             tilt_tol: Largest accepted foot roll/pitch (soft task; ~0.2 rad is normal, no ankle roll) [rad].
             zmp_outside_tol: Largest accepted distance of the full-body ZMP outside its support polygon [m].
+            min_contact_feasible: Smallest accepted share of samples with feasible contact forces [-].
+            min_torque_within: Smallest accepted share of samples with every torque within its limit [-]; 0 by
+                default: the walks need more knee and ankle torque than Table 1 gives on about a quarter of
+                their samples (docs/reference.md), which are kept but excluded from the resets (``feasible``).
         """
         out = []
         if not self.landing_yaw_error_max <= yaw_tol:
@@ -120,6 +137,10 @@ class WalkValidation:
             out.append(f"joint limit exceeded by {self.joint_limit_violation_max:.2e} rad")
         if not self.zmp_margin_min >= -zmp_outside_tol:
             out.append(f"full-body ZMP {100 * -self.zmp_margin_min:.1f} cm outside its support polygon")
+        if not self.contact_feasible >= min_contact_feasible:
+            out.append(f"contact forces realise only {100 * self.contact_feasible:.1f} % of the samples")
+        if not self.torque_within >= min_torque_within:
+            out.append(f"torques within the limits on only {100 * self.torque_within:.1f} % of the samples")
         if not self.velocity_ratio_max <= velocity_tol:
             out.append(f"joint velocity at {self.velocity_ratio_max:.2f}x the limit")
         return out
@@ -150,6 +171,12 @@ class WalkTrajectory:
         phase: ``(T,)`` gait phase in policy steps, ``[0, gait.period_steps)``, ``biped.core.gait`` convention.
         command: ``(T, 3)`` equivalent command (vx [m/s], vy [m/s], ωz [rad/s]) in the trunk heading frame.
         next_step: ``(T,)`` int, index in ``footsteps`` of the next footstep to land (``K``: none left).
+        foot_force: ``(T, 2, 3)`` contact force on each sole (left, right), world frame [N]
+            (``reference.dynamics.contact_wrench``: the forces that realise the motion).
+        cop: ``(T, 2, 2)`` each sole's centre of pressure [m] (its centre where it carries no load).
+        torque_ff: ``(T, 10)`` feed-forward joint torques of the motion with those forces, toolkit order [N·m].
+        feasible: ``(T,)`` bool, a sample the robot can be in: full-body ZMP inside, contact forces feasible,
+            torques within Table 1 (the reset states the task may draw).
         footsteps: ``(K, 3)`` planned sole poses (x [m], y [m], θ [rad]), plan order.
         footstep_sides: ``(K,)`` int8, ``SIDE_CODES``.
         start: Start midpoint pose of the plan (x, y, θ), or None.
@@ -176,6 +203,10 @@ class WalkTrajectory:
     phase: np.ndarray
     command: np.ndarray
     next_step: np.ndarray
+    foot_force: np.ndarray
+    cop: np.ndarray
+    torque_ff: np.ndarray
+    feasible: np.ndarray
     footsteps: np.ndarray
     footstep_sides: np.ndarray
     start: tuple[float, float, float] | None

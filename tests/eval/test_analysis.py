@@ -24,11 +24,12 @@ from biped.eval.trace import Trace, reference_trace
 
 # Measured on the planned walk of ``short_walk`` (and the demo's route): the centroidal ZMP from 50 Hz
 # finite differences against placo's LIPM ZMP has an RMS of 4-5 cm and a median of 2-3 cm; the walk's own
-# full-body ZMP (100 Hz differences at the output samples) is within 1 cm RMS of the plan. Without the ZMP
-# correction pass the two full-body estimates agree within 3-7 mm RMS (docs/analysis.md explains the gap).
+# full-body ZMP is within 1 cm RMS of the plan. Without the ZMP correction pass the two full-body estimates
+# agree within 1.2 cm RMS: the walk's from second differences of the stored q at 50 Hz, the analysis's from
+# central differences of the stored velocity (itself a central difference: a 5-sample stencil, smoother).
 CENTROIDAL_VS_PLANNED_RMS_TOL = 0.06
 CENTROIDAL_VS_PLANNED_MEDIAN_TOL = 0.04
-CENTROIDAL_VS_WALK_UNCORRECTED_RMS_TOL = 0.01
+CENTROIDAL_VS_WALK_UNCORRECTED_RMS_TOL = 0.02
 
 
 def _stand_qpos() -> np.ndarray:
