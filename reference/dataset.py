@@ -151,7 +151,7 @@ class ReferenceDataset:
         self.path = path
         self.offsets = arrays["offsets"]
         self.footstep_offsets = arrays["footstep_offsets"]
-        # the samples a reset may start from (ZMP inside, contact forces feasible, torques within limits),
+        # the samples a reset may start from (full-body ZMP inside, contact forces feasible),
         # and where each trajectory's run of them starts in that list
         self.feasible_idx = np.flatnonzero(arrays["feasible"])
         self._feasible_start = np.searchsorted(self.feasible_idx, self.offsets)
@@ -216,8 +216,8 @@ class ReferenceDataset:
     ) -> tuple[np.ndarray, np.ndarray]:
         """Draw ``n`` reset points ``(traj_idx, time_idx)``.
 
-        Only feasible samples (``feasible``: full-body ZMP inside, contact forces that realise the motion,
-        torques within the limits) are drawn, so every reset is a state the robot can be in.
+        Only feasible samples (``feasible``: full-body ZMP inside, contact forces that realise the motion)
+        are drawn, so every reset is a state the robot can be in.
 
         Args:
             rng: Random generator.

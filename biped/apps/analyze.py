@@ -14,6 +14,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from biped.apps.args import json_object_arg, number_arg
 from biped.core.io import jsonable, save_json
 from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE
@@ -21,9 +23,12 @@ from biped.eval.analysis import TraceAnalysis
 from biped.eval.evaluate import evaluate_policy, evaluate_reference
 from biped.eval.scenarios import SCENARIOS, Scenario
 from biped.eval.summary import save_curves
+from biped.viz.coverage import plot_start_coverage
 from biped.viz.figures import analysis_figures
 from biped.viz.report import write_compare, write_report
 from biped.viz.training import training_figures
+from learning.checkpoint import checkpoint_files, load_checkpoint
+from learning.init_state import InitStateConfig, sampling_probabilities
 
 
 def analyze_policy(
@@ -67,6 +72,23 @@ def analyze_policy(
     return metrics
 
 
+def init_state_probabilities(run_dir: str | Path) -> np.ndarray | None:
+    """The initial-state agent's learned probabilities over the start bank, from a run's newest checkpoint.
+
+    None when the run has no checkpoint or no initial-state agent (``ppo``, ``clppo``); an unreadable newest
+    checkpoint raises ``learning.checkpoint.CheckpointError`` (one line). The uniform
+    share is :class:`learning.init_state.InitStateConfig`'s default, as ``biped train`` uses it.
+    """
+    files = checkpoint_files(run_dir)
+    if not files:
+        return None
+    part = (load_checkpoint(files[-1]).get("parts") or {}).get("init_state")  # read only: nothing renamed
+    if not isinstance(part, dict) or "logits" not in part:
+        return None
+    logits = np.asarray(part["logits"], dtype=np.float64)
+    return sampling_probabilities(logits, InitStateConfig().uniform_mix)
+
+
 def analyze_reference(
     dataset_path: str | Path,
     episodes: int = 3,
@@ -78,12 +100,19 @@ def analyze_reference(
 
     With ``out_dir``, writes metrics, report and figures there.
 
+    With ``run_dir``, its training curves join the figures and, for a run with an initial-state agent, the
+    agent's learned start distribution joins the start-coverage table.
+
     Raises:
         reference.dataset.DatasetError: Missing or invalid dataset (a ``ValueError``, one line).
     """
-    metrics, analyses = evaluate_reference(dataset_path, episodes)
+    probabilities = init_state_probabilities(run_dir) if run_dir is not None else None
+    metrics, analyses = evaluate_reference(dataset_path, episodes, probabilities)
     if out_dir is not None:
-        write_analysis(Path(out_dir), metrics, analyses, None, run_dir, figures, title="Reference walks")
+        coverage = metrics["feasibility"]["coverage"]
+        extra = [plot_start_coverage(coverage, Path(out_dir) / "start_coverage.png")] if figures else []
+        write_analysis(Path(out_dir), metrics, analyses, None, run_dir, figures, title="Reference walks",
+                       extra_figures=extra)
     return metrics
 
 
@@ -96,6 +125,7 @@ def write_analysis(
     figures: bool = True,
     title: str | None = None,
     notes: Sequence[str] = (),
+    extra_figures: Sequence[Path] = (),
 ) -> list[Path]:
     """Write ``metrics.json``, ``curves.npz``, the figures (and training curves of ``run_dir``) and ``report.md``."""
     out.mkdir(parents=True, exist_ok=True)
@@ -105,6 +135,7 @@ def write_analysis(
         figs = analysis_figures(out, analyses, grid=grid)
         if run_dir is not None:
             figs += training_figures(run_dir, out)
+        figs += list(extra_figures)
     paths.append(write_report(out / "report.md", metrics, figs, title=title, notes=notes))
     return paths + figs
 

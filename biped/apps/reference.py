@@ -9,6 +9,8 @@ from pathlib import Path
 from biped.apps.args import number_arg
 from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE, UNIT
 from reference.generate import generate_dataset
+from reference.walk import WalkConfig
+from reference.walk.config import OPTIMIZERS
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -28,6 +30,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=0.0,
         help="reject walks whose full-body ZMP is inside less often than this (default 0)",
     )
+    parser.add_argument(
+        "--optimizer",
+        choices=OPTIMIZERS,
+        default="lipm",
+        help="CoM the IK tracks: placo's LIPM plan (default) or a casadi/IPOPT centroidal trajectory optimisation",
+    )
+    parser.add_argument(
+        "--workers",
+        type=number_arg(int, AT_LEAST_ONE),
+        default=None,
+        help="worker processes (default: one per available CPU core); the dataset does not depend on it",
+    )
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     parser.add_argument("--json", action="store_true", help="print the metadata's statistics as JSON")
 
@@ -42,8 +56,10 @@ def run(args: argparse.Namespace) -> int:
         n_goals=args.goals,
         seed=args.seed,
         out_dir=args.out,
+        config=WalkConfig(optimizer=getattr(args, "optimizer", "lipm")),
         min_zmp_inside=args.min_zmp_inside,
         progress=not args.no_progress,
+        workers=getattr(args, "workers", None),
     )
     meta = ds.meta
     stats = meta["validation"]
@@ -77,5 +93,12 @@ def run(args: argparse.Namespace) -> int:
         f"CoM residual max {1000 * stats['com_residual_max']:.1f} mm; "
         f"joint limit excess {stats['joint_limit_violation_max']:.1e} rad; "
         f"velocity {stats['velocity_ratio_max']:.2f}x limit"
+    )
+    print(
+        f"dynamics: contact forces realise {100 * stats['contact_feasible']:.1f} % of the samples (worst walk "
+        f"{100 * stats['contact_feasible_min']:.1f} %; friction use max {stats['friction_use_max']:.2f}); "
+        f"feed-forward torques within Table 1 on {100 * stats['torque_within']:.1f} % (max "
+        f"{stats['torque_ratio_max']:.2f}x); {100 * stats['feasible_samples']:.1f} % of the samples are reset "
+        f"states (ZMP inside, forces feasible); {len(meta.get('repaired', []))} walks re-planned"
     )
     return 0

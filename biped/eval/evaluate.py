@@ -6,15 +6,22 @@ import time
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
+from biped.core.kinematics import RobotKinematics
+from biped.core.robot import default_spec
 from biped.eval.analysis import TraceAnalysis, analyze_trace
 from biped.eval.hardware import hardware_hints
 from biped.eval.policy import OnnxPolicy, resolve_policy
 from biped.eval.replay import pd_replay, replay_summary
 from biped.eval.rollout import rollout_scenario
 from biped.eval.scenarios import Scenario, get_scenario
+from biped.eval.start_coverage import start_coverage
 from biped.eval.summary import summarize
 from biped.eval.trace import reference_trace
 from biped.eval.tracking import tracking_summary
+from biped.task.config import TaskConfig
+from reference.audit import audit_summary, audit_walk
 from reference.dataset import load_dataset
 
 
@@ -58,12 +65,16 @@ def evaluate_policy(
 
 
 def evaluate_reference(
-    dataset_path: str | Path, episodes: int = 3
+    dataset_path: str | Path, episodes: int = 3, init_probabilities: np.ndarray | None = None
 ) -> tuple[dict[str, Any], list[TraceAnalysis]]:
     """Analyse the first ``episodes`` walks of a reference dataset: kinematic replay, with PD replay falls.
 
     ZMP, COM, feet and landings come from the kinematic replay (centroidal ZMP beside the placo ZMP);
-    ``falls`` counts the walks whose open-loop PD replay (``biped.eval.replay.pd_replay``) fell. Writes nothing.
+    ``falls`` counts the walks whose open-loop PD replay (``biped.eval.replay.pd_replay``) fell;
+    ``pd_ff_replay`` is the same replay with the reference's feed-forward torques and velocities.
+    ``feasibility`` holds the dataset's dynamic checks (contact forces, torques), the independent audit of
+    the analysed walks (``reference.audit``) and the start coverage (``biped.eval.start_coverage``, with the
+    initial-state agent's probabilities when given). Writes nothing.
 
     Raises:
         reference.dataset.DatasetError: Missing or invalid dataset (a ``ValueError``, one line).
@@ -74,15 +85,32 @@ def evaluate_reference(
         raise FileNotFoundError(f"{path}: no such reference dataset folder")
     dataset = load_dataset(path)
     count = min(max(1, episodes), dataset.n_trajectories)
-    analyses, replays = [], []
+    analyses, replays, ff_replays, audits = [], [], [], []
+    kin, spec = RobotKinematics(), default_spec()
     for i in range(count):
         analyses.append(analyze_trace(reference_trace((dataset, i))))
         replays.append(pd_replay((dataset, i))[1])
+        ff_replays.append(pd_replay((dataset, i), feedforward=True)[1])
+        audits.append(audit_walk(kin, dataset.trajectory(i), dataset.dt, spec.sole_size, spec.array("max_velocity")))
     metrics = summarize(analyses, count)
     metrics["falls"] = int(sum(r.fell for r in replays))
     metrics["falls_source"] = "open-loop PD-tracked replay"
     metrics["pd_replay"] = replay_summary(replays)
+    metrics["pd_ff_replay"] = replay_summary(ff_replays)
+    stats = dataset.meta.get("validation") or {}
+    metrics["feasibility"] = {
+        "dataset": {k: stats.get(k) for k in FEASIBILITY_KEYS if k in stats},
+        "audit": {"walks": count, **audit_summary(audits)},
+        "coverage": start_coverage(dataset, TaskConfig(), probabilities=init_probabilities),
+    }
     metrics["source"] = {"kind": "reference", "path": str(path), "n_trajectories": dataset.n_trajectories}
     metrics["scenario"] = None
     metrics["wall_time_s"] = time.perf_counter() - t0
     return metrics, analyses
+
+
+#: Dataset-wide dynamic checks copied into ``metrics["feasibility"]["dataset"]`` (``reference.generate``).
+FEASIBILITY_KEYS = (
+    "trajectories", "samples", "zmp_inside", "contact_feasible", "contact_feasible_min", "friction_use_max",
+    "cop_margin_min", "torque_within", "torque_ratio_max", "feasible_samples", "velocity_ratio_max",
+)

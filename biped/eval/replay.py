@@ -76,8 +76,9 @@ def pd_replay(
         name: Label of the trace.
         model_path: MuJoCo scene; its timestep must divide the reference period.
         feedforward: Add the reference's feed-forward joint torques (``torque_ff``, the inverse dynamics of
-            the motion with its contact forces) to the PD: sent as a target offset ``τ_ff / kp`` so that a
-            position actuator applies ``kp (q_ref − q) − kd q̇ + τ_ff``, within its force and control ranges.
+            the motion with its contact forces) and joint velocities to the PD: sent as a target offset
+            ``(τ_ff + kd q̇_ref) / kp`` so that a position actuator applies ``kp (q_ref − q) + kd (q̇_ref − q̇)
+            + τ_ff``, within its force and control ranges.
 
     Raises:
         ValueError: The model's timestep does not divide the reference period, or ``feedforward`` is asked
@@ -93,8 +94,9 @@ def pd_replay(
             raise ValueError(f"{default_name}: feedforward needs the reference's 'torque_ff' (dataset v2)") from None
         if torque_ff.shape != targets.shape or not np.all(np.isfinite(torque_ff)):
             raise ValueError(f"{default_name}: 'torque_ff' must be finite with shape {targets.shape}")
-        kp = model.actuator_gainprm[:, 0]
-        targets = targets + torque_ff / kp
+        # position actuators: force = kp (ctrl − q) − kv q̇; this ctrl gives kp (q_ref − q) + kv (q̇_ref − q̇) + τ_ff
+        kp, kv = model.actuator_gainprm[:, 0], -model.actuator_biasprm[:, 2]
+        targets = targets + (torque_ff + kv * qvel_ref[:, 6:]) / kp
     try:
         substeps = substeps_per_policy_step(dt, model.opt.timestep)
     except ValueError as err:

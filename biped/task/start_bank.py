@@ -2,13 +2,45 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 from biped.task.starts import InitialStates
 from biped.task.walking import OmniWalkTask
+from reference.dataset import ReferenceDataset
 
 #: Motion groups of reference walks, by their dominant mean command (scaled by the command range).
 MOTIONS = ("forward", "backward", "left", "right", "turn_left", "turn_right")
+
+
+def reference_cells(
+    ds: ReferenceDataset,
+    command_low: Sequence[float],
+    command_high: Sequence[float],
+    period: float,
+    phase_bins: int,
+    feasible_only: bool = True,
+) -> list[np.ndarray]:
+    """The reference samples of each (motion × phase bin) cell, :data:`MOTIONS`-major (flat sample indices).
+
+    A walk's motion is the dominant axis and sign of its mean command scaled by the command range; a
+    sample's phase bin is its gait phase in ``phase_bins`` equal parts of ``period`` [policy steps]. With
+    ``feasible_only`` a cell keeps only the dataset's feasible samples (full-body ZMP inside, contact forces
+    feasible), the ones a reset may start from.
+    """
+    lo, hi = np.asarray(command_low, dtype=np.float64), np.asarray(command_high, dtype=np.float64)
+    scale = np.maximum(np.abs(lo), np.abs(hi))
+    group_of_traj = []
+    for i in range(ds.n_trajectories):
+        mean = ds.trajectory(i)["command"].mean(axis=0) / scale
+        axis = int(np.argmax(np.abs(mean)))
+        group_of_traj.append(2 * axis + int(mean[axis] < 0))
+    group = np.asarray(group_of_traj)[np.repeat(np.arange(ds.n_trajectories), ds.lengths)]
+    phase_bin = np.minimum((np.asarray(ds["phase"]) % period) * phase_bins // period, phase_bins - 1)
+    keep = np.asarray(ds["feasible"], dtype=bool) if feasible_only else np.ones(len(group), dtype=bool)
+    return [np.flatnonzero((group == g) & (phase_bin == b) & keep) for g in range(len(MOTIONS))
+            for b in range(phase_bins)]
 
 
 class StartBank:
@@ -30,19 +62,7 @@ class StartBank:
         self._phase_starts = np.tile(np.arange(phase_bins) * period / phase_bins, len(self.motions))
         cells: list[np.ndarray] = [np.zeros(0, dtype=np.int64)] * phase_bins
         if ds is not None:
-            lo, hi = np.array(task.cfg.command_low), np.array(task.cfg.command_high)
-            scale = np.maximum(np.abs(lo), np.abs(hi))
-            group_of_traj = []
-            for i in range(ds.n_trajectories):
-                mean = ds.trajectory(i)["command"].mean(axis=0) / scale
-                axis = int(np.argmax(np.abs(mean)))
-                group_of_traj.append(2 * axis + int(mean[axis] < 0))
-            group = np.asarray(group_of_traj)[np.repeat(np.arange(ds.n_trajectories), ds.lengths)]
-            phase_bin = np.minimum((np.asarray(ds["phase"]) % period) * phase_bins // period, phase_bins - 1)
-            # only feasible reference samples (ZMP inside, contact forces feasible, torques within limits)
-            feasible = np.asarray(ds["feasible"], dtype=bool)
-            cells += [np.flatnonzero((group == g) & (phase_bin == b) & feasible) for g in range(len(MOTIONS))
-                      for b in range(phase_bins)]
+            cells += reference_cells(ds, task.cfg.command_low, task.cfg.command_high, period, phase_bins)
         self._offsets = None if ds is None else np.asarray(ds.offsets)
         # a dataset row's empty cell (e.g. no backward walks among the goals) starts standing: say so
         self.labels = [label if k < phase_bins or len(cells[k]) else f"{label} (empty: stands)"

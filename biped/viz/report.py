@@ -95,6 +95,46 @@ def tracking_lines(tracking: dict[str, Any] | None) -> list[str]:
             "| settled v / v_cmd | " + " | ".join(format_cell(g) for g in gains.values()) + " |"]
 
 
+def feasibility_lines(feasibility: dict[str, Any] | None) -> list[str]:
+    """The report's dynamic-feasibility and start-coverage section (``biped analyze --reference``), or nothing."""
+    if not feasibility:
+        return []
+    d, a, c = feasibility.get("dataset") or {}, feasibility.get("audit") or {}, feasibility.get("coverage") or {}
+    lines = ["", "## Dynamic feasibility", "", "| measure | value |", "|---|---|"]
+    rows = (
+        ("full-body ZMP inside (dataset) [%]", d.get("zmp_inside"), 100),
+        ("samples whose contact forces are feasible [%]", d.get("contact_feasible"), 100),
+        ("worst walk, feasible samples [%]", d.get("contact_feasible_min"), 100),
+        ("worst friction-cone use [-]", d.get("friction_use_max"), 1),
+        ("smallest CoP margin [cm]", d.get("cop_margin_min"), 100),
+        ("samples with all torques within Table 1 [%]", d.get("torque_within"), 100),
+        ("worst torque / limit [-]", d.get("torque_ratio_max"), 1),
+        ("reset states (ZMP inside, forces feasible) [%]", d.get("feasible_samples"), 100),
+        (f"audit of {a.get('walks')} walks: recomputed ZMP inside [%]", a.get("zmp_inside"), 100),
+        ("audit: ZMP margin p5 [cm]", a.get("zmp_margin_p5"), 100),
+        ("audit: worst ZMP outside [cm]", a.get("zmp_outside_max"), 100),
+        ("audit: stored vs recomputed ZMP, RMS [cm]", a.get("stored_zmp_error_rms"), 100),
+        ("audit: joint velocity / limit, max [-]", a.get("velocity_ratio_max"), 1),
+    )
+    lines += [f"| {name} | {format_cell(value, scale)} |" for name, value, scale in rows if value is not None]
+    cells = c.get("cells") or []
+    if cells:
+        agent = cells[0].get("probability") is not None
+        lines += ["", "## Start coverage (start bank: motions × gait phases)", "",
+                  f"{c.get('covered_cells')} of {len(cells)} cells hold feasible starts; the stand keyframe is "
+                  f"{'feasible' if (c.get('stand') or {}).get('feasible') else 'NOT feasible'}."
+                  + (f" The initial-state agent puts {100 * c['agent_mass_on_covered']:.1f} % of its probability on "
+                     f"covered cells ({c['agent_entropy_effective_cells']:.1f} effective cells)." if agent else ""),
+                  "", "| cell | reference samples | feasible | " + ("agent p [%] |" if agent else ""),
+                  "|---|---|---|" + ("---|" if agent else "")]
+        for cell in cells:
+            row = f"| {cell['cell']} | {cell['reference_samples']} | {cell['feasible_samples']} |"
+            if agent:
+                row += f" {format_cell(cell['probability'], 100)} |"
+            lines.append(row)
+    return lines
+
+
 def write_report(path: str | Path, metrics: dict[str, Any], figures: Sequence[Path], title: str | None = None,
                  notes: Sequence[str] = ()) -> Path:
     """Write ``report.md``: source, scenario, the metric table, the ZMP comparison and the figures."""
@@ -138,6 +178,11 @@ def write_report(path: str | Path, metrics: dict[str, Any], figures: Sequence[Pa
                   f"{pd_replay['fell']} of {pd_replay['walks']} walks fell; survived "
                   f"{pd_replay['survived_s_mean']:.2f} s "
                   f"on average of {pd_replay['duration_s_mean']:.2f} s (walk + 1 s hold)."]
+    ff = metrics.get("pd_ff_replay")
+    if ff:
+        lines += ["", f"With the feed-forward torques and velocities (PD + feed-forward): {ff['fell']} of "
+                  f"{ff['walks']} walks fell; survived {ff['survived_s_mean']:.2f} s on average."]
+    lines += feasibility_lines(metrics.get("feasibility"))
     if notes:
         lines += ["", "## Notes", ""] + [f"- {n}" for n in notes]
     if figures:

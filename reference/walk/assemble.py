@@ -113,7 +113,7 @@ def assemble_walk(
     # per foot: its total force, and its CoP (the sole centre where it carries nothing)
     foot_force = wrenches.foot_wrench[:, :, :3]
     cop = np.where(wrenches.loaded[..., None], wrenches.cop, feet_pos[out][..., :2])
-    feasible = wrenches.feasible & (best.distance[0] > 0.0) & (wrenches.torque_ratio <= 1.0)
+    feasible = wrenches.feasible & (best.distance[0] > 0.0)  # a state the robot can be in (torques: reported)
     return WalkTrajectory(
         dt=1.0 / config.output_rate,
         t=targets.t[out],

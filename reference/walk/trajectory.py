@@ -122,7 +122,7 @@ class WalkValidation:
             min_contact_feasible: Smallest accepted share of samples with feasible contact forces [-].
             min_torque_within: Smallest accepted share of samples with every torque within its limit [-]; 0 by
                 default: the walks need more knee and ankle torque than Table 1 gives on about a quarter of
-                their samples (docs/reference.md), which are kept but excluded from the resets (``feasible``).
+                their samples (docs/reference.md), which are kept and reported.
         """
         out = []
         if not self.landing_yaw_error_max <= yaw_tol:
@@ -175,8 +175,9 @@ class WalkTrajectory:
             (``reference.dynamics.contact_wrench``: the forces that realise the motion).
         cop: ``(T, 2, 2)`` each sole's centre of pressure [m] (its centre where it carries no load).
         torque_ff: ``(T, 10)`` feed-forward joint torques of the motion with those forces, toolkit order [N·m].
-        feasible: ``(T,)`` bool, a sample the robot can be in: full-body ZMP inside, contact forces feasible,
-            torques within Table 1 (the reset states the task may draw).
+        feasible: ``(T,)`` bool, a sample the robot can be in: full-body ZMP inside its support polygon and
+            contact forces that realise the motion (the reset states the task may draw). Torques over Table 1
+            do not count here: they bound what the motion can do next, not the state (``torque_ff``).
         footsteps: ``(K, 3)`` planned sole poses (x [m], y [m], θ [rad]), plan order.
         footstep_sides: ``(K,)`` int8, ``SIDE_CODES``.
         start: Start midpoint pose of the plan (x, y, θ), or None.
