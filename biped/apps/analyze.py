@@ -19,12 +19,13 @@ import numpy as np
 from biped.apps.args import json_object_arg, number_arg
 from biped.core.io import jsonable, save_json
 from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE
-from biped.eval.analysis import TraceAnalysis
+from biped.eval.analysis import TraceAnalysis, analyze_trace
 from biped.eval.evaluate import evaluate_policy, evaluate_reference
 from biped.eval.scenarios import SCENARIOS, Scenario
 from biped.eval.summary import save_curves
+from biped.eval.trace import reference_trace
 from biped.viz.coverage import plot_start_coverage
-from biped.viz.figures import analysis_figures
+from biped.viz.figures import analysis_figures, plot_reference_overlay
 from biped.viz.report import write_compare, write_report
 from biped.viz.training import training_figures
 from learning.checkpoint import checkpoint_files, load_checkpoint
@@ -67,8 +68,12 @@ def analyze_policy(
         run_dir = policy_path
     if out_dir is not None:
         grid = sc.route.grid if sc.route is not None else None
+        extra = []
+        if figures and sc.route is not None:  # the route's reference walk under the policy's COM and ZMP
+            reference = analyze_trace(reference_trace(sc.route.walk))
+            extra.append(plot_reference_overlay(analyses[0], reference, Path(out_dir) / "reference_overlay.png", grid))
         write_analysis(Path(out_dir), metrics, analyses, grid, run_dir, figures,
-                       title=f"Policy on scenario `{sc.name}`")
+                       title=f"Policy on scenario `{sc.name}`", extra_figures=extra)
     return metrics
 
 

@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 
 from biped.apps.args import number_arg
+from biped.core.io import save_json
 from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE, UNIT
 from reference.generate import generate_dataset
 from reference.walk import WalkConfig
@@ -42,6 +43,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         help="worker processes (default: one per available CPU core); the dataset does not depend on it",
     )
+    parser.add_argument(
+        "--compare",
+        type=number_arg(int, AT_LEAST_ONE),
+        default=None,
+        metavar="N",
+        help="instead of a dataset: both optimizers on the first N sampled goals and the demo route, with PD and "
+        "PD + feed-forward replays; writes compare.json to --out (default runs/reference-compare)",
+    )
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     parser.add_argument("--json", action="store_true", help="print the metadata's statistics as JSON")
 
@@ -52,6 +61,8 @@ def run(args: argparse.Namespace) -> int:
     Errors (``DatasetError`` and other ``ValueError``s) propagate: the ``biped`` CLI prints them as one
     line on stderr with exit code 2, like every other subcommand.
     """
+    if getattr(args, "compare", None):
+        return _compare(args)
     ds = generate_dataset(
         n_goals=args.goals,
         seed=args.seed,
@@ -101,4 +112,40 @@ def run(args: argparse.Namespace) -> int:
         f"{stats['torque_ratio_max']:.2f}x); {100 * stats['feasible_samples']:.1f} % of the samples are reset "
         f"states (ZMP inside, forces feasible); {len(meta.get('repaired', []))} walks re-planned"
     )
+    return 0
+
+
+def _compare(args: argparse.Namespace) -> int:
+    """``biped reference --compare N``: the two optimizers side by side (``biped.eval.reference_compare``)."""
+    from biped.eval.reference_compare import compare_optimizers
+
+    result = compare_optimizers(args.compare, args.seed)
+    out = Path(args.out) if args.out is not None else Path("runs/reference-compare")
+    path = save_json(out / "compare.json", result, indent=1)
+    if getattr(args, "json", False):
+        print(json.dumps(result))
+        return 0
+    rows = (
+        ("walks (failed)", lambda e: f"{e['walks']} ({e['failed']})"),
+        ("ZMP inside before / after the QP", lambda e: f"{e['zmp_inside_before']:.3f} / {e['zmp_inside']:.3f}"),
+        ("QP passes per walk", lambda e: f"{e['qp_passes_mean']:.2f}"),
+        ("contact forces feasible", lambda e: f"{100 * e['contact_feasible']:.1f} %"),
+        ("torques within Table 1", lambda e: f"{100 * e['torque_within']:.1f} % (max {e['torque_ratio_max']:.2f}x)"),
+        ("real time per core", lambda e: f"{e['realtime_per_core']:.1f}x"),
+        ("walks fell: PD / PD + FF", lambda e: f"{e['replay_pd']['fell']} / {e['replay_pd_ff']['fell']}"),
+        ("time up: PD / PD + FF [s]", lambda e: f"{e['replay_pd']['survived_s_mean']:.2f} / "
+         f"{e['replay_pd_ff']['survived_s_mean']:.2f} of {e['replay_pd']['reference_s_mean']:.2f}"),
+        ("demo route: PD / PD + FF [s]", lambda e: f"{e['route']['pd']['survived_s_mean']:.2f} / "
+         f"{e['route']['pd_ff']['survived_s_mean']:.2f} of {e['route']['reference_s']:.2f}"),
+    )
+    names = [n for n in OPTIMIZERS if result[n].get("walks")]
+    print(f"| {args.compare} plans | " + " | ".join(names) + " |")
+    print("|---|" + "---|" * len(names))
+    for label, fmt in rows:
+        print(f"| {label} | " + " | ".join(fmt(result[n]) for n in names) + " |")
+    if "optimisation_s_mean" in result.get("centroidal", {}):
+        c = result["centroidal"]
+        print(f"centroidal optimisation: {c['optimisation_s_mean']:.2f} s per walk, "
+              f"{c['optimisation_realtime']:.1f}x real time")
+    print(f"wrote {path}")
     return 0

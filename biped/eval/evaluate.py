@@ -13,6 +13,7 @@ from biped.core.robot import default_spec
 from biped.eval.analysis import TraceAnalysis, analyze_trace
 from biped.eval.hardware import hardware_hints
 from biped.eval.policy import OnnxPolicy, resolve_policy
+from biped.eval.reference_overlay import reference_overlay
 from biped.eval.replay import pd_replay, replay_summary
 from biped.eval.rollout import rollout_scenario
 from biped.eval.scenarios import Scenario, get_scenario
@@ -55,6 +56,8 @@ def evaluate_policy(
     if sc.random_every or sc.has_switches:
         metrics["tracking"] = tracking_summary(analyses)
     metrics["hardware"] = hardware_hints(analyses, metrics["zmp_margin_p5"], metrics["zmp_margin_median"])
+    if sc.route is not None:  # the route's reference walk: the policy's COM and ZMP against its
+        metrics["reference_overlay"] = reference_overlay(analyses[0], analyze_trace(reference_trace(sc.route.walk)))
     metrics["source"] = {"kind": "policy", "path": str(onnx_path), "obs_dim": int(policy.obs_dim)}
     metrics["scenario"] = sc.as_dict()
     metrics["seed"] = seed

@@ -42,7 +42,7 @@ class Trace:
         targets: ``(T, 3, 3)`` the task's previous/next/next-but-one target footsteps (x, y, θ), or None.
         target_sides: ``(T, 3)`` their sides (0 left, 1 right), or None.
         zmp_planned: ``(T, 2)`` placo's LIPM-planned ZMP [m] (reference walks), or None.
-        zmp_reference: ``(T, 2)`` the walk's stored full-body ZMP [m] (from the 100 Hz IK), or None.
+        zmp_reference: ``(T, 2)`` the walk's stored full-body ZMP [m] (differences of its stored q), or None.
         footsteps: ``(K, 3)`` planned footsteps (x, y, θ) the landings are compared with, or None.
         footstep_sides: ``(K,)`` their sides, or None.
         has_switches: The commands switch on purpose (sway at switches applies).

@@ -258,3 +258,45 @@ def analysis_figures(out_dir: str | Path, analyses: Sequence[TraceAnalysis], gri
     if a0.trace.has_switches:
         paths.append(plot_sway(a0, out / "sway.png"))
     return paths
+
+
+def plot_reference_overlay(
+    policy: TraceAnalysis, reference: TraceAnalysis, path: str | Path, grid: object = None
+) -> Path:
+    """Top view and time series: the policy's COM and ZMP over the reference walk's (same route, same clock).
+
+    Args:
+        policy: The policy's analysis (its first round is drawn).
+        reference: The route's reference walk, analysed kinematically (``reference_trace``).
+        path: Output PNG.
+        grid: Optional ``GridMap`` whose occupied cells are drawn in grey.
+    """
+    sel = _first_round(policy)
+    n = min(sel.stop, len(reference.com))
+    z_pol = policy.trace.p_world_cop if policy.trace.p_world_cop is not None else policy.zmp_centroidal
+    z_ref = reference.trace.zmp_reference if reference.trace.zmp_reference is not None else reference.zmp_centroidal
+    fig = plt.figure(figsize=(12, 6))
+    ax = fig.add_subplot(1, 2, 1)
+    if grid is not None:
+        draw_grid(ax, grid)
+    ax.plot(reference.com[:n, 0], reference.com[:n, 1], color="tab:green", lw=2.0, alpha=0.5, label="COM, reference")
+    ax.plot(policy.com[:n, 0], policy.com[:n, 1], color="tab:green", lw=1.0, label="COM, policy")
+    ax.plot(z_ref[:n, 0], z_ref[:n, 1], color="tab:orange", lw=2.0, alpha=0.5, label="ZMP, reference (full body)")
+    ax.plot(z_pol[:n, 0], z_pol[:n, 1], color="tab:purple", lw=0.8, label="ZMP, policy (contact)")
+    pts = np.concatenate([reference.com[:n, :2], policy.com[:n, :2], z_ref[:n][np.all(np.isfinite(z_ref[:n]), 1)]])
+    square_top_view(ax, pts, pad=0.2)
+    ax.legend(loc="best", fontsize=7)
+    ax.set_title("policy over the reference: top view", fontsize=10)
+    t = np.arange(n) * policy.trace.dt
+    for row, axis in enumerate("xy"):
+        a = fig.add_subplot(2, 2, 2 + 2 * row)
+        a.plot(t, reference.com[:n, row], color="tab:green", lw=2.0, alpha=0.5, label="COM ref")
+        a.plot(t, policy.com[:n, row], color="tab:green", lw=1.0, label="COM policy")
+        a.plot(t, z_ref[:n, row], color="tab:orange", lw=2.0, alpha=0.5, label="ZMP ref")
+        a.plot(t, z_pol[:n, row], color="tab:purple", lw=0.8, label="ZMP policy")
+        a.set_ylabel(f"{axis} [m]")
+        if row == 1:
+            a.set_xlabel("t [s]")
+        else:
+            a.legend(loc="best", fontsize=7, ncol=4)
+    return save_figure(fig, path, dpi=REPORT_DPI)

@@ -183,6 +183,12 @@ def write_report(path: str | Path, metrics: dict[str, Any], figures: Sequence[Pa
         lines += ["", f"With the feed-forward torques and velocities (PD + feed-forward): {ff['fell']} of "
                   f"{ff['walks']} walks fell; survived {ff['survived_s_mean']:.2f} s on average."]
     lines += feasibility_lines(metrics.get("feasibility"))
+    overlay = metrics.get("reference_overlay")
+    if overlay:
+        lines += ["", "## Against the route's reference walk", "",
+                  f"Over the first {overlay['samples']} samples: COM {format_cell(overlay['com_rms'], 100)} cm RMS "
+                  f"(max {format_cell(overlay['com_max'], 100)} cm) from the reference's; contact ZMP "
+                  f"{format_cell(overlay['zmp_rms'], 100)} cm RMS from the reference's full-body ZMP."]
     if notes:
         lines += ["", "## Notes", ""] + [f"- {n}" for n in notes]
     if figures:

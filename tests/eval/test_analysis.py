@@ -387,3 +387,48 @@ def test_demo_arguments():
         parser.parse_args(["--policy-steps", "0"])
     with pytest.raises(FileNotFoundError, match="--policy runs/no-such-policy: no policy.onnx there"):
         run_demo(parser.parse_args(["--policy", "runs/no-such-policy"]))
+
+
+def test_feedforward_replay_tracks_closer(short_walk):
+    """PD + the reference's feed-forward torques and velocities tracks the joints more closely than PD alone."""
+    _, pd = pd_replay(short_walk)
+    trace, ff = pd_replay(short_walk, feedforward=True)
+    assert ff.joint_rms < pd.joint_rms
+    assert ff.survived_s >= pd.survived_s
+    assert "feed-forward" in trace.name
+
+
+def test_feedforward_replay_needs_the_torques(short_walk):
+    fields = {k: getattr(short_walk, k) for k in ("command", "phase", "zmp_planned", "footsteps", "footstep_sides")}
+    ref = dict(fields, contact=short_walk.contact)
+
+    class NoTorques:  # a walk from before dataset version 2: no torque_ff
+        dt = short_walk.dt
+
+        def qpos(self):
+            return short_walk.qpos()
+
+        def qvel(self):
+            return short_walk.qvel()
+
+        def __getattr__(self, name):
+            if name in ref:
+                return ref[name]
+            raise AttributeError(name)
+
+    with pytest.raises(ValueError, match="torque_ff"):
+        pd_replay(NoTorques(), feedforward=True)
+
+
+def test_reference_overlay_of_a_walk_on_itself_is_zero(short_walk):
+    from biped.eval.reference_overlay import reference_overlay
+
+    a = analyze_trace(reference_trace(short_walk))
+    r = reference_overlay(a, a)
+    assert r["samples"] == len(short_walk) and r["com_rms"] == 0.0 and r["com_max"] == 0.0
+    # a kinematic trace has no contacts: its centroidal ZMP against the walk's stored one (the two estimates)
+    assert r["zmp_rms"] < CENTROIDAL_VS_WALK_UNCORRECTED_RMS_TOL
+    b = analyze_trace(reference_trace(short_walk))
+    b.trace.dt = 0.01
+    with pytest.raises(ValueError, match="periods differ"):
+        reference_overlay(a, b)

@@ -13,8 +13,8 @@ import pytest
 from biped.core.constants import GRAVITY
 from biped.core.support import signed_distances, sole_corners, support_polygon
 from biped.core.zmp import zmp_from_centroidal
-from reference.dynamics import centroidal
 from reference.dynamics.centroidal import CentroidalConfig, optimize_centroidal
+from reference.dynamics.centroidal_nlp import nlp_problem
 
 MASS = 30.0
 HEIGHT = 0.67
@@ -214,7 +214,7 @@ def test_infeasible_returns_failure():
 def test_deterministic(walk_plan):
     (t, contact, corners, com), first = walk_plan
     again = optimize_centroidal(t, contact, corners, MASS, com, HEIGHT)  # the cached solver
-    centroidal._nlp.cache_clear()
+    nlp_problem.cache_clear()
     fresh = optimize_centroidal(t, contact, corners, MASS, com, HEIGHT)  # a newly built one
     for other in (again, fresh):
         for name in ("com", "linear_momentum", "angular_momentum", "forces", "zmp"):

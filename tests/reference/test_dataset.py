@@ -209,3 +209,84 @@ def test_non_finite_arrays_are_refused(generated, tmp_path, value):
     with pytest.raises(DatasetError, match="array 'command' holds NaN or inf") as info:
         load_dataset(d)
     _one_line_naming(info.value, d / "reference.npz")
+
+
+def _tamper(generated, tmp_path, edit):
+    """A copy of the dataset with ``edit(arrays)`` applied and the checksum dropped (another tool wrote it)."""
+    d = _copy(generated, tmp_path)
+    with np.load(d / "reference.npz") as npz:
+        arrays = {k: npz[k] for k in npz.files}
+    edit(arrays)
+    np.savez(d / "reference.npz", **arrays)
+    meta = json.loads((d / "reference.json").read_text())
+    del meta["npz_sha256"]
+    (d / "reference.json").write_text(json.dumps(meta))
+    return d
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (lambda a: a["foot_force"].__setitem__((0, 0, 2), -5.0), "pulls on the floor"),
+        (lambda a: a["cop"].__setitem__((0, 0), a["feet_pos"][0, 0, :2] + 0.3), "off the sole"),
+        (lambda a: a.__setitem__("feasible", a["feasible"].astype(np.int8)), "'feasible' must be bool"),
+    ],
+)
+def test_dynamics_fields_are_checked(generated, tmp_path, edit, message):
+    d = _tamper(generated, tmp_path, edit)
+    with pytest.raises(DatasetError, match=message) as info:
+        load_dataset(d)
+    _one_line_naming(info.value, d / "reference.npz")
+
+
+def test_force_on_a_swinging_foot_is_refused(generated, tmp_path):
+    def edit(a):
+        k, side = np.argwhere(~a["contact"])[0]
+        a["foot_force"][k, side, 2] = 10.0
+
+    with pytest.raises(DatasetError, match="out of contact"):
+        load_dataset(_tamper(generated, tmp_path, edit))
+
+
+def test_resets_draw_only_feasible_samples(generated, tmp_path):
+    """Mark all but a few samples infeasible: uniform and weighted draws land only on those."""
+    keep = {}
+
+    def edit(a):
+        feasible = np.zeros_like(a["feasible"])
+        feasible[a["offsets"][0] + 5] = feasible[a["offsets"][-2] + 7] = True
+        keep["flat"] = np.flatnonzero(feasible)
+        a["feasible"] = feasible
+
+    ds = load_dataset(_tamper(generated, tmp_path, edit))
+    traj, tidx = ds.sample(np.random.default_rng(0), 200)
+    assert set(ds.offsets[traj] + tidx) == set(keep["flat"])
+    w = np.zeros(ds.n_trajectories)
+    w[-1] = 1.0
+    traj, tidx = ds.sample(np.random.default_rng(0), 20, weights=w)
+    assert np.all(ds.offsets[traj] + tidx == keep["flat"][-1])
+    if ds.n_trajectories > 2:  # a middle walk has no feasible sample: weight on it is refused
+        w = np.zeros(ds.n_trajectories)
+        w[1] = 1.0
+        with pytest.raises(ValueError, match="without a feasible sample"):
+            ds.sample(np.random.default_rng(0), 5, weights=w)
+
+
+def test_dynamics_fields_are_consistent(generated):
+    """Stored forces hold the robot: their vertical sum is m (g + c̈_z) on feasible samples."""
+    _, ds = generated
+    from biped.core.constants import GRAVITY
+    from biped.core.kinematics import RobotKinematics
+
+    mass = RobotKinematics().mass
+    fz = ds["foot_force"][..., 2].sum(axis=1)
+    feasible = ds["feasible"]
+    assert feasible.mean() > 0.8
+    # c̈_z by second differences of the stored CoM within each walk (interior samples)
+    az = np.full(len(fz), np.nan)
+    for i in range(ds.n_trajectories):
+        a, b = ds.offsets[i], ds.offsets[i + 1]
+        az[a + 1 : b - 1] = np.diff(ds["com"][a:b, 2].astype(np.float64), 2) / ds.dt**2
+    sel = feasible & np.isfinite(az)
+    np.testing.assert_allclose(fz[sel], mass * (GRAVITY + az[sel]), atol=0.02 * mass * GRAVITY)
+    assert np.all(ds["foot_force"][~ds["contact"]] == 0.0)

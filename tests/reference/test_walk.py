@@ -138,8 +138,34 @@ def test_joint_position_and_velocity_limits(walks, name):
     w = walks[name]
     assert np.all(w.q >= spec.array("lower") - 1e-6)
     assert np.all(w.q <= spec.array("upper") + 1e-6)
-    assert np.all(np.abs(w.qd) <= spec.array("max_velocity") * (1 + 1e-3))
+    # the IK's velocity limits are 0.9x Table 1 (WalkConfig.velocity_limit_scale); the stored rates are
+    # differences of the stored q at the output rate, which average the IK's
+    assert np.all(np.abs(w.qd) <= 0.9 * spec.array("max_velocity") * (1 + 1e-3))
     assert w.validation.joint_limit_violation_max <= 1e-6
+
+
+@pytest.mark.parametrize("name", list(PLANS))
+def test_zmp_qp_keeps_the_margin(walks, name):
+    """The sequential ZMP QP puts the full-body ZMP at least its margin (less the tolerance) inside."""
+    cfg = WalkConfig()
+    v = walks[name].validation
+    assert v.zmp_margin_min >= cfg.zmp_qp_margin - cfg.zmp_qp_tolerance - 1e-3
+    assert v.contact_feasible >= 0.9 and 0.0 <= v.torque_within <= 1.0
+
+
+def test_centroidal_optimizer_path():
+    """``optimizer="centroidal"``: IPOPT solves the plan, the IK tracks its CoM, the ZMP QP corrects the rest."""
+    lipm = WalkGenerator()
+    gen = WalkGenerator(WalkConfig(optimizer="centroidal"))
+    w = gen.generate(PLANS["straight"])
+    plan = gen.last_centroidal
+    assert plan is not None and plan.success
+    assert w.validation.zmp_inside >= 0.95 and w.validation.landing_error_max <= 0.01
+    # its CoM is not the LIPM's (the optimiser moved it), yet close to it (loose reference)
+    w0 = lipm.generate(PLANS["straight"])
+    gap = np.abs(w.com[:, :2] - w0.com[:, :2]).max()
+    assert 1e-3 < gap < 0.05
+    assert lipm.last_centroidal is None
 
 
 def test_full_body_zmp_matches_robot_kinematics(fine_walk, generator):
@@ -276,6 +302,12 @@ def test_malformed_plan_is_rejected(generator):
 
 
 def test_config_validation():
+    with pytest.raises(ValueError, match="optimizer"):
+        WalkConfig(optimizer="spline")
+    with pytest.raises(ValueError, match="velocity_limit_scale"):
+        WalkConfig(velocity_limit_scale=1.5)
+    with pytest.raises(ValueError, match="zmp_qp_trust_region"):
+        WalkConfig(zmp_qp_trust_region=0.0)
     with pytest.raises(ValueError, match="integer multiple"):
         WalkConfig(ik_rate=75.0)
     with pytest.raises(ValueError, match="lipm_dt"):
