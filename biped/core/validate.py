@@ -29,6 +29,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 
 @dataclass(frozen=True)
 class Bound:
@@ -167,3 +169,23 @@ def check_fields(config: Any, bounds: Mapping[str, Bound] | None = None) -> None
     """
     values = {f.name: getattr(config, f.name) for f in dataclasses.fields(config)}
     check_values(type(config), values, bounds)
+
+
+def float_array(name: str, value: object, shape: tuple[int, ...], finite: bool = True) -> np.ndarray:
+    """``value`` as a float64 array of ``shape``; a one-line ``ValueError`` naming ``name`` otherwise.
+
+    Args:
+        name: The argument's name, for the message.
+        value: Anything ``np.asarray`` takes.
+        shape: The required shape.
+        finite: Also refuse NaN and infinities.
+    """
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be an array of numbers") from None
+    if arr.shape != shape:
+        raise ValueError(f"{name} must have shape {shape}, got {arr.shape}")
+    if finite and not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite")
+    return arr

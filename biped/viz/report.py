@@ -172,16 +172,12 @@ def write_report(path: str | Path, metrics: dict[str, Any], figures: Sequence[Pa
               f"{format_cell(zmp.get('centroidal_vs_planned_p95'), 100)} |"]
     lines += tracking_lines(metrics.get("tracking"))
     lines += hardware_lines(metrics.get("hardware"))
-    pd_replay = metrics.get("pd_replay")
-    if pd_replay:
-        lines += ["", "## Open-loop PD replay", "",
-                  f"{pd_replay['fell']} of {pd_replay['walks']} walks fell; survived "
-                  f"{pd_replay['survived_s_mean']:.2f} s "
-                  f"on average of {pd_replay['duration_s_mean']:.2f} s (walk + 1 s hold)."]
-    ff = metrics.get("pd_ff_replay")
-    if ff:
-        lines += ["", f"With the feed-forward torques and velocities (PD + feed-forward): {ff['fell']} of "
-                  f"{ff['walks']} walks fell; survived {ff['survived_s_mean']:.2f} s on average."]
+    replays = [(label, metrics[key]) for key, label in (("pd_replay", "PD only"), ("pd_ff_replay", "PD + feed-forward"))
+               if metrics.get(key)]
+    if replays:
+        lines += ["", "## Open-loop PD replay", ""]
+        lines += [f"- {label}: {r['fell']} of {r['walks']} walks fell; survived {r['survived_s_mean']:.2f} s on "
+                  f"average of {r['duration_s_mean']:.2f} s (walk + 1 s hold)." for label, r in replays]
     lines += feasibility_lines(metrics.get("feasibility"))
     overlay = metrics.get("reference_overlay")
     if overlay:

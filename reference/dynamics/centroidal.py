@@ -86,7 +86,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE, POSITIVE, Bound, check_fields
+from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE, POSITIVE, Bound, check_fields, float_array
 from reference.dynamics.centroidal_nlp import CentroidalPlan, nlp_problem
 
 __all__ = ["CentroidalConfig", "CentroidalPlan", "optimize_centroidal"]
@@ -264,16 +264,6 @@ def _real(name: str, value: object) -> float:
     return float(value)
 
 
-def _array(name: str, value: object, shape: tuple[int, ...]) -> np.ndarray:
-    try:
-        arr = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be an array of numbers") from None
-    if arr.shape != shape:
-        raise ValueError(f"{name} must have shape {shape}, got {arr.shape}")
-    return arr
-
-
 def _check_inputs(
     t: object,
     contact: object,
@@ -307,13 +297,11 @@ def _check_inputs(
     flight = np.flatnonzero(~contact_arr.any(axis=1))
     if len(flight):
         raise ValueError(f"contact must have a foot on the floor at every knot; none at knot {int(flight[0])}")
-    corners_arr = _array("corners", corners, (K, 2, _CORNERS, 3))
+    corners_arr = float_array("corners", corners, (K, 2, _CORNERS, 3), finite=False)
     if not np.all(np.isfinite(corners_arr[contact_arr])):
         raise ValueError("corners must be finite where the sole is in contact")
     mass_f = _real("mass", mass)
-    com_arr = _array("com_init", com_init, (K, 3))
-    if not np.all(np.isfinite(com_arr)):
-        raise ValueError("com_init must be finite")
+    com_arr = float_array("com_init", com_init, (K, 3))
     height = _real("com_height", com_height)
     if abs(com_arr[0, 2] - height) > config.com_height_band:
         raise ValueError(

@@ -86,7 +86,7 @@ import qpsolvers
 from biped.core.constants import FOOT_LINKS, GRAVITY, MJCF_ROBOT_PATH, SIDES
 from biped.core.kinematics import RobotKinematics
 from biped.core.support import edge_signed_distances, polygon_edges
-from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE, POSITIVE, Bound, check_fields
+from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE, POSITIVE, Bound, check_fields, float_array
 from reference.dynamics.contact_qp import solve_contact_qp
 
 __all__ = ["ContactWrenchConfig", "ContactWrenches", "contact_wrenches", "model_friction"]
@@ -369,18 +369,6 @@ def contact_wrenches(
 
 
 # -- input checks ------------------------------------------------------------------------------------------
-def _float_array(name: str, value: object, shape: tuple[int, ...]) -> np.ndarray:
-    try:
-        arr = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be an array of numbers") from None
-    if arr.shape != shape:
-        raise ValueError(f"{name} must have shape {shape}, got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be finite")
-    return arr
-
-
 def _check_inputs(
     kin: RobotKinematics,
     q: object,
@@ -397,22 +385,22 @@ def _check_inputs(
     if q_arr.ndim != 2 or len(q_arr) < 1:
         raise ValueError(f"q must be a (T, {nq}) array with T >= 1, got shape {q_arr.shape}")
     T = len(q_arr)
-    q_arr = _float_array("q", q_arr, (T, nq))
+    q_arr = float_array("q", q_arr, (T, nq))
     if np.max(np.abs(np.linalg.norm(q_arr[:, 3:7], axis=1) - 1.0)) > 1e-5:
         raise ValueError("q[:, 3:7] must be unit quaternions (xyzw)")
-    v_arr = _float_array("v", v, (T, nv))
-    a_arr = _float_array("a", a, (T, nv))
+    v_arr = float_array("v", v, (T, nv))
+    a_arr = float_array("a", a, (T, nv))
     contact_arr = np.asarray(contact)
     if contact_arr.dtype != np.bool_:
         raise ValueError(f"contact must be a bool array, got dtype {contact_arr.dtype}")
     if contact_arr.shape != (T, 2):
         raise ValueError(f"contact must have shape {(T, 2)} (T = len(q)), got {contact_arr.shape}")
-    limits = _float_array("torque_limits", torque_limits, (len(kin.joint_names),))
+    limits = float_array("torque_limits", torque_limits, (len(kin.joint_names),))
     if not np.all(limits > 0.0):
         raise ValueError("torque_limits must be > 0")
     if isinstance(sole_size, (str, bytes)):
         raise ValueError(f"sole_size must be (length, width) [m], got {sole_size!r}")
-    size = _float_array("sole_size", sole_size, (2,))
+    size = float_array("sole_size", sole_size, (2,))
     if not np.all(size > 0.0):
         raise ValueError(f"sole_size must be > 0, got {tuple(size.tolist())}")
     if 2.0 * config.cop_margin >= size.min():
