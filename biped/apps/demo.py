@@ -96,11 +96,15 @@ def run_demo_pipeline(
     pd = analyze_trace(pd_trace)
     pd_metrics = summarize([pd])
     pd_metrics["pd_replay"] = replay_summary([replay])
+    _, replay_ff = pd_replay(walk, feedforward=True)  # + the walk's feed-forward torques and velocities
+    pd_metrics["pd_ff_replay"] = replay_summary([replay_ff])
     outputs += write_analysis(out / "pd_tracking", pd_metrics, [pd], route.grid,
                               title="Reference walk, open-loop PD tracking in MuJoCo")
     timings["pd_tracking_s"] = time.perf_counter() - t0
     state = f"fell ({replay.reason}) at {replay.survived_s:.2f} s" if replay.fell else "stayed up"
-    log(f"open-loop PD replay ({replay.duration_s:.2f} s with the 1 s hold): {state}; CoP vs centroidal ZMP RMS "
+    state_ff = f"fell ({replay_ff.reason}) at {replay_ff.survived_s:.2f} s" if replay_ff.fell else "stayed up"
+    log(f"open-loop PD replay ({replay.duration_s:.2f} s with the 1 s hold): {state}, with feed-forward "
+        f"{state_ff}; CoP vs centroidal ZMP RMS "
         f"{_pct(pd_metrics['zmp']['centroidal_vs_contact_rms'])} cm, exact-acceleration ZMP vs CoP "
         f"{pd_metrics['zmp']['exact_vs_contact_rms']:.1e} m")
     # -- 5: the shipped policy --------------------------------------------------------------------------
@@ -148,6 +152,7 @@ def run_demo_pipeline(
         "validation": walk.validation.as_dict(),
         "validation_failures": failures,
         "pd_replay": replay.as_dict(),
+        "pd_ff_replay": replay_ff.as_dict(),
         "reference": kin_metrics,
         "pd_tracking": pd_metrics,
         "policy": policy_metrics,
@@ -173,6 +178,8 @@ def _write_demo_report(path: Path, result: dict[str, Any]) -> Path:
     r = result["route"]
     rp = result["pd_replay"]
     fell = f"fell ({rp['reason']}) at {rp['survived_s']:.2f} s" if rp["fell"] else "stayed up"
+    rf = result["pd_ff_replay"]
+    fell_ff = f"fell ({rf['reason']}) at {rf['survived_s']:.2f} s" if rf["fell"] else "stayed up"
     lines = [
         "# biped demo",
         "",
@@ -202,7 +209,7 @@ def _write_demo_report(path: Path, result: dict[str, Any]) -> Path:
         f"{_pct(pdm['foot_height_rms'])} |",
         f"| landing error median vs planned footsteps [cm] | {_pct(ref['footstep_err_median'])} | "
         f"{_pct(pdm['footstep_err_median'])} |",
-        f"| falls | | {pdm['falls']} ({fell}) |",
+        f"| falls | | {pdm['falls']} ({fell}; with the feed-forward torques and velocities: {fell_ff}) |",
         "",
         "Details: [reference/report.md](reference/report.md) (kinematic replay, with `walk_top_view.png` and "
         "`walk_foot_heights.png` from `biped.viz.plots`), [pd_tracking/report.md](pd_tracking/report.md).",
