@@ -51,6 +51,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="instead of a dataset: both optimizers on the first N sampled goals and the demo route, with PD and "
         "PD + feed-forward replays; writes compare.json to --out (default runs/reference-compare)",
     )
+    parser.add_argument(
+        "--audit",
+        type=Path,
+        default=None,
+        metavar="DATASET",
+        help="instead of generating: recompute the full-body ZMP of every walk of DATASET from its stored q(t) "
+        "(reference.audit) and print the figures of docs/reference.md's targets",
+    )
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     parser.add_argument("--json", action="store_true", help="print the metadata's statistics as JSON")
 
@@ -63,6 +71,8 @@ def run(args: argparse.Namespace) -> int:
     """
     if getattr(args, "compare", None):
         return _compare(args)
+    if getattr(args, "audit", None) is not None:
+        return _audit(args)
     ds = generate_dataset(
         n_goals=args.goals,
         seed=args.seed,
@@ -148,4 +158,28 @@ def _compare(args: argparse.Namespace) -> int:
         print(f"centroidal optimisation: {c['optimisation_s_mean']:.2f} s per walk, "
               f"{c['optimisation_realtime']:.1f}x real time")
     print(f"wrote {path}")
+    return 0
+
+
+def _audit(args: argparse.Namespace) -> int:
+    """``biped reference --audit DATASET``: the targets' figures recomputed from the stored walks alone."""
+    from biped.core.kinematics import RobotKinematics
+    from biped.core.robot import default_spec
+    from reference.audit import audit_summary, audit_walk
+    from reference.dataset import load_dataset
+
+    ds = load_dataset(args.audit)
+    kin, spec = RobotKinematics(), default_spec()
+    audits = [audit_walk(kin, ds.trajectory(i), ds.dt, spec.sole_size, spec.array("max_velocity"))
+              for i in range(ds.n_trajectories)]
+    s = {"walks": ds.n_trajectories, **audit_summary(audits)}
+    if getattr(args, "json", False):
+        print(json.dumps(s))
+        return 0
+    print(f"{s['walks']} walks, {s['samples']} samples: full-body ZMP (recomputed from stored q(t) at "
+          f"{1 / ds.dt:g} Hz) inside {100 * s['zmp_inside']:.2f} %, margin p5 {100 * s['zmp_margin_p5']:.2f} cm, "
+          f"worst outside {100 * s['zmp_outside_max']:.2f} cm; stored vs recomputed RMS "
+          f"{100 * s['stored_zmp_error_rms']:.4f} cm, max {100 * s['stored_zmp_error_max']:.4f} cm "
+          f"({s['stored_zmp_error_over_5cm']} over 5 cm); joint velocity max {s['velocity_ratio_max']:.3f}x "
+          f"Table 1 (p99 {s['velocity_ratio_p99']:.3f}x)")
     return 0

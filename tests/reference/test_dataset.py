@@ -182,7 +182,16 @@ def test_cli_glue(tmp_path, capsys):
     assert app.run(args) == 0
     out = capsys.readouterr().out
     assert f"wrote {tmp_path / 'cli'}" in out and "full-body" in out and "landing error" in out
+    assert "contact forces realise" in out and "walks re-planned" in out
     assert load_dataset(tmp_path / "cli").meta["parameters"]["seed"] == 3
+    # --audit: the targets' figures recomputed from the stored walks
+    assert app.run(parser.parse_args(["--audit", str(tmp_path / "cli"), "--json"])) == 0
+    audit = json.loads(capsys.readouterr().out)
+    assert audit["walks"] == load_dataset(tmp_path / "cli").n_trajectories
+    assert audit["stored_zmp_error_max"] < 1e-3 and audit["velocity_ratio_max"] <= 0.9 + 1e-6
+    with pytest.raises(SystemExit):
+        parser.parse_args(["--optimizer", "spline"])
+    assert "invalid choice: 'spline'" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("dt", [0, -0.02, float("inf"), float("nan"), "0.02", True, None])
