@@ -214,9 +214,12 @@ def generate_dataset(
         results: object = map(_one_goal, goals)
         pool = None
     else:
+        import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
 
-        pool = ProcessPoolExecutor(max_workers=workers, initializer=_init_worker, initargs=initargs)
+        # spawned, not forked: the caller (a training run) may hold threads (torch, MuJoCo) a fork would copy
+        context = multiprocessing.get_context("spawn")
+        pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_init_worker, initargs=initargs)
         results = pool.map(_one_goal, goals, chunksize=max(1, len(goals) // (8 * workers)))
     try:
         for i, (walk, reason, was_repaired) in enumerate(results):  # type: ignore[arg-type]
