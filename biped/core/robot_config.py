@@ -1,0 +1,236 @@
+"""A robot is a config file plus its model: ``robot.toml`` beside the URDF (and MJCF) it describes.
+
+The config names what the toolkit cannot guess: the trunk, the sole frames and sizes, which joint plays
+which leg role (any names), the standing pose, the PD gains and what to do with the other joints. The
+robot's own facts (joint limits, torques, velocities, damping, masses) are read from the model files,
+never restated. :func:`load_robot` reads and checks a config; :func:`check_robot_model` checks it against
+its URDF with Pinocchio; :func:`spec_from_robot` turns both into the toolkit's :class:`RobotSpec`.
+
+A minimal config (every key is described in docs/robots.md)::
+
+    name = "kid"
+    urdf = "kid.urdf"                 # relative to this file
+    trunk = "base_link"               # the floating-base link
+    [feet]
+    left = "l_sole"                   # sole-centre frames, z = 0 on the sole
+    right = "r_sole"
+    sole_size = [0.12, 0.06]          # length (x), width (y) [m]
+    [legs.left]                       # role = joint name; ankle_roll is optional
+    hip_yaw = "l_hy"
+    ...
+    [stand]                           # standing pose [rad] by joint name (others 0)
+    l_hp = 0.3
+    [gains.kp]                        # PD gains by role
+    hip_yaw = 40.0
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import tomllib
+
+from models import MODELS_DIR
+
+__all__ = [
+    "LEG_ROLES",
+    "OPTIONAL_ROLES",
+    "RobotConfig",
+    "RobotConfigError",
+    "builtin_robots",
+    "load_robot",
+]
+
+#: Leg roles in the toolkit's order, trunk to foot; every leg has the first five.
+LEG_ROLES = ("hip_yaw", "hip_roll", "hip_pitch", "knee_pitch", "ankle_pitch", "ankle_roll")
+#: Roles a leg may lack.
+OPTIONAL_ROLES = ("ankle_roll",)
+#: What happens to joints that are not leg joints: held at the standing pose by PD, or merged into the trunk.
+OTHER_JOINT_MODES = ("hold", "merge")
+_SIDES = ("left", "right")
+_KEYS = {"name", "urdf", "mjcf", "trunk", "imu", "feet", "legs", "stand", "gains", "other_joints"}
+
+
+class RobotConfigError(ValueError):
+    """A robot config or its model is unusable: one line naming the file and the key or part."""
+
+
+@dataclass(frozen=True)
+class RobotConfig:
+    """A robot as its config file describes it (paths resolved, values checked; see the module docstring).
+
+    Attributes:
+        name: The robot's name (``--robot NAME`` finds ``models/NAME/robot.toml``).
+        path: The config file.
+        urdf: The URDF (Pinocchio, placo).
+        mjcf: The MJCF robot (MuJoCo), or None: built from the URDF.
+        trunk: The floating-base link.
+        imu: The IMU frame, or None (the trunk's origin).
+        feet: ``{"left": frame, "right": frame}`` sole-centre frames.
+        sole_size: Sole length (x) and width (y) [m].
+        legs: ``{side: {role: joint name}}`` in :data:`LEG_ROLES` order.
+        stand: Standing pose by joint name [rad] (joints not listed: 0).
+        kp: PD stiffness by role [N·m/rad].
+        kd: PD damping by role [N·m·s/rad].
+        other_joints: :data:`OTHER_JOINT_MODES`.
+    """
+
+    name: str
+    path: Path
+    urdf: Path
+    mjcf: Path | None
+    trunk: str
+    imu: str | None
+    feet: dict[str, str]
+    sole_size: tuple[float, float]
+    legs: dict[str, dict[str, str]]
+    stand: dict[str, float] = field(default_factory=dict)
+    kp: dict[str, float] = field(default_factory=dict)
+    kd: dict[str, float] = field(default_factory=dict)
+    other_joints: str = "hold"
+
+    @property
+    def roles(self) -> tuple[str, ...]:
+        """The leg roles this robot has, in :data:`LEG_ROLES` order (both legs have the same)."""
+        return tuple(r for r in LEG_ROLES if r in self.legs["left"])
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """Leg joints in toolkit order: the left leg trunk to foot, then the right."""
+        return tuple(self.legs[side][role] for side in _SIDES for role in self.roles)
+
+    def content_hash(self) -> str:
+        """sha256 of the config file, then the URDF, then the MJCF bytes (what a run or dataset records)."""
+        h = hashlib.sha256()
+        for p in (self.path, self.urdf, self.mjcf):
+            if p is not None:
+                h.update(p.read_bytes())
+        return h.hexdigest()
+
+
+def builtin_robots() -> dict[str, Path]:
+    """The robots shipped with the toolkit: ``{name: models/<name>/robot.toml}``."""
+    return {p.parent.name: p for p in sorted(MODELS_DIR.glob("*/robot.toml"))}
+
+
+def _fail(path: Path, why: str) -> None:
+    raise RobotConfigError(f"{path}: {why}")
+
+
+def _string(path: Path, table: dict[str, Any], key: str, where: str, optional: bool = False) -> str | None:
+    value = table.get(key)
+    if value is None and optional:
+        return None
+    if not isinstance(value, str) or not value:
+        _fail(path, f"'{where}{key}' must be a non-empty string, got {value!r}")
+    return value
+
+
+def _number(path: Path, value: Any, where: str, positive: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        _fail(path, f"'{where}' must be a finite number, got {value!r}")
+    if positive and not value > 0:
+        _fail(path, f"'{where}' must be > 0, got {value!r}")
+    return float(value)
+
+
+def _table(path: Path, data: dict[str, Any], key: str, optional: bool = False) -> dict[str, Any]:
+    value = data.get(key, {} if optional else None)
+    if not isinstance(value, dict):
+        _fail(path, f"'[{key}]' must be a table, got {value!r}")
+    return value
+
+
+def load_robot(robot: str | Path) -> RobotConfig:
+    """Read and check a robot config: a built-in name (``mou_biped``), a ``robot.toml``, or a folder holding one.
+
+    Raises:
+        RobotConfigError: No such robot, unreadable TOML, or a missing, unknown or malformed key (one line
+            naming the file and the key).
+    """
+    builtin = builtin_robots()
+    if isinstance(robot, str) and robot in builtin:
+        path = builtin[robot]
+    else:
+        path = Path(robot)
+        if path.is_dir():
+            path = path / "robot.toml"
+        if not path.is_file():
+            names = ", ".join(builtin) or "none"
+            raise RobotConfigError(f"{path}: no robot config (built-in robots: {names})")
+    try:
+        data = tomllib.loads(path.read_text())
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError, OSError) as err:
+        raise RobotConfigError(f"{path}: cannot read the robot config ({err})") from None
+    unknown = sorted(set(data) - _KEYS)
+    if unknown:
+        _fail(path, f"unknown key(s) {', '.join(unknown)} (known: {', '.join(sorted(_KEYS))})")
+    name = _string(path, data, "name", "")
+    files = {}
+    for key in ("urdf", "mjcf"):
+        rel = _string(path, data, key, "", optional=key == "mjcf")
+        if rel is not None:
+            files[key] = (path.parent / rel).resolve()
+            if not files[key].is_file():
+                _fail(path, f"'{key}' file {files[key]} not found")
+    feet_t = _table(path, data, "feet")
+    feet = {side: _string(path, feet_t, side, "feet.") for side in _SIDES}
+    size = feet_t.get("sole_size")
+    if not isinstance(size, list) or len(size) != 2:
+        _fail(path, f"'feet.sole_size' must be [length, width] in metres, got {size!r}")
+    sole_size = (_number(path, size[0], "feet.sole_size[0]", True), _number(path, size[1], "feet.sole_size[1]", True))
+    legs_t = _table(path, data, "legs")
+    legs: dict[str, dict[str, str]] = {}
+    for side in _SIDES:
+        leg = legs_t.get(side)
+        if not isinstance(leg, dict):
+            _fail(path, f"'[legs.{side}]' must be a table of role = joint name")
+        unknown_roles = sorted(set(leg) - set(LEG_ROLES))
+        if unknown_roles:
+            _fail(path, f"'legs.{side}' has unknown role(s) {', '.join(unknown_roles)} (roles: {', '.join(LEG_ROLES)})")
+        missing = [r for r in LEG_ROLES if r not in leg and r not in OPTIONAL_ROLES]
+        if missing:
+            _fail(path, f"'legs.{side}' lacks the role(s) {', '.join(missing)}")
+        legs[side] = {r: _string(path, leg, r, f"legs.{side}.") for r in LEG_ROLES if r in leg}
+    if set(legs["left"]) != set(legs["right"]):
+        _fail(path, "both legs must have the same roles (one has ankle_roll, the other not)")
+    names = [j for side in _SIDES for j in legs[side].values()]
+    doubled = sorted({j for j in names if names.count(j) > 1})
+    if doubled:
+        _fail(path, f"joint(s) {', '.join(doubled)} given more than one role")
+    stand = {str(k): _number(path, v, f"stand.{k}") for k, v in _table(path, data, "stand", True).items()}
+    gains = _table(path, data, "gains")
+    kp_kd = {}
+    for key in ("kp", "kd"):
+        table = gains.get(key)
+        if not isinstance(table, dict):
+            _fail(path, f"'[gains.{key}]' must be a table of role = value")
+        roles = tuple(legs["left"])
+        missing = [r for r in roles if r not in table]
+        if missing:
+            _fail(path, f"'gains.{key}' lacks the role(s) {', '.join(missing)}")
+        kp_kd[key] = {r: _number(path, table[r], f"gains.{key}.{r}", positive=key == "kp") for r in roles}
+        if key == "kd" and any(v < 0 for v in kp_kd[key].values()):
+            _fail(path, "'gains.kd' values must be >= 0")
+    other = data.get("other_joints", "hold")
+    if other not in OTHER_JOINT_MODES:
+        _fail(path, f"'other_joints' must be one of {', '.join(OTHER_JOINT_MODES)}, got {other!r}")
+    return RobotConfig(
+        name=name,  # type: ignore[arg-type]
+        path=path.resolve(),
+        urdf=files["urdf"],
+        mjcf=files.get("mjcf"),
+        trunk=_string(path, data, "trunk", ""),  # type: ignore[arg-type]
+        imu=_string(path, data, "imu", "", optional=True),
+        feet=feet,  # type: ignore[arg-type]
+        sole_size=sole_size,
+        legs=legs,
+        stand=stand,
+        kp=kp_kd["kp"],
+        kd=kp_kd["kd"],
+        other_joints=other,
+    )
