@@ -1,0 +1,212 @@
+"""A MuJoCo scene from a robot config and its URDF alone, checked against Pinocchio and stood under its PD.
+
+For a robot that comes as a CAD export (a URDF, STL meshes where present) :func:`build_scene` makes what
+the toolkit needs, with MuJoCo's own URDF import and :class:`mujoco.MjSpec` edits:
+
+* a free joint on the trunk (every link's mass kept: fixed links are not fused away);
+* a floor, a light, and a sole box per foot (the config's sole size) as the only geoms that collide;
+* position actuators on the leg joints, in toolkit order, with the config's gains by role and the URDF's
+  effort limits as force ranges; the other joints held at the standing pose by PD (``other_joints =
+  "hold"``, the gains of the hip pitch) or welded to their parent (``"merge"``);
+* sole sites, the IMU site and the sensors the task reads (IMU, foot touch, foot poses, joint torques);
+* a ``stand`` keyframe: the standing pose with the soles on the floor.
+
+:func:`check_scene` compares it with Pinocchio (mass, CoM and sole poses over random poses) and
+:func:`stand_test` holds the stand under the PD gains; each failure is one line naming the robot.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+
+from biped.core.falls import is_fallen
+from biped.core.robot import ARMATURE, RobotSpec
+from biped.core.robot_config import RobotConfig, RobotConfigError
+from biped.core.robot_model import RobotModelFacts
+
+__all__ = ["SceneCheck", "build_scene", "check_scene", "stand_test"]
+
+_FOOT_CONTACT = 4  # collision bit of the soles; the floor collides with it only
+
+
+@dataclass(frozen=True)
+class SceneCheck:
+    """Largest differences between the MuJoCo scene and Pinocchio over the poses tried."""
+
+    mass_error: float  # [kg]
+    com_error: float  # [m]
+    sole_error: float  # [m]
+    poses: int
+
+
+def _pin_model(cfg: RobotConfig) -> tuple[pin.Model, pin.Data]:
+    model = pin.buildModelFromUrdf(str(cfg.urdf), pin.JointModelFreeFlyer())
+    return model, model.createData()
+
+
+def stand_height(cfg: RobotConfig) -> float:
+    """Trunk height [m] that puts the lower sole on the floor in the standing pose (Pinocchio)."""
+    model, data = _pin_model(cfg)
+    q = pin.neutral(model)
+    for name, value in cfg.stand.items():
+        q[model.joints[model.getJointId(name)].idx_q] = value
+    pin.framesForwardKinematics(model, data, q)
+    return -min(float(data.oMf[model.getFrameId(cfg.feet[s])].translation[2]) for s in ("left", "right"))
+
+
+def build_scene(cfg: RobotConfig, facts: RobotModelFacts, spec: RobotSpec) -> mujoco.MjModel:
+    """Compile the MuJoCo scene of a URDF robot (see the module docstring).
+
+    Raises:
+        RobotConfigError: MuJoCo cannot load or compile the URDF (one line).
+    """
+    try:
+        ms = mujoco.MjSpec.from_file(str(cfg.urdf))
+    except ValueError as err:
+        raise RobotConfigError(f"{cfg.path}: MuJoCo cannot load {cfg.urdf.name} ({str(err).splitlines()[0]})") from None
+    ms.compiler.fusestatic = False  # keep the sole and IMU links as bodies: their frames carry the sites
+    ms.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE  # the URDF's inertials only
+    ms.option.timestep = spec.physics_dt
+    ms.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    trunk = ms.body(cfg.trunk)
+    trunk.add_freejoint()
+    # collisions: only the sole boxes touch the floor
+    for geom in ms.geoms:
+        geom.contype, geom.conaffinity = 0, 0
+    world = ms.worldbody
+    world.add_geom(type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05], name="floor",
+                   contype=_FOOT_CONTACT, conaffinity=0, rgba=[0.8, 0.8, 0.8, 1])
+    world.add_light(pos=[0, 0, 3], dir=[0, 0, -1])
+    half = [spec.sole_size[0] / 2, spec.sole_size[1] / 2]
+    for side in ("left", "right"):
+        sole = ms.body(cfg.feet[side])
+        sole.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[half[0], half[1], 0.005], pos=[0, 0, 0.005],
+                      name=f"{side}_sole_geom", contype=0, conaffinity=_FOOT_CONTACT, friction=[1.0, 0.005, 0.0001])
+        sole.add_site(name=f"{side}_foot", pos=[0, 0, 0])
+        sole.add_site(name=f"{side}_foot_touch", type=mujoco.mjtGeom.mjGEOM_BOX,
+                      size=[half[0], half[1], 0.02], pos=[0, 0, 0.005])
+    imu_body = ms.body(cfg.imu) if cfg.imu else trunk
+    imu_body.add_site(name="imu", pos=[0, 0, 0])
+    # joints: toolkit actuators, the other joints held or welded
+    legs = {j.name: j for j in spec.joints}
+    for joint in list(ms.joints):
+        if joint.type == mujoco.mjtJoint.mjJNT_FREE:
+            continue
+        joint.armature = ARMATURE
+        if joint.name in legs:
+            joint.stiffness = [legs[joint.name].stiffness, 0.0, 0.0]
+        elif cfg.other_joints == "merge":
+            ms.delete(joint)
+    for j in spec.joints:
+        ms.add_actuator(name=j.name, target=j.name, trntype=mujoco.mjtTrn.mjTRN_JOINT,
+                        gaintype=mujoco.mjtGain.mjGAIN_FIXED, biastype=mujoco.mjtBias.mjBIAS_AFFINE,
+                        gainprm=[j.kp] + [0] * 9, biasprm=[0, -j.kp, -j.kd] + [0] * 7,
+                        ctrlrange=[j.lower, j.upper], ctrllimited=1, forcerange=[-j.peak_torque, j.peak_torque],
+                        forcelimited=1)
+    if cfg.other_joints == "hold":
+        kp, kd = cfg.kp["hip_pitch"], cfg.kd["hip_pitch"]
+        for name in facts.other_joints:
+            ms.add_actuator(name=f"hold_{name}", target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT,
+                            gaintype=mujoco.mjtGain.mjGAIN_FIXED, biastype=mujoco.mjtBias.mjBIAS_AFFINE,
+                            gainprm=[kp] + [0] * 9, biasprm=[0, -kp, -kd] + [0] * 7)
+    kinds = mujoco.mjtSensor
+    sensors = [("imu_quat", kinds.mjSENS_FRAMEQUAT, "imu"), ("imu_gyro", kinds.mjSENS_GYRO, "imu"),
+               ("imu_vel", kinds.mjSENS_VELOCIMETER, "imu"), ("imu_acc", kinds.mjSENS_ACCELEROMETER, "imu")]
+    for name, kind, site in sensors:
+        s = ms.add_sensor(name=name, type=kind, objname=site)
+        s.objtype = mujoco.mjtObj.mjOBJ_SITE
+    for side in ("left", "right"):
+        s = ms.add_sensor(name=f"{side}_foot_force", type=mujoco.mjtSensor.mjSENS_TOUCH, objname=f"{side}_foot_touch")
+        s.objtype = mujoco.mjtObj.mjOBJ_SITE
+    for side in ("left", "right"):
+        for suffix, kind in (("pos", mujoco.mjtSensor.mjSENS_FRAMEPOS), ("quat", mujoco.mjtSensor.mjSENS_FRAMEQUAT)):
+            s = ms.add_sensor(name=f"{side}_foot_{suffix}", type=kind, objname=f"{side}_foot")
+            s.objtype = mujoco.mjtObj.mjOBJ_SITE
+    for j in spec.joints:
+        s = ms.add_sensor(name=f"{j.name}_torque", type=mujoco.mjtSensor.mjSENS_ACTUATORFRC, objname=j.name)
+        s.objtype = mujoco.mjtObj.mjOBJ_ACTUATOR
+    try:
+        model = ms.compile()
+    except ValueError as err:
+        raise RobotConfigError(f"{cfg.path}: MuJoCo cannot compile the scene ({str(err).splitlines()[0]})") from None
+    return model
+
+
+def stand_state(cfg: RobotConfig, model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
+    """``(qpos, ctrl)`` of the standing pose with the soles on the floor."""
+    qpos = model.qpos0.copy()
+    qpos[2] = stand_height(cfg)
+    qpos[3:7] = [1, 0, 0, 0]
+    for name, value in cfg.stand.items():
+        jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
+        if jid >= 0:
+            qpos[model.jnt_qposadr[jid]] = value
+    ctrl = np.array([qpos[model.jnt_qposadr[model.actuator_trnid[a, 0]]] for a in range(model.nu)])
+    return qpos, ctrl
+
+
+def check_scene(cfg: RobotConfig, model: mujoco.MjModel, poses: int = 20, seed: int = 0) -> SceneCheck:
+    """Compare the scene with Pinocchio on ``poses`` random joint configurations (within the limits).
+
+    Raises:
+        RobotConfigError: Mass, CoM or a sole pose disagree beyond 1e-6 (kg or m) (one line).
+    """
+    pm, pd = _pin_model(cfg)
+    data = mujoco.MjData(model)
+    rng = np.random.default_rng(seed)
+    mass_err = abs(float(model.body_subtreemass[model.body(cfg.trunk).id]) - float(pin.computeTotalMass(pm)))
+    com_err = sole_err = 0.0
+    for _ in range(poses):
+        q = pin.neutral(pm)
+        q[:3] = rng.uniform(-0.2, 0.2, 3)
+        for jid in range(2, pm.njoints):
+            iq = pm.joints[jid].idx_q
+            name = pm.names[jid]
+            mj = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
+            lo, hi = pm.lowerPositionLimit[iq], pm.upperPositionLimit[iq]
+            q[iq] = rng.uniform(lo, hi) if mj >= 0 else 0.0
+            if mj >= 0:
+                data.qpos[model.jnt_qposadr[mj]] = q[iq]
+        data.qpos[:3] = q[:3]
+        data.qpos[3:7] = [1, 0, 0, 0]
+        mujoco.mj_forward(model, data)
+        pin.framesForwardKinematics(pm, pd, q)
+        com = pin.centerOfMass(pm, pd, q)
+        com_err = max(com_err, float(np.abs(data.subtree_com[model.body(cfg.trunk).id] - com).max()))
+        for side in ("left", "right"):
+            p = pd.oMf[pm.getFrameId(cfg.feet[side])].translation
+            sole_err = max(sole_err, float(np.abs(data.site(f"{side}_foot").xpos - p).max()))
+    check = SceneCheck(mass_err, com_err, sole_err, poses)
+    if max(mass_err, com_err, sole_err) > 1e-6:
+        raise RobotConfigError(f"{cfg.path}: the MuJoCo scene disagrees with Pinocchio (mass {mass_err:.2g} kg, "
+                               f"CoM {com_err:.2g} m, soles {sole_err:.2g} m)")
+    return check
+
+
+def stand_test(cfg: RobotConfig, model: mujoco.MjModel, seconds: float = 3.0) -> dict[str, float]:
+    """Hold the standing pose under the PD gains for ``seconds``; the trunk's drop, tilt and drift (JSON-ready).
+
+    Raises:
+        RobotConfigError: It falls (``biped.core.falls`` relative to its own stand height) (one line).
+    """
+    data = mujoco.MjData(model)
+    qpos, ctrl = stand_state(cfg, model)
+    data.qpos[:] = qpos
+    data.ctrl[:] = ctrl
+    z0 = float(qpos[2])
+    steps = int(round(seconds / model.opt.timestep))
+    for k in range(steps):
+        mujoco.mj_step(model, data)
+        # the toolkit's fall rule with the height scaled to this robot: trunk below 60 % of its stand height
+        if is_fallen(data.qpos[2], data.qpos[3:7], min_trunk_height=0.6 * z0):
+            raise RobotConfigError(f"{cfg.path}: the robot does not stand under its PD gains: it falls after "
+                                   f"{(k + 1) * model.opt.timestep:.2f} s (raise gains.kp, or check the standing pose "
+                                   f"and the masses)")
+    w, x, y, z = data.qpos[3:7]
+    tilt = float(np.arccos(np.clip(1 - 2 * (x * x + y * y), -1, 1)))
+    return {"seconds": seconds, "drop_m": z0 - float(data.qpos[2]), "tilt_rad": tilt,
+            "drift_m": float(np.hypot(*(data.qpos[:2] - qpos[:2])))}

@@ -1,0 +1,56 @@
+"""A MuJoCo scene from a URDF alone: the odd robot and the built-in one, checked against Pinocchio, standing."""
+
+from __future__ import annotations
+
+import mujoco
+import pytest
+
+from biped.core.robot_config import RobotConfigError, load_robot
+from biped.core.robot_model import check_robot_model, spec_from_robot
+from biped.model.from_urdf import build_scene, check_scene, stand_state, stand_test
+from tests.core.test_robot_config import odd_toml, write_robot
+
+
+def _scene(path):
+    cfg = load_robot(path)
+    facts = check_robot_model(cfg)
+    return cfg, facts, build_scene(cfg, facts, spec_from_robot(cfg, facts))
+
+
+def test_odd_urdf_robot_builds_matches_pinocchio_and_stands(tmp_path):
+    cfg, facts, model = _scene(write_robot(tmp_path))
+    assert model.nu == 13  # 12 leg actuators in toolkit order, then the held arm joint
+    assert [model.actuator(i).name for i in range(12)] == list(cfg.joint_names)
+    assert model.actuator(12).name == "hold_arm_pitch"
+    assert model.actuator_forcerange[0].tolist() == [-12.0, 12.0]  # the URDF's effort
+    for name in ("imu_quat", "left_foot_force", "right_foot_pos", "L_AR_J_torque"):
+        assert mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, name) >= 0, name
+    check = check_scene(cfg, model)
+    assert check.mass_error < 1e-9 and check.com_error < 1e-9 and check.sole_error < 1e-9
+    result = stand_test(cfg, model)
+    assert result["drop_m"] < 0.02 and result["tilt_rad"] < 0.1
+    qpos, ctrl = stand_state(cfg, model)
+    assert len(ctrl) == model.nu and qpos[2] > 0.3
+
+
+def test_merged_joints_keep_their_mass(tmp_path):
+    merge = {'name = "odd"': 'name = "odd"\nother_joints = "merge"'}
+    cfg, facts, model = _scene(write_robot(tmp_path, odd_toml(**merge)))
+    assert model.nu == 12 and mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "arm_pitch") < 0
+    assert check_scene(cfg, model).mass_error < 1e-9  # the arm is welded to the trunk, not dropped
+
+
+def test_builtin_robot_from_its_urdf_alone_stands():
+    cfg, facts, model = _scene("mou_biped")
+    assert model.nu == 10
+    check_scene(cfg, model, poses=5)
+    assert stand_test(cfg, model, seconds=2.0)["tilt_rad"] < 0.1
+
+
+def test_a_robot_too_weak_to_stand_is_named(tmp_path):
+    gains = (("hip_pitch", 30), ("knee_pitch", 40), ("ankle_pitch", 20))
+    weak = {f"{role} = {v}": f"{role} = 0.5" for role, v in gains}
+    cfg, facts, model = _scene(write_robot(tmp_path, odd_toml(**weak)))
+    with pytest.raises(RobotConfigError, match="does not stand under its PD gains") as err:
+        stand_test(cfg, model)
+    assert "\n" not in str(err.value)
