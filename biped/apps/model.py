@@ -10,8 +10,12 @@ from dataclasses import asdict
 from biped.apps.args import number_arg
 from biped.core.constants import LEG_JOINT_KINDS
 from biped.core.robot import PAPER_KD, PAPER_KP, default_spec
+from biped.core.robot_config import load_robot
+from biped.core.robot_model import check_robot_model, spec_from_robot
 from biped.core.validate import Bound
 from biped.model.checks import damping_table, robot_facts, stand_test
+from biped.model.from_urdf import build_scene, check_scene
+from biped.model.from_urdf import stand_test as stand_from_urdf
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -19,11 +23,42 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seconds", type=number_arg(float, Bound(0.0, 3600.0, low_open=True)), default=10.0,
                         help="stand duration [s] (default 10)")
     parser.add_argument("--paper-gains", action="store_true", help="also stand with the paper's kp 80 / kd 5")
+    parser.add_argument("--robot", default=None, metavar="NAME|PATH",
+                        help="check a robot from its config (robot.toml) and URDF: the model checks, the MuJoCo scene "
+                             "built from the URDF against Pinocchio, and a stand under its PD gains (docs/robots.md)")
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of text")
+
+
+def run_robot(args: argparse.Namespace) -> int:
+    """``biped model --robot``: a robot from its config and URDF, checked and stood (errors: one line, exit 2)."""
+    cfg = load_robot(args.robot)
+    facts = check_robot_model(cfg)
+    spec = spec_from_robot(cfg, facts)
+    model = build_scene(cfg, facts, spec)
+    check = check_scene(cfg, model)
+    stand = stand_from_urdf(cfg, model, args.seconds)
+    if args.json:
+        print(json.dumps({"robot": cfg.name, "config": str(cfg.path), "hash": cfg.content_hash(),
+                          "total_mass": facts.total_mass, "joints": list(cfg.joint_names), "roles": list(cfg.roles),
+                          "other_joints": list(facts.other_joints), "scene_check": asdict(check), "stand": stand}))
+        return 0
+    print(f"robot {cfg.name} ({cfg.path}): {facts.total_mass:.3f} kg, {spec.num_joints} leg joints "
+          f"({', '.join(cfg.roles)}), other joints {', '.join(facts.other_joints) or 'none'} ({cfg.other_joints})")
+    print(f"{'joint':<20}{'role':<13}{'range [rad]':>18}{'torque [Nm]':>13}{'vel [rad/s]':>13}{'kp':>7}{'kd':>6}")
+    for j in spec.joints:
+        print(f"{j.name:<20}{j.kind:<13}{j.lower:>+8.3f} .. {j.upper:<+7.3f}{j.peak_torque:>13.1f}"
+              f"{j.max_velocity:>13.2f}{j.kp:>7.0f}{j.kd:>6.1f}")
+    print(f"MuJoCo scene from the URDF vs Pinocchio over {check.poses} poses: mass {check.mass_error:.1e} kg, CoM "
+          f"{check.com_error:.1e} m, soles {check.sole_error:.1e} m")
+    print(f"stand {stand['seconds']:.0f} s under PD: stood; drop {100 * stand['drop_m']:.2f} cm, tilt "
+          f"{math.degrees(stand['tilt_rad']):.2f} deg, drift {100 * stand['drift_m']:.2f} cm")
+    return 0
 
 
 def run(args: argparse.Namespace) -> int:
     """Print the robot's facts and stand it; exit 1 if it fell."""
+    if getattr(args, "robot", None) is not None:
+        return run_robot(args)
     spec = default_spec()
     facts = robot_facts()
     stand = stand_test(spec, args.seconds)

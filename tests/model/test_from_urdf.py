@@ -54,3 +54,19 @@ def test_a_robot_too_weak_to_stand_is_named(tmp_path):
     with pytest.raises(RobotConfigError, match="does not stand under its PD gains") as err:
         stand_test(cfg, model)
     assert "\n" not in str(err.value)
+
+
+def test_model_command_checks_a_robot_from_its_config(tmp_path, capsys):
+    import argparse
+    import json
+
+    from biped.apps import model as app
+
+    parser = argparse.ArgumentParser()
+    app.add_arguments(parser)
+    path = write_robot(tmp_path)
+    assert app.run(parser.parse_args(["--robot", str(path), "--seconds", "1", "--json"])) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["robot"] == "odd" and out["roles"][-1] == "ankle_roll" and out["other_joints"] == ["arm_pitch"]
+    assert out["scene_check"]["mass_error"] < 1e-9 and out["stand"]["seconds"] == 1.0
+    assert len(out["hash"]) == 64
