@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from biped.core.geometry import stand_trunk_height
 from biped.core.kinematics import RobotKinematics
 from biped.core.robot import RobotSpec, default_spec
 from biped.task.config import TaskConfig
@@ -29,9 +30,8 @@ def stand_feasible(spec: RobotSpec | None = None, kin: RobotKinematics | None = 
     """The stand keyframe as a static double support: are there contact forces that hold it? (JSON-ready)."""
     spec = spec or default_spec()
     kin = kin or RobotKinematics()
-    q = kin.configuration(np.zeros(3), np.array([0.0, 0.0, 0.0, 1.0]), spec.nominal_q())
-    feet = kin.foot_poses(q)
-    q[2] = -0.5 * (feet["left"][2, 3] + feet["right"][2, 3])  # soles on z = 0
+    q = kin.configuration(np.array([0.0, 0.0, stand_trunk_height(spec)]), np.array([0.0, 0.0, 0.0, 1.0]),
+                          spec.nominal_q())
     zeros = np.zeros((1, kin.model.nv))
     w = contact_wrenches(
         kin, q[None], zeros, zeros, np.ones((1, 2), dtype=bool), spec.array("peak_torque"), spec.sole_size,
@@ -61,7 +61,8 @@ def start_coverage(
     """
     period = cfg.gait.period_steps
     every = reference_cells(dataset, cfg.command_low, cfg.command_high, period, phase_bins, feasible_only=False)
-    usable = reference_cells(dataset, cfg.command_low, cfg.command_high, period, phase_bins, feasible_only=True)
+    feasible = np.asarray(dataset["feasible"], dtype=bool)
+    usable = [cell[feasible[cell]] for cell in every]
     motions = ("stand", *MOTIONS)
     k = len(motions) * phase_bins
     if probabilities is not None:

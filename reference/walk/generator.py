@@ -262,6 +262,7 @@ class WalkGenerator:
             zmp_planned=np.array([traj.get_p_world_ZMP(ti, cfg.omega) for ti in t_eval[:: cfg.output_stride]]),
         )
         schedule = SupportSchedule(steps, parts, t, np.arange(0, n, cfg.output_stride), cfg.ground_z, d_ss + d_ds)
+        t_out = t[schedule.out]
         self.last_centroidal = None
         if cfg.optimizer == "centroidal":
             optimised = centroidal_targets(
@@ -276,13 +277,11 @@ class WalkGenerator:
                 self.centroidal_config,
             )
             self.last_centroidal = optimised.plan
-            t_out = t[schedule.out]
             zmp_plan = np.stack([np.interp(t_out, optimised.plan.t, optimised.plan.zmp[:, i]) for i in range(2)], 1)
             targets = dataclasses.replace(
                 targets, com=optimised.com, angular_momentum=optimised.angular_momentum, zmp_planned=zmp_plan
             )
         # -- IK passes with the ZMP correction (sequential QP); keep the best pass ---------------------------
-        t_out = t[schedule.out]
         normals, offsets = schedule.halfspaces()
         dt_out = 1.0 / cfg.output_rate
 

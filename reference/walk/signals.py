@@ -3,17 +3,27 @@
 from __future__ import annotations
 
 import numpy as np
+import scipy.sparse as sp
 from scipy.spatial.transform import Rotation
 
-__all__ = ["finite_difference_states"]
+__all__ = ["finite_difference_states", "second_difference_matrix"]
 
 
-def _second_difference(x: np.ndarray, dt: float) -> np.ndarray:
-    """Three-point second derivative along axis 0 (edges copy their neighbour)."""
-    out = np.empty_like(x)
-    out[1:-1] = (x[2:] - 2.0 * x[1:-1] + x[:-2]) / dt**2
-    out[0], out[-1] = out[1], out[-2]
-    return out
+def second_difference_matrix(n: int, dt: float) -> sp.csr_matrix:
+    """``(n, n)`` three-point second difference at period ``dt`` [s]; the edge rows copy their neighbour.
+
+    The one stencil of the accelerations: :func:`finite_difference_states` applies it to positions, the ZMP
+    QP (``reference.walk.zmp_qp``) to CoM offsets.
+    """
+    if n < 3:
+        raise ValueError(f"second_difference_matrix needs n >= 3 samples, got {n}")
+    rows = np.repeat(np.arange(1, n - 1), 3)
+    cols = (np.arange(1, n - 1)[:, None] + np.array([-1, 0, 1])).ravel()
+    vals = np.tile([1.0, -2.0, 1.0], n - 2)
+    rows = np.concatenate([rows, [0, 0, 0, n - 1, n - 1, n - 1]])
+    cols = np.concatenate([cols, [0, 1, 2, n - 3, n - 2, n - 1]])
+    vals = np.concatenate([vals, [1.0, -2.0, 1.0, 1.0, -2.0, 1.0]])
+    return sp.csr_matrix((vals / dt**2, (rows, cols)), shape=(n, n))
 
 
 def finite_difference_states(q: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
@@ -28,7 +38,7 @@ def finite_difference_states(q: np.ndarray, dt: float) -> tuple[np.ndarray, np.n
     """
     R = Rotation.from_quat(q[:, 3:7]).as_matrix()
     p_dot = np.gradient(q[:, :3], dt, axis=0)
-    p_ddot = _second_difference(q[:, :3], dt)
+    p_ddot = second_difference_matrix(len(q), dt) @ q[:, :3]
     R_dot = np.gradient(R, dt, axis=0)
     W = np.einsum("nji,njk->nik", R, R_dot)  # R^T Ṙ = [ω]x, body frame
     omega = 0.5 * np.stack(
@@ -37,5 +47,5 @@ def finite_difference_states(q: np.ndarray, dt: float) -> tuple[np.ndarray, np.n
     v_lin = np.einsum("nji,nj->ni", R, p_dot)
     a_lin = np.einsum("nji,nj->ni", R, p_ddot) - np.cross(omega, v_lin)
     v = np.concatenate([v_lin, omega, np.gradient(q[:, 7:], dt, axis=0)], axis=1)
-    a = np.concatenate([a_lin, np.gradient(omega, dt, axis=0), _second_difference(q[:, 7:], dt)], axis=1)
+    a = np.concatenate([a_lin, np.gradient(omega, dt, axis=0), second_difference_matrix(len(q), dt) @ q[:, 7:]], axis=1)
     return v, a

@@ -47,26 +47,11 @@ import qpsolvers
 import scipy.sparse as sp
 
 from biped.core.kinematics import RobotKinematics
+from reference.walk.signals import second_difference_matrix
 
-__all__ = ["ZmpLinearisation", "linearise_zmp", "second_difference_matrix", "solve_zmp_qp"]
+__all__ = ["ZmpLinearisation", "linearise_zmp", "solve_zmp_qp"]
 
 _S = np.array([[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])  # angular momentum rate -> ZMP numerator (L̇_y, -L̇_x)
-
-
-def second_difference_matrix(n: int, dt: float) -> sp.csr_matrix:
-    """``(n, n)`` three-point second difference at period ``dt`` [s]; the edge rows copy their neighbour.
-
-    The same stencil as :func:`reference.walk.signals.finite_difference_states` applies to positions.
-    """
-    if n < 3:
-        raise ValueError(f"second_difference_matrix needs n >= 3 samples, got {n}")
-    rows = np.repeat(np.arange(1, n - 1), 3)
-    cols = (np.arange(1, n - 1)[:, None] + np.array([-1, 0, 1])).ravel()
-    vals = np.tile([1.0, -2.0, 1.0], n - 2)
-    rows = np.concatenate([rows, [0, 0, 0, n - 1, n - 1, n - 1]])
-    cols = np.concatenate([cols, [0, 1, 2, n - 3, n - 2, n - 1]])
-    vals = np.concatenate([vals, [1.0, -2.0, 1.0, 1.0, -2.0, 1.0]])
-    return sp.csr_matrix((vals / dt**2, (rows, cols)), shape=(n, n))
 
 
 @dataclass(frozen=True)

@@ -10,8 +10,8 @@ import scipy.sparse as sp
 from biped.core.constants import GRAVITY
 from biped.core.kinematics import RobotKinematics
 from biped.core.robot import default_spec
-from reference.walk.signals import finite_difference_states
-from reference.walk.zmp_qp import ZmpLinearisation, linearise_zmp, second_difference_matrix, solve_zmp_qp
+from reference.walk.signals import finite_difference_states, second_difference_matrix
+from reference.walk.zmp_qp import ZmpLinearisation, linearise_zmp, solve_zmp_qp
 
 KW = dict(margin=0.01, offset_weight=1.0, acceleration_weight=0.0, step_weight=0.0, slack_weight=1e3, trust_region=1.0)
 
