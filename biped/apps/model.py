@@ -11,10 +11,10 @@ from biped.apps.args import number_arg
 from biped.core.constants import LEG_JOINT_KINDS
 from biped.core.robot import PAPER_KD, PAPER_KP, default_spec
 from biped.core.robot_config import load_robot
-from biped.core.robot_model import check_robot_model, spec_from_robot
 from biped.core.validate import Bound
 from biped.model.checks import damping_table, robot_facts, stand_test
 from biped.model.from_urdf import build_scene, check_scene
+from biped.model.robots import get_robot
 from biped.model.from_urdf import stand_test as stand_from_urdf
 
 
@@ -31,22 +31,25 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run_robot(args: argparse.Namespace) -> int:
     """``biped model --robot``: a robot from its config and URDF, checked and stood (errors: one line, exit 2)."""
-    cfg = load_robot(args.robot)
-    facts = check_robot_model(cfg)
-    spec = spec_from_robot(cfg, facts)
-    model = build_scene(cfg, facts, spec)
-    check = check_scene(cfg, model)
-    stand = stand_from_urdf(cfg, model, args.seconds)
+    robot = get_robot(args.robot)
+    cfg, facts, spec, dims = robot.config, robot.facts, robot.spec, robot.dims
+    model = build_scene(robot)
+    check = check_scene(robot, model)
+    stand = stand_from_urdf(robot, model, args.seconds)
     if args.json:
-        print(json.dumps({"robot": cfg.name, "config": str(cfg.path), "hash": cfg.content_hash(),
+        print(json.dumps({"robot": cfg.name, "config": str(cfg.path), "hash": robot.content_hash, "dims": asdict(dims),
                           "total_mass": facts.total_mass, "joints": list(cfg.joint_names), "roles": list(cfg.roles),
                           "other_joints": list(facts.other_joints), "scene_check": asdict(check), "stand": stand}))
         return 0
     print(f"robot {cfg.name} ({cfg.path}): {facts.total_mass:.3f} kg, {spec.num_joints} leg joints "
           f"({', '.join(cfg.roles)}), other joints {', '.join(facts.other_joints) or 'none'} ({cfg.other_joints})")
+    print(f"standing: trunk at {dims.stand_trunk_height:.3f} m, CoM at {dims.stand_com_height:.3f} m, sole "
+          f"{dims.sole_forward:+.3f} m ahead and {dims.hip_lateral:.3f} m aside; leg {dims.leg_length:.3f} m "
+          f"(length scale {dims.length_scale:.3f}, speed scale {dims.speed_scale:.3f})")
     print(f"{'joint':<20}{'role':<13}{'range [rad]':>18}{'torque [Nm]':>13}{'vel [rad/s]':>13}{'kp':>7}{'kd':>6}")
+    names = dict(zip(spec.joint_names, cfg.joint_names, strict=True))
     for j in spec.joints:
-        print(f"{j.name:<20}{j.kind:<13}{j.lower:>+8.3f} .. {j.upper:<+7.3f}{j.peak_torque:>13.1f}"
+        print(f"{names[j.name]:<20}{j.kind:<13}{j.lower:>+8.3f} .. {j.upper:<+7.3f}{j.peak_torque:>13.1f}"
               f"{j.max_velocity:>13.2f}{j.kp:>7.0f}{j.kd:>6.1f}")
     print(f"MuJoCo scene from the URDF vs Pinocchio over {check.poses} poses: mass {check.mass_error:.1e} kg, CoM "
           f"{check.com_error:.1e} m, soles {check.sole_error:.1e} m")
@@ -80,8 +83,9 @@ def run(args: argparse.Namespace) -> int:
     print(f"stand pose: trunk at {facts.stand_trunk_height:.4f} m, CoM at "
           f"({facts.p_world_com_stand[0]:+.4f}, {facts.p_world_com_stand[1]:+.4f}, {facts.p_world_com_stand[2]:.4f}) m")
     print(f"{'joint':<20}{'range [rad]':>18}{'torque [Nm]':>13}{'vel [rad/s]':>13}{'kp':>7}{'kd':>6}")
+    names = dict(zip(spec.joint_names, cfg.joint_names, strict=True))
     for j in spec.joints:
-        print(f"{j.name:<20}{j.lower:>+8.3f} .. {j.upper:<+7.3f}{j.peak_torque:>13.1f}{j.max_velocity:>13.2f}"
+        print(f"{names[j.name]:<20}{j.lower:>+8.3f} .. {j.upper:<+7.3f}{j.peak_torque:>13.1f}{j.max_velocity:>13.2f}"
               f"{j.kp:>7.0f}{j.kd:>6.0f}")
     for label, result in (("default gains", stand), ("paper gains kp 80 / kd 5", paper)):
         if result is None:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from biped.core.constants import FOOT_LINKS, SIDES
+from biped.core.constants import SIDES
 
 #: Below this total normal force there is no centre of pressure [N].
 MIN_NORMAL_FORCE = 1.0
@@ -32,9 +32,8 @@ class ContactZmp:
         self.ground_z = ground_z
         self._world = model.geom_bodyid == 0
         self._side_of_geom = np.full(model.ngeom, -1, dtype=np.int64)
-        for s, side in enumerate(SIDES):
-            body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, FOOT_LINKS[side])
-            self._side_of_geom[model.geom_bodyid == body] = s
+        for s, side in enumerate(SIDES):  # a sole's geoms are those of the body that carries its sole site
+            self._side_of_geom[model.geom_bodyid == model.site(f"{side}_foot").bodyid] = s
         self._f6 = np.zeros(6)
 
     def __call__(

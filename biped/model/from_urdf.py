@@ -18,17 +18,21 @@ the toolkit needs, with MuJoCo's own URDF import and :class:`mujoco.MjSpec` edit
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
 import pinocchio as pin
 
 from biped.core.falls import is_fallen
-from biped.core.robot import ARMATURE, RobotSpec
-from biped.core.robot_config import RobotConfig, RobotConfigError
-from biped.core.robot_model import RobotModelFacts
+from biped.core.robot import ARMATURE
+from biped.core.robot_config import RobotConfigError
+from biped.core.robot_urdf import foot_link_name
 
-__all__ = ["SceneCheck", "build_scene", "check_scene", "stand_test"]
+if TYPE_CHECKING:
+    from biped.model.robots import Robot
+
+__all__ = ["SceneCheck", "build_scene", "check_scene", "scene_spec", "stand_state", "stand_test"]
 
 _FOOT_CONTACT = 4  # collision bit of the soles; the floor collides with it only
 
@@ -43,55 +47,56 @@ class SceneCheck:
     poses: int
 
 
-def _pin_model(cfg: RobotConfig) -> tuple[pin.Model, pin.Data]:
-    model = pin.buildModelFromUrdf(str(cfg.urdf), pin.JointModelFreeFlyer())
-    return model, model.createData()
+def _foot_subtree(ms: mujoco.MjSpec, side: str) -> set[str]:
+    """Names of the foot link and every body below it (the foot's own collision shapes give way to the sole)."""
+    names, stack = set(), [ms.body(foot_link_name(side))]
+    while stack:
+        body = stack.pop()
+        names.add(body.name)
+        stack.extend(body.bodies)
+    return names
 
 
-def stand_height(cfg: RobotConfig) -> float:
-    """Trunk height [m] that puts the lower sole on the floor in the standing pose (Pinocchio)."""
-    model, data = _pin_model(cfg)
-    q = pin.neutral(model)
-    for name, value in cfg.stand.items():
-        q[model.joints[model.getJointId(name)].idx_q] = value
-    pin.framesForwardKinematics(model, data, q)
-    return -min(float(data.oMf[model.getFrameId(cfg.feet[s])].translation[2]) for s in ("left", "right"))
-
-
-def build_scene(cfg: RobotConfig, facts: RobotModelFacts, spec: RobotSpec) -> mujoco.MjModel:
-    """Compile the MuJoCo scene of a URDF robot (see the module docstring).
+def scene_spec(robot: Robot) -> mujoco.MjSpec:
+    """The MuJoCo scene of a URDF robot as an editable spec (see the module docstring).
 
     Raises:
-        RobotConfigError: MuJoCo cannot load or compile the URDF (one line).
+        RobotConfigError: MuJoCo cannot load the working URDF (one line).
     """
+    cfg, spec = robot.config, robot.spec
     try:
-        ms = mujoco.MjSpec.from_file(str(cfg.urdf))
+        ms = mujoco.MjSpec.from_file(str(robot.urdf))
     except ValueError as err:
         raise RobotConfigError(f"{cfg.path}: MuJoCo cannot load {cfg.urdf.name} ({str(err).splitlines()[0]})") from None
     ms.compiler.fusestatic = False  # keep the sole and IMU links as bodies: their frames carry the sites
     ms.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE  # the URDF's inertials only
     ms.option.timestep = spec.physics_dt
     ms.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
-    trunk = ms.body(cfg.trunk)
+    trunk = ms.body("trunk")
     trunk.add_freejoint()
-    # collisions: only the sole boxes touch the floor
+    # collisions: the sole boxes and every other link's shapes touch the floor, nothing touches itself
+    feet = _foot_subtree(ms, "left") | _foot_subtree(ms, "right")
+    colliding = []
     for geom in ms.geoms:
-        geom.contype, geom.conaffinity = 0, 0
+        body = geom.parent.name
+        geom.contype, geom.conaffinity = 0, 0 if body in feet else _FOOT_CONTACT
+        if body not in feet and body not in colliding:
+            colliding.append(body)
     world = ms.worldbody
     world.add_geom(type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05], name="floor",
-                   contype=_FOOT_CONTACT, conaffinity=0, rgba=[0.8, 0.8, 0.8, 1])
+                   contype=_FOOT_CONTACT, conaffinity=0, rgba=[0.8, 0.8, 0.8, 1], friction=[1.0, 0.005, 0.0001])
     world.add_light(pos=[0, 0, 3], dir=[0, 0, -1])
     half = [spec.sole_size[0] / 2, spec.sole_size[1] / 2]
     for side in ("left", "right"):
-        sole = ms.body(cfg.feet[side])
+        sole = ms.body(f"{side}_foot")
         sole.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[half[0], half[1], 0.005], pos=[0, 0, 0.005],
                       name=f"{side}_sole_geom", contype=0, conaffinity=_FOOT_CONTACT, friction=[1.0, 0.005, 0.0001])
         sole.add_site(name=f"{side}_foot", pos=[0, 0, 0])
         sole.add_site(name=f"{side}_foot_touch", type=mujoco.mjtGeom.mjGEOM_BOX,
                       size=[half[0], half[1], 0.02], pos=[0, 0, 0.005])
-    imu_body = ms.body(cfg.imu) if cfg.imu else trunk
+    imu_body = ms.body("imu") if cfg.imu else trunk
     imu_body.add_site(name="imu", pos=[0, 0, 0])
-    # joints: toolkit actuators, the other joints held or welded
+    # joints: toolkit actuators, the other joints held (merged ones are fixed in the working URDF)
     legs = {j.name: j for j in spec.joints}
     for joint in list(ms.joints):
         if joint.type == mujoco.mjtJoint.mjJNT_FREE:
@@ -99,8 +104,6 @@ def build_scene(cfg: RobotConfig, facts: RobotModelFacts, spec: RobotSpec) -> mu
         joint.armature = ARMATURE
         if joint.name in legs:
             joint.stiffness = [legs[joint.name].stiffness, 0.0, 0.0]
-        elif cfg.other_joints == "merge":
-            ms.delete(joint)
     for j in spec.joints:
         ms.add_actuator(name=j.name, target=j.name, trntype=mujoco.mjtTrn.mjTRN_JOINT,
                         gaintype=mujoco.mjtGain.mjGAIN_FIXED, biastype=mujoco.mjtBias.mjBIAS_AFFINE,
@@ -109,7 +112,7 @@ def build_scene(cfg: RobotConfig, facts: RobotModelFacts, spec: RobotSpec) -> mu
                         forcelimited=1)
     if cfg.other_joints == "hold":
         kp, kd = cfg.kp["hip_pitch"], cfg.kd["hip_pitch"]
-        for name in facts.other_joints:
+        for name in robot.facts.other_joints:
             ms.add_actuator(name=f"hold_{name}", target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT,
                             gaintype=mujoco.mjtGain.mjGAIN_FIXED, biastype=mujoco.mjtBias.mjBIAS_AFFINE,
                             gainprm=[kp] + [0] * 9, biasprm=[0, -kp, -kd] + [0] * 7)
@@ -129,19 +132,34 @@ def build_scene(cfg: RobotConfig, facts: RobotModelFacts, spec: RobotSpec) -> mu
     for j in spec.joints:
         s = ms.add_sensor(name=f"{j.name}_torque", type=mujoco.mjtSensor.mjSENS_ACTUATORFRC, objname=j.name)
         s.objtype = mujoco.mjtObj.mjOBJ_ACTUATOR
+    for body in colliding:  # the scene sensors: a non-foot body on the floor ends an episode
+        ms.add_sensor(name=f"{body}_floor_contact", type=mujoco.mjtSensor.mjSENS_CONTACT, objtype=mujoco.mjtObj.mjOBJ_BODY,
+                      objname=body, reftype=mujoco.mjtObj.mjOBJ_BODY, refname="world", intprm=[1, 0, 1])
+    return ms
+
+
+def build_scene(robot: Robot) -> mujoco.MjModel:
+    """Compile the MuJoCo scene of a URDF robot (see the module docstring).
+
+    Raises:
+        RobotConfigError: MuJoCo cannot load or compile it (one line).
+    """
     try:
-        model = ms.compile()
+        return scene_spec(robot).compile()
     except ValueError as err:
-        raise RobotConfigError(f"{cfg.path}: MuJoCo cannot compile the scene ({str(err).splitlines()[0]})") from None
-    return model
+        raise RobotConfigError(f"{robot.config.path}: MuJoCo cannot compile the scene "
+                               f"({str(err).splitlines()[0]})") from None
 
 
-def stand_state(cfg: RobotConfig, model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
+def stand_state(robot: Robot, model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
     """``(qpos, ctrl)`` of the standing pose with the soles on the floor."""
     qpos = model.qpos0.copy()
-    qpos[2] = stand_height(cfg)
+    qpos[2] = robot.dims.stand_trunk_height
     qpos[3:7] = [1, 0, 0, 0]
-    for name, value in cfg.stand.items():
+    pose = dict(robot.spec.nominal_pose)
+    if robot.config.other_joints == "hold":
+        pose.update({n: robot.config.stand.get(n, 0.0) for n in robot.facts.other_joints})
+    for name, value in pose.items():
         jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
         if jid >= 0:
             qpos[model.jnt_qposadr[jid]] = value
@@ -149,26 +167,32 @@ def stand_state(cfg: RobotConfig, model: mujoco.MjModel) -> tuple[np.ndarray, np
     return qpos, ctrl
 
 
-def check_scene(cfg: RobotConfig, model: mujoco.MjModel, poses: int = 20, seed: int = 0) -> SceneCheck:
-    """Compare the scene with Pinocchio on ``poses`` random joint configurations (within the limits).
+def check_scene(robot: Robot, model: mujoco.MjModel, poses: int = 20, seed: int = 0) -> SceneCheck:
+    """Compare the scene with Pinocchio on the user's own URDF over ``poses`` random poses within the limits.
+
+    The user's URDF is read under its own names (legs mapped by role, merged joints at their standing
+    angle), so the check covers the working URDF's renaming and merging as well as MuJoCo's import.
 
     Raises:
         RobotConfigError: Mass, CoM or a sole pose disagree beyond 1e-6 (kg or m) (one line).
     """
-    pm, pd = _pin_model(cfg)
+    cfg = robot.config
+    pm = pin.buildModelFromUrdf(str(cfg.urdf), pin.JointModelFreeFlyer())
+    pd = pm.createData()
+    to_toolkit = {joint: f"{side}_{role}" for side in ("left", "right") for role, joint in cfg.legs[side].items()}
     data = mujoco.MjData(model)
     rng = np.random.default_rng(seed)
-    mass_err = abs(float(model.body_subtreemass[model.body(cfg.trunk).id]) - float(pin.computeTotalMass(pm)))
+    trunk = model.body("trunk").id
+    mass_err = abs(float(model.body_subtreemass[trunk]) - float(pin.computeTotalMass(pm)))
     com_err = sole_err = 0.0
     for _ in range(poses):
         q = pin.neutral(pm)
         q[:3] = rng.uniform(-0.2, 0.2, 3)
         for jid in range(2, pm.njoints):
-            iq = pm.joints[jid].idx_q
-            name = pm.names[jid]
-            mj = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
+            iq, name = pm.joints[jid].idx_q, pm.names[jid]
+            mj = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, to_toolkit.get(name, name))
             lo, hi = pm.lowerPositionLimit[iq], pm.upperPositionLimit[iq]
-            q[iq] = rng.uniform(lo, hi) if mj >= 0 else 0.0
+            q[iq] = rng.uniform(lo, hi) if mj >= 0 else cfg.stand.get(name, 0.0)
             if mj >= 0:
                 data.qpos[model.jnt_qposadr[mj]] = q[iq]
         data.qpos[:3] = q[:3]
@@ -176,7 +200,7 @@ def check_scene(cfg: RobotConfig, model: mujoco.MjModel, poses: int = 20, seed: 
         mujoco.mj_forward(model, data)
         pin.framesForwardKinematics(pm, pd, q)
         com = pin.centerOfMass(pm, pd, q)
-        com_err = max(com_err, float(np.abs(data.subtree_com[model.body(cfg.trunk).id] - com).max()))
+        com_err = max(com_err, float(np.abs(data.subtree_com[trunk] - com).max()))
         for side in ("left", "right"):
             p = pd.oMf[pm.getFrameId(cfg.feet[side])].translation
             sole_err = max(sole_err, float(np.abs(data.site(f"{side}_foot").xpos - p).max()))
@@ -187,14 +211,14 @@ def check_scene(cfg: RobotConfig, model: mujoco.MjModel, poses: int = 20, seed: 
     return check
 
 
-def stand_test(cfg: RobotConfig, model: mujoco.MjModel, seconds: float = 3.0) -> dict[str, float]:
+def stand_test(robot: Robot, model: mujoco.MjModel, seconds: float = 3.0) -> dict[str, float]:
     """Hold the standing pose under the PD gains for ``seconds``; the trunk's drop, tilt and drift (JSON-ready).
 
     Raises:
         RobotConfigError: It falls (``biped.core.falls`` relative to its own stand height) (one line).
     """
     data = mujoco.MjData(model)
-    qpos, ctrl = stand_state(cfg, model)
+    qpos, ctrl = stand_state(robot, model)
     data.qpos[:] = qpos
     data.ctrl[:] = ctrl
     z0 = float(qpos[2])
@@ -203,9 +227,9 @@ def stand_test(cfg: RobotConfig, model: mujoco.MjModel, seconds: float = 3.0) ->
         mujoco.mj_step(model, data)
         # the toolkit's fall rule with the height scaled to this robot: trunk below 60 % of its stand height
         if is_fallen(data.qpos[2], data.qpos[3:7], min_trunk_height=0.6 * z0):
-            raise RobotConfigError(f"{cfg.path}: the robot does not stand under its PD gains: it falls after "
-                                   f"{(k + 1) * model.opt.timestep:.2f} s (raise gains.kp, or check the standing pose "
-                                   f"and the masses)")
+            raise RobotConfigError(f"{robot.config.path}: the robot does not stand under its PD gains: it falls "
+                                   f"after {(k + 1) * model.opt.timestep:.2f} s (raise gains.kp, or check the "
+                                   f"standing pose and the masses)")
     w, x, y, z = data.qpos[3:7]
     tilt = float(np.arccos(np.clip(1 - 2 * (x * x + y * y), -1, 1)))
     return {"seconds": seconds, "drop_m": z0 - float(data.qpos[2]), "tilt_rad": tilt,

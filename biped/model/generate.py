@@ -391,7 +391,7 @@ def generate_robot_config(spec: RobotSpec | None = None) -> str:
         "# The built-in robot as a robot config (docs/robots.md); limits, torques and masses come from the URDF.",
         f'name = "{ROBOT_NAME}"',
         f'urdf = "{URDF_PATH.name}"',
-        f'mjcf = "{MJCF_ROBOT_PATH.name}"',
+        f'mjcf = "{MJCF_SCENE_PATH.name}"  # the MuJoCo scene: robot, floor and the task\'s sensors',
         f'trunk = "{TRUNK_FRAME}"',
         f'imu = "{IMU_FRAME}"',
         'other_joints = "merge"  # the locked upper body is fixed in the URDF: part of the trunk',

@@ -1,36 +1,34 @@
-"""Loading the MuJoCo scene (robot + floor), with the spec's PD gains and optional sensors left out."""
+"""Loading a robot's MuJoCo scene (robot + floor), with a spec's PD gains and optional sensors left out."""
 
 from __future__ import annotations
 
 import mujoco
 
-from biped.core.constants import MJCF_SCENE_PATH
 from biped.core.robot import RobotSpec
-from biped.model.terrain import TerrainConfig, add_terrain
+from biped.model.robots import Robot, get_robot
+from biped.model.terrain import TerrainConfig
 
 
 def load_scene(spec: RobotSpec | None = None, drop_sensors: tuple[str, ...] = (),
-               terrain: TerrainConfig | None = None) -> mujoco.MjModel:
-    """Load the MuJoCo scene; with ``spec``, override its PD gains (the files hold the defaults).
+               terrain: TerrainConfig | None = None, robot: Robot | str | None = None) -> mujoco.MjModel:
+    """Load ``robot``'s scene (the built-in robot by default); with ``spec``, set its PD gains.
 
     ``drop_sensors`` names sensors to leave out of the compiled model (an unknown name is a one-line error);
-    ``terrain`` adds the heightfield of ``biped.sim.terrain`` (flat: nothing).
+    ``terrain`` adds the heightfield of ``biped.model.terrain`` (flat: nothing).
     """
-    if drop_sensors or (terrain is not None and terrain.kind != "flat"):
-        mj_spec = mujoco.MjSpec.from_file(str(MJCF_SCENE_PATH))
-        by_name = {s.name: s for s in mj_spec.sensors}
-        for name in drop_sensors:
-            if name not in by_name:
-                raise ValueError(f"{MJCF_SCENE_PATH}: no sensor named '{name}' to drop")
-            mj_spec.delete(by_name[name])
-        if terrain is not None:
-            add_terrain(mj_spec, terrain)
-        model = mj_spec.compile()
-    else:
-        model = mujoco.MjModel.from_xml_path(str(MJCF_SCENE_PATH))
+    robot = get_robot(robot)
+    mj_spec = robot.scene_spec(terrain if terrain is not None and terrain.kind != "flat" else None)
+    by_name = {s.name: s for s in mj_spec.sensors}
+    for name in drop_sensors:
+        if name not in by_name:
+            raise ValueError(f"{robot.name}: no sensor named '{name}' to drop")
+        mj_spec.delete(by_name[name])
+    model = mj_spec.compile()
     if spec is not None:
         for i, joint in enumerate(spec.joints):
-            assert model.actuator(i).name == joint.name
+            if model.actuator(i).name != joint.name:
+                raise ValueError(f"{robot.name}: actuator {i} is '{model.actuator(i).name}', the spec's joint "
+                                 f"'{joint.name}' (another robot's spec?)")
             model.actuator_gainprm[i, 0] = joint.kp
             model.actuator_biasprm[i, 1] = -joint.kp
             model.actuator_biasprm[i, 2] = -joint.kd

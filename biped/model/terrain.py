@@ -28,7 +28,6 @@ from typing import ClassVar
 import mujoco
 import numpy as np
 
-from biped.core.constants import FOOT_LINKS
 from biped.core.validate import POSITIVE, Bound, check_fields
 
 #: Terrain kinds, in the order ``mixed`` draws from.
@@ -100,10 +99,10 @@ class TerrainConfig:
 
 
 
-def add_terrain(mj_spec: mujoco.MjSpec, cfg: TerrainConfig) -> None:
+def add_terrain(mj_spec: mujoco.MjSpec, cfg: TerrainConfig, foot_bodies: tuple[str, ...]) -> None:
     """Add the heightfield geom (flat, filled per robot by :meth:`Terrain.apply`) and lower the floor plane.
 
-    Only the feet collide with the heightfield (:data:`_TERRAIN_BIT`); nothing changes for flat terrain.
+    Only the geoms of ``foot_bodies`` collide with the heightfield (:data:`_TERRAIN_BIT`); nothing changes for flat terrain.
     """
     if cfg.kind == "flat":
         return
@@ -117,7 +116,7 @@ def add_terrain(mj_spec: mujoco.MjSpec, cfg: TerrainConfig) -> None:
     geom.pos = [0.0, 0.0, low]  # the world body's geoms are placed once, at compile time
     geom.contype, geom.conaffinity = 0, _TERRAIN_BIT
     geom.friction = floor.friction
-    for link in FOOT_LINKS.values():
+    for link in foot_bodies:
         for foot in mj_spec.body(link).geoms:
             foot.contype |= _TERRAIN_BIT
 

@@ -16,6 +16,7 @@ from biped.core.constants import CONTROL_DT
 from biped.core.falls import FALL_MAX_TILT, FALL_MIN_TRUNK_HEIGHT
 from biped.core.gait import GaitConfig
 from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE, POSITIVE, UNIT, Bound, check_fields, check_values
+from biped.model.robots import BUILTIN_ROBOT, get_robot
 from biped.model.terrain import TerrainConfig
 from biped.sim.randomization import DomainRandomizationConfig
 from biped.task.rewards import REWARDS, RewardKernels, default_reward_scales
@@ -69,6 +70,8 @@ class TaskConfig:
         domain_randomization: off by default.
         terrain: the ground (``biped.model.terrain``; flat by default).
         seed: seed of the task's random generator.
+        robot: the robot: a built-in name or a ``robot.toml`` path (``biped.model.robots``). Its size sets
+            the defaults of the lengths and speeds above (:func:`robot_defaults`).
     """
 
     num_envs: int = 64
@@ -99,6 +102,7 @@ class TaskConfig:
     domain_randomization: DomainRandomizationConfig = field(default_factory=DomainRandomizationConfig)
     terrain: TerrainConfig = field(default_factory=TerrainConfig)
     seed: int = 0
+    robot: str = BUILTIN_ROBOT
 
     #: Allowed ranges of the numbers (types and finiteness come from the annotations).
     BOUNDS: ClassVar[dict[str, Bound]] = {
@@ -128,9 +132,36 @@ class TaskConfig:
         if self.observation not in OBSERVATION_PRESETS:
             raise ValueError(f"TaskConfig.observation must be one of {tuple(OBSERVATION_PRESETS)}, "
                              f"got {self.observation!r}")
+        get_robot(self.robot)  # a one-line RobotConfigError if it is not a usable robot
+        if get_robot(self.robot).config.other_joints != "merge":
+            raise ValueError(f"TaskConfig.robot {self.robot!r}: the task needs other_joints = \"merge\" (joints held "
+                             "by PD are for `biped model` only; docs/robots.md)")
         unknown = set(self.reward_scales) - set(REWARDS)
         if unknown:
             raise ValueError(f"TaskConfig.reward_scales: unknown term(s) {sorted(unknown)}; known: {tuple(REWARDS)}")
+
+
+def robot_defaults(robot: str) -> dict[str, Any]:
+    r"""The defaults that follow the robot's size (``biped.core.robot_dimensions``): none for the built-in robot.
+
+    With the length scale :math:`s` and the speed scale :math:`\sqrt{s}`: the command's vx, vy bounds
+    [m/s] scale by :math:`\sqrt{s}` (ωz keeps its range), the swing height, the fall height and the path
+    lag [m] by :math:`s`, the kernels of the foot-height, footstep and forward terms [m²] by :math:`s^2`.
+    """
+    if robot == BUILTIN_ROBOT:
+        return {}
+    dims = get_robot(robot).dims
+    s, v = dims.length_scale, dims.speed_scale
+    speeds = (v, v, 1.0)
+    kernels = RewardKernels()
+    return {
+        "command_low": tuple(lo * k for lo, k in zip(COMMAND_LOW, speeds, strict=True)),
+        "command_high": tuple(hi * k for hi, k in zip(COMMAND_HIGH, speeds, strict=True)),
+        "gait": {"swing_height": GaitConfig().swing_height * s},
+        "min_trunk_height": FALL_MIN_TRUNK_HEIGHT * s,
+        "max_path_lag": TaskConfig.max_path_lag * s,
+        "kernels": {name: getattr(kernels, name) * s * s for name in ("foot_height", "footstep", "forward")},
+    }
 
 
 def default_config(**overrides: Any) -> TaskConfig:
@@ -146,6 +177,12 @@ def config_from_dict(values: Mapping[str, Any]) -> TaskConfig:
     """
     if not isinstance(values, Mapping):
         raise ValueError(f"task: must be a JSON object, got {values!r}")
+    robot = values.get("robot", BUILTIN_ROBOT)
+    if not isinstance(robot, str) or not robot:
+        raise ValueError(f"task.robot must be a robot name or a robot.toml path, got {robot!r}")
+    sized = robot_defaults(robot)
+    values = {**sized, **values, **{k: {**sized[k], **values[k]} for k in ("gait", "kernels")
+                                    if k in sized and isinstance(values.get(k), Mapping)}}
     nested = {"gait": GaitConfig, "kernels": RewardKernels, "domain_randomization": DomainRandomizationConfig,
               "terrain": TerrainConfig}
     kwargs: dict[str, Any] = {}

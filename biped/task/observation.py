@@ -15,20 +15,19 @@ import numpy as np
 
 from biped.core.frames import roll_pitch_yaw, rotate2d, wrap_angle
 from biped.core.gait import GaitConfig, phase_features
-from biped.core.geometry import stand_trunk_height
 from biped.core.robot import RobotSpec
 from biped.task.state import TaskState
 
 
 def observation_terms(
-    s: TaskState, spec: RobotSpec, gait: GaitConfig, include_joint_targets: bool = True
+    s: TaskState, spec: RobotSpec, stand_trunk_height: float, gait: GaitConfig, include_joint_targets: bool = True
 ) -> dict[str, np.ndarray]:
-    """The observation blocks ``{name: (N, width)}``, in order."""
+    """The observation blocks ``{name: (N, width)}``, in order; ``stand_trunk_height`` [m] is the robot's."""
     roll, pitch, _ = roll_pitch_yaw(s.R_world_trunk)
     yaw_error = wrap_angle(s.yaw - s.yaw_ref)
     v_trunk = np.einsum("nji,nj->ni", s.R_world_trunk, s.v_world_trunk)
     to_ref = rotate2d(-s.yaw, s.p_world_ref - s.p_world_trunk[:, :2])
-    target_pos = np.concatenate([to_ref, (stand_trunk_height(spec) - s.trunk_height)[:, None]], axis=1)
+    target_pos = np.concatenate([to_ref, (stand_trunk_height - s.trunk_height)[:, None]], axis=1)
     steps_xy = rotate2d(-s.yaw[:, None], s.footsteps[:, 1:, :2] - s.p_world_trunk[:, None, :2])
     steps_theta = wrap_angle(s.footsteps[:, 1:, 2] - s.yaw[:, None])
     footsteps = np.concatenate([steps_xy, steps_theta[..., None]], axis=-1).reshape(len(roll), 6)

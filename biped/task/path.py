@@ -19,7 +19,6 @@ import numpy as np
 
 from biped.core.frames import rotate2d, wrap_angle
 from biped.core.gait import GaitConfig
-from biped.core.geometry import HIP_LATERAL, SOLE_FORWARD
 
 
 def path_displacement(command: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -57,7 +56,8 @@ def limit_path_lag(p_world_ref: np.ndarray, p_world_trunk: np.ndarray, max_lag: 
 
 
 def footstep_targets(
-    p_world_ref: np.ndarray, yaw_ref: np.ndarray, command: np.ndarray, gait_time: np.ndarray, gait: GaitConfig
+    p_world_ref: np.ndarray, yaw_ref: np.ndarray, command: np.ndarray, gait_time: np.ndarray, gait: GaitConfig,
+    p_path_sole: tuple[float, float],
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Target sole poses on the reference path at the last and the next two touch-downs.
 
@@ -65,6 +65,8 @@ def footstep_targets(
     half, the left at the end of the second (``biped.core.gait``). Returns ``(targets (N, 3, 3), sides
     (N, 3), path (N, 3, 2))``: (x, y, θ) in the world for the previous, the next and the next-but-one
     footstep, their sides (0 left, 1 right), and the reference pelvis position at each [m].
+    ``p_path_sole`` is the left sole centre (x, y) in the path frame at the standing pose [m]; the right
+    sole's is mirrored.
     """
     half = gait.half_steps
     in_half = np.mod(gait_time, half)
@@ -75,8 +77,9 @@ def footstep_targets(
     dp, dyaw = path_displacement(command, taus * gait.dt)  # (N, 3, 2), (N, 3)
     path = p_world_ref[:, None, :] + rotate2d(yaw_ref[:, None], dp)
     yaw = yaw_ref[:, None] + dyaw
-    p_path_sole = np.stack([np.full(sides.shape, SOLE_FORWARD), np.where(sides == 0, HIP_LATERAL, -HIP_LATERAL)], -1)
-    targets = np.concatenate([path + rotate2d(yaw, p_path_sole), wrap_angle(yaw)[..., None]], axis=-1)
+    forward, lateral = p_path_sole
+    offsets = np.stack([np.full(sides.shape, forward), np.where(sides == 0, lateral, -lateral)], -1)
+    targets = np.concatenate([path + rotate2d(yaw, offsets), wrap_angle(yaw)[..., None]], axis=-1)
     return targets, sides, path
 
 

@@ -60,17 +60,19 @@ def compute_state(
     yaw_ref: np.ndarray,
     gait_time: np.ndarray,
     gait: GaitConfig,
+    p_path_sole: tuple[float, float],
     ground_z: np.ndarray | None = None,
 ) -> TaskState:
     """The :class:`TaskState` of ``N`` robots from MuJoCo ``qpos`` ``(N, 17)``, ``qvel`` ``(N, 16)`` and task arrays.
 
+    ``p_path_sole``: the left sole centre in the path frame at the standing pose (x, y) [m] (the robot's).
     ``ground_z``: ``(N,)`` ground height under each trunk [m] (None: flat ground at 0).
     Every array is a copy or a view of one: the state stays valid after the simulator and the task move on.
     """
     qpos, qvel = np.array(qpos), np.array(qvel)  # one copy each; the fields below are views of them
     quat = qpos[:, 3:7]
     R = Rotation.from_quat(quat, scalar_first=True).as_matrix()
-    footsteps, sides, path = footstep_targets(p_world_ref, yaw_ref, command, gait_time, gait)
+    footsteps, sides, path = footstep_targets(p_world_ref, yaw_ref, command, gait_time, gait, p_path_sole)
     velocity = heading_velocity(R, qvel[:, 0:3], qvel[:, 3:6])
     return TaskState(
         p_world_trunk=qpos[:, 0:3],

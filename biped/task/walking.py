@@ -26,12 +26,12 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from biped.core.constants import JOINT_NAMES, NON_FOOT_BODIES, SIDES
+from biped.core.constants import SIDES
 from biped.core.falls import is_fallen
 from biped.core.frames import yaw_from_matrix
-from biped.core.geometry import stand_trunk_height
 from biped.core.memory import check_memory
-from biped.core.robot import RobotSpec, default_spec, substeps_per_policy_step
+from biped.core.robot import RobotSpec, substeps_per_policy_step
+from biped.model.robots import get_robot
 from biped.model.scene import load_scene
 from biped.model.terrain import Terrain
 from biped.sim.batched import BatchedSim
@@ -81,12 +81,16 @@ class OmniWalkTask:
     def __init__(self, cfg: TaskConfig | None = None, spec: RobotSpec | None = None,
                  dataset: ReferenceDataset | None = None) -> None:
         self.cfg = cfg = cfg or default_config()
-        self.spec = spec = spec or default_spec()
+        self.robot = robot = get_robot(cfg.robot)
+        self.spec = spec = spec or robot.spec
+        if spec.joint_names != robot.spec.joint_names:
+            raise ValueError(f"OmniWalkTask: the spec's joints {spec.joint_names} are not robot "
+                             f"{robot.name!r}'s {robot.spec.joint_names}")
         self.rng = np.random.default_rng(cfg.seed)
         self.dataset = dataset if dataset is not None else resolve_dataset(cfg.reference_dataset)
         # The task reads no accelerations; an accelerometer alone makes MuJoCo run its post-constraint
         # RNE at every substep (7.5 % of a physics step here).
-        base = load_scene(spec, drop_sensors=("imu_acc",), terrain=cfg.terrain)
+        base = load_scene(spec, drop_sensors=("imu_acc",), terrain=cfg.terrain, robot=robot)
         if cfg.solver_iterations is not None:
             base.opt.iterations = cfg.solver_iterations
         if cfg.physics_dt is not None:
@@ -119,11 +123,14 @@ class OmniWalkTask:
             for i in range(base.nsensor)
         }
         columns = np.arange(base.nsensordata)
-        self._torque_cols = np.concatenate([columns[self._sensor[f"{j}_torque"]] for j in JOINT_NAMES])
-        self._contact_cols = np.concatenate([columns[self._sensor[f"{b}_floor_contact"]] for b in NON_FOOT_BODIES])
+        self._torque_cols = np.concatenate([columns[self._sensor[f"{j}_torque"]] for j in spec.joint_names])
+        self._contact_cols = np.concatenate([np.zeros(0, dtype=int)] + [
+            columns[self._sensor[f"{b}_floor_contact"]] for b in robot.non_foot_bodies(base)])
         # each sole's normal force (the first component of its force sensor) and its position, left then right
         self._force_cols = np.array([columns[self._sensor[f"{side}_foot_force"]][0] for side in SIDES])
         self._sole_cols = np.concatenate([columns[self._sensor[f"{side}_foot_pos"]] for side in SIDES])
+        #: the left sole centre in the pelvis path frame at the standing pose [m] (the right one mirrored)
+        self._p_path_sole = (robot.dims.sole_forward, robot.dims.hip_lateral)
         self._lower, self._upper = spec.array("lower"), spec.array("upper")
         self._peak = spec.array("peak_torque")
         self._delay = delays(n, self.rng, dr.action_delay_steps, dr.enabled)
@@ -163,11 +170,12 @@ class OmniWalkTask:
         qpos = self.sim.qpos[sel]
         ground_z = self.terrain.height(qpos[:, :2], sel)
         return compute_state(qpos, self.sim.qvel[sel], self.q_target[sel], self.command[sel], self.p_world_ref[sel],
-                             self.yaw_ref[sel], self.gait_time[sel], self.cfg.gait, ground_z)
+                             self.yaw_ref[sel], self.gait_time[sel], self.cfg.gait, self._p_path_sole, ground_z)
 
     def _observation_terms(self, state: TaskState) -> dict[str, np.ndarray]:
         """The exact observation blocks of a state (``biped.task.observation``)."""
-        return observation_terms(state, self.spec, self.cfg.gait, self.cfg.include_joint_targets)
+        return observation_terms(state, self.spec, self.robot.dims.stand_trunk_height, self.cfg.gait,
+                                 self.cfg.include_joint_targets)
 
     def observation(self) -> np.ndarray:
         """``(N, obs_dim)`` float32 copy of what the robots observe now (their last step's or reset's)."""
@@ -220,7 +228,7 @@ class OmniWalkTask:
         """Stand keyframe with small joint and velocity noise, double support, sampled commands (from ``rng``)."""
         rng = self.rng if rng is None else rng
         qpos = np.zeros((n, self.sim.nq))
-        qpos[:, 2] = stand_trunk_height(self.spec)
+        qpos[:, 2] = self.robot.dims.stand_trunk_height
         qpos[:, 3] = 1.0
         noise = self.cfg.reset_joint_noise
         qpos[:, 7:] = self.spec.nominal_q() + rng.uniform(-noise, noise, size=(n, self.action_dim))

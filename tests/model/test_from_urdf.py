@@ -5,25 +5,25 @@ from __future__ import annotations
 import mujoco
 import pytest
 
-from biped.core.robot_config import RobotConfigError, load_robot
-from biped.core.robot_model import check_robot_model, spec_from_robot
+from biped.core.robot_config import RobotConfigError
+from biped.model.robots import get_robot
 from biped.model.from_urdf import build_scene, check_scene, stand_state, stand_test
 from tests.core.test_robot_config import odd_toml, write_robot
 
 
 def _scene(path):
-    cfg = load_robot(path)
-    facts = check_robot_model(cfg)
-    return cfg, facts, build_scene(cfg, facts, spec_from_robot(cfg, facts))
+    robot = get_robot(path)
+    return robot, robot.facts, build_scene(robot)
 
 
 def test_odd_urdf_robot_builds_matches_pinocchio_and_stands(tmp_path):
     cfg, facts, model = _scene(write_robot(tmp_path))
     assert model.nu == 13  # 12 leg actuators in toolkit order, then the held arm joint
-    assert [model.actuator(i).name for i in range(12)] == list(cfg.joint_names)
+    assert [model.actuator(i).name for i in range(12)] == list(cfg.spec.joint_names)
+    assert cfg.spec.joint_names[-1] == "right_ankle_roll"  # the toolkit's names, by side and role
     assert model.actuator(12).name == "hold_arm_pitch"
     assert model.actuator_forcerange[0].tolist() == [-12.0, 12.0]  # the URDF's effort
-    for name in ("imu_quat", "left_foot_force", "right_foot_pos", "L_AR_J_torque"):
+    for name in ("imu_quat", "left_foot_force", "right_foot_pos", "left_ankle_roll_torque"):
         assert mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, name) >= 0, name
     check = check_scene(cfg, model)
     assert check.mass_error < 1e-9 and check.com_error < 1e-9 and check.sole_error < 1e-9

@@ -79,7 +79,8 @@ def test_path_displacement_arc_by_hand():
 def test_footstep_sides_alternate():
     gait = GaitConfig()
     t = np.array([0.0, 14.0, 15.0, 29.0])
-    targets, sides, _ = footstep_targets(np.zeros((4, 2)), np.zeros(4), np.zeros((4, 3)), t, gait)
+    targets, sides, _ = footstep_targets(np.zeros((4, 2)), np.zeros(4), np.zeros((4, 3)), t, gait,
+                                         (SOLE_FORWARD, HIP_LATERAL))
     assert sides[:, 1].tolist() == [1, 1, 0, 0]  # right lands at the end of the first half
     assert np.all(sides[:, 0] != sides[:, 1]) and np.all(sides[:, 2] == sides[:, 0])
     np.testing.assert_allclose(targets[0, 1, :2], [SOLE_FORWARD, -HIP_LATERAL])  # standing still

@@ -1,0 +1,172 @@
+"""A loaded robot: its config, what its model files say, its spec and size, and its MuJoCo scene.
+
+:func:`get_robot` is how every command finds the robot it works on (``--robot NAME|PATH``; the built-in
+``mou_biped`` by default). It reads and checks the config (:mod:`biped.core.robot_config`), checks it
+against the URDF (:mod:`biped.core.robot_model`), writes the working URDF with the toolkit's names
+(:mod:`biped.core.robot_urdf`) to the cache when the user's names differ, and measures the robot
+(:mod:`biped.core.robot_dimensions`). The scene is the config's MJCF scene where it names one, else it is
+built from the working URDF (:mod:`biped.model.from_urdf`).
+
+A run, a dataset and a shipped policy record :attr:`Robot.name` and :attr:`Robot.content_hash`;
+:func:`check_same_robot` is the one-line error for using one with another robot.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+
+from biped.core.io import write_atomic
+from biped.core.kinematics import RobotKinematics
+from biped.core.robot import RobotSpec
+from biped.core.robot_config import RobotConfig, RobotConfigError, load_robot
+from biped.core.robot_dimensions import RobotDimensions, measure_dimensions
+from biped.core.robot_model import RobotModelFacts, check_robot_model, spec_from_robot
+from biped.core.robot_urdf import foot_link_name, working_urdf
+from biped.model.terrain import TerrainConfig, add_terrain
+
+__all__ = ["BUILTIN_ROBOT", "Robot", "check_same_robot", "get_robot", "robot_cache_dir"]
+
+#: The robot every command uses unless told otherwise.
+BUILTIN_ROBOT = "mou_biped"
+_SIDES = ("left", "right")
+
+
+def robot_cache_dir() -> Path:
+    """Where working URDFs are written: ``~/.cache/biped-omni/robots``."""
+    return Path.home() / ".cache" / "biped-omni" / "robots"
+
+
+def _canonical(cfg: RobotConfig) -> bool:
+    """True when the user's URDF already uses the toolkit's names and needs no merging."""
+    legs = all(joint == f"{side}_{role}" for side in _SIDES for role, joint in cfg.legs[side].items())
+    feet = all(cfg.feet[side] == f"{side}_foot" for side in _SIDES)
+    return legs and feet and cfg.trunk == "trunk" and cfg.imu in (None, "imu") and cfg.other_joints == "merge"
+
+
+def _renamed_spec(spec: RobotSpec) -> RobotSpec:
+    joints = tuple(dataclasses.replace(j, name=f"{j.side}_{j.kind}") for j in spec.joints)
+    pose = {f"{j.side}_{j.kind}": spec.nominal_pose[j.name] for j in spec.joints}
+    return dataclasses.replace(spec, joints=joints, nominal_pose=pose)
+
+
+@dataclass(frozen=True, eq=False)
+class Robot:
+    """One robot, ready for every layer above the model (see the module docstring).
+
+    Attributes:
+        config: The robot config (the user's names).
+        facts: What :func:`~biped.core.robot_model.check_robot_model` read from the user's URDF.
+        spec: Joints in toolkit order under the toolkit's names (``left_knee_pitch``).
+        dims: The robot's size in the standing pose.
+        urdf: The working URDF (toolkit names): Pinocchio and placo read this.
+        content_hash: sha256 of the config and the model files it names.
+    """
+
+    config: RobotConfig
+    facts: RobotModelFacts
+    spec: RobotSpec
+    dims: RobotDimensions
+    urdf: Path
+    content_hash: str
+
+    @property
+    def name(self) -> str:
+        """The config's robot name."""
+        return self.config.name
+
+    @property
+    def roles(self) -> tuple[str, ...]:
+        """Leg roles in toolkit order (5 or 6)."""
+        return self.config.roles
+
+    @property
+    def foot_bodies(self) -> dict[str, str]:
+        """MuJoCo bodies whose geoms are the soles, by side: the foot links of an MJCF scene, the sole frames'
+        bodies of a scene built from the URDF (:mod:`biped.model.from_urdf`)."""
+        if self.config.mjcf is not None:
+            return {side: foot_link_name(side) for side in _SIDES}
+        return {side: f"{side}_foot" for side in _SIDES}
+
+    def kinematics(self) -> RobotKinematics:
+        """A fresh Pinocchio model of the working URDF, joints in toolkit order."""
+        return RobotKinematics(self.urdf, self.spec.joint_names)
+
+    def scene_spec(self, terrain: TerrainConfig | None = None) -> mujoco.MjSpec:
+        """The scene as an editable :class:`mujoco.MjSpec` (robot, floor, sensors, terrain)."""
+        if self.config.mjcf is not None:
+            ms = mujoco.MjSpec.from_file(str(self.config.mjcf))
+        else:
+            from biped.model.from_urdf import scene_spec  # local: from_urdf reads Robot
+
+            ms = scene_spec(self)
+        if terrain is not None:
+            add_terrain(ms, terrain, tuple(self.foot_bodies.values()))
+        return ms
+
+    def non_foot_bodies(self, model: mujoco.MjModel) -> tuple[str, ...]:
+        """Bodies of ``model`` with a ``<body>_floor_contact`` sensor: their floor contact ends an episode."""
+        names = [model.sensor(i).name for i in range(model.nsensor)]
+        return tuple(n[: -len("_floor_contact")] for n in names if n.endswith("_floor_contact"))
+
+
+def _content_hash(cfg: RobotConfig) -> str:
+    """The config's hash, extended with the files its MJCF includes."""
+    import hashlib
+
+    h = hashlib.sha256(cfg.content_hash().encode())
+    if cfg.mjcf is not None:
+        for name in re.findall(r'<include\s+file="([^"]+)"', cfg.mjcf.read_text()):
+            h.update((cfg.mjcf.parent / name).read_bytes())
+    return h.hexdigest()
+
+
+@functools.cache
+def _load(path: Path) -> Robot:
+    cfg = load_robot(path)
+    facts = check_robot_model(cfg)
+    spec = _renamed_spec(spec_from_robot(cfg, facts))
+    content_hash = _content_hash(cfg)
+    if _canonical(cfg):
+        urdf = cfg.urdf
+    else:
+        urdf = robot_cache_dir() / f"{cfg.name}-{content_hash[:12]}" / "robot.urdf"
+        text = working_urdf(cfg)
+        if not urdf.is_file() or urdf.read_text() != text:
+            write_atomic(urdf, text)
+    try:
+        dims = measure_dimensions(urdf, spec)
+    except ValueError as err:
+        raise RobotConfigError(f"{cfg.path}: {err}") from None
+    return Robot(cfg, facts, spec, dims, urdf, content_hash)
+
+
+def get_robot(robot: str | Path | Robot | None = None) -> Robot:
+    """The robot named by a built-in name, a ``robot.toml`` or its folder (None: :data:`BUILTIN_ROBOT`).
+
+    Loaded once per process. Raises:
+        RobotConfigError: The config or its model is unusable (one line naming the file).
+    """
+    if isinstance(robot, Robot):
+        return robot
+    cfg = load_robot(BUILTIN_ROBOT if robot is None else robot)
+    return _load(cfg.path)
+
+
+def check_same_robot(what: str, recorded_name: object, recorded_hash: object, robot: Robot) -> None:
+    """Refuse a run, dataset or policy made for another robot (or other model files).
+
+    Raises:
+        ValueError: One line naming ``what`` and both robots.
+    """
+    if recorded_name != robot.name:
+        raise ValueError(f"{what}: made for robot {recorded_name!r}, not {robot.name!r} (pass --robot {recorded_name})")
+    if recorded_hash is not None and recorded_hash != robot.content_hash:
+        raise ValueError(f"{what}: made for other model files of {robot.name!r} (hash {str(recorded_hash)[:12]}…, "
+                         f"now {robot.content_hash[:12]}…); regenerate or retrain it")
+
