@@ -27,10 +27,9 @@ from pathlib import Path
 
 import numpy as np
 
-from biped.core.constants import MJCF_ROBOT_PATH, URDF_PATH
 from biped.core.io import one_line, read_json, save_json, write_atomic
 from biped.core.kinematics import pinocchio_to_mujoco
-from biped.core.robot import default_spec
+from biped.core.robots import BUILTIN_ROBOT, Robot, check_same_robot, get_robot
 from reference.walk import WalkTrajectory, WalkValidation
 
 __all__ = [
@@ -49,11 +48,14 @@ DATASET_VERSION = 2
 NPZ_NAME = "reference.npz"
 JSON_NAME = "reference.json"
 
+#: Stands for the robot's number of leg joints in :data:`SAMPLE_FIELDS` (read from the arrays, checked
+#: against the robot).
+JOINTS = "joints"
 #: Per-sample arrays: name → trailing shape. Floats are stored as float32 (float64 for time).
-SAMPLE_FIELDS: dict[str, tuple[int, ...]] = {
+SAMPLE_FIELDS: dict[str, tuple[int | str, ...]] = {
     "t": (),
-    "q": (10,),
-    "qd": (10,),
+    "q": (JOINTS,),
+    "qd": (JOINTS,),
     "base_pos": (3,),
     "base_quat": (4,),
     "base_vel": (6,),
@@ -71,13 +73,12 @@ SAMPLE_FIELDS: dict[str, tuple[int, ...]] = {
     "next_step": (),
     "foot_force": (2, 3),
     "cop": (2, 2),
-    "torque_ff": (10,),
+    "torque_ff": (JOINTS,),
     "feasible": (),
 }
 _INT_FIELDS = {"support": np.int8, "next_step": np.int32, "contact": np.bool_, "feasible": np.bool_}
 #: Per-trajectory validation statistics stored as columns of ``validation``.
 VALIDATION_FIELDS: tuple[str, ...] = tuple(f.name for f in fields(WalkValidation))
-SOLE_SIZE = default_spec().sole_size
 
 
 class DatasetError(ValueError):
@@ -91,17 +92,21 @@ def _sha256_files(*paths: Path) -> str:
     return h.hexdigest()
 
 
-def robot_hash() -> str:
-    """sha256 of the robot model bytes: the URDF then the MJCF robot (``robot.xml``)."""
-    return _sha256_files(URDF_PATH, MJCF_ROBOT_PATH)
+def robot_hash(robot: Robot | str | None = None) -> str:
+    """The robot's content hash (``biped.core.robots``: its config and model files), what a dataset records."""
+    return get_robot(robot).content_hash
 
 
-def default_dataset_dir() -> Path:
-    """Default dataset dir: ``$BIPED_REFERENCE_DIR``, else ``~/.cache/biped-omni/reference-v<N>-<hash>``."""
+def default_dataset_dir(robot: Robot | str | None = None) -> Path:
+    """Default dataset dir: ``$BIPED_REFERENCE_DIR`` for the built-in robot, else
+    ``~/.cache/biped-omni/reference-v<N>-<robot>-<hash>``.
+    """
+    robot = get_robot(robot)
     env = os.environ.get("BIPED_REFERENCE_DIR")
-    if env:
+    if env and robot.name == BUILTIN_ROBOT:
         return Path(env)
-    return Path.home() / ".cache" / "biped-omni" / f"reference-v{DATASET_VERSION}-{robot_hash()[:8]}"
+    name = f"reference-v{DATASET_VERSION}-{robot.name}-{robot.content_hash[:8]}"
+    return Path.home() / ".cache" / "biped-omni" / name
 
 
 # ----------------------------------------------------------------------------------------------- dataset
@@ -348,7 +353,7 @@ def save_dataset(dataset: ReferenceDataset, out_dir: str | Path) -> Path:
 # ----------------------------------------------------------------------------------------------- load
 
 
-def load_dataset(path: str | Path, check_robot: bool = True) -> ReferenceDataset:
+def load_dataset(path: str | Path, check_robot: bool = True, robot: Robot | str | None = None) -> ReferenceDataset:
     """Read and check a dataset directory (or its ``reference.json`` / ``reference.npz``).
 
     Checks the format name, the version, the robot hash (against the current model files), the npz
@@ -356,7 +361,8 @@ def load_dataset(path: str | Path, check_robot: bool = True) -> ReferenceDataset
 
     Args:
         path: Dataset directory, or one of its two files.
-        check_robot: Compare the robot hash with the current models.
+        check_robot: Compare the robot and its hash with ``robot``'s current model files.
+        robot: The robot the dataset must be for (None: the one it records).
 
     Raises:
         DatasetError: One line naming the offending file.
@@ -378,13 +384,13 @@ def load_dataset(path: str | Path, check_robot: bool = True) -> ReferenceDataset
             f"{json_path}: dataset version {meta.get('version')!r}, this code reads {DATASET_VERSION}; "
             "regenerate it with `biped reference`"
         )
-    if check_robot:
-        current = robot_hash()
-        if meta.get("robot_hash") != current:
-            raise DatasetError(
-                f"{json_path}: robot hash {str(meta.get('robot_hash'))[:12]}… differs from the current model "
-                f"{current[:12]}… ({URDF_PATH.name}, {MJCF_ROBOT_PATH.name} changed); regenerate the dataset"
-            )
+    recorded = meta.get("robot", BUILTIN_ROBOT)
+    try:
+        robot = get_robot(robot if robot is not None else recorded)
+        if check_robot:
+            check_same_robot(str(json_path), recorded, meta.get("robot_hash"), robot)
+    except ValueError as err:
+        raise DatasetError(f"{json_path}: {err}" if str(json_path) not in str(err) else str(err)) from None
     if not npz_path.is_file():
         raise DatasetError(f"{npz_path}: dataset arrays not found")
     expected_sha = meta.get("npz_sha256")
@@ -395,14 +401,14 @@ def load_dataset(path: str | Path, check_robot: bool = True) -> ReferenceDataset
             arrays = {k: npz[k] for k in npz.files}
     except (zipfile.BadZipFile, OSError, ValueError, EOFError, KeyError) as exc:
         raise DatasetError(f"{npz_path}: corrupt arrays ({one_line(exc)})") from None
-    _check_arrays(npz_path, arrays)
+    _check_arrays(npz_path, arrays, robot.spec.num_joints, robot.dims.sole_size)
     dt = meta.get("dt")
     if isinstance(dt, bool) or not isinstance(dt, (int, float)) or not math.isfinite(dt) or dt <= 0:
         raise DatasetError(f"{json_path}: 'dt' must be a finite number > 0 [s], got {dt!r}")
     return ReferenceDataset(arrays, meta, directory)
 
 
-def _check_arrays(path: Path, a: dict[str, np.ndarray]) -> None:
+def _check_arrays(path: Path, a: dict[str, np.ndarray], joints: int, sole_size: tuple[float, float]) -> None:
     def fail(why: str) -> None:
         raise DatasetError(f"{path}: {why}")
 
@@ -426,8 +432,9 @@ def _check_arrays(path: Path, a: dict[str, np.ndarray]) -> None:
         fail("'footstep_offsets' must match 'offsets' with >= 3 footsteps per trajectory")
     n, m, k = int(offsets[-1]), len(offsets) - 1, int(foff[-1])
     for name, shape in SAMPLE_FIELDS.items():
-        if a[name].shape != (n, *shape):
-            fail(f"array '{name}' has shape {a[name].shape}, expected {(n, *shape)}")
+        expected = (n, *(joints if d == JOINTS else d for d in shape))
+        if a[name].shape != expected:
+            fail(f"array '{name}' has shape {a[name].shape}, expected {expected}")
     for name, shape in (
         ("footsteps", (k, 3)),
         ("footstep_sides", (k,)),
@@ -455,5 +462,5 @@ def _check_arrays(path: Path, a: dict[str, np.ndarray]) -> None:
     # a foot's CoP lies on its sole: within the sole's half diagonal of the sole centre, plus 2 cm for a
     # tilted sole (corners up to ~1 cm above or below the centre shift the CoP by that height x F_xy / F_z)
     reach = np.linalg.norm(a["cop"] - a["feet_pos"][..., :2], axis=-1)
-    if np.any(reach > 0.5 * math.hypot(*SOLE_SIZE) + 0.02):
+    if np.any(reach > 0.5 * math.hypot(*sole_size) + 0.02):
         fail(f"'cop' lies {float(reach.max()):.3f} m from its sole centre, off the sole")

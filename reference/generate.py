@@ -14,8 +14,8 @@ from typing import Any
 
 import numpy as np
 
-from biped.core.constants import MJCF_ROBOT_PATH, URDF_PATH
 from biped.core.io import jsonable, one_line
+from biped.core.robots import BUILTIN_ROBOT, get_robot
 from reference.dataset import (
     DATASET_FORMAT,
     DATASET_VERSION,
@@ -27,7 +27,7 @@ from reference.dataset import (
     robot_hash,
     save_dataset,
 )
-from reference.walk import WalkConfig, WalkGenerationError, WalkGenerator, WalkTrajectory
+from reference.walk import WalkConfig, WalkGenerationError, WalkGenerator, WalkTrajectory, walk_config
 
 
 def _package_versions() -> dict[str, str]:
@@ -120,8 +120,8 @@ def _init_worker(config: WalkConfig, pcfg: object, start: tuple[float, float, fl
     )
 
 
-def _failures(walk: WalkTrajectory, min_zmp_inside: float) -> list[str]:
-    fails = walk.validation.failures()
+def _failures(walk: WalkTrajectory, min_zmp_inside: float, length_scale: float) -> list[str]:
+    fails = walk.validation.failures(length_scale=length_scale)
     if walk.validation.zmp_inside < min_zmp_inside:
         fails.append(f"full-body ZMP inside {walk.validation.zmp_inside:.3f} < {min_zmp_inside:.3f}")
     return fails
@@ -143,7 +143,7 @@ def _one_goal(goal: np.ndarray) -> tuple[WalkTrajectory | None, str | None, bool
         except (footsteps.PlanningError, WalkGenerationError) as exc:
             reason = f"{type(exc).__name__}: {one_line(exc)}"
             continue
-        fails = _failures(walk, min_inside)
+        fails = _failures(walk, min_inside, get_robot(generator.config.robot).dims.length_scale)
         if not fails:
             return walk, None, attempt > 0
         reason = "; ".join(fails)
@@ -160,10 +160,12 @@ def generate_dataset(
     min_zmp_inside: float = 0.0,
     progress: bool = True,
     workers: int | None = None,
+    robot: str = BUILTIN_ROBOT,
 ) -> ReferenceDataset:
     """Plan, generate, validate and save reference walks to ``n_goals`` sampled goals.
 
-    Goals come from ``reference.footsteps.sample_goals(n_goals, seed=seed)``, plans from
+    Goals come from ``reference.footsteps.sample_goals(n_goals, seed=seed)`` in the box sized for the robot
+    (``reference.footsteps.goal_box``), plans from
     ``reference.footsteps.plan``. A walk that fails :meth:`WalkValidation.failures` (landing error, joint
     limits, velocity limits, the full-body ZMP outside its supports, contact forces that cannot realise it,
     torques over the limits) or whose full-body ZMP inside share is below ``min_zmp_inside`` is re-planned
@@ -180,6 +182,7 @@ def generate_dataset(
         min_zmp_inside: Reject trajectories whose full-body ZMP is inside less often than this [-].
         progress: Show a tqdm progress bar.
         workers: Worker processes (None: one per CPU core the process may use; 1: in this process).
+        robot: The robot (a built-in name or a ``robot.toml`` path); ``config``, if given, must be for it.
 
     Returns:
         The dataset (also written to ``out_dir``).
@@ -194,10 +197,12 @@ def generate_dataset(
         workers = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ValueError(f"workers must be an int >= 1, got {workers!r}")
-    config = config or WalkConfig()
-    out = Path(out_dir) if out_dir is not None else default_dataset_dir()
-    goals = footsteps.sample_goals(n_goals, seed=seed)
-    pcfg = planner_config if planner_config is not None else footsteps.PlannerConfig()
+    config = config or walk_config(robot)
+    if config.robot != robot:
+        raise ValueError(f"generate_dataset: the walk config is for robot {config.robot!r}, not {robot!r}")
+    out = Path(out_dir) if out_dir is not None else default_dataset_dir(robot)
+    goals = footsteps.sample_goals(n_goals, *footsteps.goal_box(robot), seed=seed)
+    pcfg = planner_config if planner_config is not None else footsteps.planner_config(robot)
     trajs: list[WalkTrajectory] = []
     rejected: list[dict[str, object]] = []
     repaired: list[int] = []
@@ -245,8 +250,9 @@ def generate_dataset(
         "format": DATASET_FORMAT,
         "version": DATASET_VERSION,
         "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-        "robot_hash": robot_hash(),
-        "robot_files": [str(Path(URDF_PATH).name), str(Path(MJCF_ROBOT_PATH).name)],
+        "robot": get_robot(robot).name,
+        "robot_hash": robot_hash(robot),
+        "robot_config": str(get_robot(robot).config.path),
         "parameters": {
             "n_goals": int(n_goals),
             "seed": int(seed),
@@ -271,18 +277,19 @@ def generate_dataset(
     return dataset
 
 
-def load_or_generate(path: str | Path | None = None, progress: bool = True, **kwargs: object) -> ReferenceDataset:
-    """Load the dataset at ``path`` (default :func:`default_dataset_dir`), generating it first if absent.
+def load_or_generate(path: str | Path | None = None, progress: bool = True, robot: str = BUILTIN_ROBOT,
+                     **kwargs: object) -> ReferenceDataset:
+    """Load ``robot``'s dataset at ``path`` (default :func:`default_dataset_dir`), generating it first if absent.
 
-    A dataset of another version or robot is regenerated; a corrupt one raises :class:`DatasetError`.
-    ``kwargs`` go to :func:`generate_dataset`.
+    A dataset of another version or of older model files is regenerated; one of another robot or a corrupt
+    one raises :class:`DatasetError`. ``kwargs`` go to :func:`generate_dataset`.
     """
-    directory = Path(path) if path is not None else default_dataset_dir()
+    directory = Path(path) if path is not None else default_dataset_dir(robot)
     if (directory / JSON_NAME).is_file():
         try:
-            return load_dataset(directory)
+            return load_dataset(directory, robot=robot)
         except DatasetError as exc:
-            stale = "version" in str(exc) or "robot hash" in str(exc)
+            stale = "version" in str(exc) or "other model files" in str(exc)
             if not stale:
                 raise
-    return generate_dataset(out_dir=directory, progress=progress, **kwargs)  # type: ignore[arg-type]
+    return generate_dataset(out_dir=directory, progress=progress, robot=robot, **kwargs)  # type: ignore[arg-type]

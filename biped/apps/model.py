@@ -10,11 +10,10 @@ from dataclasses import asdict
 from biped.apps.args import number_arg
 from biped.core.constants import LEG_JOINT_KINDS
 from biped.core.robot import PAPER_KD, PAPER_KP, default_spec
-from biped.core.robot_config import load_robot
+from biped.core.robots import get_robot
 from biped.core.validate import Bound
 from biped.model.checks import damping_table, robot_facts, stand_test
 from biped.model.from_urdf import build_scene, check_scene
-from biped.model.robots import get_robot
 from biped.model.from_urdf import stand_test as stand_from_urdf
 
 
@@ -83,9 +82,8 @@ def run(args: argparse.Namespace) -> int:
     print(f"stand pose: trunk at {facts.stand_trunk_height:.4f} m, CoM at "
           f"({facts.p_world_com_stand[0]:+.4f}, {facts.p_world_com_stand[1]:+.4f}, {facts.p_world_com_stand[2]:.4f}) m")
     print(f"{'joint':<20}{'range [rad]':>18}{'torque [Nm]':>13}{'vel [rad/s]':>13}{'kp':>7}{'kd':>6}")
-    names = dict(zip(spec.joint_names, cfg.joint_names, strict=True))
     for j in spec.joints:
-        print(f"{names[j.name]:<20}{j.lower:>+8.3f} .. {j.upper:<+7.3f}{j.peak_torque:>13.1f}{j.max_velocity:>13.2f}"
+        print(f"{j.name:<20}{j.lower:>+8.3f} .. {j.upper:<+7.3f}{j.peak_torque:>13.1f}{j.max_velocity:>13.2f}"
               f"{j.kp:>7.0f}{j.kd:>6.0f}")
     for label, result in (("default gains", stand), ("paper gains kp 80 / kd 5", paper)):
         if result is None:

@@ -9,9 +9,11 @@ number :math:`v^2 / (g l)`); the gait keeps its timing and turning rates keep th
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, TypeVar
 
 import numpy as np
 import pinocchio as pin
@@ -19,7 +21,9 @@ import pinocchio as pin
 from biped.core.geometry import SHANK, THIGH
 from biped.core.robot import RobotSpec
 
-__all__ = ["REFERENCE_LEG_LENGTH", "RobotDimensions", "measure_dimensions"]
+__all__ = ["REFERENCE_LEG_LENGTH", "RobotDimensions", "measure_dimensions", "scaled"]
+
+T = TypeVar("T")
 
 #: The built-in robot's leg length [m]: the length the toolkit's default lengths and speeds are set for.
 REFERENCE_LEG_LENGTH = THIGH + SHANK
@@ -93,3 +97,22 @@ def measure_dimensions(urdf: Path, spec: RobotSpec) -> RobotDimensions:
         leg_length=leg_length,
         sole_size=spec.sole_size,
     )
+
+
+def _times(value: Any, factor: float) -> Any:  # noqa: ANN401 - a float or a tuple of floats
+    return tuple(v * factor for v in value) if isinstance(value, tuple) else value * factor
+
+
+def scaled(config: T, dims: RobotDimensions, lengths: tuple[str, ...] = (), areas: tuple[str, ...] = (),
+           speeds: tuple[str, ...] = (), **fixed: Any) -> T:  # noqa: ANN401
+    r"""A copy of a dataclass config sized for a robot (fields of floats or tuples of floats).
+
+    ``lengths`` [m] are multiplied by :math:`s`, ``areas`` [m²] by :math:`s^2`, ``speeds`` [m/s] by
+    :math:`\sqrt{s}`. ``fixed`` sets other fields in the same step (a config may check fields against each other). The
+    built-in robot (:math:`s = 1`) gets its config back unchanged.
+    """
+    s, v = dims.length_scale, dims.speed_scale
+    changes = {name: _times(getattr(config, name), s) for name in lengths}
+    changes |= {name: _times(getattr(config, name), s * s) for name in areas}
+    changes |= {name: _times(getattr(config, name), v) for name in speeds}
+    return dataclasses.replace(config, **changes, **fixed)  # type: ignore[type-var]

@@ -1,15 +1,17 @@
-"""A MuJoCo scene from a robot config and its URDF alone, checked against Pinocchio and stood under its PD.
+"""A MuJoCo scene from a robot's working URDF alone, checked against Pinocchio and stood under its PD.
 
 For a robot that comes as a CAD export (a URDF, STL meshes where present) :func:`build_scene` makes what
-the toolkit needs, with MuJoCo's own URDF import and :class:`mujoco.MjSpec` edits:
+the toolkit needs from the working URDF (:mod:`biped.core.robot_urdf`: the toolkit's names, merged joints
+fixed), with MuJoCo's own URDF import and :class:`mujoco.MjSpec` edits:
 
 * a free joint on the trunk (every link's mass kept: fixed links are not fused away);
-* a floor, a light, and a sole box per foot (the config's sole size) as the only geoms that collide;
+* a floor, a light, and a sole box per foot (the config's sole size) where the sole frame is; the foot
+  link's own shapes give way to it; every other link's shapes collide with the floor (not with each
+  other) and carry a ``<body>_floor_contact`` sensor, since their touching the floor ends an episode;
 * position actuators on the leg joints, in toolkit order, with the config's gains by role and the URDF's
-  effort limits as force ranges; the other joints held at the standing pose by PD (``other_joints =
-  "hold"``, the gains of the hip pitch) or welded to their parent (``"merge"``);
-* sole sites, the IMU site and the sensors the task reads (IMU, foot touch, foot poses, joint torques);
-* a ``stand`` keyframe: the standing pose with the soles on the floor.
+  effort limits as force ranges; with ``other_joints = "hold"`` the other joints are held at the standing
+  pose by PD with the gains of the hip pitch (``biped model`` only: the task needs ``"merge"``);
+* sole sites, the IMU site and the sensors the task reads (IMU, foot touch, foot poses, joint torques).
 
 :func:`check_scene` compares it with Pinocchio (mass, CoM and sole poses over random poses) and
 :func:`stand_test` holds the stand under the PD gains; each failure is one line naming the robot.
@@ -24,17 +26,18 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
+from biped.core.constants import SOLE_FRICTION
 from biped.core.falls import is_fallen
 from biped.core.robot import ARMATURE
 from biped.core.robot_config import RobotConfigError
 from biped.core.robot_urdf import foot_link_name
 
 if TYPE_CHECKING:
-    from biped.model.robots import Robot
+    from biped.core.robots import Robot
 
 __all__ = ["SceneCheck", "build_scene", "check_scene", "scene_spec", "stand_state", "stand_test"]
 
-_FOOT_CONTACT = 4  # collision bit of the soles; the floor collides with it only
+_FOOT_CONTACT = 4  # collision bit of the floor's partners (soles and links); no link collides with another
 
 
 @dataclass(frozen=True)
@@ -68,6 +71,7 @@ def scene_spec(robot: Robot) -> mujoco.MjSpec:
         ms = mujoco.MjSpec.from_file(str(robot.urdf))
     except ValueError as err:
         raise RobotConfigError(f"{cfg.path}: MuJoCo cannot load {cfg.urdf.name} ({str(err).splitlines()[0]})") from None
+    ms.compiler.discardvisual = False  # keep every link's shapes: they collide with the floor and show in a viewer
     ms.compiler.fusestatic = False  # keep the sole and IMU links as bodies: their frames carry the sites
     ms.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE  # the URDF's inertials only
     ms.option.timestep = spec.physics_dt
@@ -84,13 +88,13 @@ def scene_spec(robot: Robot) -> mujoco.MjSpec:
             colliding.append(body)
     world = ms.worldbody
     world.add_geom(type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05], name="floor",
-                   contype=_FOOT_CONTACT, conaffinity=0, rgba=[0.8, 0.8, 0.8, 1], friction=[1.0, 0.005, 0.0001])
+                   contype=_FOOT_CONTACT, conaffinity=0, rgba=[0.8, 0.8, 0.8, 1], friction=list(SOLE_FRICTION))
     world.add_light(pos=[0, 0, 3], dir=[0, 0, -1])
     half = [spec.sole_size[0] / 2, spec.sole_size[1] / 2]
     for side in ("left", "right"):
         sole = ms.body(f"{side}_foot")
         sole.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[half[0], half[1], 0.005], pos=[0, 0, 0.005],
-                      name=f"{side}_sole_geom", contype=0, conaffinity=_FOOT_CONTACT, friction=[1.0, 0.005, 0.0001])
+                      name=f"{side}_sole_geom", contype=0, conaffinity=_FOOT_CONTACT, friction=list(SOLE_FRICTION))
         sole.add_site(name=f"{side}_foot", pos=[0, 0, 0])
         sole.add_site(name=f"{side}_foot_touch", type=mujoco.mjtGeom.mjGEOM_BOX,
                       size=[half[0], half[1], 0.02], pos=[0, 0, 0.005])
@@ -133,8 +137,9 @@ def scene_spec(robot: Robot) -> mujoco.MjSpec:
         s = ms.add_sensor(name=f"{j.name}_torque", type=mujoco.mjtSensor.mjSENS_ACTUATORFRC, objname=j.name)
         s.objtype = mujoco.mjtObj.mjOBJ_ACTUATOR
     for body in colliding:  # the scene sensors: a non-foot body on the floor ends an episode
-        ms.add_sensor(name=f"{body}_floor_contact", type=mujoco.mjtSensor.mjSENS_CONTACT, objtype=mujoco.mjtObj.mjOBJ_BODY,
-                      objname=body, reftype=mujoco.mjtObj.mjOBJ_BODY, refname="world", intprm=[1, 0, 1])
+        ms.add_sensor(name=f"{body}_floor_contact", type=mujoco.mjtSensor.mjSENS_CONTACT,
+                      objtype=mujoco.mjtObj.mjOBJ_BODY, objname=body, reftype=mujoco.mjtObj.mjOBJ_BODY,
+                      refname="world", intprm=[1, 0, 1])
     return ms
 
 

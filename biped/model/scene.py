@@ -1,23 +1,50 @@
-"""Loading a robot's MuJoCo scene (robot + floor), with a spec's PD gains and optional sensors left out."""
+"""A robot's MuJoCo scene (robot, floor, the task's sensors), with a spec's PD gains and sensors left out.
+
+The scene is the config's MJCF where it names one (the built-in robot's ``scene.xml``), else it is built
+from the working URDF (:mod:`biped.model.from_urdf`).
+"""
 
 from __future__ import annotations
 
 import mujoco
 
 from biped.core.robot import RobotSpec
-from biped.model.robots import Robot, get_robot
-from biped.model.terrain import TerrainConfig
+from biped.core.robots import Robot, get_robot
+from biped.model.terrain import TerrainConfig, add_terrain
+
+__all__ = ["load_scene", "non_foot_bodies", "scene_spec"]
+
+#: Suffix of the scene sensors that report a body's contact with the floor.
+FLOOR_CONTACT = "_floor_contact"
+
+
+def scene_spec(robot: Robot, terrain: TerrainConfig | None = None) -> mujoco.MjSpec:
+    """The scene as an editable :class:`mujoco.MjSpec`, with ``terrain``'s heightfield if it is not flat."""
+    if robot.config.mjcf is not None:
+        ms = mujoco.MjSpec.from_file(str(robot.config.mjcf))
+    else:
+        from biped.model.from_urdf import scene_spec as from_urdf  # local: from_urdf is the heavier path
+
+        ms = from_urdf(robot)
+    if terrain is not None and terrain.kind != "flat":
+        add_terrain(ms, terrain, tuple(robot.foot_bodies.values()))
+    return ms
+
+
+def non_foot_bodies(model: mujoco.MjModel) -> tuple[str, ...]:
+    """Bodies with a ``<body>_floor_contact`` sensor: their floor contact ends an episode."""
+    names = [model.sensor(i).name for i in range(model.nsensor)]
+    return tuple(n[: -len(FLOOR_CONTACT)] for n in names if n.endswith(FLOOR_CONTACT))
 
 
 def load_scene(spec: RobotSpec | None = None, drop_sensors: tuple[str, ...] = (),
                terrain: TerrainConfig | None = None, robot: Robot | str | None = None) -> mujoco.MjModel:
-    """Load ``robot``'s scene (the built-in robot by default); with ``spec``, set its PD gains.
+    """Compile ``robot``'s scene (the built-in robot by default); with ``spec``, set its PD gains.
 
-    ``drop_sensors`` names sensors to leave out of the compiled model (an unknown name is a one-line error);
-    ``terrain`` adds the heightfield of ``biped.model.terrain`` (flat: nothing).
+    ``drop_sensors`` names sensors to leave out of the compiled model (an unknown name is a one-line error).
     """
     robot = get_robot(robot)
-    mj_spec = robot.scene_spec(terrain if terrain is not None and terrain.kind != "flat" else None)
+    mj_spec = scene_spec(robot, terrain)
     by_name = {s.name: s for s in mj_spec.sensors}
     for name in drop_sensors:
         if name not in by_name:

@@ -102,7 +102,8 @@ class TerrainConfig:
 def add_terrain(mj_spec: mujoco.MjSpec, cfg: TerrainConfig, foot_bodies: tuple[str, ...]) -> None:
     """Add the heightfield geom (flat, filled per robot by :meth:`Terrain.apply`) and lower the floor plane.
 
-    Only the geoms of ``foot_bodies`` collide with the heightfield (:data:`_TERRAIN_BIT`); nothing changes for flat terrain.
+    Only the geoms of ``foot_bodies`` collide with the heightfield (:data:`_TERRAIN_BIT`); nothing changes for
+    flat terrain.
     """
     if cfg.kind == "flat":
         return

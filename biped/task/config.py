@@ -15,8 +15,9 @@ from typing import Any, ClassVar
 from biped.core.constants import CONTROL_DT
 from biped.core.falls import FALL_MAX_TILT, FALL_MIN_TRUNK_HEIGHT
 from biped.core.gait import GaitConfig
+from biped.core.robot_dimensions import scaled
+from biped.core.robots import BUILTIN_ROBOT, get_robot
 from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE, POSITIVE, UNIT, Bound, check_fields, check_values
-from biped.model.robots import BUILTIN_ROBOT, get_robot
 from biped.model.terrain import TerrainConfig
 from biped.sim.randomization import DomainRandomizationConfig
 from biped.task.rewards import REWARDS, RewardKernels, default_reward_scales
@@ -70,7 +71,7 @@ class TaskConfig:
         domain_randomization: off by default.
         terrain: the ground (``biped.model.terrain``; flat by default).
         seed: seed of the task's random generator.
-        robot: the robot: a built-in name or a ``robot.toml`` path (``biped.model.robots``). Its size sets
+        robot: the robot: a built-in name or a ``robot.toml`` path (``biped.core.robots``). Its size sets
             the defaults of the lengths and speeds above (:func:`robot_defaults`).
     """
 
@@ -151,16 +152,17 @@ def robot_defaults(robot: str) -> dict[str, Any]:
     if robot == BUILTIN_ROBOT:
         return {}
     dims = get_robot(robot).dims
-    s, v = dims.length_scale, dims.speed_scale
-    speeds = (v, v, 1.0)
-    kernels = RewardKernels()
+    v = dims.speed_scale
+    task = scaled(TaskConfig(), dims, lengths=("min_trunk_height", "max_path_lag"))
+    gait = scaled(GaitConfig(), dims, lengths=("swing_height",))
+    kernels = scaled(RewardKernels(), dims, areas=("foot_height", "footstep", "forward"))
     return {
-        "command_low": tuple(lo * k for lo, k in zip(COMMAND_LOW, speeds, strict=True)),
-        "command_high": tuple(hi * k for hi, k in zip(COMMAND_HIGH, speeds, strict=True)),
-        "gait": {"swing_height": GaitConfig().swing_height * s},
-        "min_trunk_height": FALL_MIN_TRUNK_HEIGHT * s,
-        "max_path_lag": TaskConfig.max_path_lag * s,
-        "kernels": {name: getattr(kernels, name) * s * s for name in ("foot_height", "footstep", "forward")},
+        "command_low": (COMMAND_LOW[0] * v, COMMAND_LOW[1] * v, COMMAND_LOW[2]),  # ωz [rad/s] keeps its range
+        "command_high": (COMMAND_HIGH[0] * v, COMMAND_HIGH[1] * v, COMMAND_HIGH[2]),
+        "min_trunk_height": task.min_trunk_height,
+        "max_path_lag": task.max_path_lag,
+        "gait": dataclasses.asdict(gait),
+        "kernels": dataclasses.asdict(kernels),
     }
 
 

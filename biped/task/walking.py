@@ -31,8 +31,8 @@ from biped.core.falls import is_fallen
 from biped.core.frames import yaw_from_matrix
 from biped.core.memory import check_memory
 from biped.core.robot import RobotSpec, substeps_per_policy_step
-from biped.model.robots import get_robot
-from biped.model.scene import load_scene
+from biped.core.robots import get_robot
+from biped.model.scene import load_scene, non_foot_bodies
 from biped.model.terrain import Terrain
 from biped.sim.batched import BatchedSim
 from biped.sim.randomization import delays, randomized_models
@@ -125,7 +125,7 @@ class OmniWalkTask:
         columns = np.arange(base.nsensordata)
         self._torque_cols = np.concatenate([columns[self._sensor[f"{j}_torque"]] for j in spec.joint_names])
         self._contact_cols = np.concatenate([np.zeros(0, dtype=int)] + [
-            columns[self._sensor[f"{b}_floor_contact"]] for b in robot.non_foot_bodies(base)])
+            columns[self._sensor[f"{b}_floor_contact"]] for b in non_foot_bodies(base)])
         # each sole's normal force (the first component of its force sensor) and its position, left then right
         self._force_cols = np.array([columns[self._sensor[f"{side}_foot_force"]][0] for side in SIDES])
         self._sole_cols = np.concatenate([columns[self._sensor[f"{side}_foot_pos"]] for side in SIDES])

@@ -171,7 +171,7 @@
     <child link="l_hip_yaw_link"/>
     <origin xyz="0 0.045 -0.035" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-0.8" upper="0.8" effort="7" velocity="7"/>
+    <limit lower="-0.8" upper="0.8" effort="7" velocity="8"/>
     <dynamics damping="0.1" friction="0"/>
   </joint>
   <link name="l_hip_roll_link">
@@ -194,7 +194,7 @@
     <child link="l_hip_roll_link"/>
     <origin xyz="0 0 -0.03" rpy="0 0 0"/>
     <axis xyz="1 0 0"/>
-    <limit lower="-0.5" upper="0.5" effort="8" velocity="7"/>
+    <limit lower="-0.5" upper="0.5" effort="8" velocity="8"/>
     <dynamics damping="0.1" friction="0"/>
   </joint>
   <link name="l_thigh">
@@ -217,7 +217,7 @@
     <child link="l_thigh"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
-    <limit lower="-0.8" upper="1.6" effort="12" velocity="7"/>
+    <limit lower="-0.8" upper="1.6" effort="12" velocity="10"/>
     <dynamics damping="0.1" friction="0"/>
   </joint>
   <link name="l_shank">
@@ -240,7 +240,7 @@
     <child link="l_shank"/>
     <origin xyz="0 0 -0.15" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
-    <limit lower="-2.4" upper="0" effort="12" velocity="7"/>
+    <limit lower="-2.4" upper="0" effort="12" velocity="10"/>
     <dynamics damping="0.1" friction="0"/>
   </joint>
   <link name="l_ankle_link">
@@ -263,7 +263,7 @@
     <child link="l_ankle_link"/>
     <origin xyz="0 0 -0.15" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
-    <limit lower="-1.2" upper="1.2" effort="8" velocity="7"/>
+    <limit lower="-1.2" upper="1.2" effort="8" velocity="10"/>
     <dynamics damping="0.1" friction="0"/>
   </joint>
   <link name="l_foot">
@@ -286,7 +286,7 @@
     <child link="l_foot"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="1 0 0"/>
-    <limit lower="-0.5" upper="0.5" effort="8" velocity="7"/>
+    <limit lower="-0.5" upper="0.5" effort="8" velocity="8"/>
     <dynamics damping="0.1" friction="0"/>
   </joint>
   <link name="l_sole"/>
@@ -315,7 +315,7 @@
     <child link="r_hip_yaw_link"/>
     <origin xyz="0 -0.045 -0.035" rpy="0 0 0"/>
     <axis xyz="0 0 -1"/>
-    <limit lower="-0.8" upper="0.8" effort="7" velocity="7"/>
+    <limit lower="-0.8" upper="0.8" effort="7" velocity="8"/>
     <dynamics damping="0.1" friction="0"/>
   </joint>
   <link name="r_hip_roll_link">
@@ -338,7 +338,7 @@
     <child link="r_hip_roll_link"/>
     <origin xyz="0 0 -0.03" rpy="0 0 0"/>
     <axis xyz="-1 0 0"/>
-    <limit lower="-0.5" upper="0.5" effort="8" velocity="7"/>
+    <limit lower="-0.5" upper="0.5" effort="8" velocity="8"/>
     <dynamics damping="0.1" friction="0"/>
   </joint>
   <link name="r_thigh">
@@ -361,7 +361,7 @@
     <child link="r_thigh"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
-    <limit lower="-0.8" upper="1.6" effort="12" velocity="7"/>
+    <limit lower="-0.8" upper="1.6" effort="12" velocity="10"/>
     <dynamics damping="0.1" friction="0"/>
   </joint>
   <link name="r_shank">
@@ -384,7 +384,7 @@
     <child link="r_shank"/>
     <origin xyz="0 0 -0.15" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
-    <limit lower="-2.4" upper="0" effort="12" velocity="7"/>
+    <limit lower="-2.4" upper="0" effort="12" velocity="10"/>
     <dynamics damping="0.1" friction="0"/>
   </joint>
   <link name="r_ankle_link">
@@ -407,7 +407,7 @@
     <child link="r_ankle_link"/>
     <origin xyz="0 0 -0.15" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
-    <limit lower="-1.2" upper="1.2" effort="8" velocity="7"/>
+    <limit lower="-1.2" upper="1.2" effort="8" velocity="10"/>
     <dynamics damping="0.1" friction="0"/>
   </joint>
   <link name="r_foot">
@@ -430,7 +430,7 @@
     <child link="r_foot"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="-1 0 0"/>
-    <limit lower="-0.5" upper="0.5" effort="8" velocity="7"/>
+    <limit lower="-0.5" upper="0.5" effort="8" velocity="8"/>
     <dynamics damping="0.1" friction="0"/>
   </joint>
   <link name="r_sole"/>

@@ -83,44 +83,55 @@ import numpy as np
 import pinocchio as pin
 import qpsolvers
 
-from biped.core.constants import FOOT_LINKS, GRAVITY, MJCF_ROBOT_PATH, SIDES
+from biped.core.constants import GRAVITY, SIDES, SOLE_FRICTION
 from biped.core.kinematics import RobotKinematics
+from biped.core.robots import Robot, get_robot
 from biped.core.support import edge_signed_distances, polygon_edges
 from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE, POSITIVE, Bound, check_fields, float_array
 from reference.dynamics.contact_qp import solve_contact_qp
 
-__all__ = ["ContactWrenchConfig", "ContactWrenches", "contact_wrenches", "model_friction"]
+__all__ = ["ContactWrenchConfig", "ContactWrenches", "contact_wrenches", "mjcf_friction", "model_friction"]
 
 _CORNERS = 4
 #: Corner signs (x, y) in the sole frame, counter-clockwise as in ``biped.core.support.sole_corners``.
 _CORNER_SIGNS = np.array([[1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0], [1.0, -1.0]])
 
 
-def model_friction(mjcf_path: Path | str = MJCF_ROBOT_PATH) -> float:
-    """Smallest sliding friction coefficient among the geoms of the foot bodies of an MJCF model [-].
+def model_friction(robot: Robot | str | None = None) -> float:
+    """Smallest sliding friction coefficient among the geoms of a robot's feet [-].
 
     MuJoCo gives a contact between two geoms of equal priority the larger of their two sliding frictions, so
     a foot geom's own value is a lower bound of every foot-floor contact's friction, whatever the floor's
     (the shipped scene's floor inherits the same ``friction="1 0.005 0.0001"`` default as the feet). Using
-    the lower bound keeps the feasibility check conservative.
-
-    Args:
-        mjcf_path: The robot (or scene) MJCF; its bodies ``FOOT_LINKS`` must exist and carry geoms.
+    the lower bound keeps the feasibility check conservative. A robot without MJCF gets the soles of
+    ``biped.model.from_urdf``: :data:`~biped.core.constants.SOLE_FRICTION`.
 
     Raises:
-        ValueError: The model has no foot body or the foot bodies no geom (one line).
+        ValueError: The MJCF has no foot body or the foot bodies no geom (one line).
+    """
+    robot = get_robot(robot)
+    if robot.config.mjcf is None:
+        return SOLE_FRICTION[0]
+    return mjcf_friction(robot.config.mjcf, tuple(robot.foot_bodies.values()))
+
+
+def mjcf_friction(mjcf_path: Path | str, foot_bodies: tuple[str, ...] = ("left_foot_link", "right_foot_link")) -> float:
+    """Smallest sliding friction among the geoms of ``foot_bodies`` in an MJCF (see :func:`model_friction`).
+
+    Raises:
+        ValueError: The model has no such body or they carry no geom (one line).
     """
     import mujoco  # local: only this function needs MuJoCo
 
     model = mujoco.MjModel.from_xml_path(str(mjcf_path))
     values = []
-    for body in FOOT_LINKS.values():
+    for body in foot_bodies:
         body_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, body)
         if body_id < 0:
             raise ValueError(f"mjcf_path {mjcf_path}: no body '{body}'")
         values.extend(model.geom_friction[model.geom_bodyid == body_id, 0].tolist())
     if not values:
-        raise ValueError(f"mjcf_path {mjcf_path}: the foot bodies {', '.join(FOOT_LINKS.values())} have no geom")
+        raise ValueError(f"mjcf_path {mjcf_path}: the foot bodies {', '.join(foot_bodies)} have no geom")
     return float(min(values))
 
 

@@ -14,22 +14,22 @@ Frames and conventions:
 
 Modules, lowest first:
     * :mod:`~reference.footsteps.plans`: :class:`Footstep`, :class:`FootstepPlan`, plan files, the errors.
-    * :mod:`~reference.footsteps.config`: :class:`PlannerConfig`, the action set, stance-frame step geometry.
+    * :mod:`~reference.footsteps.config`: :class:`PlannerConfig` (:func:`planner_config` per robot), the action set, stance-frame step geometry.
     * :mod:`~reference.footsteps.grid` and :mod:`~reference.footsteps.grid_io`: :class:`GridMap` and its
       map_server files.
     * :mod:`~reference.footsteps.check`: :func:`check_plan`, :func:`plan_cost`.
     * :mod:`~reference.footsteps.heuristic`, :mod:`~reference.footsteps.fast_path`,
       :mod:`~reference.footsteps.ara`: the search pieces behind :mod:`~reference.footsteps.planner`
       (:func:`plan`, :func:`plan_many`).
-    * :mod:`~reference.footsteps.goals`: :func:`sample_goals`.
+    * :mod:`~reference.footsteps.goals`: :func:`sample_goals`, :func:`goal_box`.
 
 Only numpy, scipy, PyYAML, Pillow, the standard library and ``biped.core`` are used: this is the lowest
 layer above ``biped.core`` and must not import other ``biped`` modules, ``learning`` or ``reference.walk``.
 """
 
 from reference.footsteps.check import check_plan, plan_cost
-from reference.footsteps.config import DEFAULT_CONFIG, PlannerConfig
-from reference.footsteps.goals import sample_goals
+from reference.footsteps.config import DEFAULT_CONFIG, PlannerConfig, planner_config
+from reference.footsteps.goals import goal_box, sample_goals
 from reference.footsteps.grid import GridMap
 from reference.footsteps.planner import plan, plan_many
 from reference.footsteps.plans import (
@@ -57,5 +57,7 @@ __all__ = [
     "plan",
     "plan_cost",
     "plan_many",
+    "goal_box",
+    "planner_config",
     "sample_goals",
 ]

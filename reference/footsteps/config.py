@@ -15,11 +15,14 @@ from __future__ import annotations
 import functools
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
+from typing import Any, ClassVar
 
 import numpy as np
 
 from biped.core.frames import wrap_angle
+from biped.core.robot_dimensions import scaled
+from biped.core.robots import BUILTIN_ROBOT, get_robot
 from reference.footsteps.plans import Pose, Side
 
 
@@ -89,6 +92,10 @@ class PlannerConfig:
     fast_path: bool = True
     grid_heuristic: bool = True
     reachability_check: bool = True
+
+    #: The lengths [m] that follow the robot's size (:func:`planner_config`); the soles come from the robot.
+    LENGTHS: ClassVar[tuple[str, ...]] = ("sole_clearance", "dx_min", "dx_max", "dy_min", "dy_max",
+                                          "goal_tolerance_xy", "lattice_xy")
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -316,3 +323,15 @@ def _within_bounds(d: Pose, cfg: PlannerConfig, tol: float = 1e-9) -> bool:
         and cfg.dy_min - tol <= d[1] <= cfg.dy_max + tol
         and cfg.dtheta_min - tol <= d[2] <= cfg.dtheta_max + tol
     )
+
+
+def planner_config(robot: str = BUILTIN_ROBOT, **overrides: Any) -> PlannerConfig:  # noqa: ANN401
+    """The default planner config for ``robot``: its soles and hip offset, the step bounds sized for it.
+
+    Lengths scale with the robot's leg (``biped.core.robot_dimensions.scaled``); the built-in robot gets the
+    defaults.
+    """
+    dims = get_robot(robot).dims
+    sized = scaled(PlannerConfig(), dims, lengths=PlannerConfig.LENGTHS, sole_length=dims.sole_size[0],
+                   sole_width=dims.sole_size[1], foot_separation=2.0 * dims.hip_lateral)
+    return replace(sized, **overrides) if overrides else sized

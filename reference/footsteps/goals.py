@@ -7,11 +7,23 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from biped.core.robots import BUILTIN_ROBOT, get_robot
+
+#: The built-in robot's goal box: (x [m], y [m], θ [rad]) lower and upper corners (see :func:`sample_goals`).
+GOAL_LOW = (0.0, -1.0, -math.pi / 2)
+GOAL_HIGH = (1.0, 1.0, math.pi / 2)
+
+
+def goal_box(robot: str = BUILTIN_ROBOT) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+    """``(low, high)`` goal corners for ``robot``: the distances scale with its leg (``length_scale``)."""
+    s = get_robot(robot).dims.length_scale
+    return ((GOAL_LOW[0] * s, GOAL_LOW[1] * s, GOAL_LOW[2]), (GOAL_HIGH[0] * s, GOAL_HIGH[1] * s, GOAL_HIGH[2]))
+
 
 def sample_goals(
     n: int = 800,
-    low: Sequence[float] = (0.0, -1.0, -math.pi / 2),
-    high: Sequence[float] = (1.0, 1.0, math.pi / 2),
+    low: Sequence[float] = GOAL_LOW,
+    high: Sequence[float] = GOAL_HIGH,
     seed: int | None = 0,
 ) -> np.ndarray:
     """Draw goal midpoint poses uniformly from a box.

@@ -27,7 +27,7 @@ smoother), :mod:`~reference.walk.supports` (support phases, contacts and polygon
 :mod:`~reference.walk.assemble` (the output trajectory and its validation).
 """
 
-from reference.walk.config import WalkConfig
+from reference.walk.config import WalkConfig, walk_config
 from reference.walk.generator import WalkGenerator, generate_walk
 from reference.walk.signals import finite_difference_states
 from reference.walk.trajectory import (
@@ -45,6 +45,7 @@ __all__ = [
     "FootstepLike",
     "finite_difference_states",
     "WalkConfig",
+    "walk_config",
     "WalkGenerationError",
     "WalkGenerator",
     "WalkTrajectory",

@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import asdict, dataclass, field, fields
+from typing import Any, ClassVar
 
 from biped.core.constants import GRAVITY
 from biped.core.gait import GaitConfig
+from biped.core.robot_dimensions import scaled
+from biped.core.robots import BUILTIN_ROBOT, get_robot
 
-__all__ = ["OPTIMIZERS", "WalkConfig"]
+__all__ = ["OPTIMIZERS", "WalkConfig", "walk_config"]
 
 #: CoM sources of the walk generator (``WalkConfig.optimizer``).
 OPTIMIZERS = ("lipm", "centroidal")
@@ -60,6 +64,9 @@ class WalkConfig:
         velocity_limit_scale: The IK's velocity limits as a share of Table 1's [-]; below 1 so that the
             walk leaves the policy and the PD loop headroom (the dataset's target: ≤ 0.9x everywhere).
         ground_z: Floor height [m].
+        robot: The robot (a built-in name or a ``robot.toml`` path, ``biped.core.robots``); with ankle roll
+            the foot roll/pitch tasks are hard (the foot can stay flat wherever it is placed).
+            :func:`walk_config` sizes the lengths above (:data:`LENGTHS`) for it.
     """
 
     com_height: float = 0.67
@@ -92,6 +99,11 @@ class WalkConfig:
     velocity_limits: bool = True
     velocity_limit_scale: float = 0.9
     ground_z: float = 0.0
+    robot: str = BUILTIN_ROBOT
+
+    #: The lengths [m] that follow the robot's size (:func:`walk_config`); the swing height is the gait's, the
+    #: CoM height follows the standing CoM.
+    LENGTHS: ClassVar[tuple[str, ...]] = ("zmp_margin", "zmp_qp_margin", "zmp_qp_tolerance", "zmp_qp_trust_region")
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -178,3 +190,16 @@ class WalkConfig:
     def as_dict(self) -> dict[str, object]:
         """JSON-ready dict of the parameters (the gait config nested)."""
         return asdict(self)
+
+
+def walk_config(robot: str = BUILTIN_ROBOT, **overrides: Any) -> WalkConfig:  # noqa: ANN401
+    """The default walk config sized for ``robot`` (``biped.core.robot_dimensions.scaled``), with overrides.
+
+    The CoM height keeps the built-in robot's ratio to the standing CoM height (0.67 m of 0.689 m).
+    """
+    dims = get_robot(robot).dims
+    gait = scaled(GaitConfig(), dims, lengths=("swing_height",))
+    ratio = WalkConfig.com_height / get_robot(BUILTIN_ROBOT).dims.stand_com_height
+    sized = scaled(WalkConfig(), dims, lengths=WalkConfig.LENGTHS, gait=gait, robot=robot,
+                   com_height=WalkConfig.com_height if robot == BUILTIN_ROBOT else ratio * dims.stand_com_height)
+    return dataclasses.replace(sized, **overrides) if overrides else sized

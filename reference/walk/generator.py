@@ -18,11 +18,10 @@ import numpy as np
 import placo
 from scipy.spatial.transform import Rotation
 
-from biped.core.constants import FOOT_FRAMES, GRAVITY, URDF_PATH
+from biped.core.constants import FOOT_FRAMES, GRAVITY
 from biped.core.frames import mean_angle
 from biped.core.io import one_line
-from biped.core.kinematics import RobotKinematics
-from biped.core.robot import RobotSpec, default_spec
+from biped.core.robots import get_robot
 from biped.core.zmp import zmp_from_centroidal
 from reference.dynamics.centroidal import CentroidalConfig, CentroidalPlan
 from reference.dynamics.contact_wrench import ContactWrenchConfig, contact_wrenches, model_friction
@@ -65,23 +64,23 @@ class WalkGenerator:
     """Turns footstep plans into whole-body walks with placo; reuse one instance (loading placo costs ~50 ms).
 
     Args:
-        config: Walk parameters.
-        spec: Robot spec (joint limits, sole size); ``default_spec()`` if None.
+        config: Walk parameters; ``config.robot`` is the robot (its working URDF, joint limits, sole size).
     """
 
-    def __init__(self, config: WalkConfig | None = None, spec: RobotSpec | None = None) -> None:
+    def __init__(self, config: WalkConfig | None = None) -> None:
         self.config = config or WalkConfig()
-        self.spec = spec or default_spec()
+        robot = get_robot(self.config.robot)
+        self.spec = robot.spec
         with _quiet_fds():
-            self.robot = placo.HumanoidRobot(str(URDF_PATH))
-        self.kin = RobotKinematics()
+            self.robot = placo.HumanoidRobot(str(robot.urdf))
+        self.kin = robot.kinematics()
         if list(self.robot.model.names) != list(self.kin.model.names):
             raise RuntimeError("placo and Pinocchio models disagree on the joint order")
         for j in self.spec.joints:
             self.robot.set_joint_limits(j.name, j.lower, j.upper)
             self.robot.set_velocity_limit(j.name, self.config.velocity_limit_scale * j.max_velocity)
         self._q_stand = self._stand_configuration()
-        self.wrench_config = ContactWrenchConfig(friction=model_friction())
+        self.wrench_config = ContactWrenchConfig(friction=model_friction(robot))
         self.params = self._parameters()
         self.wpg = placo.WalkPatternGenerator(self.robot, self.params)
         self.solver = placo.KinematicsSolver(self.robot)
@@ -93,8 +92,10 @@ class WalkGenerator:
         w = self.config
         self.tasks.left_foot_task.position().configure("left_foot_position", "hard", 1.0)
         self.tasks.right_foot_task.position().configure("right_foot_position", "hard", 1.0)
-        self.tasks.left_foot_task.orientation().configure("left_foot_orientation", "soft", w.foot_orientation_weight)
-        self.tasks.right_foot_task.orientation().configure("right_foot_orientation", "soft", w.foot_orientation_weight)
+        # with ankle roll a foot can stay flat wherever it lands: its roll and pitch are hard constraints
+        flat = ("hard", 1.0) if "ankle_roll" in robot.roles else ("soft", w.foot_orientation_weight)
+        self.tasks.left_foot_task.orientation().configure("left_foot_orientation", *flat)
+        self.tasks.right_foot_task.orientation().configure("right_foot_orientation", *flat)
         # the WalkTasks foot orientation keeps roll and pitch (world x, y); yaw gets its own, stiffer task
         self.yaw_tasks = []
         for side, task in (("left", self.tasks.left_foot_task), ("right", self.tasks.right_foot_task)):

@@ -108,6 +108,7 @@ class WalkValidation:
         zmp_outside_tol: float = 0.02,
         min_contact_feasible: float = 0.9,
         min_torque_within: float = 0.0,
+        length_scale: float = 1.0,
     ) -> list[str]:
         """Descriptions of the hard checks this trajectory fails (empty if it passes).
 
@@ -123,8 +124,11 @@ class WalkValidation:
             min_torque_within: Smallest accepted share of samples with every torque within its limit [-]; 0 by
                 default: the walks need more knee and ankle torque than Table 1 gives on about a quarter of
                 their samples (docs/reference.md), which are kept and reported.
+            length_scale: The robot's length scale (``biped.core.robot_dimensions``): the tolerances in metres
+                above are the built-in robot's and are multiplied by it.
         """
         out = []
+        landing_tol, com_tol, zmp_outside_tol = (t * length_scale for t in (landing_tol, com_tol, zmp_outside_tol))
         if not self.landing_yaw_error_max <= yaw_tol:
             out.append(f"landing yaw error {self.landing_yaw_error_max:.3f} rad > {yaw_tol:.3f} rad")
         if not self.foot_tilt_max <= tilt_tol:

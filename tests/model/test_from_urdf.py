@@ -6,7 +6,7 @@ import mujoco
 import pytest
 
 from biped.core.robot_config import RobotConfigError
-from biped.model.robots import get_robot
+from biped.core.robots import get_robot
 from biped.model.from_urdf import build_scene, check_scene, stand_state, stand_test
 from tests.core.test_robot_config import odd_toml, write_robot
 

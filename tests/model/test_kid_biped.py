@@ -9,9 +9,10 @@ import pytest
 
 from biped.core.robot_config import LEG_ROLES, load_robot
 from biped.core.robot_model import check_robot_model
+from biped.core.robots import get_robot
 from biped.model.from_urdf import build_scene, check_scene, stand_state, stand_test
 from biped.model.kid_biped import generate_kid_config, generate_kid_urdf, generated_kid_files
-from biped.model.robots import get_robot
+from biped.model.scene import non_foot_bodies
 
 
 @pytest.fixture(scope="module")
@@ -43,10 +44,10 @@ def test_config_and_model_checks(kid):
     assert cfg.joint_names[:6] == ("l_hip_yaw", "l_hip_roll", "l_hip_pitch", "l_knee", "l_ankle_pitch", "l_ankle_roll")
     assert cfg.joint_names[6:] == tuple("r" + n[1:] for n in cfg.joint_names[:6])
     assert set(facts.other_joints) == {"waist_yaw", "l_shoulder_pitch", "r_shoulder_pitch"}
-    assert cfg.other_joints == "hold"
+    assert cfg.other_joints == "merge"
     assert 5.0 <= facts.total_mass <= 10.0
     for j in facts.joints:  # kid-size servos, read from the URDF
-        assert 4.0 <= j.effort <= 12.0 and 6.0 <= j.velocity <= 8.0 and j.damping > 0, j.name
+        assert 4.0 <= j.effort <= 12.0 and 6.0 <= j.velocity <= 10.0 and j.damping > 0, j.name
     knee = next(j for j in facts.joints if j.role == "knee_pitch")
     assert knee.lower == pytest.approx(-2.4) and knee.upper == 0.0
 
@@ -94,11 +95,10 @@ def test_stand_puts_the_soles_flat_under_the_hips_and_the_head_at_kid_height(kid
 
 def test_scene_matches_pinocchio(kid):
     model = _scene(kid)
-    assert model.nu == 15  # 12 leg actuators in toolkit order, then the held waist and shoulders
+    assert model.nu == 12 and model.nq == 7 + 12  # 12 leg actuators in toolkit order; waist, shoulders merged
     assert [model.actuator(i).name for i in range(12)] == list(kid.spec.joint_names)
-    assert {model.actuator(i).name for i in range(12, 15)} == {f"hold_{n}" for n in kid.facts.other_joints}
     assert model.actuator_forcerange[3].tolist() == [-12.0, 12.0]  # the knee's effort, from the URDF
-    assert {"torso", "head", "l_forearm", "l_shank"} <= set(kid.non_foot_bodies(model))
+    assert {"torso", "head", "l_forearm", "l_shank"} <= set(non_foot_bodies(model))
     check = check_scene(kid, model)
     assert check.mass_error < 1e-9 and check.com_error < 1e-9 and check.sole_error < 1e-9
 
@@ -113,5 +113,5 @@ def test_stands_under_its_pd_gains(kid, dt):
     data.qpos[:], data.ctrl[:] = stand_state(kid, model)
     for _ in range(int(round(1.0 / model.opt.timestep))):
         mujoco.mj_step(model, data)
-    for body in kid.non_foot_bodies(model):
+    for body in non_foot_bodies(model):
         assert data.sensor(f"{body}_floor_contact").data[0] == 0, body

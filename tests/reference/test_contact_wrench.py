@@ -17,6 +17,7 @@ from biped.core.constants import GRAVITY
 from biped.core.kinematics import RobotKinematics
 from biped.core.robot import default_spec
 from reference.dynamics import ContactWrenchConfig, ContactWrenches, contact_wrenches, model_friction
+from reference.dynamics.contact_wrench import mjcf_friction
 
 SPEC = default_spec()
 SOLE = SPEC.sole_size
@@ -175,7 +176,7 @@ def test_horizontal_acceleration_beyond_the_inner_octagon_is_infeasible(kin, sta
 
 
 def test_model_friction_reads_the_foot_geoms(tmp_path):
-    assert model_friction() == 1.0
+    assert model_friction() == 1.0 and model_friction("kid_biped") == 1.0
     bodies = "".join(
         f'<body name="{side}_foot_link" pos="0 {y} 0.1"><freejoint/>'
         f'<geom type="box" size="0.1 0.05 0.01" friction="{mu} 0.005 0.0001"/></body>'
@@ -183,10 +184,10 @@ def test_model_friction_reads_the_foot_geoms(tmp_path):
     )
     path = tmp_path / "feet.xml"
     path.write_text(f"<mujoco><worldbody>{bodies}</worldbody></mujoco>")
-    assert model_friction(path) == pytest.approx(0.7)
+    assert mjcf_friction(path) == pytest.approx(0.7)
     path.write_text('<mujoco><worldbody><body name="x"><freejoint/><geom size="0.1"/></body></worldbody></mujoco>')
     with pytest.raises(ValueError, match="left_foot_link"):
-        model_friction(path)
+        mjcf_friction(path)
 
 
 # -- torques and consistency ---------------------------------------------------------------------------------

@@ -1,11 +1,11 @@
-"""A loaded robot: its config, what its model files say, its spec and size, and its MuJoCo scene.
+"""A loaded robot: its config, what its model files say, its spec under the toolkit's names, and its size.
 
 :func:`get_robot` is how every command finds the robot it works on (``--robot NAME|PATH``; the built-in
 ``mou_biped`` by default). It reads and checks the config (:mod:`biped.core.robot_config`), checks it
 against the URDF (:mod:`biped.core.robot_model`), writes the working URDF with the toolkit's names
 (:mod:`biped.core.robot_urdf`) to the cache when the user's names differ, and measures the robot
-(:mod:`biped.core.robot_dimensions`). The scene is the config's MJCF scene where it names one, else it is
-built from the working URDF (:mod:`biped.model.from_urdf`).
+(:mod:`biped.core.robot_dimensions`). Its MuJoCo scene is :func:`biped.model.scene.load_scene`'s: the
+config's MJCF scene where it names one, else built from the working URDF (:mod:`biped.model.from_urdf`).
 
 A run, a dataset and a shipped policy record :attr:`Robot.name` and :attr:`Robot.content_hash`;
 :func:`check_same_robot` is the one-line error for using one with another robot.
@@ -19,8 +19,6 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-import mujoco
-
 from biped.core.io import write_atomic
 from biped.core.kinematics import RobotKinematics
 from biped.core.robot import RobotSpec
@@ -28,7 +26,6 @@ from biped.core.robot_config import RobotConfig, RobotConfigError, load_robot
 from biped.core.robot_dimensions import RobotDimensions, measure_dimensions
 from biped.core.robot_model import RobotModelFacts, check_robot_model, spec_from_robot
 from biped.core.robot_urdf import foot_link_name, working_urdf
-from biped.model.terrain import TerrainConfig, add_terrain
 
 __all__ = ["BUILTIN_ROBOT", "Robot", "check_same_robot", "get_robot", "robot_cache_dir"]
 
@@ -87,8 +84,10 @@ class Robot:
 
     @property
     def foot_bodies(self) -> dict[str, str]:
-        """MuJoCo bodies whose geoms are the soles, by side: the foot links of an MJCF scene, the sole frames'
-        bodies of a scene built from the URDF (:mod:`biped.model.from_urdf`)."""
+        """MuJoCo bodies whose geoms are the soles, by side.
+
+        The foot links of an MJCF scene; the sole frames' bodies of a scene built from the URDF.
+        """
         if self.config.mjcf is not None:
             return {side: foot_link_name(side) for side in _SIDES}
         return {side: f"{side}_foot" for side in _SIDES}
@@ -96,23 +95,6 @@ class Robot:
     def kinematics(self) -> RobotKinematics:
         """A fresh Pinocchio model of the working URDF, joints in toolkit order."""
         return RobotKinematics(self.urdf, self.spec.joint_names)
-
-    def scene_spec(self, terrain: TerrainConfig | None = None) -> mujoco.MjSpec:
-        """The scene as an editable :class:`mujoco.MjSpec` (robot, floor, sensors, terrain)."""
-        if self.config.mjcf is not None:
-            ms = mujoco.MjSpec.from_file(str(self.config.mjcf))
-        else:
-            from biped.model.from_urdf import scene_spec  # local: from_urdf reads Robot
-
-            ms = scene_spec(self)
-        if terrain is not None:
-            add_terrain(ms, terrain, tuple(self.foot_bodies.values()))
-        return ms
-
-    def non_foot_bodies(self, model: mujoco.MjModel) -> tuple[str, ...]:
-        """Bodies of ``model`` with a ``<body>_floor_contact`` sensor: their floor contact ends an episode."""
-        names = [model.sensor(i).name for i in range(model.nsensor)]
-        return tuple(n[: -len("_floor_contact")] for n in names if n.endswith("_floor_contact"))
 
 
 def _content_hash(cfg: RobotConfig) -> str:
