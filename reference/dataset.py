@@ -98,8 +98,9 @@ def robot_hash(robot: Robot | str | None = None) -> str:
 
 
 def default_dataset_dir(robot: Robot | str | None = None) -> Path:
-    """Default dataset dir: ``$BIPED_REFERENCE_DIR`` for the built-in robot, else
-    ``~/.cache/biped-omni/reference-v<N>-<robot>-<hash>``.
+    """Default dataset dir: ``~/.cache/biped-omni/reference-v<N>-<robot>-<hash>``.
+
+    ``$BIPED_REFERENCE_DIR`` replaces it for the built-in robot.
     """
     robot = get_robot(robot)
     env = os.environ.get("BIPED_REFERENCE_DIR")

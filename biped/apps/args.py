@@ -56,3 +56,21 @@ def output_file_arg(*suffixes: str) -> Callable[[str], Path]:
 
     parse.__name__ = "file"
     return parse
+
+
+def add_robot_argument(parser: argparse.ArgumentParser, what: str = "the robot") -> None:
+    """``--robot NAME|PATH``: a built-in robot's name or a ``robot.toml`` (or its folder); checked when parsed."""
+    parser.add_argument("--robot", type=robot_arg, default=None, metavar="NAME|PATH",
+                        help=f"{what}: a built-in robot's name or a robot.toml path (default mou_biped; "
+                             "docs/robots.md)")
+
+
+def robot_arg(text: str) -> str:
+    """``argparse`` type of ``--robot``: the name, or the config's resolved path (a bad robot is one line)."""
+    from biped.core.robot_config import RobotConfigError, builtin_robots, load_robot
+
+    try:
+        cfg = load_robot(text)
+    except RobotConfigError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
+    return text if text in builtin_robots() else str(cfg.path)

@@ -6,12 +6,12 @@ import argparse
 import json
 from pathlib import Path
 
-from biped.apps.args import number_arg
+from biped.apps.args import add_robot_argument, number_arg
 from biped.core.io import save_json
+from biped.core.robots import BUILTIN_ROBOT
 from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE, UNIT
 from reference.generate import generate_dataset
-from reference.walk import WalkConfig
-from reference.walk.config import OPTIMIZERS
+from reference.walk.config import OPTIMIZERS, walk_config
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -59,6 +59,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="instead of generating: recompute the full-body ZMP of every walk of DATASET from its stored q(t) "
         "(reference.audit) and print the figures of docs/reference.md's targets",
     )
+    add_robot_argument(parser, "the robot to generate walks for")
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     parser.add_argument("--json", action="store_true", help="print the metadata's statistics as JSON")
 
@@ -73,11 +74,13 @@ def run(args: argparse.Namespace) -> int:
         return _compare(args)
     if getattr(args, "audit", None) is not None:
         return _audit(args)
+    robot = getattr(args, "robot", None) or BUILTIN_ROBOT
     ds = generate_dataset(
         n_goals=args.goals,
         seed=args.seed,
         out_dir=args.out,
-        config=WalkConfig(optimizer=getattr(args, "optimizer", "lipm")),
+        robot=robot,
+        config=walk_config(robot, optimizer=getattr(args, "optimizer", "lipm")),
         min_zmp_inside=args.min_zmp_inside,
         progress=not args.no_progress,
         workers=getattr(args, "workers", None),
@@ -96,7 +99,8 @@ def run(args: argparse.Namespace) -> int:
         return 0
     size = sum(f.stat().st_size for f in Path(ds.path or ".").glob("reference.*"))
     print(
-        f"wrote {ds.path} ({ds.n_trajectories} walks, {ds.n_samples} samples at {1 / ds.dt:g} Hz, "
+        f"robot {meta['robot']}: wrote {ds.path} ({ds.n_trajectories} walks, {ds.n_samples} samples at "
+        f"{1 / ds.dt:g} Hz, "
         f"{stats['duration_s']:.0f} s of gait, {size / 1e6:.1f} MB) in {gen['wall_s']:.1f} s "
         f"({gen['realtime_ratio_cpu']:.0f}x real time per core); "
         f"{len(rejected)} of {args.goals} goals rejected"
@@ -163,13 +167,13 @@ def _compare(args: argparse.Namespace) -> int:
 
 def _audit(args: argparse.Namespace) -> int:
     """``biped reference --audit DATASET``: the targets' figures recomputed from the stored walks alone."""
-    from biped.core.kinematics import RobotKinematics
-    from biped.core.robot import default_spec
+    from biped.core.robots import get_robot
     from reference.audit import audit_summary, audit_walk
     from reference.dataset import load_dataset
 
-    ds = load_dataset(args.audit)
-    kin, spec = RobotKinematics(), default_spec()
+    ds = load_dataset(args.audit, robot=getattr(args, "robot", None))
+    robot = get_robot(ds.meta.get("robot", BUILTIN_ROBOT))
+    kin, spec = robot.kinematics(), robot.spec
     audits = [audit_walk(kin, ds.trajectory(i), ds.dt, spec.sole_size, spec.array("max_velocity"))
               for i in range(ds.n_trajectories)]
     s = {"walks": ds.n_trajectories, **audit_summary(audits)}

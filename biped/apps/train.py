@@ -15,8 +15,9 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any, ClassVar
 
-from biped.apps.args import json_object_arg, number_arg
+from biped.apps.args import add_robot_argument, json_object_arg, number_arg
 from biped.core.io import read_json, save_json
+from biped.core.robots import check_same_robot, get_robot
 from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE, Bound, check_fields, check_values
 from biped.task.config import TaskConfig, config_from_dict, config_to_dict
 from biped.task.vec_env import TaskEnv
@@ -108,8 +109,11 @@ def build_runner(settings: TrainSettings, out_dir: Path, progress: bool) -> tupl
     env = TaskEnv(OmniWalkTask(task_cfg), num_levels=CURRICULUM.num_levels)
     learner, parts = build(spec, env.obs_dim, env.action_dim, env.num_envs, settings.seed, learner_overrides,
                            settings.device, num_initial_states=env.num_initial_states, mirror=env.mirror)
+    robot = env.task.robot
     config = {
         "settings": dataclasses.asdict(settings),
+        # what a resume, an evaluation and a shipped policy check they are given the same robot by
+        "robot": {"name": robot.name, "hash": robot.content_hash, "config": str(robot.config.path)},
         "task": config_to_dict(task_cfg),
         "algorithm": spec.name,
         "learner": dataclasses.asdict(learner_config(spec, learner_overrides)),
@@ -222,6 +226,10 @@ def resume(out_dir: Path | str, total_samples: int | None = None, device: str | 
         if device is not None:
             saved["device"] = device
         settings, pinned = keep_saved_config(TrainSettings(**saved), saved_config)
+        recorded = saved_config.get("robot", {})
+        if isinstance(recorded, dict) and recorded:
+            _, _, task_cfg = _configs(settings)
+            check_same_robot(f"{out_dir}", recorded.get("name"), recorded.get("hash"), get_robot(task_cfg.robot))
         if pinned:
             _report(f"resume: keeping this run's {', '.join(pinned)} (today's defaults differ)")
         _remove_temporaries(out_dir)
@@ -259,7 +267,7 @@ RUN_FLAGS = {"algo": "--algo", "envs": "--envs", "seed": "--seed", "out": "--out
              "task": "--task", "learner": "--learner", "init_from": "--init-from",
              "checkpoint_every": "--checkpoint-every", "no_replay": "--no-replay", "no_init_agent": "--no-init-agent",
              "no_curriculum": "--no-curriculum", "fixed_entropy": "--fixed-entropy", "async_update": "--async-update",
-             "env_groups": "--env-groups"}
+             "env_groups": "--env-groups", "robot": "--robot"}
 DEFAULT_STEPS = 5_000_000
 
 
@@ -300,6 +308,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="PPO-based algorithms: learn in the background while the next rollout is collected "
                              "(one iteration of policy lag)")
     parser.add_argument("--device", default=None, help="torch device for the learner (default: cuda if available)")
+    add_robot_argument(parser, "the robot to train (its size sets the task's defaults; a run records it)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -332,9 +341,14 @@ def run(args: argparse.Namespace) -> int:
         if args.fixed_entropy is not None:
             ablations["fixed_entropy"] = args.fixed_entropy
         defaults = TrainSettings()
+        task = dict(args.task or {})
+        if args.robot is not None:
+            if task.get("robot", args.robot) != args.robot:
+                raise ValueError(f"--robot {args.robot} and --task's robot {task['robot']!r} disagree")
+            task["robot"] = args.robot
         settings = default_train_settings(
             algo=algo, total_samples=DEFAULT_STEPS if args.steps is None else args.steps,
-            num_envs=defaults.num_envs if args.envs is None else args.envs, seed=seed, task=args.task or {},
+            num_envs=defaults.num_envs if args.envs is None else args.envs, seed=seed, task=task,
             learner=learner, device=args.device, ablations=ablations, init_from=args.init_from,
             checkpoint_every=defaults.checkpoint_every if args.checkpoint_every is None else args.checkpoint_every,
             env_groups=defaults.env_groups if args.env_groups is None else args.env_groups)

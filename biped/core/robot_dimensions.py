@@ -18,6 +18,7 @@ from typing import Any, TypeVar
 import numpy as np
 import pinocchio as pin
 
+from biped.core.falls import FALL_MIN_TRUNK_HEIGHT
 from biped.core.geometry import SHANK, THIGH
 from biped.core.robot import RobotSpec
 
@@ -53,6 +54,11 @@ class RobotDimensions:
     def length_scale(self) -> float:
         """:math:`s = l / l_{ref}`: how this robot's default lengths compare with the built-in robot's."""
         return self.leg_length / REFERENCE_LEG_LENGTH
+
+    @property
+    def fall_height(self) -> float:
+        """Trunk height below which the robot has fallen [m]: the built-in robot's, times :math:`s`."""
+        return FALL_MIN_TRUNK_HEIGHT * self.length_scale
 
     @property
     def speed_scale(self) -> float:

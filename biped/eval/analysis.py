@@ -18,7 +18,7 @@ from biped.core.constants import GRAVITY
 from biped.core.frames import heading_velocity, roll_pitch_yaw, wrap_angle, yaw_from_matrix
 from biped.core.gait import foot_height_targets
 from biped.core.kinematics import RobotKinematics
-from biped.core.robot import default_spec
+from biped.core.robots import BUILTIN_ROBOT, get_robot
 from biped.core.support import polygon_signed_distance, support_polygon
 from biped.core.zmp import zmp_from_centroidal
 from biped.eval.contact_zmp import MIN_NORMAL_FORCE
@@ -122,14 +122,14 @@ class TraceAnalysis:
         return self.T_feet[:, :, :3, 3]
 
 
-_KIN: dict[int, RobotKinematics] = {}
+_KIN: dict[tuple[int, str], RobotKinematics] = {}
 
 
-def _kinematics() -> RobotKinematics:
-    pid = os.getpid()
-    if pid not in _KIN:
-        _KIN[pid] = RobotKinematics()
-    return _KIN[pid]
+def _kinematics(robot: str = BUILTIN_ROBOT) -> RobotKinematics:
+    key = (os.getpid(), robot)
+    if key not in _KIN:
+        _KIN[key] = get_robot(robot).kinematics()
+    return _KIN[key]
 
 
 def _centroidal_zmp(com: np.ndarray, dh_lin: np.ndarray, dh_ang: np.ndarray, mass: float) -> np.ndarray:
@@ -155,7 +155,7 @@ def centroidal_quantities(
         qvel: ``(T, 16)`` MuJoCo velocities.
         dt: Sample period [s].
         segment: ``(T,)`` segment ids (differences never cross a boundary); None: one segment.
-        kin: Pinocchio model (a cached default if None).
+        kin: Pinocchio model (the built-in robot's, cached, if None).
 
     Returns:
         ``(T_feet (T, 2, 4, 4), p_world_com (T, 3) [m], p_world_zmp (T, 2) [m])``.
@@ -212,10 +212,11 @@ def analyze_trace(trace: Trace, sole_size: tuple[float, float] | None = None,
 
     Args:
         trace: The rollout.
-        sole_size: Sole (length, width) [m]; the robot spec's if None.
-        kin: Pinocchio model (a cached default if None).
+        sole_size: Sole (length, width) [m]; the trace's robot's if None.
+        kin: Pinocchio model (the trace's robot's, cached, if None).
     """
-    size = sole_size or default_spec().sole_size
+    size = sole_size or get_robot(trace.robot).dims.sole_size
+    kin = kin or _kinematics(trace.robot)
     T = len(trace)
     feet, com, zmp = centroidal_quantities(trace.qpos, trace.qvel, trace.dt, trace.segment, kin)
     contact = trace.contact.astype(bool)

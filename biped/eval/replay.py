@@ -16,12 +16,13 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from biped.core.constants import MJCF_SCENE_PATH
 from biped.core.falls import fall_reason, is_fallen
 from biped.core.frames import tilt_from_quat
 from biped.core.robot import substeps_per_policy_step
+from biped.core.robots import get_robot
 from biped.eval.contact_zmp import ContactZmp
-from biped.eval.trace import Trace, reference_arrays, reference_fields
+from biped.eval.trace import Trace, reference_arrays, reference_fields, reference_robot
+from biped.model.scene import load_scene
 from biped.task.config import CONTACT_FORCE_THRESHOLD
 
 
@@ -61,8 +62,9 @@ def pd_replay(
     hold_s: float = 1.0,
     contact_threshold: float = CONTACT_FORCE_THRESHOLD,
     name: str | None = None,
-    model_path: str | Path = MJCF_SCENE_PATH,
+    model_path: str | Path | None = None,
     feedforward: bool = False,
+    robot: str | None = None,
 ) -> tuple[Trace, ReplayResult]:
     """Replay a reference open loop (see the module docstring): the trace, one sample per period, and its summary.
 
@@ -74,11 +76,12 @@ def pd_replay(
         hold_s: Hold at the final targets [s].
         contact_threshold: A sole is in contact above this normal force [N].
         name: Label of the trace.
-        model_path: MuJoCo scene; its timestep must divide the reference period.
+        model_path: MuJoCo scene (None: the robot's); its timestep must divide the reference period.
         feedforward: Add the reference's feed-forward joint torques (``torque_ff``, the inverse dynamics of
             the motion with its contact forces) and joint velocities to the PD: sent as a target offset
             ``(τ_ff + kd q̇_ref) / kp`` so that a position actuator applies ``kp (q_ref − q) + kd (q̇_ref − q̇)
             + τ_ff``, within its force and control ranges.
+        robot: The robot of a ``WalkTrajectory`` (a dataset records its own; ``reference_robot``).
 
     Raises:
         ValueError: The model's timestep does not divide the reference period, or ``feedforward`` is asked
@@ -86,7 +89,9 @@ def pd_replay(
     """
     qpos_ref, qvel_ref, targets, dt = reference_arrays(reference)
     fields, default_name = reference_fields(reference)
-    model = mujoco.MjModel.from_xml_path(str(model_path))
+    robot_name = reference_robot(reference, robot)
+    model = load_scene(robot=robot_name) if model_path is None else mujoco.MjModel.from_xml_path(str(model_path))
+    fall_height = get_robot(robot_name).dims.fall_height
     if feedforward:
         try:
             torque_ff = np.asarray(fields("torque_ff"), dtype=np.float64)
@@ -100,7 +105,7 @@ def pd_replay(
     try:
         substeps = substeps_per_policy_step(dt, model.opt.timestep)
     except ValueError as err:
-        raise ValueError(f"{model_path}: {err}") from None
+        raise ValueError(f"{model_path or robot_name}: {err}") from None
     cop = ContactZmp(model)
     data = cop.data
     data.qpos[:] = qpos_ref[0]
@@ -123,7 +128,7 @@ def pd_replay(
         qacc.append(data.qacc.copy())
         p_cop.append(p)
         force.append(f)
-        if k > 0 and bool(is_fallen(data.qpos[2], data.qpos[3:7])):
+        if k > 0 and bool(is_fallen(data.qpos[2], data.qpos[3:7], min_trunk_height=fall_height)):
             fell = True
             break
     count = len(qpos)
@@ -147,6 +152,7 @@ def pd_replay(
         zmp_planned=fields("zmp_planned").astype(np.float64)[idx],
         footsteps=fields("footsteps").astype(np.float64),
         footstep_sides=fields("footstep_sides").astype(np.int64),
+        robot=robot_name,
     )
     # the states after each period, short of the fall, against the reference samples they should match
     before = slice(1, count - 1 if fell else count)
@@ -155,7 +161,7 @@ def pd_replay(
         duration_s=n_total * dt,
         survived_s=(count - 1) * dt if fell else n_total * dt,
         fell=fell,
-        reason=fall_reason(float(trace.qpos[-1, 2])) if fell else "",
+        reason=fall_reason(float(trace.qpos[-1, 2]), fall_height) if fell else "",
         reference_s=(n_ref - 1) * dt,
         trunk_height_min=float(q[:, 2].min()) if len(q) else math.inf,
         tilt_max=float(tilt_from_quat(q[:, 3:7]).max()) if len(q) else 0.0,

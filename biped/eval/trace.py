@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from biped.core.gait import GaitConfig
+from biped.core.robots import BUILTIN_ROBOT
 
 
 @dataclass
@@ -49,6 +50,7 @@ class Trace:
         fall_times: Time of each fall since the start of the rollout [s].
         torque: ``(T, 10)`` actuator torque averaged over the step that ended at the sample [N·m], or None.
         q_target: ``(T, 10)`` the PD targets after the sample's step [rad], or None.
+        robot: The robot it is of (``biped.core.robots``).
     """
 
     name: str
@@ -75,6 +77,7 @@ class Trace:
     fall_times: list[float] = field(default_factory=list)
     torque: np.ndarray | None = None
     q_target: np.ndarray | None = None
+    robot: str = BUILTIN_ROBOT
 
     def __len__(self) -> int:
         return len(self.qpos)
@@ -118,13 +121,31 @@ def reference_fields(reference: object) -> tuple[Callable[[str], np.ndarray], st
     return (lambda name: np.asarray(getattr(reference, name))), "walk"
 
 
-def reference_trace(reference: object, name: str | None = None, gait: GaitConfig | None = None) -> Trace:
+def reference_robot(reference: object, robot: str | None = None) -> str:
+    """The robot of a reference: a dataset's recorded robot, else ``robot`` (default: the built-in one)."""
+    if isinstance(reference, tuple):
+        return str(reference[0].meta.get("robot", BUILTIN_ROBOT))
+    return robot or BUILTIN_ROBOT
+
+
+def reference_gait(reference: object) -> GaitConfig:
+    """The gait a reference was generated with: a dataset's recorded walk config's, else the defaults."""
+    if isinstance(reference, tuple):
+        gait = reference[0].meta.get("parameters", {}).get("walk", {}).get("gait")
+        if isinstance(gait, dict):
+            return GaitConfig(**gait)
+    return GaitConfig()
+
+
+def reference_trace(reference: object, name: str | None = None, gait: GaitConfig | None = None,
+                    robot: str | None = None) -> Trace:
     """A reference walk replayed kinematically (``qpos`` set, no dynamics): planned contacts, placo ZMP beside.
 
     Args:
         reference: A ``reference.walk.WalkTrajectory`` or ``(ReferenceDataset, traj_idx)``.
         name: Label (default ``"walk"`` / ``"walk <i>"``).
-        gait: Gait function of the walk (defaults).
+        gait: Gait function of the walk (:func:`reference_gait` if None).
+        robot: The robot of a ``WalkTrajectory`` (a dataset records its own).
     """
     qpos, qvel, _, dt = reference_arrays(reference)
     fields, default_name = reference_fields(reference)
@@ -139,9 +160,10 @@ def reference_trace(reference: object, name: str | None = None, gait: GaitConfig
         gait_time=fields("phase").astype(np.float64),
         contact=fields("contact").astype(bool),
         segment=np.zeros(n, dtype=np.int64),
-        gait=gait or GaitConfig(),
+        gait=gait or reference_gait(reference),
         zmp_planned=fields("zmp_planned").astype(np.float64),
         zmp_reference=fields("zmp").astype(np.float64),
         footsteps=fields("footsteps").astype(np.float64),
         footstep_sides=fields("footstep_sides").astype(np.int64),
+        robot=reference_robot(reference, robot),
     )

@@ -147,22 +147,31 @@ def robot_defaults(robot: str) -> dict[str, Any]:
 
     With the length scale :math:`s` and the speed scale :math:`\sqrt{s}`: the command's vx, vy bounds
     [m/s] scale by :math:`\sqrt{s}` (ωz keeps its range), the swing height, the fall height and the path
-    lag [m] by :math:`s`, the kernels of the foot-height, footstep and forward terms [m²] by :math:`s^2`.
+    lag [m] by :math:`s`, the kernels of the foot-height, footstep and forward terms [m²] by :math:`s^2`;
+    the randomization's trunk CoM offset and position noise [m] by :math:`s`, its velocity noise [m/s] by
+    :math:`\sqrt{s}`, and its push force [N] by the mass ratio times :math:`\sqrt{s}` (the same change of
+    speed at the robot's Froude number).
     """
     if robot == BUILTIN_ROBOT:
         return {}
     dims = get_robot(robot).dims
     v = dims.speed_scale
-    task = scaled(TaskConfig(), dims, lengths=("min_trunk_height", "max_path_lag"))
+    task = scaled(TaskConfig(), dims, lengths=("max_path_lag",))
     gait = scaled(GaitConfig(), dims, lengths=("swing_height",))
     kernels = scaled(RewardKernels(), dims, areas=("foot_height", "footstep", "forward"))
+    # a push changes the trunk's speed by F·t/m: its force follows the mass and the speed scale
+    force = get_robot(robot).facts.total_mass / get_robot(BUILTIN_ROBOT).facts.total_mass * v
+    base = DomainRandomizationConfig()
+    randomization = scaled(base, dims, lengths=("trunk_com_offset", "noise_trunk_target_pos", "noise_footsteps"),
+                           speeds=("noise_trunk_lin_vel",), push_force=tuple(f * force for f in base.push_force))
     return {
         "command_low": (COMMAND_LOW[0] * v, COMMAND_LOW[1] * v, COMMAND_LOW[2]),  # ωz [rad/s] keeps its range
         "command_high": (COMMAND_HIGH[0] * v, COMMAND_HIGH[1] * v, COMMAND_HIGH[2]),
-        "min_trunk_height": task.min_trunk_height,
+        "min_trunk_height": dims.fall_height,
         "max_path_lag": task.max_path_lag,
         "gait": dataclasses.asdict(gait),
         "kernels": dataclasses.asdict(kernels),
+        "domain_randomization": dataclasses.asdict(randomization),
     }
 
 
@@ -183,7 +192,7 @@ def config_from_dict(values: Mapping[str, Any]) -> TaskConfig:
     if not isinstance(robot, str) or not robot:
         raise ValueError(f"task.robot must be a robot name or a robot.toml path, got {robot!r}")
     sized = robot_defaults(robot)
-    values = {**sized, **values, **{k: {**sized[k], **values[k]} for k in ("gait", "kernels")
+    values = {**sized, **values, **{k: {**sized[k], **values[k]} for k in ("gait", "kernels", "domain_randomization")
                                     if k in sized and isinstance(values.get(k), Mapping)}}
     nested = {"gait": GaitConfig, "kernels": RewardKernels, "domain_randomization": DomainRandomizationConfig,
               "terrain": TerrainConfig}

@@ -32,16 +32,20 @@ class InitialStates:
     lift_to_floor: bool = True
 
 
-def resolve_dataset(source: str | None) -> ReferenceDataset | None:
-    """The reference dataset a ``TaskConfig.reference_dataset`` names (see there); None for none."""
+def resolve_dataset(source: str | None, robot: str) -> ReferenceDataset | None:
+    """The reference dataset of ``robot`` a ``TaskConfig.reference_dataset`` names (see there); None for none.
+
+    Raises:
+        DatasetError: The dataset is for another robot or other model files of this one (one line).
+    """
     if source is None:
         return None
     from reference.dataset import JSON_NAME, default_dataset_dir, load_dataset
     from reference.generate import load_or_generate
 
     if source == "auto":
-        folder = default_dataset_dir()
-        return load_dataset(folder) if (folder / JSON_NAME).is_file() else None
+        folder = default_dataset_dir(robot)
+        return load_dataset(folder, robot=robot) if (folder / JSON_NAME).is_file() else None
     if source == "default":
-        return load_or_generate()
-    return load_dataset(source)
+        return load_or_generate(robot=robot)
+    return load_dataset(source, robot=robot)

@@ -31,7 +31,7 @@ from biped.core.falls import is_fallen
 from biped.core.frames import yaw_from_matrix
 from biped.core.memory import check_memory
 from biped.core.robot import RobotSpec, substeps_per_policy_step
-from biped.core.robots import get_robot
+from biped.core.robots import BUILTIN_ROBOT, check_same_robot, get_robot
 from biped.model.scene import load_scene, non_foot_bodies
 from biped.model.terrain import Terrain
 from biped.sim.batched import BatchedSim
@@ -87,7 +87,10 @@ class OmniWalkTask:
             raise ValueError(f"OmniWalkTask: the spec's joints {spec.joint_names} are not robot "
                              f"{robot.name!r}'s {robot.spec.joint_names}")
         self.rng = np.random.default_rng(cfg.seed)
-        self.dataset = dataset if dataset is not None else resolve_dataset(cfg.reference_dataset)
+        self.dataset = dataset if dataset is not None else resolve_dataset(cfg.reference_dataset, cfg.robot)
+        if dataset is not None:
+            check_same_robot(f"reference dataset {dataset.path}", dataset.meta.get("robot", BUILTIN_ROBOT),
+                             dataset.meta.get("robot_hash"), robot)
         # The task reads no accelerations; an accelerometer alone makes MuJoCo run its post-constraint
         # RNE at every substep (7.5 % of a physics step here).
         base = load_scene(spec, drop_sensors=("imu_acc",), terrain=cfg.terrain, robot=robot)

@@ -14,7 +14,8 @@ Frames and conventions:
 
 Modules, lowest first:
     * :mod:`~reference.footsteps.plans`: :class:`Footstep`, :class:`FootstepPlan`, plan files, the errors.
-    * :mod:`~reference.footsteps.config`: :class:`PlannerConfig` (:func:`planner_config` per robot), the action set, stance-frame step geometry.
+    * :mod:`~reference.footsteps.config`: :class:`PlannerConfig` (per robot: :func:`planner_config`), the
+      action set, stance-frame step geometry.
     * :mod:`~reference.footsteps.grid` and :mod:`~reference.footsteps.grid_io`: :class:`GridMap` and its
       map_server files.
     * :mod:`~reference.footsteps.check`: :func:`check_plan`, :func:`plan_cost`.
