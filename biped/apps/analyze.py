@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from biped.apps.args import json_object_arg, number_arg
+from biped.apps.args import add_robot_argument, json_object_arg, number_arg
 from biped.core.io import jsonable, save_json
 from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE
 from biped.eval.analysis import TraceAnalysis, analyze_trace
@@ -42,6 +42,7 @@ def analyze_policy(
     run_dir: str | Path | None = None,
     figures: bool = True,
     task_overrides: dict[str, Any] | None = None,
+    robot: str | None = None,
 ) -> dict[str, Any]:
     """Roll a policy out on a scenario, analyse it and (with ``out_dir``) write metrics, report and figures.
 
@@ -55,6 +56,7 @@ def analyze_policy(
         run_dir: Training run folder whose ``metrics.csv`` is plotted (default: the policy's folder if it has one).
         figures: Write the PNG figures.
         task_overrides: Task config keys on top of the policy's training config.
+        robot: The robot the policy must be for (None: the one it records).
 
     Returns:
         The metrics dict (also in ``out_dir/metrics.json``).
@@ -63,7 +65,7 @@ def analyze_policy(
         FileNotFoundError: No policy file (one line).
         ValueError: Not an ONNX policy, or its sizes do not fit the task (one line).
     """
-    metrics, analyses, sc = evaluate_policy(policy_path, scenario, episodes, steps, seed, task_overrides)
+    metrics, analyses, sc = evaluate_policy(policy_path, scenario, episodes, steps, seed, task_overrides, robot=robot)
     if run_dir is None and Path(policy_path).is_dir() and (Path(policy_path) / "metrics.csv").is_file():
         run_dir = policy_path
     if out_dir is not None:
@@ -100,6 +102,7 @@ def analyze_reference(
     out_dir: str | Path | None = None,
     run_dir: str | Path | None = None,
     figures: bool = True,
+    robot: str | None = None,
 ) -> dict[str, Any]:
     """Analyse the first ``episodes`` walks of a reference dataset (``biped.eval.evaluate.evaluate_reference``).
 
@@ -112,7 +115,7 @@ def analyze_reference(
         reference.dataset.DatasetError: Missing or invalid dataset (a ``ValueError``, one line).
     """
     probabilities = init_state_probabilities(run_dir) if run_dir is not None else None
-    metrics, analyses = evaluate_reference(dataset_path, episodes, probabilities)
+    metrics, analyses = evaluate_reference(dataset_path, episodes, probabilities, robot=robot)
     if out_dir is not None:
         coverage = metrics["feasibility"]["coverage"]
         extra = [plot_start_coverage(coverage, Path(out_dir) / "start_coverage.png")] if figures else []
@@ -184,6 +187,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", default=None, help="output folder (default runs/analyze/<scenario|reference|compare>)")
     parser.add_argument("--no-figures", action="store_true", help="metrics.json and report.md only")
     parser.add_argument("--json", action="store_true", help="print metrics.json to stdout")
+    add_robot_argument(parser, "the robot the policy or dataset must be for")
 
 
 def _fmt(value: Any, scale: float = 1.0, digits: int = 3, unit: str = "") -> str:
@@ -217,10 +221,11 @@ def run(args: argparse.Namespace) -> int:
     if args.policy is not None:
         out = Path(args.out or f"runs/analyze/{args.scenario}")
         metrics = analyze_policy(args.policy, args.scenario, args.episodes, args.steps, args.seed, out, args.run,
-                                 not args.no_figures, args.task)
+                                 not args.no_figures, args.task, robot=args.robot)
     else:
         out = Path(args.out or "runs/analyze/reference")
-        metrics = analyze_reference(args.reference, args.episodes, out, args.run, not args.no_figures)
+        metrics = analyze_reference(args.reference, args.episodes, out, args.run, not args.no_figures,
+                                    robot=args.robot)
     if args.json:
         print(json.dumps(jsonable(metrics)))
         return 0

@@ -74,3 +74,21 @@ def robot_arg(text: str) -> str:
     except RobotConfigError as err:
         raise argparse.ArgumentTypeError(str(err)) from None
     return text if text in builtin_robots() else str(cfg.path)
+
+
+def policy_or_shipped(policy: str | None, robot: str | None) -> str:
+    """The ``--policy`` given, else the shipped policy of ``--robot`` (the built-in robot's by default).
+
+    Raises:
+        ValueError: The robot has no shipped policy (one line).
+    """
+    from biped.core.constants import SHIPPED_POLICIES
+    from biped.core.robots import get_robot
+
+    if policy is not None:
+        return policy
+    name = get_robot(robot).name
+    folder = SHIPPED_POLICIES.get(name)
+    if folder is None or not (folder / "policy.onnx").is_file():
+        raise ValueError(f"robot {name!r} has no shipped policy; pass --policy (a run or policy folder)")
+    return str(folder)

@@ -19,15 +19,15 @@ from pathlib import Path
 from typing import Any
 
 from biped.apps.analyze import write_analysis
-from biped.apps.args import number_arg
-from biped.core.constants import DEFAULT_POLICY
+from biped.apps.args import add_robot_argument, number_arg
+from biped.core.constants import DEFAULT_POLICY, SHIPPED_POLICIES
 from biped.core.io import jsonable, save_json
-from biped.core.robot import default_spec
+from biped.core.robots import BUILTIN_ROBOT, get_robot
 from biped.core.validate import AT_LEAST_ONE
 from biped.eval.analysis import analyze_trace
 from biped.eval.evaluate import evaluate_policy
 from biped.eval.replay import pd_replay, replay_summary
-from biped.eval.scenarios import DEFAULT_BOX, DEFAULT_ROUTE_GOAL, default_route
+from biped.eval.scenarios import DEFAULT_BOX, default_route
 from biped.eval.summary import summarize
 from biped.eval.trace import reference_trace
 from biped.model.scene import load_scene
@@ -47,6 +47,7 @@ def run_demo_pipeline(
     video: bool = True,
     policy_steps: int = 600,
     log: Any = print,
+    robot: str = BUILTIN_ROBOT,
 ) -> dict[str, Any]:
     """Run the demo (see the module docstring) and return what ``metrics.json`` holds.
 
@@ -56,6 +57,7 @@ def run_demo_pipeline(
         video: Render the MP4s.
         policy_steps: Policy steps on the ``footsteps`` scenario (one 600-step round by default).
         log: Where progress lines go.
+        robot: The robot (its route is sized for it; the policy must be for it).
     """
     t_start = time.perf_counter()
     out = Path(out_dir)
@@ -64,25 +66,26 @@ def run_demo_pipeline(
     timings: dict[str, float] = {}
     # -- 1-2: plan, generate, validate ----------------------------------------------------------------
     t0 = time.perf_counter()
-    route = default_route()
+    route = default_route(robot=robot)
     walk, plan = route.walk, route.plan
     plan.save(out / "plan.json")
     outputs.append(out / "plan.json")
-    failures = walk.validation.failures()
+    failures = walk.validation.failures(length_scale=get_robot(robot).dims.length_scale)
     timings["plan_and_generate_s"] = time.perf_counter() - t0
-    log(f"planned {plan.num_steps} footsteps to {DEFAULT_ROUTE_GOAL} around the box {DEFAULT_BOX} "
+    log(f"robot {robot}: planned {plan.num_steps} footsteps to {tuple(round(g, 3) for g in plan.goal)} "
         f"({plan.planning_time_s:.2f} s); walk of {walk.duration:.2f} s: "
         f"{'valid' if not failures else 'INVALID: ' + '; '.join(failures)}")
     # -- 3: kinematic replay --------------------------------------------------------------------------
     t0 = time.perf_counter()
-    kin = analyze_trace(reference_trace(walk, "reference walk (kinematic replay)"))
+    kin = analyze_trace(reference_trace(walk, "reference walk (kinematic replay)", robot=robot))
     kin_metrics = summarize([kin])
     kin_metrics["source"] = {"kind": "reference", "path": str(out / "plan.json")}
     kin_metrics["validation"] = walk.validation.as_dict()
     outputs += write_analysis(out / "reference", kin_metrics, [kin], route.grid,
                               title="Reference walk, kinematic replay")
     outputs.append(plot_top_view(walk, out / "reference" / "walk_top_view.png", route.grid,
-                                 "Reference walk: footsteps, placo and full-body ZMP, CoM"))
+                                 "Reference walk: footsteps, placo and full-body ZMP, CoM",
+                                 sole_size=get_robot(robot).dims.sole_size))
     outputs.append(plot_foot_heights(walk, out / "reference" / "walk_foot_heights.png",
                                      title="Reference walk: sole heights"))
     timings["reference_analysis_s"] = time.perf_counter() - t0
@@ -92,11 +95,11 @@ def run_demo_pipeline(
         f"centroidal vs placo RMS {_pct(zmp['centroidal_vs_planned_rms'])} cm")
     # -- 4: open-loop PD tracking ---------------------------------------------------------------------
     t0 = time.perf_counter()
-    pd_trace, replay = pd_replay(walk, name="reference walk (open-loop PD tracking)")
+    pd_trace, replay = pd_replay(walk, name="reference walk (open-loop PD tracking)", robot=robot)
     pd = analyze_trace(pd_trace)
     pd_metrics = summarize([pd])
     pd_metrics["pd_replay"] = replay_summary([replay])
-    _, replay_ff = pd_replay(walk, feedforward=True)  # + the walk's feed-forward torques and velocities
+    _, replay_ff = pd_replay(walk, feedforward=True, robot=robot)  # + the walk's feed-forward torques, velocities
     pd_metrics["pd_ff_replay"] = replay_summary([replay_ff])
     outputs += write_analysis(out / "pd_tracking", pd_metrics, [pd], route.grid,
                               title="Reference walk, open-loop PD tracking in MuJoCo")
@@ -120,18 +123,20 @@ def run_demo_pipeline(
             policy_note = f"no shipped policy at {onnx}: policy evaluation skipped"
         else:
             t0 = time.perf_counter()
-            policy_metrics, policy_analyses, sc = evaluate_policy(path, "footsteps", episodes=1, steps=policy_steps)
+            policy_metrics, policy_analyses, sc = evaluate_policy(path, "footsteps", episodes=1, steps=policy_steps,
+                                                                  robot=robot)
             outputs += write_analysis(out / "policy", policy_metrics, policy_analyses, route.grid,
                                       title="Shipped policy on the footsteps scenario")
             timings["policy_s"] = time.perf_counter() - t0
             policy_note = (f"policy {onnx}: {policy_metrics['falls']} falls in {policy_steps} steps, landing error "
                            f"median {_pct(policy_metrics['footstep_err_median'])} cm")
     log(policy_note)
+    box = [b * get_robot(robot).dims.length_scale for b in DEFAULT_BOX]
     # -- videos -------------------------------------------------------------------------------------------
     videos: list[str] = []
     if video:
         t0 = time.perf_counter()
-        model = load_scene(default_spec())
+        model = load_scene(robot=robot)
         try:
             outputs.append(render_video(model, walk.qpos(), out / "demo.mp4"))
             videos.append("demo.mp4")
@@ -147,7 +152,7 @@ def run_demo_pipeline(
     result = {
         "wall_time_s": wall,
         "timings_s": timings,
-        "route": {"start": list(plan.start), "goal": list(plan.goal), "box": list(DEFAULT_BOX),
+        "route": {"start": list(plan.start), "goal": list(plan.goal), "box": box,
                   "footsteps": plan.num_steps, "walk_duration_s": walk.duration},
         "validation": walk.validation.as_dict(),
         "validation_failures": failures,
@@ -236,8 +241,10 @@ def _write_demo_report(path: Path, result: dict[str, Any]) -> Path:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``biped demo``."""
     parser.add_argument("--out", default="runs/demo", help="output folder (default runs/demo)")
-    parser.add_argument("--policy", default=str(DEFAULT_POLICY),
-                        help=f"policy to evaluate if it exists (default: the shipped {DEFAULT_POLICY.parent.name})")
+    parser.add_argument("--policy", default=None,
+                        help=f"policy to evaluate (default: the robot's shipped one if it exists; "
+                             f"{DEFAULT_POLICY.parent.name} for the built-in robot)")
+    add_robot_argument(parser, "the robot to run the pipeline on")
     parser.add_argument("--no-policy", action="store_true", help="skip the policy evaluation")
     parser.add_argument("--policy-steps", type=number_arg(int, AT_LEAST_ONE), default=600,
                         help="policy steps on the footsteps scenario")
@@ -247,12 +254,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``biped demo``; raises ``ValueError`` with a one-line message on bad arguments (exit 2)."""
-    policy = Path(args.policy)
-    onnx = policy / "policy.onnx" if policy.is_dir() else policy
-    if not args.no_policy and policy != DEFAULT_POLICY and not onnx.is_file():
-        raise FileNotFoundError(f"--policy {args.policy}: no policy.onnx there (a typo? --no-policy skips the policy)")
-    result = run_demo_pipeline(args.out, None if args.no_policy else args.policy, not args.no_video,
-                               args.policy_steps, log=(lambda *_: None) if args.json else print)
+    robot = args.robot or BUILTIN_ROBOT
+    if args.policy is not None:
+        policy = Path(args.policy)
+        onnx = policy / "policy.onnx" if policy.is_dir() else policy
+        if not args.no_policy and not onnx.is_file():
+            raise FileNotFoundError(f"--policy {args.policy}: no policy.onnx there (a typo? --no-policy skips it)")
+    else:  # the robot's shipped policy; skipped with a note where there is none
+        policy = SHIPPED_POLICIES.get(get_robot(robot).name, Path(f"models/policies/{get_robot(robot).name}"))
+    result = run_demo_pipeline(args.out, None if args.no_policy else policy, not args.no_video,
+                               args.policy_steps, log=(lambda *_: None) if args.json else print, robot=robot)
     if args.json:
         print(json.dumps(jsonable(result)))
     return 0

@@ -7,7 +7,7 @@ import json
 import math
 from dataclasses import asdict
 
-from biped.apps.args import number_arg
+from biped.apps.args import number_arg, robot_arg
 from biped.core.constants import LEG_JOINT_KINDS
 from biped.core.robot import PAPER_KD, PAPER_KP, default_spec
 from biped.core.robots import get_robot
@@ -22,7 +22,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seconds", type=number_arg(float, Bound(0.0, 3600.0, low_open=True)), default=10.0,
                         help="stand duration [s] (default 10)")
     parser.add_argument("--paper-gains", action="store_true", help="also stand with the paper's kp 80 / kd 5")
-    parser.add_argument("--robot", default=None, metavar="NAME|PATH",
+    parser.add_argument("--robot", type=robot_arg, default=None, metavar="NAME|PATH",
                         help="check a robot from its config (robot.toml) and URDF: the model checks, the MuJoCo scene "
                              "built from the URDF against Pinocchio, and a stand under its PD gains (docs/robots.md)")
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of text")

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import argparse
 
-from biped.apps.args import number_arg, output_file_arg
+from biped.apps.args import add_robot_argument, number_arg, output_file_arg, policy_or_shipped
 from biped.core.constants import DEFAULT_POLICY
 from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE
 from biped.eval.policy import OnnxPolicy, resolve_policy
@@ -21,8 +21,10 @@ MP4_STEPS = 500
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``biped play``."""
     shipped = DEFAULT_POLICY.parent.name
-    parser.add_argument("--policy", default=str(DEFAULT_POLICY),
-                        help=f"policy.onnx, or a run / policy folder (default: the shipped {shipped})")
+    parser.add_argument("--policy", default=None,
+                        help=f"policy.onnx, or a run / policy folder (default: the robot's shipped one; {shipped} for "
+                             "the built-in robot)")
+    add_robot_argument(parser, "the robot (the policy must be for it)")
     parser.add_argument("--video", type=output_file_arg(".mp4"), default="runs/play.mp4",
                         help="output MP4 (default runs/play.mp4)")
     parser.add_argument("--steps", type=number_arg(int, AT_LEAST_ONE), default=None,
@@ -41,9 +43,10 @@ def run(args: argparse.Namespace) -> int:
     if args.viewer:
         from biped.apps.viewer import play_in_viewer
 
-        return play_in_viewer(args.policy, args.command, args.seed, args.steps)
+        return play_in_viewer(policy_or_shipped(args.policy, args.robot), args.command, args.seed, args.steps,
+                              args.robot)
     steps = MP4_STEPS if args.steps is None else args.steps
-    path, task_cfg = resolve_policy(args.policy)
+    path, task_cfg = resolve_policy(policy_or_shipped(args.policy, args.robot), args.robot)
     policy = OnnxPolicy(path)
     task, qpos, records = rollout_policy(policy, task_cfg, steps, args.command, args.seed)
     video = render_video(task.model, qpos, args.video, every=1)

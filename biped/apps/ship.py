@@ -19,8 +19,10 @@ import shutil
 from pathlib import Path
 from typing import Any
 
-from biped.core.constants import DEFAULT_POLICY
-from biped.core.io import save_json
+from biped.apps.args import add_robot_argument
+from biped.core.constants import DEFAULT_POLICY, SHIPPED_POLICIES
+from biped.core.io import read_json, save_json
+from biped.core.robots import BUILTIN_ROBOT, check_same_robot, get_robot
 from biped.task.symmetry import mirror_maps
 from learning.checkpoint import newest_readable_checkpoint, save_weights
 from learning.export import export_onnx, verify_onnx
@@ -135,14 +137,27 @@ def ship_policy(run_dir: Path | str, out_dir: Path | str, replace: bool = False)
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``biped ship``."""
     parser.add_argument("run", help="training run folder")
-    parser.add_argument("--out", default=str(DEFAULT_POLICY.parent),
-                        help=f"policy folder to write (default {DEFAULT_POLICY.parent.name}, the shipped one)")
+    parser.add_argument("--out", default=None,
+                        help=f"policy folder to write (default: the run's robot's shipped one; "
+                             f"{DEFAULT_POLICY.parent.name} for the built-in robot)")
+    add_robot_argument(parser, "the robot the run must be for")
     parser.add_argument("--replace", action="store_true",
                         help="replace an --out folder that holds more than a policy (its other files go)")
 
 
 def run(args: argparse.Namespace) -> int:
     """Ship a run's policy and list what was written."""
-    for path in ship_policy(args.run, args.out, replace=args.replace):
+    config_path = Path(args.run) / "config.json"
+    config = read_json(config_path) if config_path.is_file() else {}
+    name = config.get("task", {}).get("robot", BUILTIN_ROBOT) if isinstance(config, dict) else BUILTIN_ROBOT
+    recorded = config.get("robot", {}) if isinstance(config, dict) else {}
+    robot = get_robot(args.robot if args.robot is not None else name)
+    check_same_robot(f"run {args.run}", name, recorded.get("hash") if isinstance(recorded, dict) else None, robot)
+    out = args.out
+    if out is None:
+        if robot.name not in SHIPPED_POLICIES:
+            raise ValueError(f"robot {robot.name!r} has no shipped policy folder; pass --out")
+        out = str(SHIPPED_POLICIES[robot.name])
+    for path in ship_policy(args.run, out, replace=args.replace):
         print(f"{path} ({path.stat().st_size / 1e6:.2f} MB)")
     return 0

@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from biped.apps.args import number_arg
+from biped.apps.args import add_robot_argument, number_arg, policy_or_shipped
 from biped.core.constants import POLICY_DIR
 from biped.core.io import jsonable, save_json
 from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE
@@ -38,8 +38,10 @@ def read_stress(path: str | Path) -> dict[str, Any]:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``biped stress``."""
-    parser.add_argument("--policy", default=str(POLICY_DIR),
-                        help=f"policy.onnx, or a run / policy folder (default: the shipped {POLICY_DIR.name})")
+    parser.add_argument("--policy", default=None,
+                        help=f"policy.onnx, or a run / policy folder (default: the robot's shipped one; "
+                             f"{POLICY_DIR.name} for the built-in robot)")
+    add_robot_argument(parser, "the robot (the policy must be for it)")
     parser.add_argument("--conditions", default=None, metavar="A,B,...",
                         help=f"comma-separated conditions (default: all): {', '.join(stress_conditions())}")
     parser.add_argument("--episodes", type=number_arg(int, AT_LEAST_ONE), default=20,
@@ -61,8 +63,8 @@ def run(args: argparse.Namespace) -> int:
     if names is not None and not names:
         raise ValueError("--conditions: give at least one condition name")
     baseline = read_stress(args.baseline) if args.baseline is not None else None
-    result = run_stress(args.policy, names, args.episodes, args.steps, args.seed,
-                        progress=None if args.json else print)
+    result = run_stress(policy_or_shipped(args.policy, args.robot), names, args.episodes, args.steps, args.seed,
+                        progress=None if args.json else print, robot=args.robot)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     result.pop("nominal_analyses")

@@ -297,10 +297,11 @@ def drive(policy: Callable[[np.ndarray], np.ndarray], task_overrides: dict[str, 
         task.close()
 
 
-def play_in_viewer(policy_path: str, command: Iterable[float] | None, seed: int, max_steps: int | None) -> int:
+def play_in_viewer(policy_path: str, command: Iterable[float] | None, seed: int, max_steps: int | None,
+                   robot: str | None = None) -> int:
     """``biped play --viewer``: the display check first, then the policy, then :func:`drive`; prints a summary."""
     require_display()
-    path, task_cfg = resolve_policy(policy_path)
+    path, task_cfg = resolve_policy(policy_path, robot)
     session = drive(OnnxPolicy(path), task_cfg, command, seed, max_steps)
     print(f"viewer session over: {session.steps} steps ({session.duration_s:.1f} s), falls {session.falls}")
     return 0

@@ -13,6 +13,8 @@ URDF_PATH = ROBOT_DIR / "robot.urdf"
 #: beside it stays for comparison.
 POLICY_DIR = MODELS_DIR / "policies" / "omni-v2"
 DEFAULT_POLICY = POLICY_DIR / "policy.onnx"
+#: Each shipped robot's shipped policy folder (``biped play --robot NAME`` uses it by default).
+SHIPPED_POLICIES = {ROBOT_NAME: POLICY_DIR, "kid_biped": MODELS_DIR / "policies" / "kid-omni-v1"}
 
 SIDES = ("left", "right")
 LEG_JOINT_KINDS = ("hip_yaw", "hip_roll", "hip_pitch", "knee_pitch", "ankle_pitch")

@@ -8,8 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from biped.core.kinematics import RobotKinematics
-from biped.core.robot import default_spec
+from biped.core.robots import BUILTIN_ROBOT, get_robot
 from biped.eval.analysis import TraceAnalysis, analyze_trace
 from biped.eval.hardware import hardware_hints
 from biped.eval.policy import OnnxPolicy, resolve_policy
@@ -34,21 +33,24 @@ def evaluate_policy(
     seed: int = 0,
     task_overrides: dict[str, Any] | None = None,
     conditions: dict[str, Any] | None = None,
+    robot: str | None = None,
 ) -> tuple[dict[str, Any], list[TraceAnalysis], Scenario]:
     """Roll a policy out on a scenario and analyse it: ``(metrics, analyses, scenario)``; writes nothing.
 
     ``task_overrides`` go on top of the policy's training task config (e.g. ``{"physics_dt": 0.002}``
     to evaluate a policy trained at 250 Hz physics at the paper's 500 Hz); ``conditions`` are task keys applied
-    after the training run's own randomization and terrain are dropped (a stress condition).
+    after the training run's own randomization and terrain are dropped (a stress condition). The robot is
+    the policy's (``robot``, if given, must be it); a named scenario is sized for it.
 
     Raises:
         FileNotFoundError: No policy file (one line).
         ValueError: Not an ONNX policy, or its sizes do not fit the task (one line).
     """
     t0 = time.perf_counter()
-    onnx_path, task_cfg = resolve_policy(policy_path)
+    onnx_path, task_cfg = resolve_policy(policy_path, robot)
+    robot = str(task_cfg.get("robot", BUILTIN_ROBOT))
     policy = OnnxPolicy(onnx_path)
-    sc = get_scenario(scenario, seed) if isinstance(scenario, str) else scenario
+    sc = get_scenario(scenario, seed, robot=robot) if isinstance(scenario, str) else scenario
     traces = rollout_scenario(policy, sc, episodes, steps, {**(task_cfg or {}), **(task_overrides or {})}, seed,
                               conditions=conditions)
     analyses = [analyze_trace(tr) for tr in traces]
@@ -57,8 +59,9 @@ def evaluate_policy(
         metrics["tracking"] = tracking_summary(analyses)
     metrics["hardware"] = hardware_hints(analyses, metrics["zmp_margin_p5"], metrics["zmp_margin_median"])
     if sc.route is not None:  # the route's reference walk: the policy's COM and ZMP against its
-        metrics["reference_overlay"] = reference_overlay(analyses[0], analyze_trace(reference_trace(sc.route.walk)))
-    metrics["source"] = {"kind": "policy", "path": str(onnx_path), "obs_dim": int(policy.obs_dim)}
+        route_trace = reference_trace(sc.route.walk, robot=robot)
+        metrics["reference_overlay"] = reference_overlay(analyses[0], analyze_trace(route_trace))
+    metrics["source"] = {"kind": "policy", "path": str(onnx_path), "obs_dim": int(policy.obs_dim), "robot": robot}
     metrics["scenario"] = sc.as_dict()
     metrics["seed"] = seed
     metrics["task_overrides"] = dict(task_overrides or {})
@@ -68,7 +71,8 @@ def evaluate_policy(
 
 
 def evaluate_reference(
-    dataset_path: str | Path, episodes: int = 3, init_probabilities: np.ndarray | None = None
+    dataset_path: str | Path, episodes: int = 3, init_probabilities: np.ndarray | None = None,
+    robot: str | None = None,
 ) -> tuple[dict[str, Any], list[TraceAnalysis]]:
     """Analyse the first ``episodes`` walks of a reference dataset: kinematic replay, with PD replay falls.
 
@@ -86,10 +90,11 @@ def evaluate_reference(
     path = Path(dataset_path)
     if not path.exists():
         raise FileNotFoundError(f"{path}: no such reference dataset folder")
-    dataset = load_dataset(path)
+    dataset = load_dataset(path, robot=robot)  # ``robot`` (if given) must be the dataset's
+    robot = get_robot(str(dataset.meta.get("robot", BUILTIN_ROBOT)))
     count = min(max(1, episodes), dataset.n_trajectories)
     analyses, replays, ff_replays, audits = [], [], [], []
-    kin, spec = RobotKinematics(), default_spec()
+    kin, spec = robot.kinematics(), robot.spec
     for i in range(count):
         analyses.append(analyze_trace(reference_trace((dataset, i))))
         replays.append(pd_replay((dataset, i))[1])
@@ -104,9 +109,10 @@ def evaluate_reference(
     metrics["feasibility"] = {
         "dataset": {k: stats.get(k) for k in FEASIBILITY_KEYS if k in stats},
         "audit": {"walks": count, **audit_summary(audits)},
-        "coverage": start_coverage(dataset, TaskConfig(), probabilities=init_probabilities),
+        "coverage": start_coverage(dataset, TaskConfig(robot=robot.name), probabilities=init_probabilities),
     }
-    metrics["source"] = {"kind": "reference", "path": str(path), "n_trajectories": dataset.n_trajectories}
+    metrics["source"] = {"kind": "reference", "path": str(path), "n_trajectories": dataset.n_trajectories,
+                         "robot": robot.name}
     metrics["scenario"] = None
     metrics["wall_time_s"] = time.perf_counter() - t0
     return metrics, analyses

@@ -31,6 +31,7 @@ import numpy as np
 
 from biped.core.constants import GRAVITY
 from biped.core.robot import RobotSpec, default_spec
+from biped.core.robots import get_robot
 from biped.eval.analysis import TraceAnalysis
 
 
@@ -94,7 +95,7 @@ def hardware_hints(analyses: Sequence[TraceAnalysis], zmp_margin_p5: float, zmp_
     Raises:
         ValueError: A trace lacks torque or joint targets (a reference replay), one line.
     """
-    spec = spec or default_spec()
+    spec = spec or (get_robot(analyses[0].trace.robot).spec if analyses else default_spec())
     limits = thresholds or HintThresholds()
     missing = [a.trace.name for a in analyses if a.trace.torque is None or a.trace.q_target is None]
     if missing:

@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from biped.core.io import read_json
+from biped.core.robots import BUILTIN_ROBOT, check_same_robot, get_robot
 
 #: Largest |action| a sound policy outputs: the task clips to [-1, 1], and a network whose outputs go far
 #: beyond (a bit-damaged file gives 1e35) is broken, not ambitious.
@@ -49,18 +50,32 @@ class OnnxPolicy:
         return actions
 
 
-def resolve_policy(path: Path | str) -> tuple[Path, dict[str, Any]]:
-    """A policy file, or a run / policy folder holding ``policy.onnx`` (and its ``config.json``)."""
+def resolve_policy(path: Path | str, robot: str | None = None) -> tuple[Path, dict[str, Any]]:
+    """A policy file, or a run / policy folder holding ``policy.onnx`` (and its ``config.json``), and its task.
+
+    The task config names the robot the policy was trained for (the built-in one for policies older than
+    robot configs); ``config.json``'s ``robot`` block also records its content hash.
+
+    Raises:
+        ValueError: ``robot`` is given and is not the policy's, or the policy's robot's model files changed
+            since it was trained (one line).
+    """
     path = Path(path)
     if path.is_dir():
         path = path / "policy.onnx"
     config_path = path.parent / "config.json"
     if not config_path.is_file():
+        if robot not in (None, BUILTIN_ROBOT):
+            raise ValueError(f"{path}: no config.json beside the policy to say which robot it is for")
         return path, {}
     config = read_json(config_path)
     task_cfg = config.get("task", {}) if isinstance(config, dict) else None
     if not isinstance(task_cfg, dict):
         raise ValueError(f"{config_path}: 'task' must be an object")
+    recorded = config.get("robot", {})
+    name = task_cfg.get("robot", BUILTIN_ROBOT)
+    hash_ = recorded.get("hash") if isinstance(recorded, dict) else None
+    check_same_robot(f"policy {path}", name, hash_, get_robot(robot if robot is not None else name))
     return path, task_cfg
 
 

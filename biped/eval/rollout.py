@@ -208,6 +208,7 @@ def rollout_scenario(
                     fall_times=fall_times[i],
                     torque=rec["torque"][:, i].copy(),
                     q_target=rec["q_target"][:, i].copy(),
+                    robot=cfg.robot,
                 )
             )
         return traces

@@ -29,6 +29,7 @@ from scipy.spatial.transform import Rotation
 
 from biped.core.constants import CONTROL_DT
 from biped.core.frames import rotate2d, wrap_angle, yaw_from_matrix
+from biped.core.robots import BUILTIN_ROBOT, get_robot
 from biped.task.config import COMMAND_HIGH, COMMAND_LOW, EPISODE_STEPS
 
 if TYPE_CHECKING:  # only for annotations: planning and walk generation are imported lazily
@@ -55,8 +56,12 @@ DEFAULT_ROUTE_GOAL = (2.0, 0.5, 0.8)
 #: The box of the default route, (x_min, x_max, y_min, y_max) [m]: in the way of the straight line.
 DEFAULT_BOX = (0.9, 1.2, -0.25, 0.2)
 
-_COMMAND_LOW = np.array(COMMAND_LOW)
-_COMMAND_HIGH = np.array(COMMAND_HIGH)
+
+
+def command_scale(robot: str = BUILTIN_ROBOT) -> np.ndarray:
+    """``(3,)`` factors of (vx, vy, ωz) for ``robot``: its speed scale on vx, vy; ωz keeps its value."""
+    v = get_robot(robot).dims.speed_scale
+    return np.array([v, v, 1.0])
 
 
 # ------------------------------------------------------------------------------------------ route
@@ -103,26 +108,32 @@ def box_grid(
     return GridMap.from_array(occ, resolution, (origin[0], origin[1], 0.0))
 
 
-_ROUTES: dict[tuple[float, ...], Route] = {}
+_ROUTES: dict[tuple[object, ...], Route] = {}
 
 
 def default_route(
-    goal: tuple[float, float, float] = DEFAULT_ROUTE_GOAL, box: tuple[float, float, float, float] = DEFAULT_BOX
+    goal: tuple[float, float, float] = DEFAULT_ROUTE_GOAL, box: tuple[float, float, float, float] = DEFAULT_BOX,
+    robot: str = BUILTIN_ROBOT,
 ) -> Route:
     """Plan footsteps from (0, 0, 0) to ``goal`` around ``box`` and generate the walk (cached per process).
+
+    For another robot the goal's position, the box and the map are sized by its length scale, and the plan
+    and the walk use its planner and walk configs.
 
     Raises:
         reference.footsteps.PlanningError: No plan (one line).
         reference.walk.WalkGenerationError: placo could not generate the walk (one line).
     """
-    key = (*goal, *box)
+    key = (*goal, *box, robot)
     if key not in _ROUTES:
-        from reference.footsteps import plan
-        from reference.walk import generate_walk
+        from reference.footsteps import plan, planner_config
+        from reference.walk import generate_walk, walk_config
 
-        grid = box_grid(box)
-        footstep_plan = plan((0.0, 0.0, 0.0), goal, grid)
-        _ROUTES[key] = Route(grid=grid, plan=footstep_plan, walk=generate_walk(footstep_plan))
+        s = get_robot(robot).dims.length_scale
+        grid = box_grid(tuple(b * s for b in box), (-1.0 * s, -1.5 * s), (4.0 * s, 3.0 * s), 0.05 * s)
+        target = (goal[0] * s, goal[1] * s, goal[2])
+        footstep_plan = plan((0.0, 0.0, 0.0), target, grid, planner_config(robot))
+        _ROUTES[key] = Route(grid=grid, plan=footstep_plan, walk=generate_walk(footstep_plan, walk_config(robot)))
     return _ROUTES[key]
 
 
@@ -142,13 +153,15 @@ class RouteFollower:
         yaw_gain: ``k_ψ`` [1/s].
     """
 
-    def __init__(self, walk: WalkTrajectory, gain: float = 1.0, yaw_gain: float = 1.0) -> None:
+    def __init__(self, walk: WalkTrajectory, gain: float = 1.0, yaw_gain: float = 1.0,
+                 command_range: tuple[np.ndarray, np.ndarray] | None = None) -> None:
         self.p_walk = np.asarray(walk.base_pos, dtype=np.float64)[:, :2]
         R = Rotation.from_quat(np.asarray(walk.base_quat, dtype=np.float64)).as_matrix()
         self.yaw_walk = yaw_from_matrix(R)
         self.command_walk = np.asarray(walk.command, dtype=np.float64).copy()
         self.command_walk[-1] = 0.0
         self.gain, self.yaw_gain = gain, yaw_gain
+        self.command_low, self.command_high = command_range or (np.array(COMMAND_LOW), np.array(COMMAND_HIGH))
 
     def __call__(self, round_step: np.ndarray, p_world_trunk: np.ndarray, yaw: np.ndarray) -> np.ndarray:
         """``(n, 3)`` commands for ``round_step`` ``(n,)``, trunk positions ``(n, 2+)`` [m], yaws ``(n,)`` [rad]."""
@@ -160,7 +173,7 @@ class RouteFollower:
         cmd = ff.copy()
         cmd[:, :2] += self.gain * err_heading
         cmd[:, 2] += self.yaw_gain * wrap_angle(self.yaw_walk[k] - yaw)
-        return np.clip(cmd, _COMMAND_LOW, _COMMAND_HIGH)
+        return np.clip(cmd, self.command_low, self.command_high)
 
 
 # --------------------------------------------------------------------------------------- scenario
@@ -179,6 +192,7 @@ class Scenario:
         random_every: ``omni``: steps between random commands (0: not random).
         has_switches: The schedule switches commands on purpose (the sway-at-switch metric applies).
         route: ``footsteps``: the planned route; commands come from a :class:`RouteFollower`.
+        command_scale: ``(vx, vy, ωz)`` factors of the command range (:func:`command_scale`, the robot's).
     """
 
     name: str
@@ -189,12 +203,19 @@ class Scenario:
     random_every: int = 0
     has_switches: bool = False
     route: Route | None = None
+    command_scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
     _follower: RouteFollower | None = field(default=None, init=False, repr=False)
     _random_cache: dict[tuple[int, int], np.ndarray] = field(default_factory=dict, init=False, repr=False)
 
     def __post_init__(self) -> None:
         if self.route is not None:
-            self._follower = RouteFollower(self.route.walk)
+            self._follower = RouteFollower(self.route.walk, command_range=self.command_range)
+
+    @property
+    def command_range(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(low, high)`` of the commands: the task's default range times :attr:`command_scale`."""
+        scale = np.asarray(self.command_scale, dtype=np.float64)
+        return np.array(COMMAND_LOW) * scale, np.array(COMMAND_HIGH) * scale
 
     @property
     def footsteps(self) -> np.ndarray | None:
@@ -211,7 +232,7 @@ class Scenario:
         if key not in self._random_cache:
             rng = np.random.default_rng([self.seed, int(env), int(round_index)])
             count = -(-self.round_steps // self.random_every)
-            self._random_cache[key] = rng.uniform(_COMMAND_LOW, _COMMAND_HIGH, size=(count, 3))
+            self._random_cache[key] = rng.uniform(*self.command_range, size=(count, 3))
         return self._random_cache[key]
 
     def commands(
@@ -271,7 +292,7 @@ class Scenario:
             out["segments"] = [{"start_step": s, "command": list(c)} for s, c in self.segments]
         if self.random_every:
             out["random_every_steps"] = self.random_every
-            out["command_range"] = [_COMMAND_LOW.tolist(), _COMMAND_HIGH.tolist()]
+            out["command_range"] = [r.tolist() for r in self.command_range]
         if self.route is not None:
             out["route"] = {
                 "start": list(self.route.plan.start),
@@ -282,28 +303,44 @@ class Scenario:
         return out
 
 
-def get_scenario(name: str, seed: int = 0, round_steps: int = ROUND_STEPS) -> Scenario:
-    """The scenario called ``name`` (see the module docstring).
+def get_scenario(name: str, seed: int = 0, round_steps: int = ROUND_STEPS, robot: str = BUILTIN_ROBOT) -> Scenario:
+    """The scenario called ``name`` (see the module docstring), sized for ``robot``.
+
+    The speeds vx, vy (and the ``omni`` range) are the built-in robot's times the robot's speed scale, turning
+    rates keep their values, and the route is sized by its length scale (:func:`default_route`).
 
     Raises:
         ValueError: Unknown name (one line listing the known ones).
     """
+    k = tuple(float(c) for c in command_scale(robot))
+
+    def cmd(vx: float, vy: float, wz: float) -> tuple[float, float, float]:
+        return (vx * k[0], vy * k[1], wz * k[2])
+
+    def text(c: tuple[float, float, float]) -> str:
+        return "[" + ", ".join(f"{v:.3g}" for v in c) + "]"
+
+    sized = {"command_scale": k}
     if name == "straight":
-        return Scenario(name, "straight walking, v = [0.5, 0, 0]", seed, round_steps, ((0, (0.5, 0.0, 0.0)),))
+        c = cmd(0.5, 0.0, 0.0)
+        return Scenario(name, f"straight walking, v = {text(c)}", seed, round_steps, ((0, c),), **sized)
     if name == "steer":
-        return Scenario(name, "steering, v = [0.5, 0.1, 0.1]", seed, round_steps, ((0, (0.5, 0.1, 0.1)),))
+        c = cmd(0.5, 0.1, 0.1)
+        return Scenario(name, f"steering, v = {text(c)}", seed, round_steps, ((0, c),), **sized)
     if name == "switch":
         third = round_steps // 3
-        segments = ((0, (0.5, 0.0, 0.0)), (third, (0.5, 0.0, 0.4)), (2 * third, (0.5, 0.0, 0.0)))
-        return Scenario(name, f"straight → turn [0.5, 0, 0.4] → straight, {third * CONTROL_DT:g} s each", seed,
-                        round_steps, segments, has_switches=True)
+        go, turn = cmd(0.5, 0.0, 0.0), cmd(0.5, 0.0, 0.4)
+        segments = ((0, go), (third, turn), (2 * third, go))
+        return Scenario(name, f"straight → turn {text(turn)} → straight, {third * CONTROL_DT:g} s each", seed,
+                        round_steps, segments, has_switches=True, **sized)
     if name == "omni":
         every = round(3.0 / CONTROL_DT)
-        return Scenario(name, "random commands in [-0.5, 0.5]^3, a new one every 3 s", seed, round_steps,
-                        random_every=every, has_switches=True)
+        low, high = (np.array(COMMAND_LOW) * k).tolist(), (np.array(COMMAND_HIGH) * k).tolist()
+        return Scenario(name, f"random commands in {text(low)} .. {text(high)}, a new one every 3 s", seed,
+                        round_steps, random_every=every, has_switches=True, **sized)
     if name == "footsteps":
-        route = default_route()
-        goal = ", ".join(f"{v:g}" for v in route.plan.goal)
+        route = default_route(robot=robot)
+        goal = ", ".join(f"{v:.3g}" for v in route.plan.goal)
         return Scenario(name, f"follow {route.plan.num_steps} planned footsteps around a box to ({goal})", seed,
-                        round_steps, route=route)
+                        round_steps, route=route, **sized)
     raise ValueError(f"unknown scenario '{name}' (known: {', '.join(SCENARIOS)})")

@@ -15,9 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from biped.core.geometry import stand_trunk_height
-from biped.core.kinematics import RobotKinematics
-from biped.core.robot import RobotSpec, default_spec
+from biped.core.robots import Robot, get_robot
 from biped.task.config import TaskConfig
 from biped.task.start_bank import MOTIONS, reference_cells
 from reference.dataset import ReferenceDataset
@@ -26,16 +24,16 @@ from reference.dynamics.contact_wrench import ContactWrenchConfig, contact_wrenc
 __all__ = ["stand_feasible", "start_coverage"]
 
 
-def stand_feasible(spec: RobotSpec | None = None, kin: RobotKinematics | None = None) -> dict[str, float]:
+def stand_feasible(robot: Robot | str | None = None) -> dict[str, float]:
     """The stand keyframe as a static double support: are there contact forces that hold it? (JSON-ready)."""
-    spec = spec or default_spec()
-    kin = kin or RobotKinematics()
-    q = kin.configuration(np.array([0.0, 0.0, stand_trunk_height(spec)]), np.array([0.0, 0.0, 0.0, 1.0]),
+    robot = get_robot(robot)
+    spec, kin = robot.spec, robot.kinematics()
+    q = kin.configuration(np.array([0.0, 0.0, robot.dims.stand_trunk_height]), np.array([0.0, 0.0, 0.0, 1.0]),
                           spec.nominal_q())
     zeros = np.zeros((1, kin.model.nv))
     w = contact_wrenches(
         kin, q[None], zeros, zeros, np.ones((1, 2), dtype=bool), spec.array("peak_torque"), spec.sole_size,
-        ContactWrenchConfig(friction=model_friction()),
+        ContactWrenchConfig(friction=model_friction(robot)),
     )
     return {"feasible": bool(w.feasible[0]), "cop_margin_m": float(w.cop_margin[0]),
             "torque_ratio": float(w.torque_ratio[0])}
@@ -69,7 +67,7 @@ def start_coverage(
         p = np.asarray(probabilities, dtype=np.float64)
         if p.shape != (k,) or not np.all(np.isfinite(p)) or np.any(p < 0) or abs(p.sum() - 1.0) > 1e-6:
             raise ValueError(f"probabilities must be {k} finite non-negative values summing to 1")
-    stand = stand_feasible()
+    stand = stand_feasible(cfg.robot)
     cells = []
     for i, motion in enumerate(motions):
         for b in range(phase_bins):

@@ -19,9 +19,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from biped.core.robots import BUILTIN_ROBOT
 from biped.eval.evaluate import evaluate_policy
+from biped.eval.policy import resolve_policy
 from biped.eval.scenarios import get_scenario
 from biped.sim.randomization import DomainRandomizationConfig
+from biped.task.config import push_force_scale
 
 #: The stress test's scenario: random commands, a new one every 3 s.
 STRESS_SCENARIO = "omni"
@@ -101,6 +104,17 @@ def resolve_conditions(names: Sequence[str] | None) -> list[Condition]:
     return [known[n] for n in dict.fromkeys(chosen)]
 
 
+def sized_condition(condition: Condition, force_scale: float) -> Condition:
+    """``condition`` with its push forces [N] times ``force_scale`` (the condition itself if 1 or no push)."""
+    dr = condition.task.get("domain_randomization", {})
+    if force_scale == 1.0 or "push_force" not in dr:
+        return condition
+    force = tuple(f * force_scale for f in dr["push_force"])
+    task = {**condition.task, "domain_randomization": {**dr, "push_force": force}}
+    return dataclasses.replace(condition, task=task, description=f"{condition.description} (forces x {force_scale:.3f}"
+                                                                  f" = {force[1]:.1f} N for this robot)")
+
+
 #: The per-condition numbers of the stress table (keys of ``evaluate_policy``'s metrics, dotted for nesting).
 ROW_KEYS = ("falls", "episodes_with_fall", "vx_abs_err", "vy_abs_err", "wz_abs_err", "tracking.settled_vx_abs_err",
             "tracking.settled_vy_abs_err", "tracking.settled_wz_abs_err", "tracking.response_time_median_s",
@@ -122,8 +136,12 @@ def _row(metrics: dict[str, Any], condition: Condition, episodes_with_fall: int)
 
 
 def run_stress(policy_path: str | Path, conditions: Sequence[str] | None = None, episodes: int = 20,
-               steps: int = 1800, seed: int = 0, progress: Callable[[str], None] | None = None) -> dict[str, Any]:
+               steps: int = 1800, seed: int = 0, progress: Callable[[str], None] | None = None,
+               robot: str | None = None) -> dict[str, Any]:
     """Run the policy through each condition; returns ``{"conditions": [rows], "nominal": metrics, ...}``.
+
+    The conditions are the built-in robot's; for another robot the push forces are sized like its training
+    pushes (:func:`~biped.task.config.push_force_scale`: the same change of speed at its Froude number).
 
     Raises:
         ValueError: Unknown condition names or bad sizes (one line).
@@ -131,12 +149,16 @@ def run_stress(policy_path: str | Path, conditions: Sequence[str] | None = None,
     if episodes < 1 or steps < 1:
         raise ValueError(f"stress: episodes and steps must be >= 1, got {episodes} and {steps}")
     chosen = resolve_conditions(conditions)
-    scenario = get_scenario(STRESS_SCENARIO, seed, round_steps=steps)
+    _, task_cfg = resolve_policy(policy_path, robot)
+    robot = str(task_cfg.get("robot", BUILTIN_ROBOT))
+    chosen = [sized_condition(c, push_force_scale(robot)) for c in chosen]
+    scenario = get_scenario(STRESS_SCENARIO, seed, round_steps=steps, robot=robot)
     t0 = time.perf_counter()
     rows, nominal, analyses = [], None, None
     for c in chosen:
         t1 = time.perf_counter()
-        metrics, found, _ = evaluate_policy(policy_path, scenario, episodes, steps, seed, conditions=c.task)
+        metrics, found, _ = evaluate_policy(policy_path, scenario, episodes, steps, seed, conditions=c.task,
+                                            robot=robot)
         rows.append(_row(metrics, c, sum(a.trace.falls > 0 for a in found)))
         rows[-1]["wall_time_s"] = time.perf_counter() - t1
         if c.name == "nominal":
@@ -144,6 +166,7 @@ def run_stress(policy_path: str | Path, conditions: Sequence[str] | None = None,
         if progress is not None:
             progress(f"{c.name}: {rows[-1]['falls']} falls, {rows[-1]['episodes_with_fall']}/{episodes} episodes "
                      f"with a fall ({rows[-1]['wall_time_s']:.0f} s)")
-    return {"schema": "biped-stress/1", "policy": str(policy_path), "episodes": episodes, "steps": steps, "seed": seed,
+    return {"schema": "biped-stress/1", "policy": str(policy_path), "robot": robot, "push_force_scale":
+            push_force_scale(robot), "episodes": episodes, "steps": steps, "seed": seed,
             "scenario": scenario.as_dict(), "conditions": rows, "nominal": nominal,
             "nominal_analyses": analyses, "wall_time_s": time.perf_counter() - t0}

@@ -142,6 +142,18 @@ class TaskConfig:
             raise ValueError(f"TaskConfig.reward_scales: unknown term(s) {sorted(unknown)}; known: {tuple(REWARDS)}")
 
 
+def push_force_scale(robot: str) -> float:
+    r"""Factor of a push force [N] for ``robot``: its mass over the built-in robot's, times :math:`\sqrt{s}`.
+
+    A push of force ``F`` for ``t`` changes the trunk's speed by ``F t / m``; this keeps that change at the
+    robot's Froude number (1 for the built-in robot).
+    """
+    if robot == BUILTIN_ROBOT:
+        return 1.0
+    target = get_robot(robot)
+    return target.facts.total_mass / get_robot(BUILTIN_ROBOT).facts.total_mass * target.dims.speed_scale
+
+
 def robot_defaults(robot: str) -> dict[str, Any]:
     r"""The defaults that follow the robot's size (``biped.core.robot_dimensions``): none for the built-in robot.
 
@@ -159,8 +171,7 @@ def robot_defaults(robot: str) -> dict[str, Any]:
     task = scaled(TaskConfig(), dims, lengths=("max_path_lag",))
     gait = scaled(GaitConfig(), dims, lengths=("swing_height",))
     kernels = scaled(RewardKernels(), dims, areas=("foot_height", "footstep", "forward"))
-    # a push changes the trunk's speed by F·t/m: its force follows the mass and the speed scale
-    force = get_robot(robot).facts.total_mass / get_robot(BUILTIN_ROBOT).facts.total_mass * v
+    force = push_force_scale(robot)
     base = DomainRandomizationConfig()
     randomization = scaled(base, dims, lengths=("trunk_com_offset", "noise_trunk_target_pos", "noise_footsteps"),
                            speeds=("noise_trunk_lin_vel",), push_force=tuple(f * force for f in base.push_force))

@@ -144,10 +144,23 @@ def test_robot_hash_mismatch(generated, tmp_path):
     meta = json.loads((d / "reference.json").read_text())
     meta["robot_hash"] = "0" * 64
     (d / "reference.json").write_text(json.dumps(meta))
-    with pytest.raises(DatasetError, match="robot hash") as info:
+    with pytest.raises(DatasetError, match="other model files") as info:
         load_dataset(d)
     _one_line_naming(info.value, d / "reference.json")
     assert load_dataset(d, check_robot=False).n_trajectories > 0
+
+
+def test_another_robots_dataset_is_refused(generated, tmp_path):
+    d = _copy(generated, tmp_path)
+    with pytest.raises(DatasetError, match="made for robot 'mou_biped', not 'kid_biped'") as info:
+        load_dataset(d, robot="kid_biped")
+    _one_line_naming(info.value, d / "reference.json")
+    meta = json.loads((d / "reference.json").read_text())
+    meta["robot"] = "kid_biped"  # the kid's name on the built-in robot's 10-joint arrays
+    meta["robot_hash"] = None
+    (d / "reference.json").write_text(json.dumps(meta))
+    with pytest.raises(DatasetError, match=r"array 'q' has shape \(\d+, 10\), expected \(\d+, 12\)"):
+        load_dataset(d)
 
 
 def test_shape_mismatch(generated, tmp_path):

@@ -7,10 +7,11 @@ import json
 import statistics
 from typing import Any
 
-from biped.apps.args import json_object_arg, number_arg
+from biped.apps.args import add_robot_argument, json_object_arg, number_arg
 from biped.apps.bench.env import bench_env, bench_train
 from biped.apps.bench.footsteps import run as bench_footsteps
 from biped.apps.bench.walk import run as bench_walk
+from biped.core.robots import BUILTIN_ROBOT
 from biped.core.validate import AT_LEAST_ONE
 from learning.registry import ALGORITHMS, get_algorithm
 
@@ -40,6 +41,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--task", type=json_object_arg, default={}, metavar="JSON",
                         help='env/train: task config overrides, e.g. {"physics_dt": 0.002} for 500 Hz physics')
     parser.add_argument("--json", action="store_true", help="print one JSON object")
+    add_robot_argument(parser, "the robot to measure (walk: its walk generator; env, train: its task)")
 
 
 #: What ``bench train`` reports as the median over rounds, per algorithm.
@@ -57,11 +59,12 @@ def _run_train(args: argparse.Namespace) -> int:
         if args.env_groups and args.env_groups > 1:
             variants[f"{algo}/g{args.env_groups}"] = (algo, {}, args.env_groups)
     runs: dict[str, list[dict]] = {name: [] for name in variants}
+    task = {**args.task, "robot": args.robot} if args.robot is not None else args.task
     for _ in range(args.rounds):  # interleaved, so that a drifting machine hits every variant alike
         for name, (algo, learner, groups) in variants.items():
             # an async update reaches its steady state (collection beside the update before) at iteration 3
             iterations = max(args.iterations, 3) if learner.get("async_update") else args.iterations
-            runs[name].append(bench_train(algo, iterations, num_envs, learner=learner, task_overrides=args.task,
+            runs[name].append(bench_train(algo, iterations, num_envs, learner=learner, task_overrides=task,
                                           env_groups=groups))
     result: dict[str, Any] = {"num_envs": num_envs, "rounds": args.rounds, "per_algo": {}}
     for algo, rows in runs.items():
@@ -104,9 +107,10 @@ def run(args: argparse.Namespace) -> int:
         result = bench_footsteps(json_out=args.json)
         return 0 if result["pass_straight"] and result["pass_goals"] else 1
     if args.target == "walk":
-        bench_walk(json_out=args.json)
+        bench_walk(json_out=args.json, robot=args.robot or BUILTIN_ROBOT)
         return 0
-    result = bench_env(tuple(args.envs), args.steps, args.rounds, args.threads, args.task)
+    task = {**args.task, "robot": args.robot} if args.robot is not None else args.task
+    result = bench_env(tuple(args.envs), args.steps, args.rounds, args.threads, task)
     if args.json:
         print(json.dumps(result))
         return 0

@@ -16,11 +16,12 @@ import time
 
 import numpy as np
 
-from reference.footsteps import plan, sample_goals
-from reference.walk import WalkConfig, WalkGenerator
+from biped.core.robots import BUILTIN_ROBOT
+from reference.footsteps import goal_box, plan, planner_config, sample_goals
+from reference.walk import WalkGenerator, walk_config
 
 
-def run(json_out: bool = False, goals: int = 12, repeats: int = 3, seed: int = 0) -> dict:
+def run(json_out: bool = False, goals: int = 12, repeats: int = 3, seed: int = 0, robot: str = BUILTIN_ROBOT) -> dict:
     """Time the walk generator on ``goals`` planned walks (``sample_goals(goals, seed)``), ``repeats`` times.
 
     Args:
@@ -28,15 +29,17 @@ def run(json_out: bool = False, goals: int = 12, repeats: int = 3, seed: int = 0
         goals: Number of plans.
         repeats: Timed passes over the plans (the best pass is reported, the first one warms up caches).
         seed: Goal seed.
+        robot: The robot (its walk and planner configs and goal box).
 
     Returns:
         Ratios (gait seconds per wall / CPU second), the typical plan's figures and the ZMP shares.
     """
-    config = WalkConfig()
+    config = walk_config(robot)
     t0 = time.perf_counter()
     generator = WalkGenerator(config)
     setup_s = time.perf_counter() - t0
-    plans = [plan((0.0, 0.0, 0.0), g) for g in sample_goals(goals, seed=seed)]
+    pcfg = planner_config(robot)
+    plans = [plan((0.0, 0.0, 0.0), g, None, pcfg) for g in sample_goals(goals, *goal_box(robot), seed=seed)]
     generator.generate(plans[0])  # warm-up
     best_wall = best_cpu = float("inf")
     walks = []

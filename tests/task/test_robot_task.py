@@ -1,0 +1,62 @@
+"""The task on another robot: sizes derived from it, defaults scaled by hand-computed factors, clear refusals."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from biped.core.robots import get_robot
+from biped.task.config import COMMAND_HIGH, default_config, push_force_scale
+from biped.task.walking import OmniWalkTask
+from tests.core.test_robot_config import write_robot
+
+
+@pytest.fixture(scope="module")
+def kid_task():
+    task = OmniWalkTask(default_config(robot="kid_biped", num_envs=2, nthread=1, reference_dataset=None))
+    yield task
+    task.close()
+
+
+def test_kid_task_sizes_follow_the_robot(kid_task):
+    assert kid_task.action_dim == 12
+    layout = kid_task.obs_layout
+    for block in ("joint_pos", "joint_vel", "joint_targets"):
+        assert layout[block].stop - layout[block].start == 12, block
+    # the contact sensors of the links built from the URDF: a shank on the floor ends an episode
+    assert len(kid_task._contact_cols) > 0
+
+
+def test_kid_defaults_are_the_builtin_ones_scaled_by_hand():
+    cfg = default_config(robot="kid_biped")
+    v = math.sqrt(0.5)  # the kid's leg is half the built-in one's: s = 0.5
+    assert cfg.command_high == pytest.approx((COMMAND_HIGH[0] * v, COMMAND_HIGH[1] * v, COMMAND_HIGH[2]))
+    assert cfg.gait.swing_height == pytest.approx(0.035) and cfg.min_trunk_height == pytest.approx(0.225)
+    assert cfg.kernels.footstep == pytest.approx(0.05 * 0.25)  # an area: s²
+    assert cfg.domain_randomization.trunk_com_offset == pytest.approx(0.01)
+    kid, mou = get_robot("kid_biped"), get_robot()
+    assert push_force_scale("kid_biped") == pytest.approx(kid.facts.total_mass / mou.facts.total_mass * v)
+    assert default_config(robot="kid_biped", max_path_lag=0.05).max_path_lag == 0.05  # explicit values stay
+
+
+def test_kid_stands_on_zero_actions(kid_task):
+    kid_task.reset()
+    falls = 0
+    for _ in range(100):
+        _, _, terminated, _, _ = kid_task.step(np.zeros((2, 12)))
+        falls += int(terminated.sum())
+    assert falls == 0
+    assert kid_task.state.trunk_height.min() > 0.8 * get_robot("kid_biped").dims.stand_trunk_height
+
+
+def test_robots_the_task_cannot_use_are_named(tmp_path):
+    with pytest.raises(ValueError, match="other_joints = \"merge\"") as err:
+        default_config(robot=str(write_robot(tmp_path)))  # the odd robot holds its arm by PD
+    assert "\n" not in str(err.value)
+    with pytest.raises(ValueError, match="no robot config"):
+        default_config(robot="no_such_robot")
+    with pytest.raises(ValueError, match="the spec's joints"):
+        OmniWalkTask(default_config(robot="kid_biped", num_envs=1, nthread=1, reference_dataset=None),
+                     spec=get_robot().spec)
