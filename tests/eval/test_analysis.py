@@ -377,12 +377,13 @@ def test_bad_paths_and_incompatible_policy(tmp_path, obs_dim):
 def test_demo_arguments():
     from biped.apps.demo import add_arguments as add_demo_arguments
     from biped.apps.demo import run as run_demo
-    from biped.core.constants import DEFAULT_POLICY
+    from biped.core.constants import DEFAULT_POLICY, SHIPPED_POLICIES
 
     parser = argparse.ArgumentParser()
     add_demo_arguments(parser)
     args = parser.parse_args([])
-    assert args.out == "runs/demo" and Path(args.policy) == DEFAULT_POLICY and not args.no_video
+    assert args.out == "runs/demo" and args.policy is None and args.robot is None and not args.no_video
+    assert (SHIPPED_POLICIES["mou_biped"] / "policy.onnx") == DEFAULT_POLICY  # the default: the robot's shipped one
     with pytest.raises(SystemExit):
         parser.parse_args(["--policy-steps", "0"])
     with pytest.raises(FileNotFoundError, match="--policy runs/no-such-policy: no policy.onnx there"):

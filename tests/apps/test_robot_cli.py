@@ -1,0 +1,61 @@
+"""Every command on the kid-size robot from its config, and the one-line refusals of another robot's files."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from biped.apps.cli import main
+
+
+def test_the_whole_pipeline_runs_on_the_kid_robot(tmp_path, capsys):
+    kid = ["--robot", "kid_biped"]
+    assert main(["model", *kid, "--seconds", "0.5", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["dims"]["leg_length"] > 0
+    data = tmp_path / "reference"
+    assert main(["reference", *kid, "--goals", "2", "--workers", "1", "--out", str(data), "--no-progress"]) == 0
+    assert "robot kid_biped" in capsys.readouterr().out
+    assert main(["reference", "--audit", str(data), *kid, "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["walks"] >= 1
+    run = tmp_path / "run"
+    task = json.dumps({"nthread": 1, "reference_dataset": str(data)})
+    assert main(["train", *kid, "--algo", "ppo", "--steps", "32", "--envs", "2", "--rollout", "8", "--out", str(run),
+                 "--no-progress", "--task", task]) == 0
+    capsys.readouterr()
+    config = json.loads((run / "config.json").read_text())
+    assert config["robot"]["name"] == "kid_biped" and config["task"]["robot"] == "kid_biped"
+    assert config["obs_layout"]["joint_pos"] == [12, 24]
+    analyze = ["analyze", "--policy", str(run), "--scenario", "omni", "--episodes", "2", "--steps", "20",
+               "--no-figures", "--json"]
+    assert main([*analyze, "--out", str(tmp_path / "omni"), *kid]) == 0
+    metrics = json.loads(capsys.readouterr().out)
+    assert metrics["source"]["robot"] == "kid_biped" and metrics["scenario"]["command_range"][1][0] < 0.36
+    assert main(["analyze", "--reference", str(data), "--episodes", "1", "--out", str(tmp_path / "ref"),
+                 "--no-figures", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["source"]["robot"] == "kid_biped"
+    assert main(["stress", "--policy", str(run), "--conditions", "push_100", "--episodes", "1", "--steps", "20",
+                 "--out", str(tmp_path / "stress"), "--no-figures", "--json"]) == 0
+    stress = json.loads(capsys.readouterr().out.splitlines()[-1])
+    assert stress["robot"] == "kid_biped" and stress["push_force_scale"] < 0.25
+    assert main(["play", "--policy", str(run), *kid, "--video", str(tmp_path / "kid.mp4"), "--steps", "5"]) == 0
+    assert main(["ship", str(run), *kid, "--out", str(tmp_path / "policy")]) == 0
+    capsys.readouterr()
+    # the built-in robot refuses all of them, each in one line
+    for argv in (["analyze", "--policy", str(run), "--robot", "mou_biped", "--steps", "5", "--no-figures"],
+                 ["play", "--policy", str(run), "--robot", "mou_biped", "--steps", "5"],
+                 ["ship", str(run), "--robot", "mou_biped", "--out", str(tmp_path / "p2")],
+                 ["analyze", "--reference", str(data), "--robot", "mou_biped", "--no-figures"]):
+        assert main(argv) == 2, argv
+        err = capsys.readouterr().err.strip()
+        assert "made for robot 'kid_biped', not 'mou_biped'" in err and "\n" not in err, argv
+
+
+def test_a_robot_that_is_not_there_is_one_line(capsys, tmp_path):
+    for command in (["train", "--steps", "8"], ["reference", "--goals", "1"], ["analyze", "--steps", "1"],
+                    ["model"], ["bench", "walk"], ["play"], ["stress"], ["demo"], ["ship", "run"]):
+        with pytest.raises(SystemExit) as exit_:
+            main([*command, "--robot", str(tmp_path / "nothing")])
+        assert exit_.value.code == 2, command
+        error = capsys.readouterr().err.strip().splitlines()[-1]  # argparse: the usage, then one error line
+        assert "argument --robot" in error and "nothing: no robot config" in error, command
