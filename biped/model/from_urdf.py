@@ -19,6 +19,7 @@ fixed), with MuJoCo's own URDF import and :class:`mujoco.MjSpec` edits:
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -37,6 +38,10 @@ if TYPE_CHECKING:
 
 __all__ = ["SceneCheck", "build_scene", "check_scene", "scene_spec", "stand_state", "stand_test"]
 
+_MUJOCO_EXTENSION = ('<mujoco><compiler discardvisual="false" fusestatic="false" strippath="false" '
+                     'meshdir="{meshdir}"/></mujoco>')
+#: MuJoCo's URDF import puts a link's <collision> shapes in geom group 0 and its <visual> ones in group 1.
+_URDF_COLLISION_GROUP = 0
 _FOOT_CONTACT = 4  # collision bit of the floor's partners (soles and links); no link collides with another
 
 
@@ -67,12 +72,14 @@ def scene_spec(robot: Robot) -> mujoco.MjSpec:
         RobotConfigError: MuJoCo cannot load the working URDF (one line).
     """
     cfg, spec = robot.config, robot.spec
+    # MuJoCo's URDF extension, read while parsing: keep the visual shapes (meshes), every link as a body (the
+    # sole and IMU frames carry sites) and the mesh paths as written (relative to the URDF's folder)
+    extension = _MUJOCO_EXTENSION.format(meshdir=robot.urdf.parent)
+    text = re.sub(r"(<robot\b[^>]*>)", r"\1" + extension, robot.urdf.read_text(), count=1)
     try:
-        ms = mujoco.MjSpec.from_file(str(robot.urdf))
+        ms = mujoco.MjSpec.from_string(text)
     except ValueError as err:
         raise RobotConfigError(f"{cfg.path}: MuJoCo cannot load {cfg.urdf.name} ({str(err).splitlines()[0]})") from None
-    ms.compiler.discardvisual = False  # keep every link's shapes: they collide with the floor and show in a viewer
-    ms.compiler.fusestatic = False  # keep the sole and IMU links as bodies: their frames carry the sites
     ms.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE  # the URDF's inertials only
     ms.option.timestep = spec.physics_dt
     ms.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
@@ -83,8 +90,9 @@ def scene_spec(robot: Robot) -> mujoco.MjSpec:
     colliding = []
     for geom in ms.geoms:
         body = geom.parent.name
-        geom.contype, geom.conaffinity = 0, 0 if body in feet else _FOOT_CONTACT
-        if body not in feet and body not in colliding:
+        shape = geom.group == _URDF_COLLISION_GROUP and body not in feet  # visuals (group 1) are drawn only
+        geom.contype, geom.conaffinity = 0, _FOOT_CONTACT if shape else 0
+        if shape and body not in colliding:
             colliding.append(body)
     world = ms.worldbody
     world.add_geom(type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05], name="floor",

@@ -70,3 +70,34 @@ def test_model_command_checks_a_robot_from_its_config(tmp_path, capsys):
     assert out["robot"] == "odd" and out["roles"][-1] == "ankle_roll" and out["other_joints"] == ["arm_pitch"]
     assert out["scene_check"]["mass_error"] < 1e-9 and out["stand"]["seconds"] == 1.0
     assert len(out["hash"]) == 64
+
+
+def _box_stl(path, half=0.02):
+    """A binary STL of a cube of side ``2 half`` [m] (12 triangles)."""
+    import struct
+
+    import numpy as np
+
+    v = np.array([[x, y, z] for x in (-half, half) for y in (-half, half) for z in (-half, half)])
+    faces = [(0, 1, 3), (0, 3, 2), (4, 6, 7), (4, 7, 5), (0, 4, 5), (0, 5, 1), (2, 3, 7), (2, 7, 6), (0, 2, 6),
+             (0, 6, 4), (1, 5, 7), (1, 7, 3)]
+    data = b"\0" * 80 + struct.pack("<I", len(faces))
+    for a, b, c in faces:
+        data += struct.pack("<12fH", 0, 0, 0, *v[a], *v[b], *v[c], 0)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_bytes(data)
+
+
+def test_stl_meshes_of_a_cad_export_are_loaded(tmp_path):
+    from tests.core.test_robot_config import odd_urdf
+
+    _box_stl(tmp_path / "meshes" / "arm.stl")
+    mesh = '<visual><geometry><mesh filename="meshes/arm.stl"/></geometry></visual>'
+    urdf = odd_urdf().replace('<link name="arm"><inertial>', f'<link name="arm">{mesh}<inertial>')
+    robot, _, model = _scene(write_robot(tmp_path, odd_toml(), urdf))
+    assert str(tmp_path / "meshes" / "arm.stl") in robot.urdf.read_text()  # made absolute in the working URDF
+    assert model.nmesh == 1 and model.mesh_vertnum[0] >= 8
+    arm = model.body("arm").id
+    shapes = [model.geom_type[g] for g in range(model.ngeom) if model.geom_bodyid[g] == arm]
+    assert mujoco.mjtGeom.mjGEOM_MESH in shapes
+    assert check_scene(robot, model, poses=3).mass_error < 1e-9  # the mesh adds a shape, not a mass
