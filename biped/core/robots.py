@@ -39,11 +39,17 @@ def robot_cache_dir() -> Path:
     return Path.home() / ".cache" / "biped-omni" / "robots"
 
 
-def _canonical(cfg: RobotConfig) -> bool:
-    """True when the user's URDF already uses the toolkit's names and needs no merging."""
+def _canonical(cfg: RobotConfig, facts: RobotModelFacts) -> bool:
+    """True when the user's URDF already uses the toolkit's names and has nothing to merge.
+
+    Only a robot with its own MJCF scene counts (the built-in one): a scene built from the URDF also needs
+    the foot links' names, which only the working URDF guarantees.
+    """
     legs = all(joint == f"{side}_{role}" for side in _SIDES for role, joint in cfg.legs[side].items())
     feet = all(cfg.feet[side] == f"{side}_foot" for side in _SIDES)
-    return legs and feet and cfg.trunk == "trunk" and cfg.imu in (None, "imu") and cfg.other_joints == "merge"
+    merged = cfg.other_joints == "hold" or not facts.other_joints
+    names = legs and feet and cfg.trunk == "trunk" and cfg.imu in (None, "imu")
+    return names and merged and cfg.mjcf is not None
 
 
 def _renamed_spec(spec: RobotSpec) -> RobotSpec:
@@ -114,7 +120,7 @@ def _load(path: Path) -> Robot:
     facts = check_robot_model(cfg)
     spec = _renamed_spec(spec_from_robot(cfg, facts))
     content_hash = _content_hash(cfg)
-    if _canonical(cfg):
+    if _canonical(cfg, facts):
         urdf = cfg.urdf
     else:
         urdf = robot_cache_dir() / f"{cfg.name}-{content_hash[:12]}" / "robot.urdf"

@@ -20,7 +20,7 @@ from biped.eval.start_coverage import start_coverage
 from biped.eval.summary import summarize
 from biped.eval.trace import reference_trace
 from biped.eval.tracking import tracking_summary
-from biped.task.config import TaskConfig
+from biped.task.config import default_config
 from reference.audit import audit_summary, audit_walk
 from reference.dataset import load_dataset
 
@@ -109,7 +109,7 @@ def evaluate_reference(
     metrics["feasibility"] = {
         "dataset": {k: stats.get(k) for k in FEASIBILITY_KEYS if k in stats},
         "audit": {"walks": count, **audit_summary(audits)},
-        "coverage": start_coverage(dataset, TaskConfig(robot=robot.name), probabilities=init_probabilities),
+        "coverage": start_coverage(dataset, default_config(robot=robot.name), probabilities=init_probabilities),
     }
     metrics["source"] = {"kind": "reference", "path": str(path), "n_trajectories": dataset.n_trajectories,
                          "robot": robot.name}
