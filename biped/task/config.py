@@ -72,7 +72,9 @@ class TaskConfig:
         terrain: the ground (``biped.model.terrain``; flat by default).
         seed: seed of the task's random generator.
         robot: the robot: a built-in name or a ``robot.toml`` path (``biped.core.robots``). Its size sets
-            the defaults of the lengths and speeds above (:func:`robot_defaults`).
+            the defaults of the lengths and speeds above (:func:`robot_defaults`) when the config is built by
+            :func:`default_config` or :func:`config_from_dict`; ``TaskConfig(robot=...)`` keeps the built-in
+            robot's values.
     """
 
     num_envs: int = 64
