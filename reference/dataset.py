@@ -253,7 +253,7 @@ class ReferenceDataset:
         return traj.astype(np.int64), (flat - self.offsets[traj]).astype(np.int64)
 
     def state(self, traj_idx: np.ndarray | int, time_idx: np.ndarray | int) -> tuple[np.ndarray, np.ndarray]:
-        """MuJoCo ``(qpos, qvel)`` of samples: ``(17,)``/``(16,)``, or ``(n, 17)``/``(n, 16)`` when batched.
+        """MuJoCo ``(qpos, qvel)`` of samples: ``(17,)``/``(16,)``, or ``(n, 7 + J)``/``(n, 6 + J)`` when batched.
 
         ``qpos`` = [p_world_trunk, quat wxyz, joints], ``qvel`` = [world-frame linear velocity, trunk-frame
         angular velocity, joint rates], converted with :func:`biped.core.kinematics.pinocchio_to_mujoco`.

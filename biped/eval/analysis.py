@@ -151,8 +151,8 @@ def centroidal_quantities(
     component-wise); the accelerations are their central differences within each segment.
 
     Args:
-        qpos: ``(T, 17)`` MuJoCo positions.
-        qvel: ``(T, 16)`` MuJoCo velocities.
+        qpos: ``(T, 7 + J)`` MuJoCo positions.
+        qvel: ``(T, 6 + J)`` MuJoCo velocities.
         dt: Sample period [s].
         segment: ``(T,)`` segment ids (differences never cross a boundary); None: one segment.
         kin: Pinocchio model (the built-in robot's, cached, if None).

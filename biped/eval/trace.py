@@ -27,8 +27,8 @@ class Trace:
         name: Label for reports (``"policy env 0"``, ``"walk 3"``).
         kind: ``"policy"``, ``"kinematic"`` (reference replayed kinematically) or ``"pd_tracking"``.
         dt: Sample period [s].
-        qpos: ``(T, 17)`` MuJoCo positions (quaternion wxyz).
-        qvel: ``(T, 16)`` MuJoCo velocities (world linear, trunk angular).
+        qpos: ``(T, 7 + J)`` MuJoCo positions (quaternion wxyz).
+        qvel: ``(T, 6 + J)`` MuJoCo velocities (world linear, trunk angular).
         command: ``(T, 3)`` command active during the step that ended at the sample (vx, vy [m/s], ωz [rad/s]).
         gait_time: ``(T,)`` gait clock [policy steps] (the periodic foot-height reference's argument).
         contact: ``(T, 2)`` bool, left/right sole in contact (normal force above the threshold, or planned).
@@ -38,7 +38,7 @@ class Trace:
         p_world_cop: ``(T, 2)`` contact-force ZMP (centre of pressure) [m], NaN without contact; None if
             the source has no contact forces (kinematic replay).
         foot_force: ``(T, 2)`` normal floor force on each sole [N], or None.
-        qacc: ``(T, 16)`` MuJoCo's accelerations at the samples (``mj_forward``), or None: a check of the
+        qacc: ``(T, 6 + J)`` MuJoCo's accelerations at the samples (``mj_forward``), or None: a check of the
             finite differences (the centroidal ZMP with exact accelerations must equal the CoP).
         targets: ``(T, 3, 3)`` the task's previous/next/next-but-one target footsteps (x, y, θ), or None.
         target_sides: ``(T, 3)`` their sides (0 left, 1 right), or None.
@@ -48,8 +48,8 @@ class Trace:
         footstep_sides: ``(K,)`` their sides, or None.
         has_switches: The commands switch on purpose (sway at switches applies).
         fall_times: Time of each fall since the start of the rollout [s].
-        torque: ``(T, 10)`` actuator torque averaged over the step that ended at the sample [N·m], or None.
-        q_target: ``(T, 10)`` the PD targets after the sample's step [rad], or None.
+        torque: ``(T, J)`` actuator torque averaged over the step that ended at the sample [N·m], or None.
+        q_target: ``(T, J)`` the PD targets after the sample's step [rad], or None.
         robot: The robot it is of (``biped.core.robots``).
     """
 
@@ -89,7 +89,7 @@ class Trace:
 
 
 def reference_arrays(reference: object) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
-    """MuJoCo ``qpos (T, 17)``, ``qvel (T, 16)``, joint targets ``(T, 10)`` and the period [s] of a reference.
+    """MuJoCo ``qpos (T, 17)``, ``qvel (T, 16)``, joint targets ``(T, J)`` and the period [s] of a reference.
 
     Args:
         reference: A ``reference.walk.WalkTrajectory``, or ``(ReferenceDataset, traj_idx)``.

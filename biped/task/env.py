@@ -94,7 +94,7 @@ class BipedVectorEnv(VectorEnv):
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         """Step all robots; ended ones are reset in the same call (``info["final_obs"]``).
 
-        ``actions``: ``(num_envs, 10)`` finite reals; values outside [-1, 1] are clipped to it.
+        ``actions``: ``(num_envs, J)`` finite reals; values outside [-1, 1] are clipped to it.
         """
         self._check_open("step")
         actions = _check_action(actions, self.action_space, "BipedVectorEnv.step")
@@ -155,7 +155,7 @@ class BipedVectorEnv(VectorEnv):
 class BipedEnv(gym.Env):
     """One robot of the walking task, for ``gymnasium.make`` and ``check_env``.
 
-    Actions: ``(10,)`` finite reals (the action space's shape); values outside [-1, 1] are clipped
+    Actions: ``(J,)`` finite reals (the action space's shape); values outside [-1, 1] are clipped
     to it, as the task does. Anything else is a one-line ``ValueError``. After :meth:`close`,
     ``reset``, ``step`` and ``render`` raise ``RuntimeError``; closing again does nothing.
     """
@@ -187,7 +187,7 @@ class BipedEnv(gym.Env):
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """Step the robot; at the end of an episode the returned observation is the final one.
 
-        ``action``: ``(10,)`` finite reals; values outside [-1, 1] are clipped to it.
+        ``action``: ``(J,)`` finite reals; values outside [-1, 1] are clipped to it.
         """
         self._check_open("step")
         action = _check_action(action, self.action_space, "BipedEnv.step")

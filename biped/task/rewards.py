@@ -118,11 +118,11 @@ class RewardInputs:
 
     Attributes:
         state: The state after the step.
-        actions: ``(N, 10)`` actions of this step (clipped to [-1, 1]).
-        last_action: ``(N, 10)`` actions of the previous step (zeros after a reset).
-        torque: ``(N, 10)`` mean actuator torque over the step's substeps [N·m].
-        last_torque: ``(N, 10)`` the previous step's (this step's after a reset) [N·m].
-        peak_torque: ``(10,)`` Table 1 peak torques [N·m].
+        actions: ``(N, J)`` actions of this step (clipped to [-1, 1]).
+        last_action: ``(N, J)`` actions of the previous step (zeros after a reset).
+        torque: ``(N, J)`` mean actuator torque over the step's substeps [N·m].
+        last_torque: ``(N, J)`` the previous step's (this step's after a reset) [N·m].
+        peak_torque: ``(J,)`` Table 1 peak torques [N·m].
         contact: ``(N, 2)`` bool, soles in contact (left, right).
         sole_pos: ``(N, 2, 3)`` sole centres at the end of the step [m].
         terminated: ``(N,)`` bool, episodes that ended in a fall.

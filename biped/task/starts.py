@@ -16,11 +16,11 @@ class InitialStates:
     """Initial states chosen by the caller for :meth:`OmniWalkTask.reset` (the initial-state agent's hook).
 
     Attributes:
-        qpos: ``(n, 17)`` MuJoCo positions (wxyz quaternion).
-        qvel: ``(n, 16)`` MuJoCo velocities (world linear, trunk angular).
+        qpos: ``(n, 7 + J)`` MuJoCo positions (wxyz quaternion).
+        qvel: ``(n, 6 + J)`` MuJoCo velocities (world linear, trunk angular).
         command: ``(n, 3)`` heading-frame command.
         gait_time: ``(n,)`` policy steps into the gait cycle at the start.
-        q_target: ``(n, 10)`` initial joint targets (default: the joint positions).
+        q_target: ``(n, J)`` initial joint targets (default: the joint positions).
         lift_to_floor: shift the base so that the lowest sole touches the floor.
     """
 

@@ -4,9 +4,10 @@ One module, one task, as in MuJoCo Playground: the typed config is ``biped.task.
 observation ``biped.task.observation``, the reward table ``biped.task.rewards``, and
 :class:`OmniWalkTask` owns the batched state and the order of a step.
 
-Per policy step (50 Hz): the action ``a ∈ [-1, 1]^10`` is an increment of the joint targets
+Per policy step (50 Hz): the action ``a ∈ [-1, 1]^J`` (``J`` leg joints: 10 for the built-in robot, 12 with
+ankle roll; ``TaskConfig.robot``) is an increment of the joint targets
 (Eq. 19), ``q_tar,t = clip(q_tar,t-1 + action_scale · a, joint range)``; the targets are held for the
-step's physics substeps by MuJoCo's position actuators (implicit PD, torque clipped to Table 1 peaks).
+step's physics substeps by MuJoCo's position actuators (implicit PD, torque clipped to the joints' peak torques).
 
 Commands ``(vx, vy, ωz)`` are in the heading frame. From the command the task integrates a reference
 pelvis path ``p_ref, ψ_ref`` (``biped.task.path``); the target footsteps are the sole poses on it at the
@@ -55,7 +56,7 @@ class Sensed:
     """What one step's sensors report (all ``(N, ...)``).
 
     Attributes:
-        torque: ``(N, 10)`` actuator torque averaged over the substeps [N·m].
+        torque: ``(N, J)`` actuator torque averaged over the substeps [N·m].
         contact: ``(N, 2)`` bool, sole normal force above ``contact_force_threshold`` on average (left, right).
         sole_pos: ``(N, 2, 3)`` sole centres at the last substep [m].
         non_foot_contact: ``(N,)`` bool, a non-foot body touched the floor during the step.
@@ -292,7 +293,7 @@ class OmniWalkTask:
 
     # -- stepping -------------------------------------------------------------------------------------
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
-        """Apply ``(N, 10)`` actions in [-1, 1]; returns ``obs, reward, terminated, truncated, info``.
+        """Apply ``(N, J)`` actions in [-1, 1]; returns ``obs, reward, terminated, truncated, info``.
 
         Ended robots are reset in the same call; ``info["final_obs"]`` holds their last observation
         (and the current one for the others), ``info["time_outs"]`` the truncations for bootstrapping,
@@ -302,7 +303,7 @@ class OmniWalkTask:
         return self.step_wait(ALL_ROWS)
 
     def step_async(self, actions: np.ndarray, rows: slice, background: bool = True) -> None:
-        """Start the step of the robots ``rows`` (a slice) with their ``(n, 10)`` actions.
+        """Start the step of the robots ``rows`` (a slice) with their ``(n, J)`` actions.
 
         The physics runs on the simulator's background thread (``background``) while the caller works
         on other rows; :meth:`step_wait` finishes the step. A robot's step is the same whichever groups
@@ -382,7 +383,7 @@ class OmniWalkTask:
             getattr(self._state, f.name)[rows] = getattr(state, f.name)
 
     def _check_actions(self, actions: np.ndarray, n: int) -> np.ndarray:
-        """``(n, 10)`` finite actions clipped to [-1, 1]; a wrong shape or a non-finite action is a one-line error."""
+        """``(n, J)`` finite actions clipped to [-1, 1]; a wrong shape or a non-finite action is a one-line error."""
         actions = np.asarray(actions, dtype=np.float64)
         if actions.shape != (n, self.action_dim):
             raise ValueError(f"step: actions must have shape {(n, self.action_dim)}, got {actions.shape}")

@@ -157,8 +157,8 @@ class WalkTrajectory:
     Attributes:
         dt: Sample period [s].
         t: ``(T,)`` time since the start of the walk [s].
-        q: ``(T, 10)`` joint positions, toolkit order [rad].
-        qd: ``(T, 10)`` joint velocities [rad/s].
+        q: ``(T, J)`` joint positions, toolkit order [rad].
+        qd: ``(T, J)`` joint velocities [rad/s].
         base_pos: ``(T, 3)`` trunk position ``p_world_trunk`` [m].
         base_quat: ``(T, 4)`` trunk orientation, quaternion xyzw (Pinocchio's free flyer).
         base_vel: ``(T, 6)`` trunk twist in the trunk frame (Pinocchio's free flyer ``v[0:6]``): linear
@@ -178,7 +178,7 @@ class WalkTrajectory:
         foot_force: ``(T, 2, 3)`` contact force on each sole (left, right), world frame [N]
             (``reference.dynamics.contact_wrench``: the forces that realise the motion).
         cop: ``(T, 2, 2)`` each sole's centre of pressure [m] (its centre where it carries no load).
-        torque_ff: ``(T, 10)`` feed-forward joint torques of the motion with those forces, toolkit order [N·m].
+        torque_ff: ``(T, J)`` feed-forward joint torques of the motion with those forces, toolkit order [N·m].
         feasible: ``(T,)`` bool, a sample the robot can be in: full-body ZMP inside its support polygon and
             contact forces that realise the motion (the reset states the task may draw). Torques over Table 1
             do not count here: they bound what the motion can do next, not the state (``torque_ff``).
@@ -227,11 +227,11 @@ class WalkTrajectory:
         return len(self.t)
 
     def qpos(self) -> np.ndarray:
-        """``(T, 17)`` MuJoCo ``qpos``: [p_world_trunk, quat wxyz, joints]."""
+        """``(T, 7 + J)`` MuJoCo ``qpos``: [p_world_trunk, quat wxyz, joints]."""
         return pinocchio_to_mujoco(np.concatenate([self.base_pos, self.base_quat, self.q], axis=1))[0]
 
     def qvel(self) -> np.ndarray:
-        """``(T, 16)`` MuJoCo ``qvel``: [world linear velocity, trunk-frame angular velocity, joint rates]."""
+        """``(T, 6 + J)`` MuJoCo ``qvel``: [world linear velocity, trunk-frame angular velocity, joint rates]."""
         q = np.concatenate([self.base_pos, self.base_quat, self.q], axis=1)
         qvel = pinocchio_to_mujoco(q, np.concatenate([self.base_vel, self.qd], axis=1))[1]
         assert qvel is not None
