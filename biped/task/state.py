@@ -63,7 +63,7 @@ def compute_state(
     p_path_sole: tuple[float, float],
     ground_z: np.ndarray | None = None,
 ) -> TaskState:
-    """The :class:`TaskState` of ``N`` robots from MuJoCo ``qpos`` ``(N, 7 + J)``, ``qvel`` ``(N, 6 + J)`` and task arrays.
+    """The :class:`TaskState` of ``N`` robots from MuJoCo ``qpos`` ``(N, 7 + J)``, ``qvel`` ``(N, 6 + J)``, task arrays.
 
     ``p_path_sole``: the left sole centre in the path frame at the standing pose (x, y) [m] (the robot's).
     ``ground_z``: ``(N,)`` ground height under each trunk [m] (None: flat ground at 0).
