@@ -133,7 +133,7 @@ def _compare(args: argparse.Namespace) -> int:
     """``biped reference --compare N``: the two optimizers side by side (``biped.eval.reference_compare``)."""
     from biped.eval.reference_compare import compare_optimizers
 
-    result = compare_optimizers(args.compare, args.seed)
+    result = compare_optimizers(args.compare, args.seed, getattr(args, "robot", None) or BUILTIN_ROBOT)
     out = Path(args.out) if args.out is not None else Path("runs/reference-compare")
     path = save_json(out / "compare.json", result, indent=1)
     if getattr(args, "json", False):

@@ -12,17 +12,18 @@ from typing import Any
 
 import numpy as np
 
+from biped.core.robots import BUILTIN_ROBOT
 from biped.eval.replay import pd_replay
-from biped.eval.scenarios import DEFAULT_BOX, DEFAULT_ROUTE_GOAL, box_grid
-from reference.footsteps import PlannerConfig, PlanningError, plan, sample_goals
-from reference.walk import WalkConfig, WalkGenerationError, WalkGenerator
+from biped.eval.scenarios import default_route
+from reference.footsteps import PlanningError, goal_box, plan, planner_config, sample_goals
+from reference.walk import WalkGenerationError, WalkGenerator, walk_config
 from reference.walk.config import OPTIMIZERS
 
 __all__ = ["compare_optimizers"]
 
 
-def _replays(walks: list[Any], feedforward: bool) -> dict[str, float]:
-    results = [pd_replay(w, feedforward=feedforward)[1] for w in walks]
+def _replays(walks: list[Any], feedforward: bool, robot: str) -> dict[str, float]:
+    results = [pd_replay(w, feedforward=feedforward, robot=robot)[1] for w in walks]
     return {
         "fell": int(sum(r.fell for r in results)),
         "survived_s_mean": float(np.mean([r.survived_s for r in results])),
@@ -30,8 +31,11 @@ def _replays(walks: list[Any], feedforward: bool) -> dict[str, float]:
     }
 
 
-def compare_optimizers(n_plans: int = 50, seed: int = 0) -> dict[str, Any]:
+def compare_optimizers(n_plans: int = 50, seed: int = 0, robot: str = BUILTIN_ROBOT) -> dict[str, Any]:
     """Both optimizers on the first ``n_plans`` of ``sample_goals(n_plans, seed)`` and on the demo route (JSON-ready).
+
+    For another robot the goals, the route and the configs are sized for it (``goal_box``, ``default_route``,
+    ``walk_config``, ``planner_config``).
 
     Per optimizer: generation cost (CPU, real-time ratio, the centroidal solve time), the walks' ZMP and
     dynamic checks (means over walks), and the open-loop replays (PD, PD + feed-forward) of the walks and the
@@ -42,16 +46,17 @@ def compare_optimizers(n_plans: int = 50, seed: int = 0) -> dict[str, Any]:
     """
     if isinstance(n_plans, bool) or not isinstance(n_plans, int) or n_plans < 1:
         raise ValueError(f"n_plans must be an int >= 1, got {n_plans!r}")
-    goals = sample_goals(n_plans, seed=seed)
-    route_plan = plan((0.0, 0.0, 0.0), DEFAULT_ROUTE_GOAL, box_grid(DEFAULT_BOX))
-    out: dict[str, Any] = {"plans": n_plans, "seed": seed}
+    goals = sample_goals(n_plans, *goal_box(robot), seed=seed)
+    route_plan = default_route(robot=robot).plan
+    pcfg = planner_config(robot)
+    out: dict[str, Any] = {"plans": n_plans, "seed": seed, "robot": robot}
     for optimizer in OPTIMIZERS:
-        generator = WalkGenerator(WalkConfig(optimizer=optimizer))
+        generator = WalkGenerator(walk_config(robot, optimizer=optimizer))
         walks, failed, solve_s = [], 0, []
         cpu0 = time.process_time()
         for goal in goals:
             try:
-                walks.append(generator.generate(plan((0.0, 0.0, 0.0), goal, None, PlannerConfig())))
+                walks.append(generator.generate(plan((0.0, 0.0, 0.0), goal, None, pcfg)))
             except (PlanningError, WalkGenerationError):
                 failed += 1
                 continue
@@ -76,9 +81,10 @@ def compare_optimizers(n_plans: int = 50, seed: int = 0) -> dict[str, Any]:
             "contact_feasible": float(np.mean([x.contact_feasible for x in v])),
             "torque_within": float(np.mean([x.torque_within for x in v])),
             "torque_ratio_max": float(max(x.torque_ratio_max for x in v)),
-            "replay_pd": _replays(walks, False),
-            "replay_pd_ff": _replays(walks, True),
-            "route": {"reference_s": route.duration, "pd": _replays([route], False), "pd_ff": _replays([route], True)},
+            "replay_pd": _replays(walks, False, robot),
+            "replay_pd_ff": _replays(walks, True, robot),
+            "route": {"reference_s": route.duration, "pd": _replays([route], False, robot),
+                      "pd_ff": _replays([route], True, robot)},
         }
         if solve_s:
             entry["optimisation_s_mean"] = float(np.mean(solve_s))
