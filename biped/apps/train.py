@@ -17,7 +17,7 @@ from typing import Any, ClassVar
 
 from biped.apps.args import add_robot_argument, json_object_arg, number_arg
 from biped.core.io import read_json, save_json
-from biped.core.robots import check_same_robot, get_robot
+from biped.core.robots import BUILTIN_ROBOT, check_same_robot, get_robot
 from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE, Bound, check_fields, check_values
 from biped.task.config import TaskConfig, config_from_dict, config_to_dict
 from biped.task.vec_env import TaskEnv
@@ -204,9 +204,24 @@ def train(settings: TrainSettings, out_dir: Path | str, progress: bool = True) -
 
         def start() -> None:
             if settings.init_from is not None:
+                _check_init_robot(settings.init_from, env.task.robot)
                 runner.init_from(settings.init_from)
 
         return _run_and_finish(runner, env, out_dir, start)
+
+
+def _check_init_robot(init_from: str, robot: Any) -> None:  # noqa: ANN401 - a biped.core.robots.Robot
+    """Refuse weights of a run or policy made for another robot (its ``config.json``, where there is one)."""
+    path = Path(init_from)
+    folder = path if path.is_dir() else path.parent
+    for candidate in (folder / "config.json", folder.parent / "config.json"):
+        if candidate.is_file():
+            config = read_json(candidate)
+            if isinstance(config, dict) and isinstance(config.get("task"), dict):
+                recorded = config.get("robot") if isinstance(config.get("robot"), dict) else {}
+                check_same_robot(f"--init-from {init_from}", config["task"].get("robot", BUILTIN_ROBOT),
+                                 recorded.get("hash"), robot)
+            return
 
 
 def resume(out_dir: Path | str, total_samples: int | None = None, device: str | None = None,
@@ -241,6 +256,7 @@ def resume(out_dir: Path | str, total_samples: int | None = None, device: str | 
                 _report(f"resume: {out_dir} has no checkpoint yet; starting the run from the beginning")
                 _clear_logs(out_dir)
                 if settings.init_from is not None:
+                    _check_init_robot(settings.init_from, env.task.robot)
                     runner.init_from(settings.init_from)
                 return
             for skipped in found[1]:

@@ -45,7 +45,9 @@ def test_the_whole_pipeline_runs_on_the_kid_robot(tmp_path, capsys):
     for argv in (["analyze", "--policy", str(run), "--robot", "mou_biped", "--steps", "5", "--no-figures"],
                  ["play", "--policy", str(run), "--robot", "mou_biped", "--steps", "5"],
                  ["ship", str(run), "--robot", "mou_biped", "--out", str(tmp_path / "p2")],
-                 ["analyze", "--reference", str(data), "--robot", "mou_biped", "--no-figures"]):
+                 ["analyze", "--reference", str(data), "--robot", "mou_biped", "--no-figures"],
+                 ["train", "--init-from", str(run), "--steps", "8", "--envs", "2", "--rollout", "4", "--no-progress",
+                  "--out", str(tmp_path / "ft"), "--task", '{"nthread": 1, "reference_dataset": null}']):
         assert main(argv) == 2, argv
         err = capsys.readouterr().err.strip()
         assert "made for robot 'kid_biped', not 'mou_biped'" in err and "\n" not in err, argv
