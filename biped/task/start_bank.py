@@ -97,4 +97,5 @@ class StartBank:
             ref = task.dataset_initial_states(traj, flat - self._offsets[traj])
             for name in ("qpos", "qvel", "command", "gait_time"):
                 getattr(init, name)[rows] = getattr(ref, name)
+        init.from_reference = self._sizes[start_index] > 0
         return init

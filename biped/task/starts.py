@@ -22,6 +22,8 @@ class InitialStates:
         gait_time: ``(n,)`` policy steps into the gait cycle at the start.
         q_target: ``(n, J)`` initial joint targets (default: the joint positions).
         lift_to_floor: shift the base so that the lowest sole touches the floor.
+        from_reference: ``(n,)`` bool, the row is a reference walk's state with that walk's own command
+            (None: none is). Its command belongs to its state: a curriculum level does not replace it.
     """
 
     qpos: np.ndarray
@@ -30,6 +32,12 @@ class InitialStates:
     gait_time: np.ndarray
     q_target: np.ndarray | None = None
     lift_to_floor: bool = True
+    from_reference: np.ndarray | None = None
+
+    def reference_rows(self) -> np.ndarray:
+        """``(n,)`` bool: the rows that are reference states (:attr:`from_reference`, all False if None)."""
+        n = len(self.gait_time)
+        return np.zeros(n, dtype=bool) if self.from_reference is None else np.asarray(self.from_reference, bool)
 
 
 def resolve_dataset(source: str | None, robot: str) -> ReferenceDataset | None:

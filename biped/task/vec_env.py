@@ -21,7 +21,8 @@ from biped.task.walking import ALL_ROWS, OmniWalkTask
 class TaskEnv:
     """``OmniWalkTask`` as the runner's ``VecEnv``: reset requests in, ended episodes out.
 
-    Reset requests: ``level`` (a curriculum level → a command at that turning rate), ``start_index``
+    Reset requests: ``level`` (a curriculum level → a command at that turning rate, for standing starts; a
+    reference start keeps its walk's command), ``start_index``
     (a :class:`StartBank` candidate, the initial-state agent's choice) and ``perturbation`` (a joint
     noise scale [rad] for that start). Ended episodes are reported in ``info["episodes"]``:
     ``env_ids``, ``return``, ``length``, ``completed`` (reached the time-out with a mean
@@ -77,8 +78,11 @@ class TaskEnv:
             init.qpos[:, 7:] += self.task.rng.standard_normal(init.qpos[:, 7:].shape) * scale[:, None]
             self._perturbation[env_ids] = scale
         if "level" in request:
+            # a level sets the commands of standing starts only: a reference start keeps its walk's command,
+            # which belongs to its state (a walking start given another command is a bad start, not a level)
             levels = np.asarray(request["level"], dtype=np.int64)
-            init.command = self.task.level_commands(levels, self.num_levels)
+            stand = ~init.reference_rows()
+            init.command = np.where(stand[:, None], self.task.level_commands(levels, self.num_levels), init.command)
             self._level[env_ids] = levels
         return init
 

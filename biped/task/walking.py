@@ -218,6 +218,8 @@ class OmniWalkTask:
             ref = self.dataset_initial_states(traj, time_idx)
             for name in ("qpos", "qvel", "command", "gait_time"):
                 getattr(init, name)[from_data] = getattr(ref, name)
+            init.from_reference = np.zeros(n, dtype=bool)
+            init.from_reference[from_data] = True
         return init
 
     def dataset_initial_states(self, traj_idx: np.ndarray, time_idx: np.ndarray) -> InitialStates:
@@ -226,7 +228,8 @@ class OmniWalkTask:
             raise ValueError("dataset_initial_states: this task has no reference dataset")
         qpos, qvel = self.dataset.state(traj_idx, time_idx)
         return InitialStates(qpos=qpos, qvel=qvel, command=self.dataset.command(traj_idx, time_idx),
-                             gait_time=self.dataset.phase(traj_idx, time_idx))
+                             gait_time=self.dataset.phase(traj_idx, time_idx),
+                             from_reference=np.ones(len(np.atleast_1d(traj_idx)), dtype=bool))
 
     def stand_initial_states(self, n: int, rng: np.random.Generator | None = None) -> InitialStates:
         """Stand keyframe with small joint and velocity noise, double support, sampled commands (from ``rng``)."""
