@@ -24,7 +24,6 @@ from reference.dataset import (
     ReferenceDataset,
     default_dataset_dir,
     load_dataset,
-    robot_hash,
     save_dataset,
 )
 from reference.walk import WalkConfig, WalkGenerationError, WalkGenerator, WalkTrajectory, walk_config
@@ -116,7 +115,8 @@ _WORKER: dict[str, object] = {}
 
 def _init_worker(config: WalkConfig, pcfg: object, start: tuple[float, float, float], min_zmp_inside: float) -> None:
     _WORKER.update(
-        generator=WalkGenerator(config), pcfg=pcfg, repair=_repair_planner(pcfg), start=start, min_inside=min_zmp_inside
+        generator=WalkGenerator(config), pcfg=pcfg, repair=_repair_planner(pcfg), start=start,
+        min_inside=min_zmp_inside, length_scale=get_robot(config.robot).dims.length_scale,
     )
 
 
@@ -143,7 +143,7 @@ def _one_goal(goal: np.ndarray) -> tuple[WalkTrajectory | None, str | None, bool
         except (footsteps.PlanningError, WalkGenerationError) as exc:
             reason = f"{type(exc).__name__}: {one_line(exc)}"
             continue
-        fails = _failures(walk, min_inside, get_robot(generator.config.robot).dims.length_scale)
+        fails = _failures(walk, min_inside, float(_WORKER["length_scale"]))  # type: ignore[arg-type]
         if not fails:
             return walk, None, attempt > 0
         reason = "; ".join(fails)
@@ -246,13 +246,14 @@ def generate_dataset(
     if not trajs:
         raise DatasetError(f"{out}: no trajectory could be generated ({len(rejected)} goals rejected)")
     stats = _summary(trajs)
+    loaded = get_robot(robot)
     meta: dict[str, object] = {
         "format": DATASET_FORMAT,
         "version": DATASET_VERSION,
         "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-        "robot": get_robot(robot).name,
-        "robot_hash": robot_hash(robot),
-        "robot_config": str(get_robot(robot).config.path),
+        "robot": loaded.name,
+        "robot_hash": loaded.content_hash,
+        "robot_config": str(loaded.config.path),
         "parameters": {
             "n_goals": int(n_goals),
             "seed": int(seed),

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import hashlib
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -105,8 +106,6 @@ class Robot:
 
 def _content_hash(cfg: RobotConfig) -> str:
     """The config's hash, extended with the files its MJCF includes."""
-    import hashlib
-
     h = hashlib.sha256(cfg.content_hash().encode())
     if cfg.mjcf is not None:
         for name in re.findall(r'<include\s+file="([^"]+)"', cfg.mjcf.read_text()):

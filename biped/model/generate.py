@@ -421,13 +421,17 @@ def generated_files(spec: RobotSpec | None = None) -> dict[Path, str]:
     }
 
 
-def write_models(spec: RobotSpec | None = None) -> list[Path]:
-    """Write the model files into ``models/``; return their paths."""
-    files = generated_files(spec)
+def write_generated(files: dict[Path, str]) -> list[Path]:
+    """Write generated model files (path → content), creating their folders; return their paths."""
     for path, text in files.items():
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(text)
     return list(files)
+
+
+def write_models(spec: RobotSpec | None = None) -> list[Path]:
+    """Write the model files into ``models/``; return their paths."""
+    return write_generated(generated_files(spec))
 
 
 if __name__ == "__main__":

@@ -22,7 +22,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from biped.model.generate import Primitive
+from biped.model.generate import Primitive, write_generated
 from models import MODELS_DIR
 
 __all__ = [
@@ -221,11 +221,7 @@ def generated_kid_files() -> dict[Path, str]:
 
 def write_kid_models() -> list[Path]:
     """Write ``models/kid_biped/``; return the paths written."""
-    files = generated_kid_files()
-    for path, text in files.items():
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(text)
-    return list(files)
+    return write_generated(generated_kid_files())
 
 
 if __name__ == "__main__":

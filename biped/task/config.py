@@ -135,7 +135,7 @@ class TaskConfig:
         if self.observation not in OBSERVATION_PRESETS:
             raise ValueError(f"TaskConfig.observation must be one of {tuple(OBSERVATION_PRESETS)}, "
                              f"got {self.observation!r}")
-        get_robot(self.robot)  # a one-line RobotConfigError if it is not a usable robot
+        # a one-line RobotConfigError if it is not a usable robot
         if get_robot(self.robot).config.other_joints != "merge":
             raise ValueError(f"TaskConfig.robot {self.robot!r}: the task needs other_joints = \"merge\" (joints held "
                              "by PD are for `biped model` only; docs/robots.md)")
