@@ -1,18 +1,32 @@
-"""The initial-state agent (agent 2 of §4.3): a learned distribution p_ω(s0) over the env's start bank.
+r"""The initial-state agent (agent 2 of §4.3): a learned distribution p_ω(s0) over the env's start bank.
 
 The env owns a bank of K candidate initial states (reference-dataset entries binned by gait, phase and
 command) and tells K; this part only ever sees indices. Each reset draws ``start_index ~ q_ω`` with
 
-    q_ω(k) = (1 − ε) softmax(ω)_k + ε / K,                                       (floor)
+.. math::
+
+    q_ω(k) = (1 − ε)\, p_k + ε / K, \qquad p = \mathrm{softmax}(ω),
 
 and, with ``learn_perturbation``, a perturbation scale ``x ~ LogNormal(m, s²)``, ``m = log σ_p``, in the
 env's units (``biped.task.vec_env.TaskEnv``: the std of the joint-position noise added to the start [rad]).
-Agent 2 shares agent 1's reward (Eq. 10): its objective is the episode return G, and it climbs Eq. 9's
-score-function gradient once per round,
+Agent 2 shares agent 1's reward (Eq. 10): its objective is the expected episode return
+``J(ω) = Σ_k q_k μ_k``, with ``μ_k`` the mean return of episodes started from cell k.
 
-    ∇_ω J = E_episodes[∇_ω log q_ω(k) (G − b)] + β ∇_ω H(softmax ω),             (Eq. 9 + entropy bonus)
+**Credit** (``credit``). ``"cell"`` (default) keeps a running mean return ``μ̂_k`` per cell and climbs the
+exact gradient of ``J`` under those estimates,
 
-with b a running mean of returns. See docs/method.md for the readings behind each choice.
+.. math::
+
+    ∂J/∂ω_j = (1 − ε)\, p_j \left(μ̂_j − Σ_k p_k μ̂_k\right),
+
+so a cell is credited with its own record, not with the round's luck. ``"shared"`` is Eq. 9 read literally:
+the score-function estimate ``mean_i ∇_ω log q_ω(k_i) (G_i − b)`` with one running baseline ``b``.
+
+**Entropy floor** (``min_entropy``). Eq. 10 rewards the starts that return most, so unconstrained the agent
+narrows onto the easiest cell. After every step ``p`` is mixed with the uniform distribution just enough
+that ``H(p) ≥ min_entropy · log K`` (the smallest such mixture, by bisection: ``H`` rises monotonically
+along the mixture). It is a constraint, not a bonus, so it holds whatever the return's scale.
+See docs/method.md for the readings behind each choice.
 """
 
 from __future__ import annotations
@@ -26,6 +40,7 @@ import numpy as np
 from learning.validation import check_finite
 
 OPTIMIZERS = ("adam", "sgd")
+CREDITS = ("cell", "shared")
 _STATE_KEYS = ("logits", "log_perturbation", "baseline", "rng", "optimizer", "pending", "updates", "episodes_seen")
 
 
@@ -56,6 +71,37 @@ def score_function_gradient(logits: np.ndarray, indices: np.ndarray, returns: np
     return grad / max(len(indices), 1)
 
 
+def cell_value_gradient(logits: np.ndarray, values: np.ndarray, uniform_mix: float = 0.0) -> np.ndarray:
+    """``∂/∂ω Σ_k q_k μ̂_k = (1 − ε) p ⊙ (μ̂ − p·μ̂)``: the expected return's gradient under per-cell values."""
+    p = _softmax(logits)
+    return (1.0 - uniform_mix) * p * (values - float(p @ values))
+
+
+def entropy(p: np.ndarray) -> float:
+    """``H(p) = −Σ p log p`` [nats]."""
+    return float(-(p * np.log(np.maximum(p, 1e-300))).sum())
+
+
+def entropy_floor_mix(p: np.ndarray, min_entropy: float) -> float:
+    """The smallest λ ∈ [0, 1] with ``H((1 − λ) p + λ/K) ≥ min_entropy · log K`` (0 when p already has it).
+
+    ``H`` is concave along the segment to the uniform distribution and peaks at its end, so it rises
+    monotonically with λ and bisection finds the boundary (to 1e-9).
+    """
+    k = p.shape[0]
+    target = min_entropy * math.log(k)
+    if k == 1 or entropy(p) >= target:
+        return 0.0
+    lo, hi = 0.0, 1.0
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        if entropy((1.0 - mid) * p + mid / k) >= target:
+            hi = mid
+        else:
+            lo = mid
+    return hi
+
+
 def entropy_gradient(logits: np.ndarray) -> np.ndarray:
     """``∇_ω H(softmax(ω)) = −p ⊙ (log p + H)``: the entropy bonus's ascent direction."""
     p = _softmax(logits)
@@ -70,9 +116,14 @@ class InitStateConfig:
     Attributes:
         learning_rate: step size on ω (and on log σ_p).
         optimizer: ``"adam"`` (scale-free in the return's units; the default) or ``"sgd"`` (plain ascent).
-        baseline_decay: b ← decay · b + (1 − decay) · mean(G of the round), after the round's step.
-        initial_baseline: b before any data; None uses the first round's mean return.
-        entropy_coef: β, weight of the entropy bonus β ∇H(softmax(ω)) added to Eq. 9's gradient.
+        credit: ``"cell"`` (per-cell running mean returns, the exact gradient under them) or ``"shared"``
+            (Eq. 9's score-function estimate with one running baseline).
+        baseline_decay: the running means' decay per round: b ← decay · b + (1 − decay) · mean(G of the
+            round) (``shared``), and the same per cell over the cell's episodes of the round (``cell``).
+        initial_baseline: b before any data; None uses the first round's mean return (``shared``).
+        entropy_coef: β, weight of the entropy bonus β ∇H(softmax(ω)) added to the gradient.
+        min_entropy: the entropy floor as a fraction of log K: H(softmax ω) ≥ min_entropy · log K after
+            every step (0: no floor; 1: uniform). Chosen by measurement (docs/method.md).
         uniform_mix: ε, share of every draw taken uniformly over the K candidates (a hard floor ε / K).
         return_key: the ``episodes`` field used as G (the env's undiscounted ``return`` by default).
         learn_perturbation: also learn a perturbation scale σ_p and send ``perturbation`` in requests.
@@ -85,9 +136,11 @@ class InitStateConfig:
 
     learning_rate: float = 0.05
     optimizer: str = "adam"
+    credit: str = "cell"
     baseline_decay: float = 0.9
     initial_baseline: float | None = None
     entropy_coef: float = 0.01
+    min_entropy: float = 0.8
     uniform_mix: float = 0.05
     return_key: str = "return"
     learn_perturbation: bool = False
@@ -106,6 +159,10 @@ class InitStateConfig:
             raise bad("learning_rate", "> 0")
         if self.optimizer not in OPTIMIZERS:
             raise bad("optimizer", f"one of {OPTIMIZERS}")
+        if self.credit not in CREDITS:
+            raise bad("credit", f"one of {CREDITS}")
+        if not 0.0 <= self.min_entropy <= 1.0:
+            raise bad("min_entropy", "in [0, 1]")
         if not 0.0 <= self.baseline_decay < 1.0:
             raise bad("baseline_decay", "in [0, 1)")
         if self.initial_baseline is not None and not math.isfinite(self.initial_baseline):
@@ -142,6 +199,7 @@ class InitStatePart:
         self.logits = np.zeros(self.num_candidates)  # ω, uniform start
         self.log_perturbation = math.log(cfg.init_perturbation)  # m = log σ_p
         self.baseline: float | None = cfg.initial_baseline
+        self.cell_values = np.full(self.num_candidates, np.nan)  # μ̂_k, NaN until cell k has ended an episode
         self.rng = np.random.default_rng(cfg.seed)
         self._adam = {"m": np.zeros(self.num_candidates + 1), "v": np.zeros(self.num_candidates + 1), "t": 0}
         self._pending: dict[str, list[np.ndarray]] = {"start_index": [], "return": [], "perturbation": []}
@@ -169,8 +227,7 @@ class InitStatePart:
 
     def entropy(self) -> float:
         """H(q_ω) in nats (log K when uniform)."""
-        q = self.probabilities()
-        return float(-(q * np.log(np.maximum(q, 1e-300))).sum())
+        return entropy(self.probabilities())
 
     # -- the EpisodePart protocol -----------------------------------------------------------------------
     def request(self, env_ids: np.ndarray) -> dict[str, np.ndarray]:
@@ -213,21 +270,47 @@ class InitStatePart:
 
     def gradient(self, indices: np.ndarray, returns: np.ndarray, perturbations: np.ndarray | None,
                  baseline: float) -> np.ndarray:
-        """The round's ascent direction on (ω, m): Eq. 9 with baseline, plus β ∇H on ω.
+        """The round's ascent direction on (ω, m), plus β ∇H on ω.
 
-        For m = log σ_p with ``log x ~ N(m, s²)``: ``∇_m log p(x) = (log x − m) / s²``.
+        On ω: the per-cell values' exact gradient (``credit="cell"``; :attr:`cell_values` must already hold
+        the round) or Eq. 9's score-function estimate with baseline ``b`` (``"shared"``). For m = log σ_p
+        with ``log x ~ N(m, s²)``: ``∇_m log p(x) = (log x − m) / s²``, with the shared baseline.
         """
         cfg = self.config
         grad = np.zeros(self.num_candidates + 1)
-        grad[:-1] = score_function_gradient(self.logits, indices, returns, baseline, cfg.uniform_mix)
+        if cfg.credit == "cell":
+            known = np.isfinite(self.cell_values)
+            p = _softmax(self.logits)
+            # a cell without episodes yet is credited with the mean of the known ones: no push either way
+            fill = float((p[known] * self.cell_values[known]).sum() / p[known].sum()) if known.any() else 0.0
+            grad[:-1] = cell_value_gradient(self.logits, np.where(known, self.cell_values, fill), cfg.uniform_mix)
+        else:
+            grad[:-1] = score_function_gradient(self.logits, indices, returns, baseline, cfg.uniform_mix)
         grad[:-1] += cfg.entropy_coef * entropy_gradient(self.logits)
         if cfg.learn_perturbation and perturbations is not None and len(perturbations):
             score = (np.log(np.maximum(perturbations, 1e-300)) - self.log_perturbation) / cfg.perturbation_spread**2
             grad[-1] = float(np.mean(score * (np.asarray(returns) - baseline)))
         return grad
 
+    def _update_cell_values(self, indices: np.ndarray, returns: np.ndarray) -> None:
+        """μ̂_k ← decay · μ̂_k + (1 − decay) · mean(G of cell k's episodes this round); a first visit sets it."""
+        counts = np.bincount(indices, minlength=self.num_candidates)
+        seen = counts > 0
+        means = np.bincount(indices, weights=returns, minlength=self.num_candidates)[seen] / counts[seen]
+        old = self.cell_values[seen]
+        d = self.config.baseline_decay
+        self.cell_values[seen] = np.where(np.isfinite(old), d * old + (1.0 - d) * means, means)
+
+    def _apply_entropy_floor(self) -> None:
+        """Mix softmax(ω) with the uniform distribution just enough to meet ``min_entropy`` (a no-op above it)."""
+        p = _softmax(self.logits)
+        lam = entropy_floor_mix(p, self.config.min_entropy)
+        if lam > 0.0:
+            self.logits = np.log((1.0 - lam) * p + lam / self.num_candidates)
+            self.logits -= self.logits.mean()
+
     def update(self) -> dict[str, float]:
-        """One score-function step on the round's episodes (none: no step); returns the log scalars."""
+        """One step on the round's episodes (none: no step), then the entropy floor; returns the log scalars."""
         cfg = self.config
         indices = np.concatenate(self._pending["start_index"]) if self._pending["start_index"] else np.zeros(0, int)
         returns = np.concatenate(self._pending["return"]) if self._pending["return"] else np.zeros(0)
@@ -238,10 +321,13 @@ class InitStatePart:
         if n:
             mean_return = float(returns.mean())
             baseline = mean_return if self.baseline is None else self.baseline
+            if cfg.credit == "cell":
+                self._update_cell_values(indices, returns)
             grad = self.gradient(indices, returns, perturbations, baseline)
             delta = self._step(grad)
             self.logits += delta[:-1]
             self.logits -= self.logits.mean()  # softmax is shift-invariant; keep ω bounded for float64
+            self._apply_entropy_floor()
             if cfg.learn_perturbation:
                 bound, centre = math.log(cfg.max_perturbation), math.log(cfg.init_perturbation)
                 self.log_perturbation = float(np.clip(self.log_perturbation + delta[-1], centre - bound,
@@ -294,6 +380,7 @@ class InitStatePart:
             "logits": self.logits.copy(),
             "log_perturbation": self.log_perturbation,
             "baseline": self.baseline,
+            "cell_values": self.cell_values.copy(),
             "rng": self.rng.bit_generator.state,
             "optimizer": {"m": self._adam["m"].copy(), "v": self._adam["v"].copy(), "t": self._adam["t"]},
             "pending": {k: [a.copy() for a in v] for k, v in self._pending.items()},
@@ -312,6 +399,12 @@ class InitStatePart:
         self.logits = logits.copy()
         self.log_perturbation = float(state["log_perturbation"])
         self.baseline = None if state["baseline"] is None else float(state["baseline"])
+        # checkpoints written before per-cell credit lack the values: they start unknown
+        values = np.asarray(state.get("cell_values", np.full(self.num_candidates, np.nan)), dtype=np.float64)
+        if values.shape != (self.num_candidates,):
+            raise ValueError(f"InitStatePart.load_state_dict: cell_values shape {values.shape} != "
+                             f"({self.num_candidates},)")
+        self.cell_values = values.copy()
         self.rng.bit_generator.state = state["rng"]
         opt = state["optimizer"]
         self._adam = {"m": np.array(opt["m"], dtype=np.float64), "v": np.array(opt["v"], dtype=np.float64),

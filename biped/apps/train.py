@@ -23,7 +23,9 @@ from biped.task.config import TaskConfig, config_from_dict, config_to_dict
 from biped.task.vec_env import TaskEnv
 from biped.task.walking import OmniWalkTask
 from learning.checkpoint import latest_checkpoint, remove_temporaries
+from learning.curriculum import CurriculumConfig
 from learning.export import export_onnx, verify_onnx
+from learning.init_state import InitStateConfig
 from learning.interrupts import DeferredSignals
 from learning.ppo import check_device
 from learning.registry import (
@@ -56,6 +58,7 @@ class TrainSettings:
     ablations: dict[str, Any] = dataclasses.field(default_factory=dict)
     init_from: str | None = None
     env_groups: int = 1
+    parts: dict[str, Any] = dataclasses.field(default_factory=dict)
 
     BOUNDS: ClassVar[dict[str, Bound]] = {"total_samples": AT_LEAST_ONE, "num_envs": AT_LEAST_ONE,
                                           "seed": NON_NEGATIVE, "checkpoint_every": AT_LEAST_ONE,
@@ -81,6 +84,35 @@ def _configs(settings: TrainSettings) -> tuple[AlgorithmSpec, dict[str, Any], Ta
     return spec, {**ablation_overrides, **settings.learner}, task_cfg
 
 
+#: the episode-level parts whose settings a run may override (``--parts``), and their config classes
+PART_CONFIGS: dict[str, type] = {"curriculum": CurriculumConfig, "init_state": InitStateConfig}
+
+
+def part_configs(spec: AlgorithmSpec, settings: TrainSettings) -> dict[str, Any]:
+    """The configs of ``spec``'s parts: the registry's defaults, seeded from the run's seed, with ``settings.parts``.
+
+    An override for a part the algorithm lacks, or an unknown key or a bad value in one, is a one-line error.
+    """
+    if not isinstance(settings.parts, dict):
+        raise ValueError(f"parts must be an object of part name → settings, got {settings.parts!r}")
+    for name, values in settings.parts.items():
+        if name not in PART_CONFIGS:
+            raise ValueError(f"parts: unknown part '{name}' (known: {', '.join(PART_CONFIGS)})")
+        if name not in spec.parts:
+            raise ValueError(f"parts.{name}: {spec.name} has no {name} part "
+                             f"(its parts: {', '.join(spec.parts) or 'none'})")
+        if not isinstance(values, dict):
+            raise ValueError(f"parts.{name} must be an object of settings, got {values!r}")
+        check_values(PART_CONFIGS[name], values, owner=f"parts.{name}")
+    defaults = {"curriculum": dataclasses.asdict(dataclasses.replace(CURRICULUM, seed=settings.seed)),
+                "init_state": {"seed": settings.seed + 1}}
+    configs = {}
+    for name in spec.parts:
+        values = {**defaults[name], **settings.parts.get(name, {})}
+        configs[name] = PART_CONFIGS[name](**{k: tuple(v) if isinstance(v, list) else v for k, v in values.items()})
+    return configs
+
+
 def _differing(saved: dict[str, Any], current: dict[str, Any]) -> dict[str, Any]:
     """Saved values that ``current`` (today's defaults plus the overrides) would change, compared as JSON."""
     now = json.loads(json.dumps(current, default=str))
@@ -99,16 +131,27 @@ def keep_saved_config(settings: TrainSettings, saved_config: dict[str, Any]) -> 
     learner = _differing(saved_config.get("learner", {}),
                          dataclasses.asdict(learner_config(spec, learner_overrides)))
     task = _differing(saved_config.get("task", {}), config_to_dict(task_cfg))
-    pinned = dataclasses.replace(settings, learner={**settings.learner, **learner}, task={**settings.task, **task})
-    return pinned, [f"learner.{k}" for k in learner] + [f"task.{k}" for k in task]
+    parts_now = {name: dataclasses.asdict(cfg) for name, cfg in part_configs(spec, settings).items()}
+    saved_parts = saved_config.get("parts", {}) if isinstance(saved_config.get("parts"), dict) else {}
+    parts = {name: changed for name in parts_now
+             if isinstance(saved_parts.get(name), dict)
+             and (changed := _differing(saved_parts[name], parts_now[name]))}
+    pinned = dataclasses.replace(
+        settings, learner={**settings.learner, **learner}, task={**settings.task, **task},
+        parts={**settings.parts, **{n: {**settings.parts.get(n, {}), **v} for n, v in parts.items()}})
+    return pinned, ([f"learner.{k}" for k in learner] + [f"task.{k}" for k in task]
+                    + [f"parts.{n}.{k}" for n, v in parts.items() for k in v])
 
 
 def build_runner(settings: TrainSettings, out_dir: Path, progress: bool) -> tuple[Runner, TaskEnv]:
     """The runner (learner, parts, the task as its env) that ``settings`` ask for, and the env."""
     spec, learner_overrides, task_cfg = _configs(settings)
-    env = TaskEnv(OmniWalkTask(task_cfg), num_levels=CURRICULUM.num_levels)
+    part_cfgs = part_configs(spec, settings)
+    num_levels = part_cfgs["curriculum"].num_levels if "curriculum" in part_cfgs else CURRICULUM.num_levels
+    env = TaskEnv(OmniWalkTask(task_cfg), num_levels=num_levels)
     learner, parts = build(spec, env.obs_dim, env.action_dim, env.num_envs, settings.seed, learner_overrides,
-                           settings.device, num_initial_states=env.num_initial_states, mirror=env.mirror)
+                           settings.device, part_options=part_cfgs, num_initial_states=env.num_initial_states,
+                           mirror=env.mirror)
     robot = env.task.robot
     config = {
         "settings": dataclasses.asdict(settings),
@@ -117,6 +160,7 @@ def build_runner(settings: TrainSettings, out_dir: Path, progress: bool) -> tupl
         "task": config_to_dict(task_cfg),
         "algorithm": spec.name,
         "learner": dataclasses.asdict(learner_config(spec, learner_overrides)),
+        "parts": {name: dataclasses.asdict(cfg) for name, cfg in part_cfgs.items()},
         # what critic_dtype "auto" became on this machine (it depends on the CPU)
         "critic_hidden_dtype": str(learner.critic_hidden_dtype or "float32").removeprefix("torch."),
         "start_bank": env.bank.labels,
@@ -272,6 +316,7 @@ def default_train_settings(**overrides: Any) -> TrainSettings:
     settings = TrainSettings(**overrides)
     spec, learner_overrides, _ = _configs(settings)
     learner_config(spec, learner_overrides)
+    part_configs(spec, settings)
     return settings
 
 
@@ -283,7 +328,7 @@ RUN_FLAGS = {"algo": "--algo", "envs": "--envs", "seed": "--seed", "out": "--out
              "task": "--task", "learner": "--learner", "init_from": "--init-from",
              "checkpoint_every": "--checkpoint-every", "no_replay": "--no-replay", "no_init_agent": "--no-init-agent",
              "no_curriculum": "--no-curriculum", "fixed_entropy": "--fixed-entropy", "async_update": "--async-update",
-             "env_groups": "--env-groups", "robot": "--robot"}
+             "env_groups": "--env-groups", "robot": "--robot", "parts": "--parts"}
 DEFAULT_STEPS = 5_000_000
 
 
@@ -307,6 +352,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--task", type=json_object_arg, default=None, help="task config overrides (JSON or file)")
     parser.add_argument("--learner", type=json_object_arg, default=None,
                         help="learner config overrides (JSON or file)")
+    parser.add_argument("--parts", type=json_object_arg, default=None,
+                        help='settings of the algorithm\'s parts (JSON or file), e.g. '
+                             '\'{"init_state": {"min_entropy": 0.5}, "curriculum": {"threshold": 0.7}}\'')
     parser.add_argument("--init-from", default=None, metavar="RUN",
                         help="start from this run's (or checkpoint's) weights and optimiser: fine-tune a policy, "
                              "e.g. with other --task settings; counters and envs start fresh")
@@ -366,6 +414,7 @@ def run(args: argparse.Namespace) -> int:
             algo=algo, total_samples=DEFAULT_STEPS if args.steps is None else args.steps,
             num_envs=defaults.num_envs if args.envs is None else args.envs, seed=seed, task=task,
             learner=learner, device=args.device, ablations=ablations, init_from=args.init_from,
+            parts=dict(args.parts or {}),
             checkpoint_every=defaults.checkpoint_every if args.checkpoint_every is None else args.checkpoint_every,
             env_groups=defaults.env_groups if args.env_groups is None else args.env_groups)
         summary = train(settings, out, progress=not args.no_progress)

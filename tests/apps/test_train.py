@@ -18,15 +18,15 @@ from learning.networks import native_bf16_matmul
 
 def test_task_env_reports_episodes_with_levels():
     env = TaskEnv(OmniWalkTask(default_config(num_envs=4, nthread=1, episode_steps=3)), num_levels=6)
-    env.set_reset_request(lambda ids: {"level": np.full(len(ids), 5)})
+    env.set_reset_request(lambda ids: {"level": np.full(len(ids), 1)})
     env.reset()
     for _ in range(3):
         obs, reward, term, trunc, info = env.step(np.zeros((4, 10)))
     episodes = info["episodes"]
-    assert episodes["level"].tolist() == [5, 5, 5, 5] and episodes["length"].tolist() == [3, 3, 3, 3]
+    assert episodes["level"].tolist() == [1, 1, 1, 1] and episodes["length"].tolist() == [3, 3, 3, 3]
     assert set(episodes) >= {"return", "completed", "vx_abs_err", "vy_abs_err", "wz_abs_err", "env_ids"}
-    # level 5 of 6 turns at |wz| in [5/6, 1) * 0.5 rad/s
-    assert np.all(np.abs(env.task.command[:, 2]) >= 0.5 * 5 / 6 - 1e-9)
+    # level 1 of 6 commands at most 2/6 of the range on every axis
+    assert np.all(np.abs(env.task.command) <= np.asarray(env.task.cfg.command_high) * 2 / 6 + 1e-9)
     env.task.close()
 
 
@@ -289,3 +289,28 @@ def test_a_run_with_the_symmetry_loss_ships(tmp_path, capsys):
     assert "loss/symmetry" in metrics[0].split(",")
     assert main(["ship", str(tmp_path / "sym"), "--out", str(tmp_path / "policy")]) == 0
     assert (tmp_path / "policy" / "policy.onnx").is_file()
+
+
+def test_part_settings_reach_the_parts_are_recorded_and_checked(tmp_path, capsys):
+    out = tmp_path / "run"
+    parts = '{"init_state": {"min_entropy": 0.5, "credit": "shared"}, "curriculum": {"threshold": 0.7}}'
+    args = ["train", "--algo", "ours", "--steps", "64", "--envs", "4", "--rollout", "8", "--out", str(out),
+            "--no-progress", "--task", '{"nthread": 1, "reference_dataset": null, "episode_steps": 12}',
+            "--learner", '{"batch_size": 16, "warmup_steps": 8, "utd_ratio": 0.5}', "--parts", parts]
+    assert main(args) == 0
+    config = json.loads((out / "config.json").read_text())
+    assert config["parts"]["init_state"]["min_entropy"] == 0.5 and config["parts"]["init_state"]["seed"] == 1
+    assert config["parts"]["curriculum"]["threshold"] == 0.7 and config["parts"]["curriculum"]["sigma"] == 1.5
+    # a resume rebuilds the same parts from the run's settings
+    assert main(["train", "--resume", str(out), "--steps", "96", "--no-progress"]) == 0
+    assert json.loads((out / "config.json").read_text())["parts"] == config["parts"]
+    for bad, message in [('{"init_state": {"min_entropy": 2}}', "InitStateConfig.min_entropy must be in [0, 1]"),
+                         ('{"init_state": {"floor": 1}}', "parts.init_state: unknown key 'floor'"),
+                         ('{"curriculum": {"threshold": "high"}}', "parts.curriculum.threshold"),
+                         ('{"replay": {}}', "parts: unknown part 'replay'")]:
+        capsys.readouterr()
+        assert main(["train", "--algo", "ours", "--steps", "8", "--no-progress", "--parts", bad]) == 2
+        err = capsys.readouterr().err
+        assert message in err and err.count("\n") == 1
+    assert main(["train", "--algo", "ppo", "--steps", "8", "--no-progress", "--parts", parts]) == 2
+    assert "parts.init_state: ppo has no init_state part" in capsys.readouterr().err

@@ -9,6 +9,9 @@ import pytest
 from learning.init_state import (
     InitStateConfig,
     InitStatePart,
+    cell_value_gradient,
+    entropy,
+    entropy_floor_mix,
     entropy_gradient,
     sampling_probabilities,
     score_function_gradient,
@@ -27,8 +30,9 @@ def _play_round(part, n_episodes, reward_fn, rng):
     return part.update()
 
 
-def test_shifts_probability_toward_good_starts():
-    part = InitStatePart(8, InitStateConfig(learning_rate=0.1, seed=0))
+@pytest.mark.parametrize("credit", ["cell", "shared"])
+def test_shifts_probability_toward_good_starts(credit):
+    part = InitStatePart(8, InitStateConfig(learning_rate=0.1, credit=credit, min_entropy=0.0, seed=0))
     good = lambda idx: np.where(idx < 2, 10.0, 0.0)  # noqa: E731
     assert part.probabilities()[:2].sum() == pytest.approx(0.25)
     rng = np.random.default_rng(0)
@@ -45,7 +49,7 @@ def test_one_update_matches_a_hand_computation():
     # K = 2, ω = 0 (p = ½, ½), episodes (k=0, G=3) and (k=1, G=1), b = 1, plain SGD, no bonus, no floor:
     # ∇ = ½[(e0 − p)(3 − 1) + (e1 − p)(1 − 1)] = ½ (½, −½) · 2 = (½, −½)  →  ω = lr · (½, −½).
     cfg = InitStateConfig(optimizer="sgd", learning_rate=0.2, initial_baseline=1.0, entropy_coef=0.0,
-                          uniform_mix=0.0, baseline_decay=0.5, seed=0)
+                          uniform_mix=0.0, baseline_decay=0.5, credit="shared", min_entropy=0.0, seed=0)
     part = InitStatePart(2, cfg)
     part.on_episodes({"start_index": np.array([0, 1]), "return": np.array([3.0, 1.0])})
     stats = part.update()
@@ -54,6 +58,62 @@ def test_one_update_matches_a_hand_computation():
     assert stats["init_state/grad_norm"] == pytest.approx(math.sqrt(0.5))
     # With the floor ε the score is (1 − ε) p_k / q_k (e_k − p); at p uniform, q = p, so it scales by 1 − ε.
     np.testing.assert_allclose(score_function_gradient(np.zeros(2), [0, 1], [3.0, 1.0], 1.0, 0.2), [0.4, -0.4])
+
+
+def test_cell_credit_matches_a_hand_computation():
+    # K = 2, ω = 0, episodes (k=0, G=3), (k=1, G=1): μ̂ = (3, 1), p·μ̂ = 2, ∇ = ½ (3 − 2, 1 − 2) = (½, −½).
+    cfg = InitStateConfig(optimizer="sgd", learning_rate=0.2, entropy_coef=0.0, uniform_mix=0.0,
+                          baseline_decay=0.5, credit="cell", min_entropy=0.0, seed=0)
+    part = InitStatePart(2, cfg)
+    part.on_episodes({"start_index": np.array([0, 1]), "return": np.array([3.0, 1.0])})
+    part.update()
+    np.testing.assert_allclose(part.cell_values, [3.0, 1.0])
+    np.testing.assert_allclose(part.logits, [0.1, -0.1])
+    # A round with cell 0 alone (two episodes, mean 5): μ̂_0 = ½ · 3 + ½ · 5 = 4, cell 1 keeps its value.
+    part.on_episodes({"start_index": np.array([0, 0]), "return": np.array([4.0, 6.0])})
+    part.update()
+    np.testing.assert_allclose(part.cell_values, [4.0, 1.0])
+    # A cell never visited is credited with the mean of the known ones: no push on it.
+    fresh = InitStatePart(3, cfg)
+    fresh.on_episodes({"start_index": np.array([0, 1]), "return": np.array([3.0, 1.0])})
+    grad = fresh.gradient(np.array([0, 1]), np.array([3.0, 1.0]), None, 0.0)  # before the values: all unknown
+    np.testing.assert_allclose(grad[:-1], 0.0)
+    fresh.update()
+    assert math.isnan(fresh.cell_values[2]) and fresh.logits[0] > fresh.logits[2] > fresh.logits[1]
+
+
+def test_cell_value_gradient_matches_finite_differences():
+    rng = np.random.default_rng(2)
+    logits, values, eps = rng.standard_normal(6), rng.standard_normal(6) * 10, 0.2
+
+    def expected_return(w):
+        return sampling_probabilities(w, eps) @ values
+
+    h = 1e-6
+    numeric = [(expected_return(logits + h * e) - expected_return(logits - h * e)) / (2 * h) for e in np.eye(6)]
+    np.testing.assert_allclose(cell_value_gradient(logits, values, eps), numeric, atol=1e-6)
+
+
+def test_entropy_floor_is_the_smallest_mixture_that_meets_it():
+    # K = 2, p = (1, 0): H((1 − λ/2, λ/2)) = ½ log 2 has the root λ/2 = 0.1100279 (binary entropy 0.5 bits).
+    lam = entropy_floor_mix(np.array([1.0, 0.0]), 0.5)
+    assert lam / 2 == pytest.approx(0.1100279, abs=1e-6)
+    assert entropy_floor_mix(np.full(4, 0.25), 1.0) == 0.0  # the uniform distribution meets every floor
+    assert entropy_floor_mix(np.array([1.0, 0, 0, 0]), 1.0) == pytest.approx(1.0, abs=1e-6)  # only uniform meets 1
+    p = np.random.default_rng(0).dirichlet(np.full(10, 0.05))
+    lam = entropy_floor_mix(p, 0.9)
+    assert entropy((1 - lam) * p + lam / 10) == pytest.approx(0.9 * math.log(10), abs=1e-7)
+    assert entropy((1 - lam + 1e-4) * p + (lam - 1e-4) / 10) < 0.9 * math.log(10)
+
+
+def test_entropy_floor_holds_when_one_start_pays_everything():
+    part = InitStatePart(16, InitStateConfig(learning_rate=0.5, min_entropy=0.8, seed=0))
+    rng = np.random.default_rng(0)
+    for _ in range(100):
+        _play_round(part, 32, lambda idx: np.where(idx == 0, 1000.0, 0.0), rng)
+    p = sampling_probabilities(part.logits, 0.0)
+    assert entropy(p) >= 0.8 * math.log(16) - 1e-7 and part.entropy() >= 0.8 * math.log(16) - 1e-7
+    assert np.argmax(p) == 0 and p[0] > 0.3  # the agent still prefers the start that pays, within the floor
 
 
 def test_mixture_score_matches_finite_differences():
@@ -78,7 +138,7 @@ def test_mixture_score_matches_finite_differences():
 
 
 def test_floor_keeps_every_start_possible():
-    cfg = InitStateConfig(learning_rate=0.5, uniform_mix=0.05, entropy_coef=0.01, seed=0)
+    cfg = InitStateConfig(learning_rate=0.5, uniform_mix=0.05, entropy_coef=0.01, min_entropy=0.0, seed=0)
     part = InitStatePart(16, cfg)
     rng = np.random.default_rng(0)
     for _ in range(100):  # only start 0 pays: without a floor q would collapse onto it
@@ -87,7 +147,8 @@ def test_floor_keeps_every_start_possible():
     assert q[0] > 0.9 and q.min() >= 0.05 / 16 - 1e-12
     # The entropy bonus alone: E[G] + βH peaks at q ∝ exp(G / β), so with a return gap of 1 and β = 0.5 every
     # other start keeps about e^−2 of start 0's probability (β is in return units: 0.01 would allow e^−100).
-    bonus = InitStatePart(16, InitStateConfig(learning_rate=0.2, uniform_mix=0.0, entropy_coef=0.5, seed=0))
+    bonus = InitStatePart(16, InitStateConfig(learning_rate=0.2, uniform_mix=0.0, entropy_coef=0.5, min_entropy=0.0,
+                                              credit="shared", seed=0))
     for _ in range(150):
         _play_round(bonus, 64, lambda idx: np.where(idx == 0, 1.0, 0.0), rng)
     q = bonus.probabilities()
@@ -156,7 +217,9 @@ def test_config_validation_names_the_field():
     for kwargs, field in [({"learning_rate": 0.0}, "learning_rate"), ({"optimizer": "rmsprop"}, "optimizer"),
                           ({"baseline_decay": 1.0}, "baseline_decay"), ({"uniform_mix": 1.5}, "uniform_mix"),
                           ({"entropy_coef": -1.0}, "entropy_coef"), ({"perturbation_spread": 0.0},
-                                                                      "perturbation_spread")]:
+                                                                      "perturbation_spread"),
+                          ({"credit": "global"}, "credit"), ({"min_entropy": 1.5}, "min_entropy"),
+                          ({"min_entropy": float("nan")}, "min_entropy")]:
         with pytest.raises(ValueError, match=f"InitStateConfig.{field}") as err:
             InitStateConfig(**kwargs)
         assert "\n" not in str(err.value)
@@ -217,7 +280,7 @@ class _StillLearner:
 
 def test_part_learns_through_the_runner(tmp_path):
     env = _BankEnv(16)
-    part = InitStatePart(8, InitStateConfig(learning_rate=0.2, seed=0))
+    part = InitStatePart(8, InitStateConfig(learning_rate=0.2, min_entropy=0.0, seed=0))
     learner = _StillLearner(16, 20)
     runner = Runner(env, learner, [part], RunnerConfig(16 * 20 * 15, checkpoint_every=1000, progress=False), tmp_path,
                     {})

@@ -33,8 +33,8 @@ def test_a_reference_start_keeps_its_walks_command_under_a_level(env):
     env.task.rng = np.random.default_rng(0)
     reference = env.bank.initial_states(starts)
     np.testing.assert_allclose(init.command[:2], reference.command[:2])  # the walks' own commands
-    # level 0 turns at the slowest rate of the curriculum (|ωz| within its first sixth of the range)
-    assert np.all(np.abs(init.command[2:, 2]) <= env.task.cfg.command_high[2] / env.num_levels + 1e-12)
+    # level 0 commands the first sixth of the range on every axis (speeds and turning rate)
+    assert np.all(np.abs(init.command[2:]) <= np.asarray(env.task.cfg.command_high) / env.num_levels + 1e-12)
 
 
 def test_default_resets_from_the_dataset_keep_their_command_too(env):
