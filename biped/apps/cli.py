@@ -42,6 +42,8 @@ _COMMANDS: dict[str, _Command] = {
                         "analyze"),
     "stress": _Command("a policy through named perturbations (pushes, latency, noise, terrain, model errors)",
                        "stress"),
+    "sweep": _Command("a grid of trials (train, then analyze) on Ray, resumable; pip install -e '.[cluster]'",
+                      "sweep"),
     "bench": _Command("measure throughput against its targets (prints ratios)", "bench.command"),
 }
 

@@ -62,7 +62,7 @@ class TaskConfig:
         velocity_estimate_noise: measurement noise σ of the velocity estimate [m/s] (``measurable``).
         reference_dataset: where default resets draw reference states from: a dataset folder,
             ``"auto"`` (the default folder of ``biped reference`` if a dataset is there, else none),
-            ``"default"`` (that folder, generated on first use) or None (stand only).
+            ``"default"`` (that folder, generated on first use) or None / ``"none"`` (stand only; TOML has no null).
         dataset_reset_fraction: share of default resets drawn from the dataset (the rest stand).
         solver_iterations: MuJoCo solver iterations (None: the model's).
         physics_dt: MuJoCo timestep [s]; None takes the model's 0.002 s (the paper's 500 Hz). The default

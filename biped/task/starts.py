@@ -46,7 +46,7 @@ def resolve_dataset(source: str | None, robot: str) -> ReferenceDataset | None:
     Raises:
         DatasetError: The dataset is for another robot or other model files of this one (one line).
     """
-    if source is None:
+    if source is None or source == "none":
         return None
     from reference.dataset import JSON_NAME, default_dataset_dir, load_dataset
     from reference.generate import load_or_generate

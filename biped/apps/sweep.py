@@ -1,0 +1,236 @@
+"""``biped sweep``: a grid of trials (``biped train`` then ``biped analyze``) on Ray, resumable.
+
+    biped sweep configs/sweeps/compare.toml --out ~/runs/compare          # a local Ray sized to this machine
+    biped sweep configs/sweeps/compare.toml --out /shared/compare --address auto   # an existing cluster
+
+Each trial runs in its own process under a Ray task that reserves ``cpus_per_trial`` cores, so trials never
+oversubscribe a machine (a local instance is started with this machine's cores). Run again, a sweep skips
+finished trials, resumes interrupted ones from their newest checkpoint (``biped train --resume``, also to a
+larger ``steps``), and evaluates policies that were trained but not evaluated. Ctrl-C (or SIGTERM) stops
+every running trial at a checkpoint. A cluster's nodes must all see ``--out`` (a shared file system).
+Ray is an optional extra: ``pip install -e ".[cluster]"``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import ctypes
+import json
+import logging
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from biped.apps.args import number_arg
+from biped.apps.sweep_plan import THREAD_KEYS, Evaluation, SweepPlan, Trial, read_sweep
+from biped.core.io import read_json, save_json
+from biped.core.validate import AT_LEAST_ONE
+
+#: what a trial still needs: everything, the rest of its training, its evaluation, or nothing
+STATES = ("new", "resume", "evaluate", "done")
+_MATCHED = ("algo", "seed", "num_envs", "task", "learner", "parts", "ablations")
+
+
+def _without_threads(settings: dict[str, Any]) -> dict[str, Any]:
+    out = {k: settings.get(k) for k in _MATCHED}
+    for key, names in THREAD_KEYS.items():
+        out[key] = {k: v for k, v in (out[key] or {}).items() if k not in names}
+    return out
+
+
+def trial_state(trial: Trial, run_dir: Path, evaluate: Evaluation) -> str:
+    """What ``trial`` still needs, read from its run folder (one of :data:`STATES`).
+
+    Raises:
+        ValueError: The folder holds a run started with other settings (one line, naming the first).
+    """
+    if not (run_dir / "config.json").is_file():
+        return "new"
+    saved = read_json(run_dir / "config.json").get("settings", {})
+    want = _without_threads(json.loads(json.dumps(trial.settings.__dict__)))
+    have = _without_threads(saved)
+    differing = [k for k in _MATCHED if want[k] != have[k]]
+    if differing:
+        raise ValueError(f"trial {trial.name}: {run_dir} holds a run with another {differing[0]} "
+                         f"({have[differing[0]]!r}, the sweep asks for {want[differing[0]]!r}); use another --out")
+    summary = run_dir / "summary.json"
+    if not summary.is_file():
+        return "resume"
+    done = read_json(summary)
+    if done.get("reason") != "done" or int(done.get("samples", 0)) < trial.settings.total_samples:
+        return "resume"
+    marker = run_dir / evaluate.folder / "trial.json"
+    if not marker.is_file() or read_json(marker).get("samples") != done.get("samples"):
+        return "evaluate"
+    return "done"
+
+
+def trial_commands(trial: Trial, run_dir: Path, evaluate: Evaluation, state: str) -> list[list[str]]:
+    """The ``biped`` command lines that take ``trial`` from ``state`` to done."""
+    s = trial.settings
+    biped = [sys.executable, "-m", "biped"]
+    train = [*biped, "train", "--algo", s.algo, "--seed", str(s.seed), "--steps", str(s.total_samples),
+             "--envs", str(s.num_envs), "--out", str(run_dir), "--no-progress", "--task", json.dumps(s.task),
+             "--learner", json.dumps(s.learner), "--parts", json.dumps(s.parts)]
+    for name, value in s.ablations.items():
+        flag = "--" + name.replace("_", "-")
+        train += [flag, str(value)] if name == "fixed_entropy" else [flag] if value else []
+    resume = [*biped, "train", "--resume", str(run_dir), "--steps", str(s.total_samples), "--no-progress"]
+    analyze = [*biped, "analyze", "--policy", str(run_dir), "--scenario", evaluate.scenario, "--episodes",
+               str(evaluate.episodes), "--steps", str(evaluate.steps), "--seed", str(evaluate.seed),
+               "--out", str(run_dir / evaluate.folder), "--no-figures"]
+    return {"new": [train, analyze], "resume": [resume, analyze], "evaluate": [analyze], "done": []}[state]
+
+
+def _die_with_parent() -> None:  # pragma: no cover - runs in the child between fork and exec
+    """Linux: the child gets SIGTERM (a checkpoint, then exit) if the Ray worker that started it dies."""
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+
+
+def execute_trial(name: str, commands: list[list[str]], run_dir: str, cpus: int, samples_to_mark: str) -> dict:
+    """Run a trial's commands one after another (in a Ray worker); their output goes to ``run_dir/sweep.log``.
+
+    A cancellation (Ray raises KeyboardInterrupt in the task) is passed on to the running command as SIGTERM,
+    which stops ``biped train`` at a checkpoint; the trial resumes from it on the next sweep.
+    """
+    run_path = Path(run_dir)
+    run_path.mkdir(parents=True, exist_ok=True)
+    env = {**os.environ, "OMP_NUM_THREADS": str(cpus), "MKL_NUM_THREADS": str(cpus)}
+    t0 = time.time()
+    with open(run_path / "sweep.log", "a") as log:
+        for argv in commands:
+            log.write(f"\n$ {' '.join(argv)}\n")
+            log.flush()
+            proc = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT, env=env,
+                                    preexec_fn=_die_with_parent)  # noqa: PLW1509 - only prctl, async-signal-safe
+            try:
+                rc = proc.wait()
+            except BaseException:
+                proc.send_signal(signal.SIGTERM)
+                proc.wait()
+                raise
+            if rc != 0:
+                return {"name": name, "rc": rc, "failed": argv[3], "seconds": time.time() - t0}
+    if commands:  # the evaluation ran on these samples: the marker a later sweep checks
+        summary = read_json(run_path / "summary.json")
+        save_json(run_path / samples_to_mark / "trial.json", {"trial": name, "samples": summary.get("samples")})
+    return {"name": name, "rc": 0, "seconds": time.time() - t0}
+
+
+def _import_ray() -> Any:  # noqa: ANN401 - the ray module
+    try:
+        import ray
+    except ImportError:
+        raise ValueError('biped sweep runs on Ray, an optional extra: pip install -e ".[cluster]"') from None
+    return ray
+
+
+def _start_ray(ray: Any, address: str | None, cpus: int | None) -> int:  # noqa: ANN401
+    """Connect to ``address`` or start a local instance with ``cpus`` cores; returns the cluster's cores."""
+    quiet = {"include_dashboard": False, "log_to_driver": False, "logging_level": logging.WARNING,
+             "configure_logging": False}
+    if address:
+        ray.init(address=address, **quiet)
+    else:
+        ray.init(num_cpus=cpus or os.cpu_count() or 1, object_store_memory=100 * 1024**2, **quiet)
+    return int(ray.cluster_resources().get("CPU", 0))
+
+
+def _status(plan: SweepPlan, states: dict[str, str], results: dict[str, dict]) -> dict[str, Any]:
+    return {"name": plan.name, "file": str(plan.path), "evaluate": plan.evaluate.__dict__,
+            "cpus_per_trial": plan.cpus_per_trial,
+            "trials": {t.name: {"method": t.method, "algo": t.settings.algo, "seed": t.settings.seed,
+                                "steps": t.settings.total_samples, "state": states[t.name],
+                                **({"last": results[t.name]} if t.name in results else {})} for t in plan.trials}}
+
+
+def run_sweep(plan: SweepPlan, out: Path, address: str | None = None, cpus: int | None = None,
+              report: Any = print) -> dict[str, Any]:  # noqa: ANN401 - a print-like callable
+    """Bring every trial of ``plan`` to done on Ray; returns what ``out/sweep.json`` holds."""
+    out.mkdir(parents=True, exist_ok=True)
+    states = {t.name: trial_state(t, out / t.name, plan.evaluate) for t in plan.trials}
+    todo = [t for t in plan.trials if states[t.name] != "done"]
+    results: dict[str, dict] = {}
+    save_json(out / "sweep.json", _status(plan, states, results))
+    for t in plan.trials:
+        report(f"{t.name}: {states[t.name]}")
+    if not todo:
+        return _status(plan, states, results)
+    ray = _import_ray()
+    cores = _start_ray(ray, address, cpus)
+    try:
+        if cores < plan.cpus_per_trial:
+            raise ValueError(f"cpus_per_trial {plan.cpus_per_trial} exceeds the {cores} cores Ray offers "
+                             "(lower it in the sweep file, or give a larger --cpus / cluster)")
+        task = ray.remote(execute_trial).options(num_cpus=plan.cpus_per_trial, max_retries=0)
+        pending = {task.remote(t.name, trial_commands(t, (out / t.name).resolve(), plan.evaluate, states[t.name]),
+                               str((out / t.name).resolve()), plan.cpus_per_trial, plan.evaluate.folder): t
+                   for t in todo}
+        report(f"sweep {plan.name}: {len(todo)} trials to run, {cores // plan.cpus_per_trial} at a time "
+               f"({plan.cpus_per_trial} of {cores} cores each)")
+        stopping = False
+
+        def stop(signum: int, frame: Any) -> None:  # noqa: ANN401
+            nonlocal stopping
+            if not stopping:
+                stopping = True
+                report("sweep: stopping every running trial at a checkpoint (run the sweep again to resume)")
+                for ref in pending:
+                    ray.cancel(ref, force=False)
+
+        previous = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
+        try:
+            while pending:
+                done, _ = ray.wait(list(pending), num_returns=1)
+                trial = pending.pop(done[0])
+                try:
+                    result = ray.get(done[0])
+                except (ray.exceptions.TaskCancelledError, ray.exceptions.RayTaskError) as err:
+                    result = {"name": trial.name, "rc": None, "error": type(err).__name__}
+                results[trial.name] = result
+                states[trial.name] = trial_state(trial, out / trial.name, plan.evaluate)
+                save_json(out / "sweep.json", _status(plan, states, results))
+                report(f"{trial.name}: {states[trial.name]}"
+                       + (f" ({result['seconds'] / 60:.1f} min)" if "seconds" in result else "")
+                       + (f"; `{result['failed']}` exited {result['rc']}, see {out / trial.name}/sweep.log"
+                          if result.get("rc") else ""))
+        finally:
+            for s, handler in previous.items():
+                signal.signal(s, handler)
+    finally:
+        ray.shutdown()
+    return _status(plan, states, results)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Arguments of ``biped sweep``."""
+    parser.add_argument("file", help="sweep file (TOML: algorithms × overrides × seeds; configs/sweeps/)")
+    parser.add_argument("--out", default=None, help="sweep folder, one run folder per trial (default runs/sweeps/NAME)")
+    parser.add_argument("--address", default=None,
+                        help="an existing Ray cluster ('auto' or host:port); default: a local instance")
+    parser.add_argument("--cpus", type=number_arg(int, AT_LEAST_ONE), default=None,
+                        help="cores of the local Ray instance (default: this machine's)")
+    parser.add_argument("--list", action="store_true", help="list the trials and what each still needs; run nothing")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run (or list) a sweep; exit 1 when a trial failed."""
+    plan = read_sweep(args.file)
+    out = Path(args.out or f"runs/sweeps/{plan.name}")
+    if args.list:
+        for t in plan.trials:
+            print(f"{t.name}: {trial_state(t, out / t.name, plan.evaluate)}")
+        return 0
+    status = run_sweep(plan, out, args.address, args.cpus)
+    left = [n for n, t in status["trials"].items() if t["state"] != "done"]
+    print(f"{out}/sweep.json: {len(status['trials']) - len(left)} of {len(status['trials'])} trials done"
+          + (f"; run again to finish {', '.join(left)}" if left else
+             f"; statistics: biped analyze --compare {out}"))
+    failed = [n for n, t in status["trials"].items() if (t.get("last") or {}).get("rc")]
+    return 1 if failed else 0

@@ -1,0 +1,195 @@
+"""A sweep file read and checked: algorithms × overrides × seeds, each trial a train run and its evaluation.
+
+A sweep file is TOML (``configs/sweeps/*.toml``)::
+
+    name = "compare"            # a label for the reports
+    steps = 10_000_000          # samples per trial
+    seeds = [0, 1, 2]
+    cpus_per_trial = 2          # cores one trial uses (its physics threads and PPO's update threads)
+
+    [evaluate]                  # `biped analyze` of every trained policy
+    scenario = "omni"
+    episodes = 100
+    steps = 1800
+
+    [[grid]]                    # one block per group of trials
+    algos = ["ppo", "clppo", "mppo", "ours"]
+    label = ""                  # prefix of the trial names (optional)
+    task = {}                   # --task, --learner, --parts overrides (optional)
+    learner = {}
+    parts = {}
+    ablations = {}              # e.g. {no_replay = true} or {fixed_entropy = 0.2}
+
+A trial is named ``[label-]<algorithm>[-ablations]-s<seed>``; its *method* is the name without the seed, the
+unit the statistics group by. Trials are ordered seed by seed, so a sweep stopped halfway has every method
+at the same number of seeds. Every value is checked here, before any work (one-line errors naming the key).
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from biped.apps.train import TrainSettings, default_train_settings
+from biped.eval.scenarios import SCENARIOS
+from learning.registry import ABLATIONS, ablate, get_algorithm
+
+_TOP_KEYS = {"name", "steps", "seeds", "cpus_per_trial", "envs", "evaluate", "grid"}
+_GRID_KEYS = {"algos", "label", "task", "learner", "parts", "ablations", "envs"}
+_EVAL_KEYS = {"scenario", "episodes", "steps", "seed"}
+#: settings that size a trial to its machine, not part of what it learns: ignored when a run folder is matched
+THREAD_KEYS = {"task": ("nthread",), "learner": ("update_threads",)}
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """How every trained policy is evaluated (``biped analyze --policy``)."""
+
+    scenario: str = "omni"
+    episodes: int = 100
+    steps: int = 1800
+    seed: int = 0
+
+    @property
+    def folder(self) -> str:
+        """The evaluation's folder inside a trial's run folder."""
+        return f"eval-{self.scenario}"
+
+
+@dataclass(frozen=True)
+class Trial:
+    """One training run of the sweep and its evaluation."""
+
+    name: str
+    method: str
+    settings: TrainSettings
+
+
+@dataclass(frozen=True)
+class SweepPlan:
+    """A checked sweep file: its trials in the order they are run."""
+
+    name: str
+    path: Path
+    cpus_per_trial: int
+    evaluate: Evaluation
+    trials: tuple[Trial, ...] = field(default_factory=tuple)
+
+    @property
+    def methods(self) -> tuple[str, ...]:
+        """The methods, in the order they first appear."""
+        return tuple(dict.fromkeys(t.method for t in self.trials))
+
+
+def _positive_int(where: str, value: Any, minimum: int = 1) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        raise ValueError(f"{where} must be an integer >= {minimum}, got {value!r}")
+    return value
+
+
+def _table(where: str, value: Any) -> dict[str, Any]:
+    if not isinstance(value, dict):
+        raise ValueError(f"{where} must be a table, got {value!r}")
+    return value
+
+
+def _unknown(where: str, table: dict[str, Any], known: set[str]) -> None:
+    bad = sorted(set(table) - known)
+    if bad:
+        raise ValueError(f"{where}: unknown key '{bad[0]}' (known: {', '.join(sorted(known))})")
+
+
+def sized_to(cpus: int, algo: str, task: dict[str, Any], learner: dict[str, Any]) -> tuple[dict, dict]:
+    """``task`` and ``learner`` with the trial's threads set to ``cpus`` where the file leaves them open.
+
+    Physics threads (``task.nthread``) always; PPO's update threads too (its default is all cores, which
+    would oversubscribe a machine that runs several trials). The entropy-regularised learner's default (1) stays.
+    """
+    task = {"nthread": cpus, **task}
+    if get_algorithm(algo).learner == "ppo":
+        learner = {"update_threads": cpus, **learner}
+    return task, learner
+
+
+def read_sweep(path: str | Path) -> SweepPlan:
+    """Read and check a sweep file; every trial's settings are checked as ``biped train`` would check them.
+
+    Raises:
+        FileNotFoundError: No such file.
+        ValueError: Bad TOML, an unknown key, a bad value, or two trials with one name (one line, naming it).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no such sweep file")
+    try:
+        data = tomllib.loads(path.read_text())
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
+        raise ValueError(f"{path}: not a TOML sweep file ({err})") from None
+    try:
+        return _plan(data, path)
+    except ValueError as err:
+        raise ValueError(f"{path}: {err}") from None
+
+
+def _plan(data: dict[str, Any], path: Path) -> SweepPlan:
+    _unknown("sweep", data, _TOP_KEYS)
+    name = data.get("name", path.stem)
+    if not isinstance(name, str) or not name:
+        raise ValueError(f"name must be a non-empty string, got {name!r}")
+    steps = _positive_int("steps", data.get("steps"))
+    seeds = data.get("seeds", [0])
+    if not isinstance(seeds, list) or not seeds:
+        raise ValueError(f"seeds must be a non-empty list of integers, got {seeds!r}")
+    seeds = [_positive_int("seeds[]", s, 0) for s in seeds]
+    if len(set(seeds)) != len(seeds):
+        raise ValueError(f"seeds must differ, got {seeds}")
+    cpus = _positive_int("cpus_per_trial", data.get("cpus_per_trial", 2))
+    envs = _positive_int("envs", data.get("envs", TrainSettings().num_envs))
+    evaluation = _table("evaluate", data.get("evaluate", {}))
+    _unknown("evaluate", evaluation, _EVAL_KEYS)
+    evaluate = Evaluation(**evaluation)
+    if evaluate.scenario not in SCENARIOS:
+        raise ValueError(f"evaluate.scenario must be one of {', '.join(SCENARIOS)}, got {evaluate.scenario!r}")
+    _positive_int("evaluate.episodes", evaluate.episodes)
+    _positive_int("evaluate.steps", evaluate.steps)
+    _positive_int("evaluate.seed", evaluate.seed, 0)
+    grid = data.get("grid")
+    if not isinstance(grid, list) or not grid:
+        raise ValueError("grid must list at least one [[grid]] block")
+    blocks = []
+    for i, block in enumerate(grid):
+        where = f"grid[{i}]"
+        _unknown(where, _table(where, block), _GRID_KEYS)
+        algos = block.get("algos")
+        if not isinstance(algos, list) or not algos or not all(isinstance(a, str) for a in algos):
+            raise ValueError(f"{where}.algos must be a non-empty list of algorithm names, got {algos!r}")
+        ablations = _table(f"{where}.ablations", block.get("ablations", {}))
+        _unknown(f"{where}.ablations", ablations, set(ABLATIONS))
+        label = block.get("label", "")
+        if not isinstance(label, str):
+            raise ValueError(f"{where}.label must be a string, got {label!r}")
+        blocks.append((where, block, algos, ablations, label))
+    trials: list[Trial] = []
+    for seed in seeds:
+        for where, block, algos, ablations, label in blocks:
+            for algo in algos:
+                get_algorithm(algo)
+                spec, _ = ablate(get_algorithm(algo), ablations)
+                method = f"{label}-{spec.name}" if label else spec.name
+                task, learner = sized_to(cpus, algo, _table(f"{where}.task", block.get("task", {})),
+                                         _table(f"{where}.learner", block.get("learner", {})))
+                try:
+                    settings = default_train_settings(
+                        algo=algo, total_samples=steps, seed=seed, task=task, learner=learner,
+                        num_envs=_positive_int(f"{where}.envs", block.get("envs", envs)),
+                        parts=_table(f"{where}.parts", block.get("parts", {})), ablations=dict(ablations))
+                except (TypeError, ValueError) as err:
+                    raise ValueError(f"{where} ({algo}): {err}") from None
+                trials.append(Trial(f"{method}-s{seed}", method, settings))
+    names = [t.name for t in trials]
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise ValueError(f"two trials are named '{twice[0]}' (give the blocks different labels)")
+    return SweepPlan(name, path, cpus, evaluate, tuple(trials))

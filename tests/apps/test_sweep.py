@@ -1,0 +1,119 @@
+"""``biped sweep``: the sweep file checked, a two-trial sweep on a local Ray instance that resumes and skips."""
+
+import json
+import sys
+from pathlib import Path
+
+import pytest
+
+from biped.apps.cli import main
+from biped.apps.sweep import run_sweep, trial_commands, trial_state
+from biped.apps.sweep_plan import read_sweep
+
+ROOT = Path(__file__).resolve().parents[2]
+
+TINY = """
+name = "tiny"
+steps = 64
+seeds = [0, 1]
+envs = 4
+cpus_per_trial = 1
+
+[evaluate]
+scenario = "straight"
+episodes = 2
+steps = 20
+
+[[grid]]
+algos = ["ppo"]
+task = {episode_steps = 12, reference_dataset = "none"}
+learner = {num_steps = 8, epochs = 1, num_minibatches = 1}
+"""
+
+
+def _write(tmp_path, text, name="sweep.toml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def test_the_plan_orders_trials_seed_by_seed_and_sizes_them(tmp_path):
+    plan = read_sweep(_write(tmp_path, TINY.replace('algos = ["ppo"]', 'algos = ["ppo", "ours"]')
+                             .replace("learner = {num_steps = 8, epochs = 1, num_minibatches = 1}", "")
+                             + '\n[[grid]]\nalgos = ["ours"]\nablations = {no_replay = true}\n'))
+    assert [t.name for t in plan.trials] == ["ppo-s0", "ours-s0", "ours-no-replay-s0", "ppo-s1", "ours-s1",
+                                             "ours-no-replay-s1"]
+    assert plan.methods == ("ppo", "ours", "ours-no-replay")
+    ppo, ours = plan.trials[0].settings, plan.trials[1].settings
+    # one core per trial: the physics threads, and PPO's update threads (the SAC learner keeps its 1)
+    assert ppo.task["nthread"] == 1 and ppo.learner["update_threads"] == 1
+    assert ours.task["nthread"] == 1 and "update_threads" not in ours.learner
+    assert plan.trials[2].settings.ablations == {"no_replay": True}
+
+
+@pytest.mark.parametrize("text, message", [
+    ("steps = 5\n[[grid]]\nalgos = ['ppo']\nlr = 3\n", "grid[0]: unknown key 'lr'"),
+    ("steps = 5\n[[grid]]\nalgos = ['dqn']\n", "unknown algorithm 'dqn'"),
+    ("steps = 0\n[[grid]]\nalgos = ['ppo']\n", "steps must be an integer >= 1"),
+    ("steps = 5\nseeds = [1, 1]\n[[grid]]\nalgos = ['ppo']\n", "seeds must differ"),
+    ("steps = 5\n[[grid]]\nalgos = ['ppo']\n[[grid]]\nalgos = ['ppo']\n", "two trials are named 'ppo-s0'"),
+    ("steps = 5\n[[grid]]\nalgos = ['ppo']\ntask = {gamma = 2}\n", "task: unknown key 'gamma'"),
+    ("steps = 5\n[[grid]]\nalgos = ['ppo']\nablations = {no_replay = true}\n", "entropy-regularised learner only"),
+    ("steps = 5\n[evaluate]\nscenario = 'moon'\n[[grid]]\nalgos = ['ppo']\n", "evaluate.scenario must be one of"),
+    ("steps = 5\n[[grid]]\nalgos = ['ppo']\nparts = {init_state = {min_entropy = 0.5}}\n", "ppo has no init_state"),
+    ("steps = = 5\n", "not a TOML sweep file"),
+])
+def test_a_bad_sweep_file_is_one_line_naming_the_key(tmp_path, capsys, text, message):
+    path = _write(tmp_path, text)
+    assert main(["sweep", str(path), "--list"]) == 2
+    err = capsys.readouterr().err
+    assert message in err and str(path) in err and err.count("\n") == 1
+
+
+def test_the_shipped_sweep_files_are_valid():
+    files = sorted((ROOT / "configs" / "sweeps").glob("*.toml"))
+    assert files
+    for path in files:
+        assert read_sweep(path).trials
+
+
+def test_without_ray_the_cli_says_how_to_install_it(tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, "ray", None)
+    assert main(["sweep", str(_write(tmp_path, TINY)), "--out", str(tmp_path / "out")]) == 2
+    assert 'pip install -e ".[cluster]"' in capsys.readouterr().err
+
+
+def test_a_two_trial_sweep_runs_on_local_ray_resumes_and_skips(tmp_path, capsys):
+    pytest.importorskip("ray")
+    path, out = _write(tmp_path, TINY), tmp_path / "out"
+    plan = read_sweep(path)
+    # trial ppo-s1 was interrupted halfway: its run folder holds 32 of its 64 samples
+    half = plan.trials[1]
+    assert main(["train", "--algo", "ppo", "--seed", "1", "--steps", "32", "--envs", "4", "--out",
+                 str(out / half.name), "--no-progress", "--task", json.dumps(half.settings.task),
+                 "--learner", json.dumps(half.settings.learner), "--parts", "{}"]) == 0
+    assert [trial_state(t, out / t.name, plan.evaluate) for t in plan.trials] == ["new", "resume"]
+    assert trial_commands(half, out / half.name, plan.evaluate, "resume")[0][3:6] == ["train", "--resume",
+                                                                                     str(out / half.name)]
+    capsys.readouterr()
+    assert main(["sweep", str(path), "--out", str(out), "--cpus", "2"]) == 0
+    printed = capsys.readouterr().out
+    assert "2 trials to run, 2 at a time (1 of 2 cores each)" in printed and "2 of 2 trials done" in printed
+    status = json.loads((out / "sweep.json").read_text())
+    assert {n: t["state"] for n, t in status["trials"].items()} == {"ppo-s0": "done", "ppo-s1": "done"}
+    for t in plan.trials:
+        run = out / t.name
+        assert json.loads((run / "summary.json").read_text())["samples"] == 64
+        assert json.loads((run / "eval-straight" / "metrics.json").read_text())["episodes"] == 2
+        rows = (run / "metrics.csv").read_text().splitlines()
+        assert [r.split(",")[0] for r in rows[1:]] == ["1", "2"]  # the resumed trial continued, no row twice
+    assert "--resume" in (out / half.name / "sweep.log").read_text()
+    # run again: every trial is done, nothing is rerun and Ray is not even started
+    stamp = (out / "ppo-s0" / "summary.json").stat().st_mtime_ns
+    assert main(["sweep", str(path), "--out", str(out)]) == 0
+    assert "ppo-s0: done" in capsys.readouterr().out
+    assert (out / "ppo-s0" / "summary.json").stat().st_mtime_ns == stamp
+    # a run folder made with other settings is refused, naming what differs
+    other = read_sweep(_write(tmp_path, TINY.replace("episode_steps = 12", "episode_steps = 14"), "other.toml"))
+    with pytest.raises(ValueError, match="trial ppo-s0: .* holds a run with another task"):
+        run_sweep(other, out, report=lambda line: None)
