@@ -27,6 +27,7 @@ from biped.eval.trace import reference_trace
 from biped.viz.coverage import plot_start_coverage
 from biped.viz.figures import analysis_figures, plot_reference_overlay
 from biped.viz.report import write_compare, write_report
+from biped.viz.sweep_report import compare_sweep
 from biped.viz.training import training_figures
 from learning.checkpoint import checkpoint_files, load_checkpoint
 from learning.init_state import InitStateConfig, sampling_probabilities
@@ -174,7 +175,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     src.add_argument("--policy", default=None, help="policy.onnx, or a run / policy folder holding it")
     src.add_argument("--reference", default=None, metavar="DATASET", help="reference dataset folder: analyse its walks")
     src.add_argument("--compare", nargs="+", default=None, metavar="DIR",
-                     help="run folders and/or analyze outputs to put side by side")
+                     help="run folders and/or analyze outputs to put side by side, or one sweep folder "
+                          "(biped sweep): its methods across seeds, with rliable's IQM, intervals and P(X > Y)")
     parser.add_argument("--scenario", choices=SCENARIOS, default="straight", help="policy scenario (default straight)")
     parser.add_argument("--episodes", type=number_arg(int, AT_LEAST_ONE), default=3,
                         help="robots, batched (policy), or walks (reference); default 3")
@@ -203,6 +205,14 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--episodes and --steps must be >= 1, got {args.episodes} and {args.steps}")
     if args.run is not None and not (Path(args.run) / "metrics.csv").is_file():
         raise FileNotFoundError(f"{args.run}: not a run folder (no metrics.csv)")
+    if args.compare and len(args.compare) == 1 and (Path(args.compare[0]) / "sweep.json").is_file():
+        out = Path(args.out or Path(args.compare[0]) / "compare")
+        result = compare_sweep(args.compare[0], out)
+        if args.json:
+            print(json.dumps(jsonable(result)))
+        else:
+            print(f"compared {len(result['methods'])} methods across seeds: {out / 'compare.md'}")
+        return 0
     if args.compare:
         out = Path(args.out or "runs/analyze/compare")
         result = compare_dirs(args.compare, out)

@@ -1,0 +1,143 @@
+"""A sweep's methods compared across seeds: IQM tables with intervals, P(X > Y) matrices, curves with bands.
+
+Reads a ``biped sweep`` folder (``sweep.json`` and one run folder per trial, each with ``metrics.csv`` and
+its evaluation's ``metrics.json``) and writes ``compare.md``, ``compare.json`` and two figures, the
+training curves against samples and against wall time. The statistics are :mod:`biped.eval.statistics`.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from biped.core.io import read_json, save_json
+from biped.eval.statistics import curve_intervals, interval_estimates, probability_of_improvement
+from biped.viz.plots import REPORT_DPI, save_figure
+from biped.viz.training import read_metrics_csv, run_summary
+
+#: final metrics: key → (label, higher is better, scale for the table)
+FINAL_METRICS: dict[str, tuple[str, bool, float]] = {
+    "falls_per_episode": ("omni falls per robot (1,800 steps)", False, 1.0),
+    "vx_abs_err": ("omni \\|vx err\\| [m/s]", False, 1.0),
+    "vy_abs_err": ("omni \\|vy err\\| [m/s]", False, 1.0),
+    "wz_abs_err": ("omni \\|ωz err\\| [rad/s]", False, 1.0),
+    "return": ("training return (last 5 iterations)", True, 1.0),
+    "samples_to_walk": ("samples to walk [M]", False, 1e-6),
+    "time_to_walk_s": ("time to walk [min]", False, 1 / 60),
+    "samples_per_s": ("samples/s", True, 1.0),
+}
+#: curve panels: label → columns summed
+CURVES = (("episode return", ("episode/return",)), ("episode length [steps]", ("episode/length",)),
+          ("training \\|vx\\| + \\|vy\\| error [m/s]", ("episode/vx_abs_err", "episode/vy_abs_err")))
+
+
+def trial_scores(run_dir: Path, evaluation: str) -> dict[str, float] | None:
+    """The final metrics of one finished trial, or None when its run or its evaluation is missing.
+
+    A run that never walked is censored at its budget (its samples and wall time), and says so.
+    """
+    eval_path = run_dir / evaluation / "metrics.json"
+    if not (run_dir / "metrics.csv").is_file() or not eval_path.is_file():
+        return None
+    cols = read_metrics_csv(run_dir)
+    summary, metrics = run_summary(cols), read_json(eval_path)
+    walked = math.isfinite(summary.get("samples_to_walk", math.nan))
+    return {
+        "falls_per_episode": metrics["falls"] / metrics["episodes"],
+        "vx_abs_err": metrics["vx_abs_err"], "vy_abs_err": metrics["vy_abs_err"], "wz_abs_err": metrics["wz_abs_err"],
+        "return": summary["episode/return"],
+        "samples_to_walk": summary["samples_to_walk"] if walked else summary["samples"],
+        "time_to_walk_s": summary["time_to_walk_s"] if walked else summary["wall_time"],
+        "samples_per_s": summary["samples_per_s"], "walked": float(walked),
+    }
+
+
+def _curve(cols: dict[str, np.ndarray], keys: tuple[str, ...], x: str) -> tuple[np.ndarray, np.ndarray]:
+    y = sum(cols[k] for k in keys)
+    ok = np.isfinite(y)
+    return cols[x][ok], y[ok]
+
+
+def plot_curve_bands(runs: dict[str, list[dict[str, np.ndarray]]], path: Path, x: str, reps: int) -> Path:
+    """Training curves per method: the IQM across its seeds and the 95 % band, against ``x``."""
+    scale, xlabel = (1e6, "samples [millions]") if x == "samples" else (60.0, "wall time [min]")
+    end = max(max(c[x][-1] for c in cols) for cols in runs.values())
+    grid = np.linspace(0.0, end, 60)
+    fig, axes = plt.subplots(1, len(CURVES), figsize=(4.2 * len(CURVES), 3.6))
+    for ax, (label, keys) in zip(axes, CURVES, strict=True):
+        bands = curve_intervals({m: [_curve(c, keys, x) for c in cols] for m, cols in runs.items()}, grid, reps=reps)
+        for method, band in bands.items():
+            line = ax.plot(grid / scale, band[0], lw=1.3, label=f"{method} (n={len(runs[method])})")
+            ax.fill_between(grid / scale, band[1], band[2], color=line[0].get_color(), alpha=0.2, lw=0)
+        ax.set_title(label.replace("\\", ""), fontsize=9)
+        ax.set_xlabel(xlabel)
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7)
+    return save_figure(fig, path, dpi=REPORT_DPI)
+
+
+def _cell(estimate: tuple[float, float, float], scale: float) -> str:
+    point, low, high = (v * scale for v in estimate)
+    digits = 0 if abs(point) >= 100 else 3
+    return f"{point:.{digits}f} [{low:.{digits}f}, {high:.{digits}f}]"
+
+
+def compare_sweep(sweep_dir: str | Path, out_dir: str | Path, reps: int = 2000) -> dict[str, Any]:
+    """Write the comparison of a sweep's methods into ``out_dir``; returns what ``compare.json`` holds.
+
+    Raises:
+        FileNotFoundError: Not a sweep folder (no ``sweep.json``), or no trial finished (one line).
+    """
+    sweep_dir, out_dir = Path(sweep_dir), Path(out_dir)
+    if not (sweep_dir / "sweep.json").is_file():
+        raise FileNotFoundError(f"{sweep_dir}: not a sweep folder (no sweep.json)")
+    status = read_json(sweep_dir / "sweep.json")
+    evaluation = f"eval-{status['evaluate']['scenario']}"
+    scores: dict[str, list[dict[str, float]]] = {}
+    runs: dict[str, list[dict[str, np.ndarray]]] = {}
+    for name, trial in status["trials"].items():
+        found = trial_scores(sweep_dir / name, evaluation) if trial.get("state") == "done" else None
+        if found is not None:
+            scores.setdefault(trial["method"], []).append(found)
+            runs.setdefault(trial["method"], []).append(read_metrics_csv(sweep_dir / name))
+    if not scores:
+        raise FileNotFoundError(f"{sweep_dir}: no trial has finished its training and evaluation yet")
+    by_metric = {k: {m: np.array([s[k] for s in rows]) for m, rows in scores.items()} for k in FINAL_METRICS}
+    estimates = {k: interval_estimates(v, reps=reps) for k, v in by_metric.items()}
+    improvement = {k: probability_of_improvement(v, FINAL_METRICS[k][1], reps=reps) for k, v in by_metric.items()
+                   if len(v) > 1}
+    out_dir.mkdir(parents=True, exist_ok=True)
+    figures = [plot_curve_bands(runs, out_dir / "sweep_curves_samples.png", "samples", reps // 4),
+               plot_curve_bands(runs, out_dir / "sweep_curves_wall_time.png", "wall_time", reps // 4)]
+    methods = list(scores)
+    lines = [f"# Sweep `{status['name']}`: {len(methods)} methods, evaluated on `{status['evaluate']['scenario']}`",
+             "", "IQM across seeds [95 % stratified-bootstrap interval], rliable; n = finished trials.", "",
+             "| method | n | walked | " + " | ".join(v[0] for v in FINAL_METRICS.values()) + " |",
+             "|---|---|---|" + "---|" * len(FINAL_METRICS)]
+    for m in methods:
+        walked = int(sum(s["walked"] for s in scores[m]))
+        lines.append(f"| {m} | {len(scores[m])} | {walked} | "
+                     + " | ".join(_cell(estimates[k][m], v[2]) for k, v in FINAL_METRICS.items()) + " |")
+    lines += ["", "A run that never walked counts at its budget in the time and samples to walk.", ""]
+    for key, pairs in improvement.items():
+        lines += [f"## P(row better than column): {FINAL_METRICS[key][0]}", "",
+                  "| | " + " | ".join(methods) + " |", "|---|" + "---|" * len(methods)]
+        for x in methods:
+            lines.append(f"| {x} | " + " | ".join(
+                "–" if x == y else f"{pairs[(x, y)][0]:.2f} [{pairs[(x, y)][1]:.2f}, {pairs[(x, y)][2]:.2f}]"
+                for y in methods) + " |")
+        lines.append("")
+    lines += [f"![{p.stem}]({p.name})" for p in figures]
+    (out_dir / "compare.md").write_text("\n".join(lines).rstrip() + "\n")
+    result = {"sweep": status["name"], "methods": {m: len(scores[m]) for m in methods},
+              "scores": {m: scores[m] for m in methods},
+              "iqm": {k: {m: list(v) for m, v in est.items()} for k, est in estimates.items()},
+              "probability_of_improvement": {k: {f"{x} > {y}": list(v) for (x, y), v in pairs.items()}
+                                             for k, pairs in improvement.items()},
+              "figures": [str(p) for p in figures]}
+    save_json(out_dir / "compare.json", result)
+    return result

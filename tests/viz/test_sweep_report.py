@@ -1,0 +1,64 @@
+"""``biped analyze --compare SWEEP``: the methods of a sweep folder across seeds, from hand-made trials."""
+
+import csv
+import json
+
+import pytest
+
+from biped.apps.cli import main
+
+
+def _trial(folder, returns, falls, vx_err, walk_at=None):
+    folder.mkdir(parents=True)
+    cols = ["iteration", "samples", "wall_time", "episode/length", "episode/return", "reward/contact_phase",
+            "episode/vx_abs_err", "episode/vy_abs_err", "episode/wz_abs_err"]
+    with (folder / "metrics.csv").open("w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(cols)
+        for i, ret in enumerate(returns, start=1):
+            walking = walk_at is not None and i >= walk_at
+            writer.writerow([i, i * 1000, i * 2.0, 600 if walking else 100, ret, 0.9 if walking else 0.5, 0.1, 0.1,
+                             0.1])
+    (folder / "eval-omni").mkdir()
+    (folder / "eval-omni" / "metrics.json").write_text(json.dumps(
+        {"falls": falls, "episodes": 10, "vx_abs_err": vx_err, "vy_abs_err": 0.2, "wz_abs_err": 0.1}))
+
+
+def test_a_sweep_folder_is_compared_across_seeds(tmp_path, capsys):
+    sweep = tmp_path / "sweep"
+    trials = {"a-s0": ("a", [1.0] * 10, 0, 0.1, 3), "a-s1": ("a", [3.0] * 10, 2, 0.3, 5),
+              "b-s0": ("b", [5.0] * 10, 10, 0.5, None), "b-s1": ("b", [7.0] * 10, 10, 0.7, None),
+              "b-s2": ("b", [9.0] * 10, 10, 0.9, None)}
+    for name, (_, returns, falls, vx, walk) in trials.items():
+        _trial(sweep / name, returns, falls, vx, walk)
+    status = {"name": "toy", "evaluate": {"scenario": "omni"},
+              "trials": {n: {"method": t[0], "state": "done"} for n, t in trials.items()}}
+    status["trials"]["c-s0"] = {"method": "c", "state": "resume"}  # not finished: left out
+    (sweep / "sweep.json").write_text(json.dumps(status))
+    assert main(["analyze", "--compare", str(sweep), "--out", str(tmp_path / "cmp")]) == 0
+    assert "compared 2 methods across seeds" in capsys.readouterr().out
+    result = json.loads((tmp_path / "cmp" / "compare.json").read_text())
+    assert result["methods"] == {"a": 2, "b": 3}
+    iqm = result["iqm"]
+    assert iqm["return"]["a"][0] == pytest.approx(2.0) and iqm["return"]["b"][0] == pytest.approx(7.0)
+    assert iqm["falls_per_episode"]["b"][0] == pytest.approx(1.0)
+    # 5-row means of the contact phase pass 0.8 with 4 walking rows of 5 (0.9 · 4 + 0.5 = 4.1 ≥ 4): a-s0 walks
+    # from row 3, so at row 6 (6,000 samples), a-s1 from row 5, at row 8; the IQM of two is their mean.
+    # b never walks and is censored at its budget, 10,000 samples.
+    assert iqm["samples_to_walk"]["a"][0] == pytest.approx(7_000.0)
+    assert iqm["samples_to_walk"]["b"][0] == pytest.approx(10_000.0)
+    poi = result["probability_of_improvement"]
+    assert poi["return"]["b > a"][0] == pytest.approx(1.0) and poi["falls_per_episode"]["a > b"][0] == 1.0
+    md = (tmp_path / "cmp" / "compare.md").read_text()
+    assert "| a | 2 | 2 |" in md and "| b | 3 | 0 |" in md and "P(row better than column)" in md
+    for name in ("sweep_curves_samples.png", "sweep_curves_wall_time.png"):
+        assert (tmp_path / "cmp" / name).stat().st_size > 1000
+
+
+def test_not_a_sweep_folder_or_nothing_finished_is_one_line(tmp_path, capsys):
+    (tmp_path / "s").mkdir()
+    (tmp_path / "s" / "sweep.json").write_text(json.dumps({"name": "x", "evaluate": {"scenario": "omni"},
+                                                           "trials": {"a-s0": {"method": "a", "state": "new"}}}))
+    assert main(["analyze", "--compare", str(tmp_path / "s")]) == 2
+    err = capsys.readouterr().err
+    assert "no trial has finished its training and evaluation yet" in err and err.count("\n") == 1
