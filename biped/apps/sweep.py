@@ -93,11 +93,25 @@ def _die_with_parent() -> None:  # pragma: no cover - runs in the child between 
         ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
 
 
+def _wait(proc: subprocess.Popen) -> int:
+    """Wait for ``proc`` in short polls, so that Ray's cancellation arrives within a second.
+
+    Ray cancels a running task by raising an exception asynchronously in its thread, which a blocking wait
+    would hold off until the child exits.
+    """
+    while True:
+        try:
+            return proc.wait(timeout=1.0)
+        except subprocess.TimeoutExpired:
+            continue
+
+
 def execute_trial(name: str, commands: list[list[str]], run_dir: str, cpus: int, samples_to_mark: str) -> dict:
     """Run a trial's commands one after another (in a Ray worker); their output goes to ``run_dir/sweep.log``.
 
     A cancellation (Ray raises KeyboardInterrupt in the task) is passed on to the running command as SIGTERM,
-    which stops ``biped train`` at a checkpoint; the trial resumes from it on the next sweep.
+    which stops ``biped train`` at a checkpoint; the trial resumes from it on the next sweep. A training
+    that stopped before its steps (a signal) is not evaluated.
     """
     run_path = Path(run_dir)
     run_path.mkdir(parents=True, exist_ok=True)
@@ -110,13 +124,15 @@ def execute_trial(name: str, commands: list[list[str]], run_dir: str, cpus: int,
             proc = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT, env=env,
                                     preexec_fn=_die_with_parent)  # noqa: PLW1509 - only prctl, async-signal-safe
             try:
-                rc = proc.wait()
+                rc = _wait(proc)
             except BaseException:
                 proc.send_signal(signal.SIGTERM)
                 proc.wait()
                 raise
             if rc != 0:
                 return {"name": name, "rc": rc, "failed": argv[3], "seconds": time.time() - t0}
+            if argv[3] == "train" and read_json(run_path / "summary.json").get("reason") != "done":
+                return {"name": name, "rc": 0, "interrupted": True, "seconds": time.time() - t0}
     if commands:  # the evaluation ran on these samples: the marker a later sweep checks
         summary = read_json(run_path / "summary.json")
         save_json(run_path / samples_to_mark / "trial.json", {"trial": name, "samples": summary.get("samples")})

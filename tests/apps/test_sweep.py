@@ -117,3 +117,41 @@ def test_a_two_trial_sweep_runs_on_local_ray_resumes_and_skips(tmp_path, capsys)
     other = read_sweep(_write(tmp_path, TINY.replace("episode_steps = 12", "episode_steps = 14"), "other.toml"))
     with pytest.raises(ValueError, match="trial ppo-s0: .* holds a run with another task"):
         run_sweep(other, out, report=lambda line: None)
+
+
+def test_a_training_stopped_by_a_signal_is_not_evaluated(tmp_path):
+    from biped.apps.sweep import execute_trial
+
+    summary = str(tmp_path / "summary.json")
+    stopped = f"import json; json.dump({{'reason': 'signal', 'samples': 32}}, open({summary!r}, 'w'))"
+    evaluated = f"open({str(tmp_path / 'evaluated')!r}, 'w')"
+    result = execute_trial("t", [[sys.executable, "-c", stopped, "train"],
+                                 [sys.executable, "-c", evaluated, "analyze"]], str(tmp_path), 1, "eval-omni")
+    assert result["interrupted"] and not (tmp_path / "evaluated").exists()
+
+
+def test_cancelling_a_running_trial_passes_sigterm_to_its_command(tmp_path):
+    ray = pytest.importorskip("ray")
+    from biped.apps.sweep import _start_ray, execute_trial
+
+    marker = tmp_path / "got-sigterm"
+    child = ("import signal, sys, time\n"
+             f"def stop(*_): open({str(marker)!r}, 'w'); sys.exit(0)\n"
+             "signal.signal(signal.SIGTERM, stop)\n"
+             f"open({str(tmp_path / 'started')!r}, 'w')\n"
+             "time.sleep(60)\n")
+    _start_ray(ray, None, 1)
+    try:
+        ref = ray.remote(execute_trial).options(num_cpus=1, max_retries=0).remote(
+            "t", [[sys.executable, "-c", child, "train"]], str(tmp_path), 1, "eval")
+        import time
+
+        deadline = time.time() + 30
+        while not (tmp_path / "started").exists() and time.time() < deadline:
+            time.sleep(0.2)
+        ray.cancel(ref, force=False)
+        with pytest.raises((ray.exceptions.TaskCancelledError, ray.exceptions.RayTaskError)):
+            ray.get(ref, timeout=30)
+    finally:
+        ray.shutdown()
+    assert marker.exists()  # the command got SIGTERM (biped train stops at a checkpoint on it)
