@@ -211,7 +211,8 @@ def run(args: argparse.Namespace) -> int:
         if args.json:
             print(json.dumps(jsonable(result)))
         else:
-            print(f"compared {len(result['methods'])} methods across seeds: {out / 'compare.md'}")
+            n = len(result["methods"])
+            print(f"compared {n} method{'s' if n != 1 else ''} across seeds: {out / 'compare.md'}")
         return 0
     if args.compare:
         out = Path(args.out or "runs/analyze/compare")

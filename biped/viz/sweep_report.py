@@ -114,7 +114,8 @@ def compare_sweep(sweep_dir: str | Path, out_dir: str | Path, reps: int = 2000) 
     figures = [plot_curve_bands(runs, out_dir / "sweep_curves_samples.png", "samples", reps // 4),
                plot_curve_bands(runs, out_dir / "sweep_curves_wall_time.png", "wall_time", reps // 4)]
     methods = list(scores)
-    lines = [f"# Sweep `{status['name']}`: {len(methods)} methods, evaluated on `{status['evaluate']['scenario']}`",
+    lines = [f"# Sweep `{status['name']}`: {len(methods)} method{'s' if len(methods) != 1 else ''}, evaluated on "
+             f"`{status['evaluate']['scenario']}`",
              "", "IQM across seeds [95 % stratified-bootstrap interval], rliable; n = finished trials.", "",
              "| method | n | walked | " + " | ".join(v[0] for v in FINAL_METRICS.values()) + " |",
              "|---|---|---|" + "---|" * len(FINAL_METRICS)]
