@@ -84,6 +84,9 @@ def _configs(settings: TrainSettings) -> tuple[AlgorithmSpec, dict[str, Any], Ta
     return spec, {**ablation_overrides, **settings.learner}, task_cfg
 
 
+#: the initial-state agent's settings before runs recorded their parts (#19 added per-cell credit and a floor)
+_INIT_STATE_BEFORE_PARTS = {"credit": "shared", "min_entropy": 0.0}
+
 #: the episode-level parts whose settings a run may override (``--parts``), and their config classes
 PART_CONFIGS: dict[str, type] = {"curriculum": CurriculumConfig, "init_state": InitStateConfig}
 
@@ -136,6 +139,9 @@ def keep_saved_config(settings: TrainSettings, saved_config: dict[str, Any]) -> 
     parts = {name: changed for name in parts_now
              if isinstance(saved_parts.get(name), dict)
              and (changed := _differing(saved_parts[name], parts_now[name]))}
+    if "parts" not in saved_config and "init_state" in parts_now:
+        # a run from before the parts were recorded had the initial-state agent of Eq. 9 as written, unfloored
+        parts["init_state"] = _differing(_INIT_STATE_BEFORE_PARTS, parts_now["init_state"])
     pinned = dataclasses.replace(
         settings, learner={**settings.learner, **learner}, task={**settings.task, **task},
         parts={**settings.parts, **{n: {**settings.parts.get(n, {}), **v} for n, v in parts.items()}})

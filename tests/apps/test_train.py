@@ -314,3 +314,19 @@ def test_part_settings_reach_the_parts_are_recorded_and_checked(tmp_path, capsys
         assert message in err and err.count("\n") == 1
     assert main(["train", "--algo", "ppo", "--steps", "8", "--no-progress", "--parts", parts]) == 2
     assert "parts.init_state: ppo has no init_state part" in capsys.readouterr().err
+
+
+def test_a_run_from_before_the_parts_were_recorded_keeps_its_initial_state_agent(tmp_path, capsys):
+    out = tmp_path / "run"
+    args = ["train", "--algo", "mppo", "--steps", "64", "--envs", "4", "--rollout", "8", "--out", str(out),
+            "--no-progress", "--task", '{"nthread": 1, "reference_dataset": null, "episode_steps": 12}',
+            "--learner", '{"epochs": 1, "num_minibatches": 1}']
+    assert main(args) == 0
+    config = json.loads((out / "config.json").read_text())
+    del config["parts"]  # as an older version of the toolkit wrote it
+    (out / "config.json").write_text(json.dumps(config))
+    capsys.readouterr()
+    assert main(["train", "--resume", str(out), "--steps", "96", "--no-progress"]) == 0
+    assert "parts.init_state.credit, parts.init_state.min_entropy" in capsys.readouterr().err
+    resumed = json.loads((out / "config.json").read_text())["parts"]["init_state"]
+    assert resumed["credit"] == "shared" and resumed["min_entropy"] == 0.0
