@@ -117,6 +117,7 @@ def execute_trial(name: str, commands: list[list[str]], run_dir: str, cpus: int,
     run_path.mkdir(parents=True, exist_ok=True)
     env = {**os.environ, "OMP_NUM_THREADS": str(cpus), "MKL_NUM_THREADS": str(cpus)}
     t0 = time.time()
+    summary: dict[str, Any] = {}
     with open(run_path / "sweep.log", "a") as log:
         for argv in commands:
             log.write(f"\n$ {' '.join(argv)}\n")
@@ -131,10 +132,12 @@ def execute_trial(name: str, commands: list[list[str]], run_dir: str, cpus: int,
                 raise
             if rc != 0:
                 return {"name": name, "rc": rc, "failed": argv[3], "seconds": time.time() - t0}
-            if argv[3] == "train" and read_json(run_path / "summary.json").get("reason") != "done":
-                return {"name": name, "rc": 0, "interrupted": True, "seconds": time.time() - t0}
+            if argv[3] == "train":
+                summary = read_json(run_path / "summary.json")
+                if summary.get("reason") != "done":
+                    return {"name": name, "rc": 0, "interrupted": True, "seconds": time.time() - t0}
     if commands:  # the evaluation ran on these samples: the marker a later sweep checks
-        summary = read_json(run_path / "summary.json")
+        summary = summary or read_json(run_path / "summary.json")  # a trial that was trained already
         save_json(run_path / samples_to_mark / "trial.json", {"trial": name, "samples": summary.get("samples")})
     return {"name": name, "rc": 0, "seconds": time.time() - t0}
 

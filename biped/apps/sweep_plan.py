@@ -175,7 +175,6 @@ def _plan(data: dict[str, Any], path: Path) -> SweepPlan:
     for seed in seeds:
         for where, block, algos, ablations, label in blocks:
             for algo in algos:
-                get_algorithm(algo)
                 spec, _ = ablate(get_algorithm(algo), ablations)
                 method = f"{label}-{spec.name}" if label else spec.name
                 task, learner = sized_to(cpus, algo, _table(f"{where}.task", block.get("task", {})),

@@ -35,16 +35,12 @@ CURVES = (("episode return", ("episode/return",)), ("episode length [steps]", ("
           ("training \\|vx\\| + \\|vy\\| error [m/s]", ("episode/vx_abs_err", "episode/vy_abs_err")))
 
 
-def trial_scores(run_dir: Path, evaluation: str) -> dict[str, float] | None:
-    """The final metrics of one finished trial, or None when its run or its evaluation is missing.
+def trial_scores(cols: dict[str, np.ndarray], metrics: dict[str, Any]) -> dict[str, float]:
+    """The final metrics of one finished trial: its ``metrics.csv`` columns and its evaluation's metrics.
 
     A run that never walked is censored at its budget (its samples and wall time), and says so.
     """
-    eval_path = run_dir / evaluation / "metrics.json"
-    if not (run_dir / "metrics.csv").is_file() or not eval_path.is_file():
-        return None
-    cols = read_metrics_csv(run_dir)
-    summary, metrics = run_summary(cols), read_json(eval_path)
+    summary = run_summary(cols)
     walked = math.isfinite(summary.get("samples_to_walk", math.nan))
     return {
         "falls_per_episode": metrics["falls"] / metrics["episodes"],
@@ -100,10 +96,13 @@ def compare_sweep(sweep_dir: str | Path, out_dir: str | Path, reps: int = 2000) 
     scores: dict[str, list[dict[str, float]]] = {}
     runs: dict[str, list[dict[str, np.ndarray]]] = {}
     for name, trial in status["trials"].items():
-        found = trial_scores(sweep_dir / name, evaluation) if trial.get("state") == "done" else None
-        if found is not None:
-            scores.setdefault(trial["method"], []).append(found)
-            runs.setdefault(trial["method"], []).append(read_metrics_csv(sweep_dir / name))
+        run_dir = sweep_dir / name
+        eval_path = run_dir / evaluation / "metrics.json"
+        if trial.get("state") != "done" or not (run_dir / "metrics.csv").is_file() or not eval_path.is_file():
+            continue
+        cols = read_metrics_csv(run_dir)
+        scores.setdefault(trial["method"], []).append(trial_scores(cols, read_json(eval_path)))
+        runs.setdefault(trial["method"], []).append(cols)
     if not scores:
         raise FileNotFoundError(f"{sweep_dir}: no trial has finished its training and evaluation yet")
     by_metric = {k: {m: np.array([s[k] for s in rows]) for m, rows in scores.items()} for k in FINAL_METRICS}
