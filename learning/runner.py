@@ -137,6 +137,8 @@ class RunnerConfig:
         env_groups: split the envs into this many groups, stepped as a pipeline: one group's physics
             runs in the background while the learner acts for the next group and the env finishes the
             previous one (double-buffered sampling; docs/learning.md).
+        max_wall_time: a training-time budget [s] as well: the run also ends at the first iteration whose
+            summed wall time (the ``wall_time`` column, across resumes) reaches it. None: samples only.
     """
 
     total_samples: int = 1_000_000
@@ -144,10 +146,24 @@ class RunnerConfig:
     keep_checkpoints: int = 3
     progress: bool = True
     env_groups: int = 1
+    max_wall_time: float | None = None
 
     def __post_init__(self) -> None:
         for name in ("total_samples", "checkpoint_every", "keep_checkpoints", "env_groups"):
             check_int("RunnerConfig", name, getattr(self, name), 1)
+        budget = self.max_wall_time
+        if budget is not None and (isinstance(budget, bool) or not isinstance(budget, (int, float))
+                                   or not math.isfinite(budget) or budget <= 0):
+            raise ValueError(f"RunnerConfig.max_wall_time must be a finite number of seconds > 0 or None, "
+                             f"got {budget!r}")
+
+    def budget_spent(self, samples: int, wall_time: float) -> str | None:
+        """The budget a run at ``samples`` and ``wall_time`` [s] has spent: ``"samples"``, ``"wall_time"`` or None."""
+        if samples >= self.total_samples:
+            return "samples"
+        if self.max_wall_time is not None and wall_time >= self.max_wall_time:
+            return "wall_time"
+        return None
 
 
 def group_slices(num_envs: int, groups: int) -> list[slice]:
@@ -453,7 +469,10 @@ class Runner:
         self._stop = True
 
     def train(self) -> dict[str, Any]:
-        """Run until ``total_samples`` (or a signal); return the last logged row and the stop reason."""
+        """Run until a budget is spent (or a signal); return the last logged row, the stop reason and the budget.
+
+        ``reason`` is ``"done"`` (``budget`` then names the one spent: samples or wall time) or ``"signal"``.
+        """
         self.out_dir.mkdir(parents=True, exist_ok=True)
         stack = contextlib.ExitStack()
         signals = stack.enter_context(DeferredSignals())
@@ -469,7 +488,7 @@ class Runner:
         reason = "done"
         try:
             iter_start, iter_samples = time.perf_counter(), 0
-            while self.samples < self.cfg.total_samples:
+            while self.cfg.budget_spent(self.samples, self.wall_time) is None:
                 if self._stop or signals.received is not None:
                     reason = "signal"
                     break
@@ -509,4 +528,5 @@ class Runner:
                 bar.close()
             if self._writer is not None:
                 self._writer.flush()
-        return {"reason": reason, "last": last_row, "samples": self.samples, "iteration": self.iteration}
+        return {"reason": reason, "budget": self.cfg.budget_spent(self.samples, self.wall_time), "last": last_row,
+                "samples": self.samples, "iteration": self.iteration, "wall_time": self.wall_time}

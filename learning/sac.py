@@ -25,6 +25,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from learning.networks import CRITIC_DTYPES, RunningNormalizer, critic_hidden_dtype, forward_mixed, mlp
+from learning.nstep import NStepReturns
 from learning.ppo import pick_device
 from learning.replay import BASELINE_RULES, HeteroReplay, HeteroReplayConfig, UniformReplay, UniformReplayConfig
 from learning.validation import check_finite
@@ -52,6 +53,9 @@ class SACConfig:
         learning_rate: Adam step size of actor and critics (3e-4).
         alpha_learning_rate: Adam step size on log ϑ.
         gamma: discount (0.98).
+        n_step: steps summed in each critic target (1: the one-step target of Eq. 7). n > 1 stores
+            ``R = Σ_{k<m} γ^k r`` and bootstraps with ``γ^m`` (:mod:`learning.nstep`), as recent
+            massively parallel off-policy methods do; at most ``num_steps``.
         tau: Polyak factor of the target critics, ``θ_targ ← (1 − τ) θ_targ + τ θ``.
         init_alpha: initial entropy coefficient ϑ.
         fixed_alpha: keep ϑ at this value (the ``--fixed-entropy`` ablation); None tunes it by Eq. 8.
@@ -77,6 +81,7 @@ class SACConfig:
     learning_rate: float = 3e-4
     alpha_learning_rate: float = 3e-3
     gamma: float = 0.98
+    n_step: int = 1
     tau: float = 0.005
     init_alpha: float = 0.2
     fixed_alpha: float | None = None
@@ -97,10 +102,12 @@ class SACConfig:
         if self.critic_dtype not in CRITIC_DTYPES:
             raise ValueError(f"SACConfig.critic_dtype must be one of {sorted(CRITIC_DTYPES)}, "
                              f"got {self.critic_dtype!r}")
-        for name in ("num_steps", "batch_size", "replay_capacity", "inference_threads"):
+        for name in ("num_steps", "batch_size", "n_step", "replay_capacity", "inference_threads"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise ValueError(f"SACConfig.{name} must be an integer >= 1, got {value!r}")
+        if self.n_step > self.num_steps:
+            raise ValueError(f"SACConfig.n_step must be <= num_steps = {self.num_steps}, got {self.n_step!r}")
         if self.warmup_steps < 0:
             raise ValueError(f"SACConfig.warmup_steps must be >= 0, got {self.warmup_steps!r}")
         if self.update_threads is not None and self.update_threads < 1:
@@ -157,11 +164,13 @@ def squashed_gaussian_sample(mu: torch.Tensor, log_std: torch.Tensor,
 
 
 def soft_q_target(reward: torch.Tensor, terminated: torch.Tensor, next_q1: torch.Tensor, next_q2: torch.Tensor,
-                  next_log_prob: torch.Tensor, alpha: torch.Tensor | float, gamma: float) -> torch.Tensor:
+                  next_log_prob: torch.Tensor, alpha: torch.Tensor | float,
+                  gamma: torch.Tensor | float) -> torch.Tensor:
     """Clipped double-Q soft target ``y = r + γ (1 − terminated)(min(Q1', Q2') − ϑ log π(a'|s'))``.
 
     The soft value in the bracket is Eq. 7's reward-plus-entropy objective one step ahead. Time-outs
     are not terminations: a truncated episode still bootstraps from ``s'`` (its ``terminated`` is 0).
+    For an n-step transition ``r`` is its discounted sum and ``gamma`` its ``γ^m``, per row.
     """
     soft_value = torch.min(next_q1, next_q2) - alpha * next_log_prob
     return reward + gamma * (1.0 - terminated) * soft_value
@@ -260,6 +269,8 @@ class SAC:
         self.alpha_optimizer = (torch.optim.Adam([self.log_alpha], lr=cfg.alpha_learning_rate)
                                 if cfg.fixed_alpha is None else None)
         self.target_entropy = float(-action_dim if cfg.target_entropy is None else cfg.target_entropy)
+        # n = 1 adds nothing: its transitions and checkpoints are those of the one-step learner.
+        self.nstep = NStepReturns(cfg.n_step, cfg.gamma) if cfg.n_step > 1 else None
         self.replay = replay if replay is not None else self._build_replay(num_envs)
         self.generator = torch.Generator(device="cpu").manual_seed(seed)
         self.rng = np.random.default_rng(seed)
@@ -272,13 +283,14 @@ class SAC:
 
     def _build_replay(self, num_envs: int) -> HeteroReplay | UniformReplay:
         cfg = self.cfg
+        extra = {"discount": ()} if self.nstep is not None else None
         if cfg.replay == "uniform":
-            return UniformReplay(UniformReplayConfig(cfg.replay_capacity), self.obs_dim, self.action_dim)
+            return UniformReplay(UniformReplayConfig(cfg.replay_capacity), self.obs_dim, self.action_dim, extra)
         half = cfg.replay_capacity // 2
         hetero = HeteroReplayConfig(low_capacity=half, high_capacity=cfg.replay_capacity - half,
                                     alpha=cfg.replay_high_prob, max_round_size=cfg.num_steps * num_envs,
                                     baseline_rule=cfg.replay_baseline_rule)
-        return HeteroReplay(hetero, self.obs_dim, self.action_dim)
+        return HeteroReplay(hetero, self.obs_dim, self.action_dim, extra)
 
     # -- acting -----------------------------------------------------------------------------------------
     def _tensor(self, x: np.ndarray) -> torch.Tensor:
@@ -332,6 +344,7 @@ class SAC:
 
         ``next_obs`` is ``info["final_obs"]``, the observation before any autoreset, for every env;
         ``done`` is ``terminated`` only, ``time_out`` is ``truncated`` (bootstrapped, see :func:`soft_q_target`).
+        With ``n_step`` > 1 the replay gets each step's transitions ``n_step − 1`` steps later, summed.
         Groups of envs come in order (the runner's); the replay gets one step of all envs at a time.
         """
         if self._pending is None:
@@ -343,8 +356,11 @@ class SAC:
             return
         obs, actions = self._pending
         reward, next_obs, done, time_out = (np.concatenate(parts) for parts in zip(*self._outcomes, strict=True))
-        self.replay.add({"obs": obs, "action": actions, "reward": reward, "next_obs": next_obs, "done": done,
-                         "time_out": time_out})
+        step = {"obs": obs, "action": actions, "reward": reward, "next_obs": next_obs, "done": done,
+                "time_out": time_out}
+        transitions = step if self.nstep is None else self.nstep.push(step)
+        if transitions is not None:
+            self.replay.add(transitions)
         self._pending, self._outcomes = None, []
         self.steps_in_round += 1
 
@@ -372,8 +388,9 @@ class SAC:
             mu, log_std = self.actor(batch["next_obs"])
             next_action, next_log_prob = squashed_gaussian_sample(mu, log_std, noise)
             q1, q2 = self.critic_target(batch["next_obs"], next_action)
+            discount = batch["discount"] if "discount" in batch else self.cfg.gamma  # γ^m of n-step windows
             return soft_q_target(batch["reward"], batch["done"], q1, q2, next_log_prob, self.log_alpha.exp(),
-                                 self.cfg.gamma)
+                                 discount)
 
     def _gradient_step(self) -> dict[str, torch.Tensor]:
         batch = self._batch()
@@ -444,7 +461,7 @@ class SAC:
         return copy.deepcopy(SquashedMeanPolicy(self.normalizer, self.actor)).cpu().eval()
 
     def state_dict(self) -> dict[str, Any]:
-        """Networks, targets, optimisers, log ϑ, normaliser, generators, replay, counters, pending (s, a)."""
+        """Networks, targets, optimisers, log ϑ, normaliser, generators, replay, counters, pending (s, a), n-step."""
         return {
             "actor": self.actor.state_dict(),
             "critic": self.critic.state_dict(),
@@ -461,10 +478,14 @@ class SAC:
             "steps_in_round": self.steps_in_round,
             "updates": self.updates,
             "pending": None if self._pending is None else (self._pending[0].copy(), self._pending[1].copy()),
+            "nstep": None if self.nstep is None else self.nstep.state_dict(),
         }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         """Restore :meth:`state_dict`."""
+        nstep = state.get("nstep")  # absent in checkpoints from before n-step returns: n = 1
+        if (nstep is None) != (self.nstep is None):
+            raise ValueError("SAC.load_state_dict: n_step differs between the checkpoint and this config")
         self.actor.load_state_dict(state["actor"])
         self.critic.load_state_dict(state["critic"])
         self.critic_target.load_state_dict(state["critic_target"])
@@ -486,3 +507,5 @@ class SAC:
         pending = state["pending"]
         self._pending = None if pending is None else (np.array(pending[0]), np.array(pending[1]))
         self._outcomes = []
+        if self.nstep is not None:
+            self.nstep.load_state_dict(nstep)

@@ -30,6 +30,7 @@ from biped.apps.args import number_arg
 from biped.apps.sweep_plan import THREAD_KEYS, Evaluation, SweepPlan, Trial, read_sweep
 from biped.core.io import read_json, save_json
 from biped.core.validate import AT_LEAST_ONE
+from learning.runner import RunnerConfig
 
 #: what a trial still needs: everything, the rest of its training, its evaluation, or nothing
 STATES = ("new", "resume", "evaluate", "done")
@@ -41,6 +42,13 @@ def _without_threads(settings: dict[str, Any]) -> dict[str, Any]:
     for key, names in THREAD_KEYS.items():
         out[key] = {k: v for k, v in (out[key] or {}).items() if k not in names}
     return out
+
+
+def budget_spent(trial: Trial, summary: dict[str, Any]) -> bool:
+    """Whether a training's ``summary.json`` has spent the trial's budget (its samples or its wall time)."""
+    s = trial.settings
+    budgets = RunnerConfig(s.total_samples, max_wall_time=s.max_wall_time)
+    return budgets.budget_spent(int(summary.get("samples", 0)), float(summary.get("wall_time", 0.0))) is not None
 
 
 def trial_state(trial: Trial, run_dir: Path, evaluate: Evaluation) -> str:
@@ -62,7 +70,7 @@ def trial_state(trial: Trial, run_dir: Path, evaluate: Evaluation) -> str:
     if not summary.is_file():
         return "resume"
     done = read_json(summary)
-    if done.get("reason") != "done" or int(done.get("samples", 0)) < trial.settings.total_samples:
+    if done.get("reason") != "done" or not budget_spent(trial, done):
         return "resume"
     marker = run_dir / evaluate.folder / "trial.json"
     if not marker.is_file() or read_json(marker).get("samples") != done.get("samples"):
@@ -81,6 +89,9 @@ def trial_commands(trial: Trial, run_dir: Path, evaluate: Evaluation, state: str
         flag = "--" + name.replace("_", "-")
         train += [flag, str(value)] if name == "fixed_entropy" else [flag] if value else []
     resume = [*biped, "train", "--resume", str(run_dir), "--steps", str(s.total_samples), "--no-progress"]
+    if s.max_wall_time is not None:
+        train += ["--wall-time", str(s.max_wall_time)]
+        resume += ["--wall-time", str(s.max_wall_time)]
     analyze = [*biped, "analyze", "--policy", str(run_dir), "--scenario", evaluate.scenario, "--episodes",
                str(evaluate.episodes), "--steps", str(evaluate.steps), "--seed", str(evaluate.seed),
                "--out", str(run_dir / evaluate.folder), "--no-figures"]
@@ -166,6 +177,7 @@ def _status(plan: SweepPlan, states: dict[str, str], results: dict[str, dict]) -
             "cpus_per_trial": plan.cpus_per_trial,
             "trials": {t.name: {"method": t.method, "algo": t.settings.algo, "seed": t.settings.seed,
                                 "steps": t.settings.total_samples, "state": states[t.name],
+                                **({"wall_time": t.settings.max_wall_time} if t.settings.max_wall_time else {}),
                                 **({"last": results[t.name]} if t.name in results else {})} for t in plan.trials}}
 
 

@@ -4,6 +4,7 @@ A sweep file is TOML (``configs/sweeps/*.toml``)::
 
     name = "compare"            # a label for the reports
     steps = 10_000_000          # samples per trial
+    wall_time = 1800            # and/or a training-time budget per trial [s] (optional): what ends first
     seeds = [0, 1, 2]
     cpus_per_trial = 2          # cores one trial uses (its physics threads and PPO's update threads)
 
@@ -36,7 +37,7 @@ from biped.apps.train import TrainSettings, default_train_settings
 from biped.eval.scenarios import SCENARIOS
 from learning.registry import ABLATIONS, ablate, get_algorithm
 
-_TOP_KEYS = {"name", "steps", "seeds", "cpus_per_trial", "envs", "evaluate", "grid"}
+_TOP_KEYS = {"name", "steps", "wall_time", "seeds", "cpus_per_trial", "envs", "evaluate", "grid"}
 _GRID_KEYS = {"algos", "label", "task", "learner", "parts", "ablations", "envs"}
 _EVAL_KEYS = {"scenario", "episodes", "steps", "seed"}
 #: settings that size a trial to its machine, not part of what it learns: ignored when a run folder is matched
@@ -139,6 +140,10 @@ def _plan(data: dict[str, Any], path: Path) -> SweepPlan:
     if not isinstance(name, str) or not name:
         raise ValueError(f"name must be a non-empty string, got {name!r}")
     steps = _positive_int("steps", data.get("steps"))
+    wall_time = data.get("wall_time")
+    if wall_time is not None and (isinstance(wall_time, bool) or not isinstance(wall_time, (int, float))
+                                  or not 0 < wall_time < float("inf")):
+        raise ValueError(f"wall_time must be a number of seconds > 0, got {wall_time!r}")
     seeds = data.get("seeds", [0])
     if not isinstance(seeds, list) or not seeds:
         raise ValueError(f"seeds must be a non-empty list of integers, got {seeds!r}")
@@ -182,6 +187,7 @@ def _plan(data: dict[str, Any], path: Path) -> SweepPlan:
                 try:
                     settings = default_train_settings(
                         algo=algo, total_samples=steps, seed=seed, task=task, learner=learner,
+                        max_wall_time=None if wall_time is None else float(wall_time),
                         num_envs=_positive_int(f"{where}.envs", block.get("envs", envs)),
                         parts=_table(f"{where}.parts", block.get("parts", {})), ablations=dict(ablations))
                 except (TypeError, ValueError) as err:

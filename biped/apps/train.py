@@ -18,7 +18,7 @@ from typing import Any, ClassVar
 from biped.apps.args import add_robot_argument, json_object_arg, number_arg
 from biped.core.io import read_json, save_json
 from biped.core.robots import BUILTIN_ROBOT, check_same_robot, get_robot
-from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE, Bound, check_fields, check_values
+from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE, POSITIVE, Bound, check_fields, check_values
 from biped.task.config import TaskConfig, config_from_dict, config_to_dict
 from biped.task.vec_env import TaskEnv
 from biped.task.walking import OmniWalkTask
@@ -59,10 +59,12 @@ class TrainSettings:
     init_from: str | None = None
     env_groups: int = 1
     parts: dict[str, Any] = dataclasses.field(default_factory=dict)
+    max_wall_time: float | None = None  # a training-time budget [s] besides total_samples (RunnerConfig)
 
     BOUNDS: ClassVar[dict[str, Bound]] = {"total_samples": AT_LEAST_ONE, "num_envs": AT_LEAST_ONE,
                                           "seed": NON_NEGATIVE, "checkpoint_every": AT_LEAST_ONE,
-                                          "keep_checkpoints": AT_LEAST_ONE, "env_groups": AT_LEAST_ONE}
+                                          "keep_checkpoints": AT_LEAST_ONE, "env_groups": AT_LEAST_ONE,
+                                          "max_wall_time": POSITIVE}
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -173,7 +175,7 @@ def build_runner(settings: TrainSettings, out_dir: Path, progress: bool) -> tupl
         "obs_layout": {k: [v.start, v.stop] for k, v in env.task.obs_layout.items()},
     }
     runner_cfg = RunnerConfig(settings.total_samples, settings.checkpoint_every, settings.keep_checkpoints, progress,
-                              settings.env_groups)
+                              settings.env_groups, settings.max_wall_time)
     return Runner(env, learner, parts, runner_cfg, out_dir, config), env
 
 
@@ -275,10 +277,11 @@ def _check_init_robot(init_from: str, robot: Any) -> None:  # noqa: ANN401 - a b
 
 
 def resume(out_dir: Path | str, total_samples: int | None = None, device: str | None = None,
-           progress: bool = True) -> dict[str, Any]:
+           progress: bool = True, max_wall_time: float | None = None) -> dict[str, Any]:
     """Continue the run in ``out_dir`` from its newest readable checkpoint, with the run's own settings.
 
-    ``total_samples`` (None: the run's own target) and ``device`` are the only things a resume may change.
+    ``total_samples``, ``max_wall_time`` (None: the run's own budgets) and ``device`` are the only things a
+    resume may change.
     A newer checkpoint that cannot be read (a crash while the disk filled up) is set aside and reported; a
     run without a checkpoint starts from the beginning. A finished run only re-exports its policy.
     """
@@ -290,6 +293,8 @@ def resume(out_dir: Path | str, total_samples: int | None = None, device: str | 
             saved["total_samples"] = total_samples
         if device is not None:
             saved["device"] = device
+        if max_wall_time is not None:
+            saved["max_wall_time"] = max_wall_time
         settings, pinned = keep_saved_config(TrainSettings(**saved), saved_config)
         recorded = saved_config.get("robot", {})
         if isinstance(recorded, dict) and recorded:
@@ -346,13 +351,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--steps", type=number_arg(int, AT_LEAST_ONE), default=None,
                         help=f"total samples (env steps, all envs); default {DEFAULT_STEPS:,}, or the run's own "
                              "target with --resume")
+    parser.add_argument("--wall-time", type=number_arg(float, POSITIVE), default=None, metavar="SECONDS",
+                        help="a training-time budget as well: stop at the first iteration whose summed wall time "
+                             "(across resumes) reaches it, whichever of --steps and this comes first")
     parser.add_argument("--envs", type=number_arg(int, AT_LEAST_ONE), default=None,
                         help="parallel robots (default 64, the paper's)")
     parser.add_argument("--seed", type=number_arg(int, NON_NEGATIVE), default=None, help="default 0")
     parser.add_argument("--out", default=None, help="run folder (default runs/<algo>-<seed>)")
     parser.add_argument("--resume", default=None, metavar="RUN",
-                        help="continue the run in this folder with its own settings (only --steps, --device "
-                             "and --no-progress may be given with it)")
+                        help="continue the run in this folder with its own settings (only --steps, --wall-time, "
+                             "--device and --no-progress may be given with it)")
     parser.add_argument("--rollout", type=number_arg(int, AT_LEAST_ONE), default=None,
                         help="steps per env per update (default 512)")
     parser.add_argument("--task", type=json_object_arg, default=None, help="task config overrides (JSON or file)")
@@ -395,7 +403,7 @@ def run(args: argparse.Namespace) -> int:
                              f"{', '.join(conflicting)} cannot change it (start a new run with --out, or "
                              "fine-tune with --init-from)")
         out = args.resume
-        summary = resume(out, args.steps, args.device, progress=not args.no_progress)
+        summary = resume(out, args.steps, args.device, progress=not args.no_progress, max_wall_time=args.wall_time)
     else:
         algo, seed = args.algo or "ppo", 0 if args.seed is None else args.seed
         out = args.out or f"runs/{algo}-{seed}"
@@ -422,10 +430,12 @@ def run(args: argparse.Namespace) -> int:
             learner=learner, device=args.device, ablations=ablations, init_from=args.init_from,
             parts=dict(args.parts or {}),
             checkpoint_every=defaults.checkpoint_every if args.checkpoint_every is None else args.checkpoint_every,
-            env_groups=defaults.env_groups if args.env_groups is None else args.env_groups)
+            env_groups=defaults.env_groups if args.env_groups is None else args.env_groups,
+            max_wall_time=args.wall_time)
         summary = train(settings, out, progress=not args.no_progress)
     last = summary["last"]
-    print(f"{summary['reason']}: {summary['samples']} samples, {summary['iteration']} iterations in {out}")
+    budget = " (wall-time budget spent)" if summary.get("budget") == "wall_time" else ""
+    print(f"{summary['reason']}{budget}: {summary['samples']} samples, {summary['iteration']} iterations in {out}")
     if last:
         print(f"last iteration: {last['perf/samples_per_s']:.0f} samples/s, episode length "
               f"{last['episode/length']:.1f}, velocity reward {last.get('reward/velocity_tracking', float('nan')):.3f}")

@@ -51,6 +51,22 @@ def test_the_plan_orders_trials_seed_by_seed_and_sizes_them(tmp_path):
     assert plan.trials[2].settings.ablations == {"no_replay": True}
 
 
+def test_a_wall_time_budget_reaches_the_commands_and_ends_a_trial(tmp_path):
+    plan = read_sweep(_write(tmp_path, TINY.replace("steps = 64\n", "steps = 64\nwall_time = 90\n", 1)))
+    trial, run_dir = plan.trials[0], tmp_path / "run"
+    assert trial.settings.max_wall_time == 90.0
+    train, _ = trial_commands(trial, run_dir, plan.evaluate, "new")
+    resume, _ = trial_commands(trial, run_dir, plan.evaluate, "resume")
+    assert train[train.index("--wall-time") + 1] == resume[resume.index("--wall-time") + 1] == "90.0"
+    run_dir.mkdir()
+    (run_dir / "config.json").write_text(json.dumps({"settings": json.loads(json.dumps(trial.settings.__dict__))}))
+    summary = {"reason": "done", "budget": "wall_time", "samples": 32, "wall_time": 89.0}
+    (run_dir / "summary.json").write_text(json.dumps(summary))
+    assert trial_state(trial, run_dir, plan.evaluate) == "resume"  # 89 s of 90: not spent
+    (run_dir / "summary.json").write_text(json.dumps({**summary, "wall_time": 90.5}))
+    assert trial_state(trial, run_dir, plan.evaluate) == "evaluate"  # 32 of 64 samples, but the time is spent
+
+
 @pytest.mark.parametrize("text, message", [
     ("steps = 5\n[[grid]]\nalgos = ['ppo']\nlr = 3\n", "grid[0]: unknown key 'lr'"),
     ("steps = 5\n[[grid]]\nalgos = ['dqn']\n", "unknown algorithm 'dqn'"),
@@ -62,6 +78,7 @@ def test_the_plan_orders_trials_seed_by_seed_and_sizes_them(tmp_path):
     ("steps = 5\n[evaluate]\nscenario = 'moon'\n[[grid]]\nalgos = ['ppo']\n", "evaluate.scenario must be one of"),
     ("steps = 5\n[[grid]]\nalgos = ['ppo']\nparts = {init_state = {min_entropy = 0.5}}\n", "ppo has no init_state"),
     ("steps = = 5\n", "not a TOML sweep file"),
+    ("steps = 5\nwall_time = -3\n[[grid]]\nalgos = ['ppo']\n", "wall_time must be a number of seconds > 0"),
 ])
 def test_a_bad_sweep_file_is_one_line_naming_the_key(tmp_path, capsys, text, message):
     path = _write(tmp_path, text)

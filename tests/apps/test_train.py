@@ -78,6 +78,12 @@ def test_train_cli_writes_run_folder_and_resumes(tmp_path, capsys):
     assert main(["train", "--resume", str(out), "--steps", "128", "--no-progress"]) == 0
     rows = (out / "metrics.csv").read_text().splitlines()
     assert len(rows) == 1 + 4  # header + 4 iterations, 2 of them after the resume
+    assert main(["train", "--resume", str(out), "--steps", "1024", "--wall-time", "1e-9", "--no-progress"]) == 0
+    assert "done (wall-time budget spent): 128 samples" in capsys.readouterr().out  # nothing left of the budget
+    assert json.loads((out / "config.json").read_text())["settings"]["max_wall_time"] == 1e-9
+    with pytest.raises(SystemExit) as exit_:
+        main(["train", "--resume", str(out), "--wall-time", "nan"])
+    assert exit_.value.code == 2 and "--wall-time: must be finite, got nan" in capsys.readouterr().err
     assert main(args) == 2  # the run exists: refuse to overwrite it
     assert "already exists" in capsys.readouterr().err
     video = tmp_path / "play.mp4"

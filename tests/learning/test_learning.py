@@ -150,6 +150,35 @@ def test_resume_is_bit_identical(tmp_path):
     assert torch.equal(_weights(straight), _weights(second))
 
 
+def test_budgets_by_hand():
+    cfg = RunnerConfig(1000, max_wall_time=60.0)
+    assert cfg.budget_spent(999, 59.9) is None
+    assert cfg.budget_spent(1000, 0.0) == "samples" and cfg.budget_spent(1000, 61.0) == "samples"
+    assert cfg.budget_spent(10, 60.0) == "wall_time"
+    assert RunnerConfig(1000).budget_spent(10, 1e9) is None  # no wall-time budget
+    for bad in (0.0, -1.0, math.inf, math.nan, True, "60"):
+        with pytest.raises(ValueError, match="RunnerConfig.max_wall_time"):
+            RunnerConfig(1000, max_wall_time=bad)
+
+
+def test_a_wall_time_budget_ends_the_run_at_an_iteration_and_a_larger_one_continues_it(tmp_path):
+    env = PointTargetEnv(4, seed=0)
+    ppo = PPO(env.obs_dim, env.action_dim, 4, PPOConfig(num_steps=16, epochs=1, num_minibatches=1), seed=0)
+    cfg = RunnerConfig(100 * 4 * 16, checkpoint_every=10, progress=False, max_wall_time=1e-9)
+    summary = Runner(env, ppo, [], cfg, tmp_path, {}).train()
+    # any iteration takes longer than a nanosecond: one iteration, then the budget is spent
+    assert (summary["reason"], summary["budget"], summary["iteration"]) == ("done", "wall_time", 1)
+    assert summary["samples"] == 4 * 16 and summary["wall_time"] > 1e-9
+    again = Runner(env, ppo, [], RunnerConfig(100 * 4 * 16, progress=False, max_wall_time=1e-9), tmp_path, {})
+    again.load(latest_checkpoint(tmp_path))
+    assert again.train()["iteration"] == 1  # resumed with the budget spent: nothing more
+    longer = Runner(env, ppo, [], RunnerConfig(3 * 4 * 16, progress=False, max_wall_time=3600.0), tmp_path, {})
+    longer.load(latest_checkpoint(tmp_path))
+    assert longer.train() | {"last": None} == {"reason": "done", "budget": "samples", "last": None,
+                                               "samples": 3 * 4 * 16, "iteration": 3,
+                                               "wall_time": longer.wall_time}
+
+
 def test_interrupted_mid_iteration_resumes_exactly(tmp_path):
     straight = _runner(tmp_path / "straight", total=3 * 16 * 16)
     straight.train()

@@ -96,6 +96,42 @@ def test_time_outs_are_stored_and_bootstrapped_terminations_are_not():
     assert y[1].item() == pytest.approx(2.0 + sac.cfg.gamma * soft_v, rel=1e-5)  # time-out: bootstrapped
 
 
+def test_n_step_transitions_reach_the_replay_late_and_bootstrap_with_their_discount():
+    sac = SAC(2, 1, 2, SACConfig(**{**SMALL, "num_steps": 4, "n_step": 3, "replay": "uniform"}), seed=0)
+    assert sac.replay.fields["discount"] == ()
+    rewards, falls = [np.array([1.0, 1.0]), np.array([2.0, 2.0]), np.array([4.0, 4.0])], [False, True, False]
+    for t in range(3):
+        obs = np.full((2, 2), float(t), np.float32)
+        sac.act(obs)
+        sac.process_step(rewards[t], np.array([False, falls[t]]), np.zeros(2, bool), {"final_obs": obs + 0.5})
+        assert sac.replay.buffer.size == (0 if t < 2 else 2)  # a window is complete n − 1 steps later
+    stored = sac.replay.buffer.view()
+    g = sac.cfg.gamma
+    np.testing.assert_allclose(stored["reward"], [1 + 2 * g + 4 * g * g, 1 + 2 * g])
+    np.testing.assert_allclose(stored["discount"], [g**3, g**2], rtol=1e-6)
+    batch = {k: torch.from_numpy(v.copy()) for k, v in stored.items()}
+    batch["next_obs"] = sac.normalizer(batch["next_obs"])
+    noise = torch.zeros(2, 1)
+    y = sac.soft_target(batch, noise)
+    with torch.no_grad():
+        mu, log_std = sac.actor(batch["next_obs"])
+        a, logp = squashed_gaussian_sample(mu, log_std, noise)
+        q1, q2 = sac.critic_target(batch["next_obs"], a)
+    soft_v = min(q1[0].item(), q2[0].item()) - sac.alpha * logp[0].item()
+    assert y[0].item() == pytest.approx(stored["reward"][0] + g**3 * soft_v, rel=1e-5)
+    assert y[1].item() == pytest.approx(stored["reward"][1])  # the fall in its window: no bootstrap
+
+
+def test_n_step_state_is_checkpointed_and_a_different_n_is_refused():
+    one = SAC(2, 1, 2, SACConfig(**SMALL), seed=0)
+    assert one.state_dict()["nstep"] is None
+    old = {k: v for k, v in one.state_dict().items() if k != "nstep"}  # a checkpoint from before n-step
+    SAC(2, 1, 2, SACConfig(**SMALL), seed=1).load_state_dict(old)
+    three = SAC(2, 1, 2, SACConfig(**{**SMALL, "n_step": 3}), seed=0)
+    with pytest.raises(ValueError, match="n_step differs"):
+        three.load_state_dict(one.state_dict())
+
+
 # -- ϑ (Eq. 8) ----------------------------------------------------------------------------------------
 @pytest.mark.parametrize(("log_std", "direction"), [(-5.0, +1), (0.0, -1)])
 def test_alpha_rises_below_target_entropy_and_falls_above(log_std, direction):
@@ -146,7 +182,8 @@ def test_config_validation_names_the_field():
                           ({"replay": "prioritised"}, "replay"), ({"fixed_alpha": -1.0}, "fixed_alpha"),
                           ({"batch_size": 2.5}, "batch_size"), ({"utd_ratio": 0}, "utd_ratio"),
                           ({"replay_baseline_rule": "median"}, "replay_baseline_rule"),
-                          ({"critic_dtype": "float16"}, "critic_dtype")]:
+                          ({"critic_dtype": "float16"}, "critic_dtype"), ({"n_step": 0}, "n_step"),
+                          ({"n_step": 9, "num_steps": 8}, "n_step")]:
         with pytest.raises(ValueError, match=f"SACConfig.{field}") as err:
             SACConfig(**kwargs)
         assert "\n" not in str(err.value)
@@ -169,9 +206,9 @@ def test_bf16_critics_stay_close_to_float32_and_targets_follow():
 
 
 # -- determinism and resume ---------------------------------------------------------------------------
-def _runner(path, seed=0, rounds=2, num_envs=4):
+def _runner(path, seed=0, rounds=2, num_envs=4, n_step=1):
     env = PointTargetEnv(num_envs, seed=seed)
-    sac = SAC(env.obs_dim, env.action_dim, env.num_envs, SACConfig(**SMALL), seed=seed)
+    sac = SAC(env.obs_dim, env.action_dim, env.num_envs, SACConfig(**SMALL, n_step=n_step), seed=seed)
     total = rounds * SMALL["num_steps"] * num_envs
     return Runner(env, sac, [], RunnerConfig(total, checkpoint_every=1, keep_checkpoints=10, progress=False), path,
                   {"seed": seed})
@@ -197,12 +234,13 @@ def _replay_arrays(sac):
     return [state[pool]["data"][k] for pool in ("low", "high") for k in sorted(state[pool]["data"])]
 
 
-def test_resume_is_bit_identical_including_replay_and_alpha(tmp_path):
-    straight = _runner(tmp_path / "straight", rounds=4)
+@pytest.mark.parametrize("n_step", [1, 3])
+def test_resume_is_bit_identical_including_replay_and_alpha(tmp_path, n_step):
+    straight = _runner(tmp_path / "straight", rounds=4, n_step=n_step)
     straight.train()
-    first = _runner(tmp_path / "resumed", rounds=2)
+    first = _runner(tmp_path / "resumed", rounds=2, n_step=n_step)
     first.train()
-    second = _runner(tmp_path / "resumed", rounds=4)  # a new process would build these objects anew
+    second = _runner(tmp_path / "resumed", rounds=4, n_step=n_step)  # a new process would build these anew
     second.load(latest_checkpoint(tmp_path / "resumed"))
     second.train()
     assert torch.equal(_weights(straight), _weights(second))
