@@ -7,7 +7,6 @@ The evaluation itself is ``biped.eval`` (it writes nothing); this module writes 
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import time
 from collections.abc import Sequence
@@ -17,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from biped.apps.args import add_robot_argument, json_object_arg, number_arg
-from biped.core.io import jsonable, save_json
+from biped.core.io import json_text, save_json
 from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE
 from biped.eval.analysis import TraceAnalysis, analyze_trace
 from biped.eval.evaluate import evaluate_policy, evaluate_reference
@@ -209,7 +208,7 @@ def run(args: argparse.Namespace) -> int:
         out = Path(args.out or Path(args.compare[0]) / "compare")
         result = compare_sweep(args.compare[0], out)
         if args.json:
-            print(json.dumps(jsonable(result)))
+            print(json_text(result))
         else:
             n = len(result["methods"])
             print(f"compared {n} method{'s' if n != 1 else ''} across seeds: {out / 'compare.md'}")
@@ -218,7 +217,7 @@ def run(args: argparse.Namespace) -> int:
         out = Path(args.out or "runs/analyze/compare")
         result = compare_dirs(args.compare, out)
         if args.json:
-            print(json.dumps(jsonable(result)))
+            print(json_text(result))
         else:
             print(f"compared {len(args.compare)} folders: {out / 'compare.md'}")
         return 0
@@ -238,7 +237,7 @@ def run(args: argparse.Namespace) -> int:
         metrics = analyze_reference(args.reference, args.episodes, out, args.run, not args.no_figures,
                                     robot=args.robot)
     if args.json:
-        print(json.dumps(jsonable(metrics)))
+        print(json_text(metrics))
         return 0
     print(f"{out}/metrics.json, report.md and figures written ({time.perf_counter() - t0:.1f} s)")
     print(f"falls {metrics['falls']} in {metrics['episodes']} episodes; |err| vx "

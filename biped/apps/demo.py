@@ -12,7 +12,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import time
 from pathlib import Path
@@ -21,7 +20,7 @@ from typing import Any
 from biped.apps.analyze import write_analysis
 from biped.apps.args import add_robot_argument, number_arg
 from biped.core.constants import DEFAULT_POLICY, SHIPPED_POLICIES
-from biped.core.io import jsonable, save_json
+from biped.core.io import json_text, save_json
 from biped.core.robots import BUILTIN_ROBOT, get_robot
 from biped.core.validate import AT_LEAST_ONE
 from biped.eval.analysis import analyze_trace
@@ -265,5 +264,5 @@ def run(args: argparse.Namespace) -> int:
     result = run_demo_pipeline(args.out, None if args.no_policy else policy, not args.no_video,
                                args.policy_steps, log=(lambda *_: None) if args.json else print, robot=robot)
     if args.json:
-        print(json.dumps(jsonable(result)))
+        print(json_text(result))
     return 0

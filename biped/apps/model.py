@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import argparse
-import json
 import math
 from dataclasses import asdict
 
 from biped.apps.args import number_arg, robot_arg
 from biped.core.constants import LEG_JOINT_KINDS
+from biped.core.io import json_text
 from biped.core.robot import PAPER_KD, PAPER_KP, default_spec
 from biped.core.robots import get_robot
 from biped.core.validate import Bound
@@ -36,7 +36,7 @@ def run_robot(args: argparse.Namespace) -> int:
     check = check_scene(robot, model)
     stand = stand_from_urdf(robot, model, args.seconds)
     if args.json:
-        print(json.dumps({"robot": cfg.name, "config": str(cfg.path), "hash": robot.content_hash, "dims": asdict(dims),
+        print(json_text({"robot": cfg.name, "config": str(cfg.path), "hash": robot.content_hash, "dims": asdict(dims),
                           "total_mass": facts.total_mass, "joints": list(cfg.joint_names), "roles": list(cfg.roles),
                           "other_joints": list(facts.other_joints), "scene_check": asdict(check), "stand": stand}))
         return 0
@@ -75,7 +75,7 @@ def run(args: argparse.Namespace) -> int:
             "stand_paper_gains": asdict(paper) if paper else None,
             "damping": damping_table(),
         }
-        print(json.dumps(out))
+        print(json_text(out))
         return 0 if stand.stood else 1
     print(f"robot: {facts.total_mass:.3f} kg, {facts.standing_height:.3f} m tall (straight legs), "
           f"{facts.actuated_dof} actuated leg joints (+10 locked upper-body joints)")

@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 from biped.apps.args import add_robot_argument, number_arg
-from biped.core.io import save_json
+from biped.core.io import json_text, save_json
 from biped.core.robots import BUILTIN_ROBOT
 from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE, UNIT
 from reference.generate import generate_dataset
@@ -92,7 +91,7 @@ def run(args: argparse.Namespace) -> int:
     assert isinstance(stats, dict) and isinstance(gen, dict) and isinstance(rejected, list)
     if getattr(args, "json", False):
         print(
-            json.dumps(
+            json_text(
                 {"path": str(ds.path), "validation": stats, "generation": gen, "rejected": len(rejected)}
             )
         )
@@ -137,7 +136,7 @@ def _compare(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out is not None else Path("runs/reference-compare")
     path = save_json(out / "compare.json", result, indent=1)
     if getattr(args, "json", False):
-        print(json.dumps(result))
+        print(json_text(result))
         return 0
     rows = (
         ("walks (failed)", lambda e: f"{e['walks']} ({e['failed']})"),
@@ -178,7 +177,7 @@ def _audit(args: argparse.Namespace) -> int:
               for i in range(ds.n_trajectories)]
     s = {"walks": ds.n_trajectories, **audit_summary(audits)}
     if getattr(args, "json", False):
-        print(json.dumps(s))
+        print(json_text(s))
         return 0
     print(f"{s['walks']} walks, {s['samples']} samples: full-body ZMP (recomputed from stored q(t) at "
           f"{1 / ds.dt:g} Hz) inside {100 * s['zmp_inside']:.2f} %, margin p5 {100 * s['zmp_margin_p5']:.2f} cm, "

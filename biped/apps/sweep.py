@@ -19,6 +19,7 @@ import ctypes
 import json
 import logging
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -239,6 +240,30 @@ def run_sweep(plan: SweepPlan, out: Path, address: str | None = None, cpus: int 
     return _status(plan, states, results)
 
 
+#: a finished trial's small files, what ``biped analyze --compare`` and a reader need (no checkpoints, no policy)
+TRIAL_FILES = ("config.json", "metrics.csv", "summary.json")
+EVAL_FILES = ("metrics.json", "trial.json")
+
+
+def collect(plan: SweepPlan, out: Path, dest: Path) -> list[str]:
+    """Copy the finished trials' small files from ``out`` into ``dest``, with a ``sweep.json`` of those trials.
+
+    ``biped analyze --compare DEST`` then rebuilds the comparison without the run folders' checkpoints and
+    policies, e.g. from a copy committed to a repository. Returns the trials copied.
+    """
+    states = {t.name: trial_state(t, out / t.name, plan.evaluate) for t in plan.trials}
+    done = [t.name for t in plan.trials if states[t.name] == "done"]
+    for name in done:
+        for folder, files in (("", TRIAL_FILES), (plan.evaluate.folder, EVAL_FILES)):
+            (dest / name / folder).mkdir(parents=True, exist_ok=True)
+            for file in files:
+                shutil.copyfile(out / name / folder / file, dest / name / folder / file)
+    status = _status(plan, states, {})
+    status["trials"] = {name: status["trials"][name] for name in done}
+    save_json(dest / "sweep.json", status)
+    return done
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``biped sweep``."""
     parser.add_argument("file", help="sweep file (TOML: algorithms × overrides × seeds; configs/sweeps/)")
@@ -248,6 +273,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--cpus", type=number_arg(int, AT_LEAST_ONE), default=None,
                         help="cores of the local Ray instance (default: this machine's)")
     parser.add_argument("--list", action="store_true", help="list the trials and what each still needs; run nothing")
+    parser.add_argument("--collect", default=None, metavar="DEST",
+                        help="copy the finished trials' small files (config, metrics, summary, evaluation) and a "
+                             "sweep.json of them into DEST, for `biped analyze --compare DEST`; run nothing")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -257,6 +285,12 @@ def run(args: argparse.Namespace) -> int:
     if args.list:
         for t in plan.trials:
             print(f"{t.name}: {trial_state(t, out / t.name, plan.evaluate)}")
+        return 0
+    if args.collect:
+        if not out.is_dir():
+            raise FileNotFoundError(f"{out}: no sweep folder there")
+        copied = collect(plan, out, Path(args.collect))
+        print(f"{args.collect}: {len(copied)} of {len(plan.trials)} trials ({', '.join(copied) or 'none finished'})")
         return 0
     status = run_sweep(plan, out, args.address, args.cpus)
     left = [n for n, t in status["trials"].items() if t["state"] != "done"]

@@ -52,9 +52,14 @@ def write_atomic(path: str | Path, data: str | bytes) -> Path:
     return out
 
 
+def json_text(obj: Any, indent: int | None = None) -> str:
+    """``obj`` as strict JSON text (NaN and ±inf → null, see :func:`jsonable`): what every ``--json`` prints."""
+    return json.dumps(jsonable(obj), indent=indent, allow_nan=False)
+
+
 def save_json(path: str | Path, obj: Any, indent: int | None = 1) -> Path:
     """Write ``obj`` as strict JSON (NaN → null, see :func:`jsonable`), atomically; return the path."""
-    return write_atomic(path, json.dumps(jsonable(obj), indent=indent, allow_nan=False) + "\n")
+    return write_atomic(path, json_text(obj, indent) + "\n")
 
 
 def read_json(path: str | Path, error: type[ValueError] = ValueError, what: str = "not valid JSON") -> Any:

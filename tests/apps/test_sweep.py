@@ -130,6 +130,18 @@ def test_a_two_trial_sweep_runs_on_local_ray_resumes_and_skips(tmp_path, capsys)
     assert main(["sweep", str(path), "--out", str(out)]) == 0
     assert "ppo-s0: done" in capsys.readouterr().out
     assert (out / "ppo-s0" / "summary.json").stat().st_mtime_ns == stamp
+    # the finished trials' small files, collected: enough for the comparison, without checkpoints or policies
+    copy = tmp_path / "copy"
+    assert main(["sweep", str(path), "--out", str(out), "--collect", str(copy)]) == 0
+    assert "2 of 2 trials (ppo-s0, ppo-s1)" in capsys.readouterr().out
+    assert sorted(str(f.relative_to(copy)) for f in copy.rglob("*.*")) == sorted(
+        [f"{n}/{f}" for n in ("ppo-s0", "ppo-s1") for f in ("config.json", "metrics.csv", "summary.json",
+                                                             "eval-straight/metrics.json", "eval-straight/trial.json")]
+        + ["sweep.json"])
+    assert json.loads((copy / "sweep.json").read_text())["trials"].keys() == {"ppo-s0", "ppo-s1"}
+    assert main(["analyze", "--compare", str(copy), "--out", str(tmp_path / "cmp")]) == 0
+    assert "| ppo | 2 |" in (tmp_path / "cmp" / "compare.md").read_text()
+    assert main(["sweep", str(path), "--out", str(tmp_path / "nowhere"), "--collect", str(copy)]) == 2
     # a run folder made with other settings is refused, naming what differs
     other = read_sweep(_write(tmp_path, TINY.replace("episode_steps = 12", "episode_steps = 14"), "other.toml"))
     with pytest.raises(ValueError, match="trial ppo-s0: .* holds a run with another task"):

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from biped.core.io import jsonable, one_line, save_json, write_atomic
+from biped.core.io import json_text, jsonable, one_line, save_json, write_atomic
 
 
 @dataclass
@@ -22,6 +22,12 @@ def test_jsonable_converts_numpy_nan_paths_and_dataclasses():
              "f": np.bool_(True), "g": _Point(2.0, ("t",)), 4: (1, 2)}
     assert jsonable(value) == {"a": 1.5, "b": 3, "c": None, "d": [1.0, None], "e": "/x", "f": True,
                                "g": {"x": 2.0, "tags": ["t"]}, "4": [1, 2]}
+
+
+def test_json_text_is_strict_json_that_a_strict_parser_reads():
+    text = json_text({"ratio": float("nan"), "rates": [float("inf"), 2.0], "n": np.int64(3)})
+    assert text == '{"ratio": null, "rates": [null, 2.0], "n": 3}'
+    assert json.loads(text, parse_constant=lambda c: pytest.fail(f"non-standard constant {c}"))["n"] == 3
 
 
 def test_save_json_is_strict_and_leaves_no_temporary(tmp_path):

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import statistics
 from typing import Any
 
@@ -11,6 +10,7 @@ from biped.apps.args import add_robot_argument, json_object_arg, number_arg
 from biped.apps.bench.env import bench_env, bench_train
 from biped.apps.bench.footsteps import run as bench_footsteps
 from biped.apps.bench.walk import run as bench_walk
+from biped.core.io import json_text
 from biped.core.robots import BUILTIN_ROBOT
 from biped.core.validate import AT_LEAST_ONE
 from learning.registry import ALGORITHMS, get_algorithm
@@ -80,7 +80,7 @@ def _run_train(args: argparse.Namespace) -> int:
             pairs = [a["samples_per_s"] / b["samples_per_s"] for a, b in zip(runs[name], runs[base], strict=True)]
             result["per_algo"][name]["vs_plain"] = statistics.median(pairs)
     if args.json:
-        print(json.dumps(result))
+        print(json_text(result))
         return 0
     print(f"train: {num_envs} envs, medians of {args.rounds} interleaved rounds; raw = bare mujoco.rollout right after")
     print(f"{'algo':>10}{'samples/s':>11}{'(min-max)':>14}{'train/raw':>11}{'env/raw':>9}{'phys/raw':>10}"
@@ -112,7 +112,7 @@ def run(args: argparse.Namespace) -> int:
     task = {**args.task, "robot": args.robot} if args.robot is not None else args.task
     result = bench_env(tuple(args.envs), args.steps, args.rounds, args.threads, task)
     if args.json:
-        print(json.dumps(result))
+        print(json_text(result))
         return 0
     print("env step vs raw mujoco.rollout (same model, threads, substeps; medians of interleaved pairs)")
     print(f"{'envs':>6}{'raw [samples/s]':>18}{'env [samples/s]':>18}{'ratio':>8}{'(min-max)':>12}"

@@ -9,7 +9,6 @@ Takes about 5 s on one core (the ARA* case uses its full 1 s default budget, twi
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import platform
 import statistics
@@ -19,6 +18,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from biped.core.io import json_text
 from reference.footsteps import (
     DEFAULT_CONFIG,
     GridMap,
@@ -93,7 +93,7 @@ def run(json_out: bool = False) -> dict:
     out["pass_straight"] = out["straight_3m_ms"] < TARGET_STRAIGHT_MS
     out["pass_goals"] = out["goals_800_s"] < TARGET_GOALS_S and out["goals_800_invalid"] == 0
     if json_out:
-        print(json.dumps(out, indent=1))
+        print(json_text(out, indent=1))
     else:
         _table(out)
     return out

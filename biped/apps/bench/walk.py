@@ -11,11 +11,11 @@ inside shares before and after the correction.
 from __future__ import annotations
 
 import argparse
-import json
 import time
 
 import numpy as np
 
+from biped.core.io import json_text
 from biped.core.robots import BUILTIN_ROBOT
 from reference.footsteps import goal_box, plan, planner_config, sample_goals
 from reference.walk import WalkGenerator, walk_config
@@ -88,7 +88,7 @@ def run(json_out: bool = False, goals: int = 12, repeats: int = 3, seed: int = 0
         "landing_yaw_error_max_rad": max(w.validation.landing_yaw_error_max for w in walks),
     }
     if json_out:
-        print(json.dumps(result))
+        print(json_text(result))
     else:
         z = result["zmp_inside"]
         t = result["typical_plan"]
