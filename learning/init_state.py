@@ -182,7 +182,7 @@ class InitStateConfig:
 
 
 class InitStatePart:
-    """p_ω(s0) as a runner :class:`learning.runner.EpisodePart` named ``init_state``.
+    """p_ω(s0) as a runner :class:`learning.protocols.EpisodePart` named ``init_state``.
 
     Args:
         num_candidates: K, the size of the env's start bank.

@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from learning.replay import CORE_FIELDS
+from learning.ring_buffer import CORE_FIELDS
 from learning.validation import check_int
 
 

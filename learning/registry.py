@@ -24,7 +24,7 @@ from learning.curriculum import CurriculumConfig
 from learning.init_state import InitStateConfig, InitStatePart
 from learning.parts import CurriculumPart
 from learning.ppo import PPO, PPOConfig
-from learning.runner import EpisodePart, Learner
+from learning.protocols import EpisodePart, Learner
 from learning.sac import SAC, SACConfig
 
 

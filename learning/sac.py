@@ -28,13 +28,14 @@ from learning.networks import CRITIC_DTYPES, RunningNormalizer, critic_hidden_dt
 from learning.nstep import NStepReturns
 from learning.ppo import pick_device
 from learning.replay import BASELINE_RULES, HeteroReplay, HeteroReplayConfig, UniformReplay, UniformReplayConfig
+from learning.squashed_gaussian import (
+    SquashedGaussianActor,
+    SquashedMeanPolicy,
+    squashed_gaussian_sample,
+)
 from learning.validation import check_finite
 
-#: Bounds on the actor's log σ: below −5 the tanh-Gaussian is numerically a point mass, above 2 it is
-#: a coin flip between ±1 (CleanRL / SpinningUp use the same window).
-LOG_STD_MIN, LOG_STD_MAX = -5.0, 2.0
 REPLAY_KINDS = ("hetero", "uniform")
-_LOG_SQRT_2PI = 0.5 * math.log(2.0 * math.pi)
 
 
 @dataclass(frozen=True)
@@ -138,31 +139,6 @@ class SACConfig:
         return max(1, round(self.utd_ratio * self.num_steps * num_envs / self.batch_size))
 
 
-# -- the tanh-squashed Gaussian ------------------------------------------------------------------------
-def tanh_log_det_jacobian(u: torch.Tensor) -> torch.Tensor:
-    """``log(1 − tanh(u)²)`` per element, in the overflow-free form ``2 (log 2 − u − softplus(−2u))``."""
-    return 2.0 * (math.log(2.0) - u - F.softplus(-2.0 * u))
-
-
-def squashed_gaussian_log_prob(u: torch.Tensor, mu: torch.Tensor, log_std: torch.Tensor) -> torch.Tensor:
-    """``log π(a|s)`` of ``a = tanh(u)``, ``u ~ N(μ, σ²)`` (diagonal), summed over action dimensions.
-
-    Change of variables: ``log π(a) = Σ_i [log N(u_i; μ_i, σ_i) − log(1 − tanh(u_i)²)]``, so that
-    Eq. 7's ``ε(π) = −log π(a|s)`` is the entropy of the *squashed* action, the one the env sees.
-    """
-    z = (u - mu) * torch.exp(-log_std)
-    gaussian = -0.5 * z.pow(2) - log_std - _LOG_SQRT_2PI
-    return (gaussian - tanh_log_det_jacobian(u)).sum(-1)
-
-
-def squashed_gaussian_sample(mu: torch.Tensor, log_std: torch.Tensor,
-                             noise: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-    """Reparameterised draw ``a = tanh(μ + σ ξ)`` with ``ξ = noise``; returns ``(a, log π(a|s))``."""
-    u = mu + torch.exp(log_std) * noise
-    gaussian = -0.5 * noise.pow(2) - log_std - _LOG_SQRT_2PI  # (u − μ)/σ = ξ exactly
-    return torch.tanh(u), (gaussian - tanh_log_det_jacobian(u)).sum(-1)
-
-
 def soft_q_target(reward: torch.Tensor, terminated: torch.Tensor, next_q1: torch.Tensor, next_q2: torch.Tensor,
                   next_log_prob: torch.Tensor, alpha: torch.Tensor | float,
                   gamma: torch.Tensor | float) -> torch.Tensor:
@@ -185,22 +161,6 @@ def alpha_loss(log_alpha: torch.Tensor, log_prob: torch.Tensor, target_entropy: 
     return -(log_alpha * (log_prob.detach() + target_entropy)).mean()
 
 
-class SquashedGaussianActor(nn.Module):
-    """π(a | s) = tanh(N(μ_θ(s), diag σ_θ(s)²)), a state-dependent σ bounded to [e^−5, e^2]."""
-
-    def __init__(self, obs_dim: int, action_dim: int, hidden: tuple[int, ...] = (256, 256)) -> None:
-        super().__init__()
-        self.trunk = mlp(obs_dim, hidden[:-1], hidden[-1], nn.ReLU)
-        self.trunk.append(nn.ReLU())
-        self.mu = nn.Linear(hidden[-1], action_dim)
-        self.log_std = nn.Linear(hidden[-1], action_dim)
-
-    def forward(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """``(μ, log σ)`` at normalised observations ``obs``."""
-        h = self.trunk(obs)
-        return self.mu(h), torch.clamp(self.log_std(h), LOG_STD_MIN, LOG_STD_MAX)
-
-
 class TwinQ(nn.Module):
     """Two independent critics Q_φ1(s, a), Q_φ2(s, a) (clipped double Q)."""
 
@@ -216,20 +176,6 @@ class TwinQ(nn.Module):
         x = torch.cat([obs, action], dim=-1)
         return (forward_mixed(self.q1, x, self.hidden_dtype).squeeze(-1),
                 forward_mixed(self.q2, x, self.hidden_dtype).squeeze(-1))
-
-
-class SquashedMeanPolicy(nn.Module):
-    """Raw observation → ``tanh(μ(normalised obs))``, normaliser included: the exported policy."""
-
-    def __init__(self, normalizer: RunningNormalizer, actor: SquashedGaussianActor) -> None:
-        super().__init__()
-        self.normalizer = normalizer
-        self.trunk = actor.trunk
-        self.mu = actor.mu
-
-    def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        """Deterministic action in [−1, 1] for raw observations ``(B, obs_dim)``."""
-        return torch.tanh(self.mu(self.trunk(self.normalizer(obs))))
 
 
 class SAC:

@@ -6,11 +6,10 @@ import pytest
 from learning.replay import (
     HeteroReplay,
     HeteroReplayConfig,
-    RingBuffer,
     UniformReplay,
     UniformReplayConfig,
-    transition_fields,
 )
+from learning.ring_buffer import RingBuffer
 
 
 def _batch(obs, act, ids=None):
@@ -114,20 +113,6 @@ def test_matches_per_transition_reference():
     phi = sum(d) / 500
     assert r.stats()["replay/phi"] == pytest.approx(phi)
     assert _ids(r.high) == [i for i in range(500) if d[i] >= phi]
-
-
-def test_ring_buffer_overwrite_order():
-    fields = transition_fields(2, 1)
-    buf = RingBuffer(fields, capacity=3)
-    buf.add(_batch([[0, 0]] * 2, [[0]] * 2, ids=[0, 1]), 2)
-    buf.add(_batch([[0, 0]] * 3, [[0]] * 3, ids=[2, 3, 4]), 3)
-    np.testing.assert_array_equal(buf.view()["reward"], [3, 4, 2])  # oldest (0, 1) overwritten first
-    assert buf.ptr == 2 and buf.size == 3
-    np.testing.assert_array_equal(buf.oldest_first()["reward"], [2, 3, 4])
-    one_shot = RingBuffer(fields, capacity=3)
-    one_shot.add(_batch([[0, 0]] * 5, [[0]] * 5), 5)  # same as adding one at a time
-    np.testing.assert_array_equal(one_shot.view()["reward"], [3, 4, 2])
-    assert one_shot.ptr == 2
 
 
 def test_pool_is_fifo_at_capacity():
