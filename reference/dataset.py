@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from biped.core.io import one_line, read_json, save_json, write_atomic
+from biped.core.io import cache_dir, one_line, read_json, save_json, write_atomic
 from biped.core.kinematics import pinocchio_to_mujoco
 from biped.core.robots import BUILTIN_ROBOT, Robot, check_same_robot, get_robot
 from reference.walk import WalkTrajectory, WalkValidation
@@ -98,7 +98,7 @@ def robot_hash(robot: Robot | str | None = None) -> str:
 
 
 def default_dataset_dir(robot: Robot | str | None = None) -> Path:
-    """Default dataset dir: ``~/.cache/biped-omni/reference-v<N>-<robot>-<hash>``.
+    """Default dataset dir: ``reference-v<N>-<robot>-<hash>`` in :func:`biped.core.io.cache_dir`.
 
     ``$BIPED_REFERENCE_DIR`` replaces it for the built-in robot.
     """
@@ -107,7 +107,7 @@ def default_dataset_dir(robot: Robot | str | None = None) -> Path:
     if env and robot.name == BUILTIN_ROBOT:
         return Path(env)
     name = f"reference-v{DATASET_VERSION}-{robot.name}-{robot.content_hash[:8]}"
-    return Path.home() / ".cache" / "biped-omni" / name
+    return cache_dir() / name
 
 
 # ----------------------------------------------------------------------------------------------- dataset

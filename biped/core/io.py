@@ -13,6 +13,17 @@ from typing import Any
 import numpy as np
 
 
+def cache_dir() -> Path:
+    """The toolkit's cache folder: ``$BIPED_CACHE_DIR``, else ``$XDG_CACHE_HOME/biped-omni`` or ``~/.cache/biped-omni``.
+
+    Generated files live there (working URDFs, reference datasets); nothing in it is needed to rebuild it.
+    """
+    if os.environ.get("BIPED_CACHE_DIR"):
+        return Path(os.environ["BIPED_CACHE_DIR"])
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    return (Path(xdg) if xdg else Path.home() / ".cache") / "biped-omni"
+
+
 def jsonable(obj: Any) -> Any:
     """NaN and ±inf → None, numpy scalars and arrays → Python, dataclasses → dicts, paths → strings."""
     if is_dataclass(obj) and not isinstance(obj, type):

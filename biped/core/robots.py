@@ -20,7 +20,7 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from biped.core.io import write_atomic
+from biped.core.io import cache_dir, write_atomic
 from biped.core.kinematics import RobotKinematics
 from biped.core.robot import RobotSpec
 from biped.core.robot_config import RobotConfig, RobotConfigError, load_robot
@@ -36,8 +36,8 @@ _SIDES = ("left", "right")
 
 
 def robot_cache_dir() -> Path:
-    """Where working URDFs are written: ``~/.cache/biped-omni/robots``."""
-    return Path.home() / ".cache" / "biped-omni" / "robots"
+    """Where working URDFs are written: ``robots/`` in :func:`biped.core.io.cache_dir`."""
+    return cache_dir() / "robots"
 
 
 def _canonical(cfg: RobotConfig, facts: RobotModelFacts) -> bool:

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from biped.core.io import json_text, jsonable, one_line, save_json, write_atomic
+from biped.core.io import cache_dir, json_text, jsonable, one_line, save_json, write_atomic
 
 
 @dataclass
@@ -28,6 +28,17 @@ def test_json_text_is_strict_json_that_a_strict_parser_reads():
     text = json_text({"ratio": float("nan"), "rates": [float("inf"), 2.0], "n": np.int64(3)})
     assert text == '{"ratio": null, "rates": [null, 2.0], "n": 3}'
     assert json.loads(text, parse_constant=lambda c: pytest.fail(f"non-standard constant {c}"))["n"] == 3
+
+
+def test_cache_dir_follows_the_environment(monkeypatch, tmp_path):
+    monkeypatch.setenv("BIPED_CACHE_DIR", str(tmp_path / "mine"))
+    assert cache_dir() == tmp_path / "mine"
+    monkeypatch.delenv("BIPED_CACHE_DIR")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    assert cache_dir() == tmp_path / "xdg" / "biped-omni"
+    monkeypatch.delenv("XDG_CACHE_HOME")
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))
+    assert cache_dir() == tmp_path / "home" / ".cache" / "biped-omni"
 
 
 def test_save_json_is_strict_and_leaves_no_temporary(tmp_path):
