@@ -27,6 +27,10 @@ from biped.task.sensing import OBSERVATION_PRESETS
 COMMAND_LOW: tuple[float, float, float] = (-0.5, -0.5, -0.5)
 #: Upper bounds of the commands.
 COMMAND_HIGH: tuple[float, float, float] = (0.5, 0.5, 0.5)
+#: The most mean |tracking error| per axis over an episode (vx [m/s], vy [m/s], ωz [rad/s]) that still counts
+#: as tracking its commands: the curriculum's completion test (Eq. 14, ``biped.task.vec_env.episode_completed``).
+#: A walking PPO policy averages about 0.12, 0.13, 0.15 on the full command range (docs/method.md).
+COMPLETION_TOLERANCE: tuple[float, float, float] = (0.15, 0.15, 0.2)
 #: Policy steps per episode: 600 = 12 s at 50 Hz (§5.1); the evaluation scenarios play rounds of this length.
 EPISODE_STEPS = 600
 #: A sole is in contact above this normal force [N] (the task's contact flags and the PD replay's alike).
@@ -45,6 +49,8 @@ class TaskConfig:
         command_low: lower bounds of (vx [m/s], vy [m/s], ωz [rad/s]) (:data:`COMMAND_LOW`).
         command_high: upper bounds.
         command_resample_steps: draw a new command every so many steps (0: once per episode).
+        completion_tolerance: an episode that reaches its time-out with mean |vx|, |vy|, |ωz| errors within
+            these ([m/s], [m/s], [rad/s]) is *completed*, the curriculum's gate (:data:`COMPLETION_TOLERANCE`).
         max_path_lag: the reference pelvis path is kept within this distance of the trunk [m].
         gait: periodic gait function timing and height.
         reward_scales: weight of each reward term, keyed by term name.
@@ -84,6 +90,7 @@ class TaskConfig:
     command_low: tuple[float, float, float] = COMMAND_LOW
     command_high: tuple[float, float, float] = COMMAND_HIGH
     command_resample_steps: int = 0
+    completion_tolerance: tuple[float, float, float] = COMPLETION_TOLERANCE
     max_path_lag: float = 0.5
     gait: GaitConfig = field(default_factory=GaitConfig)
     reward_scales: dict[str, float] = field(default_factory=default_reward_scales)
@@ -114,6 +121,7 @@ class TaskConfig:
         "nthread": AT_LEAST_ONE,
         "action_scale": Bound(0.0, 1.0, low_open=True),  # [rad per policy step]; 1 rad in 20 ms is already absurd
         "command_resample_steps": NON_NEGATIVE,
+        "completion_tolerance": POSITIVE,
         "max_path_lag": POSITIVE,
         "min_trunk_height": NON_NEGATIVE,
         "max_tilt": Bound(0.0, math.pi, low_open=True),  # [rad]
@@ -180,6 +188,7 @@ def robot_defaults(robot: str) -> dict[str, Any]:
     return {
         "command_low": (COMMAND_LOW[0] * v, COMMAND_LOW[1] * v, COMMAND_LOW[2]),  # ωz [rad/s] keeps its range
         "command_high": (COMMAND_HIGH[0] * v, COMMAND_HIGH[1] * v, COMMAND_HIGH[2]),
+        "completion_tolerance": (COMPLETION_TOLERANCE[0] * v, COMPLETION_TOLERANCE[1] * v, COMPLETION_TOLERANCE[2]),
         "min_trunk_height": dims.fall_height,
         "max_path_lag": task.max_path_lag,
         "gait": dataclasses.asdict(gait),

@@ -18,6 +18,23 @@ from biped.task.symmetry import mirror_maps
 from biped.task.walking import ALL_ROWS, OmniWalkTask
 
 
+def episode_completed(timed_out: np.ndarray, mean_abs_err: np.ndarray,
+                      tolerance: tuple[float, float, float]) -> np.ndarray:
+    r"""Eq. 14's :math:`S_l` per episode: it reached its time-out and tracked its commands within ``tolerance``.
+
+    .. math::
+
+        S = [\text{time-out}] \prod_{a \in \{v_x, v_y, \omega_z\}} [\,\overline{|e_a|} \le \epsilon_a\,]
+
+    with :math:`\overline{|e_a|}` the episode's mean absolute tracking error on axis :math:`a`
+    (``mean_abs_err``, ``(B, 3)``). The test is absolute on purpose. The tracking reward's kernel is
+    relative: its width scales with :math:`|v_{cmd}|^2` down to a floor, so with a reward threshold the
+    small commands of the first curriculum levels were the hardest to complete. ``clppo`` then stayed at
+    level 0 for 10 M samples while tracking better than PPO on the full range (docs/method.md).
+    """
+    return np.asarray(timed_out, dtype=bool) & np.all(np.asarray(mean_abs_err) <= np.asarray(tolerance), axis=-1)
+
+
 class TaskEnv:
     """``OmniWalkTask`` as the runner's ``VecEnv``: reset requests in, ended episodes out.
 
@@ -25,17 +42,15 @@ class TaskEnv:
     reference start keeps its walk's command), ``start_index``
     (a :class:`StartBank` candidate, the initial-state agent's choice) and ``perturbation`` (a joint
     noise scale [rad] for that start). Ended episodes are reported in ``info["episodes"]``:
-    ``env_ids``, ``return``, ``length``, ``completed`` (reached the time-out with a mean
-    velocity-tracking reward ≥ ``completion_tracking``), the mean |vx|, |vy|, |ωz| tracking errors,
-    and the requests the episode started from (−1 where none was made).
+    ``env_ids``, ``return``, ``length``, ``completed`` (:func:`episode_completed`), the mean |vx|, |vy|,
+    |ωz| tracking errors, and the requests the episode started from (−1 where none was made).
     """
 
-    def __init__(self, task: OmniWalkTask, num_levels: int = 6, completion_tracking: float = 0.5) -> None:
+    def __init__(self, task: OmniWalkTask, num_levels: int = 6) -> None:
         self.task = task
         self.num_envs, self.obs_dim, self.action_dim = task.num_envs, task.obs_dim, task.action_dim
         self.reward_terms = task.reward_terms
         self.num_levels = num_levels
-        self.completion_tracking = completion_tracking
         self._request_fn: Callable[[np.ndarray], dict[str, np.ndarray]] | None = None
         n = self.num_envs
         self._level = np.full(n, -1, dtype=np.int64)
@@ -47,7 +62,6 @@ class TaskEnv:
         self.num_initial_states = len(self.bank)
         self.initial_state_grid = self.bank.grid
         self._err_sum = np.zeros((n, 3))
-        self._track_sum = np.zeros(n)
         self._before: dict[tuple[int, int], tuple[np.ndarray, ...]] = {}  # requests of the rows now stepping
         #: groups' physics on the simulator's background thread (False: the same steps, one after another)
         self.background_physics = True
@@ -89,7 +103,6 @@ class TaskEnv:
     def reset(self) -> np.ndarray:
         """Reset every robot (through the installed request function)."""
         self._err_sum[:] = 0.0
-        self._track_sum[:] = 0.0
         return self.task.reset()
 
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
@@ -110,9 +123,8 @@ class TaskEnv:
         """Finish the step of ``envs``; ``info["episodes"]`` has the episodes that ended (global ``env_ids``)."""
         levels_before, starts_before, perturbation_before = self._before.pop(envs.indices(self.num_envs)[:2])
         obs, reward, terminated, truncated, info = self.task.step_wait(envs)
-        err_sum, track_sum = self._err_sum[envs], self._track_sum[envs]  # views
+        err_sum = self._err_sum[envs]  # a view
         err_sum += info["tracking_abs_err"]
-        track_sum += info["reward_terms"]["velocity_tracking"]
         done = terminated | truncated
         if done.any():
             ids = np.flatnonzero(done)
@@ -122,7 +134,7 @@ class TaskEnv:
                 "env_ids": envs.indices(self.num_envs)[0] + ids,
                 "return": info["episode_return"][ids],
                 "length": length,
-                "completed": (truncated[ids] & (track_sum[ids] / length >= self.completion_tracking)),
+                "completed": episode_completed(truncated[ids], mean_err, self.task.cfg.completion_tolerance),
                 "vx_abs_err": mean_err[:, 0],
                 "vy_abs_err": mean_err[:, 1],
                 "wz_abs_err": mean_err[:, 2],
@@ -131,20 +143,17 @@ class TaskEnv:
                 "perturbation": perturbation_before[ids],
             }
             err_sum[ids] = 0.0
-            track_sum[ids] = 0.0
         return obs, reward, terminated, truncated, info
 
     def state_dict(self) -> dict[str, Any]:
         """Task state plus the episode accumulators."""
         return {"task": self.task.state_dict(), "level": self._level.copy(), "start": self._start.copy(),
-                "perturbation": self._perturbation.copy(), "err_sum": self._err_sum.copy(),
-                "track_sum": self._track_sum.copy()}
+                "perturbation": self._perturbation.copy(), "err_sum": self._err_sum.copy()}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
-        """Restore :meth:`state_dict`."""
+        """Restore :meth:`state_dict` (an older checkpoint's ``track_sum`` is not used any more)."""
         self.task.load_state_dict(state["task"])
         self._level[:] = state["level"]
         self._start[:] = state["start"]
         self._perturbation[:] = state["perturbation"]
         self._err_sum[:] = state["err_sum"]
-        self._track_sum[:] = state["track_sum"]
