@@ -289,6 +289,8 @@ def run(args: argparse.Namespace) -> int:
     if args.collect:
         if not out.is_dir():
             raise FileNotFoundError(f"{out}: no sweep folder there")
+        if Path(args.collect).resolve() == out.resolve():
+            raise ValueError(f"--collect {args.collect}: that is the sweep folder itself; name another folder")
         copied = collect(plan, out, Path(args.collect))
         print(f"{args.collect}: {len(copied)} of {len(plan.trials)} trials ({', '.join(copied) or 'none finished'})")
         return 0

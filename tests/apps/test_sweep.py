@@ -142,6 +142,8 @@ def test_a_two_trial_sweep_runs_on_local_ray_resumes_and_skips(tmp_path, capsys)
     assert main(["analyze", "--compare", str(copy), "--out", str(tmp_path / "cmp")]) == 0
     assert "| ppo | 2 |" in (tmp_path / "cmp" / "compare.md").read_text()
     assert main(["sweep", str(path), "--out", str(tmp_path / "nowhere"), "--collect", str(copy)]) == 2
+    assert main(["sweep", str(path), "--out", str(out), "--collect", str(out)]) == 2
+    assert "that is the sweep folder itself" in capsys.readouterr().err
     # a run folder made with other settings is refused, naming what differs
     other = read_sweep(_write(tmp_path, TINY.replace("episode_steps = 12", "episode_steps = 14"), "other.toml"))
     with pytest.raises(ValueError, match="trial ppo-s0: .* holds a run with another task"):
