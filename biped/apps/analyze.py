@@ -174,8 +174,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     src.add_argument("--policy", default=None, help="policy.onnx, or a run / policy folder holding it")
     src.add_argument("--reference", default=None, metavar="DATASET", help="reference dataset folder: analyse its walks")
     src.add_argument("--compare", nargs="+", default=None, metavar="DIR",
-                     help="run folders and/or analyze outputs to put side by side, or one sweep folder "
-                          "(biped sweep): its methods across seeds, with rliable's IQM, intervals and P(X > Y)")
+                     help="run folders and/or analyze outputs to put side by side, or sweep folders "
+                          "(biped sweep): their methods across seeds, with rliable's IQM, intervals and P(X > Y)")
     parser.add_argument("--scenario", choices=SCENARIOS, default="straight", help="policy scenario (default straight)")
     parser.add_argument("--episodes", type=number_arg(int, AT_LEAST_ONE), default=3,
                         help="robots, batched (policy), or walks (reference); default 3")
@@ -204,9 +204,13 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--episodes and --steps must be >= 1, got {args.episodes} and {args.steps}")
     if args.run is not None and not (Path(args.run) / "metrics.csv").is_file():
         raise FileNotFoundError(f"{args.run}: not a run folder (no metrics.csv)")
-    if args.compare and len(args.compare) == 1 and (Path(args.compare[0]) / "sweep.json").is_file():
+    sweeps = [(Path(d) / "sweep.json").is_file() for d in args.compare or []]
+    if any(sweeps) and not all(sweeps):
+        raise ValueError("--compare: give sweep folders only, or run folders and analyze outputs only; "
+                         f"{args.compare[sweeps.index(False)]} is not a sweep folder")
+    if args.compare and all(sweeps):
         out = Path(args.out or Path(args.compare[0]) / "compare")
-        result = compare_sweep(args.compare[0], out)
+        result = compare_sweep(args.compare, out)
         if args.json:
             print(json_text(result))
         else:

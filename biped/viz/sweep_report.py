@@ -8,6 +8,7 @@ training curves against samples and against wall time. The statistics are :mod:`
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -82,29 +83,50 @@ def _cell(estimate: tuple[float, float, float], scale: float) -> str:
     return f"{point:.{digits}f} [{low:.{digits}f}, {high:.{digits}f}]"
 
 
-def compare_sweep(sweep_dir: str | Path, out_dir: str | Path, reps: int = 2000) -> dict[str, Any]:
-    """Write the comparison of a sweep's methods into ``out_dir``; returns what ``compare.json`` holds.
+def _sweep_status(sweep_dir: Path) -> dict[str, Any]:
+    if not (sweep_dir / "sweep.json").is_file():
+        raise FileNotFoundError(f"{sweep_dir}: not a sweep folder (no sweep.json)")
+    return read_json(sweep_dir / "sweep.json")
+
+
+def compare_sweep(sweep_dirs: str | Path | Sequence[str | Path], out_dir: str | Path,
+                  reps: int = 2000) -> dict[str, Any]:
+    """Write the comparison of the methods of one or more sweeps into ``out_dir``; returns ``compare.json``'s content.
+
+    Several sweeps pool their finished trials by method, so an ablation sweep can be read against the
+    comparison's full method, or a measured setting against the default that another sweep ran. They must
+    evaluate alike (scenario, episodes, steps, seed), and one method's seed may come from one sweep only.
 
     Raises:
         FileNotFoundError: Not a sweep folder (no ``sweep.json``), or no trial finished (one line).
+        ValueError: Sweeps evaluated differently, or one trial of a method in two sweeps (one line).
     """
-    sweep_dir, out_dir = Path(sweep_dir), Path(out_dir)
-    if not (sweep_dir / "sweep.json").is_file():
-        raise FileNotFoundError(f"{sweep_dir}: not a sweep folder (no sweep.json)")
-    status = read_json(sweep_dir / "sweep.json")
+    dirs = [Path(sweep_dirs)] if isinstance(sweep_dirs, (str, Path)) else [Path(d) for d in sweep_dirs]
+    out_dir = Path(out_dir)
+    statuses = [_sweep_status(d) for d in dirs]
+    for d, s in zip(dirs[1:], statuses[1:], strict=True):
+        if s["evaluate"] != statuses[0]["evaluate"]:
+            raise ValueError(f"{d}: evaluated with {s['evaluate']}, {dirs[0]} with {statuses[0]['evaluate']}; "
+                             "compare sweeps evaluated alike")
+    status = {"name": " + ".join(s["name"] for s in statuses), "evaluate": statuses[0]["evaluate"]}
     evaluation = f"eval-{status['evaluate']['scenario']}"
     scores: dict[str, list[dict[str, float]]] = {}
     runs: dict[str, list[dict[str, np.ndarray]]] = {}
-    for name, trial in status["trials"].items():
-        run_dir = sweep_dir / name
-        eval_path = run_dir / evaluation / "metrics.json"
-        if trial.get("state") != "done" or not (run_dir / "metrics.csv").is_file() or not eval_path.is_file():
-            continue
-        cols = read_metrics_csv(run_dir)
-        scores.setdefault(trial["method"], []).append(trial_scores(cols, read_json(eval_path)))
-        runs.setdefault(trial["method"], []).append(cols)
+    source: dict[str, Path] = {}
+    for sweep_dir, sweep in zip(dirs, statuses, strict=True):
+        for name, trial in sweep["trials"].items():
+            run_dir = sweep_dir / name
+            eval_path = run_dir / evaluation / "metrics.json"
+            if trial.get("state") != "done" or not (run_dir / "metrics.csv").is_file() or not eval_path.is_file():
+                continue
+            if name in source:
+                raise ValueError(f"trial {name} is in {source[name]} and in {sweep_dir}: give each seed once")
+            source[name] = sweep_dir
+            cols = read_metrics_csv(run_dir)
+            scores.setdefault(trial["method"], []).append(trial_scores(cols, read_json(eval_path)))
+            runs.setdefault(trial["method"], []).append(cols)
     if not scores:
-        raise FileNotFoundError(f"{sweep_dir}: no trial has finished its training and evaluation yet")
+        raise FileNotFoundError(f"{', '.join(map(str, dirs))}: no trial has finished its training and evaluation yet")
     by_metric = {k: {m: np.array([s[k] for s in rows]) for m, rows in scores.items()} for k in FINAL_METRICS}
     estimates = {k: interval_estimates(v, reps=reps) for k, v in by_metric.items()}
     improvement = {k: probability_of_improvement(v, FINAL_METRICS[k][1], reps=reps) for k, v in by_metric.items()

@@ -55,6 +55,30 @@ def test_a_sweep_folder_is_compared_across_seeds(tmp_path, capsys):
         assert (tmp_path / "cmp" / name).stat().st_size > 1000
 
 
+def test_several_sweeps_pool_their_methods_and_must_evaluate_alike(tmp_path, capsys):
+    for sweep, trials in (("main", {"a-s0": ("a", 1.0, 0), "a-s1": ("a", 3.0, 2)}),
+                          ("extra", {"b-s0": ("b", 5.0, 10), "a-s2": ("a", 5.0, 4)})):
+        for name, (_, ret, falls) in trials.items():
+            _trial(tmp_path / sweep / name, [ret] * 10, falls, 0.1)
+        (tmp_path / sweep / "sweep.json").write_text(json.dumps(
+            {"name": sweep, "evaluate": {"scenario": "omni"},
+             "trials": {n: {"method": t[0], "state": "done"} for n, t in trials.items()}}))
+    out = tmp_path / "cmp"
+    assert main(["analyze", "--compare", str(tmp_path / "main"), str(tmp_path / "extra"), "--out", str(out)]) == 0
+    result = json.loads((out / "compare.json").read_text())
+    assert result["sweep"] == "main + extra" and result["methods"] == {"a": 3, "b": 1}
+    assert result["iqm"]["return"]["a"][0] == pytest.approx(3.0)  # 1, 3 and 5: seeds from both sweeps
+    # a trial given twice, sweeps evaluated differently, or a run folder among sweeps: one line each
+    assert main(["analyze", "--compare", str(tmp_path / "main"), str(tmp_path / "main")]) == 2
+    assert "trial a-s0 is in" in capsys.readouterr().err
+    status = json.loads((tmp_path / "extra" / "sweep.json").read_text())
+    (tmp_path / "extra" / "sweep.json").write_text(json.dumps({**status, "evaluate": {"scenario": "straight"}}))
+    assert main(["analyze", "--compare", str(tmp_path / "main"), str(tmp_path / "extra")]) == 2
+    assert "compare sweeps evaluated alike" in capsys.readouterr().err
+    assert main(["analyze", "--compare", str(tmp_path / "main"), str(tmp_path / "main" / "a-s0")]) == 2
+    assert "is not a sweep folder" in capsys.readouterr().err
+
+
 def test_not_a_sweep_folder_or_nothing_finished_is_one_line(tmp_path, capsys):
     (tmp_path / "s").mkdir()
     (tmp_path / "s" / "sweep.json").write_text(json.dumps({"name": "x", "evaluate": {"scenario": "omni"},
