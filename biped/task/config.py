@@ -29,7 +29,7 @@ COMMAND_LOW: tuple[float, float, float] = (-0.5, -0.5, -0.5)
 COMMAND_HIGH: tuple[float, float, float] = (0.5, 0.5, 0.5)
 #: The most mean |tracking error| per axis over an episode (vx [m/s], vy [m/s], ωz [rad/s]) that still counts
 #: as tracking its commands: the curriculum's completion test (Eq. 14, ``biped.task.vec_env.episode_completed``).
-#: A walking PPO policy averages about 0.12, 0.13, 0.15 on the full command range (docs/method.md).
+#: A walking PPO policy averages about 0.12, 0.13, 0.15 on the full command range (docs/learning-components.md).
 COMPLETION_TOLERANCE: tuple[float, float, float] = (0.15, 0.15, 0.2)
 #: Policy steps per episode: 600 = 12 s at 50 Hz (§5.1); the evaluation scenarios play rounds of this length.
 EPISODE_STEPS = 600

@@ -30,7 +30,7 @@ def episode_completed(timed_out: np.ndarray, mean_abs_err: np.ndarray,
     (``mean_abs_err``, ``(B, 3)``). The test is absolute on purpose. The tracking reward's kernel is
     relative: its width scales with :math:`|v_{cmd}|^2` down to a floor, so with a reward threshold the
     small commands of the first curriculum levels were the hardest to complete. ``clppo`` then stayed at
-    level 0 for 10 M samples while tracking better than PPO on the full range (docs/method.md).
+    level 0 for 10 M samples while tracking better than PPO on the full range (docs/learning-components.md).
     """
     return np.asarray(timed_out, dtype=bool) & np.all(np.asarray(mean_abs_err) <= np.asarray(tolerance), axis=-1)
 
