@@ -42,6 +42,19 @@ def test_soft_target_terminated_vs_time_out_by_hand():
     np.testing.assert_allclose(y.numpy(), expected, rtol=1e-6)
 
 
+def _target_and_soft_values(sac, stored):
+    """``sac.soft_target`` of the stored rows at zero noise, and each row's soft value min Q' − ϑ log π' by hand."""
+    batch = {k: torch.from_numpy(v.copy()) for k, v in stored.items()}
+    batch["next_obs"] = sac.normalizer(batch["next_obs"])
+    noise = torch.zeros(len(batch["reward"]), sac.action_dim)
+    y = sac.soft_target(batch, noise)
+    with torch.no_grad():
+        mu, log_std = sac.actor(batch["next_obs"])
+        a, logp = squashed_gaussian_sample(mu, log_std, noise)
+        q1, q2 = sac.critic_target(batch["next_obs"], a)
+    return y, [min(x1, x2) - sac.alpha * lp for x1, x2, lp in zip(q1.tolist(), q2.tolist(), logp.tolist(), strict=True)]
+
+
 def test_time_outs_are_stored_and_bootstrapped_terminations_are_not():
     sac = SAC(2, 1, 2, SACConfig(**{**SMALL, "num_steps": 1, "replay": "uniform"}), seed=0)
     obs = np.array([[0.1, 0.2], [0.3, 0.4]], np.float32)
@@ -52,17 +65,9 @@ def test_time_outs_are_stored_and_bootstrapped_terminations_are_not():
     np.testing.assert_array_equal(stored["done"], [1.0, 0.0])
     np.testing.assert_array_equal(stored["time_out"], [0.0, 1.0])
     np.testing.assert_array_equal(stored["next_obs"], final)  # the pre-reset observation, not the reset one
-    batch = {k: torch.from_numpy(v.copy()) for k, v in stored.items()}
-    batch["next_obs"] = sac.normalizer(batch["next_obs"])
-    noise = torch.zeros(2, 1)
-    y = sac.soft_target(batch, noise)
-    with torch.no_grad():
-        mu, log_std = sac.actor(batch["next_obs"])
-        a, logp = squashed_gaussian_sample(mu, log_std, noise)
-        q1, q2 = sac.critic_target(batch["next_obs"], a)
+    y, soft_v = _target_and_soft_values(sac, stored)
     assert y[0].item() == pytest.approx(1.0)  # fall: no bootstrap
-    soft_v = min(q1[1].item(), q2[1].item()) - sac.alpha * logp[1].item()
-    assert y[1].item() == pytest.approx(2.0 + sac.cfg.gamma * soft_v, rel=1e-5)  # time-out: bootstrapped
+    assert y[1].item() == pytest.approx(2.0 + sac.cfg.gamma * soft_v[1], rel=1e-5)  # time-out: bootstrapped
 
 
 def test_n_step_transitions_reach_the_replay_late_and_bootstrap_with_their_discount():
@@ -78,16 +83,8 @@ def test_n_step_transitions_reach_the_replay_late_and_bootstrap_with_their_disco
     g = sac.cfg.gamma
     np.testing.assert_allclose(stored["reward"], [1 + 2 * g + 4 * g * g, 1 + 2 * g])
     np.testing.assert_allclose(stored["discount"], [g**3, g**2], rtol=1e-6)
-    batch = {k: torch.from_numpy(v.copy()) for k, v in stored.items()}
-    batch["next_obs"] = sac.normalizer(batch["next_obs"])
-    noise = torch.zeros(2, 1)
-    y = sac.soft_target(batch, noise)
-    with torch.no_grad():
-        mu, log_std = sac.actor(batch["next_obs"])
-        a, logp = squashed_gaussian_sample(mu, log_std, noise)
-        q1, q2 = sac.critic_target(batch["next_obs"], a)
-    soft_v = min(q1[0].item(), q2[0].item()) - sac.alpha * logp[0].item()
-    assert y[0].item() == pytest.approx(stored["reward"][0] + g**3 * soft_v, rel=1e-5)
+    y, soft_v = _target_and_soft_values(sac, stored)
+    assert y[0].item() == pytest.approx(stored["reward"][0] + g**3 * soft_v[0], rel=1e-5)
     assert y[1].item() == pytest.approx(stored["reward"][1])  # the fall in its window: no bootstrap
 
 
