@@ -21,19 +21,17 @@ import copy
 import dataclasses
 import time
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from biped.core.constants import SIDES
 from biped.core.falls import is_fallen
 from biped.core.frames import yaw_from_matrix
 from biped.core.memory import check_memory
 from biped.core.robot import RobotSpec, substeps_per_policy_step
 from biped.core.robots import BUILTIN_ROBOT, check_same_robot, get_robot
-from biped.model.scene import load_scene, non_foot_bodies
+from biped.model.scene import load_scene
 from biped.model.terrain import Terrain
 from biped.sim.batched import BatchedSim
 from biped.sim.randomization import delays, randomized_models
@@ -42,6 +40,7 @@ from biped.task.config import TaskConfig, default_config
 from biped.task.observation import flatten, observation_layout, observation_terms
 from biped.task.path import advance_path, limit_path_lag
 from biped.task.pushes import Pushes
+from biped.task.readout import Sensed, SensorReadout
 from biped.task.rewards import REWARDS, RewardInputs, reward_terms
 from biped.task.sensing import Sensing
 from biped.task.starts import InitialStates, resolve_dataset
@@ -49,23 +48,6 @@ from biped.task.state import TaskState, compute_state
 
 if TYPE_CHECKING:
     from reference.dataset import ReferenceDataset
-
-
-@dataclass(frozen=True)
-class Sensed:
-    """What one step's sensors report (all ``(N, ...)``).
-
-    Attributes:
-        torque: ``(N, J)`` actuator torque averaged over the substeps [N·m].
-        contact: ``(N, 2)`` bool, sole normal force above ``contact_force_threshold`` on average (left, right).
-        sole_pos: ``(N, 2, 3)`` sole centres at the last substep [m].
-        non_foot_contact: ``(N,)`` bool, a non-foot body touched the floor during the step.
-    """
-
-    torque: np.ndarray
-    contact: np.ndarray
-    sole_pos: np.ndarray
-    non_foot_contact: np.ndarray
 
 
 #: The rows of every robot: :meth:`OmniWalkTask.step` is one group of all of them.
@@ -122,17 +104,7 @@ class OmniWalkTask:
         self.action_dim = spec.num_joints
         #: the reward terms this task computes, in the reward table's order (those with a scale)
         self.reward_terms = tuple(name for name in REWARDS if name in cfg.reward_scales)
-        self._sensor = {
-            base.sensor(i).name: slice(base.sensor_adr[i], base.sensor_adr[i] + base.sensor_dim[i])
-            for i in range(base.nsensor)
-        }
-        columns = np.arange(base.nsensordata)
-        self._torque_cols = np.concatenate([columns[self._sensor[f"{j}_torque"]] for j in spec.joint_names])
-        self._contact_cols = np.concatenate([np.zeros(0, dtype=int)] + [
-            columns[self._sensor[f"{b}_floor_contact"]] for b in non_foot_bodies(base)])
-        # each sole's normal force (the first component of its force sensor) and its position, left then right
-        self._force_cols = np.array([columns[self._sensor[f"{side}_foot_force"]][0] for side in SIDES])
-        self._sole_cols = np.concatenate([columns[self._sensor[f"{side}_foot_pos"]] for side in SIDES])
+        self.readout = SensorReadout(base, spec)
         #: the left sole centre in the pelvis path frame at the standing pose [m] (the right one mirrored)
         self._p_path_sole = (robot.dims.sole_forward, robot.dims.hip_lateral)
         self._lower, self._upper = spec.array("lower"), spec.array("upper")
@@ -277,8 +249,7 @@ class OmniWalkTask:
         qpos[:, 2] += self.terrain.height(qpos[:, :2], ids)  # the start's height is above the ground under it
         if init.lift_to_floor:
             # Joint noise can put a sole inside the ground: lift the base by the lowest sole.
-            sensors = self.sim.sensors_at(qpos, np.zeros((n, self.sim.nv)))
-            soles = np.stack([sensors[:, self._sensor[f"{side}_foot_pos"]] for side in SIDES], axis=1)
+            soles = self.readout.sole_positions(self.sim.sensors_at(qpos, np.zeros((n, self.sim.nv))))
             qpos[:, 2] -= (soles[..., 2] - self.terrain.height(soles[..., :2], ids)).min(axis=1)
         self.sim.set_qpos_qvel(ids, qpos, init.qvel)
         q_target = qpos[:, 7:] if init.q_target is None else init.q_target
@@ -342,7 +313,7 @@ class OmniWalkTask:
         self._advance_clocks(rows)
         state = self._compute_state(rows)
         self._store_state(rows, state)
-        sensed = self._read_sensors(result.sensordata)
+        sensed = self.readout.read(result.sensordata, self.cfg.contact_force_threshold)
         terminated = self._terminations(state, sensed, result.diverged)
         truncated = (self.episode_step[rows] >= self.cfg.episode_steps) & ~terminated
         terms, reward = self._rewards(state, actions, sensed, terminated, result.diverged, rows)
@@ -414,16 +385,6 @@ class OmniWalkTask:
         self.gait_time[rows] += 1.0
         self.episode_step[rows] += 1
         self.p_world_ref[rows] = limit_path_lag(p_world_ref, self.sim.qpos[rows, :2], self.cfg.max_path_lag)
-
-    def _read_sensors(self, sensordata: np.ndarray) -> Sensed:
-        """Decode one step's ``(n, substeps, nsensordata)`` sensor values."""
-        n = len(sensordata)
-        return Sensed(
-            torque=sensordata[:, :, self._torque_cols].mean(axis=1),
-            contact=sensordata[:, :, self._force_cols].mean(axis=1) > self.cfg.contact_force_threshold,
-            sole_pos=sensordata[:, -1, self._sole_cols].reshape(n, len(SIDES), 3),
-            non_foot_contact=(sensordata[:, :, self._contact_cols] > 0).any(axis=(1, 2)),
-        )
 
     def _terminations(self, state: TaskState, sensed: Sensed, diverged: np.ndarray) -> np.ndarray:
         """Falls (``biped.core.falls``), non-foot floor contacts (if configured) and diverged physics."""

@@ -26,7 +26,7 @@ def test_kid_task_sizes_follow_the_robot(kid_task):
     for block in ("joint_pos", "joint_vel", "joint_targets"):
         assert layout[block].stop - layout[block].start == 12, block
     # the contact sensors of the links built from the URDF: a shank on the floor ends an episode
-    assert len(kid_task._contact_cols) > 0
+    assert len(kid_task.readout.contact_cols) > 0
 
 
 def test_kid_defaults_are_the_builtin_ones_scaled_by_hand():

@@ -1,0 +1,53 @@
+"""The step's sensor readout against hand-made sensor values, and a scene missing a sensor."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from biped.core.robots import get_robot
+from biped.model.scene import load_scene
+from biped.task.readout import SensorReadout
+
+
+@pytest.fixture(scope="module")
+def scene():
+    robot = get_robot()
+    return load_scene(robot.spec, drop_sensors=("imu_acc",)), robot.spec
+
+
+def test_reduction_over_substeps_by_hand(scene):
+    model, spec = scene
+    readout = SensorReadout(model, spec)
+    n, substeps = 2, 4
+    data = np.zeros((n, substeps, model.nsensordata))
+    # robot 0: torques 1, 2, 3, 6 on the first joint (mean 3); left sole 10 N at every substep, right 30 N
+    # at one substep only (mean 7.5); robot 1: nothing pushing, one non-foot contact at substep 2
+    data[0, :, readout.torque_cols[0]] = [1.0, 2.0, 3.0, 6.0]
+    data[0, :, readout.force_cols[0]] = 10.0
+    data[0, 0, readout.force_cols[1]] = 30.0
+    if len(readout.contact_cols):
+        data[1, 2, readout.contact_cols[0]] = 1.0
+    data[:, -1, readout.sole_cols] = np.arange(6.0)  # left (0, 1, 2), right (3, 4, 5) at the last substep
+    data[:, 0, readout.sole_cols] = -99.0  # an earlier substep is not read
+    sensed = readout.read(data, contact_force_threshold=8.0)
+    assert sensed.torque.shape == (n, spec.num_joints)
+    assert sensed.torque[0, 0] == pytest.approx(3.0) and np.all(sensed.torque[1] == 0.0)
+    np.testing.assert_array_equal(sensed.contact, [[True, False], [False, False]])
+    np.testing.assert_array_equal(sensed.sole_pos[1], [[0.0, 1.0, 2.0], [3.0, 4.0, 5.0]])
+    np.testing.assert_array_equal(sensed.non_foot_contact, [False, len(readout.contact_cols) > 0])
+
+
+def test_sole_positions_of_one_row_each(scene):
+    model, spec = scene
+    readout = SensorReadout(model, spec)
+    rows = np.zeros((3, model.nsensordata))
+    rows[:, readout.sole_cols] = np.arange(18.0).reshape(3, 6)
+    np.testing.assert_array_equal(readout.sole_positions(rows)[2, 1], [15.0, 16.0, 17.0])
+
+
+def test_a_scene_without_a_sole_sensor_is_a_one_line_error():
+    robot = get_robot()
+    model = load_scene(robot.spec, drop_sensors=("right_foot_force",))
+    with pytest.raises(ValueError, match="no sensor 'right_foot_force'"):
+        SensorReadout(model, robot.spec)
