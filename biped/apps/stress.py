@@ -10,30 +10,13 @@ import argparse
 import json
 import time
 from pathlib import Path
-from typing import Any
 
 from biped.apps.args import add_robot_argument, number_arg, policy_or_shipped
 from biped.core.constants import POLICY_DIR
 from biped.core.io import jsonable, save_json
 from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE
-from biped.eval.stress import run_stress, stress_conditions
+from biped.eval.stress import read_stress, run_stress, stress_conditions
 from biped.viz.stress import plot_stress, write_stress_report
-
-
-def read_stress(path: str | Path) -> dict[str, Any]:
-    """A stress ``metrics.json`` (a file or the folder holding it); one-line errors for anything else."""
-    p = Path(path)
-    p = p / "metrics.json" if p.is_dir() else p
-    if not p.is_file():
-        raise FileNotFoundError(f"{p}: no stress metrics.json")
-    try:
-        data = json.loads(p.read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
-        raise ValueError(f"{p}: not readable JSON ({err})") from None
-    if not isinstance(data, dict) or data.get("schema") != "biped-stress/1" or not isinstance(data.get("conditions"),
-                                                                                               list):
-        raise ValueError(f"{p}: not the metrics.json of biped stress (schema biped-stress/1)")
-    return data
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

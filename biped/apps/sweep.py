@@ -74,9 +74,14 @@ def trial_state(trial: Trial, run_dir: Path, evaluate: Evaluation) -> str:
     if done.get("reason") != "done" or not budget_spent(trial, done):
         return "resume"
     marker = run_dir / evaluate.folder / "trial.json"
-    if not marker.is_file() or read_json(marker).get("samples") != done.get("samples"):
+    if not marker.is_file() or read_json(marker) != evaluation_marker(trial.name, done.get("samples"), evaluate):
         return "evaluate"
     return "done"
+
+
+def evaluation_marker(name: str, samples: int | None, evaluate: Evaluation) -> dict[str, Any]:
+    """What a trial's ``trial.json`` says once its evaluation ran: on which samples, with which stress test."""
+    return {"trial": name, "samples": samples, **({"stress": list(evaluate.stress)} if evaluate.stress else {})}
 
 
 def trial_commands(trial: Trial, run_dir: Path, evaluate: Evaluation, state: str) -> list[list[str]]:
@@ -96,7 +101,12 @@ def trial_commands(trial: Trial, run_dir: Path, evaluate: Evaluation, state: str
     analyze = [*biped, "analyze", "--policy", str(run_dir), "--scenario", evaluate.scenario, "--episodes",
                str(evaluate.episodes), "--steps", str(evaluate.steps), "--seed", str(evaluate.seed),
                "--out", str(run_dir / evaluate.folder), "--no-figures"]
-    return {"new": [train, analyze], "resume": [resume, analyze], "evaluate": [analyze], "done": []}[state]
+    evaluation = [analyze]
+    if evaluate.stress:
+        evaluation.append([*biped, "stress", "--policy", str(run_dir), "--conditions", ",".join(evaluate.stress),
+                           "--episodes", str(evaluate.episodes), "--steps", str(evaluate.steps), "--seed",
+                           str(evaluate.seed), "--out", str(run_dir / evaluate.stress_folder), "--no-figures"])
+    return {"new": [train, *evaluation], "resume": [resume, *evaluation], "evaluate": evaluation, "done": []}[state]
 
 
 def _die_with_parent() -> None:  # pragma: no cover - runs in the child between fork and exec
@@ -118,7 +128,7 @@ def _wait(proc: subprocess.Popen) -> int:
             continue
 
 
-def execute_trial(name: str, commands: list[list[str]], run_dir: str, cpus: int, samples_to_mark: str) -> dict:
+def execute_trial(name: str, commands: list[list[str]], run_dir: str, cpus: int, evaluate: Evaluation) -> dict:
     """Run a trial's commands one after another (in a Ray worker); their output goes to ``run_dir/sweep.log``.
 
     A cancellation (Ray raises KeyboardInterrupt in the task) is passed on to the running command as SIGTERM,
@@ -150,7 +160,7 @@ def execute_trial(name: str, commands: list[list[str]], run_dir: str, cpus: int,
                     return {"name": name, "rc": 0, "interrupted": True, "seconds": time.time() - t0}
     if commands:  # the evaluation ran on these samples: the marker a later sweep checks
         summary = summary or read_json(run_path / "summary.json")  # a trial that was trained already
-        save_json(run_path / samples_to_mark / "trial.json", {"trial": name, "samples": summary.get("samples")})
+        save_json(run_path / evaluate.folder / "trial.json", evaluation_marker(name, summary.get("samples"), evaluate))
     return {"name": name, "rc": 0, "seconds": time.time() - t0}
 
 
@@ -202,7 +212,7 @@ def run_sweep(plan: SweepPlan, out: Path, address: str | None = None, cpus: int 
                              "(lower it in the sweep file, or give a larger --cpus / cluster)")
         task = ray.remote(execute_trial).options(num_cpus=plan.cpus_per_trial, max_retries=0)
         pending = {task.remote(t.name, trial_commands(t, (out / t.name).resolve(), plan.evaluate, states[t.name]),
-                               str((out / t.name).resolve()), plan.cpus_per_trial, plan.evaluate.folder): t
+                               str((out / t.name).resolve()), plan.cpus_per_trial, plan.evaluate): t
                    for t in todo}
         report(f"sweep {plan.name}: {len(todo)} trials to run, {cores // plan.cpus_per_trial} at a time "
                f"({plan.cpus_per_trial} of {cores} cores each)")
@@ -243,6 +253,7 @@ def run_sweep(plan: SweepPlan, out: Path, address: str | None = None, cpus: int 
 #: a finished trial's small files, what ``biped analyze --compare`` and a reader need (no checkpoints, no policy)
 TRIAL_FILES = ("config.json", "metrics.csv", "summary.json")
 EVAL_FILES = ("metrics.json", "trial.json")
+STRESS_FILES = ("metrics.json",)
 
 
 def collect(plan: SweepPlan, out: Path, dest: Path) -> list[str]:
@@ -254,7 +265,9 @@ def collect(plan: SweepPlan, out: Path, dest: Path) -> list[str]:
     states = {t.name: trial_state(t, out / t.name, plan.evaluate) for t in plan.trials}
     done = [t.name for t in plan.trials if states[t.name] == "done"]
     for name in done:
-        for folder, files in (("", TRIAL_FILES), (plan.evaluate.folder, EVAL_FILES)):
+        folders = [("", TRIAL_FILES), (plan.evaluate.folder, EVAL_FILES)]
+        folders += [(plan.evaluate.stress_folder, STRESS_FILES)] if plan.evaluate.stress else []
+        for folder, files in folders:
             (dest / name / folder).mkdir(parents=True, exist_ok=True)
             for file in files:
                 shutil.copyfile(out / name / folder / file, dest / name / folder / file)

@@ -12,6 +12,7 @@ A sweep file is TOML (``configs/sweeps/*.toml``)::
     scenario = "omni"
     episodes = 100
     steps = 1800
+    stress = ["push_150"]       # and `biped stress` under these conditions, same robots and steps (optional)
 
     [[grid]]                    # one block per group of trials
     algos = ["ppo", "clppo", "mppo", "ours"]
@@ -35,28 +36,39 @@ from typing import Any
 
 from biped.apps.train import TrainSettings, default_train_settings
 from biped.eval.scenarios import SCENARIOS
+from biped.eval.stress import stress_conditions
 from learning.registry import ABLATIONS, ablate, get_algorithm
 
 _TOP_KEYS = {"name", "steps", "wall_time", "seeds", "cpus_per_trial", "envs", "evaluate", "grid"}
 _GRID_KEYS = {"algos", "label", "task", "learner", "parts", "ablations", "envs"}
-_EVAL_KEYS = {"scenario", "episodes", "steps", "seed"}
+_EVAL_KEYS = {"scenario", "episodes", "steps", "seed", "stress"}
 #: settings that size a trial to its machine, not part of what it learns: ignored when a run folder is matched
 THREAD_KEYS = {"task": ("nthread",), "learner": ("update_threads",)}
 
 
 @dataclass(frozen=True)
 class Evaluation:
-    """How every trained policy is evaluated (``biped analyze --policy``)."""
+    """How every trained policy is evaluated: ``biped analyze --policy``, and ``biped stress`` if ``stress``.
+
+    ``stress`` names stress conditions (``biped.eval.stress``) played with the same robots, steps and seed;
+    ``nominal`` is always among them, so it is not named.
+    """
 
     scenario: str = "omni"
     episodes: int = 100
     steps: int = 1800
     seed: int = 0
+    stress: tuple[str, ...] = ()
 
     @property
     def folder(self) -> str:
         """The evaluation's folder inside a trial's run folder."""
         return f"eval-{self.scenario}"
+
+    @property
+    def stress_folder(self) -> str:
+        """The stress test's folder inside a trial's run folder (in the evaluation's)."""
+        return f"{self.folder}/stress"
 
 
 @dataclass(frozen=True)
@@ -154,7 +166,14 @@ def _plan(data: dict[str, Any], path: Path) -> SweepPlan:
     envs = _positive_int("envs", data.get("envs", TrainSettings().num_envs))
     evaluation = _table("evaluate", data.get("evaluate", {}))
     _unknown("evaluate", evaluation, _EVAL_KEYS)
-    evaluate = Evaluation(**evaluation)
+    stress = evaluation.get("stress", [])
+    conditions = set(stress_conditions()) - {"nominal"}
+    if not isinstance(stress, list) or not all(isinstance(c, str) and c in conditions for c in stress):
+        raise ValueError(f"evaluate.stress must list stress conditions other than nominal "
+                         f"({', '.join(sorted(conditions))}), got {stress!r}")
+    if len(set(stress)) != len(stress):
+        raise ValueError(f"evaluate.stress names a condition twice: {stress}")
+    evaluate = Evaluation(**{**evaluation, "stress": tuple(stress)})
     if evaluate.scenario not in SCENARIOS:
         raise ValueError(f"evaluate.scenario must be one of {', '.join(SCENARIOS)}, got {evaluate.scenario!r}")
     _positive_int("evaluate.episodes", evaluate.episodes)

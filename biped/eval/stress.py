@@ -12,6 +12,7 @@ row of metrics per condition, with the sim-to-real hints of each.
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -28,6 +29,8 @@ from biped.task.config import push_force_scale
 
 #: The stress test's scenario: random commands, a new one every 3 s.
 STRESS_SCENARIO = "omni"
+#: The schema of the stress test's ``metrics.json``.
+STRESS_SCHEMA = "biped-stress/1"
 
 
 @dataclass(frozen=True)
@@ -166,7 +169,23 @@ def run_stress(policy_path: str | Path, conditions: Sequence[str] | None = None,
         if progress is not None:
             progress(f"{c.name}: {rows[-1]['falls']} falls, {rows[-1]['episodes_with_fall']}/{episodes} episodes "
                      f"with a fall ({rows[-1]['wall_time_s']:.0f} s)")
-    return {"schema": "biped-stress/1", "policy": str(policy_path), "robot": robot, "push_force_scale":
+    return {"schema": STRESS_SCHEMA, "policy": str(policy_path), "robot": robot, "push_force_scale":
             push_force_scale(robot), "episodes": episodes, "steps": steps, "seed": seed,
             "scenario": scenario.as_dict(), "conditions": rows, "nominal": nominal,
             "nominal_analyses": analyses, "wall_time_s": time.perf_counter() - t0}
+
+
+def read_stress(path: str | Path) -> dict[str, Any]:
+    """A stress ``metrics.json`` (a file or the folder holding it); one-line errors for anything else."""
+    p = Path(path)
+    p = p / "metrics.json" if p.is_dir() else p
+    if not p.is_file():
+        raise FileNotFoundError(f"{p}: no stress metrics.json")
+    try:
+        data = json.loads(p.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise ValueError(f"{p}: not readable JSON ({err})") from None
+    if not isinstance(data, dict) or data.get("schema") != STRESS_SCHEMA or not isinstance(data.get("conditions"),
+                                                                                             list):
+        raise ValueError(f"{p}: not the metrics.json of biped stress (schema {STRESS_SCHEMA})")
+    return data

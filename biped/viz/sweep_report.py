@@ -1,8 +1,9 @@
 """A sweep's methods compared across seeds: IQM tables with intervals, P(X > Y) matrices, curves with bands.
 
-Reads a ``biped sweep`` folder (``sweep.json`` and one run folder per trial, each with ``metrics.csv`` and
-its evaluation's ``metrics.json``) and writes ``compare.md``, ``compare.json`` and two figures, the
-training curves against samples and against wall time. The statistics are :mod:`biped.eval.statistics`.
+Reads a ``biped sweep`` folder (``sweep.json`` and one run folder per trial, each with ``metrics.csv``,
+its evaluation's ``metrics.json`` and, when the sweep runs a stress test, that test's ``metrics.json``) and
+writes ``compare.md``, ``compare.json`` and two figures, the training curves against samples and against
+wall time. The statistics are :mod:`biped.eval.statistics`.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import numpy as np
 
 from biped.core.io import read_json, save_json
 from biped.eval.statistics import curve_intervals, interval_estimates, probability_of_improvement
+from biped.eval.stress import read_stress
 from biped.viz.plots import REPORT_DPI, save_figure
 from biped.viz.training import read_metrics_csv, run_summary
 
@@ -51,6 +53,24 @@ def trial_scores(cols: dict[str, np.ndarray], metrics: dict[str, Any]) -> dict[s
         "time_to_walk_s": summary["time_to_walk_s"] if walked else summary["wall_time"],
         "samples_per_s": summary["samples_per_s"], "walked": float(walked),
     }
+
+
+def stress_metrics(conditions: Sequence[str]) -> dict[str, tuple[str, bool, float]]:
+    """The final metrics of a stress test under ``conditions``: falls per robot in each (key → label, …)."""
+    return {f"stress/{c}": (f"{c}: falls per robot", False, 1.0) for c in conditions}
+
+
+def stress_scores(stress: dict[str, Any], conditions: Sequence[str], where: Path) -> dict[str, float]:
+    """Falls per robot of one trial's stress test (``biped stress``'s ``metrics.json``) under ``conditions``.
+
+    Raises:
+        ValueError: A condition the stress test did not run (one line, naming the file).
+    """
+    rows = {row.get("name"): row for row in stress["conditions"]}
+    missing = [c for c in conditions if c not in rows]
+    if missing:
+        raise ValueError(f"{where}: the stress test has no condition {missing[0]!r}")
+    return {f"stress/{c}": rows[c]["falls"] / stress["episodes"] for c in conditions}
 
 
 def _curve(cols: dict[str, np.ndarray], keys: tuple[str, ...], x: str) -> tuple[np.ndarray, np.ndarray]:
@@ -110,6 +130,8 @@ def compare_sweep(sweep_dirs: str | Path | Sequence[str | Path], out_dir: str | 
                              "compare sweeps evaluated alike")
     status = {"name": " + ".join(s["name"] for s in statuses), "evaluate": statuses[0]["evaluate"]}
     evaluation = f"eval-{status['evaluate']['scenario']}"
+    stress = list(status["evaluate"].get("stress", []))
+    metrics = {**FINAL_METRICS, **stress_metrics(stress)}
     scores: dict[str, list[dict[str, float]]] = {}
     runs: dict[str, list[dict[str, np.ndarray]]] = {}
     source: dict[str, Path] = {}
@@ -123,13 +145,17 @@ def compare_sweep(sweep_dirs: str | Path | Sequence[str | Path], out_dir: str | 
                 raise ValueError(f"trial {name} is in {source[name]} and in {sweep_dir}: give each seed once")
             source[name] = sweep_dir
             cols = read_metrics_csv(run_dir)
-            scores.setdefault(trial["method"], []).append(trial_scores(cols, read_json(eval_path)))
+            row = trial_scores(cols, read_json(eval_path))
+            if stress:
+                stress_dir = run_dir / evaluation / "stress"
+                row |= stress_scores(read_stress(stress_dir), stress, stress_dir / "metrics.json")
+            scores.setdefault(trial["method"], []).append(row)
             runs.setdefault(trial["method"], []).append(cols)
     if not scores:
         raise FileNotFoundError(f"{', '.join(map(str, dirs))}: no trial has finished its training and evaluation yet")
-    by_metric = {k: {m: np.array([s[k] for s in rows]) for m, rows in scores.items()} for k in FINAL_METRICS}
+    by_metric = {k: {m: np.array([s[k] for s in rows]) for m, rows in scores.items()} for k in metrics}
     estimates = {k: interval_estimates(v, reps=reps) for k, v in by_metric.items()}
-    improvement = {k: probability_of_improvement(v, FINAL_METRICS[k][1], reps=reps) for k, v in by_metric.items()
+    improvement = {k: probability_of_improvement(v, metrics[k][1], reps=reps) for k, v in by_metric.items()
                    if len(v) > 1}
     out_dir.mkdir(parents=True, exist_ok=True)
     figures = [plot_curve_bands(runs, out_dir / "sweep_curves_samples.png", "samples", reps // 4),
@@ -145,8 +171,15 @@ def compare_sweep(sweep_dirs: str | Path | Sequence[str | Path], out_dir: str | 
         lines.append(f"| {m} | {len(scores[m])} | {walked} | "
                      + " | ".join(_cell(estimates[k][m], v[2]) for k, v in FINAL_METRICS.items()) + " |")
     lines += ["", "A run that never walked counts at its budget in the time and samples to walk.", ""]
+    if stress:
+        e, keys = status["evaluate"], list(stress_metrics(stress))
+        lines += [f"## Under perturbation: `biped stress`, {e.get('episodes')} robots × {e.get('steps')} steps", "",
+                  "| method | n | " + " | ".join(metrics[k][0] for k in keys) + " |", "|---|---|" + "---|" * len(keys)]
+        lines += [f"| {m} | {len(scores[m])} | " + " | ".join(_cell(estimates[k][m], 1.0) for k in keys) + " |"
+                  for m in methods]
+        lines.append("")
     for key, pairs in improvement.items():
-        lines += [f"## P(row better than column): {FINAL_METRICS[key][0]}", "",
+        lines += [f"## P(row better than column): {metrics[key][0]}", "",
                   "| | " + " | ".join(methods) + " |", "|---|" + "---|" * len(methods)]
         for x in methods:
             lines.append(f"| {x} | " + " | ".join(

@@ -67,6 +67,33 @@ def test_a_wall_time_budget_reaches_the_commands_and_ends_a_trial(tmp_path):
     assert trial_state(trial, run_dir, plan.evaluate) == "evaluate"  # 32 of 64 samples, but the time is spent
 
 
+def test_a_stress_test_joins_the_evaluation_and_its_marker(tmp_path):
+    plan = read_sweep(_write(tmp_path, TINY.replace("steps = 20\n", "steps = 20\nstress = ['push_150', 'kp_0.8']\n")))
+    trial, run_dir = plan.trials[0], tmp_path / "run"
+    assert plan.evaluate.stress == ("push_150", "kp_0.8")
+    analyze, stress = trial_commands(trial, run_dir, plan.evaluate, "evaluate")
+    assert analyze[3] == "analyze" and stress[3] == "stress"
+    assert stress[stress.index("--conditions") + 1] == "push_150,kp_0.8"
+    assert stress[stress.index("--episodes") + 1] == "2" and stress[stress.index("--steps") + 1] == "20"
+    assert stress[stress.index("--out") + 1] == str(run_dir / "eval-straight" / "stress")
+    run_dir.mkdir()
+    (run_dir / "config.json").write_text(json.dumps({"settings": json.loads(json.dumps(trial.settings.__dict__))}))
+    (run_dir / "summary.json").write_text(json.dumps({"reason": "done", "samples": 64}))
+    (run_dir / "eval-straight").mkdir()
+    marker = run_dir / "eval-straight" / "trial.json"
+    marker.write_text(json.dumps({"trial": trial.name, "samples": 64}))  # evaluated before the stress test was asked
+    assert trial_state(trial, run_dir, plan.evaluate) == "evaluate"
+    marker.write_text(json.dumps({"trial": trial.name, "samples": 64, "stress": ["push_150"]}))  # other conditions
+    assert trial_state(trial, run_dir, plan.evaluate) == "evaluate"
+    marker.write_text(json.dumps({"trial": trial.name, "samples": 64, "stress": ["push_150", "kp_0.8"]}))
+    assert trial_state(trial, run_dir, plan.evaluate) == "done"
+    # a sweep without a stress test reads the same marker without its stress key
+    plain = read_sweep(_write(tmp_path, TINY, "plain.toml"))
+    marker.write_text(json.dumps({"trial": trial.name, "samples": 64}))
+    assert trial_state(plain.trials[0], run_dir, plain.evaluate) == "done"
+    assert [c[3] for c in trial_commands(plain.trials[0], run_dir, plain.evaluate, "evaluate")] == ["analyze"]
+
+
 @pytest.mark.parametrize("text, message", [
     ("steps = 5\n[[grid]]\nalgos = ['ppo']\nlr = 3\n", "grid[0]: unknown key 'lr'"),
     ("steps = 5\n[[grid]]\nalgos = ['dqn']\n", "unknown algorithm 'dqn'"),
@@ -79,6 +106,10 @@ def test_a_wall_time_budget_reaches_the_commands_and_ends_a_trial(tmp_path):
     ("steps = 5\n[[grid]]\nalgos = ['ppo']\nparts = {init_state = {min_entropy = 0.5}}\n", "ppo has no init_state"),
     ("steps = = 5\n", "not a TOML sweep file"),
     ("steps = 5\nwall_time = -3\n[[grid]]\nalgos = ['ppo']\n", "wall_time must be a number of seconds > 0"),
+    ("steps = 5\n[evaluate]\nstress = ['moon']\n[[grid]]\nalgos = ['ppo']\n", "evaluate.stress must list"),
+    ("steps = 5\n[evaluate]\nstress = ['nominal']\n[[grid]]\nalgos = ['ppo']\n", "other than nominal"),
+    ("steps = 5\n[evaluate]\nstress = 'push_150'\n[[grid]]\nalgos = ['ppo']\n", "evaluate.stress must list"),
+    ("steps = 5\n[evaluate]\nstress = ['kp_0.8', 'kp_0.8']\n[[grid]]\nalgos = ['ppo']\n", "a condition twice"),
 ])
 def test_a_bad_sweep_file_is_one_line_naming_the_key(tmp_path, capsys, text, message):
     path = _write(tmp_path, text)
@@ -102,7 +133,7 @@ def test_without_ray_the_cli_says_how_to_install_it(tmp_path, capsys, monkeypatc
 
 def test_a_two_trial_sweep_runs_on_local_ray_resumes_and_skips(tmp_path, capsys):
     pytest.importorskip("ray")
-    path, out = _write(tmp_path, TINY), tmp_path / "out"
+    path, out = _write(tmp_path, TINY.replace("steps = 20\n", "steps = 20\nstress = ['push_150']\n")), tmp_path / "out"
     plan = read_sweep(path)
     # trial ppo-s1 was interrupted halfway: its run folder holds 32 of its 64 samples
     half = plan.trials[1]
@@ -122,6 +153,8 @@ def test_a_two_trial_sweep_runs_on_local_ray_resumes_and_skips(tmp_path, capsys)
         run = out / t.name
         assert json.loads((run / "summary.json").read_text())["samples"] == 64
         assert json.loads((run / "eval-straight" / "metrics.json").read_text())["episodes"] == 2
+        stress = json.loads((run / "eval-straight" / "stress" / "metrics.json").read_text())
+        assert [c["name"] for c in stress["conditions"]] == ["nominal", "push_150"] and stress["episodes"] == 2
         rows = (run / "metrics.csv").read_text().splitlines()
         assert [r.split(",")[0] for r in rows[1:]] == ["1", "2"]  # the resumed trial continued, no row twice
     assert "--resume" in (out / half.name / "sweep.log").read_text()
@@ -136,11 +169,13 @@ def test_a_two_trial_sweep_runs_on_local_ray_resumes_and_skips(tmp_path, capsys)
     assert "2 of 2 trials (ppo-s0, ppo-s1)" in capsys.readouterr().out
     assert sorted(str(f.relative_to(copy)) for f in copy.rglob("*.*")) == sorted(
         [f"{n}/{f}" for n in ("ppo-s0", "ppo-s1") for f in ("config.json", "metrics.csv", "summary.json",
-                                                             "eval-straight/metrics.json", "eval-straight/trial.json")]
+                                                             "eval-straight/metrics.json", "eval-straight/trial.json",
+                                                             "eval-straight/stress/metrics.json")]
         + ["sweep.json"])
     assert json.loads((copy / "sweep.json").read_text())["trials"].keys() == {"ppo-s0", "ppo-s1"}
     assert main(["analyze", "--compare", str(copy), "--out", str(tmp_path / "cmp")]) == 0
-    assert "| ppo | 2 |" in (tmp_path / "cmp" / "compare.md").read_text()
+    compared = (tmp_path / "cmp" / "compare.md").read_text()
+    assert "| ppo | 2 |" in compared and "push_150: falls per robot" in compared
     assert main(["sweep", str(path), "--out", str(tmp_path / "nowhere"), "--collect", str(copy)]) == 2
     assert main(["sweep", str(path), "--out", str(out), "--collect", str(out)]) == 2
     assert "that is the sweep folder itself" in capsys.readouterr().err
@@ -152,18 +187,20 @@ def test_a_two_trial_sweep_runs_on_local_ray_resumes_and_skips(tmp_path, capsys)
 
 def test_a_training_stopped_by_a_signal_is_not_evaluated(tmp_path):
     from biped.apps.sweep import execute_trial
+    from biped.apps.sweep_plan import Evaluation
 
     summary = str(tmp_path / "summary.json")
     stopped = f"import json; json.dump({{'reason': 'signal', 'samples': 32}}, open({summary!r}, 'w'))"
     evaluated = f"open({str(tmp_path / 'evaluated')!r}, 'w')"
     result = execute_trial("t", [[sys.executable, "-c", stopped, "train"],
-                                 [sys.executable, "-c", evaluated, "analyze"]], str(tmp_path), 1, "eval-omni")
+                                 [sys.executable, "-c", evaluated, "analyze"]], str(tmp_path), 1, Evaluation())
     assert result["interrupted"] and not (tmp_path / "evaluated").exists()
 
 
 def test_cancelling_a_running_trial_passes_sigterm_to_its_command(tmp_path):
     ray = pytest.importorskip("ray")
     from biped.apps.sweep import _start_ray, execute_trial
+    from biped.apps.sweep_plan import Evaluation
 
     marker = tmp_path / "got-sigterm"
     child = ("import signal, sys, time\n"
@@ -174,7 +211,7 @@ def test_cancelling_a_running_trial_passes_sigterm_to_its_command(tmp_path):
     _start_ray(ray, None, 1)
     try:
         ref = ray.remote(execute_trial).options(num_cpus=1, max_retries=0).remote(
-            "t", [[sys.executable, "-c", child, "train"]], str(tmp_path), 1, "eval")
+            "t", [[sys.executable, "-c", child, "train"]], str(tmp_path), 1, Evaluation())
         import time
 
         deadline = time.time() + 30

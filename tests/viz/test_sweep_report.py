@@ -86,3 +86,36 @@ def test_not_a_sweep_folder_or_nothing_finished_is_one_line(tmp_path, capsys):
     assert main(["analyze", "--compare", str(tmp_path / "s")]) == 2
     err = capsys.readouterr().err
     assert "no trial has finished its training and evaluation yet" in err and err.count("\n") == 1
+
+
+def _stress(folder, falls, episodes=10, conditions=("nominal", "push_150")):
+    (folder / "eval-omni" / "stress").mkdir(parents=True)
+    rows = [{"name": c, "falls": f} for c, f in zip(conditions, falls, strict=True)]
+    (folder / "eval-omni" / "stress" / "metrics.json").write_text(json.dumps(
+        {"schema": "biped-stress/1", "episodes": episodes, "conditions": rows}))
+
+
+def test_a_sweep_with_a_stress_test_compares_falls_under_each_condition(tmp_path, capsys):
+    sweep = tmp_path / "sweep"
+    # push_150 falls per robot: a 0.1 and 0.3 (IQM of two: their mean, 0.2); b 2.0 and 4.0 (3.0)
+    trials = {"a-s0": ("a", 1), "a-s1": ("a", 3), "b-s0": ("b", 20), "b-s1": ("b", 40)}
+    for name, (_, pushed) in trials.items():
+        _trial(sweep / name, [1.0] * 10, 0, 0.1)
+        _stress(sweep / name, (0, pushed))
+    status = {"name": "toy", "evaluate": {"scenario": "omni", "episodes": 10, "steps": 100, "stress": ["push_150"]},
+              "trials": {n: {"method": t[0], "state": "done"} for n, t in trials.items()}}
+    (sweep / "sweep.json").write_text(json.dumps(status))
+    assert main(["analyze", "--compare", str(sweep), "--out", str(tmp_path / "cmp")]) == 0
+    result = json.loads((tmp_path / "cmp" / "compare.json").read_text())
+    assert result["iqm"]["stress/push_150"]["a"][0] == pytest.approx(0.2)
+    assert result["iqm"]["stress/push_150"]["b"][0] == pytest.approx(3.0)
+    assert result["probability_of_improvement"]["stress/push_150"]["a > b"][0] == 1.0
+    md = (tmp_path / "cmp" / "compare.md").read_text()
+    assert "## Under perturbation: `biped stress`, 10 robots × 100 steps" in md and "push_150: falls per robot" in md
+    # a trial whose stress test lacks a condition the sweep asked for: one line naming its file
+    status["evaluate"]["stress"] = ["push_150", "kp_0.8"]
+    (sweep / "sweep.json").write_text(json.dumps(status))
+    capsys.readouterr()
+    assert main(["analyze", "--compare", str(sweep), "--out", str(tmp_path / "cmp")]) == 2
+    err = capsys.readouterr().err
+    assert "stress/metrics.json: the stress test has no condition 'kp_0.8'" in err and err.count("\n") == 1
