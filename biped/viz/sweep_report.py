@@ -73,6 +73,33 @@ def stress_scores(stress: dict[str, Any], conditions: Sequence[str], where: Path
     return {f"stress/{c}": rows[c]["falls"] / stress["episodes"] for c in conditions}
 
 
+def equal_time_metrics(t: float) -> dict[str, tuple[str, bool, float]]:
+    """The per-second view's metrics: a run's training at wall time ``t`` [s] (key → label, …)."""
+    at = f"at {t / 60:.1f} min"
+    return {"samples_at_time": (f"samples {at} [M]", True, 1e-6),
+            "return_at_time": (f"training return {at}", True, 1.0),
+            "train_err_at_time": (f"training \\|vx\\|+\\|vy\\|+\\|ωz\\| error {at}", False, 1.0)}
+
+
+def equal_time_scores(cols: dict[str, np.ndarray], t: float, last: int = 5) -> dict[str, float]:
+    r"""A run's samples at wall time ``t`` [s], and its return and tracking error over the ``last`` iterations to it.
+
+    .. math::
+
+        \bar x(t) = \frac{1}{k} \sum_{i \in I_k(t)} x_i, \qquad I_k(t) = \text{the last } k \text{ rows with }
+        \text{wall time} \le t,
+
+    the per-second counterpart of the final metrics (a run with no row by ``t`` is read at its first row).
+    """
+    rows = max(1, int(np.sum(cols["wall_time"] <= t)))
+
+    def mean(key: str) -> float:
+        return float(np.nanmean(cols[key][:rows][-last:]))
+
+    return {"samples_at_time": float(cols["samples"][rows - 1]), "return_at_time": mean("episode/return"),
+            "train_err_at_time": sum(mean(f"episode/{a}_abs_err") for a in ("vx", "vy", "wz"))}
+
+
 def _curve(cols: dict[str, np.ndarray], keys: tuple[str, ...], x: str) -> tuple[np.ndarray, np.ndarray]:
     y = sum(cols[k] for k in keys)
     ok = np.isfinite(y)
@@ -153,6 +180,11 @@ def compare_sweep(sweep_dirs: str | Path | Sequence[str | Path], out_dir: str | 
             runs.setdefault(trial["method"], []).append(cols)
     if not scores:
         raise FileNotFoundError(f"{', '.join(map(str, dirs))}: no trial has finished its training and evaluation yet")
+    equal_time = min(float(c["wall_time"][-1]) for cols in runs.values() for c in cols)
+    metrics |= equal_time_metrics(equal_time)
+    for method, rows in scores.items():
+        for row, cols in zip(rows, runs[method], strict=True):
+            row |= equal_time_scores(cols, equal_time)
     by_metric = {k: {m: np.array([s[k] for s in rows]) for m, rows in scores.items()} for k in metrics}
     estimates = {k: interval_estimates(v, reps=reps) for k, v in by_metric.items()}
     improvement = {k: probability_of_improvement(v, metrics[k][1], reps=reps) for k, v in by_metric.items()
@@ -161,23 +193,27 @@ def compare_sweep(sweep_dirs: str | Path | Sequence[str | Path], out_dir: str | 
     figures = [plot_curve_bands(runs, out_dir / "sweep_curves_samples.png", "samples", reps // 4),
                plot_curve_bands(runs, out_dir / "sweep_curves_wall_time.png", "wall_time", reps // 4)]
     methods = list(scores)
+    e = status["evaluate"]
+
+    def table(keys: Sequence[str], walked: bool = False) -> list[str]:
+        head = "| method | n | " + ("walked | " if walked else "") + " | ".join(metrics[k][0] for k in keys) + " |"
+        out = [head, "|---|---|" + ("---|" if walked else "") + "---|" * len(keys)]
+        for m in methods:
+            count = f"{int(sum(s['walked'] for s in scores[m]))} | " if walked else ""
+            out.append(f"| {m} | {len(scores[m])} | {count}"
+                       + " | ".join(_cell(estimates[k][m], metrics[k][2]) for k in keys) + " |")
+        return [*out, ""]
+
     lines = [f"# Sweep `{status['name']}`: {len(methods)} method{'s' if len(methods) != 1 else ''}, evaluated on "
-             f"`{status['evaluate']['scenario']}`",
-             "", "IQM across seeds [95 % stratified-bootstrap interval], rliable; n = finished trials.", "",
-             "| method | n | walked | " + " | ".join(v[0] for v in FINAL_METRICS.values()) + " |",
-             "|---|---|---|" + "---|" * len(FINAL_METRICS)]
-    for m in methods:
-        walked = int(sum(s["walked"] for s in scores[m]))
-        lines.append(f"| {m} | {len(scores[m])} | {walked} | "
-                     + " | ".join(_cell(estimates[k][m], v[2]) for k, v in FINAL_METRICS.items()) + " |")
-    lines += ["", "A run that never walked counts at its budget in the time and samples to walk.", ""]
+             f"`{e['scenario']}`", "", "IQM across seeds [95 % stratified-bootstrap interval], rliable; n = finished "
+             "trials.", "", "## At the end of each run (the per-sample view)", "", *table(list(FINAL_METRICS), True),
+             "A run that never walked counts at its budget in the time and samples to walk.", "",
+             f"## At equal training time, {equal_time / 60:.1f} min (the per-second view)", "",
+             "Every run read at the wall time of the shortest one: its samples by then, and its training over the "
+             "5 iterations up to it.", "", *table(list(equal_time_metrics(equal_time)))]
     if stress:
-        e, keys = status["evaluate"], list(stress_metrics(stress))
         lines += [f"## Under perturbation: `biped stress`, {e.get('episodes')} robots × {e.get('steps')} steps", "",
-                  "| method | n | " + " | ".join(metrics[k][0] for k in keys) + " |", "|---|---|" + "---|" * len(keys)]
-        lines += [f"| {m} | {len(scores[m])} | " + " | ".join(_cell(estimates[k][m], 1.0) for k in keys) + " |"
-                  for m in methods]
-        lines.append("")
+                  *table(list(stress_metrics(stress)))]
     for key, pairs in improvement.items():
         lines += [f"## P(row better than column): {metrics[key][0]}", "",
                   "| | " + " | ".join(methods) + " |", "|---|" + "---|" * len(methods)]
@@ -188,7 +224,7 @@ def compare_sweep(sweep_dirs: str | Path | Sequence[str | Path], out_dir: str | 
         lines.append("")
     lines += [f"![{p.stem}]({p.name})" for p in figures]
     (out_dir / "compare.md").write_text("\n".join(lines).rstrip() + "\n")
-    result = {"sweep": status["name"], "methods": {m: len(scores[m]) for m in methods},
+    result = {"sweep": status["name"], "methods": {m: len(scores[m]) for m in methods}, "equal_time_s": equal_time,
               "scores": {m: scores[m] for m in methods},
               "iqm": {k: {m: list(v) for m, v in est.items()} for k, est in estimates.items()},
               "probability_of_improvement": {k: {f"{x} > {y}": list(v) for (x, y), v in pairs.items()}

@@ -119,3 +119,24 @@ def test_a_sweep_with_a_stress_test_compares_falls_under_each_condition(tmp_path
     assert main(["analyze", "--compare", str(sweep), "--out", str(tmp_path / "cmp")]) == 2
     err = capsys.readouterr().err
     assert "stress/metrics.json: the stress test has no condition 'kp_0.8'" in err and err.count("\n") == 1
+
+
+def test_the_per_second_view_reads_every_run_at_the_shortest_runs_wall_time(tmp_path):
+    sweep = tmp_path / "sweep"
+    # wall time 2 s a row: a-s* run 10 rows (20 s), b-s0 5 rows (10 s), so every run is read at 10 s
+    _trial(sweep / "a-s0", [float(i) for i in range(1, 11)], 0, 0.1)
+    _trial(sweep / "a-s1", [float(i) for i in range(3, 13)], 0, 0.1)
+    _trial(sweep / "b-s0", [1.0] * 5, 0, 0.1)
+    (sweep / "sweep.json").write_text(json.dumps(
+        {"name": "toy", "evaluate": {"scenario": "omni"},
+         "trials": {n: {"method": n[0], "state": "done"} for n in ("a-s0", "a-s1", "b-s0")}}))
+    assert main(["analyze", "--compare", str(sweep), "--out", str(tmp_path / "cmp")]) == 0
+    result = json.loads((tmp_path / "cmp" / "compare.json").read_text())
+    assert result["equal_time_s"] == pytest.approx(10.0)
+    a0, a1 = result["scores"]["a"]
+    # a-s0's 5 rows by 10 s hold returns 1..5 (mean 3), a-s1's 3..7 (mean 5); 5,000 samples each
+    assert (a0["return_at_time"], a1["return_at_time"]) == (pytest.approx(3.0), pytest.approx(5.0))
+    assert a0["samples_at_time"] == 5000.0 and a0["train_err_at_time"] == pytest.approx(0.3)
+    assert a0["return"] == pytest.approx(8.0)  # the per-sample view: the last 5 of its 10 rows, 6..10
+    assert result["iqm"]["return_at_time"]["a"][0] == pytest.approx(4.0)
+    assert "## At equal training time, 0.2 min (the per-second view)" in (tmp_path / "cmp" / "compare.md").read_text()
