@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from biped.core.kinematics import RobotKinematics
-from biped.core.support import edge_signed_distances, polygon_edges, support_polygon
+from biped.core.support import support_margins
 from biped.core.zmp import zmp_from_centroidal
 from reference.walk.signals import finite_difference_states
 
@@ -74,15 +74,8 @@ def pinocchio_states(
 def _support_distances(
     points: np.ndarray, T_feet: np.ndarray, contact: np.ndarray, sole_size: tuple[float, float]
 ) -> np.ndarray:
-    """Signed distance of each point to the hull of its sample's soles in contact (one polygon per pattern)."""
-    out = np.empty(len(points))
-    for t in range(len(points)):
-        poly = support_polygon(T_feet[t, 0], T_feet[t, 1], bool(contact[t, 0]), bool(contact[t, 1]), sole_size)
-        if len(poly) == 0:
-            out[t] = -np.inf
-            continue
-        out[t] = edge_signed_distances(points[t], *polygon_edges(poly))
-    return out
+    """Signed distance of each point to the hull of its sample's soles in contact (``-inf`` in flight)."""
+    return support_margins(points, T_feet[:, 0], T_feet[:, 1], contact, sole_size)
 
 
 def audit_walk(

@@ -19,11 +19,12 @@ from scipy.spatial import ConvexHull
 
 
 def sole_corners(T_world_sole: np.ndarray, sole_size: tuple[float, float]) -> np.ndarray:
-    """Return the 4 sole corners ``(4, 2)`` [m] (x, y in the world, CCW) of a sole frame ``T_world_sole`` (4×4)."""
+    """The 4 sole corners ``(..., 4, 2)`` [m] (x, y in the world, CCW) of sole frames ``T_world_sole`` (..., 4, 4)."""
     half_l, half_w = sole_size[0] / 2.0, sole_size[1] / 2.0
     local = np.array([[half_l, half_w, 0.0], [-half_l, half_w, 0.0], [-half_l, -half_w, 0.0], [half_l, -half_w, 0.0]])
-    world = local @ T_world_sole[:3, :3].T + T_world_sole[:3, 3]
-    return world[:, :2]
+    T_world_sole = np.asarray(T_world_sole, dtype=np.float64)
+    world = local @ np.swapaxes(T_world_sole[..., :3, :3], -1, -2) + T_world_sole[..., None, :3, 3]
+    return world[..., :2]
 
 
 def support_polygon(
@@ -85,3 +86,52 @@ def signed_distances(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
 def polygon_signed_distance(p: np.ndarray, polygon: np.ndarray) -> float:
     """Signed distance [m] of one point ``p`` (2,) to a convex CCW polygon (see :func:`signed_distances`)."""
     return float(signed_distances(np.asarray(p)[None], polygon)[0])
+
+
+#: Corners closer to an edge's line than this [m²] (the cross product) count as on it: collinear soles.
+_ON_EDGE = 1e-12
+
+
+def support_margins(p_world: np.ndarray, T_world_left: np.ndarray, T_world_right: np.ndarray,
+                    contact: np.ndarray, sole_size: tuple[float, float], chunk: int = 2048) -> np.ndarray:
+    r"""Signed distances ``(T,)`` [m] of points ``(T, 2)`` to their own support polygons, without a loop.
+
+    What :func:`support_polygon` and :func:`polygon_signed_distance` give sample by sample (> 0 inside,
+    ``-inf`` in flight, NaN for a non-finite point), batched. Sole frames are ``(T, 4, 4)``, ``contact`` is
+    ``(T, 2)`` bool (left, right). The hull is never built: the directed edge between corners ``a_i`` and
+    ``a_j`` of the soles in contact lies on the counter-clockwise hull when no corner is right of it,
+
+    .. math::
+
+        (a_j - a_i) 	imes (a_k - a_i) \ge 0 \quad orall k,
+
+    and the distances of :func:`edge_signed_distances` are taken over those edges only (collinear corners
+    add sub-edges of a hull edge, which change neither the inside test nor the nearest boundary point).
+    """
+    p = np.asarray(p_world, dtype=np.float64).reshape(-1, 2)
+    contact = np.asarray(contact, dtype=bool).reshape(-1, 2)
+    out = np.full(len(p), np.nan)
+    for start in range(0, len(p), chunk):
+        rows = slice(start, start + chunk)
+        corners = np.concatenate([sole_corners(T_world_left[rows], sole_size),
+                                  sole_corners(T_world_right[rows], sole_size)], axis=1)  # (n, 8, 2)
+        used = np.repeat(contact[rows], 4, axis=1)  # (n, 8)
+        a = corners[:, :, None, :]  # a_i
+        e = corners[:, None, :, :] - a  # a_j - a_i: (n, 8, 8, 2)
+        rel = corners[:, None, None, :, :] - a[:, :, :, None, :]  # a_k - a_i: (n, 8, 8, 8, 2)
+        right_of = e[..., None, 0] * rel[..., 1] - e[..., None, 1] * rel[..., 0] < -_ON_EDGE
+        length = np.linalg.norm(e, axis=-1)
+        hull = (~(right_of & used[:, None, None, :]).any(axis=-1) & used[:, :, None] & used[:, None, :]
+                & (length > 0.0))  # (n, 8, 8)
+        q = p[rows][:, None, None, :] - a  # p - a_i
+        safe = np.where(hull, length, 1.0)
+        line = (e[..., 0] * q[..., 1] - e[..., 1] * q[..., 0]) / safe
+        s = np.clip((q[..., 0] * e[..., 0] + q[..., 1] * e[..., 1]) / safe**2, 0.0, 1.0)
+        boundary = np.linalg.norm(q - s[..., None] * e, axis=-1)
+        inside = np.all(np.where(hull, line, np.inf) >= 0.0, axis=(1, 2))
+        margin = np.where(inside, np.where(hull, line, np.inf).min(axis=(1, 2)),
+                          -np.where(hull, boundary, np.inf).min(axis=(1, 2)))
+        margin = np.where(contact[rows].any(axis=1), margin, -np.inf)
+        out[rows] = np.where(np.isfinite(p[rows]).all(axis=1), margin, np.nan)
+    return out
+

@@ -19,7 +19,7 @@ from biped.core.frames import heading_velocity, roll_pitch_yaw, wrap_angle, yaw_
 from biped.core.gait import foot_height_targets
 from biped.core.kinematics import RobotKinematics
 from biped.core.robots import BUILTIN_ROBOT, get_robot
-from biped.core.support import polygon_signed_distance, support_polygon
+from biped.core.support import support_margins
 from biped.core.zmp import zmp_from_centroidal
 from biped.eval.contact_zmp import MIN_NORMAL_FORCE
 from biped.eval.trace import Trace
@@ -53,13 +53,7 @@ def _segment_runs(segment: np.ndarray) -> list[slice]:
 def _support_margins(p_world_zmp: np.ndarray, T_feet: np.ndarray, contact: np.ndarray,
                      sole_size: tuple[float, float]) -> np.ndarray:
     """Signed distance [m] of each ZMP sample to its support polygon: > 0 inside, −inf in flight, NaN if no ZMP."""
-    out = np.full(len(p_world_zmp), np.nan)
-    for k, p in enumerate(p_world_zmp):
-        if not np.all(np.isfinite(p)):
-            continue
-        poly = support_polygon(T_feet[k, 0], T_feet[k, 1], bool(contact[k, 0]), bool(contact[k, 1]), sole_size)
-        out[k] = polygon_signed_distance(p, poly)
-    return out
+    return support_margins(p_world_zmp, T_feet[:, 0], T_feet[:, 1], contact, sole_size)
 
 
 @dataclass
