@@ -36,7 +36,7 @@ from typing import Any
 
 from biped.apps.train import TrainSettings, default_train_settings
 from biped.eval.scenarios import SCENARIOS
-from biped.eval.stress import stress_conditions
+from biped.eval.stress import STRESS_FOLDER, stress_conditions
 from learning.registry import ABLATIONS, ablate, get_algorithm
 
 _TOP_KEYS = {"name", "steps", "wall_time", "seeds", "cpus_per_trial", "envs", "evaluate", "grid"}
@@ -68,7 +68,7 @@ class Evaluation:
     @property
     def stress_folder(self) -> str:
         """The stress test's folder inside a trial's run folder (in the evaluation's)."""
-        return f"{self.folder}/stress"
+        return f"{self.folder}/{STRESS_FOLDER}"
 
 
 @dataclass(frozen=True)

@@ -31,6 +31,8 @@ from biped.task.config import push_force_scale
 STRESS_SCENARIO = "omni"
 #: The schema of the stress test's ``metrics.json``.
 STRESS_SCHEMA = "biped-stress/1"
+#: The stress test's folder inside an evaluation's (``biped sweep``, ``biped analyze --compare``).
+STRESS_FOLDER = "stress"
 
 
 @dataclass(frozen=True)

@@ -18,7 +18,7 @@ import numpy as np
 
 from biped.core.io import read_json, save_json
 from biped.eval.statistics import curve_intervals, interval_estimates, probability_of_improvement
-from biped.eval.stress import read_stress
+from biped.eval.stress import STRESS_FOLDER, read_stress
 from biped.viz.plots import REPORT_DPI, save_figure
 from biped.viz.training import read_metrics_csv, run_summary
 
@@ -174,7 +174,7 @@ def compare_sweep(sweep_dirs: str | Path | Sequence[str | Path], out_dir: str | 
             cols = read_metrics_csv(run_dir)
             row = trial_scores(cols, read_json(eval_path))
             if stress:
-                stress_dir = run_dir / evaluation / "stress"
+                stress_dir = run_dir / evaluation / STRESS_FOLDER
                 row |= stress_scores(read_stress(stress_dir), stress, stress_dir / "metrics.json")
             scores.setdefault(trial["method"], []).append(row)
             runs.setdefault(trial["method"], []).append(cols)
