@@ -182,6 +182,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--steps", type=number_arg(int, AT_LEAST_ONE), default=1800,
                         help="policy steps per episode (default 1800 = 3 x 600)")
     parser.add_argument("--seed", type=number_arg(int, NON_NEGATIVE), default=0)
+    parser.add_argument("--reps", type=number_arg(int, AT_LEAST_ONE), default=2000,
+                        help="sweep folders: bootstrap resamples of each interval (default 2000)")
     parser.add_argument("--run", default=None, metavar="DIR", help="training run folder: plot its metrics.csv")
     parser.add_argument("--task", type=json_object_arg, default={}, metavar="JSON",
                         help="policy: task config overrides on top of its training config (JSON or file)")
@@ -210,7 +212,7 @@ def run(args: argparse.Namespace) -> int:
                          f"{args.compare[sweeps.index(False)]} is not a sweep folder")
     if args.compare and all(sweeps):
         out = Path(args.out or Path(args.compare[0]) / "compare")
-        result = compare_sweep(args.compare, out)
+        result = compare_sweep(args.compare, out, reps=args.reps)
         if args.json:
             print(json_text(result))
         else:

@@ -25,6 +25,7 @@ import warnings
 from collections.abc import Iterator, Mapping
 
 import numpy as np
+import scipy.stats
 
 __all__ = ["curve_intervals", "interval_estimates", "probability_of_improvement"]
 
@@ -97,26 +98,33 @@ def probability_of_improvement(scores: Mapping[str, np.ndarray], higher_is_bette
     return out
 
 
+def _column_iqm(scores: np.ndarray) -> np.ndarray:
+    """The IQM of each column of ``(runs, T)`` at once: rliable's ``aggregate_iqm``, the 25 % trimmed mean."""
+    return scipy.stats.trim_mean(scores, proportiontocut=0.25, axis=0)
+
+
 def curve_intervals(curves: Mapping[str, list[tuple[np.ndarray, np.ndarray]]], grid: np.ndarray, reps: int = 500,
                     seed: int = 0) -> dict[str, np.ndarray]:
     """Per method, ``(3, len(grid))``: the IQM of its runs' curves on ``grid`` and the interval's low and high.
 
     Each run's curve ``(x, y)`` is interpolated linearly onto ``grid`` (x increasing); grid points beyond
-    a run's last x are NaN for the method (a curve is not extrapolated), as are points before its first.
+    a run's last x are NaN for the method (a curve is not extrapolated), as are points before its first;
+    a run without a point (nothing logged yet) leaves its method's band NaN.
     """
-    library, metrics = _rliable()
+    library, _ = _rliable()
     grid = np.asarray(grid, dtype=np.float64)
     out = {}
     for name, runs in curves.items():
         if not runs:
             raise ValueError(f"curve_intervals: '{name}' has no runs")
-        ys = np.stack([np.interp(grid, x, y, left=np.nan, right=np.nan) for x, y in runs])  # (runs, T)
+        ys = np.stack([np.interp(grid, x, y, left=np.nan, right=np.nan) if len(x) else np.full(len(grid), np.nan)
+                       for x, y in runs])  # (runs, T)
         covered = np.all(np.isfinite(ys), axis=0)
         band = np.full((3, len(grid)), np.nan)
         if covered.any():
             with _seeded(seed) as rng:
                 points, intervals = library.get_interval_estimates(
-                    {name: ys[:, covered]}, lambda x: np.array([metrics.aggregate_iqm(c) for c in x.T]),
+                    {name: ys[:, covered]}, _column_iqm,
                     reps=reps, **rng)
             band[0, covered], band[1:, covered] = points[name], intervals[name]
         out[name] = band

@@ -186,6 +186,9 @@ def compare_sweep(sweep_dirs: str | Path | Sequence[str | Path], out_dir: str | 
         for row, cols in zip(rows, runs[method], strict=True):
             row |= equal_time_scores(cols, equal_time)
     by_metric = {k: {m: np.array([s[k] for s in rows]) for m, rows in scores.items()} for k in metrics}
+    # a training value a run had not logged by the time it is read at (no episode ended yet): no statistic
+    undefined = [k for k, v in by_metric.items() if not all(np.isfinite(a).all() for a in v.values())]
+    by_metric = {k: v for k, v in by_metric.items() if k not in undefined}
     estimates = {k: interval_estimates(v, reps=reps) for k, v in by_metric.items()}
     improvement = {k: probability_of_improvement(v, metrics[k][1], reps=reps) for k, v in by_metric.items()
                    if len(v) > 1}
@@ -196,6 +199,7 @@ def compare_sweep(sweep_dirs: str | Path | Sequence[str | Path], out_dir: str | 
     e = status["evaluate"]
 
     def table(keys: Sequence[str], walked: bool = False) -> list[str]:
+        keys = [k for k in keys if k not in undefined]
         head = "| method | n | " + ("walked | " if walked else "") + " | ".join(metrics[k][0] for k in keys) + " |"
         out = [head, "|---|---|" + ("---|" if walked else "") + "---|" * len(keys)]
         for m in methods:
@@ -211,6 +215,8 @@ def compare_sweep(sweep_dirs: str | Path | Sequence[str | Path], out_dir: str | 
              f"## At equal training time, {equal_time / 60:.1f} min (the per-second view)", "",
              "Every run read at the wall time of the shortest one: its samples by then, and its training over the "
              "5 iterations up to it.", "", *table(list(equal_time_metrics(equal_time)))]
+    if undefined:
+        lines += [f"Not defined for every run, so left out: {', '.join(metrics[k][0] for k in undefined)}.", ""]
     if stress:
         lines += [f"## Under perturbation: `biped stress`, {e.get('episodes')} robots × {e.get('steps')} steps", "",
                   *table(list(stress_metrics(stress)))]
@@ -225,6 +231,7 @@ def compare_sweep(sweep_dirs: str | Path | Sequence[str | Path], out_dir: str | 
     lines += [f"![{p.stem}]({p.name})" for p in figures]
     (out_dir / "compare.md").write_text("\n".join(lines).rstrip() + "\n")
     result = {"sweep": status["name"], "methods": {m: len(scores[m]) for m in methods}, "equal_time_s": equal_time,
+              "undefined": undefined,
               "scores": {m: scores[m] for m in methods},
               "iqm": {k: {m: list(v) for m, v in est.items()} for k, est in estimates.items()},
               "probability_of_improvement": {k: {f"{x} > {y}": list(v) for (x, y), v in pairs.items()}

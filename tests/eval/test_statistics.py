@@ -38,6 +38,22 @@ def test_curve_bands_interpolate_and_do_not_extrapolate():
     assert np.isnan(bands["short"][:, 2]).all() and bands["short"][0, 1] == pytest.approx(1.0)
 
 
+def test_a_band_is_rliables_iqm_per_grid_point_and_a_run_without_points_leaves_it_nan():
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        from rliable import metrics
+    rng = np.random.default_rng(2)
+    x = np.linspace(0.0, 1.0, 9)
+    runs = [(x, rng.normal(size=9)) for _ in range(6)]
+    band = curve_intervals({"m": runs}, x, reps=50)["m"]
+    np.testing.assert_allclose(band[0], [metrics.aggregate_iqm(np.array([y[i] for _, y in runs])) for i in range(9)])
+    assert np.all(band[1] <= band[0] + 1e-12) and np.all(band[0] <= band[2] + 1e-12)
+    empty = curve_intervals({"m": [*runs, (np.zeros(0), np.zeros(0))]}, x, reps=50)["m"]
+    assert np.isnan(empty).all()
+
+
 def test_bad_scores_are_one_line_naming_the_method():
     with pytest.raises(ValueError, match="scores of 'ppo' must be a non-empty 1-D array of finite numbers") as err:
         interval_estimates({"ppo": [1.0, float("nan")]})

@@ -8,6 +8,11 @@ import pytest
 from biped.apps.cli import main
 
 
+def _compare(*args: str) -> int:
+    """``biped analyze --compare ARGS`` with few bootstrap resamples: these tests check points, not widths."""
+    return main(["analyze", "--compare", *args, "--reps", "100"])
+
+
 def _trial(folder, returns, falls, vx_err, walk_at=None):
     folder.mkdir(parents=True)
     cols = ["iteration", "samples", "wall_time", "episode/length", "episode/return", "reward/contact_phase",
@@ -35,7 +40,7 @@ def test_a_sweep_folder_is_compared_across_seeds(tmp_path, capsys):
               "trials": {n: {"method": t[0], "state": "done"} for n, t in trials.items()}}
     status["trials"]["c-s0"] = {"method": "c", "state": "resume"}  # not finished: left out
     (sweep / "sweep.json").write_text(json.dumps(status))
-    assert main(["analyze", "--compare", str(sweep), "--out", str(tmp_path / "cmp")]) == 0
+    assert _compare(str(sweep), "--out", str(tmp_path / "cmp")) == 0
     assert "compared 2 methods across seeds" in capsys.readouterr().out
     result = json.loads((tmp_path / "cmp" / "compare.json").read_text())
     assert result["methods"] == {"a": 2, "b": 3}
@@ -64,18 +69,18 @@ def test_several_sweeps_pool_their_methods_and_must_evaluate_alike(tmp_path, cap
             {"name": sweep, "evaluate": {"scenario": "omni"},
              "trials": {n: {"method": t[0], "state": "done"} for n, t in trials.items()}}))
     out = tmp_path / "cmp"
-    assert main(["analyze", "--compare", str(tmp_path / "main"), str(tmp_path / "extra"), "--out", str(out)]) == 0
+    assert _compare(str(tmp_path / "main"), str(tmp_path / "extra"), "--out", str(out)) == 0
     result = json.loads((out / "compare.json").read_text())
     assert result["sweep"] == "main + extra" and result["methods"] == {"a": 3, "b": 1}
     assert result["iqm"]["return"]["a"][0] == pytest.approx(3.0)  # 1, 3 and 5: seeds from both sweeps
     # a trial given twice, sweeps evaluated differently, or a run folder among sweeps: one line each
-    assert main(["analyze", "--compare", str(tmp_path / "main"), str(tmp_path / "main")]) == 2
+    assert _compare(str(tmp_path / "main"), str(tmp_path / "main")) == 2
     assert "trial a-s0 is in" in capsys.readouterr().err
     status = json.loads((tmp_path / "extra" / "sweep.json").read_text())
     (tmp_path / "extra" / "sweep.json").write_text(json.dumps({**status, "evaluate": {"scenario": "straight"}}))
-    assert main(["analyze", "--compare", str(tmp_path / "main"), str(tmp_path / "extra")]) == 2
+    assert _compare(str(tmp_path / "main"), str(tmp_path / "extra")) == 2
     assert "compare sweeps evaluated alike" in capsys.readouterr().err
-    assert main(["analyze", "--compare", str(tmp_path / "main"), str(tmp_path / "main" / "a-s0")]) == 2
+    assert _compare(str(tmp_path / "main"), str(tmp_path / "main" / "a-s0")) == 2
     assert "is not a sweep folder" in capsys.readouterr().err
 
 
@@ -83,7 +88,7 @@ def test_not_a_sweep_folder_or_nothing_finished_is_one_line(tmp_path, capsys):
     (tmp_path / "s").mkdir()
     (tmp_path / "s" / "sweep.json").write_text(json.dumps({"name": "x", "evaluate": {"scenario": "omni"},
                                                            "trials": {"a-s0": {"method": "a", "state": "new"}}}))
-    assert main(["analyze", "--compare", str(tmp_path / "s")]) == 2
+    assert _compare(str(tmp_path / "s")) == 2
     err = capsys.readouterr().err
     assert "no trial has finished its training and evaluation yet" in err and err.count("\n") == 1
 
@@ -105,7 +110,7 @@ def test_a_sweep_with_a_stress_test_compares_falls_under_each_condition(tmp_path
     status = {"name": "toy", "evaluate": {"scenario": "omni", "episodes": 10, "steps": 100, "stress": ["push_150"]},
               "trials": {n: {"method": t[0], "state": "done"} for n, t in trials.items()}}
     (sweep / "sweep.json").write_text(json.dumps(status))
-    assert main(["analyze", "--compare", str(sweep), "--out", str(tmp_path / "cmp")]) == 0
+    assert _compare(str(sweep), "--out", str(tmp_path / "cmp")) == 0
     result = json.loads((tmp_path / "cmp" / "compare.json").read_text())
     assert result["iqm"]["stress/push_150"]["a"][0] == pytest.approx(0.2)
     assert result["iqm"]["stress/push_150"]["b"][0] == pytest.approx(3.0)
@@ -116,7 +121,7 @@ def test_a_sweep_with_a_stress_test_compares_falls_under_each_condition(tmp_path
     status["evaluate"]["stress"] = ["push_150", "kp_0.8"]
     (sweep / "sweep.json").write_text(json.dumps(status))
     capsys.readouterr()
-    assert main(["analyze", "--compare", str(sweep), "--out", str(tmp_path / "cmp")]) == 2
+    assert _compare(str(sweep), "--out", str(tmp_path / "cmp")) == 2
     err = capsys.readouterr().err
     assert "stress/metrics.json: the stress test has no condition 'kp_0.8'" in err and err.count("\n") == 1
 
@@ -130,7 +135,7 @@ def test_the_per_second_view_reads_every_run_at_the_shortest_runs_wall_time(tmp_
     (sweep / "sweep.json").write_text(json.dumps(
         {"name": "toy", "evaluate": {"scenario": "omni"},
          "trials": {n: {"method": n[0], "state": "done"} for n in ("a-s0", "a-s1", "b-s0")}}))
-    assert main(["analyze", "--compare", str(sweep), "--out", str(tmp_path / "cmp")]) == 0
+    assert _compare(str(sweep), "--out", str(tmp_path / "cmp")) == 0
     result = json.loads((tmp_path / "cmp" / "compare.json").read_text())
     assert result["equal_time_s"] == pytest.approx(10.0)
     a0, a1 = result["scores"]["a"]
@@ -140,3 +145,13 @@ def test_the_per_second_view_reads_every_run_at_the_shortest_runs_wall_time(tmp_
     assert a0["return"] == pytest.approx(8.0)  # the per-sample view: the last 5 of its 10 rows, 6..10
     assert result["iqm"]["return_at_time"]["a"][0] == pytest.approx(4.0)
     assert "## At equal training time, 0.2 min (the per-second view)" in (tmp_path / "cmp" / "compare.md").read_text()
+    # b-s1 ends first, at 4 s, before any of its episodes ended: the returns at equal time are left out, said so
+    _trial(sweep / "b-s1", [float("nan"), float("nan")], 0, 0.1)
+    status = json.loads((sweep / "sweep.json").read_text())
+    status["trials"]["b-s1"] = {"method": "b", "state": "done"}
+    (sweep / "sweep.json").write_text(json.dumps(status))
+    assert _compare(str(sweep), "--out", str(tmp_path / "cmp")) == 0
+    result = json.loads((tmp_path / "cmp" / "compare.json").read_text())
+    assert result["equal_time_s"] == pytest.approx(4.0) and "return_at_time" not in result["iqm"]
+    assert set(result["undefined"]) == {"return_at_time", "return"}
+    assert "Not defined for every run, so left out: " in (tmp_path / "cmp" / "compare.md").read_text()
