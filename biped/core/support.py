@@ -97,13 +97,14 @@ def support_margins(p_world: np.ndarray, T_world_left: np.ndarray, T_world_right
     r"""Signed distances ``(T,)`` [m] of points ``(T, 2)`` to their own support polygons, without a loop.
 
     What :func:`support_polygon` and :func:`polygon_signed_distance` give sample by sample (> 0 inside,
-    ``-inf`` in flight, NaN for a non-finite point), batched. Sole frames are ``(T, 4, 4)``, ``contact`` is
-    ``(T, 2)`` bool (left, right). The hull is never built: the directed edge between corners ``a_i`` and
-    ``a_j`` of the soles in contact lies on the counter-clockwise hull when no corner is right of it,
+    ``-inf`` in flight), batched; NaN where the point or a sole in contact is not finite. Sole frames are
+    ``(T, 4, 4)``, ``contact`` is ``(T, 2)`` bool (left, right). The hull is never built: the directed edge
+    between corners ``a_i`` and ``a_j`` of the soles in contact lies on the counter-clockwise hull when no
+    corner is right of it,
 
     .. math::
 
-        (a_j - a_i) 	imes (a_k - a_i) \ge 0 \quad orall k,
+        (a_j - a_i) \times (a_k - a_i) \ge 0 \quad \forall k,
 
     and the distances of :func:`edge_signed_distances` are taken over those edges only (collinear corners
     add sub-edges of a hull edge, which change neither the inside test nor the nearest boundary point).
@@ -132,6 +133,9 @@ def support_margins(p_world: np.ndarray, T_world_left: np.ndarray, T_world_right
         margin = np.where(inside, np.where(hull, line, np.inf).min(axis=(1, 2)),
                           -np.where(hull, boundary, np.inf).min(axis=(1, 2)))
         margin = np.where(contact[rows].any(axis=1), margin, -np.inf)
-        out[rows] = np.where(np.isfinite(p[rows]).all(axis=1), margin, np.nan)
+        # no point, a sole frame that is not finite, or no polygon (a degenerate sole): no margin
+        defined = np.isfinite(p[rows]).all(axis=1) & (np.isfinite(corners).all(axis=2) | ~used).all(axis=1)
+        defined &= hull.any(axis=(1, 2)) | ~contact[rows].any(axis=1)
+        out[rows] = np.where(defined, margin, np.nan)
     return out
 

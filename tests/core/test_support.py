@@ -31,6 +31,12 @@ def test_margins_by_hand():
     assert margins[2] == pytest.approx(0.05)  # the left sole's centre, single support: half its width
     assert margins[3] == -np.inf and np.isnan(margins[4])  # flight; no point
     assert margins[5] == pytest.approx(-np.hypot(0.1, 0.1))  # beyond the front-left corner (0.1, 0.15)
+    # a sole frame that is not finite gives no margin where that sole is in contact, and counts nowhere else
+    left[1, 0, 3] = np.nan
+    margins = support_margins(points[:2], left[:2], right[:2], [[True, True], [False, True]], SOLE)
+    assert margins[0] == pytest.approx(0.1) and np.isnan(support_margins(points[1:2], left[1:2], right[1:2],
+                                                                         [[True, True]], SOLE)[0])
+    assert margins[1] == pytest.approx(-np.hypot(0.2, 0.05))  # right sole only: x <= 0.1, y <= -0.05
 
 
 def test_batched_corners_are_the_single_frames_corners():
