@@ -64,13 +64,16 @@ def stress_scores(stress: dict[str, Any], conditions: Sequence[str], where: Path
     """Falls per robot of one trial's stress test (``biped stress``'s ``metrics.json``) under ``conditions``.
 
     Raises:
-        ValueError: A condition the stress test did not run (one line, naming the file).
+        ValueError: A condition the stress test did not run, or no falls or episodes (one line, naming the file).
     """
     rows = {row.get("name"): row for row in stress["conditions"]}
     missing = [c for c in conditions if c not in rows]
     if missing:
         raise ValueError(f"{where}: the stress test has no condition {missing[0]!r}")
-    return {f"stress/{c}": rows[c]["falls"] / stress["episodes"] for c in conditions}
+    try:
+        return {f"stress/{c}": float(rows[c]["falls"]) / float(stress["episodes"]) for c in conditions}
+    except (KeyError, TypeError, ValueError, ZeroDivisionError):
+        raise ValueError(f"{where}: a condition without a number of falls, or no episode count") from None
 
 
 def equal_time_metrics(t: float) -> dict[str, tuple[str, bool, float]]:

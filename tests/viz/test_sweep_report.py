@@ -124,6 +124,13 @@ def test_a_sweep_with_a_stress_test_compares_falls_under_each_condition(tmp_path
     assert _compare(str(sweep), "--out", str(tmp_path / "cmp")) == 2
     err = capsys.readouterr().err
     assert "stress/metrics.json: the stress test has no condition 'kp_0.8'" in err and err.count("\n") == 1
+    status["evaluate"]["stress"] = ["push_150"]
+    (sweep / "sweep.json").write_text(json.dumps(status))
+    broken = sweep / "a-s0" / "eval-omni" / "stress" / "metrics.json"
+    broken.write_text(json.dumps({**json.loads(broken.read_text()), "episodes": "ten"}))
+    assert _compare(str(sweep), "--out", str(tmp_path / "cmp")) == 2
+    err = capsys.readouterr().err
+    assert "a-s0/eval-omni/stress/metrics.json: a condition without a number of falls" in err
 
 
 def test_the_per_second_view_reads_every_run_at_the_shortest_runs_wall_time(tmp_path):
