@@ -115,39 +115,49 @@ def _die_with_parent() -> None:  # pragma: no cover - runs in the child between 
         ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
 
 
-def _wait(proc: subprocess.Popen) -> int:
-    """Wait for ``proc`` in short polls, so that Ray's cancellation arrives within a second.
+#: the file a stopping sweep writes into its folder; every trial polls it, since Ray's cancellation can miss
+#: a task that is just starting (seen once: a trial started as the sweep was stopped and trained on)
+STOP_FILE = ".stopping"
+
+
+def _wait(proc: subprocess.Popen, stop_file: Path) -> int:
+    """Wait for ``proc`` in short polls, so that a cancellation arrives within a second.
 
     Ray cancels a running task by raising an exception asynchronously in its thread, which a blocking wait
-    would hold off until the child exits.
+    would hold off until the child exits; ``stop_file`` appearing raises the same ``KeyboardInterrupt``.
     """
     while True:
         try:
             return proc.wait(timeout=1.0)
         except subprocess.TimeoutExpired:
-            continue
+            if stop_file.exists():
+                raise KeyboardInterrupt(f"{stop_file} appeared") from None
 
 
 def execute_trial(name: str, commands: list[list[str]], run_dir: str, cpus: int, evaluate: Evaluation) -> dict:
     """Run a trial's commands one after another (in a Ray worker); their output goes to ``run_dir/sweep.log``.
 
-    A cancellation (Ray raises KeyboardInterrupt in the task) is passed on to the running command as SIGTERM,
-    which stops ``biped train`` at a checkpoint; the trial resumes from it on the next sweep. A training
-    that stopped before its steps (a signal) is not evaluated.
+    A cancellation (Ray raises KeyboardInterrupt in the task, or the sweep folder's :data:`STOP_FILE`
+    appears) is passed on to the running command as SIGTERM, which stops ``biped train`` at a checkpoint;
+    the trial resumes from it on the next sweep. With the stop file there, no further command starts. A
+    training that stopped before its steps (a signal) is not evaluated.
     """
     run_path = Path(run_dir)
+    stop_file = run_path.parent / STOP_FILE
     run_path.mkdir(parents=True, exist_ok=True)
     env = {**os.environ, "OMP_NUM_THREADS": str(cpus), "MKL_NUM_THREADS": str(cpus)}
     t0 = time.time()
     summary: dict[str, Any] = {}
     with open(run_path / "sweep.log", "a") as log:
         for argv in commands:
+            if stop_file.exists():
+                return {"name": name, "rc": 0, "interrupted": True, "seconds": time.time() - t0}
             log.write(f"\n$ {' '.join(argv)}\n")
             log.flush()
             proc = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT, env=env,
                                     preexec_fn=_die_with_parent)  # noqa: PLW1509 - only prctl, async-signal-safe
             try:
-                rc = _wait(proc)
+                rc = _wait(proc, stop_file)
             except BaseException:
                 proc.send_signal(signal.SIGTERM)
                 proc.wait()
@@ -205,6 +215,7 @@ def run_sweep(plan: SweepPlan, out: Path, address: str | None = None, cpus: int 
     if not todo:
         return _status(plan, states, results)
     ray = _import_ray()
+    (out / STOP_FILE).unlink(missing_ok=True)  # a stop of an earlier run
     cores = _start_ray(ray, address, cpus)
     try:
         if cores < plan.cpus_per_trial:
@@ -223,6 +234,7 @@ def run_sweep(plan: SweepPlan, out: Path, address: str | None = None, cpus: int 
             if not stopping:
                 stopping = True
                 report("sweep: stopping every running trial at a checkpoint (run the sweep again to resume)")
+                (out / STOP_FILE).touch()
                 for ref in pending:
                     ray.cancel(ref, force=False)
 
@@ -247,6 +259,7 @@ def run_sweep(plan: SweepPlan, out: Path, address: str | None = None, cpus: int 
                 signal.signal(s, handler)
     finally:
         ray.shutdown()
+        (out / STOP_FILE).unlink(missing_ok=True)
     return _status(plan, states, results)
 
 

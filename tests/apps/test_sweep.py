@@ -223,3 +223,27 @@ def test_cancelling_a_running_trial_passes_sigterm_to_its_command(tmp_path):
     finally:
         ray.shutdown()
     assert marker.exists()  # the command got SIGTERM (biped train stops at a checkpoint on it)
+
+
+def test_the_sweeps_stop_file_stops_a_running_trial_and_starts_no_other_command(tmp_path):
+    import threading
+    import time
+
+    from biped.apps.sweep import STOP_FILE, execute_trial
+    from biped.apps.sweep_plan import Evaluation
+
+    run_dir, marker = tmp_path / "t", tmp_path / "got-sigterm"
+    child = ("import signal, sys, time\n"
+             f"def stop(*_): open({str(marker)!r}, 'w'); sys.exit(0)\n"
+             "signal.signal(signal.SIGTERM, stop)\n"
+             "time.sleep(60)\n")
+    later = f"open({str(tmp_path / 'second-ran')!r}, 'w')"
+    threading.Timer(1.5, (tmp_path / STOP_FILE).touch).start()  # what a stopping sweep writes
+    t0 = time.time()
+    with pytest.raises(KeyboardInterrupt, match=STOP_FILE):
+        execute_trial("t", [[sys.executable, "-c", child, "train"], [sys.executable, "-c", later, "analyze"]],
+                      str(run_dir), 1, Evaluation())
+    assert marker.exists() and not (tmp_path / "second-ran").exists() and time.time() - t0 < 30
+    # with the file still there, a trial that has not started runs nothing
+    result = execute_trial("u", [[sys.executable, "-c", later, "analyze"]], str(tmp_path / "u"), 1, Evaluation())
+    assert result["interrupted"] and not (tmp_path / "second-ran").exists()
