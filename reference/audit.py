@@ -71,13 +71,6 @@ def pinocchio_states(
     return q, v, a
 
 
-def _support_distances(
-    points: np.ndarray, T_feet: np.ndarray, contact: np.ndarray, sole_size: tuple[float, float]
-) -> np.ndarray:
-    """Signed distance of each point to the hull of its sample's soles in contact (``-inf`` in flight)."""
-    return support_margins(points, T_feet[:, 0], T_feet[:, 1], contact, sole_size)
-
-
 def audit_walk(
     kin: RobotKinematics,
     walk: Mapping[str, np.ndarray],
@@ -101,7 +94,7 @@ def audit_walk(
     c = kin.centroidal_trajectory(q, v, a)
     zmp = zmp_from_centroidal(c.p_world_com, c.dh_linear, c.dh_angular, kin.mass, ground_z)
     T_feet = footprint_poses(np.asarray(walk["feet_pos"], np.float64), np.asarray(walk["feet_yaw"], np.float64))
-    distance = _support_distances(zmp, T_feet, np.asarray(walk["contact"], bool), sole_size)
+    distance = support_margins(zmp, T_feet, np.asarray(walk["contact"], bool), sole_size)
     stored_error = np.linalg.norm(np.asarray(walk["zmp"], np.float64) - zmp, axis=1)
     ratio = (np.abs(np.asarray(walk["qd"], np.float64)) / np.asarray(max_velocity)).max(axis=1)
     return WalkAudit(zmp, distance, stored_error, ratio)

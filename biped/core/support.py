@@ -92,50 +92,49 @@ def polygon_signed_distance(p: np.ndarray, polygon: np.ndarray) -> float:
 _ON_EDGE = 1e-12
 
 
-def support_margins(p_world: np.ndarray, T_world_left: np.ndarray, T_world_right: np.ndarray,
-                    contact: np.ndarray, sole_size: tuple[float, float], chunk: int = 2048) -> np.ndarray:
+def support_margins(p_world: np.ndarray, T_world_feet: np.ndarray, contact: np.ndarray,
+                    sole_size: tuple[float, float], chunk: int = 2048) -> np.ndarray:
     r"""Signed distances ``(T,)`` [m] of points ``(T, 2)`` to their own support polygons, without a loop.
 
     What :func:`support_polygon` and :func:`polygon_signed_distance` give sample by sample (> 0 inside,
-    ``-inf`` in flight), batched; NaN where the point or a sole in contact is not finite. Sole frames are
-    ``(T, 4, 4)``, ``contact`` is ``(T, 2)`` bool (left, right). The hull is never built: the directed edge
-    between corners ``a_i`` and ``a_j`` of the soles in contact lies on the counter-clockwise hull when no
-    corner is right of it,
+    ``-inf`` in flight), batched; NaN where the point or a sole in contact is not finite. The sole frames
+    ``T_world_feet`` are ``(T, 2, 4, 4)`` and ``contact`` is ``(T, 2)`` bool, both left then right. The hull
+    is never built: the directed edge between corners ``a_i`` and ``a_j`` of the soles in contact lies on the
+    counter-clockwise hull when no corner is right of it,
 
     .. math::
 
         (a_j - a_i) \times (a_k - a_i) \ge 0 \quad \forall k,
 
-    and the distances of :func:`edge_signed_distances` are taken over those edges only (collinear corners
-    add sub-edges of a hull edge, which change neither the inside test nor the nearest boundary point).
+    and :func:`edge_signed_distances` is taken over those edges, the other slots repeating one of them
+    (collinear corners add sub-edges of a hull edge, which change neither the inside test nor the nearest
+    boundary point).
     """
     p = np.asarray(p_world, dtype=np.float64).reshape(-1, 2)
     contact = np.asarray(contact, dtype=bool).reshape(-1, 2)
+    T_world_feet = np.asarray(T_world_feet, dtype=np.float64)
     out = np.full(len(p), np.nan)
     for start in range(0, len(p), chunk):
         rows = slice(start, start + chunk)
-        corners = np.concatenate([sole_corners(T_world_left[rows], sole_size),
-                                  sole_corners(T_world_right[rows], sole_size)], axis=1)  # (n, 8, 2)
+        corners = sole_corners(T_world_feet[rows], sole_size).reshape(-1, 8, 2)  # both soles' corners
+        n = len(corners)
         used = np.repeat(contact[rows], 4, axis=1)  # (n, 8)
-        a = corners[:, :, None, :]  # a_i
-        e = corners[:, None, :, :] - a  # a_j - a_i: (n, 8, 8, 2)
+        a = np.broadcast_to(corners[:, :, None, :], (n, 8, 8, 2))  # a_i
+        e = corners[:, None, :, :] - a  # a_j - a_i
         rel = corners[:, None, None, :, :] - a[:, :, :, None, :]  # a_k - a_i: (n, 8, 8, 8, 2)
         right_of = e[..., None, 0] * rel[..., 1] - e[..., None, 1] * rel[..., 0] < -_ON_EDGE
-        length = np.linalg.norm(e, axis=-1)
         hull = (~(right_of & used[:, None, None, :]).any(axis=-1) & used[:, :, None] & used[:, None, :]
-                & (length > 0.0))  # (n, 8, 8)
-        q = p[rows][:, None, None, :] - a  # p - a_i
-        safe = np.where(hull, length, 1.0)
-        line = (e[..., 0] * q[..., 1] - e[..., 1] * q[..., 0]) / safe
-        s = np.clip((q[..., 0] * e[..., 0] + q[..., 1] * e[..., 1]) / safe**2, 0.0, 1.0)
-        boundary = np.linalg.norm(q - s[..., None] * e, axis=-1)
-        inside = np.all(np.where(hull, line, np.inf) >= 0.0, axis=(1, 2))
-        margin = np.where(inside, np.where(hull, line, np.inf).min(axis=(1, 2)),
-                          -np.where(hull, boundary, np.inf).min(axis=(1, 2)))
-        margin = np.where(contact[rows].any(axis=1), margin, -np.inf)
+                & (np.linalg.norm(e, axis=-1) > 0.0)).reshape(n, 64)
+        vertices, edges = a.reshape(n, 64, 2), e.reshape(n, 64, 2)
+        has_hull = hull.any(axis=1)
+        first = hull.argmax(axis=1)  # the slot every non-hull slot repeats (a unit edge where there is none)
+        pad_vertex = np.where(has_hull[:, None], vertices[np.arange(n), first], 0.0)
+        pad_edge = np.where(has_hull[:, None], edges[np.arange(n), first], [1.0, 0.0])
+        margin = edge_signed_distances(p[rows], np.where(hull[..., None], vertices, pad_vertex[:, None]),
+                                       np.where(hull[..., None], edges, pad_edge[:, None]))
+        in_contact = contact[rows].any(axis=1)
+        margin = np.where(in_contact, margin, -np.inf)
         # no point, a sole frame that is not finite, or no polygon (a degenerate sole): no margin
         defined = np.isfinite(p[rows]).all(axis=1) & (np.isfinite(corners).all(axis=2) | ~used).all(axis=1)
-        defined &= hull.any(axis=(1, 2)) | ~contact[rows].any(axis=1)
-        out[rows] = np.where(defined, margin, np.nan)
+        out[rows] = np.where(defined & (has_hull | ~in_contact), margin, np.nan)
     return out
-

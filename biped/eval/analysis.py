@@ -50,12 +50,6 @@ def _segment_runs(segment: np.ndarray) -> list[slice]:
     return [slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
 
 
-def _support_margins(p_world_zmp: np.ndarray, T_feet: np.ndarray, contact: np.ndarray,
-                     sole_size: tuple[float, float]) -> np.ndarray:
-    """Signed distance [m] of each ZMP sample to its support polygon: > 0 inside, −inf in flight, NaN if no ZMP."""
-    return support_margins(p_world_zmp, T_feet[:, 0], T_feet[:, 1], contact, sole_size)
-
-
 @dataclass
 class TraceAnalysis:
     """Everything derived from one :class:`Trace`, per sample (``T``) or per touch-down (``M``).
@@ -214,9 +208,9 @@ def analyze_trace(trace: Trace, sole_size: tuple[float, float] | None = None,
     T = len(trace)
     feet, com, zmp = centroidal_quantities(trace.qpos, trace.qvel, trace.dt, trace.segment, kin)
     contact = trace.contact.astype(bool)
-    margin_c = _support_margins(zmp, feet, contact, size)
-    margin_cop = None if trace.p_world_cop is None else _support_margins(trace.p_world_cop, feet, contact, size)
-    margin_plan = None if trace.zmp_planned is None else _support_margins(trace.zmp_planned, feet, contact, size)
+    margin_c = support_margins(zmp, feet, contact, size)
+    margin_cop = None if trace.p_world_cop is None else support_margins(trace.p_world_cop, feet, contact, size)
+    margin_plan = None if trace.zmp_planned is None else support_margins(trace.zmp_planned, feet, contact, size)
     roll, pitch, _ = roll_pitch_yaw(Rotation.from_quat(trace.qpos[:, 3:7], scalar_first=True).as_matrix())
     start = np.zeros(T, dtype=bool)
     start[0] = True

@@ -25,7 +25,7 @@ def test_margins_by_hand():
     left, right = _frames(np.tile([0.0, 0.1, 0.0], (n, 1))), _frames(np.tile([0.0, -0.1, 0.0], (n, 1)))
     points = np.array([[0.0, 0.0], [0.3, 0.0], [0.0, 0.1], [0.0, 0.0], [np.nan, 0.0], [0.2, 0.25]])
     contact = np.array([[True, True], [True, True], [True, False], [False, False], [True, True], [True, True]])
-    margins = support_margins(points, left, right, contact, SOLE)
+    margins = support_margins(points, np.stack([left, right], axis=1), contact, SOLE)
     assert margins[0] == pytest.approx(0.1)  # the nearest edges are the front and back, 0.1 away
     assert margins[1] == pytest.approx(-0.2)  # 0.2 in front of the front edge
     assert margins[2] == pytest.approx(0.05)  # the left sole's centre, single support: half its width
@@ -33,9 +33,10 @@ def test_margins_by_hand():
     assert margins[5] == pytest.approx(-np.hypot(0.1, 0.1))  # beyond the front-left corner (0.1, 0.15)
     # a sole frame that is not finite gives no margin where that sole is in contact, and counts nowhere else
     left[1, 0, 3] = np.nan
-    margins = support_margins(points[:2], left[:2], right[:2], [[True, True], [False, True]], SOLE)
-    assert margins[0] == pytest.approx(0.1) and np.isnan(support_margins(points[1:2], left[1:2], right[1:2],
-                                                                         [[True, True]], SOLE)[0])
+    feet = np.stack([left, right], axis=1)
+    margins = support_margins(points[:2], feet[:2], [[True, True], [False, True]], SOLE)
+    assert margins[0] == pytest.approx(0.1) and np.isnan(support_margins(points[1:2], feet[1:2], [[True, True]],
+                                                                         SOLE)[0])
     assert margins[1] == pytest.approx(-np.hypot(0.2, 0.05))  # right sole only: x <= 0.1, y <= -0.05
 
 
@@ -55,7 +56,7 @@ def test_margins_equal_the_hull_built_sample_by_sample():
     contact = rng.uniform(size=(n, 2)) < 0.7
     points = rng.uniform(-0.4, 0.4, size=(n, 2))
     T_left, T_right = _frames(left), _frames(right)
-    batched = support_margins(points, T_left, T_right, contact, SOLE, chunk=700)
+    batched = support_margins(points, np.stack([T_left, T_right], axis=1), contact, SOLE, chunk=700)
     looped = [polygon_signed_distance(p, support_polygon(a, b, bool(c[0]), bool(c[1]), SOLE))
               for p, a, b, c in zip(points, T_left, T_right, contact, strict=True)]
     np.testing.assert_allclose(batched, looped, atol=1e-12)
