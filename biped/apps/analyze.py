@@ -182,6 +182,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--steps", type=number_arg(int, AT_LEAST_ONE), default=1800,
                         help="policy steps per episode (default 1800 = 3 x 600)")
     parser.add_argument("--seed", type=number_arg(int, NON_NEGATIVE), default=0)
+    parser.add_argument("--methods", nargs="+", default=None, metavar="METHOD",
+                        help="sweep folders: compare only these methods, in this order (default: all)")
     parser.add_argument("--reps", type=number_arg(int, AT_LEAST_ONE), default=2000,
                         help="sweep folders: bootstrap resamples of each interval (default 2000)")
     parser.add_argument("--run", default=None, metavar="DIR", help="training run folder: plot its metrics.csv")
@@ -212,13 +214,15 @@ def run(args: argparse.Namespace) -> int:
                          f"{args.compare[sweeps.index(False)]} is not a sweep folder")
     if args.compare and all(sweeps):
         out = Path(args.out or Path(args.compare[0]) / "compare")
-        result = compare_sweep(args.compare, out, reps=args.reps)
+        result = compare_sweep(args.compare, out, reps=args.reps, methods=args.methods)
         if args.json:
             print(json_text(result))
         else:
             n = len(result["methods"])
             print(f"compared {n} method{'s' if n != 1 else ''} across seeds: {out / 'compare.md'}")
         return 0
+    if args.methods is not None:
+        raise ValueError("--methods picks methods of sweep folders: give --compare SWEEP...")
     if args.compare:
         out = Path(args.out or "runs/analyze/compare")
         result = compare_dirs(args.compare, out)

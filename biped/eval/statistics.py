@@ -79,12 +79,19 @@ def interval_estimates(scores: Mapping[str, np.ndarray], reps: int = 2000, seed:
 
 def probability_of_improvement(scores: Mapping[str, np.ndarray], higher_is_better: bool = True, reps: int = 2000,
                                seed: int = 0) -> dict[tuple[str, str], tuple[float, float, float]]:
-    """``(P(X > Y), low, high)`` for every ordered pair of methods X ≠ Y: "X is better than Y"."""
+    """``(P(X > Y), low, high)`` for every ordered pair of methods X ≠ Y: "X is better than Y".
+
+    rliable bootstraps each unordered pair once and the reverse is its mirror, ``P(Y > X) = 1 - P(X > Y)``
+    with the interval ``[1 - high, 1 - low]``: on every resample the statistic of ``(Y, X)`` is one minus that
+    of ``(X, Y)`` (a tie counts one half either way), so the two bootstrap distributions are mirror images,
+    and half the resampling is spent.
+    """
     library, metrics = _rliable()
     checked = _checked(scores, "probability_of_improvement")
     sign = 1.0 if higher_is_better else -1.0
+    names = list(checked)
     pairs = {f"{x}|{y}": (sign * checked[x][:, None], sign * checked[y][:, None])
-             for x in checked for y in checked if x != y}
+             for i, x in enumerate(names) for y in names[i + 1:]}
     if not pairs:
         return {}
     with _seeded(seed) as rng:
@@ -93,8 +100,10 @@ def probability_of_improvement(scores: Mapping[str, np.ndarray], higher_is_bette
     out = {}
     for key in pairs:
         x, y = key.split("|")
-        low, high = np.asarray(intervals[key]).ravel()[:2]
-        out[(x, y)] = (float(points[key]), float(low), float(high))
+        point = float(points[key])
+        low, high = (float(v) for v in np.asarray(intervals[key]).ravel()[:2])
+        out[(x, y)] = (point, low, high)
+        out[(y, x)] = (1.0 - point, 1.0 - high, 1.0 - low)
     return out
 
 

@@ -139,17 +139,20 @@ def _sweep_status(sweep_dir: Path) -> dict[str, Any]:
     return read_json(sweep_dir / "sweep.json")
 
 
-def compare_sweep(sweep_dirs: str | Path | Sequence[str | Path], out_dir: str | Path,
-                  reps: int = 2000) -> dict[str, Any]:
+def compare_sweep(sweep_dirs: str | Path | Sequence[str | Path], out_dir: str | Path, reps: int = 2000,
+                  methods: Sequence[str] | None = None) -> dict[str, Any]:
     """Write the comparison of the methods of one or more sweeps into ``out_dir``; returns ``compare.json``'s content.
 
     Several sweeps pool their finished trials by method, so an ablation sweep can be read against the
     comparison's full method, or a measured setting against the default that another sweep ran. They must
     evaluate alike (scenario, episodes, steps, seed), and one method's seed may come from one sweep only.
+    ``methods`` keeps only these, in this order (an ablation against the full method, without the rest of
+    the comparison); None keeps every method.
 
     Raises:
         FileNotFoundError: Not a sweep folder (no ``sweep.json``), or no trial finished (one line).
-        ValueError: Sweeps evaluated differently, or one trial of a method in two sweeps (one line).
+        ValueError: Sweeps evaluated differently, one trial of a method in two sweeps, or a method in
+            ``methods`` without a finished trial (one line).
     """
     dirs = [Path(sweep_dirs)] if isinstance(sweep_dirs, (str, Path)) else [Path(d) for d in sweep_dirs]
     out_dir = Path(out_dir)
@@ -183,6 +186,12 @@ def compare_sweep(sweep_dirs: str | Path | Sequence[str | Path], out_dir: str | 
             runs.setdefault(trial["method"], []).append(cols)
     if not scores:
         raise FileNotFoundError(f"{', '.join(map(str, dirs))}: no trial has finished its training and evaluation yet")
+    if methods is not None:
+        missing = [m for m in methods if m not in scores]
+        if missing or len(set(methods)) != len(methods) or not methods:
+            raise ValueError(f"methods {list(methods)}: each must be named once and have a finished trial; "
+                             f"{', '.join(map(str, dirs))} have {', '.join(scores)}")
+        scores, runs = {m: scores[m] for m in methods}, {m: runs[m] for m in methods}
     equal_time = min(float(c["wall_time"][-1]) for cols in runs.values() for c in cols)
     metrics |= equal_time_metrics(equal_time)
     for method, rows in scores.items():

@@ -29,6 +29,23 @@ def test_probability_of_improvement_by_hand():
     assert probability_of_improvement({"only": [1.0]}) == {}
 
 
+def test_the_reverse_pair_is_the_mirror_and_agrees_with_rliables_own_bootstrap_of_it():
+    from rliable import library, metrics
+
+    from biped.eval.statistics import _seeded
+
+    a, b = np.array([0.1, 0.4, 0.2, 0.9, 0.5]), np.array([0.3, 0.3, 0.8, 0.6, 0.7])
+    poi = probability_of_improvement({"a": a, "b": b}, reps=3000, seed=2)
+    point, low, high = poi[("a", "b")]
+    assert point == pytest.approx(9 / 25)  # of 25 pairs a wins 9: 0.4 and 0.5 beat both 0.3s, 0.9 beats all
+    assert poi[("b", "a")] == pytest.approx((1.0 - point, 1.0 - high, 1.0 - low), abs=1e-12)
+    with _seeded(5) as rng:  # rliable bootstrapping (b, a) itself, on its own resamples
+        points, intervals = library.get_interval_estimates({"b|a": (b[:, None], a[:, None])},
+                                                           metrics.probability_of_improvement, reps=3000, **rng)
+    assert float(points["b|a"]) == pytest.approx(1.0 - point)
+    assert np.ravel(intervals["b|a"])[:2] == pytest.approx([1.0 - high, 1.0 - low], abs=0.05)
+
+
 def test_curve_bands_interpolate_and_do_not_extrapolate():
     x = np.array([0.0, 10.0])
     bands = curve_intervals({"m": [(x, np.array([0.0, 10.0])), (x, np.array([0.0, 10.0]))],

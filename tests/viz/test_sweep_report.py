@@ -84,6 +84,31 @@ def test_several_sweeps_pool_their_methods_and_must_evaluate_alike(tmp_path, cap
     assert "is not a sweep folder" in capsys.readouterr().err
 
 
+def test_methods_keeps_only_those_in_their_order_and_a_name_without_trials_is_one_line(tmp_path, capsys):
+    trials = {"a-s0": ("a", 1.0, 0), "a-s1": ("a", 3.0, 2), "b-s0": ("b", 5.0, 10), "c-s0": ("c", 7.0, 4),
+              "c-s1": ("c", 9.0, 6)}
+    for name, (_, ret, falls) in trials.items():
+        _trial(tmp_path / "s" / name, [ret] * 10, falls, 0.1)
+    (tmp_path / "s" / "sweep.json").write_text(json.dumps(
+        {"name": "s", "evaluate": {"scenario": "omni"},
+         "trials": {n: {"method": t[0], "state": "done"} for n, t in trials.items()}}))
+    out = tmp_path / "cmp"
+    assert _compare(str(tmp_path / "s"), "--methods", "c", "a", "--out", str(out)) == 0
+    result = json.loads((out / "compare.json").read_text())
+    assert list(result["methods"]) == ["c", "a"] and set(result["scores"]) == {"c", "a"}
+    assert set(result["probability_of_improvement"]["return"]) == {"c > a", "a > c"}
+    assert result["probability_of_improvement"]["return"]["c > a"][0] == 1.0
+    md = (out / "compare.md").read_text()
+    assert md.index("| c | 2 |") < md.index("| a | 2 |") and "| b |" not in md
+    for bad in (["x"], ["a", "a"]):
+        assert _compare(str(tmp_path / "s"), "--methods", *bad) == 2
+        err = capsys.readouterr().err
+        assert "must be named once and have a finished trial" in err and "have a, b, c" in err
+        assert err.count("\n") == 1
+    assert main(["analyze", "--compare", str(tmp_path / "s" / "a-s0"), "--methods", "a"]) == 2
+    assert "--methods picks methods of sweep folders" in capsys.readouterr().err
+
+
 def test_not_a_sweep_folder_or_nothing_finished_is_one_line(tmp_path, capsys):
     (tmp_path / "s").mkdir()
     (tmp_path / "s" / "sweep.json").write_text(json.dumps({"name": "x", "evaluate": {"scenario": "omni"},
