@@ -33,6 +33,12 @@ FINAL_METRICS: dict[str, tuple[str, bool, float]] = {
     "time_to_walk_s": ("time to walk [min]", False, 1 / 60),
     "samples_per_s": ("samples/s", True, 1.0),
 }
+#: the initial-state agent's distribution at the end (last 5 iterations), reported where every run has one
+START_METRICS: dict[str, tuple[str, bool, float]] = {
+    "init_state/effective_candidates": ("start agent: effective starts, exp H(p)", True, 1.0),
+    "init_state/max_prob": ("start agent: largest start probability", False, 1.0),
+    "init_state/min_prob": ("start agent: smallest start probability", True, 1.0),
+}
 #: curve panels: label → columns summed
 CURVES = (("episode return", ("episode/return",)), ("episode length [steps]", ("episode/length",)),
           ("training \\|vx\\| + \\|vy\\| error [m/s]", ("episode/vx_abs_err", "episode/vy_abs_err")))
@@ -53,6 +59,11 @@ def trial_scores(cols: dict[str, np.ndarray], metrics: dict[str, Any]) -> dict[s
         "time_to_walk_s": summary["time_to_walk_s"] if walked else summary["wall_time"],
         "samples_per_s": summary["samples_per_s"], "walked": float(walked),
     }
+
+
+def start_scores(cols: dict[str, np.ndarray], last: int = 5) -> dict[str, float]:
+    """The initial-state agent's :data:`START_METRICS` over a run's ``last`` rows; {} for a run without the agent."""
+    return {k: float(np.nanmean(cols[k][-last:])) for k in START_METRICS if k in cols and np.isfinite(cols[k]).any()}
 
 
 def stress_metrics(conditions: Sequence[str]) -> dict[str, tuple[str, bool, float]]:
@@ -182,6 +193,7 @@ def compare_sweep(sweep_dirs: str | Path | Sequence[str | Path], out_dir: str | 
             if stress:
                 stress_dir = run_dir / evaluation / STRESS_FOLDER
                 row |= stress_scores(read_stress(stress_dir), stress, stress_dir / "metrics.json")
+            row |= start_scores(cols)
             scores.setdefault(trial["method"], []).append(row)
             runs.setdefault(trial["method"], []).append(cols)
     if not scores:
@@ -194,6 +206,8 @@ def compare_sweep(sweep_dirs: str | Path | Sequence[str | Path], out_dir: str | 
         scores, runs = {m: scores[m] for m in methods}, {m: runs[m] for m in methods}
     equal_time = min(float(c["wall_time"][-1]) for cols in runs.values() for c in cols)
     metrics |= equal_time_metrics(equal_time)
+    starts = [k for k in START_METRICS if all(k in row for rows in scores.values() for row in rows)]
+    metrics |= {k: START_METRICS[k] for k in starts}
     for method, rows in scores.items():
         for row, cols in zip(rows, runs[method], strict=True):
             row |= equal_time_scores(cols, equal_time)
@@ -232,6 +246,10 @@ def compare_sweep(sweep_dirs: str | Path | Sequence[str | Path], out_dir: str | 
     if stress:
         lines += [f"## Under perturbation: `biped stress`, {e.get('episodes')} robots × {e.get('steps')} steps", "",
                   *table(list(stress_metrics(stress)))]
+    if starts:
+        lines += ["## The initial-state agent at the end of training", "",
+                  "Its distribution over the start cells, over the last 5 iterations: exp H(p) is K for a uniform "
+                  "distribution over K cells, 1 for a single cell.", "", *table(starts)]
     for key, pairs in improvement.items():
         lines += [f"## P(row better than column): {metrics[key][0]}", "",
                   "| | " + " | ".join(methods) + " |", "|---|" + "---|" * len(methods)]

@@ -13,17 +13,19 @@ def _compare(*args: str) -> int:
     return main(["analyze", "--compare", *args, "--reps", "100"])
 
 
-def _trial(folder, returns, falls, vx_err, walk_at=None):
+def _trial(folder, returns, falls, vx_err, walk_at=None, extra=None):
+    """A hand-made trial; ``extra`` maps more metrics.csv columns to their values per row."""
     folder.mkdir(parents=True)
+    extra = extra or {}
     cols = ["iteration", "samples", "wall_time", "episode/length", "episode/return", "reward/contact_phase",
-            "episode/vx_abs_err", "episode/vy_abs_err", "episode/wz_abs_err"]
+            "episode/vx_abs_err", "episode/vy_abs_err", "episode/wz_abs_err", *extra]
     with (folder / "metrics.csv").open("w", newline="") as fh:
         writer = csv.writer(fh)
         writer.writerow(cols)
         for i, ret in enumerate(returns, start=1):
             walking = walk_at is not None and i >= walk_at
             writer.writerow([i, i * 1000, i * 2.0, 600 if walking else 100, ret, 0.9 if walking else 0.5, 0.1, 0.1,
-                             0.1])
+                             0.1, *(v[i - 1] for v in extra.values())])
     (folder / "eval-omni").mkdir()
     (folder / "eval-omni" / "metrics.json").write_text(json.dumps(
         {"falls": falls, "episodes": 10, "vx_abs_err": vx_err, "vy_abs_err": 0.2, "wz_abs_err": 0.1}))
@@ -107,6 +109,32 @@ def test_methods_keeps_only_those_in_their_order_and_a_name_without_trials_is_on
         assert err.count("\n") == 1
     assert main(["analyze", "--compare", str(tmp_path / "s" / "a-s0"), "--methods", "a"]) == 2
     assert "--methods picks methods of sweep folders" in capsys.readouterr().err
+
+
+def test_the_start_agents_distribution_is_reported_where_every_run_has_one(tmp_path):
+    def agent(effective):  # rows 1-10: exp H(p) = effective + row; the last 5 rows' mean is effective + 8
+        return {"init_state/effective_candidates": [effective + i for i in range(1, 11)],
+                "init_state/max_prob": [0.5] * 5 + [0.2] * 5, "init_state/min_prob": [0.01] * 10}
+
+    trials = {"m-s0": ("m", agent(1.0)), "m-s1": ("m", agent(3.0)), "f-s0": ("f", agent(10.0)), "p-s0": ("p", None)}
+    for name, (_, extra) in trials.items():
+        _trial(tmp_path / "s" / name, [1.0] * 10, 0, 0.1, extra=extra)
+    (tmp_path / "s" / "sweep.json").write_text(json.dumps(
+        {"name": "s", "evaluate": {"scenario": "omni"},
+         "trials": {n: {"method": t[0], "state": "done"} for n, t in trials.items()}}))
+    assert _compare(str(tmp_path / "s"), "--methods", "m", "f", "--out", str(tmp_path / "mf")) == 0
+    result = json.loads((tmp_path / "mf" / "compare.json").read_text())
+    assert result["iqm"]["init_state/effective_candidates"]["m"][0] == pytest.approx(10.0)  # (1 + 8 + 3 + 8) / 2
+    assert result["iqm"]["init_state/effective_candidates"]["f"][0] == pytest.approx(18.0)
+    assert result["iqm"]["init_state/max_prob"]["m"][0] == pytest.approx(0.2)
+    assert result["probability_of_improvement"]["init_state/effective_candidates"]["f > m"][0] == 1.0
+    md = (tmp_path / "mf" / "compare.md").read_text()
+    assert "## The initial-state agent at the end of training" in md and "largest start probability" in md
+    # a method without the agent (ppo): no such table, and nothing called undefined
+    assert _compare(str(tmp_path / "s"), "--out", str(tmp_path / "all")) == 0
+    result = json.loads((tmp_path / "all" / "compare.json").read_text())
+    assert "init_state/max_prob" not in result["iqm"] and result["undefined"] == []
+    assert "initial-state agent" not in (tmp_path / "all" / "compare.md").read_text()
 
 
 def test_not_a_sweep_folder_or_nothing_finished_is_one_line(tmp_path, capsys):
