@@ -86,7 +86,7 @@ def probability_of_improvement(scores: Mapping[str, np.ndarray], higher_is_bette
     of ``(X, Y)`` (a tie counts one half either way), so the two bootstrap distributions are mirror images,
     and half the resampling is spent.
     """
-    library, metrics = _rliable()
+    library, _ = _rliable()
     checked = _checked(scores, "probability_of_improvement")
     sign = 1.0 if higher_is_better else -1.0
     names = list(checked)
@@ -95,8 +95,7 @@ def probability_of_improvement(scores: Mapping[str, np.ndarray], higher_is_bette
     if not pairs:
         return {}
     with _seeded(seed) as rng:
-        points, intervals = library.get_interval_estimates(pairs, metrics.probability_of_improvement, reps=reps,
-                                                           **rng)
+        points, intervals = library.get_interval_estimates(pairs, _mann_whitney, reps=reps, **rng)
     out = {}
     for key in pairs:
         x, y = key.split("|")
@@ -105,6 +104,18 @@ def probability_of_improvement(scores: Mapping[str, np.ndarray], higher_is_bette
         out[(x, y)] = (point, low, high)
         out[(y, x)] = (1.0 - point, 1.0 - high, 1.0 - low)
     return out
+
+
+def _mann_whitney(scores_x: np.ndarray, scores_y: np.ndarray) -> float:
+    """P(X > Y) of ``(runs, tasks)`` scores: rliable's ``metrics.probability_of_improvement`` as one expression.
+
+    rliable calls scipy's ``mannwhitneyu`` per task, which also computes a p-value that is thrown away: about
+    1.5 ms a call, and a bootstrap calls it once per resample, pair and metric. Every task has the same ``n m``
+    pairs, so the mean over tasks of the per-task statistic is the mean over all of them. A test checks it
+    against rliable.
+    """
+    x, y = scores_x[:, None, :], scores_y[None, :, :]
+    return float(np.mean((x > y) + 0.5 * (x == y)))
 
 
 def _column_iqm(scores: np.ndarray) -> np.ndarray:

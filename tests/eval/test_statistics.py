@@ -46,6 +46,19 @@ def test_the_reverse_pair_is_the_mirror_and_agrees_with_rliables_own_bootstrap_o
     assert np.ravel(intervals["b|a"])[:2] == pytest.approx([1.0 - high, 1.0 - low], abs=0.05)
 
 
+def test_the_mann_whitney_statistic_is_rliables_with_ties_and_unequal_runs():
+    from rliable import metrics
+
+    from biped.eval.statistics import _mann_whitney
+
+    rng = np.random.default_rng(3)
+    for n, m, tasks in ((3, 3, 1), (2, 5, 1), (4, 3, 2)):
+        x, y = rng.integers(0, 4, (n, tasks)).astype(float), rng.integers(0, 4, (m, tasks)).astype(float)  # ties
+        assert _mann_whitney(x, y) == pytest.approx(metrics.probability_of_improvement(x, y), abs=1e-12)
+    same = np.array([[1.0], [2.0], [2.0]])
+    assert _mann_whitney(same, same) == 0.5  # rliable's special case, which the formula gives by symmetry
+
+
 def test_curve_bands_interpolate_and_do_not_extrapolate():
     x = np.array([0.0, 10.0])
     bands = curve_intervals({"m": [(x, np.array([0.0, 10.0])), (x, np.array([0.0, 10.0]))],
