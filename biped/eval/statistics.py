@@ -90,17 +90,16 @@ def probability_of_improvement(scores: Mapping[str, np.ndarray], higher_is_bette
     checked = _checked(scores, "probability_of_improvement")
     sign = 1.0 if higher_is_better else -1.0
     names = list(checked)
-    pairs = {f"{x}|{y}": (sign * checked[x][:, None], sign * checked[y][:, None])
+    pairs = {(x, y): (sign * checked[x][:, None], sign * checked[y][:, None])
              for i, x in enumerate(names) for y in names[i + 1:]}
     if not pairs:
         return {}
     with _seeded(seed) as rng:
         points, intervals = library.get_interval_estimates(pairs, _mann_whitney, reps=reps, **rng)
     out = {}
-    for key in pairs:
-        x, y = key.split("|")
-        point = float(points[key])
-        low, high = (float(v) for v in np.asarray(intervals[key]).ravel()[:2])
+    for x, y in pairs:
+        point = float(points[(x, y)])
+        low, high = (float(v) for v in np.asarray(intervals[(x, y)]).ravel()[:2])
         out[(x, y)] = (point, low, high)
         out[(y, x)] = (1.0 - point, 1.0 - high, 1.0 - low)
     return out
