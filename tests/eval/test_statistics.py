@@ -27,6 +27,7 @@ def test_probability_of_improvement_by_hand():
     assert poi[("low", "high")] == pytest.approx((1.0, 1.0, 1.0))
     assert poi[("high", "low")] == pytest.approx((0.0, 0.0, 0.0))
     assert probability_of_improvement({"only": [1.0]}) == {}
+    assert set(probability_of_improvement({"a|b": [1.0], "c": [2.0]}, reps=50)) == {("a|b", "c"), ("c", "a|b")}
 
 
 def test_the_reverse_pair_is_the_mirror_and_agrees_with_rliables_own_bootstrap_of_it():
