@@ -20,7 +20,7 @@ from biped.core.io import read_json, save_json
 from biped.eval.statistics import curve_intervals, interval_estimates, probability_of_improvement
 from biped.eval.stress import STRESS_FOLDER, read_stress
 from biped.viz.plots import REPORT_DPI, save_figure
-from biped.viz.training import read_metrics_csv, run_summary
+from biped.viz.training import final_value, read_metrics_csv, run_summary
 
 #: final metrics: key → (label, higher is better, scale for the table)
 FINAL_METRICS: dict[str, tuple[str, bool, float]] = {
@@ -61,9 +61,9 @@ def trial_scores(cols: dict[str, np.ndarray], metrics: dict[str, Any]) -> dict[s
     }
 
 
-def start_scores(cols: dict[str, np.ndarray], last: int = 5) -> dict[str, float]:
-    """The initial-state agent's :data:`START_METRICS` over a run's ``last`` rows; {} for a run without the agent."""
-    return {k: float(np.nanmean(cols[k][-last:])) for k in START_METRICS if k in cols and np.isfinite(cols[k]).any()}
+def start_scores(cols: dict[str, np.ndarray]) -> dict[str, float]:
+    """The initial-state agent's :data:`START_METRICS` at the end of a run; {} for a run without the agent."""
+    return {k: final_value(cols[k]) for k in START_METRICS if k in cols and np.isfinite(cols[k]).any()}
 
 
 def stress_metrics(conditions: Sequence[str]) -> dict[str, tuple[str, bool, float]]:
@@ -108,7 +108,7 @@ def equal_time_scores(cols: dict[str, np.ndarray], t: float, last: int = 5) -> d
     rows = max(1, int(np.sum(cols["wall_time"] <= t)))
 
     def mean(key: str) -> float:
-        return float(np.nanmean(cols[key][:rows][-last:]))
+        return final_value(cols[key][:rows], last)
 
     return {"samples_at_time": float(cols["samples"][rows - 1]), "return_at_time": mean("episode/return"),
             "train_err_at_time": sum(mean(f"episode/{a}_abs_err") for a in ("vx", "vy", "wz"))}

@@ -114,16 +114,21 @@ def time_to_walk(cols: dict[str, np.ndarray], window: int = 5) -> dict[str, floa
     return {"samples_to_walk": float(cols["samples"][row]), "time_to_walk_s": float(cols["wall_time"][row])}
 
 
+def final_value(values: np.ndarray, last: int = 5) -> float:
+    """A logged quantity's value at the end of a run: the mean of its last ``last`` rows (NaN rows skipped)."""
+    return float(np.nanmean(values[-last:]))
+
+
 def run_summary(cols: dict[str, np.ndarray], last: int = 5) -> dict[str, float]:
     """Final values of a run, with its samples/s and :func:`time_to_walk`.
 
-    Samples and wall time are the last row's, the rest the mean of the last ``last`` rows.
+    Samples and wall time are the last row's, the rest their :func:`final_value` over ``last`` rows.
     """
     out = {}
     for k in RUN_KEYS:
         if k in cols:
             v = cols[k]
-            out[k] = float(v[-1]) if k in ("samples", "wall_time") else float(np.nanmean(v[-last:]))
+            out[k] = float(v[-1]) if k in ("samples", "wall_time") else final_value(v, last)
     if "samples" in cols and "wall_time" in cols and cols["wall_time"][-1] > 0:
         out["samples_per_s"] = float(cols["samples"][-1] / cols["wall_time"][-1])
     return {**out, **time_to_walk(cols)}
