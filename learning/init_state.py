@@ -140,7 +140,7 @@ class InitStateConfig:
     baseline_decay: float = 0.9
     initial_baseline: float | None = None
     entropy_coef: float = 0.01
-    min_entropy: float = 0.8
+    min_entropy: float = 0.95
     uniform_mix: float = 0.05
     return_key: str = "return"
     learn_perturbation: bool = False
