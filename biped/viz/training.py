@@ -115,8 +115,13 @@ def time_to_walk(cols: dict[str, np.ndarray], window: int = 5) -> dict[str, floa
 
 
 def final_value(values: np.ndarray, last: int = 5) -> float:
-    """A logged quantity's value at the end of a run: the mean of its last ``last`` rows (NaN rows skipped)."""
-    return float(np.nanmean(values[-last:]))
+    """A logged quantity's value at the end of a run: the mean of its last ``last`` rows (NaN rows skipped).
+
+    NaN where none of those rows has a value (a run too short to have finished an episode, say).
+    """
+    tail = np.asarray(values[-last:], dtype=float)
+    tail = tail[~np.isnan(tail)]
+    return float(tail.mean()) if len(tail) else math.nan
 
 
 def run_summary(cols: dict[str, np.ndarray], last: int = 5) -> dict[str, float]:
