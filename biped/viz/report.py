@@ -11,7 +11,14 @@ from typing import Any
 import numpy as np
 
 from biped.core.io import save_json
-from biped.viz.training import RUN_KEYS, plot_compare_analysis, plot_compare_training, read_metrics_csv, run_summary
+from biped.viz.training import (
+    FINAL_ROWS,
+    RUN_KEYS,
+    plot_compare_analysis,
+    plot_compare_training,
+    read_metrics_csv,
+    run_summary,
+)
 
 #: (key, unit, scale, meaning) rows of the report's metric table.
 _REPORT_ROWS = (
@@ -228,7 +235,7 @@ def write_compare(dirs: Sequence[Path], out_dir: Path) -> dict[str, Any]:
     summaries = {name: run_summary(cols) for name, cols in runs.items()}
     if runs:
         columns = (*RUN_KEYS, "samples_per_s", "samples_to_walk", "time_to_walk_s")
-        lines += ["## Training runs (last row; means of the last 5 rows)", "",
+        lines += [f"## Training runs (last row; means of the last {FINAL_ROWS} rows)", "",
                   "| run | " + " | ".join(columns) + " |", "|---|" + "---|" * len(columns)]
         for name, s in summaries.items():
             lines.append(f"| {name} | " + " | ".join(format_cell(s.get(k)) for k in columns) + " |")

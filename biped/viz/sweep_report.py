@@ -20,7 +20,7 @@ from biped.core.io import read_json, save_json
 from biped.eval.statistics import curve_intervals, interval_estimates, probability_of_improvement
 from biped.eval.stress import STRESS_FOLDER, read_stress
 from biped.viz.plots import REPORT_DPI, save_figure
-from biped.viz.training import final_value, read_metrics_csv, run_summary
+from biped.viz.training import FINAL_ROWS, final_value, read_metrics_csv, run_summary
 
 #: final metrics: key → (label, higher is better, scale for the table)
 FINAL_METRICS: dict[str, tuple[str, bool, float]] = {
@@ -28,12 +28,12 @@ FINAL_METRICS: dict[str, tuple[str, bool, float]] = {
     "vx_abs_err": ("omni \\|vx err\\| [m/s]", False, 1.0),
     "vy_abs_err": ("omni \\|vy err\\| [m/s]", False, 1.0),
     "wz_abs_err": ("omni \\|ωz err\\| [rad/s]", False, 1.0),
-    "return": ("training return (last 5 iterations)", True, 1.0),
+    "return": (f"training return (last {FINAL_ROWS} iterations)", True, 1.0),
     "samples_to_walk": ("samples to walk [M]", False, 1e-6),
     "time_to_walk_s": ("time to walk [min]", False, 1 / 60),
     "samples_per_s": ("samples/s", True, 1.0),
 }
-#: the initial-state agent's distribution at the end (last 5 iterations), reported where every run has one
+#: the initial-state agent's distribution at the end (last FINAL_ROWS iterations), reported where every run has one
 START_METRICS: dict[str, tuple[str, bool, float]] = {
     "init_state/effective_candidates": ("start agent: effective starts, exp H(p)", True, 1.0),
     "init_state/max_prob": ("start agent: largest start probability", False, 1.0),
@@ -95,7 +95,7 @@ def equal_time_metrics(t: float) -> dict[str, tuple[str, bool, float]]:
             "train_err_at_time": (f"training \\|vx\\|+\\|vy\\|+\\|ωz\\| error {at}", False, 1.0)}
 
 
-def equal_time_scores(cols: dict[str, np.ndarray], t: float, last: int = 5) -> dict[str, float]:
+def equal_time_scores(cols: dict[str, np.ndarray], t: float, last: int = FINAL_ROWS) -> dict[str, float]:
     r"""A run's samples at wall time ``t`` [s], and its return and tracking error over the ``last`` iterations to it.
 
     .. math::
@@ -240,7 +240,7 @@ def compare_sweep(sweep_dirs: str | Path | Sequence[str | Path], out_dir: str | 
              "A run that never walked counts at its budget in the time and samples to walk.", "",
              f"## At equal training time, {equal_time / 60:.1f} min (the per-second view)", "",
              "Every run read at the wall time of the shortest one: its samples by then, and its training over the "
-             "5 iterations up to it.", "", *table(list(equal_time_metrics(equal_time)))]
+             f"{FINAL_ROWS} iterations up to it.", "", *table(list(equal_time_metrics(equal_time)))]
     if undefined:
         lines += [f"Not defined for every run, so left out: {', '.join(metrics[k][0] for k in undefined)}.", ""]
     if stress:
@@ -248,8 +248,8 @@ def compare_sweep(sweep_dirs: str | Path | Sequence[str | Path], out_dir: str | 
                   *table(list(stress_metrics(stress)))]
     if starts:
         lines += ["## The initial-state agent at the end of training", "",
-                  "Its distribution over the start cells, over the last 5 iterations: exp H(p) is K for a uniform "
-                  "distribution over K cells, 1 for a single cell.", "", *table(starts)]
+                  f"Its distribution over the start cells, over the last {FINAL_ROWS} iterations: exp H(p) is K for a "
+                  "uniform distribution over K cells, 1 for a single cell.", "", *table(starts)]
     for key, pairs in improvement.items():
         lines += [f"## P(row better than column): {metrics[key][0]}", "",
                   "| | " + " | ".join(methods) + " |", "|---|" + "---|" * len(methods)]

@@ -114,7 +114,11 @@ def time_to_walk(cols: dict[str, np.ndarray], window: int = 5) -> dict[str, floa
     return {"samples_to_walk": float(cols["samples"][row]), "time_to_walk_s": float(cols["wall_time"][row])}
 
 
-def final_value(values: np.ndarray, last: int = 5) -> float:
+#: a run's end is the mean of its last FINAL_ROWS logged rows (one row per iteration)
+FINAL_ROWS = 5
+
+
+def final_value(values: np.ndarray, last: int = FINAL_ROWS) -> float:
     """A logged quantity's value at the end of a run: the mean of its last ``last`` rows (NaN rows skipped).
 
     NaN where none of those rows has a value (a run too short to have finished an episode, say).
@@ -124,7 +128,7 @@ def final_value(values: np.ndarray, last: int = 5) -> float:
     return float(tail.mean()) if len(tail) else math.nan
 
 
-def run_summary(cols: dict[str, np.ndarray], last: int = 5) -> dict[str, float]:
+def run_summary(cols: dict[str, np.ndarray], last: int = FINAL_ROWS) -> dict[str, float]:
     """Final values of a run, with its samples/s and :func:`time_to_walk`.
 
     Samples and wall time are the last row's, the rest their :func:`final_value` over ``last`` rows.
