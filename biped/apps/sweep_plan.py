@@ -21,10 +21,13 @@ A sweep file is TOML (``configs/sweeps/*.toml``)::
     learner = {}
     parts = {}
     ablations = {}              # e.g. {no_replay = true} or {fixed_entropy = 0.2}
+    seeds = [2]                 # this block's seeds, where they differ from the sweep's (optional)
 
 A trial is named ``[label-]<algorithm>[-ablations]-s<seed>``; its *method* is the name without the seed, the
 unit the statistics group by. Trials are ordered seed by seed, so a sweep stopped halfway has every method
-at the same number of seeds. Every value is checked here, before any work (one-line errors naming the key).
+at the same number of seeds. A block's own ``seeds`` completes a method whose other seeds another sweep ran
+(``biped analyze --compare`` pools both). Every value is checked here, before any work (one-line errors
+naming the key).
 """
 
 from __future__ import annotations
@@ -40,7 +43,7 @@ from biped.eval.stress import STRESS_FOLDER, stress_conditions
 from learning.registry import ABLATIONS, ablate, get_algorithm
 
 _TOP_KEYS = {"name", "steps", "wall_time", "seeds", "cpus_per_trial", "envs", "evaluate", "grid"}
-_GRID_KEYS = {"algos", "label", "task", "learner", "parts", "ablations", "envs"}
+_GRID_KEYS = {"algos", "label", "task", "learner", "parts", "ablations", "envs", "seeds"}
 _EVAL_KEYS = {"scenario", "episodes", "steps", "seed", "stress"}
 #: settings that size a trial to its machine, not part of what it learns: ignored when a run folder is matched
 THREAD_KEYS = {"task": ("nthread",), "learner": ("update_threads",)}
@@ -102,6 +105,16 @@ def _positive_int(where: str, value: Any, minimum: int = 1) -> int:
     return value
 
 
+def _seeds(key: str, value: Any) -> list[int]:
+    """``value`` checked as a non-empty list of distinct integers ≥ 0 (one-line error naming ``key``)."""
+    if not isinstance(value, list) or not value:
+        raise ValueError(f"{key} must be a non-empty list of integers, got {value!r}")
+    seeds = [_positive_int(f"{key}[]", s, 0) for s in value]
+    if len(set(seeds)) != len(seeds):
+        raise ValueError(f"{key} must differ, got {seeds}")
+    return seeds
+
+
 def _table(where: str, value: Any) -> dict[str, Any]:
     if not isinstance(value, dict):
         raise ValueError(f"{where} must be a table, got {value!r}")
@@ -156,12 +169,7 @@ def _plan(data: dict[str, Any], path: Path) -> SweepPlan:
     if wall_time is not None and (isinstance(wall_time, bool) or not isinstance(wall_time, (int, float))
                                   or not 0 < wall_time < float("inf")):
         raise ValueError(f"wall_time must be a number of seconds > 0, got {wall_time!r}")
-    seeds = data.get("seeds", [0])
-    if not isinstance(seeds, list) or not seeds:
-        raise ValueError(f"seeds must be a non-empty list of integers, got {seeds!r}")
-    seeds = [_positive_int("seeds[]", s, 0) for s in seeds]
-    if len(set(seeds)) != len(seeds):
-        raise ValueError(f"seeds must differ, got {seeds}")
+    seeds = _seeds("seeds", data.get("seeds", [0]))
     cpus = _positive_int("cpus_per_trial", data.get("cpus_per_trial", 2))
     envs = _positive_int("envs", data.get("envs", TrainSettings().num_envs))
     evaluation = _table("evaluate", data.get("evaluate", {}))
@@ -194,10 +202,13 @@ def _plan(data: dict[str, Any], path: Path) -> SweepPlan:
         label = block.get("label", "")
         if not isinstance(label, str):
             raise ValueError(f"{where}.label must be a string, got {label!r}")
-        blocks.append((where, block, algos, ablations, label))
+        block_seeds = _seeds(f"{where}.seeds", block["seeds"]) if "seeds" in block else seeds
+        blocks.append((where, block, algos, ablations, label, block_seeds))
     trials: list[Trial] = []
-    for seed in seeds:
-        for where, block, algos, ablations, label in blocks:
+    for seed in dict.fromkeys([*seeds, *(s for *_, block_seeds in blocks for s in block_seeds)]):
+        for where, block, algos, ablations, label, block_seeds in blocks:
+            if seed not in block_seeds:
+                continue
             for algo in algos:
                 spec, _ = ablate(get_algorithm(algo), ablations)
                 method = f"{label}-{spec.name}" if label else spec.name

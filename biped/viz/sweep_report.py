@@ -92,18 +92,20 @@ def equal_time_metrics(t: float) -> dict[str, tuple[str, bool, float]]:
     at = f"at {t / 60:.1f} min"
     return {"samples_at_time": (f"samples {at} [M]", True, 1e-6),
             "return_at_time": (f"training return {at}", True, 1.0),
-            "train_err_at_time": (f"training \\|vx\\|+\\|vy\\|+\\|ωz\\| error {at}", False, 1.0)}
+            "train_v_err_at_time": (f"training \\|vx\\| + \\|vy\\| error {at} [m/s]", False, 1.0),
+            "train_wz_err_at_time": (f"training \\|ωz\\| error {at} [rad/s]", False, 1.0)}
 
 
 def equal_time_scores(cols: dict[str, np.ndarray], t: float, last: int = FINAL_ROWS) -> dict[str, float]:
-    r"""A run's samples at wall time ``t`` [s], and its return and tracking error over the ``last`` iterations to it.
+    r"""A run's samples at wall time ``t`` [s], and its return and tracking errors over the ``last`` iterations to it.
 
     .. math::
 
         \bar x(t) = \frac{1}{k} \sum_{i \in I_k(t)} x_i, \qquad I_k(t) = \text{the last } k \text{ rows with }
         \text{wall time} \le t,
 
-    the per-second counterpart of the final metrics (a run with no row by ``t`` is read at its first row).
+    the per-second counterpart of the final metrics (a run with no row by ``t`` is read at its first row). The
+    tracking error is two numbers, as in the curves: \|vx\| + \|vy\| [m/s] and \|ωz\| [rad/s].
     """
     rows = max(1, int(np.sum(cols["wall_time"] <= t)))
 
@@ -111,7 +113,8 @@ def equal_time_scores(cols: dict[str, np.ndarray], t: float, last: int = FINAL_R
         return final_value(cols[key][:rows], last)
 
     return {"samples_at_time": float(cols["samples"][rows - 1]), "return_at_time": mean("episode/return"),
-            "train_err_at_time": sum(mean(f"episode/{a}_abs_err") for a in ("vx", "vy", "wz"))}
+            "train_v_err_at_time": mean("episode/vx_abs_err") + mean("episode/vy_abs_err"),
+            "train_wz_err_at_time": mean("episode/wz_abs_err")}
 
 
 def _curve(cols: dict[str, np.ndarray], keys: tuple[str, ...], x: str) -> tuple[np.ndarray, np.ndarray]:

@@ -51,6 +51,14 @@ def test_the_plan_orders_trials_seed_by_seed_and_sizes_them(tmp_path):
     assert plan.trials[2].settings.ablations == {"no_replay": True}
 
 
+def test_a_block_with_its_own_seeds_runs_only_those_in_the_sweeps_seed_order(tmp_path):
+    # seeds [1, 0] in the file's order; the second block adds seed 2 alone (the rest ran in another sweep)
+    plan = read_sweep(_write(tmp_path, TINY.replace("seeds = [0, 1]", "seeds = [1, 0]")
+                             + '\n[[grid]]\nlabel = "more"\nalgos = ["ppo"]\nseeds = [2]\n'))
+    assert [t.name for t in plan.trials] == ["ppo-s1", "ppo-s0", "more-ppo-s2"]
+    assert plan.trials[2].settings.seed == 2 and plan.methods == ("ppo", "more-ppo")
+
+
 def test_a_wall_time_budget_reaches_the_commands_and_ends_a_trial(tmp_path):
     plan = read_sweep(_write(tmp_path, TINY.replace("steps = 64\n", "steps = 64\nwall_time = 90\n", 1)))
     trial, run_dir = plan.trials[0], tmp_path / "run"
@@ -99,6 +107,9 @@ def test_a_stress_test_joins_the_evaluation_and_its_marker(tmp_path):
     ("steps = 5\n[[grid]]\nalgos = ['dqn']\n", "unknown algorithm 'dqn'"),
     ("steps = 0\n[[grid]]\nalgos = ['ppo']\n", "steps must be an integer >= 1"),
     ("steps = 5\nseeds = [1, 1]\n[[grid]]\nalgos = ['ppo']\n", "seeds must differ"),
+    ("steps = 5\n[[grid]]\nalgos = ['ppo']\nseeds = [0, 0]\n", "grid[0].seeds must differ"),
+    ("steps = 5\n[[grid]]\nalgos = ['ppo']\nseeds = []\n", "grid[0].seeds must be a non-empty list"),
+    ("steps = 5\n[[grid]]\nalgos = ['ppo']\nseeds = [-1]\n", "grid[0].seeds[] must be an integer >= 0"),
     ("steps = 5\n[[grid]]\nalgos = ['ppo']\n[[grid]]\nalgos = ['ppo']\n", "two trials are named 'ppo-s0'"),
     ("steps = 5\n[[grid]]\nalgos = ['ppo']\ntask = {gamma = 2}\n", "task: unknown key 'gamma'"),
     ("steps = 5\n[[grid]]\nalgos = ['ppo']\nablations = {no_replay = true}\n", "entropy-regularised learner only"),

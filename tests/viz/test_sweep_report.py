@@ -25,7 +25,7 @@ def _trial(folder, returns, falls, vx_err, walk_at=None, extra=None):
         for i, ret in enumerate(returns, start=1):
             walking = walk_at is not None and i >= walk_at
             writer.writerow([i, i * 1000, i * 2.0, 600 if walking else 100, ret, 0.9 if walking else 0.5, 0.1, 0.1,
-                             0.1, *(v[i - 1] for v in extra.values())])
+                             0.05, *(v[i - 1] for v in extra.values())])
     (folder / "eval-omni").mkdir()
     (folder / "eval-omni" / "metrics.json").write_text(json.dumps(
         {"falls": falls, "episodes": 10, "vx_abs_err": vx_err, "vy_abs_err": 0.2, "wz_abs_err": 0.1}))
@@ -201,7 +201,8 @@ def test_the_per_second_view_reads_every_run_at_the_shortest_runs_wall_time(tmp_
     a0, a1 = result["scores"]["a"]
     # a-s0's 5 rows by 10 s hold returns 1..5 (mean 3), a-s1's 3..7 (mean 5); 5,000 samples each
     assert (a0["return_at_time"], a1["return_at_time"]) == (pytest.approx(3.0), pytest.approx(5.0))
-    assert a0["samples_at_time"] == 5000.0 and a0["train_err_at_time"] == pytest.approx(0.3)
+    assert a0["samples_at_time"] == 5000.0 and a0["train_v_err_at_time"] == pytest.approx(0.2)
+    assert a0["train_wz_err_at_time"] == pytest.approx(0.05)  # m/s and rad/s are not summed
     assert a0["return"] == pytest.approx(8.0)  # the per-sample view: the last 5 of its 10 rows, 6..10
     assert result["iqm"]["return_at_time"]["a"][0] == pytest.approx(4.0)
     assert "## At equal training time, 0.2 min (the per-second view)" in (tmp_path / "cmp" / "compare.md").read_text()
