@@ -20,7 +20,7 @@ from biped.core.io import read_json, save_json
 from biped.eval.statistics import curve_intervals, interval_estimates, probability_of_improvement
 from biped.eval.stress import STRESS_FOLDER, read_stress
 from biped.viz.plots import REPORT_DPI, save_figure
-from biped.viz.training import FINAL_ROWS, final_value, read_metrics_csv, run_summary
+from biped.viz.training import FINAL_ROWS, LINEAR_ERROR_KEYS, final_value, read_metrics_csv, run_summary
 
 #: final metrics: key → (label, higher is better, scale for the table)
 FINAL_METRICS: dict[str, tuple[str, bool, float]] = {
@@ -41,7 +41,7 @@ START_METRICS: dict[str, tuple[str, bool, float]] = {
 }
 #: curve panels: label → columns summed
 CURVES = (("episode return", ("episode/return",)), ("episode length [steps]", ("episode/length",)),
-          ("training \\|vx\\| + \\|vy\\| error [m/s]", ("episode/vx_abs_err", "episode/vy_abs_err")))
+          ("training \\|vx\\| + \\|vy\\| error [m/s]", LINEAR_ERROR_KEYS))
 
 
 def trial_scores(cols: dict[str, np.ndarray], metrics: dict[str, Any]) -> dict[str, float]:
@@ -113,7 +113,7 @@ def equal_time_scores(cols: dict[str, np.ndarray], t: float, last: int = FINAL_R
         return final_value(cols[key][:rows], last)
 
     return {"samples_at_time": float(cols["samples"][rows - 1]), "return_at_time": mean("episode/return"),
-            "train_v_err_at_time": mean("episode/vx_abs_err") + mean("episode/vy_abs_err"),
+            "train_v_err_at_time": sum(mean(k) for k in LINEAR_ERROR_KEYS),
             "train_wz_err_at_time": mean("episode/wz_abs_err")}
 
 

@@ -116,6 +116,8 @@ def time_to_walk(cols: dict[str, np.ndarray], window: int = 5) -> dict[str, floa
 
 #: a run's end is the mean of its last FINAL_ROWS logged rows (one row per iteration)
 FINAL_ROWS = 5
+#: the logged linear-velocity tracking errors [m/s], summed wherever one |vx| + |vy| error is shown
+LINEAR_ERROR_KEYS = ("episode/vx_abs_err", "episode/vy_abs_err")
 
 
 def final_value(values: np.ndarray, last: int = FINAL_ROWS) -> float:
@@ -158,7 +160,7 @@ def plot_compare_training(runs: dict[str, dict[str, np.ndarray]], path: str | Pa
         for ax, (key, _) in zip(axes.ravel(), panels, strict=True):
             if key is None:
                 if "episode/vx_abs_err" in cols:
-                    line = ax.plot(xs, cols["episode/vx_abs_err"] + cols["episode/vy_abs_err"], lw=1.1, label=name)
+                    line = ax.plot(xs, sum(cols[k] for k in LINEAR_ERROR_KEYS), lw=1.1, label=name)
                     ax.plot(xs, cols["episode/wz_abs_err"], lw=0.8, ls="--", color=line[0].get_color())
             elif key in cols:
                 ax.plot(xs, cols[key], lw=1.1, label=name)
