@@ -208,31 +208,35 @@ def test_a_training_stopped_by_a_signal_is_not_evaluated(tmp_path):
     assert result["interrupted"] and not (tmp_path / "evaluated").exists()
 
 
-def test_cancelling_a_running_trial_passes_sigterm_to_its_command(tmp_path):
-    ray = pytest.importorskip("ray")
-    from biped.apps.sweep import _start_ray, execute_trial
+def test_an_interrupt_of_a_running_trial_passes_sigterm_to_its_command(tmp_path):
+    # Ray's cancel raises KeyboardInterrupt in the task, but may not deliver it while the task sleeps
+    # (ray-project/ray#32954), so the interrupt is raised here by a timer, once the command is running.
+    import signal
+
+    from biped.apps.sweep import execute_trial
     from biped.apps.sweep_plan import Evaluation
 
-    marker = tmp_path / "got-sigterm"
+    marker, started = tmp_path / "got-sigterm", tmp_path / "started"
     child = ("import signal, sys, time\n"
              f"def stop(*_): open({str(marker)!r}, 'w'); sys.exit(0)\n"
              "signal.signal(signal.SIGTERM, stop)\n"
-             f"open({str(tmp_path / 'started')!r}, 'w')\n"
+             f"open({str(started)!r}, 'w')\n"
              "time.sleep(60)\n")
-    _start_ray(ray, None, 1)
-    try:
-        ref = ray.remote(execute_trial).options(num_cpus=1, max_retries=0).remote(
-            "t", [[sys.executable, "-c", child, "train"]], str(tmp_path), 1, Evaluation())
-        import time
 
-        deadline = time.time() + 30
-        while not (tmp_path / "started").exists() and time.time() < deadline:
-            time.sleep(0.2)
-        ray.cancel(ref, force=False)
-        with pytest.raises((ray.exceptions.TaskCancelledError, ray.exceptions.RayTaskError)):
-            ray.get(ref, timeout=30)
+    def interrupt_once_started(*_):
+        if not started.exists():
+            signal.setitimer(signal.ITIMER_REAL, 0.1)
+            return
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGALRM, interrupt_once_started)
+    signal.setitimer(signal.ITIMER_REAL, 0.1)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            execute_trial("t", [[sys.executable, "-c", child, "train"]], str(tmp_path / "t"), 1, Evaluation())
     finally:
-        ray.shutdown()
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
     assert marker.exists()  # the command got SIGTERM (biped train stops at a checkpoint on it)
 
 
