@@ -208,6 +208,15 @@ def test_a_training_stopped_by_a_signal_is_not_evaluated(tmp_path):
     assert result["interrupted"] and not (tmp_path / "evaluated").exists()
 
 
+def _sigterm_child(marker: Path, started: Path | None = None) -> str:
+    """A command's script that writes ``started`` (if given), sleeps 60 s and writes ``marker`` on SIGTERM."""
+    announce = f"open({str(started)!r}, 'w')\n" if started is not None else ""
+    return ("import signal, sys, time\n"
+            f"def stop(*_): open({str(marker)!r}, 'w'); sys.exit(0)\n"
+            "signal.signal(signal.SIGTERM, stop)\n"
+            f"{announce}time.sleep(60)\n")
+
+
 def test_an_interrupt_of_a_running_trial_passes_sigterm_to_its_command(tmp_path):
     # Ray's cancel raises KeyboardInterrupt in the task, but may not deliver it while the task sleeps
     # (ray-project/ray#32954), so the interrupt is raised here by a timer, once the command is running.
@@ -217,11 +226,7 @@ def test_an_interrupt_of_a_running_trial_passes_sigterm_to_its_command(tmp_path)
     from biped.apps.sweep_plan import Evaluation
 
     marker, started = tmp_path / "got-sigterm", tmp_path / "started"
-    child = ("import signal, sys, time\n"
-             f"def stop(*_): open({str(marker)!r}, 'w'); sys.exit(0)\n"
-             "signal.signal(signal.SIGTERM, stop)\n"
-             f"open({str(started)!r}, 'w')\n"
-             "time.sleep(60)\n")
+    child = _sigterm_child(marker, started)
 
     def interrupt_once_started(*_):
         if not started.exists():
@@ -248,10 +253,7 @@ def test_the_sweeps_stop_file_stops_a_running_trial_and_starts_no_other_command(
     from biped.apps.sweep_plan import Evaluation
 
     run_dir, marker = tmp_path / "t", tmp_path / "got-sigterm"
-    child = ("import signal, sys, time\n"
-             f"def stop(*_): open({str(marker)!r}, 'w'); sys.exit(0)\n"
-             "signal.signal(signal.SIGTERM, stop)\n"
-             "time.sleep(60)\n")
+    child = _sigterm_child(marker)
     later = f"open({str(tmp_path / 'second-ran')!r}, 'w')"
     threading.Timer(1.5, (tmp_path / STOP_FILE).touch).start()  # what a stopping sweep writes
     t0 = time.time()
