@@ -184,6 +184,8 @@ def test_a_two_trial_sweep_runs_on_local_ray_resumes_and_skips(tmp_path, capsys)
                                                              "eval-straight/stress/metrics.json")]
         + ["sweep.json"])
     assert json.loads((copy / "sweep.json").read_text())["trials"].keys() == {"ppo-s0", "ppo-s1"}
+    # a collected trial is a done trial: copied into a new machine's sweep folder, it is not rerun
+    assert [trial_state(t, copy / t.name, plan.evaluate) for t in plan.trials] == ["done", "done"]
     assert main(["analyze", "--compare", str(copy), "--out", str(tmp_path / "cmp"), "--reps", "100"]) == 0
     compared = (tmp_path / "cmp" / "compare.md").read_text()
     assert "| ppo | 2 |" in compared and "push_150: falls per robot" in compared
