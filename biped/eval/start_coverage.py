@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from biped.core.robots import Robot, get_robot
-from biped.task.config import TaskConfig
+from biped.task.config import TaskConfig, command_box
 from biped.task.start_bank import MOTIONS, reference_cells
 from reference.dataset import ReferenceDataset
 from reference.dynamics.contact_wrench import ContactWrenchConfig, contact_wrenches, model_friction
@@ -49,7 +49,7 @@ def start_coverage(
 
     Args:
         dataset: The task's reference dataset.
-        cfg: The task config (command range and gait period define the cells).
+        cfg: The task config (its robot's command box and its gait period define the cells).
         phase_bins: Phase bins of the start bank.
         probabilities: ``(K,)`` the initial-state agent's probabilities over the bank's cells (stand row
             first, then :data:`MOTIONS`), or None.
@@ -58,7 +58,7 @@ def start_coverage(
         ValueError: ``probabilities`` of the wrong size, non-finite or not summing to 1 (one line).
     """
     period = cfg.gait.period_steps
-    every = reference_cells(dataset, cfg.command_low, cfg.command_high, period, phase_bins, feasible_only=False)
+    every = reference_cells(dataset, *command_box(cfg.robot), period, phase_bins, feasible_only=False)
     feasible = np.asarray(dataset["feasible"], dtype=bool)
     usable = [cell[feasible[cell]] for cell in every]
     motions = ("stand", *MOTIONS)

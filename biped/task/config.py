@@ -197,6 +197,17 @@ def robot_defaults(robot: str) -> dict[str, Any]:
     }
 
 
+def command_box(robot: str) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+    """The robot's command box ``(low, high)`` of (vx [m/s], vy [m/s], ωz [rad/s]): the default range at its size.
+
+    :data:`COMMAND_LOW` and :data:`COMMAND_HIGH` scaled by :func:`robot_defaults`: the units in which a
+    reference walk's motion is told (``biped.task.start_bank.reference_cells``), whatever range a task
+    trains on.
+    """
+    sized = robot_defaults(robot)
+    return tuple(sized.get("command_low", COMMAND_LOW)), tuple(sized.get("command_high", COMMAND_HIGH))
+
+
 def default_config(**overrides: Any) -> TaskConfig:
     """The shipped task config, with keyword overrides (unknown keys raise a one-line error)."""
     return config_from_dict(overrides)

@@ -6,6 +6,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from biped.task.config import command_box
 from biped.task.starts import InitialStates
 from biped.task.walking import OmniWalkTask
 from reference.dataset import ReferenceDataset
@@ -22,15 +23,30 @@ def reference_cells(
     phase_bins: int,
     feasible_only: bool = True,
 ) -> list[np.ndarray]:
-    """The reference samples of each (motion × phase bin) cell, :data:`MOTIONS`-major (flat sample indices).
+    r"""The reference samples of each (motion × phase bin) cell, :data:`MOTIONS`-major (flat sample indices).
 
-    A walk's motion is the dominant axis and sign of its mean command scaled by the command range; a
-    sample's phase bin is its gait phase in ``phase_bins`` equal parts of ``period`` [policy steps]. With
-    ``feasible_only`` a cell keeps only the dataset's feasible samples (full-body ZMP inside, contact forces
-    feasible), the ones a reset may start from.
+    A walk's motion is the dominant axis and sign of its mean command :math:`\bar c` scaled by the command
+    box :math:`[c^{lo}, c^{hi}]`:
+
+    .. math::
+
+        a^* = \arg\max_a \frac{|\bar c_a|}{\max(|c^{lo}_a|, |c^{hi}_a|)}
+
+    The box is the robot's (:func:`biped.task.config.command_box`), not a task's command range: a walk's
+    motion is what the walk does, whatever the policy is asked to track (the paper's §5.2 trains on the
+    fixed command [0.5, 0, 0], whose zero bounds would divide by zero). A sample's phase bin is its gait
+    phase in ``phase_bins`` equal parts of ``period`` [policy steps]. With ``feasible_only`` a cell keeps
+    only the dataset's feasible samples (full-body ZMP inside, contact forces feasible), the ones a reset
+    may start from.
+
+    Raises:
+        ValueError: An axis of the box is zero on both sides (one line).
     """
     lo, hi = np.asarray(command_low, dtype=np.float64), np.asarray(command_high, dtype=np.float64)
     scale = np.maximum(np.abs(lo), np.abs(hi))
+    if not np.all(np.isfinite(scale)) or np.any(scale <= 0):
+        raise ValueError(f"reference_cells: the command box must be finite and non-zero on every axis, "
+                         f"got [{lo.tolist()}, {hi.tolist()}]")
     group_of_traj = []
     for i in range(ds.n_trajectories):
         mean = ds.trajectory(i)["command"].mean(axis=0) / scale
@@ -62,7 +78,7 @@ class StartBank:
         self._phase_starts = np.tile(np.arange(phase_bins) * period / phase_bins, len(self.motions))
         cells: list[np.ndarray] = [np.zeros(0, dtype=np.int64)] * phase_bins
         if ds is not None:
-            cells += reference_cells(ds, task.cfg.command_low, task.cfg.command_high, period, phase_bins)
+            cells += reference_cells(ds, *command_box(task.cfg.robot), period, phase_bins)
         self._offsets = None if ds is None else np.asarray(ds.offsets)
         # a dataset row's empty cell (e.g. no backward walks among the goals) starts standing: say so
         self.labels = [label if k < phase_bins or len(cells[k]) else f"{label} (empty: stands)"
