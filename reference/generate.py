@@ -180,7 +180,7 @@ def generate_dataset(
         planner_config: A ``reference.footsteps.PlannerConfig`` (the planner's default if None).
         start: Start midpoint pose (x [m], y [m], θ [rad]).
         min_zmp_inside: Reject trajectories whose full-body ZMP is inside less often than this [-].
-        progress: Show a tqdm progress bar.
+        progress: Show a tqdm progress bar (on a terminal only).
         workers: Worker processes (None: one per CPU core the process may use; 1: in this process).
         robot: The robot (a built-in name or a ``robot.toml`` path); ``config``, if given, must be for it.
 
@@ -212,7 +212,8 @@ def generate_dataset(
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=len(goals), desc="reference walks", unit="goal", leave=False)
+        # disable=None: no bar where stderr is not a terminal (a training's log, a sweep's sweep.log)
+        bar = tqdm(total=len(goals), desc="reference walks", unit="goal", leave=False, disable=None)
     initargs = (config, pcfg, tuple(float(v) for v in start), float(min_zmp_inside))
     if workers == 1:
         _init_worker(*initargs)

@@ -186,6 +186,12 @@ def test_load_or_generate_reuses(generated):
     assert again.meta["created"] == ds.meta["created"]
 
 
+def test_the_progress_bar_stays_out_of_a_log(tmp_path, capsys):
+    # stderr is captured here, not a terminal: a training's or a sweep's log gets no bar
+    generate_dataset(n_goals=1, seed=0, out_dir=tmp_path, progress=True, workers=1)
+    assert "reference walks" not in capsys.readouterr().err
+
+
 def test_cli_glue(tmp_path, capsys):
     from biped.apps import reference as app
 
