@@ -152,7 +152,7 @@ class _AraStar:
             self._try_goal(idx)
 
     def improve_path(self, eps: float, deadline: float) -> bool:
-        """Run weighted A* until the goal is proven eps-optimal; return False on timeout."""
+        """Run weighted A* until the goal is proven eps-optimal; return False at the deadline or expansion budget."""
         heap = self.heap
         best, closed, open_keys, incons = self.best, self.closed, self.open_keys, self.incons
         nx, ny, nth, nsign, ng, nkey = self.nx, self.ny, self.nth, self.nsign, self.ng, self.nkey
@@ -164,12 +164,13 @@ class _AraStar:
         inv_lat, inv_bin, nbins = self.inv_lat, self.inv_bin, cfg.lattice_theta_bins
         offset = float(_KEY_OFFSET)
         limit = self.expand_limit
+        max_expansions = cfg.max_expansions or math.inf
         perf = time.perf_counter
         heappush, heappop = heapq.heappush, heapq.heappop
         while heap:
             if self.g_goal <= heap[0][0]:
                 return True
-            if perf() > deadline:
+            if perf() > deadline or self.expansions >= max_expansions:
                 return False
             _, n = heappop(heap)
             key = nkey[n]

@@ -52,6 +52,8 @@ class PlannerConfig:
         goal_tolerance_xy: Accepted distance of the last search foot from its goal pose [m].
         goal_tolerance_theta: Accepted heading error of the last search foot [rad].
         time_budget_s: Wall-clock budget of one :func:`plan` call [s].
+        max_expansions: ARA* expansion budget of one :func:`plan` call, 0 for none [-]. Unlike the time
+            budget it does not depend on the machine: a plan under it is the same everywhere.
         epsilon_initial: First ARA* heuristic inflation [-].
         epsilon_final: ARA* stops once a solution with this bound is proven [-].
         epsilon_step: Decrease of epsilon between ARA* iterations [-].
@@ -84,6 +86,7 @@ class PlannerConfig:
     goal_tolerance_xy: float = 0.05
     goal_tolerance_theta: float = 0.1
     time_budget_s: float = 1.0
+    max_expansions: int = 0
     epsilon_initial: float = 3.0
     epsilon_final: float = 1.0
     epsilon_step: float = 0.5
@@ -147,6 +150,8 @@ class PlannerConfig:
         need(self.goal_tolerance_xy > 0, "goal_tolerance_xy", "must be > 0")
         need(self.goal_tolerance_theta > 0, "goal_tolerance_theta", "must be > 0")
         need(self.time_budget_s > 0, "time_budget_s", "must be > 0")
+        need(isinstance(self.max_expansions, int) and not isinstance(self.max_expansions, bool)
+             and self.max_expansions >= 0, "max_expansions", "must be an int >= 0 (0: no budget)")
         need(self.epsilon_final >= 1.0, "epsilon_final", "must be >= 1")
         need(self.epsilon_initial >= self.epsilon_final, "epsilon_initial", "must be >= epsilon_final")
         need(self.epsilon_step > 0, "epsilon_step", "must be > 0")

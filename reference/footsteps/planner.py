@@ -74,7 +74,7 @@ def plan(
     The feet start side by side at +/- ``foot_separation/2`` around ``start`` and end side by side at
     ``goal`` (the last search foot within the goal tolerance, the final squaring-up step exact). The direct
     fast path is tried first; if it is disabled, fails to converge, or collides, ARA* searches the action
-    lattice until epsilon reaches ``epsilon_final`` or the time budget runs out.
+    lattice until epsilon reaches ``epsilon_final`` or its budget (time, or ``max_expansions``) runs out.
 
     Args:
         start: Start midpoint pose (x [m], y [m], theta [rad]).
@@ -88,7 +88,7 @@ def plan(
     Raises:
         GoalInCollision: Start or goal feet overlap an obstacle or leave the map.
         Unreachable: No footstep sequence connects start and goal.
-        PlanningTimeout: The time budget ran out before any solution was found (also when a goal is too far
+        PlanningTimeout: The budget ran out before any solution was found (also when a goal is too far
             to reach within it: every stage of planning stops at the budget).
         ValueError: Malformed start or goal: not three finite real numbers, or x or y so far from the
             origin that search states would lose their unique lattice keys (about 21 km at the default
@@ -178,10 +178,15 @@ def plan(
         search.reprioritise(eps)
     if steps_best is None:
         raise PlanningTimeout(
-            f"no footstep plan from {_fmt(s)} to {_fmt(g)} within the {config.time_budget_s:g} s budget "
+            f"no footstep plan from {_fmt(s)} to {_fmt(g)} within the {_budget(config)} "
             f"({search.expansions} expansions at epsilon={eps:g})"
         )
     return result(steps_best, plan_cost(steps_best, config), search.expansions, max(1.0, proven))
+
+
+def _budget(config: PlannerConfig) -> str:
+    extra = f" and {config.max_expansions} expansion" if config.max_expansions else ""
+    return f"{config.time_budget_s:g} s{extra} budget"
 
 
 def plan_many(

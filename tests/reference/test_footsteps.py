@@ -225,10 +225,12 @@ def test_box_in_the_way_is_walked_around(box_map):
     start, goal = (0.5, 1.5, 0.0), (3.5, 1.5, 0.0)
     straight = plan(start, goal)  # planned without the map: walks through the box
     assert check_plan(straight, box_map)
-    # a full second: the cost bound below must not depend on how busy the machine is
-    p = plan(start, goal, box_map, CFG)
-    assert check_plan(p, box_map, CFG) == []
-    assert p.expansions > 0 and 1.0 <= p.epsilon <= CFG.epsilon_initial
+    # 3,000 expansions, not a time: the cost bound below must hold on any machine (a 1 s budget gave
+    # 1,540 expansions and a plan 1.70x the bound on a slow one)
+    cfg = replace(CFG, time_budget_s=120.0, max_expansions=3000)
+    p = plan(start, goal, box_map, cfg)
+    assert check_plan(p, box_map, cfg) == []
+    assert 0 < p.expansions <= 3000 and 1.0 <= p.epsilon <= CFG.epsilon_initial
     assert all(_raw_free(box_map, s) for s in p.steps)
     beside = [s for s in p.steps if 1.5 < s.x < 2.3]
     assert beside and all(abs(s.y - 1.5) > 0.6 for s in beside)  # passes beside the box, not over it
@@ -340,6 +342,9 @@ def test_bad_start_pose():
         ({"epsilon_final": 0.5}, "epsilon_final"),
         ({"epsilon_initial": 0.9}, "epsilon_initial"),
         ({"time_budget_s": 0.0}, "time_budget_s"),
+        ({"max_expansions": -1}, "max_expansions"),
+        ({"max_expansions": 10.0}, "max_expansions"),
+        ({"max_expansions": True}, "max_expansions"),
         ({"lattice_theta_bins": 2.5}, "lattice_theta_bins"),
         ({"sole_width": "wide"}, "sole_width"),
         ({"step_cost": float("nan")}, "step_cost"),

@@ -139,6 +139,14 @@ def test_walk_too_long_for_the_budget_times_out_within_it():
     assert elapsed <= SLACK * cfg.time_budget_s
 
 
+def test_an_expansion_budget_stops_the_search_at_it_and_gives_one_plan():
+    cfg = replace(CFG, fast_path=False, time_budget_s=120.0, max_expansions=200)
+    first, again = plan((0.0, 0.0, 0.0), (2.0, 0.5, 0.3), None, cfg), plan((0.0, 0.0, 0.0), (2.0, 0.5, 0.3), None, cfg)
+    assert 0 < first.expansions <= 200 and (first.steps, first.cost) == (again.steps, again.cost)
+    with pytest.raises(PlanningTimeout, match=r"within the 120 s and 5 expansion budget \(5 expansions"):
+        plan((0.0, 0.0, 0.0), (2.0, 0.5, 0.3), None, replace(cfg, max_expansions=5))
+
+
 def test_search_at_the_edge_of_the_range_is_valid():
     cfg = replace(CFG, fast_path=False, time_budget_s=5.0, epsilon_final=CFG.epsilon_initial)  # first solution
     for start, goal in (
