@@ -31,6 +31,7 @@ from biped.apps.args import number_arg
 from biped.apps.sweep_plan import THREAD_KEYS, Evaluation, SweepPlan, Trial, read_sweep
 from biped.core.io import read_json, save_json
 from biped.core.validate import AT_LEAST_ONE
+from biped.eval.machine import MACHINE_FILE
 from learning.runner import RunnerConfig
 
 #: what a trial still needs: everything, the rest of its training, its evaluation, or nothing
@@ -263,7 +264,8 @@ def run_sweep(plan: SweepPlan, out: Path, address: str | None = None, cpus: int 
     return _status(plan, states, results)
 
 
-#: a finished trial's small files, what ``biped analyze --compare`` and a reader need (no checkpoints, no policy)
+#: a finished trial's small files, what ``biped analyze --compare`` and a reader need (no checkpoints, no policy);
+#: ``machine.json`` too where the trial has one (trials trained before it existed do not)
 TRIAL_FILES = ("config.json", "metrics.csv", "summary.json")
 EVAL_FILES = ("metrics.json", "trial.json")
 STRESS_FILES = ("metrics.json",)
@@ -284,6 +286,8 @@ def collect(plan: SweepPlan, out: Path, dest: Path) -> list[str]:
             (dest / name / folder).mkdir(parents=True, exist_ok=True)
             for file in files:
                 shutil.copyfile(out / name / folder / file, dest / name / folder / file)
+        if (out / name / MACHINE_FILE).is_file():
+            shutil.copyfile(out / name / MACHINE_FILE, dest / name / MACHINE_FILE)
     status = _status(plan, states, {})
     status["trials"] = {name: status["trials"][name] for name in done}
     save_json(dest / "sweep.json", status)

@@ -19,6 +19,7 @@ from biped.apps.args import add_robot_argument, json_object_arg, number_arg
 from biped.core.io import read_json, save_json
 from biped.core.robots import BUILTIN_ROBOT, check_same_robot, get_robot
 from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE, POSITIVE, Bound, check_fields, check_values
+from biped.eval.machine import record_machine
 from biped.task.config import TaskConfig, config_from_dict, config_to_dict
 from biped.task.vec_env import TaskEnv
 from biped.task.walking import OmniWalkTask
@@ -222,10 +223,11 @@ def _finish(runner: Runner, env: TaskEnv, out_dir: Path, summary: dict[str, Any]
 
 
 def _run_and_finish(runner: Runner, env: TaskEnv, out_dir: Path, before: Callable[[], None]) -> dict[str, Any]:
-    """``before()`` (loading, reports), write ``config.json``, train, then export; the env is closed either way."""
+    """``before()`` (loading, reports), write ``config.json``, record the machine, train, export; closes the env."""
     try:
         before()
         save_json(out_dir / "config.json", runner.config)
+        record_machine(out_dir, env.task)
         summary = runner.train()
     finally:
         env.task.close()

@@ -17,6 +17,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from biped.core.io import read_json, save_json
+from biped.eval.machine import machine_records
 from biped.eval.statistics import curve_intervals, interval_estimates, probability_of_improvement
 from biped.eval.stress import STRESS_FOLDER, read_stress
 from biped.viz.plots import REPORT_DPI, save_figure
@@ -141,6 +142,26 @@ def plot_curve_bands(runs: dict[str, list[dict[str, np.ndarray]]], path: Path, x
     return save_figure(fig, path, dpi=REPORT_DPI)
 
 
+def machine_line(speeds: dict[str, list[list[float]]]) -> str:
+    """What the trials' ``machine.json`` say of the per-second view: the machines' bare physics speeds.
+
+    ``speeds`` holds, per method and trial, the bare ``mujoco.rollout`` samples/s at each start of training.
+    """
+    every = [v for trials in speeds.values() for starts in trials for v in starts]
+    recorded = sum(bool(starts) for trials in speeds.values() for starts in trials)
+    total = sum(len(trials) for trials in speeds.values())
+    if not every:
+        return ("No trial recorded its machine (`machine.json`): the per-second view cannot tell whether its "
+                "trials ran on machines of the same speed.")
+    spans = "; ".join(f"{m} {min(v) / 1000:.1f}k–{max(v) / 1000:.1f}k" for m, trials in speeds.items()
+                      if (v := [x for starts in trials for x in starts]))
+    ratio = max(every) / min(every)
+    verdict = ("the per-second view compares machines as well as methods" if ratio > 1.5
+               else "the machines were alike, within 1.5×")
+    return (f"Machine speed at each start of training, bare `mujoco.rollout` samples/s (`machine.json`, {recorded} "
+            f"of {total} trials): {spans}. The fastest start is {ratio:.1f}× the slowest: {verdict}.")
+
+
 def _cell(estimate: tuple[float, float, float], scale: float) -> str:
     point, low, high = (v * scale for v in estimate)
     digits = 0 if abs(point) >= 100 else 3
@@ -182,6 +203,7 @@ def compare_sweep(sweep_dirs: str | Path | Sequence[str | Path], out_dir: str | 
     scores: dict[str, list[dict[str, float]]] = {}
     runs: dict[str, list[dict[str, np.ndarray]]] = {}
     source: dict[str, Path] = {}
+    speeds: dict[str, list[list[float]]] = {}  # per method, per trial: raw samples/s at each start of training
     for sweep_dir, sweep in zip(dirs, statuses, strict=True):
         for name, trial in sweep["trials"].items():
             run_dir = sweep_dir / name
@@ -199,6 +221,7 @@ def compare_sweep(sweep_dirs: str | Path | Sequence[str | Path], out_dir: str | 
             row |= start_scores(cols)
             scores.setdefault(trial["method"], []).append(row)
             runs.setdefault(trial["method"], []).append(cols)
+            speeds.setdefault(trial["method"], []).append([s["raw_samples_per_s"] for s in machine_records(run_dir)])
     if not scores:
         raise FileNotFoundError(f"{', '.join(map(str, dirs))}: no trial has finished its training and evaluation yet")
     if methods is not None:
@@ -206,7 +229,8 @@ def compare_sweep(sweep_dirs: str | Path | Sequence[str | Path], out_dir: str | 
         if missing or len(set(methods)) != len(methods) or not methods:
             raise ValueError(f"methods {list(methods)}: each must be named once and have a finished trial; "
                              f"{', '.join(map(str, dirs))} have {', '.join(scores)}")
-        scores, runs = {m: scores[m] for m in methods}, {m: runs[m] for m in methods}
+        scores, runs, speeds = ({m: scores[m] for m in methods}, {m: runs[m] for m in methods},
+                                {m: speeds[m] for m in methods})
     equal_time = min(float(c["wall_time"][-1]) for cols in runs.values() for c in cols)
     metrics |= equal_time_metrics(equal_time)
     starts = [k for k in START_METRICS if all(k in row for rows in scores.values() for row in rows)]
@@ -243,7 +267,8 @@ def compare_sweep(sweep_dirs: str | Path | Sequence[str | Path], out_dir: str | 
              "A run that never walked counts at its budget in the time and samples to walk.", "",
              f"## At equal training time, {equal_time / 60:.1f} min (the per-second view)", "",
              "Every run read at the wall time of the shortest one: its samples by then, and its training over the "
-             f"{FINAL_ROWS} iterations up to it.", "", *table(list(equal_time_metrics(equal_time)))]
+             f"{FINAL_ROWS} iterations up to it.", "", *table(list(equal_time_metrics(equal_time))),
+             machine_line(speeds), ""]
     if undefined:
         lines += [f"Not defined for every run, so left out: {', '.join(metrics[k][0] for k in undefined)}.", ""]
     if stress:
@@ -264,7 +289,7 @@ def compare_sweep(sweep_dirs: str | Path | Sequence[str | Path], out_dir: str | 
     lines += [f"![{p.stem}]({p.name})" for p in figures]
     (out_dir / "compare.md").write_text("\n".join(lines).rstrip() + "\n")
     result = {"sweep": status["name"], "methods": {m: len(scores[m]) for m in methods}, "equal_time_s": equal_time,
-              "undefined": undefined,
+              "undefined": undefined, "machine_raw_samples_per_s": speeds,
               "scores": {m: scores[m] for m in methods},
               "iqm": {k: {m: list(v) for m, v in est.items()} for k, est in estimates.items()},
               "probability_of_improvement": {k: {f"{x} > {y}": list(v) for (x, y), v in pairs.items()}

@@ -180,7 +180,8 @@ def test_a_two_trial_sweep_runs_on_local_ray_resumes_and_skips(tmp_path, capsys)
     assert "2 of 2 trials (ppo-s0, ppo-s1)" in capsys.readouterr().out
     assert sorted(str(f.relative_to(copy)) for f in copy.rglob("*.*")) == sorted(
         [f"{n}/{f}" for n in ("ppo-s0", "ppo-s1") for f in ("config.json", "metrics.csv", "summary.json",
-                                                             "eval-straight/metrics.json", "eval-straight/trial.json",
+                                                             "machine.json", "eval-straight/metrics.json",
+                                                             "eval-straight/trial.json",
                                                              "eval-straight/stress/metrics.json")]
         + ["sweep.json"])
     assert json.loads((copy / "sweep.json").read_text())["trials"].keys() == {"ppo-s0", "ppo-s1"}
@@ -189,6 +190,7 @@ def test_a_two_trial_sweep_runs_on_local_ray_resumes_and_skips(tmp_path, capsys)
     assert main(["analyze", "--compare", str(copy), "--out", str(tmp_path / "cmp"), "--reps", "100"]) == 0
     compared = (tmp_path / "cmp" / "compare.md").read_text()
     assert "| ppo | 2 |" in compared and "push_150: falls per robot" in compared
+    assert "bare `mujoco.rollout` samples/s (`machine.json`, 2 of 2 trials)" in compared
     assert main(["sweep", str(path), "--out", str(tmp_path / "nowhere"), "--collect", str(copy)]) == 2
     assert main(["sweep", str(path), "--out", str(out), "--collect", str(out)]) == 2
     assert "that is the sweep folder itself" in capsys.readouterr().err

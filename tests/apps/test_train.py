@@ -78,6 +78,8 @@ def test_train_cli_writes_run_folder_and_resumes(tmp_path, capsys):
     assert main(["train", "--resume", str(out), "--steps", "128", "--no-progress"]) == 0
     rows = (out / "metrics.csv").read_text().splitlines()
     assert len(rows) == 1 + 4  # header + 4 iterations, 2 of them after the resume
+    starts = json.loads((out / "machine.json").read_text())["starts"]  # the machine, at the start and the resume
+    assert len(starts) == 2 and all(s["raw_samples_per_s"] > 0 and s["num_envs"] == 4 for s in starts)
     assert main(["train", "--resume", str(out), "--steps", "1024", "--wall-time", "1e-9", "--no-progress"]) == 0
     assert "done (wall-time budget spent): 128 samples" in capsys.readouterr().out  # nothing left of the budget
     assert json.loads((out / "config.json").read_text())["settings"]["max_wall_time"] == 1e-9

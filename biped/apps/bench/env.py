@@ -6,32 +6,11 @@ import time
 from pathlib import Path
 from typing import Any
 
-import mujoco
 import numpy as np
-from mujoco import rollout
 
+from biped.eval.machine import raw_rollout_rate
 from biped.task.config import default_config
 from biped.task.walking import OmniWalkTask
-
-
-def _raw_rollout_rate(task: OmniWalkTask, steps: int) -> float:
-    """Policy steps/s of bare ``mujoco.rollout`` on the task's model, threads and substeps."""
-    sim = task.sim
-    n, nstep = sim.num_envs, sim.substeps
-    state = sim.get_state()
-    ctrl = np.ascontiguousarray(np.repeat(task.q_target[:, None, :], nstep, axis=1))
-    out_state = np.zeros((n, nstep, sim.nstate))
-    out_sensor = np.zeros((n, nstep, sim.nsensordata))
-    datas = [mujoco.MjData(sim.model) for _ in range(sim.nthread)]
-    models = sim.models
-    with rollout.Rollout(nthread=sim.nthread) as pool:
-        start = time.perf_counter()
-        for _ in range(steps):
-            pool.rollout(models, datas, state, ctrl, control_spec=mujoco.mjtState.mjSTATE_CTRL.value,
-                         skip_checks=True, nstep=nstep, initial_warmstart=None, state=out_state,
-                         sensordata=out_sensor, chunk_size=sim.chunk_size(n))
-            state[:] = out_state[:, -1]
-        return n * steps / (time.perf_counter() - start)
 
 
 def _env_rate(task: OmniWalkTask, steps: int, rng: np.random.Generator) -> tuple[float, dict[str, float]]:
@@ -62,7 +41,7 @@ def bench_env(env_counts: tuple[int, ...] = (64, 256), steps: int = 150, rounds:
         _env_rate(task, 10, rng)  # warm-up
         raw, env, shares = [], [], []
         for _ in range(rounds):
-            raw.append(_raw_rollout_rate(task, steps))
+            raw.append(raw_rollout_rate(task, steps))
             rate, shares_k = _env_rate(task, steps, rng)
             env.append(rate)
             shares.append(shares_k)
@@ -110,7 +89,7 @@ def bench_train(algo: str = "ppo", iterations: int = 2, num_envs: int = 64, num_
         runner, env = build_runner(settings, Path(folder), progress=False)
         try:
             summary = runner.train()
-            raw = _raw_rollout_rate(env.task, 300)
+            raw = raw_rollout_rate(env.task, 300)
         finally:
             env.task.close()
     last = summary["last"]

@@ -1,0 +1,57 @@
+"""The machine record: a run's bare physics speed at each start of training, and what a sweep reads of it."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from biped.eval.machine import MACHINE_FILE, machine_records, raw_rollout_rate, record_machine
+from biped.task.config import default_config
+from biped.task.walking import OmniWalkTask
+from biped.viz.sweep_report import machine_line
+
+
+@pytest.fixture(scope="module")
+def task():
+    task = OmniWalkTask(default_config(num_envs=2, nthread=1, reference_dataset=None))
+    task.reset()
+    yield task
+    task.close()
+
+
+def test_the_measurement_leaves_the_task_as_it_was(task):
+    before = task.sim.get_state().copy()
+    rate = raw_rollout_rate(task, 5)
+    assert np.isfinite(rate) and rate > 0
+    assert np.array_equal(task.sim.get_state(), before)
+
+
+def test_each_start_appends_a_record_and_a_broken_file_starts_over(task, tmp_path):
+    first = record_machine(tmp_path, task, steps=2)
+    record_machine(tmp_path, task, steps=2)
+    starts = machine_records(tmp_path)
+    assert len(starts) == 2 and starts[0] == first
+    assert first["num_envs"] == 2 and first["threads"] == 1 and first["cores"] >= 1 and first["cpu"]
+    (tmp_path / MACHINE_FILE).write_text("{not json")
+    record_machine(tmp_path, task, steps=2)
+    assert len(machine_records(tmp_path)) == 1
+    assert machine_records(tmp_path / "no-run") == []
+
+
+@pytest.mark.parametrize("content", [[], {"starts": {}}, {"starts": [{"raw_samples_per_s": -1.0}]},
+                                     {"starts": [{"raw_samples_per_s": True}]}, {"starts": [{"cpu": "x"}]}])
+def test_a_bad_record_is_one_line_naming_the_file(tmp_path, content):
+    (tmp_path / MACHINE_FILE).write_text(json.dumps(content))
+    with pytest.raises(ValueError, match=rf"{MACHINE_FILE}: not a machine record") as info:
+        machine_records(tmp_path)
+    assert "\n" not in str(info.value)
+
+
+def test_the_report_says_how_far_apart_the_machines_were():
+    line = machine_line({"ppo": [[8000.0], [28000.0, 27000.0]], "ours": [[]]})
+    assert "2 of 3 trials" in line and "ppo 8.0k–28.0k" in line and "ours" not in line
+    assert "3.5× the slowest: the per-second view compares machines as well as methods" in line
+    assert "1.2× the slowest: the machines were alike" in machine_line({"a": [[10000.0]], "b": [[12000.0]]})
+    assert machine_line({"a": [[]]}).startswith("No trial recorded its machine")
