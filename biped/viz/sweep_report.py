@@ -142,24 +142,29 @@ def plot_curve_bands(runs: dict[str, list[dict[str, np.ndarray]]], path: Path, x
     return save_figure(fig, path, dpi=REPORT_DPI)
 
 
-def machine_line(speeds: dict[str, list[list[float]]]) -> str:
+def machine_line(machines: dict[str, list[list[dict[str, Any]]]]) -> str:
     """What the trials' ``machine.json`` say of the per-second view: the machines' bare physics speeds.
 
-    ``speeds`` holds, per method and trial, the bare ``mujoco.rollout`` samples/s at each start of training.
+    ``machines`` holds, per method and trial, the records of :func:`biped.eval.machine.machine_records`.
+    Speeds are compared between starts of the same env count and threads only (more envs step faster).
     """
-    every = [v for trials in speeds.values() for starts in trials for v in starts]
-    recorded = sum(bool(starts) for trials in speeds.values() for starts in trials)
-    total = sum(len(trials) for trials in speeds.values())
+    every = [r for trials in machines.values() for starts in trials for r in starts]
+    recorded = sum(bool(starts) for trials in machines.values() for starts in trials)
+    total = sum(len(trials) for trials in machines.values())
     if not every:
         return ("No trial recorded its machine (`machine.json`): the per-second view cannot tell whether its "
                 "trials ran on machines of the same speed.")
-    spans = "; ".join(f"{m} {min(v) / 1000:.1f}k–{max(v) / 1000:.1f}k" for m, trials in speeds.items()
-                      if (v := [x for starts in trials for x in starts]))
-    ratio = max(every) / min(every)
+    spans = "; ".join(f"{m} {min(v) / 1000:.1f}k–{max(v) / 1000:.1f}k" for m, trials in machines.items()
+                      if (v := [r["raw_samples_per_s"] for starts in trials for r in starts]))
+    groups: dict[tuple[Any, Any], list[float]] = {}
+    for r in every:
+        groups.setdefault((r.get("num_envs"), r.get("threads")), []).append(r["raw_samples_per_s"])
+    ratio = max(max(v) / min(v) for v in groups.values())
     verdict = ("the per-second view compares machines as well as methods" if ratio > 1.5
                else "the machines were alike, within 1.5×")
     return (f"Machine speed at each start of training, bare `mujoco.rollout` samples/s (`machine.json`, {recorded} "
-            f"of {total} trials): {spans}. The fastest start is {ratio:.1f}× the slowest: {verdict}.")
+            f"of {total} trials): {spans}. Of starts alike in envs and threads, the fastest is {ratio:.1f}× the "
+            f"slowest: {verdict}.")
 
 
 def _cell(estimate: tuple[float, float, float], scale: float) -> str:
@@ -203,7 +208,7 @@ def compare_sweep(sweep_dirs: str | Path | Sequence[str | Path], out_dir: str | 
     scores: dict[str, list[dict[str, float]]] = {}
     runs: dict[str, list[dict[str, np.ndarray]]] = {}
     source: dict[str, Path] = {}
-    speeds: dict[str, list[list[float]]] = {}  # per method, per trial: raw samples/s at each start of training
+    machines: dict[str, list[list[dict[str, Any]]]] = {}  # per method, per trial: its machine.json records
     for sweep_dir, sweep in zip(dirs, statuses, strict=True):
         for name, trial in sweep["trials"].items():
             run_dir = sweep_dir / name
@@ -221,7 +226,7 @@ def compare_sweep(sweep_dirs: str | Path | Sequence[str | Path], out_dir: str | 
             row |= start_scores(cols)
             scores.setdefault(trial["method"], []).append(row)
             runs.setdefault(trial["method"], []).append(cols)
-            speeds.setdefault(trial["method"], []).append([s["raw_samples_per_s"] for s in machine_records(run_dir)])
+            machines.setdefault(trial["method"], []).append(machine_records(run_dir))
     if not scores:
         raise FileNotFoundError(f"{', '.join(map(str, dirs))}: no trial has finished its training and evaluation yet")
     if methods is not None:
@@ -229,8 +234,8 @@ def compare_sweep(sweep_dirs: str | Path | Sequence[str | Path], out_dir: str | 
         if missing or len(set(methods)) != len(methods) or not methods:
             raise ValueError(f"methods {list(methods)}: each must be named once and have a finished trial; "
                              f"{', '.join(map(str, dirs))} have {', '.join(scores)}")
-        scores, runs, speeds = ({m: scores[m] for m in methods}, {m: runs[m] for m in methods},
-                                {m: speeds[m] for m in methods})
+        scores, runs, machines = ({m: scores[m] for m in methods}, {m: runs[m] for m in methods},
+                                  {m: machines[m] for m in methods})
     equal_time = min(float(c["wall_time"][-1]) for cols in runs.values() for c in cols)
     metrics |= equal_time_metrics(equal_time)
     starts = [k for k in START_METRICS if all(k in row for rows in scores.values() for row in rows)]
@@ -268,7 +273,7 @@ def compare_sweep(sweep_dirs: str | Path | Sequence[str | Path], out_dir: str | 
              f"## At equal training time, {equal_time / 60:.1f} min (the per-second view)", "",
              "Every run read at the wall time of the shortest one: its samples by then, and its training over the "
              f"{FINAL_ROWS} iterations up to it.", "", *table(list(equal_time_metrics(equal_time))),
-             machine_line(speeds), ""]
+             machine_line(machines), ""]
     if undefined:
         lines += [f"Not defined for every run, so left out: {', '.join(metrics[k][0] for k in undefined)}.", ""]
     if stress:
@@ -289,7 +294,7 @@ def compare_sweep(sweep_dirs: str | Path | Sequence[str | Path], out_dir: str | 
     lines += [f"![{p.stem}]({p.name})" for p in figures]
     (out_dir / "compare.md").write_text("\n".join(lines).rstrip() + "\n")
     result = {"sweep": status["name"], "methods": {m: len(scores[m]) for m in methods}, "equal_time_s": equal_time,
-              "undefined": undefined, "machine_raw_samples_per_s": speeds,
+              "undefined": undefined, "machines": machines,
               "scores": {m: scores[m] for m in methods},
               "iqm": {k: {m: list(v) for m, v in est.items()} for k, est in estimates.items()},
               "probability_of_improvement": {k: {f"{x} > {y}": list(v) for (x, y), v in pairs.items()}

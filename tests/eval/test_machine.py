@@ -49,9 +49,17 @@ def test_a_bad_record_is_one_line_naming_the_file(tmp_path, content):
     assert "\n" not in str(info.value)
 
 
+def _start(speed: float, envs: int = 64) -> dict[str, float]:
+    return {"raw_samples_per_s": speed, "num_envs": envs, "threads": 2}
+
+
 def test_the_report_says_how_far_apart_the_machines_were():
-    line = machine_line({"ppo": [[8000.0], [28000.0, 27000.0]], "ours": [[]]})
+    line = machine_line({"ppo": [[_start(8000.0)], [_start(28000.0), _start(27000.0)]], "ours": [[]]})
     assert "2 of 3 trials" in line and "ppo 8.0k–28.0k" in line and "ours" not in line
     assert "3.5× the slowest: the per-second view compares machines as well as methods" in line
-    assert "1.2× the slowest: the machines were alike" in machine_line({"a": [[10000.0]], "b": [[12000.0]]})
+    alike = machine_line({"a": [[_start(10000.0)]], "b": [[_start(12000.0)]]})
+    assert "1.2× the slowest: the machines were alike" in alike
+    # 256 envs step faster than 64 on the same machine: not a machine difference
+    envs = machine_line({"a": [[_start(10000.0)], [_start(11000.0)]], "b": [[_start(30000.0, envs=256)]]})
+    assert "1.1× the slowest: the machines were alike" in envs
     assert machine_line({"a": [[]]}).startswith("No trial recorded its machine")
