@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from biped.core.cores import usable_cores
 from biped.core.io import jsonable, one_line
 from biped.core.robots import BUILTIN_ROBOT, get_robot
 from reference.dataset import (
@@ -194,7 +195,7 @@ def generate_dataset(
     from reference import footsteps
 
     if workers is None:
-        workers = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+        workers = usable_cores()
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ValueError(f"workers must be an int >= 1, got {workers!r}")
     config = config or walk_config(robot)

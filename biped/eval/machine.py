@@ -9,7 +9,6 @@ them. ``biped train`` (and each ``--resume``) appends one record to ``RUN/machin
 from __future__ import annotations
 
 import math
-import os
 import platform
 import time
 from datetime import UTC, datetime
@@ -20,6 +19,7 @@ import mujoco
 import numpy as np
 from mujoco import rollout
 
+from biped.core.cores import usable_cores
 from biped.core.io import read_json, save_json
 from biped.task.walking import OmniWalkTask
 
@@ -69,8 +69,7 @@ def record_machine(run_dir: Path, task: OmniWalkTask, steps: int = MEASURE_STEPS
     """
     record = {"utc": datetime.now(UTC).isoformat(timespec="seconds"),
               "raw_samples_per_s": raw_rollout_rate(task, steps), "num_envs": task.num_envs,
-              "threads": task.sim.nthread, "cores": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
-              else os.cpu_count(), "cpu": _cpu_name()}
+              "threads": task.sim.nthread, "cores": usable_cores(), "cpu": _cpu_name()}
     try:
         starts = machine_records(run_dir)
     except ValueError:
