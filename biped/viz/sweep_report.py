@@ -159,12 +159,18 @@ def machine_line(machines: dict[str, list[list[dict[str, Any]]]]) -> str:
     groups: dict[tuple[Any, Any], list[float]] = {}
     for r in every:
         groups.setdefault((r.get("num_envs"), r.get("threads")), []).append(r["raw_samples_per_s"])
-    ratio = max(max(v) / min(v) for v in groups.values())
+    head = (f"Machine speed at each start of training, bare `mujoco.rollout` samples/s (`machine.json`, {recorded} "
+            f"of {total} trials): {spans}.")
+    missing = total - recorded
+    unknown = (f" {missing} trial{'s' * (missing != 1)} recorded no machine, and may have run on another one."
+               if missing else "")
+    pairs = [max(v) / min(v) for v in groups.values() if len(v) > 1]
+    if not pairs:
+        return f"{head} No two starts alike in envs and threads to compare.{unknown}"
+    ratio = max(pairs)
     verdict = ("the per-second view compares machines as well as methods" if ratio > 1.5
-               else "the machines were alike, within 1.5×")
-    return (f"Machine speed at each start of training, bare `mujoco.rollout` samples/s (`machine.json`, {recorded} "
-            f"of {total} trials): {spans}. Of starts alike in envs and threads, the fastest is {ratio:.1f}× the "
-            f"slowest: {verdict}.")
+               else "the recorded machines were alike, within 1.5×")
+    return f"{head} Of starts alike in envs and threads, the fastest is {ratio:.1f}× the slowest: {verdict}.{unknown}"
 
 
 def _cell(estimate: tuple[float, float, float], scale: float) -> str:

@@ -57,9 +57,18 @@ def test_the_report_says_how_far_apart_the_machines_were():
     line = machine_line({"ppo": [[_start(8000.0)], [_start(28000.0), _start(27000.0)]], "ours": [[]]})
     assert "2 of 3 trials" in line and "ppo 8.0k–28.0k" in line and "ours" not in line
     assert "3.5× the slowest: the per-second view compares machines as well as methods" in line
+    assert "1 trial recorded no machine, and may have run on another one" in line
     alike = machine_line({"a": [[_start(10000.0)]], "b": [[_start(12000.0)]]})
-    assert "1.2× the slowest: the machines were alike" in alike
+    assert "1.2× the slowest: the recorded machines were alike, within 1.5×." in alike
+    assert "recorded no machine" not in alike
     # 256 envs step faster than 64 on the same machine: not a machine difference
     envs = machine_line({"a": [[_start(10000.0)], [_start(11000.0)]], "b": [[_start(30000.0, envs=256)]]})
-    assert "1.1× the slowest: the machines were alike" in envs
+    assert "1.1× the slowest: the recorded machines were alike" in envs
     assert machine_line({"a": [[]]}).startswith("No trial recorded its machine")
+
+
+def test_one_recorded_start_is_not_called_a_match():
+    # one trial of eight recorded its machine: nothing to compare it with, and seven are unknown
+    line = machine_line({"a": [[_start(7900.0)], [], [], []], "b": [[], [], [], []]})
+    assert "1 of 8 trials" in line and "No two starts alike in envs and threads to compare" in line
+    assert "alike, within" not in line and "7 trials recorded no machine" in line
