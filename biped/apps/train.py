@@ -223,11 +223,15 @@ def _finish(runner: Runner, env: TaskEnv, out_dir: Path, summary: dict[str, Any]
 
 
 def _run_and_finish(runner: Runner, env: TaskEnv, out_dir: Path, before: Callable[[], None]) -> dict[str, Any]:
-    """``before()`` (loading, reports), write ``config.json``, record the machine, train, export; closes the env."""
+    """``before()`` (loading, reports), write ``config.json``, record the machine, train, export; closes the env.
+
+    A run whose budget is already spent (a resume of a finished run) trains nothing, so records no start.
+    """
     try:
         before()
         save_json(out_dir / "config.json", runner.config)
-        record_machine(out_dir, env.task)
+        if runner.cfg.budget_spent(runner.samples, runner.wall_time) is None:
+            record_machine(out_dir, env.task)
         summary = runner.train()
     finally:
         env.task.close()

@@ -83,6 +83,7 @@ def test_train_cli_writes_run_folder_and_resumes(tmp_path, capsys):
     assert main(["train", "--resume", str(out), "--steps", "1024", "--wall-time", "1e-9", "--no-progress"]) == 0
     assert "done (wall-time budget spent): 128 samples" in capsys.readouterr().out  # nothing left of the budget
     assert json.loads((out / "config.json").read_text())["settings"]["max_wall_time"] == 1e-9
+    assert len(json.loads((out / "machine.json").read_text())["starts"]) == 2  # a spent budget trains nothing
     with pytest.raises(SystemExit) as exit_:
         main(["train", "--resume", str(out), "--wall-time", "nan"])
     assert exit_.value.code == 2 and "--wall-time: must be finite, got nan" in capsys.readouterr().err
