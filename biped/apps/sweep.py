@@ -203,12 +203,30 @@ def _status(plan: SweepPlan, states: dict[str, str], results: dict[str, dict]) -
                                 **({"last": results[t.name]} if t.name in results else {})} for t in plan.trials}}
 
 
+def select_trials(plan: SweepPlan, only: list[str] | None) -> list[Trial]:
+    """The trials of ``plan`` named in ``only`` (all of them without it), in the plan's order.
+
+    Raises:
+        ValueError: ``only`` names a trial the plan does not have (one line, naming it).
+    """
+    if only is None:
+        return list(plan.trials)
+    names = [t.name for t in plan.trials]
+    unknown = [n for n in only if n not in names]
+    if unknown:
+        raise ValueError(f"--only {unknown[0]}: no such trial in {plan.path} (its trials: {', '.join(names)})")
+    return [t for t in plan.trials if t.name in only]
+
+
 def run_sweep(plan: SweepPlan, out: Path, address: str | None = None, cpus: int | None = None,
-              report: Any = print) -> dict[str, Any]:  # noqa: ANN401 - a print-like callable
-    """Bring every trial of ``plan`` to done on Ray; returns what ``out/sweep.json`` holds."""
+              report: Any = print, only: list[str] | None = None) -> dict[str, Any]:  # noqa: ANN401
+    """Bring every trial of ``plan`` (or those named in ``only``) to done on Ray; returns ``out/sweep.json``.
+
+    ``report`` is a print-like callable. ``sweep.json`` lists every trial of the plan, run or not.
+    """
     out.mkdir(parents=True, exist_ok=True)
     states = {t.name: trial_state(t, out / t.name, plan.evaluate) for t in plan.trials}
-    todo = [t for t in plan.trials if states[t.name] != "done"]
+    todo = [t for t in select_trials(plan, only) if states[t.name] != "done"]
     results: dict[str, dict] = {}
     save_json(out / "sweep.json", _status(plan, states, results))
     for t in plan.trials:
@@ -302,6 +320,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="an existing Ray cluster ('auto' or host:port); default: a local instance")
     parser.add_argument("--cpus", type=number_arg(int, AT_LEAST_ONE), default=None,
                         help="cores of the local Ray instance (default: this machine's)")
+    parser.add_argument("--only", nargs="+", default=None, metavar="TRIAL",
+                        help="run only these trials of the file (e.g. ours-no-replay-s0); the others stay as they are")
     parser.add_argument("--list", action="store_true", help="list the trials and what each still needs; run nothing")
     parser.add_argument("--collect", default=None, metavar="DEST",
                         help="copy the finished trials' small files (config, metrics, summary, evaluation) and a "
@@ -312,8 +332,9 @@ def run(args: argparse.Namespace) -> int:
     """Run (or list) a sweep; exit 1 when a trial failed."""
     plan = read_sweep(args.file)
     out = Path(args.out or f"runs/sweeps/{plan.name}")
+    chosen = select_trials(plan, args.only)
     if args.list:
-        for t in plan.trials:
+        for t in chosen:
             print(f"{t.name}: {trial_state(t, out / t.name, plan.evaluate)}")
         return 0
     if args.collect:
@@ -324,7 +345,7 @@ def run(args: argparse.Namespace) -> int:
         copied = collect(plan, out, Path(args.collect))
         print(f"{args.collect}: {len(copied)} of {len(plan.trials)} trials ({', '.join(copied) or 'none finished'})")
         return 0
-    status = run_sweep(plan, out, args.address, args.cpus)
+    status = run_sweep(plan, out, args.address, args.cpus, only=args.only)
     left = [n for n, t in status["trials"].items() if t["state"] != "done"]
     print(f"{out}/sweep.json: {len(status['trials']) - len(left)} of {len(status['trials'])} trials done"
           + (f"; run again to finish {', '.join(left)}" if left else

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from biped.apps.cli import main
-from biped.apps.sweep import run_sweep, trial_commands, trial_state
+from biped.apps.sweep import run_sweep, select_trials, trial_commands, trial_state
 from biped.apps.sweep_plan import read_sweep
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -139,6 +139,31 @@ def test_the_shipped_sweep_files_are_valid():
 def test_without_ray_the_cli_says_how_to_install_it(tmp_path, capsys, monkeypatch):
     monkeypatch.setitem(sys.modules, "ray", None)
     assert main(["sweep", str(_write(tmp_path, TINY)), "--out", str(tmp_path / "out")]) == 2
+    assert 'pip install -e ".[cluster]"' in capsys.readouterr().err
+
+
+def test_only_runs_the_named_trials_and_refuses_an_unknown_one(tmp_path, capsys, monkeypatch):
+    path, out = _write(tmp_path, TINY), tmp_path / "out"
+    plan = read_sweep(path)
+    assert [t.name for t in select_trials(plan, ["ppo-s1"])] == ["ppo-s1"]
+    assert [t.name for t in select_trials(plan, ["ppo-s1", "ppo-s0"])] == ["ppo-s0", "ppo-s1"]  # the plan's order
+    assert [t.name for t in select_trials(plan, None)] == ["ppo-s0", "ppo-s1"]
+    assert main(["sweep", str(path), "--out", str(out), "--list", "--only", "ppo-s1"]) == 0
+    assert capsys.readouterr().out == "ppo-s1: new\n"
+    assert main(["sweep", str(path), "--out", str(out), "--only", "ppo-s7"]) == 2
+    err = capsys.readouterr().err
+    assert "--only ppo-s7: no such trial" in err and "ppo-s0, ppo-s1" in err and err.count("\n") == 1
+    # ppo-s0 is done (a collected trial's files suffice): --only ppo-s0 has nothing to run, so Ray is never
+    # imported, and ppo-s1 stays new in sweep.json although the sweep without --only would run it
+    monkeypatch.setitem(sys.modules, "ray", None)
+    done = out / "ppo-s0"
+    (done / "eval-straight").mkdir(parents=True)
+    (done / "config.json").write_text(json.dumps({"settings": plan.trials[0].settings.__dict__}))
+    (done / "summary.json").write_text(json.dumps({"reason": "done", "samples": 64, "wall_time": 1.0}))
+    (done / "eval-straight" / "trial.json").write_text(json.dumps({"trial": "ppo-s0", "samples": 64}))
+    status = run_sweep(plan, out, report=lambda line: None, only=["ppo-s0"])
+    assert {n: t["state"] for n, t in status["trials"].items()} == {"ppo-s0": "done", "ppo-s1": "new"}
+    assert main(["sweep", str(path), "--out", str(out)]) == 2  # without --only, ppo-s1 needs Ray
     assert 'pip install -e ".[cluster]"' in capsys.readouterr().err
 
 
