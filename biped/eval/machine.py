@@ -1,9 +1,11 @@
-"""The machine a run trained on: its bare physics speed, measured at each start of training.
+"""The machine a run trained on: its bare physics and matrix speeds, measured at each start of training.
 
 A run's wall time is the machine's as much as the method's: this project's trials ran on machines whose
 bare ``mujoco.rollout`` speed differed 3.6-fold, and a sweep's per-second view compares trials across
-them. ``biped train`` (and each ``--resume``) appends one record to ``RUN/machine.json``; ``biped analyze
---compare`` reports the spread, so a per-second comparison says when it compares machines.
+them. Physics is only part of it: the learner's updates are most of an off-policy method's time (0.63 of
+``ours``' here), so a start also times torch's float32 matrix products on the same threads. ``biped train``
+(and each ``--resume``) appends one record to ``RUN/machine.json``; ``biped analyze --compare`` reports the
+spread, so a per-second comparison says when it compares machines.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from typing import Any
 
 import mujoco
 import numpy as np
+import torch
 from mujoco import rollout
 
 from biped.core.cores import usable_cores
@@ -27,6 +30,8 @@ from biped.task.walking import OmniWalkTask
 MACHINE_FILE = "machine.json"
 #: Policy steps of the measurement at each start (about 1 s for 64 envs on a 2-core VM at 8k samples/s).
 MEASURE_STEPS = 100
+#: Side of the square float32 matrices of the matrix measurement, and products timed (about 0.2 s here).
+MATMUL_SIZE, MATMUL_REPS = 512, 40
 
 
 def raw_rollout_rate(task: OmniWalkTask, steps: int) -> float:
@@ -51,6 +56,29 @@ def raw_rollout_rate(task: OmniWalkTask, steps: int) -> float:
         return n * steps / (time.perf_counter() - start)
 
 
+def matmul_rate(threads: int, size: int = MATMUL_SIZE, reps: int = MATMUL_REPS) -> float:
+    r"""Float32 matrix-product speed of torch on ``threads`` CPU threads [GFLOP/s].
+
+    .. math:: r = \frac{2 n^3 \cdot \text{reps}}{t}
+
+    for ``reps`` products of two ``n × n`` matrices after one untimed product; torch's thread count is
+    restored afterwards.
+    """
+    previous = torch.get_num_threads()
+    torch.set_num_threads(threads)
+    try:
+        generator = torch.Generator().manual_seed(0)
+        a, b = (torch.randn(size, size, generator=generator) for _ in range(2))
+        out = torch.empty(size, size)
+        torch.mm(a, b, out=out)
+        start = time.perf_counter()
+        for _ in range(reps):
+            torch.mm(a, b, out=out)
+        return 2.0 * size**3 * reps / (time.perf_counter() - start) / 1e9
+    finally:
+        torch.set_num_threads(previous)
+
+
 def _cpu_name() -> str:
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
@@ -62,13 +90,15 @@ def _cpu_name() -> str:
 
 
 def record_machine(run_dir: Path, task: OmniWalkTask, steps: int = MEASURE_STEPS) -> dict[str, Any]:
-    """Measure this machine's bare physics speed on ``task`` and append it to ``run_dir/machine.json``.
+    """Measure this machine's bare physics and matrix speeds and append them to ``run_dir/machine.json``.
 
-    Returns the record: ``utc``, ``raw_samples_per_s`` [samples/s], ``num_envs``, ``threads``, ``cores``,
-    ``cpu``. A ``machine.json`` that cannot be read is started over (it is a record, not the run's state).
+    Returns the record: ``utc``, ``raw_samples_per_s`` [samples/s], ``matmul_gflops`` [GFLOP/s] on the
+    task's threads, ``num_envs``, ``threads``, ``cores``, ``cpu``. A ``machine.json`` that cannot be read is
+    started over (it is a record, not the run's state).
     """
     record = {"utc": datetime.now(UTC).isoformat(timespec="seconds"),
-              "raw_samples_per_s": raw_rollout_rate(task, steps), "num_envs": task.num_envs,
+              "raw_samples_per_s": raw_rollout_rate(task, steps),
+              "matmul_gflops": matmul_rate(task.sim.nthread), "num_envs": task.num_envs,
               "threads": task.sim.nthread, "cores": usable_cores(), "cpu": _cpu_name()}
     try:
         starts = machine_records(run_dir)
@@ -81,6 +111,8 @@ def record_machine(run_dir: Path, task: OmniWalkTask, steps: int = MEASURE_STEPS
 def machine_records(run_dir: Path) -> list[dict[str, Any]]:
     """The records of ``run_dir/machine.json`` ([] without one), each with a finite positive speed.
 
+    ``matmul_gflops`` is optional (records written before it existed lack it), finite and positive where set.
+
     Raises:
         ValueError: The file is not such a record (one line naming it).
     """
@@ -90,9 +122,13 @@ def machine_records(run_dir: Path) -> list[dict[str, Any]]:
     data = read_json(path)
     starts = data.get("starts") if isinstance(data, dict) else None
     if not isinstance(starts, list) or not all(
-            isinstance(s, dict) and isinstance(s.get("raw_samples_per_s"), (int, float))
-            and not isinstance(s.get("raw_samples_per_s"), bool)
-            and math.isfinite(s["raw_samples_per_s"]) and s["raw_samples_per_s"] > 0 for s in starts):
+            isinstance(s, dict) and _positive(s.get("raw_samples_per_s"))
+            and ("matmul_gflops" not in s or _positive(s["matmul_gflops"])) for s in starts):
         raise ValueError(f"{path}: not a machine record (a 'starts' list of records with a positive "
-                         "'raw_samples_per_s')")
+                         "'raw_samples_per_s' and, where set, a positive 'matmul_gflops')")
     return starts
+
+
+def _positive(value: object) -> bool:
+    return (isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+            and value > 0)

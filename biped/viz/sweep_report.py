@@ -143,10 +143,11 @@ def plot_curve_bands(runs: dict[str, list[dict[str, np.ndarray]]], path: Path, x
 
 
 def machine_line(machines: dict[str, list[list[dict[str, Any]]]]) -> str:
-    """What the trials' ``machine.json`` say of the per-second view: the machines' bare physics speeds.
+    """What the trials' ``machine.json`` say of the per-second view: the machines' physics and matrix speeds.
 
     ``machines`` holds, per method and trial, the records of :func:`biped.eval.machine.machine_records`.
-    Speeds are compared between starts of the same env count and threads only (more envs step faster).
+    Physics speeds are compared between starts of the same env count and threads only (more envs step
+    faster), matrix speeds between starts of the same threads; either spread past 1.5× is called out.
     """
     every = [r for trials in machines.values() for starts in trials for r in starts]
     recorded = sum(bool(starts) for trials in machines.values() for starts in trials)
@@ -156,21 +157,34 @@ def machine_line(machines: dict[str, list[list[dict[str, Any]]]]) -> str:
                 "trials ran on machines of the same speed.")
     spans = "; ".join(f"{m} {min(v) / 1000:.1f}k–{max(v) / 1000:.1f}k" for m, trials in machines.items()
                       if (v := [r["raw_samples_per_s"] for starts in trials for r in starts]))
-    groups: dict[tuple[Any, Any], list[float]] = {}
-    for r in every:
-        groups.setdefault((r.get("num_envs"), r.get("threads")), []).append(r["raw_samples_per_s"])
     head = (f"Machine speed at each start of training, bare `mujoco.rollout` samples/s (`machine.json`, {recorded} "
             f"of {total} trials): {spans}.")
+    timed = [r for r in every if "matmul_gflops" in r]
+    if timed:
+        low, high = min(r["matmul_gflops"] for r in timed), max(r["matmul_gflops"] for r in timed)
+        head += f" Float32 matrix products ({len(timed)} of {len(every)} starts): {low:.0f}–{high:.0f} GFLOP/s."
     missing = total - recorded
     unknown = (f" {missing} trial{'s' * (missing != 1)} recorded no machine, and may have run on another one."
                if missing else "")
-    pairs = [max(v) / min(v) for v in groups.values() if len(v) > 1]
-    if not pairs:
+    ratios = {what: _spread(every if what == "physics" else timed, key, alike)
+              for what, key, alike in (("physics", "raw_samples_per_s", ("num_envs", "threads")),
+                                       ("matrices", "matmul_gflops", ("threads",)))}
+    known = {what: ratio for what, ratio in ratios.items() if ratio is not None}
+    if not known:
         return f"{head} No two starts alike in envs and threads to compare.{unknown}"
-    ratio = max(pairs)
-    verdict = ("the per-second view compares machines as well as methods" if ratio > 1.5
+    said = ", ".join(f"{what} {ratio:.1f}×" for what, ratio in known.items())
+    verdict = ("the per-second view compares machines as well as methods" if max(known.values()) > 1.5
                else "the recorded machines were alike, within 1.5×")
-    return f"{head} Of starts alike in envs and threads, the fastest is {ratio:.1f}× the slowest: {verdict}.{unknown}"
+    return f"{head} Of starts alike in envs and threads, the fastest over the slowest: {said}: {verdict}.{unknown}"
+
+
+def _spread(records: list[dict[str, Any]], key: str, alike: tuple[str, ...]) -> float | None:
+    """The largest fastest-over-slowest ratio of ``key`` among records equal in ``alike`` (None: no pair)."""
+    groups: dict[tuple[Any, ...], list[float]] = {}
+    for r in records:
+        groups.setdefault(tuple(r.get(k) for k in alike), []).append(r[key])
+    pairs = [max(v) / min(v) for v in groups.values() if len(v) > 1]
+    return max(pairs) if pairs else None
 
 
 def _cell(estimate: tuple[float, float, float], scale: float) -> str:
