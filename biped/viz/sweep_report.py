@@ -166,9 +166,8 @@ def machine_line(machines: dict[str, list[list[dict[str, Any]]]]) -> str:
     missing = total - recorded
     unknown = (f" {missing} trial{'s' * (missing != 1)} recorded no machine, and may have run on another one."
                if missing else "")
-    ratios = {what: _spread(every if what == "physics" else timed, key, alike)
-              for what, key, alike in (("physics", "raw_samples_per_s", ("num_envs", "threads")),
-                                       ("matrices", "matmul_gflops", ("threads",)))}
+    ratios = {"physics": _spread(every, "raw_samples_per_s", ("num_envs", "threads")),
+              "matrices": _spread(timed, "matmul_gflops", ("threads",))}
     known = {what: ratio for what, ratio in ratios.items() if ratio is not None}
     if not known:
         return f"{head} No two starts alike in envs and threads to compare.{unknown}"
