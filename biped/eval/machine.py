@@ -10,7 +10,6 @@ spread, so a per-second comparison says when it compares machines.
 
 from __future__ import annotations
 
-import math
 import platform
 import time
 from datetime import UTC, datetime
@@ -24,6 +23,7 @@ from mujoco import rollout
 
 from biped.core.cores import usable_cores
 from biped.core.io import read_json, save_json
+from biped.core.validate import POSITIVE, value_problem
 from biped.task.walking import OmniWalkTask
 
 #: The file in a run folder.
@@ -122,13 +122,9 @@ def machine_records(run_dir: Path) -> list[dict[str, Any]]:
     data = read_json(path)
     starts = data.get("starts") if isinstance(data, dict) else None
     if not isinstance(starts, list) or not all(
-            isinstance(s, dict) and _positive(s.get("raw_samples_per_s"))
-            and ("matmul_gflops" not in s or _positive(s["matmul_gflops"])) for s in starts):
+            isinstance(s, dict) and value_problem(float, s.get("raw_samples_per_s"), POSITIVE) is None
+            and ("matmul_gflops" not in s or value_problem(float, s["matmul_gflops"], POSITIVE) is None)
+            for s in starts):
         raise ValueError(f"{path}: not a machine record (a 'starts' list of records with a positive "
                          "'raw_samples_per_s' and, where set, a positive 'matmul_gflops')")
     return starts
-
-
-def _positive(value: object) -> bool:
-    return (isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-            and value > 0)
