@@ -20,7 +20,7 @@ from biped.core.gait import foot_height_targets
 from biped.core.kinematics import RobotKinematics
 from biped.core.robots import BUILTIN_ROBOT, get_robot
 from biped.core.support import support_margins
-from biped.core.zmp import zmp_from_centroidal
+from biped.core.zmp import support_ground_height, zmp_from_centroidal
 from biped.eval.contact_zmp import MIN_NORMAL_FORCE
 from biped.eval.trace import Trace
 
@@ -63,7 +63,8 @@ class TraceAnalysis:
         margin_centroidal: ``(T,)`` its signed distance to the support polygon [m] (> 0 inside, −inf in flight).
         margin_contact: ``(T,)`` the same for the contact-force ZMP, or None.
         margin_planned: ``(T,)`` the same for placo's planned ZMP, or None.
-        foot_height: ``(T, 2)`` sole heights [m]; ``foot_height_target`` the gait function's targets [m].
+        foot_height: ``(T, 2)`` sole heights above the ground under them [m]; ``foot_height_target`` the gait
+            function's targets [m].
         roll: ``(T,)`` pelvis roll [rad]; ``pitch`` pelvis pitch [rad].
         tracking_err: ``(T, 3)`` absolute velocity tracking errors ([m/s], [m/s], [rad/s]).
         valid: ``(T,)`` samples that end a step (not a reset state).
@@ -120,18 +121,19 @@ def _kinematics(robot: str = BUILTIN_ROBOT) -> RobotKinematics:
     return _KIN[key]
 
 
-def _centroidal_zmp(com: np.ndarray, dh_lin: np.ndarray, dh_ang: np.ndarray, mass: float) -> np.ndarray:
-    """``zmp_from_centroidal``, NaN where the floor would have to carry less than ``MIN_NORMAL_FORCE``."""
+def _centroidal_zmp(com: np.ndarray, dh_lin: np.ndarray, dh_ang: np.ndarray, mass: float,
+                    ground_z: np.ndarray | float = 0.0) -> np.ndarray:
+    """``zmp_from_centroidal`` in the plane ``z = ground_z``; NaN where the ground carries < ``MIN_NORMAL_FORCE``."""
     fz = dh_lin[:, 2] + mass * GRAVITY
     with np.errstate(divide="ignore", invalid="ignore"):
-        zmp = zmp_from_centroidal(com, dh_lin, dh_ang, mass)
+        zmp = zmp_from_centroidal(com, dh_lin, dh_ang, mass, ground_z=ground_z)
     zmp[fz < MIN_NORMAL_FORCE] = np.nan
     return zmp
 
 
 def centroidal_quantities(
     qpos: np.ndarray, qvel: np.ndarray, dt: float, segment: np.ndarray | None = None,
-    kin: RobotKinematics | None = None,
+    kin: RobotKinematics | None = None, ground_z: np.ndarray | float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Sole poses, CoM and centroidal ZMP along MuJoCo states, accelerations by finite differences.
 
@@ -144,6 +146,7 @@ def centroidal_quantities(
         dt: Sample period [s].
         segment: ``(T,)`` segment ids (differences never cross a boundary); None: one segment.
         kin: Pinocchio model (the built-in robot's, cached, if None).
+        ground_z: height of the ZMP's plane [m], one or ``(T,)`` (``biped.core.zmp.support_ground_height``).
 
     Returns:
         ``(T_feet (T, 2, 4, 4), p_world_com (T, 3) [m], p_world_zmp (T, 2) [m])``.
@@ -157,10 +160,11 @@ def centroidal_quantities(
             a[run] = np.gradient(v[run], dt, axis=0)
     c = kin.centroidal_trajectory(q, v, a, feet=True)
     assert c.T_world_feet is not None
-    return c.T_world_feet, c.p_world_com, _centroidal_zmp(c.p_world_com, c.dh_linear, c.dh_angular, kin.mass)
+    return c.T_world_feet, c.p_world_com, _centroidal_zmp(c.p_world_com, c.dh_linear, c.dh_angular, kin.mass, ground_z)
 
 
-def exact_zmp(qpos: np.ndarray, qvel: np.ndarray, qacc: np.ndarray, kin: RobotKinematics | None = None) -> np.ndarray:
+def exact_zmp(qpos: np.ndarray, qvel: np.ndarray, qacc: np.ndarray, kin: RobotKinematics | None = None,
+              ground_z: np.ndarray | float = 0.0) -> np.ndarray:
     """Centroidal ZMP ``(T, 2)`` [m] with MuJoCo's own accelerations instead of finite differences.
 
     MuJoCo's free-joint ``qacc`` is ``[p̈ (world), ω̇ (trunk)]``; Pinocchio's local ``a`` is
@@ -172,7 +176,7 @@ def exact_zmp(qpos: np.ndarray, qvel: np.ndarray, qacc: np.ndarray, kin: RobotKi
     assert v is not None and a is not None
     a[:, 0:3] -= np.cross(v[:, 3:6], v[:, 0:3])
     c = kin.centroidal_trajectory(q, v, a)
-    return _centroidal_zmp(c.p_world_com, c.dh_linear, c.dh_angular, kin.mass)
+    return _centroidal_zmp(c.p_world_com, c.dh_linear, c.dh_angular, kin.mass, ground_z)
 
 
 def _touchdowns(contact: np.ndarray, segment: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -206,8 +210,9 @@ def analyze_trace(trace: Trace, sole_size: tuple[float, float] | None = None,
     size = sole_size or get_robot(trace.robot).dims.sole_size
     kin = kin or _kinematics(trace.robot)
     T = len(trace)
-    feet, com, zmp = centroidal_quantities(trace.qpos, trace.qvel, trace.dt, trace.segment, kin)
     contact = trace.contact.astype(bool)
+    plane_z = support_ground_height(trace.ground_z, contact)  # every height is above the ground under it
+    feet, com, zmp = centroidal_quantities(trace.qpos, trace.qvel, trace.dt, trace.segment, kin, plane_z)
     margin_c = support_margins(zmp, feet, contact, size)
     margin_cop = None if trace.p_world_cop is None else support_margins(trace.p_world_cop, feet, contact, size)
     margin_plan = None if trace.zmp_planned is None else support_margins(trace.zmp_planned, feet, contact, size)
@@ -257,11 +262,11 @@ def analyze_trace(trace: Trace, sole_size: tuple[float, float] | None = None,
         T_feet=feet,
         com=com,
         zmp_centroidal=zmp,
-        zmp_exact=None if trace.qacc is None else exact_zmp(trace.qpos, trace.qvel, trace.qacc, kin),
+        zmp_exact=None if trace.qacc is None else exact_zmp(trace.qpos, trace.qvel, trace.qacc, kin, plane_z),
         margin_centroidal=margin_c,
         margin_contact=margin_cop,
         margin_planned=margin_plan,
-        foot_height=feet[:, :, 2, 3],
+        foot_height=feet[:, :, 2, 3] - trace.ground_z,
         foot_height_target=foot_height_targets(trace.gait_time, trace.gait),
         roll=roll,
         pitch=pitch,

@@ -5,7 +5,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from biped.core.constants import SIDES
+from biped.task.readout import force_columns, sole_loads
 
 #: Below this total normal force there is no centre of pressure [N].
 MIN_NORMAL_FORCE = 1.0
@@ -21,23 +21,22 @@ class ContactZmp:
 
     (the second sums vanish for contacts exactly on the floor; MuJoCo's contact points sit mid-penetration).
 
+    ``z0`` is the ground under the support (``biped.core.zmp.support_ground_height``), given per call. The
+    per-sole loads are the scene's foot force sensors (``biped.task.readout.sole_loads``), the task's own.
+
     Args:
         model: The scene (floor = the geoms of the world body).
-        ground_z: Floor height [m].
     """
 
-    def __init__(self, model: mujoco.MjModel, ground_z: float = 0.0) -> None:
+    def __init__(self, model: mujoco.MjModel) -> None:
         self.model = model
         self.data = mujoco.MjData(model)
-        self.ground_z = ground_z
         self._world = model.geom_bodyid == 0
-        self._side_of_geom = np.full(model.ngeom, -1, dtype=np.int64)
-        for s, side in enumerate(SIDES):  # a sole's geoms are those of the body that carries its sole site
-            self._side_of_geom[model.geom_bodyid == model.site(f"{side}_foot").bodyid] = s
+        self._force_cols = force_columns(model)
         self._f6 = np.zeros(6)
 
     def __call__(
-        self, qpos: np.ndarray, qvel: np.ndarray, ctrl: np.ndarray | None = None
+        self, qpos: np.ndarray, qvel: np.ndarray, ctrl: np.ndarray | None = None, ground_z: float = 0.0
     ) -> tuple[np.ndarray, np.ndarray]:
         """CoP at a state: sets ``qpos``, ``qvel`` (and ``ctrl``: the actuators' targets) and runs ``mj_forward``.
 
@@ -50,12 +49,11 @@ class ContactZmp:
         if ctrl is not None:
             d.ctrl[:] = ctrl
         mujoco.mj_forward(self.model, d)
-        return self.from_data(d)
+        return self.from_data(d, ground_z)
 
-    def from_data(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
-        """CoP and per-sole normal forces from the contacts of an ``MjData`` after ``mj_forward``."""
+    def from_data(self, data: mujoco.MjData, ground_z: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+        """CoP in the plane ``z = ground_z`` [m] and per-sole loads of an ``MjData`` after ``mj_forward``."""
         fz_sum = mx = my = 0.0
-        foot = np.zeros(2)
         for i in range(data.ncon):
             c = data.contact[i]
             g1, g2 = int(c.geom1), int(c.geom2)
@@ -67,15 +65,12 @@ class ContactZmp:
             f_world = c.frame.reshape(3, 3).T @ self._f6[:3]
             if not w1:
                 f_world = -f_world
-            robot_geom = g2 if w1 else g1
             r = c.pos
-            dz = r[2] - self.ground_z
+            dz = r[2] - ground_z
             fz_sum += f_world[2]
             mx += r[0] * f_world[2] - dz * f_world[0]
             my += r[1] * f_world[2] - dz * f_world[1]
-            side = self._side_of_geom[robot_geom]
-            if side >= 0:
-                foot[side] += f_world[2]
+        foot = sole_loads(data.sensordata[self._force_cols])
         if fz_sum < MIN_NORMAL_FORCE:
             return np.full(2, np.nan), foot
         return np.array([mx / fz_sum, my / fz_sum]), foot

@@ -80,6 +80,8 @@ def _impact_velocities(analyses: Sequence[TraceAnalysis]) -> np.ndarray:
     for a in analyses:
         k, side = a.td_index, a.td_side
         ok = (k > 0) & (a.trace.segment[np.maximum(k - 1, 0)] == a.trace.segment[k])
+        # a difference over one step: the ground's height cancels on tiles (a height above the ground would
+        # jump at a tile's edge); on a slope it keeps the sole's glide along it, tan θ times its horizontal speed
         z = a.p_world_feet[:, :, 2]
         speeds.append(np.maximum(z[k[ok] - 1, side[ok]] - z[k[ok], side[ok]], 0.0) / a.trace.dt)
     return np.concatenate(speeds) if speeds else np.zeros(0)

@@ -49,13 +49,33 @@ def _perturbed(**changes: Any) -> dict[str, Any]:
     return {"domain_randomization": dataclasses.asdict(DomainRandomizationConfig.neutral(**changes))}
 
 
-def _push(force: float, direction: float | None = None) -> dict[str, Any]:
-    return _perturbed(push_interval_steps=150, push_force=(force, force), push_duration=0.1, push_direction=direction)
+#: Policy steps between pushes: the scenario's command period (3 s), so that each command window gets one.
+PUSH_INTERVAL_STEPS = 150
+
+
+def _push(force: float, direction: float | None = None, phase: str = "random") -> dict[str, Any]:
+    return _perturbed(push_interval_steps=PUSH_INTERVAL_STEPS, push_force=(force, force), push_duration=0.1,
+                      push_direction=direction, push_phase=phase)
+
+
+def _push_conditions() -> list[Condition]:
+    """Each push at a random phase of each 3 s command window, and the same at the command switch."""
+    rows = []
+    for phase, suffix, when in (("random", "", "at a random moment of each 3 s command"),
+                                ("switch", "_at_switch", "at each 3 s command switch")):
+        rows += [
+            Condition(f"push_100{suffix}", f"100 N x 0.1 s at the trunk {when}, random direction",
+                      _push(100.0, phase=phase)),
+            Condition(f"push_150{suffix}", f"150 N x 0.1 s at the trunk {when}, random direction",
+                      _push(150.0, phase=phase)),
+            Condition(f"push_150_side{suffix}", f"150 N x 0.1 s {when}, towards +y of the world (sideways at the "
+                      "start)", _push(150.0, math.pi / 2, phase)),
+        ]
+    return rows
 
 
 def _slope(direction: float) -> dict[str, Any]:
-    # a plane is exact at any heightfield resolution: coarse cells keep the collisions cheap
-    return {"terrain": {"kind": "slope", "slope_deg": [5.0, 5.0], "slope_direction": direction, "cell": 0.5}}
+    return {"terrain": {"kind": "slope", "slope_deg": [5.0, 5.0], "slope_direction": direction}}
 
 
 #: Observation noise of the stress test: 0.01 rad and 0.1 rad/s on the joints, 0.05 rad/s gyro, 0.01 rad tilt.
@@ -66,10 +86,7 @@ def stress_conditions() -> dict[str, Condition]:
     """The named conditions, in report order (``nominal`` first)."""
     rows = [
         Condition("nominal", "flat ground, exact model, no perturbation", {}),
-        Condition("push_100", "100 N x 0.1 s at the trunk every 3 s, random direction", _push(100.0)),
-        Condition("push_150", "150 N x 0.1 s at the trunk every 3 s, random direction", _push(150.0)),
-        Condition("push_150_side", "150 N x 0.1 s every 3 s, towards +y of the world (sideways at the start)",
-                  _push(150.0, math.pi / 2)),
+        *_push_conditions(),
         Condition("action_latency_20ms", "joint targets arrive one policy step (20 ms) late",
                   _perturbed(action_delay_steps=(1, 1))),
         Condition("obs_latency_20ms", "the observation is one policy step (20 ms) old",
@@ -89,9 +106,11 @@ def stress_conditions() -> dict[str, Condition]:
         Condition("kp_0.8", "PD gains x 0.8", _perturbed(kp_scale=(0.8, 0.8))),
         Condition("kp_1.2", "PD gains x 1.2", _perturbed(kp_scale=(1.2, 1.2))),
         Condition("motor_0.8", "motor torque limits x 0.8", _perturbed(motor_strength=(0.8, 0.8))),
-        Condition("combined", "push 100 N, 20 ms action latency, noise, friction x 0.5, kp x 0.9, trunk mass x 1.1",
-                  _perturbed(push_interval_steps=150, push_force=(100.0, 100.0), action_delay_steps=(1, 1),
-                             friction_scale=(0.5, 0.5), kp_scale=(0.9, 0.9), trunk_mass_scale=(1.1, 1.1), **_NOISE)),
+        Condition("combined", "push 100 N at a random moment of each command, 20 ms action latency, noise, "
+                  "friction x 0.5, kp x 0.9, trunk mass x 1.1",
+                  _perturbed(push_interval_steps=PUSH_INTERVAL_STEPS, push_force=(100.0, 100.0),
+                             action_delay_steps=(1, 1), friction_scale=(0.5, 0.5), kp_scale=(0.9, 0.9),
+                             trunk_mass_scale=(1.1, 1.1), **_NOISE)),
         Condition("physics_500hz", "the paper's 500 Hz physics", {"physics_dt": 0.002}),
     ]
     return {c.name: c for c in rows}
@@ -112,7 +131,7 @@ def resolve_conditions(names: Sequence[str] | None) -> list[Condition]:
 def sized_condition(condition: Condition, force_scale: float) -> Condition:
     """``condition`` with its push forces [N] times ``force_scale`` (the condition itself if 1 or no push)."""
     dr = condition.task.get("domain_randomization", {})
-    if force_scale == 1.0 or "push_force" not in dr:
+    if force_scale == 1.0 or not dr.get("push_interval_steps"):  # every condition's randomization has a force
         return condition
     force = tuple(f * force_scale for f in dr["push_force"])
     task = {**condition.task, "domain_randomization": {**dr, "push_force": force}}
@@ -121,8 +140,9 @@ def sized_condition(condition: Condition, force_scale: float) -> Condition:
 
 
 #: The per-condition numbers of the stress table (keys of ``evaluate_policy``'s metrics, dotted for nesting).
-ROW_KEYS = ("falls", "episodes_with_fall", "vx_abs_err", "vy_abs_err", "wz_abs_err", "tracking.settled_vx_abs_err",
-            "tracking.settled_vy_abs_err", "tracking.settled_wz_abs_err", "tracking.response_time_median_s",
+ROW_KEYS = ("falls", "episodes_with_fall", "pushes", "vx_abs_err", "vy_abs_err", "wz_abs_err",
+            "tracking.settled_vx_abs_err", "tracking.settled_vy_abs_err", "tracking.settled_wz_abs_err",
+            "tracking.response_time_median_s",
             "zmp_inside_frac", "zmp_margin_median", "foot_height_rms", "footstep_err_median")
 
 

@@ -37,7 +37,9 @@ class Trace:
         gait: Gait function parameters.
         p_world_cop: ``(T, 2)`` contact-force ZMP (centre of pressure) [m], NaN without contact; None if
             the source has no contact forces (kinematic replay).
-        foot_force: ``(T, 2)`` normal floor force on each sole [N], or None.
+        foot_force: ``(T, 2)`` vertical ground force on each foot [N] (``biped.task.readout.sole_loads``), or None.
+        sole_ground_z: ``(T, 2)`` ground height under each sole centre [m] (``Terrain.height``), or None: flat
+            ground at 0. Every height of the analysis is taken above it.
         qacc: ``(T, 6 + J)`` MuJoCo's accelerations at the samples (``mj_forward``), or None: a check of the
             finite differences (the centroidal ZMP with exact accelerations must equal the CoP).
         targets: ``(T, 3, 3)`` the task's previous/next/next-but-one target footsteps (x, y, θ), or None.
@@ -48,6 +50,7 @@ class Trace:
         footstep_sides: ``(K,)`` their sides, or None.
         has_switches: The commands switch on purpose (sway at switches applies).
         fall_times: Time of each fall since the start of the rollout [s].
+        pushes: Pushes the robot received (``biped.task.pushes``).
         torque: ``(T, J)`` actuator torque averaged over the step that ended at the sample [N·m], or None.
         q_target: ``(T, J)`` the PD targets after the sample's step [rad], or None.
         robot: The robot it is of (``biped.core.robots``).
@@ -66,6 +69,7 @@ class Trace:
     gait: GaitConfig = field(default_factory=GaitConfig)
     p_world_cop: np.ndarray | None = None
     foot_force: np.ndarray | None = None
+    sole_ground_z: np.ndarray | None = None
     qacc: np.ndarray | None = None
     targets: np.ndarray | None = None
     target_sides: np.ndarray | None = None
@@ -75,12 +79,18 @@ class Trace:
     footstep_sides: np.ndarray | None = None
     has_switches: bool = False
     fall_times: list[float] = field(default_factory=list)
+    pushes: int = 0
     torque: np.ndarray | None = None
     q_target: np.ndarray | None = None
     robot: str = BUILTIN_ROBOT
 
     def __len__(self) -> int:
         return len(self.qpos)
+
+    @property
+    def ground_z(self) -> np.ndarray:
+        """``(T, 2)`` ground height under each sole [m] (zeros on flat ground)."""
+        return np.zeros((len(self.qpos), 2)) if self.sole_ground_z is None else self.sole_ground_z
 
     @property
     def t(self) -> np.ndarray:

@@ -43,6 +43,9 @@ _MUJOCO_EXTENSION = ('<mujoco><compiler discardvisual="false" fusestatic="false"
 #: MuJoCo's URDF import puts a link's <collision> shapes in geom group 0 and its <visual> ones in group 1.
 _URDF_COLLISION_GROUP = 0
 _FOOT_CONTACT = 4  # collision bit of the floor's partners (soles and links); no link collides with another
+#: The foot force sensors' MuJoCo contact-sensor parameters: the force only, reduced to the net force (world frame).
+_NET_FORCE_DATA = 1 << mujoco.mjtConDataField.mjCONDATA_FORCE.value
+_NET_FORCE = 3
 
 
 @dataclass(frozen=True)
@@ -104,8 +107,6 @@ def scene_spec(robot: Robot) -> mujoco.MjSpec:
         sole.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[half[0], half[1], 0.005], pos=[0, 0, 0.005],
                       name=f"{side}_sole_geom", contype=0, conaffinity=_FOOT_CONTACT, friction=list(SOLE_FRICTION))
         sole.add_site(name=f"{side}_foot", pos=[0, 0, 0])
-        sole.add_site(name=f"{side}_foot_touch", type=mujoco.mjtGeom.mjGEOM_BOX,
-                      size=[half[0], half[1], 0.02], pos=[0, 0, 0.005])
     imu_body = ms.body("imu") if cfg.imu else trunk
     imu_body.add_site(name="imu", pos=[0, 0, 0])
     # joints: toolkit actuators, the other joints held (merged ones are fixed in the working URDF)
@@ -134,9 +135,10 @@ def scene_spec(robot: Robot) -> mujoco.MjSpec:
     for name, kind, site in sensors:
         s = ms.add_sensor(name=name, type=kind, objname=site)
         s.objtype = mujoco.mjtObj.mjOBJ_SITE
-    for side in ("left", "right"):
-        s = ms.add_sensor(name=f"{side}_foot_force", type=mujoco.mjtSensor.mjSENS_TOUCH, objname=f"{side}_foot_touch")
-        s.objtype = mujoco.mjtObj.mjOBJ_SITE
+    for side in ("left", "right"):  # the net force between the foot's subtree and the ground (biped.task.readout)
+        ms.add_sensor(name=f"{side}_foot_force", type=mujoco.mjtSensor.mjSENS_CONTACT,
+                      objtype=mujoco.mjtObj.mjOBJ_XBODY, objname=foot_link_name(side),
+                      reftype=mujoco.mjtObj.mjOBJ_BODY, refname="world", intprm=[_NET_FORCE_DATA, _NET_FORCE, 1])
     for side in ("left", "right"):
         for suffix, kind in (("pos", mujoco.mjtSensor.mjSENS_FRAMEPOS), ("quat", mujoco.mjtSensor.mjSENS_FRAMEQUAT)):
             s = ms.add_sensor(name=f"{side}_foot_{suffix}", type=kind, objname=f"{side}_foot")

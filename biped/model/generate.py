@@ -209,13 +209,6 @@ def _mjcf_body(link: Link, children: dict[str, list[Link]], spec: RobotSpec, dep
     for frame, parent, pos in _frames():
         if parent == link.name:
             lines.append(f'{pad}  <site name="{frame}" pos="{vec(pos)}" size="0.01"/>')
-            if frame in FOOT_FRAMES.values():
-                # touch sensor volume: the sole box, grown to catch contact points just below it
-                c = (pos[0], pos[1], pos[2] + SOLE_THICKNESS / 2)
-                lines.append(
-                    f'{pad}  <site name="{frame}_touch" type="box" pos="{vec(c)}" size="0.115 0.06 0.03" '
-                    'rgba="0 0 0 0"/>'
-                )
     for child in children.get(link.name, []):
         lines += _mjcf_body(child, children, spec, depth + 1)
     lines.append(f"{pad}</body>")
@@ -243,8 +236,9 @@ def generate_mjcf(spec: RobotSpec | None = None) -> str:
         f'    <velocimeter name="imu_vel" site="{IMU_FRAME}"/>',
         f'    <accelerometer name="imu_acc" site="{IMU_FRAME}"/>',
     ]
-    for side in ("left", "right"):
-        sensors.append(f'    <touch name="{side}_foot_force" site="{FOOT_FRAMES[side]}_touch"/>')
+    for side in ("left", "right"):  # the net force between the foot and the ground (biped.task.readout)
+        sensors.append(f'    <contact name="{side}_foot_force" subtree1="{FOOT_LINKS[side]}" body2="world" '
+                       'data="force" reduce="netforce"/>')
     for side in ("left", "right"):
         sensors.append(f'    <framepos name="{side}_foot_pos" objtype="site" objname="{FOOT_FRAMES[side]}"/>')
     for side in ("left", "right"):

@@ -7,19 +7,29 @@ from the working URDF (:mod:`biped.model.from_urdf`).
 from __future__ import annotations
 
 import mujoco
+import numpy as np
 
 from biped.core.robot import RobotSpec
 from biped.core.robots import Robot, get_robot
 from biped.model.terrain import TerrainConfig, add_terrain
 
-__all__ = ["load_scene", "non_foot_bodies", "scene_spec"]
+__all__ = ["ground_reach", "load_scene", "non_foot_bodies", "scene_spec"]
 
 #: Suffix of the scene sensors that report a body's contact with the floor.
 FLOOR_CONTACT = "_floor_contact"
 
 
+def ground_reach(robot: Robot) -> float:
+    r"""How far [m] a sole can be from the trunk's ground point: :math:`l_{leg} + y_{hip} + \tfrac12 |sole|`.
+
+    Sizes the terrain's tile patches (``biped.model.terrain``).
+    """
+    dims = robot.dims
+    return float(dims.leg_length + dims.hip_lateral + 0.5 * np.hypot(*dims.sole_size))
+
+
 def scene_spec(robot: Robot, terrain: TerrainConfig | None = None) -> mujoco.MjSpec:
-    """The scene as an editable :class:`mujoco.MjSpec`, with ``terrain``'s heightfield if it is not flat."""
+    """The scene as an editable :class:`mujoco.MjSpec`, with ``terrain``'s tiles if it needs them."""
     if robot.config.mjcf is not None:
         ms = mujoco.MjSpec.from_file(str(robot.config.mjcf))
     else:
@@ -27,7 +37,7 @@ def scene_spec(robot: Robot, terrain: TerrainConfig | None = None) -> mujoco.MjS
 
         ms = from_urdf(robot)
     if terrain is not None and terrain.kind != "flat":
-        add_terrain(ms, terrain, tuple(robot.foot_bodies.values()))
+        add_terrain(ms, terrain, tuple(robot.foot_bodies.values()), ground_reach(robot))
     return ms
 
 

@@ -1,23 +1,32 @@
-r"""Terrain: slopes, step fields and rough ground as one MuJoCo heightfield, and the ground height under a point.
+r"""Terrain: slopes, step fields and rough ground as exact geometry, and the ground height under a point.
 
-Flat terrain is the scene's floor plane alone. Any other kind adds one heightfield geom named
-``terrain`` over ``[-extent, extent]²`` (cells of ``cell`` [m]) and lowers the floor plane out of reach:
-beyond the field there is no ground, and a robot that walks off it falls. Each robot has its own ground
-(its own ``MjModel`` copy holds its heightfield), drawn from :class:`TerrainConfig`:
+Each robot has its own ground (its own ``MjModel`` copy holds it), drawn from :class:`TerrainConfig`:
 
 =========  ===============================================================================================
-``flat``   the floor plane (in a scene with terrain: a heightfield of zeros)
-``slope``  a plane through the origin rising at ``slope_deg`` towards ``slope_direction``:
+``flat``   the floor plane
+``slope``  the floor plane tilted through the origin, rising at ``slope_deg`` towards ``slope_direction``:
            :math:`h(x, y) = \tan\theta \, (x \cos\phi + y \sin\phi)`
-``steps``  a checkerboard of ``tile`` [m] squares, every other one ``step_height`` [m] higher; the
-           square under the origin is at 0
+``steps``  a checkerboard of ``tile`` [m] squares centred on multiples of ``tile``, every other one
+           ``step_height`` [m] higher; the square under the origin is at 0
 ``rough``  squares of ``rough_tile`` [m] at uniform random heights in ``[0, rough_height]`` [m]
+           (repeating every :data:`ROUGH_PERIOD` squares)
 ``mixed``  each robot draws one of the four kinds (training)
 =========  ===============================================================================================
 
-:meth:`Terrain.height` is the one definition of the ground height that the task's height input, its fall
-detection and its resets use; it reads the same grid the heightfield was built from (bilinear within a cell,
-as MuJoCo's triangles are exact for slopes and differ from it only within the cells at a step's edge).
+Why exact geometry: a MuJoCo heightfield meets a box sole with one contact per triangular prism, so
+on cells as large as the sole a slope or even a flat field holds the foot at one or two points,
+and a policy that walks on the plane falls there (docs/task.md, *Terrain*). Here a slope is a plane, and
+a square is a box whose top is the square: the contacts are the ones a floor gives.
+
+Steps and rough ground are a *patch* of box tiles that follows its robot: it covers every point within
+the robot's reach (``reach`` [m], from its size) of the square under the trunk and is moved by whole
+squares when the trunk enters another square (:meth:`Terrain.follow`), its tiles taking the heights of
+the squares they move to. The ground under the feet never changes by a move, and it covers every place
+the robot can walk to, however far. Only the soles collide with the tiles (:data:`_TERRAIN_BIT`; a fall
+is seen by the trunk's height above the ground); the floor plane is moved out of reach under them.
+
+:meth:`Terrain.height` is the one definition of the ground height that the task's rewards, its height
+input, its fall detection, its resets and the analysis use.
 """
 
 from __future__ import annotations
@@ -28,17 +37,25 @@ from typing import ClassVar
 import mujoco
 import numpy as np
 
-from biped.core.validate import POSITIVE, Bound, check_fields
+from biped.core.validate import Bound, check_fields
 
 #: Terrain kinds, in the order ``mixed`` draws from.
 TERRAIN_KINDS = ("flat", "slope", "steps", "rough")
-#: Name of the heightfield geom and asset in a scene with terrain.
-TERRAIN_GEOM = "terrain"
-#: Collision bit shared by the heightfield and the soles only: the other links pass through it (a fall is
-#: seen by the trunk's height above the ground), which keeps the terrain's cost to the two feet.
-_TERRAIN_BIT = 4
-#: Depth the floor plane of a scene with terrain is lowered to, out of reach of the robot [m].
+#: Name of the floor plane in every scene.
+FLOOR_GEOM = "floor"
+#: Prefix of the tile geoms of a kind (``terrain_steps_0``, ...).
+TILE_PREFIX = "terrain_"
+#: The tiled kinds and the config field that holds each one's square size.
+TILED = {"steps": "tile", "rough": "rough_tile"}
+#: ``rough`` heights repeat every so many squares in x and y.
+ROUGH_PERIOD = 64
+#: Collision bit shared by the tiles and the soles only (no scene uses it for anything else: a sole touches
+#: the tiles and nothing more than it did).
+_TERRAIN_BIT = 8
+#: Depth the floor plane or an unused tile is moved to, out of reach of the robot [m].
 _HIDDEN = 10.0
+#: Half height of a tile box [m]: deeper than any sole sinks, so a tile is never passed through.
+_TILE_HALF_HEIGHT = 0.1
 
 
 @dataclass(frozen=True)
@@ -53,8 +70,6 @@ class TerrainConfig:
         tile: side of a ``steps`` square [m].
         rough_height: largest height of a ``rough`` square [m].
         rough_tile: side of a ``rough`` square [m].
-        extent: the heightfield covers ``[-extent, extent]`` in x and y [m].
-        cell: heightfield resolution [m].
     """
 
     kind: str = "flat"
@@ -64,14 +79,14 @@ class TerrainConfig:
     tile: float = 1.0
     rough_height: float = 0.02
     rough_tile: float = 0.25
-    extent: float = 10.0
-    cell: float = 0.1
 
     BOUNDS: ClassVar[dict[str, Bound]] = {
         "slope_deg": Bound(0.0, 30.0), "slope_direction": Bound(-10.0, 10.0), "step_height": Bound(0.0, 0.5),
-        "tile": POSITIVE, "rough_height": Bound(0.0, 0.5), "rough_tile": POSITIVE,
-        "extent": Bound(0.5, 100.0), "cell": Bound(0.005, 1.0),
+        "tile": Bound(0.05, 10.0), "rough_height": Bound(0.0, 0.5), "rough_tile": Bound(0.05, 10.0),
     }
+    #: Keys of configs written before the terrain was exact geometry (the heightfield's size and cells): read
+    #: and ignored, so that old runs and policies load.
+    LEGACY_KEYS: ClassVar[tuple[str, ...]] = ("extent", "cell")
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -79,106 +94,165 @@ class TerrainConfig:
             raise ValueError(f"TerrainConfig.kind must be one of {(*TERRAIN_KINDS, 'mixed')}, got {self.kind!r}")
         if self.slope_deg[0] > self.slope_deg[1]:
             raise ValueError(f"TerrainConfig.slope_deg must satisfy low <= high, got {self.slope_deg}")
-        if 2.0 * self.extent / self.cell > 2000:
-            raise ValueError(f"TerrainConfig: extent {self.extent:g} m at cell {self.cell:g} m exceeds 2000 cells "
-                             "a side")
 
-    @property
-    def elevation_range(self) -> tuple[float, float]:
-        """The lowest and highest ground any robot can be drawn [m]: the heightfield's fixed span."""
-        sloped = self.kind in ("slope", "mixed")
-        reach = np.tan(np.deg2rad(self.slope_deg[1])) * self.extent * np.sqrt(2.0) if sloped else 0.0
-        bumps = {"steps": self.step_height, "rough": self.rough_height}
-        top = max([bumps.get(self.kind, 0.0)] if self.kind != "mixed" else list(bumps.values()))
-        return -reach, reach + max(top, 1e-3)
-
-    @property
-    def cells(self) -> int:
-        """Heightfield samples per side (odd, so that one sample sits on the origin)."""
-        return 2 * round(self.extent / self.cell) + 1
+    def tiled_kinds(self) -> tuple[str, ...]:
+        """The tiled kinds (:data:`TILED`) a scene of this config needs tiles for."""
+        if self.kind == "mixed":
+            return tuple(TILED)
+        return (self.kind,) if self.kind in TILED else ()
 
 
+def patch_radius(tile: float, reach: float) -> int:
+    r"""Squares of a patch on each side of its centre square: :math:`\lceil r / s \rceil + 1`.
 
-def add_terrain(mj_spec: mujoco.MjSpec, cfg: TerrainConfig, foot_bodies: tuple[str, ...]) -> None:
-    """Add the heightfield geom (flat, filled per robot by :meth:`Terrain.apply`) and lower the floor plane.
+    The trunk stays within half a square of the centre's middle (:meth:`Terrain.follow`), so the patch covers
+    every point within ``reach`` [m] of the trunk.
+    """
+    return int(np.ceil(reach / tile)) + 1
 
-    Only the geoms of ``foot_bodies`` collide with the heightfield (:data:`_TERRAIN_BIT`); nothing changes for
-    flat terrain.
+
+def _patch_offsets(radius: int) -> np.ndarray:
+    """``(n, 2)`` integer square offsets of a patch, row by row."""
+    side = np.arange(-radius, radius + 1)
+    return np.stack(np.meshgrid(side, side, indexing="ij"), axis=-1).reshape(-1, 2)
+
+
+def add_terrain(mj_spec: mujoco.MjSpec, cfg: TerrainConfig, foot_bodies: tuple[str, ...], reach: float) -> None:
+    """Add the tile patches ``cfg`` needs (placed per robot by :meth:`Terrain.apply`); only the soles touch them.
+
+    ``reach``: how far [m] a sole can be from the trunk's ground point (sizes the patches).
     """
     if cfg.kind == "flat":
         return
-    floor = next(g for g in mj_spec.worldbody.geoms if g.type == mujoco.mjtGeom.mjGEOM_PLANE)
-    floor.pos = [0.0, 0.0, -_HIDDEN]
-    n = cfg.cells
-    low, high = cfg.elevation_range
-    hfield = mj_spec.add_hfield(name=TERRAIN_GEOM, size=[cfg.extent, cfg.extent, high - low, 0.1], nrow=n, ncol=n)
-    hfield.userdata = [-low / (high - low)] * (n * n)
-    geom = mj_spec.worldbody.add_geom(type=mujoco.mjtGeom.mjGEOM_HFIELD, hfieldname=TERRAIN_GEOM, name=TERRAIN_GEOM)
-    geom.pos = [0.0, 0.0, low]  # the world body's geoms are placed once, at compile time
-    geom.contype, geom.conaffinity = 0, _TERRAIN_BIT
-    geom.friction = floor.friction
+    if cfg.tiled_kinds():
+        # the world body's bounding-volume tree is built at compile time, where the tiles are not: test its
+        # geoms one by one (the tiles' own bounds move with them)
+        mj_spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_MIDPHASE
+    for kind in cfg.tiled_kinds():
+        half = 0.5 * getattr(cfg, TILED[kind])
+        for k, (i, j) in enumerate(_patch_offsets(patch_radius(2 * half, reach))):
+            geom = mj_spec.worldbody.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, name=f"{TILE_PREFIX}{kind}_{k}",
+                                              size=[half, half, _TILE_HALF_HEIGHT],
+                                              pos=[2 * half * i, 2 * half * j, -_HIDDEN], rgba=[0.6, 0.6, 0.65, 1])
+            geom.contype, geom.conaffinity = 0, _TERRAIN_BIT
     for link in foot_bodies:
         for foot in mj_spec.body(link).geoms:
             foot.contype |= _TERRAIN_BIT
 
 
-class Terrain:
-    """The ground of ``num_envs`` robots: per-robot height grids, written into their models' heightfields."""
+def slope_quat_wxyz(theta: float, phi: float) -> np.ndarray:
+    r"""The floor's orientation (wxyz) for a slope of ``theta`` [rad] rising towards ``phi`` [rad].
 
-    def __init__(self, cfg: TerrainConfig, num_envs: int, rng: np.random.Generator) -> None:
+    A rotation by θ about :math:`(\sin\phi, -\cos\phi, 0)` takes the floor's normal :math:`z` to
+    :math:`(-\tan\theta\cos\phi, -\tan\theta\sin\phi, 1) / \lVert\cdot\rVert`, the normal of ``h``.
+    """
+    s = np.sin(0.5 * theta)
+    return np.array([np.cos(0.5 * theta), np.sin(phi) * s, -np.cos(phi) * s, 0.0])
+
+
+class Terrain:
+    """The ground of ``num_envs`` robots: per-robot kinds and parameters, written into their models.
+
+    ``reach`` [m]: how far a sole can be from the trunk's ground point (sizes the tile patches).
+    """
+
+    def __init__(self, cfg: TerrainConfig, num_envs: int, rng: np.random.Generator, reach: float) -> None:
         self.cfg = cfg
         self.num_envs = num_envs
-        if cfg.kind == "flat":
-            self.kinds = np.zeros(num_envs, dtype=np.int64)
-            self.grids = np.zeros((0, 1, 1))
-            return
-        n = cfg.cells
-        axis = (np.arange(n) - n // 2) * cfg.cell
-        x, y = np.meshgrid(axis, axis)  # grid[row = y, col = x], MuJoCo's heightfield layout
+        self.reach = reach
         kind = TERRAIN_KINDS.index(cfg.kind) if cfg.kind != "mixed" else -1
         self.kinds = rng.integers(0, len(TERRAIN_KINDS), num_envs) if kind < 0 else np.full(num_envs, kind)
-        self.grids = np.zeros((num_envs, n, n))
+        self.slope = np.zeros((num_envs, 2))  # (θ [rad], φ [rad]) of the slope robots
+        self.rough = np.zeros((num_envs, ROUGH_PERIOD, ROUGH_PERIOD))  # [m], the rough robots' squares
         for i, k in enumerate(self.kinds):
             if TERRAIN_KINDS[k] == "slope":
                 theta = np.deg2rad(rng.uniform(*cfg.slope_deg))
                 phi = rng.uniform(-np.pi, np.pi) if cfg.slope_direction is None else cfg.slope_direction
-                self.grids[i] = np.tan(theta) * (x * np.cos(phi) + y * np.sin(phi))
-            elif TERRAIN_KINDS[k] == "steps":
-                parity = (np.round(x / cfg.tile) + np.round(y / cfg.tile)) % 2
-                self.grids[i] = cfg.step_height * parity
+                self.slope[i] = theta, phi
             elif TERRAIN_KINDS[k] == "rough":
-                m = int(np.ceil(2 * cfg.extent / cfg.rough_tile)) + 2
-                heights = rng.uniform(0.0, cfg.rough_height, size=(m, m))
-                ix = np.floor((x + cfg.extent) / cfg.rough_tile).astype(np.int64)
-                iy = np.floor((y + cfg.extent) / cfg.rough_tile).astype(np.int64)
-                self.grids[i] = heights[iy, ix]
-
-    def apply(self, models: list[mujoco.MjModel]) -> None:
-        """Write each robot's grid into its model's heightfield (models must be per robot unless all grids match)."""
-        if self.cfg.kind == "flat":
-            return
-        low, high = self.cfg.elevation_range
-        for i, m in enumerate(models):
-            if i and models[i] is models[0] and not np.array_equal(self.grids[i], self.grids[0]):
-                raise ValueError("Terrain.apply: robots with different ground share one model")
-            m.hfield_data[:] = ((self.grids[i] - low) / (high - low)).ravel()
+                self.rough[i] = rng.uniform(0.0, cfg.rough_height, size=(ROUGH_PERIOD, ROUGH_PERIOD))
+        self._offsets = {kind: _patch_offsets(patch_radius(getattr(cfg, TILED[kind]), reach))
+                         for kind in cfg.tiled_kinds()}
+        #: each robot's patch centre square (integer x, y) per tiled kind
+        self.centre = {kind: np.zeros((num_envs, 2), dtype=np.int64) for kind in self._offsets}
+        self._models: list[mujoco.MjModel] = []
+        self._tile_ids: dict[str, np.ndarray] = {}
 
     def needs_own_models(self) -> bool:
-        """Whether the robots' grounds differ (so each needs its own model)."""
-        return self.cfg.kind != "flat" and not all(np.array_equal(g, self.grids[0]) for g in self.grids[1:])
+        """Whether each robot needs its own model (every ground but a flat one is placed per robot)."""
+        return self.cfg.kind != "flat"
+
+    # -- heights ----------------------------------------------------------------------------------------
+    def _square_heights(self, kind: str, ij: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        """Heights [m] of the squares ``ij`` (``(..., 2)`` integers) of ``kind``, of robots ``rows`` (broadcast)."""
+        if kind == "steps":
+            return self.cfg.step_height * ((ij[..., 0] + ij[..., 1]) % 2)
+        return self.rough[rows, ij[..., 0] % ROUGH_PERIOD, ij[..., 1] % ROUGH_PERIOD]
 
     def height(self, p_world_xy: np.ndarray, rows: slice | np.ndarray = slice(None)) -> np.ndarray:
-        """Ground height [m] under ``(n, 2)`` or ``(n, k, 2)`` points of the robots ``rows`` (off the field: edge's)."""
+        """Ground height [m] under ``(n, 2)`` or ``(n, k, 2)`` points of the robots ``rows``."""
         p = np.asarray(p_world_xy, dtype=np.float64)
+        out = np.zeros(p.shape[:-1])
         if self.cfg.kind == "flat":
-            return np.zeros(p.shape[:-1])
-        grids = self.grids[rows]
-        n = self.cfg.cells
-        u = (p[..., 0] + self.cfg.extent) / self.cfg.cell
-        v = (p[..., 1] + self.cfg.extent) / self.cfg.cell
-        i0 = np.clip(np.floor(u).astype(np.int64), 0, n - 2)
-        j0 = np.clip(np.floor(v).astype(np.int64), 0, n - 2)
-        fu, fv = np.clip(u - i0, 0.0, 1.0), np.clip(v - j0, 0.0, 1.0)
-        r = np.arange(len(grids)).reshape((-1,) + (1,) * (p.ndim - 2))
-        return ((1 - fu) * (1 - fv) * grids[r, j0, i0] + fu * (1 - fv) * grids[r, j0, i0 + 1]
-                + (1 - fu) * fv * grids[r, j0 + 1, i0] + fu * fv * grids[r, j0 + 1, i0 + 1])
+            return out
+        ids = np.arange(self.num_envs)[rows]
+        r = ids.reshape((-1,) + (1,) * (p.ndim - 2))
+        kinds = np.broadcast_to(self.kinds[r], out.shape)
+        theta, phi = self.slope[r, 0], self.slope[r, 1]
+        plane = np.tan(theta) * (p[..., 0] * np.cos(phi) + p[..., 1] * np.sin(phi))
+        out = np.where(kinds == TERRAIN_KINDS.index("slope"), plane, out)
+        for kind, size in ((k, getattr(self.cfg, f)) for k, f in TILED.items() if k in self._offsets):
+            ij = np.round(p / size).astype(np.int64)
+            out = np.where(kinds == TERRAIN_KINDS.index(kind),
+                           self._square_heights(kind, ij, np.broadcast_to(r, out.shape)), out)
+        return out
+
+    # -- the models -------------------------------------------------------------------------------------
+    def apply(self, models: list[mujoco.MjModel]) -> None:
+        """Place each robot's floor and tiles in its model (one model per robot unless the ground is flat)."""
+        if self.cfg.kind == "flat":
+            return
+        if len(models) != self.num_envs or len({id(m) for m in models}) != self.num_envs:
+            raise ValueError("Terrain.apply: every robot needs its own model")
+        self._models = models
+        m = models[0]
+        floor = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, FLOOR_GEOM)
+        if floor < 0:
+            raise ValueError(f"Terrain.apply: the scene has no geom named {FLOOR_GEOM!r}")
+        self._tile_ids = {kind: np.array([mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"{TILE_PREFIX}{kind}_{k}")
+                                          for k in range(len(offsets))]) for kind, offsets in self._offsets.items()}
+        for kind, ids in self._tile_ids.items():
+            if (ids < 0).any():
+                raise ValueError(f"Terrain.apply: the scene has no {kind} tiles for this config")
+        placed = np.concatenate([[floor], *self._tile_ids.values()]).astype(np.int64)
+        for i, model in enumerate(models):
+            model.geom_sameframe[placed] = 0  # posed per robot at run time: not folded into the world's frame
+            kind = TERRAIN_KINDS[self.kinds[i]]
+            model.geom_pos[floor] = (0.0, 0.0, -_HIDDEN if kind in TILED else 0.0)
+            model.geom_quat[floor] = slope_quat_wxyz(*self.slope[i]) if kind == "slope" else (1.0, 0.0, 0.0, 0.0)
+        self.follow(np.zeros((self.num_envs, 2)), force=True)
+
+    def follow(self, p_world_trunk_xy: np.ndarray, rows: slice | np.ndarray = slice(None), force: bool = False) -> None:
+        """Move the tile patches of robots ``rows`` whose trunk (``(n, 2)`` [m]) entered another square.
+
+        The tiles take the heights of the squares they move to: the ground within the patch is the same
+        before and after. ``force``: place every patch (a reset). A patch's place is a function of the trunk's
+        position when it was last followed, so a restored state needs only ``follow(..., force=True)``.
+        """
+        if not self._tile_ids:
+            return
+        ids = np.arange(self.num_envs)[rows]
+        for kind, tiles in self._tile_ids.items():
+            size = getattr(self.cfg, TILED[kind])
+            square = np.round(np.asarray(p_world_trunk_xy, dtype=np.float64) / size).astype(np.int64)
+            moved = np.flatnonzero(force | (square != self.centre[kind][ids]).any(axis=1))
+            for n in moved:
+                i = ids[n]
+                self.centre[kind][i] = square[n]
+                ij = square[n] + self._offsets[kind]
+                pos = self._models[i].geom_pos
+                pos[tiles, :2] = ij * size
+                if TERRAIN_KINDS[self.kinds[i]] == kind:
+                    pos[tiles, 2] = self._square_heights(kind, ij, np.full(len(ij), i)) - _TILE_HALF_HEIGHT
+                else:
+                    pos[tiles, 2] = -_HIDDEN

@@ -27,6 +27,10 @@ NOISY_BLOCKS = ("trunk_rpy", "trunk_lin_vel", "trunk_ang_vel", "trunk_target_pos
                 "footsteps")
 
 
+#: When a push starts within its window (``DomainRandomizationConfig.push_phase``).
+PUSH_PHASES = ("random", "switch")
+
+
 @dataclass(frozen=True)
 class DomainRandomizationConfig:
     """Ranges of the randomized quantities; ``enabled=False`` turns all of them off.
@@ -43,6 +47,9 @@ class DomainRandomizationConfig:
         push_force: range of a push's horizontal force at the trunk [N].
         push_duration: how long a push lasts [s].
         push_direction: the push's direction in the world frame [rad]; None: uniform per push.
+        push_phase: when within each ``push_interval_steps`` window after the first a push starts: ``"random"``
+            (a uniform step of the window, drawn per push) or ``"switch"`` (its end, where the evaluation's
+            commands switch; ``biped.task.pushes``).
         action_delay_steps: range of each robot's action delay [policy steps] (its targets arrive this late).
         observation_delay_steps: range of each robot's observation delay [policy steps].
         noise_trunk_rpy ... noise_footsteps: standard deviation of the Gaussian noise on each observation
@@ -60,6 +67,7 @@ class DomainRandomizationConfig:
     push_force: tuple[float, float] = (0.0, 150.0)
     push_duration: float = 0.1
     push_direction: float | None = None
+    push_phase: str = "random"
     action_delay_steps: tuple[int, int] = (0, 1)
     observation_delay_steps: tuple[int, int] = (0, 0)
     noise_trunk_rpy: float = 0.01
@@ -81,6 +89,9 @@ class DomainRandomizationConfig:
 
     def __post_init__(self) -> None:
         check_fields(self)
+        if self.push_phase not in PUSH_PHASES:
+            raise ValueError(f"DomainRandomizationConfig.push_phase must be one of {PUSH_PHASES}, "
+                             f"got {self.push_phase!r}")
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
             if isinstance(value, (tuple, list)) and value[0] > value[1]:

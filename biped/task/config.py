@@ -232,6 +232,8 @@ def config_from_dict(values: Mapping[str, Any]) -> TaskConfig:
     kwargs: dict[str, Any] = {}
     for key, value in values.items():
         if key in nested and isinstance(value, Mapping):
+            if key == "terrain":  # a config written for the heightfield terrain
+                value = {k: v for k, v in value.items() if k not in TerrainConfig.LEGACY_KEYS}
             check_values(nested[key], value, owner=f"task.{key}")
             value = nested[key](**value)
         elif key == "reward_scales" and isinstance(value, Mapping):

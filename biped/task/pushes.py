@@ -1,9 +1,20 @@
-"""Pushes: a horizontal force at the trunk for a set duration, every ``push_interval_steps`` of an episode.
+r"""Pushes: a horizontal force at the trunk for a set duration, once in each window of an episode after the first.
 
-A push that falls due at the end of a policy step starts with the next step's first physics substep and
-lasts ``round(push_duration / dt)`` substeps, across as many policy steps as it takes; the simulator
-applies it through ``xfrc_applied`` (``BatchedSim(push_body=...)``). Magnitude and direction are drawn
-per push from ``DomainRandomizationConfig`` (``push_force``, ``push_direction``).
+An episode's steps fall into windows of ``I = push_interval_steps`` (the evaluation's commands switch
+every ``I`` steps too). Window ``w ≥ 1`` gets one push, which starts after episode step
+
+.. math::
+
+    k_w = w I - 1 + o_w, \qquad o_w = \begin{cases} \lfloor u_w I \rfloor,\ u_w \sim U[0, 1) & \texttt{random} \\
+    0 & \texttt{switch} \end{cases}
+
+so a ``switch`` push lands exactly on a command switch and a ``random`` one at any phase of the
+command (``DomainRandomizationConfig.push_phase``). A push that falls due at the end of a policy step
+starts with the next step's first physics substep and lasts ``round(push_duration / dt)`` substeps, across
+as many policy steps as it takes; the simulator applies it through ``xfrc_applied``
+(``BatchedSim(push_body=...)``). Magnitude and direction are drawn per push from
+``DomainRandomizationConfig`` (``push_force``, ``push_direction``). :attr:`Pushes.started` counts the pushes
+each robot received: a robot that falls before a window's push is never pushed in it.
 """
 
 from __future__ import annotations
@@ -25,6 +36,9 @@ class Pushes:
         self.duration = max(1, round(cfg.push_duration / dt))  # [substeps]
         self.remaining = np.zeros(num_envs, dtype=np.int64)  # substeps of the current push still to come
         self.force = np.zeros((num_envs, 3))  # [N], world frame
+        self.window = np.ones(num_envs, dtype=np.int64)  # the window of each robot's next push
+        self.due = np.full(num_envs, -1, dtype=np.int64)  # the episode step it starts after (-1: not drawn)
+        self.started = np.zeros(num_envs, dtype=np.int64)  # pushes each robot received
 
     def forces(self, rows: slice) -> np.ndarray | None:
         """``(n, substeps, 3)`` forces [N] for the next step of ``rows`` (None when pushes are off); advances them."""
@@ -36,29 +50,48 @@ class Pushes:
         self.remaining[rows] = np.maximum(remaining - self.substeps, 0)
         return out
 
+    def _draw_due(self, ids: np.ndarray, rng: np.random.Generator) -> None:
+        """Draw when the next push of robots ``ids`` starts (:math:`k_w`)."""
+        interval = self.cfg.push_interval_steps
+        offset = np.floor(rng.uniform(size=len(ids)) * interval).astype(np.int64) if self.cfg.push_phase == "random" \
+            else np.zeros(len(ids), dtype=np.int64)
+        self.due[ids] = self.window[ids] * interval - 1 + offset
+
     def schedule(self, episode_step: np.ndarray, rows: slice, rng: np.random.Generator) -> None:
         """Start the pushes of ``rows`` that fall due after their ``episode_step`` (before it is advanced)."""
         if not self.enabled:
             return
-        due = (episode_step + 1) % self.cfg.push_interval_steps == 0
-        if due.any():
-            ids = rows.indices(len(self.remaining))[0] + np.flatnonzero(due)
-            self.force[ids] = push_forces(len(ids), rng, self.cfg)
-            self.remaining[ids] = self.duration
+        first = rows.indices(len(self.remaining))[0]
+        undrawn = first + np.flatnonzero(self.due[rows] < 0)
+        if len(undrawn):
+            self._draw_due(undrawn, rng)
+        due = first + np.flatnonzero(episode_step == self.due[rows])
+        if len(due):
+            self.force[due] = push_forces(len(due), rng, self.cfg)
+            self.remaining[due] = self.duration
+            self.started[due] += 1
+            self.window[due] += 1
+            self._draw_due(due, rng)
 
     def reset(self, ids: np.ndarray) -> None:
-        """Robots ``ids`` start an episode unpushed."""
+        """Robots ``ids`` start an episode unpushed, their first push in the second window."""
         self.remaining[ids] = 0
         self.force[ids] = 0.0
+        self.window[ids] = 1
+        self.due[ids] = -1
+
+    _STATE = ("remaining", "force", "window", "due", "started")
 
     def state_dict(self) -> dict[str, np.ndarray]:
-        """The pushes in progress."""
-        return {"remaining": self.remaining.copy(), "force": self.force.copy()}
+        """The pushes in progress and to come."""
+        return {name: getattr(self, name).copy() for name in self._STATE}
 
     def load_state_dict(self, state: Mapping[str, np.ndarray]) -> None:
         """Restore :meth:`state_dict`."""
-        for name in ("remaining", "force"):
+        for name in self._STATE:
             current = getattr(self, name)
+            if name not in state:
+                raise KeyError(f"pushes.{name}")
             if np.shape(state[name]) != current.shape:
                 raise ValueError(f"size mismatch for pushes.{name}: {np.shape(state[name])} vs {current.shape}")
             setattr(self, name, np.array(state[name], dtype=current.dtype))

@@ -1,4 +1,4 @@
-r"""What one policy step's sensors report: torques, sole contacts, sole positions, non-foot contacts.
+r"""What one policy step's sensors report: torques, sole loads and contacts, sole positions, non-foot contacts.
 
 ``BatchedSim`` returns every sensor at every substep as one ``(N, substeps, nsensordata)`` array;
 :class:`SensorReadout` knows which columns are which (from the model's sensor table, by name) and
@@ -7,10 +7,13 @@ reduces them over the step:
 .. math::
 
     \tau = \frac{1}{S} \sum_{s=1}^{S} \tau_s, \qquad
-    c_{side} = \Big[\frac{1}{S} \sum_{s=1}^{S} f_{z,side,s} > f_{min}\Big],
+    f_{side} = \frac{1}{S} \sum_{s=1}^{S} f_{z,side,s}, \qquad c_{side} = [f_{side} > f_{min}],
 
-with ``S`` the substeps of the step and ``f_min`` ``TaskConfig.contact_force_threshold``. The sole
-positions are the last substep's; a non-foot contact is one at any substep.
+with ``S`` the substeps of the step and ``f_min`` ``TaskConfig.contact_force_threshold``. A sole's load
+:math:`f_{z,side}` is :func:`sole_loads`: the vertical component of the net force the ground exerts on the
+foot (MuJoCo's contact sensor over the foot's subtree against the world body, every contact point
+counted), the one definition the task and the analysis share. The sole positions are the last
+substep's; a non-foot contact is one at any substep.
 
 What the *policy* observes (noise, latency, dropped terms) is ``biped.task.sensing``; this module is
 what the task itself reads to reward and terminate.
@@ -22,10 +25,35 @@ from dataclasses import dataclass
 
 import mujoco
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from biped.core.constants import SIDES
 from biped.core.robot import RobotSpec
 from biped.model.scene import non_foot_bodies
+
+
+def force_columns(model: mujoco.MjModel) -> np.ndarray:
+    """``(2, 3)`` sensor columns of the feet's net ground force (left, right): MuJoCo contact sensors.
+
+    Raises:
+        ValueError: a foot force sensor is missing or not a 3-d net-force contact sensor (one line).
+    """
+    cols = []
+    for side in SIDES:
+        i = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, f"{side}_foot_force")
+        if i < 0 or model.sensor_type[i] != mujoco.mjtSensor.mjSENS_CONTACT or model.sensor_dim[i] != 3:
+            raise ValueError(f"the scene's {side}_foot_force is not a net-force contact sensor of 3 values")
+        cols.append(np.arange(model.sensor_adr[i], model.sensor_adr[i] + 3))
+    return np.array(cols)
+
+
+def sole_loads(net_force: np.ndarray) -> np.ndarray:
+    """Vertical ground force on each foot [N] from the contact sensors' ``(..., 2, 3)`` net forces.
+
+    MuJoCo's contact sensor reports the force of the foot (its first object) on the ground, world frame:
+    the ground pushes back with its negative.
+    """
+    return -net_force[..., 2]
 
 
 @dataclass(frozen=True)
@@ -34,12 +62,14 @@ class Sensed:
 
     Attributes:
         torque: ``(N, J)`` actuator torque averaged over the substeps [N·m].
-        contact: ``(N, 2)`` bool, sole normal force above ``contact_force_threshold`` on average (left, right).
+        sole_force: ``(N, 2)`` vertical ground force on each foot averaged over the substeps [N] (left, right).
+        contact: ``(N, 2)`` bool, ``sole_force`` above ``contact_force_threshold`` (left, right).
         sole_pos: ``(N, 2, 3)`` sole centres at the last substep, world frame [m].
         non_foot_contact: ``(N,)`` bool, a non-foot body touched the floor during the step.
     """
 
     torque: np.ndarray
+    sole_force: np.ndarray
     contact: np.ndarray
     sole_pos: np.ndarray
     non_foot_contact: np.ndarray
@@ -54,7 +84,7 @@ class SensorReadout:
             for i in range(model.nsensor)
         }
         missing = [name for name in (*(f"{j}_torque" for j in spec.joint_names),
-                                     *(f"{side}_foot_{kind}" for side in SIDES for kind in ("force", "pos")))
+                                     *(f"{side}_foot_{kind}" for side in SIDES for kind in ("force", "pos", "quat")))
                    if name not in sensor]
         if missing:
             raise ValueError(f"SensorReadout: the scene has no sensor {missing[0]!r}")
@@ -62,22 +92,36 @@ class SensorReadout:
         #: the floor-contact sensors of the bodies that are not feet (none if the robot has none)
         self.contact_cols = np.concatenate([np.zeros(0, dtype=int)] + [
             sensor[f"{b}_floor_contact"] for b in non_foot_bodies(model)])
-        # each sole's normal force (the first component of its force sensor) and its position, left then right
-        self.force_cols = np.array([sensor[f"{side}_foot_force"][0] for side in SIDES])
+        # each foot's net ground force (world frame) and its sole's position, left then right
+        self.force_cols = force_columns(model)
         self.sole_cols = np.concatenate([sensor[f"{side}_foot_pos"] for side in SIDES])
+        self.sole_quat_cols = np.concatenate([sensor[f"{side}_foot_quat"] for side in SIDES])
+        self.sole_size = spec.sole_size
 
     def sole_positions(self, sensordata: np.ndarray) -> np.ndarray:
         """``(N, 2, 3)`` sole centres (left, right) [m] from one ``(N, nsensordata)`` sensor row each."""
         return sensordata[:, self.sole_cols].reshape(len(sensordata), len(SIDES), 3)
+
+    def sole_corners(self, sensordata: np.ndarray) -> np.ndarray:
+        """``(N, 2, 4, 3)`` the four corners of each sole (left, right) in the world [m], from one sensor row each."""
+        n = len(sensordata)
+        quat = sensordata[:, self.sole_quat_cols].reshape(n * len(SIDES), 4)
+        R = Rotation.from_quat(quat, scalar_first=True).as_matrix().reshape(n, len(SIDES), 3, 3)
+        half_l, half_w = 0.5 * self.sole_size[0], 0.5 * self.sole_size[1]
+        local = np.array([[half_l, half_w, 0.0], [-half_l, half_w, 0.0], [-half_l, -half_w, 0.0],
+                          [half_l, -half_w, 0.0]])
+        return np.einsum("nsij,kj->nski", R, local) + self.sole_positions(sensordata)[:, :, None, :]
 
     def read(self, sensordata: np.ndarray, contact_force_threshold: float) -> Sensed:
         """Reduce one step's ``(N, substeps, nsensordata)`` sensor values to :class:`Sensed`.
 
         ``contact_force_threshold``: the mean sole normal force above which a sole is in contact [N].
         """
+        sole_force = sole_loads(sensordata[:, :, self.force_cols]).mean(axis=1)
         return Sensed(
             torque=sensordata[:, :, self.torque_cols].mean(axis=1),
-            contact=sensordata[:, :, self.force_cols].mean(axis=1) > contact_force_threshold,
+            sole_force=sole_force,
+            contact=sole_force > contact_force_threshold,
             sole_pos=self.sole_positions(sensordata[:, -1]),
             non_foot_contact=(sensordata[:, :, self.contact_cols] > 0).any(axis=(1, 2)),
         )

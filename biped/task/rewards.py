@@ -90,7 +90,10 @@ def reward_alive(terminated: np.ndarray) -> np.ndarray:
 
 
 def reward_foot_height(height: np.ndarray, target: np.ndarray, sigma: float) -> np.ndarray:
-    """r_per = exp(-Σ_feet (h_tar - h)² / σ), targets from the periodic gait function (Eq. 4-5)."""
+    """r_per = exp(-Σ_feet (h_tar - h)² / σ), targets from the periodic gait function (Eq. 4-5).
+
+    ``height``: each sole's height above the ground under it [m], not its world z.
+    """
     return np.exp(-ordered_sum((target - height) ** 2, axis=1) / sigma)
 
 
@@ -125,6 +128,7 @@ class RewardInputs:
         peak_torque: ``(J,)`` Table 1 peak torques [N·m].
         contact: ``(N, 2)`` bool, soles in contact (left, right).
         sole_pos: ``(N, 2, 3)`` sole centres at the end of the step [m].
+        sole_height: ``(N, 2)`` their height above the ground under them [m] (``Terrain.height``).
         terminated: ``(N,)`` bool, episodes that ended in a fall.
     """
 
@@ -136,6 +140,7 @@ class RewardInputs:
     peak_torque: np.ndarray
     contact: np.ndarray
     sole_pos: np.ndarray
+    sole_height: np.ndarray
     terminated: np.ndarray
 
 
@@ -157,7 +162,7 @@ REWARDS: dict[str, RewardTerm] = {
         x.torque, x.last_torque, x.peak_torque, k.torque)),
     "alive": RewardTerm(10.0, lambda x, k: reward_alive(x.terminated)),
     "foot_height": RewardTerm(1.0, lambda x, k: reward_foot_height(
-        x.sole_pos[:, :, 2], x.state.foot_height_target, k.foot_height)),
+        x.sole_height, x.state.foot_height_target, k.foot_height)),
     "footstep": RewardTerm(0.5, lambda x, k: reward_footstep(
         x.sole_pos[:, :, :2], current_foot_targets(x.state.footsteps, x.state.footstep_sides), k.footstep)),
     "forward_progress": RewardTerm(0.3, lambda x, k: reward_forward_progress(

@@ -31,7 +31,7 @@ from biped.core.frames import yaw_from_matrix
 from biped.core.memory import check_memory
 from biped.core.robot import RobotSpec, substeps_per_policy_step
 from biped.core.robots import BUILTIN_ROBOT, check_same_robot, get_robot
-from biped.model.scene import load_scene
+from biped.model.scene import ground_reach, load_scene
 from biped.model.terrain import Terrain
 from biped.sim.batched import BatchedSim
 from biped.sim.randomization import delays, randomized_models
@@ -86,7 +86,7 @@ class OmniWalkTask:
         except ValueError as err:
             raise ValueError(f"TaskConfig.{err}") from None
         dr = cfg.domain_randomization
-        self.terrain = Terrain(cfg.terrain, cfg.num_envs, self.rng)
+        self.terrain = Terrain(cfg.terrain, cfg.num_envs, self.rng, ground_reach(robot))
         own_ground = self.terrain.needs_own_models()
         check_memory(cfg.num_envs * (BYTES_PER_ROBOT + (base.nbuffer if own_ground or dr.changes_models() else 0)),
                      f"task.num_envs={cfg.num_envs}")
@@ -248,10 +248,12 @@ class OmniWalkTask:
         qpos = np.array(init.qpos, dtype=np.float64)
         qpos[:, 2] += self.terrain.height(qpos[:, :2], ids)  # the start's height is above the ground under it
         if init.lift_to_floor:
-            # Joint noise can put a sole inside the ground: lift the base by the lowest sole.
-            soles = self.readout.sole_positions(self.sim.sensors_at(qpos, np.zeros((n, self.sim.nv))))
-            qpos[:, 2] -= (soles[..., 2] - self.terrain.height(soles[..., :2], ids)).min(axis=1)
+            # Joint noise, or a flat sole on a slope, can put a sole corner inside the ground: lift the base by
+            # the lowest corner's height above the ground under it.
+            corners = self.readout.sole_corners(self.sim.sensors_at(qpos, np.zeros((n, self.sim.nv)))).reshape(n, -1, 3)
+            qpos[:, 2] -= (corners[..., 2] - self.terrain.height(corners[..., :2], ids)).min(axis=1)
         self.sim.set_qpos_qvel(ids, qpos, init.qvel)
+        self.terrain.follow(qpos[:, :2], ids, force=True)
         q_target = qpos[:, 7:] if init.q_target is None else init.q_target
         self.q_target[ids] = np.clip(q_target, self._lower, self._upper)
         self._target_history[ids] = self.q_target[ids][:, None]
@@ -310,6 +312,7 @@ class OmniWalkTask:
             result = self.sim.step_wait(rows)
         t2 = time.perf_counter()
         self.pushes.schedule(self.episode_step[rows], rows, self.rng)
+        self.terrain.follow(self.sim.qpos[rows, :2], rows)
         self._advance_clocks(rows)
         state = self._compute_state(rows)
         self._store_state(rows, state)
@@ -333,6 +336,7 @@ class OmniWalkTask:
             "episode_return": np.where(done, self.episode_return[rows], np.nan),
             "episode_length": np.where(done, self.episode_step[rows], 0),
             "contact": sensed.contact,
+            "sole_force": sensed.sole_force,
             "sole_pos": sensed.sole_pos,
             "tracking_abs_err": state.tracking_abs_err(),
         }
@@ -355,6 +359,10 @@ class OmniWalkTask:
             return
         for f in dataclasses.fields(state):
             getattr(self._state, f.name)[rows] = getattr(state, f.name)
+
+    def sole_heights(self, p_world_soles: np.ndarray, rows: slice | np.ndarray = ALL_ROWS) -> np.ndarray:
+        """``(n, 2)`` heights [m] of sole centres ``(n, 2, 3)`` above the ground under them (``Terrain.height``)."""
+        return p_world_soles[..., 2] - self.terrain.height(p_world_soles[..., :2], rows)
 
     def _check_actions(self, actions: np.ndarray, n: int) -> np.ndarray:
         """``(n, J)`` finite actions clipped to [-1, 1]; a wrong shape or a non-finite action is a one-line error."""
@@ -404,6 +412,7 @@ class OmniWalkTask:
             peak_torque=self._peak,
             contact=sensed.contact,
             sole_pos=sensed.sole_pos,
+            sole_height=self.sole_heights(sensed.sole_pos, rows),
             terminated=terminated,
         )
         terms = reward_terms(inputs, self.cfg.kernels, self.reward_terms)
@@ -454,6 +463,7 @@ class OmniWalkTask:
             setattr(self, name, np.array(state[name], dtype=current.dtype))
         self.pushes.load_state_dict(state["pushes"])
         self.sensing.load_state_dict(state["sensing"])
+        self.terrain.follow(self.sim.qpos[:, :2], force=True)
         self._state = self._compute_state()
 
     def close(self) -> None:

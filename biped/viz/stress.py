@@ -20,6 +20,7 @@ from biped.viz.report import format_cell, hardware_lines
 _COLUMNS = (
     ("episodes_with_fall", "episodes with a fall", 1.0),
     ("falls", "falls", 1.0),
+    ("pushes", "pushes received", 1.0),
     ("vx_abs_err", "\\|vx err\\| [m/s]", 1.0),
     ("vy_abs_err", "\\|vy err\\| [m/s]", 1.0),
     ("wz_abs_err", "\\|ωz err\\| [rad/s]", 1.0),
@@ -42,8 +43,10 @@ def write_stress_report(out: Path, result: dict[str, Any], figures: Sequence[Pat
     base_rows = {r["name"]: r for r in (baseline or {}).get("conditions", [])}
     lines = ["# Stress test", "", f"- policy: `{result['policy']}`",
              f"- {result['episodes']} episodes x {result['steps']} steps per condition, continuous; scenario "
-             f"`{result['scenario']['name']}` (a new command in [-0.5, 0.5]^3 every 3 s, seed {result['seed']}): "
+             f"`{result['scenario']['name']}` ({result['scenario'].get('description', '')}, seed {result['seed']}): "
              "the same commands in every condition until a robot falls",
+             "- pushes received: the pushes that landed, one per 3 s command window after the first for a robot "
+             "still up (a robot that falls first is not pushed in that window; its round restarts)",
              f"- wall time: {result['wall_time_s']:.0f} s"]
     if baseline:
         lines.append(f"- in brackets: `{baseline['policy']}` ({baseline['episodes']} episodes x {baseline['steps']})")
@@ -85,16 +88,22 @@ def plot_stress(out: Path, result: dict[str, Any], baseline: dict[str, Any] | No
     fig, (ax_fall, ax_err) = plt.subplots(1, 2, figsize=(12, 0.35 * len(rows) + 1.5), sharey=True)
     height = 0.38 if baseline else 0.7
 
-    def bars(ax: plt.Axes, value: Callable[[dict[str, Any]], float]) -> None:
-        ax.barh(y - (height / 2 if baseline else 0.0), [value(r) for r in rows], height,
-                label=Path(result["policy"]).name, color="C0")
+    def bars(ax: plt.Axes, value: Callable[[dict[str, Any]], float],
+             label: Callable[[dict[str, Any]], str] | None = None) -> None:
+        sets = [(rows, y - (height / 2 if baseline else 0.0), Path(result["policy"]).name, "C0")]
         if baseline:
-            theirs = [value(base_rows[n]) if n in base_rows else math.nan for n in names]
-            ax.barh(y + height / 2, theirs, height, label=Path(baseline["policy"]).name, color="C7")
+            sets.append(([base_rows.get(n) for n in names], y + height / 2, Path(baseline["policy"]).name, "C7"))
+        for these, at, name, colour in sets:
+            values = [math.nan if r is None else value(r) for r in these]
+            ax.barh(at, values, height, label=name, color=colour)
+            if label is not None:  # the fall count beside each bar of episodes with a fall
+                for r, v, yy in zip(these, values, at, strict=True):
+                    if r is not None:
+                        ax.text(0.0 if math.isnan(v) else v, yy, f" {label(r)}", va="center", fontsize=7)
 
-    bars(ax_fall, lambda r: r["episodes_with_fall"])
-    ax_fall.set_xlabel(f"episodes with a fall (of {result['episodes']})")
-    ax_fall.set_xlim(0, result["episodes"])
+    bars(ax_fall, lambda r: r["episodes_with_fall"], lambda r: f"{r['falls']} falls")
+    ax_fall.set_xlabel(f"episodes with a fall (of {result['episodes']}); beside: the falls")
+    ax_fall.set_xlim(0, 1.3 * result["episodes"])
     bars(ax_err, lambda r: (r["vx_abs_err"] + r["vy_abs_err"]) / 2)
     ax_err.set_xlabel("mean of |vx err| and |vy err| over all steps [m/s]")
     ax_fall.set_yticks(y, names)

@@ -85,7 +85,6 @@
                 <inertial pos="0.02 0 -0.045" mass="0.8" diaginertia="0.000866666666667 0.00328666666667 0.00403333333333"/>
                 <geom name="left_foot_link_geom" type="box" size="0.11 0.055 0.015" pos="0.02 0 -0.045" rgba="0.25 0.27 0.3 1"/>
                 <site name="left_foot" pos="0.02 0 -0.06" size="0.01"/>
-                <site name="left_foot_touch" type="box" pos="0.02 0 -0.045" size="0.115 0.06 0.03" rgba="0 0 0 0"/>
               </body>
             </body>
           </body>
@@ -112,7 +111,6 @@
                 <inertial pos="0.02 0 -0.045" mass="0.8" diaginertia="0.000866666666667 0.00328666666667 0.00403333333333"/>
                 <geom name="right_foot_link_geom" type="box" size="0.11 0.055 0.015" pos="0.02 0 -0.045" rgba="0.25 0.27 0.3 1"/>
                 <site name="right_foot" pos="0.02 0 -0.06" size="0.01"/>
-                <site name="right_foot_touch" type="box" pos="0.02 0 -0.045" size="0.115 0.06 0.03" rgba="0 0 0 0"/>
               </body>
             </body>
           </body>
@@ -137,8 +135,8 @@
     <gyro name="imu_gyro" site="imu"/>
     <velocimeter name="imu_vel" site="imu"/>
     <accelerometer name="imu_acc" site="imu"/>
-    <touch name="left_foot_force" site="left_foot_touch"/>
-    <touch name="right_foot_force" site="right_foot_touch"/>
+    <contact name="left_foot_force" subtree1="left_foot_link" body2="world" data="force" reduce="netforce"/>
+    <contact name="right_foot_force" subtree1="right_foot_link" body2="world" data="force" reduce="netforce"/>
     <framepos name="left_foot_pos" objtype="site" objname="left_foot"/>
     <framepos name="right_foot_pos" objtype="site" objname="right_foot"/>
     <framequat name="left_foot_quat" objtype="site" objname="left_foot"/>

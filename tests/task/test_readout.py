@@ -24,8 +24,10 @@ def test_reduction_over_substeps_by_hand(scene):
     # robot 0: torques 1, 2, 3, 6 on the first joint (mean 3); left sole 10 N at every substep, right 30 N
     # at one substep only (mean 7.5); robot 1: nothing pushing, one non-foot contact at substep 2
     data[0, :, readout.torque_cols[0]] = [1.0, 2.0, 3.0, 6.0]
-    data[0, :, readout.force_cols[0]] = 10.0
-    data[0, 0, readout.force_cols[1]] = 30.0
+    # the contact sensors report the foot's net force on the ground (world frame): the ground's load is -z
+    data[0, :, readout.force_cols[0, 2]] = -10.0
+    data[0, :, readout.force_cols[0, 0]] = 3.0  # friction is not load
+    data[0, 0, readout.force_cols[1, 2]] = -30.0
     if len(readout.contact_cols):
         data[1, 2, readout.contact_cols[0]] = 1.0
     data[:, -1, readout.sole_cols] = np.arange(6.0)  # left (0, 1, 2), right (3, 4, 5) at the last substep
@@ -34,6 +36,7 @@ def test_reduction_over_substeps_by_hand(scene):
     assert sensed.torque.shape == (n, spec.num_joints)
     assert sensed.torque[0, 0] == pytest.approx(3.0) and np.all(sensed.torque[1] == 0.0)
     np.testing.assert_array_equal(sensed.contact, [[True, False], [False, False]])
+    np.testing.assert_allclose(sensed.sole_force[0], [10.0, 7.5])
     np.testing.assert_array_equal(sensed.sole_pos[1], [[0.0, 1.0, 2.0], [3.0, 4.0, 5.0]])
     np.testing.assert_array_equal(sensed.non_foot_contact, [False, len(readout.contact_cols) > 0])
 
@@ -44,6 +47,35 @@ def test_sole_positions_of_one_row_each(scene):
     rows = np.zeros((3, model.nsensordata))
     rows[:, readout.sole_cols] = np.arange(18.0).reshape(3, 6)
     np.testing.assert_array_equal(readout.sole_positions(rows)[2, 1], [15.0, 16.0, 17.0])
+
+
+def test_sole_corners_of_a_turned_sole_by_hand(scene):
+    model, spec = scene
+    readout = SensorReadout(model, spec)
+    row = np.zeros((1, model.nsensordata))
+    row[0, readout.sole_cols] = [1.0, 2.0, 0.5, 0.0, 0.0, 0.0]
+    row[0, readout.sole_quat_cols] = [np.cos(np.pi / 4), 0.0, 0.0, np.sin(np.pi / 4), 1.0, 0.0, 0.0, 0.0]
+    corners = readout.sole_corners(row)
+    half_l, half_w = spec.sole_size[0] / 2, spec.sole_size[1] / 2
+    # the left sole turned by 90°: its front-left corner (+l/2, +w/2) lies at (-w/2, +l/2) from its centre
+    np.testing.assert_allclose(corners[0, 0, 0], [1.0 - half_w, 2.0 + half_l, 0.5], atol=1e-12)
+    np.testing.assert_allclose(corners[0, 1, 2], [-half_l, -half_w, 0.0], atol=1e-12)
+
+
+def test_a_foot_sensor_that_is_not_a_net_force_contact_sensor_is_named(scene):
+    import mujoco
+
+    from biped.model.scene import scene_spec
+    from biped.task.readout import force_columns
+
+    robot = get_robot()
+    ms = scene_spec(robot)
+    sensor = next(s for s in ms.sensors if s.name == "left_foot_force")
+    ms.delete(sensor)
+    ms.add_sensor(name="left_foot_force", type=mujoco.mjtSensor.mjSENS_TOUCH, objtype=mujoco.mjtObj.mjOBJ_SITE,
+                  objname="left_foot")
+    with pytest.raises(ValueError, match="left_foot_force is not a net-force contact sensor"):
+        force_columns(ms.compile())
 
 
 def test_a_scene_without_a_sole_sensor_is_a_one_line_error():

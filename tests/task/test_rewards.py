@@ -27,7 +27,8 @@ def _inputs(**changes):
     fields = dict(actions=np.zeros((1, 10)), last_action=np.zeros((1, 10)), torque=np.zeros((1, 10)),
                   last_torque=np.zeros((1, 10)), peak_torque=np.full(10, 10.0),
                   contact=np.ones((1, 2), dtype=bool),
-                  sole_pos=np.array([[[0.0, 0.1, 0.0], [0.0, -0.1, 0.0]]]), terminated=np.zeros(1, dtype=bool))
+                  sole_pos=np.array([[[0.0, 0.1, 0.0], [0.0, -0.1, 0.0]]]), sole_height=np.zeros((1, 2)),
+                  terminated=np.zeros(1, dtype=bool))
     fields.update({k: v for k, v in changes.items() if not k.startswith("state_")})
     return RewardInputs(state=SimpleNamespace(**state), **fields)
 
@@ -52,6 +53,13 @@ CASES = {
                          math.exp(-0.25 / 0.25)),
     "contact_phase": (_inputs(contact=np.array([[True, False]])), 0.5),
 }
+
+
+def test_foot_height_reads_the_height_above_the_ground_not_world_z():
+    # two metres up a 5° slope: the soles are 17.5 cm above z = 0 but 2 cm above the ground, as targeted
+    on_slope = _inputs(state_foot_height_target=np.array([[0.02, 0.02]]),
+                       sole_pos=np.array([[[2.0, 0.1, 0.195], [2.0, -0.1, 0.195]]]), sole_height=np.full((1, 2), 0.02))
+    assert REWARDS["foot_height"].compute(on_slope, K)[0] == pytest.approx(1.0)
 
 
 def test_every_term_has_a_case():

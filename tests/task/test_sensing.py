@@ -68,13 +68,52 @@ def test_proprioceptive_preset_drops_the_estimated_blocks():
 
 def test_pushes_last_their_duration_across_policy_steps():
     cfg = DomainRandomizationConfig.neutral(push_interval_steps=4, push_force=(100.0, 100.0), push_duration=0.03,
-                                            push_direction=0.0)
+                                            push_direction=0.0, push_phase="switch")
     pushes = Pushes(cfg, 2, 5, 0.004)  # 0.03 s = 8 substeps: one full step and 3 substeps of the next
     rows = slice(None)
     pushes.schedule(np.array([3, 0]), rows, np.random.default_rng(0))  # robot 0 is due after its 4th step
     f1, f2, f3 = (pushes.forces(rows) for _ in range(3))
     assert np.count_nonzero(f1[0, :, 0]) == 5 and np.count_nonzero(f2[0, :, 0]) == 3 and not f3.any()
     assert not f1[1].any() and f1[0, 0, 0] == 100.0
+
+
+def _push_steps(phase, interval=10, windows=40, seed=0):
+    """The episode steps after which each push of one robot starts, over ``windows`` windows."""
+    cfg = DomainRandomizationConfig.neutral(push_interval_steps=interval, push_force=(50.0, 50.0), push_phase=phase)
+    pushes, rng, starts = Pushes(cfg, 1, 5, 0.004), np.random.default_rng(seed), []
+    for step in range(interval * windows):
+        pushes.schedule(np.array([step]), slice(None), rng)
+        if pushes.remaining[0] == pushes.duration:
+            starts.append(step)
+        pushes.forces(slice(None))
+    return np.array(starts), pushes
+
+
+def test_switch_pushes_land_on_every_window_end_after_the_first():
+    starts, pushes = _push_steps("switch")
+    np.testing.assert_array_equal(starts, 10 * np.arange(1, 41) - 1)  # they start with steps 10, 20, ..., 400
+    assert pushes.started[0] == 40
+
+
+def test_random_pushes_land_once_in_every_window_after_the_first_at_any_phase():
+    starts, pushes = _push_steps("random")
+    windows = (starts + 1) // 10  # a push starts with step starts + 1, inside window (starts + 1) // 10
+    np.testing.assert_array_equal(windows, np.arange(1, len(starts) + 1))  # one per window, none in the first
+    assert len(starts) >= 39 and pushes.started[0] == len(starts)
+    phases = (starts + 1) % 10
+    assert len(set(phases.tolist())) >= 8  # every phase of the window, not only its end
+    np.testing.assert_array_equal(starts, _push_steps("random")[0])  # seeded
+
+
+def test_a_reset_starts_the_push_schedule_over():
+    cfg = DomainRandomizationConfig.neutral(push_interval_steps=10, push_force=(50.0, 50.0), push_phase="switch")
+    pushes = Pushes(cfg, 1, 5, 0.004)
+    rng = np.random.default_rng(0)
+    for step in range(25):
+        pushes.schedule(np.array([step]), slice(None), rng)
+    pushes.reset(np.array([0]))
+    pushes.schedule(np.array([9]), slice(None), rng)  # the new episode's first window end
+    assert pushes.started[0] == 3 and pushes.remaining[0] == pushes.duration
 
 
 def test_task_on_terrain_measures_height_and_falls_above_the_ground():
