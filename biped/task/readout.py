@@ -104,13 +104,29 @@ class SensorReadout:
 
     def sole_corners(self, sensordata: np.ndarray) -> np.ndarray:
         """``(N, 2, 4, 3)`` the four corners of each sole (left, right) in the world [m], from one sensor row each."""
-        n = len(sensordata)
-        quat = sensordata[:, self.sole_quat_cols].reshape(n * len(SIDES), 4)
-        R = Rotation.from_quat(quat, scalar_first=True).as_matrix().reshape(n, len(SIDES), 3, 3)
         half_l, half_w = 0.5 * self.sole_size[0], 0.5 * self.sole_size[1]
         local = np.array([[half_l, half_w, 0.0], [-half_l, half_w, 0.0], [-half_l, -half_w, 0.0],
                           [half_l, -half_w, 0.0]])
-        return np.einsum("nsij,kj->nski", R, local) + self.sole_positions(sensordata)[:, :, None, :]
+        return self._on_soles(sensordata, local)
+
+    def sole_face_points(self, sensordata: np.ndarray, spacing: float) -> np.ndarray:
+        r"""``(N, 2, K, 3)`` a grid over each sole's face, corners included, at most ``spacing`` [m] apart.
+
+        Over ground made of flat squares a tilted sole's deepest point can lie between its corners, where it
+        crosses a square's edge; between grid points it is missed by at most :math:`\Delta \tan\alpha`
+        (``spacing`` Δ, the sole's tilt α).
+        """
+        counts = [int(np.ceil(size / spacing)) + 1 for size in self.sole_size]
+        x, y = (np.linspace(-0.5 * size, 0.5 * size, k) for size, k in zip(self.sole_size, counts, strict=True))
+        grid = np.stack(np.meshgrid(x, y, indexing="ij"), axis=-1).reshape(-1, 2)
+        return self._on_soles(sensordata, np.column_stack([grid, np.zeros(len(grid))]))
+
+    def _on_soles(self, sensordata: np.ndarray, p_sole: np.ndarray) -> np.ndarray:
+        """``(N, 2, K, 3)`` world positions of ``(K, 3)`` points in each sole's frame (left, right) [m]."""
+        n = len(sensordata)
+        quat = sensordata[:, self.sole_quat_cols].reshape(n * len(SIDES), 4)
+        R = Rotation.from_quat(quat, scalar_first=True).as_matrix().reshape(n, len(SIDES), 3, 3)
+        return np.einsum("nsij,kj->nski", R, p_sole) + self.sole_positions(sensordata)[:, :, None, :]
 
     def read(self, sensordata: np.ndarray, contact_force_threshold: float) -> Sensed:
         """Reduce one step's ``(N, substeps, nsensordata)`` sensor values to :class:`Sensed`.

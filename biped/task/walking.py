@@ -53,6 +53,10 @@ if TYPE_CHECKING:
 #: The rows of every robot: :meth:`OmniWalkTask.step` is one group of all of them.
 ALL_ROWS = slice(None)
 
+#: Spacing [m] of the points of a sole's face a start is lifted by: a sole tilted by up to 0.2 rad across a
+#: square's edge stays within 1 mm of the ground between them (``SensorReadout.sole_face_points``).
+START_SOLE_SPACING = 0.004
+
 #: Memory one robot of the task takes [bytes], measured at 4096 robots (about 10 kB), with a margin;
 #: with domain randomization each robot also holds its own ``MjModel`` copy.
 BYTES_PER_ROBOT = 16_000
@@ -248,10 +252,11 @@ class OmniWalkTask:
         qpos = np.array(init.qpos, dtype=np.float64)
         qpos[:, 2] += self.terrain.height(qpos[:, :2], ids)  # the start's height is above the ground under it
         if init.lift_to_floor:
-            # Joint noise, or a flat sole on a slope, can put a sole corner inside the ground: lift the base by
-            # the lowest corner's height above the ground under it.
-            corners = self.readout.sole_corners(self.sim.sensors_at(qpos, np.zeros((n, self.sim.nv)))).reshape(n, -1, 3)
-            qpos[:, 2] -= (corners[..., 2] - self.terrain.height(corners[..., :2], ids)).min(axis=1)
+            # Joint noise, a flat sole on a slope or a tilted one across a square's edge can put part of a sole
+            # inside the ground: lift the base by the lowest point of the soles' faces above the ground under it.
+            sensors = self.sim.sensors_at(qpos, np.zeros((n, self.sim.nv)))
+            face = self.readout.sole_face_points(sensors, START_SOLE_SPACING).reshape(n, -1, 3)
+            qpos[:, 2] -= (face[..., 2] - self.terrain.height(face[..., :2], ids)).min(axis=1)
         self.sim.set_qpos_qvel(ids, qpos, init.qvel)
         self.terrain.follow(qpos[:, :2], ids, force=True)
         q_target = qpos[:, 7:] if init.q_target is None else init.q_target

@@ -120,3 +120,45 @@ def test_the_shipped_policy_walks_the_same_on_the_exact_twin(kind):
     falls_twin, load_twin = _walk(twin, policy, 400)
     assert abs(falls_ours - falls_twin) <= max(2, 0.5 * max(falls_ours, falls_twin))
     assert load_ours == pytest.approx(load_twin, rel=0.02)
+
+
+@pytest.mark.parametrize("terrain", [{"kind": "slope", "slope_deg": [10.0, 10.0], "slope_direction": 0.4},
+                                     {"kind": "steps", "step_height": 0.04}, {"kind": "rough"}])
+def test_starts_leave_no_sole_inside_the_ground(terrain):
+    """Joint noise and flat soles on a slope or across a step's edge: the deepest contact is within 1 mm."""
+    cfg = evaluation_config({}, 16, 1, 3, 600, {"terrain": terrain, "reset_joint_noise": 0.05})
+    task = OmniWalkTask(cfg)
+    try:
+        init = task.stand_initial_states(16, np.random.default_rng(1))
+        init.qpos[:, :2] = np.random.default_rng(2).uniform(-3.0, 3.0, size=(16, 2))
+        task.reset(initial_states=init)
+        depths = []
+        for i, model in enumerate(task.sim.models):
+            data = mujoco.MjData(model)
+            data.qpos[:] = task.sim.qpos[i]
+            mujoco.mj_forward(model, data)
+            depths.append(min([data.contact[k].dist for k in range(data.ncon)], default=np.inf))
+        assert min(depths) >= -1e-3
+        # and it is on the ground, not dropped onto it: the lowest point of its soles (on a 1 mm grid) touches
+        face = task.readout.sole_face_points(task.sim.sensors_at(task.sim.qpos, task.sim.qvel), 1e-3)
+        face = face.reshape(16, -1, 3)
+        clearance = (face[..., 2] - task.terrain.height(face[..., :2])).min(axis=1)
+        np.testing.assert_allclose(clearance, 0.0, atol=1e-3)
+    finally:
+        task.close()
+
+
+def test_task_heights_above_the_ground_by_hand():
+    """On a 5° slope 2 m up and on both sides of a step's edge: the sole heights the rewards read."""
+    slope = OmniWalkTask(evaluation_config({}, 1, 1, 0, 600, {"terrain": {"kind": "slope", "slope_deg": [5.0, 5.0],
+                                                                          "slope_direction": 0.0}}))
+    steps = OmniWalkTask(evaluation_config({}, 1, 1, 0, 600, {"terrain": {"kind": "steps", "step_height": 0.02}}))
+    try:
+        soles = np.array([[[2.0, 0.1, 0.2], [2.1, -0.1, 0.2]]])
+        np.testing.assert_allclose(slope.sole_heights(soles), [[0.2 - 2.0 * np.tan(np.deg2rad(5.0)),
+                                                                0.2 - 2.1 * np.tan(np.deg2rad(5.0))]], atol=1e-12)
+        edge = np.array([[[0.49, 0.1, 0.05], [0.51, -0.1, 0.05]]])  # the square at x = 1 is 2 cm up
+        np.testing.assert_allclose(steps.sole_heights(edge), [[0.05, 0.03]], atol=1e-12)
+    finally:
+        slope.close()
+        steps.close()
