@@ -15,6 +15,7 @@ from biped.apps.analyze import run as run_analyze
 from biped.core.constants import GRAVITY
 from biped.core.geometry import stand_trunk_height
 from biped.core.robot import default_spec
+from biped.core.zmp import support_ground_height
 from biped.eval.analysis import analyze_trace, tracking_errors
 from biped.eval.replay import pd_replay
 from biped.eval.rollout import rollout_scenario
@@ -143,6 +144,33 @@ def test_centroidal_zmp_of_a_rigid_sway():
     inner = slice(1, -1)  # the end samples use one-sided differences
     assert np.abs(a.zmp_centroidal[inner, 0] - expected_x[inner]).max() < 5e-4
     assert np.abs(a.zmp_centroidal[:, 1] - a.com[:, 1]).max() < 1e-9
+
+
+def test_the_zmp_plane_is_the_ground_under_the_soles_that_carry_the_robot():
+    h = np.array([[0.1, 0.3], [0.1, 0.3], [0.1, 0.3]])
+    contact = np.array([[True, False], [True, True], [False, False]])
+    np.testing.assert_allclose(support_ground_height(h, contact), [0.1, 0.2, 0.2])
+
+
+def test_a_rigid_sway_two_metres_up_a_slope_is_measured_above_the_ground():
+    """The same sway as above, raised to where a 5° slope's ground is, with that ground recorded."""
+    dt, A, omega = 0.02, 0.05, 2.0 * np.pi
+    t = np.arange(0.0, 2.0, dt)
+    ground = 2.0 * np.tan(np.deg2rad(5.0))  # 17.5 cm under a robot 2 m up the slope
+    qpos = np.tile(_stand_qpos(), (len(t), 1))
+    qpos[:, 0] += 2.0 + A * np.sin(omega * t)
+    qpos[:, 2] += ground
+    qvel = np.zeros((len(t), 16))
+    qvel[:, 0] = A * omega * np.cos(omega * t)
+    trace = _synthetic_trace(qpos, qvel, dt)
+    trace.sole_ground_z = np.full((len(t), 2), ground)
+    a = analyze_trace(trace)
+    flat = analyze_trace(_synthetic_trace(qpos - np.eye(17)[2] * ground, qvel, dt))
+    np.testing.assert_allclose(a.foot_height, flat.foot_height, atol=1e-9)  # not 17.5 cm up
+    expected_x = a.com[:, 0] + (a.com[:, 2] - ground) / GRAVITY * A * omega**2 * np.sin(omega * t)
+    inner = slice(1, -1)
+    assert np.abs(a.zmp_centroidal[inner, 0] - expected_x[inner]).max() < 5e-4
+    np.testing.assert_allclose(a.zmp_centroidal, flat.zmp_centroidal, atol=1e-9)  # as on flat ground
 
 
 # ------------------------------------------------------------------------------ MuJoCo rollouts

@@ -7,7 +7,7 @@ import pytest
 from biped.apps.cli import main
 from biped.core.constants import MODELS_DIR
 from biped.eval.rollout import evaluation_config
-from biped.eval.stress import resolve_conditions, run_stress, stress_conditions
+from biped.eval.stress import PUSH_INTERVAL_STEPS, resolve_conditions, run_stress, sized_condition, stress_conditions
 
 V1 = MODELS_DIR / "policies" / "omni-v1"
 
@@ -26,6 +26,27 @@ def test_every_condition_is_a_valid_task_config_and_nominal_comes_first():
         resolve_conditions(["lava"])
 
 
+def test_pushes_come_at_a_random_phase_unless_the_condition_says_at_the_switch():
+    pushed = {n: c for n, c in stress_conditions().items() if c.task.get("domain_randomization", {}).get(
+        "push_interval_steps")}
+    assert {"push_100", "push_150", "push_150_side", "push_100_at_switch", "push_150_at_switch",
+            "push_150_side_at_switch", "combined"} == set(pushed)
+    for name, c in pushed.items():
+        dr = evaluation_config({}, 1, 1, 0, 100, c.task).domain_randomization
+        assert dr.push_interval_steps == PUSH_INTERVAL_STEPS
+        assert dr.push_phase == ("switch" if name.endswith("_at_switch") else "random")
+        assert ("switch" in c.description) == name.endswith("_at_switch")
+
+
+def test_push_sizing_relabels_only_the_conditions_that_push():
+    conditions = stress_conditions()
+    sized = {n: sized_condition(c, 0.5) for n, c in conditions.items()}
+    assert sized["push_100"].task["domain_randomization"]["push_force"] == (50.0, 50.0)
+    assert "50.0 N for this robot" in sized["push_100"].description
+    for name in ("friction_0.3", "obs_latency_20ms", "kp_0.8", "slope_up_5deg"):  # every condition was relabelled
+        assert sized[name] == conditions[name]
+
+
 def test_a_training_runs_randomization_is_not_carried_into_a_condition():
     trained = {"domain_randomization": {"enabled": True}, "terrain": {"kind": "rough"}, "observation": "measurable"}
     cfg = evaluation_config(trained, 1, 1, 0, 100, stress_conditions()["kp_0.8"].task)
@@ -34,10 +55,12 @@ def test_a_training_runs_randomization_is_not_carried_into_a_condition():
 
 
 def test_tiny_stress_run_pairs_conditions_and_writes_its_outputs(tmp_path):
-    out = run_stress(V1, ["nominal", "push_150"], episodes=2, steps=40)
+    out = run_stress(V1, ["nominal", "push_100_at_switch"], episodes=2, steps=160)
     rows = {r["name"]: r for r in out["conditions"]}
-    assert set(rows) == {"nominal", "push_150"} and rows["nominal"]["falls"] == 0
-    assert out["scenario"]["round_steps"] == 40  # continuous episodes
+    assert set(rows) == {"nominal", "push_100_at_switch"} and rows["nominal"]["falls"] == 0
+    # the second command window starts at step 150: each robot, up until then, gets its one push there
+    assert rows["nominal"]["pushes"] == 0 and rows["push_100_at_switch"]["pushes"] == 2
+    assert out["scenario"]["round_steps"] == 160  # continuous episodes
     code = main(["stress", "--policy", str(V1), "--conditions", "nominal,kp_1.2", "--episodes", "2", "--steps", "30",
                  "--out", str(tmp_path / "a"), "--no-figures"])
     assert code == 0
