@@ -163,7 +163,8 @@ class Terrain:
         kind = TERRAIN_KINDS.index(cfg.kind) if cfg.kind != "mixed" else -1
         self.kinds = rng.integers(0, len(TERRAIN_KINDS), num_envs) if kind < 0 else np.full(num_envs, kind)
         self.slope = np.zeros((num_envs, 2))  # (θ [rad], φ [rad]) of the slope robots
-        self.rough = np.zeros((num_envs, ROUGH_PERIOD, ROUGH_PERIOD))  # [m], the rough robots' squares
+        # [m], the rough robots' squares (none held unless the config has rough ground)
+        self.rough = np.zeros((num_envs if "rough" in cfg.tiled_kinds() else 0, ROUGH_PERIOD, ROUGH_PERIOD))
         for i, k in enumerate(self.kinds):
             if TERRAIN_KINDS[k] == "slope":
                 theta = np.deg2rad(rng.uniform(*cfg.slope_deg))

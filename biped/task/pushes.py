@@ -14,7 +14,8 @@ starts with the next step's first physics substep and lasts ``round(push_duratio
 as many policy steps as it takes; the simulator applies it through ``xfrc_applied``
 (``BatchedSim(push_body=...)``). Magnitude and direction are drawn per push from
 ``DomainRandomizationConfig`` (``push_force``, ``push_direction``). :attr:`Pushes.started` counts the pushes
-each robot received: a robot that falls before a window's push is never pushed in it.
+each robot received, from the step they first act in: a robot that falls before a window's push is never
+pushed in it, and a push due after an episode's last step never acts.
 """
 
 from __future__ import annotations
@@ -38,13 +39,14 @@ class Pushes:
         self.force = np.zeros((num_envs, 3))  # [N], world frame
         self.window = np.ones(num_envs, dtype=np.int64)  # the window of each robot's next push
         self.due = np.full(num_envs, -1, dtype=np.int64)  # the episode step it starts after (-1: not drawn)
-        self.started = np.zeros(num_envs, dtype=np.int64)  # pushes each robot received
+        self.started = np.zeros(num_envs, dtype=np.int64)  # pushes that acted on each robot
 
     def forces(self, rows: slice) -> np.ndarray | None:
         """``(n, substeps, 3)`` forces [N] for the next step of ``rows`` (None when pushes are off); advances them."""
         if not self.enabled:
             return None
         remaining = self.remaining[rows]
+        self.started[rows] += remaining == self.duration  # a push counts once it acts, not when it falls due
         active = np.arange(self.substeps)[None, :] < remaining[:, None]
         out = active[..., None] * self.force[rows][:, None, :]
         self.remaining[rows] = np.maximum(remaining - self.substeps, 0)
@@ -69,7 +71,6 @@ class Pushes:
         if len(due):
             self.force[due] = push_forces(len(due), rng, self.cfg)
             self.remaining[due] = self.duration
-            self.started[due] += 1
             self.window[due] += 1
             self._draw_due(due, rng)
 

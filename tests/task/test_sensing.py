@@ -81,25 +81,25 @@ def _push_steps(phase, interval=10, windows=40, seed=0):
     """The episode steps after which each push of one robot starts, over ``windows`` windows."""
     cfg = DomainRandomizationConfig.neutral(push_interval_steps=interval, push_force=(50.0, 50.0), push_phase=phase)
     pushes, rng, starts = Pushes(cfg, 1, 5, 0.004), np.random.default_rng(seed), []
-    for step in range(interval * windows):
+    for step in range(interval * windows):  # as the task does: a step's forces, its physics, then the schedule
+        pushes.forces(slice(None))
         pushes.schedule(np.array([step]), slice(None), rng)
         if pushes.remaining[0] == pushes.duration:
             starts.append(step)
-        pushes.forces(slice(None))
     return np.array(starts), pushes
 
 
 def test_switch_pushes_land_on_every_window_end_after_the_first():
     starts, pushes = _push_steps("switch")
     np.testing.assert_array_equal(starts, 10 * np.arange(1, 41) - 1)  # they start with steps 10, 20, ..., 400
-    assert pushes.started[0] == 40
+    assert pushes.started[0] == 39  # the one due after the last step (the 400th) never acts
 
 
 def test_random_pushes_land_once_in_every_window_after_the_first_at_any_phase():
     starts, pushes = _push_steps("random")
     windows = (starts + 1) // 10  # a push starts with step starts + 1, inside window (starts + 1) // 10
     np.testing.assert_array_equal(windows, np.arange(1, len(starts) + 1))  # one per window, none in the first
-    assert len(starts) >= 39 and pushes.started[0] == len(starts)
+    assert len(starts) >= 39 and pushes.started[0] == np.sum(starts < 399)
     phases = (starts + 1) % 10
     assert len(set(phases.tolist())) >= 8  # every phase of the window, not only its end
     np.testing.assert_array_equal(starts, _push_steps("random")[0])  # seeded
@@ -111,9 +111,14 @@ def test_a_reset_starts_the_push_schedule_over():
     rng = np.random.default_rng(0)
     for step in range(25):
         pushes.schedule(np.array([step]), slice(None), rng)
+        pushes.forces(slice(None))
+    assert pushes.started[0] == 2  # after steps 9 and 19
     pushes.reset(np.array([0]))
-    pushes.schedule(np.array([9]), slice(None), rng)  # the new episode's first window end
-    assert pushes.started[0] == 3 and pushes.remaining[0] == pushes.duration
+    pushes.schedule(np.array([5]), slice(None), rng)
+    assert pushes.remaining[0] == 0  # a new episode's first window has none
+    pushes.schedule(np.array([9]), slice(None), rng)  # its end
+    pushes.forces(slice(None))
+    assert pushes.started[0] == 3
 
 
 def test_task_on_terrain_measures_height_and_falls_above_the_ground():
