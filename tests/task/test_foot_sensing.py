@@ -159,7 +159,7 @@ def test_in_single_support_the_stance_foot_carries_the_weight(policy):
                 continue
             need = mass * (GRAVITY + (com_vz(task.sim.qpos, task.sim.qvel) - before) / period)
             load = info["sole_force"]
-            single = ((load < task.cfg.contact_force_threshold).sum(axis=1) == 1) & ~(terminated | truncated)
+            single = (load.min(axis=1) == 0.0) & ~(terminated | truncated)  # the other foot in the air all step
             errors += list(np.abs(load.max(axis=1) - need)[single] / (mass * GRAVITY))
     finally:
         task.close()
