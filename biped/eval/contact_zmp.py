@@ -5,6 +5,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from biped.core.zmp import support_ground_height
 from biped.task.readout import force_columns, sole_loads
 
 #: Below this total normal force there is no centre of pressure [N].
@@ -21,22 +22,27 @@ class ContactZmp:
 
     (the second sums vanish for contacts exactly on the floor; MuJoCo's contact points sit mid-penetration).
 
-    ``z0`` is the ground under the support (``biped.core.zmp.support_ground_height``), given per call. The
-    per-sole loads are the scene's foot force sensors (``biped.task.readout.sole_loads``), the task's own.
+    ``z0`` is the ground under the soles that carry the robot at that instant
+    (``biped.core.zmp.support_ground_height`` of the ground under each sole, given per call, and the loads).
+    The per-sole loads are the scene's foot force sensors (``biped.task.readout.sole_loads``), the task's
+    own definition, read at the same instant as the CoP.
 
     Args:
         model: The scene (floor = the geoms of the world body).
+        contact_force_threshold: a sole carries the robot above this load [N].
     """
 
-    def __init__(self, model: mujoco.MjModel) -> None:
+    def __init__(self, model: mujoco.MjModel, contact_force_threshold: float) -> None:
         self.model = model
+        self.threshold = contact_force_threshold
         self.data = mujoco.MjData(model)
         self._world = model.geom_bodyid == 0
         self._force_cols = force_columns(model)
         self._f6 = np.zeros(6)
 
     def __call__(
-        self, qpos: np.ndarray, qvel: np.ndarray, ctrl: np.ndarray | None = None, ground_z: float = 0.0
+        self, qpos: np.ndarray, qvel: np.ndarray, ctrl: np.ndarray | None = None,
+        sole_ground_z: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """CoP at a state: sets ``qpos``, ``qvel`` (and ``ctrl``: the actuators' targets) and runs ``mj_forward``.
 
@@ -49,10 +55,12 @@ class ContactZmp:
         if ctrl is not None:
             d.ctrl[:] = ctrl
         mujoco.mj_forward(self.model, d)
-        return self.from_data(d, ground_z)
+        return self.from_data(d, sole_ground_z)
 
-    def from_data(self, data: mujoco.MjData, ground_z: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
-        """CoP in the plane ``z = ground_z`` [m] and per-sole loads of an ``MjData`` after ``mj_forward``."""
+    def from_data(self, data: mujoco.MjData, sole_ground_z: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """CoP and per-sole loads of an ``MjData`` after ``mj_forward``; ``sole_ground_z`` (2,) [m], None: flat at 0."""
+        foot = sole_loads(data.sensordata[self._force_cols])
+        ground_z = 0.0 if sole_ground_z is None else float(support_ground_height(sole_ground_z, foot > self.threshold))
         fz_sum = mx = my = 0.0
         for i in range(data.ncon):
             c = data.contact[i]
@@ -70,7 +78,6 @@ class ContactZmp:
             fz_sum += f_world[2]
             mx += r[0] * f_world[2] - dz * f_world[0]
             my += r[1] * f_world[2] - dz * f_world[1]
-        foot = sole_loads(data.sensordata[self._force_cols])
         if fz_sum < MIN_NORMAL_FORCE:
             return np.full(2, np.nan), foot
         return np.array([mx / fz_sum, my / fz_sum]), foot

@@ -106,7 +106,7 @@ def pd_replay(
         substeps = substeps_per_policy_step(dt, model.opt.timestep)
     except ValueError as err:
         raise ValueError(f"{model_path or robot_name}: {err}") from None
-    cop = ContactZmp(model)
+    cop = ContactZmp(model, contact_threshold)
     data = cop.data
     data.qpos[:] = qpos_ref[0]
     data.qvel[:] = qvel_ref[0]

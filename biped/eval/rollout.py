@@ -9,7 +9,6 @@ from typing import Any
 import numpy as np
 
 from biped.core.memory import check_memory
-from biped.core.zmp import support_ground_height
 from biped.eval.contact_zmp import ContactZmp
 from biped.eval.policy import check_policy
 from biped.eval.scenarios import Scenario
@@ -136,7 +135,7 @@ def rollout_scenario(
             return initial_states(env_ids)
 
         task.initial_state_fn = on_reset
-        cops = [ContactZmp(m) for m in task.sim.models]
+        cops = [ContactZmp(m, cfg.contact_force_threshold) for m in task.sim.models]
         threshold = cfg.contact_force_threshold
         T = steps + 1
         rec = {
@@ -157,7 +156,7 @@ def rollout_scenario(
         falls = np.zeros(n, dtype=np.int64)
         fall_times: list[list[float]] = [[] for _ in range(n)]
 
-        def record(k: int, active_command: np.ndarray, sole_force: np.ndarray) -> None:
+        def record(k: int, active_command: np.ndarray) -> None:
             s = task.state
             rec["qpos"][k] = task.sim.qpos
             rec["qvel"][k] = task.sim.qvel
@@ -168,25 +167,25 @@ def rollout_scenario(
             rec["segment"][k] = round_index
             rec["torque"][k] = task.last_torque
             rec["q_target"][k] = task.q_target
-            # the step's sensed loads (a start has none yet); every height above the ground under the soles
-            rec["force"][k] = sole_force
+            # every height above the ground under the soles; the loads (the task's sensors) at the instant of
+            # the sample, as the centre of pressure is
             soles = task.readout.sole_positions(task.sim.sensors_at(task.sim.qpos, task.sim.qvel))
             rec["ground"][k] = task.terrain.height(soles[..., :2])
-            plane_z = support_ground_height(rec["ground"][k], sole_force > threshold)
             for i in range(n):
-                rec["cop"][k, i], _ = cops[i](task.sim.qpos[i], task.sim.qvel[i], task.q_target[i], plane_z[i])
+                rec["cop"][k, i], rec["force"][k, i] = cops[i](task.sim.qpos[i], task.sim.qvel[i], task.q_target[i],
+                                                               rec["ground"][k, i])
                 rec["qacc"][k, i] = cops[i].data.qacc
 
-        record(0, task.command.copy(), np.zeros((n, 2)))
+        record(0, task.command.copy())
         for k in range(1, T):
             active = task.command.copy()
-            obs, _, terminated, truncated, info = task.step(policy(obs))
+            obs, _, terminated, truncated, _ = task.step(policy(obs))
             for i in np.flatnonzero(terminated):
                 falls[i] += 1
                 fall_times[i].append(k * task.spec.control_dt)
             done = terminated | truncated
             # a robot that ended this step was reset inside it: the sample is its next round's first state
-            record(k, np.where(done[:, None], task.command, active), np.where(done[:, None], 0.0, info["sole_force"]))
+            record(k, np.where(done[:, None], task.command, active))
             nxt = scenario.commands(ids, round_index, task.episode_step, task.state.p_world_trunk, task.state.yaw)
             task.set_commands(ids, nxt)
         traces = []

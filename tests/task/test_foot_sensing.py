@@ -126,7 +126,7 @@ def test_the_load_is_the_sum_of_the_contact_forces(tasks, name):
                     b = model.body_parentid[b]
                 if b == root:
                     by_hand[s] += sign * f_world[2]
-    _, sensed = ContactZmp(model).from_data(data)
+    _, sensed = ContactZmp(model, task.cfg.contact_force_threshold).from_data(data)
     assert by_hand.min() > 1.0
     np.testing.assert_allclose(sensed, by_hand, rtol=1e-9, atol=1e-9)
 
