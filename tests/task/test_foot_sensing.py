@@ -131,6 +131,17 @@ def test_the_load_is_the_sum_of_the_contact_forces(tasks, name):
     np.testing.assert_allclose(sensed, by_hand, rtol=1e-9, atol=1e-9)
 
 
+def com_vz(model: mujoco.MjModel, data: mujoco.MjData, qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray:
+    """``(n,)`` the robots' CoM vertical velocities [m/s] at ``(n, nq)``, ``(n, nv)`` states."""
+    out = []
+    for q, v in zip(qpos, qvel, strict=True):
+        data.qpos[:], data.qvel[:] = q, v
+        mujoco.mj_forward(model, data)
+        mujoco.mj_subtreeVel(model, data)
+        out.append(data.subtree_linvel[1, 2])
+    return np.array(out)
+
+
 @pytest.mark.parametrize("policy", ["models/policies/omni-v2", "models/policies/kid-omni-v1"])
 def test_in_single_support_the_stance_foot_carries_the_weight(policy):
     r"""Over a step, the ground's mean vertical force is :math:`m (g + \Delta \bar v_z / T)` (Newton)."""
@@ -141,23 +152,14 @@ def test_in_single_support_the_stance_foot_carries_the_weight(policy):
     data = mujoco.MjData(model)
     mass, period = float(model.body_subtreemass[1]), task.spec.control_dt
 
-    def com_vz(qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray:
-        out = []
-        for q, v in zip(qpos, qvel, strict=True):
-            data.qpos[:], data.qvel[:] = q, v
-            mujoco.mj_forward(model, data)
-            mujoco.mj_subtreeVel(model, data)
-            out.append(data.subtree_linvel[1, 2])
-        return np.array(out)
-
     obs, errors = task.reset(), []
     try:
         for k in range(150):
-            before = com_vz(task.sim.qpos, task.sim.qvel)
+            before = com_vz(model, data, task.sim.qpos, task.sim.qvel)
             obs, _, terminated, truncated, info = task.step(act(obs))
             if k < 20:  # the start settles
                 continue
-            need = mass * (GRAVITY + (com_vz(task.sim.qpos, task.sim.qvel) - before) / period)
+            need = mass * (GRAVITY + (com_vz(model, data, task.sim.qpos, task.sim.qvel) - before) / period)
             load = info["sole_force"]
             single = (load.min(axis=1) == 0.0) & ~(terminated | truncated)  # the other foot in the air all step
             errors += list(np.abs(load.max(axis=1) - need)[single] / (mass * GRAVITY))

@@ -8,6 +8,8 @@ on flat ground; over each single-support step (the other foot reads nothing all 
 from __future__ import annotations
 
 import json
+import sys
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -17,17 +19,10 @@ from biped.eval.policy import OnnxPolicy, resolve_policy
 from biped.eval.rollout import evaluation_config
 from biped.task.walking import OmniWalkTask
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[3]))
+from tests.task.test_foot_sensing import com_vz  # noqa: E402
+
 POLICIES = ("models/policies/omni-v2", "models/policies/kid-omni-v1")
-
-
-def _com_vz(model: mujoco.MjModel, data: mujoco.MjData, qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray:
-    out = []
-    for q, v in zip(qpos, qvel, strict=True):
-        data.qpos[:], data.qvel[:] = q, v
-        mujoco.mj_forward(model, data)
-        mujoco.mj_subtreeVel(model, data)
-        out.append(data.subtree_linvel[1, 2])
-    return np.array(out)
 
 
 def measure(policy: str, robots: int = 8, steps: int = 500) -> dict[str, float]:
@@ -40,11 +35,11 @@ def measure(policy: str, robots: int = 8, steps: int = 500) -> dict[str, float]:
     mass, period = float(model.body_subtreemass[1]), task.spec.control_dt
     obs, errors = task.reset(), []
     for k in range(steps):
-        before = _com_vz(model, data, task.sim.qpos, task.sim.qvel)
+        before = com_vz(model, data, task.sim.qpos, task.sim.qvel)
         obs, _, terminated, truncated, info = task.step(act(obs))
         if k < 20:  # the start settles
             continue
-        need = mass * (GRAVITY + (_com_vz(model, data, task.sim.qpos, task.sim.qvel) - before) / period)
+        need = mass * (GRAVITY + (com_vz(model, data, task.sim.qpos, task.sim.qvel) - before) / period)
         load = info["sole_force"]
         single = (load.min(axis=1) == 0.0) & ~(terminated | truncated)
         errors += list(np.abs(load.max(axis=1) - need)[single] / (mass * GRAVITY))
