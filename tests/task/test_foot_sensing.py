@@ -142,29 +142,36 @@ def com_vz(model: mujoco.MjModel, data: mujoco.MjData, qpos: np.ndarray, qvel: n
     return np.array(out)
 
 
-@pytest.mark.parametrize("policy", ["models/policies/omni-v2", "models/policies/kid-omni-v1"])
-def test_in_single_support_the_stance_foot_carries_the_weight(policy):
-    r"""Over a step, the ground's mean vertical force is :math:`m (g + \Delta \bar v_z / T)` (Newton)."""
+def single_support_errors(policy: str, robots: int, steps: int) -> np.ndarray:
+    r"""``|f_stance − m (g + Δv̄_z / T)| / (m g)`` over the single-support steps of ``policy`` walking (Newton).
+
+    A single-support step is one in which the other foot carries nothing; the first 20 steps settle.
+    """
     onnx, train_cfg = resolve_policy(policy)
-    task = OmniWalkTask(evaluation_config(train_cfg, 4, 1, 0, 600, {}))
+    task = OmniWalkTask(evaluation_config(train_cfg, robots, 1, 0, 600, {}))
     act = OnnxPolicy(onnx)
     model = task.model
     data = mujoco.MjData(model)
     mass, period = float(model.body_subtreemass[1]), task.spec.control_dt
-
     obs, errors = task.reset(), []
     try:
-        for k in range(150):
+        for k in range(steps):
             before = com_vz(model, data, task.sim.qpos, task.sim.qvel)
             obs, _, terminated, truncated, info = task.step(act(obs))
-            if k < 20:  # the start settles
+            if k < 20:
                 continue
             need = mass * (GRAVITY + (com_vz(model, data, task.sim.qpos, task.sim.qvel) - before) / period)
             load = info["sole_force"]
-            single = (load.min(axis=1) == 0.0) & ~(terminated | truncated)  # the other foot in the air all step
+            single = (load.min(axis=1) == 0.0) & ~(terminated | truncated)
             errors += list(np.abs(load.max(axis=1) - need)[single] / (mass * GRAVITY))
     finally:
         task.close()
-    errors = np.array(errors)
+    return np.array(errors)
+
+
+@pytest.mark.parametrize("policy", ["models/policies/omni-v2", "models/policies/kid-omni-v1"])
+def test_in_single_support_the_stance_foot_carries_the_weight(policy):
+    r"""Over a step, the ground's mean vertical force is :math:`m (g + \Delta \bar v_z / T)` (Newton)."""
+    errors = single_support_errors(policy, 4, 150)
     assert len(errors) > 100  # it walks: most steps are single support
     assert np.median(errors) < 0.01 and np.mean(errors < 0.05) > 0.99
