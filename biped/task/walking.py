@@ -95,7 +95,7 @@ class OmniWalkTask:
         check_memory(cfg.num_envs * (BYTES_PER_ROBOT + (base.nbuffer if own_ground or dr.changes_models() else 0)),
                      f"task.num_envs={cfg.num_envs}")
         models = randomized_models(base, cfg.num_envs, self.rng, dr)
-        if own_ground and models[0] is models[-1]:
+        if own_ground and len({id(m) for m in models}) < len(models):  # shared: no randomized copy to keep
             models = [copy.copy(base) for _ in range(cfg.num_envs)]  # MjModel copies are deep
         self.terrain.apply(models)
         self.pushes = Pushes(dr, cfg.num_envs, substeps, base.opt.timestep)

@@ -150,3 +150,14 @@ def test_checkpoint_round_trip_keeps_pushes_estimate_and_delays():
             np.testing.assert_array_equal(x, y)
     a.close()
     b.close()
+
+
+def test_a_robot_on_terrain_keeps_its_randomized_model():
+    """Terrain gives each robot its own model; a randomized one (here the only robot's) is that model."""
+    task = OmniWalkTask(config_from_dict({"num_envs": 1, "nthread": 1, "reference_dataset": None,
+                                          "terrain": {"kind": "slope"},
+                                          "domain_randomization": {"enabled": True, "kp_scale": [1.2, 1.2]}}))
+    try:
+        assert task.sim.models[0].actuator_gainprm[0, 0] == pytest.approx(1.2 * task.model.actuator_gainprm[0, 0])
+    finally:
+        task.close()
