@@ -49,6 +49,8 @@ __all__ = [
 
 #: Policy steps per round: the task's episode (600 steps, 12 s at 50 Hz).
 ROUND_STEPS = EPISODE_STEPS
+#: Policy steps between the ``omni`` scenario's commands (3 s).
+OMNI_COMMAND_STEPS = round(3.0 / CONTROL_DT)
 #: Names of the scenarios :func:`get_scenario` knows, in the order of the docs.
 SCENARIOS = ("straight", "steer", "switch", "omni", "footsteps")
 #: Goal midpoint pose of the default route (x [m], y [m], θ [rad]): 2 m ahead, turned left, past a box.
@@ -334,7 +336,7 @@ def get_scenario(name: str, seed: int = 0, round_steps: int = ROUND_STEPS, robot
         return Scenario(name, f"straight → turn {text(turn)} → straight, {third * CONTROL_DT:g} s each", seed,
                         round_steps, segments, has_switches=True, **sized)
     if name == "omni":
-        every = round(3.0 / CONTROL_DT)
+        every = OMNI_COMMAND_STEPS
         low, high = (np.array(COMMAND_LOW) * k).tolist(), (np.array(COMMAND_HIGH) * k).tolist()
         return Scenario(name, f"random commands in {text(low)} .. {text(high)}, a new one every 3 s", seed,
                         round_steps, random_every=every, has_switches=True, **sized)

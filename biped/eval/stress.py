@@ -23,7 +23,7 @@ from typing import Any
 from biped.core.robots import BUILTIN_ROBOT
 from biped.eval.evaluate import evaluate_policy
 from biped.eval.policy import resolve_policy
-from biped.eval.scenarios import get_scenario
+from biped.eval.scenarios import OMNI_COMMAND_STEPS, get_scenario
 from biped.sim.randomization import DomainRandomizationConfig
 from biped.task.config import push_force_scale
 
@@ -50,7 +50,7 @@ def _perturbed(**changes: Any) -> dict[str, Any]:
 
 
 #: Policy steps between pushes: the scenario's command period (3 s), so that each command window gets one.
-PUSH_INTERVAL_STEPS = 150
+PUSH_INTERVAL_STEPS = OMNI_COMMAND_STEPS
 
 
 def _push(force: float, direction: float | None = None, phase: str = "random") -> dict[str, Any]:

@@ -111,10 +111,12 @@ def patch_radius(tile: float, reach: float) -> int:
     return int(np.ceil(reach / tile)) + 1
 
 
-def _patch_offsets(radius: int) -> np.ndarray:
-    """``(n, 2)`` integer square offsets of a patch, row by row."""
+def _patch(cfg: TerrainConfig, kind: str, reach: float) -> tuple[float, np.ndarray]:
+    """A tiled kind's square size [m] and its patch's ``(n, 2)`` integer square offsets, row by row."""
+    size = getattr(cfg, TILED[kind])
+    radius = patch_radius(size, reach)
     side = np.arange(-radius, radius + 1)
-    return np.stack(np.meshgrid(side, side, indexing="ij"), axis=-1).reshape(-1, 2)
+    return size, np.stack(np.meshgrid(side, side, indexing="ij"), axis=-1).reshape(-1, 2)
 
 
 def add_terrain(mj_spec: mujoco.MjSpec, cfg: TerrainConfig, foot_bodies: tuple[str, ...], reach: float) -> None:
@@ -129,11 +131,11 @@ def add_terrain(mj_spec: mujoco.MjSpec, cfg: TerrainConfig, foot_bodies: tuple[s
         # geoms one by one (the tiles' own bounds move with them)
         mj_spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_MIDPHASE
     for kind in cfg.tiled_kinds():
-        half = 0.5 * getattr(cfg, TILED[kind])
-        for k, (i, j) in enumerate(_patch_offsets(patch_radius(2 * half, reach))):
+        size, offsets = _patch(cfg, kind, reach)
+        for k, (i, j) in enumerate(offsets):
             geom = mj_spec.worldbody.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, name=f"{TILE_PREFIX}{kind}_{k}",
-                                              size=[half, half, _TILE_HALF_HEIGHT],
-                                              pos=[2 * half * i, 2 * half * j, -_HIDDEN], rgba=[0.6, 0.6, 0.65, 1])
+                                              size=[0.5 * size, 0.5 * size, _TILE_HALF_HEIGHT],
+                                              pos=[size * i, size * j, -_HIDDEN], rgba=[0.6, 0.6, 0.65, 1])
             geom.contype, geom.conaffinity = 0, _TERRAIN_BIT
     for link in foot_bodies:
         for foot in mj_spec.body(link).geoms:
@@ -172,8 +174,7 @@ class Terrain:
                 self.slope[i] = theta, phi
             elif TERRAIN_KINDS[k] == "rough":
                 self.rough[i] = rng.uniform(0.0, cfg.rough_height, size=(ROUGH_PERIOD, ROUGH_PERIOD))
-        self._offsets = {kind: _patch_offsets(patch_radius(getattr(cfg, TILED[kind]), reach))
-                         for kind in cfg.tiled_kinds()}
+        self._offsets = {kind: _patch(cfg, kind, reach)[1] for kind in cfg.tiled_kinds()}
         #: each robot's patch centre square (integer x, y) per tiled kind
         self.centre = {kind: np.zeros((num_envs, 2), dtype=np.int64) for kind in self._offsets}
         self._models: list[mujoco.MjModel] = []

@@ -102,13 +102,6 @@ class SensorReadout:
         """``(N, 2, 3)`` sole centres (left, right) [m] from one ``(N, nsensordata)`` sensor row each."""
         return sensordata[:, self.sole_cols].reshape(len(sensordata), len(SIDES), 3)
 
-    def sole_corners(self, sensordata: np.ndarray) -> np.ndarray:
-        """``(N, 2, 4, 3)`` the four corners of each sole (left, right) in the world [m], from one sensor row each."""
-        half_l, half_w = 0.5 * self.sole_size[0], 0.5 * self.sole_size[1]
-        local = np.array([[half_l, half_w, 0.0], [-half_l, half_w, 0.0], [-half_l, -half_w, 0.0],
-                          [half_l, -half_w, 0.0]])
-        return self._on_soles(sensordata, local)
-
     def sole_face_points(self, sensordata: np.ndarray, spacing: float) -> np.ndarray:
         r"""``(N, 2, K, 3)`` a grid over each sole's face, corners included, at most ``spacing`` [m] apart.
 

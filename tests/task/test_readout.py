@@ -49,17 +49,22 @@ def test_sole_positions_of_one_row_each(scene):
     np.testing.assert_array_equal(readout.sole_positions(rows)[2, 1], [15.0, 16.0, 17.0])
 
 
-def test_sole_corners_of_a_turned_sole_by_hand(scene):
+def test_sole_face_points_of_a_turned_sole_by_hand(scene):
     model, spec = scene
     readout = SensorReadout(model, spec)
     row = np.zeros((1, model.nsensordata))
     row[0, readout.sole_cols] = [1.0, 2.0, 0.5, 0.0, 0.0, 0.0]
     row[0, readout.sole_quat_cols] = [np.cos(np.pi / 4), 0.0, 0.0, np.sin(np.pi / 4), 1.0, 0.0, 0.0, 0.0]
-    corners = readout.sole_corners(row)
     half_l, half_w = spec.sole_size[0] / 2, spec.sole_size[1] / 2
+    corners = readout.sole_face_points(row, max(spec.sole_size))  # a grid of 2 x 2: the corners, x then y
+    assert corners.shape == (1, 2, 4, 3)
     # the left sole turned by 90°: its front-left corner (+l/2, +w/2) lies at (-w/2, +l/2) from its centre
-    np.testing.assert_allclose(corners[0, 0, 0], [1.0 - half_w, 2.0 + half_l, 0.5], atol=1e-12)
-    np.testing.assert_allclose(corners[0, 1, 2], [-half_l, -half_w, 0.0], atol=1e-12)
+    np.testing.assert_allclose(corners[0, 0, 3], [1.0 - half_w, 2.0 + half_l, 0.5], atol=1e-12)
+    np.testing.assert_allclose(corners[0, 1, 0], [-half_l, -half_w, 0.0], atol=1e-12)
+    grid = readout.sole_face_points(row, 0.01)
+    spacing = np.diff(np.unique(np.round(grid[0, 1, :, 0], 12)))
+    assert grid.shape[2] == (int(np.ceil(spec.sole_size[0] / 0.01)) + 1) * (int(np.ceil(spec.sole_size[1] / 0.01)) + 1)
+    assert spacing.max() <= 0.01 + 1e-12  # no two neighbours further apart than asked
 
 
 def test_a_foot_sensor_that_is_not_a_net_force_contact_sensor_is_named(scene):
