@@ -232,7 +232,12 @@ def config_from_dict(values: Mapping[str, Any]) -> TaskConfig:
     kwargs: dict[str, Any] = {}
     for key, value in values.items():
         if key in nested and isinstance(value, Mapping):
-            if key == "terrain":  # a config written for the heightfield terrain
+            if key == "terrain":  # a config written for the heightfield terrain: its keys checked, then dropped
+                for legacy in TerrainConfig.LEGACY_KEYS:
+                    v = value.get(legacy, 1.0)
+                    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
+                        raise ValueError(f"task.terrain.{legacy} (of the old heightfield terrain, now ignored) must "
+                                         f"be a positive number, got {v!r}")
                 value = {k: v for k, v in value.items() if k not in TerrainConfig.LEGACY_KEYS}
             check_values(nested[key], value, owner=f"task.{key}")
             value = nested[key](**value)

@@ -128,3 +128,6 @@ def test_bad_terrain_configs_are_one_line_errors():
 def test_configs_of_the_heightfield_terrain_still_load():
     cfg = default_config(terrain={"kind": "steps", "extent": 10.0, "cell": 0.25})
     assert cfg.terrain == TerrainConfig(kind="steps")
+    for bad in ("junk", float("nan"), -1.0):
+        with pytest.raises(ValueError, match="task.terrain.cell .*must be a positive number"):
+            default_config(terrain={"kind": "steps", "cell": bad})
