@@ -13,7 +13,9 @@ class CurriculumPart:
     """The discretized-Gaussian curriculum (Eq. 13-18, Algorithm 1) as a runner part.
 
     Each reset draws a level from D(l); each ended episode records S_l (its ``completed`` flag) at the
-    level it started with; once per iteration Algorithm 1 decides whether the level advances.
+    level it started with; once per iteration Algorithm 1 decides whether the level advances. Where the
+    learner acts with its mean action on some envs (their episodes carry ``mean_action``), only those
+    episodes are recorded: the gate judges the policy that is deployed, not its exploration noise.
     """
 
     name = "curriculum"
@@ -34,6 +36,8 @@ class CurriculumPart:
         """Record completions at the levels the episodes started with (Eq. 14)."""
         levels = np.asarray(episodes["level"])
         valid = levels >= 0  # episodes begun before the part was installed carry no level
+        if "mean_action" in episodes:
+            valid &= np.asarray(episodes["mean_action"], dtype=bool)
         if valid.any():
             self.curriculum.record(levels[valid], np.asarray(episodes["completed"])[valid])
 

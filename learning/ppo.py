@@ -50,6 +50,9 @@ class PPOConfig:
         async_update: learn from each rollout in a background thread while the next one is collected by
             the policy of the update before (one iteration of policy lag, as in APPO; docs/learning.md).
             Torch then runs one thread in each of collection and update.
+        mean_action_envs: the last this many envs act with the mean action μ(s); they are left out of the
+            update (their actions are not drawn from π) and the runner marks their episodes ``mean_action``,
+            so that the curriculum's gate judges the policy, not its exploration noise.
     """
 
     num_steps: int = 512
@@ -70,9 +73,13 @@ class PPOConfig:
     critic_dtype: str = "auto"
     symmetry_coef: float = 0.0
     async_update: bool = False
+    mean_action_envs: int = 0
 
     def __post_init__(self) -> None:
         check_finite(self)
+        if isinstance(self.mean_action_envs, bool) or not isinstance(self.mean_action_envs, int) \
+                or self.mean_action_envs < 0:
+            raise ValueError(f"PPOConfig.mean_action_envs must be an integer >= 0, got {self.mean_action_envs!r}")
         if not isinstance(self.async_update, bool):
             raise ValueError(f"PPOConfig.async_update must be true or false, got {self.async_update!r}")
         if self.critic_dtype not in CRITIC_DTYPES:
@@ -178,6 +185,9 @@ class PPO:
     def __init__(self, obs_dim: int, action_dim: int, num_envs: int, cfg: PPOConfig | None = None, seed: int = 0,
                  device: str | None = None, mirror: tuple[np.ndarray, ...] | None = None) -> None:
         self.cfg = cfg = cfg or PPOConfig()
+        if (num_envs - cfg.mean_action_envs) * cfg.num_steps < cfg.num_minibatches:
+            raise ValueError(f"PPOConfig.mean_action_envs = {cfg.mean_action_envs} of {num_envs} envs leaves fewer "
+                             f"transitions to learn from than num_minibatches = {cfg.num_minibatches}")
         self.device = pick_device(device)
         self.mirror = None if cfg.symmetry_coef == 0.0 else self._mirror_tensors(mirror, obs_dim, action_dim)
         torch.manual_seed(seed)
@@ -244,10 +254,19 @@ class PPO:
         std = actor.log_std.exp().expand_as(mean)
         noise = torch.randn(mean.shape, generator=self.generator).to(self.device)
         actions = mean + std * noise
+        first, stop, _ = envs.indices(self.num_envs)
+        mean_rows = slice(max(self.num_envs - self.cfg.mean_action_envs - first, 0), stop - first)
+        if self.cfg.mean_action_envs and mean_rows.start < mean_rows.stop:
+            actions[mean_rows] = mean[mean_rows]
         # V(s_t) is filled in at update time, in one batch: the critic does not change during a rollout.
         self.storage.add_policy_output(x, actions, gaussian_log_prob_from_noise(noise, actor.log_std), None, mean, std,
                                        envs)
         return actions.cpu().numpy()
+
+    @property
+    def mean_action_envs(self) -> int:
+        """How many envs, the last ones, act with the mean action (the runner marks their episodes)."""
+        return self.cfg.mean_action_envs
 
     @torch.no_grad()
     def act_inference(self, obs: np.ndarray) -> np.ndarray:
@@ -332,7 +351,8 @@ class PPO:
         weights = self._decouple(storage) if cfg.async_update else None
         sums = {"surrogate": 0.0, "value": 0.0, "entropy": 0.0, "kl": 0.0, "clip_fraction": 0.0, "symmetry": 0.0}
         count = 0
-        for batch in storage.minibatches(cfg.num_minibatches, cfg.epochs, generator):
+        for batch in storage.minibatches(cfg.num_minibatches, cfg.epochs, generator,
+                                         self.num_envs - cfg.mean_action_envs):
             dist = self.model.actor.distribution(batch.obs)
             log_probs = dist.log_prob(batch.actions).sum(-1)
             entropy = dist.entropy().sum(-1).mean()

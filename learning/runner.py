@@ -39,6 +39,8 @@ from learning.validation import check_int
 #: learner's ``act`` and ``process_step``, and its update. An env with a ``timings`` dict (cumulative
 #: seconds, e.g. physics / task / reset) adds ``perf/env_<name>_share``.
 TIMERS = ("env", "inference", "update")
+#: the ended episodes' values the loop logs as iteration means (``episode/<key>``)
+EPISODE_KEYS = ("return", "length", "completed", "vx_abs_err", "vy_abs_err", "wz_abs_err")
 
 
 @dataclass(frozen=True)
@@ -313,10 +315,15 @@ class Runner:
         for name, total in self._term_sums.items():
             row[f"reward/{name}"] = total / steps
         episodes = {k: np.concatenate(v) for k, v in self._episodes.items() if v}
-        for key in ("return", "length", "completed", "vx_abs_err", "vy_abs_err", "wz_abs_err"):
-            values = episodes.get(key)
-            row[f"episode/{key}"] = float(np.mean(values)) if values is not None and len(values) else math.nan
-        row["episode/count"] = float(len(episodes.get("length", [])))
+        groups = {"episode": np.ones(len(episodes.get("length", [])), dtype=bool)}
+        if getattr(self.learner, "mean_action_envs", 0):  # the mean-action envs' episodes on their own too
+            groups["episode_mean_action"] = episodes.get("mean_action", np.zeros(0, dtype=bool))
+        for group, rows in groups.items():
+            for key in EPISODE_KEYS:
+                values = episodes.get(key)
+                values = values[rows] if values is not None and len(values) else None
+                row[f"{group}/{key}"] = float(np.mean(values)) if values is not None and len(values) else math.nan
+            row[f"{group}/count"] = float(rows.sum())
         row.update(update_stats)
         row.update(part_stats)
         return row
@@ -369,6 +376,10 @@ class Runner:
             self._term_sums[name] += share * float(np.mean(info["reward_terms"][name]))
         episodes = info.get("episodes")
         if episodes is not None and len(episodes.get("length", ())):
+            mean_action_envs = getattr(self.learner, "mean_action_envs", 0)
+            if mean_action_envs:  # the learner's last envs act with its mean action: say which episodes
+                episodes = {**episodes, "mean_action": np.asarray(episodes["env_ids"]) >= self.env.num_envs
+                            - mean_action_envs}
             for key, value in episodes.items():
                 self._episodes.setdefault(key, []).append(np.asarray(value))
             for part in self.parts:

@@ -16,128 +16,21 @@ from __future__ import annotations
 import copy
 import math
 import os
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import torch
 import torch.nn.functional as F
-from torch import nn
 
-from learning.networks import CRITIC_DTYPES, RunningNormalizer, critic_hidden_dtype, forward_mixed, mlp
+from learning.critics import TwinQ
+from learning.networks import RunningNormalizer, critic_hidden_dtype
 from learning.nstep import NStepReturns
 from learning.ppo import pick_device
-from learning.replay import BASELINE_RULES, HeteroReplay, HeteroReplayConfig, UniformReplay, UniformReplayConfig
-from learning.squashed_gaussian import (
-    SquashedGaussianActor,
-    SquashedMeanPolicy,
-    squashed_gaussian_sample,
-)
-from learning.validation import check_finite
+from learning.replay import HeteroReplay, HeteroReplayConfig, UniformReplay, UniformReplayConfig
+from learning.sac_config import REPLAY_KINDS, SACConfig
+from learning.squashed_gaussian import SquashedGaussianActor, SquashedMeanPolicy
 
-REPLAY_KINDS = ("hetero", "uniform")
-
-
-@dataclass(frozen=True)
-class SACConfig:
-    """Hyper-parameters of the entropy-regularised actor-critic; paper values (§5.1) where it gives them.
-
-    Attributes:
-        num_steps: steps per env between updates (512; × 64 envs = 32,768 samples = one round).
-        batch_size: transitions per gradient step.
-        utd_ratio: update-to-data ratio in samples: each round makes
-            ``round(utd_ratio · num_steps · num_envs / batch_size)`` gradient steps, i.e. every collected
-            transition is drawn ``utd_ratio`` times on average. 5 at batch 1024 = 160 steps, 4.4 s per update
-            on one CPU thread here with bf16 critics (about 1.1× what 96 fp32 steps cost); 10 M samples at 5
-            walked from 3.4 M samples and fell 16 times in the omni evaluation, against 6.3 M and 49 at 3
-            (docs/results.md).
-        learning_rate: Adam step size of actor and critics (3e-4).
-        alpha_learning_rate: Adam step size on log ϑ.
-        gamma: discount (0.98).
-        n_step: steps summed in each critic target (1: the one-step target of Eq. 7). n > 1 stores
-            ``R = Σ_{k<m} γ^k r`` and bootstraps with ``γ^m`` (:mod:`learning.nstep`), as recent
-            massively parallel off-policy methods do; at most ``num_steps``.
-        tau: Polyak factor of the target critics, ``θ_targ ← (1 − τ) θ_targ + τ θ``.
-        init_alpha: initial entropy coefficient ϑ.
-        fixed_alpha: keep ϑ at this value (the ``--fixed-entropy`` ablation); None tunes it by Eq. 8.
-        target_entropy: the entropy ϑ steers toward; None gives SAC's −|A| (Eq. 8's ϱ, see docs/method.md).
-        hidden: hidden widths of actor and both critics (2 × 256).
-        warmup_steps: steps per env with uniform random actions in [−1, 1] before the policy acts.
-        replay: ``"hetero"`` (§4.4) or ``"uniform"`` (the ``--no-replay`` ablation).
-        replay_capacity: transitions kept in all; hetero splits it evenly between LOW and HIGH pools.
-        replay_high_prob: the paper's α of §4.4, the share of each minibatch drawn from the HIGH pool.
-        replay_baseline_rule: how the hetero baseline sample moves each round (see learning/replay.py).
-        replay_obs_scale: divide Eq. 11's state difference by the observation std (False: Eq. 11 raw).
-        inference_threads: torch threads while collecting (one was faster than two on this machine).
-        update_threads: torch threads during the update (None: all cores). One: on this shared 2-core
-            machine two threads made a gradient step 6-12× slower (docs/method.md).
-        critic_dtype: precision of both critics' (and their targets') hidden layers: ``"float32"``,
-            ``"bfloat16"``, or ``"auto"`` (bfloat16 on a CPU that multiplies it natively, else float32);
-            their output layers and the actor stay float32 (docs/learning.md).
-    """
-
-    num_steps: int = 512
-    batch_size: int = 1024
-    utd_ratio: float = 5.0
-    learning_rate: float = 3e-4
-    alpha_learning_rate: float = 3e-3
-    gamma: float = 0.98
-    n_step: int = 1
-    tau: float = 0.005
-    init_alpha: float = 0.2
-    fixed_alpha: float | None = None
-    target_entropy: float | None = None
-    hidden: tuple[int, ...] = (256, 256)
-    warmup_steps: int = 512
-    replay: str = "hetero"
-    replay_capacity: int = 262_144
-    replay_high_prob: float = 0.6
-    replay_baseline_rule: str = "mean_distance"
-    replay_obs_scale: bool = True
-    inference_threads: int = 1
-    update_threads: int | None = 1
-    critic_dtype: str = "auto"
-
-    def __post_init__(self) -> None:
-        check_finite(self)
-        if self.critic_dtype not in CRITIC_DTYPES:
-            raise ValueError(f"SACConfig.critic_dtype must be one of {sorted(CRITIC_DTYPES)}, "
-                             f"got {self.critic_dtype!r}")
-        for name in ("num_steps", "batch_size", "n_step", "replay_capacity", "inference_threads"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ValueError(f"SACConfig.{name} must be an integer >= 1, got {value!r}")
-        if self.n_step > self.num_steps:
-            raise ValueError(f"SACConfig.n_step must be <= num_steps = {self.num_steps}, got {self.n_step!r}")
-        if self.warmup_steps < 0:
-            raise ValueError(f"SACConfig.warmup_steps must be >= 0, got {self.warmup_steps!r}")
-        if self.update_threads is not None and self.update_threads < 1:
-            raise ValueError(f"SACConfig.update_threads must be >= 1 or None, got {self.update_threads!r}")
-        for name in ("utd_ratio", "learning_rate", "alpha_learning_rate", "init_alpha"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"SACConfig.{name} must be > 0, got {getattr(self, name)!r}")
-        if not 0.0 < self.gamma <= 1.0:
-            raise ValueError(f"SACConfig.gamma must be in (0, 1], got {self.gamma!r}")
-        if not 0.0 < self.tau <= 1.0:
-            raise ValueError(f"SACConfig.tau must be in (0, 1], got {self.tau!r}")
-        if self.fixed_alpha is not None and not self.fixed_alpha >= 0:
-            raise ValueError(f"SACConfig.fixed_alpha must be >= 0 or None, got {self.fixed_alpha!r}")
-        if not self.hidden or any(w < 1 for w in self.hidden):
-            raise ValueError(f"SACConfig.hidden must be non-empty positive widths, got {self.hidden!r}")
-        if self.replay not in REPLAY_KINDS:
-            raise ValueError(f"SACConfig.replay must be one of {REPLAY_KINDS}, got {self.replay!r}")
-        if not 0.0 <= self.replay_high_prob <= 1.0:
-            raise ValueError(f"SACConfig.replay_high_prob must be in [0, 1], got {self.replay_high_prob!r}")
-        if self.replay_baseline_rule not in BASELINE_RULES:
-            raise ValueError(f"SACConfig.replay_baseline_rule must be one of {BASELINE_RULES}, "
-                             f"got {self.replay_baseline_rule!r}")
-        if self.replay == "hetero" and self.replay_capacity < 2:
-            raise ValueError(f"SACConfig.replay_capacity must be >= 2 for two pools, got {self.replay_capacity}")
-
-    def gradient_steps(self, num_envs: int) -> int:
-        """Gradient steps per round: ``max(1, round(utd_ratio · num_steps · num_envs / batch_size))``."""
-        return max(1, round(self.utd_ratio * self.num_steps * num_envs / self.batch_size))
-
+__all__ = ["REPLAY_KINDS", "SAC", "SACConfig", "alpha_loss", "soft_q_target"]
 
 def soft_q_target(reward: torch.Tensor, terminated: torch.Tensor, next_q1: torch.Tensor, next_q2: torch.Tensor,
                   next_log_prob: torch.Tensor, alpha: torch.Tensor | float,
@@ -159,23 +52,6 @@ def alpha_loss(log_alpha: torch.Tensor, log_prob: torch.Tensor, target_entropy: 
     gradient descent lowers ϑ when the policy is more random than ``H̄`` and raises it when less.
     """
     return -(log_alpha * (log_prob.detach() + target_entropy)).mean()
-
-
-class TwinQ(nn.Module):
-    """Two independent critics Q_φ1(s, a), Q_φ2(s, a) (clipped double Q)."""
-
-    def __init__(self, obs_dim: int, action_dim: int, hidden: tuple[int, ...] = (256, 256),
-                 hidden_dtype: torch.dtype | None = None) -> None:
-        super().__init__()
-        self.q1 = mlp(obs_dim + action_dim, hidden, 1, nn.ReLU)
-        self.q2 = mlp(obs_dim + action_dim, hidden, 1, nn.ReLU)
-        self.hidden_dtype = hidden_dtype  # see networks.forward_mixed; not saved: a run's config sets it
-
-    def forward(self, obs: torch.Tensor, action: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """``(Q1, Q2)``, each ``(B,)``, at normalised observations and actions in [−1, 1]."""
-        x = torch.cat([obs, action], dim=-1)
-        return (forward_mixed(self.q1, x, self.hidden_dtype).squeeze(-1),
-                forward_mixed(self.q2, x, self.hidden_dtype).squeeze(-1))
 
 
 class SAC:
@@ -202,17 +78,24 @@ class SAC:
         torch.manual_seed(seed)
         torch.set_flush_denormal(True)  # denormal gradients slow CPU updates several-fold
         self.normalizer = RunningNormalizer(obs_dim).to(self.device)
-        self.actor = SquashedGaussianActor(obs_dim, action_dim, cfg.hidden).to(self.device)
-        self.critic = TwinQ(obs_dim, action_dim, cfg.hidden,
-                            critic_hidden_dtype(cfg.critic_dtype, self.device)).to(self.device)
-        self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
-        self.actor_optimizer = torch.optim.Adam(self.actor.parameters(), lr=cfg.learning_rate)
-        self.critic_optimizer = torch.optim.Adam(self.critic.parameters(), lr=cfg.learning_rate)
+        if isinstance(cfg.action_bound, tuple) and len(cfg.action_bound) != action_dim:
+            raise ValueError(f"SACConfig.action_bound has {len(cfg.action_bound)} values for {action_dim} actions")
+        if cfg.mean_action_envs >= num_envs:
+            raise ValueError(f"SACConfig.mean_action_envs must be < num_envs = {num_envs}, got {cfg.mean_action_envs}")
+        self.actor = SquashedGaussianActor(obs_dim, action_dim, cfg.hidden, cfg.action_bound,
+                                           cfg.init_std).to(self.device)
+        self.critic = TwinQ(obs_dim, action_dim, cfg.hidden, critic_hidden_dtype(cfg.critic_dtype, self.device),
+                            cfg.critic, cfg.critic_dropout).to(self.device)
+        self.critic_target = (copy.deepcopy(self.critic).requires_grad_(False).eval()
+                              if self.critic.has_target else None)
+        betas = (cfg.adam_beta1, 0.999)
+        self.actor_optimizer = torch.optim.Adam(self.actor.parameters(), lr=cfg.learning_rate, betas=betas)
+        self.critic_optimizer = torch.optim.Adam(self.critic.parameters(), lr=cfg.learning_rate, betas=betas)
         init_alpha = cfg.fixed_alpha if cfg.fixed_alpha is not None else cfg.init_alpha
         # log ϑ keeps ϑ > 0 without a constraint; a fixed ϑ = 0 (no entropy term) is log 0 = −inf.
         self.log_alpha = torch.tensor(math.log(init_alpha) if init_alpha > 0 else -math.inf, device=self.device,
                                       requires_grad=cfg.fixed_alpha is None)
-        self.alpha_optimizer = (torch.optim.Adam([self.log_alpha], lr=cfg.alpha_learning_rate)
+        self.alpha_optimizer = (torch.optim.Adam([self.log_alpha], lr=cfg.alpha_learning_rate, betas=betas)
                                 if cfg.fixed_alpha is None else None)
         self.target_entropy = float(-action_dim if cfg.target_entropy is None else cfg.target_entropy)
         # n = 1 adds nothing: its transitions and checkpoints are those of the one-step learner.
@@ -258,19 +141,25 @@ class SAC:
 
     @torch.no_grad()
     def act(self, obs: np.ndarray, envs: slice = slice(None)) -> np.ndarray:
-        """Sample ``a = tanh(μ + σ ξ)`` for raw observations ``(n, obs_dim)`` of ``envs`` (uniform in warm-up).
+        """Sample ``a = b · tanh(μ + σ ξ)`` for raw observations ``(n, obs_dim)`` of ``envs`` (uniform in warm-up).
 
-        Remembers (s, a) until :meth:`process_step` of the same ``envs``.
+        The envs of :attr:`mean_action_envs` take ``b · tanh(μ)`` instead. Remembers (s, a) until
+        :meth:`process_step` of the same ``envs``.
         """
         torch.set_num_threads(self.cfg.inference_threads)
         obs = np.array(obs, dtype=np.float32)  # a copy: the env may reuse its buffer
         x = self._tensor(obs)
         self.normalizer.update(x)
         if self.total_steps < self.cfg.warmup_steps:
-            actions = torch.rand((len(obs), self.action_dim), generator=self.generator) * 2.0 - 1.0
+            uniform = torch.rand((len(obs), self.action_dim), generator=self.generator) * 2.0 - 1.0
+            actions = uniform.to(self.device) * self.actor.bound
         else:
-            mu, log_std = self.actor(self.normalizer(x))
-            actions, _ = squashed_gaussian_sample(mu, log_std, self._noise(*mu.shape))
+            z = self.normalizer(x)
+            actions, _ = self.actor.sample(z, self._noise(len(obs), self.action_dim))
+            first, stop, _ = envs.indices(self.num_envs)
+            mean_rows = slice(max(self.num_envs - self.cfg.mean_action_envs - first, 0), stop - first)
+            if self.cfg.mean_action_envs and mean_rows.start < mean_rows.stop:
+                actions[mean_rows] = self.actor.mean_action(z[mean_rows])
         actions = actions.cpu().numpy()
         self._pending = (obs, actions) if self._pending is None else (np.concatenate([self._pending[0], obs]),
                                                                       np.concatenate([self._pending[1], actions]))
@@ -278,11 +167,15 @@ class SAC:
             self.total_steps += 1
         return actions
 
+    @property
+    def mean_action_envs(self) -> int:
+        """How many envs, the last ones, act with the mean action (the runner marks their episodes)."""
+        return self.cfg.mean_action_envs
+
     @torch.no_grad()
     def act_inference(self, obs: np.ndarray) -> np.ndarray:
-        """Deterministic ``tanh(μ(s))`` (evaluation), no recording."""
-        mu, _ = self.actor(self.normalizer(self._tensor(obs)))
-        return torch.tanh(mu).cpu().numpy()
+        """Deterministic ``b · tanh(μ(s))`` (evaluation), no recording."""
+        return self.actor.mean_action(self.normalizer(self._tensor(obs))).cpu().numpy()
 
     def process_step(self, rewards: np.ndarray, terminated: np.ndarray, truncated: np.ndarray,
                      info: dict[str, Any], envs: slice = slice(None)) -> None:
@@ -328,42 +221,53 @@ class SAC:
         batch["next_obs"] = self.normalizer(batch["next_obs"])
         return batch
 
+    def _discount(self, batch: dict[str, torch.Tensor]) -> torch.Tensor | float:
+        return batch["discount"] if "discount" in batch else self.cfg.gamma  # γ^m of n-step windows
+
     def soft_target(self, batch: dict[str, torch.Tensor], noise: torch.Tensor) -> torch.Tensor:
-        """Eq. 7's soft Bellman target for a normalised batch, ``a' = tanh(μ(s') + σ(s') · noise)``."""
+        """Eq. 7's soft Bellman target from the target critics, ``a' = b · tanh(μ(s') + σ(s') · noise)``.
+
+        For critics with target networks (``"mlp"``, ``"layernorm"``); CrossQ's come from :meth:`_critic_loss`.
+        """
+        if self.critic_target is None:
+            raise RuntimeError("SAC.soft_target: batchnorm critics have no target network")
         with torch.no_grad():
-            mu, log_std = self.actor(batch["next_obs"])
-            next_action, next_log_prob = squashed_gaussian_sample(mu, log_std, noise)
+            next_action, next_log_prob = self.actor.sample(batch["next_obs"], noise)
             q1, q2 = self.critic_target(batch["next_obs"], next_action)
-            discount = batch["discount"] if "discount" in batch else self.cfg.gamma  # γ^m of n-step windows
             return soft_q_target(batch["reward"], batch["done"], q1, q2, next_log_prob, self.log_alpha.exp(),
-                                 discount)
+                                 self._discount(batch))
 
-    def _gradient_step(self) -> dict[str, torch.Tensor]:
-        batch = self._batch()
-        noise = self._noise(2, self.cfg.batch_size, self.action_dim)
+    def _critic_loss(self, batch: dict[str, torch.Tensor], noise: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Both critics' squared Bellman error on the batch and Q1(s, a)."""
+        if self.critic_target is not None:
+            target = self.soft_target(batch, noise)
+            q1, q2 = self.critic(batch["obs"], batch["action"])
+        else:  # CrossQ: (s, a) and (s', a') through the critics as one batch, in training mode
+            with torch.no_grad():
+                next_action, next_log_prob = self.actor.sample(batch["next_obs"], noise)
+            (q1, q2), (next_q1, next_q2) = self.critic.joint(batch["obs"], batch["action"], batch["next_obs"],
+                                                             next_action)
+            target = soft_q_target(batch["reward"], batch["done"], next_q1, next_q2, next_log_prob,
+                                   self.log_alpha.detach().exp(), self._discount(batch))
+        return F.mse_loss(q1, target) + F.mse_loss(q2, target), q1
+
+    def _actor_and_alpha_step(self, obs: torch.Tensor, noise: torch.Tensor) -> dict[str, torch.Tensor]:
+        """Actor: maximise E[min Q(s, a) − ϑ log π(a|s)] (Eq. 7); then ϑ by Eq. 8 on log ϑ.
+
+        The critics are frozen, so their weight gradients are not computed at all (a third of the
+        backward pass); batchnorm critics are read with their running statistics.
+        """
         alpha = self.log_alpha.detach().exp()
-
-        # Critics: regress both on the clipped double-Q soft target.
-        target = self.soft_target(batch, noise[0])
-        q1, q2 = self.critic(batch["obs"], batch["action"])
-        q_loss = F.mse_loss(q1, target) + F.mse_loss(q2, target)
-        self.critic_optimizer.zero_grad(set_to_none=True)
-        q_loss.backward()
-        self.critic_optimizer.step()
-
-        # Actor: maximise E[min Q(s, a) − ϑ log π(a|s)] (Eq. 7); the critics are frozen so their
-        # weight gradients are not computed at all (a third of the backward pass).
         self.critic.requires_grad_(False)
-        mu, log_std = self.actor(batch["obs"])
-        action, log_prob = squashed_gaussian_sample(mu, log_std, noise[1])
-        q1_pi, q2_pi = self.critic(batch["obs"], action)
+        self.critic.train(self.critic.has_target)
+        action, log_prob = self.actor.sample(obs, noise)
+        q1_pi, q2_pi = self.critic(obs, action)
         actor_loss = (alpha * log_prob - torch.min(q1_pi, q2_pi)).mean()
         self.actor_optimizer.zero_grad(set_to_none=True)
         actor_loss.backward()
         self.actor_optimizer.step()
         self.critic.requires_grad_(True)
-
-        # ϑ: Eq. 8 on log ϑ.
+        self.critic.train()
         if self.alpha_optimizer is not None:
             a_loss = alpha_loss(self.log_alpha, log_prob, self.target_entropy)
             self.alpha_optimizer.zero_grad(set_to_none=True)
@@ -371,12 +275,27 @@ class SAC:
             self.alpha_optimizer.step()
         else:
             a_loss = torch.full((), math.nan)
+        return {"loss/actor": actor_loss.detach(), "loss/alpha": a_loss.detach(),
+                "policy/entropy": -log_prob.detach().mean()}
 
-        with torch.no_grad():
-            for p_targ, p in zip(self.critic_target.parameters(), self.critic.parameters(), strict=True):
-                p_targ.lerp_(p, self.cfg.tau)
-        return {"loss/q": q_loss.detach(), "loss/actor": actor_loss.detach(), "loss/alpha": a_loss.detach(),
-                "policy/entropy": -log_prob.detach().mean(), "q/mean": q1.detach().mean()}
+    def _gradient_step(self, index: int) -> dict[str, torch.Tensor]:
+        """Critic step ``index`` of the run; the actor and ϑ follow on every ``actor_delay``-th."""
+        batch = self._batch()
+        noise = self._noise(2, self.cfg.batch_size, self.action_dim)
+        if self.cfg.critic_dropout > 0:  # nn.Dropout draws from torch's global generator: seed it from ours
+            torch.manual_seed(int(torch.randint(2**62, (), generator=self.generator)))
+        q_loss, q1 = self._critic_loss(batch, noise[0])
+        self.critic_optimizer.zero_grad(set_to_none=True)
+        q_loss.backward()
+        self.critic_optimizer.step()
+        stats = {"loss/q": q_loss.detach(), "q/mean": q1.detach().mean()}
+        if index % self.cfg.actor_delay == 0:
+            stats.update(self._actor_and_alpha_step(batch["obs"], noise[1]))
+        if self.critic_target is not None:
+            with torch.no_grad():
+                for p_targ, p in zip(self.critic_target.parameters(), self.critic.parameters(), strict=True):
+                    p_targ.lerp_(p, self.cfg.tau)
+        return stats
 
     def update(self, last_obs: np.ndarray | None = None) -> dict[str, float]:
         """End the round (split it into the pools, §4.4) and make ``gradient_steps`` SAC steps.
@@ -387,13 +306,15 @@ class SAC:
         torch.set_num_threads(self.cfg.update_threads or os.cpu_count() or 1)
         self.replay.end_round(obs_scale=self._obs_scale())
         totals: dict[str, torch.Tensor] = {}
-        for _ in range(self.gradient_steps):
-            for key, value in self._gradient_step().items():
+        counts: dict[str, int] = {}
+        for i in range(self.gradient_steps):
+            for key, value in self._gradient_step(self.updates * self.gradient_steps + i).items():
                 totals[key] = totals[key] + value if key in totals else value
+                counts[key] = counts.get(key, 0) + 1
         self.steps_in_round = 0
         self.updates += 1
         # Means over the update's gradient steps, read once (one device sync per update, not per step).
-        stats = {key: float(value) / self.gradient_steps for key, value in totals.items()}
+        stats = {key: float(value) / counts[key] for key, value in totals.items()}
         stats["policy/alpha"] = self.alpha
         stats["policy/target_entropy"] = self.target_entropy
         stats["perf/gradient_steps"] = float(self.gradient_steps)
@@ -411,7 +332,7 @@ class SAC:
         return {
             "actor": self.actor.state_dict(),
             "critic": self.critic.state_dict(),
-            "critic_target": self.critic_target.state_dict(),
+            "critic_target": None if self.critic_target is None else self.critic_target.state_dict(),
             "normalizer": self.normalizer.state_dict(),
             "actor_optimizer": self.actor_optimizer.state_dict(),
             "critic_optimizer": self.critic_optimizer.state_dict(),
@@ -434,7 +355,10 @@ class SAC:
             raise ValueError("SAC.load_state_dict: n_step differs between the checkpoint and this config")
         self.actor.load_state_dict(state["actor"])
         self.critic.load_state_dict(state["critic"])
-        self.critic_target.load_state_dict(state["critic_target"])
+        if (state["critic_target"] is None) != (self.critic_target is None):
+            raise ValueError("SAC.load_state_dict: the critic kind (target network or none) differs from the config")
+        if self.critic_target is not None:
+            self.critic_target.load_state_dict(state["critic_target"])
         self.normalizer.load_state_dict(state["normalizer"])
         self.actor_optimizer.load_state_dict(state["actor_optimizer"])
         self.critic_optimizer.load_state_dict(state["critic_optimizer"])

@@ -116,11 +116,14 @@ class RolloutStorage:
         """Start a new rollout."""
         self.step = 0
 
-    def minibatches(self, num_minibatches: int, epochs: int, generator: torch.Generator) -> Iterator[Batch]:
-        """Shuffled minibatches over all stored transitions, ``epochs`` times."""
-        total = self.num_steps * self.num_envs
+    def minibatches(self, num_minibatches: int, epochs: int, generator: torch.Generator,
+                    learn_envs: int | None = None) -> Iterator[Batch]:
+        """Shuffled minibatches over the transitions of the first ``learn_envs`` envs (None: all), ``epochs`` times."""
+        envs = self.num_envs if learn_envs is None else learn_envs
+        total = self.num_steps * envs
         size = total // num_minibatches
-        flat = {f.name: getattr(self, f.name).reshape(total, *getattr(self, f.name).shape[2:]) for f in fields(Batch)}
+        flat = {f.name: getattr(self, f.name)[:, :envs].reshape(total, *getattr(self, f.name).shape[2:])
+                for f in fields(Batch)}
         for _ in range(epochs):
             order = torch.randperm(total, generator=generator).to(self.obs.device)
             for k in range(num_minibatches):

@@ -44,6 +44,8 @@ _COMMANDS: dict[str, _Command] = {
                        "stress"),
     "sweep": _Command("a grid of trials (train, then analyze) on Ray, resumable; pip install -e '.[cluster]'",
                       "sweep"),
+    "tune": _Command("the same Optuna search budget for every method on tuning seeds; their best settings",
+                     "tune"),
     "bench": _Command("measure throughput against its targets (prints ratios)", "bench.command"),
 }
 

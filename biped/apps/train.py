@@ -17,6 +17,7 @@ from typing import Any, ClassVar
 
 from biped.apps.args import add_robot_argument, json_object_arg, number_arg
 from biped.core.io import read_json, save_json
+from biped.core.memory import check_memory
 from biped.core.robots import BUILTIN_ROBOT, check_same_robot, get_robot
 from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE, POSITIVE, Bound, check_fields, check_values
 from biped.eval.machine import record_machine
@@ -41,6 +42,7 @@ from learning.registry import (
 )
 from learning.run_lock import RunLock
 from learning.runner import Runner, RunnerConfig
+from learning.sac import SACConfig
 
 
 @dataclasses.dataclass(frozen=True)
@@ -158,6 +160,10 @@ def build_runner(settings: TrainSettings, out_dir: Path, progress: bool) -> tupl
     part_cfgs = part_configs(spec, settings)
     num_levels = part_cfgs["curriculum"].num_levels if "curriculum" in part_cfgs else CURRICULUM.num_levels
     env = TaskEnv(OmniWalkTask(task_cfg), num_levels=num_levels)
+    learner_cfg = learner_config(spec, learner_overrides)
+    if isinstance(learner_cfg, SACConfig):  # the replay, and its copy while a checkpoint is written
+        check_memory(2 * learner_cfg.replay_bytes(env.obs_dim, env.action_dim),
+                     f"a replay of {learner_cfg.replay_capacity:,} transitions")
     learner, parts = build(spec, env.obs_dim, env.action_dim, env.num_envs, settings.seed, learner_overrides,
                            settings.device, part_options=part_cfgs, num_initial_states=env.num_initial_states,
                            mirror=env.mirror)

@@ -51,6 +51,7 @@ class TaskEnv:
         self.num_envs, self.obs_dim, self.action_dim = task.num_envs, task.obs_dim, task.action_dim
         self.reward_terms = task.reward_terms
         self.num_levels = num_levels
+        task.command_sampler = self._resampled_commands
         self._request_fn: Callable[[np.ndarray], dict[str, np.ndarray]] | None = None
         n = self.num_envs
         self._level = np.full(n, -1, dtype=np.int64)
@@ -99,6 +100,14 @@ class TaskEnv:
             init.command = np.where(stand[:, None], self.task.level_commands(levels, self.num_levels), init.command)
             self._level[env_ids] = levels
         return init
+
+    def _resampled_commands(self, env_ids: np.ndarray) -> np.ndarray:
+        """A command switch mid-episode stays in the box of the episode's curriculum level (uniform without one)."""
+        commands = self.task.sample_commands(len(env_ids))
+        levels = self._level[env_ids]
+        if (levels >= 0).any():
+            commands[levels >= 0] = self.task.level_commands(levels[levels >= 0], self.num_levels)
+        return commands
 
     def reset(self) -> np.ndarray:
         """Reset every robot (through the installed request function)."""

@@ -121,6 +121,9 @@ class OmniWalkTask:
         self.last_torque = np.zeros((n, self.action_dim))
         self._torque_valid = np.zeros(n, dtype=bool)
         self.command = np.zeros((n, 3))
+        #: what a resampled command of env ids is drawn from (None: uniform over the task's range); the
+        #: curriculum's env keeps each episode's commands inside its level's box (``TaskEnv``)
+        self.command_sampler: Callable[[np.ndarray], np.ndarray] | None = None
         self.p_world_ref = np.zeros((n, 2))
         self.yaw_ref = np.zeros(n)
         self.gait_time = np.zeros(n)
@@ -436,7 +439,8 @@ class OmniWalkTask:
         due = (steps > 0) & (steps % every == 0)
         if due.any():
             ids = rows.indices(self.num_envs)[0] + np.flatnonzero(due)
-            self.set_commands(ids, self.sample_commands(len(ids)))
+            sampler = self.command_sampler
+            self.set_commands(ids, sampler(ids) if sampler is not None else self.sample_commands(len(ids)))
 
     # -- checkpoints ----------------------------------------------------------------------------------
     _STATE_ARRAYS = ("q_target", "_target_history", "last_action", "last_torque", "_torque_valid", "command",

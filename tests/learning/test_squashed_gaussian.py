@@ -58,3 +58,30 @@ def test_actor_bounds_log_std_and_the_mean_policy_is_tanh_of_mu():
         obs = torch.randn(5, 4)
         mu, _ = actor(normalizer(obs))
         torch.testing.assert_close(SquashedMeanPolicy(normalizer, actor)(obs), torch.tanh(mu))
+
+
+def test_an_action_bound_scales_the_action_and_shifts_the_log_prob_by_its_log():
+    mu, log_std = torch.tensor([[0.3, -1.2]]), torch.tensor([[-0.5, 0.4]])
+    noise = torch.tensor([[0.7, -0.2]])
+    a1, logp1 = squashed_gaussian_sample(mu, log_std, noise)
+    bound = torch.tensor([0.5, 0.25])
+    a, logp = squashed_gaussian_sample(mu, log_std, noise, bound)
+    torch.testing.assert_close(a, a1 * bound)
+    # density of b·tanh(u) is that of tanh(u) divided by b per dimension: log 0.5 + log 0.25 = log(1/8)
+    assert (logp - logp1).item() == pytest.approx(-torch.log(torch.tensor(0.125)).item(), rel=1e-6)
+    _, logp_scalar = squashed_gaussian_sample(mu, log_std, noise, 0.5)
+    assert (logp_scalar - logp1).item() == pytest.approx(2 * 0.6931472, rel=1e-6)
+
+
+def test_initial_std_and_bound_of_the_actor_and_its_exported_mean():
+    torch.manual_seed(0)
+    actor = SquashedGaussianActor(4, 2, (8, 8), bound=(0.5, 1.0), init_std=0.2)
+    obs = torch.randn(6, 4) * 3
+    mu, log_std = actor(obs)
+    assert mu.abs().max() < 0.05 and (log_std.exp() - 0.2).abs().max() < 0.01
+    a, _ = actor.sample(obs, torch.full((6, 2), 100.0))  # far in the tail: saturated at the bound
+    torch.testing.assert_close(a, torch.tensor([0.5, 1.0]).expand(6, 2))
+    normalizer = RunningNormalizer(4)
+    torch.testing.assert_close(SquashedMeanPolicy(normalizer, actor)(obs), actor.mean_action(normalizer(obs)))
+    assert "bound" not in actor.state_dict()  # set by the config: older weights load unchanged
+    SquashedGaussianActor(4, 2, (8, 8)).load_state_dict(actor.state_dict())

@@ -47,7 +47,7 @@ class PointTargetEnv:
         info = {"reward_terms": {"distance": reward}, "final_obs": final}
         if truncated.any():
             ids = np.flatnonzero(truncated)
-            info["episodes"] = {"return": self.ret[ids].copy(), "length": self.t[ids].astype(float),
+            info["episodes"] = {"env_ids": ids, "return": self.ret[ids].copy(), "length": self.t[ids].astype(float),
                                 "completed": np.ones(len(ids), bool)}
             self._reset(ids)
         return self._obs(), reward.astype(np.float32), terminated, truncated, info

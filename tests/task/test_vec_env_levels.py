@@ -44,3 +44,16 @@ def test_default_resets_from_the_dataset_keep_their_command_too(env):
     assert init.reference_rows().all()  # dataset_reset_fraction 1: every default reset is a reference state
     env.task.rng = np.random.default_rng(1)
     np.testing.assert_allclose(init.command, env.task.default_initial_states(env.num_envs).command)
+
+
+def test_a_command_switch_mid_episode_stays_in_the_episodes_level_box(env):
+    n = env.num_envs
+    levels = np.array([0, 0, 2, -1])  # the last env has no level (an algorithm without a curriculum)
+    env._level[:] = levels
+    env.task.rng = np.random.default_rng(3)
+    commands = np.concatenate([env._resampled_commands(np.arange(n)) for _ in range(200)]).reshape(200, n, 3)
+    high = np.asarray(env.task.cfg.command_high)
+    assert np.all(np.abs(commands[:, :2]) <= high / env.num_levels + 1e-12)  # level 0: a sixth of the range
+    assert np.all(np.abs(commands[:, 2]) <= 3 * high / env.num_levels + 1e-12)  # level 2: half
+    assert np.abs(commands[:, 3]).max(axis=0).min() > 0.8 * high.min()  # no level: the whole range
+    assert env.task.command_sampler == env._resampled_commands  # what the task's resampling calls

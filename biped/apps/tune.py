@@ -1,0 +1,136 @@
+"""``biped tune``: the same Optuna search budget for every method, on tuning seeds; each method's best settings.
+
+    biped tune configs/tune/compare.toml --out ~/runs/tune        # run (again: it resumes)
+    biped tune configs/tune/compare.toml --out ~/runs/tune --list # what is done; run nothing
+
+The method with the fewest complete trials goes next, so a tuning stopped at any point has given every
+method the same number of trials (±1). A trial trains one run per tuning seed (``biped train``, then ``biped analyze``,
+through :func:`biped.apps.sweep.execute_trial`) and scores the mean of the plan's objective over them.
+Each method's study is an Optuna journal file (``OUT/METHOD/study.log``, append-only, so a crash loses
+nothing written); a trial interrupted mid-run is finished with its own parameters on the next call, its runs
+resuming from their checkpoints. ``OUT/tune.json`` holds every trial and each method's best parameters.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from biped.apps.sweep import execute_trial, trial_commands, trial_state
+from biped.apps.sweep_plan import Trial
+from biped.apps.tune_plan import TuneMethod, TunePlan, read_tune
+from biped.core.io import read_json, save_json
+from biped.viz.sweep_report import trial_scores
+from biped.viz.training import read_metrics_csv
+
+#: runs a trial's run (its name, commands, folder, cores, evaluation) and returns execute_trial's record
+Executor = Callable[..., dict[str, Any]]
+
+
+def _study(plan: TunePlan, method: TuneMethod, out: Path) -> Any:  # noqa: ANN401 - an optuna Study
+    import optuna
+    from optuna.storages import JournalStorage
+    from optuna.storages.journal import JournalFileBackend
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    folder = out / method.name
+    folder.mkdir(parents=True, exist_ok=True)
+    storage = JournalStorage(JournalFileBackend(str(folder / "study.log")))
+    sampler = optuna.samplers.TPESampler(seed=plan.sampler_seed, n_startup_trials=max(1, plan.trials // 3))
+    return optuna.create_study(study_name=method.name, storage=storage, sampler=sampler, load_if_exists=True,
+                               direction="maximize" if plan.maximize else "minimize")
+
+
+def score_run(plan: TunePlan, run_dir: Path) -> float:
+    """The objective of one finished and evaluated run (``biped analyze --compare``'s final metric)."""
+    metrics = read_json(run_dir / plan.evaluate.folder / "metrics.json")
+    return float(trial_scores(read_metrics_csv(run_dir), metrics)[plan.objective])
+
+
+def _run(plan: TunePlan, out: Path, trial: Trial, execute: Executor) -> float | None:
+    """Train and evaluate one run as needed; its objective, or None if it was interrupted."""
+    run_dir = out / trial.method / trial.name.removeprefix(f"{trial.method}-")
+    state = trial_state(trial, run_dir, plan.evaluate)
+    if state != "done":
+        record = execute(trial.name, trial_commands(trial, run_dir, plan.evaluate, state), str(run_dir),
+                         plan.cpus_per_trial, plan.evaluate)
+        if record.get("rc"):
+            raise RuntimeError(f"trial run {trial.name} failed in `biped {record.get('failed')}`; see "
+                               f"{run_dir}/sweep.log")
+        if record.get("interrupted"):
+            return None
+    return score_run(plan, run_dir)
+
+
+def run_tune(plan: TunePlan, out: Path, execute: Executor = execute_trial) -> dict[str, Any]:
+    """Run the plan until every method has ``plan.trials`` complete trials (or a run is interrupted)."""
+    from optuna.trial import TrialState
+
+    studies = {m.name: _study(plan, m, out) for m in plan.methods}
+    while True:
+        complete = {m.name: len(studies[m.name].get_trials(states=(TrialState.COMPLETE,))) for m in plan.methods}
+        method = min(plan.methods, key=lambda m: complete[m.name])  # the one behind (first in the file on a tie)
+        if complete[method.name] >= plan.trials:
+            return write_status(plan, out, studies)
+        study = studies[method.name]
+        stale = study.get_trials(states=(TrialState.RUNNING,))
+        if stale:  # asked by a call that stopped: finish it with its own parameters
+            number, params = stale[0].number, stale[0].params
+        else:
+            asked = study.ask({p.name: p.distribution() for p in method.space})
+            number, params = asked.number, asked.params
+        values = [_run(plan, out, plan.run_trial(method, number, seed, params), execute) for seed in plan.seeds]
+        if any(v is None for v in values):
+            return write_status(plan, out, studies)
+        study.tell(number, float(np.mean(values)))
+
+
+def write_status(plan: TunePlan, out: Path, studies: dict[str, Any]) -> dict[str, Any]:
+    """Write ``OUT/tune.json``: per method, every trial (parameters, value, state) and the best one."""
+    from optuna.trial import TrialState
+
+    status: dict[str, Any] = {"name": plan.name, "file": str(plan.path), "objective": plan.objective,
+                              "maximize": plan.maximize, "trials_per_method": plan.trials,
+                              "seeds": list(plan.seeds), "methods": {}}
+    for name, study in studies.items():
+        done = study.get_trials(states=(TrialState.COMPLETE,))
+        best = (max if plan.maximize else min)(done, key=lambda t: t.value) if done else None
+        status["methods"][name] = {
+            "complete": len(done),
+            "trials": [{"number": t.number, "state": t.state.name, "params": t.params,
+                        "value": t.value if t.value is not None and math.isfinite(t.value) else None}
+                       for t in study.trials],
+            "best": None if best is None else {"number": best.number, "params": best.params, "value": best.value},
+        }
+    save_json(out / "tune.json", status)
+    return status
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Arguments of ``biped tune``."""
+    parser.add_argument("file", help="tune file (TOML: methods × search spaces; configs/tune/)")
+    parser.add_argument("--out", default=None, help="tuning folder (default runs/tune/NAME)")
+    parser.add_argument("--list", action="store_true", help="print each method's trials so far; run nothing")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run (or list) a tuning; print each method's best trial."""
+    plan = read_tune(args.file)
+    out = Path(args.out or f"runs/tune/{plan.name}")
+    out.mkdir(parents=True, exist_ok=True)
+    if args.list:
+        status = write_status(plan, out, {m.name: _study(plan, m, out) for m in plan.methods})
+    else:
+        status = run_tune(plan, out)
+    for name, method in status["methods"].items():
+        best = method["best"]
+        print(f"{name}: {method['complete']} of {plan.trials} trials"
+              + (f"; best {plan.objective} {best['value']:.4g} (trial {best['number']}): {best['params']}"
+                 if best else ""))
+    print(f"{out}/tune.json")
+    return 0
