@@ -77,7 +77,8 @@ def _fake(values):
         run = Path(run_dir)
         (run / evaluate.folder).mkdir(parents=True, exist_ok=True)
         header = "iteration,samples,wall_time,perf/samples_per_s,episode/return,episode/length,reward/contact_phase"
-        (run / "metrics.csv").write_text(header + "\n" + "".join(f"{i},{64 * i},{i},64,1,10,0.5\n" for i in range(1, 6)))
+        rows = "".join(f"{i},{64 * i},{i},64,1,10,0.5\n" for i in range(1, 6))
+        (run / "metrics.csv").write_text(header + "\n" + rows)
         (run / evaluate.folder / "metrics.json").write_text(json.dumps(
             {"falls": falls, "episodes": 2, "vx_abs_err": 0.1, "vy_abs_err": 0.1, "wz_abs_err": 0.1}))
         return {"name": name, "rc": 0}
