@@ -10,11 +10,28 @@ from pathlib import Path
 from biped.core.validate import Bound, value_problem
 
 
-def json_object_arg(text: str) -> dict:
-    """A JSON object given inline or as a file path (``argparse`` type; bad input is a one-line error)."""
+def _file_text(text: str) -> str:
+    """The content of the file ``text`` names, or ``text`` itself where it names no file."""
     path = Path(text)
     try:
-        value = json.loads(path.read_text() if path.is_file() else text)
+        if not path.is_file():
+            return text
+    except (OSError, ValueError):  # a name too long for the file system, or with a NUL byte: not a file
+        return text
+    try:
+        return path.read_text()
+    except (OSError, UnicodeDecodeError) as err:
+        raise argparse.ArgumentTypeError(f"{text}: unreadable ({getattr(err, 'strerror', None) or err})") from None
+
+
+def json_object_arg(text: str) -> dict:
+    """A JSON object given inline or as a file path (``argparse`` type; bad input is a one-line error).
+
+    Text that starts with ``{`` is inline JSON, never a path: a long object is not a file name to look up.
+    """
+    inline = text.lstrip().startswith("{")
+    try:
+        value = json.loads(text if inline else _file_text(text))
     except json.JSONDecodeError as err:
         raise argparse.ArgumentTypeError(f"not JSON ({err.msg} at line {err.lineno})") from None
     if not isinstance(value, dict):
