@@ -28,7 +28,7 @@ from learning.nstep import NStepReturns
 from learning.ppo import pick_device
 from learning.replay import HeteroReplay, HeteroReplayConfig, UniformReplay, UniformReplayConfig
 from learning.sac_config import REPLAY_KINDS, SACConfig
-from learning.squashed_gaussian import SquashedGaussianActor, SquashedMeanPolicy
+from learning.squashed_gaussian import SquashedGaussianActor, SquashedMeanPolicy, squashed_gaussian_sample
 
 __all__ = ["REPLAY_KINDS", "SAC", "SACConfig", "alpha_loss", "soft_q_target"]
 
@@ -260,7 +260,8 @@ class SAC:
         alpha = self.log_alpha.detach().exp()
         self.critic.requires_grad_(False)
         self.critic.train(self.critic.has_target)
-        action, log_prob = self.actor.sample(obs, noise)
+        mu, log_std = self.actor(obs)
+        action, log_prob = squashed_gaussian_sample(mu, log_std, noise, self.actor.bound)
         q1_pi, q2_pi = self.critic(obs, action)
         actor_loss = (alpha * log_prob - torch.min(q1_pi, q2_pi)).mean()
         self.actor_optimizer.zero_grad(set_to_none=True)
@@ -276,7 +277,7 @@ class SAC:
         else:
             a_loss = torch.full((), math.nan)
         return {"loss/actor": actor_loss.detach(), "loss/alpha": a_loss.detach(),
-                "policy/entropy": -log_prob.detach().mean()}
+                "policy/entropy": -log_prob.detach().mean(), "policy/std": log_std.detach().exp().mean()}
 
     def _gradient_step(self, index: int) -> dict[str, torch.Tensor]:
         """Critic step ``index`` of the run; the actor and ϑ follow on every ``actor_delay``-th."""
