@@ -26,7 +26,8 @@ class SACConfig:
             walked from 3.4 M samples and fell 16 times in the omni evaluation, against 6.3 M and 49 at 3
             (docs/results.md).
         learning_rate: Adam step size of actor and critics (3e-4).
-        alpha_learning_rate: Adam step size on log ϑ.
+        alpha_learning_rate: Adam step size on log ϑ (3e-4: at most about 0.05 in log ϑ per 160-step round;
+            3e-3 before #42 took ϑ to its target within three rounds, docs/method.md).
         gamma: discount (0.98).
         n_step: steps summed in each critic target (1: the one-step target of Eq. 7). n > 1 stores
             ``R = Σ_{k<m} γ^k r`` and bootstraps with ``γ^m`` (:mod:`learning.nstep`), as recent
@@ -34,7 +35,8 @@ class SACConfig:
         tau: Polyak factor of the target critics, ``θ_targ ← (1 − τ) θ_targ + τ θ``.
         init_alpha: initial entropy coefficient ϑ.
         fixed_alpha: keep ϑ at this value (the ``--fixed-entropy`` ablation); None tunes it by Eq. 8.
-        target_entropy: the entropy ϑ steers toward; None gives SAC's −|A| (Eq. 8's ϱ, see docs/method.md).
+        target_entropy: the entropy ϑ steers toward (Eq. 8's ϱ); None gives SAC's −|A|. 0 by measurement:
+            −|A| narrowed σ to 0.09 and walked later than 0 and −5 (docs/method.md, #42).
         hidden: hidden widths of actor and both critics (2 × 256).
         warmup_steps: steps per env with uniform random actions in [−1, 1] before the policy acts.
         replay: ``"hetero"`` (§4.4) or ``"uniform"`` (the ``--no-replay`` ablation).
@@ -65,13 +67,13 @@ class SACConfig:
     batch_size: int = 1024
     utd_ratio: float = 5.0
     learning_rate: float = 3e-4
-    alpha_learning_rate: float = 3e-3
+    alpha_learning_rate: float = 3e-4
     gamma: float = 0.98
     n_step: int = 1
     tau: float = 0.005
     init_alpha: float = 0.2
     fixed_alpha: float | None = None
-    target_entropy: float | None = None
+    target_entropy: float | None = 0.0
     hidden: tuple[int, ...] = (256, 256)
     warmup_steps: int = 512
     replay: str = "hetero"
