@@ -33,15 +33,17 @@ naming the key).
 from __future__ import annotations
 
 import tomllib
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 from biped.apps.train import TrainSettings, default_train_settings
 from biped.eval.scenarios import SCENARIOS
 from biped.eval.stress import STRESS_FOLDER, stress_conditions
 from learning.registry import ABLATIONS, ablate, get_algorithm
 
+T = TypeVar("T")
 _TOP_KEYS = {"name", "steps", "wall_time", "seeds", "cpus_per_trial", "envs", "evaluate", "grid"}
 _GRID_KEYS = {"algos", "label", "task", "learner", "parts", "ablations", "envs", "seeds"}
 _EVAL_KEYS = {"scenario", "episodes", "steps", "seed", "stress"}
@@ -146,15 +148,25 @@ def read_sweep(path: str | Path) -> SweepPlan:
         FileNotFoundError: No such file.
         ValueError: Bad TOML, an unknown key, a bad value, or two trials with one name (one line, naming it).
     """
+    return read_plan_file(path, "sweep", _plan)
+
+
+def read_plan_file(path: str | Path, what: str, plan: Callable[[dict[str, Any], Path], T]) -> T:
+    """``plan(data, path)`` of the TOML file ``path`` (a ``what`` file); every error names the file, in one line.
+
+    Raises:
+        FileNotFoundError: No such file.
+        ValueError: Bad TOML, or what ``plan`` raises, prefixed with the path.
+    """
     path = Path(path)
     if not path.is_file():
-        raise FileNotFoundError(f"{path}: no such sweep file")
+        raise FileNotFoundError(f"{path}: no such {what} file")
     try:
         data = tomllib.loads(path.read_text())
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
-        raise ValueError(f"{path}: not a TOML sweep file ({err})") from None
+        raise ValueError(f"{path}: not a TOML {what} file ({err})") from None
     try:
-        return _plan(data, path)
+        return plan(data, path)
     except ValueError as err:
         raise ValueError(f"{path}: {err}") from None
 

@@ -33,12 +33,11 @@ work (one-line errors naming the key); each space's bounds are checked as ``bipe
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from biped.apps.sweep_plan import Evaluation, Trial, sized_to
+from biped.apps.sweep_plan import Evaluation, Trial, read_plan_file, sized_to
 from biped.apps.train import TrainSettings, default_train_settings
 from biped.eval.scenarios import SCENARIOS
 from biped.viz.sweep_report import FINAL_METRICS
@@ -192,17 +191,7 @@ def read_tune(path: str | Path) -> TunePlan:
         FileNotFoundError: No such file.
         ValueError: Bad TOML, an unknown key or a bad value (one line, naming it).
     """
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"{path}: no such tune file")
-    try:
-        data = tomllib.loads(path.read_text())
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
-        raise ValueError(f"{path}: not a TOML tune file ({err})") from None
-    try:
-        return _plan(data, path)
-    except ValueError as err:
-        raise ValueError(f"{path}: {err}") from None
+    return read_plan_file(path, "tune", _plan)
 
 
 def _plan(data: dict[str, Any], path: Path) -> TunePlan:
