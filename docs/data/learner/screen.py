@@ -1,11 +1,12 @@
 """The learner screening of #42, rebuilt from its runs' files: ``python docs/data/learner/screen.py``.
 
 Each run in ``docs/data/learner/runs/`` is one ``biped train --algo ours`` of a setting (its ``config.json``
-holds the learner overrides) and seed, 2.4-3.0 M samples. Writes ``screen.json`` and ``screen.md``: per run,
+holds the learner overrides) and seed, 2.2-2.7 M samples. Writes ``screen.json`` and ``screen.md``: per run,
 samples and minutes to walk (``biped.viz.training.time_to_walk``), the policy entropy, pre-tanh σ and ϑ at
 that row, the median samples/s with the machine's bare physics speed and CPU at the run's start
-(``machine.json``), and the curriculum level and episode length at the end; per setting, the
-runs' values side by side. The figures in docs/method.md are these files'.
+(``machine.json``), the curriculum level and episode length at the end, and the final policy on ``omni``
+(``biped analyze --scenario omni --episodes 32 --steps 1800 --seed 0``: falls per robot, mean errors).
+The figures in docs/method.md are these files'.
 """
 
 from __future__ import annotations
@@ -30,6 +31,16 @@ def _at(cols: dict[str, np.ndarray], key: str, samples: float) -> float:
     return float(cols[key][min(row, len(cols[key]) - 1)])
 
 
+def _evaluation(run: Path) -> dict[str, float]:
+    """The run's final policy on ``omni`` (``biped analyze``'s ``eval-omni/metrics.json``): falls per robot, errors."""
+    path = run / "eval-omni" / "metrics.json"
+    if not path.is_file():
+        return dict.fromkeys(("omni_falls_per_robot", "omni_vx_err", "omni_vy_err", "omni_wz_err"), math.nan)
+    metrics = json.loads(path.read_text())
+    return {"omni_falls_per_robot": metrics["falls"] / metrics["episodes"], "omni_vx_err": metrics["vx_abs_err"],
+            "omni_vy_err": metrics["vy_abs_err"], "omni_wz_err": metrics["wz_abs_err"]}
+
+
 def run_row(run: Path) -> dict[str, float | str]:
     """One run's screening figures."""
     cols = read_metrics_csv(run)
@@ -45,6 +56,7 @@ def run_row(run: Path) -> dict[str, float | str]:
         "samples_M": float(cols["samples"][-1]) / 1e6, "minutes": float(cols["wall_time"][-1]) / 60,
         "final_length": float(np.nanmean(cols["episode/length"][-5:])),
         "final_level": float(cols["curriculum/level"][-1]) if "curriculum/level" in cols else math.nan,
+        **_evaluation(run),
         "cpu": ", ".join(sorted({s["cpu"] for s in machine["starts"]})),
         "raw_samples_per_s": float(np.median([s["raw_samples_per_s"] for s in machine["starts"]])),
         "learner": json.loads((run / "config.json").read_text())["settings"]["learner"],
@@ -62,7 +74,8 @@ def main() -> None:
     rows = [run_row(run) for run in sorted(RUNS.iterdir()) if (run / "metrics.csv").is_file()]
     (HERE / "screen.json").write_text(json.dumps(rows, indent=1) + "\n")
     keys = ("run", "samples_to_walk_M", "time_to_walk_min", "entropy_at_walk", "std_at_walk", "alpha_at_walk",
-            "samples_per_s_median", "raw_samples_per_s", "cpu", "samples_M", "final_length", "final_level")
+            "samples_per_s_median", "raw_samples_per_s", "cpu", "samples_M", "final_length", "final_level",
+            "omni_falls_per_robot", "omni_vx_err", "omni_vy_err", "omni_wz_err")
     lines = ["| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
     lines += ["| " + " | ".join(_fmt(row[k]) for k in keys) + " |" for row in rows]
     (HERE / "screen.md").write_text("\n".join(lines) + "\n")
