@@ -5,6 +5,8 @@ tuned coefficient ϑ (Eq. 8). It is trained from the heterogeneous replay (Eq. 1
 :class:`learning.replay.HeteroReplay`) or, for the ``--no-replay`` ablation, a uniform one. The
 update cadence is the paper's: one round of ``num_steps`` steps × ``num_envs`` robots is collected,
 the round is split into the pools, then ``gradient_steps`` minibatch steps follow (docs/method.md).
+The critics are one of :mod:`learning.critics`' kinds (SAC's with target networks, DroQ's, CrossQ's
+without), the actor a bounded tanh-Gaussian (:mod:`learning.squashed_gaussian`).
 
 Public surface as :class:`learning.ppo.PPO`: :meth:`SAC.act`, :meth:`SAC.process_step`,
 :attr:`SAC.ready`, :meth:`SAC.update`, :meth:`SAC.state_dict` / :meth:`SAC.load_state_dict`,
@@ -31,6 +33,7 @@ from learning.sac_config import REPLAY_KINDS, SACConfig
 from learning.squashed_gaussian import SquashedGaussianActor, SquashedMeanPolicy, squashed_gaussian_sample
 
 __all__ = ["REPLAY_KINDS", "SAC", "SACConfig", "alpha_loss", "soft_q_target"]
+
 
 def soft_q_target(reward: torch.Tensor, terminated: torch.Tensor, next_q1: torch.Tensor, next_q2: torch.Tensor,
                   next_log_prob: torch.Tensor, alpha: torch.Tensor | float,
