@@ -31,12 +31,13 @@ class SACConfig:
         gamma: discount (0.98).
         n_step: steps summed in each critic target (1: the one-step target of Eq. 7). n > 1 stores
             ``R = Σ_{k<m} γ^k r`` and bootstraps with ``γ^m`` (:mod:`learning.nstep`), as recent
-            massively parallel off-policy methods do; at most ``num_steps``.
+            massively parallel off-policy methods do; at most ``num_steps``. 3 by measurement (#42):
+            walked after 1.15 and 1.08 M samples against 1.80 and 1.70 M at 1 (docs/method.md).
         tau: Polyak factor of the target critics, ``θ_targ ← (1 − τ) θ_targ + τ θ``.
         init_alpha: initial entropy coefficient ϑ.
         fixed_alpha: keep ϑ at this value (the ``--fixed-entropy`` ablation); None tunes it by Eq. 8.
         target_entropy: the entropy ϑ steers toward (Eq. 8's ϱ); None gives SAC's −|A|. 0 by measurement:
-            −|A| narrowed σ to 0.09 and walked later than 0 and −5 (docs/method.md, #42).
+            −|A| walked later than 0 and −5 (docs/method.md, #42).
         hidden: hidden widths of actor and both critics (2 × 256).
         warmup_steps: steps per env with uniform random actions in [−1, 1] before the policy acts.
         replay: ``"hetero"`` (§4.4) or ``"uniform"`` (the ``--no-replay`` ablation).
@@ -69,7 +70,7 @@ class SACConfig:
     learning_rate: float = 3e-4
     alpha_learning_rate: float = 3e-4
     gamma: float = 0.98
-    n_step: int = 1
+    n_step: int = 3
     tau: float = 0.005
     init_alpha: float = 0.2
     fixed_alpha: float | None = None

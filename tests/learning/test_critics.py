@@ -12,7 +12,8 @@ from learning.runner import Runner, RunnerConfig
 from learning.sac import SAC, SACConfig
 from tests.learning.toy_env import PointTargetEnv
 
-SMALL = dict(hidden=(32, 32), batch_size=64, num_steps=8, replay_capacity=4096, warmup_steps=8, utd_ratio=2.0)
+SMALL = dict(hidden=(32, 32), batch_size=64, num_steps=8, replay_capacity=4096, warmup_steps=8, utd_ratio=2.0,
+             n_step=1)
 
 
 def test_each_kind_has_its_layers_and_a_bad_kind_is_one_line():

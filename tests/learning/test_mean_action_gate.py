@@ -12,7 +12,8 @@ from learning.runner import Runner, RunnerConfig
 from learning.sac import SAC, SACConfig
 from tests.learning.toy_env import PointTargetEnv
 
-SMALL_SAC = dict(hidden=(32, 32), batch_size=64, num_steps=8, replay_capacity=4096, warmup_steps=1, utd_ratio=2.0)
+SMALL_SAC = dict(hidden=(32, 32), batch_size=64, num_steps=8, replay_capacity=4096, warmup_steps=1,
+                 utd_ratio=2.0, n_step=1)
 
 
 @pytest.mark.parametrize("groups", [[slice(None)], [slice(0, 3), slice(3, 5)]])

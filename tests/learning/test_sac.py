@@ -20,7 +20,8 @@ from learning.sac import (
 from learning.squashed_gaussian import squashed_gaussian_sample
 from tests.learning.toy_env import PointTargetEnv, evaluate
 
-SMALL = dict(hidden=(32, 32), batch_size=64, num_steps=8, replay_capacity=4096, warmup_steps=8, utd_ratio=2.0)
+SMALL = dict(hidden=(32, 32), batch_size=64, num_steps=8, replay_capacity=4096, warmup_steps=8, utd_ratio=2.0,
+             n_step=1)
 
 
 def _fill_round(sac, rng, obs_dim):
@@ -174,7 +175,7 @@ def test_bf16_critics_stay_close_to_float32_and_targets_follow():
 # -- determinism and resume ---------------------------------------------------------------------------
 def _runner(path, seed=0, rounds=2, num_envs=4, n_step=1):
     env = PointTargetEnv(num_envs, seed=seed)
-    sac = SAC(env.obs_dim, env.action_dim, env.num_envs, SACConfig(**SMALL, n_step=n_step), seed=seed)
+    sac = SAC(env.obs_dim, env.action_dim, env.num_envs, SACConfig(**{**SMALL, "n_step": n_step}), seed=seed)
     total = rounds * SMALL["num_steps"] * num_envs
     return Runner(env, sac, [], RunnerConfig(total, checkpoint_every=1, keep_checkpoints=10, progress=False), path,
                   {"seed": seed})
