@@ -48,7 +48,11 @@ class VecEnv(Protocol):
 
 
 class Learner(Protocol):
-    """The learner's public surface (PPO, the entropy-regularised actor-critic)."""
+    """The learner's public surface (PPO, the entropy-regularised actor-critic).
+
+    Optionally it has ``mean_action_envs``: how many envs, the last ones, act with its mean action; the
+    runner then marks their ended episodes ``mean_action`` (the curriculum's gate reads only those).
+    """
 
     name: str
 
