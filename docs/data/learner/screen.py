@@ -1,7 +1,7 @@
 """The learner screening of #42, rebuilt from its runs' files: ``python docs/data/learner/screen.py``.
 
 Each run in ``docs/data/learner/runs/`` is one ``biped train --algo ours`` of a setting (its ``config.json``
-holds the learner overrides) and seed, 2.2-2.7 M samples. Writes ``screen.json`` and ``screen.md``: per run,
+holds the learner overrides) and seed, 2.0-2.7 M samples. Writes ``screen.json`` and ``screen.md``: per run,
 samples and minutes to walk (``biped.viz.training.time_to_walk``), the policy entropy, pre-tanh σ and ϑ at
 that row, the median samples/s with the machine's bare physics speed and CPU at the run's start
 (``machine.json``), the curriculum level and episode length at the end, and the final policy on ``omni``
