@@ -17,8 +17,9 @@ import numpy as np
 import torch
 
 from learning.networks import CRITIC_DTYPES, ActorCritic, DeterministicPolicy, critic_hidden_dtype
+from learning.protocols import mean_action_rows
 from learning.storage import RolloutStorage
-from learning.validation import check_finite
+from learning.validation import check_finite, check_int
 
 
 @dataclass(frozen=True)
@@ -77,9 +78,7 @@ class PPOConfig:
 
     def __post_init__(self) -> None:
         check_finite(self)
-        if isinstance(self.mean_action_envs, bool) or not isinstance(self.mean_action_envs, int) \
-                or self.mean_action_envs < 0:
-            raise ValueError(f"PPOConfig.mean_action_envs must be an integer >= 0, got {self.mean_action_envs!r}")
+        check_int("PPOConfig", "mean_action_envs", self.mean_action_envs, 0)
         if not isinstance(self.async_update, bool):
             raise ValueError(f"PPOConfig.async_update must be true or false, got {self.async_update!r}")
         if self.critic_dtype not in CRITIC_DTYPES:
@@ -254,10 +253,9 @@ class PPO:
         std = actor.log_std.exp().expand_as(mean)
         noise = torch.randn(mean.shape, generator=self.generator).to(self.device)
         actions = mean + std * noise
-        first, stop, _ = envs.indices(self.num_envs)
-        mean_rows = slice(max(self.num_envs - self.cfg.mean_action_envs - first, 0), stop - first)
-        if self.cfg.mean_action_envs and mean_rows.start < mean_rows.stop:
-            actions[mean_rows] = mean[mean_rows]
+        rows = mean_action_rows(envs, self.num_envs, self.cfg.mean_action_envs)
+        if rows is not None:
+            actions[rows] = mean[rows]
         # V(s_t) is filled in at update time, in one batch: the critic does not change during a rollout.
         self.storage.add_policy_output(x, actions, gaussian_log_prob_from_noise(noise, actor.log_std), None, mean, std,
                                        envs)

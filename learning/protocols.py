@@ -47,6 +47,13 @@ class VecEnv(Protocol):
         """Restore :meth:`state_dict`."""
 
 
+def mean_action_rows(envs: slice, num_envs: int, mean_action_envs: int) -> slice | None:
+    """The rows of the group ``envs`` that are among the last ``mean_action_envs`` envs (None: no such row)."""
+    first, stop, _ = envs.indices(num_envs)
+    rows = slice(max(num_envs - mean_action_envs - first, 0), stop - first)
+    return rows if mean_action_envs and rows.start < rows.stop else None
+
+
 class Learner(Protocol):
     """The learner's public surface (PPO, the entropy-regularised actor-critic).
 

@@ -28,6 +28,7 @@ from learning.critics import TwinQ
 from learning.networks import RunningNormalizer, critic_hidden_dtype
 from learning.nstep import NStepReturns
 from learning.ppo import pick_device
+from learning.protocols import mean_action_rows
 from learning.replay import HeteroReplay, HeteroReplayConfig, UniformReplay, UniformReplayConfig
 from learning.sac_config import REPLAY_KINDS, SACConfig
 from learning.squashed_gaussian import SquashedGaussianActor, SquashedMeanPolicy, squashed_gaussian_sample
@@ -157,12 +158,12 @@ class SAC:
             uniform = torch.rand((len(obs), self.action_dim), generator=self.generator) * 2.0 - 1.0
             actions = uniform.to(self.device) * self.actor.bound
         else:
-            z = self.normalizer(x)
-            actions, _ = self.actor.sample(z, self._noise(len(obs), self.action_dim))
-            first, stop, _ = envs.indices(self.num_envs)
-            mean_rows = slice(max(self.num_envs - self.cfg.mean_action_envs - first, 0), stop - first)
-            if self.cfg.mean_action_envs and mean_rows.start < mean_rows.stop:
-                actions[mean_rows] = self.actor.mean_action(z[mean_rows])
+            mu, log_std = self.actor(self.normalizer(x))
+            bound = self.actor.bound
+            actions, _ = squashed_gaussian_sample(mu, log_std, self._noise(len(obs), self.action_dim), bound)
+            rows = mean_action_rows(envs, self.num_envs, self.cfg.mean_action_envs)
+            if rows is not None:
+                actions[rows] = bound * torch.tanh(mu[rows])  # the actor's mean action, from the same pass
         actions = actions.cpu().numpy()
         self._pending = (obs, actions) if self._pending is None else (np.concatenate([self._pending[0], obs]),
                                                                       np.concatenate([self._pending[1], actions]))

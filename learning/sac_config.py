@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from learning.critics import CRITIC_KINDS
 from learning.networks import CRITIC_DTYPES
 from learning.replay import BASELINE_RULES
-from learning.validation import check_finite
+from learning.validation import check_finite, check_int
 
 REPLAY_KINDS = ("hetero", "uniform")
 
@@ -116,9 +116,7 @@ class SACConfig:
                              f"got {self.action_bound!r}")
         if self.init_std is not None and not 0.0 < self.init_std <= 1.0:
             raise ValueError(f"SACConfig.init_std must be in (0, 1] or None, got {self.init_std!r}")
-        if isinstance(self.mean_action_envs, bool) or not isinstance(self.mean_action_envs, int) \
-                or self.mean_action_envs < 0:
-            raise ValueError(f"SACConfig.mean_action_envs must be an integer >= 0, got {self.mean_action_envs!r}")
+        check_int("SACConfig", "mean_action_envs", self.mean_action_envs, 0)
         if self.warmup_steps < 0:
             raise ValueError(f"SACConfig.warmup_steps must be >= 0, got {self.warmup_steps!r}")
         if self.update_threads is not None and self.update_threads < 1:

@@ -174,7 +174,7 @@ def build_runner(settings: TrainSettings, out_dir: Path, progress: bool) -> tupl
         "robot": {"name": robot.name, "hash": robot.content_hash, "config": str(robot.config.path)},
         "task": config_to_dict(task_cfg),
         "algorithm": spec.name,
-        "learner": dataclasses.asdict(learner_config(spec, learner_overrides)),
+        "learner": dataclasses.asdict(learner_cfg),
         "parts": {name: dataclasses.asdict(cfg) for name, cfg in part_cfgs.items()},
         # what critic_dtype "auto" became on this machine (it depends on the CPU)
         "critic_hidden_dtype": str(learner.critic_hidden_dtype or "float32").removeprefix("torch."),
