@@ -28,7 +28,7 @@ from pathlib import Path
 from typing import Any
 
 from biped.apps.args import number_arg
-from biped.apps.sweep_plan import THREAD_KEYS, Evaluation, SweepPlan, Trial, read_sweep
+from biped.apps.sweep_plan import THREAD_KEYS, Evaluation, SweepPlan, Trial, read_sweep, scenario_folder
 from biped.core.io import read_json, save_json
 from biped.core.validate import AT_LEAST_ONE
 from biped.eval.machine import MACHINE_FILE
@@ -82,7 +82,8 @@ def trial_state(trial: Trial, run_dir: Path, evaluate: Evaluation) -> str:
 
 def evaluation_marker(name: str, samples: int | None, evaluate: Evaluation) -> dict[str, Any]:
     """What a trial's ``trial.json`` says once its evaluation ran: on which samples, with which stress test."""
-    return {"trial": name, "samples": samples, **({"stress": list(evaluate.stress)} if evaluate.stress else {})}
+    return {"trial": name, "samples": samples, **({"stress": list(evaluate.stress)} if evaluate.stress else {}),
+            **({"also": list(evaluate.also)} if evaluate.also else {})}
 
 
 def trial_commands(trial: Trial, run_dir: Path, evaluate: Evaluation, state: str) -> list[list[str]]:
@@ -99,10 +100,10 @@ def trial_commands(trial: Trial, run_dir: Path, evaluate: Evaluation, state: str
     if s.max_wall_time is not None:
         train += ["--wall-time", str(s.max_wall_time)]
         resume += ["--wall-time", str(s.max_wall_time)]
-    analyze = [*biped, "analyze", "--policy", str(run_dir), "--scenario", evaluate.scenario, "--episodes",
-               str(evaluate.episodes), "--steps", str(evaluate.steps), "--seed", str(evaluate.seed),
-               "--out", str(run_dir / evaluate.folder), "--no-figures"]
-    evaluation = [analyze]
+    evaluation = [[*biped, "analyze", "--policy", str(run_dir), "--scenario", scenario, "--episodes",
+                   str(evaluate.episodes), "--steps", str(evaluate.steps), "--seed", str(evaluate.seed),
+                   "--out", str(run_dir / scenario_folder(scenario)), "--no-figures"]
+                  for scenario in (evaluate.scenario, *evaluate.also)]
     if evaluate.stress:
         evaluation.append([*biped, "stress", "--policy", str(run_dir), "--conditions", ",".join(evaluate.stress),
                            "--episodes", str(evaluate.episodes), "--steps", str(evaluate.steps), "--seed",
@@ -195,7 +196,8 @@ def _start_ray(ray: Any, address: str | None, cpus: int | None) -> int:  # noqa:
 
 
 def _status(plan: SweepPlan, states: dict[str, str], results: dict[str, dict]) -> dict[str, Any]:
-    return {"name": plan.name, "file": str(plan.path), "evaluate": plan.evaluate.__dict__,
+    evaluate = {k: v for k, v in plan.evaluate.__dict__.items() if k != "also" or v}  # as sweeps before `also`
+    return {"name": plan.name, "file": str(plan.path), "evaluate": evaluate,
             "cpus_per_trial": plan.cpus_per_trial,
             "trials": {t.name: {"method": t.method, "algo": t.settings.algo, "seed": t.settings.seed,
                                 "steps": t.settings.total_samples, "state": states[t.name],
@@ -287,6 +289,7 @@ def run_sweep(plan: SweepPlan, out: Path, address: str | None = None, cpus: int 
 TRIAL_FILES = ("config.json", "metrics.csv", "summary.json")
 EVAL_FILES = ("metrics.json", "trial.json")
 STRESS_FILES = ("metrics.json",)
+ALSO_FILES = ("metrics.json",)
 
 
 def collect(plan: SweepPlan, out: Path, dest: Path) -> list[str]:
@@ -298,7 +301,8 @@ def collect(plan: SweepPlan, out: Path, dest: Path) -> list[str]:
     states = {t.name: trial_state(t, out / t.name, plan.evaluate) for t in plan.trials}
     done = [t.name for t in plan.trials if states[t.name] == "done"]
     for name in done:
-        folders = [("", TRIAL_FILES), (plan.evaluate.folder, EVAL_FILES)]
+        folders = [("", TRIAL_FILES), (plan.evaluate.folder, EVAL_FILES),
+                   *((scenario_folder(a), ALSO_FILES) for a in plan.evaluate.also)]
         folders += [(plan.evaluate.stress_folder, STRESS_FILES)] if plan.evaluate.stress else []
         for folder, files in folders:
             (dest / name / folder).mkdir(parents=True, exist_ok=True)

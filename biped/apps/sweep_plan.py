@@ -13,6 +13,7 @@ A sweep file is TOML (``configs/sweeps/*.toml``)::
     episodes = 100
     steps = 1800
     stress = ["push_150"]       # and `biped stress` under these conditions, same robots and steps (optional)
+    also = ["training"]         # and `biped analyze` on these scenarios too, same robots and steps (optional)
 
     [[grid]]                    # one block per group of trials
     algos = ["ppo", "clppo", "mppo", "ours"]
@@ -46,7 +47,7 @@ from learning.registry import ABLATIONS, ablate, get_algorithm
 T = TypeVar("T")
 _TOP_KEYS = {"name", "steps", "wall_time", "seeds", "cpus_per_trial", "envs", "evaluate", "grid"}
 _GRID_KEYS = {"algos", "label", "task", "learner", "parts", "ablations", "envs", "seeds"}
-_EVAL_KEYS = {"scenario", "episodes", "steps", "seed", "stress"}
+_EVAL_KEYS = {"scenario", "episodes", "steps", "seed", "stress", "also"}
 #: settings that size a trial to its machine, not part of what it learns: ignored when a run folder is matched
 THREAD_KEYS = {"task": ("nthread",), "learner": ("update_threads",)}
 
@@ -56,7 +57,8 @@ class Evaluation:
     """How every trained policy is evaluated: ``biped analyze --policy``, and ``biped stress`` if ``stress``.
 
     ``stress`` names stress conditions (``biped.eval.stress``) played with the same robots, steps and seed;
-    ``nominal`` is always among them, so it is not named.
+    ``nominal`` is always among them, so it is not named. ``also`` names more scenarios played alike, each
+    into its own folder (``training``: each policy on its own protocol's training commands).
     """
 
     scenario: str = "omni"
@@ -64,16 +66,50 @@ class Evaluation:
     steps: int = 1800
     seed: int = 0
     stress: tuple[str, ...] = ()
+    also: tuple[str, ...] = ()
 
     @property
     def folder(self) -> str:
         """The evaluation's folder inside a trial's run folder."""
-        return f"eval-{self.scenario}"
+        return scenario_folder(self.scenario)
 
     @property
     def stress_folder(self) -> str:
         """The stress test's folder inside a trial's run folder (in the evaluation's)."""
         return f"{self.folder}/{STRESS_FOLDER}"
+
+
+def scenario_folder(scenario: str) -> str:
+    """The folder of a scenario's evaluation inside a trial's run folder."""
+    return f"eval-{scenario}"
+
+
+def read_evaluation(table: Any, extras: bool = True) -> Evaluation:  # noqa: ANN401 - a TOML value
+    """A sweep or tune file's ``[evaluate]`` table checked (one-line errors naming the key).
+
+    ``extras`` allows ``stress`` and ``also`` (a tuning scores its main scenario only).
+    """
+    table = _table("evaluate", table)
+    _unknown("evaluate", table, _EVAL_KEYS if extras else _EVAL_KEYS - {"stress", "also"})
+    stress = table.get("stress", [])
+    conditions = set(stress_conditions()) - {"nominal"}
+    if not isinstance(stress, list) or not all(isinstance(c, str) and c in conditions for c in stress):
+        raise ValueError(f"evaluate.stress must list stress conditions other than nominal "
+                         f"({', '.join(sorted(conditions))}), got {stress!r}")
+    if len(set(stress)) != len(stress):
+        raise ValueError(f"evaluate.stress names a condition twice: {stress}")
+    also = table.get("also", [])
+    if (not isinstance(also, list) or not all(isinstance(a, str) and a in SCENARIOS for a in also)
+            or len(set(also)) != len(also) or table.get("scenario", Evaluation.scenario) in also):
+        raise ValueError(f"evaluate.also must list distinct scenarios other than evaluate.scenario "
+                         f"({', '.join(SCENARIOS)}), got {also!r}")
+    evaluate = Evaluation(**{**table, "stress": tuple(stress), "also": tuple(also)})
+    if not isinstance(evaluate.scenario, str) or evaluate.scenario not in SCENARIOS:
+        raise ValueError(f"evaluate.scenario must be one of {', '.join(SCENARIOS)}, got {evaluate.scenario!r}")
+    _positive_int("evaluate.episodes", evaluate.episodes)
+    _positive_int("evaluate.steps", evaluate.steps)
+    _positive_int("evaluate.seed", evaluate.seed, 0)
+    return evaluate
 
 
 @dataclass(frozen=True)
@@ -184,21 +220,7 @@ def _plan(data: dict[str, Any], path: Path) -> SweepPlan:
     seeds = _seeds("seeds", data.get("seeds", [0]))
     cpus = _positive_int("cpus_per_trial", data.get("cpus_per_trial", 2))
     envs = _positive_int("envs", data.get("envs", TrainSettings().num_envs))
-    evaluation = _table("evaluate", data.get("evaluate", {}))
-    _unknown("evaluate", evaluation, _EVAL_KEYS)
-    stress = evaluation.get("stress", [])
-    conditions = set(stress_conditions()) - {"nominal"}
-    if not isinstance(stress, list) or not all(isinstance(c, str) and c in conditions for c in stress):
-        raise ValueError(f"evaluate.stress must list stress conditions other than nominal "
-                         f"({', '.join(sorted(conditions))}), got {stress!r}")
-    if len(set(stress)) != len(stress):
-        raise ValueError(f"evaluate.stress names a condition twice: {stress}")
-    evaluate = Evaluation(**{**evaluation, "stress": tuple(stress)})
-    if evaluate.scenario not in SCENARIOS:
-        raise ValueError(f"evaluate.scenario must be one of {', '.join(SCENARIOS)}, got {evaluate.scenario!r}")
-    _positive_int("evaluate.episodes", evaluate.episodes)
-    _positive_int("evaluate.steps", evaluate.steps)
-    _positive_int("evaluate.seed", evaluate.seed, 0)
+    evaluate = read_evaluation(data.get("evaluate", {}))
     grid = data.get("grid")
     if not isinstance(grid, list) or not grid:
         raise ValueError("grid must list at least one [[grid]] block")

@@ -37,16 +37,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from biped.apps.sweep_plan import Evaluation, Trial, read_plan_file, sized_to
+from biped.apps.sweep_plan import Evaluation, Trial, read_evaluation, read_plan_file, sized_to
 from biped.apps.train import TrainSettings, default_train_settings
-from biped.eval.scenarios import SCENARIOS
 from biped.viz.sweep_report import FINAL_METRICS
 from learning.registry import get_algorithm
 
 _TOP_KEYS = {"name", "steps", "wall_time", "seeds", "trials", "objective", "sampler_seed", "cpus_per_trial", "envs",
              "task", "evaluate", "methods"}
 _METHOD_KEYS = {"algo", "task", "learner", "parts", "space"}
-_EVAL_KEYS = {"scenario", "episodes", "steps", "seed"}
 _GROUPS = ("learner", "task", "parts")
 #: objectives a trial can be scored by: every final metric but the speed one
 OBJECTIVES = tuple(k for k in FINAL_METRICS if k != "samples_per_s")
@@ -209,11 +207,7 @@ def _plan(data: dict[str, Any], path: Path) -> TunePlan:
     objective = data.get("objective", "falls_per_episode")
     if objective not in OBJECTIVES:
         raise ValueError(f"objective must be one of {', '.join(OBJECTIVES)}, got {objective!r}")
-    evaluation = Evaluation(**_table("evaluate", data.get("evaluate", {}), _EVAL_KEYS))
-    if evaluation.scenario not in SCENARIOS:
-        raise ValueError(f"evaluate.scenario must be one of {', '.join(SCENARIOS)}, got {evaluation.scenario!r}")
-    for key in ("episodes", "steps"):
-        _integer(f"evaluate.{key}", getattr(evaluation, key), 1)
+    evaluation = read_evaluation(data.get("evaluate", {}), extras=False)
     base = dict(name=name, path=path, steps=_integer("steps", data.get("steps"), 1),
                 wall_time=None if wall_time is None else float(wall_time),
                 seeds=tuple(_integer("seeds[]", s, 0) for s in seeds),

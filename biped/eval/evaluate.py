@@ -15,12 +15,12 @@ from biped.eval.policy import OnnxPolicy, resolve_policy
 from biped.eval.reference_overlay import reference_overlay
 from biped.eval.replay import pd_replay, replay_summary
 from biped.eval.rollout import rollout_scenario
-from biped.eval.scenarios import Scenario, get_scenario
+from biped.eval.scenarios import Scenario, get_scenario, training_scenario
 from biped.eval.start_coverage import start_coverage
 from biped.eval.summary import summarize
 from biped.eval.trace import reference_trace
 from biped.eval.tracking import tracking_summary
-from biped.task.config import default_config
+from biped.task.config import config_from_dict, default_config
 from reference.audit import audit_summary, audit_walk
 from reference.dataset import load_dataset
 
@@ -40,7 +40,8 @@ def evaluate_policy(
     ``task_overrides`` go on top of the policy's training task config (e.g. ``{"physics_dt": 0.002}``
     to evaluate a policy trained at 250 Hz physics at the paper's 500 Hz); ``conditions`` are task keys applied
     after the training run's own randomization and terrain are dropped (a stress condition). The robot is
-    the policy's (``robot``, if given, must be it); a named scenario is sized for it.
+    the policy's (``robot``, if given, must be it); a named scenario is sized for it, and ``training`` is
+    read from the policy's task config (its command box and ``command_resample_steps``).
 
     Raises:
         FileNotFoundError: No policy file (one line).
@@ -50,9 +51,13 @@ def evaluate_policy(
     onnx_path, task_cfg = resolve_policy(policy_path, robot)
     robot = str(task_cfg.get("robot", BUILTIN_ROBOT))
     policy = OnnxPolicy(onnx_path)
-    sc = get_scenario(scenario, seed, robot=robot) if isinstance(scenario, str) else scenario
-    traces = rollout_scenario(policy, sc, episodes, steps, {**(task_cfg or {}), **(task_overrides or {})}, seed,
-                              conditions=conditions)
+    task = {**(task_cfg or {}), **(task_overrides or {})}
+    if scenario == "training":  # the policy's own training commands, from its task config
+        trained = config_from_dict(task)
+        sc = training_scenario(trained.command_low, trained.command_high, trained.command_resample_steps, seed)
+    else:
+        sc = get_scenario(scenario, seed, robot=robot) if isinstance(scenario, str) else scenario
+    traces = rollout_scenario(policy, sc, episodes, steps, task, seed, conditions=conditions)
     analyses = [analyze_trace(tr) for tr in traces]
     metrics = summarize(analyses, episodes)
     if sc.random_every or sc.has_switches:

@@ -13,6 +13,9 @@ Commands are ``(vx [m/s], vy [m/s], ωz [rad/s])`` in the heading frame, as the 
 ``footsteps``  follow a planned footstep route around a box (``default_route``): the placo walk's
                equivalent command plus a feedback on the walk's pelvis path (see :class:`RouteFollower`);
                landing errors are measured against the planned footsteps.
+``training``   the policy's own training commands (:func:`training_scenario`): uniform in its task's command
+               box, a new one every ``command_resample_steps`` (once per round if 0). For the §5.2 PPO
+               protocol (box [0.5, 0, 0]) it is ``straight``; it needs the policy's task config.
 =============  =================================================================================
 
     scenario = get_scenario("switch", seed=0)
@@ -21,6 +24,7 @@ Commands are ``(vx [m/s], vy [m/s], ωz [rad/s])`` in the heading frame, as the 
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -45,6 +49,7 @@ __all__ = [
     "Scenario",
     "default_route",
     "get_scenario",
+    "training_scenario",
 ]
 
 #: Policy steps per round: the task's episode (600 steps, 12 s at 50 Hz).
@@ -52,7 +57,7 @@ ROUND_STEPS = EPISODE_STEPS
 #: Policy steps between the ``omni`` scenario's commands (3 s).
 OMNI_COMMAND_STEPS = round(3.0 / CONTROL_DT)
 #: Names of the scenarios :func:`get_scenario` knows, in the order of the docs.
-SCENARIOS = ("straight", "steer", "switch", "omni", "footsteps")
+SCENARIOS = ("straight", "steer", "switch", "omni", "footsteps", "training")
 #: Goal midpoint pose of the default route (x [m], y [m], θ [rad]): 2 m ahead, turned left, past a box.
 DEFAULT_ROUTE_GOAL = (2.0, 0.5, 0.8)
 #: The box of the default route, (x_min, x_max, y_min, y_max) [m]: in the way of the straight line.
@@ -195,6 +200,8 @@ class Scenario:
         has_switches: The schedule switches commands on purpose (the sway-at-switch metric applies).
         route: ``footsteps``: the planned route; commands come from a :class:`RouteFollower`.
         command_scale: ``(vx, vy, ωz)`` factors of the command range (:func:`command_scale`, the robot's).
+        command_box: ``(low, high)`` of the random commands where they are not the scaled default range
+            (``training``: the policy's own task box).
     """
 
     name: str
@@ -206,6 +213,7 @@ class Scenario:
     has_switches: bool = False
     route: Route | None = None
     command_scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    command_box: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None
     _follower: RouteFollower | None = field(default=None, init=False, repr=False)
     _random_cache: dict[tuple[int, int], np.ndarray] = field(default_factory=dict, init=False, repr=False)
 
@@ -215,7 +223,9 @@ class Scenario:
 
     @property
     def command_range(self) -> tuple[np.ndarray, np.ndarray]:
-        """``(low, high)`` of the commands: the task's default range times :attr:`command_scale`."""
+        """``(low, high)`` of the commands: :attr:`command_box`, else the default range times :attr:`command_scale`."""
+        if self.command_box is not None:
+            return np.array(self.command_box[0], dtype=np.float64), np.array(self.command_box[1], dtype=np.float64)
         scale = np.asarray(self.command_scale, dtype=np.float64)
         return np.array(COMMAND_LOW) * scale, np.array(COMMAND_HIGH) * scale
 
@@ -345,4 +355,40 @@ def get_scenario(name: str, seed: int = 0, round_steps: int = ROUND_STEPS, robot
         goal = ", ".join(f"{v:.3g}" for v in route.plan.goal)
         return Scenario(name, f"follow {route.plan.num_steps} planned footsteps around a box to ({goal})", seed,
                         round_steps, route=route, **sized)
+    if name == "training":
+        raise ValueError("scenario 'training' is the policy's own training commands: it needs the policy's task "
+                         "config (biped.eval.evaluate.evaluate_policy builds it, or call training_scenario)")
     raise ValueError(f"unknown scenario '{name}' (known: {', '.join(SCENARIOS)})")
+
+
+def training_scenario(
+    command_low: Sequence[float], command_high: Sequence[float], resample_steps: int, seed: int = 0,
+    round_steps: int = ROUND_STEPS,
+) -> Scenario:
+    r"""The commands a policy trained on: uniform in its task's box, a new one every ``resample_steps``.
+
+    .. math::
+
+        c_{e,r,j} \sim \mathcal U[\,c_{low}, c_{high}\,], \qquad j = \lfloor k / K \rfloor,
+        \quad K = \begin{cases} \text{resample\_steps} & > 0 \\ \text{round\_steps} & = 0 \end{cases}
+
+    for env ``e``, round ``r`` and round step ``k``, seeded per ``(seed, e, r)`` as ``omni``. A degenerate box
+    (the §5.2 PPO protocol's [0.5, 0, 0]) is one fixed command. A curriculum's final box is the task's box,
+    so a curriculum run is read at the level it was to reach; starts are the stand, as in every scenario.
+
+    Raises:
+        ValueError: A box that is not three finite ``low <= high`` pairs, or a negative ``resample_steps`` (one line).
+    """
+    low, high = np.asarray(command_low, dtype=np.float64), np.asarray(command_high, dtype=np.float64)
+    if low.shape != (3,) or high.shape != (3,) or not np.isfinite([*low, *high]).all() or (low > high).any():
+        raise ValueError(f"training scenario: command box must be three finite low <= high pairs, got "
+                         f"{low.tolist()} .. {high.tolist()}")
+    if isinstance(resample_steps, bool) or not isinstance(resample_steps, int) or resample_steps < 0:
+        raise ValueError(f"training scenario: resample_steps must be an integer >= 0, got {resample_steps!r}")
+    every = resample_steps or round_steps
+    switches = bool(resample_steps) and bool((high > low).any())
+    text = f"[{', '.join(f'{v:.3g}' for v in low)}] .. [{', '.join(f'{v:.3g}' for v in high)}]"
+    when = f"a new one every {every * CONTROL_DT:g} s" if resample_steps else "one per round"
+    box = (tuple(low.tolist()), tuple(high.tolist()))
+    return Scenario("training", f"the training commands: uniform in {text}, {when}", seed, round_steps,
+                    random_every=every, has_switches=switches, command_box=box)

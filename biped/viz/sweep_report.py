@@ -23,12 +23,13 @@ from biped.eval.stress import STRESS_FOLDER, read_stress
 from biped.viz.plots import REPORT_DPI, save_figure
 from biped.viz.training import FINAL_ROWS, LINEAR_ERROR_KEYS, final_value, read_metrics_csv, run_summary
 
-#: final metrics: key → (label, higher is better, scale for the table)
+#: final metrics: key → (label, higher is better, scale for the table); the evaluation's labels are
+#: :func:`final_metrics`'s, which name its scenario and steps
 FINAL_METRICS: dict[str, tuple[str, bool, float]] = {
-    "falls_per_episode": ("omni falls per robot (1,800 steps)", False, 1.0),
-    "vx_abs_err": ("omni \\|vx err\\| [m/s]", False, 1.0),
-    "vy_abs_err": ("omni \\|vy err\\| [m/s]", False, 1.0),
-    "wz_abs_err": ("omni \\|ωz err\\| [rad/s]", False, 1.0),
+    "falls_per_episode": ("falls per robot", False, 1.0),
+    "vx_abs_err": ("\\|vx err\\| [m/s]", False, 1.0),
+    "vy_abs_err": ("\\|vy err\\| [m/s]", False, 1.0),
+    "wz_abs_err": ("\\|ωz err\\| [rad/s]", False, 1.0),
     "return": (f"training return (last {FINAL_ROWS} iterations)", True, 1.0),
     "samples_to_walk": ("samples to walk [M]", False, 1e-6),
     "time_to_walk_s": ("time to walk [min]", False, 1 / 60),
@@ -41,8 +42,38 @@ START_METRICS: dict[str, tuple[str, bool, float]] = {
     "init_state/min_prob": ("start agent: smallest start probability", True, 1.0),
 }
 #: curve panels: label → columns summed
+#: what the ``training`` scenario's table says of itself
+TRAINING_NOTE = ("Each policy on its own protocol's training commands (`biped analyze --scenario training`): "
+                 "uniform in its task's command box, switched as in its training; the stand as start.")
 CURVES = (("episode return", ("episode/return",)), ("episode length [steps]", ("episode/length",)),
           ("training \\|vx\\| + \\|vy\\| error [m/s]", LINEAR_ERROR_KEYS))
+
+
+#: the evaluation's own metrics among :data:`FINAL_METRICS` (the rest are read from the training)
+EVALUATION_KEYS = ("falls_per_episode", "vx_abs_err", "vy_abs_err", "wz_abs_err")
+
+
+def final_metrics(scenario: str, steps: int) -> dict[str, tuple[str, bool, float]]:
+    """:data:`FINAL_METRICS` with the evaluation's labels: its scenario, and its steps on the falls."""
+    labels = {"falls_per_episode": f"{scenario} falls per robot ({steps:,} steps)"}
+    return {k: (labels.get(k, f"{scenario} {label}" if k in EVALUATION_KEYS else label), better, scale)
+            for k, (label, better, scale) in FINAL_METRICS.items()}
+
+
+def also_metrics(scenarios: Sequence[str], steps: int) -> dict[str, tuple[str, bool, float]]:
+    """The evaluation's metrics on each extra scenario (``evaluate.also``): key ``also/SCENARIO/KEY``."""
+    return {f"also/{a}/{k}": v for a in scenarios for k, v in final_metrics(a, steps).items() if k in EVALUATION_KEYS}
+
+
+def evaluation_scores(metrics: dict[str, Any]) -> dict[str, float]:
+    """The :data:`EVALUATION_KEYS` of one evaluation's ``metrics.json``: falls per robot, mean tracking errors."""
+    return {"falls_per_episode": metrics["falls"] / metrics["episodes"],
+            **{k: float(metrics[k]) for k in EVALUATION_KEYS[1:]}}
+
+
+def also_scores(metrics: dict[str, Any], scenario: str) -> dict[str, float]:
+    """One trial's :func:`also_metrics` on ``scenario`` from that evaluation's ``metrics.json``."""
+    return {f"also/{scenario}/{k}": v for k, v in evaluation_scores(metrics).items()}
 
 
 def trial_scores(cols: dict[str, np.ndarray], metrics: dict[str, Any]) -> dict[str, float]:
@@ -53,9 +84,7 @@ def trial_scores(cols: dict[str, np.ndarray], metrics: dict[str, Any]) -> dict[s
     summary = run_summary(cols)
     walked = math.isfinite(summary.get("samples_to_walk", math.nan))
     return {
-        "falls_per_episode": metrics["falls"] / metrics["episodes"],
-        "vx_abs_err": metrics["vx_abs_err"], "vy_abs_err": metrics["vy_abs_err"], "wz_abs_err": metrics["wz_abs_err"],
-        "return": summary["episode/return"],
+        **evaluation_scores(metrics), "return": summary["episode/return"],
         "samples_to_walk": summary["samples_to_walk"] if walked else summary["samples"],
         "time_to_walk_s": summary["time_to_walk_s"] if walked else summary["wall_time"],
         "samples_per_s": summary["samples_per_s"], "walked": float(walked),
@@ -195,7 +224,14 @@ def _cell(estimate: tuple[float, float, float], scale: float) -> str:
 def _sweep_status(sweep_dir: Path) -> dict[str, Any]:
     if not (sweep_dir / "sweep.json").is_file():
         raise FileNotFoundError(f"{sweep_dir}: not a sweep folder (no sweep.json)")
-    return read_json(sweep_dir / "sweep.json")
+    status = read_json(sweep_dir / "sweep.json")
+    e = status.get("evaluate") if isinstance(status, dict) else None
+    if (not isinstance(e, dict) or not isinstance(e.get("scenario"), str) or isinstance(e.get("steps"), bool)
+            or not isinstance(e.get("steps"), int) or not isinstance(e.get("also", []), list)
+            or not all(isinstance(a, str) and "/" not in a for a in e.get("also", []))):
+        raise ValueError(f"{sweep_dir / 'sweep.json'}: 'evaluate' must hold a scenario, its steps and (optional) a "
+                         f"list of more scenarios, got {e!r}")
+    return status
 
 
 def compare_sweep(sweep_dirs: str | Path | Sequence[str | Path], out_dir: str | Path, reps: int = 2000,
@@ -221,9 +257,10 @@ def compare_sweep(sweep_dirs: str | Path | Sequence[str | Path], out_dir: str | 
             raise ValueError(f"{d}: evaluated with {s['evaluate']}, {dirs[0]} with {statuses[0]['evaluate']}; "
                              "compare sweeps evaluated alike")
     status = {"name": " + ".join(s["name"] for s in statuses), "evaluate": statuses[0]["evaluate"]}
-    evaluation = f"eval-{status['evaluate']['scenario']}"
-    stress = list(status["evaluate"].get("stress", []))
-    metrics = {**FINAL_METRICS, **stress_metrics(stress)}
+    e = status["evaluate"]
+    evaluation, stress, also = f"eval-{e['scenario']}", list(e.get("stress", [])), list(e.get("also", []))
+    final = final_metrics(e["scenario"], int(e["steps"]))
+    metrics = {**final, **stress_metrics(stress), **also_metrics(also, int(e["steps"]))}
     scores: dict[str, list[dict[str, float]]] = {}
     runs: dict[str, list[dict[str, np.ndarray]]] = {}
     source: dict[str, Path] = {}
@@ -232,7 +269,8 @@ def compare_sweep(sweep_dirs: str | Path | Sequence[str | Path], out_dir: str | 
         for name, trial in sweep["trials"].items():
             run_dir = sweep_dir / name
             eval_path = run_dir / evaluation / "metrics.json"
-            if trial.get("state") != "done" or not (run_dir / "metrics.csv").is_file() or not eval_path.is_file():
+            evaluated = eval_path.is_file() and all((run_dir / f"eval-{a}" / "metrics.json").is_file() for a in also)
+            if trial.get("state") != "done" or not (run_dir / "metrics.csv").is_file() or not evaluated:
                 continue
             if name in source:
                 raise ValueError(f"trial {name} is in {source[name]} and in {sweep_dir}: give each seed once")
@@ -242,6 +280,8 @@ def compare_sweep(sweep_dirs: str | Path | Sequence[str | Path], out_dir: str | 
             if stress:
                 stress_dir = run_dir / evaluation / STRESS_FOLDER
                 row |= stress_scores(read_stress(stress_dir), stress, stress_dir / "metrics.json")
+            for scenario in also:
+                row |= also_scores(read_json(run_dir / f"eval-{scenario}" / "metrics.json"), scenario)
             row |= start_scores(cols)
             scores.setdefault(trial["method"], []).append(row)
             runs.setdefault(trial["method"], []).append(cols)
@@ -273,7 +313,6 @@ def compare_sweep(sweep_dirs: str | Path | Sequence[str | Path], out_dir: str | 
     figures = [plot_curve_bands(runs, out_dir / "sweep_curves_samples.png", "samples", reps // 4),
                plot_curve_bands(runs, out_dir / "sweep_curves_wall_time.png", "wall_time", reps // 4)]
     methods = list(scores)
-    e = status["evaluate"]
 
     def table(keys: Sequence[str], walked: bool = False) -> list[str]:
         keys = [k for k in keys if k not in undefined]
@@ -287,7 +326,7 @@ def compare_sweep(sweep_dirs: str | Path | Sequence[str | Path], out_dir: str | 
 
     lines = [f"# Sweep `{status['name']}`: {len(methods)} method{'s' if len(methods) != 1 else ''}, evaluated on "
              f"`{e['scenario']}`", "", "IQM across seeds [95 % stratified-bootstrap interval], rliable; n = finished "
-             "trials.", "", "## At the end of each run (the per-sample view)", "", *table(list(FINAL_METRICS), True),
+             "trials.", "", "## At the end of each run (the per-sample view)", "", *table(list(final), True),
              "A run that never walked counts at its budget in the time and samples to walk.", "",
              f"## At equal training time, {equal_time / 60:.1f} min (the per-second view)", "",
              "Every run read at the wall time of the shortest one: its samples by then, and its training over the "
@@ -298,6 +337,10 @@ def compare_sweep(sweep_dirs: str | Path | Sequence[str | Path], out_dir: str | 
     if stress:
         lines += [f"## Under perturbation: `biped stress`, {e.get('episodes')} robots × {e.get('steps')} steps", "",
                   *table(list(stress_metrics(stress)))]
+    for scenario in also:
+        lines += [f"## On `{scenario}`, {e.get('episodes')} robots × {e.get('steps')} steps", "",
+                  *([TRAINING_NOTE, ""] if scenario == "training" else []),
+                  *table([k for k in also_metrics([scenario], int(e["steps"]))])]
     if starts:
         lines += ["## The initial-state agent at the end of training", "",
                   f"Its distribution over the start cells, over the last {FINAL_ROWS} iterations: exp H(p) is K for a "

@@ -102,7 +102,32 @@ def test_a_stress_test_joins_the_evaluation_and_its_marker(tmp_path):
     assert [c[3] for c in trial_commands(plain.trials[0], run_dir, plain.evaluate, "evaluate")] == ["analyze"]
 
 
+def test_more_scenarios_join_the_evaluation_each_in_its_folder_and_in_the_marker(tmp_path):
+    plan = read_sweep(_write(tmp_path, TINY.replace("steps = 20\n", "steps = 20\nalso = ['training', 'omni']\n")))
+    trial, run_dir = plan.trials[0], tmp_path / "run"
+    assert plan.evaluate.also == ("training", "omni")
+    commands = trial_commands(trial, run_dir, plan.evaluate, "evaluate")
+    assert [c[c.index("--scenario") + 1] for c in commands] == ["straight", "training", "omni"]
+    assert [c[c.index("--out") + 1] for c in commands] == [str(run_dir / f"eval-{s}")
+                                                          for s in ("straight", "training", "omni")]
+    assert all(c[c.index("--steps") + 1] == "20" and c[c.index("--episodes") + 1] == "2" for c in commands)
+    run_dir.mkdir()
+    (run_dir / "config.json").write_text(json.dumps({"settings": json.loads(json.dumps(trial.settings.__dict__))}))
+    (run_dir / "summary.json").write_text(json.dumps({"reason": "done", "samples": 64}))
+    (run_dir / "eval-straight").mkdir()
+    marker = run_dir / "eval-straight" / "trial.json"
+    marker.write_text(json.dumps({"trial": trial.name, "samples": 64}))  # evaluated before `also` was asked
+    assert trial_state(trial, run_dir, plan.evaluate) == "evaluate"
+    marker.write_text(json.dumps({"trial": trial.name, "samples": 64, "also": ["training", "omni"]}))
+    assert trial_state(trial, run_dir, plan.evaluate) == "done"
+
+
 @pytest.mark.parametrize("text, message", [
+    ("steps = 5\n[evaluate]\nalso = ['moon']\n[[grid]]\nalgos = ['ppo']\n", "evaluate.also must list"),
+    ("steps = 5\n[evaluate]\nalso = 'training'\n[[grid]]\nalgos = ['ppo']\n", "evaluate.also must list"),
+    ("steps = 5\n[evaluate]\nalso = ['omni']\n[[grid]]\nalgos = ['ppo']\n", "other than evaluate.scenario"),
+    ("steps = 5\n[evaluate]\nalso = ['training', 'training']\n[[grid]]\nalgos = ['ppo']\n", "distinct scenarios"),
+    ("steps = 5\n[evaluate]\nseed = -1\n[[grid]]\nalgos = ['ppo']\n", "evaluate.seed must be an integer >= 0"),
     ("steps = 5\n[[grid]]\nalgos = ['ppo']\nlr = 3\n", "grid[0]: unknown key 'lr'"),
     ("steps = 5\n[[grid]]\nalgos = ['dqn']\n", "unknown algorithm 'dqn'"),
     ("steps = 0\n[[grid]]\nalgos = ['ppo']\n", "steps must be an integer >= 1"),

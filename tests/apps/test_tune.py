@@ -57,7 +57,10 @@ def test_the_plan_places_each_parameter_and_checks_every_bound(tmp_path):
                        (TINY.replace("low = 1, high = 2", "low = 0, high = 2000000"), "at its low bounds"),
                        (TINY.replace('"learner.epochs"', '"epochs"'), "must be learner.KEY"),
                        (TINY.replace("[methods.ppo]", "[methods.'../x']"), "letters, digits"),
-                       ("bogus = 1\n" + TINY, "unknown key 'bogus'")]:
+                       ("bogus = 1\n" + TINY, "unknown key 'bogus'"),
+                       (TINY.replace("[evaluate]", "[evaluate]\nalso = ['omni']"), "evaluate: unknown key 'also'"),
+                       (TINY.replace("[evaluate]", "[evaluate]\nseed = -2"), "evaluate.seed must be an integer >= 0"),
+                       (TINY.replace("[evaluate]", "[evaluate]\nstress = ['push_150']"), "unknown key 'stress'")]:
         with pytest.raises(ValueError, match=words) as err:
             read_tune(_write(tmp_path, bad))
         assert "\n" not in str(err.value)

@@ -19,7 +19,7 @@ from biped.core.zmp import support_ground_height
 from biped.eval.analysis import analyze_trace, tracking_errors
 from biped.eval.replay import pd_replay
 from biped.eval.rollout import rollout_scenario
-from biped.eval.scenarios import SCENARIOS, Scenario, get_scenario
+from biped.eval.scenarios import SCENARIOS, Scenario, get_scenario, training_scenario
 from biped.eval.summary import METRIC_KEYS, summarize
 from biped.eval.trace import Trace, reference_trace
 
@@ -280,7 +280,44 @@ def test_scenarios_are_named_and_seeded():
     assert changes.tolist() == [150, 300, 450]
     with pytest.raises(ValueError, match="unknown scenario 'zigzag'"):
         get_scenario("zigzag")
-    assert set(SCENARIOS) == {"straight", "steer", "switch", "omni", "footsteps"}
+    assert set(SCENARIOS) == {"straight", "steer", "switch", "omni", "footsteps", "training"}
+    with pytest.raises(ValueError, match="needs the policy's task config"):
+        get_scenario("training")
+
+
+def test_the_training_scenario_draws_in_the_policys_box_and_switches_as_it_trained():
+    ids = np.arange(4)
+    # §5.2 PPO: the degenerate box [0.5, 0, 0] is one fixed command, as `straight`, with no switches
+    fixed = training_scenario((0.5, 0.0, 0.0), (0.5, 0.0, 0.0), 0, seed=3)
+    assert np.allclose(fixed.schedule(), get_scenario("straight").schedule()) and not fixed.has_switches
+    # a box, a new command every 100 steps: piecewise constant on [0, 100), [100, 200), ..., inside the box
+    low, high = (-0.2, 0.0, -0.5), (0.4, 0.1, 0.5)
+    sc = training_scenario(low, high, 100, seed=3)
+    sched = sc.schedule(env=1)
+    changes = np.flatnonzero(np.any(np.diff(sched, axis=0) != 0, axis=1)) + 1
+    assert changes.tolist() == [100, 200, 300, 400, 500] and sc.has_switches
+    assert (sched >= low).all() and (sched <= high).all()
+    assert np.allclose(sc.commands(ids, np.zeros(4), np.zeros(4)),
+                       training_scenario(low, high, 100, seed=3).commands(ids, np.zeros(4), np.zeros(4)))
+    # no resampling: one command per round, a new one in the next round
+    once = training_scenario(low, high, 0, seed=3)
+    assert len(np.unique(once.schedule(), axis=0)) == 1 and not np.allclose(once.schedule(0, 0), once.schedule(0, 1))
+    assert once.as_dict()["command_range"] == [list(low), list(high)]
+    for bad in [((0.5, 0, 0), (0.4, 0, 0), 0), ((0.0, 0.0), (0.1, 0.1), 0), ((0, 0, float("nan")), (0, 0, 1), 0),
+                ((0, 0, 0), (0, 0, 0), -1), ((0, 0, 0), (0, 0, 0), 1.5)]:
+        with pytest.raises(ValueError, match="training scenario: "):
+            training_scenario(*bad)
+
+
+def test_a_policy_is_evaluated_on_its_own_training_commands():
+    from biped.core.constants import MODELS_DIR
+    from biped.eval.evaluate import evaluate_policy
+
+    policy = MODELS_DIR / "policies" / "omni-v2"
+    trained = {"command_low": [0.3, 0.0, 0.0], "command_high": [0.3, 0.0, 0.0], "command_resample_steps": 0}
+    metrics, _, sc = evaluate_policy(policy, "training", episodes=2, steps=20, task_overrides=trained)
+    assert sc.name == "training" and np.allclose(sc.schedule(), [0.3, 0.0, 0.0])
+    assert metrics["scenario"]["command_range"] == [[0.3, 0.0, 0.0], [0.3, 0.0, 0.0]]
 
 
 def test_footstep_route_follower_reaches_the_goal():

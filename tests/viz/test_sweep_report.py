@@ -38,7 +38,7 @@ def test_a_sweep_folder_is_compared_across_seeds(tmp_path, capsys):
               "b-s2": ("b", [9.0] * 10, 10, 0.9, None)}
     for name, (_, returns, falls, vx, walk) in trials.items():
         _trial(sweep / name, returns, falls, vx, walk)
-    status = {"name": "toy", "evaluate": {"scenario": "omni"},
+    status = {"name": "toy", "evaluate": {"scenario": "omni", "steps": 100},
               "trials": {n: {"method": t[0], "state": "done"} for n, t in trials.items()}}
     status["trials"]["c-s0"] = {"method": "c", "state": "resume"}  # not finished: left out
     (sweep / "sweep.json").write_text(json.dumps(status))
@@ -68,7 +68,7 @@ def test_several_sweeps_pool_their_methods_and_must_evaluate_alike(tmp_path, cap
         for name, (_, ret, falls) in trials.items():
             _trial(tmp_path / sweep / name, [ret] * 10, falls, 0.1)
         (tmp_path / sweep / "sweep.json").write_text(json.dumps(
-            {"name": sweep, "evaluate": {"scenario": "omni"},
+            {"name": sweep, "evaluate": {"scenario": "omni", "steps": 100},
              "trials": {n: {"method": t[0], "state": "done"} for n, t in trials.items()}}))
     out = tmp_path / "cmp"
     assert _compare(str(tmp_path / "main"), str(tmp_path / "extra"), "--out", str(out)) == 0
@@ -79,7 +79,8 @@ def test_several_sweeps_pool_their_methods_and_must_evaluate_alike(tmp_path, cap
     assert _compare(str(tmp_path / "main"), str(tmp_path / "main")) == 2
     assert "trial a-s0 is in" in capsys.readouterr().err
     status = json.loads((tmp_path / "extra" / "sweep.json").read_text())
-    (tmp_path / "extra" / "sweep.json").write_text(json.dumps({**status, "evaluate": {"scenario": "straight"}}))
+    elsewhere = {**status, "evaluate": {"scenario": "straight", "steps": 100}}
+    (tmp_path / "extra" / "sweep.json").write_text(json.dumps(elsewhere))
     assert _compare(str(tmp_path / "main"), str(tmp_path / "extra")) == 2
     assert "compare sweeps evaluated alike" in capsys.readouterr().err
     assert _compare(str(tmp_path / "main"), str(tmp_path / "main" / "a-s0")) == 2
@@ -92,7 +93,7 @@ def test_methods_keeps_only_those_in_their_order_and_a_name_without_trials_is_on
     for name, (_, ret, falls) in trials.items():
         _trial(tmp_path / "s" / name, [ret] * 10, falls, 0.1)
     (tmp_path / "s" / "sweep.json").write_text(json.dumps(
-        {"name": "s", "evaluate": {"scenario": "omni"},
+        {"name": "s", "evaluate": {"scenario": "omni", "steps": 100},
          "trials": {n: {"method": t[0], "state": "done"} for n, t in trials.items()}}))
     out = tmp_path / "cmp"
     assert _compare(str(tmp_path / "s"), "--methods", "c", "a", "--out", str(out)) == 0
@@ -120,7 +121,7 @@ def test_the_start_agents_distribution_is_reported_where_every_run_has_one(tmp_p
     for name, (_, extra) in trials.items():
         _trial(tmp_path / "s" / name, [1.0] * 10, 0, 0.1, extra=extra)
     (tmp_path / "s" / "sweep.json").write_text(json.dumps(
-        {"name": "s", "evaluate": {"scenario": "omni"},
+        {"name": "s", "evaluate": {"scenario": "omni", "steps": 100},
          "trials": {n: {"method": t[0], "state": "done"} for n, t in trials.items()}}))
     assert _compare(str(tmp_path / "s"), "--methods", "m", "f", "--out", str(tmp_path / "mf")) == 0
     result = json.loads((tmp_path / "mf" / "compare.json").read_text())
@@ -139,7 +140,7 @@ def test_the_start_agents_distribution_is_reported_where_every_run_has_one(tmp_p
 
 def test_not_a_sweep_folder_or_nothing_finished_is_one_line(tmp_path, capsys):
     (tmp_path / "s").mkdir()
-    (tmp_path / "s" / "sweep.json").write_text(json.dumps({"name": "x", "evaluate": {"scenario": "omni"},
+    (tmp_path / "s" / "sweep.json").write_text(json.dumps({"name": "x", "evaluate": {"scenario": "omni", "steps": 100},
                                                            "trials": {"a-s0": {"method": "a", "state": "new"}}}))
     assert _compare(str(tmp_path / "s")) == 2
     err = capsys.readouterr().err
@@ -193,7 +194,7 @@ def test_the_per_second_view_reads_every_run_at_the_shortest_runs_wall_time(tmp_
     _trial(sweep / "a-s1", [float(i) for i in range(3, 13)], 0, 0.1)
     _trial(sweep / "b-s0", [1.0] * 5, 0, 0.1)
     (sweep / "sweep.json").write_text(json.dumps(
-        {"name": "toy", "evaluate": {"scenario": "omni"},
+        {"name": "toy", "evaluate": {"scenario": "omni", "steps": 100},
          "trials": {n: {"method": n[0], "state": "done"} for n in ("a-s0", "a-s1", "b-s0")}}))
     assert _compare(str(sweep), "--out", str(tmp_path / "cmp")) == 0
     result = json.loads((tmp_path / "cmp" / "compare.json").read_text())
@@ -216,3 +217,34 @@ def test_the_per_second_view_reads_every_run_at_the_shortest_runs_wall_time(tmp_
     assert result["equal_time_s"] == pytest.approx(4.0) and "return_at_time" not in result["iqm"]
     assert set(result["undefined"]) == {"return_at_time", "return"}
     assert "Not defined for every run, so left out: " in (tmp_path / "cmp" / "compare.md").read_text()
+
+
+def test_each_scenario_of_evaluate_also_gets_its_table_and_labels_name_the_evaluation(tmp_path, capsys):
+    sweep = tmp_path / "sweep"
+    # `training` falls per robot: a 1 and 3 of 10 (IQM of two: their mean, 0.2), b 10 of 10 (1.0)
+    trials = {"a-s0": ("a", 1), "a-s1": ("a", 3), "b-s0": ("b", 10), "b-s1": ("b", 10)}
+    for name, (_, falls) in trials.items():
+        _trial(sweep / name, [1.0] * 10, 0, 0.1)
+        (sweep / name / "eval-training").mkdir()
+        (sweep / name / "eval-training" / "metrics.json").write_text(json.dumps(
+            {"falls": falls, "episodes": 10, "vx_abs_err": 0.05, "vy_abs_err": 0.2, "wz_abs_err": 0.1}))
+    status = {"name": "toy", "evaluate": {"scenario": "omni", "episodes": 10, "steps": 900, "also": ["training"]},
+              "trials": {n: {"method": t[0], "state": "done"} for n, t in trials.items()}}
+    (sweep / "sweep.json").write_text(json.dumps(status))
+    assert _compare(str(sweep), "--out", str(tmp_path / "cmp")) == 0
+    result = json.loads((tmp_path / "cmp" / "compare.json").read_text())
+    assert result["iqm"]["also/training/falls_per_episode"]["a"][0] == pytest.approx(0.2)
+    assert result["iqm"]["also/training/falls_per_episode"]["b"][0] == pytest.approx(1.0)
+    assert result["probability_of_improvement"]["also/training/falls_per_episode"]["a > b"][0] == 1.0
+    md = (tmp_path / "cmp" / "compare.md").read_text()
+    assert "## On `training`, 10 robots × 900 steps" in md and "training falls per robot (900 steps)" in md
+    assert "omni falls per robot (900 steps)" in md and "(1,800 steps)" not in md
+    # a trial whose extra evaluation has not run yet is not finished; a sweep.json without steps is one line
+    (sweep / "b-s1" / "eval-training" / "metrics.json").unlink()
+    assert _compare(str(sweep), "--out", str(tmp_path / "cmp")) == 0
+    assert json.loads((tmp_path / "cmp" / "compare.json").read_text())["methods"] == {"a": 2, "b": 1}
+    (sweep / "sweep.json").write_text(json.dumps({**status, "evaluate": {"scenario": "omni"}}))
+    capsys.readouterr()
+    assert _compare(str(sweep), "--out", str(tmp_path / "cmp")) == 2
+    err = capsys.readouterr().err
+    assert "sweep.json: 'evaluate' must hold a scenario, its steps" in err and err.count("\n") == 1
