@@ -58,6 +58,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="instead of generating: recompute the full-body ZMP of every walk of DATASET from its stored q(t) "
         "(reference.audit) and print the figures of docs/reference.md's targets",
     )
+    parser.add_argument(
+        "--envelope",
+        action="store_true",
+        help="instead of a dataset: the robot's walking envelope, the largest constant command per direction its "
+        "reference walks realise (reference.envelope) and the command box inside it; writes envelope.json to "
+        "--out (default runs/envelope/ROBOT)",
+    )
     add_robot_argument(parser, "the robot to generate walks for")
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     parser.add_argument("--json", action="store_true", help="print the metadata's statistics as JSON")
@@ -73,6 +80,8 @@ def run(args: argparse.Namespace) -> int:
         return _compare(args)
     if getattr(args, "audit", None) is not None:
         return _audit(args)
+    if getattr(args, "envelope", False):
+        return _envelope(args)
     robot = getattr(args, "robot", None) or BUILTIN_ROBOT
     ds = generate_dataset(
         n_goals=args.goals,
@@ -160,6 +169,34 @@ def _compare(args: argparse.Namespace) -> int:
         c = result["centroidal"]
         print(f"centroidal optimisation: {c['optimisation_s_mean']:.2f} s per walk, "
               f"{c['optimisation_realtime']:.1f}x real time")
+    print(f"wrote {path}")
+    return 0
+
+
+def _envelope(args: argparse.Namespace) -> int:
+    """``biped reference --envelope``: each direction's largest speed and the command box, from the task's range."""
+    from biped.core.robots import get_robot
+    from biped.task.config import command_box
+    from reference.envelope import measure_envelope
+
+    robot = get_robot(getattr(args, "robot", None) or BUILTIN_ROBOT).name
+    result = measure_envelope(robot, command_box(robot))
+    out = Path(args.out) if args.out is not None else Path("runs/envelope") / Path(robot).stem
+    path = save_json(out / "envelope.json", result, indent=1)
+    if getattr(args, "json", False):
+        print(json_text({k: result[k] for k in ("robot", "axes", "box")}))
+        return 0
+    units = {"turn_left": "rad/s", "turn_right": "rad/s"}
+    print(f"robot {robot}: the largest constant command its reference walks realise, per direction")
+    for name, speed in result["axes"].items():
+        limit = [p for p in result["probes"][name] if not p["feasible"]]
+        why = f" (beyond: {limit[0]['failures'][0][:90]})" if limit else " (the largest probed)"
+        print(f"  {name:<10} {speed:.3f} {units.get(name, 'm/s')}{why}")
+    box = result["box"]
+    print("command box (vx [m/s], vy [m/s], ωz [rad/s]): " + ", ".join(
+        f"[{lo:.3f}, {hi:.3f}]" for lo, hi in zip(box["low"], box["high"], strict=True))
+        + " (the task's range clipped to the axes, then per axis × "
+        + ", ".join(f"{f:.3f}" for f in box["factors"]) + " for feasible corners)")
     print(f"wrote {path}")
     return 0
 

@@ -11,6 +11,17 @@ it. Rotation matrices follow ZYX (yaw-pitch-roll) Euler angles,
 
 and the tilt is the angle between the trunk's z axis and the world's, :math:`\arccos R_{22}`, which for
 a unit quaternion ``(w, x, y, z)`` is :math:`\arccos(1 - 2(x^2 + y^2))`.
+
+A heading-frame command ``(vx, vy, ωz)`` held for ``τ`` seconds moves a body along an arc; in the start
+heading frame the displacement is exactly
+
+.. math::
+
+    Δp = \begin{pmatrix} v_x S - v_y C \\ v_y S + v_x C \end{pmatrix}, \quad
+    S = \frac{\sin ωτ}{ω} = τ\,\mathrm{sinc}\frac{ωτ}{π}, \quad
+    C = \frac{1 - \cos ωτ}{ω} = τ \frac{ωτ}{2}\,\mathrm{sinc}^2\frac{ωτ}{2π}, \quad Δψ = ωτ,
+
+which needs no special case at ω = 0 (:func:`path_displacement`).
 """
 
 from __future__ import annotations
@@ -70,3 +81,17 @@ def heading_velocity(R_world_trunk: np.ndarray, v_world: np.ndarray, w_trunk: np
     v_heading = rotate2d(-yaw_from_matrix(R_world_trunk), v_world[:, :2])
     wz = np.einsum("nj,nj->n", R_world_trunk[:, 2, :], w_trunk)  # world z of the trunk-frame ω
     return np.concatenate([v_heading, wz[:, None]], axis=1)
+
+
+def path_displacement(command: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Pose change after ``tau`` [s] at a constant heading-frame command (the module's exact arc).
+
+    ``command`` is ``(N, 3)``, ``tau`` ``(N,)`` or ``(N, K)``. Returns ``(dp_heading (..., 2), dyaw (...))``:
+    the displacement in the start heading frame [m] and the heading change [rad].
+    """
+    extra = (None,) * (np.ndim(tau) - 1)
+    vx, vy, wz = (command[(slice(None), i, *extra)] for i in range(3))
+    dyaw = wz * tau
+    sin_term = tau * np.sinc(dyaw / np.pi)
+    cos_term = tau * 0.5 * dyaw * np.sinc(dyaw / (2.0 * np.pi)) ** 2
+    return np.stack([vx * sin_term - vy * cos_term, vy * sin_term + vx * cos_term], axis=-1), dyaw

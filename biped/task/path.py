@@ -1,38 +1,17 @@
-r"""The reference pelvis path that a command integrates to, and the target footsteps on it (§4.2).
+"""The reference pelvis path that a command integrates to, and the target footsteps on it (§4.2).
 
-A heading-frame command ``(vx, vy, ωz)`` held for ``τ`` seconds moves the pelvis along an arc; in the
-start heading frame the displacement is exactly
-
-.. math::
-
-    Δp = \begin{pmatrix} v_x S - v_y C \\ v_y S + v_x C \end{pmatrix}, \quad
-    S = \frac{\sin ωτ}{ω} = τ\,\mathrm{sinc}\frac{ωτ}{π}, \quad
-    C = \frac{1 - \cos ωτ}{ω} = τ \frac{ωτ}{2}\,\mathrm{sinc}^2\frac{ωτ}{2π}, \quad Δψ = ωτ,
-
-which needs no special case at ω = 0. The target footsteps are the sole poses on that path at the gait
-function's touch-down times, so a command and a footstep sequence are two views of one plan.
+A heading-frame command ``(vx, vy, ωz)`` held for ``τ`` seconds moves the pelvis along an exact arc
+(:func:`biped.core.frames.path_displacement`, the one definition, also the envelope's footsteps'). The target
+footsteps are the sole poses on that path at the gait function's touch-down times, so a command and a
+footstep sequence are two views of one plan.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from biped.core.frames import rotate2d, wrap_angle
+from biped.core.frames import path_displacement, rotate2d, wrap_angle
 from biped.core.gait import GaitConfig
-
-
-def path_displacement(command: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Pose change after ``tau`` [s] at a constant heading-frame command (the exact arc above).
-
-    ``command`` is ``(N, 3)``, ``tau`` ``(N,)`` or ``(N, K)``. Returns ``(dp_heading (..., 2), dyaw (...))``:
-    the displacement in the start heading frame [m] and the heading change [rad].
-    """
-    extra = (None,) * (np.ndim(tau) - 1)
-    vx, vy, wz = (command[(slice(None), i, *extra)] for i in range(3))
-    dyaw = wz * tau
-    sin_term = tau * np.sinc(dyaw / np.pi)
-    cos_term = tau * 0.5 * dyaw * np.sinc(dyaw / (2.0 * np.pi)) ** 2
-    return np.stack([vx * sin_term - vy * cos_term, vy * sin_term + vx * cos_term], axis=-1), dyaw
 
 
 def advance_path(

@@ -322,7 +322,7 @@ def test_a_policy_is_evaluated_on_its_own_training_commands():
 
 def test_footstep_route_follower_reaches_the_goal():
     """A robot that tracked the commands perfectly ends at the route's goal, having passed the box."""
-    from biped.task.path import path_displacement
+    from biped.core.frames import path_displacement
     from reference.footsteps import DEFAULT_CONFIG
 
     sc = get_scenario("footsteps")
