@@ -225,7 +225,8 @@ def measure_envelope(
             or (want_low > 0).any() or (want_high < 0).any()):
         raise ValueError(f"envelope: the wanted box must be three finite low <= 0 <= high pairs, got "
                          f"{want_low.tolist()} .. {want_high.tolist()}")
-    dims = get_robot(robot).dims
+    loaded = get_robot(robot)
+    dims = loaded.dims
     generator, planner = WalkGenerator(walk_config(robot)), planner_config(robot)
 
     def probe(command: Sequence[float]) -> Probe:
@@ -245,7 +246,7 @@ def measure_envelope(
     limits = np.array([max(axes[a], axes[b]) for a, b in (("forward", "backward"), ("left", "right"),
                                                           ("turn_left", "turn_right"))])
     factors, probes["corners"] = _corner_factors(probe, low, high, limits, config.shrink)
-    return {"robot": robot, "config": asdict(config), "axes": axes,
+    return {"robot": robot, "robot_hash": loaded.content_hash, "config": asdict(config), "axes": axes,
             "box": {"low": (factors * low).tolist(), "high": (factors * high).tolist(), "factors": factors.tolist(),
                     "clipped_low": low.tolist(), "clipped_high": high.tolist(),
                     "wanted_low": want_low.tolist(), "wanted_high": want_high.tolist()},

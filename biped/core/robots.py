@@ -25,6 +25,7 @@ from biped.core.kinematics import RobotKinematics
 from biped.core.robot import RobotSpec
 from biped.core.robot_config import RobotConfig, RobotConfigError, load_robot
 from biped.core.robot_dimensions import RobotDimensions, measure_dimensions
+from biped.core.robot_envelope import CommandRange, read_command_range
 from biped.core.robot_model import RobotModelFacts, check_robot_model, spec_from_robot
 from biped.core.robot_urdf import foot_link_name, working_urdf
 
@@ -98,6 +99,21 @@ class Robot:
         if self.config.mjcf is not None:
             return {side: foot_link_name(side) for side in _SIDES}
         return {side: f"{side}_foot" for side in _SIDES}
+
+    @functools.cached_property
+    def command_range(self) -> CommandRange | None:
+        """The box of its measured walking envelope (``envelope.json`` beside the config), None if not measured.
+
+        Read on first use (:mod:`biped.core.robot_envelope`), so that a stale envelope stops only what asks for
+        it, not the measurement that replaces it.
+
+        Raises:
+            RobotConfigError: The file is unusable or was measured for other model files (one line).
+        """
+        try:
+            return read_command_range(self.config.path.parent, self.content_hash)
+        except ValueError as err:
+            raise RobotConfigError(str(err)) from None
 
     def kinematics(self) -> RobotKinematics:
         """A fresh Pinocchio model of the working URDF, joints in toolkit order."""

@@ -9,7 +9,8 @@ Commands are ``(vx [m/s], vy [m/s], ωz [rad/s])`` in the heading frame, as the 
 ``straight``   v = [0.5, 0, 0] throughout (Figs 4, 6-8).
 ``steer``      v = [0.5, 0.1, 0.1] throughout (Figs 11-14).
 ``switch``     straight [0.5, 0, 0] for 4 s → turn [0.5, 0, 0.4] for 4 s → straight for 4 s (Figs 15-16).
-``omni``       a new command uniform in [-0.5, 0.5]³ every 3 s, seeded per (seed, env, round).
+``omni``       a new command uniform in the robot's command range every 3 s, seeded per (seed, env, round):
+               its measured envelope's box (vx ±0.5, vy ±0.252, ωz ±0.5 for the built-in robot).
 ``footsteps``  follow a planned footstep route around a box (``default_route``): the placo walk's
                equivalent command plus a feedback on the walk's pelvis path (see :class:`RouteFollower`);
                landing errors are measured against the planned footsteps.
@@ -34,7 +35,7 @@ from scipy.spatial.transform import Rotation
 from biped.core.constants import CONTROL_DT
 from biped.core.frames import rotate2d, wrap_angle, yaw_from_matrix
 from biped.core.robots import BUILTIN_ROBOT, get_robot
-from biped.task.config import COMMAND_HIGH, COMMAND_LOW, EPISODE_STEPS
+from biped.task.config import COMMAND_HIGH, COMMAND_LOW, EPISODE_STEPS, command_range
 
 if TYPE_CHECKING:  # only for annotations: planning and walk generation are imported lazily
     from reference.footsteps import FootstepPlan, GridMap
@@ -318,8 +319,10 @@ class Scenario:
 def get_scenario(name: str, seed: int = 0, round_steps: int = ROUND_STEPS, robot: str = BUILTIN_ROBOT) -> Scenario:
     """The scenario called ``name`` (see the module docstring), sized for ``robot``.
 
-    The speeds vx, vy (and the ``omni`` range) are the built-in robot's times the robot's speed scale, turning
-    rates keep their values, and the route is sized by its length scale (:func:`default_route`).
+    The speeds vx, vy of the fixed commands are the built-in robot's times the robot's speed scale, turning
+    rates keep their values, and the route is sized by its length scale (:func:`default_route`). ``omni``
+    draws from the robot's command range (``biped.task.config.command_range``: its measured envelope's box,
+    else the paper's [-0.5, 0.5]³ at its size), and the route's commands are clipped to it.
 
     Raises:
         ValueError: Unknown name (one line listing the known ones).
@@ -345,16 +348,16 @@ def get_scenario(name: str, seed: int = 0, round_steps: int = ROUND_STEPS, robot
         segments = ((0, go), (third, turn), (2 * third, go))
         return Scenario(name, f"straight → turn {text(turn)} → straight, {third * CONTROL_DT:g} s each", seed,
                         round_steps, segments, has_switches=True, **sized)
+    box = command_range(robot)  # the robot's: its measured envelope's box where it has one
     if name == "omni":
         every = OMNI_COMMAND_STEPS
-        low, high = (np.array(COMMAND_LOW) * k).tolist(), (np.array(COMMAND_HIGH) * k).tolist()
-        return Scenario(name, f"random commands in {text(low)} .. {text(high)}, a new one every 3 s", seed,
-                        round_steps, random_every=every, has_switches=True, **sized)
+        return Scenario(name, f"random commands in {text(box[0])} .. {text(box[1])}, a new one every 3 s", seed,
+                        round_steps, random_every=every, has_switches=True, command_box=box, **sized)
     if name == "footsteps":
         route = default_route(robot=robot)
         goal = ", ".join(f"{v:.3g}" for v in route.plan.goal)
         return Scenario(name, f"follow {route.plan.num_steps} planned footsteps around a box to ({goal})", seed,
-                        round_steps, route=route, **sized)
+                        round_steps, route=route, command_box=box, **sized)
     if name == "training":
         raise ValueError("scenario 'training' is the policy's own training commands: it needs the policy's task "
                          "config (biped.eval.evaluate.evaluate_policy builds it, or call training_scenario)")

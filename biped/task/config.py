@@ -165,17 +165,18 @@ def push_force_scale(robot: str) -> float:
 
 
 def robot_defaults(robot: str) -> dict[str, Any]:
-    r"""The defaults that follow the robot's size (``biped.core.robot_dimensions``): none for the built-in robot.
+    r"""The defaults that follow the robot: its command range (:func:`command_range`), and its size's.
 
-    With the length scale :math:`s` and the speed scale :math:`\sqrt{s}`: the command's vx, vy bounds
-    [m/s] scale by :math:`\sqrt{s}` (ωz keeps its range), the swing height, the fall height and the path
+    The built-in robot has only its command range. With the length scale :math:`s` and the speed scale
+    :math:`\sqrt{s}` (``biped.core.robot_dimensions``): the swing height, the fall height and the path
     lag [m] by :math:`s`, the kernels of the foot-height, footstep and forward terms [m²] by :math:`s^2`;
     the randomization's trunk CoM offset and position noise [m] by :math:`s`, its velocity noise [m/s] by
     :math:`\sqrt{s}`, and its push force [N] by the mass ratio times :math:`\sqrt{s}` (the same change of
     speed at the robot's Froude number).
     """
+    low, high = command_range(robot)
     if robot == BUILTIN_ROBOT:
-        return {}
+        return {"command_low": low, "command_high": high}
     dims = get_robot(robot).dims
     v = dims.speed_scale
     task = scaled(TaskConfig(), dims, lengths=("max_path_lag",))
@@ -186,8 +187,8 @@ def robot_defaults(robot: str) -> dict[str, Any]:
     randomization = scaled(base, dims, lengths=("trunk_com_offset", "noise_trunk_target_pos", "noise_footsteps"),
                            speeds=("noise_trunk_lin_vel",), push_force=tuple(f * force for f in base.push_force))
     return {
-        "command_low": (COMMAND_LOW[0] * v, COMMAND_LOW[1] * v, COMMAND_LOW[2]),  # ωz [rad/s] keeps its range
-        "command_high": (COMMAND_HIGH[0] * v, COMMAND_HIGH[1] * v, COMMAND_HIGH[2]),
+        "command_low": low,
+        "command_high": high,
         "completion_tolerance": (COMPLETION_TOLERANCE[0] * v, COMPLETION_TOLERANCE[1] * v, COMPLETION_TOLERANCE[2]),
         "min_trunk_height": dims.fall_height,
         "max_path_lag": task.max_path_lag,
@@ -198,14 +199,26 @@ def robot_defaults(robot: str) -> dict[str, Any]:
 
 
 def command_box(robot: str) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
-    """The robot's command box ``(low, high)`` of (vx [m/s], vy [m/s], ωz [rad/s]): the default range at its size.
+    """The paper's command box at the robot's size ``(low, high)`` of (vx [m/s], vy [m/s], ωz [rad/s]).
 
-    :data:`COMMAND_LOW` and :data:`COMMAND_HIGH` scaled by :func:`robot_defaults`: the units in which a
-    reference walk's motion is told (``biped.task.start_bank.reference_cells``), whatever range a task
-    trains on.
+    :data:`COMMAND_LOW` and :data:`COMMAND_HIGH` with vx, vy times the robot's speed scale √s (ωz keeps its
+    range): the units in which a reference walk's motion is told (``biped.task.start_bank.reference_cells``)
+    and the range the envelope is measured from, whatever range a task trains on.
     """
-    sized = robot_defaults(robot)
-    return tuple(sized.get("command_low", COMMAND_LOW)), tuple(sized.get("command_high", COMMAND_HIGH))
+    v = get_robot(robot).dims.speed_scale if robot != BUILTIN_ROBOT else 1.0
+    return (COMMAND_LOW[0] * v, COMMAND_LOW[1] * v, COMMAND_LOW[2]), (COMMAND_HIGH[0] * v, COMMAND_HIGH[1] * v,
+                                                                      COMMAND_HIGH[2])
+
+
+def command_range(robot: str) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+    """The commands a task asks ``robot`` for by default: its measured envelope's box, else :func:`command_box`.
+
+    The box is ``envelope.json`` beside the robot's config (``biped reference --envelope``,
+    :mod:`biped.core.robot_envelope`): every command in it is a walk the reference generator realises
+    within the robot's limits; `omni` and `biped stress` draw from it too.
+    """
+    measured = get_robot(robot).command_range
+    return measured if measured is not None else command_box(robot)
 
 
 def default_config(**overrides: Any) -> TaskConfig:

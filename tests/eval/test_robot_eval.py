@@ -15,14 +15,16 @@ from biped.eval.stress import resolve_conditions, sized_condition
 
 
 def test_scenarios_are_sized_by_the_robots_speed_scale():
+    from biped.task.config import command_range
+
     v = math.sqrt(0.5)
-    low, high = get_scenario("omni", robot="kid_biped").command_range
-    np.testing.assert_allclose(high, [0.5 * v, 0.5 * v, 0.5])
-    np.testing.assert_allclose(low, [-0.5 * v, -0.5 * v, -0.5])
+    low, high = get_scenario("omni", robot="kid_biped").command_range  # the kid's measured envelope box
+    np.testing.assert_allclose(low, command_range("kid_biped")[0])
+    np.testing.assert_allclose(high, command_range("kid_biped")[1])
     np.testing.assert_allclose(get_scenario("steer", robot="kid_biped").schedule()[0], [0.5 * v, 0.1 * v, 0.1])
     np.testing.assert_allclose(get_scenario("steer").schedule()[0], [0.5, 0.1, 0.1])  # the built-in robot's
     draws = get_scenario("omni", seed=3, robot="kid_biped").commands(np.arange(50), np.zeros(50), np.zeros(50))
-    assert np.all(np.abs(draws[:, :2]) <= 0.5 * v) and np.abs(draws[:, 2]).max() > 0.5 * v  # ωz keeps ±0.5
+    assert np.all(np.abs(draws[:, :2]) <= high[:2]) and np.abs(draws[:, 2]).max() > 0.5 * v  # ωz keeps ±0.5
 
 
 def _policy_folder(tmp_path, task_robot, recorded=None):

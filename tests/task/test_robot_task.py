@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from biped.core.robots import get_robot
-from biped.task.config import COMMAND_HIGH, default_config, push_force_scale
+from biped.task.config import COMMAND_HIGH, command_box, command_range, default_config, push_force_scale
 from biped.task.walking import OmniWalkTask
 from tests.core.test_robot_config import write_robot
 
@@ -32,7 +32,9 @@ def test_kid_task_sizes_follow_the_robot(kid_task):
 def test_kid_defaults_are_the_builtin_ones_scaled_by_hand():
     cfg = default_config(robot="kid_biped")
     v = math.sqrt(0.5)  # the kid's leg is half the built-in one's: s = 0.5
-    assert cfg.command_high == pytest.approx((COMMAND_HIGH[0] * v, COMMAND_HIGH[1] * v, COMMAND_HIGH[2]))
+    # the paper's box at its size is the envelope's starting point; the task asks for the measured box in it
+    assert command_box("kid_biped")[1] == pytest.approx((COMMAND_HIGH[0] * v, COMMAND_HIGH[1] * v, COMMAND_HIGH[2]))
+    assert cfg.command_high == command_range("kid_biped")[1] and cfg.command_high[1] < COMMAND_HIGH[1] * v
     assert cfg.gait.swing_height == pytest.approx(0.035) and cfg.min_trunk_height == pytest.approx(0.225)
     assert cfg.kernels.footstep == pytest.approx(0.05 * 0.25)  # an area: s²
     assert cfg.domain_randomization.trunk_com_offset == pytest.approx(0.01)
