@@ -77,6 +77,34 @@ class RunningNormalizer(nn.Module):
         """The raw observations behind normalised ``z`` (inside the clip range, the inverse of ``forward``)."""
         return z * torch.sqrt(self.var + self.eps).to(z.dtype) + self.mean.to(z.dtype)
 
+    def head(self, size: int) -> nn.Module:
+        """A module normalising the first ``size`` entries alone with these moments (an actor's prefix)."""
+        return _NormalizerHead(self, size)
+
+
+class _NormalizerHead(nn.Module):
+    """The first ``size`` entries of a :class:`RunningNormalizer`, for inputs of that size (it shares the moments)."""
+
+    def __init__(self, normalizer: RunningNormalizer, size: int) -> None:
+        super().__init__()
+        self.normalizer, self.size = normalizer, size
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """Normalise ``(B, size)`` raw observations."""
+        n = self.normalizer
+        mean = n.mean[: self.size].to(x.dtype)
+        std = torch.sqrt(n.var[: self.size] + n.eps).to(x.dtype)
+        return torch.clamp((x - mean) / std, -n.clip, n.clip)
+
+
+def check_actor_obs_dim(actor_obs_dim: int | None, obs_dim: int) -> int:
+    """The actor's prefix of an ``obs_dim`` observation (None: all of it), checked (one-line ``ValueError``)."""
+    if actor_obs_dim is None:
+        return obs_dim
+    if isinstance(actor_obs_dim, bool) or not isinstance(actor_obs_dim, int) or not 1 <= actor_obs_dim <= obs_dim:
+        raise ValueError(f"actor_obs_dim must be an integer in [1, obs_dim = {obs_dim}], got {actor_obs_dim!r}")
+    return actor_obs_dim
+
 
 def mlp(in_dim: int, hidden: tuple[int, ...], out_dim: int, activation: type[nn.Module] = nn.ELU) -> nn.Sequential:
     """``in → hidden… → out`` with ``activation`` between layers and a linear output."""
@@ -90,22 +118,31 @@ def mlp(in_dim: int, hidden: tuple[int, ...], out_dim: int, activation: type[nn.
 
 
 class GaussianActor(nn.Module):
-    """Diagonal Gaussian policy π(a | s) = N(μ_θ(s), diag(σ²)) with a learned, state-independent log σ."""
+    """Diagonal Gaussian policy π(a | s) = N(μ_θ(s), diag(σ²)) with a learned, state-independent log σ.
+
+    It reads the first ``obs_dim`` entries of what it is given (an asymmetric critic's observation is the
+    actor's followed by privileged blocks), so one normalised observation serves both networks.
+    """
 
     def __init__(
         self, obs_dim: int, action_dim: int, hidden: tuple[int, ...] = (256, 256), init_std: float = 1.0
     ) -> None:
         super().__init__()
+        self.in_dim = obs_dim
         self.mean = mlp(obs_dim, hidden, action_dim)
         self.log_std = nn.Parameter(torch.full((action_dim,), math.log(init_std)))
         with torch.no_grad():  # small initial actions: a fresh policy should not kick the robot over
             self.mean[-1].weight.mul_(0.01)
             self.mean[-1].bias.zero_()
 
+    def mu(self, obs: torch.Tensor) -> torch.Tensor:
+        """The mean action at normalised observations ``obs`` (their actor's prefix)."""
+        return self.mean(obs[..., : self.in_dim])
+
     def distribution(self, obs: torch.Tensor) -> torch.distributions.Normal:
         """The action distribution at normalised observations ``obs``."""
         return torch.distributions.Normal(
-            self.mean(obs), self.log_std.exp().expand(obs.shape[0], -1), validate_args=False
+            self.mu(obs), self.log_std.exp().expand(obs.shape[0], -1), validate_args=False
         )
 
 
@@ -122,29 +159,33 @@ class Critic(nn.Module):
 
 
 class ActorCritic(nn.Module):
-    """Normaliser + Gaussian actor + critic: the model PPO trains and the runner exports."""
+    """Normaliser + Gaussian actor + critic: the model PPO trains and the runner exports.
+
+    ``actor_obs_dim`` (None: ``obs_dim``) is the actor's prefix of the observation; the critic reads it all.
+    """
 
     def __init__(
-        self, obs_dim: int, action_dim: int, hidden: tuple[int, ...] = (256, 256), init_std: float = 1.0
+        self, obs_dim: int, action_dim: int, hidden: tuple[int, ...] = (256, 256), init_std: float = 1.0,
+        actor_obs_dim: int | None = None,
     ) -> None:
         super().__init__()
         self.normalizer = RunningNormalizer(obs_dim)
-        self.actor = GaussianActor(obs_dim, action_dim, hidden, init_std)
+        self.actor = GaussianActor(obs_dim if actor_obs_dim is None else actor_obs_dim, action_dim, hidden, init_std)
         self.critic = Critic(obs_dim, hidden)
 
     def policy_mean(self, obs: torch.Tensor) -> torch.Tensor:
-        """Deterministic action μ(s) from raw observations (what ``policy.onnx`` computes)."""
-        return self.actor.mean(self.normalizer(obs))
+        """Deterministic action μ(s) from raw observations ``(B, obs_dim)``."""
+        return self.actor.mu(self.normalizer(obs))
 
 
 class DeterministicPolicy(nn.Module):
-    """Raw observation → mean action, normaliser included: the exported policy."""
+    """Raw actor observation ``(B, actor_obs_dim)`` → mean action, normaliser included: the exported policy."""
 
     def __init__(self, model: ActorCritic) -> None:
         super().__init__()
-        self.normalizer = model.normalizer
+        self.normalizer = model.normalizer.head(model.actor.in_dim)
         self.mean = model.actor.mean
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        """Mean action for raw observations ``(B, obs_dim)``."""
+        """Mean action for raw actor observations ``(B, actor_obs_dim)``."""
         return self.mean(self.normalizer(obs))

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from learning.networks import CRITIC_DTYPES, ActorCritic, DeterministicPolicy, critic_hidden_dtype
+from learning.networks import CRITIC_DTYPES, ActorCritic, DeterministicPolicy, check_actor_obs_dim, critic_hidden_dtype
 from learning.protocols import mean_action_rows
 from learning.storage import RolloutStorage
 from learning.validation import check_finite, check_int
@@ -177,12 +177,15 @@ class PPO:
         device: torch device (default: CUDA if available).
         mirror: ``(obs_index, obs_sign, action_index, action_sign)``: the env's mirror as permutations with
             signs, ``(M x)_i = sign_i · x[index_i]`` (needed when ``cfg.symmetry_coef`` > 0).
+        actor_obs_dim: the actor's prefix of the observation (None: all of it); the critic reads it all
+            (an asymmetric critic), and the exported policy takes the prefix alone.
     """
 
     name = "ppo"
 
     def __init__(self, obs_dim: int, action_dim: int, num_envs: int, cfg: PPOConfig | None = None, seed: int = 0,
-                 device: str | None = None, mirror: tuple[np.ndarray, ...] | None = None) -> None:
+                 device: str | None = None, mirror: tuple[np.ndarray, ...] | None = None,
+                 actor_obs_dim: int | None = None) -> None:
         self.cfg = cfg = cfg or PPOConfig()
         if (num_envs - cfg.mean_action_envs) * cfg.num_steps < cfg.num_minibatches:
             raise ValueError(f"PPOConfig.mean_action_envs = {cfg.mean_action_envs} of {num_envs} envs leaves fewer "
@@ -191,7 +194,8 @@ class PPO:
         self.mirror = None if cfg.symmetry_coef == 0.0 else self._mirror_tensors(mirror, obs_dim, action_dim)
         torch.manual_seed(seed)
         torch.set_flush_denormal(True)  # denormal gradients slow CPU updates several-fold
-        self.model = ActorCritic(obs_dim, action_dim, cfg.hidden, cfg.init_std).to(self.device)
+        self.model = ActorCritic(obs_dim, action_dim, cfg.hidden, cfg.init_std,
+                                 check_actor_obs_dim(actor_obs_dim, obs_dim)).to(self.device)
         self.critic_hidden_dtype = critic_hidden_dtype(cfg.critic_dtype, self.device)
         self.optimizer = torch.optim.Adam(self.model.parameters(), lr=cfg.learning_rate)
         self.learning_rate = cfg.learning_rate
@@ -233,7 +237,7 @@ class PPO:
         normalizer = self.model.normalizer
         raw = normalizer.denormalize(normalized_obs)
         mirrored = normalizer(raw[:, obs_index] * obs_sign)
-        return ((self.model.actor.mean(mirrored) - mu[:, action_index] * action_sign) ** 2).mean()
+        return ((self.model.actor.mu(mirrored) - mu[:, action_index] * action_sign) ** 2).mean()
 
     # -- acting -----------------------------------------------------------------------------------------
     def _tensor(self, x: np.ndarray) -> torch.Tensor:
@@ -249,7 +253,7 @@ class PPO:
         self.behaviour.normalizer.update(x)
         x = self.behaviour.normalizer(x)
         actor = self.behaviour.actor
-        mean = actor.mean(x)
+        mean = actor.mu(x)
         std = actor.log_std.exp().expand_as(mean)
         noise = torch.randn(mean.shape, generator=self.generator).to(self.device)
         actions = mean + std * noise
@@ -431,7 +435,7 @@ class PPO:
 
     # -- persistence ------------------------------------------------------------------------------------
     def export_policy(self) -> torch.nn.Module:
-        """Raw observation → mean action, normaliser inside (for ONNX); the newest learned networks."""
+        """Raw actor observation → mean action, normaliser inside (for ONNX); the newest learned networks."""
         self._finish_learning_keep_stats()
         return DeterministicPolicy(self.model)
 

@@ -19,7 +19,8 @@ class VecEnv(Protocol):
     """What the runner needs from a batched environment.
 
     Optionally it keeps ``timings``, a dict of cumulative seconds per part of its step (say physics,
-    task code, resets), which the runner logs as ``perf/env_<part>_share``.
+    task code, resets), which the runner logs as ``perf/env_<part>_share``, and ``actor_obs_dim``: the
+    actor's prefix of each observation, the rest being for the critic alone (an asymmetric critic).
     """
 
     num_envs: int

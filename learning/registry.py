@@ -107,16 +107,19 @@ def build(spec: AlgorithmSpec, obs_dim: int, action_dim: int, num_envs: int, see
           learner_overrides: Mapping[str, Any] | None = None, device: str | None = None,
           part_options: Mapping[str, Any] | None = None,
           num_initial_states: int | None = None,
-          mirror: tuple[np.ndarray, ...] | None = None) -> tuple[Learner, list[EpisodePart]]:
+          mirror: tuple[np.ndarray, ...] | None = None,
+          actor_obs_dim: int | None = None) -> tuple[Learner, list[EpisodePart]]:
     """Build the learner and the parts of ``spec``.
 
-    ``num_initial_states``: the env's start bank size; ``mirror``: the env's mirror maps (PPO's symmetry loss).
+    ``num_initial_states``: the env's start bank size; ``mirror``: the env's mirror maps (PPO's symmetry loss);
+    ``actor_obs_dim``: the env's actor prefix of the observation (an asymmetric critic; None: all of it).
     """
     cfg = learner_config(spec, learner_overrides)
     if spec.learner == "ppo":
-        learner: Learner = PPO(obs_dim, action_dim, num_envs, cfg, seed=seed, device=device, mirror=mirror)
+        learner: Learner = PPO(obs_dim, action_dim, num_envs, cfg, seed=seed, device=device, mirror=mirror,
+                               actor_obs_dim=actor_obs_dim)
     elif spec.learner == "sac":
-        learner = SAC(obs_dim, action_dim, num_envs, cfg, seed=seed, device=device)
+        learner = SAC(obs_dim, action_dim, num_envs, cfg, seed=seed, device=device, actor_obs_dim=actor_obs_dim)
     else:  # pragma: no cover - guarded by the registry
         raise ValueError(f"unknown learner '{spec.learner}'")
     options = dict(part_options or {})

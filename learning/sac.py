@@ -25,7 +25,7 @@ import torch
 import torch.nn.functional as F
 
 from learning.critics import TwinQ
-from learning.networks import RunningNormalizer, critic_hidden_dtype
+from learning.networks import RunningNormalizer, check_actor_obs_dim, critic_hidden_dtype
 from learning.nstep import NStepReturns
 from learning.ppo import pick_device
 from learning.protocols import mean_action_rows
@@ -70,12 +70,15 @@ class SAC:
         device: torch device (default: CUDA if available).
         replay: a ready replay (anything with HeteroReplay's interface); None builds the one
             ``cfg.replay`` names, its filter unit sized to one round.
+        actor_obs_dim: the actor's prefix of the observation (None: all of it); the critics read it all
+            (an asymmetric critic), and the exported policy takes the prefix alone.
     """
 
     name = "sac"
 
     def __init__(self, obs_dim: int, action_dim: int, num_envs: int, cfg: SACConfig | None = None, seed: int = 0,
-                 device: str | None = None, replay: HeteroReplay | UniformReplay | None = None) -> None:
+                 device: str | None = None, replay: HeteroReplay | UniformReplay | None = None,
+                 actor_obs_dim: int | None = None) -> None:
         self.cfg = cfg = cfg or SACConfig()
         self.device = pick_device(device)
         self.num_envs, self.obs_dim, self.action_dim = num_envs, obs_dim, action_dim
@@ -86,8 +89,8 @@ class SAC:
             raise ValueError(f"SACConfig.action_bound has {len(cfg.action_bound)} values for {action_dim} actions")
         if cfg.mean_action_envs >= num_envs:
             raise ValueError(f"SACConfig.mean_action_envs must be < num_envs = {num_envs}, got {cfg.mean_action_envs}")
-        self.actor = SquashedGaussianActor(obs_dim, action_dim, cfg.hidden, cfg.action_bound,
-                                           cfg.init_std).to(self.device)
+        self.actor = SquashedGaussianActor(check_actor_obs_dim(actor_obs_dim, obs_dim), action_dim, cfg.hidden,
+                                           cfg.action_bound, cfg.init_std).to(self.device)
         self.critic = TwinQ(obs_dim, action_dim, cfg.hidden, critic_hidden_dtype(cfg.critic_dtype, self.device),
                             cfg.critic, cfg.critic_dropout).to(self.device)
         self.critic_target = (copy.deepcopy(self.critic).requires_grad_(False).eval()

@@ -63,12 +63,14 @@ class SquashedGaussianActor(nn.Module):
 
     ``bound``: the action box's half-widths ``b`` (one per dimension, or one for all), in (0, 1].
     ``init_std``: start with σ ≈ this everywhere and μ ≈ 0 (the heads' weights scaled by 0.01, as in
-    RSL-RL-SAC's small initial σ); None keeps torch's default initialisation (σ ≈ 1).
+    RSL-RL-SAC's small initial σ); None keeps torch's default initialisation (σ ≈ 1). It reads the first
+    ``obs_dim`` entries of what it is given (an asymmetric critic's observation is longer).
     """
 
     def __init__(self, obs_dim: int, action_dim: int, hidden: tuple[int, ...] = (256, 256),
                  bound: float | tuple[float, ...] = 1.0, init_std: float | None = None) -> None:
         super().__init__()
+        self.in_dim = obs_dim
         self.trunk = mlp(obs_dim, hidden[:-1], hidden[-1], nn.ReLU)
         self.trunk.append(nn.ReLU())
         self.mu = nn.Linear(hidden[-1], action_dim)
@@ -90,24 +92,24 @@ class SquashedGaussianActor(nn.Module):
 
     def mean_action(self, obs: torch.Tensor) -> torch.Tensor:
         """The deterministic action ``b · tanh(μ(s))`` at normalised ``obs``."""
-        return self.bound * torch.tanh(self.mu(self.trunk(obs)))
+        return self.bound * torch.tanh(self.mu(self.trunk(obs[..., : self.in_dim])))
 
     def forward(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """``(μ, log σ)`` at normalised observations ``obs``."""
-        h = self.trunk(obs)
+        h = self.trunk(obs[..., : self.in_dim])
         return self.mu(h), torch.clamp(self.log_std(h), LOG_STD_MIN, LOG_STD_MAX)
 
 
 class SquashedMeanPolicy(nn.Module):
-    """Raw observation → ``tanh(μ(normalised obs))``, normaliser included: the exported policy."""
+    """Raw actor observation → ``b · tanh(μ(normalised obs))``, normaliser included: the exported policy."""
 
     def __init__(self, normalizer: RunningNormalizer, actor: SquashedGaussianActor) -> None:
         super().__init__()
-        self.normalizer = normalizer
+        self.normalizer = normalizer.head(actor.in_dim)
         self.trunk = actor.trunk
         self.mu = actor.mu
         self.register_buffer("bound", actor.bound.clone(), persistent=False)
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        """Deterministic action in the actor's box (inside [−1, 1]) for raw observations ``(B, obs_dim)``."""
+        """Deterministic action in the actor's box (inside [−1, 1]) for raw actor observations ``(B, in_dim)``."""
         return self.bound * torch.tanh(self.mu(self.trunk(self.normalizer(obs))))

@@ -23,6 +23,7 @@ from biped.apps.args import add_robot_argument
 from biped.core.constants import DEFAULT_POLICY, SHIPPED_POLICIES
 from biped.core.io import read_json, save_json
 from biped.core.robots import BUILTIN_ROBOT, check_same_robot, get_robot
+from biped.task.privileged import actor_obs_dim
 from biped.task.symmetry import mirror_maps
 from learning.checkpoint import newest_readable_checkpoint, save_weights
 from learning.export import export_onnx, verify_onnx
@@ -45,16 +46,18 @@ def _sizes(config: dict[str, Any]) -> tuple[int, int]:
 
 
 def _policy_from(data: dict[str, Any]) -> tuple[Any, int]:
-    """The export module of a checkpoint's learner and its observation size."""
+    """The export module of a checkpoint's learner and its input size (the actor's part of the observation)."""
     config = data["config"]
     settings = config["settings"]
     spec, _ = ablate(get_algorithm(settings["algo"]), settings.get("ablations", {}))
     obs_dim, action_dim = _sizes(config)
     layout = {name: slice(int(a), int(b)) for name, (a, b) in config["obs_layout"].items()}
+    actor = actor_obs_dim(layout)
     learner, _ = build(dataclasses.replace(spec, parts=()), obs_dim, action_dim, int(settings["num_envs"]),
-                       int(settings["seed"]), config["learner"], device="cpu", mirror=mirror_maps(layout, action_dim))
+                       int(settings["seed"]), config["learner"], device="cpu", mirror=mirror_maps(layout, action_dim),
+                       actor_obs_dim=actor)
     learner.load_state_dict(data["algo"])
-    return learner.export_policy(), obs_dim
+    return learner.export_policy(), actor
 
 
 def _metrics_until(source: Path, iteration: int, target: Path) -> dict[str, str]:

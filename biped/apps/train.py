@@ -166,7 +166,7 @@ def build_runner(settings: TrainSettings, out_dir: Path, progress: bool) -> tupl
                      f"a replay of {learner_cfg.replay_capacity:,} transitions")
     learner, parts = build(spec, env.obs_dim, env.action_dim, env.num_envs, settings.seed, learner_overrides,
                            settings.device, part_options=part_cfgs, num_initial_states=env.num_initial_states,
-                           mirror=env.mirror)
+                           mirror=env.mirror, actor_obs_dim=env.actor_obs_dim)
     robot = env.task.robot
     config = {
         "settings": dataclasses.asdict(settings),
@@ -222,8 +222,8 @@ def _finish(runner: Runner, env: TaskEnv, out_dir: Path, summary: dict[str, Any]
     """Export ``policy.onnx`` and write ``summary.json`` atomically, with Ctrl-C deferred until both exist."""
     with DeferredSignals():  # a stop request here waits for the few seconds the export takes
         policy = runner.learner.export_policy()
-        onnx_path = export_onnx(policy, env.obs_dim, out_dir / "policy.onnx")
-        summary["onnx_max_abs_diff"] = verify_onnx(policy, onnx_path, env.obs_dim)
+        onnx_path = export_onnx(policy, env.actor_obs_dim, out_dir / "policy.onnx")
+        summary["onnx_max_abs_diff"] = verify_onnx(policy, onnx_path, env.actor_obs_dim)
         save_json(out_dir / "summary.json", summary)
     return summary
 

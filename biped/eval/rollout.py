@@ -27,14 +27,15 @@ def evaluation_config(task_overrides: dict[str, Any] | None, num_envs: int, nthr
     """The task config of an evaluation: a policy's training config without its :data:`RUN_SPECIFIC_KEYS`.
 
     Evaluations start every round from the noisy stand (no reference dataset is loaded or generated),
-    keep the commands they set (no resampling) and run on flat ground without domain randomization, unless
+    keep the commands they set (no resampling), observe what the actor observes (no critic's blocks) and
+    run on flat ground without domain randomization, unless
     ``conditions`` (task keys such as ``domain_randomization``, ``terrain``, ``physics_dt``: a stress
     condition, ``biped.eval.stress``) say otherwise; they go on last.
     """
     keep = {k: v for k, v in (task_overrides or {}).items() if k not in RUN_SPECIFIC_KEYS}
     return config_from_dict({**keep, "num_envs": num_envs, "nthread": nthread, "seed": seed,
                              "episode_steps": episode_steps, "command_resample_steps": 0, "reference_dataset": None,
-                             **(conditions or {})})
+                             "critic_observation": "actor", **(conditions or {})})
 
 
 def check_command(command: Any, cfg: TaskConfig) -> None:

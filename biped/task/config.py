@@ -20,6 +20,7 @@ from biped.core.robots import BUILTIN_ROBOT, get_robot
 from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE, POSITIVE, UNIT, Bound, check_fields, check_values
 from biped.model.terrain import TerrainConfig
 from biped.sim.randomization import DomainRandomizationConfig
+from biped.task.privileged import CRITIC_OBSERVATIONS
 from biped.task.rewards import REWARDS, RewardKernels, default_reward_scales
 from biped.task.sensing import OBSERVATION_PRESETS
 
@@ -64,6 +65,10 @@ class TaskConfig:
         include_joint_targets: add ``q_tar`` to the observation (the increments of Eq. 19 need it).
         observation: the actor's observation preset (``biped.task.sensing.OBSERVATION_PRESETS``): ``"paper"``
             (exact trunk velocity), ``"measurable"`` (a modelled velocity estimate) or ``"proprioceptive"``.
+        critic_observation: what the critic sees beside the actor's observation
+            (``biped.task.privileged.CRITIC_OBSERVATIONS``): ``"actor"`` (nothing more) or ``"privileged"``
+            (the simulator's truth appended: exact velocities, the push, the model's factors, the ground
+            around, the latency; the actor reads only its own prefix, ``actor_obs_dim``).
         velocity_estimate_tau: time constant of the modelled velocity estimate [s] (``measurable``).
         velocity_estimate_noise: measurement noise σ of the velocity estimate [m/s] (``measurable``).
         reference_dataset: where default resets draw reference states from: a dataset folder,
@@ -103,6 +108,7 @@ class TaskConfig:
     reset_velocity_noise: float = 0.05
     include_joint_targets: bool = True
     observation: str = "paper"
+    critic_observation: str = "actor"
     velocity_estimate_tau: float = 0.05
     velocity_estimate_noise: float = 0.15
     reference_dataset: str | None = "auto"
@@ -143,6 +149,9 @@ class TaskConfig:
         if self.observation not in OBSERVATION_PRESETS:
             raise ValueError(f"TaskConfig.observation must be one of {tuple(OBSERVATION_PRESETS)}, "
                              f"got {self.observation!r}")
+        if self.critic_observation not in CRITIC_OBSERVATIONS:
+            raise ValueError(f"TaskConfig.critic_observation must be one of {CRITIC_OBSERVATIONS}, "
+                             f"got {self.critic_observation!r}")
         # a one-line RobotConfigError if it is not a usable robot
         if get_robot(self.robot).config.other_joints != "merge":
             raise ValueError(f"TaskConfig.robot {self.robot!r}: the task needs other_joints = \"merge\" (joints held "

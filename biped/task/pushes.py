@@ -40,12 +40,14 @@ class Pushes:
         self.window = np.ones(num_envs, dtype=np.int64)  # the window of each robot's next push
         self.due = np.full(num_envs, -1, dtype=np.int64)  # the episode step it starts after (-1: not drawn)
         self.started = np.zeros(num_envs, dtype=np.int64)  # pushes that acted on each robot
+        self.acting = np.zeros(num_envs, dtype=bool)  # a push acted during the robot's last step
 
     def forces(self, rows: slice) -> np.ndarray | None:
         """``(n, substeps, 3)`` forces [N] for the next step of ``rows`` (None when pushes are off); advances them."""
         if not self.enabled:
             return None
         remaining = self.remaining[rows]
+        self.acting[rows] = remaining > 0
         self.started[rows] += remaining == self.duration  # a push counts once it acts, not when it falls due
         active = np.arange(self.substeps)[None, :] < remaining[:, None]
         out = active[..., None] * self.force[rows][:, None, :]
@@ -74,8 +76,13 @@ class Pushes:
             self.window[due] += 1
             self._draw_due(due, rng)
 
+    def acting_force(self, rows: slice | np.ndarray) -> np.ndarray:
+        """``(n, 3)`` world-frame force [N] of the push that acted on ``rows`` during their last step (0: none)."""
+        return self.force[rows] * self.acting[rows][:, None]
+
     def reset(self, ids: np.ndarray) -> None:
         """Robots ``ids`` start an episode unpushed, their first push in the second window."""
+        self.acting[ids] = False
         self.remaining[ids] = 0
         self.force[ids] = 0.0
         self.window[ids] = 1
@@ -84,8 +91,8 @@ class Pushes:
     _STATE = ("remaining", "force", "window", "due", "started")
 
     def state_dict(self) -> dict[str, np.ndarray]:
-        """The pushes in progress and to come."""
-        return {name: getattr(self, name).copy() for name in self._STATE}
+        """The pushes in progress and to come, and which acted in the last step."""
+        return {name: getattr(self, name).copy() for name in (*self._STATE, "acting")}
 
     def load_state_dict(self, state: Mapping[str, np.ndarray]) -> None:
         """Restore :meth:`state_dict`."""
@@ -96,3 +103,7 @@ class Pushes:
             if np.shape(state[name]) != current.shape:
                 raise ValueError(f"size mismatch for pushes.{name}: {np.shape(state[name])} vs {current.shape}")
             setattr(self, name, np.array(state[name], dtype=current.dtype))
+        acting = state.get("acting")  # a checkpoint from before the privileged critic has none: no push acted
+        if acting is not None and np.shape(acting) != self.acting.shape:
+            raise ValueError(f"size mismatch for pushes.acting: {np.shape(acting)} vs {self.acting.shape}")
+        self.acting = np.zeros_like(self.acting) if acting is None else np.array(acting, dtype=bool)

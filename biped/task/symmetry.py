@@ -13,6 +13,9 @@ joints, targets, actions    left ↔ right
 ``footsteps``               each (x, y, θ) → (x, −y, −θ)
 ``phase``                   (sin, cos) → (−sin, −cos): half a period later
 ``foot_height_targets``     left ↔ right
+the critic's blocks         ``true_lin_vel``, ``push_force`` as ``trunk_lin_vel``; ``true_ang_vel`` as
+                            ``trunk_ang_vel``; ``model_params`` keep all but the CoM offset's y;
+                            ``ground_lateral`` left ↔ right (``biped.task.privileged``)
 ==========================  ===========================================================================
 
 :func:`mirror_maps` builds the maps as index permutations with signs, :math:`(M x)_i = s_i \, x_{p_i}`,
@@ -34,9 +37,15 @@ _SIGNS: dict[str, tuple[float, ...]] = {
     "trunk_target_pos": (1.0, -1.0, 1.0),
     "command": (1.0, -1.0, -1.0),
     "phase": (-1.0, -1.0),
+    "true_lin_vel": (1.0, -1.0, 1.0),
+    "true_ang_vel": (-1.0, 1.0, -1.0),
+    "push_force": (1.0, -1.0, 1.0),
+    "model_params": (1.0, 1.0, 1.0, 1.0, 1.0, -1.0, 1.0),  # friction, mass, kp, strength; CoM offset (x, y, z)
+    "ground_sagittal": (1.0, 1.0),
+    "obs_delay": (1.0,),
 }
 #: Blocks whose two halves are the left and right legs (or feet): mirrored by swapping them.
-_SWAPPED = ("joint_pos", "joint_vel", "joint_targets", "foot_height_targets")
+_SWAPPED = ("joint_pos", "joint_vel", "joint_targets", "foot_height_targets", "ground_lateral")
 
 
 def swap_halves(n: int) -> np.ndarray:

@@ -49,6 +49,8 @@ class TaskEnv:
     def __init__(self, task: OmniWalkTask, num_levels: int = 6) -> None:
         self.task = task
         self.num_envs, self.obs_dim, self.action_dim = task.num_envs, task.obs_dim, task.action_dim
+        #: the actor's prefix of the observation; the rest is the critic's privileged blocks (``biped.task.privileged``)
+        self.actor_obs_dim = task.actor_obs_dim
         self.reward_terms = task.reward_terms
         self.num_levels = num_levels
         task.command_sampler = self._resampled_commands

@@ -39,6 +39,7 @@ from biped.task.commands import level_commands, sample_commands
 from biped.task.config import TaskConfig, default_config
 from biped.task.observation import flatten, observation_layout, observation_terms
 from biped.task.path import advance_path, limit_path_lag
+from biped.task.privileged import PrivilegedObservation, actor_obs_dim
 from biped.task.pushes import Pushes
 from biped.task.readout import Sensed, SensorReadout
 from biped.task.rewards import REWARDS, RewardInputs, reward_terms
@@ -103,6 +104,10 @@ class OmniWalkTask:
                               push_body=base.body("trunk").id if self.pushes.enabled else None)
         self.sensing = Sensing(cfg.observation, cfg.velocity_estimate_tau, cfg.velocity_estimate_noise, dr,
                                cfg.num_envs, spec.control_dt, self.rng)
+        #: the critic's privileged blocks after the actor's observation (None: the critic sees the actor's)
+        self.privileged = (PrivilegedObservation(base, models, self.terrain, self.pushes, self.sensing,
+                                                 robot.dims.length_scale)
+                           if cfg.critic_observation == "privileged" else None)
         self.model = base
         self.num_envs = n = cfg.num_envs
         self.action_dim = spec.num_joints
@@ -137,8 +142,12 @@ class OmniWalkTask:
         self.timings = {"physics": 0.0, "task": 0.0, "reset": 0.0}
         self._stepping: dict[tuple[int, int], tuple[np.ndarray, Any]] = {}  # rows started, not yet finished
         obs = self.reset()
-        self.obs_layout = observation_layout(self.sensing.kept(self._observation_terms(self.state)))
+        actor = self.sensing.kept(self._observation_terms(self.state))
+        #: the observation's blocks: the actor's, then the critic's privileged ones (if any)
+        self.obs_layout = observation_layout({**actor, **self._privileged_terms(self.state, ALL_ROWS)})
         self.obs_dim = obs.shape[1]
+        #: the actor's prefix of the observation: what the sensors give, the exported policy's input
+        self.actor_obs_dim = actor_obs_dim(self.obs_layout)
 
     # -- state ----------------------------------------------------------------------------------------
     @property
@@ -164,10 +173,19 @@ class OmniWalkTask:
         """``(N, obs_dim)`` float32 copy of what the robots observe now (their last step's or reset's)."""
         return self._obs.copy()
 
+    def _privileged_terms(self, state: TaskState, rows: slice | np.ndarray) -> dict[str, np.ndarray]:
+        """The critic's privileged blocks of the robots ``rows`` (``biped.task.privileged``; {} without them)."""
+        return {} if self.privileged is None else self.privileged.terms(state, rows)
+
     def _observe(self, state: TaskState, rows: slice | np.ndarray, reset: bool) -> np.ndarray:
-        """What the robots ``rows`` in ``state`` observe: their sensors' report (``biped.task.sensing``), flat."""
-        obs = flatten(self.sensing.blocks(self._observation_terms(state), rows, reset))
-        return self.sensing.delayed(obs, rows, reset)
+        """What the robots ``rows`` in ``state`` observe, flat: their sensors' report, then any privileged blocks.
+
+        The report is ``biped.task.sensing``'s (noise, latency); the critic's blocks are exact and undelayed.
+        """
+        obs = self.sensing.delayed(flatten(self.sensing.blocks(self._observation_terms(state), rows, reset)), rows,
+                                   reset)
+        privileged = self._privileged_terms(state, rows)
+        return np.concatenate([obs, flatten(privileged)], axis=1) if privileged else obs
 
     # -- commands and initial states ------------------------------------------------------------------
     def sample_commands(self, n: int, rng: np.random.Generator | None = None) -> np.ndarray:
