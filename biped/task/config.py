@@ -65,6 +65,8 @@ class TaskConfig:
         include_joint_targets: add ``q_tar`` to the observation (the increments of Eq. 19 need it).
         observation: the actor's observation preset (``biped.task.sensing.OBSERVATION_PRESETS``): ``"paper"``
             (exact trunk velocity), ``"measurable"`` (a modelled velocity estimate) or ``"proprioceptive"``.
+        observation_history: past reports the actor gets after the current one (``biped.task.history``): 0 for
+            none, ``H`` for the last ``H`` steps' (noised and delayed, as they came).
         critic_observation: what the critic sees beside the actor's observation
             (``biped.task.privileged.CRITIC_OBSERVATIONS``): ``"actor"`` (nothing more) or ``"privileged"``
             (the simulator's truth appended: exact velocities, the push, the model's factors, the ground
@@ -108,6 +110,7 @@ class TaskConfig:
     reset_velocity_noise: float = 0.05
     include_joint_targets: bool = True
     observation: str = "paper"
+    observation_history: int = 0
     critic_observation: str = "actor"
     velocity_estimate_tau: float = 0.05
     velocity_estimate_noise: float = 0.15
@@ -127,6 +130,7 @@ class TaskConfig:
         "nthread": AT_LEAST_ONE,
         "action_scale": Bound(0.0, 1.0, low_open=True),  # [rad per policy step]; 1 rad in 20 ms is already absurd
         "command_resample_steps": NON_NEGATIVE,
+        "observation_history": Bound(0, 50),
         "completion_tolerance": POSITIVE,
         "max_path_lag": POSITIVE,
         "min_trunk_height": NON_NEGATIVE,

@@ -13,6 +13,7 @@ joints, targets, actions    left ↔ right
 ``footsteps``               each (x, y, θ) → (x, −y, −θ)
 ``phase``                   (sin, cos) → (−sin, −cos): half a period later
 ``foot_height_targets``     left ↔ right
+``NAME@-k`` (the past)      as ``NAME`` (``biped.task.history``)
 the critic's blocks         ``true_lin_vel``, ``push_force`` as ``trunk_lin_vel``; ``true_ang_vel`` as
                             ``trunk_ang_vel``; ``model_params`` keep all but the CoM offset's y;
                             ``ground_lateral`` left ↔ right (``biped.task.privileged``)
@@ -28,6 +29,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 
 import numpy as np
+
+from biped.task.history import past_block
 
 #: Sign of each component of a block under the mirror (blocks of joints are swapped instead).
 _SIGNS: dict[str, tuple[float, ...]] = {
@@ -64,7 +67,8 @@ def mirror_maps(obs_layout: Mapping[str, slice], action_dim: int) -> tuple[np.nd
     """
     size = max(s.stop for s in obs_layout.values())
     index, sign = np.arange(size), np.ones(size)
-    for name, block in obs_layout.items():
+    for full_name, block in obs_layout.items():
+        name = past_block(full_name)  # a past report's block is mirrored as the current one
         width = block.stop - block.start
         if name in _SIGNS:
             sign[block] = _SIGNS[name]
@@ -73,5 +77,5 @@ def mirror_maps(obs_layout: Mapping[str, slice], action_dim: int) -> tuple[np.nd
         elif name == "footsteps":
             sign[block] = np.tile([1.0, -1.0, -1.0], width // 3)
         else:
-            raise ValueError(f"mirror: no reflection known for observation block '{name}'")
+            raise ValueError(f"mirror: no reflection known for observation block '{full_name}'")
     return index, sign, swap_halves(action_dim), np.ones(action_dim)

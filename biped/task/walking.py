@@ -37,6 +37,7 @@ from biped.sim.batched import BatchedSim
 from biped.sim.randomization import delays, randomized_models
 from biped.task.commands import level_commands, sample_commands
 from biped.task.config import TaskConfig, default_config
+from biped.task.history import ObservationHistory, history_layout
 from biped.task.observation import flatten, observation_layout, observation_terms
 from biped.task.path import advance_path, limit_path_lag
 from biped.task.privileged import PrivilegedObservation, actor_obs_dim
@@ -104,6 +105,8 @@ class OmniWalkTask:
                               push_body=base.body("trunk").id if self.pushes.enabled else None)
         self.sensing = Sensing(cfg.observation, cfg.velocity_estimate_tau, cfg.velocity_estimate_noise, dr,
                                cfg.num_envs, spec.control_dt, self.rng)
+        #: the actor's past reports, stacked after its current one (``biped.task.history``)
+        self.history = ObservationHistory(cfg.num_envs, cfg.observation_history)
         #: the critic's privileged blocks after the actor's observation (None: the critic sees the actor's)
         self.privileged = (PrivilegedObservation(base, models, self.terrain, self.pushes, self.sensing,
                                                  robot.dims.length_scale)
@@ -142,9 +145,12 @@ class OmniWalkTask:
         self.timings = {"physics": 0.0, "task": 0.0, "reset": 0.0}
         self._stepping: dict[tuple[int, int], tuple[np.ndarray, Any]] = {}  # rows started, not yet finished
         obs = self.reset()
-        actor = self.sensing.kept(self._observation_terms(self.state))
-        #: the observation's blocks: the actor's, then the critic's privileged ones (if any)
-        self.obs_layout = observation_layout({**actor, **self._privileged_terms(self.state, ALL_ROWS)})
+        actor = history_layout(observation_layout(self.sensing.kept(self._observation_terms(self.state))),
+                               cfg.observation_history)
+        end = max(block.stop for block in actor.values())
+        privileged = observation_layout(self._privileged_terms(self.state, ALL_ROWS))
+        #: the observation's blocks: the actor's report and its past, then the critic's privileged ones (if any)
+        self.obs_layout = {**actor, **{k: slice(v.start + end, v.stop + end) for k, v in privileged.items()}}
         self.obs_dim = obs.shape[1]
         #: the actor's prefix of the observation: what the sensors give, the exported policy's input
         self.actor_obs_dim = actor_obs_dim(self.obs_layout)
@@ -178,12 +184,14 @@ class OmniWalkTask:
         return {} if self.privileged is None else self.privileged.terms(state, rows)
 
     def _observe(self, state: TaskState, rows: slice | np.ndarray, reset: bool) -> np.ndarray:
-        """What the robots ``rows`` in ``state`` observe, flat: their sensors' report, then any privileged blocks.
+        """What the robots ``rows`` in ``state`` observe, flat: the report and its past, then any privileged blocks.
 
-        The report is ``biped.task.sensing``'s (noise, latency); the critic's blocks are exact and undelayed.
+        The report is ``biped.task.sensing``'s (noise, latency), its past ``biped.task.history``'s; the critic's
+        blocks are exact and undelayed.
         """
-        obs = self.sensing.delayed(flatten(self.sensing.blocks(self._observation_terms(state), rows, reset)), rows,
-                                   reset)
+        report = self.sensing.delayed(flatten(self.sensing.blocks(self._observation_terms(state), rows, reset)),
+                                      rows, reset)
+        obs = self.history.stacked(report, rows, reset)
         privileged = self._privileged_terms(state, rows)
         return np.concatenate([obs, flatten(privileged)], axis=1) if privileged else obs
 
@@ -471,6 +479,7 @@ class OmniWalkTask:
             "rng": self.rng.bit_generator.state,
             "pushes": self.pushes.state_dict(),
             "sensing": self.sensing.state_dict(),
+            "history": self.history.state_dict(),
             **{name: getattr(self, name).copy() for name in self._STATE_ARRAYS},
         }
 
@@ -490,6 +499,7 @@ class OmniWalkTask:
             setattr(self, name, np.array(state[name], dtype=current.dtype))
         self.pushes.load_state_dict(state["pushes"])
         self.sensing.load_state_dict(state["sensing"])
+        self.history.load_state_dict(state.get("history"))  # none in a checkpoint from before the history
         self.terrain.follow(self.sim.qpos[:, :2], force=True)
         self._state = self._compute_state()
 
