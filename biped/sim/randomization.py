@@ -50,6 +50,8 @@ class DomainRandomizationConfig:
         push_phase: when within each ``push_interval_steps`` window after the first a push starts: ``"random"``
             (a uniform step of the window, drawn per push) or ``"switch"`` (its end, where the evaluation's
             commands switch; ``biped.task.pushes``).
+        push_ramp_steps: a push curriculum: over each robot's first this many policy steps the largest push
+            grows linearly from ``push_force``'s low to its high (0: the whole range from the start).
         action_delay_steps: range of each robot's action delay [policy steps] (its targets arrive this late).
         observation_delay_steps: range of each robot's observation delay [policy steps].
         noise_trunk_rpy ... noise_footsteps: standard deviation of the Gaussian noise on each observation
@@ -68,6 +70,7 @@ class DomainRandomizationConfig:
     push_duration: float = 0.1
     push_direction: float | None = None
     push_phase: str = "random"
+    push_ramp_steps: int = 0
     action_delay_steps: tuple[int, int] = (0, 1)
     observation_delay_steps: tuple[int, int] = (0, 0)
     noise_trunk_rpy: float = 0.01
@@ -81,7 +84,8 @@ class DomainRandomizationConfig:
     BOUNDS: ClassVar[dict[str, Bound]] = {
         "friction_scale": POSITIVE, "mass_scale": POSITIVE, "trunk_mass_scale": POSITIVE, "kp_scale": POSITIVE,
         "motor_strength": POSITIVE, "trunk_com_offset": Bound(0.0, 0.2), "push_interval_steps": NON_NEGATIVE,
-        "push_force": Bound(0.0, 10_000.0), "push_duration": Bound(0.0, 10.0, low_open=True),
+        "push_ramp_steps": NON_NEGATIVE, "push_force": Bound(0.0, 10_000.0),
+        "push_duration": Bound(0.0, 10.0, low_open=True),
         "push_direction": Bound(-10.0, 10.0), "action_delay_steps": Bound(0, 50),
         "observation_delay_steps": Bound(0, 50),
         **{f"noise_{block}": Bound(0.0, 10.0) for block in NOISY_BLOCKS},
@@ -176,9 +180,13 @@ def delays(num_envs: int, rng: np.random.Generator, steps: tuple[int, int], enab
     return rng.integers(steps[0], steps[1] + 1, size=num_envs)
 
 
-def push_forces(num_envs: int, rng: np.random.Generator, cfg: DomainRandomizationConfig) -> np.ndarray:
-    """``(N, 3)`` world-frame forces [N] of a push event: horizontal, magnitude and direction from ``cfg``."""
-    magnitude = rng.uniform(*cfg.push_force, size=num_envs)
+def push_forces(num_envs: int, rng: np.random.Generator, cfg: DomainRandomizationConfig,
+                high: np.ndarray | None = None) -> np.ndarray:
+    """``(N, 3)`` world-frame forces [N] of a push event: horizontal, magnitude and direction from ``cfg``.
+
+    ``high``: ``(N,)`` each push's largest magnitude in place of ``push_force``'s high (a push curriculum).
+    """
+    magnitude = rng.uniform(cfg.push_force[0], cfg.push_force[1] if high is None else high, size=num_envs)
     if cfg.push_direction is None:
         angle = rng.uniform(-np.pi, np.pi, size=num_envs)
     else:

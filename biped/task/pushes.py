@@ -13,7 +13,14 @@ command (``DomainRandomizationConfig.push_phase``). A push that falls due at the
 starts with the next step's first physics substep and lasts ``round(push_duration / dt)`` substeps, across
 as many policy steps as it takes; the simulator applies it through ``xfrc_applied``
 (``BatchedSim(push_body=...)``). Magnitude and direction are drawn per push from
-``DomainRandomizationConfig`` (``push_force``, ``push_direction``). :attr:`Pushes.started` counts the pushes
+``DomainRandomizationConfig`` (``push_force``, ``push_direction``); with ``push_ramp_steps = R`` the largest
+magnitude grows with each robot's policy steps ``n`` taken so far (a push curriculum),
+
+.. math::
+
+    F_{max}(n) = F_{low} + (F_{high} - F_{low}) \min(1, n / R).
+
+:attr:`Pushes.started` counts the pushes
 each robot received, from the step they first act in: a robot that falls before a window's push is never
 pushed in it, and a push due after an episode's last step never acts.
 """
@@ -41,6 +48,7 @@ class Pushes:
         self.due = np.full(num_envs, -1, dtype=np.int64)  # the episode step it starts after (-1: not drawn)
         self.started = np.zeros(num_envs, dtype=np.int64)  # pushes that acted on each robot
         self.acting = np.zeros(num_envs, dtype=bool)  # a push acted during the robot's last step
+        self.steps = np.zeros(num_envs, dtype=np.int64)  # policy steps each robot took, over all its episodes
 
     def forces(self, rows: slice) -> np.ndarray | None:
         """``(n, substeps, 3)`` forces [N] for the next step of ``rows`` (None when pushes are off); advances them."""
@@ -65,16 +73,24 @@ class Pushes:
         """Start the pushes of ``rows`` that fall due after their ``episode_step`` (before it is advanced)."""
         if not self.enabled:
             return
+        self.steps[rows] += 1
         first = rows.indices(len(self.remaining))[0]
         undrawn = first + np.flatnonzero(self.due[rows] < 0)
         if len(undrawn):
             self._draw_due(undrawn, rng)
         due = first + np.flatnonzero(episode_step == self.due[rows])
         if len(due):
-            self.force[due] = push_forces(len(due), rng, self.cfg)
+            self.force[due] = push_forces(len(due), rng, self.cfg, self.largest(due))
             self.remaining[due] = self.duration
             self.window[due] += 1
             self._draw_due(due, rng)
+
+    def largest(self, ids: np.ndarray | slice) -> np.ndarray:
+        """``(n,)`` the largest push magnitude [N] robots ``ids`` may get now (:math:`F_{max}(n)`)."""
+        low, high = self.cfg.push_force
+        ramp = self.cfg.push_ramp_steps
+        progress = np.ones(len(self.steps[ids])) if ramp == 0 else np.minimum(1.0, self.steps[ids] / ramp)
+        return low + (high - low) * progress
 
     def acting_force(self, rows: slice | np.ndarray) -> np.ndarray:
         """``(n, 3)`` world-frame force [N] of the push that acted on ``rows`` during their last step (0: none)."""
@@ -89,10 +105,12 @@ class Pushes:
         self.due[ids] = -1
 
     _STATE = ("remaining", "force", "window", "due", "started")
+    #: state added since the first checkpoints (the privileged critic's push, the push curriculum's steps)
+    _LATER = ("acting", "steps")
 
     def state_dict(self) -> dict[str, np.ndarray]:
         """The pushes in progress and to come, and which acted in the last step."""
-        return {name: getattr(self, name).copy() for name in (*self._STATE, "acting")}
+        return {name: getattr(self, name).copy() for name in (*self._STATE, *self._LATER)}
 
     def load_state_dict(self, state: Mapping[str, np.ndarray]) -> None:
         """Restore :meth:`state_dict`."""
@@ -103,7 +121,8 @@ class Pushes:
             if np.shape(state[name]) != current.shape:
                 raise ValueError(f"size mismatch for pushes.{name}: {np.shape(state[name])} vs {current.shape}")
             setattr(self, name, np.array(state[name], dtype=current.dtype))
-        acting = state.get("acting")  # a checkpoint from before the privileged critic has none: no push acted
-        if acting is not None and np.shape(acting) != self.acting.shape:
-            raise ValueError(f"size mismatch for pushes.acting: {np.shape(acting)} vs {self.acting.shape}")
-        self.acting = np.zeros_like(self.acting) if acting is None else np.array(acting, dtype=bool)
+        for name in self._LATER:  # a checkpoint from before them has none: no push acted, no step counted
+            current, value = getattr(self, name), state.get(name)
+            if value is not None and np.shape(value) != current.shape:
+                raise ValueError(f"size mismatch for pushes.{name}: {np.shape(value)} vs {current.shape}")
+            setattr(self, name, np.zeros_like(current) if value is None else np.array(value, dtype=current.dtype))
