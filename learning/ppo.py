@@ -19,6 +19,7 @@ import torch
 from learning.networks import CRITIC_DTYPES, ActorCritic, DeterministicPolicy, check_actor_obs_dim, critic_hidden_dtype
 from learning.protocols import mean_action_rows
 from learning.storage import RolloutStorage
+from learning.symmetry import mirror_tensors, symmetry_loss
 from learning.validation import check_finite, check_int
 
 
@@ -191,7 +192,8 @@ class PPO:
             raise ValueError(f"PPOConfig.mean_action_envs = {cfg.mean_action_envs} of {num_envs} envs leaves fewer "
                              f"transitions to learn from than num_minibatches = {cfg.num_minibatches}")
         self.device = pick_device(device)
-        self.mirror = None if cfg.symmetry_coef == 0.0 else self._mirror_tensors(mirror, obs_dim, action_dim)
+        self.mirror = None if cfg.symmetry_coef == 0.0 else mirror_tensors(mirror, obs_dim, action_dim, self.device,
+                                                                                  "PPOConfig")
         torch.manual_seed(seed)
         torch.set_flush_denormal(True)  # denormal gradients slow CPU updates several-fold
         self.model = ActorCritic(obs_dim, action_dim, cfg.hidden, cfg.init_std,
@@ -214,30 +216,6 @@ class PPO:
             self._launched = False  # an update has run: from then on the two models differ
         else:
             self.behaviour, self.update_generator = self.model, self.generator
-
-    def _mirror_tensors(self, mirror: tuple[np.ndarray, ...] | None, obs_dim: int,
-                        action_dim: int) -> tuple[torch.Tensor, ...]:
-        """The mirror maps as tensors, checked: permutations of the right sizes with signs ±1."""
-        if mirror is None:
-            raise ValueError("PPOConfig.symmetry_coef > 0 needs the env's mirror maps (PPO(mirror=...))")
-        obs_index, obs_sign, action_index, action_sign = (np.asarray(m) for m in mirror)
-        for name, index, sign, n in (("observation", obs_index, obs_sign, obs_dim),
-                                     ("action", action_index, action_sign, action_dim)):
-            if sorted(index.tolist()) != list(range(n)) or sign.shape != (n,) or not np.all(np.abs(sign) == 1.0):
-                raise ValueError(f"PPO: the {name} mirror must be a permutation of {n} entries with signs ±1")
-        return (torch.as_tensor(obs_index, dtype=torch.long, device=self.device),
-                torch.as_tensor(obs_sign, dtype=torch.float32, device=self.device),
-                torch.as_tensor(action_index, dtype=torch.long, device=self.device),
-                torch.as_tensor(action_sign, dtype=torch.float32, device=self.device))
-
-    def _symmetry_loss(self, normalized_obs: torch.Tensor, mu: torch.Tensor) -> torch.Tensor:
-        r"""``mean |μ(M_o s) − M_a μ(s)|²`` at the raw states behind normalised observations (both sides learn)."""
-        assert self.mirror is not None
-        obs_index, obs_sign, action_index, action_sign = self.mirror
-        normalizer = self.model.normalizer
-        raw = normalizer.denormalize(normalized_obs)
-        mirrored = normalizer(raw[:, obs_index] * obs_sign)
-        return ((self.model.actor.mu(mirrored) - mu[:, action_index] * action_sign) ** 2).mean()
 
     # -- acting -----------------------------------------------------------------------------------------
     def _tensor(self, x: np.ndarray) -> torch.Tensor:
@@ -374,7 +352,8 @@ class PPO:
             value_loss = clipped_value_loss(values, batch.values, batch.returns, cfg.clip)
             loss = surrogate + cfg.value_coef * value_loss - cfg.entropy_coef * entropy
             if self.mirror is not None:
-                symmetry = self._symmetry_loss(batch.obs, dist.mean)
+                symmetry = symmetry_loss(self.model.actor.mu, self.model.normalizer, batch.obs, dist.mean,
+                                         self.mirror)
                 loss = loss + cfg.symmetry_coef * symmetry
                 sums["symmetry"] += float(symmetry.detach())
             self.optimizer.zero_grad()

@@ -111,7 +111,7 @@ def build(spec: AlgorithmSpec, obs_dim: int, action_dim: int, num_envs: int, see
           actor_obs_dim: int | None = None) -> tuple[Learner, list[EpisodePart]]:
     """Build the learner and the parts of ``spec``.
 
-    ``num_initial_states``: the env's start bank size; ``mirror``: the env's mirror maps (PPO's symmetry loss);
+    ``num_initial_states``: the env's start bank size; ``mirror``: the env's mirror maps (the learners' symmetry loss);
     ``actor_obs_dim``: the env's actor prefix of the observation (an asymmetric critic; None: all of it).
     """
     cfg = learner_config(spec, learner_overrides)
@@ -119,7 +119,8 @@ def build(spec: AlgorithmSpec, obs_dim: int, action_dim: int, num_envs: int, see
         learner: Learner = PPO(obs_dim, action_dim, num_envs, cfg, seed=seed, device=device, mirror=mirror,
                                actor_obs_dim=actor_obs_dim)
     elif spec.learner == "sac":
-        learner = SAC(obs_dim, action_dim, num_envs, cfg, seed=seed, device=device, actor_obs_dim=actor_obs_dim)
+        learner = SAC(obs_dim, action_dim, num_envs, cfg, seed=seed, device=device, actor_obs_dim=actor_obs_dim,
+                      mirror=mirror)
     else:  # pragma: no cover - guarded by the registry
         raise ValueError(f"unknown learner '{spec.learner}'")
     options = dict(part_options or {})

@@ -32,6 +32,7 @@ from learning.protocols import mean_action_rows
 from learning.replay import HeteroReplay, HeteroReplayConfig, UniformReplay, UniformReplayConfig
 from learning.sac_config import REPLAY_KINDS, SACConfig
 from learning.squashed_gaussian import SquashedGaussianActor, SquashedMeanPolicy, squashed_gaussian_sample
+from learning.symmetry import mirror_tensors, symmetry_loss
 
 __all__ = ["REPLAY_KINDS", "SAC", "SACConfig", "alpha_loss", "soft_q_target"]
 
@@ -72,15 +73,19 @@ class SAC:
             ``cfg.replay`` names, its filter unit sized to one round.
         actor_obs_dim: the actor's prefix of the observation (None: all of it); the critics read it all
             (an asymmetric critic), and the exported policy takes the prefix alone.
+        mirror: ``(obs_index, obs_sign, action_index, action_sign)``: the env's mirror (needed when
+            ``cfg.symmetry_coef`` > 0, :mod:`learning.symmetry`).
     """
 
     name = "sac"
 
     def __init__(self, obs_dim: int, action_dim: int, num_envs: int, cfg: SACConfig | None = None, seed: int = 0,
                  device: str | None = None, replay: HeteroReplay | UniformReplay | None = None,
-                 actor_obs_dim: int | None = None) -> None:
+                 actor_obs_dim: int | None = None, mirror: tuple[np.ndarray, ...] | None = None) -> None:
         self.cfg = cfg = cfg or SACConfig()
         self.device = pick_device(device)
+        self.mirror = (None if cfg.symmetry_coef == 0.0
+                       else mirror_tensors(mirror, obs_dim, action_dim, self.device, "SACConfig"))
         self.num_envs, self.obs_dim, self.action_dim = num_envs, obs_dim, action_dim
         torch.manual_seed(seed)
         torch.set_flush_denormal(True)  # denormal gradients slow CPU updates several-fold
@@ -271,6 +276,11 @@ class SAC:
         action, log_prob = squashed_gaussian_sample(mu, log_std, noise, self.actor.bound)
         q1_pi, q2_pi = self.critic(obs, action)
         actor_loss = (alpha * log_prob - torch.min(q1_pi, q2_pi)).mean()
+        stats = {}
+        if self.mirror is not None:
+            symmetry = symmetry_loss(lambda z: self.actor(z)[0], self.normalizer, obs, mu, self.mirror)
+            actor_loss = actor_loss + self.cfg.symmetry_coef * symmetry
+            stats["loss/symmetry"] = symmetry.detach()
         self.actor_optimizer.zero_grad(set_to_none=True)
         actor_loss.backward()
         self.actor_optimizer.step()
@@ -283,7 +293,7 @@ class SAC:
             self.alpha_optimizer.step()
         else:
             a_loss = torch.full((), math.nan)
-        return {"loss/actor": actor_loss.detach(), "loss/alpha": a_loss.detach(),
+        return {**stats, "loss/actor": actor_loss.detach(), "loss/alpha": a_loss.detach(),
                 "policy/entropy": -log_prob.detach().mean(), "policy/std": log_std.detach().exp().mean()}
 
     def _gradient_step(self, index: int) -> dict[str, torch.Tensor]:

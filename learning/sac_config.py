@@ -62,6 +62,8 @@ class SACConfig:
         mean_action_envs: the last this many envs act with the mean action ``b · tanh(μ)`` (after the
             warm-up) and are stored like the others; the runner marks their episodes ``mean_action``
             so that the curriculum's gate judges the policy, not its exploration noise.
+        symmetry_coef: weight of the mirror loss on the actor's pre-squash mean (0: none;
+            :mod:`learning.symmetry`, as PPO's); it needs the env's mirror maps.
     """
 
     num_steps: int = 512
@@ -92,6 +94,7 @@ class SACConfig:
     action_bound: float | tuple[float, ...] = 1.0
     init_std: float | None = None
     mean_action_envs: int = 0
+    symmetry_coef: float = 0.0
 
     def __post_init__(self) -> None:
         check_finite(self)
@@ -117,6 +120,8 @@ class SACConfig:
         if self.init_std is not None and not 0.0 < self.init_std <= 1.0:
             raise ValueError(f"SACConfig.init_std must be in (0, 1] or None, got {self.init_std!r}")
         check_int("SACConfig", "mean_action_envs", self.mean_action_envs, 0)
+        if self.symmetry_coef < 0:
+            raise ValueError(f"SACConfig.symmetry_coef must be >= 0, got {self.symmetry_coef!r}")
         if self.warmup_steps < 0:
             raise ValueError(f"SACConfig.warmup_steps must be >= 0, got {self.warmup_steps!r}")
         if self.update_threads is not None and self.update_threads < 1:

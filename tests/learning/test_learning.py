@@ -20,6 +20,7 @@ from learning.ppo import (
 )
 from learning.runner import Runner, RunnerConfig
 from learning.storage import gae
+from learning.symmetry import symmetry_loss
 from tests.learning.toy_env import PointTargetEnv, evaluate
 
 
@@ -348,7 +349,7 @@ def test_symmetry_loss_by_hand():
     torch.testing.assert_close(ppo.model.normalizer.denormalize(z), raw)
     mu = ppo.model.policy_mean(raw)
     expected = ((ppo.model.policy_mean(-raw) - (-mu)) ** 2).mean()
-    torch.testing.assert_close(ppo._symmetry_loss(z, mu), expected)
+    torch.testing.assert_close(symmetry_loss(ppo.model.actor.mu, ppo.model.normalizer, z, mu, ppo.mirror), expected)
 
 
 def test_symmetry_loss_makes_the_policy_symmetric(tmp_path):

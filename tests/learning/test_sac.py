@@ -258,3 +258,27 @@ def test_onnx_export_matches_torch(tmp_path):
     with torch.no_grad():
         np.testing.assert_allclose(policy(torch.from_numpy(obs)).numpy(), sac.act_inference(obs), rtol=1e-6)
     assert next(sac.actor.parameters()).device == sac.device  # exporting leaves the learner where it was
+
+
+#: The point task's mirror: x -> -x and target -> -target, action -> -action.
+_POINT_MIRROR = (np.array([0, 1]), np.array([-1.0, -1.0]), np.array([0]), np.array([-1.0]))
+
+
+def test_the_symmetry_loss_makes_sacs_policy_symmetric(tmp_path):
+    def asymmetry(coef):
+        env = PointTargetEnv(16, seed=0)
+        cfg = SACConfig(hidden=(64, 64), num_steps=25, batch_size=256, utd_ratio=8.0, learning_rate=1e-3,
+                        replay_capacity=20_000, warmup_steps=25, symmetry_coef=coef)
+        sac = SAC(2, 1, 16, cfg, seed=0, mirror=_POINT_MIRROR)
+        last = Runner(env, sac, [], RunnerConfig(16 * 25 * 12, checkpoint_every=1000, progress=False),
+                      tmp_path / str(coef), {}).train()
+        obs = np.random.default_rng(1).uniform(-1, 1, size=(256, 2)).astype(np.float32)
+        return float(np.abs(sac.act_inference(obs) + sac.act_inference(-obs)).mean()), last
+
+    (without, stats_without), (with_loss, stats) = asymmetry(0.0), asymmetry(10.0)
+    assert with_loss < 0.3 * without, (with_loss, without)
+    assert stats["last"]["loss/symmetry"] < 0.01 and "loss/symmetry" not in stats_without["last"]
+    with pytest.raises(ValueError, match="SACConfig.symmetry_coef > 0 needs the env's mirror"):
+        SAC(2, 1, 4, SACConfig(symmetry_coef=0.5))
+    with pytest.raises(ValueError, match="symmetry_coef must be >= 0"):
+        SACConfig(symmetry_coef=-1.0)
