@@ -66,7 +66,8 @@ class TerrainConfig:
         kind: one of :data:`TERRAIN_KINDS` or ``"mixed"``.
         slope_deg: range of the slope angle [deg] (drawn per robot).
         slope_direction: direction of ascent in the world frame [rad]; None: uniform per robot.
-        step_height: height of the raised squares of ``steps`` [m].
+        step_height: height of the raised squares of ``steps`` [m]; with ``step_height_min``, the largest.
+        step_height_min: draw each ``steps`` robot's height uniform in [this, ``step_height``] [m] (None: fixed).
         tile: side of a ``steps`` square [m].
         rough_height: largest height of a ``rough`` square [m].
         rough_tile: side of a ``rough`` square [m].
@@ -76,12 +77,14 @@ class TerrainConfig:
     slope_deg: tuple[float, float] = (5.0, 5.0)
     slope_direction: float | None = 0.0
     step_height: float = 0.02
+    step_height_min: float | None = None
     tile: float = 1.0
     rough_height: float = 0.02
     rough_tile: float = 0.25
 
     BOUNDS: ClassVar[dict[str, Bound]] = {
         "slope_deg": Bound(0.0, 30.0), "slope_direction": Bound(-10.0, 10.0), "step_height": Bound(0.0, 0.5),
+        "step_height_min": Bound(0.0, 0.5),
         "tile": Bound(0.05, 10.0), "rough_height": Bound(0.0, 0.5), "rough_tile": Bound(0.05, 10.0),
     }
     #: Keys of configs written before the terrain was exact geometry (the heightfield's size and cells): read
@@ -94,6 +97,9 @@ class TerrainConfig:
             raise ValueError(f"TerrainConfig.kind must be one of {(*TERRAIN_KINDS, 'mixed')}, got {self.kind!r}")
         if self.slope_deg[0] > self.slope_deg[1]:
             raise ValueError(f"TerrainConfig.slope_deg must satisfy low <= high, got {self.slope_deg}")
+        if self.step_height_min is not None and self.step_height_min > self.step_height:
+            raise ValueError(f"TerrainConfig.step_height_min must be <= step_height = {self.step_height}, "
+                             f"got {self.step_height_min}")
 
     def tiled_kinds(self) -> tuple[str, ...]:
         """The tiled kinds (:data:`TILED`) a scene of this config needs tiles for."""
@@ -165,6 +171,7 @@ class Terrain:
         kind = TERRAIN_KINDS.index(cfg.kind) if cfg.kind != "mixed" else -1
         self.kinds = rng.integers(0, len(TERRAIN_KINDS), num_envs) if kind < 0 else np.full(num_envs, kind)
         self.slope = np.zeros((num_envs, 2))  # (θ [rad], φ [rad]) of the slope robots
+        self.step_heights = np.full(num_envs, cfg.step_height)  # [m], the steps robots' raised squares
         # [m], the rough robots' squares (none held unless the config has rough ground)
         self.rough = np.zeros((num_envs if "rough" in cfg.tiled_kinds() else 0, ROUGH_PERIOD, ROUGH_PERIOD))
         for i, k in enumerate(self.kinds):
@@ -172,6 +179,8 @@ class Terrain:
                 theta = np.deg2rad(rng.uniform(*cfg.slope_deg))
                 phi = rng.uniform(-np.pi, np.pi) if cfg.slope_direction is None else cfg.slope_direction
                 self.slope[i] = theta, phi
+            elif TERRAIN_KINDS[k] == "steps" and cfg.step_height_min is not None:
+                self.step_heights[i] = rng.uniform(cfg.step_height_min, cfg.step_height)
             elif TERRAIN_KINDS[k] == "rough":
                 self.rough[i] = rng.uniform(0.0, cfg.rough_height, size=(ROUGH_PERIOD, ROUGH_PERIOD))
         self._offsets = {kind: _patch(cfg, kind, reach)[1] for kind in cfg.tiled_kinds()}
@@ -188,7 +197,7 @@ class Terrain:
     def _square_heights(self, kind: str, ij: np.ndarray, rows: np.ndarray) -> np.ndarray:
         """Heights [m] of the squares ``ij`` (``(..., 2)`` integers) of ``kind``, of robots ``rows`` (broadcast)."""
         if kind == "steps":
-            return self.cfg.step_height * ((ij[..., 0] + ij[..., 1]) % 2)
+            return self.step_heights[rows] * ((ij[..., 0] + ij[..., 1]) % 2)
         return self.rough[rows, ij[..., 0] % ROUGH_PERIOD, ij[..., 1] % ROUGH_PERIOD]
 
     def height(self, p_world_xy: np.ndarray, rows: slice | np.ndarray = slice(None)) -> np.ndarray:

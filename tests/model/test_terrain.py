@@ -62,6 +62,20 @@ def test_steps_are_a_checkerboard_with_the_origin_square_at_zero_and_vertical_ed
     np.testing.assert_allclose(heights, [0.0, 0.02, 0.0, 0.02, 0.0, 0.0, 0.02])
 
 
+def test_a_step_height_range_draws_each_robots_height_and_the_tiles_take_it():
+    terrain, models = _terrain(n=4, seed=2, kind="steps", step_height=0.04, step_height_min=0.0, tile=1.0)
+    h = terrain.step_heights
+    assert (h >= 0.0).all() and (h <= 0.04).all() and len(np.unique(h)) == 4
+    raised = np.tile([[1.0, 0.0]], (4, 1))  # a raised square of the checkerboard, for each robot
+    np.testing.assert_allclose(terrain.height(raised), h)
+    for i, model in enumerate(models):  # what MuJoCo collides with: each robot's own height
+        np.testing.assert_allclose(_ray_heights(model, [(1.0, 0.0), (2.0, 0.0)]), [h[i], 0.0], atol=1e-9)
+    fixed, _ = _terrain(n=3, kind="steps", step_height=0.03)
+    np.testing.assert_allclose(fixed.step_heights, 0.03)
+    with pytest.raises(ValueError, match="step_height_min must be <= step_height"):
+        TerrainConfig(kind="steps", step_height=0.02, step_height_min=0.03)
+
+
 def test_rough_heights_lie_in_range_and_follow_the_seed():
     a, _ = _terrain(kind="rough", rough_height=0.03, seed=1)
     b, _ = _terrain(kind="rough", rough_height=0.03, seed=1)
