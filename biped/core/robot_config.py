@@ -51,7 +51,7 @@ OPTIONAL_ROLES = ("ankle_roll",)
 #: What happens to joints that are not leg joints: held at the standing pose by PD, or merged into the trunk.
 OTHER_JOINT_MODES = ("hold", "merge")
 _SIDES = ("left", "right")
-_KEYS = {"name", "urdf", "mjcf", "trunk", "imu", "feet", "legs", "stand", "gains", "other_joints"}
+_KEYS = {"name", "urdf", "mjcf", "trunk", "imu", "feet", "legs", "stand", "gains", "other_joints", "package_paths"}
 
 
 class RobotConfigError(ValueError):
@@ -76,6 +76,8 @@ class RobotConfig:
         kp: PD stiffness by role [N·m/rad].
         kd: PD damping by role [N·m·s/rad].
         other_joints: :data:`OTHER_JOINT_MODES`.
+        package_paths: Folders searched for the URDF's ``package://`` meshes before the URDF's own folder
+            and its parents (:mod:`biped.core.urdf_packages`).
     """
 
     name: str
@@ -91,6 +93,7 @@ class RobotConfig:
     kp: dict[str, float] = field(default_factory=dict)
     kd: dict[str, float] = field(default_factory=dict)
     other_joints: str = "hold"
+    package_paths: tuple[Path, ...] = ()
 
     @property
     def roles(self) -> tuple[str, ...]:
@@ -218,6 +221,13 @@ def load_robot(robot: str | Path) -> RobotConfig:
     other = data.get("other_joints", "hold")
     if other not in OTHER_JOINT_MODES:
         _fail(path, f"'other_joints' must be one of {', '.join(OTHER_JOINT_MODES)}, got {other!r}")
+    packages = data.get("package_paths", [])
+    if not isinstance(packages, list) or not all(isinstance(p, str) and p for p in packages):
+        _fail(path, f"'package_paths' must be a list of folders (relative to this file), got {packages!r}")
+    package_paths = tuple((path.parent / p).resolve() for p in packages)
+    missing_dirs = [str(p) for p in package_paths if not p.is_dir()]
+    if missing_dirs:
+        _fail(path, f"'package_paths' folder {missing_dirs[0]} not found")
     return RobotConfig(
         name=name,  # type: ignore[arg-type]
         path=path.resolve(),
@@ -232,4 +242,5 @@ def load_robot(robot: str | Path) -> RobotConfig:
         kp=kp_kd["kp"],
         kd=kp_kd["kd"],
         other_joints=other,
+        package_paths=package_paths,
     )

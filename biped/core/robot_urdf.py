@@ -17,18 +17,19 @@ the config's ...            becomes
 Joints that are not leg joints become fixed joints at their standing angle (``other_joints = "merge"``;
 their links' masses stay, fixed to their parents), or keep their type, renamed nowhere (``"hold"``).
 Other links or joints that already carry one of these names get the suffix ``_urdf``. Mesh file names are
-made absolute, so the working URDF can live in a cache folder.
+made absolute (``package://`` ones found as :mod:`biped.core.urdf_packages` says), so the working URDF can
+live in a cache folder.
 """
 
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
-from pathlib import Path
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
 from biped.core.robot_config import RobotConfig, RobotConfigError
+from biped.core.urdf_packages import resolve_mesh
 
 __all__ = ["foot_link_name", "working_urdf"]
 
@@ -103,8 +104,11 @@ def working_urdf(cfg: RobotConfig) -> str:
         link.set("name", link_names.get(name, name))
         for mesh in link.iter("mesh"):
             filename = mesh.get("filename", "")
-            if filename and "://" not in filename and not Path(filename).is_absolute():
-                mesh.set("filename", str((cfg.urdf.parent / filename).resolve()))
+            if filename:
+                try:
+                    mesh.set("filename", str(resolve_mesh(filename, cfg.urdf.parent, cfg.package_paths)))
+                except ValueError as err:
+                    raise RobotConfigError(f"{cfg.path}: {cfg.urdf.name}: {err}") from None
     for name, joint in joints.items():
         joint.set("name", joint_names.get(name, name))
         for tag in ("parent", "child"):
