@@ -29,7 +29,7 @@ import numpy as np
 
 from biped.core.io import cache_dir, one_line, read_json, save_json, write_atomic
 from biped.core.kinematics import pinocchio_to_mujoco
-from biped.core.robots import BUILTIN_ROBOT, Robot, check_same_robot, get_robot
+from biped.core.robots import BUILTIN_ROBOT, Robot, check_same_robot, get_robot, recorded_robot
 from reference.walk import WalkTrajectory, WalkValidation
 
 __all__ = [
@@ -147,14 +147,19 @@ class ReferenceDataset:
             ``footstep_sides``, ``footstep_offsets``, ``goal``, ``start``, ``validation``).
         meta: The JSON metadata.
         path: Directory it came from, if any.
+        robot: The robot it is for, as :func:`biped.core.robots.get_robot` takes it (the config path it was
+            loaded with; None: the one it records).
     """
 
     def __init__(
-        self, arrays: dict[str, np.ndarray], meta: dict[str, object], path: Path | None = None
+        self, arrays: dict[str, np.ndarray], meta: dict[str, object], path: Path | None = None,
+        robot: str | None = None,
     ) -> None:
         self.arrays = arrays
         self.meta = meta
         self.path = path
+        self.robot = robot if robot is not None else recorded_robot(meta.get("robot", BUILTIN_ROBOT),
+                                                                    meta.get("robot_config"))
         self.offsets = arrays["offsets"]
         self.footstep_offsets = arrays["footstep_offsets"]
         # the samples a reset may start from (full-body ZMP inside, contact forces feasible),
@@ -387,9 +392,9 @@ def load_dataset(path: str | Path, check_robot: bool = True, robot: Robot | str 
         )
     recorded = meta.get("robot", BUILTIN_ROBOT)
     try:
-        robot = get_robot(robot if robot is not None else recorded)
+        loaded = get_robot(robot if robot is not None else recorded_robot(recorded, meta.get("robot_config")))
         if check_robot:
-            check_same_robot(str(json_path), recorded, meta.get("robot_hash"), robot)
+            check_same_robot(str(json_path), recorded, meta.get("robot_hash"), loaded, meta.get("robot_files"))
     except ValueError as err:
         raise DatasetError(f"{json_path}: {err}" if str(json_path) not in str(err) else str(err)) from None
     if not npz_path.is_file():
@@ -402,11 +407,11 @@ def load_dataset(path: str | Path, check_robot: bool = True, robot: Robot | str 
             arrays = {k: npz[k] for k in npz.files}
     except (zipfile.BadZipFile, OSError, ValueError, EOFError, KeyError) as exc:
         raise DatasetError(f"{npz_path}: corrupt arrays ({one_line(exc)})") from None
-    _check_arrays(npz_path, arrays, robot.spec.num_joints, robot.dims.sole_size)
+    _check_arrays(npz_path, arrays, loaded.spec.num_joints, loaded.dims.sole_size)
     dt = meta.get("dt")
     if isinstance(dt, bool) or not isinstance(dt, (int, float)) or not math.isfinite(dt) or dt <= 0:
         raise DatasetError(f"{json_path}: 'dt' must be a finite number > 0 [s], got {dt!r}")
-    return ReferenceDataset(arrays, meta, directory)
+    return ReferenceDataset(arrays, meta, directory, str(loaded.config.path))
 
 
 def _check_arrays(path: Path, a: dict[str, np.ndarray], joints: int, sole_size: tuple[float, float]) -> None:

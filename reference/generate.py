@@ -16,7 +16,7 @@ import numpy as np
 
 from biped.core.cores import usable_cores
 from biped.core.io import jsonable, one_line
-from biped.core.robots import BUILTIN_ROBOT, get_robot
+from biped.core.robots import BUILTIN_ROBOT, file_hashes, get_robot
 from reference.dataset import (
     DATASET_FORMAT,
     DATASET_VERSION,
@@ -256,6 +256,7 @@ def generate_dataset(
         "robot": loaded.name,
         "robot_hash": loaded.content_hash,
         "robot_config": str(loaded.config.path),
+        "robot_files": file_hashes(loaded.config),
         "parameters": {
             "n_goals": int(n_goals),
             "seed": int(seed),

@@ -179,15 +179,15 @@ def _envelope(args: argparse.Namespace) -> int:
     from biped.task.config import command_box
     from reference.envelope import measure_envelope
 
-    robot = get_robot(getattr(args, "robot", None) or BUILTIN_ROBOT).name
+    robot = getattr(args, "robot", None) or BUILTIN_ROBOT  # a name or a path, as given: both load it
     result = measure_envelope(robot, command_box(robot))
-    out = Path(args.out) if args.out is not None else Path("runs/envelope") / Path(robot).stem
+    out = Path(args.out) if args.out is not None else Path("runs/envelope") / get_robot(robot).name
     path = save_json(out / "envelope.json", result, indent=1)
     if getattr(args, "json", False):
         print(json_text({k: result[k] for k in ("robot", "axes", "box")}))
         return 0
     units = {"turn_left": "rad/s", "turn_right": "rad/s"}
-    print(f"robot {robot}: the largest constant command its reference walks realise, per direction")
+    print(f"robot {get_robot(robot).name}: the largest constant command its reference walks realise, per direction")
     for name, speed in result["axes"].items():
         limit = [p for p in result["probes"][name] if not p["feasible"]]
         why = f" (beyond: {limit[0]['failures'][0][:90]})" if limit else " (the largest probed)"
@@ -208,7 +208,7 @@ def _audit(args: argparse.Namespace) -> int:
     from reference.dataset import load_dataset
 
     ds = load_dataset(args.audit, robot=getattr(args, "robot", None))
-    robot = get_robot(ds.meta.get("robot", BUILTIN_ROBOT))
+    robot = get_robot(ds.robot)
     kin, spec = robot.kinematics(), robot.spec
     audits = [audit_walk(kin, ds.trajectory(i), ds.dt, spec.sole_size, spec.array("max_velocity"))
               for i in range(ds.n_trajectories)]

@@ -18,7 +18,7 @@ from typing import Any, ClassVar
 from biped.apps.args import add_robot_argument, json_object_arg, number_arg
 from biped.core.io import read_json, save_json
 from biped.core.memory import check_memory
-from biped.core.robots import BUILTIN_ROBOT, check_same_robot, get_robot
+from biped.core.robots import BUILTIN_ROBOT, check_same_robot, file_hashes, get_robot
 from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE, POSITIVE, Bound, check_fields, check_values
 from biped.eval.machine import record_machine
 from biped.task.config import TaskConfig, config_from_dict, config_to_dict
@@ -171,7 +171,8 @@ def build_runner(settings: TrainSettings, out_dir: Path, progress: bool) -> tupl
     config = {
         "settings": dataclasses.asdict(settings),
         # what a resume, an evaluation and a shipped policy check they are given the same robot by
-        "robot": {"name": robot.name, "hash": robot.content_hash, "config": str(robot.config.path)},
+        "robot": {"name": robot.name, "hash": robot.content_hash, "config": str(robot.config.path),
+                  "files": file_hashes(robot.config)},
         "task": config_to_dict(task_cfg),
         "algorithm": spec.name,
         "learner": dataclasses.asdict(learner_cfg),
@@ -284,7 +285,7 @@ def _check_init_robot(init_from: str, robot: Any) -> None:  # noqa: ANN401 - a b
             if isinstance(config, dict) and isinstance(config.get("task"), dict):
                 recorded = config.get("robot") if isinstance(config.get("robot"), dict) else {}
                 check_same_robot(f"--init-from {init_from}", config["task"].get("robot", BUILTIN_ROBOT),
-                                 recorded.get("hash"), robot)
+                                 recorded.get("hash"), robot, recorded.get("files"))
             return
 
 
@@ -311,7 +312,8 @@ def resume(out_dir: Path | str, total_samples: int | None = None, device: str | 
         recorded = saved_config.get("robot", {})
         if isinstance(recorded, dict) and recorded:
             _, _, task_cfg = _configs(settings)
-            check_same_robot(f"{out_dir}", recorded.get("name"), recorded.get("hash"), get_robot(task_cfg.robot))
+            check_same_robot(f"{out_dir}", recorded.get("name"), recorded.get("hash"), get_robot(task_cfg.robot),
+                             recorded.get("files"))
         if pinned:
             _report(f"resume: keeping this run's {', '.join(pinned)} (today's defaults differ)")
         _remove_temporaries(out_dir)

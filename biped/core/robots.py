@@ -23,13 +23,14 @@ from pathlib import Path
 from biped.core.io import cache_dir, write_atomic
 from biped.core.kinematics import RobotKinematics
 from biped.core.robot import RobotSpec
-from biped.core.robot_config import RobotConfig, RobotConfigError, load_robot
+from biped.core.robot_config import RobotConfig, RobotConfigError, builtin_robots, load_robot
 from biped.core.robot_dimensions import RobotDimensions, measure_dimensions
 from biped.core.robot_envelope import CommandRange, read_command_range
 from biped.core.robot_model import RobotModelFacts, check_robot_model, spec_from_robot
 from biped.core.robot_urdf import foot_link_name, working_urdf
 
-__all__ = ["BUILTIN_ROBOT", "Robot", "check_same_robot", "get_robot", "robot_cache_dir"]
+__all__ = ["BUILTIN_ROBOT", "Robot", "check_same_robot", "file_hashes", "get_robot", "recorded_robot",
+           "robot_cache_dir"]
 
 #: The robot every command uses unless told otherwise.
 BUILTIN_ROBOT = "mou_biped"
@@ -161,15 +162,55 @@ def get_robot(robot: str | Path | Robot | None = None) -> Robot:
     return _load(cfg.path)
 
 
-def check_same_robot(what: str, recorded_name: object, recorded_hash: object, robot: Robot) -> None:
+def file_hashes(cfg: RobotConfig) -> dict[str, str]:
+    """sha256 of each file of a robot by role (``config``, ``urdf``, ``mjcf``): what a mismatch names."""
+    return {role: hashlib.sha256(p.read_bytes()).hexdigest()
+            for role, p in (("config", cfg.path), ("urdf", cfg.urdf), ("mjcf", cfg.mjcf)) if p is not None}
+
+
+def recorded_robot(name: object, config: object = None) -> str:
+    """What to load for a robot a run or dataset recorded: a built-in name as it is, else its recorded config.
+
+    A robot given by path records its config's name (``odd``), which no lookup knows; its ``robot.toml``
+    (recorded beside it) finds it again. Falls back to ``name`` (a path, or an error naming it).
+    """
+    text = str(name)
+    if text in builtin_robots():
+        return text
+    if isinstance(config, str) and Path(config).is_file():
+        return config
+    return text
+
+
+def _names_robot(recorded: object, robot: Robot) -> bool:
+    """Whether a recorded name or path is ``robot`` (its config's name, its config file or its folder)."""
+    text = str(recorded)
+    if text == robot.name:
+        return True
+    path = Path(text)
+    path = path / "robot.toml" if path.is_dir() else path
+    return path.is_file() and path.resolve() == robot.config.path.resolve()
+
+
+def check_same_robot(what: str, recorded_name: object, recorded_hash: object, robot: Robot,
+                     recorded_files: object = None) -> None:
     """Refuse a run, dataset or policy made for another robot (or other model files).
 
-    Raises:
-        ValueError: One line naming ``what`` and both robots.
-    """
-    if recorded_name != robot.name:
-        raise ValueError(f"{what}: made for robot {recorded_name!r}, not {robot.name!r} (pass --robot {recorded_name})")
-    if recorded_hash is not None and recorded_hash != robot.content_hash:
-        raise ValueError(f"{what}: made for other model files of {robot.name!r} (hash {str(recorded_hash)[:12]}…, "
-                         f"now {robot.content_hash[:12]}…); regenerate or retrain it")
+    The content hash decides: the same files are the same robot, by whatever name or path either side gave
+    it. Without a recorded hash the names (or paths) are compared.
 
+    Raises:
+        ValueError: One line naming ``what``, both robots and, where recorded, which of the files differ.
+    """
+    if recorded_hash is not None and recorded_hash == robot.content_hash:
+        return
+    if not _names_robot(recorded_name, robot):
+        raise ValueError(f"{what}: made for robot {str(recorded_name)!r}, not {robot.name!r} "
+                         f"({robot.config.path}); pass --robot with the robot it was made for")
+    if recorded_hash is not None:
+        now = file_hashes(robot.config)
+        changed = ([role for role, h in now.items() if recorded_files.get(role) != h]
+                   if isinstance(recorded_files, dict) else [])
+        which = f"its {' and '.join(changed)} changed" if changed else "its config or model files changed"
+        raise ValueError(f"{what}: made for other model files of {robot.name!r}: {which} since (hash "
+                         f"{str(recorded_hash)[:12]}…, now {robot.content_hash[:12]}…); regenerate or retrain it")

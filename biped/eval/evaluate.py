@@ -96,7 +96,7 @@ def evaluate_reference(
     if not path.exists():
         raise FileNotFoundError(f"{path}: no such reference dataset folder")
     dataset = load_dataset(path, robot=robot)  # ``robot`` (if given) must be the dataset's
-    robot = get_robot(str(dataset.meta.get("robot", BUILTIN_ROBOT)))
+    robot = get_robot(dataset.robot)
     count = min(max(1, episodes), dataset.n_trajectories)
     analyses, replays, ff_replays, audits = [], [], [], []
     kin, spec = robot.kinematics(), robot.spec

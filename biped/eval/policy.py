@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from biped.core.io import read_json
-from biped.core.robots import BUILTIN_ROBOT, check_same_robot, get_robot
+from biped.core.robots import BUILTIN_ROBOT, check_same_robot, get_robot, recorded_robot
 
 #: Largest |action| a sound policy outputs: the task clips to [-1, 1], and a network whose outputs go far
 #: beyond (a bit-damaged file gives 1e35) is broken, not ambitious.
@@ -75,7 +75,9 @@ def resolve_policy(path: Path | str, robot: str | None = None) -> tuple[Path, di
     recorded = config.get("robot", {})
     name = task_cfg.get("robot", BUILTIN_ROBOT)
     hash_ = recorded.get("hash") if isinstance(recorded, dict) else None
-    check_same_robot(f"policy {path}", name, hash_, get_robot(robot if robot is not None else name))
+    files = recorded.get("files") if isinstance(recorded, dict) else None
+    known = recorded_robot(name, recorded.get("config") if isinstance(recorded, dict) else None)
+    check_same_robot(f"policy {path}", name, hash_, get_robot(robot if robot is not None else known), files)
     return path, task_cfg
 
 

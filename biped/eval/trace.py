@@ -132,9 +132,9 @@ def reference_fields(reference: object) -> tuple[Callable[[str], np.ndarray], st
 
 
 def reference_robot(reference: object, robot: str | None = None) -> str:
-    """The robot of a reference: a dataset's recorded robot, else ``robot`` (default: the built-in one)."""
+    """The robot of a reference: a dataset's robot, else ``robot`` (default: the built-in one)."""
     if isinstance(reference, tuple):
-        return str(reference[0].meta.get("robot", BUILTIN_ROBOT))
+        return str(reference[0].robot)
     return robot or BUILTIN_ROBOT
 
 

@@ -79,7 +79,7 @@ class OmniWalkTask:
         self.dataset = dataset if dataset is not None else resolve_dataset(cfg.reference_dataset, cfg.robot)
         if dataset is not None:
             check_same_robot(f"reference dataset {dataset.path}", dataset.meta.get("robot", BUILTIN_ROBOT),
-                             dataset.meta.get("robot_hash"), robot)
+                             dataset.meta.get("robot_hash"), robot, dataset.meta.get("robot_files"))
         # The task reads no accelerations; an accelerometer alone makes MuJoCo run its post-constraint
         # RNE at every substep (7.5 % of a physics step here).
         base = load_scene(spec, drop_sensors=("imu_acc",), terrain=cfg.terrain, robot=robot)

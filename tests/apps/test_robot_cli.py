@@ -61,3 +61,48 @@ def test_a_robot_that_is_not_there_is_one_line(capsys, tmp_path):
         assert exit_.value.code == 2, command
         error = capsys.readouterr().err.strip().splitlines()[-1]  # argparse: the usage, then one error line
         assert "argument --robot" in error and "nothing: no robot config" in error, command
+
+
+def test_a_robot_given_by_path_is_the_same_robot_in_every_later_command(tmp_path, capsys):
+    import shutil
+
+    from biped.core.robots import get_robot
+
+    folder = tmp_path / "my_kid"
+    shutil.copytree(get_robot("kid_biped").config.path.parent, folder, ignore=shutil.ignore_patterns("envelope.json"))
+    toml = folder / "robot.toml"
+    toml.write_text(toml.read_text().replace('name = "kid_biped"', 'name = "my_kid"'))
+    mine = ["--robot", str(toml)]
+    data = tmp_path / "reference"
+    assert main(["reference", *mine, "--goals", "2", "--workers", "1", "--out", str(data), "--no-progress"]) == 0
+    capsys.readouterr()
+    # later commands find it from what the dataset recorded, by path or by its folder: the hash decides
+    assert main(["reference", "--audit", str(data), "--json"]) == 0
+    assert main(["reference", "--audit", str(data), "--robot", str(folder), "--json"]) == 0
+    capsys.readouterr()
+    run = tmp_path / "run"
+    task = json.dumps({"nthread": 1, "reference_dataset": str(data)})
+    assert main(["train", *mine, "--algo", "ppo", "--steps", "32", "--envs", "2", "--rollout", "8", "--out", str(run),
+                 "--no-progress", "--task", task]) == 0
+    analyze = ["analyze", "--policy", str(run), "--scenario", "straight", "--episodes", "1", "--steps", "10",
+               "--no-figures", "--json"]
+    assert main([*analyze, "--out", str(tmp_path / "a")]) == 0
+    assert main([*analyze, "--out", str(tmp_path / "b"), "--robot", str(folder)]) == 0
+    capsys.readouterr()
+    # another robot is refused naming both; changed model files are refused naming the file that changed
+    assert main([*analyze, "--out", str(tmp_path / "c"), "--robot", "kid_biped"]) == 2
+    err = capsys.readouterr().err
+    assert f"made for robot {str(toml)!r}, not 'kid_biped'" in err and err.count("\n") == 1
+    urdf = next(folder.glob("*.urdf"))
+    urdf.write_text(urdf.read_text() + "\n<!-- edited -->\n")
+    code = subprocess_main(["reference", "--audit", str(data), "--json"])
+    assert code[0] == 2 and "made for other model files of 'my_kid': its urdf changed" in code[1]
+
+
+def subprocess_main(argv):
+    """Run ``biped ARGV`` in a fresh process (a changed robot file is read again): ``(rc, stderr)``."""
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-m", "biped", *argv], capture_output=True, text=True, check=False)
+    return done.returncode, done.stderr

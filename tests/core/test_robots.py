@@ -13,7 +13,7 @@ from biped.core.geometry import HIP_LATERAL, SHANK, SOLE_FORWARD, THIGH, stand_t
 from biped.core.robot_config import load_robot
 from biped.core.robot_dimensions import RobotDimensions, scaled
 from biped.core.robot_urdf import working_urdf
-from biped.core.robots import check_same_robot, get_robot
+from biped.core.robots import check_same_robot, file_hashes, get_robot, recorded_robot
 from tests.core.test_robot_config import odd_toml, odd_urdf, write_robot
 
 
@@ -92,5 +92,16 @@ def test_another_robots_run_or_model_files_are_refused_in_one_line():
     with pytest.raises(ValueError, match="made for robot 'mou_biped', not 'kid_biped'") as err:
         check_same_robot("run r", "mou_biped", None, kid)
     assert "\n" not in str(err.value)
-    with pytest.raises(ValueError, match="other model files"):
+    with pytest.raises(ValueError, match="other model files of 'kid_biped': its config or model files changed"):
         check_same_robot("dataset d", "kid_biped", "0" * 64, kid)
+    # the same files are the same robot, by name, by its config's path or by its folder
+    for spelling in ("kid_biped", str(kid.config.path), str(kid.config.path.parent)):
+        check_same_robot("x", spelling, kid.content_hash, kid)
+        check_same_robot("x", spelling, None, kid)  # no hash recorded: the spellings still name it
+    # recorded file hashes name the file that changed
+    files = {**file_hashes(kid.config), "urdf": "0" * 64}
+    with pytest.raises(ValueError, match="its urdf changed since"):
+        check_same_robot("run r", "kid_biped", "0" * 64, kid, files)
+    assert recorded_robot("kid_biped", "/nowhere/robot.toml") == "kid_biped"
+    assert recorded_robot("odd", str(kid.config.path)) == str(kid.config.path)  # a robot given by path
+    assert recorded_robot("odd", "/nowhere/robot.toml") == "odd"
