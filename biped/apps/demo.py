@@ -20,7 +20,7 @@ from typing import Any
 from biped.apps.analyze import write_analysis
 from biped.apps.args import add_robot_argument, number_arg
 from biped.core.constants import DEFAULT_POLICY, SHIPPED_POLICIES
-from biped.core.io import json_text, save_json
+from biped.core.io import json_text, save_json, write_atomic
 from biped.core.robots import BUILTIN_ROBOT, get_robot
 from biped.core.validate import AT_LEAST_ONE
 from biped.eval.analysis import analyze_trace
@@ -233,7 +233,7 @@ def _write_demo_report(path: Path, result: dict[str, Any]) -> Path:
         lines += ["", "## Videos", ""] + [f"- [{name}]({name})" for name in result["videos"]]
     lines += ["", "## Timings [s]", "", "| step | s |", "|---|---|"]
     lines += [f"| {k.removesuffix('_s').replace('_', ' ')} | {t:.1f} |" for k, t in result["timings_s"].items()]
-    path.write_text("\n".join(lines) + "\n")
+    write_atomic(path, "\n".join(lines) + "\n")
     return path
 
 

@@ -40,6 +40,7 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 from biped.apps.train import TrainSettings, default_train_settings
+from biped.core.validate import plain_name
 from biped.eval.scenarios import SCENARIOS
 from biped.eval.stress import STRESS_FOLDER, stress_conditions
 from learning.registry import ABLATIONS, ablate, get_algorithm
@@ -209,9 +210,7 @@ def read_plan_file(path: str | Path, what: str, plan: Callable[[dict[str, Any], 
 
 def _plan(data: dict[str, Any], path: Path) -> SweepPlan:
     _unknown("sweep", data, _TOP_KEYS)
-    name = data.get("name", path.stem)
-    if not isinstance(name, str) or not name:
-        raise ValueError(f"name must be a non-empty string, got {name!r}")
+    name = plain_name("name", data.get("name", path.stem))  # the default folder runs/sweeps/NAME
     steps = _positive_int("steps", data.get("steps"))
     wall_time = data.get("wall_time")
     if wall_time is not None and (isinstance(wall_time, bool) or not isinstance(wall_time, (int, float))
@@ -234,8 +233,8 @@ def _plan(data: dict[str, Any], path: Path) -> SweepPlan:
         ablations = _table(f"{where}.ablations", block.get("ablations", {}))
         _unknown(f"{where}.ablations", ablations, set(ABLATIONS))
         label = block.get("label", "")
-        if not isinstance(label, str):
-            raise ValueError(f"{where}.label must be a string, got {label!r}")
+        if label != "":  # it prefixes the trials' folder names: it must not leave the sweep's folder
+            plain_name(f"{where}.label", label)
         block_seeds = _seeds(f"{where}.seeds", block["seeds"]) if "seeds" in block else seeds
         blocks.append((where, block, algos, ablations, label, block_seeds))
     trials: list[Trial] = []

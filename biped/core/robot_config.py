@@ -33,6 +33,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from biped.core.validate import plain_name
 from models import MODELS_DIR
 
 __all__ = [
@@ -172,6 +173,10 @@ def load_robot(robot: str | Path) -> RobotConfig:
     if unknown:
         _fail(path, f"unknown key(s) {', '.join(unknown)} (known: {', '.join(sorted(_KEYS))})")
     name = _string(path, data, "name", "")
+    try:  # the name names the working URDF's cache folder: it must stay inside it
+        plain_name("'name'", name)
+    except ValueError as err:
+        _fail(path, str(err))
     files = {}
     for key in ("urdf", "mjcf"):
         rel = _string(path, data, key, "", optional=key == "mjcf")

@@ -23,6 +23,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import numbers
+import re
 import types
 import typing
 from collections.abc import Mapping
@@ -189,3 +190,20 @@ def float_array(name: str, value: object, shape: tuple[int, ...], finite: bool =
     if finite and not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must be finite")
     return arr
+
+
+#: what a name that becomes a file or folder name may hold: letters, digits, '.', '-', '_' (not first '.')
+_PLAIN = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9._-]*")
+
+
+def plain_name(where: str, value: object) -> str:
+    """``value`` checked as a plain name, one that is used as a file or folder name and cannot leave its folder.
+
+    Raises:
+        ValueError: Not a non-empty string of letters, digits, '.', '-' and '_' that starts with neither '.'
+            nor nothing (``../x``, ``/abs``, ``a/b`` are refused; one line naming ``where``).
+    """
+    if not isinstance(value, str) or not _PLAIN.fullmatch(value) or len(value) > 200:
+        raise ValueError(f"{where} must be a plain name (letters, digits, '.', '-', '_'; not starting with '.'), "
+                         f"got {value!r}")
+    return value

@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from biped.core.io import save_json
+from biped.core.io import save_json, write_atomic
 from biped.viz.training import (
     FINAL_ROWS,
     RUN_KEYS,
@@ -200,7 +200,7 @@ def write_report(path: str | Path, metrics: dict[str, Any], figures: Sequence[Pa
             rel = Path(fig).relative_to(out.parent) if Path(fig).is_relative_to(out.parent) else Path(fig)
             lines += [f"### {Path(fig).stem.replace('_', ' ')}", "", f"![{Path(fig).stem}]({rel.as_posix()})", ""]
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text("\n".join(lines).rstrip() + "\n")
+    write_atomic(out, "\n".join(lines).rstrip() + "\n")
     return out
 
 
@@ -247,7 +247,7 @@ def write_compare(dirs: Sequence[Path], out_dir: Path) -> dict[str, Any]:
     if curves:
         figures.append(plot_compare_analysis(curves, out_dir / "compare_analysis.png"))
     lines += [f"![{p.stem}]({p.name})" for p in figures]
-    (out_dir / "compare.md").write_text("\n".join(lines).rstrip() + "\n")
+    write_atomic(out_dir / "compare.md", "\n".join(lines).rstrip() + "\n")
     result = {"analyses": {n: {k: m.get(k) for k in _COMPARE_KEYS} for n, m in analyses.items()},
               "runs": summaries, "figures": [str(p) for p in figures]}
     save_json(out_dir / "compare.json", result)

@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from biped.core.io import write_atomic
 from biped.viz.plots import plt, save_figure
 from biped.viz.report import format_cell, hardware_lines
 
@@ -75,7 +76,7 @@ def write_stress_report(out: Path, result: dict[str, Any], figures: Sequence[Pat
         for fig in figures:
             lines += [f"![{Path(fig).stem}]({Path(fig).name})", ""]
     path = out / "report.md"
-    path.write_text("\n".join(lines).rstrip() + "\n")
+    write_atomic(path, "\n".join(lines).rstrip() + "\n")
     return path
 
 

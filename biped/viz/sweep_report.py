@@ -16,7 +16,7 @@ from typing import Any
 import matplotlib.pyplot as plt
 import numpy as np
 
-from biped.core.io import read_json, save_json
+from biped.core.io import read_json, save_json, write_atomic
 from biped.eval.machine import machine_records
 from biped.eval.statistics import curve_intervals, interval_estimates, probability_of_improvement
 from biped.eval.stress import STRESS_FOLDER, read_stress
@@ -354,7 +354,7 @@ def compare_sweep(sweep_dirs: str | Path | Sequence[str | Path], out_dir: str | 
                 for y in methods) + " |")
         lines.append("")
     lines += [f"![{p.stem}]({p.name})" for p in figures]
-    (out_dir / "compare.md").write_text("\n".join(lines).rstrip() + "\n")
+    write_atomic(out_dir / "compare.md", "\n".join(lines).rstrip() + "\n")
     result = {"sweep": status["name"], "methods": {m: len(scores[m]) for m in methods}, "equal_time_s": equal_time,
               "undefined": undefined, "machines": machines,
               "scores": {m: scores[m] for m in methods},

@@ -124,6 +124,9 @@ def test_more_scenarios_join_the_evaluation_each_in_its_folder_and_in_the_marker
 
 @pytest.mark.parametrize("text, message", [
     ("steps = 5\n[evaluate]\nalso = ['moon']\n[[grid]]\nalgos = ['ppo']\n", "evaluate.also must list"),
+    ("steps = 5\n[[grid]]\nalgos = ['ppo']\nlabel = '../out'\n", "grid[0].label must be a plain name"),
+    ("steps = 5\n[[grid]]\nalgos = ['ppo']\nlabel = '/abs'\n", "grid[0].label must be a plain name"),
+    ("name = '../x'\nsteps = 5\n[[grid]]\nalgos = ['ppo']\n", "name must be a plain name"),
     ("steps = 5\n[evaluate]\nalso = 'training'\n[[grid]]\nalgos = ['ppo']\n", "evaluate.also must list"),
     ("steps = 5\n[evaluate]\nalso = ['omni']\n[[grid]]\nalgos = ['ppo']\n", "other than evaluate.scenario"),
     ("steps = 5\n[evaluate]\nalso = ['training', 'training']\n[[grid]]\nalgos = ['ppo']\n", "distinct scenarios"),

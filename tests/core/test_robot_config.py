@@ -158,6 +158,10 @@ def test_unusable_robots_are_named_in_one_line(tmp_path, urdf_kw, toml_changes, 
         ({"knee_pitch = 40": "knee_pitch = 0"}, "gains.kp.knee_pitch' must be > 0"),
         ({'name = "odd"': 'name = "odd"\nother_joints = "drop"'}, "other_joints"),
         ({'name = "odd"': 'name = "odd" = 3'}, "cannot read"),
+        ({'name = "odd"': 'name = "../../../../escaped"'}, "'name' must be a plain name"),
+        ({'name = "odd"': 'name = "/tmp/abs"'}, "'name' must be a plain name"),
+        ({'name = "odd"': 'name = "a/b"'}, "'name' must be a plain name"),
+        ({'name = "odd"': 'name = ".hidden"'}, "'name' must be a plain name"),
     ],
 )
 def test_bad_configs_are_named_in_one_line(tmp_path, toml_changes, message):

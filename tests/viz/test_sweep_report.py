@@ -231,7 +231,13 @@ def test_each_scenario_of_evaluate_also_gets_its_table_and_labels_name_the_evalu
     status = {"name": "toy", "evaluate": {"scenario": "omni", "episodes": 10, "steps": 900, "also": ["training"]},
               "trials": {n: {"method": t[0], "state": "done"} for n, t in trials.items()}}
     (sweep / "sweep.json").write_text(json.dumps(status))
+    # a report that is a link to a file elsewhere is replaced, not written through
+    outside = tmp_path / "outside.md"
+    outside.write_text("keep me\n")
+    (tmp_path / "cmp").mkdir()
+    (tmp_path / "cmp" / "compare.md").symlink_to(outside)
     assert _compare(str(sweep), "--out", str(tmp_path / "cmp")) == 0
+    assert outside.read_text() == "keep me\n" and not (tmp_path / "cmp" / "compare.md").is_symlink()
     result = json.loads((tmp_path / "cmp" / "compare.json").read_text())
     assert result["iqm"]["also/training/falls_per_episode"]["a"][0] == pytest.approx(0.2)
     assert result["iqm"]["also/training/falls_per_episode"]["b"][0] == pytest.approx(1.0)
