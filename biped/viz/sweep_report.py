@@ -215,6 +215,21 @@ def _spread(records: list[dict[str, Any]], key: str, alike: tuple[str, ...]) -> 
     return max(pairs) if pairs else None
 
 
+#: fewer runs per method than this, and the report warns that its intervals and P(X > Y) say little
+MIN_SEEDS = 3
+
+
+def few_seeds_caveat(runs: dict[str, int]) -> list[str]:
+    """The lines warning a reader of a comparison with fewer than :data:`MIN_SEEDS` runs of some method ([] if none)."""
+    few = {m: n for m, n in runs.items() if n < MIN_SEEDS}
+    if not few:
+        return []
+    which = ", ".join(f"{m} (n = {n})" for m, n in few.items())
+    return [f"**Few seeds**: {which}. With fewer than {MIN_SEEDS} runs a method's interval is its run's value "
+            "and P(X > Y) is 0, 0.5 or 1 with an interval of no width: they describe these runs, not the method. "
+            "Run more seeds before reading a ranking from them.", ""]
+
+
 def _cell(estimate: tuple[float, float, float], scale: float) -> str:
     point, low, high = (v * scale for v in estimate)
     digits = 0 if abs(point) >= 100 else 3
@@ -326,7 +341,8 @@ def compare_sweep(sweep_dirs: str | Path | Sequence[str | Path], out_dir: str | 
 
     lines = [f"# Sweep `{status['name']}`: {len(methods)} method{'s' if len(methods) != 1 else ''}, evaluated on "
              f"`{e['scenario']}`", "", "IQM across seeds [95 % stratified-bootstrap interval], rliable; n = finished "
-             "trials.", "", "## At the end of each run (the per-sample view)", "", *table(list(final), True),
+             "trials.", "", *few_seeds_caveat({m: len(rows) for m, rows in scores.items()}),
+             "## At the end of each run (the per-sample view)", "", *table(list(final), True),
              "A run that never walked counts at its budget in the time and samples to walk.", "",
              f"## At equal training time, {equal_time / 60:.1f} min (the per-second view)", "",
              "Every run read at the wall time of the shortest one: its samples by then, and its training over the "

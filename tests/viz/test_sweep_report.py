@@ -6,6 +6,7 @@ import json
 import pytest
 
 from biped.apps.cli import main
+from biped.viz.sweep_report import few_seeds_caveat
 
 
 def _compare(*args: str) -> int:
@@ -254,3 +255,16 @@ def test_each_scenario_of_evaluate_also_gets_its_table_and_labels_name_the_evalu
     assert _compare(str(sweep), "--out", str(tmp_path / "cmp")) == 2
     err = capsys.readouterr().err
     assert "sweep.json: 'evaluate' must hold a scenario, its steps" in err and err.count("\n") == 1
+
+
+def test_a_comparison_of_single_runs_says_its_statistics_describe_only_those_runs(tmp_path):
+    sweep = tmp_path / "sweep"
+    _trial(sweep / "a-s0", [1.0] * 10, 0, 0.1)
+    _trial(sweep / "b-s0", [2.0] * 10, 3, 0.2)
+    (sweep / "sweep.json").write_text(json.dumps(
+        {"name": "toy", "evaluate": {"scenario": "omni", "steps": 100},
+         "trials": {n: {"method": n[0], "state": "done"} for n in ("a-s0", "b-s0")}}))
+    assert _compare(str(sweep), "--out", str(tmp_path / "cmp")) == 0
+    md = (tmp_path / "cmp" / "compare.md").read_text()
+    assert "**Few seeds**: a (n = 1), b (n = 1)" in md and "describe these runs, not the method" in md
+    assert few_seeds_caveat({"a": 3, "b": 5}) == []
