@@ -15,6 +15,7 @@ from biped.core.validate import Bound
 from biped.model.checks import damping_table, robot_facts, stand_test
 from biped.model.from_urdf import build_scene, check_scene
 from biped.model.from_urdf import stand_test as stand_from_urdf
+from biped.model.stand_gains import SUGGESTED_MARGIN, stand_stiffness
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -35,10 +36,12 @@ def run_robot(args: argparse.Namespace) -> int:
     model = build_scene(robot)
     check = check_scene(robot, model)
     stand = stand_from_urdf(robot, model, args.seconds)
+    stiffness = stand_stiffness(robot)
     if args.json:
         print(json_text({"robot": cfg.name, "config": str(cfg.path), "hash": robot.content_hash, "dims": asdict(dims),
                           "total_mass": facts.total_mass, "joints": list(cfg.joint_names), "roles": list(cfg.roles),
-                          "other_joints": list(facts.other_joints), "scene_check": asdict(check), "stand": stand}))
+                          "other_joints": list(facts.other_joints), "scene_check": asdict(check), "stand": stand,
+                          "stand_stiffness": [asdict(r) for r in stiffness]}))
         return 0
     print(f"robot {cfg.name} ({cfg.path}): {facts.total_mass:.3f} kg, {spec.num_joints} leg joints "
           f"({', '.join(cfg.roles)}), other joints {', '.join(facts.other_joints) or 'none'} ({cfg.other_joints})")
@@ -54,6 +57,10 @@ def run_robot(args: argparse.Namespace) -> int:
           f"{check.com_error:.1e} m, soles {check.sole_error:.1e} m")
     print(f"stand {stand['seconds']:.0f} s under PD: stood; drop {100 * stand['drop_m']:.2f} cm, tilt "
           f"{math.degrees(stand['tilt_rad']):.2f} deg, drift {100 * stand['drift_m']:.2f} cm")
+    print("stand margin (2 kp over m g h of the mass above each tilting joint; below 1 it falls):")
+    for r in stiffness:
+        note = "" if r.margin >= SUGGESTED_MARGIN else f"  thin: try kp {r.suggested_kp:.3g}"
+        print(f"  {r.role:<12} kp {r.kp:>7.3g}  needs > {r.needed_kp:7.3g}  margin {r.margin:5.2f}{note}")
     return 0
 
 

@@ -19,6 +19,7 @@ fixed), with MuJoCo's own URDF import and :class:`mujoco.MjSpec` edits:
 
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -32,6 +33,7 @@ from biped.core.falls import is_fallen
 from biped.core.robot import ARMATURE
 from biped.core.robot_config import RobotConfigError
 from biped.core.robot_urdf import foot_link_name
+from biped.model.stand_gains import SUGGESTED_MARGIN, stand_stiffness
 
 if TYPE_CHECKING:
     from biped.core.robots import Robot
@@ -226,6 +228,20 @@ def check_scene(robot: Robot, model: mujoco.MjModel, poses: int = 20, seed: int 
     return check
 
 
+def _sag(robot: Robot, model: mujoco.MjModel, data: mujoco.MjData, qpos0: np.ndarray) -> str:
+    """What a fall says: the leg joints that moved most from the stand, and the gains that would hold it."""
+    moved = []
+    for name in robot.spec.joint_names:
+        adr = model.jnt_qposadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)]
+        moved.append((abs(float(data.qpos[adr] - qpos0[adr])), name))
+    worst = ", ".join(f"{name} {math.degrees(d):.0f} deg" for d, name in sorted(moved, reverse=True)[:2])
+    short = [r for r in stand_stiffness(robot) if r.margin < SUGGESTED_MARGIN]
+    advice = ("; ".join(f"{r.role} kp {r.kp:g} holds {r.margin:.2f}x the tilt, try {r.suggested_kp:.3g}"
+                        for r in short) if short else "every tilting joint has its margin: check the standing "
+              "pose and the masses")
+    return f"it sagged most at {worst} ({advice}; biped model --robot prints each joint's margin)"
+
+
 def stand_test(robot: Robot, model: mujoco.MjModel, seconds: float = 3.0) -> dict[str, float]:
     """Hold the standing pose under the PD gains for ``seconds``; the trunk's drop, tilt and drift (JSON-ready).
 
@@ -243,8 +259,7 @@ def stand_test(robot: Robot, model: mujoco.MjModel, seconds: float = 3.0) -> dic
         # the toolkit's fall rule with the height scaled to this robot: trunk below 60 % of its stand height
         if is_fallen(data.qpos[2], data.qpos[3:7], min_trunk_height=0.6 * z0):
             raise RobotConfigError(f"{robot.config.path}: the robot does not stand under its PD gains: it falls "
-                                   f"after {(k + 1) * model.opt.timestep:.2f} s (raise gains.kp, or check the "
-                                   f"standing pose and the masses)")
+                                   f"after {(k + 1) * model.opt.timestep:.2f} s; {_sag(robot, model, data, qpos)}")
     w, x, y, z = data.qpos[3:7]
     tilt = float(np.arccos(np.clip(1 - 2 * (x * x + y * y), -1, 1)))
     return {"seconds": seconds, "drop_m": z0 - float(data.qpos[2]), "tilt_rad": tilt,
