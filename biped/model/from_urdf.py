@@ -230,10 +230,10 @@ def check_scene(robot: Robot, model: mujoco.MjModel, poses: int = 20, seed: int 
 
 def _sag(robot: Robot, model: mujoco.MjModel, data: mujoco.MjData, qpos0: np.ndarray) -> str:
     """What a fall says: the leg joints that moved most from the stand, and the gains that would hold it."""
-    moved = []
-    for name in robot.spec.joint_names:
+    moved = []  # (how far, the user's joint name)
+    for name, theirs in zip(robot.spec.joint_names, robot.config.joint_names, strict=True):
         adr = model.jnt_qposadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)]
-        moved.append((abs(float(data.qpos[adr] - qpos0[adr])), name))
+        moved.append((abs(float(data.qpos[adr] - qpos0[adr])), theirs))
     worst = ", ".join(f"{name} {math.degrees(d):.0f} deg" for d, name in sorted(moved, reverse=True)[:2])
     short = [r for r in stand_stiffness(robot) if r.margin < SUGGESTED_MARGIN]
     advice = ("; ".join(f"{r.role} kp {r.kp:g} holds {r.margin:.2f}x the tilt, try {r.suggested_kp:.3g}"
