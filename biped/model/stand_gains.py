@@ -17,15 +17,18 @@ load is a squat, not a tilt; neither is listed. ``suggested_kp`` asks for a marg
 
 from __future__ import annotations
 
+import shutil
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
 from biped.core.constants import GRAVITY
-from biped.core.robots import Robot
+from biped.core.robot_envelope import ENVELOPE_FILE
+from biped.core.robots import Robot, get_robot
 
-__all__ = ["SUGGESTED_MARGIN", "TILT_ROLES", "JointStiffness", "stand_stiffness"]
+__all__ = ["SUGGESTED_MARGIN", "TILT_ROLES", "JointStiffness", "copy_with_gains", "stand_stiffness"]
 
 #: The leg roles whose rotation tilts the body over the soles (roll and pitch, hip and ankle).
 TILT_ROLES = ("hip_roll", "hip_pitch", "ankle_pitch", "ankle_roll")
@@ -77,3 +80,20 @@ def stand_stiffness(robot: Robot) -> list[JointStiffness]:
         rows.append(JointStiffness(role, above, height, needed, kp, kp / needed if needed > 0 else float("inf"),
                                    SUGGESTED_MARGIN * needed))
     return rows
+
+
+def copy_with_gains(robot: Robot, folder: Path, kp: dict[str, float]) -> Robot:
+    """A copy of ``robot``'s config folder in ``folder`` (named after it) with the roles' kp of ``kp`` changed.
+
+    For trying gains without editing the robot's files; the copy has no envelope (its hash is another).
+    """
+    shutil.copytree(robot.config.path.parent, folder, ignore=shutil.ignore_patterns(ENVELOPE_FILE))
+    lines, section = [], None
+    for line in (folder / robot.config.path.name).read_text().splitlines():
+        section = line.strip() if line.startswith("[") else section
+        role = line.split("=", 1)[0].strip()
+        if section == "[gains.kp]" and role in kp:
+            line = f"{role} = {kp[role]!r}"
+        lines.append(f'name = "{folder.name}"' if line.startswith("name =") else line)
+    (folder / robot.config.path.name).write_text("\n".join(lines) + "\n")
+    return get_robot(folder / robot.config.path.name)

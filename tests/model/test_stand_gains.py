@@ -1,7 +1,6 @@
 """Gains that stand: the inverted-pendulum stiffness against MuJoCo's stand, by hand and on both sides of it."""
 
 import json
-import shutil
 
 import pytest
 
@@ -10,21 +9,12 @@ from biped.core.constants import GRAVITY
 from biped.core.robot_config import RobotConfigError
 from biped.core.robots import get_robot
 from biped.model.from_urdf import build_scene, stand_test
-from biped.model.stand_gains import SUGGESTED_MARGIN, stand_stiffness
+from biped.model.stand_gains import SUGGESTED_MARGIN, copy_with_gains, stand_stiffness
 
 
 def _kid_with_ankle_kp(tmp_path, kp):
     """A copy of the kid robot whose ankle pitch kp is ``kp`` (its own name, so its own cache)."""
-    folder = tmp_path / f"kid{kp:.3f}".replace(".", "_")
-    shutil.copytree(get_robot("kid_biped").config.path.parent, folder, ignore=shutil.ignore_patterns("envelope.json"))
-    lines, section = [], None
-    for line in (folder / "robot.toml").read_text().splitlines():
-        section = line.strip() if line.startswith("[") else section
-        if section == "[gains.kp]" and line.startswith("ankle_pitch"):
-            line = f"ankle_pitch = {kp}"
-        lines.append(f'name = "{folder.name}"' if line.startswith("name =") else line)
-    (folder / "robot.toml").write_text("\n".join(lines) + "\n")
-    return get_robot(folder / "robot.toml")
+    return copy_with_gains(get_robot("kid_biped"), tmp_path / f"kid{kp:.3f}".replace(".", "_"), {"ankle_pitch": kp})
 
 
 def test_the_needed_stiffness_is_the_pendulum_of_the_mass_above():

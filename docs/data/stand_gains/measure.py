@@ -6,29 +6,15 @@ Each copy of the kid robot differs from it only in ``gains.kp.ankle_pitch``; MuJ
 """
 
 import json
-import shutil
 import tempfile
 from pathlib import Path
 
 from biped.core.robot_config import RobotConfigError
-from biped.core.robots import Robot, get_robot
+from biped.core.robots import get_robot
 from biped.model.from_urdf import build_scene, stand_test
-from biped.model.stand_gains import stand_stiffness
+from biped.model.stand_gains import copy_with_gains, stand_stiffness
 
 FACTORS = (0.6, 0.8, 0.95, 1.1, 1.3)
-
-
-def kid_with_ankle_kp(kp: float, folder: Path) -> Robot:
-    """A copy of the kid robot with ankle pitch kp ``kp``."""
-    shutil.copytree(get_robot("kid_biped").config.path.parent, folder, ignore=shutil.ignore_patterns("envelope.json"))
-    lines, section = [], None
-    for line in (folder / "robot.toml").read_text().splitlines():
-        section = line.strip() if line.startswith("[") else section
-        if section == "[gains.kp]" and line.startswith("ankle_pitch"):
-            line = f"ankle_pitch = {kp}"
-        lines.append(f'name = "{folder.name}"' if line.startswith("name =") else line)
-    (folder / "robot.toml").write_text("\n".join(lines) + "\n")
-    return get_robot(folder / "robot.toml")
 
 
 def main() -> None:
@@ -37,7 +23,8 @@ def main() -> None:
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for factor in FACTORS:
-            robot = kid_with_ankle_kp(round(factor * needed, 3), Path(tmp) / f"kid{int(factor * 100)}")
+            robot = copy_with_gains(get_robot("kid_biped"), Path(tmp) / f"kid{int(factor * 100)}",
+                                    {"ankle_pitch": round(factor * needed, 3)})
             try:
                 result = {"stood": True, **stand_test(robot, build_scene(robot), 5.0)}
             except RobotConfigError as err:
