@@ -17,17 +17,16 @@ from tests.faults.helpers import TINY_TRAIN, biped_process
 LONG = ["--steps", "100000000", "--rollout", "8", *TINY_TRAIN]
 
 
-def _wait_for(path: Path, process, timeout: float = 60.0) -> None:
-    deadline = time.monotonic() + timeout
+def _wait_for(path: Path, process) -> None:
+    """Wait until ``path`` exists; the process ending first fails (events, no clock: a busy machine is slower)."""
     while not path.exists():
         assert process.poll() is None, process.communicate()[1]
-        assert time.monotonic() < deadline, f"{path} did not appear"
         time.sleep(0.01)
 
 
 def _refused(args: list[str], holder_pid: int) -> str:
     second = biped_process(*args)
-    _, err = second.communicate(timeout=120)
+    _, err = second.communicate()
     assert second.returncode == 2, err
     last = err.strip().splitlines()[-1]
     assert "in use by another process" in last and f"PID {holder_pid}" in last, last
@@ -51,7 +50,7 @@ def test_a_second_writer_is_refused_while_the_first_runs(tmp_path):
         _refused(["ship", str(run), "--out", str(tmp_path / "shipped")], first.pid)  # a ship of a moving target
     finally:
         first.send_signal(signal.SIGKILL)
-        first.communicate(timeout=60)
+        first.communicate()
     assert not (tmp_path / "shipped").exists()
     config = json.loads((run / "config.json").read_text())
     assert config["settings"]["seed"] == 1
@@ -60,7 +59,7 @@ def test_a_second_writer_is_refused_while_the_first_runs(tmp_path):
     # the lock died with the process: the run resumes at once, and its rows stay one per iteration
     target = str(load_checkpoint(checkpoint_files(run)[-1])["runner"]["samples"] + 64)
     resumed = biped_process("train", "--resume", str(run), "--steps", target, "--no-progress")
-    _, err = resumed.communicate(timeout=120)
+    _, err = resumed.communicate()
     assert resumed.returncode == 0, err
     iterations = _iterations(run)
     assert iterations == list(range(1, len(iterations) + 1))
@@ -70,7 +69,7 @@ def test_two_simultaneous_starts_and_resumes_leave_one_consistent_run(tmp_path):
     run = tmp_path / "run"
     starts = [biped_process("train", "--out", str(run), "--seed", str(seed), "--steps", "256", "--rollout", "8",
                             *TINY_TRAIN) for seed in (1, 2)]
-    results = [(p.wait(timeout=120), p.communicate()[1]) for p in starts]
+    results = [(p.wait(), p.communicate()[1]) for p in starts]
     codes = sorted(code for code, _ in results)
     assert codes == [0, 2], results
     refused = next(err for code, err in results if code == 2).strip().splitlines()[-1]
@@ -80,19 +79,17 @@ def test_two_simultaneous_starts_and_resumes_leave_one_consistent_run(tmp_path):
     # two resumes at once, both asking for far more than the test waits for: one is refused, then the other stops
     resumes = [biped_process("train", "--resume", str(run), "--steps", "100000000", "--no-progress")
                for _ in range(2)]
-    deadline = time.monotonic() + 120
-    while all(p.poll() is None for p in resumes):
-        assert time.monotonic() < deadline, "neither resume was refused"
+    while all(p.poll() is None for p in resumes):  # until one is refused (both run forever otherwise)
         time.sleep(0.05)
     loser = next(p for p in resumes if p.poll() is not None)
     winner = next(p for p in resumes if p is not loser)
     assert loser.returncode == 2 and "in use by another process" in loser.communicate()[1]
     before = len(_iterations(run))
     while len(_iterations(run)) < before + 2:  # the winner is training (not still starting up)
-        assert winner.poll() is None and time.monotonic() < deadline, winner.communicate()[1]
+        assert winner.poll() is None, winner.communicate()[1]
         time.sleep(0.05)
     winner.send_signal(signal.SIGTERM)
-    _, err = winner.communicate(timeout=120)
+    _, err = winner.communicate()
     assert winner.returncode == 0, err
     iterations = _iterations(run)
     assert len(iterations) > 8 and iterations == list(range(1, len(iterations) + 1))

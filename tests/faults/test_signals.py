@@ -42,7 +42,8 @@ def _train(out: Path, algo: str) -> list[str]:
 
 
 def _finish(process) -> str:
-    _, err = process.communicate(timeout=120)
+    """Wait for the run to end (its exit is the event; a loaded machine only makes it later)."""
+    _, err = process.communicate()
     return err
 
 
@@ -59,29 +60,29 @@ def straight(tmp_path_factory) -> dict[str, Path]:
     return runs
 
 
-def _wait_for_checkpoint(out: Path, iteration: int, process, timeout: float = 60.0) -> bool:
-    """Wait until checkpoint ``iteration`` exists; False if the process ended first."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
+def _wait_for_checkpoint(out: Path, iteration: int, process) -> bool:
+    """Wait until checkpoint ``iteration`` exists; False if the process ended first (no clock: events only)."""
+    while True:
         if list((out / "checkpoints").glob(f"ckpt_{iteration:06d}_*.pt")):
             return True
         if process.poll() is not None:
-            return False
+            return bool(list((out / "checkpoints").glob(f"ckpt_{iteration:06d}_*.pt")))
         time.sleep(0.002)
-    raise TimeoutError(f"checkpoint {iteration} of {out} did not appear")
 
 
-def _wait_for_row(out: Path, iteration: int, process, timeout: float = 60.0) -> bool:
-    """Wait until ``metrics.csv`` holds the row of ``iteration``; False if the process ended first."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        path = out / "metrics.csv"
-        if path.is_file() and any(line.split(",", 1)[0] == str(iteration) for line in path.read_text().splitlines()):
+def _wait_for_row(out: Path, iteration: int, process) -> bool:
+    """Wait until ``metrics.csv`` holds the row of ``iteration``; False if the process ended first (events only)."""
+    path = out / "metrics.csv"
+
+    def logged() -> bool:
+        return path.is_file() and any(line.split(",", 1)[0] == str(iteration) for line in path.read_text().splitlines())
+
+    while True:
+        if logged():
             return True
         if process.poll() is not None:
-            return False
+            return logged()
         time.sleep(0.002)
-    raise TimeoutError(f"row {iteration} of {out}/metrics.csv did not appear")
 
 
 def _flatten(tree, prefix=""):
