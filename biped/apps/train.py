@@ -266,6 +266,8 @@ def train(settings: TrainSettings, out_dir: Path | str, progress: bool = True) -
             _clear_logs(out_dir)
         _remove_temporaries(out_dir)
         runner, env = build_runner(settings, out_dir, progress)
+        _report(f"train: {settings.algo}, {settings.total_samples:,} samples, into {out_dir} (metrics.csv, "
+                f"checkpoints/; curves: tensorboard --logdir {out_dir / 'tb'})")
 
         def start() -> None:
             if settings.init_from is not None:
@@ -330,8 +332,8 @@ def resume(out_dir: Path | str, total_samples: int | None = None, device: str | 
                 return
             for skipped in found[1]:
                 _report(f"resume: skipped {skipped}; set aside as *.corrupt")
-            if found[1]:
-                _report(f"resume: continuing from {found[0]}")
+            _report(f"resume: continuing from {found[0]} ({runner.samples:,} of {settings.total_samples:,} "
+                    f"samples; curves: tensorboard --logdir {out_dir / 'tb'})")
 
         return _run_and_finish(runner, env, out_dir, load)
 

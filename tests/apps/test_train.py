@@ -64,6 +64,9 @@ def test_train_cli_writes_run_folder_and_resumes(tmp_path, capsys):
     args = ["train", "--algo", "ppo", "--steps", "64", "--envs", "4", "--rollout", "8", "--out", str(out),
             "--no-progress", "--task", '{"nthread": 1, "reference_dataset": null}']
     assert main(args) == 0
+    # it says where it writes and where the curves are
+    said = capsys.readouterr().err
+    assert f"train: ppo, 64 samples, into {out} (metrics.csv, checkpoints/; curves: tensorboard --logdir" in said
     for name in ("config.json", "metrics.csv", "policy.onnx", "summary.json"):
         assert (out / name).is_file(), name
     assert json.loads((out / "summary.json").read_text())["onnx_max_abs_diff"] <= 1e-5
@@ -75,7 +78,10 @@ def test_train_cli_writes_run_folder_and_resumes(tmp_path, capsys):
     assert json.loads((fp32 / "config.json").read_text())["critic_hidden_dtype"] == "float32"
     header = (out / "metrics.csv").read_text().splitlines()[0].split(",")
     assert {f"reward/{t}" for t in default_config().reward_scales} <= set(header)
+    capsys.readouterr()
     assert main(["train", "--resume", str(out), "--steps", "128", "--no-progress"]) == 0
+    resumed = capsys.readouterr().err
+    assert f"resume: continuing from {out}/checkpoints/ckpt_000002_0000000064.pt (64 of 128 samples" in resumed
     rows = (out / "metrics.csv").read_text().splitlines()
     assert len(rows) == 1 + 4  # header + 4 iterations, 2 of them after the resume
     starts = json.loads((out / "machine.json").read_text())["starts"]  # the machine, at the start and the resume
