@@ -16,6 +16,7 @@ import numpy as np
 
 from biped.core.cores import usable_cores
 from biped.core.io import jsonable, one_line
+from biped.core.memory import check_memory
 from biped.core.robots import BUILTIN_ROBOT, file_hashes, get_robot
 from reference.dataset import (
     DATASET_FORMAT,
@@ -28,6 +29,10 @@ from reference.dataset import (
     save_dataset,
 )
 from reference.walk import WalkConfig, WalkGenerationError, WalkGenerator, WalkTrajectory, walk_config
+
+#: memory one generated walk holds until the dataset is saved [bytes]: the 800-goal dataset's 38.6 MB on
+#: disk is about 48 kB a walk; the trajectory objects in memory hold about twice that
+BYTES_PER_WALK = 100_000
 
 
 def _package_versions() -> dict[str, str]:
@@ -202,6 +207,10 @@ def generate_dataset(
     if config.robot != robot:
         raise ValueError(f"generate_dataset: the walk config is for robot {config.robot!r}, not {robot!r}")
     out = Path(out_dir) if out_dir is not None else default_dataset_dir(robot)
+    if isinstance(n_goals, bool) or not isinstance(n_goals, int) or n_goals < 1:
+        raise ValueError(f"n_goals must be an int >= 1, got {n_goals!r}")
+    # the walks are held until saved, then saved together: about BYTES_PER_WALK each, twice while saving
+    check_memory(2 * n_goals * BYTES_PER_WALK, f"a dataset of {n_goals:,} walks")
     goals = footsteps.sample_goals(n_goals, *footsteps.goal_box(robot), seed=seed)
     pcfg = planner_config if planner_config is not None else footsteps.planner_config(robot)
     trajs: list[WalkTrajectory] = []

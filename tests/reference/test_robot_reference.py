@@ -44,3 +44,14 @@ def test_kid_dataset_is_its_own_and_feasible(kid_dataset):
     assert load_dataset(kid_dataset.path).n_trajectories == kid_dataset.n_trajectories
     q, _ = kid_dataset.state(np.array([0]), np.array([0]))
     assert q.shape == (1, 7 + 12)
+
+
+def test_a_dataset_too_large_for_the_memory_is_refused_before_any_walk(tmp_path):
+    from reference.generate import generate_dataset
+
+    with pytest.raises(MemoryError, match="a dataset of 1,000,000,000 walks needs about") as err:
+        generate_dataset(n_goals=10**9, out_dir=tmp_path / "ds", progress=False, workers=1)
+    assert "\n" not in str(err.value) and not (tmp_path / "ds").exists()
+    for bad in (0, 2.5, True):
+        with pytest.raises(ValueError, match="n_goals must be an int >= 1"):
+            generate_dataset(n_goals=bad, out_dir=tmp_path / "ds", progress=False, workers=1)
