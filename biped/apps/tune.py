@@ -23,7 +23,7 @@ import numpy as np
 
 from biped.apps.sweep import execute_trial, trial_commands, trial_state
 from biped.apps.sweep_plan import Trial
-from biped.apps.tune_plan import TuneMethod, TunePlan, read_tune
+from biped.apps.tune_plan import TuneMethod, TunePlan, objective_value, read_tune
 from biped.core.io import read_json, save_json
 from biped.viz.sweep_report import trial_scores
 from biped.viz.training import read_metrics_csv
@@ -49,7 +49,7 @@ def _study(plan: TunePlan, method: TuneMethod, out: Path) -> Any:  # noqa: ANN40
 def score_run(plan: TunePlan, run_dir: Path) -> float:
     """The objective of one finished and evaluated run (``biped analyze --compare``'s final metric)."""
     metrics = read_json(run_dir / plan.evaluate.folder / "metrics.json")
-    return float(trial_scores(read_metrics_csv(run_dir), metrics)[plan.objective])
+    return float(objective_value(plan.objective, trial_scores(read_metrics_csv(run_dir), metrics)))
 
 
 def _run(plan: TunePlan, out: Path, trial: Trial, execute: Executor) -> float | None:

@@ -46,8 +46,24 @@ _TOP_KEYS = {"name", "steps", "wall_time", "seeds", "trials", "objective", "samp
              "task", "evaluate", "methods"}
 _METHOD_KEYS = {"algo", "task", "learner", "parts", "space"}
 _GROUPS = ("learner", "task", "parts")
-#: objectives a trial can be scored by: every final metric but the speed one
-OBJECTIVES = tuple(k for k in FINAL_METRICS if k != "samples_per_s")
+#: weight of the summed mean tracking errors [per m/s or rad/s] in ``falls_then_tracking``: one fall in 32 robots
+#: (0.031) outweighs 0.1 of summed error (0.01), so falls decide and tracking breaks their ties
+TRACKING_WEIGHT = 0.1
+#: objectives a trial can be scored by: every final metric but the speed one, and falls then tracking
+OBJECTIVES = (*(k for k in FINAL_METRICS if k != "samples_per_s"), "falls_then_tracking")
+
+
+def objective_value(objective: str, scores: dict[str, float]) -> float:
+    r"""A trial's objective from its final metrics (``biped.viz.sweep_report.trial_scores``).
+
+    ``falls_then_tracking`` is :math:`f + w\,(e_{vx} + e_{vy} + e_{ωz})`: falls per robot, then the mean
+    tracking errors as a tie-break (methods that never fall would otherwise all score 0 and the search be
+    blind among them); every other objective is the metric itself.
+    """
+    if objective == "falls_then_tracking":
+        return scores["falls_per_episode"] + TRACKING_WEIGHT * (scores["vx_abs_err"] + scores["vy_abs_err"]
+                                                                + scores["wz_abs_err"])
+    return scores[objective]
 
 
 @dataclass(frozen=True)
@@ -106,7 +122,7 @@ class TunePlan:
     @property
     def maximize(self) -> bool:
         """Whether a higher objective is better (as in ``biped analyze --compare``'s tables)."""
-        return FINAL_METRICS[self.objective][1]
+        return False if self.objective == "falls_then_tracking" else FINAL_METRICS[self.objective][1]
 
     def run_trial(self, method: TuneMethod, number: int, seed: int, params: dict[str, Any]) -> Trial:
         """The training run of trial ``number`` of ``method`` on ``seed`` with ``params`` (name → value)."""

@@ -123,3 +123,17 @@ def test_a_tiny_tuning_trains_evaluates_and_lists(tmp_path, capsys):
         assert json.loads((run / "eval-straight" / "metrics.json").read_text())["episodes"] == 2
     assert main(["tune", str(path), "--out", str(out), "--list"]) == 0
     assert "ppo: 2 of 2 trials" in capsys.readouterr().out
+
+
+def test_falls_then_tracking_lets_falls_decide_and_tracking_break_their_ties(tmp_path):
+    from biped.apps.tune_plan import TRACKING_WEIGHT, objective_value
+
+    calm = {"falls_per_episode": 0.0, "vx_abs_err": 0.10, "vy_abs_err": 0.12, "wz_abs_err": 0.08}
+    sloppy = {**calm, "vx_abs_err": 0.20}
+    fell_once = {**calm, "falls_per_episode": 1 / 32}
+    assert objective_value("falls_then_tracking", calm) == pytest.approx(TRACKING_WEIGHT * 0.30)
+    assert objective_value("falls_then_tracking", calm) < objective_value("falls_then_tracking", sloppy)
+    assert objective_value("falls_then_tracking", sloppy) < objective_value("falls_then_tracking", fell_once)
+    assert objective_value("falls_per_episode", sloppy) == 0.0
+    plan = read_tune(_write(tmp_path, TINY.replace('"falls_per_episode"', '"falls_then_tracking"')))
+    assert not plan.maximize
