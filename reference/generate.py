@@ -17,6 +17,7 @@ import numpy as np
 from biped.core.cores import usable_cores
 from biped.core.io import jsonable, one_line
 from biped.core.memory import check_memory
+from biped.core.processes import die_with_parent
 from biped.core.robots import BUILTIN_ROBOT, file_hashes, get_robot
 from reference.dataset import (
     DATASET_FORMAT,
@@ -117,6 +118,12 @@ def _repair_planner(pcfg: Any) -> Any:  # noqa: ANN401 - a PlannerConfig (refere
 
 
 _WORKER: dict[str, object] = {}
+
+
+def _init_pool_worker(parent: int, *args: Any) -> None:  # noqa: ANN401 - _init_worker's arguments
+    """A pool worker's start: it dies with its parent ``parent`` (a killed ``biped reference`` leaves none)."""
+    die_with_parent(parent=parent)
+    _init_worker(*args)
 
 
 def _init_worker(config: WalkConfig, pcfg: object, start: tuple[float, float, float], min_zmp_inside: float) -> None:
@@ -235,7 +242,8 @@ def generate_dataset(
 
         # spawned, not forked: the caller (a training run) may hold threads (torch, MuJoCo) a fork would copy
         context = multiprocessing.get_context("spawn")
-        pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_init_worker, initargs=initargs)
+        pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_init_pool_worker,
+                                   initargs=(os.getpid(), *initargs))
         results = pool.map(_one_goal, goals, chunksize=max(1, len(goals) // (8 * workers)))
     try:
         for i, (walk, reason, was_repaired) in enumerate(results):  # type: ignore[arg-type]

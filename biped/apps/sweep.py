@@ -14,8 +14,6 @@ Ray is an optional extra: ``pip install -e ".[cluster]"``.
 from __future__ import annotations
 
 import argparse
-import contextlib
-import ctypes
 import json
 import logging
 import os
@@ -30,6 +28,7 @@ from typing import Any
 from biped.apps.args import number_arg
 from biped.apps.sweep_plan import THREAD_KEYS, Evaluation, SweepPlan, Trial, read_sweep, scenario_folder
 from biped.core.io import read_json, save_json
+from biped.core.processes import die_with_parent
 from biped.core.validate import AT_LEAST_ONE
 from biped.eval.machine import MACHINE_FILE
 from learning.runner import RunnerConfig
@@ -111,12 +110,6 @@ def trial_commands(trial: Trial, run_dir: Path, evaluate: Evaluation, state: str
     return {"new": [train, *evaluation], "resume": [resume, *evaluation], "evaluate": evaluation, "done": []}[state]
 
 
-def _die_with_parent() -> None:  # pragma: no cover - runs in the child between fork and exec
-    """Linux: the child gets SIGTERM (a checkpoint, then exit) if the Ray worker that started it dies."""
-    with contextlib.suppress(OSError, AttributeError):
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
-
-
 #: the file a stopping sweep writes into its folder; every trial polls it, since Ray's cancellation can miss
 #: a task that is just starting (seen once: a trial started as the sweep was stopped and trained on)
 STOP_FILE = ".stopping"
@@ -157,7 +150,7 @@ def execute_trial(name: str, commands: list[list[str]], run_dir: str, cpus: int,
             log.write(f"\n$ {' '.join(argv)}\n")
             log.flush()
             proc = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT, env=env,
-                                    preexec_fn=_die_with_parent)  # noqa: PLW1509 - only prctl, async-signal-safe
+                                    preexec_fn=die_with_parent)  # noqa: PLW1509 - only prctl, async-signal-safe
             try:
                 rc = _wait(proc, stop_file)
             except BaseException:
