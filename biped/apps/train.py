@@ -266,13 +266,13 @@ def train(settings: TrainSettings, out_dir: Path | str, progress: bool = True) -
             _clear_logs(out_dir)
         _remove_temporaries(out_dir)
         runner, env = build_runner(settings, out_dir, progress)
-        _report(f"train: {settings.algo}, {settings.total_samples:,} samples, into {out_dir} (metrics.csv, "
-                f"checkpoints/; curves: tensorboard --logdir {out_dir / 'tb'})")
 
         def start() -> None:
             if settings.init_from is not None:
                 _check_init_robot(settings.init_from, env.task.robot)
                 runner.init_from(settings.init_from)
+            _report(f"train: {settings.algo}, {settings.total_samples:,} samples, into {out_dir} (metrics.csv, "
+                    f"checkpoints/; curves: tensorboard --logdir {out_dir / 'tb'})")
 
         return _run_and_finish(runner, env, out_dir, start)
 
