@@ -166,10 +166,8 @@ def probe_command(
 
 
 def _verdict(walk: WalkTrajectory, config: EnvelopeConfig, length_scale: float) -> tuple[bool, tuple[str, ...]]:
-    v = walk.validation
-    fails = v.failures(min_contact_feasible=config.min_contact_feasible, length_scale=length_scale)
-    if v.zmp_inside < config.min_zmp_inside:
-        fails.append(f"full-body ZMP inside {v.zmp_inside:.3f} < {config.min_zmp_inside:.3f}")
+    fails = walk.validation.failures(min_contact_feasible=config.min_contact_feasible, length_scale=length_scale,
+                                     min_zmp_inside=config.min_zmp_inside)
     return not fails, tuple(fails)
 
 

@@ -133,13 +133,6 @@ def _init_worker(config: WalkConfig, pcfg: object, start: tuple[float, float, fl
     )
 
 
-def _failures(walk: WalkTrajectory, min_zmp_inside: float, length_scale: float) -> list[str]:
-    fails = walk.validation.failures(length_scale=length_scale)
-    if walk.validation.zmp_inside < min_zmp_inside:
-        fails.append(f"full-body ZMP inside {walk.validation.zmp_inside:.3f} < {min_zmp_inside:.3f}")
-    return fails
-
-
 def _one_goal(goal: np.ndarray) -> tuple[WalkTrajectory | None, str | None, bool]:
     """Plan and generate one goal in a worker: ``(walk, rejection reason, repaired)``.
 
@@ -156,7 +149,8 @@ def _one_goal(goal: np.ndarray) -> tuple[WalkTrajectory | None, str | None, bool
         except (footsteps.PlanningError, WalkGenerationError) as exc:
             reason = f"{type(exc).__name__}: {one_line(exc)}"
             continue
-        fails = _failures(walk, min_inside, float(_WORKER["length_scale"]))  # type: ignore[arg-type]
+        fails = walk.validation.failures(length_scale=float(_WORKER["length_scale"]),  # type: ignore[arg-type]
+                                         min_zmp_inside=min_inside)
         if not fails:
             return walk, None, attempt > 0
         reason = "; ".join(fails)

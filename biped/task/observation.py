@@ -25,7 +25,6 @@ def observation_terms(
     """The observation blocks ``{name: (N, width)}``, in order; ``stand_trunk_height`` [m] is the robot's."""
     roll, pitch, _ = roll_pitch_yaw(s.R_world_trunk)
     yaw_error = wrap_angle(s.yaw - s.yaw_ref)
-    v_trunk = np.einsum("nji,nj->ni", s.R_world_trunk, s.v_world_trunk)
     to_ref = rotate2d(-s.yaw, s.p_world_ref - s.p_world_trunk[:, :2])
     target_pos = np.concatenate([to_ref, (stand_trunk_height - s.trunk_height)[:, None]], axis=1)
     steps_xy = rotate2d(-s.yaw[:, None], s.footsteps[:, 1:, :2] - s.p_world_trunk[:, None, :2])
@@ -34,7 +33,7 @@ def observation_terms(
     nominal = spec.nominal_q()
     terms = {
         "trunk_rpy": np.stack([roll, pitch, yaw_error], axis=1),
-        "trunk_lin_vel": v_trunk,
+        "trunk_lin_vel": s.v_trunk,
         "trunk_ang_vel": s.w_trunk,
         "trunk_target_pos": target_pos,
         "joint_pos": s.q - nominal,

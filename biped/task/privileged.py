@@ -89,7 +89,6 @@ class PrivilegedObservation:
 
     def terms(self, s: TaskState, rows: slice | np.ndarray) -> dict[str, np.ndarray]:
         """The blocks ``{name: (n, width)}`` of the robots ``rows`` in state ``s`` (of those robots)."""
-        v_trunk = np.einsum("nji,nj->ni", s.R_world_trunk, s.v_world_trunk)
         force = self.pushes.acting_force(rows)
         force_heading = np.concatenate([rotate2d(-s.yaw, force[:, :2]), force[:, 2:]], axis=1)
         a = self.reach
@@ -97,7 +96,7 @@ class PrivilegedObservation:
         points = s.p_world_trunk[:, None, :2] + rotate2d(s.yaw[:, None], np.broadcast_to(offsets, (len(s.yaw), 4, 2)))
         ground = self.terrain.height(points, rows) - s.ground_z[:, None]
         return {
-            "true_lin_vel": v_trunk,
+            "true_lin_vel": s.v_trunk,
             "true_ang_vel": s.w_trunk,
             "push_force": force_heading,
             "model_params": self.factors[rows],

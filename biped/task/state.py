@@ -42,6 +42,11 @@ class TaskState:
     ground_z: np.ndarray  # (N,) ground height under the trunk [m] (``biped.model.terrain``)
 
     @property
+    def v_trunk(self) -> np.ndarray:
+        """``(N, 3)`` trunk linear velocity in the trunk frame [m/s]: the actor's and the critic's velocity input."""
+        return np.einsum("nji,nj->ni", self.R_world_trunk, self.v_world_trunk)
+
+    @property
     def trunk_height(self) -> np.ndarray:
         """``(N,)`` trunk height above the ground under it [m]: what the height input and fall detection read."""
         return self.p_world_trunk[:, 2] - self.ground_z

@@ -109,6 +109,7 @@ class WalkValidation:
         min_contact_feasible: float = 0.9,
         min_torque_within: float = 0.0,
         length_scale: float = 1.0,
+        min_zmp_inside: float = 0.0,
     ) -> list[str]:
         """Descriptions of the hard checks this trajectory fails (empty if it passes).
 
@@ -126,6 +127,7 @@ class WalkValidation:
                 their samples (docs/reference.md), which are kept and reported.
             length_scale: The robot's length scale (``biped.core.robot_dimensions``): the tolerances in metres
                 above are the built-in robot's and are multiplied by it.
+            min_zmp_inside: Smallest accepted share of samples with the full-body ZMP inside its support [-].
         """
         out = []
         landing_tol, com_tol, zmp_outside_tol = (t * length_scale for t in (landing_tol, com_tol, zmp_outside_tol))
@@ -147,6 +149,8 @@ class WalkValidation:
             out.append(f"torques within the limits on only {100 * self.torque_within:.1f} % of the samples")
         if not self.velocity_ratio_max <= velocity_tol:
             out.append(f"joint velocity at {self.velocity_ratio_max:.2f}x the limit")
+        if self.zmp_inside < min_zmp_inside:
+            out.append(f"full-body ZMP inside {self.zmp_inside:.3f} < {min_zmp_inside:.3f}")
         return out
 
 

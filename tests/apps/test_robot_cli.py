@@ -64,14 +64,12 @@ def test_a_robot_that_is_not_there_is_one_line(capsys, tmp_path):
 
 
 def test_a_robot_given_by_path_is_the_same_robot_in_every_later_command(tmp_path, capsys):
-    import shutil
-
     from biped.core.robots import get_robot
+    from biped.model.stand_gains import copy_with_gains
 
     folder = tmp_path / "my_kid"
-    shutil.copytree(get_robot("kid_biped").config.path.parent, folder, ignore=shutil.ignore_patterns("envelope.json"))
-    toml = folder / "robot.toml"
-    toml.write_text(toml.read_text().replace('name = "kid_biped"', 'name = "my_kid"'))
+    toml = copy_with_gains(get_robot("kid_biped"), folder, {}).config.path  # its own name: my_kid
+    assert get_robot(toml).name == "my_kid"
     mine = ["--robot", str(toml)]
     data = tmp_path / "reference"
     assert main(["reference", *mine, "--goals", "2", "--workers", "1", "--out", str(data), "--no-progress"]) == 0
