@@ -24,7 +24,6 @@ from biped.core.constants import DEFAULT_POLICY, SHIPPED_POLICIES
 from biped.core.io import read_json, save_json
 from biped.core.robots import BUILTIN_ROBOT, check_same_robot, get_robot
 from biped.task.privileged import actor_obs_dim
-from biped.task.symmetry import mirror_maps
 from learning.checkpoint import newest_readable_checkpoint, save_weights
 from learning.export import export_onnx, verify_onnx
 from learning.interrupts import DeferredSignals
@@ -53,9 +52,11 @@ def _policy_from(data: dict[str, Any]) -> tuple[Any, int]:
     obs_dim, action_dim = _sizes(config)
     layout = {name: slice(int(a), int(b)) for name, (a, b) in config["obs_layout"].items()}
     actor = actor_obs_dim(layout)
+    exported = dict(config["learner"])
+    if "symmetry_coef" in exported:  # the export needs no loss, so no mirror
+        exported["symmetry_coef"] = 0.0
     learner, _ = build(dataclasses.replace(spec, parts=()), obs_dim, action_dim, int(settings["num_envs"]),
-                       int(settings["seed"]), config["learner"], device="cpu", mirror=mirror_maps(layout, action_dim),
-                       actor_obs_dim=actor)
+                       int(settings["seed"]), exported, device="cpu", actor_obs_dim=actor)
     learner.load_state_dict(data["algo"])
     return learner.export_policy(), actor
 

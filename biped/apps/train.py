@@ -161,6 +161,8 @@ def build_runner(settings: TrainSettings, out_dir: Path, progress: bool) -> tupl
     num_levels = part_cfgs["curriculum"].num_levels if "curriculum" in part_cfgs else CURRICULUM.num_levels
     env = TaskEnv(OmniWalkTask(task_cfg), num_levels=num_levels)
     learner_cfg = learner_config(spec, learner_overrides)
+    if getattr(learner_cfg, "symmetry_coef", 0.0) > 0 and env.mirror is None:
+        raise ValueError(f"learner.symmetry_coef > 0 needs a mirror-symmetric robot: {env.mirror_refusal}")
     if isinstance(learner_cfg, SACConfig):  # the replay, and its copy while a checkpoint is written
         check_memory(2 * learner_cfg.replay_bytes(env.obs_dim, env.action_dim),
                      f"a replay of {learner_cfg.replay_capacity:,} transitions")

@@ -1,10 +1,11 @@
 """A robot is a config file plus its model: ``robot.toml`` beside the URDF (and MJCF) it describes.
 
-The config names what the toolkit cannot guess: the trunk, the sole frames and sizes, which joint plays
-which leg role (any names), the standing pose, the PD gains and what to do with the other joints. The
-robot's own facts (joint limits, torques, velocities, damping, masses) are read from the model files,
-never restated. :func:`load_robot` reads and checks a config; :func:`check_robot_model` checks it against
-its URDF with Pinocchio; :func:`spec_from_robot` turns both into the toolkit's :class:`RobotSpec`.
+The config names what the toolkit cannot read from the model: the trunk, where the soles are, the
+standing pose, the PD gains and what to do with the other joints. The robot's own facts (which joint plays
+which leg role, joint limits, torques, velocities, damping, masses, and the soles' size where not given)
+are read from the model files, never restated. :func:`load_robot` reads and checks a config;
+:func:`~biped.core.robot_model.check_robot_model` checks it against its URDF with Pinocchio;
+:func:`~biped.core.robot_model.spec_from_robot` turns both into the toolkit's :class:`RobotSpec`.
 
 A minimal config (every key is described in docs/robots.md)::
 
@@ -12,16 +13,17 @@ A minimal config (every key is described in docs/robots.md)::
     urdf = "kid.urdf"                 # relative to this file
     trunk = "base_link"               # the floating-base link
     [feet]
-    left = "l_sole"                   # sole-centre frames, z = 0 on the sole
-    right = "r_sole"
-    sole_size = [0.12, 0.06]          # length (x), width (y) [m]
-    [legs.left]                       # role = joint name; ankle_roll is optional
-    hip_yaw = "l_hy"
-    ...
+    left = "l_ankle_link"             # a sole-centre frame, or the link the sole is given on
+    right = "r_ankle_link"
+    sole_offset = [0.02, 0.0, -0.03]  # optional: the sole centre in that link [m] (right: y mirrored)
+    sole_size = [0.12, 0.06]          # optional: length (x), width (y) [m]; else read from the foot's shapes
     [stand]                           # standing pose [rad] by joint name (others 0)
     l_hp = 0.3
-    [gains.kp]                        # PD gains by role
+    [gains.kp]                        # PD gains by role (the roles: biped.core.leg_chain)
     hip_yaw = 40.0
+    ...
+
+``[legs.left]`` (role = joint name) may name roles; each is checked against what the chain says.
 """
 
 from __future__ import annotations
@@ -33,6 +35,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from biped.core.robot_legs import read_legs
 from biped.core.validate import plain_name
 from models import MODELS_DIR
 
@@ -45,7 +48,7 @@ __all__ = [
     "load_robot",
 ]
 
-#: Leg roles in the toolkit's order, trunk to foot; every leg has the first five.
+#: The leg roles (the usual order, trunk to foot; a robot's own order is its chain's); every leg has the first five.
 LEG_ROLES = ("hip_yaw", "hip_roll", "hip_pitch", "knee_pitch", "ankle_pitch", "ankle_roll")
 #: Roles a leg may lack.
 OPTIONAL_ROLES = ("ankle_roll",)
@@ -70,15 +73,16 @@ class RobotConfig:
         mjcf: The MJCF robot (MuJoCo), or None: built from the URDF.
         trunk: The floating-base link.
         imu: The IMU frame, or None (the trunk's origin).
-        feet: ``{"left": frame, "right": frame}`` sole-centre frames.
-        sole_size: Sole length (x) and width (y) [m].
-        legs: ``{side: {role: joint name}}`` in :data:`LEG_ROLES` order.
+        feet: ``{"left": frame, "right": frame}``: the frames the soles are given in.
+        sole_size: Sole length (x) and width (y) [m] (given, or read from the foot's collision shapes).
+        legs: ``{side: {role: joint name}}`` in chain order, trunk to foot (:mod:`biped.core.leg_chain`).
         stand: Standing pose by joint name [rad] (joints not listed: 0).
         kp: PD stiffness by role [N·m/rad].
         kd: PD damping by role [N·m·s/rad].
         other_joints: :data:`OTHER_JOINT_MODES`.
         package_paths: Folders searched for the URDF's ``package://`` meshes before the URDF's own folder
             and its parents (:mod:`biped.core.urdf_packages`).
+        sole_offset: The sole centre in each side's ``feet`` frame [m] (zero: the frame is the sole centre).
     """
 
     name: str
@@ -95,15 +99,17 @@ class RobotConfig:
     kd: dict[str, float] = field(default_factory=dict)
     other_joints: str = "hold"
     package_paths: tuple[Path, ...] = ()
+    sole_offset: dict[str, tuple[float, float, float]] = field(
+        default_factory=lambda: {side: (0.0, 0.0, 0.0) for side in _SIDES})
 
     @property
     def roles(self) -> tuple[str, ...]:
-        """The leg roles this robot has, in :data:`LEG_ROLES` order (both legs have the same)."""
+        """The leg roles this robot has, in chain order (both legs have the same, in the same order)."""
         return tuple(r for r in LEG_ROLES if r in self.legs["left"])
 
     @property
     def joint_names(self) -> tuple[str, ...]:
-        """Leg joints in toolkit order: the left leg trunk to foot, then the right."""
+        """Leg joints in toolkit order: the left leg trunk to foot, then the right (chain order)."""
         return tuple(self.legs[side][role] for side in _SIDES for role in self.roles)
 
     def content_hash(self) -> str:
@@ -148,23 +154,107 @@ def _table(path: Path, data: dict[str, Any], key: str, optional: bool = False) -
     return value
 
 
+def _read_files(path: Path, data: dict[str, Any]) -> dict[str, Path]:
+    files = {}
+    for key in ("urdf", "mjcf"):
+        rel = _string(path, data, key, "", optional=key == "mjcf")
+        if rel is not None:
+            files[key] = (path.parent / rel).resolve()
+            if not files[key].is_file():
+                _fail(path, f"'{key}' file {files[key]} not found")
+    return files
+
+
+def _vector(path: Path, value: Any, where: str, n: int) -> tuple[float, ...]:
+    if not isinstance(value, list) or len(value) != n:
+        _fail(path, f"'{where}' must be a list of {n} numbers [m], got {value!r}")
+    return tuple(_number(path, v, f"{where}[{i}]") for i, v in enumerate(value))
+
+
+def _read_feet(path: Path, data: dict[str, Any]) -> tuple[dict[str, str], dict[str, tuple[float, float, float]] | None,
+                                                          tuple[float, float] | None]:
+    """``(sole frames, sole offsets or None, sole size or None)``: None is read from the collision shapes."""
+    feet_t = _table(path, data, "feet")
+    unknown = sorted(set(feet_t) - {*_SIDES, "sole_size", "sole_offset"})
+    if unknown:
+        _fail(path, f"unknown key(s) feet.{', feet.'.join(unknown)} (known: left, right, sole_offset, sole_size)")
+    feet = {side: _string(path, feet_t, side, "feet.") for side in _SIDES}
+    size = None
+    if "sole_size" in feet_t:
+        raw = feet_t["sole_size"]
+        if not isinstance(raw, list) or len(raw) != 2:
+            _fail(path, f"'feet.sole_size' must be [length, width] in metres, got {raw!r}")
+        size = (_number(path, raw[0], "feet.sole_size[0]", True), _number(path, raw[1], "feet.sole_size[1]", True))
+    offsets = None
+    raw = feet_t.get("sole_offset")
+    if isinstance(raw, dict):
+        offsets = {side: _vector(path, raw.get(side), f"feet.sole_offset.{side}", 3) for side in _SIDES}
+    elif raw is not None:  # one offset: the left's, mirrored for the right
+        x, y, z = _vector(path, raw, "feet.sole_offset", 3)
+        offsets = {"left": (x, y, z), "right": (x, -y, z)}
+    return feet, offsets, size  # type: ignore[return-value]
+
+
+def _read_hints(path: Path, data: dict[str, Any]) -> dict[str, dict[str, str]]:
+    """The roles ``[legs.SIDE]`` names (any, or none: the chain tells them)."""
+    legs_t = _table(path, data, "legs", optional=True)
+    unknown_sides = sorted(set(legs_t) - set(_SIDES))
+    if unknown_sides:
+        _fail(path, f"unknown table(s) legs.{', legs.'.join(unknown_sides)} (sides: left, right)")
+    hints: dict[str, dict[str, str]] = {}
+    for side in _SIDES:
+        leg = legs_t.get(side, {})
+        if not isinstance(leg, dict):
+            _fail(path, f"'[legs.{side}]' must be a table of role = joint name")
+        unknown_roles = sorted(set(leg) - set(LEG_ROLES))
+        if unknown_roles:
+            _fail(path, f"'legs.{side}' has unknown role(s) {', '.join(unknown_roles)} (roles: {', '.join(LEG_ROLES)})")
+        hints[side] = {r: _string(path, leg, r, f"legs.{side}.") for r in LEG_ROLES if r in leg}  # type: ignore[misc]
+    names = [j for side in _SIDES for j in hints[side].values()]
+    doubled = sorted({j for j in names if names.count(j) > 1})
+    if doubled:
+        _fail(path, f"joint(s) {', '.join(doubled)} given more than one role")
+    return hints
+
+
+def _read_gains(path: Path, data: dict[str, Any], roles: tuple[str, ...]) -> dict[str, dict[str, float]]:
+    gains = _table(path, data, "gains")
+    kp_kd = {}
+    for key in ("kp", "kd"):
+        table = gains.get(key)
+        if not isinstance(table, dict):
+            _fail(path, f"'[gains.{key}]' must be a table of role = value")
+        missing = [r for r in roles if r not in table]
+        if missing:
+            _fail(path, f"'gains.{key}' lacks the role(s) {', '.join(missing)} (the legs' roles: {', '.join(roles)})")
+        kp_kd[key] = {r: _number(path, table[r], f"gains.{key}.{r}", positive=key == "kp") for r in roles}
+        if key == "kd" and any(v < 0 for v in kp_kd[key].values()):
+            _fail(path, "'gains.kd' values must be >= 0")
+    return kp_kd
+
+
+def _read_packages(path: Path, data: dict[str, Any]) -> tuple[Path, ...]:
+    packages = data.get("package_paths", [])
+    if not isinstance(packages, list) or not all(isinstance(p, str) and p for p in packages):
+        _fail(path, f"'package_paths' must be a list of folders (relative to this file), got {packages!r}")
+    package_paths = tuple((path.parent / p).resolve() for p in packages)
+    missing_dirs = [str(p) for p in package_paths if not p.is_dir()]
+    if missing_dirs:
+        _fail(path, f"'package_paths' folder {missing_dirs[0]} not found")
+    return package_paths
+
+
 def load_robot(robot: str | Path) -> RobotConfig:
     """Read and check a robot config: a built-in name (``mou_biped``), a ``robot.toml``, or a folder holding one.
 
+    The legs' roles, and the sole where the config gives no size, are read from the URDF
+    (:mod:`biped.core.robot_legs`).
+
     Raises:
-        RobotConfigError: No such robot, unreadable TOML, or a missing, unknown or malformed key (one line
-            naming the file and the key).
+        RobotConfigError: No such robot, unreadable TOML, or a missing, unknown or malformed key, or legs
+            that do not read as legs (one line naming the file and the key).
     """
-    builtin = builtin_robots()
-    if isinstance(robot, str) and robot in builtin:
-        path = builtin[robot]
-    else:
-        path = Path(robot)
-        if path.is_dir():
-            path = path / "robot.toml"
-        if not path.is_file():
-            names = ", ".join(builtin) or "none"
-            raise RobotConfigError(f"{path}: no robot config (built-in robots: {names})")
+    path = _config_path(robot)
     try:
         data = tomllib.loads(path.read_text())
     except (tomllib.TOMLDecodeError, UnicodeDecodeError, OSError) as err:
@@ -177,75 +267,47 @@ def load_robot(robot: str | Path) -> RobotConfig:
         plain_name("'name'", name)
     except ValueError as err:
         _fail(path, str(err))
-    files = {}
-    for key in ("urdf", "mjcf"):
-        rel = _string(path, data, key, "", optional=key == "mjcf")
-        if rel is not None:
-            files[key] = (path.parent / rel).resolve()
-            if not files[key].is_file():
-                _fail(path, f"'{key}' file {files[key]} not found")
-    feet_t = _table(path, data, "feet")
-    feet = {side: _string(path, feet_t, side, "feet.") for side in _SIDES}
-    size = feet_t.get("sole_size")
-    if not isinstance(size, list) or len(size) != 2:
-        _fail(path, f"'feet.sole_size' must be [length, width] in metres, got {size!r}")
-    sole_size = (_number(path, size[0], "feet.sole_size[0]", True), _number(path, size[1], "feet.sole_size[1]", True))
-    legs_t = _table(path, data, "legs")
-    legs: dict[str, dict[str, str]] = {}
-    for side in _SIDES:
-        leg = legs_t.get(side)
-        if not isinstance(leg, dict):
-            _fail(path, f"'[legs.{side}]' must be a table of role = joint name")
-        unknown_roles = sorted(set(leg) - set(LEG_ROLES))
-        if unknown_roles:
-            _fail(path, f"'legs.{side}' has unknown role(s) {', '.join(unknown_roles)} (roles: {', '.join(LEG_ROLES)})")
-        missing = [r for r in LEG_ROLES if r not in leg and r not in OPTIONAL_ROLES]
-        if missing:
-            _fail(path, f"'legs.{side}' lacks the role(s) {', '.join(missing)}")
-        legs[side] = {r: _string(path, leg, r, f"legs.{side}.") for r in LEG_ROLES if r in leg}
-    if set(legs["left"]) != set(legs["right"]):
-        _fail(path, "both legs must have the same roles (one has ankle_roll, the other not)")
-    names = [j for side in _SIDES for j in legs[side].values()]
-    doubled = sorted({j for j in names if names.count(j) > 1})
-    if doubled:
-        _fail(path, f"joint(s) {', '.join(doubled)} given more than one role")
+    files = _read_files(path, data)
+    trunk = _string(path, data, "trunk", "")
+    feet, offsets, size = _read_feet(path, data)
+    hints = _read_hints(path, data)
     stand = {str(k): _number(path, v, f"stand.{k}") for k, v in _table(path, data, "stand", True).items()}
-    gains = _table(path, data, "gains")
-    kp_kd = {}
-    for key in ("kp", "kd"):
-        table = gains.get(key)
-        if not isinstance(table, dict):
-            _fail(path, f"'[gains.{key}]' must be a table of role = value")
-        roles = tuple(legs["left"])
-        missing = [r for r in roles if r not in table]
-        if missing:
-            _fail(path, f"'gains.{key}' lacks the role(s) {', '.join(missing)}")
-        kp_kd[key] = {r: _number(path, table[r], f"gains.{key}.{r}", positive=key == "kp") for r in roles}
-        if key == "kd" and any(v < 0 for v in kp_kd[key].values()):
-            _fail(path, "'gains.kd' values must be >= 0")
     other = data.get("other_joints", "hold")
     if other not in OTHER_JOINT_MODES:
         _fail(path, f"'other_joints' must be one of {', '.join(OTHER_JOINT_MODES)}, got {other!r}")
-    packages = data.get("package_paths", [])
-    if not isinstance(packages, list) or not all(isinstance(p, str) and p for p in packages):
-        _fail(path, f"'package_paths' must be a list of folders (relative to this file), got {packages!r}")
-    package_paths = tuple((path.parent / p).resolve() for p in packages)
-    missing_dirs = [str(p) for p in package_paths if not p.is_dir()]
-    if missing_dirs:
-        _fail(path, f"'package_paths' folder {missing_dirs[0]} not found")
+    package_paths = _read_packages(path, data)
+    try:
+        legs, offsets, size = read_legs(files["urdf"], trunk, feet, hints, offsets, size, package_paths)
+    except ValueError as err:
+        _fail(path, str(err))
+    kp_kd = _read_gains(path, data, tuple(legs["left"]))
     return RobotConfig(
         name=name,  # type: ignore[arg-type]
         path=path.resolve(),
         urdf=files["urdf"],
         mjcf=files.get("mjcf"),
-        trunk=_string(path, data, "trunk", ""),  # type: ignore[arg-type]
+        trunk=trunk,  # type: ignore[arg-type]
         imu=_string(path, data, "imu", "", optional=True),
-        feet=feet,  # type: ignore[arg-type]
-        sole_size=sole_size,
+        feet=feet,
+        sole_size=size,
         legs=legs,
         stand=stand,
         kp=kp_kd["kp"],
         kd=kp_kd["kd"],
         other_joints=other,
         package_paths=package_paths,
+        sole_offset=offsets,  # type: ignore[arg-type]
     )
+
+
+def _config_path(robot: str | Path) -> Path:
+    builtin = builtin_robots()
+    if isinstance(robot, str) and robot in builtin:
+        return builtin[robot]
+    path = Path(robot)
+    if path.is_dir():
+        path = path / "robot.toml"
+    if not path.is_file():
+        names = ", ".join(builtin) or "none"
+        raise RobotConfigError(f"{path}: no robot config (built-in robots: {names})")
+    return path

@@ -17,8 +17,10 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from biped.core.leg_mirror import LegMirror, leg_mirror
 from biped.core.robot import JointSpec, RobotSpec
 from biped.core.robot_config import RobotConfig, RobotConfigError
+from biped.core.robot_legs import load_urdf_model
 
 __all__ = ["JointFacts", "RobotModelFacts", "check_robot_model", "spec_from_robot"]
 
@@ -47,16 +49,15 @@ class RobotModelFacts:
         other_joints: Movable joints that are not leg joints (held or merged, ``RobotConfig.other_joints``).
         total_mass: [kg].
         body_masses: Mass of each moving body by its joint's name (fixed links merged into it) [kg].
+        mirror: The legs' left/right mirror (:mod:`biped.core.leg_mirror`).
     """
 
     joints: tuple[JointFacts, ...]
     other_joints: tuple[str, ...]
     total_mass: float
     body_masses: dict[str, float]
+    mirror: LegMirror
 
-
-#: Pinocchio's one-DoF revolute joint models (about x, y, z, or an unaligned axis).
-_REVOLUTE = ("JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned")
 
 
 def _fail(cfg: RobotConfig, why: str) -> None:
@@ -82,41 +83,17 @@ def check_robot_model(cfg: RobotConfig) -> RobotModelFacts:
         RobotConfigError: One line naming the config file and what is wrong.
     """
     try:
-        model = pin.buildModelFromUrdf(str(cfg.urdf), pin.JointModelFreeFlyer())
-    except (RuntimeError, ValueError) as err:
-        first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
-        _fail(cfg, f"cannot parse the URDF {cfg.urdf} ({first})")
-    frames = {model.frames[i].name: model.frames[i] for i in range(model.nframes)}
-    trunk = frames.get(cfg.trunk)
-    if trunk is None or trunk.type != pin.FrameType.BODY:
-        _fail(cfg, f"trunk '{cfg.trunk}' is not a link of {cfg.urdf.name}")
-    if trunk.parentJoint != 1 or not np.allclose(trunk.placement.homogeneous, np.eye(4)):
-        _fail(cfg, f"trunk '{cfg.trunk}' must be the URDF's root link (the floating base)")
-    for side, frame in cfg.feet.items():
-        if frame not in frames:
-            _fail(cfg, f"the {side} foot frame '{frame}' is not in {cfg.urdf.name}")
+        model = load_urdf_model(cfg.urdf)
+    except ValueError as err:
+        _fail(cfg, str(err))
+    frames = {model.frames[i].name for i in range(model.nframes)}
     if cfg.imu is not None and cfg.imu not in frames:
         _fail(cfg, f"the IMU frame '{cfg.imu}' is not in {cfg.urdf.name}")
     names = list(model.names)
     stiffness = _mjcf_stiffness(cfg)
     joints = []
-    for side in ("left", "right"):
+    for side in ("left", "right"):  # the chains' roles and joint types were read by load_robot (robot_legs)
         leg = cfg.legs[side]
-        for role, joint in leg.items():
-            if joint not in names:
-                _fail(cfg, f"legs.{side}.{role}: joint '{joint}' is not in {cfg.urdf.name}")
-            jm = model.joints[model.getJointId(joint)]
-            if jm.nq != 1 or jm.nv != 1 or not jm.shortname().startswith(_REVOLUTE):
-                _fail(cfg, f"legs.{side}.{role}: joint '{joint}' is {jm.shortname()}, not a revolute joint")
-        # the chain from the foot frame back to the floating base must be exactly this leg, in role order
-        chain, j = [], frames[cfg.feet[side]].parentJoint
-        while j > 1:
-            chain.append(names[j])
-            j = model.parents[j]
-        chain.reverse()
-        if chain != list(leg.values()):
-            _fail(cfg, f"the {side} leg is not the chain from the trunk to '{cfg.feet[side]}': the model has "
-                       f"{' -> '.join(chain) or 'no joint'}, the config {' -> '.join(leg.values())}")
         for role, joint in leg.items():
             jid = model.getJointId(joint)
             iq, iv = model.joints[jid].idx_q, model.joints[jid].idx_v
@@ -148,7 +125,8 @@ def check_robot_model(cfg: RobotConfig) -> RobotModelFacts:
                        f"(mass {inertia.mass:.3g} kg, inertia eigenvalues {eig.min():.3g} .. {eig.max():.3g})")
         masses[names[jid]] = float(inertia.mass)
     others = tuple(n for n in names[2:] if n not in leg_joints)
-    return RobotModelFacts(tuple(joints), others, float(pin.computeTotalMass(model)), masses)
+    mirror = leg_mirror(model, cfg.legs, cfg.stand)
+    return RobotModelFacts(tuple(joints), others, float(pin.computeTotalMass(model)), masses, mirror)
 
 
 def spec_from_robot(cfg: RobotConfig, facts: RobotModelFacts | None = None, **overrides: object) -> RobotSpec:

@@ -9,14 +9,16 @@ the config's ...            becomes
 ==========================  ===========================================================================
 ``trunk``                   ``trunk`` (the floating base)
 ``feet.left`` (sole frame)  ``left_foot``; the link it is fixed to, the last leg joint's child,
-                            ``left_foot_link`` (a massless sole link is added when the frame is that link)
+                            ``left_foot_link`` (a massless sole link is added at ``feet.sole_offset``
+                            when the frame is that link or the offset is not zero)
 ``legs.left.<role>``        ``left_<role>`` (e.g. ``left_knee_pitch``)
 ``imu``                     ``imu``
 ==========================  ===========================================================================
 
 Joints that are not leg joints become fixed joints at their standing angle (``other_joints = "merge"``;
 their links' masses stay, fixed to their parents), or keep their type, renamed nowhere (``"hold"``).
-Other links or joints that already carry one of these names get the suffix ``_urdf``. Mesh file names are
+Other links or joints that already carry one of these names get the suffix ``_urdf``. The leg joints come
+first, in toolkit order (so MuJoCo's ``qpos[7:]`` starts with them). Mesh file names are
 made absolute (``package://`` ones found as :mod:`biped.core.urdf_packages` says), so the working URDF can
 live in a cache folder.
 """
@@ -29,7 +31,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from biped.core.robot_config import RobotConfig, RobotConfigError
-from biped.core.urdf_packages import resolve_mesh
+from biped.core.urdf_packages import resolve_meshes
 
 __all__ = ["foot_link_name", "working_urdf"]
 
@@ -78,18 +80,17 @@ def working_urdf(cfg: RobotConfig) -> str:
     link_names = {cfg.trunk: "trunk"}
     if cfg.imu is not None:
         link_names[cfg.imu] = "imu"
-    extra: list[tuple[str, str]] = []  # (foot link, sole frame) pairs that need a new sole link
+    extra: list[tuple[str, str, tuple[float, float, float]]] = []  # (parent, sole link, offset): new sole links
     for side in _SIDES:
         last = cfg.legs[side][list(cfg.legs[side])[-1]]
         foot_link = joints[last].find("child").get("link")
-        sole = cfg.feet[side]
-        if sole == foot_link:
-            link_names[foot_link] = foot_link_name(side)
-            extra.append((foot_link_name(side), f"{side}_foot"))
+        sole, offset = cfg.feet[side], cfg.sole_offset[side]
+        if sole != foot_link and sole not in links:
+            raise RobotConfigError(f"{cfg.path}: the {side} sole frame '{sole}' must be a link of {cfg.urdf.name}")
+        link_names[foot_link] = foot_link_name(side)
+        if sole == foot_link or any(offset):
+            extra.append((link_names.get(sole, sole), f"{side}_foot", offset))
         else:
-            if sole not in links:
-                raise RobotConfigError(f"{cfg.path}: the {side} sole frame '{sole}' must be a link of {cfg.urdf.name}")
-            link_names[foot_link] = foot_link_name(side)
             link_names[sole] = f"{side}_foot"
     joint_names = {cfg.legs[side][role]: f"{side}_{role}" for side in _SIDES for role in cfg.legs[side]}
     leg_joints = set(joint_names)
@@ -102,13 +103,10 @@ def working_urdf(cfg: RobotConfig) -> str:
             joint_names[name] = f"{name}_urdf"
     for name, link in links.items():
         link.set("name", link_names.get(name, name))
-        for mesh in link.iter("mesh"):
-            filename = mesh.get("filename", "")
-            if filename:
-                try:
-                    mesh.set("filename", str(resolve_mesh(filename, cfg.urdf.parent, cfg.package_paths)))
-                except ValueError as err:
-                    raise RobotConfigError(f"{cfg.path}: {cfg.urdf.name}: {err}") from None
+    try:
+        resolve_meshes(root, cfg.urdf.parent, cfg.package_paths)
+    except ValueError as err:
+        raise RobotConfigError(f"{cfg.path}: {cfg.urdf.name}: {err}") from None
     for name, joint in joints.items():
         joint.set("name", joint_names.get(name, name))
         for tag in ("parent", "child"):
@@ -116,10 +114,25 @@ def working_urdf(cfg: RobotConfig) -> str:
             el.set("link", link_names.get(el.get("link"), el.get("link")))
         if name not in leg_joints and joint.get("type") in _MOVABLE and cfg.other_joints == "merge":
             _fold_angle(joint, cfg.stand.get(name, 0.0))
-    for parent, sole in extra:
+    for parent, sole, offset in extra:
         ET.SubElement(root, "link", name=sole)
         joint = ET.SubElement(root, "joint", name=f"{sole}_frame", type="fixed")
         ET.SubElement(joint, "parent", link=parent)
         ET.SubElement(joint, "child", link=sole)
-        ET.SubElement(joint, "origin", xyz="0 0 0", rpy="0 0 0")
+        ET.SubElement(joint, "origin", xyz=" ".join(f"{v:.12g}" for v in offset), rpy="0 0 0")
+    _legs_first(root, [f"{side}_{role}" for side in _SIDES for role in cfg.legs[side]])
     return ET.tostring(root, encoding="unicode")
+
+
+def _legs_first(root: ET.Element, leg_joints: list[str]) -> None:
+    """Put the leg joints first, in toolkit order, then the others as they were.
+
+    MuJoCo numbers a URDF's joints in the order it lists them: so ``qpos[7:7 + n]`` are the leg joints in
+    toolkit order, whatever order the vendor wrote.
+    """
+    joints = root.findall("joint")
+    by_name = {j.get("name"): j for j in joints}
+    for joint in joints:
+        root.remove(joint)
+    rest = [j for j in joints if j.get("name") not in set(leg_joints)]
+    root.extend([by_name[name] for name in leg_joints] + rest)

@@ -49,7 +49,7 @@ def _canonical(cfg: RobotConfig, facts: RobotModelFacts) -> bool:
     the foot links' names, which only the working URDF guarantees.
     """
     legs = all(joint == f"{side}_{role}" for side in _SIDES for role, joint in cfg.legs[side].items())
-    feet = all(cfg.feet[side] == f"{side}_foot" for side in _SIDES)
+    feet = all(cfg.feet[side] == f"{side}_foot" and not any(cfg.sole_offset[side]) for side in _SIDES)
     merged = cfg.other_joints == "hold" or not facts.other_joints
     names = legs and feet and cfg.trunk == "trunk" and cfg.imu in (None, "imu")
     return names and merged and cfg.mjcf is not None

@@ -17,7 +17,7 @@ import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from pathlib import Path
 
-__all__ = ["PackageNotFound", "resolve_mesh"]
+__all__ = ["PackageNotFound", "resolve_mesh", "resolve_meshes"]
 
 _PACKAGE = "package://"
 _FILE = "file://"
@@ -70,3 +70,15 @@ def resolve_mesh(filename: str, urdf_dir: Path, package_paths: Sequence[Path] = 
             return path.resolve()
     raise PackageNotFound(f"mesh '{filename}': no package '{name}' holding '{rest}' in {'; '.join(searched)}; "
                           "add the folder that holds it to package_paths in robot.toml")
+
+
+def resolve_meshes(root: ET.Element, urdf_dir: Path, package_paths: Sequence[Path] = ()) -> None:
+    """Make every ``<mesh filename>`` of a parsed URDF absolute, in place (:func:`resolve_mesh`).
+
+    Raises:
+        ValueError: A mesh that cannot be found (one line).
+    """
+    for mesh in root.iter("mesh"):
+        filename = mesh.get("filename", "")
+        if filename:
+            mesh.set("filename", str(resolve_mesh(filename, urdf_dir, package_paths)))

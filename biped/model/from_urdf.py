@@ -219,7 +219,7 @@ def check_scene(robot: Robot, model: mujoco.MjModel, poses: int = 20, seed: int 
         com = pin.centerOfMass(pm, pd, q)
         com_err = max(com_err, float(np.abs(data.subtree_com[trunk] - com).max()))
         for side in ("left", "right"):
-            p = pd.oMf[pm.getFrameId(cfg.feet[side])].translation
+            p = pd.oMf[pm.getFrameId(cfg.feet[side])].act(np.array(cfg.sole_offset[side]))
             sole_err = max(sole_err, float(np.abs(data.site(f"{side}_foot").xpos - p).max()))
     check = SceneCheck(mass_err, com_err, sole_err, poses)
     if max(mass_err, com_err, sole_err) > 1e-6:

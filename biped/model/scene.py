@@ -47,6 +47,15 @@ def non_foot_bodies(model: mujoco.MjModel) -> tuple[str, ...]:
     return tuple(n[: -len(FLOOR_CONTACT)] for n in names if n.endswith(FLOOR_CONTACT))
 
 
+def _check_joint_order(robot: Robot, model: mujoco.MjModel) -> None:
+    """Refuse a scene whose ``qpos[7:7 + n]`` are not the leg joints in toolkit order (every layer reads them so)."""
+    for i, name in enumerate(robot.spec.joint_names):
+        jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
+        if jid < 0 or model.jnt_qposadr[jid] != 7 + i:
+            raise ValueError(f"{robot.name}: the scene's joint {i} is not '{name}' (qpos[7:] must hold the leg "
+                             "joints in toolkit order)")
+
+
 def load_scene(spec: RobotSpec | None = None, drop_sensors: tuple[str, ...] = (),
                terrain: TerrainConfig | None = None, robot: Robot | str | None = None) -> mujoco.MjModel:
     """Compile ``robot``'s scene (the built-in robot by default); with ``spec``, set its PD gains.
@@ -61,6 +70,7 @@ def load_scene(spec: RobotSpec | None = None, drop_sensors: tuple[str, ...] = ()
             raise ValueError(f"{robot.name}: no sensor named '{name}' to drop")
         mj_spec.delete(by_name[name])
     model = mj_spec.compile()
+    _check_joint_order(robot, model)
     if spec is not None:
         for i, joint in enumerate(spec.joints):
             if model.actuator(i).name != joint.name:

@@ -59,8 +59,12 @@ class TaskEnv:
         self._level = np.full(n, -1, dtype=np.int64)
         self._start = np.full(n, -1, dtype=np.int64)
         self._perturbation = np.zeros(n)
-        #: the left/right mirror of observations and actions (``biped.task.symmetry``), for a symmetry loss
-        self.mirror = mirror_maps(task.obs_layout, task.action_dim)
+        #: the left/right mirror of observations and actions (``biped.task.symmetry``), for a symmetry loss;
+        #: None for a robot that is not mirror-symmetric (``mirror_refusal`` says why)
+        leg_mirror = task.robot.facts.mirror
+        self.mirror = None if leg_mirror.asymmetry else mirror_maps(task.obs_layout, leg_mirror.signs)
+        self.mirror_refusal = (None if leg_mirror.asymmetry is None else
+                               f"robot {task.robot.name!r} is not mirror-symmetric: {leg_mirror.asymmetry}")
         self.bank = StartBank(task)
         self.num_initial_states = len(self.bank)
         self.initial_state_grid = self.bank.grid

@@ -345,3 +345,14 @@ def test_a_run_from_before_the_parts_were_recorded_keeps_its_initial_state_agent
     assert "parts.init_state.credit, parts.init_state.min_entropy" in capsys.readouterr().err
     resumed = json.loads((out / "config.json").read_text())["parts"]["init_state"]
     assert resumed["credit"] == "shared" and resumed["min_entropy"] == 0.0
+
+
+def test_the_symmetry_loss_is_refused_for_a_robot_that_is_not_mirror_symmetric(tmp_path, capsys):
+    from tests.core.legs_urdf import leg_urdf, legs_toml, write_legs
+
+    path = write_legs(tmp_path, leg_urdf(right_mass=0.5), legs_toml())
+    task = json.dumps({"nthread": 1, "reference_dataset": None, "robot": str(path)})
+    assert main(["train", "--steps", "16", "--envs", "2", "--rollout", "8", "--out", str(tmp_path / "run"), "--task",
+                 task, "--learner", '{"symmetry_coef": 0.5}', "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "needs a mirror-symmetric robot" in err[0] and "knee_pitch joints move bodies" in err[0]

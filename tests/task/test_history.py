@@ -56,8 +56,8 @@ def test_the_task_stacks_its_own_reports_and_mirrors_the_past_as_the_present():
             reports.append(plain.step(actions)[0])
             newest = [reports[max(len(reports) - 1 - k, 0)] for k in range(3)]  # the first report fills the past
             np.testing.assert_array_equal(stacked.step(actions)[0], np.hstack(newest))  # noise and all
-        index, sign, _, _ = mirror_maps(stacked.obs_layout, stacked.action_dim)
-        p_index, p_sign, _, _ = mirror_maps(plain.obs_layout, plain.action_dim)
+        index, sign, _, _ = mirror_maps(stacked.obs_layout, stacked.robot.facts.mirror.signs)
+        p_index, p_sign, _, _ = mirror_maps(plain.obs_layout, plain.robot.facts.mirror.signs)
         np.testing.assert_array_equal(index, np.concatenate([p_index + k * d for k in range(3)]))
         np.testing.assert_array_equal(sign, np.tile(p_sign, 3))
     finally:

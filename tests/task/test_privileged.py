@@ -95,7 +95,7 @@ def test_model_factors_read_what_the_randomization_changed():
 def test_the_mirror_knows_every_critic_block_and_is_an_involution():
     task = _task("privileged")
     try:
-        index, sign, a_index, a_sign = mirror_maps(task.obs_layout, task.action_dim)
+        index, sign, a_index, a_sign = mirror_maps(task.obs_layout, task.robot.facts.mirror.signs)
         x = np.random.default_rng(1).normal(size=task.obs_dim)
         np.testing.assert_allclose((x[index] * sign)[index] * sign, x)
         lateral = task.obs_layout["ground_lateral"]

@@ -36,20 +36,20 @@ def test_observation_of_the_mirrored_state_is_the_mirrored_observation():
                          gait_time=np.array([gait_time, m[3]]), q_target=np.stack([q_target, m[4]]),
                          lift_to_floor=False)
     obs = task.reset(initial_states=init)
-    obs_index, obs_sign, _, _ = mirror_maps(task.obs_layout, task.action_dim)
+    obs_index, obs_sign, _, _ = mirror_maps(task.obs_layout, task.robot.facts.mirror.signs)
     np.testing.assert_allclose(obs[1], obs[0][obs_index] * obs_sign, atol=2e-6)
     task.close()
 
 
 def test_the_maps_are_involutions_of_the_derived_sizes():
     task = OmniWalkTask(default_config(num_envs=1, nthread=1, reference_dataset=None))
-    obs_index, obs_sign, action_index, action_sign = mirror_maps(task.obs_layout, task.action_dim)
+    obs_index, obs_sign, action_index, action_sign = mirror_maps(task.obs_layout, task.robot.facts.mirror.signs)
     assert len(obs_index) == task.obs_dim and len(action_index) == task.action_dim
     x = np.random.default_rng(0).normal(size=task.obs_dim)
     np.testing.assert_array_equal((x[obs_index] * obs_sign)[obs_index] * obs_sign, x)
     np.testing.assert_array_equal(action_index, [5, 6, 7, 8, 9, 0, 1, 2, 3, 4])
     task.close()
     with pytest.raises(ValueError, match="no reflection known for observation block 'mystery'"):
-        mirror_maps({"mystery": slice(0, 2)}, 10)
+        mirror_maps({"mystery": slice(0, 2)}, [1.0] * 5)
     with pytest.raises(ValueError, match="even size"):
         swap_halves(3)
