@@ -9,6 +9,7 @@ from __future__ import annotations
 import os
 import platform
 import time
+from collections import Counter
 from pathlib import Path
 from typing import Any
 
@@ -257,7 +258,10 @@ def generate_dataset(
         bar.close()
     wall, cpu = time.perf_counter() - t0, _cpu_seconds() - cpu0
     if not trajs:
-        raise DatasetError(f"{out}: no trajectory could be generated ({len(rejected)} goals rejected)")
+        reasons = Counter(str(r["reason"]) for r in rejected)
+        reason, count = reasons.most_common(1)[0] if reasons else ("none given", 0)
+        raise DatasetError(f"{out}: no trajectory could be generated ({len(rejected)} goals rejected; the most "
+                           f"common reason, {count} of {len(rejected)}: {reason})")
     stats = _summary(trajs)
     loaded = get_robot(robot)
     meta: dict[str, object] = {

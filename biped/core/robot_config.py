@@ -105,7 +105,7 @@ class RobotConfig:
     @property
     def roles(self) -> tuple[str, ...]:
         """The leg roles this robot has, in chain order (both legs have the same, in the same order)."""
-        return tuple(r for r in LEG_ROLES if r in self.legs["left"])
+        return tuple(self.legs["left"])
 
     @property
     def joint_names(self) -> tuple[str, ...]:

@@ -52,6 +52,8 @@ def test_a_robot_with_hips_in_another_order_loads_in_chain_order(tmp_path, order
     role = {"hy": "hip_yaw", "hr": "hip_roll", "hp": "hip_pitch", "kn": "knee_pitch", "ap": "ankle_pitch",
             "ar": "ankle_roll"}
     assert list(cfg.legs["left"].items()) == [(role[r], f"L_{r.upper()}_J") for r in order]
+    assert cfg.joint_names[6:] == tuple(f"R_{r.upper()}_J" for r in order)
+    assert cfg.roles == tuple(role[r] for r in order)
     robot = get_robot(path)
     assert robot.spec.joint_names == tuple(f"{s}_{role[r]}" for s in ("left", "right") for r in order)
     # the leg is measured from the hip pitch axis, wherever the hip puts it
