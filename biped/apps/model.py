@@ -13,7 +13,7 @@ from biped.core.robot import PAPER_KD, PAPER_KP, default_spec
 from biped.core.robots import get_robot
 from biped.core.validate import Bound
 from biped.model.checks import damping_table, robot_facts, stand_test
-from biped.model.from_urdf import build_scene, check_scene
+from biped.model.from_urdf import build_scene, check_scene, stand_scale
 from biped.model.from_urdf import stand_test as stand_from_urdf
 from biped.model.stand_gains import SUGGESTED_MARGIN, stand_stiffness
 
@@ -37,21 +37,23 @@ def run_robot(args: argparse.Namespace) -> int:
     check = check_scene(robot, model)
     stand = stand_from_urdf(robot, model, args.seconds)
     stiffness = stand_stiffness(robot)
+    scale = stand_scale(robot, model)
     if args.json:
         print(json_text({"robot": cfg.name, "config": str(cfg.path), "hash": robot.content_hash, "dims": asdict(dims),
                           "total_mass": facts.total_mass, "joints": list(cfg.joint_names), "roles": list(cfg.roles),
                           "other_joints": list(facts.other_joints), "scene_check": asdict(check), "stand": stand,
-                          "stand_stiffness": [asdict(r) for r in stiffness]}))
+                          "stand_stiffness": [asdict(r) for r in stiffness], "stand_scale": scale}))
         return 0
     print(f"robot {cfg.name} ({cfg.path}): {facts.total_mass:.3f} kg, {spec.num_joints} leg joints "
           f"({', '.join(cfg.roles)}), other joints {', '.join(facts.other_joints) or 'none'} ({cfg.other_joints})")
     print(f"standing: trunk at {dims.stand_trunk_height:.3f} m, CoM at {dims.stand_com_height:.3f} m, sole "
           f"{dims.sole_forward:+.3f} m ahead and {dims.hip_lateral:.3f} m aside; leg {dims.leg_length:.3f} m "
           f"(length scale {dims.length_scale:.3f}, speed scale {dims.speed_scale:.3f})")
-    print(f"{'joint':<20}{'role':<13}{'range [rad]':>18}{'torque [Nm]':>13}{'vel [rad/s]':>13}{'kp':>7}{'kd':>6}")
     names = dict(zip(spec.joint_names, cfg.joint_names, strict=True))
+    w = max(20, 2 + max(len(n) for n in names.values()))
+    print(f"{'joint':<{w}}{'role':<13}{'range [rad]':>18}{'torque [Nm]':>13}{'vel [rad/s]':>13}{'kp':>7}{'kd':>6}")
     for j in spec.joints:
-        print(f"{names[j.name]:<20}{j.kind:<13}{j.lower:>+8.3f} .. {j.upper:<+7.3f}{j.peak_torque:>13.1f}"
+        print(f"{names[j.name]:<{w}}{j.kind:<13}{j.lower:>+8.3f} .. {j.upper:<+7.3f}{j.peak_torque:>13.1f}"
               f"{j.max_velocity:>13.2f}{j.kp:>7.0f}{j.kd:>6.1f}")
     print(f"MuJoCo scene from the URDF vs Pinocchio over {check.poses} poses: mass {check.mass_error:.1e} kg, CoM "
           f"{check.com_error:.1e} m, soles {check.sole_error:.1e} m")
@@ -61,6 +63,8 @@ def run_robot(args: argparse.Namespace) -> int:
     for r in stiffness:
         note = "" if r.margin >= SUGGESTED_MARGIN else f"  thin: try kp {r.suggested_kp:.3g}"
         print(f"  {r.role:<12} kp {r.kp:>7.3g}  needs > {r.needed_kp:7.3g}  margin {r.margin:5.2f}{note}")
+    print(f"measured together (MuJoCo, 3 s): it stands from every kp times {scale:.2f}, a margin of {1 / scale:.2f}"
+          + ("" if 1 / scale >= SUGGESTED_MARGIN else f"  thin: try every kp times {SUGGESTED_MARGIN * scale:.2f}"))
     return 0
 
 

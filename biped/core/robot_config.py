@@ -36,6 +36,7 @@ from pathlib import Path
 from typing import Any
 
 from biped.core.robot_legs import read_legs
+from biped.core.urdf_packages import resolve_package_file
 from biped.core.validate import plain_name
 from models import MODELS_DIR
 
@@ -154,14 +155,19 @@ def _table(path: Path, data: dict[str, Any], key: str, optional: bool = False) -
     return value
 
 
-def _read_files(path: Path, data: dict[str, Any]) -> dict[str, Path]:
+def _read_files(path: Path, data: dict[str, Any], package_paths: tuple[Path, ...]) -> dict[str, Path]:
+    """The model files, relative to the config or ``package://`` ones (:mod:`biped.core.urdf_packages`)."""
     files = {}
     for key in ("urdf", "mjcf"):
         rel = _string(path, data, key, "", optional=key == "mjcf")
-        if rel is not None:
-            files[key] = (path.parent / rel).resolve()
-            if not files[key].is_file():
-                _fail(path, f"'{key}' file {files[key]} not found")
+        if rel is None:
+            continue
+        try:
+            files[key] = resolve_package_file(rel, path.parent, package_paths)
+        except ValueError as err:
+            _fail(path, f"'{key}': {err}")
+        if not files[key].is_file():
+            _fail(path, f"'{key}' file {files[key]} not found")
     return files
 
 
@@ -267,7 +273,8 @@ def load_robot(robot: str | Path) -> RobotConfig:
         plain_name("'name'", name)
     except ValueError as err:
         _fail(path, str(err))
-    files = _read_files(path, data)
+    package_paths = _read_packages(path, data)
+    files = _read_files(path, data, package_paths)
     trunk = _string(path, data, "trunk", "")
     feet, offsets, size = _read_feet(path, data)
     hints = _read_hints(path, data)
@@ -275,7 +282,6 @@ def load_robot(robot: str | Path) -> RobotConfig:
     other = data.get("other_joints", "hold")
     if other not in OTHER_JOINT_MODES:
         _fail(path, f"'other_joints' must be one of {', '.join(OTHER_JOINT_MODES)}, got {other!r}")
-    package_paths = _read_packages(path, data)
     try:
         legs, offsets, size = read_legs(files["urdf"], trunk, feet, hints, offsets, size, package_paths)
     except ValueError as err:

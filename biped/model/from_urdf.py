@@ -19,6 +19,7 @@ fixed), with MuJoCo's own URDF import and :class:`mujoco.MjSpec` edits:
 
 from __future__ import annotations
 
+import copy
 import math
 import re
 from dataclasses import dataclass
@@ -38,7 +39,8 @@ from biped.model.stand_gains import SUGGESTED_MARGIN, stand_stiffness
 if TYPE_CHECKING:
     from biped.core.robots import Robot
 
-__all__ = ["SceneCheck", "build_scene", "check_scene", "scene_spec", "stand_state", "stand_test"]
+__all__ = ["MAX_STAND_SCALE", "SceneCheck", "build_scene", "check_scene", "scene_spec", "stand_scale", "stand_state",
+           "stand_test"]
 
 _MUJOCO_EXTENSION = ('<mujoco><compiler discardvisual="false" fusestatic="false" strippath="false" '
                      'meshdir="{meshdir}"/></mujoco>')
@@ -228,6 +230,47 @@ def check_scene(robot: Robot, model: mujoco.MjModel, poses: int = 20, seed: int 
     return check
 
 
+#: Largest gain scale :func:`stand_scale` tries; a robot that falls at it is called unable to stand by PD.
+MAX_STAND_SCALE = 16.0
+
+
+def _fall_time(model: mujoco.MjModel, qpos: np.ndarray, ctrl: np.ndarray, seconds: float,
+               kp_scale: float = 1.0) -> tuple[float | None, mujoco.MjData]:
+    """Hold ``qpos`` by PD with every stiffness times ``kp_scale``: when it falls [s] (None: it stands)."""
+    model = copy.copy(model)
+    model.actuator_gainprm[:, 0] *= kp_scale
+    model.actuator_biasprm[:, 1] *= kp_scale
+    data = mujoco.MjData(model)
+    data.qpos[:] = qpos
+    data.ctrl[:] = ctrl
+    z0 = float(qpos[2])
+    for k in range(int(round(seconds / model.opt.timestep))):
+        mujoco.mj_step(model, data)
+        # the toolkit's fall rule with the height scaled to this robot: trunk below 60 % of its stand height
+        if is_fallen(data.qpos[2], data.qpos[3:7], min_trunk_height=0.6 * z0):
+            return (k + 1) * model.opt.timestep, data
+    return None, data
+
+
+def stand_scale(robot: Robot, model: mujoco.MjModel, seconds: float = 3.0, iterations: int = 8) -> float:
+    r"""The smallest factor on every PD stiffness at which the robot stands ``seconds`` (bisection, MuJoCo).
+
+    The measured counterpart of :mod:`biped.model.stand_gains`' per-joint margins, which treat each joint
+    alone: a leg's pitch joints sag together, so a stand can fall with every joint above its own need. Its
+    inverse is the stand's margin; ``inf`` when it falls even at :data:`MAX_STAND_SCALE`.
+    """
+    qpos, ctrl = stand_state(robot, model)
+    lo, hi = 0.0, 1.0
+    while _fall_time(model, qpos, ctrl, seconds, hi)[0] is not None:
+        lo, hi = hi, 2 * hi
+        if hi > MAX_STAND_SCALE:
+            return math.inf
+    for _ in range(iterations):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if _fall_time(model, qpos, ctrl, seconds, mid)[0] is not None else (lo, mid)
+    return hi
+
+
 def _sag(robot: Robot, model: mujoco.MjModel, data: mujoco.MjData, qpos0: np.ndarray) -> str:
     """What a fall says: the leg joints that moved most from the stand, and the gains that would hold it."""
     moved = []  # (how far, the user's joint name)
@@ -236,9 +279,12 @@ def _sag(robot: Robot, model: mujoco.MjModel, data: mujoco.MjData, qpos0: np.nda
         moved.append((abs(float(data.qpos[adr] - qpos0[adr])), theirs))
     worst = ", ".join(f"{name} {math.degrees(d):.0f} deg" for d, name in sorted(moved, reverse=True)[:2])
     short = [r for r in stand_stiffness(robot) if r.margin < SUGGESTED_MARGIN]
-    advice = ("; ".join(f"{r.role} kp {r.kp:g} holds {r.margin:.2f}x the tilt, try {r.suggested_kp:.3g}"
-                        for r in short) if short else "every tilting joint has its margin: check the standing "
-              "pose and the masses")
+    advice = "; ".join(f"{r.role} kp {r.kp:g} holds {r.margin:.2f}x the tilt, try {r.suggested_kp:.3g}" for r in short)
+    if not short:  # every joint holds on its own: the legs' joints sag together
+        scale = stand_scale(robot, model)
+        advice = (f"every tilting joint holds its own tilt, but together they sag: it stands with every kp times "
+                  f"{scale:.2f} (measured), try {SUGGESTED_MARGIN * scale:.2f}x" if math.isfinite(scale) else
+                  f"it falls even with every kp times {MAX_STAND_SCALE:g}: check the standing pose and the masses")
     return f"it sagged most at {worst} ({advice}; biped model --robot prints each joint's margin)"
 
 
@@ -248,19 +294,12 @@ def stand_test(robot: Robot, model: mujoco.MjModel, seconds: float = 3.0) -> dic
     Raises:
         RobotConfigError: It falls (``biped.core.falls`` relative to its own stand height) (one line).
     """
-    data = mujoco.MjData(model)
     qpos, ctrl = stand_state(robot, model)
-    data.qpos[:] = qpos
-    data.ctrl[:] = ctrl
-    z0 = float(qpos[2])
-    steps = int(round(seconds / model.opt.timestep))
-    for k in range(steps):
-        mujoco.mj_step(model, data)
-        # the toolkit's fall rule with the height scaled to this robot: trunk below 60 % of its stand height
-        if is_fallen(data.qpos[2], data.qpos[3:7], min_trunk_height=0.6 * z0):
-            raise RobotConfigError(f"{robot.config.path}: the robot does not stand under its PD gains: it falls "
-                                   f"after {(k + 1) * model.opt.timestep:.2f} s; {_sag(robot, model, data, qpos)}")
+    fell, data = _fall_time(model, qpos, ctrl, seconds)
+    if fell is not None:
+        raise RobotConfigError(f"{robot.config.path}: the robot does not stand under its PD gains: it falls "
+                               f"after {fell:.2f} s; {_sag(robot, model, data, qpos)}")
     w, x, y, z = data.qpos[3:7]
     tilt = float(np.arccos(np.clip(1 - 2 * (x * x + y * y), -1, 1)))
-    return {"seconds": seconds, "drop_m": z0 - float(data.qpos[2]), "tilt_rad": tilt,
+    return {"seconds": seconds, "drop_m": float(qpos[2]) - float(data.qpos[2]), "tilt_rad": tilt,
             "drift_m": float(np.hypot(*(data.qpos[:2] - qpos[:2])))}

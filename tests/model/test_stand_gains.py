@@ -50,3 +50,23 @@ def test_biped_model_reports_each_tilting_joints_margin(capsys):
     assert all(r["margin"] > 1.0 for r in rows)  # the shipped kid stands
     assert main(["model", "--robot", "kid_biped", "--seconds", "0.2"]) == 0
     assert "stand margin (2 kp over m g h" in capsys.readouterr().out
+
+
+def test_the_measured_stand_scale_is_where_mujoco_stops_falling():
+    from biped.model.from_urdf import _fall_time, stand_scale, stand_state
+
+    kid = get_robot("kid_biped")
+    model = build_scene(kid)
+    scale = stand_scale(kid, model)
+    assert 0.2 < scale < 1.0  # the shipped kid stands, with a margin
+    qpos, ctrl = stand_state(kid, model)
+    assert _fall_time(model, qpos, ctrl, 3.0, scale)[0] is None
+    assert _fall_time(model, qpos, ctrl, 3.0, 0.95 * scale)[0] is not None  # the bisection's bracket: 1/256 wide
+    assert model.actuator_gainprm[0, 0] == kid.spec.joints[0].kp  # scaled on a copy
+    assert stand_scale(kid, model) == scale  # deterministic
+
+
+def test_biped_model_reports_the_measured_stand_scale(capsys):
+    assert main(["model", "--robot", "kid_biped", "--seconds", "0.2", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert 0.2 < out["stand_scale"] < 1.0
