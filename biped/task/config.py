@@ -84,10 +84,11 @@ class TaskConfig:
         domain_randomization: off by default.
         terrain: the ground (``biped.model.terrain``; flat by default).
         seed: seed of the task's random generator.
-        robot: the robot: a built-in name or a ``robot.toml`` path (``biped.core.robots``). Its size sets
-            the defaults of the lengths and speeds above (:func:`robot_defaults`) when the config is built by
-            :func:`default_config` or :func:`config_from_dict`; ``TaskConfig(robot=...)`` keeps the built-in
-            robot's values.
+        robot: the robot: a built-in name or a ``robot.toml`` path (``biped.core.robots``). Its size and
+            envelope set the defaults of the commands, lengths and speeds above (:func:`robot_defaults`).
+        sized_for: the robot those defaults were set for, written by the one factory (:func:`default_config`,
+            :func:`config_from_dict`); a config built otherwise, or copied with another robot, is refused, so
+            no default depends on which constructor made it.
     """
 
     num_envs: int = 64
@@ -122,6 +123,7 @@ class TaskConfig:
     terrain: TerrainConfig = field(default_factory=TerrainConfig)
     seed: int = 0
     robot: str = BUILTIN_ROBOT
+    sized_for: str | None = None
 
     #: Allowed ranges of the numbers (types and finiteness come from the annotations).
     BOUNDS: ClassVar[dict[str, Bound]] = {
@@ -147,6 +149,9 @@ class TaskConfig:
     }
 
     def __post_init__(self) -> None:
+        if self.sized_for != self.robot:
+            raise ValueError(f"TaskConfig: its defaults were set for robot {self.sized_for!r}, not {self.robot!r}: "
+                             "build it with biped.task.config.default_config(robot=..., ...) or config_from_dict")
         check_fields(self)
         if any(lo > hi for lo, hi in zip(self.command_low, self.command_high, strict=True)):
             raise ValueError(f"TaskConfig.command_low {self.command_low} exceeds command_high {self.command_high}")
@@ -192,7 +197,7 @@ def robot_defaults(robot: str) -> dict[str, Any]:
         return {"command_low": low, "command_high": high}
     dims = get_robot(robot).dims
     v = dims.speed_scale
-    task = scaled(TaskConfig(), dims, lengths=("max_path_lag",))
+    max_path_lag = TaskConfig.max_path_lag * dims.length_scale
     gait = scaled(GaitConfig(), dims, lengths=("swing_height",))
     kernels = scaled(RewardKernels(), dims, areas=("foot_height", "footstep", "forward"))
     force = push_force_scale(robot)
@@ -204,7 +209,7 @@ def robot_defaults(robot: str) -> dict[str, Any]:
         "command_high": high,
         "completion_tolerance": (COMPLETION_TOLERANCE[0] * v, COMPLETION_TOLERANCE[1] * v, COMPLETION_TOLERANCE[2]),
         "min_trunk_height": dims.fall_height,
-        "max_path_lag": task.max_path_lag,
+        "max_path_lag": max_path_lag,
         "gait": dataclasses.asdict(gait),
         "kernels": dataclasses.asdict(kernels),
         "domain_randomization": dataclasses.asdict(randomization),
@@ -251,8 +256,13 @@ def config_from_dict(values: Mapping[str, Any]) -> TaskConfig:
     if not isinstance(robot, str) or not robot:
         raise ValueError(f"task.robot must be a robot name or a robot.toml path, got {robot!r}")
     sized = robot_defaults(robot)
-    values = {**sized, **values, **{k: {**sized[k], **values[k]} for k in ("gait", "kernels", "domain_randomization")
-                                    if k in sized and isinstance(values.get(k), Mapping)}}
+    recorded = values.get("sized_for", robot)  # a config written by config_to_dict records it
+    if recorded != robot:
+        raise ValueError(f"task.sized_for is {recorded!r}, its robot {robot!r}: a config edited to another robot "
+                         "must drop sized_for (its defaults are set again)")
+    values = {**sized, **values, "sized_for": robot,
+              **{k: {**sized[k], **values[k]} for k in ("gait", "kernels", "domain_randomization")
+                 if k in sized and isinstance(values.get(k), Mapping)}}
     nested = {"gait": GaitConfig, "kernels": RewardKernels, "domain_randomization": DomainRandomizationConfig,
               "terrain": TerrainConfig}
     kwargs: dict[str, Any] = {}

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from biped.eval.start_coverage import stand_feasible, start_coverage
-from biped.task.config import TaskConfig
+from biped.task.config import default_config
 from reference.generate import generate_dataset
 
 
@@ -21,7 +21,7 @@ def test_stand_keyframe_is_held_by_contact_forces():
 
 
 def test_cells_partition_the_reference_samples(dataset):
-    cov = start_coverage(dataset, TaskConfig())
+    cov = start_coverage(dataset, default_config())
     cells = cov["cells"]
     assert len(cells) == 7 * 5 and cov["grid"] == [7, 5]
     walking = [c for c in cells if c["motion"] != "stand"]
@@ -35,12 +35,12 @@ def test_agent_mass_on_covered_cells(dataset):
     k = 35
     p = np.zeros(k)
     p[:5] = 0.1  # half on the stand row (always covered)
-    cov0 = start_coverage(dataset, TaskConfig())
+    cov0 = start_coverage(dataset, default_config())
     empty = [i for i, c in enumerate(cov0["cells"]) if not c["covered"]]
     if not empty:
         pytest.skip("every cell is covered by this tiny dataset")
     p[empty] = 0.5 / len(empty)
-    cov = start_coverage(dataset, TaskConfig(), probabilities=p)
+    cov = start_coverage(dataset, default_config(), probabilities=p)
     assert cov["agent_mass_on_covered"] == pytest.approx(0.5)
     with pytest.raises(ValueError, match="35 finite"):
-        start_coverage(dataset, TaskConfig(), probabilities=np.ones(k))
+        start_coverage(dataset, default_config(), probabilities=np.ones(k))

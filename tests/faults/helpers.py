@@ -74,14 +74,15 @@ def bad_for(hint: Any, bound: Bound | None = None, default: Any = None) -> list[
     raise TypeError(f"bad_for: no rule for {hint!r}")
 
 
-def bad_values(cls: type, prefix: str = "") -> Iterator[tuple[str, Any, str]]:
+def bad_values(cls: type, prefix: str = "", instance: Any = None) -> Iterator[tuple[str, Any, str]]:
     """``(key path, bad value, field name to find in the error)`` for every field of config class ``cls``.
 
-    Nested config dataclasses are fuzzed field by field too (``{"gait": {"swing_height": nan}}``).
+    Nested config dataclasses are fuzzed field by field too (``{"gait": {"swing_height": nan}}``); ``instance``
+    gives the defaults where ``cls()`` cannot (a config only its factory builds).
     """
     hints = typing.get_type_hints(cls)
     bounds = getattr(cls, "BOUNDS", {})
-    instance = cls()
+    instance = cls() if instance is None else instance
     for f in dataclasses.fields(cls):
         hint, default = hints[f.name], getattr(instance, f.name)
         for value in bad_for(hint, bounds.get(f.name), default):

@@ -16,12 +16,12 @@ import torch
 
 from biped.apps.cli import _COMMANDS, build_parser
 from biped.apps.train import TrainSettings
-from biped.task.config import TaskConfig
+from biped.task.config import TaskConfig, default_config
 from learning.ppo import PPOConfig
 from learning.sac import SACConfig
 from tests.faults.helpers import TINY_LEARNER, TINY_TASK, TINY_TRAIN, assert_one_line_error, bad_values, case_id, nest
 
-TASK_CASES = list(bad_values(TaskConfig))
+TASK_CASES = list(bad_values(TaskConfig, instance=default_config()))
 PPO_CASES = list(bad_values(PPOConfig))
 SAC_CASES = list(bad_values(SACConfig))
 SETTINGS_CASES = list(bad_values(TrainSettings))

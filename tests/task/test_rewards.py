@@ -6,7 +6,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from biped.task.config import TaskConfig, default_config
+from biped.task.config import default_config
 from biped.task.rewards import REWARDS, RewardInputs, RewardKernels, default_reward_scales, reward_velocity_tracking
 
 K = RewardKernels(velocity_delta=1.0, velocity_sigma_min=0.01, orientation=0.02, action=1.0, torque=0.2,
@@ -84,7 +84,7 @@ def test_alive_is_zero_without_a_fall():
 def test_scales_and_term_list_come_from_the_table():
     assert default_config().reward_scales == default_reward_scales() == {n: t.scale for n, t in REWARDS.items()}
     with pytest.raises(ValueError, match="unknown term"):
-        TaskConfig(reward_scales={"not_a_term": 1.0})
+        default_config(reward_scales={"not_a_term": 1.0})
 
 
 def test_standing_earns_little_velocity_reward():

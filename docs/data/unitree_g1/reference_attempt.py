@@ -1,0 +1,31 @@
+"""Why the G1's reference walks are rejected: six sampled goals, each walk's validation (python this file)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from biped.core.io import save_json
+from reference import footsteps
+from reference import generate as g
+from reference.walk import WalkGenerator, walk_config
+
+ROBOT = "unitree_g1"
+
+
+def main() -> None:
+    """Write ``reference_attempt.json`` beside this file."""
+    config, pcfg = walk_config(ROBOT), footsteps.planner_config(ROBOT)
+    generator = WalkGenerator(config)
+    rows = []
+    for goal in footsteps.sample_goals(6, *footsteps.goal_box(ROBOT), seed=0):
+        walk = generator.generate(footsteps.plan((0.0, 0.0, 0.0), goal, None, pcfg))
+        v = walk.validation
+        rows.append({"goal": [float(x) for x in goal], "contact_feasible": v.contact_feasible,
+                     "friction_use_max": v.friction_use_max, "zmp_inside": v.zmp_inside,
+                     "zmp_inside_before": v.zmp_inside_before, "torque_ratio_max": v.torque_ratio_max,
+                     "failures": v.failures(length_scale=g.get_robot(ROBOT).dims.length_scale)})
+    save_json(Path(__file__).with_name("reference_attempt.json"), {"robot": ROBOT, "walks": rows})
+
+
+if __name__ == "__main__":
+    main()
