@@ -25,6 +25,7 @@ from typing import Any, Protocol
 import mujoco
 import numpy as np
 
+from biped.core.periods import CONTROL_DT
 from biped.eval.policy import OnnxPolicy, check_policy, resolve_policy
 from biped.eval.rollout import check_command, evaluation_config
 from biped.task.starts import InitialStates
@@ -257,7 +258,7 @@ def drive(policy: Callable[[np.ndarray], np.ndarray], task_overrides: dict[str, 
         task.initial_state_fn = stand
         obs = task.reset()
         check_policy(policy, obs, task.action_dim)
-        model, period_s = task.model, task.spec.control_dt
+        model, period_s = task.model, CONTROL_DT
         data = mujoco.MjData(model)
         data.qpos[:] = task.sim.qpos[0]
         mujoco.mj_forward(model, data)

@@ -58,10 +58,6 @@ NON_FOOT_BODIES = (
 SCENE_SENSOR_NAMES = tuple(f"{body}_floor_contact" for body in NON_FOOT_BODIES)
 
 GRAVITY = 9.81  # [m/s^2]
-#: Policy period [s]: 50 Hz, the paper's (§5.1). The gait function counts time in these steps.
-CONTROL_DT = 0.02
-#: MuJoCo timestep of the model files [s]: 500 Hz, the paper's. The task may run coarser (``TaskConfig.physics_dt``).
-MODEL_PHYSICS_DT = 0.002
 #: MuJoCo friction (sliding, torsional, rolling) of the soles and the floor of a scene built from a URDF, the
 #: same as the built-in robot's MJCF default.
 SOLE_FRICTION = (1.0, 0.005, 0.0001)

@@ -22,7 +22,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from biped.core.constants import CONTROL_DT
+from biped.core.periods import CONTROL_DT
 from biped.core.validate import NON_NEGATIVE, POSITIVE, Bound, check_fields
 
 

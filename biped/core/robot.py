@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from biped.core.constants import CONTROL_DT, JOINT_NAMES, LEG_JOINT_KINDS, MODEL_PHYSICS_DT, SIDES
+from biped.core.constants import JOINT_NAMES, LEG_JOINT_KINDS, SIDES
 
 _DEG = math.pi / 180.0
 
@@ -121,18 +121,6 @@ def _joint_spec(side: str, kind: str, kp: dict[str, float], kd: dict[str, float]
 STAND_KNEE = -0.70  # [rad]
 
 
-def substeps_per_policy_step(control_dt: float, physics_dt: float) -> int:
-    """Physics steps per policy step: ``control_dt / physics_dt`` [s / s], which must be a whole number.
-
-    Raises:
-        ValueError: ``physics_dt`` does not divide ``control_dt`` (one line).
-    """
-    substeps = round(control_dt / physics_dt)
-    if substeps < 1 or abs(substeps * physics_dt - control_dt) > 1e-9:
-        raise ValueError(f"physics_dt {physics_dt} s does not divide the policy period {control_dt} s")
-    return substeps
-
-
 def stand_pose() -> dict[str, float]:
     """Return the ``stand`` keyframe's joint positions [rad] by joint name."""
     half = -STAND_KNEE / 2.0
@@ -155,8 +143,6 @@ class RobotSpec:
         total_mass: [kg].
         standing_height: head top above the floor with straight legs [m].
         sole_size: sole length (x) and width (y) [m].
-        physics_dt: MuJoCo timestep [s] (500 Hz).
-        control_dt: policy period [s] (50 Hz).
 
     """
 
@@ -164,8 +150,6 @@ class RobotSpec:
     total_mass: float = 30.0
     standing_height: float = 1.33
     sole_size: tuple[float, float] = (0.22, 0.11)
-    physics_dt: float = MODEL_PHYSICS_DT
-    control_dt: float = CONTROL_DT
     nominal_pose: dict[str, float] = field(default_factory=stand_pose)
 
     @property
@@ -177,11 +161,6 @@ class RobotSpec:
     def num_joints(self) -> int:
         """Number of actuated joints."""
         return len(self.joints)
-
-    @property
-    def substeps(self) -> int:
-        """Physics steps per policy step."""
-        return substeps_per_policy_step(self.control_dt, self.physics_dt)
 
     def array(self, attribute: str) -> np.ndarray:
         """Return one ``JointSpec`` attribute for all joints as a float array, in toolkit order."""

@@ -18,7 +18,7 @@ import numpy as np
 
 from biped.core.falls import fall_reason, is_fallen
 from biped.core.frames import tilt_from_quat
-from biped.core.robot import substeps_per_policy_step
+from biped.core.periods import substeps_per_policy_step
 from biped.core.robots import get_robot
 from biped.eval.contact_zmp import ContactZmp
 from biped.eval.trace import Trace, reference_arrays, reference_fields, reference_robot

@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from biped.core.memory import check_memory
+from biped.core.periods import CONTROL_DT
 from biped.eval.contact_zmp import ContactZmp
 from biped.eval.policy import check_policy
 from biped.eval.scenarios import Scenario
@@ -183,7 +184,7 @@ def rollout_scenario(
             obs, _, terminated, truncated, _ = task.step(policy(obs))
             for i in np.flatnonzero(terminated):
                 falls[i] += 1
-                fall_times[i].append(k * task.spec.control_dt)
+                fall_times[i].append(k * CONTROL_DT)
             done = terminated | truncated
             # a robot that ended this step was reset inside it: the sample is its next round's first state
             record(k, np.where(done[:, None], task.command, active))
@@ -195,7 +196,7 @@ def rollout_scenario(
                 Trace(
                     name=f"{scenario.name} env {i}",
                     kind="policy",
-                    dt=task.spec.control_dt,
+                    dt=CONTROL_DT,
                     qpos=rec["qpos"][:, i].copy(),
                     qvel=rec["qvel"][:, i].copy(),
                     command=rec["command"][:, i].copy(),

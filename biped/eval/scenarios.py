@@ -32,8 +32,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from biped.core.constants import CONTROL_DT
 from biped.core.frames import rotate2d, wrap_angle, yaw_from_matrix
+from biped.core.periods import CONTROL_DT
 from biped.core.robots import BUILTIN_ROBOT, get_robot
 from biped.task.config import COMMAND_HIGH, COMMAND_LOW, EPISODE_STEPS, command_range
 

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from biped.core.periods import MODEL_PHYSICS_DT
 from biped.core.robots import BUILTIN_ROBOT
 from biped.eval.evaluate import evaluate_policy
 from biped.eval.policy import resolve_policy
@@ -111,7 +112,7 @@ def stress_conditions() -> dict[str, Condition]:
                   _perturbed(push_interval_steps=PUSH_INTERVAL_STEPS, push_force=(100.0, 100.0),
                              action_delay_steps=(1, 1), friction_scale=(0.5, 0.5), kp_scale=(0.9, 0.9),
                              trunk_mass_scale=(1.1, 1.1), **_NOISE)),
-        Condition("physics_500hz", "the paper's 500 Hz physics", {"physics_dt": 0.002}),
+        Condition("physics_500hz", "the paper's 500 Hz physics", {"physics_dt": MODEL_PHYSICS_DT}),
     ]
     return {c.name: c for c in rows}
 

@@ -31,6 +31,7 @@ import pinocchio as pin
 
 from biped.core.constants import SOLE_FRICTION
 from biped.core.falls import is_fallen
+from biped.core.periods import MODEL_PHYSICS_DT
 from biped.core.robot import ARMATURE
 from biped.core.robot_config import RobotConfigError
 from biped.core.robot_urdf import foot_link_name
@@ -88,7 +89,7 @@ def scene_spec(robot: Robot) -> mujoco.MjSpec:
     except ValueError as err:
         raise RobotConfigError(f"{cfg.path}: MuJoCo cannot load {cfg.urdf.name} ({str(err).splitlines()[0]})") from None
     ms.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE  # the URDF's inertials only
-    ms.option.timestep = spec.physics_dt
+    ms.option.timestep = MODEL_PHYSICS_DT
     ms.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     trunk = ms.body("trunk")
     trunk.add_freejoint()

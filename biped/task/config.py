@@ -12,9 +12,9 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
-from biped.core.constants import CONTROL_DT
 from biped.core.falls import FALL_MAX_TILT, FALL_MIN_TRUNK_HEIGHT
 from biped.core.gait import GaitConfig
+from biped.core.periods import CONTROL_DT, TASK_PHYSICS_DT
 from biped.core.robot_dimensions import scaled
 from biped.core.robots import BUILTIN_ROBOT, get_robot
 from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE, POSITIVE, UNIT, Bound, check_fields, check_values
@@ -118,7 +118,7 @@ class TaskConfig:
     reference_dataset: str | None = "auto"
     dataset_reset_fraction: float = 0.5
     solver_iterations: int | None = None
-    physics_dt: float | None = 0.004
+    physics_dt: float | None = TASK_PHYSICS_DT
     domain_randomization: DomainRandomizationConfig = field(default_factory=DomainRandomizationConfig)
     terrain: TerrainConfig = field(default_factory=TerrainConfig)
     seed: int = 0

@@ -29,7 +29,8 @@ from scipy.spatial.transform import Rotation
 from biped.core.falls import is_fallen
 from biped.core.frames import yaw_from_matrix
 from biped.core.memory import check_memory
-from biped.core.robot import RobotSpec, substeps_per_policy_step
+from biped.core.periods import CONTROL_DT, substeps_per_policy_step
+from biped.core.robot import RobotSpec
 from biped.core.robots import BUILTIN_ROBOT, check_same_robot, get_robot
 from biped.model.scene import ground_reach, load_scene
 from biped.model.terrain import Terrain
@@ -88,7 +89,7 @@ class OmniWalkTask:
         if cfg.physics_dt is not None:
             base.opt.timestep = cfg.physics_dt
         try:
-            substeps = substeps_per_policy_step(spec.control_dt, base.opt.timestep)
+            substeps = substeps_per_policy_step(CONTROL_DT, base.opt.timestep)
         except ValueError as err:
             raise ValueError(f"TaskConfig.{err}") from None
         dr = cfg.domain_randomization
@@ -104,7 +105,7 @@ class OmniWalkTask:
         self.sim = BatchedSim(models, cfg.num_envs, substeps, cfg.nthread,
                               push_body=base.body("trunk").id if self.pushes.enabled else None)
         self.sensing = Sensing(cfg.observation, cfg.velocity_estimate_tau, cfg.velocity_estimate_noise, dr,
-                               cfg.num_envs, spec.control_dt, self.rng)
+                               cfg.num_envs, CONTROL_DT, self.rng)
         #: the actor's past reports, stacked after its current one (``biped.task.history``)
         self.history = ObservationHistory(cfg.num_envs, cfg.observation_history)
         #: the critic's privileged blocks after the actor's observation (None: the critic sees the actor's)
@@ -423,7 +424,7 @@ class OmniWalkTask:
     def _advance_clocks(self, rows: slice) -> None:
         """One policy period along the reference path (kept near the trunk), the gait clock and the episode."""
         p_world_ref, self.yaw_ref[rows] = advance_path(self.p_world_ref[rows], self.yaw_ref[rows], self.command[rows],
-                                                       self.spec.control_dt)
+                                                       CONTROL_DT)
         self.gait_time[rows] += 1.0
         self.episode_step[rows] += 1
         self.p_world_ref[rows] = limit_path_lag(p_world_ref, self.sim.qpos[rows, :2], self.cfg.max_path_lag)

@@ -13,6 +13,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from biped.core.periods import CONTROL_DT
 from biped.eval.contact_zmp import ContactZmp
 from biped.eval.policy import OnnxPolicy, resolve_policy
 from biped.eval.rollout import evaluation_config
@@ -152,7 +153,7 @@ def single_support_errors(policy: str, robots: int, steps: int) -> np.ndarray:
     act = OnnxPolicy(onnx)
     model = task.model
     data = mujoco.MjData(model)
-    mass, period = float(model.body_subtreemass[1]), task.spec.control_dt
+    mass, period = float(model.body_subtreemass[1]), CONTROL_DT
     obs, errors = task.reset(), []
     try:
         for k in range(steps):
