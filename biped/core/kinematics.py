@@ -16,7 +16,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.spatial.transform import Rotation
 
-from biped.core.constants import FOOT_FRAMES, JOINT_NAMES, REQUIRED_URDF_FRAMES, SIDES, URDF_PATH
+from biped.core.constants import FOOT_FRAMES, REQUIRED_URDF_FRAMES, SIDES
 from biped.core.zmp import zmp_from_centroidal
 
 # ------------------------------------------------------------------------------- state conversion
@@ -106,11 +106,12 @@ class CentroidalTrajectory:
 class RobotKinematics:
     """Pinocchio model of the robot (URDF + free-flyer root) with the quantities the toolkit needs.
 
-    Joint vectors use the toolkit order (``JOINT_NAMES``); configurations are Pinocchio's
+    Joint vectors use the toolkit order (``joint_names``, a robot's ``spec.joint_names``; ``Robot.kinematics()``
+    builds one); configurations are Pinocchio's
     ``[p, quat_xyzw, joints]`` unless a method says otherwise.
     """
 
-    def __init__(self, urdf_path: Path | str = URDF_PATH, joint_names: tuple[str, ...] = JOINT_NAMES) -> None:
+    def __init__(self, urdf_path: Path | str, joint_names: tuple[str, ...]) -> None:
         path = Path(urdf_path)
         if not path.is_file():
             raise FileNotFoundError(f"{path}: URDF file not found")

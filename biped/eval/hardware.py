@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from biped.core.constants import GRAVITY
-from biped.core.robot import RobotSpec, default_spec
+from biped.core.robot import RobotSpec
 from biped.core.robots import get_robot
 from biped.eval.analysis import TraceAnalysis
 
@@ -97,7 +97,9 @@ def hardware_hints(analyses: Sequence[TraceAnalysis], zmp_margin_p5: float, zmp_
     Raises:
         ValueError: A trace lacks torque or joint targets (a reference replay), one line.
     """
-    spec = spec or (get_robot(analyses[0].trace.robot).spec if analyses else default_spec())
+    if spec is None and not analyses:
+        raise ValueError("hardware hints need at least one policy trace (or the robot's spec)")
+    spec = spec or get_robot(analyses[0].trace.robot).spec
     limits = thresholds or HintThresholds()
     missing = [a.trace.name for a in analyses if a.trace.torque is None or a.trace.q_target is None]
     if missing:

@@ -22,7 +22,6 @@ import numpy as np  # noqa: E402
 from matplotlib.patches import Polygon  # noqa: E402
 
 from biped.core.gait import GaitConfig, foot_height_targets  # noqa: E402
-from biped.core.robot import default_spec  # noqa: E402
 from biped.core.support import sole_corners  # noqa: E402
 from biped.eval.trace import reference_fields  # noqa: E402
 
@@ -79,7 +78,8 @@ def plot_top_view(
     path: str | Path,
     grid: object = None,
     title: str | None = None,
-    sole_size: tuple[float, float] | None = None,
+    *,
+    sole_size: tuple[float, float],
 ) -> Path:
     """Top view of a walk: footsteps, ZMP (planned and full-body), CoM, obstacles.
 
@@ -88,12 +88,12 @@ def plot_top_view(
         path: Output PNG.
         grid: Optional ``GridMap`` (its occupied cells are drawn in grey).
         title: Figure title.
-        sole_size: Sole (length, width) [m]; the robot spec's if None.
+        sole_size: Sole (length, width) [m] of the walk's robot (``Robot.dims.sole_size``).
 
     Returns:
         ``path``.
     """
-    size = sole_size or default_spec().sole_size
+    size = sole_size
     fields, _ = reference_fields(walk)
     steps = fields("footsteps")
     sides = fields("footstep_sides")

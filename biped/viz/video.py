@@ -13,8 +13,9 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from biped.core.constants import MJCF_SCENE_PATH
+from biped.core.robots import Robot
 from biped.eval.trace import reference_arrays
+from biped.model.scene import load_scene
 
 
 def offscreen_renderer(model: mujoco.MjModel, width: int, height: int) -> mujoco.Renderer:
@@ -106,7 +107,8 @@ def kinematic_frames(
     azimuth: float = 135.0,
     elevation: float = -15.0,
     montage: int = 6,
-    model_path: str | Path = MJCF_SCENE_PATH,
+    *,
+    robot: Robot | str,
 ) -> list[Path]:
     """Render a kinematic replay (``qpos`` set, ``mj_forward``) to PNG frames, plus a montage strip.
 
@@ -120,7 +122,7 @@ def kinematic_frames(
         azimuth: Camera azimuth [deg].
         elevation: Camera elevation [deg].
         montage: Number of frames in ``montage.png`` (0: none).
-        model_path: MuJoCo scene.
+        robot: The robot the reference was made for (its scene is drawn).
 
     Returns:
         The frame paths (``frame_0000.png`` …), then the montage if written.
@@ -131,7 +133,7 @@ def kinematic_frames(
     from PIL import Image
 
     qpos, _, _, _ = reference_arrays(reference)
-    model = mujoco.MjModel.from_xml_path(str(model_path))
+    model = load_scene(robot=robot)
     data = mujoco.MjData(model)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

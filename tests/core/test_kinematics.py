@@ -4,16 +4,17 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from biped.core.constants import GRAVITY, URDF_PATH
+from biped.core.constants import GRAVITY, JOINT_NAMES, URDF_PATH
 from biped.core.kinematics import RobotKinematics, mujoco_to_pinocchio, pinocchio_to_mujoco
 from biped.core.robot import default_spec
+from biped.core.robots import get_robot
 from biped.core.support import polygon_signed_distance, sole_corners, support_polygon
 from biped.core.zmp import zmp_from_centroidal
 
 
 @pytest.fixture(scope="module")
 def kin():
-    return RobotKinematics()
+    return get_robot("mou_biped").kinematics()
 
 
 def test_quaternion_and_velocity_conversion_round_trip():
@@ -114,15 +115,15 @@ def _urdf_without(tmp_path, frame):
 def test_missing_frame_gives_one_line_error(tmp_path, frame):
     path = _urdf_without(tmp_path, frame)
     with pytest.raises(ValueError) as err:
-        RobotKinematics(path)
+        RobotKinematics(path, JOINT_NAMES)
     message = str(err.value)
     assert f"missing frame '{frame}'" in message and str(path) in message and "\n" not in message
 
 
 def test_bad_urdf_files(tmp_path):
     with pytest.raises(FileNotFoundError, match="not found"):
-        RobotKinematics(tmp_path / "nope.urdf")
+        RobotKinematics(tmp_path / "nope.urdf", JOINT_NAMES)
     broken = tmp_path / "broken.urdf"
     broken.write_text("<robot name='x'><link name='a'>")
     with pytest.raises(ValueError, match="broken.urdf"):
-        RobotKinematics(broken)
+        RobotKinematics(broken, JOINT_NAMES)

@@ -15,8 +15,8 @@ from biped.core.constants import (
     SENSOR_NAMES,
     URDF_PATH,
 )
-from biped.core.kinematics import RobotKinematics
 from biped.core.robot import PAPER_KD, PAPER_KP, TABLE1, default_spec
+from biped.core.robots import get_robot
 from biped.model.checks import damping_table, robot_facts, stand_test
 from biped.model.generate import generated_files
 
@@ -35,7 +35,7 @@ def test_joint_names_identical_in_both_files(mj_model):
     mj_joints = [mj_model.joint(i).name for i in range(1, mj_model.njnt)]
     assert tuple(mj_joints) == JOINT_NAMES
     assert tuple(mj_model.actuator(i).name for i in range(mj_model.nu)) == JOINT_NAMES
-    kin = RobotKinematics()
+    kin = get_robot("mou_biped").kinematics()
     pin_joints = [n for n in kin.model.names[2:]]
     assert sorted(pin_joints) == sorted(JOINT_NAMES)
     urdf = URDF_PATH.read_text()
@@ -106,7 +106,7 @@ def test_sites_and_sensors(mj_model):
 
 
 def test_mjcf_and_urdf_agree_on_random_configurations(mj_model):
-    kin = RobotKinematics()
+    kin = get_robot("mou_biped").kinematics()
     data = mujoco.MjData(mj_model)
     rng = np.random.default_rng(0)
     assert kin.mass == pytest.approx(float(mj_model.body_subtreemass[1]), abs=1e-9)

@@ -7,8 +7,8 @@ import pinocchio as pin
 import pytest
 
 from biped.core.constants import GRAVITY
-from biped.core.kinematics import RobotKinematics
 from biped.core.robot import default_spec
+from biped.core.robots import get_robot
 from reference.audit import audit_summary, audit_walk, footprint_poses
 from reference.footsteps import Footstep
 from reference.walk import WalkGenerator
@@ -16,7 +16,7 @@ from reference.walk import WalkGenerator
 
 @pytest.fixture(scope="module")
 def kin():
-    return RobotKinematics()
+    return get_robot("mou_biped").kinematics()
 
 
 def _static_walk(kin, n=6):

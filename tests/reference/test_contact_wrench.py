@@ -14,8 +14,8 @@ import pinocchio as pin
 import pytest
 
 from biped.core.constants import GRAVITY
-from biped.core.kinematics import RobotKinematics
 from biped.core.robot import default_spec
+from biped.core.robots import get_robot
 from reference.dynamics import ContactWrenchConfig, ContactWrenches, contact_wrenches, model_friction
 from reference.dynamics.contact_wrench import mjcf_friction
 
@@ -40,7 +40,7 @@ def _static(kin, q, contact, config=None, a=None):
 
 def _with_payload(dy):
     """A robot whose trunk's CoM sits ``dy`` [m] further left (a load carried on one side); mass unchanged."""
-    kin = RobotKinematics()
+    kin = get_robot("mou_biped").kinematics()
     inertia = kin.model.inertias[1]
     kin.model.inertias[1] = pin.Inertia(inertia.mass, inertia.lever + np.array([0.0, dy, 0.0]), inertia.inertia)
     kin.data = kin.model.createData()
@@ -49,7 +49,7 @@ def _with_payload(dy):
 
 @pytest.fixture(scope="module")
 def kin():
-    return RobotKinematics()
+    return get_robot("mou_biped").kinematics()
 
 
 @pytest.fixture(scope="module")
@@ -99,7 +99,7 @@ def test_lever_rule_with_a_lateral_payload():
 
 
 def test_single_support_under_the_com_puts_the_cop_at_the_com():
-    kin = RobotKinematics()
+    kin = get_robot("mou_biped").kinematics()
     kin = _with_payload(0.07 * kin.mass / kin.model.inertias[1].mass)  # CoM ~0.07 m left: inside the left sole
     q = _stand(kin)
     weight = kin.mass * GRAVITY

@@ -304,9 +304,9 @@ def test_dynamics_fields_are_consistent(generated):
     """Stored forces hold the robot: their vertical sum is m (g + c̈_z) on feasible samples."""
     _, ds = generated
     from biped.core.constants import GRAVITY
-    from biped.core.kinematics import RobotKinematics
+    from biped.core.robots import get_robot
 
-    mass = RobotKinematics().mass
+    mass = get_robot("mou_biped").kinematics().mass
     fz = ds["foot_force"][..., 2].sum(axis=1)
     feasible = ds["feasible"]
     assert feasible.mean() > 0.8

@@ -15,8 +15,8 @@ import pytest
 
 from biped.core.constants import MJCF_SCENE_PATH
 from biped.core.gait import GaitConfig, foot_height_targets, stance_mask
-from biped.core.kinematics import RobotKinematics
 from biped.core.robot import default_spec
+from biped.core.robots import get_robot
 from biped.core.support import polygon_signed_distance, signed_distances, support_polygon
 from reference.footsteps import Footstep
 from reference.walk import WalkConfig, WalkGenerationError, WalkGenerator, finite_difference_states
@@ -171,7 +171,7 @@ def test_centroidal_optimizer_path():
 def test_full_body_zmp_matches_robot_kinematics(fine_walk, generator):
     """The generator's batched full-body ZMP equals RobotKinematics.zmp with finite-difference v, a."""
     w = fine_walk
-    kin = RobotKinematics()
+    kin = get_robot("mou_biped").kinematics()
     q = np.concatenate([w.base_pos, w.base_quat, w.q], axis=1)  # Pinocchio layout, toolkit joint order
     q_pin = np.array([kin.configuration(r[:3], r[3:7], r[7:]) for r in q])
     v, a = finite_difference_states(q_pin, w.dt)
@@ -330,7 +330,7 @@ def test_plots_write_pngs(walks, tmp_path):
     occupancy[30:35, 10:20] = True
     grid = GridMap(occupancy, 0.025, (-0.2, -0.5, 0.0))
     for path in (
-        plot_top_view(walks["turn"], tmp_path / "top.png", grid=grid, title="turn"),
+        plot_top_view(walks["turn"], tmp_path / "top.png", grid=grid, title="turn", sole_size=(0.22, 0.11)),
         plot_foot_heights(walks["turn"], tmp_path / "heights.png"),
     ):
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

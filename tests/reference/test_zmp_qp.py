@@ -10,6 +10,7 @@ import scipy.sparse as sp
 from biped.core.constants import GRAVITY
 from biped.core.kinematics import RobotKinematics
 from biped.core.robot import default_spec
+from biped.core.robots import get_robot
 from reference.walk.signals import finite_difference_states, second_difference_matrix
 from reference.walk.zmp_qp import ZmpLinearisation, linearise_zmp, solve_zmp_qp
 
@@ -71,7 +72,7 @@ def _sway(kin: RobotKinematics, n: int, dt: float) -> np.ndarray:
 
 def test_linearisation_predicts_the_zmp_of_the_least_norm_motion() -> None:
     """Move the body by P_k δ_k (the motion the linearisation assumes) and compare the ZMPs to first order."""
-    kin = RobotKinematics()
+    kin = get_robot("mou_biped").kinematics()
     dt, n = 0.02, 40
     q = _sway(kin, n, dt)
     v, a = finite_difference_states(q, dt)
