@@ -7,6 +7,7 @@ import json
 from collections.abc import Callable
 from pathlib import Path
 
+from biped.core.io import TooDeep, parse_json
 from biped.core.validate import Bound, value_problem
 
 
@@ -31,9 +32,11 @@ def json_object_arg(text: str) -> dict:
     """
     inline = text.lstrip().startswith("{")
     try:
-        value = json.loads(text if inline else _file_text(text))
+        value = parse_json(text if inline else _file_text(text))
     except json.JSONDecodeError as err:
         raise argparse.ArgumentTypeError(f"not JSON ({err.msg} at line {err.lineno})") from None
+    except TooDeep as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
     if not isinstance(value, dict):
         raise argparse.ArgumentTypeError("expected a JSON object")
     return value

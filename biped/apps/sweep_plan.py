@@ -33,13 +33,13 @@ naming the key).
 
 from __future__ import annotations
 
-import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TypeVar
 
 from biped.apps.train import TrainSettings, default_train_settings
+from biped.core.io import parse_toml
 from biped.core.validate import plain_name
 from biped.eval.scenarios import SCENARIOS
 from biped.eval.stress import STRESS_FOLDER, stress_conditions
@@ -199,8 +199,8 @@ def read_plan_file(path: str | Path, what: str, plan: Callable[[dict[str, Any], 
     if not path.is_file():
         raise FileNotFoundError(f"{path}: no such {what} file")
     try:
-        data = tomllib.loads(path.read_text())
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
+        data = parse_toml(path.read_text())
+    except (ValueError, UnicodeDecodeError) as err:
         raise ValueError(f"{path}: not a TOML {what} file ({err})") from None
     try:
         return plan(data, path)

@@ -6,6 +6,7 @@ import json
 import math
 import os
 import threading
+import tomllib
 from dataclasses import asdict, is_dataclass
 from pathlib import Path
 from typing import Any
@@ -73,11 +74,67 @@ def save_json(path: str | Path, obj: Any, indent: int | None = 1) -> Path:
     return write_atomic(path, json_text(obj, indent) + "\n")
 
 
-def read_json(path: str | Path, error: type[ValueError] = ValueError, what: str = "not valid JSON") -> Any:
-    """Parse a JSON file; a file that is not JSON (or not text) raises ``error``: ``path: what (reason)``."""
+#: Deepest nesting a JSON or TOML file or flag may have: the toolkit's own nest 4 deep; this bounds every
+#: recursion over a parsed value (and a 100k-deep file fails in one line, not with a RecursionError).
+MAX_NESTING = 32
+
+
+class TooDeep(ValueError):
+    """A JSON or TOML value nested deeper than :data:`MAX_NESTING`."""
+
+
+def check_nesting(value: Any, limit: int = MAX_NESTING) -> None:  # noqa: ANN401 - any parsed value
+    """Refuse a value of dicts and lists nested deeper than ``limit`` (iterative: no recursion of its own).
+
+    Raises:
+        TooDeep: One line.
+    """
+    stack = [(value, 1)]
+    while stack:
+        item, depth = stack.pop()
+        children = item.values() if isinstance(item, dict) else item if isinstance(item, (list, tuple)) else ()
+        for child in children:
+            if isinstance(child, (dict, list, tuple)):
+                if depth + 1 > limit:
+                    raise TooDeep(f"nested deeper than {limit} levels")
+                stack.append((child, depth + 1))
+
+
+def parse_json(text: str) -> Any:  # noqa: ANN401 - any JSON value
+    """``json.loads`` with the nesting bounded (:data:`MAX_NESTING`).
+
+    Raises:
+        json.JSONDecodeError: Not JSON.
+        TooDeep: Nested too deep (one line).
+    """
     try:
-        return json.loads(Path(path).read_text())
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        value = json.loads(text)
+    except RecursionError:
+        raise TooDeep(f"nested deeper than {MAX_NESTING} levels") from None
+    check_nesting(value)
+    return value
+
+
+def parse_toml(text: str) -> dict[str, Any]:
+    """``tomllib.loads`` with the nesting bounded (:data:`MAX_NESTING`).
+
+    Raises:
+        tomllib.TOMLDecodeError: Not TOML.
+        TooDeep: Nested too deep (one line).
+    """
+    try:
+        value = tomllib.loads(text)
+    except RecursionError:
+        raise TooDeep(f"nested deeper than {MAX_NESTING} levels") from None
+    check_nesting(value)
+    return value
+
+
+def read_json(path: str | Path, error: type[ValueError] = ValueError, what: str = "not valid JSON") -> Any:
+    """Parse a JSON file; one that is not JSON (or not text, or too deep) raises ``error``: ``path: what (reason)``."""
+    try:
+        return parse_json(Path(path).read_text())
+    except (UnicodeDecodeError, json.JSONDecodeError, TooDeep) as exc:
         raise error(f"{path}: {what} ({one_line(exc)})") from None
 
 

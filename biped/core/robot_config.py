@@ -30,11 +30,11 @@ from __future__ import annotations
 
 import hashlib
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from biped.core.io import parse_toml
 from biped.core.robot_legs import read_legs
 from biped.core.urdf_packages import resolve_package_file
 from biped.core.validate import plain_name
@@ -262,8 +262,8 @@ def load_robot(robot: str | Path) -> RobotConfig:
     """
     path = _config_path(robot)
     try:
-        data = tomllib.loads(path.read_text())
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError, OSError) as err:
+        data = parse_toml(path.read_text())
+    except (ValueError, UnicodeDecodeError, OSError) as err:
         raise RobotConfigError(f"{path}: cannot read the robot config ({err})") from None
     unknown = sorted(set(data) - _KEYS)
     if unknown:

@@ -9,9 +9,10 @@ The file is derived data, outside the content hash; an envelope measured for oth
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
+
+from biped.core.io import parse_json
 
 __all__ = ["ENVELOPE_FILE", "CommandRange", "read_command_range"]
 
@@ -32,8 +33,8 @@ def read_command_range(folder: Path, content_hash: str) -> CommandRange | None:
     if not path.is_file():
         return None
     try:
-        data = json.loads(path.read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+        data = parse_json(path.read_text())
+    except (OSError, UnicodeDecodeError, ValueError) as err:
         raise ValueError(f"{path}: not a JSON envelope ({type(err).__name__})") from None
     box = data.get("box") if isinstance(data, dict) else None
     low, high = (box.get("low"), box.get("high")) if isinstance(box, dict) else (None, None)

@@ -12,7 +12,6 @@ row of metrics per condition, with the sim-to-real hints of each.
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -20,6 +19,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from biped.core.io import parse_json
 from biped.core.periods import MODEL_PHYSICS_DT
 from biped.core.robots import BUILTIN_ROBOT
 from biped.eval.evaluate import evaluate_policy
@@ -205,8 +205,8 @@ def read_stress(path: str | Path) -> dict[str, Any]:
     if not p.is_file():
         raise FileNotFoundError(f"{p}: no stress metrics.json")
     try:
-        data = json.loads(p.read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+        data = parse_json(p.read_text())
+    except (OSError, UnicodeDecodeError, ValueError) as err:
         raise ValueError(f"{p}: not readable JSON ({err})") from None
     if not isinstance(data, dict) or data.get("schema") != STRESS_SCHEMA or not isinstance(data.get("conditions"),
                                                                                              list):

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Sequence
 from pathlib import Path
@@ -10,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from biped.core.io import save_json, write_atomic
+from biped.core.io import read_json, save_json, write_atomic
 from biped.viz.training import (
     FINAL_ROWS,
     RUN_KEYS,
@@ -218,7 +217,7 @@ def write_compare(dirs: Sequence[Path], out_dir: Path) -> dict[str, Any]:
     analyses, runs, curves = {}, {}, {}
     for d, name in zip(dirs, names, strict=True):
         if (d / "metrics.json").is_file():
-            analyses[name] = json.loads((d / "metrics.json").read_text())
+            analyses[name] = read_json(d / "metrics.json")
             if (d / "curves.npz").is_file():
                 with np.load(d / "curves.npz") as npz:
                     curves[name] = {k: npz[k] for k in npz.files}

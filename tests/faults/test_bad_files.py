@@ -232,3 +232,32 @@ def test_task_json_file_that_is_not_an_object(text, capsys, tmp_path):
     path = tmp_path / "task.json"
     path.write_text(text)
     assert_one_line_error(capsys, "train", "--task", str(path), naming=("--task",))
+
+
+@pytest.mark.parametrize("depth", [33, 100_000])
+def test_deep_json_and_toml_are_one_line_errors(depth, capsys, tmp_path):
+    deep = "[" * depth + "]" * depth
+    assert_one_line_error(capsys, "train", "--out", str(tmp_path / "r"), *TINY_TRAIN, "--task", '{"x": ' + deep + "}",
+                          naming=("nested deeper than 32 levels",))
+    (tmp_path / "task.json").write_text('{"x": ' + deep + "}")
+    assert_one_line_error(capsys, "train", "--out", str(tmp_path / "r"), *TINY_TRAIN, "--task",
+                          str(tmp_path / "task.json"), naming=("nested deeper than 32 levels",))
+    robot = tmp_path / "robot"
+    robot.mkdir()
+    (robot / "robot.toml").write_text(f"name = \"deep\"\nx = {deep}\n")
+    assert_one_line_error(capsys, "model", "--robot", str(robot), naming=("nested deeper than 32 levels",))
+    (tmp_path / "sweep.toml").write_text(f"x = {deep}\n")
+    assert_one_line_error(capsys, "sweep", str(tmp_path / "sweep.toml"), naming=("nested deeper than 32 levels",))
+    assert not (tmp_path / "r").exists()
+
+
+def test_the_nesting_bound_is_exact():
+    from biped.core.io import MAX_NESTING, TooDeep, check_nesting, parse_json
+
+    ok = "[" * MAX_NESTING + "]" * MAX_NESTING
+    assert parse_json(ok) == json.loads(ok)
+    check_nesting({"a": {"b": [1, {"c": 2}]}}, limit=4)
+    with pytest.raises(TooDeep, match="deeper than 3 levels"):
+        check_nesting({"a": {"b": [1, {"c": 2}]}}, limit=3)
+    with pytest.raises(TooDeep):
+        parse_json("[" + ok + "]")
