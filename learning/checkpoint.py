@@ -165,7 +165,27 @@ def _checked_checkpoint(data: Any, path: Path | str) -> dict[str, Any]:
         raise CheckpointError(f"checkpoint {path}: missing key '{missing[0]}'")
     if data["version"] != CHECKPOINT_VERSION:
         raise CheckpointError(f"checkpoint {path}: version {data['version']}, expected {CHECKPOINT_VERSION}")
+    bad = first_non_finite({"algo": data["algo"], "parts": data["parts"]})
+    if bad is not None:
+        raise CheckpointError(f"checkpoint {path}: non-finite values in '{bad}' (a diverged run's weights are "
+                              "neither resumed nor shipped)")
     return data
+
+
+def first_non_finite(tree: Any, prefix: str = "") -> str | None:  # noqa: ANN401 - nested dicts and lists
+    """The dotted path of the first floating tensor or array holding NaN or ±inf in ``tree`` (None: all finite)."""
+    stack = [(prefix, tree)]
+    while stack:
+        path, item = stack.pop()
+        if isinstance(item, dict):
+            stack.extend((f"{path}.{k}" if path else str(k), v) for k, v in item.items())
+        elif isinstance(item, (list, tuple)):
+            stack.extend((f"{path}[{i}]", v) for i, v in enumerate(item))
+        elif torch.is_tensor(item) and item.is_floating_point() and not bool(torch.isfinite(item).all()):
+            return path
+        elif isinstance(item, np.ndarray) and item.dtype.kind == "f" and not np.isfinite(item).all():
+            return path
+    return None
 
 
 def checkpoint_files(run_dir: Path | str) -> list[Path]:
@@ -179,11 +199,14 @@ def latest_checkpoint(run_dir: Path | str) -> Path | None:
     return files[-1] if files else None
 
 
-def newest_readable_checkpoint(run_dir: Path | str) -> tuple[Path, dict[str, Any], list[str]] | None:
+def newest_readable_checkpoint(run_dir: Path | str, set_aside: bool = True
+                               ) -> tuple[Path, dict[str, Any], list[str]] | None:
     """The newest checkpoint of ``run_dir`` that loads, its content, and why each newer one was skipped.
 
-    Each unreadable newer file is renamed to ``<name>.corrupt`` (kept for inspection, never pruned into
-    the good ones' place). None when the run has no checkpoint; :class:`CheckpointError` when none loads.
+    With ``set_aside`` (the run itself, resuming) each unreadable newer file is renamed to ``<name>.corrupt``
+    (kept for inspection, never pruned into the good ones' place); a reader (``biped ship``) leaves them.
+    None when the run has no checkpoint, neither readable nor set aside; :class:`CheckpointError` when none
+    loads, or when only set-aside ones are left (a run is never started over on top of them).
     """
     skipped: list[str] = []
     files = checkpoint_files(run_dir)
@@ -192,9 +215,15 @@ def newest_readable_checkpoint(run_dir: Path | str) -> tuple[Path, dict[str, Any
             return path, load_checkpoint(path), skipped
         except CheckpointError as err:
             skipped.append(str(err))
-            path.replace(path.with_name(path.name + ".corrupt"))
+            if set_aside:
+                path.replace(path.with_name(path.name + ".corrupt"))
     if files:
         raise CheckpointError(f"{Path(run_dir) / 'checkpoints'}: no readable checkpoint ({skipped[0]})")
+    corrupt = sorted((Path(run_dir) / "checkpoints").glob("ckpt_*.pt.corrupt"))
+    if corrupt:
+        raise CheckpointError(f"{Path(run_dir) / 'checkpoints'}: only set-aside checkpoints ({corrupt[-1].name} "
+                              f"and {len(corrupt) - 1} more); not starting the run over on top of them: move "
+                              "them away to start again")
     return None
 
 
@@ -221,4 +250,7 @@ def _checked_weights(data: Any, path: Path | str) -> dict[str, Any]:
     """``data`` if it is a weights file's content (one-line error naming ``path``)."""
     if not isinstance(data, dict) or data.get("format") != WEIGHTS_FORMAT or "algo" not in data:
         raise CheckpointError(f"weights file {path}: not a {WEIGHTS_FORMAT} file")
+    bad = first_non_finite(data["algo"], "algo")
+    if bad is not None:
+        raise CheckpointError(f"weights file {path}: non-finite values in '{bad}'")
     return data

@@ -39,6 +39,8 @@ from learning.validation import check_int
 #: learner's ``act`` and ``process_step``, and its update. An env with a ``timings`` dict (cumulative
 #: seconds, e.g. physics / task / reset) adds ``perf/env_<name>_share``.
 TIMERS = ("env", "inference", "update")
+#: The most iterations or samples a checkpoint may claim (10^12: about a thousand years at 30 k samples/s).
+MAX_SAMPLES = 10**12
 #: the ended episodes' values the loop logs as iteration means (``episode/<key>``)
 EPISODE_KEYS = ("return", "length", "completed", "vx_abs_err", "vy_abs_err", "wz_abs_err")
 
@@ -129,6 +131,26 @@ def _apply(target: Any, state: Any, path: Path, what: str) -> None:
         raise CheckpointError(f"checkpoint {path}: {what}: {reason}") from None
 
 
+#: What a run folder holds, by kind: a stray FIFO, device or link in their place would block or redirect a write.
+RUN_ENTRIES = {"metrics.csv": "file", "tb": "folder", "checkpoints": "folder"}
+
+
+def _check_run_entries(out_dir: Path) -> None:
+    """Refuse a run folder whose ``metrics.csv``, ``tb`` or ``checkpoints`` is a link or of the wrong kind.
+
+    Raises:
+        ValueError: One line naming the entry.
+    """
+    for name, kind in RUN_ENTRIES.items():
+        path = out_dir / name
+        if not (path.exists() or path.is_symlink()):
+            continue
+        right = path.is_file() if kind == "file" else path.is_dir()
+        if path.is_symlink() or not right:
+            raise ValueError(f"{path}: not a regular {kind} (a link, FIFO or device), which a run would block on or "
+                             f"write through; move it away")
+
+
 class Runner:
     """Owns the loop for ``learner`` (+ ``parts``) on ``env``, writing into ``out_dir``.
 
@@ -141,6 +163,7 @@ class Runner:
                  out_dir: Path | str, config: dict[str, Any]) -> None:
         self.env, self.learner, self.parts, self.cfg = env, learner, parts, cfg
         self.out_dir = Path(out_dir)
+        _check_run_entries(self.out_dir)
         self.config = config
         self.iteration = 0
         self.samples = 0
@@ -247,6 +270,14 @@ class Runner:
             self._csv_keys = r["csv_keys"]
         except (KeyError, TypeError, ValueError, AttributeError) as err:
             raise CheckpointError(f"checkpoint {path}: bad 'runner' entry ({type(err).__name__}: {err})") from None
+        counts = {"iteration": self.iteration, "samples": self.samples}
+        bad = next((k for k, v in counts.items() if not 0 <= v <= MAX_SAMPLES), None)
+        if bad is not None or not (math.isfinite(self.wall_time) and self.wall_time >= 0):
+            what = f"runner.{bad} = {counts[bad]}" if bad else f"runner.wall_time = {self.wall_time}"
+            raise CheckpointError(f"checkpoint {path}: {what} is out of range (0 to {MAX_SAMPLES:.0e})")
+        if self.samples < self.iteration:
+            raise CheckpointError(f"checkpoint {path}: runner.samples = {self.samples} is fewer than its "
+                                  f"iterations ({self.iteration}): every iteration collects samples")
         if self.obs is None or np.shape(self.obs) != (self.env.num_envs, self.env.obs_dim):
             raise CheckpointError(f"checkpoint {path}: wrong shape for runner.obs: {np.shape(self.obs)}")
         # what the logs keep: the checkpoint's iterations and samples (a killed run logged beyond them)

@@ -16,12 +16,13 @@ import hashlib
 import io
 import os
 import shutil
+import sys
 from pathlib import Path
 from typing import Any
 
 from biped.apps.args import add_robot_argument
 from biped.core.constants import DEFAULT_POLICY, SHIPPED_POLICIES
-from biped.core.io import read_json, save_json
+from biped.core.io import read_json, save_json, sha256_file
 from biped.core.robots import BUILTIN_ROBOT, check_same_robot, get_robot
 from biped.task.privileged import actor_obs_dim
 from learning.checkpoint import newest_readable_checkpoint, save_weights
@@ -90,6 +91,38 @@ def _swap_in(staging: Path, out_dir: Path) -> None:
     shutil.rmtree(old, ignore_errors=True)
 
 
+def _alive(pid: int) -> bool:
+    """Whether process ``pid`` runs (this one included)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # someone else's
+        return True
+    return True
+
+
+def _clean_leftovers(out_dir: Path) -> list[str]:
+    """Remove what killed ships left beside ``out_dir`` (``.NAME.staging-PID``, ``.NAME.old-PID`` of dead PIDs).
+
+    A ship killed between its two renames left no ``out_dir`` and the previous policy as ``.NAME.old-PID``:
+    that one is put back. Returns what was done, one phrase each.
+    """
+    done = []
+    for kind in ("old", "staging"):  # the previous policy first: it is what out_dir held
+        for path in sorted(out_dir.parent.glob(f".{out_dir.name}.{kind}-*")):
+            pid = path.name.rpartition("-")[2]
+            if not pid.isdigit() or _alive(int(pid)):
+                continue
+            if kind == "old" and not out_dir.exists():
+                path.rename(out_dir)
+                done.append(f"restored {out_dir.name} from {path.name}")
+            else:
+                shutil.rmtree(path, ignore_errors=True)
+                done.append(f"removed {path.name}")
+    return done
+
+
 def ship_policy(run_dir: Path | str, out_dir: Path | str, replace: bool = False) -> list[Path]:
     """Write :data:`SHIPPED_FILES` of ``run_dir``'s newest readable checkpoint into ``out_dir``, atomically.
 
@@ -107,11 +140,13 @@ def ship_policy(run_dir: Path | str, out_dir: Path | str, replace: bool = False)
         raise FileExistsError(f"{out_dir}: also holds {', '.join(extra[:5])}{' ...' if len(extra) > 5 else ''}, "
                               "which ship does not write; move them, or pass --replace to replace the folder")
     with RunLock(run_dir):
-        found = newest_readable_checkpoint(run_dir)
+        found = newest_readable_checkpoint(run_dir, set_aside=False)  # a reader renames nothing
         if found is None:
             raise FileNotFoundError(f"{run_dir}: not a finished run (no checkpoint)")
         checkpoint, data, _ = found
         out_dir.parent.mkdir(parents=True, exist_ok=True)
+        for line in _clean_leftovers(out_dir):
+            print(f"biped ship: {line} (left by a killed ship)", file=sys.stderr)
         staging = out_dir.with_name(f".{out_dir.name}.staging-{os.getpid()}")
         shutil.rmtree(staging, ignore_errors=True)
         staging.mkdir()
@@ -130,7 +165,9 @@ def ship_policy(run_dir: Path | str, out_dir: Path | str, replace: bool = False)
                        "checkpoint_sha256": hashlib.sha256(checkpoint.read_bytes()).hexdigest(),
                        "iteration": iteration, "samples": samples,
                        "last": {k: _number(v) for k, v in last.items() if v not in ("", None)},
-                       "onnx_max_abs_diff": verify_onnx(policy, onnx_path, obs_dim)})
+                       "onnx_max_abs_diff": verify_onnx(policy, onnx_path, obs_dim),
+                       "files_sha256": {name: sha256_file(staging / name) for name in SHIPPED_FILES
+                                        if name != "summary.json"}})
             with DeferredSignals():
                 _swap_in(staging, out_dir)
         finally:

@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any, ClassVar
 
 from biped.apps.args import add_robot_argument, json_object_arg, number_arg
-from biped.core.io import read_json, save_json
+from biped.core.io import read_json, save_json, sha256_file
 from biped.core.memory import check_memory
 from biped.core.robots import BUILTIN_ROBOT, check_same_robot, file_hashes, get_robot
 from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE, POSITIVE, Bound, check_fields, check_values
@@ -227,6 +227,7 @@ def _finish(runner: Runner, env: TaskEnv, out_dir: Path, summary: dict[str, Any]
         policy = runner.learner.export_policy()
         onnx_path = export_onnx(policy, env.actor_obs_dim, out_dir / "policy.onnx")
         summary["onnx_max_abs_diff"] = verify_onnx(policy, onnx_path, env.actor_obs_dim)
+        summary["files_sha256"] = {"policy.onnx": sha256_file(onnx_path)}  # what resolve_policy checks
         save_json(out_dir / "summary.json", summary)
     return summary
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import os
@@ -136,6 +137,15 @@ def read_json(path: str | Path, error: type[ValueError] = ValueError, what: str 
         return parse_json(Path(path).read_text())
     except (UnicodeDecodeError, json.JSONDecodeError, TooDeep) as exc:
         raise error(f"{path}: {what} ({one_line(exc)})") from None
+
+
+def sha256_file(path: str | Path) -> str:
+    """The sha256 of a file's bytes (hex), read in 1 MiB blocks."""
+    digest = hashlib.sha256()
+    with Path(path).open("rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
 
 
 def one_line(exc: BaseException) -> str:

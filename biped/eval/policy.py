@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from biped.core.io import read_json
+from biped.core.io import read_json, sha256_file
 from biped.core.robots import BUILTIN_ROBOT, check_same_robot, get_robot, recorded_robot
 
 #: Largest |action| a sound policy outputs: the task clips to [-1, 1], and a network whose outputs go far
@@ -50,6 +50,27 @@ class OnnxPolicy:
         return actions
 
 
+def _check_recorded_hashes(onnx_path: Path) -> None:
+    """Refuse a policy whose files are not the ones its ``summary.json`` recorded (``files_sha256``).
+
+    ``biped ship`` and ``biped train`` record them; a policy.onnx with flipped bytes or rescaled weights (a
+    damaged copy, an edit) then fails here in one line instead of playing. A folder without the record
+    (a hand-made one) is not checked.
+    """
+    summary_path = onnx_path.parent / "summary.json"
+    if not summary_path.is_file():
+        return
+    summary = read_json(summary_path)
+    recorded = summary.get("files_sha256") if isinstance(summary, dict) else None
+    if not isinstance(recorded, dict):
+        return
+    for name, digest in recorded.items():
+        file = onnx_path.parent / str(name)
+        if name in ("policy.onnx", "config.json") and (not file.is_file() or sha256_file(file) != digest):
+            raise ValueError(f"{file}: not the file {summary_path.name} recorded when it was written (sha256 "
+                             f"{str(digest)[:12]}…): changed or damaged since; ship it again")
+
+
 def resolve_policy(path: Path | str, robot: str | None = None) -> tuple[Path, dict[str, Any]]:
     """A policy file, or a run / policy folder holding ``policy.onnx`` (and its ``config.json``), and its task.
 
@@ -64,12 +85,18 @@ def resolve_policy(path: Path | str, robot: str | None = None) -> tuple[Path, di
     if path.is_dir():
         path = path / "policy.onnx"
     config_path = path.parent / "config.json"
+    if config_path.exists() and not config_path.is_file():
+        raise ValueError(f"{config_path}: not a regular file (a FIFO or device), not read")
     if not config_path.is_file():
         if robot not in (None, BUILTIN_ROBOT):
             raise ValueError(f"{path}: no config.json beside the policy to say which robot it is for")
         return path, {}
+    _check_recorded_hashes(path)
     config = read_json(config_path)
-    task_cfg = config.get("task", {}) if isinstance(config, dict) else None
+    if not isinstance(config, dict) or "task" not in config:
+        raise ValueError(f"{config_path}: no 'task' (the task the policy was trained on); a policy folder's "
+                         "config.json is the run's, as biped ship writes it")
+    task_cfg = config["task"]
     if not isinstance(task_cfg, dict):
         raise ValueError(f"{config_path}: 'task' must be an object")
     recorded = config.get("robot", {})

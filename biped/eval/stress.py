@@ -211,4 +211,31 @@ def read_stress(path: str | Path) -> dict[str, Any]:
     if not isinstance(data, dict) or data.get("schema") != STRESS_SCHEMA or not isinstance(data.get("conditions"),
                                                                                              list):
         raise ValueError(f"{p}: not the metrics.json of biped stress (schema {STRESS_SCHEMA})")
+    problem = _stress_problem(data)
+    if problem:
+        raise ValueError(f"{p}: a biped stress metrics.json, but {problem}")
     return data
+
+
+#: What a stress result's report and figure read of each condition: numbers (``None``: not measured).
+_ROW_NUMBERS = ("episodes_with_fall", "falls", "vx_abs_err", "vy_abs_err")
+
+
+def _is_number(value: Any) -> bool:  # noqa: ANN401 - a parsed JSON value
+    return not isinstance(value, bool) and isinstance(value, (int, float)) and math.isfinite(value)
+
+
+def _stress_problem(data: dict[str, Any]) -> str | None:
+    """What a parsed stress result lacks for the report and the figure (None: usable)."""
+    if not isinstance(data.get("policy"), str):
+        return "its 'policy' is not a path"
+    for key in ("episodes", "steps"):
+        if not (isinstance(data.get(key), int) and not isinstance(data.get(key), bool) and data[key] >= 1):
+            return f"its '{key}' is not a positive integer"
+    for i, row in enumerate(data["conditions"]):
+        if not isinstance(row, dict) or not isinstance(row.get("name"), str):
+            return f"conditions[{i}] has no name"
+        bad = next((k for k in _ROW_NUMBERS if not (row.get(k) is None or _is_number(row.get(k)))), None)
+        if bad is not None or not isinstance(row.get("speed_gain"), dict):
+            return f"conditions[{i}] ('{row['name']}') has no usable '{bad or 'speed_gain'}'"
+    return None

@@ -81,6 +81,7 @@ class BipedVectorEnv(VectorEnv):
         self.action_space = gym.vector.utils.batch_space(self.single_action_space, self.num_envs)
         #: one generator per robot once a reset was seeded (None until then: the task's shared one)
         self._env_rngs: list[np.random.Generator] | None = None
+        self._was_reset = False
 
     def reset(
         self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
@@ -89,6 +90,7 @@ class BipedVectorEnv(VectorEnv):
         self._check_open("reset")
         if seed is not None:
             self._seed(self._seed_list(seed))
+        self._was_reset = True
         return self.task.reset(), {}
 
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
@@ -97,6 +99,8 @@ class BipedVectorEnv(VectorEnv):
         ``actions``: ``(num_envs, J)`` finite reals; values outside [-1, 1] are clipped to it.
         """
         self._check_open("step")
+        if not self._was_reset:
+            raise RuntimeError("BipedVectorEnv: step() before reset(): call reset() first")
         actions = _check_action(actions, self.action_space, "BipedVectorEnv.step")
         obs, reward, terminated, truncated, info = self.task.step(actions)
         return obs, reward, terminated, truncated, info
@@ -173,6 +177,7 @@ class BipedEnv(gym.Env):
         self.render_mode = render_mode
         self._renderer = None
         self._closed = False
+        self._was_reset = False
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -182,6 +187,7 @@ class BipedEnv(gym.Env):
         super().reset(seed=seed)
         if seed is not None:
             self.task.rng = np.random.default_rng(seed)
+        self._was_reset = True
         return self.task.reset()[0], {}
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
@@ -190,6 +196,8 @@ class BipedEnv(gym.Env):
         ``action``: ``(J,)`` finite reals; values outside [-1, 1] are clipped to it.
         """
         self._check_open("step")
+        if not self._was_reset:
+            raise RuntimeError("BipedEnv: step() before reset(): call reset() first")
         action = _check_action(action, self.action_space, "BipedEnv.step")
         obs, reward, terminated, truncated, info = self.task.step(action[None, :])
         done = bool(terminated[0] or truncated[0])

@@ -80,6 +80,11 @@ def write_stress_report(out: Path, result: dict[str, Any], figures: Sequence[Pat
     return path
 
 
+def _value(value: float | None) -> float:
+    """A row's number, NaN where it was not measured (``null`` in the JSON)."""
+    return math.nan if value is None else float(value)
+
+
 def plot_stress(out: Path, result: dict[str, Any], baseline: dict[str, Any] | None = None) -> Path:
     """``stress.png``: episodes with a fall and the mean velocity error per condition (baseline beside)."""
     rows = result["conditions"]
@@ -102,10 +107,10 @@ def plot_stress(out: Path, result: dict[str, Any], baseline: dict[str, Any] | No
                     if r is not None:
                         ax.text(0.0 if math.isnan(v) else v, yy, f" {label(r)}", va="center", fontsize=7)
 
-    bars(ax_fall, lambda r: r["episodes_with_fall"], lambda r: f"{r['falls']} falls")
+    bars(ax_fall, lambda r: _value(r["episodes_with_fall"]), lambda r: f"{r['falls']} falls")
     ax_fall.set_xlabel(f"episodes with a fall (of {result['episodes']}); beside: the falls")
     ax_fall.set_xlim(0, 1.3 * result["episodes"])
-    bars(ax_err, lambda r: (r["vx_abs_err"] + r["vy_abs_err"]) / 2)
+    bars(ax_err, lambda r: (_value(r["vx_abs_err"]) + _value(r["vy_abs_err"])) / 2)
     ax_err.set_xlabel("mean of |vx err| and |vy err| over all steps [m/s]")
     ax_fall.set_yticks(y, names)
     ax_fall.invert_yaxis()

@@ -77,3 +77,16 @@ def test_bad_stress_arguments_are_one_line_errors(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 3 and "unknown condition(s) lava" in err[0] and "no stress metrics.json" in err[1]
     assert "schema biped-stress/1" in err[2]
+
+
+@pytest.mark.parametrize(("conditions", "message"), [
+    ([{"foo": 1}], "conditions[0] has no name"),
+    ([{"name": "nominal", "falls": "many", "episodes_with_fall": 0, "speed_gain": {}}], "no usable 'falls'"),
+    ([{"name": "nominal", "falls": 0, "episodes_with_fall": 0}], "no usable 'speed_gain'"),
+])
+def test_a_crafted_baseline_is_refused_before_the_run(conditions, message, tmp_path, capsys):
+    bad = {"schema": "biped-stress/1", "policy": "p", "episodes": 2, "steps": 30, "conditions": conditions}
+    (tmp_path / "metrics.json").write_text(json.dumps(bad))
+    assert main(["stress", "--baseline", str(tmp_path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and message in err[0] and not (tmp_path / "out").exists()

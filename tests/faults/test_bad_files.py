@@ -194,13 +194,18 @@ def test_play_and_analyze_refuse_a_bad_policy(command, kind, run_dir, capsys, tm
 
 
 @pytest.mark.parametrize("config", ["not json", "[1, 2]", '{"task": 5}', '{"task": {"action_scale": "x"}}',
-                                    '{"task": {"no_such_key": 1}}'])
+                                    '{"task": {"no_such_key": 1}}', '{"settings": {}}', "fifo"])
 def test_policy_folder_with_a_bad_config(config, run_dir, capsys, tmp_path):
     folder = tmp_path / "policy"
     folder.mkdir()
     shutil.copy(run_dir / "policy.onnx", folder / "policy.onnx")
-    (folder / "config.json").write_text(config)
-    assert_one_line_error(capsys, "play", "--policy", str(folder), "--steps", "2", "--video", str(tmp_path / "v.mp4"))
+    if config == "fifo":
+        os.mkfifo(folder / "config.json")  # reading it would block; skipping it would use the default task
+    else:
+        (folder / "config.json").write_text(config)
+    naming = {'{"settings": {}}': ("no 'task'",), "fifo": ("not a regular file",)}.get(config, ())
+    assert_one_line_error(capsys, "play", "--policy", str(folder), "--steps", "2", "--video", str(tmp_path / "v.mp4"),
+                          naming=naming)
 
 
 @pytest.mark.parametrize("edit", ["not json", "settings-missing", "settings-extra", "settings-not-object",
@@ -261,3 +266,113 @@ def test_the_nesting_bound_is_exact():
         check_nesting({"a": {"b": [1, {"c": 2}]}}, limit=3)
     with pytest.raises(TooDeep):
         parse_json("[" + ok + "]")
+
+
+def _edited_checkpoints(run, edit):
+    """Every checkpoint of ``run`` rewritten with ``edit(data)`` applied (still a valid file)."""
+    from learning.checkpoint import save_checkpoint
+
+    for path in checkpoint_files(run):
+        data = load_checkpoint(path)
+        edit(data)
+        save_checkpoint(data, path)
+
+
+def _nan_weights(data):
+    model = data["algo"]["model"]
+    name = next(k for k, v in model.items() if torch.is_tensor(v) and v.is_floating_point())
+    model[name] = model[name].clone().fill_(float("nan"))
+
+
+def test_a_diverged_checkpoint_is_neither_shipped_nor_resumed(run_dir, capsys, tmp_path):
+    run = _copy_run(run_dir, tmp_path)
+    _edited_checkpoints(run, _nan_weights)
+    before = sorted(p.name for p in (run / "checkpoints").iterdir())
+    assert_one_line_error(capsys, "ship", str(run), "--out", str(tmp_path / "p"), naming=("non-finite values in",))
+    assert sorted(p.name for p in (run / "checkpoints").iterdir()) == before  # ship renames nothing
+    assert not (tmp_path / "p").exists()
+    metrics = (run / "metrics.csv").read_text()
+    assert_one_line_error(capsys, "train", "--resume", str(run), "--no-progress", naming=("no readable checkpoint",))
+    # the resume set them aside; a second resume refuses to start over on top of them, and keeps the logs
+    assert_one_line_error(capsys, "train", "--resume", str(run), "--no-progress", naming=("only set-aside",))
+    assert (run / "metrics.csv").read_text() == metrics
+
+
+@pytest.mark.parametrize(("key", "value", "message"), [
+    ("samples", 10**15, "runner.samples = 1000000000000000 is out of range"),
+    ("iteration", -5, "runner.iteration = -5 is out of range"),
+    ("wall_time", float("nan"), "runner.wall_time = nan is out of range"),
+])
+def test_a_checkpoint_with_impossible_counters_is_not_resumed(key, value, message, run_dir, capsys, tmp_path):
+    run = _copy_run(run_dir, tmp_path)
+    _edited_checkpoints(run, lambda data: data["runner"].__setitem__(key, value))
+    assert_one_line_error(capsys, "train", "--resume", str(run), "--no-progress", naming=(message,))
+
+
+@pytest.mark.parametrize("kind", ["fifo", "symlink", "folder"])
+def test_a_run_whose_metrics_csv_is_not_a_file_is_refused_not_blocked_on(kind, run_dir, capsys, tmp_path):
+    run = _copy_run(run_dir, tmp_path)
+    metrics = run / "metrics.csv"
+    metrics.unlink()
+    if kind == "fifo":
+        os.mkfifo(metrics)  # opening it to append would block until a reader came
+    elif kind == "symlink":
+        (tmp_path / "elsewhere.csv").write_text("iteration\n")
+        metrics.symlink_to(tmp_path / "elsewhere.csv")
+    else:
+        metrics.mkdir()
+    assert_one_line_error(capsys, "train", "--resume", str(run), "--no-progress",
+                          naming=("metrics.csv: not a regular file",))
+    if kind == "symlink":
+        assert (tmp_path / "elsewhere.csv").read_text() == "iteration\n"
+
+
+def test_ship_cleans_what_a_killed_ship_left(run_dir, capsys, tmp_path):
+    import subprocess
+    import sys
+
+    run = _copy_run(run_dir, tmp_path)
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True,
+                          check=True).stdout.strip()  # a process that has ended
+    out = tmp_path / "policy"
+    (tmp_path / f".policy.staging-{dead}").mkdir()  # killed while writing
+    (tmp_path / f".policy.old-{dead}").mkdir()  # killed between its two renames: the previous policy
+    (tmp_path / f".policy.old-{dead}" / "policy.onnx").write_text("the previous policy")
+    (tmp_path / f".policy.staging-{os.getpid()}x").mkdir()  # not a pid: left alone
+    code, _ = run_cli(capsys, "ship", str(run), "--out", str(out))
+    assert code == 0 and (out / "policy.onnx").read_bytes() != b"the previous policy"
+    left = sorted(p.name for p in tmp_path.iterdir() if p.name.startswith(".policy"))
+    assert left == [f".policy.staging-{os.getpid()}x"]
+
+
+@pytest.mark.parametrize("damage", ["flip", "scale"])
+def test_a_shipped_policy_changed_since_is_refused(damage, capsys, tmp_path):
+    from biped.core.constants import POLICY_DIR
+
+    folder = tmp_path / "policy"
+    shutil.copytree(POLICY_DIR, folder)
+    onnx_path = folder / "policy.onnx"
+    if damage == "flip":
+        data = bytearray(onnx_path.read_bytes())
+        data[len(data) // 2: len(data) // 2 + 64] = bytes(b ^ 0xFF for b in data[len(data) // 2: len(data) // 2 + 64])
+        onnx_path.write_bytes(bytes(data))
+    else:  # the last layer times 5: a valid model, another policy
+        model = onnx.load(onnx_path)
+        last = model.graph.initializer[-1]
+        values = onnx.numpy_helper.to_array(last) * 5
+        last.CopyFrom(onnx.numpy_helper.from_array(values, last.name))
+        onnx.save(model, onnx_path)
+    for command, args in (("play", ("--steps", "2", "--video", str(tmp_path / "v.mp4"))),
+                          ("analyze", ("--episodes", "1", "--steps", "5", "--out", str(tmp_path / "a")))):
+        assert_one_line_error(capsys, command, "--policy", str(folder), *args,
+                              naming=("not the file summary.json recorded",))
+    assert not (tmp_path / "v.mp4").exists() and not (tmp_path / "a").exists()
+
+
+def test_every_shipped_policy_matches_its_recorded_hashes():
+    from biped.core.constants import MODELS_DIR
+    from biped.eval.policy import resolve_policy
+
+    for folder in sorted((MODELS_DIR / "policies").iterdir()):
+        assert "policy.onnx" in json.loads((folder / "summary.json").read_text())["files_sha256"]
+        resolve_policy(folder)  # raises on a mismatch

@@ -53,6 +53,21 @@ def test_use_after_close_is_a_clear_error_and_close_twice_is_harmless():
         vec.reset(seed=0)
 
 
+def test_step_before_reset_is_a_clear_error():
+    from biped.task.env import BipedEnv
+
+    env = BipedEnv(nthread=1)
+    with pytest.raises(RuntimeError, match=r"^BipedEnv: step\(\) before reset\(\)"):
+        env.step(np.zeros(10, dtype=np.float32))
+    env.reset(seed=0)
+    env.step(np.zeros(10, dtype=np.float32))  # after a reset it steps
+    env.close()
+    vec = _vec(2).unwrapped
+    with pytest.raises(RuntimeError, match=r"^BipedVectorEnv: step\(\) before reset\(\)"):
+        vec.step(np.zeros((2, 10), dtype=np.float32))
+    vec.close()
+
+
 @pytest.fixture(scope="module")
 def single_env():
     env = gym.make("biped:BipedOmni-v0").unwrapped
