@@ -165,7 +165,7 @@ def _checked_checkpoint(data: Any, path: Path | str) -> dict[str, Any]:
         raise CheckpointError(f"checkpoint {path}: missing key '{missing[0]}'")
     if data["version"] != CHECKPOINT_VERSION:
         raise CheckpointError(f"checkpoint {path}: version {data['version']}, expected {CHECKPOINT_VERSION}")
-    bad = first_non_finite({"algo": data["algo"], "parts": data["parts"]})
+    bad = first_non_finite(data["algo"], "algo")  # the learner's; a part may hold NaN for "not seen yet"
     if bad is not None:
         raise CheckpointError(f"checkpoint {path}: non-finite values in '{bad}' (a diverged run's weights are "
                               "neither resumed nor shipped)")

@@ -2,10 +2,11 @@
 
 Layout of a dataset directory::
 
-    reference.npz   per-sample arrays of all trajectories concatenated (``offsets`` delimits them),
-                    per-footstep arrays (``footstep_offsets``), per-trajectory arrays
-    reference.json  format, version, robot-model hash, parameters, package versions, validation stats,
-                    rejected goals, and the sha256 of reference.npz
+    reference-<hash>.npz  per-sample arrays of all trajectories concatenated (``offsets`` delimits them),
+                          per-footstep arrays (``footstep_offsets``), per-trajectory arrays; named by the
+                          first 16 hex digits of its sha256 (``reference.npz`` before that)
+    reference.json        format, version, robot-model hash, parameters, package versions, validation
+                          stats, rejected goals, the npz's name and sha256
 
 ``reference.generate.generate_dataset`` writes one, :func:`load_dataset` reads and checks it (version,
 robot hash, shapes, checksum), and :class:`ReferenceDataset` serves reset states to the walking task: ``sample`` draws
@@ -30,6 +31,7 @@ import numpy as np
 from biped.core.io import cache_dir, one_line, read_json, save_json, write_atomic
 from biped.core.kinematics import pinocchio_to_mujoco
 from biped.core.robots import BUILTIN_ROBOT, Robot, check_same_robot, get_robot, recorded_robot
+from biped.core.validate import plain_name
 from reference.walk import WalkTrajectory, WalkValidation
 
 __all__ = [
@@ -337,20 +339,31 @@ class ReferenceDataset:
         return cls(arrays, {**meta, "dt": trajs[0].dt})
 
 
-def save_dataset(dataset: ReferenceDataset, out_dir: str | Path) -> Path:
-    """Write ``reference.npz`` and ``reference.json`` into ``out_dir`` (created if needed); return it.
+def npz_name(sha256: str) -> str:
+    """The arrays' file name for arrays of this sha256: ``reference-<16 hex>.npz`` (content-addressed)."""
+    return f"reference-{sha256[:16]}.npz"
 
-    Each file is written atomically (a temporary file, then a rename), the arrays first.
+
+def save_dataset(dataset: ReferenceDataset, out_dir: str | Path) -> Path:
+    """Write the arrays and ``reference.json`` into ``out_dir`` (created if needed); return it.
+
+    The arrays go to a file named by their hash (:func:`npz_name`), then ``reference.json``, which names it,
+    replaces the old one in one rename; only then are the previous arrays removed. Killed at any moment,
+    the folder holds a consistent pair: the old dataset or the new one.
     """
     out = Path(out_dir)
     buffer = io.BytesIO()
     np.savez_compressed(buffer, **dataset.arrays)
     npz = buffer.getvalue()
-    write_atomic(out / NPZ_NAME, npz)
     meta = dict(dataset.meta)
     meta["npz_sha256"] = hashlib.sha256(npz).hexdigest()
+    meta["npz_file"] = npz_name(meta["npz_sha256"])
+    write_atomic(out / meta["npz_file"], npz)
     meta["arrays"] = {k: {"shape": list(v.shape), "dtype": str(v.dtype)} for k, v in dataset.arrays.items()}
     save_json(out / JSON_NAME, meta, indent=1)
+    for old in [out / NPZ_NAME, *out.glob("reference-*.npz")]:  # the previous arrays, now named by nothing
+        if old.name != meta["npz_file"]:
+            old.unlink(missing_ok=True)
     dataset.meta = meta
     dataset.path = out
     return out
@@ -375,7 +388,7 @@ def load_dataset(path: str | Path, check_robot: bool = True, robot: Robot | str 
     """
     p = Path(path)
     directory = p.parent if p.suffix in (".json", ".npz") else p
-    json_path, npz_path = directory / JSON_NAME, directory / NPZ_NAME
+    json_path = directory / JSON_NAME
     if not json_path.is_file():
         raise DatasetError(f"{json_path}: dataset metadata not found")
     meta = read_json(json_path, DatasetError, "corrupt metadata")
@@ -397,6 +410,12 @@ def load_dataset(path: str | Path, check_robot: bool = True, robot: Robot | str 
             check_same_robot(str(json_path), recorded, meta.get("robot_hash"), loaded, meta.get("robot_files"))
     except ValueError as err:
         raise DatasetError(f"{json_path}: {err}" if str(json_path) not in str(err) else str(err)) from None
+    npz_file = meta.get("npz_file", NPZ_NAME)  # datasets written before it was named by its hash
+    try:
+        plain_name(f"{json_path}: npz_file", npz_file)
+    except ValueError as err:
+        raise DatasetError(str(err)) from None
+    npz_path = directory / npz_file
     if not npz_path.is_file():
         raise DatasetError(f"{npz_path}: dataset arrays not found")
     expected_sha = meta.get("npz_sha256")

@@ -16,6 +16,32 @@ from biped.core.robots import BUILTIN_ROBOT, check_same_robot, get_robot, record
 MAX_ABS_ACTION = 100.0
 
 
+#: The ONNX operators a policy may use: feed-forward networks, their normalisers and squashing. Control flow
+#: (``Loop``, ``If``, ``Scan``), custom domains and anything else are refused before onnxruntime runs it (a
+#: ``Loop`` of 2^62 trips would spin forever inside a call).
+POLICY_OPS = frozenset({
+    "Abs", "Add", "BatchNormalization", "Cast", "Clip", "Concat", "Constant", "Div", "Elu", "Exp", "Flatten",
+    "Gather", "Gemm", "Identity", "LayerNormalization", "LeakyRelu", "Log", "MatMul", "Max", "Min", "Mul", "Neg",
+    "Pow", "ReduceMean", "Relu", "Reshape", "Selu", "Shape", "Sigmoid", "Slice", "Softplus", "Split", "Sqrt",
+    "Squeeze", "Sub", "Tanh", "Transpose", "Unsqueeze", "Where",
+})
+
+
+def check_policy_graph(path: Path) -> None:
+    """Refuse an ONNX file whose graph uses an operator outside :data:`POLICY_OPS` or a subgraph (one line)."""
+    import onnx
+
+    try:
+        model = onnx.load(str(path), load_external_data=False)
+    except Exception as err:  # noqa: BLE001 - protobuf's and onnx's own exception types
+        raise ValueError(f"{path}: not a loadable ONNX policy ({' '.join(str(err).split())[:120]})") from None
+    for node in model.graph.node:
+        subgraph = any(a.type in (onnx.AttributeProto.GRAPH, onnx.AttributeProto.GRAPHS) for a in node.attribute)
+        if node.domain not in ("", "ai.onnx") or node.op_type not in POLICY_OPS or subgraph:
+            raise ValueError(f"{path}: the policy uses the ONNX operator {node.domain or 'ai.onnx'}.{node.op_type}, "
+                             "which a feed-forward policy does not (control flow and custom operators are not run)")
+
+
 class OnnxPolicy:
     """An exported ``policy.onnx`` (raw observation → action, normaliser inside) on onnxruntime.
 
@@ -29,6 +55,7 @@ class OnnxPolicy:
         self.path = Path(path)
         if not self.path.is_file():
             raise FileNotFoundError(f"{self.path}: policy file not found")
+        check_policy_graph(self.path)
         try:
             self.session = onnxruntime.InferenceSession(str(self.path), providers=["CPUExecutionProvider"])
         except Exception as err:  # noqa: BLE001 - onnxruntime raises its own exception types

@@ -376,3 +376,27 @@ def test_every_shipped_policy_matches_its_recorded_hashes():
     for folder in sorted((MODELS_DIR / "policies").iterdir()):
         assert "policy.onnx" in json.loads((folder / "summary.json").read_text())["files_sha256"]
         resolve_policy(folder)  # raises on a mismatch
+
+
+def test_a_policy_with_control_flow_is_refused_before_it_runs(capsys, tmp_path):
+    from onnx import TensorProto, helper
+
+    # a Loop of 2^62 trips around an identity: onnxruntime would spin in it for ever
+    body = helper.make_graph([helper.make_node("Identity", ["x_in"], ["x_out"]),
+                              helper.make_node("Identity", ["cond_in"], ["cond_out"])], "body",
+                             [helper.make_tensor_value_info("i", TensorProto.INT64, []),
+                              helper.make_tensor_value_info("cond_in", TensorProto.BOOL, []),
+                              helper.make_tensor_value_info("x_in", TensorProto.FLOAT, None)],
+                             [helper.make_tensor_value_info("cond_out", TensorProto.BOOL, []),
+                              helper.make_tensor_value_info("x_out", TensorProto.FLOAT, None)])
+    trips = helper.make_tensor("trips", TensorProto.INT64, [], [2**62])
+    cond = helper.make_tensor("cond", TensorProto.BOOL, [], [True])
+    graph = helper.make_graph([helper.make_node("Loop", ["trips", "cond", "obs"], ["action"], body=body)], "g",
+                              [helper.make_tensor_value_info("obs", TensorProto.FLOAT, [None, 10])],
+                              [helper.make_tensor_value_info("action", TensorProto.FLOAT, None)],
+                              initializer=[trips, cond])
+    folder = tmp_path / "policy"
+    folder.mkdir()
+    onnx.save(helper.make_model(graph, opset_imports=[helper.make_opsetid("", 17)]), folder / "policy.onnx")
+    assert_one_line_error(capsys, "play", "--policy", str(folder), "--steps", "2", "--video", str(tmp_path / "v.mp4"),
+                          naming=("ONNX operator ai.onnx.Loop",))

@@ -28,6 +28,11 @@ def _copy(generated, tmp_path):
     return dst
 
 
+def _npz(d):
+    """The dataset folder's arrays file (named by its hash in ``reference.json``)."""
+    return d / json.loads((d / "reference.json").read_text())["npz_file"]
+
+
 def _one_line_naming(exc: Exception, path) -> None:
     msg = str(exc)
     assert "\n" not in msg
@@ -36,7 +41,8 @@ def _one_line_naming(exc: Exception, path) -> None:
 
 def test_round_trip(generated):
     out, ds = generated
-    assert (out / "reference.npz").is_file() and (out / "reference.json").is_file()
+    assert _npz(out).is_file() and (out / "reference.json").is_file()
+    assert _npz(out).name == D.npz_name(json.loads((out / "reference.json").read_text())["npz_sha256"])
     loaded = load_dataset(out)
     assert set(loaded.arrays) == set(ds.arrays)
     for name, arr in ds.arrays.items():
@@ -107,7 +113,7 @@ def test_weighted_sampling(generated):
 
 def test_corrupt_npz(generated, tmp_path):
     d = _copy(generated, tmp_path)
-    npz = d / "reference.npz"
+    npz = _npz(d)
     npz.write_bytes(b"not a zip file at all" * 10)
     with pytest.raises(DatasetError, match="checksum") as info:
         load_dataset(d)
@@ -135,7 +141,7 @@ def test_version_mismatch(generated, tmp_path):
     meta["version"] = D.DATASET_VERSION + 1
     (d / "reference.json").write_text(json.dumps(meta))
     with pytest.raises(DatasetError, match="version") as info:
-        load_dataset(d / "reference.npz")
+        load_dataset(_npz(d))
     _one_line_naming(info.value, d / "reference.json")
 
 
@@ -171,7 +177,7 @@ def test_shape_mismatch(generated, tmp_path):
     D.save_dataset(ReferenceDataset(arrays, dict(ds.meta)), d)
     with pytest.raises(DatasetError, match="'q' has shape") as info:
         load_dataset(d)
-    _one_line_naming(info.value, d / "reference.npz")
+    _one_line_naming(info.value, _npz(d))
 
 
 def test_missing_dataset(tmp_path):
@@ -227,25 +233,25 @@ def test_bad_dt_is_refused(generated, tmp_path, dt):
 @pytest.mark.parametrize("value", [np.inf, np.nan])
 def test_non_finite_arrays_are_refused(generated, tmp_path, value):
     d = _copy(generated, tmp_path)
-    with np.load(d / "reference.npz") as npz:
+    with np.load(_npz(d)) as npz:
         arrays = {k: npz[k] for k in npz.files}
     arrays["command"][3, 1] = value
-    np.savez(d / "reference.npz", **arrays)
+    np.savez(_npz(d), **arrays)
     meta = json.loads((d / "reference.json").read_text())
     del meta["npz_sha256"]  # as if written by another tool: the arrays themselves are checked
     (d / "reference.json").write_text(json.dumps(meta))
     with pytest.raises(DatasetError, match="array 'command' holds NaN or inf") as info:
         load_dataset(d)
-    _one_line_naming(info.value, d / "reference.npz")
+    _one_line_naming(info.value, _npz(d))
 
 
 def _tamper(generated, tmp_path, edit):
     """A copy of the dataset with ``edit(arrays)`` applied and the checksum dropped (another tool wrote it)."""
     d = _copy(generated, tmp_path)
-    with np.load(d / "reference.npz") as npz:
+    with np.load(_npz(d)) as npz:
         arrays = {k: npz[k] for k in npz.files}
     edit(arrays)
-    np.savez(d / "reference.npz", **arrays)
+    np.savez(_npz(d), **arrays)
     meta = json.loads((d / "reference.json").read_text())
     del meta["npz_sha256"]
     (d / "reference.json").write_text(json.dumps(meta))
@@ -264,7 +270,7 @@ def test_dynamics_fields_are_checked(generated, tmp_path, edit, message):
     d = _tamper(generated, tmp_path, edit)
     with pytest.raises(DatasetError, match=message) as info:
         load_dataset(d)
-    _one_line_naming(info.value, d / "reference.npz")
+    _one_line_naming(info.value, _npz(d))
 
 
 def test_force_on_a_swinging_foot_is_refused(generated, tmp_path):
@@ -318,3 +324,36 @@ def test_dynamics_fields_are_consistent(generated):
     sel = feasible & np.isfinite(az)
     np.testing.assert_allclose(fz[sel], mass * (GRAVITY + az[sel]), atol=0.02 * mass * GRAVITY)
     assert np.all(ds["foot_force"][~ds["contact"]] == 0.0)
+
+
+def test_a_save_killed_between_its_files_leaves_the_previous_dataset(generated, tmp_path, monkeypatch):
+    d = _copy(generated, tmp_path)
+    before = load_dataset(d)
+    changed = ReferenceDataset({k: v.copy() for k, v in before.arrays.items()}, dict(before.meta))
+    changed.arrays["t"] = changed.arrays["t"] + 1.0  # other arrays: another hash, another file
+
+    def killed(*args, **kwargs):
+        raise KeyboardInterrupt  # the process dies after the new arrays are in place, before the json
+
+    monkeypatch.setattr(D, "save_json", killed)
+    with pytest.raises(KeyboardInterrupt):
+        D.save_dataset(changed, d)
+    monkeypatch.undo()
+    again = load_dataset(d)  # the old json still names the old arrays, which are still there
+    np.testing.assert_array_equal(again.arrays["t"], before.arrays["t"])
+    D.save_dataset(changed, d)  # a save that completes switches both and removes what nothing names
+    assert [p.name for p in d.glob("*.npz")] == [_npz(d).name]
+    np.testing.assert_array_equal(load_dataset(d).arrays["t"], before.arrays["t"] + 1.0)
+
+
+def test_a_dataset_from_before_the_hashed_name_still_loads(generated, tmp_path):
+    d = _copy(generated, tmp_path)
+    meta = json.loads((d / "reference.json").read_text())
+    _npz(d).rename(d / "reference.npz")
+    del meta["npz_file"]
+    (d / "reference.json").write_text(json.dumps(meta))
+    assert load_dataset(d).n_trajectories >= 1
+    meta["npz_file"] = "../../etc/passwd"
+    (d / "reference.json").write_text(json.dumps(meta))
+    with pytest.raises(DatasetError, match="npz_file must be a plain name"):
+        load_dataset(d)
