@@ -188,9 +188,11 @@ class PPO:
                  device: str | None = None, mirror: tuple[np.ndarray, ...] | None = None,
                  actor_obs_dim: int | None = None) -> None:
         self.cfg = cfg = cfg or PPOConfig()
-        if (num_envs - cfg.mean_action_envs) * cfg.num_steps < cfg.num_minibatches:
-            raise ValueError(f"PPOConfig.mean_action_envs = {cfg.mean_action_envs} of {num_envs} envs leaves fewer "
-                             f"transitions to learn from than num_minibatches = {cfg.num_minibatches}")
+        learned = (num_envs - cfg.mean_action_envs) * cfg.num_steps  # the transitions of a rollout it learns from
+        if learned < cfg.num_minibatches:
+            raise ValueError(f"PPOConfig.num_minibatches = {cfg.num_minibatches} exceeds the {learned} transitions "
+                             f"of a rollout ({num_envs - cfg.mean_action_envs} learning envs x num_steps = "
+                             f"{cfg.num_steps}; mean_action_envs = {cfg.mean_action_envs}): a minibatch would be empty")
         self.device = pick_device(device)
         self.mirror = None if cfg.symmetry_coef == 0.0 else mirror_tensors(mirror, obs_dim, action_dim, self.device,
                                                                                   "PPOConfig")

@@ -76,7 +76,7 @@ def render_video(
     writer = imageio_ffmpeg.write_frames(str(tmp), (size[1], size[0]), fps=max(1, fps // every), quality=7,
                                          macro_block_size=8)
     writer.send(None)
-    complete = False
+    complete, sent = False, 0
     try:
         for frame in qpos[::every]:
             data.qpos[:] = frame
@@ -86,15 +86,30 @@ def render_video(
             renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
             renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
             writer.send(np.ascontiguousarray(renderer.render()))
+            sent += 1
         complete = True
     finally:
         writer.close()
         renderer.close()
+        if complete:  # ffmpeg reports a full disk on its stderr only: the file itself must hold every frame
+            complete = _frames_in(tmp) == sent
         if complete:
             os.replace(tmp, path)
         else:
             tmp.unlink(missing_ok=True)
+    if not complete:
+        raise OSError(f"{path}: the video encoder wrote fewer than the {sent} frames (disk full?); nothing written")
     return path
+
+
+def _frames_in(path: Path) -> int:
+    """Frames a video file holds as ffmpeg reads it back (0: unreadable or truncated)."""
+    import imageio_ffmpeg
+
+    try:
+        return int(imageio_ffmpeg.count_frames_and_secs(str(path))[0])
+    except (RuntimeError, OSError, ValueError):
+        return 0
 
 
 def kinematic_frames(

@@ -113,3 +113,11 @@ def test_a_file_where_a_folder_belongs(command, tmp_path, capsys):
     }[command]
     assert_one_line_error(capsys, *args)
     assert blocker.read_text() == "a file, not a folder"
+
+
+def test_play_video_on_a_full_disk_is_an_error_and_leaves_no_video(tmpfs, capsys):
+    video = tmpfs / "v.mp4"
+    free = shutil.disk_usage(tmpfs).free
+    (tmpfs / "filler").write_bytes(b"\0" * (free - 16 * 1024))  # room for the first frames only
+    assert_one_line_error(capsys, "play", "--steps", "100", "--video", str(video))
+    assert sorted(p.name for p in tmpfs.iterdir()) == ["filler"]  # neither a truncated video nor its temporary

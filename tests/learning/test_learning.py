@@ -375,3 +375,10 @@ def test_symmetry_needs_a_valid_mirror():
         PPO(2, 1, 4, PPOConfig(symmetry_coef=0.5), mirror=(np.array([0, 0]), np.ones(2), np.array([0]), np.ones(1)))
     with pytest.raises(ValueError, match="symmetry_coef must be >= 0"):
         PPOConfig(symmetry_coef=-1.0)
+
+
+def test_more_minibatches_than_transitions_is_one_line():
+    from learning.ppo import PPO, PPOConfig
+
+    with pytest.raises(ValueError, match=r"num_minibatches = 100000 exceeds the 32 transitions of a rollout"):
+        PPO(obs_dim=3, action_dim=2, num_envs=2, cfg=PPOConfig(num_steps=16, num_minibatches=100_000), device="cpu")
