@@ -22,7 +22,7 @@ from typing import Any
 
 from biped.apps.args import add_robot_argument
 from biped.core.constants import DEFAULT_POLICY, SHIPPED_POLICIES
-from biped.core.io import read_json, save_json, sha256_file
+from biped.core.io import read_json, save_json, sha256_file, write_atomic
 from biped.core.robots import BUILTIN_ROBOT, check_same_robot, get_robot
 from biped.task.privileged import actor_obs_dim
 from learning.checkpoint import newest_readable_checkpoint, save_weights
@@ -65,7 +65,7 @@ def _policy_from(data: dict[str, Any]) -> tuple[Any, int]:
 def _metrics_until(source: Path, iteration: int, target: Path) -> dict[str, str]:
     """Copy ``source``'s rows up to ``iteration`` into ``target``; return the last row kept."""
     text = metrics_until(source, iteration)
-    target.write_text(text)
+    write_atomic(target, text)
     rows = list(csv.DictReader(io.StringIO(text)))
     return rows[-1] if rows else {}
 

@@ -11,6 +11,7 @@ Both take a ``reference.walk.WalkTrajectory`` or a trajectory dict from
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
 
 import matplotlib
@@ -22,6 +23,7 @@ import numpy as np  # noqa: E402
 from matplotlib.patches import Polygon  # noqa: E402
 
 from biped.core.gait import GaitConfig, foot_height_targets  # noqa: E402
+from biped.core.io import write_atomic  # noqa: E402
 from biped.core.support import sole_corners  # noqa: E402
 from biped.eval.trace import reference_fields  # noqa: E402
 
@@ -48,13 +50,17 @@ REPORT_DPI = 110
 
 
 def save_figure(fig: plt.Figure, path: Path | str, dpi: int = 120) -> Path:
-    """Lay out, write (creating the folder) and close ``fig``; return the path."""
+    """Lay out, write (creating the folder) and close ``fig``; return the path.
+
+    The image is rendered in memory and written atomically (:func:`biped.core.io.write_atomic`): never half a
+    file, and never through a symlink at ``path`` (the link itself is replaced).
+    """
     out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
-    fig.savefig(out, dpi=dpi)
+    buffer = io.BytesIO()
+    fig.savefig(buffer, dpi=dpi, format=out.suffix.lstrip(".") or "png")
     plt.close(fig)
-    return out
+    return write_atomic(out, buffer.getvalue())
 
 
 def sole_outline(x: float, y: float, theta: float, size: tuple[float, float]) -> np.ndarray:

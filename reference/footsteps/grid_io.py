@@ -9,6 +9,7 @@ way in and out.
 
 from __future__ import annotations
 
+import io
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -16,7 +17,7 @@ import numpy as np
 import yaml
 from PIL import Image
 
-from biped.core.io import one_line
+from biped.core.io import one_line, write_atomic
 
 
 def read_map_yaml(path: str | Path, unknown_is_occupied: bool = True) -> tuple[np.ndarray, float, list[float]]:
@@ -100,7 +101,9 @@ def write_map_yaml(path: str | Path, occupancy: np.ndarray, resolution: float, o
     p = Path(path)
     img_path = p.with_suffix(".pgm")
     pixels = np.where(occupancy[::-1], 0, 254).astype(np.uint8)
-    Image.fromarray(pixels, mode="L").save(img_path)
+    buffer = io.BytesIO()
+    Image.fromarray(pixels, mode="L").save(buffer, format="PPM")  # PGM for one channel
+    write_atomic(img_path, buffer.getvalue())
     meta = {
         "image": img_path.name,
         "resolution": resolution,
@@ -110,4 +113,4 @@ def write_map_yaml(path: str | Path, occupancy: np.ndarray, resolution: float, o
         "free_thresh": 0.196,
         "mode": "trinary",
     }
-    p.write_text(yaml.safe_dump(meta, sort_keys=False))
+    write_atomic(p, yaml.safe_dump(meta, sort_keys=False))

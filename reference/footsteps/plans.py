@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import json
 import zipfile
 from dataclasses import dataclass
@@ -10,7 +11,7 @@ from typing import Literal
 
 import numpy as np
 
-from biped.core.io import one_line, read_json
+from biped.core.io import one_line, read_json, write_atomic
 
 Side = Literal["left", "right"]
 Pose = tuple[float, float, float]
@@ -128,10 +129,11 @@ class FootstepPlan:
                 **meta,
                 "steps": [{"x": s.x, "y": s.y, "theta": s.theta, "side": s.side} for s in self.steps],
             }
-            p.write_text(json.dumps(doc, indent=1) + "\n")
+            write_atomic(p, json.dumps(doc, indent=1) + "\n")
         elif suffix == ".npz":
-            with p.open("wb") as fh:  # a file handle stops numpy from appending another suffix
-                np.savez(fh, steps=self.as_array(), **{k: np.asarray(v) for k, v in meta.items()})
+            buffer = io.BytesIO()  # in memory, then one atomic write (and no suffix appended by numpy)
+            np.savez(buffer, steps=self.as_array(), **{k: np.asarray(v) for k, v in meta.items()})
+            write_atomic(p, buffer.getvalue())
         else:
             raise ValueError(f"{p}: unknown plan file suffix {suffix!r} (expected .json or .npz)")
 
