@@ -19,6 +19,7 @@ from biped.core.cores import usable_cores
 from biped.core.io import jsonable, one_line
 from biped.core.memory import check_memory
 from biped.core.processes import die_with_parent
+from biped.core.progress import progress_bar
 from biped.core.robots import BUILTIN_ROBOT, file_hashes, get_robot
 from reference.dataset import (
     DATASET_FORMAT,
@@ -220,12 +221,7 @@ def generate_dataset(
     repaired: list[int] = []
     t0 = time.perf_counter()
     cpu0 = _cpu_seconds()
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        # disable=None: no bar where stderr is not a terminal (a training's log, a sweep's sweep.log)
-        bar = tqdm(total=len(goals), desc="reference walks", unit="goal", leave=False, disable=None)
+    bar = progress_bar(len(goals), "reference walks", "goal") if progress else None
     initargs = (config, pcfg, tuple(float(v) for v in start), float(min_zmp_inside))
     if workers == 1:
         _init_worker(*initargs)

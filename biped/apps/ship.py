@@ -10,6 +10,7 @@ resume), ``metrics.csv`` stops at its iteration, and ``summary.json`` names it w
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
 import dataclasses
 import hashlib
@@ -23,6 +24,7 @@ from typing import Any
 from biped.apps.args import add_robot_argument
 from biped.core.constants import DEFAULT_POLICY, SHIPPED_POLICIES
 from biped.core.io import read_json, save_json, sha256_file, write_atomic
+from biped.core.progress import progress_bar
 from biped.core.robots import BUILTIN_ROBOT, check_same_robot, get_robot
 from biped.task.privileged import actor_obs_dim
 from learning.checkpoint import newest_readable_checkpoint, save_weights
@@ -139,7 +141,8 @@ def ship_policy(run_dir: Path | str, out_dir: Path | str, replace: bool = False)
     if extra and not replace:
         raise FileExistsError(f"{out_dir}: also holds {', '.join(extra[:5])}{' ...' if len(extra) > 5 else ''}, "
                               "which ship does not write; move them, or pass --replace to replace the folder")
-    with RunLock(run_dir):
+    with RunLock(run_dir), contextlib.closing(progress_bar(4, "ship", "stage")) as bar:
+        bar.set_postfix_str("reading the newest checkpoint")
         found = newest_readable_checkpoint(run_dir, set_aside=False)  # a reader renames nothing
         if found is None:
             raise FileNotFoundError(f"{run_dir}: not a finished run (no checkpoint)")
@@ -151,12 +154,18 @@ def ship_policy(run_dir: Path | str, out_dir: Path | str, replace: bool = False)
         shutil.rmtree(staging, ignore_errors=True)
         staging.mkdir()
         try:
+            bar.update()
+            bar.set_postfix_str("rebuilding its policy")
             try:
                 policy, obs_dim = _policy_from(data)
             except (KeyError, TypeError, ValueError, RuntimeError) as err:
                 raise ValueError(f"checkpoint {checkpoint}: cannot rebuild its policy ({type(err).__name__}: "
                                  f"{' '.join(str(err).split())[:200]})") from None
+            bar.update()
+            bar.set_postfix_str("exporting ONNX")
             onnx_path = export_onnx(policy, obs_dim, staging / "policy.onnx")
+            bar.update()
+            bar.set_postfix_str("writing the policy folder")
             save_weights(data, staging / "policy.pt")
             save_json(staging / "config.json", data["config"])
             iteration, samples = int(data["runner"]["iteration"]), int(data["runner"]["samples"])

@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from biped.core.progress import progress_iter
 from biped.core.robots import BUILTIN_ROBOT, get_robot
 from biped.eval.analysis import TraceAnalysis, analyze_trace
 from biped.eval.hardware import hardware_hints
@@ -100,7 +101,7 @@ def evaluate_reference(
     count = min(max(1, episodes), dataset.n_trajectories)
     analyses, replays, ff_replays, audits = [], [], [], []
     kin, spec = robot.kinematics(), robot.spec
-    for i in range(count):
+    for i in progress_iter(range(count), "reference walks", "walk"):
         analyses.append(analyze_trace(reference_trace((dataset, i))))
         replays.append(pd_replay((dataset, i))[1])
         ff_replays.append(pd_replay((dataset, i), feedforward=True)[1])

@@ -10,6 +10,7 @@ import numpy as np
 
 from biped.core.memory import check_memory
 from biped.core.periods import CONTROL_DT
+from biped.core.progress import progress_bar, progress_iter
 from biped.eval.contact_zmp import ContactZmp
 from biped.eval.policy import check_policy
 from biped.eval.scenarios import Scenario
@@ -69,7 +70,7 @@ def rollout_policy(policy: Callable[[np.ndarray], np.ndarray], task_overrides: d
     else:
         obs = task.reset()
     qpos, records = [task.sim.qpos[0].copy()], {"command": [], "tracking_abs_err": [], "fell": []}
-    for _ in range(steps):
+    for _ in progress_iter(range(steps), "rollout"):
         obs, _, terminated, _, info = task.step(policy(obs))
         qpos.append(task.sim.qpos[0].copy())
         records["command"].append(task.command[0].copy())
@@ -179,7 +180,9 @@ def rollout_scenario(
                 rec["qacc"][k, i] = cops[i].data.qacc
 
         record(0, task.command.copy())
+        bar = progress_bar(T - 1, f"{scenario.name}: {n} robots")
         for k in range(1, T):
+            bar.update()
             active = task.command.copy()
             obs, _, terminated, truncated, _ = task.step(policy(obs))
             for i in np.flatnonzero(terminated):
@@ -190,6 +193,7 @@ def rollout_scenario(
             record(k, np.where(done[:, None], task.command, active))
             nxt = scenario.commands(ids, round_index, task.episode_step, task.state.p_world_trunk, task.state.yaw)
             task.set_commands(ids, nxt)
+        bar.close()
         traces = []
         for i in range(n):
             traces.append(

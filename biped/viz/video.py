@@ -13,6 +13,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from biped.core.progress import progress_iter
 from biped.core.robots import Robot
 from biped.eval.trace import reference_arrays
 from biped.model.scene import load_scene
@@ -78,7 +79,7 @@ def render_video(
     writer.send(None)
     complete, sent = False, 0
     try:
-        for frame in qpos[::every]:
+        for frame in progress_iter(qpos[::every], f"video {path.name}", "frame"):
             data.qpos[:] = frame
             mujoco.mj_forward(model, data)
             camera.lookat[:] = [frame[0], frame[1], 0.6]
