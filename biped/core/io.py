@@ -8,6 +8,7 @@ import math
 import os
 import threading
 import tomllib
+from collections.abc import Callable
 from dataclasses import asdict, is_dataclass
 from pathlib import Path
 from typing import Any
@@ -108,12 +109,7 @@ def parse_json(text: str) -> Any:  # noqa: ANN401 - any JSON value
         json.JSONDecodeError: Not JSON.
         TooDeep: Nested too deep (one line).
     """
-    try:
-        value = json.loads(text)
-    except RecursionError:
-        raise TooDeep(f"nested deeper than {MAX_NESTING} levels") from None
-    check_nesting(value)
-    return value
+    return _bounded(json.loads, text)
 
 
 def parse_toml(text: str) -> dict[str, Any]:
@@ -123,8 +119,13 @@ def parse_toml(text: str) -> dict[str, Any]:
         tomllib.TOMLDecodeError: Not TOML.
         TooDeep: Nested too deep (one line).
     """
+    return _bounded(tomllib.loads, text)
+
+
+def _bounded(loads: Callable[[str], Any], text: str) -> Any:  # noqa: ANN401 - any parsed value
+    """``loads(text)``, a parser's RecursionError and a value nested beyond :data:`MAX_NESTING` as :class:`TooDeep`."""
     try:
-        value = tomllib.loads(text)
+        value = loads(text)
     except RecursionError:
         raise TooDeep(f"nested deeper than {MAX_NESTING} levels") from None
     check_nesting(value)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from tests.core.test_robot_config import _link
+from tests.core.test_robot_config import _link, arm, sole_frame
 
 #: Trunk-frame axis of each role on the left leg (the usual convention: the right's roll and yaw reflected).
 AXIS = {"hy": (0, 0, 1), "hr": (1, 0, 0), "hp": (0, 1, 0), "kn": (0, 1, 0), "ap": (0, 1, 0), "ar": (1, 0, 0)}
@@ -42,13 +42,8 @@ def leg_urdf(order: tuple[str, ...] = ("hy", "hr", "hp", "kn", "ap", "ar"), *, s
                          f'<limit lower="-1.2" upper="1.2" effort="12" velocity="8"/><dynamics damping="0.1"/></joint>')
             parent = child
         if feet == "frame":
-            sole = f"{side.lower()}_sole"
-            parts.append(f'<link name="{sole}"/><joint name="{side}_sole_fix" type="fixed"><parent link="{parent}"/>'
-                         f'<child link="{sole}"/><origin xyz="0.01 0 -0.03"/></joint>')
-    parts.append(_link("arm", 0.4))
-    parts.append('<joint name="arm_pitch" type="revolute"><parent link="pelvis"/><child link="arm"/>'
-                 '<origin xyz="0 0.1 0.1"/><axis xyz="0 1 0"/><limit lower="-2" upper="2" effort="5" velocity="6"/>'
-                 '</joint>')
+            parts.append(sole_frame(side, parent))
+    parts.append(arm("pelvis"))
     return "\n".join(parts + ["</robot>"])
 
 

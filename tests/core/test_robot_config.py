@@ -37,14 +37,23 @@ def odd_urdf(*, zero_mass_link: str | None = None, no_limit: str | None = None, 
                          f'<origin xyz="{DROPS[role].format(y=y)}"/><axis xyz="{AXES[role]}"/>{limit}'
                          f'<dynamics damping="0.1"/></joint>')
             parent = child
-        sole = f"{side.lower()}_sole"
-        parts.append(f'<link name="{sole}"/><joint name="{side}_sole_fix" type="fixed"><parent link="{parent}"/>'
-                     f'<child link="{sole}"/><origin xyz="0.01 0 -0.03"/></joint>')
-    parts.append(_link("arm", 0.4))
-    parts.append('<joint name="arm_pitch" type="revolute"><parent link="pelvis_base"/><child link="arm"/>'
-                 '<origin xyz="0 0.1 0.1"/><axis xyz="0 1 0"/><limit lower="-2" upper="2" effort="5" velocity="6"/>'
-                 '</joint>')
+        parts.append(sole_frame(side, parent))
+    parts.append(arm("pelvis_base"))
     return "\n".join(parts + ["</robot>"])
+
+
+def sole_frame(side: str, parent: str) -> str:
+    """A sole frame ``l_sole`` / ``r_sole`` fixed 1 cm ahead of and 3 cm below ``parent``'s origin."""
+    sole = f"{side.lower()}_sole"
+    return (f'<link name="{sole}"/><joint name="{side}_sole_fix" type="fixed"><parent link="{parent}"/>'
+            f'<child link="{sole}"/><origin xyz="0.01 0 -0.03"/></joint>')
+
+
+def arm(trunk: str) -> str:
+    """A 0.4 kg arm on a pitch joint of the trunk (what ``other_joints`` holds or merges)."""
+    return (_link("arm", 0.4) + '<joint name="arm_pitch" type="revolute">'
+            f'<parent link="{trunk}"/><child link="arm"/><origin xyz="0 0.1 0.1"/><axis xyz="0 1 0"/>'
+            '<limit lower="-2" upper="2" effort="5" velocity="6"/></joint>')
 
 
 ROLE_OF = dict(zip(ROLES, ("hip_yaw", "hip_roll", "hip_pitch", "knee_pitch", "ankle_pitch", "ankle_roll"), strict=True))
