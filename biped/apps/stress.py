@@ -45,7 +45,7 @@ def run(args: argparse.Namespace) -> int:
     names = None if args.conditions is None else [n.strip() for n in args.conditions.split(",") if n.strip()]
     if names is not None and not names:
         raise ValueError("--conditions: give at least one condition name")
-    baseline = read_stress(args.baseline) if args.baseline is not None else None
+    baseline = read_stress(args.baseline, baseline=True) if args.baseline is not None else None
     result = run_stress(policy_or_shipped(args.policy, args.robot), names, args.episodes, args.steps, args.seed,
                         progress=None if args.json else print, robot=args.robot)
     out = Path(args.out)

@@ -35,7 +35,6 @@ from pathlib import Path
 from typing import Any
 
 from biped.core.io import parse_toml
-from biped.core.robot_legs import read_legs
 from biped.core.urdf_packages import resolve_package_file
 from biped.core.validate import plain_name
 from models import MODELS_DIR
@@ -260,6 +259,8 @@ def load_robot(robot: str | Path) -> RobotConfig:
         RobotConfigError: No such robot, unreadable TOML, or a missing, unknown or malformed key, or legs
             that do not read as legs (one line naming the file and the key).
     """
+    from biped.core.robot_legs import read_legs  # local: Pinocchio (and MuJoCo for soles) only when a robot loads
+
     path = _config_path(robot)
     try:
         data = parse_toml(path.read_text())

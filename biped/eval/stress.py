@@ -198,8 +198,12 @@ def run_stress(policy_path: str | Path, conditions: Sequence[str] | None = None,
             "nominal_analyses": analyses, "wall_time_s": time.perf_counter() - t0}
 
 
-def read_stress(path: str | Path) -> dict[str, Any]:
-    """A stress ``metrics.json`` (a file or the folder holding it); one-line errors for anything else."""
+def read_stress(path: str | Path, baseline: bool = False) -> dict[str, Any]:
+    """A stress ``metrics.json`` (a file or the folder holding it); one-line errors for anything else.
+
+    Every condition must have a name; a ``baseline`` (drawn beside another result in the report and the
+    figure) must also have what they read of it (the policy, the sizes, each row's numbers).
+    """
     p = Path(path)
     p = p / "metrics.json" if p.is_dir() else p
     if not p.is_file():
@@ -211,7 +215,7 @@ def read_stress(path: str | Path) -> dict[str, Any]:
     if not isinstance(data, dict) or data.get("schema") != STRESS_SCHEMA or not isinstance(data.get("conditions"),
                                                                                              list):
         raise ValueError(f"{p}: not the metrics.json of biped stress (schema {STRESS_SCHEMA})")
-    problem = _stress_problem(data)
+    problem = _stress_problem(data, baseline)
     if problem:
         raise ValueError(f"{p}: a biped stress metrics.json, but {problem}")
     return data
@@ -225,16 +229,19 @@ def _is_number(value: Any) -> bool:  # noqa: ANN401 - a parsed JSON value
     return not isinstance(value, bool) and isinstance(value, (int, float)) and math.isfinite(value)
 
 
-def _stress_problem(data: dict[str, Any]) -> str | None:
-    """What a parsed stress result lacks for the report and the figure (None: usable)."""
+def _stress_problem(data: dict[str, Any], baseline: bool) -> str | None:
+    """What a parsed stress result lacks (None: usable): names always; a baseline's report and figure fields."""
+    for i, row in enumerate(data["conditions"]):
+        if not isinstance(row, dict) or not isinstance(row.get("name"), str):
+            return f"conditions[{i}] has no name"
+    if not baseline:
+        return None
     if not isinstance(data.get("policy"), str):
         return "its 'policy' is not a path"
     for key in ("episodes", "steps"):
         if not (isinstance(data.get(key), int) and not isinstance(data.get(key), bool) and data[key] >= 1):
             return f"its '{key}' is not a positive integer"
     for i, row in enumerate(data["conditions"]):
-        if not isinstance(row, dict) or not isinstance(row.get("name"), str):
-            return f"conditions[{i}] has no name"
         bad = next((k for k in _ROW_NUMBERS if not (row.get(k) is None or _is_number(row.get(k)))), None)
         if bad is not None or not isinstance(row.get("speed_gain"), dict):
             return f"conditions[{i}] ('{row['name']}') has no usable '{bad or 'speed_gain'}'"
