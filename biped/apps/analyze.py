@@ -250,7 +250,8 @@ def run(args: argparse.Namespace) -> int:
         print(json_text(metrics))
         return 0
     print(f"{out}/metrics.json, report.md and figures written ({time.perf_counter() - t0:.1f} s)")
-    print(f"falls {metrics['falls']} in {metrics['episodes']} episodes; |err| vx "
+    what = "episodes" if args.policy is not None else "open-loop PD replays of the reference walks (no policy)"
+    print(f"falls {metrics['falls']} in {metrics['episodes']} {what}; |err| vx "
           f"{_fmt(metrics['vx_abs_err'], unit='m/s')}, vy {_fmt(metrics['vy_abs_err'], unit='m/s')}, wz "
           f"{_fmt(metrics['wz_abs_err'], unit='rad/s')}")
     print(f"ZMP ({metrics['zmp_source']}) inside {_fmt(metrics['zmp_inside_frac'], 100, 1, '%')}, margin p5 "

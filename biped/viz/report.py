@@ -150,6 +150,9 @@ def write_report(path: str | Path, metrics: dict[str, Any], figures: Sequence[Pa
     lines = [f"# {title or 'Analysis report'}", ""]
     if src:
         lines.append(f"- source: {src.get('kind')} `{src.get('path')}`")
+        if src.get("kind") == "reference":
+            lines.append("- falls and tracking: open-loop PD replays of the reference walks (no policy, no "
+                         "feedback): how far the walks hold up on their own, not a walking result")
     if sc:
         lines.append(f"- scenario: `{sc.get('name')}`: {sc.get('description')} (seed {sc.get('seed')}, "
                      f"rounds of {sc.get('round_steps')} steps)")

@@ -34,6 +34,9 @@ def test_the_whole_pipeline_runs_on_the_kid_robot(tmp_path, capsys):
     assert main(["analyze", "--reference", str(data), "--episodes", "1", "--out", str(tmp_path / "ref"),
                  "--no-figures", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["source"]["robot"] == "kid_biped"
+    assert main(["analyze", "--reference", str(data), "--episodes", "1", "--out", str(tmp_path / "ref2"),
+                 "--no-figures"]) == 0
+    assert "open-loop PD replays of the reference walks (no policy)" in capsys.readouterr().out  # not "episodes"
     assert main(["stress", "--policy", str(run), "--conditions", "push_100", "--episodes", "1", "--steps", "20",
                  "--out", str(tmp_path / "stress"), "--no-figures", "--json"]) == 0
     stress = json.loads(capsys.readouterr().out.splitlines()[-1])
