@@ -16,7 +16,9 @@ def plot_start_coverage(coverage: dict[str, Any], path: str | Path) -> Path:
     """Heat maps over the start bank's (motion × phase bin) grid (``biped.eval.start_coverage``).
 
     Left: the feasible reference samples per cell; right, when the coverage holds them, the initial-state
-    agent's probabilities.
+    agent's probabilities. Cells that hold no number say why: the stand row is the keyframe (no reference
+    samples), and a motion no reference walk makes (outside the dataset's goals or the task's command box)
+    is labelled so on its row.
     """
     cells = coverage["cells"]
     rows, cols = coverage["grid"]
@@ -29,13 +31,18 @@ def plot_start_coverage(coverage: dict[str, Any], path: str | Path) -> Path:
     if agent:
         prob = np.array([c["probability"] for c in cells]).reshape(rows, cols)
         panels.append(("initial-state agent's probability", 100 * prob, "%"))
+    empty = [r > 0 and not np.nansum(counts[r]) for r in range(rows)]  # a motion no walk makes
+    labels = [f"{m}\n(no reference walk)" if e else m for m, e in zip(motions, empty, strict=True)]
     for ax, (title, grid, unit) in zip(axes[0], panels, strict=True):
         im = ax.imshow(grid, cmap="viridis", aspect="auto")
         for (r, c), v in np.ndenumerate(grid):
-            text = "stand" if np.isnan(v) else (f"{v:.0f}" if unit == "samples" else f"{v:.1f}")
-            ax.text(c, r, text, ha="center", va="center", fontsize=7, color="w" if np.isnan(v) else "k")
+            if np.isnan(v):
+                text = "keyframe" if r == 0 else "n/a"
+            else:
+                text = f"{v:.0f}" if unit == "samples" else f"{v:.1f}"
+            ax.text(c, r, text, ha="center", va="center", fontsize=7, color="k")  # black: NaN cells are white
         ax.set_xticks(range(cols), [f"phase {b}" for b in range(cols)], fontsize=8)
-        ax.set_yticks(range(rows), motions, fontsize=8)
+        ax.set_yticks(range(rows), labels, fontsize=8)
         ax.set_title(title, fontsize=10)
         fig.colorbar(im, ax=ax, label=unit)
     fig.tight_layout()
