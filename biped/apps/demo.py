@@ -17,6 +17,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from biped.apps.analyze import write_analysis
 from biped.apps.args import add_robot_argument, number_arg
 from biped.core.constants import DEFAULT_POLICY, SHIPPED_POLICIES
@@ -30,6 +32,7 @@ from biped.eval.scenarios import DEFAULT_BOX, default_route
 from biped.eval.summary import summarize
 from biped.eval.trace import reference_trace
 from biped.model.scene import load_scene
+from biped.viz.overlay import VideoOverlay
 from biped.viz.plots import plot_foot_heights, plot_top_view
 from biped.viz.video import render_video
 
@@ -38,6 +41,14 @@ __all__ = ["add_arguments", "run", "run_demo_pipeline"]
 
 def _pct(x: float | None) -> str:
     return "n/a" if x is None or not math.isfinite(x) else f"{100 * x:.1f}"
+
+
+def _captions(what: str, command: np.ndarray, frames: int, dt: float) -> list[str]:
+    """One caption per frame (``dt`` [s] apart): what plays, the time and the command it walks to."""
+    cmd = np.asarray(command)
+    return [f"{what}  t {k * dt:4.1f} s  command vx {cmd[min(k, len(cmd) - 1), 0]:+.2f} m/s  "
+            f"vy {cmd[min(k, len(cmd) - 1), 1]:+.2f} m/s  wz {cmd[min(k, len(cmd) - 1), 2]:+.2f} rad/s"
+            for k in range(frames)]
 
 
 def run_demo_pipeline(
@@ -136,12 +147,19 @@ def run_demo_pipeline(
     if video:
         t0 = time.perf_counter()
         model = load_scene(robot=robot)
+        sole = get_robot(robot).dims.sole_size
         try:
-            outputs.append(render_video(model, walk.qpos(), out / "demo.mp4"))
+            qpos = walk.qpos()
+            overlay = VideoOverlay((tuple(box),), walk.footsteps, walk.footstep_sides, sole,
+                                   _captions("reference walk", walk.command, len(qpos), walk.dt))
+            outputs.append(render_video(model, qpos, out / "demo.mp4", overlay=overlay))
             videos.append("demo.mp4")
             if policy_analyses:
-                qpos = policy_analyses[0].trace.qpos
-                outputs.append(render_video(model, qpos[: min(len(qpos), 600)], out / "policy.mp4"))
+                trace = policy_analyses[0].trace
+                n = min(len(trace.qpos), 600)
+                overlay = VideoOverlay((tuple(box),), trace.footsteps, trace.footstep_sides, sole,
+                                       _captions("policy", trace.command, n, trace.dt))
+                outputs.append(render_video(model, trace.qpos[:n], out / "policy.mp4", overlay=overlay))
                 videos.append("policy.mp4")
         except RuntimeError as err:
             log(f"video skipped: {err}")

@@ -17,6 +17,7 @@ from biped.core.progress import progress_iter
 from biped.core.robots import Robot
 from biped.eval.trace import reference_arrays
 from biped.model.scene import load_scene
+from biped.viz.overlay import VideoOverlay, add_overlay_geoms, draw_caption
 
 
 def offscreen_renderer(model: mujoco.MjModel, width: int, height: int) -> mujoco.Renderer:
@@ -46,6 +47,7 @@ def render_video(
     fps: int = 50,
     every: int = 2,
     size: tuple[int, int] = (360, 480),
+    overlay: VideoOverlay | None = None,
 ) -> Path:
     """Render ``qpos`` frames (``(T, nq)``, one per ``1/fps`` s) to an MP4, following the trunk.
 
@@ -58,6 +60,7 @@ def render_video(
         fps: Rate of ``qpos`` [Hz].
         every: Render every ``every``-th frame (the video plays at ``fps / every``).
         size: ``(height, width)`` [px].
+        overlay: Obstacles, planned footsteps and per-frame captions to draw (:mod:`biped.viz.overlay`).
 
     Raises:
         RuntimeError: No offscreen OpenGL backend (one line).
@@ -79,14 +82,20 @@ def render_video(
     writer.send(None)
     complete, sent = False, 0
     try:
-        for frame in progress_iter(qpos[::every], f"video {path.name}", "frame"):
+        captions = overlay.captions[::every] if overlay is not None and overlay.captions is not None else None
+        for i, frame in enumerate(progress_iter(qpos[::every], f"video {path.name}", "frame")):
             data.qpos[:] = frame
             mujoco.mj_forward(model, data)
             camera.lookat[:] = [frame[0], frame[1], 0.6]
             renderer.update_scene(data, camera)
             renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
             renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
-            writer.send(np.ascontiguousarray(renderer.render()))
+            if overlay is not None:
+                add_overlay_geoms(renderer.scene, overlay)
+            pixels = renderer.render()
+            if captions is not None:
+                pixels = draw_caption(pixels, captions[i])
+            writer.send(np.ascontiguousarray(pixels))
             sent += 1
         complete = True
     finally:
