@@ -41,7 +41,6 @@ from models import MODELS_DIR
 
 __all__ = [
     "LEG_ROLES",
-    "OPTIONAL_ROLES",
     "RobotConfig",
     "RobotConfigError",
     "builtin_robots",
@@ -50,8 +49,6 @@ __all__ = [
 
 #: The leg roles (the usual order, trunk to foot; a robot's own order is its chain's); every leg has the first five.
 LEG_ROLES = ("hip_yaw", "hip_roll", "hip_pitch", "knee_pitch", "ankle_pitch", "ankle_roll")
-#: Roles a leg may lack.
-OPTIONAL_ROLES = ("ankle_roll",)
 #: What happens to joints that are not leg joints: held at the standing pose by PD, or merged into the trunk.
 OTHER_JOINT_MODES = ("hold", "merge")
 _SIDES = ("left", "right")
