@@ -10,9 +10,6 @@ import argparse
 from biped.apps.args import add_robot_argument, number_arg, output_file_arg, policy_or_shipped
 from biped.core.constants import DEFAULT_POLICY
 from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE
-from biped.eval.policy import OnnxPolicy, resolve_policy
-from biped.eval.rollout import rollout_policy
-from biped.viz.video import render_video
 
 #: Policy steps of the MP4 without ``--steps`` (10 s).
 MP4_STEPS = 500
@@ -45,6 +42,10 @@ def run(args: argparse.Namespace) -> int:
 
         return play_in_viewer(policy_or_shipped(args.policy, args.robot), args.command, args.seed, args.steps,
                               args.robot)
+    from biped.eval.policy import OnnxPolicy, resolve_policy  # local: `biped play --help` loads no simulator
+    from biped.eval.rollout import rollout_policy
+    from biped.viz.video import render_video
+
     steps = MP4_STEPS if args.steps is None else args.steps
     path, task_cfg = resolve_policy(policy_or_shipped(args.policy, args.robot), args.robot)
     policy = OnnxPolicy(path)

@@ -25,14 +25,6 @@ from biped.apps.args import add_robot_argument
 from biped.core.constants import DEFAULT_POLICY, SHIPPED_POLICIES
 from biped.core.io import read_json, save_json, sha256_file, write_atomic
 from biped.core.progress import progress_bar
-from biped.core.robots import BUILTIN_ROBOT, check_same_robot, get_robot
-from biped.task.privileged import actor_obs_dim
-from learning.checkpoint import newest_readable_checkpoint, save_weights
-from learning.export import export_onnx, verify_onnx
-from learning.interrupts import DeferredSignals
-from learning.registry import ablate, build, get_algorithm
-from learning.run_lock import RunLock
-from learning.runner import metrics_until
 
 #: What a shipped policy folder holds.
 SHIPPED_FILES = ("policy.onnx", "policy.pt", "config.json", "summary.json", "metrics.csv")
@@ -49,6 +41,9 @@ def _sizes(config: dict[str, Any]) -> tuple[int, int]:
 
 def _policy_from(data: dict[str, Any]) -> tuple[Any, int]:
     """The export module of a checkpoint's learner and its input size (the actor's part of the observation)."""
+    from biped.task.privileged import actor_obs_dim  # local (as every heavy import here): `ship --help` is quick
+    from learning.registry import ablate, build, get_algorithm
+
     config = data["config"]
     settings = config["settings"]
     spec, _ = ablate(get_algorithm(settings["algo"]), settings.get("ablations", {}))
@@ -66,6 +61,8 @@ def _policy_from(data: dict[str, Any]) -> tuple[Any, int]:
 
 def _metrics_until(source: Path, iteration: int, target: Path) -> dict[str, str]:
     """Copy ``source``'s rows up to ``iteration`` into ``target``; return the last row kept."""
+    from learning.runner import metrics_until
+
     text = metrics_until(source, iteration)
     write_atomic(target, text)
     rows = list(csv.DictReader(io.StringIO(text)))
@@ -132,6 +129,11 @@ def ship_policy(run_dir: Path | str, out_dir: Path | str, replace: bool = False)
     shipped policy (an evaluation of the policy it held, say) is replaced only with ``replace``: the
     whole folder is swapped, and what it held goes. Errors are one line naming the folder.
     """
+    from learning.checkpoint import newest_readable_checkpoint, save_weights
+    from learning.export import export_onnx, verify_onnx
+    from learning.interrupts import DeferredSignals
+    from learning.run_lock import RunLock
+
     run_dir, out_dir = Path(run_dir), Path(out_dir)
     if not (run_dir / "config.json").is_file() or not (run_dir / "metrics.csv").is_file():
         raise FileNotFoundError(f"{run_dir}: not a training run (config.json or metrics.csv missing)")
@@ -197,6 +199,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Ship a run's policy and list what was written."""
+    from biped.core.robots import BUILTIN_ROBOT, check_same_robot, get_robot
+
     config_path = Path(args.run) / "config.json"
     config = read_json(config_path) if config_path.is_file() else {}
     name = config.get("task", {}).get("robot", BUILTIN_ROBOT) if isinstance(config, dict) else BUILTIN_ROBOT

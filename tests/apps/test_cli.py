@@ -4,6 +4,8 @@ import json
 import subprocess
 import sys
 
+import pytest
+
 from biped.apps.cli import build_parser, main
 
 
@@ -36,3 +38,16 @@ def test_bench_env_reports_the_physics_rate_it_ran(capsys):
     assert paper["raw_samples_per_s"] > 0 and paper["env_samples_per_s"] > 0
     assert main([*args, "--task", '{"physics_dt": 0.003}']) == 2
     assert "does not divide" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("command", ["play", "ship"])
+def test_a_quick_commands_help_loads_no_simulator_or_learner(command):
+    """``biped COMMAND --help`` for these reads their arguments only (an event, not a clock: what got imported)."""
+    import subprocess
+    import sys
+
+    code = ("import sys; from biped.apps.cli import build_parser; build_parser([sys.argv[1]]); "
+            "print(' '.join(m for m in ('torch', 'mujoco', 'pinocchio', 'placo', 'onnxruntime', 'matplotlib') "
+            "if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code, command], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == ""
