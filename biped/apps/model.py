@@ -10,12 +10,7 @@ from biped.apps.args import number_arg, robot_arg
 from biped.core.constants import LEG_JOINT_KINDS
 from biped.core.io import json_text
 from biped.core.robot import PAPER_KD, PAPER_KP, default_spec
-from biped.core.robots import get_robot
 from biped.core.validate import Bound
-from biped.model.checks import damping_table, robot_facts, stand_test
-from biped.model.from_urdf import build_scene, check_scene, stand_scale
-from biped.model.from_urdf import stand_test as stand_from_urdf
-from biped.model.stand_gains import SUGGESTED_MARGIN, stand_stiffness
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -31,6 +26,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run_robot(args: argparse.Namespace) -> int:
     """``biped model --robot``: a robot from its config and URDF, checked and stood (errors: one line, exit 2)."""
+    # local, as in run: `biped model --help` loads neither MuJoCo nor Pinocchio
+    from biped.core.robots import get_robot
+    from biped.model.from_urdf import build_scene, check_scene, stand_scale
+    from biped.model.from_urdf import stand_test as stand_from_urdf
+    from biped.model.stand_gains import SUGGESTED_MARGIN, stand_stiffness
+
     robot = get_robot(args.robot)
     cfg, facts, spec, dims = robot.config, robot.facts, robot.spec, robot.dims
     model = build_scene(robot)
@@ -70,6 +71,8 @@ def run_robot(args: argparse.Namespace) -> int:
 
 def run(args: argparse.Namespace) -> int:
     """Print the robot's facts and stand it; exit 1 if it fell."""
+    from biped.model.checks import damping_table, robot_facts, stand_test
+
     if getattr(args, "robot", None) is not None:
         return run_robot(args)
     spec = default_spec()

@@ -40,7 +40,7 @@ def test_bench_env_reports_the_physics_rate_it_ran(capsys):
     assert "does not divide" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("command", ["play", "ship"])
+@pytest.mark.parametrize("command", ["model", "play", "ship"])
 def test_a_quick_commands_help_loads_no_simulator_or_learner(command):
     """``biped COMMAND --help`` for these reads their arguments only (an event, not a clock: what got imported)."""
     import subprocess
