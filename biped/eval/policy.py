@@ -95,7 +95,8 @@ def _check_recorded_hashes(onnx_path: Path) -> None:
         file = onnx_path.parent / str(name)
         if name in ("policy.onnx", "config.json") and (not file.is_file() or sha256_file(file) != digest):
             raise ValueError(f"{file}: not the file {summary_path.name} recorded when it was written (sha256 "
-                             f"{str(digest)[:12]}…): changed or damaged since; ship it again")
+                             f"{str(digest)[:12]}…): changed or damaged since; ship it again (a run's own: resume "
+                             "the run, which exports it anew)")
 
 
 def resolve_policy(path: Path | str, robot: str | None = None) -> tuple[Path, dict[str, Any]]:
