@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from biped.core.io import cache_dir, one_line, read_json, save_json, write_atomic
+from biped.core.io import cache_dir, one_line, read_json, save_json, sha256_file, write_atomic
 from biped.core.kinematics import pinocchio_to_mujoco
 from biped.core.robots import BUILTIN_ROBOT, Robot, check_same_robot, get_robot, recorded_robot
 from biped.core.validate import plain_name
@@ -85,13 +85,6 @@ VALIDATION_FIELDS: tuple[str, ...] = tuple(f.name for f in fields(WalkValidation
 
 class DatasetError(ValueError):
     """A dataset file is missing, corrupt, or of another version or robot (one line naming the file)."""
-
-
-def _sha256_files(*paths: Path) -> str:
-    h = hashlib.sha256()
-    for p in paths:
-        h.update(Path(p).read_bytes())
-    return h.hexdigest()
 
 
 def robot_hash(robot: Robot | str | None = None) -> str:
@@ -419,7 +412,7 @@ def load_dataset(path: str | Path, check_robot: bool = True, robot: Robot | str 
     if not npz_path.is_file():
         raise DatasetError(f"{npz_path}: dataset arrays not found")
     expected_sha = meta.get("npz_sha256")
-    if expected_sha is not None and _sha256_files(npz_path) != expected_sha:
+    if expected_sha is not None and sha256_file(npz_path) != expected_sha:
         raise DatasetError(f"{npz_path}: checksum mismatch (file corrupt or modified after writing)")
     try:
         with np.load(npz_path, allow_pickle=False) as npz:

@@ -45,10 +45,9 @@ def _pct(x: float | None) -> str:
 
 def _captions(what: str, command: np.ndarray, frames: int, dt: float) -> list[str]:
     """One caption per frame (``dt`` [s] apart): what plays, the time and the command it walks to."""
-    cmd = np.asarray(command)
-    return [f"{what}  t {k * dt:4.1f} s  command vx {cmd[min(k, len(cmd) - 1), 0]:+.2f} m/s  "
-            f"vy {cmd[min(k, len(cmd) - 1), 1]:+.2f} m/s  wz {cmd[min(k, len(cmd) - 1), 2]:+.2f} rad/s"
-            for k in range(frames)]
+    cmd = np.asarray(command)[np.minimum(np.arange(frames), len(command) - 1)]  # the last one held past the end
+    return [f"{what}  t {k * dt:4.1f} s  command vx {vx:+.2f} m/s  vy {vy:+.2f} m/s  wz {wz:+.2f} rad/s"
+            for k, (vx, vy, wz) in enumerate(cmd)]
 
 
 def run_demo_pipeline(

@@ -13,7 +13,6 @@ import argparse
 import contextlib
 import csv
 import dataclasses
-import hashlib
 import io
 import os
 import shutil
@@ -173,7 +172,7 @@ def ship_policy(run_dir: Path | str, out_dir: Path | str, replace: bool = False)
             iteration, samples = int(data["runner"]["iteration"]), int(data["runner"]["samples"])
             last = _metrics_until(run_dir / "metrics.csv", iteration, staging / "metrics.csv")
             save_json(staging / "summary.json", {"checkpoint": checkpoint.name,
-                       "checkpoint_sha256": hashlib.sha256(checkpoint.read_bytes()).hexdigest(),
+                       "checkpoint_sha256": sha256_file(checkpoint),
                        "iteration": iteration, "samples": samples,
                        "last": {k: _number(v) for k, v in last.items() if v not in ("", None)},
                        "onnx_max_abs_diff": verify_onnx(policy, onnx_path, obs_dim),

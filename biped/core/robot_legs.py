@@ -16,7 +16,7 @@ import numpy as np
 import pinocchio as pin
 
 from biped.core.leg_chain import find_legs
-from biped.core.sole_geometry import sole_from_collisions
+from biped.core.sole_geometry import soles_from_collisions
 from biped.core.urdf_packages import resolve_meshes
 
 __all__ = ["SOLE_SIZE_TOL", "load_urdf_model", "read_legs"]
@@ -62,17 +62,12 @@ def _soles(urdf: Path, feet: Mapping[str, str], legs: Mapping[str, Mapping[str, 
         raise ValueError(f"{urdf.name}: {err}") from None
     children = {j.get("name"): j.find("child").get("link") for j in root.findall("joint")
                 if j.find("child") is not None}
-    read = {}
-    for side in ("left", "right"):
-        foot_link = children[list(legs[side].values())[-1]]
-        try:
-            read[side] = sole_from_collisions(root, foot_link, feet[side])
-        except ValueError as err:
-            raise ValueError(f"the {side} sole: {err}") from None
+    read = soles_from_collisions(root, {side: (children[list(legs[side].values())[-1]], feet[side])
+                                        for side in ("left", "right")})
     gap = float(np.abs(np.subtract(read["left"].size, read["right"].size)).max())
     if gap > SOLE_SIZE_TOL:
         raise ValueError(f"the feet's collision shapes give soles of {read['left'].size} and "
-                               f"{read['right'].size} m: give feet.sole_size")
+                         f"{read['right'].size} m: give feet.sole_size")
     return offsets or {side: box.offset for side, box in read.items()}, read["left"].size
 
 

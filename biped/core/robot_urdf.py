@@ -134,5 +134,6 @@ def _legs_first(root: ET.Element, leg_joints: list[str]) -> None:
     by_name = {j.get("name"): j for j in joints}
     for joint in joints:
         root.remove(joint)
-    rest = [j for j in joints if j.get("name") not in set(leg_joints)]
+    legs = set(leg_joints)
+    rest = [j for j in joints if j.get("name") not in legs]
     root.extend([by_name[name] for name in leg_joints] + rest)

@@ -20,7 +20,7 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from biped.core.io import cache_dir, write_atomic
+from biped.core.io import cache_dir, sha256_file, write_atomic
 from biped.core.kinematics import RobotKinematics
 from biped.core.robot import RobotSpec
 from biped.core.robot_config import RobotConfig, RobotConfigError, builtin_robots, load_robot
@@ -164,8 +164,8 @@ def get_robot(robot: str | Path | Robot | None = None) -> Robot:
 
 def file_hashes(cfg: RobotConfig) -> dict[str, str]:
     """sha256 of each file of a robot by role (``config``, ``urdf``, ``mjcf``): what a mismatch names."""
-    return {role: hashlib.sha256(p.read_bytes()).hexdigest()
-            for role, p in (("config", cfg.path), ("urdf", cfg.urdf), ("mjcf", cfg.mjcf)) if p is not None}
+    files = (("config", cfg.path), ("urdf", cfg.urdf), ("mjcf", cfg.mjcf))
+    return {role: sha256_file(p) for role, p in files if p is not None}
 
 
 def recorded_robot(name: object, config: object = None) -> str:

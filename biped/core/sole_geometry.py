@@ -11,19 +11,20 @@ shape of the foot, expressed in the frame of the link the sole is given on (zero
     \text{sole centre } \big(\tfrac{x_0 + x_1}{2}, \tfrac{y_0 + y_1}{2}, z_0\big),\quad
     \text{size } (x_1 - x_0,\; y_1 - y_0).
 
-The sole is that box's bottom face, so the link's z axis must point up when the robot stands (the stand
-check in :mod:`biped.core.robot_dimensions` refuses a tilted sole). Spheres as feet give the box around
-them; a round heel gives a sole as long as the foot.
+The sole is that box's bottom face, so the link's z axis must point up when the robot stands (nothing
+checks that yet: a tilted sole link gives a tilted sole). Spheres as feet give the box around them; a
+round heel gives a sole as long as the foot. The URDF is compiled once for all the feet asked.
 """
 
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["SoleBox", "sole_from_collisions"]
+__all__ = ["SoleBox", "soles_from_collisions"]
 
 #: Unit-cube corners (±1 on each axis): a bounding box's corners are centre + corner * half-size.
 _CORNERS = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], dtype=float)
@@ -54,16 +55,16 @@ def _is_below(model: object, b: int, top: int) -> bool:
     return False
 
 
-def sole_from_collisions(root: ET.Element, foot_link: str, sole_link: str) -> SoleBox:
-    """The sole under ``foot_link``'s collision shapes, in ``sole_link``'s frame.
+def soles_from_collisions(root: ET.Element, feet: Mapping[str, tuple[str, str]]) -> dict[str, SoleBox]:
+    """Each side's sole under its foot link's collision shapes, in the frame of the link it is given on.
 
     Args:
-        root: The URDF, mesh file names already absolute (:func:`biped.core.urdf_packages.resolve_mesh`).
-        foot_link: The link the last leg joint moves.
-        sole_link: The link the sole is given on (the foot link or one fixed below it).
+        root: The URDF, mesh file names already absolute (:func:`biped.core.urdf_packages.resolve_meshes`).
+        feet: ``{side: (foot link, sole link)}``: the link the last leg joint moves, and the link the sole is
+            given on (the foot link or one fixed below it).
 
     Raises:
-        ValueError: MuJoCo cannot load the URDF, or the foot has no collision shape (one line).
+        ValueError: MuJoCo cannot load the URDF, or a foot has no collision shape (one line).
     """
     import mujoco  # local: only a robot without sole_size needs it
 
@@ -77,20 +78,30 @@ def sole_from_collisions(root: ET.Element, foot_link: str, sole_link: str) -> So
         raise ValueError(f"MuJoCo cannot load the URDF to read the foot's shapes ({first})") from None
     data = mujoco.MjData(model)
     mujoco.mj_kinematics(model, data)
-    foot, sole = model.body(foot_link).id, model.body(sole_link).id
+    soles = {}
+    for side, (foot_link, sole_link) in feet.items():
+        try:
+            soles[side] = _sole(model, data, foot_link, sole_link)
+        except ValueError as err:
+            raise ValueError(f"the {side} sole: {err}") from None
+    return soles
+
+
+def _sole(model: object, data: object, foot_link: str, sole_link: str) -> SoleBox:
+    foot, sole = model.body(foot_link).id, model.body(sole_link).id  # type: ignore[attr-defined]
     bodies = set(_subtree(model, foot))
     corners = []
-    for g in range(model.ngeom):
-        if int(model.geom_bodyid[g]) not in bodies:
+    for g in range(model.ngeom):  # type: ignore[attr-defined]
+        if int(model.geom_bodyid[g]) not in bodies:  # type: ignore[attr-defined]
             continue
-        centre, half = model.geom_aabb[g, :3], model.geom_aabb[g, 3:]
+        centre, half = model.geom_aabb[g, :3], model.geom_aabb[g, 3:]  # type: ignore[attr-defined]
         local = centre + _CORNERS * half
-        corners.append(data.geom_xpos[g] + local @ data.geom_xmat[g].reshape(3, 3).T)
+        corners.append(data.geom_xpos[g] + local @ data.geom_xmat[g].reshape(3, 3).T)  # type: ignore[attr-defined]
     if not corners:
         raise ValueError(f"the foot link '{foot_link}' has no collision shape to read a sole from: "
                          "give feet.sole_size (and feet.sole_offset) in robot.toml")
-    R_world_sole = data.xmat[sole].reshape(3, 3)
-    in_sole = (np.concatenate(corners) - data.xpos[sole]) @ R_world_sole
+    R_world_sole = data.xmat[sole].reshape(3, 3)  # type: ignore[attr-defined]
+    in_sole = (np.concatenate(corners) - data.xpos[sole]) @ R_world_sole  # type: ignore[attr-defined]
     lo, hi = in_sole.min(axis=0), in_sole.max(axis=0)
     offset = (float(0.5 * (lo[0] + hi[0])), float(0.5 * (lo[1] + hi[1])), float(lo[2]))
     return SoleBox(offset, (float(hi[0] - lo[0]), float(hi[1] - lo[1])))

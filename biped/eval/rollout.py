@@ -10,7 +10,7 @@ import numpy as np
 
 from biped.core.memory import check_memory
 from biped.core.periods import CONTROL_DT
-from biped.core.progress import progress_bar, progress_iter
+from biped.core.progress import progress_iter
 from biped.eval.contact_zmp import ContactZmp
 from biped.eval.policy import check_policy
 from biped.eval.scenarios import Scenario
@@ -180,9 +180,7 @@ def rollout_scenario(
                 rec["qacc"][k, i] = cops[i].data.qacc
 
         record(0, task.command.copy())
-        bar = progress_bar(T - 1, f"{scenario.name}: {n} robots")
-        for k in range(1, T):
-            bar.update()
+        for k in progress_iter(range(1, T), f"{scenario.name}: {n} robots"):
             active = task.command.copy()
             obs, _, terminated, truncated, _ = task.step(policy(obs))
             for i in np.flatnonzero(terminated):
@@ -193,7 +191,6 @@ def rollout_scenario(
             record(k, np.where(done[:, None], task.command, active))
             nxt = scenario.commands(ids, round_index, task.episode_step, task.state.p_world_trunk, task.state.yaw)
             task.set_commands(ids, nxt)
-        bar.close()
         traces = []
         for i in range(n):
             traces.append(
