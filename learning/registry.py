@@ -16,16 +16,16 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
-
-import numpy as np
+from typing import TYPE_CHECKING, Any
 
 from learning.curriculum import CurriculumConfig
 from learning.init_state import InitStateConfig, InitStatePart
 from learning.parts import CurriculumPart
-from learning.ppo import PPO, PPOConfig
-from learning.protocols import EpisodePart, Learner
-from learning.sac import SAC, SACConfig
+
+if TYPE_CHECKING:  # the learners load torch: imported where they are built, so the names load light (CLI help)
+    import numpy as np
+
+    from learning.protocols import EpisodePart, Learner
 
 
 @dataclass(frozen=True)
@@ -52,7 +52,13 @@ ABLATIONS = ("no_replay", "no_init_agent", "no_curriculum", "fixed_entropy")
 #: resets on the current level, which is barely a distribution (docs/learning-components.md).
 CURRICULUM = CurriculumConfig(num_levels=6, sigma=1.5, threshold=0.8, window=100, min_episodes=50)
 
-_LEARNER_CONFIGS = {"ppo": PPOConfig, "sac": SACConfig}
+
+
+def _learner_configs() -> dict[str, type]:
+    from learning.ppo import PPOConfig
+    from learning.sac import SACConfig
+
+    return {"ppo": PPOConfig, "sac": SACConfig}
 
 
 def get_algorithm(name: str) -> AlgorithmSpec:
@@ -88,12 +94,12 @@ def ablate(spec: AlgorithmSpec, ablations: Mapping[str, Any] | None) -> tuple[Al
 
 def learner_config_class(spec: AlgorithmSpec) -> type:
     """The config dataclass of ``spec``'s learner (``PPOConfig``, ``SACConfig``)."""
-    return _LEARNER_CONFIGS[spec.learner]
+    return _learner_configs()[spec.learner]
 
 
 def learner_config(spec: AlgorithmSpec, overrides: Mapping[str, Any] | None = None) -> Any:
     """The learner's config with ``overrides`` (unknown keys raise a one-line error naming them)."""
-    cls = _LEARNER_CONFIGS[spec.learner]
+    cls = _learner_configs()[spec.learner]
     known = {f.name for f in dataclasses.fields(cls)}
     overrides = dict(overrides or {})
     bad = sorted(set(overrides) - known)
@@ -114,6 +120,9 @@ def build(spec: AlgorithmSpec, obs_dim: int, action_dim: int, num_envs: int, see
     ``num_initial_states``: the env's start bank size; ``mirror``: the env's mirror maps (the learners' symmetry loss);
     ``actor_obs_dim``: the env's actor prefix of the observation (an asymmetric critic; None: all of it).
     """
+    from learning.ppo import PPO
+    from learning.sac import SAC
+
     cfg = learner_config(spec, learner_overrides)
     if spec.learner == "ppo":
         learner: Learner = PPO(obs_dim, action_dim, num_envs, cfg, seed=seed, device=device, mirror=mirror,

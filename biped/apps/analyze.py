@@ -11,25 +11,17 @@ import math
 import time
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from biped.apps.args import add_robot_argument, json_object_arg, number_arg
 from biped.core.io import json_text, save_json
 from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE
-from biped.eval.analysis import TraceAnalysis, analyze_trace
-from biped.eval.evaluate import evaluate_policy, evaluate_reference
-from biped.eval.scenarios import SCENARIOS, Scenario
-from biped.eval.summary import save_curves
-from biped.eval.trace import reference_trace
-from biped.viz.coverage import plot_start_coverage
-from biped.viz.figures import analysis_figures, plot_reference_overlay
-from biped.viz.report import write_compare, write_report
-from biped.viz.sweep_report import compare_sweep
-from biped.viz.training import training_figures
-from learning.checkpoint import checkpoint_files, load_checkpoint
-from learning.init_state import InitStateConfig, sampling_probabilities
+
+if TYPE_CHECKING:
+    from biped.eval.analysis import TraceAnalysis
+    from biped.eval.scenarios import Scenario
 
 
 def analyze_policy(
@@ -65,6 +57,11 @@ def analyze_policy(
         FileNotFoundError: No policy file (one line).
         ValueError: Not an ONNX policy, or its sizes do not fit the task (one line).
     """
+    from biped.eval.analysis import analyze_trace
+    from biped.eval.evaluate import evaluate_policy
+    from biped.eval.trace import reference_trace
+    from biped.viz.figures import plot_reference_overlay
+
     metrics, analyses, sc = evaluate_policy(policy_path, scenario, episodes, steps, seed, task_overrides, robot=robot)
     if run_dir is None and Path(policy_path).is_dir() and (Path(policy_path) / "metrics.csv").is_file():
         run_dir = policy_path
@@ -86,6 +83,9 @@ def init_state_probabilities(run_dir: str | Path) -> np.ndarray | None:
     checkpoint raises ``learning.checkpoint.CheckpointError`` (one line). The uniform
     share is :class:`learning.init_state.InitStateConfig`'s default, as ``biped train`` uses it.
     """
+    from learning.checkpoint import checkpoint_files, load_checkpoint
+    from learning.init_state import InitStateConfig, sampling_probabilities
+
     files = checkpoint_files(run_dir)
     if not files:
         return None
@@ -114,6 +114,9 @@ def analyze_reference(
     Raises:
         reference.dataset.DatasetError: Missing or invalid dataset (a ``ValueError``, one line).
     """
+    from biped.eval.evaluate import evaluate_reference
+    from biped.viz.coverage import plot_start_coverage
+
     probabilities = init_state_probabilities(run_dir) if run_dir is not None else None
     metrics, analyses = evaluate_reference(dataset_path, episodes, probabilities, robot=robot)
     if out_dir is not None:
@@ -136,6 +139,11 @@ def write_analysis(
     extra_figures: Sequence[Path] = (),
 ) -> list[Path]:
     """Write ``metrics.json``, ``curves.npz``, the figures (and training curves of ``run_dir``) and ``report.md``."""
+    from biped.eval.summary import save_curves
+    from biped.viz.figures import analysis_figures
+    from biped.viz.report import write_report
+    from biped.viz.training import training_figures
+
     out.mkdir(parents=True, exist_ok=True)
     paths = [save_json(out / "metrics.json", metrics), save_curves(out / "curves.npz", analyses)]
     figs: list[Path] = []
@@ -157,6 +165,8 @@ def compare_dirs(dirs: Sequence[str | Path], out_dir: str | Path) -> dict[str, A
     Raises:
         FileNotFoundError: A folder is missing or holds neither file (one line).
     """
+    from biped.viz.report import write_compare
+
     entries = []
     for d in dirs:
         p = Path(d)
@@ -170,6 +180,8 @@ def compare_dirs(dirs: Sequence[str | Path], out_dir: str | Path) -> dict[str, A
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``biped analyze``."""
+    from biped.eval.scenarios import SCENARIOS
+
     src = parser.add_mutually_exclusive_group()
     src.add_argument("--policy", default=None, help="policy.onnx, or a run / policy folder holding it")
     src.add_argument("--reference", default=None, metavar="DATASET", help="reference dataset folder: analyse its walks")
@@ -203,6 +215,9 @@ def _fmt(value: Any, scale: float = 1.0, digits: int = 3, unit: str = "") -> str
 
 def run(args: argparse.Namespace) -> int:
     """Run ``biped analyze``; raises ``ValueError`` / ``FileNotFoundError`` with one-line messages (exit 2)."""
+    from biped.viz.sweep_report import compare_sweep
+    from biped.viz.training import training_figures
+
     t0 = time.perf_counter()
     if args.episodes < 1 or args.steps < 1:
         raise ValueError(f"--episodes and --steps must be >= 1, got {args.episodes} and {args.steps}")

@@ -19,22 +19,11 @@ from typing import Any
 
 import numpy as np
 
-from biped.apps.analyze import write_analysis
 from biped.apps.args import add_robot_argument, number_arg
 from biped.core.constants import DEFAULT_POLICY, SHIPPED_POLICIES
 from biped.core.io import json_text, save_json, write_atomic
-from biped.core.robots import BUILTIN_ROBOT, get_robot
+from biped.core.robots import BUILTIN_ROBOT
 from biped.core.validate import AT_LEAST_ONE
-from biped.eval.analysis import analyze_trace
-from biped.eval.evaluate import evaluate_policy
-from biped.eval.replay import pd_replay, replay_summary
-from biped.eval.scenarios import DEFAULT_BOX, default_route
-from biped.eval.summary import summarize
-from biped.eval.trace import reference_trace
-from biped.model.scene import load_scene
-from biped.viz.overlay import VideoOverlay
-from biped.viz.plots import plot_foot_heights, plot_top_view
-from biped.viz.video import render_video
 
 __all__ = ["add_arguments", "run", "run_demo_pipeline"]
 
@@ -68,6 +57,19 @@ def run_demo_pipeline(
         log: Where progress lines go.
         robot: The robot (its route is sized for it; the policy must be for it).
     """
+    from biped.apps.analyze import write_analysis
+    from biped.core.robots import get_robot
+    from biped.eval.analysis import analyze_trace
+    from biped.eval.evaluate import evaluate_policy
+    from biped.eval.replay import pd_replay, replay_summary
+    from biped.eval.scenarios import DEFAULT_BOX, default_route
+    from biped.eval.summary import summarize
+    from biped.eval.trace import reference_trace
+    from biped.model.scene import load_scene
+    from biped.viz.overlay import VideoOverlay
+    from biped.viz.plots import plot_foot_heights, plot_top_view
+    from biped.viz.video import render_video
+
     t_start = time.perf_counter()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -270,6 +272,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``biped demo``; raises ``ValueError`` with a one-line message on bad arguments (exit 2)."""
+    from biped.core.robots import BUILTIN_ROBOT, get_robot
+
     robot = args.robot or BUILTIN_ROBOT
     if args.policy is not None:
         policy = Path(args.policy)

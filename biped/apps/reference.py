@@ -7,14 +7,13 @@ from pathlib import Path
 
 from biped.apps.args import add_robot_argument, number_arg
 from biped.core.io import json_text, save_json
-from biped.core.robots import BUILTIN_ROBOT
 from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE, UNIT
-from reference.generate import generate_dataset
-from reference.walk.config import OPTIMIZERS, walk_config
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``biped reference``."""
+    from reference.walk.config import OPTIMIZERS
+
     parser.add_argument("--goals", type=number_arg(int, AT_LEAST_ONE), default=800,
                         help="number of sampled goals (default 800)")
     parser.add_argument("--seed", type=number_arg(int, NON_NEGATIVE), default=0, help="goal sampling seed (default 0)")
@@ -76,6 +75,10 @@ def run(args: argparse.Namespace) -> int:
     Errors (``DatasetError`` and other ``ValueError``s) propagate: the ``biped`` CLI prints them as one
     line on stderr with exit code 2, like every other subcommand.
     """
+    from biped.core.robots import BUILTIN_ROBOT
+    from reference.generate import generate_dataset
+    from reference.walk.config import walk_config
+
     if getattr(args, "compare", None):
         return _compare(args)
     if getattr(args, "audit", None) is not None:
@@ -139,7 +142,9 @@ def run(args: argparse.Namespace) -> int:
 
 def _compare(args: argparse.Namespace) -> int:
     """``biped reference --compare N``: the two optimizers side by side (``biped.eval.reference_compare``)."""
+    from biped.core.robots import BUILTIN_ROBOT
     from biped.eval.reference_compare import compare_optimizers
+    from reference.walk.config import OPTIMIZERS
 
     result = compare_optimizers(args.compare, args.seed, getattr(args, "robot", None) or BUILTIN_ROBOT)
     out = Path(args.out) if args.out is not None else Path("runs/reference-compare")
@@ -175,7 +180,7 @@ def _compare(args: argparse.Namespace) -> int:
 
 def _envelope(args: argparse.Namespace) -> int:
     """``biped reference --envelope``: each direction's largest speed and the command box, from the task's range."""
-    from biped.core.robots import get_robot
+    from biped.core.robots import BUILTIN_ROBOT, get_robot
     from biped.task.config import command_box
     from reference.envelope import measure_envelope
 

@@ -15,12 +15,12 @@ from biped.apps.args import add_robot_argument, number_arg, policy_or_shipped
 from biped.core.constants import POLICY_DIR
 from biped.core.io import jsonable, save_json
 from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE
-from biped.eval.stress import read_stress, run_stress, stress_conditions
-from biped.viz.stress import plot_stress, write_stress_report
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``biped stress``."""
+    from biped.eval.stress import stress_conditions
+
     parser.add_argument("--policy", default=None,
                         help=f"policy.onnx, or a run / policy folder (default: the robot's shipped one; "
                              f"{POLICY_DIR.name} for the built-in robot)")
@@ -41,6 +41,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``biped stress``; one-line errors (exit 2) for bad names, folders and files."""
+    from biped.eval.stress import read_stress, run_stress
+    from biped.viz.stress import plot_stress, write_stress_report
+
     t0 = time.perf_counter()
     names = None if args.conditions is None else [n.strip() for n in args.conditions.split(",") if n.strip()]
     if names is not None and not names:

@@ -19,19 +19,20 @@ import logging
 import os
 import shutil
 import signal
+import socket
 import subprocess
 import sys
 import time
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from biped.apps.args import number_arg
-from biped.apps.sweep_plan import THREAD_KEYS, Evaluation, SweepPlan, Trial, read_sweep, scenario_folder
 from biped.core.io import read_json, save_json
 from biped.core.processes import die_with_parent
 from biped.core.validate import AT_LEAST_ONE
-from biped.eval.machine import MACHINE_FILE
-from learning.runner import RunnerConfig
+
+if TYPE_CHECKING:
+    from biped.apps.sweep_plan import Evaluation, SweepPlan, Trial
 
 #: what a trial still needs: everything, the rest of its training, its evaluation, or nothing
 STATES = ("new", "resume", "evaluate", "done")
@@ -39,6 +40,8 @@ _MATCHED = ("algo", "seed", "num_envs", "task", "learner", "parts", "ablations")
 
 
 def _without_threads(settings: dict[str, Any]) -> dict[str, Any]:
+    from biped.apps.sweep_plan import THREAD_KEYS
+
     out = {k: settings.get(k) for k in _MATCHED}
     for key, names in THREAD_KEYS.items():
         out[key] = {k: v for k, v in (out[key] or {}).items() if k not in names}
@@ -47,6 +50,8 @@ def _without_threads(settings: dict[str, Any]) -> dict[str, Any]:
 
 def budget_spent(trial: Trial, summary: dict[str, Any]) -> bool:
     """Whether a training's ``summary.json`` has spent the trial's budget (its samples or its wall time)."""
+    from learning.runner import RunnerConfig
+
     s = trial.settings
     budgets = RunnerConfig(s.total_samples, max_wall_time=s.max_wall_time)
     return budgets.budget_spent(int(summary.get("samples", 0)), float(summary.get("wall_time", 0.0))) is not None
@@ -87,6 +92,8 @@ def evaluation_marker(name: str, samples: int | None, evaluate: Evaluation) -> d
 
 def trial_commands(trial: Trial, run_dir: Path, evaluate: Evaluation, state: str) -> list[list[str]]:
     """The ``biped`` command lines that take ``trial`` from ``state`` to done."""
+    from biped.apps.sweep_plan import scenario_folder
+
     s = trial.settings
     biped = [sys.executable, "-m", "biped"]
     train = [*biped, "train", "--algo", s.algo, "--seed", str(s.seed), "--steps", str(s.total_samples),
@@ -182,10 +189,32 @@ def _start_ray(ray: Any, address: str | None, cpus: int | None) -> int:  # noqa:
     quiet = {"include_dashboard": False, "log_to_driver": False, "logging_level": logging.WARNING,
              "configure_logging": False}
     if address:
+        check_reachable(address)
         ray.init(address=address, **quiet)
     else:
         ray.init(num_cpus=cpus or os.cpu_count() or 1, object_store_memory=100 * 1024**2, **quiet)
     return int(ray.cluster_resources().get("CPU", 0))
+
+
+#: How long ``--address`` may take to answer a TCP connect [s] (Ray itself would retry for minutes).
+CONNECT_TIMEOUT = 5.0
+
+
+def check_reachable(address: str) -> None:
+    """Refuse, in one line, a ``--address`` (``host:port`` or ``ray://host:port``) where nothing listens.
+
+    ``auto`` and ``local`` are Ray's own lookups and pass as they are.
+    """
+    if address in ("auto", "local"):
+        return
+    host, sep, port = address.removeprefix("ray://").rpartition(":")
+    if not sep or not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise ValueError(f"--address {address!r}: give host:port, ray://host:port, auto or local")
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=CONNECT_TIMEOUT).close()
+    except OSError as err:
+        raise ValueError(f"--address {address}: no Ray cluster answers there ({err.strerror or err}); start one "
+                         "with `ray start --head`, or leave --address out for a local one") from None
 
 
 def _status(plan: SweepPlan, states: dict[str, str], results: dict[str, dict]) -> dict[str, Any]:
@@ -291,6 +320,9 @@ def collect(plan: SweepPlan, out: Path, dest: Path) -> list[str]:
     ``biped analyze --compare DEST`` then rebuilds the comparison without the run folders' checkpoints and
     policies, e.g. from a copy committed to a repository. Returns the trials copied.
     """
+    from biped.apps.sweep_plan import scenario_folder
+    from biped.eval.machine import MACHINE_FILE
+
     states = {t.name: trial_state(t, out / t.name, plan.evaluate) for t in plan.trials}
     done = [t.name for t in plan.trials if states[t.name] == "done"]
     for name in done:
@@ -327,6 +359,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run (or list) a sweep; exit 1 when a trial failed."""
+    from biped.apps.sweep_plan import read_sweep
+
     plan = read_sweep(args.file)
     out = Path(args.out or f"runs/sweeps/{plan.name}")
     chosen = select_trials(plan, args.only)

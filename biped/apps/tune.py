@@ -17,16 +17,16 @@ import argparse
 import math
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from biped.apps.sweep import execute_trial, trial_commands, trial_state
-from biped.apps.sweep_plan import Trial
-from biped.apps.tune_plan import TuneMethod, TunePlan, objective_value, read_tune
 from biped.core.io import read_json, save_json
-from biped.viz.sweep_report import trial_scores
-from biped.viz.training import read_metrics_csv
+
+if TYPE_CHECKING:
+    from biped.apps.sweep_plan import Trial
+    from biped.apps.tune_plan import TuneMethod, TunePlan
 
 #: runs a trial's run (its name, commands, folder, cores, evaluation) and returns execute_trial's record
 Executor = Callable[..., dict[str, Any]]
@@ -59,6 +59,10 @@ def _sampler(plan: TunePlan, asked: int) -> Any:  # noqa: ANN401 - an optuna sam
 
 def score_run(plan: TunePlan, run_dir: Path) -> float:
     """The objective of one finished and evaluated run (``biped analyze --compare``'s final metric)."""
+    from biped.apps.tune_plan import objective_value
+    from biped.viz.sweep_report import trial_scores
+    from biped.viz.training import read_metrics_csv
+
     metrics = read_json(run_dir / plan.evaluate.folder / "metrics.json")
     return float(objective_value(plan.objective, trial_scores(read_metrics_csv(run_dir), metrics)))
 
@@ -132,6 +136,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run (or list) a tuning; print each method's best trial."""
+    from biped.apps.tune_plan import read_tune
+
     plan = read_tune(args.file)
     out = Path(args.out or f"runs/tune/{plan.name}")
     out.mkdir(parents=True, exist_ok=True)

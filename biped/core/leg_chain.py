@@ -15,9 +15,12 @@ toolkit's joint order for that robot; roles a config names are checked against w
 from __future__ import annotations
 
 from collections.abc import Mapping
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pinocchio as pin
+
+if TYPE_CHECKING:
+    import pinocchio as pin
 
 __all__ = ["AXIS_ALIGNMENT", "AXIS_NAMES", "REVOLUTE_MODELS", "chain_joints", "find_legs", "joint_axes",
            "roles_of_chain"]
@@ -41,6 +44,8 @@ def chain_joints(model: pin.Model, frame: str) -> list[int]:
 
 def joint_axes(model: pin.Model) -> np.ndarray:
     """``(njoints, 3)`` unit rotation axis of each one-DoF joint in the trunk frame, zero pose (zeros elsewhere)."""
+    import pinocchio as pin
+
     data = model.createData()
     q = pin.neutral(model)
     pin.computeJointJacobians(model, data, q)

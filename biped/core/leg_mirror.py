@@ -21,11 +21,14 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pinocchio as pin
 
 from biped.core.leg_chain import joint_axes
+
+if TYPE_CHECKING:
+    import pinocchio as pin
 
 __all__ = ["MIRROR_ANGLE_TOL", "MIRROR_LENGTH_TOL", "MIRROR_MASS_TOL", "LegMirror", "leg_mirror"]
 
@@ -84,6 +87,8 @@ def _pair(model: pin.Model, data: pin.Data, axes: np.ndarray, role: str, left: s
 
 def leg_mirror(model: pin.Model, legs: Mapping[str, Mapping[str, str]], stand: Mapping[str, float]) -> LegMirror:
     """The mirror of ``legs`` (``{side: {role: joint}}``, the same roles in the same order) on ``model``."""
+    import pinocchio as pin
+
     data = model.createData()
     pin.forwardKinematics(model, data, pin.neutral(model))
     axes = joint_axes(model)

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -52,6 +53,11 @@ LEG_ROLES = ("hip_yaw", "hip_roll", "hip_pitch", "knee_pitch", "ankle_pitch", "a
 #: What happens to joints that are not leg joints: held at the standing pose by PD, or merged into the trunk.
 OTHER_JOINT_MODES = ("hold", "merge")
 _SIDES = ("left", "right")
+#: Bounds on a URDF read from a config, checked before any parser builds a model from it. Real robots are far
+#: inside them (a 29-DoF humanoid: ~100 kB, ~40 links; the meshes live in their own files); a 22 MB URDF of
+#: 100k fixed links kept Pinocchio and MuJoCo busy for minutes.
+MAX_URDF_BYTES = 8 * 2**20
+MAX_URDF_LINKS = 1000
 _KEYS = {"name", "urdf", "mjcf", "trunk", "imu", "feet", "legs", "stand", "gains", "other_joints", "package_paths"}
 
 
@@ -164,7 +170,24 @@ def _read_files(path: Path, data: dict[str, Any], package_paths: tuple[Path, ...
             _fail(path, f"'{key}': {err}")
         if not files[key].is_file():
             _fail(path, f"'{key}' file {files[key]} not found")
+    _check_urdf_size(path, files["urdf"])
     return files
+
+
+def _check_urdf_size(path: Path, urdf: Path) -> None:
+    """Refuse a URDF past :data:`MAX_URDF_BYTES` or with more than :data:`MAX_URDF_LINKS` links (streamed count)."""
+    size = urdf.stat().st_size
+    if size > MAX_URDF_BYTES:
+        _fail(path, f"'urdf' {urdf.name} is {size / 2**20:.1f} MiB: more than the {MAX_URDF_BYTES // 2**20} MiB a "
+                    "robot description may have")
+    links = 0
+    try:
+        for _, element in ET.iterparse(urdf, events=("start",)):
+            links += element.tag == "link"
+            if links > MAX_URDF_LINKS:
+                _fail(path, f"'urdf' {urdf.name} has more than {MAX_URDF_LINKS} links")
+    except ET.ParseError as err:
+        _fail(path, f"'urdf' {urdf.name} is not XML: {err}")
 
 
 def _vector(path: Path, value: Any, where: str, n: int) -> tuple[float, ...]:

@@ -16,7 +16,6 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 import numpy as np
-import pinocchio as pin
 
 from biped.core.falls import FALL_MIN_TRUNK_HEIGHT
 from biped.core.geometry import SHANK, THIGH
@@ -73,6 +72,8 @@ def measure_dimensions(urdf: Path, spec: RobotSpec) -> RobotDimensions:
         ValueError: The standing pose does not put the two soles at one height, or the leg has no length
             (one line naming the URDF).
     """
+    import pinocchio as pin
+
     model = pin.buildModelFromUrdf(str(urdf), pin.JointModelFreeFlyer())
     data = model.createData()
 

@@ -11,13 +11,16 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pinocchio as pin
 
 from biped.core.leg_chain import find_legs
 from biped.core.sole_geometry import soles_from_collisions
 from biped.core.urdf_packages import resolve_meshes
+
+if TYPE_CHECKING:
+    import pinocchio as pin
 
 __all__ = ["SOLE_SIZE_TOL", "load_urdf_model", "read_legs"]
 
@@ -33,6 +36,8 @@ def load_urdf_model(urdf: Path) -> pin.Model:
     Raises:
         ValueError: It does not parse (one line).
     """
+    import pinocchio as pin
+
     try:
         return pin.buildModelFromUrdf(str(urdf), pin.JointModelFreeFlyer())
     except (RuntimeError, ValueError) as err:
@@ -41,6 +46,8 @@ def load_urdf_model(urdf: Path) -> pin.Model:
 
 
 def _check_frames(model: pin.Model, urdf: Path, trunk: str, feet: Mapping[str, str]) -> None:
+    import pinocchio as pin
+
     frames = {model.frames[i].name: model.frames[i] for i in range(model.nframes)}
     frame = frames.get(trunk)
     if frame is None or frame.type != pin.FrameType.BODY:

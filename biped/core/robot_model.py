@@ -15,7 +15,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import pinocchio as pin
 
 from biped.core.leg_mirror import LegMirror, leg_mirror
 from biped.core.robot import JointSpec, RobotSpec
@@ -82,6 +81,8 @@ def check_robot_model(cfg: RobotConfig) -> RobotModelFacts:
     Raises:
         RobotConfigError: One line naming the config file and what is wrong.
     """
+    import pinocchio as pin
+
     try:
         model = load_urdf_model(cfg.urdf)
     except ValueError as err:

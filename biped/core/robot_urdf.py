@@ -28,7 +28,6 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from biped.core.robot_config import RobotConfig, RobotConfigError
 from biped.core.urdf_packages import resolve_meshes
@@ -50,6 +49,8 @@ def _vector(text: str | None, default: tuple[float, float, float]) -> np.ndarray
 
 def _fold_angle(joint: ET.Element, angle: float) -> None:
     """Make ``joint`` fixed at ``angle`` [rad]: its origin's rotation composed with the rotation about its axis."""
+    from scipy.spatial.transform import Rotation
+
     origin = joint.find("origin")
     if origin is None:
         origin = ET.SubElement(joint, "origin")

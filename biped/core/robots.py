@@ -19,15 +19,18 @@ import hashlib
 import re
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from biped.core.io import cache_dir, sha256_file, write_atomic
-from biped.core.kinematics import RobotKinematics
 from biped.core.robot import RobotSpec
 from biped.core.robot_config import RobotConfig, RobotConfigError, builtin_robots, load_robot
 from biped.core.robot_dimensions import RobotDimensions, measure_dimensions
 from biped.core.robot_envelope import CommandRange, read_command_range
 from biped.core.robot_model import RobotModelFacts, check_robot_model, spec_from_robot
 from biped.core.robot_urdf import foot_link_name, working_urdf
+
+if TYPE_CHECKING:
+    from biped.core.kinematics import RobotKinematics
 
 __all__ = ["BUILTIN_ROBOT", "Robot", "check_same_robot", "file_hashes", "get_robot", "recorded_robot",
            "robot_cache_dir"]
@@ -118,6 +121,8 @@ class Robot:
 
     def kinematics(self) -> RobotKinematics:
         """A fresh Pinocchio model of the working URDF, joints in toolkit order."""
+        from biped.core.kinematics import RobotKinematics
+
         return RobotKinematics(self.urdf, self.spec.joint_names)
 
 

@@ -30,7 +30,6 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from biped.core.frames import rotate2d, wrap_angle, yaw_from_matrix
 from biped.core.periods import CONTROL_DT
@@ -163,6 +162,8 @@ class RouteFollower:
 
     def __init__(self, walk: WalkTrajectory, gain: float = 1.0, yaw_gain: float = 1.0,
                  command_range: tuple[np.ndarray, np.ndarray] | None = None) -> None:
+        from scipy.spatial.transform import Rotation
+
         self.p_walk = np.asarray(walk.base_pos, dtype=np.float64)[:, :2]
         R = Rotation.from_quat(np.asarray(walk.base_quat, dtype=np.float64)).as_matrix()
         self.yaw_walk = yaw_from_matrix(R)

@@ -22,8 +22,6 @@ from typing import Any
 from biped.core.io import parse_json
 from biped.core.periods import MODEL_PHYSICS_DT
 from biped.core.robots import BUILTIN_ROBOT
-from biped.eval.evaluate import evaluate_policy
-from biped.eval.policy import resolve_policy
 from biped.eval.scenarios import OMNI_COMMAND_STEPS, get_scenario
 from biped.sim.randomization import DomainRandomizationConfig
 from biped.task.config import push_force_scale
@@ -172,6 +170,9 @@ def run_stress(policy_path: str | Path, conditions: Sequence[str] | None = None,
     Raises:
         ValueError: Unknown condition names or bad sizes (one line).
     """
+    from biped.eval.evaluate import evaluate_policy
+    from biped.eval.policy import resolve_policy
+
     if episodes < 1 or steps < 1:
         raise ValueError(f"stress: episodes and steps must be >= 1, got {episodes} and {steps}")
     chosen = resolve_conditions(conditions)

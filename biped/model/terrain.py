@@ -32,12 +32,14 @@ input, its fall detection, its resets and the analysis use.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import TYPE_CHECKING, ClassVar
 
-import mujoco
 import numpy as np
 
 from biped.core.validate import Bound, check_fields
+
+if TYPE_CHECKING:
+    import mujoco
 
 #: Terrain kinds, in the order ``mixed`` draws from.
 TERRAIN_KINDS = ("flat", "slope", "steps", "rough")
@@ -130,6 +132,8 @@ def add_terrain(mj_spec: mujoco.MjSpec, cfg: TerrainConfig, foot_bodies: tuple[s
 
     ``reach``: how far [m] a sole can be from the trunk's ground point (sizes the patches).
     """
+    import mujoco
+
     if cfg.kind == "flat":
         return
     if cfg.tiled_kinds():
@@ -165,6 +169,7 @@ class Terrain:
     """
 
     def __init__(self, cfg: TerrainConfig, num_envs: int, rng: np.random.Generator, reach: float) -> None:
+
         self.cfg = cfg
         self.num_envs = num_envs
         self.reach = reach
@@ -221,6 +226,8 @@ class Terrain:
     # -- the models -------------------------------------------------------------------------------------
     def apply(self, models: list[mujoco.MjModel]) -> None:
         """Place each robot's floor and tiles in its model (one model per robot unless the ground is flat)."""
+        import mujoco
+
         if self.cfg.kind == "flat":
             return
         if len(models) != self.num_envs or len({id(m) for m in models}) != self.num_envs:

@@ -15,12 +15,14 @@ from __future__ import annotations
 import copy
 import dataclasses
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
-import mujoco
 import numpy as np
 
 from biped.core.validate import NON_NEGATIVE, POSITIVE, Bound, check_fields
+
+if TYPE_CHECKING:
+    import mujoco
 
 #: The observation blocks that can carry sensor noise: ``noise_<block>`` fields of the config.
 NOISY_BLOCKS = ("trunk_rpy", "trunk_lin_vel", "trunk_ang_vel", "trunk_target_pos", "joint_pos", "joint_vel",

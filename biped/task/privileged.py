@@ -23,15 +23,19 @@ factors what the randomization drew, so the critic's value need not average over
 from __future__ import annotations
 
 from collections.abc import Mapping
+from typing import TYPE_CHECKING
 
-import mujoco
 import numpy as np
 
 from biped.core.frames import rotate2d
-from biped.model.terrain import Terrain
-from biped.task.pushes import Pushes
-from biped.task.sensing import Sensing
-from biped.task.state import TaskState
+
+if TYPE_CHECKING:
+    import mujoco
+
+    from biped.model.terrain import Terrain
+    from biped.task.pushes import Pushes
+    from biped.task.sensing import Sensing
+    from biped.task.state import TaskState
 
 __all__ = ["CRITIC_OBSERVATIONS", "GROUND_REACH", "PRIVILEGED_BLOCKS", "PrivilegedObservation", "actor_obs_dim",
            "model_factors"]

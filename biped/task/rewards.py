@@ -15,14 +15,16 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
 from biped.core.numerics import ordered_sum
 from biped.core.validate import POSITIVE, Bound, check_fields
 from biped.task.path import current_foot_targets
-from biped.task.state import TaskState
+
+if TYPE_CHECKING:
+    from biped.task.state import TaskState
 
 
 @dataclass(frozen=True)

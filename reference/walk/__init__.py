@@ -27,28 +27,24 @@ smoother), :mod:`~reference.walk.supports` (support phases, contacts and polygon
 :mod:`~reference.walk.assemble` (the output trajectory and its validation).
 """
 
-from reference.walk.config import WalkConfig, walk_config
-from reference.walk.generator import WalkGenerator, generate_walk
-from reference.walk.signals import finite_difference_states
-from reference.walk.trajectory import (
-    SIDE_CODES,
-    SUPPORT_CODES,
-    FootstepLike,
-    WalkGenerationError,
-    WalkTrajectory,
-    WalkValidation,
-)
+import importlib
+from typing import Any
 
-__all__ = [
-    "SIDE_CODES",
-    "SUPPORT_CODES",
-    "FootstepLike",
-    "finite_difference_states",
-    "WalkConfig",
-    "walk_config",
-    "WalkGenerationError",
-    "WalkGenerator",
-    "WalkTrajectory",
-    "WalkValidation",
-    "generate_walk",
-]
+#: The package's names and the submodule each lives in. They load on first use (PEP 562), so that reading
+#: a config (``reference.walk.config``) does not load placo and the solvers (a command's ``--help``).
+_EXPORTS = {
+    "WalkConfig": "config", "walk_config": "config",
+    "WalkGenerator": "generator", "generate_walk": "generator",
+    "finite_difference_states": "signals",
+    "SIDE_CODES": "trajectory", "SUPPORT_CODES": "trajectory", "FootstepLike": "trajectory",
+    "WalkGenerationError": "trajectory", "WalkTrajectory": "trajectory", "WalkValidation": "trajectory",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:  # noqa: ANN401 - whatever the submodule defines
+    """``reference.walk.NAME``: the name from its submodule, imported on first use."""
+    if name not in _EXPORTS:
+        raise AttributeError(f"module 'reference.walk' has no attribute '{name}'")
+    return getattr(importlib.import_module(f"reference.walk.{_EXPORTS[name]}"), name)

@@ -6,7 +6,7 @@ import sys
 
 import pytest
 
-from biped.apps.cli import build_parser, main
+from biped.apps.cli import _COMMANDS, build_parser, main
 
 
 def test_help_lists_registered_commands(capsys):
@@ -40,14 +40,12 @@ def test_bench_env_reports_the_physics_rate_it_ran(capsys):
     assert "does not divide" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("command", ["model", "play", "ship"])
-def test_a_quick_commands_help_loads_no_simulator_or_learner(command):
-    """``biped COMMAND --help`` for these reads their arguments only (an event, not a clock: what got imported)."""
-    import subprocess
-    import sys
-
-    code = ("import sys; from biped.apps.cli import build_parser; build_parser([sys.argv[1]]); "
-            "print(' '.join(m for m in ('torch', 'mujoco', 'pinocchio', 'placo', 'onnxruntime', 'matplotlib') "
-            "if m in sys.modules))")
+@pytest.mark.parametrize("command", sorted(_COMMANDS))
+def test_every_commands_help_loads_no_simulator_solver_or_learner(command):
+    """``biped COMMAND --help`` reads its arguments only (an event, not a clock: what got imported)."""
+    heavy = ("torch", "mujoco", "pinocchio", "placo", "casadi", "qpsolvers", "onnxruntime", "matplotlib", "optuna",
+             "ray", "scipy.spatial")
+    code = (f"import sys; from biped.apps.cli import build_parser; build_parser([sys.argv[1]]); "
+            f"print(' '.join(m for m in {heavy!r} if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code, command], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == ""

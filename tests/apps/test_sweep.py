@@ -321,3 +321,23 @@ def test_the_sweeps_stop_file_stops_a_running_trial_and_starts_no_other_command(
     # with the file still there, a trial that has not started runs nothing
     result = execute_trial("u", [[sys.executable, "-c", later, "analyze"]], str(tmp_path / "u"), 1, Evaluation())
     assert result["interrupted"] and not (tmp_path / "second-ran").exists()
+
+
+def test_an_address_where_nothing_listens_is_refused_at_once():
+    """``--address`` is probed once (Ray itself retries for minutes); a listening port passes, a closed one not."""
+    import socket
+
+    from biped.apps.sweep import check_reachable
+
+    with socket.socket() as server:
+        server.bind(("127.0.0.1", 0))
+        server.listen()
+        port = server.getsockname()[1]
+        check_reachable(f"127.0.0.1:{port}")
+        check_reachable(f"ray://127.0.0.1:{port}")
+    with pytest.raises(ValueError, match=f"127.0.0.1:{port}: no Ray cluster answers there"):
+        check_reachable(f"127.0.0.1:{port}")
+    for bad in ("127.0.0.1", "host:0", "host:65536", ":80", "host:http"):
+        with pytest.raises(ValueError, match="give host:port"):
+            check_reachable(bad)
+    check_reachable("auto")

@@ -8,7 +8,7 @@ import pytest
 import torch
 
 from biped.apps.cli import main
-from biped.apps.train import TrainSettings, build_runner
+from biped.apps.training import TrainSettings, build_runner
 from biped.task.config import default_config
 from biped.task.vec_env import TaskEnv
 from biped.task.walking import OmniWalkTask

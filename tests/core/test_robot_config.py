@@ -187,3 +187,22 @@ def test_bad_configs_are_named_in_one_line(tmp_path, toml_changes, message):
 def test_unknown_robot_lists_the_builtin_ones(tmp_path):
     with pytest.raises(RobotConfigError, match="built-in robots: .*mou_biped"):
         load_robot("no_such_robot")
+
+
+def test_huge_urdfs_are_refused_before_any_model_is_built(tmp_path):
+    """A URDF of many fixed links or many megabytes is named in one line, not parsed for minutes."""
+    from biped.core.robot_config import MAX_URDF_BYTES, MAX_URDF_LINKS
+
+    links = "".join(f'<link name="x{i}"/><joint name="f{i}" type="fixed"><parent link="pelvis_base"/>'
+                    f'<child link="x{i}"/></joint>' for i in range(MAX_URDF_LINKS))
+    path = write_robot(tmp_path, urdf=odd_urdf().replace("</robot>", links + "</robot>"))
+    with pytest.raises(RobotConfigError, match=f"more than {MAX_URDF_LINKS} links"):
+        load_robot(path)
+    padding = "<!--" + "x" * MAX_URDF_BYTES + "-->"
+    path = write_robot(tmp_path, urdf=odd_urdf().replace("</robot>", padding + "</robot>"))
+    with pytest.raises(RobotConfigError, match="MiB: more than the 8 MiB"):
+        load_robot(path)
+    path = write_robot(tmp_path, urdf="<robot><link></robot>")
+    with pytest.raises(RobotConfigError, match="is not XML"):
+        load_robot(path)
+    assert load_robot(write_robot(tmp_path)).urdf.is_file()  # the odd robot itself is inside the bounds

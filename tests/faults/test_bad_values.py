@@ -15,7 +15,7 @@ import pytest
 import torch
 
 from biped.apps.cli import _COMMANDS, build_parser
-from biped.apps.train import TrainSettings
+from biped.apps.training import TrainSettings
 from biped.task.config import TaskConfig, default_config
 from learning.ppo import PPOConfig
 from learning.sac import SACConfig

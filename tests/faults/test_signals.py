@@ -10,8 +10,11 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 import random
 import signal
+import subprocess
+import sys
 import time
 import zlib
 from pathlib import Path
@@ -137,6 +140,26 @@ def _scalars(run: Path) -> dict[str, list[tuple[int, float]]]:
 
 @pytest.mark.parametrize(("algo", "signum"), CASES, ids=lambda x: getattr(x, "name", x))
 def test_interrupted_and_resumed_equals_uninterrupted(algo, signum, straight, tmp_path):
+    _interrupt_resume_and_compare(algo, signum, straight, tmp_path)
+
+
+@pytest.fixture
+def busy_cores():
+    """Every core spinning in another process while the test runs: the loaded machine users run the suite on."""
+    spinners = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(os.cpu_count() or 1)]
+    yield len(spinners)
+    for spinner in spinners:
+        spinner.kill()
+        spinner.wait()
+
+
+def test_interrupted_and_resumed_beside_busy_cores_equals_uninterrupted(straight, tmp_path, busy_cores):
+    """The same check with a CPU-bound process on every core: the waits are events, so load only makes it later."""
+    assert busy_cores >= 1
+    _interrupt_resume_and_compare("ppo", signal.SIGKILL, straight, tmp_path)
+
+
+def _interrupt_resume_and_compare(algo: str, signum: signal.Signals, straight: dict[str, Path], tmp_path: Path) -> None:
     rng = random.Random(zlib.crc32(f"{algo}-{signum.name}".encode()))
     out = tmp_path / "run"
     iteration, delay = 2 * rng.randint(2, 6), rng.uniform(0.0, 0.06)
@@ -169,7 +192,7 @@ def test_interrupted_and_resumed_equals_uninterrupted(algo, signum, straight, tm
 def test_ctrl_c_during_the_final_export_still_leaves_a_policy(tmp_path, monkeypatch, capsys):
     import os
 
-    import biped.apps.train as train_app
+    import biped.apps.training as train_app
     from tests.faults.helpers import run_cli
 
     real_export = train_app.export_onnx

@@ -7,11 +7,7 @@ import statistics
 from typing import Any
 
 from biped.apps.args import add_robot_argument, json_object_arg, number_arg
-from biped.apps.bench.env import bench_env, bench_train
-from biped.apps.bench.footsteps import run as bench_footsteps
-from biped.apps.bench.walk import run as bench_walk
 from biped.core.io import json_text
-from biped.core.robots import BUILTIN_ROBOT
 from biped.core.validate import AT_LEAST_ONE
 from learning.registry import ALGORITHMS, get_algorithm
 
@@ -51,6 +47,8 @@ _TRAIN_MEDIANS = ("samples_per_s", "train_vs_raw", "env_vs_raw", "physics_vs_raw
 
 
 def _run_train(args: argparse.Namespace) -> int:
+    from biped.apps.bench.env import bench_train
+
     num_envs = args.envs[0] if args.envs != [64, 256] else 64
     variants = {algo: (algo, {}, 1) for algo in args.algo}  # name: (algorithm, learner overrides, env groups)
     for algo in args.algo:
@@ -101,6 +99,11 @@ def _run_train(args: argparse.Namespace) -> int:
 
 def run(args: argparse.Namespace) -> int:
     """Run the chosen benchmark and print its ratios (exit 1 if the footstep targets are missed)."""
+    from biped.apps.bench.env import bench_env
+    from biped.apps.bench.footsteps import run as bench_footsteps
+    from biped.apps.bench.walk import run as bench_walk
+    from biped.core.robots import BUILTIN_ROBOT
+
     if args.target == "train":
         return _run_train(args)
     if args.target == "footsteps":
