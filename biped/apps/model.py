@@ -7,10 +7,9 @@ import math
 from dataclasses import asdict
 
 from biped.apps.args import number_arg, robot_arg
-from biped.core.constants import LEG_JOINT_KINDS
 from biped.core.io import json_text
-from biped.core.robot import PAPER_KD, PAPER_KP, default_spec
 from biped.core.validate import Bound
+from biped.model.mou_biped import LEG_JOINT_KINDS, PAPER_KD, PAPER_KP, design_spec
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -75,12 +74,12 @@ def run(args: argparse.Namespace) -> int:
 
     if getattr(args, "robot", None) is not None:
         return run_robot(args)
-    spec = default_spec()
+    spec = design_spec()
     facts = robot_facts()
     stand = stand_test(spec, args.seconds)
     paper = None
     if args.paper_gains:
-        paper_spec = default_spec({k: PAPER_KP for k in LEG_JOINT_KINDS}, {k: PAPER_KD for k in LEG_JOINT_KINDS})
+        paper_spec = design_spec({k: PAPER_KP for k in LEG_JOINT_KINDS}, {k: PAPER_KD for k in LEG_JOINT_KINDS})
         paper = stand_test(paper_spec, args.seconds)
     if args.json:
         out = {

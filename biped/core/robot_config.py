@@ -52,13 +52,17 @@ __all__ = [
 LEG_ROLES = ("hip_yaw", "hip_roll", "hip_pitch", "knee_pitch", "ankle_pitch", "ankle_roll")
 #: What happens to joints that are not leg joints: held at the standing pose by PD, or merged into the trunk.
 OTHER_JOINT_MODES = ("hold", "merge")
+#: How the links other than the feet collide with the ground (only their touching it matters: it ends an
+#: episode): each mesh shape as the box around it (fast), or the URDF's shapes as they are.
+LINK_COLLISION_MODES = ("boxes", "shapes")
 _SIDES = ("left", "right")
 #: Bounds on a URDF read from a config, checked before any parser builds a model from it. Real robots are far
 #: inside them (a 29-DoF humanoid: ~100 kB, ~40 links; the meshes live in their own files); a 22 MB URDF of
 #: 100k fixed links kept Pinocchio and MuJoCo busy for minutes.
 MAX_URDF_BYTES = 8 * 2**20
 MAX_URDF_LINKS = 1000
-_KEYS = {"name", "urdf", "mjcf", "trunk", "imu", "feet", "legs", "stand", "gains", "other_joints", "package_paths"}
+_KEYS = {"name", "urdf", "mjcf", "trunk", "imu", "feet", "legs", "stand", "gains", "other_joints", "package_paths",
+         "link_collisions"}
 
 
 class RobotConfigError(ValueError):
@@ -86,6 +90,7 @@ class RobotConfig:
         package_paths: Folders searched for the URDF's ``package://`` meshes before the URDF's own folder
             and its parents (:mod:`biped.core.urdf_packages`).
         sole_offset: The sole centre in each side's ``feet`` frame [m] (zero: the frame is the sole centre).
+        link_collisions: :data:`LINK_COLLISION_MODES` (a scene built from the URDF; an MJCF scene is as written).
     """
 
     name: str
@@ -104,6 +109,7 @@ class RobotConfig:
     package_paths: tuple[Path, ...] = ()
     sole_offset: dict[str, tuple[float, float, float]] = field(
         default_factory=lambda: {side: (0.0, 0.0, 0.0) for side in _SIDES})
+    link_collisions: str = "boxes"
 
     @property
     def roles(self) -> tuple[str, ...]:
@@ -303,6 +309,9 @@ def load_robot(robot: str | Path) -> RobotConfig:
     other = data.get("other_joints", "hold")
     if other not in OTHER_JOINT_MODES:
         _fail(path, f"'other_joints' must be one of {', '.join(OTHER_JOINT_MODES)}, got {other!r}")
+    collisions = data.get("link_collisions", "boxes")
+    if collisions not in LINK_COLLISION_MODES:
+        _fail(path, f"'link_collisions' must be one of {', '.join(LINK_COLLISION_MODES)}, got {collisions!r}")
     try:
         legs, offsets, size = read_legs(files["urdf"], trunk, feet, hints, offsets, size, package_paths)
     except ValueError as err:
@@ -324,6 +333,7 @@ def load_robot(robot: str | Path) -> RobotConfig:
         other_joints=other,
         package_paths=package_paths,
         sole_offset=offsets,  # type: ignore[arg-type]
+        link_collisions=collisions,
     )
 
 

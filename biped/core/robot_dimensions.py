@@ -18,15 +18,15 @@ from typing import Any, TypeVar
 import numpy as np
 
 from biped.core.falls import FALL_MIN_TRUNK_HEIGHT
-from biped.core.geometry import SHANK, THIGH
 from biped.core.robot import RobotSpec
 
 __all__ = ["REFERENCE_LEG_LENGTH", "RobotDimensions", "measure_dimensions", "scaled"]
 
 T = TypeVar("T")
 
-#: The built-in robot's leg length [m]: the length the toolkit's default lengths and speeds are set for.
-REFERENCE_LEG_LENGTH = THIGH + SHANK
+#: The paper's robot's leg length [m] (thigh + shank, 0.30 m each): the length the toolkit's default lengths and
+#: speeds are set for. The built-in robot is designed to it (``biped.model.mou_biped``; a test checks both).
+REFERENCE_LEG_LENGTH = 0.60
 
 
 @dataclass(frozen=True)

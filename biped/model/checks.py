@@ -12,8 +12,8 @@ import numpy as np
 
 from biped.core.falls import is_fallen
 from biped.core.frames import tilt_from_quat
-from biped.core.geometry import STRAIGHT_TRUNK_HEIGHT
-from biped.core.robot import TABLE1, TABLE1_PASSIVE_SCALE, RobotSpec, default_spec
+from biped.core.robot import RobotSpec
+from biped.model.mou_biped import STRAIGHT_TRUNK_HEIGHT, TABLE1, TABLE1_PASSIVE_SCALE, design_spec
 from biped.model.scene import load_scene
 
 
@@ -79,7 +79,7 @@ class StandResult:
 
 def stand_test(spec: RobotSpec | None = None, seconds: float = 10.0) -> StandResult:
     """Hold the ``stand`` keyframe's targets for ``seconds`` and report drift or the fall time."""
-    model = load_scene(spec or default_spec())
+    model = load_scene(spec or design_spec())
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, model.key("stand").id)
     start = data.qpos[:3].copy()
@@ -122,7 +122,7 @@ def passive_speed(joint: str, damping: float, seconds: float = 0.3) -> float:
     mujoco.mj_resetDataKeyframe(model, data, model.key("stand").id)
     data.qpos[2] += 1.0  # off the floor
     data.ctrl[:] = 0.0
-    peak = {j.name: j.peak_torque for j in default_spec().joints}[joint]
+    peak = {j.name: j.peak_torque for j in design_spec().joints}[joint]
     data.qfrc_applied[dof] = peak
     for _ in range(round(seconds / model.opt.timestep)):
         mujoco.mj_step(model, data)
@@ -132,7 +132,7 @@ def passive_speed(joint: str, damping: float, seconds: float = 0.3) -> float:
 def damping_table(side: str = "left") -> list[dict[str, float | str]]:
     """Per joint kind: Table 1 velocity limit and the speed reached under peak torque, raw vs read."""
     rows = []
-    spec = {j.kind: j for j in default_spec().joints if j.side == side}
+    spec = {j.kind: j for j in design_spec().joints if j.side == side}
     for kind, row in TABLE1.items():
         joint = f"{side}_{kind}"
         rows.append(

@@ -7,7 +7,9 @@ fixed), with MuJoCo's own URDF import and :class:`mujoco.MjSpec` edits:
 * a free joint on the trunk (every link's mass kept: fixed links are not fused away);
 * a floor, a light, and a sole box per foot (the config's sole size) where the sole frame is; the foot
   link's own shapes give way to it; every other link's shapes collide with the floor (not with each
-  other) and carry a ``<body>_floor_contact`` sensor, since their touching the floor ends an episode;
+  other) and carry a ``<body>_floor_contact`` sensor, since their touching the floor ends an episode.
+  With ``link_collisions = "boxes"`` (the default) a mesh shape collides as the box around it (MuJoCo's
+  ``fitaabb``): the floor contact of a mesh costs MuJoCo more than a box's, and a fall needs no more;
 * position actuators on the leg joints, in toolkit order, with the config's gains by role and the URDF's
   effort limits as force ranges; with ``other_joints = "hold"`` the other joints are held at the standing
   pose by PD with the gains of the hip pitch (``biped model`` only: the task needs ``"merge"``);
@@ -29,10 +31,9 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
-from biped.core.constants import SOLE_FRICTION
+from biped.core.constants import ARMATURE, SOLE_FRICTION
 from biped.core.falls import is_fallen
 from biped.core.periods import MODEL_PHYSICS_DT
-from biped.core.robot import ARMATURE
 from biped.core.robot_config import RobotConfigError
 from biped.core.robot_urdf import foot_link_name
 from biped.model.stand_gains import SUGGESTED_MARGIN, stand_stiffness
@@ -96,10 +97,14 @@ def scene_spec(robot: Robot) -> mujoco.MjSpec:
     # collisions: the sole boxes and every other link's shapes touch the floor, nothing touches itself
     feet = _foot_subtree(ms, "left") | _foot_subtree(ms, "right")
     colliding = []
+    boxes = cfg.link_collisions == "boxes"
+    ms.compiler.fitaabb = True  # a box given a mesh is fitted around it (MuJoCo's mesh-fitted primitives)
     for geom in ms.geoms:
         body = geom.parent.name
         shape = geom.group == _URDF_COLLISION_GROUP and body not in feet  # visuals (group 1) are drawn only
         geom.contype, geom.conaffinity = 0, _FOOT_CONTACT if shape else 0
+        if shape and boxes and geom.type == mujoco.mjtGeom.mjGEOM_MESH:
+            geom.type = mujoco.mjtGeom.mjGEOM_BOX  # its touching the ground ends an episode: its box says so
         if shape and body not in colliding:
             colliding.append(body)
     world = ms.worldbody

@@ -4,12 +4,12 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from biped.core.constants import GRAVITY, JOINT_NAMES, URDF_PATH
+from biped.core.constants import GRAVITY
 from biped.core.kinematics import RobotKinematics, mujoco_to_pinocchio, pinocchio_to_mujoco
-from biped.core.robot import default_spec
 from biped.core.robots import get_robot
 from biped.core.support import polygon_signed_distance, sole_corners, support_polygon
 from biped.core.zmp import zmp_from_centroidal
+from biped.model.mou_biped import JOINT_NAMES, URDF_PATH, design_spec
 
 
 @pytest.fixture(scope="module")
@@ -36,7 +36,7 @@ def test_quaternion_and_velocity_conversion_round_trip():
 
 
 def test_static_pose_zmp_is_com_projection(kin):
-    q = kin.configuration(np.array([0.1, -0.2, 0.73]), np.array([0.0, 0.0, 0.0, 1.0]), default_spec().nominal_q())
+    q = kin.configuration(np.array([0.1, -0.2, 0.73]), np.array([0.0, 0.0, 0.0, 1.0]), design_spec().nominal_q())
     zero = np.zeros(kin.model.nv)
     p_world_zmp = kin.zmp(q, zero, zero)
     np.testing.assert_allclose(p_world_zmp, kin.com(q)[:2], atol=1e-12)
@@ -59,7 +59,7 @@ def test_zmp_with_zero_angular_momentum_is_lipm():
 
 def test_centroidal_zmp_matches_formula_on_real_motion(kin):
     rng = np.random.default_rng(2)
-    q = kin.configuration(np.array([0.0, 0.0, 0.73]), np.array([0.0, 0.0, 0.0, 1.0]), default_spec().nominal_q())
+    q = kin.configuration(np.array([0.0, 0.0, 0.73]), np.array([0.0, 0.0, 0.0, 1.0]), design_spec().nominal_q())
     v, a = rng.normal(size=kin.model.nv) * 0.3, rng.normal(size=kin.model.nv)
     c = kin.centroidal(q, v, a)
     # the rate of linear momentum is m * CoM acceleration

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from biped.core.robot import default_spec
 from biped.core.robot_config import RobotConfigError, builtin_robots, load_robot
 from biped.core.robot_model import check_robot_model, spec_from_robot
+from biped.model.mou_biped import design_spec
 
 # -- an odd robot: other names, other sizes, ankle roll, an arm joint; URDF only ------------------------------
 ROLES = ("hy", "hr", "hp", "kn", "ap", "ar")
@@ -102,7 +102,7 @@ def write_robot(tmp_path, toml: str | None = None, urdf: str | None = None):
 def test_builtin_robot_is_a_config_that_gives_the_default_spec():
     assert "mou_biped" in builtin_robots()
     cfg = load_robot("mou_biped")
-    spec, ref = spec_from_robot(cfg), default_spec()
+    spec, ref = spec_from_robot(cfg), design_spec()
     assert spec.joint_names == ref.joint_names == cfg.joint_names
     assert [j.kind for j in spec.joints] == [j.kind for j in ref.joints]
     for attr in ("lower", "upper", "peak_torque", "max_velocity", "stiffness", "damping", "kp", "kd"):
@@ -113,8 +113,8 @@ def test_builtin_robot_is_a_config_that_gives_the_default_spec():
 
 
 def test_the_generator_writes_the_builtin_config():
-    from biped.core.constants import ROBOT_DIR
     from biped.model.generate import generate_robot_config
+    from biped.model.mou_biped import ROBOT_DIR
 
     assert (ROBOT_DIR / "robot.toml").read_text() == generate_robot_config()
 

@@ -9,11 +9,11 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from biped.core.geometry import HIP_LATERAL, SHANK, SOLE_FORWARD, THIGH, stand_trunk_height
 from biped.core.robot_config import load_robot
 from biped.core.robot_dimensions import RobotDimensions, scaled
 from biped.core.robot_urdf import working_urdf
 from biped.core.robots import check_same_robot, file_hashes, get_robot, recorded_robot
+from biped.model.mou_biped import HIP_LATERAL, SHANK, SOLE_FORWARD, THIGH, design_spec, stand_trunk_height
 from tests.core.test_robot_config import odd_toml, odd_urdf, write_robot
 
 
@@ -21,7 +21,7 @@ def test_builtin_robot_is_its_own_working_urdf_and_measures_as_its_generator_say
     robot = get_robot()
     assert robot.urdf == robot.config.urdf  # already in the toolkit's names: no copy
     d = robot.dims
-    assert d.stand_trunk_height == pytest.approx(stand_trunk_height(), abs=1e-12)
+    assert d.stand_trunk_height == pytest.approx(stand_trunk_height(design_spec()), abs=1e-12)
     assert d.sole_forward == pytest.approx(SOLE_FORWARD, abs=1e-12)
     assert d.hip_lateral == pytest.approx(HIP_LATERAL, abs=1e-12)
     assert d.leg_length == pytest.approx(THIGH + SHANK, abs=1e-12)

@@ -13,8 +13,6 @@ import pytest
 from biped.apps.analyze import add_arguments as add_analyze_arguments
 from biped.apps.analyze import run as run_analyze
 from biped.core.constants import GRAVITY
-from biped.core.geometry import stand_trunk_height
-from biped.core.robot import default_spec
 from biped.core.zmp import support_ground_height
 from biped.eval.analysis import analyze_trace, tracking_errors
 from biped.eval.replay import pd_replay
@@ -22,6 +20,7 @@ from biped.eval.rollout import rollout_scenario
 from biped.eval.scenarios import SCENARIOS, Scenario, get_scenario, training_scenario
 from biped.eval.summary import METRIC_KEYS, summarize
 from biped.eval.trace import Trace, reference_trace
+from biped.model.mou_biped import design_spec, stand_trunk_height
 
 # Measured on the planned walk of ``short_walk`` (and the demo's route): the centroidal ZMP from 50 Hz
 # finite differences against placo's LIPM ZMP has an RMS of 4-5 cm and a median of 2-3 cm; the walk's own
@@ -34,7 +33,7 @@ CENTROIDAL_VS_WALK_UNCORRECTED_RMS_TOL = 0.02
 
 
 def _stand_qpos() -> np.ndarray:
-    spec = default_spec()
+    spec = design_spec()
     qpos = np.zeros(17)
     qpos[2] = stand_trunk_height(spec)
     qpos[3] = 1.0
@@ -112,7 +111,7 @@ def test_support_margins_of_known_zmp_path():
     qpos = np.tile(_stand_qpos(), (n, 1))
     base = analyze_trace(_synthetic_trace(qpos, np.zeros((n, 16)), 0.02))
     feet = base.p_world_feet[0]
-    half_l, half_w = np.array(default_spec().sole_size) / 2.0
+    half_l, half_w = np.array(design_spec().sole_size) / 2.0
     x_mid = feet[:, 0].mean()
     y_top = feet[0, 1] + half_w  # the left sole's outer edge bounds the polygon
     assert np.allclose(feet[:, 0], x_mid, atol=1e-9)  # stand pose: soles side by side, straight

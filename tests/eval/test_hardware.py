@@ -4,13 +4,12 @@ import numpy as np
 import pytest
 
 from biped.core.constants import GRAVITY
-from biped.core.geometry import stand_trunk_height
-from biped.core.robot import default_spec
 from biped.eval.analysis import analyze_trace
 from biped.eval.hardware import hardware_hints
 from biped.eval.trace import Trace
+from biped.model.mou_biped import design_spec, stand_trunk_height
 
-SPEC = default_spec()
+SPEC = design_spec()
 N, DT = 40, 0.02
 
 

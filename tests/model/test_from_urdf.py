@@ -101,3 +101,36 @@ def test_stl_meshes_of_a_cad_export_are_loaded(tmp_path):
     shapes = [model.geom_type[g] for g in range(model.ngeom) if model.geom_bodyid[g] == arm]
     assert mujoco.mjtGeom.mjGEOM_MESH in shapes
     assert check_scene(robot, model, poses=3).mass_error < 1e-9  # the mesh adds a shape, not a mass
+
+
+@pytest.mark.parametrize(("mode", "kind"), [(None, mujoco.mjtGeom.mjGEOM_BOX), ("shapes", mujoco.mjtGeom.mjGEOM_MESH)])
+def test_a_links_mesh_collides_as_its_box_unless_asked_otherwise(tmp_path, mode, kind):
+    """By default a mesh shape of a non-foot link touches the floor as the box around it (MuJoCo's fitaabb)."""
+    from tests.core.test_robot_config import odd_urdf
+    from tests.core.test_urdf_packages import _stl
+
+    _stl(tmp_path / "shank.stl")  # a 5 cm tetrahedron: its box is 5 cm a side, centred at 2.5 cm
+    urdf = odd_urdf().replace(
+        '<link name="L_kn_link"><inertial>',
+        '<link name="L_kn_link"><collision><geometry><mesh filename="shank.stl"/></geometry></collision><inertial>')
+    toml = odd_toml(**({'name = "odd"': f'name = "odd"\nlink_collisions = "{mode}"'} if mode else {}))
+    _, _, model = _scene(write_robot(tmp_path, toml, urdf))
+    body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "L_kn_link")
+    shapes = [g for g in range(model.ngeom) if model.geom_bodyid[g] == body and model.geom_conaffinity[g]]
+    assert [model.geom_type[g] for g in shapes] == [kind]
+    if kind == mujoco.mjtGeom.mjGEOM_BOX:  # it holds every vertex of the mesh (given in the link's frame)
+        import numpy as np
+        from scipy.spatial.transform import Rotation
+
+        g = shapes[0]
+        R_link_box = Rotation.from_quat(model.geom_quat[g], scalar_first=True).as_matrix()
+        corners = np.array([(0, 0, 0), (0.05, 0, 0), (0, 0.05, 0), (0, 0, 0.05)])
+        in_box = (corners - model.geom_pos[g]) @ R_link_box
+        assert np.all(np.abs(in_box) <= model.geom_size[g] + 1e-9)
+        assert np.prod(2 * model.geom_size[g]) <= 0.05**3 * (1 + 1e-6)  # no bigger than the world-aligned box
+    assert mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, "L_kn_link_floor_contact") >= 0
+
+
+def test_an_unknown_link_collision_mode_is_one_line(tmp_path):
+    with pytest.raises(RobotConfigError, match="'link_collisions' must be one of boxes, shapes"):
+        get_robot(write_robot(tmp_path, odd_toml(**{'name = "odd"': 'name = "odd"\nlink_collisions = "exact"'})))

@@ -6,19 +6,22 @@ import mujoco
 import numpy as np
 import pytest
 
-from biped.core.constants import (
-    FOOT_FRAMES,
-    JOINT_NAMES,
-    LOCKED_JOINT_NAMES,
-    MJCF_SCENE_PATH,
-    SCENE_SENSOR_NAMES,
-    SENSOR_NAMES,
-    URDF_PATH,
-)
-from biped.core.robot import PAPER_KD, PAPER_KP, TABLE1, default_spec
+from biped.core.constants import FOOT_FRAMES
 from biped.core.robots import get_robot
 from biped.model.checks import damping_table, robot_facts, stand_test
 from biped.model.generate import generated_files
+from biped.model.mou_biped import (
+    JOINT_NAMES,
+    LOCKED_JOINT_NAMES,
+    MJCF_SCENE_PATH,
+    PAPER_KD,
+    PAPER_KP,
+    SCENE_SENSOR_NAMES,
+    SENSOR_NAMES,
+    TABLE1,
+    URDF_PATH,
+    design_spec,
+)
 
 
 @pytest.fixture(scope="module")
@@ -137,7 +140,7 @@ def test_realistic_inertias(mj_model):
 
 
 def test_robot_stands_10_s_at_default_gains():
-    result = stand_test(default_spec(), seconds=10.0)
+    result = stand_test(design_spec(), seconds=10.0)
     assert result.stood
     assert result.drift_xy < 0.03 and abs(result.drift_z) < 0.01 and result.tilt < math.radians(5)
     assert result.late_drift < 0.002  # settled, not creeping
@@ -146,7 +149,7 @@ def test_robot_stands_10_s_at_default_gains():
 def test_paper_gains_cannot_hold_open_loop_stand():
     # the measurement behind the gain choice (docs/robot.md): kp 80 / kd 5 buckles at the knee
     kinds = ("hip_yaw", "hip_roll", "hip_pitch", "knee_pitch", "ankle_pitch")
-    result = stand_test(default_spec({k: PAPER_KP for k in kinds}, {k: PAPER_KD for k in kinds}), seconds=5.0)
+    result = stand_test(design_spec({k: PAPER_KP for k in kinds}, {k: PAPER_KD for k in kinds}), seconds=5.0)
     assert not result.stood
 
 

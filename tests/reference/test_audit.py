@@ -7,8 +7,8 @@ import pinocchio as pin
 import pytest
 
 from biped.core.constants import GRAVITY
-from biped.core.robot import default_spec
 from biped.core.robots import get_robot
+from biped.model.mou_biped import design_spec
 from reference.audit import audit_summary, audit_walk, footprint_poses
 from reference.footsteps import Footstep
 from reference.walk import WalkGenerator
@@ -20,7 +20,7 @@ def kin():
 
 
 def _static_walk(kin, n=6):
-    spec = default_spec()
+    spec = design_spec()
     q = kin.configuration(np.zeros(3), np.array([0.0, 0.0, 0.0, 1.0]), spec.nominal_q())
     feet = kin.foot_poses(q)
     q[2] = -0.5 * (feet["left"][2, 3] + feet["right"][2, 3])
@@ -41,7 +41,7 @@ def test_footprint_poses_are_flat_yawed_frames():
 
 def test_static_stand_zmp_is_the_com_projection(kin):
     walk, com = _static_walk(kin)
-    spec = default_spec()
+    spec = design_spec()
     a = audit_walk(kin, walk, 0.02, spec.sole_size, spec.array("max_velocity"))
     np.testing.assert_allclose(a.zmp, np.tile(com[:2], (len(a.zmp), 1)), atol=1e-9)
     np.testing.assert_allclose(a.stored_error, np.linalg.norm(com[:2]), atol=1e-9)  # stored zmp was 0
@@ -61,7 +61,7 @@ def test_stored_zmp_is_the_zmp_of_the_stored_motion(kin):
     walk = WalkGenerator().generate(steps)
     names = ("base_pos", "base_quat", "q", "qd", "feet_pos", "feet_yaw", "contact", "zmp")
     arrays = {k: getattr(walk, k) for k in names}
-    spec = default_spec()
+    spec = design_spec()
     a = audit_walk(kin, arrays, walk.dt, spec.sole_size, spec.array("max_velocity"))
     assert a.stored_error.max() < 1e-6
     # independent: v_k = log(q_{k-1}^-1 q_{k+1}) / 2dt, a_k = (v_{k+1/2} - v_{k-1/2}) / dt on the manifold

@@ -14,12 +14,12 @@ import pinocchio as pin
 import pytest
 
 from biped.core.constants import GRAVITY
-from biped.core.robot import default_spec
 from biped.core.robots import get_robot
+from biped.model.mou_biped import design_spec
 from reference.dynamics import ContactWrenchConfig, ContactWrenches, contact_wrenches, model_friction
 from reference.dynamics.contact_wrench import mjcf_friction
 
-SPEC = default_spec()
+SPEC = design_spec()
 SOLE = SPEC.sole_size
 LIMITS = SPEC.array("peak_torque")
 BOTH, LEFT = [True, True], [True, False]

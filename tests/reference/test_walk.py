@@ -13,11 +13,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from biped.core.constants import MJCF_SCENE_PATH
 from biped.core.gait import GaitConfig, foot_height_targets, stance_mask
-from biped.core.robot import default_spec
 from biped.core.robots import get_robot
 from biped.core.support import polygon_signed_distance, signed_distances, support_polygon
+from biped.model.mou_biped import MJCF_SCENE_PATH, design_spec
 from reference.footsteps import Footstep
 from reference.walk import WalkConfig, WalkGenerationError, WalkGenerator, finite_difference_states
 
@@ -134,7 +133,7 @@ def test_landing_error_below_1cm(walks, name):
 
 @pytest.mark.parametrize("name", list(PLANS))
 def test_joint_position_and_velocity_limits(walks, name):
-    spec = default_spec()
+    spec = design_spec()
     w = walks[name]
     assert np.all(w.q >= spec.array("lower") - 1e-6)
     assert np.all(w.q <= spec.array("upper") + 1e-6)
@@ -183,7 +182,7 @@ def test_full_body_zmp_matches_robot_kinematics(fine_walk, generator):
 def test_full_body_zmp_inside_after_correction(walks, name):
     """>= 95 % of samples have the full-body ZMP inside the planned support polygon (independent check)."""
     w = walks[name]
-    sole = default_spec().sole_size
+    sole = design_spec().sole_size
     frames = [_frame(*f) for f in w.footsteps]
     inside = []
     for i in range(len(w)):

@@ -9,8 +9,8 @@ import scipy.sparse as sp
 
 from biped.core.constants import GRAVITY
 from biped.core.kinematics import RobotKinematics
-from biped.core.robot import default_spec
 from biped.core.robots import get_robot
+from biped.model.mou_biped import design_spec
 from reference.walk.signals import finite_difference_states, second_difference_matrix
 from reference.walk.zmp_qp import ZmpLinearisation, linearise_zmp, solve_zmp_qp
 
@@ -59,7 +59,7 @@ def test_qp_trust_region_bounds_the_step() -> None:
 
 def _sway(kin: RobotKinematics, n: int, dt: float) -> np.ndarray:
     """A stand whose trunk sways sideways by 2 cm (Pinocchio configurations)."""
-    spec = default_spec()
+    spec = design_spec()
     q0 = kin.configuration(np.array([0.0, 0.0, 0.75]), np.array([0.0, 0.0, 0.0, 1.0]), spec.nominal_q())
     t = np.arange(n) * dt
     qs = []

@@ -7,7 +7,7 @@ import pytest
 
 from biped.core.frames import path_displacement
 from biped.core.gait import GaitConfig
-from biped.core.geometry import HIP_LATERAL, SOLE_FORWARD, stand_trunk_height
+from biped.model.mou_biped import HIP_LATERAL, SOLE_FORWARD, stand_trunk_height
 from biped.task.config import config_from_dict, default_config
 from biped.task.path import footstep_targets
 from biped.task.starts import InitialStates
