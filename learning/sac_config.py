@@ -39,7 +39,7 @@ class SACConfig:
         target_entropy: the entropy ϑ steers toward (Eq. 8's ϱ); None gives SAC's −|A|. 0 by measurement:
             −|A| walked later than 0 and −5 (docs/method.md, #42).
         hidden: hidden widths of actor and both critics (2 × 256).
-        warmup_steps: steps per env with uniform random actions in [−1, 1] before the policy acts.
+        warmup_steps: steps per env with uniform random actions in [−b, b] (``action_bound``) before the policy acts.
         replay: ``"hetero"`` (§4.4) or ``"uniform"`` (the ``--no-replay`` ablation).
         replay_capacity: transitions kept in all; hetero splits it evenly between LOW and HIGH pools.
         replay_high_prob: the paper's α of §4.4, the share of each minibatch drawn from the HIGH pool.

@@ -37,7 +37,7 @@ class RewardKernels:
         orientation: σ of r_o on ``1 - <q, q̂>²``.
         action: σ of r_ad on the summed squared action change.
         torque: σ of r_τ on the summed squared change of torque / peak torque.
-        foot_height: σ of r_per [m²] (wide on purpose: a narrow kernel pays standing still, docs/task.md).
+        foot_height: σ of r_per [m²] (wide on purpose: a narrow kernel pays standing still).
         footstep: σ of r_imi [m²].
         forward: σ of r_for [m²].
     """

@@ -35,7 +35,7 @@ class WalkConfig:
         zmp_reference_weight: Weight of the LIPM ZMP-to-support-centre objective [-].
         foot_orientation_weight: Soft weight of the foot roll/pitch tasks (positions are hard) [-]; low, since
             without ankle roll a foot placed off its hip's line must roll with the leg.
-        foot_yaw_weight: Soft weight of the foot yaw task [-] (its own task, stiffer), so that a hip yaw
+        foot_yaw_weight: Soft weight of the foot yaw task [-] (its own task, stiffer), so that a hip roll
             at its ±10° limit is not worked around by yawing the foot (0.2 rad landing errors otherwise).
         trunk_orientation_weight: Soft weight of the trunk orientation task [-].
         com_weight: Soft weight of the CoM task [-].
