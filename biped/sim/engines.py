@@ -1,0 +1,62 @@
+"""The physics engines a task can step: MuJoCo (``BatchedSim``, the training engine) and PyBullet (the second opinion).
+
+:func:`make_sim` builds either behind the same interface; PyBullet is an optional extra
+(``pip install -e ".[sim2sim]"``), imported only when a PyBullet simulator is made
+(:func:`import_pybullet`), so that everything else runs without it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from types import ModuleType
+
+import mujoco
+
+#: The engines, the first the default.
+ENGINES = ("mujoco", "pybullet")
+#: What to do without PyBullet (one line).
+PYBULLET_MISSING = "biped stress --engine pybullet needs PyBullet: pip install -e '.[sim2sim]'"
+
+
+class EngineUnavailable(RuntimeError):
+    """An engine's package is not installed (the message says how to get it)."""
+
+
+def check_engine(engine: object) -> str:
+    """``engine`` if it is one of :data:`ENGINES`; else a one-line ``ValueError``."""
+    if not isinstance(engine, str) or engine not in ENGINES:
+        raise ValueError(f"unknown physics engine {engine!r}; known: {', '.join(ENGINES)}")
+    return engine
+
+
+def import_pybullet() -> ModuleType:
+    """The ``pybullet`` module.
+
+    Raises:
+        EngineUnavailable: PyBullet is not installed (:data:`PYBULLET_MISSING`).
+    """
+    try:
+        import pybullet
+    except ImportError:
+        raise EngineUnavailable(PYBULLET_MISSING) from None
+    return pybullet
+
+
+def require_engine(engine: object) -> str:
+    """``engine`` checked and its package importable (one-line errors otherwise): before any work is done."""
+    if check_engine(engine) == "pybullet":
+        import_pybullet()
+    return str(engine)
+
+
+def make_sim(engine: str, models: Sequence[mujoco.MjModel], num_envs: int, substeps: int, nthread: int | None,
+             push_body: int | None, urdf: Path) -> object:
+    """The simulator of ``engine`` over one compiled model per robot (``urdf``: the robot's working URDF)."""
+    if check_engine(engine) == "pybullet":
+        from biped.sim.pybullet_sim import PyBulletSim  # local: imports PyBullet
+
+        return PyBulletSim(models, num_envs, substeps, urdf, push_body=push_body)
+    from biped.sim.batched import BatchedSim
+
+    return BatchedSim(models, num_envs, substeps, nthread, push_body=push_body)
