@@ -2,6 +2,7 @@
 
 biped stress --policy models/policies/omni-v2 --episodes 50 --out runs/stress/v2
 biped stress --policy models/policies/omni-v1 --episodes 50 --out runs/stress/v1 --baseline runs/stress/v2
+biped stress --policy models/policies/omni-v2 --engine pybullet --out runs/stress/v2-pybullet --baseline runs/stress/v2
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from biped.core.constants import POLICY_DIR
 from biped.core.io import jsonable, save_json
 from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE
 from biped.eval.stress import read_stress, run_stress, stress_conditions
+from biped.sim.engines import ENGINES, require_engine
 from biped.viz.stress import plot_stress, write_stress_report
 
 
@@ -32,6 +34,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--steps", type=number_arg(int, AT_LEAST_ONE), default=1800,
                         help="policy steps per continuous episode (default 1800 = 36 s)")
     parser.add_argument("--seed", type=number_arg(int, NON_NEGATIVE), default=0, help="command schedule and reset seed")
+    parser.add_argument("--engine", default=ENGINES[0], metavar="{" + ",".join(ENGINES) + "}",
+                        help="physics engine (default mujoco); pybullet: the second opinion, the optional extra "
+                             "pip install -e '.[sim2sim]' (docs/analysis.md)")
     parser.add_argument("--baseline", default=None, metavar="DIR",
                         help="another policy's stress output: shown beside this one in the table and figure")
     parser.add_argument("--out", default="runs/stress", help="output folder (default runs/stress)")
@@ -42,12 +47,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run ``biped stress``; one-line errors (exit 2) for bad names, folders and files."""
     t0 = time.perf_counter()
+    require_engine(args.engine)  # one line (an unknown name, or PyBullet missing) before any work
     names = None if args.conditions is None else [n.strip() for n in args.conditions.split(",") if n.strip()]
     if names is not None and not names:
         raise ValueError("--conditions: give at least one condition name")
     baseline = read_stress(args.baseline, baseline=True) if args.baseline is not None else None
     result = run_stress(policy_or_shipped(args.policy, args.robot), names, args.episodes, args.steps, args.seed,
-                        progress=None if args.json else print, robot=args.robot)
+                        progress=None if args.json else print, robot=args.robot, engine=args.engine)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     result.pop("nominal_analyses")

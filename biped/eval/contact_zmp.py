@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import mujoco
 import numpy as np
 
@@ -61,7 +63,7 @@ class ContactZmp:
         """CoP and per-sole loads of an ``MjData`` after ``mj_forward``; ``sole_ground_z`` (2,) [m], None: flat at 0."""
         foot = sole_loads(data.sensordata[self._force_cols])
         ground_z = 0.0 if sole_ground_z is None else float(support_ground_height(sole_ground_z, foot > self.threshold))
-        fz_sum = mx = my = 0.0
+        points, forces = [], []
         for i in range(data.ncon):
             c = data.contact[i]
             g1, g2 = int(c.geom1), int(c.geom2)
@@ -71,13 +73,40 @@ class ContactZmp:
             mujoco.mj_contactForce(self.model, data, i, self._f6)
             # the contact force acts on geom2 along the frame's normal (geom1 → geom2)
             f_world = c.frame.reshape(3, 3).T @ self._f6[:3]
-            if not w1:
-                f_world = -f_world
-            r = c.pos
-            dz = r[2] - ground_z
-            fz_sum += f_world[2]
-            mx += r[0] * f_world[2] - dz * f_world[0]
-            my += r[1] * f_world[2] - dz * f_world[1]
-        if fz_sum < MIN_NORMAL_FORCE:
-            return np.full(2, np.nan), foot
-        return np.array([mx / fz_sum, my / fz_sum]), foot
+            points.append(c.pos.copy())
+            forces.append(-f_world if not w1 else f_world)
+        return centre_of_pressure(np.reshape(points, (-1, 3)), np.reshape(forces, (-1, 3)), ground_z), foot
+
+
+def centre_of_pressure(p_world_points: np.ndarray, f_world_ground: np.ndarray, ground_z: float) -> np.ndarray:
+    """``(2,)`` the centre of pressure [m] of ground forces ``(K, 3)`` [N] on the robot at points ``(K, 3)`` [m].
+
+    The point on the plane ``z = ground_z`` about which their moment has no horizontal component (the class's
+    formula); NaN below :data:`MIN_NORMAL_FORCE` of total normal force.
+    """
+    fz = f_world_ground[:, 2]
+    fz_sum = float(fz.sum())
+    if fz_sum < MIN_NORMAL_FORCE:
+        return np.full(2, np.nan)
+    dz = p_world_points[:, 2] - ground_z
+    mx = float((p_world_points[:, 0] * fz - dz * f_world_ground[:, 0]).sum())
+    my = float((p_world_points[:, 1] * fz - dz * f_world_ground[:, 1]).sum())
+    return np.array([mx / fz_sum, my / fz_sum])
+
+
+def engine_contacts(sim: Any, force_cols: np.ndarray, threshold: float,
+                    sole_ground_z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Centres of pressure, sole loads and accelerations of a second engine's robots, from their last physics step.
+
+    ``sim``: a ``biped.sim.pybullet_sim.PyBulletSim`` (its ``last_contacts``, ``last_sensordata``, ``last_qacc``);
+    ``force_cols``: ``(2, 3)`` the feet's force sensor columns; ``sole_ground_z``: ``(n, 2)`` [m].
+    Returns ``(cop (n, 2) [m], foot_force (n, 2) [N], qacc (n, nv))``: what :class:`ContactZmp` gives of MuJoCo.
+    """
+    n = sim.num_envs
+    foot = sole_loads(sim.last_sensordata()[:, force_cols])
+    cop = np.full((n, 2), np.nan)
+    for i in range(n):
+        points, forces = sim.last_contacts(i)
+        ground_z = float(support_ground_height(sole_ground_z[i], foot[i] > threshold))
+        cop[i] = centre_of_pressure(points, forces, ground_z)
+    return cop, foot, np.stack([sim.last_qacc(i) for i in range(n)])

@@ -11,7 +11,7 @@ import numpy as np
 from biped.core.memory import check_memory
 from biped.core.periods import CONTROL_DT
 from biped.core.progress import progress_iter
-from biped.eval.contact_zmp import ContactZmp
+from biped.eval.contact_zmp import ContactZmp, engine_contacts
 from biped.eval.policy import check_policy
 from biped.eval.scenarios import Scenario
 from biped.eval.trace import Trace
@@ -138,7 +138,8 @@ def rollout_scenario(
             return initial_states(env_ids)
 
         task.initial_state_fn = on_reset
-        cops = [ContactZmp(m, cfg.contact_force_threshold) for m in task.sim.models]
+        own_contacts = cfg.engine != "mujoco"  # a second engine's own contacts, not MuJoCo's at its states
+        cops = [] if own_contacts else [ContactZmp(m, cfg.contact_force_threshold) for m in task.sim.models]
         threshold = cfg.contact_force_threshold
         T = steps + 1
         rec = {
@@ -174,7 +175,10 @@ def rollout_scenario(
             # the sample, as the centre of pressure is
             soles = task.readout.sole_positions(task.sim.sensors_at(task.sim.qpos, task.sim.qvel))
             rec["ground"][k] = task.terrain.height(soles[..., :2])
-            for i in range(n):
+            if own_contacts:
+                rec["cop"][k], rec["force"][k], rec["qacc"][k] = engine_contacts(
+                    task.sim, task.readout.force_cols, threshold, rec["ground"][k])
+            for i in range(len(cops)):
                 rec["cop"][k, i], rec["force"][k, i] = cops[i](task.sim.qpos[i], task.sim.qvel[i], task.q_target[i],
                                                                rec["ground"][k, i])
                 rec["qacc"][k, i] = cops[i].data.qacc

@@ -25,6 +25,7 @@ from biped.core.robots import BUILTIN_ROBOT
 from biped.eval.evaluate import evaluate_policy
 from biped.eval.policy import resolve_policy
 from biped.eval.scenarios import OMNI_COMMAND_STEPS, get_scenario
+from biped.sim.engines import require_engine
 from biped.sim.randomization import DomainRandomizationConfig
 from biped.task.config import push_force_scale
 
@@ -163,8 +164,11 @@ def _row(metrics: dict[str, Any], condition: Condition, episodes_with_fall: int)
 
 def run_stress(policy_path: str | Path, conditions: Sequence[str] | None = None, episodes: int = 20,
                steps: int = 1800, seed: int = 0, progress: Callable[[str], None] | None = None,
-               robot: str | None = None) -> dict[str, Any]:
+               robot: str | None = None, engine: str = "mujoco") -> dict[str, Any]:
     """Run the policy through each condition; returns ``{"conditions": [rows], "nominal": metrics, ...}``.
+
+    ``engine``: the physics engine every condition runs in (``biped.sim.engines.ENGINES``): ``"pybullet"`` is
+    the second opinion, the same conditions, seeds and commands in another engine (docs/analysis.md).
 
     The conditions are the built-in robot's; for another robot the push forces are sized like its training
     pushes (:func:`~biped.task.config.push_force_scale`: the same change of speed at its Froude number).
@@ -174,6 +178,7 @@ def run_stress(policy_path: str | Path, conditions: Sequence[str] | None = None,
     """
     if episodes < 1 or steps < 1:
         raise ValueError(f"stress: episodes and steps must be >= 1, got {episodes} and {steps}")
+    require_engine(engine)
     chosen = resolve_conditions(conditions)
     _, task_cfg = resolve_policy(policy_path, robot)
     robot = str(task_cfg.get("robot", BUILTIN_ROBOT))
@@ -183,8 +188,8 @@ def run_stress(policy_path: str | Path, conditions: Sequence[str] | None = None,
     rows, nominal, analyses = [], None, None
     for c in chosen:
         t1 = time.perf_counter()
-        metrics, found, _ = evaluate_policy(policy_path, scenario, episodes, steps, seed, conditions=c.task,
-                                            robot=robot)
+        metrics, found, _ = evaluate_policy(policy_path, scenario, episodes, steps, seed,
+                                            conditions={**c.task, "engine": engine}, robot=robot)
         rows.append(_row(metrics, c, sum(a.trace.falls > 0 for a in found)))
         rows[-1]["wall_time_s"] = time.perf_counter() - t1
         if c.name == "nominal":
@@ -192,7 +197,7 @@ def run_stress(policy_path: str | Path, conditions: Sequence[str] | None = None,
         if progress is not None:
             progress(f"{c.name}: {rows[-1]['falls']} falls, {rows[-1]['episodes_with_fall']}/{episodes} episodes "
                      f"with a fall ({rows[-1]['wall_time_s']:.0f} s)")
-    return {"schema": STRESS_SCHEMA, "policy": str(policy_path), "robot": robot, "push_force_scale":
+    return {"schema": STRESS_SCHEMA, "policy": str(policy_path), "robot": robot, "engine": engine, "push_force_scale":
             push_force_scale(robot), "episodes": episodes, "steps": steps, "seed": seed,
             "scenario": scenario.as_dict(), "conditions": rows, "nominal": nominal,
             "nominal_analyses": analyses, "wall_time_s": time.perf_counter() - t0}

@@ -5,7 +5,7 @@ joint's own passive damping ``d`` and spring ``k`` (to ``q_spring``),
 
 .. math::
 
-    \tau = \operatorname{clip}\big(k_p (q^* - q) - k_v \dot q, \; -f_{max}, f_{max}\big) - d\, \dot q - k (q - q_{spring}),
+    \tau = \operatorname{clip}\big(k_p (q^* - q) - k_v \dot q, \; \pm f_{max}\big) - d\, \dot q - k (q - q_{spring}),
 
 read per robot from its (perturbed) model: :class:`ServoLaw`. The first term is what the ``actuatorfrc``
 sensor reports.
@@ -90,8 +90,9 @@ class ServoLaw:
 
 
 def rigid_dynamics(model: mujoco.MjModel, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
-    """``(M, c)`` at ``data``'s ``qpos``, ``qvel``: the rigid bodies' mass matrix (MuJoCo's, armature taken off)
-    and the gravity and Coriolis forces [N, N·m]. Runs MuJoCo's kinematics and velocity stages on ``data``
+    """``(M, c)`` at ``data``'s state: the rigid mass matrix, the gravity and Coriolis forces.
+
+    """``(M, c)`` at ``data``'s state: the rigid mass matrix, the gravity and Coriolis forces.
     (its site frames and velocities are then those of this state).
     """
     mujoco.mj_kinematics(model, data)

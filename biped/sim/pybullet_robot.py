@@ -36,7 +36,8 @@ BASE_LINK = -1
 
 def _collide(model: mujoco.MjModel, a: int, b: int) -> bool:
     """MuJoCo's filter: geoms ``a`` and ``b`` collide when one's ``contype`` meets the other's ``conaffinity``."""
-    return bool((model.geom_contype[a] & model.geom_conaffinity[b]) or (model.geom_contype[b] & model.geom_conaffinity[a]))
+    contype, conaffinity = model.geom_contype, model.geom_conaffinity
+    return bool((contype[a] & conaffinity[b]) or (contype[b] & conaffinity[a]))
 
 
 def ground_geoms(model: mujoco.MjModel) -> dict[int, tuple[int, ...]]:
@@ -60,7 +61,8 @@ def _geometry(model: mujoco.MjModel, g: int) -> ET.Element:
     """The URDF ``<geometry>`` of MuJoCo geom ``g`` (one-line error for a shape the twin cannot build)."""
     kind = _SHAPES.get(int(model.geom_type[g]))
     if kind is None:
-        raise ValueError(f"PyBullet twin: geom {model.geom(g).name or g} of body {model.body(model.geom_bodyid[g]).name}"
+        body = model.body(model.geom_bodyid[g]).name
+        raise ValueError(f"PyBullet twin: geom {model.geom(g).name or g} of body {body}"
                          f" is a MuJoCo type {int(model.geom_type[g])} shape, which the twin does not build")
     size = model.geom_size[g]
     geometry = ET.Element("geometry")
@@ -142,7 +144,8 @@ def link_map(p: object, client: int, body_uid: int, model: mujoco.MjModel) -> Li
     bodies = {model.body(b).name: b for b in range(1, model.nbody)}
     root = p.getBodyInfo(body_uid, physicsClientId=client)[0].decode()
     if bodies.get(root) != 1:
-        raise ValueError(f"PyBullet twin: the URDF's root link {root!r} is not the scene's trunk {model.body(1).name!r}")
+        raise ValueError(f"PyBullet twin: the URDF's root link {root!r} is not the scene's trunk "
+                         f"{model.body(1).name!r}")
     body_of_link, link_of_body, joints = {BASE_LINK: 1}, {1: BASE_LINK}, {}
     for j in range(p.getNumJoints(body_uid, physicsClientId=client)):
         info = p.getJointInfo(body_uid, j, physicsClientId=client)

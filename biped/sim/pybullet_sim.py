@@ -167,6 +167,10 @@ class PyBulletSim:
         world = self.worlds[i]
         return world.contact_points, world.contact_forces
 
+    def last_sensordata(self) -> np.ndarray:
+        """``(N, nsensordata)`` every robot's sensors of its last physics step (zeros before its first)."""
+        return self._out_sensor[:, -1]
+
     def last_qacc(self, i: int) -> np.ndarray:
         """Robot ``i``'s generalized acceleration over its last physics step (MuJoCo layout) [m/s², rad/s²]."""
         return self.worlds[i].qacc

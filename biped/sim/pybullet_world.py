@@ -13,7 +13,8 @@ changes, so a stress condition is the same numbers in both engines:
   as its geoms do in MuJoCo (PyBullet collision groups);
 * gravity and the timestep.
 
-A step (:meth:`PyBulletWorld.substep`) reads the sensors at the step's start, applies the servo and passive
+A step (:meth:`PyBulletWorld.substep`, :data:`SPLIT` PyBullet steps) reads the sensors at the step's start,
+applies the servo and passive
 torques made implicit (:func:`~biped.sim.pybullet_pd.implicit_torque`) and the push (at the MuJoCo body's CoM,
 world frame), and lets PyBullet solve and integrate the step; the contact sensors are PyBullet's contact
 points of that step. PyBullet's default joint motors, its link damping and sleeping are off.
@@ -32,6 +33,10 @@ from biped.sim.pybullet_robot import BASE_LINK, ground_geoms, link_map
 from biped.sim.pybullet_sensors import SensorLayout
 from biped.sim.pybullet_state import BaseFrame, from_pybullet, to_pybullet
 
+#: PyBullet steps per MuJoCo physics step. The implicit torque's contact forces are one PyBullet step old
+#: (``biped.sim.pybullet_pd``); at the task's 4 ms that lag lets the kid robot's stand rock and fall within 3 s,
+#: at 2 ms it stands (docs/analysis.md, *Second engine*).
+SPLIT = 2
 #: PyBullet collision groups: the robot's links, the floor plane, the terrain boxes.
 _ROBOT, _FLOOR, _TILES = 1, 2, 4
 
@@ -61,7 +66,7 @@ class PyBulletWorld:
         self._data = mujoco.MjData(model)  # the mass matrix's scratch
         self._trunk_com = model.body_ipos[1].copy()  # the push acts at the trunk body's CoM (fused links included)
         p.setGravity(*model.opt.gravity, physicsClientId=c)
-        p.setTimeStep(self.dt, physicsClientId=c)
+        p.setTimeStep(self.dt / SPLIT, physicsClientId=c)
         n = p.getNumJoints(self.uid, physicsClientId=c)
         p.setJointMotorControlArray(self.uid, list(range(n)), p.VELOCITY_CONTROL, forces=[0.0] * n, physicsClientId=c)
         self._ground = self._build_ground()
@@ -79,6 +84,7 @@ class PyBulletWorld:
         #: the last step's generalized acceleration (MuJoCo layout), ``(qvel' - qvel) / dt``
         self.qacc = np.zeros(self.model.nv)
         self._f_ext = np.zeros(self.model.nv)  # the last step's contact, limit and push forces (generalized)
+        self._points_of_steps: list[np.ndarray] = []
 
     # -- the model -------------------------------------------------------------------------------------
     def _build_ground(self) -> dict[int, int]:
@@ -123,7 +129,8 @@ class PyBulletWorld:
             p.changeDynamics(self.uid, link, mass=info[link][0] * scale,
                              localInertiaDiagonal=[v * scale for v in info[link][2]],
                              lateralFriction=self._link_friction[link], spinningFriction=0.0, rollingFriction=0.0,
-                             restitution=0.0, linearDamping=0.0, angularDamping=0.0, jointDamping=0.0, physicsClientId=c)
+                             restitution=0.0, linearDamping=0.0, angularDamping=0.0, jointDamping=0.0,
+                             physicsClientId=c)
         # alone: PyBullet 3.2.7 applies the other arguments of a call with activationState to the base
         p.changeDynamics(self.uid, BASE_LINK, activationState=p.ACTIVATION_STATE_DISABLE_SLEEPING, physicsClientId=c)
 
@@ -162,21 +169,37 @@ class PyBulletWorld:
 
     # -- stepping --------------------------------------------------------------------------------------
     def substep(self, q_target: np.ndarray, force: np.ndarray | None, row: np.ndarray) -> None:
-        """One physics step holding ``q_target`` ``(J,)``, with ``force`` ``(3,)`` [N] on the trunk; sensors in ``row``.
+        """One MuJoCo physics step holding ``q_target`` ``(J,)``, ``force`` ``(3,)`` [N] on the trunk; sensors: ``row``.
 
-        ``row`` gets the sensors at the step's start (``SensorLayout``), the contact ones from the step itself.
+        It is :data:`SPLIT` PyBullet steps, each with its own servo torque. ``row`` gets the sensors at the
+        step's start (``SensorLayout``); the servo force and the contact forces are the means over the step.
         """
-        p, c, d = self.p, self.client, self._data
+        qvel0 = self.qvel.copy()
+        servo = np.zeros(self.law.kp.shape)
+        links, forces = [], []
+        for k in range(SPLIT):
+            servo += self._pybullet_step(q_target, force, row if k == 0 else None) / SPLIT
+            links.append(self.contact_links)
+            forces.append(self.contact_forces / SPLIT)
+        self.contact_links, self.contact_forces = np.concatenate(links), np.concatenate(forces)
+        self.contact_points = np.concatenate([self._points_of_steps.pop(0) for _ in range(SPLIT)])
+        self.sensors.fill_actuators(row, servo)
+        self.sensors.fill_contacts(row, self.contact_links, self.contact_forces)
+        self.qacc[:] = (self.qvel - qvel0) / self.dt
+
+    def _pybullet_step(self, q_target: np.ndarray, force: np.ndarray | None, row: np.ndarray | None) -> np.ndarray:
+        """One PyBullet step of ``dt / SPLIT``: its start's kinematic sensors in ``row`` (if given); its servo force."""
+        p, c, d, h = self.p, self.client, self._data, self.dt / SPLIT
         q, qd = self.qpos[7:], self.qvel[6:]
         d.qpos[:], d.qvel[:] = self.qpos, self.qvel
         M, bias = rigid_dynamics(self.model, d)  # also MuJoCo's kinematics of this state: the site sensors
         servo = self.law.actuator_force(q_target, q, qd)
         torque = servo + self.law.passive_force(q, qd)
         if self.implicit:
-            torque = implicit_torque(M, bias, self.dofs, self.law, torque, self.dt,
-                                     np.abs(servo) >= self.law.force_limit, self._f_ext)
-        self.sensors.fill_kinematics(row, self.model, d)
-        self.sensors.fill_actuators(row, servo)
+            torque = implicit_torque(M, bias, self.dofs, self.law, torque, h, np.abs(servo) >= self.law.force_limit,
+                                     self._f_ext)
+        if row is not None:
+            self.sensors.fill_kinematics(row, self.model, d)
         p.setJointMotorControlArray(self.uid, self.joints, p.TORQUE_CONTROL, forces=list(torque), physicsClientId=c)
         if force is not None and np.any(force):
             at = d.xpos[1] + d.xmat[1].reshape(3, 3) @ self._trunk_com
@@ -184,10 +207,10 @@ class PyBulletWorld:
         qvel0 = self.qvel.copy()
         p.stepSimulation(physicsClientId=c)
         self._read_contacts()
-        self.sensors.fill_contacts(row, self.contact_links, self.contact_forces)
+        self._points_of_steps.append(self.contact_points)
         self._read_state()
-        self.qacc[:] = (self.qvel - qvel0) / self.dt
-        self._f_ext = external_force(M, bias, self.dofs, torque, self.qacc)
+        self._f_ext = external_force(M, bias, self.dofs, torque, (self.qvel - qvel0) / h)
+        return servo
 
     def _read_contacts(self) -> None:
         """The step's ground contact points: each link, point and the ground's force on the robot (world frame)."""

@@ -19,6 +19,7 @@ from biped.core.robot_dimensions import scaled
 from biped.core.robots import BUILTIN_ROBOT, get_robot
 from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE, POSITIVE, UNIT, Bound, check_fields, check_values
 from biped.model.terrain import TerrainConfig
+from biped.sim.engines import check_engine
 from biped.sim.randomization import DomainRandomizationConfig
 from biped.task.privileged import CRITIC_OBSERVATIONS
 from biped.task.rewards import REWARDS, RewardKernels, default_reward_scales
@@ -81,6 +82,8 @@ class TaskConfig:
         physics_dt: MuJoCo timestep [s]; None takes the model's 0.002 s (the paper's 500 Hz). The default
             0.004 s (250 Hz) halves the physics cost; a policy trained at 500 Hz scores the same at 250 Hz
             and back (docs/task.md). The policy period stays ``control_dt``, a whole number of timesteps.
+        engine: the physics engine that steps the robots (``biped.sim.engines.ENGINES``): ``"mujoco"`` (training),
+            or ``"pybullet"``, the second opinion of ``biped stress --engine pybullet`` (same models, same step).
         domain_randomization: off by default.
         terrain: the ground (``biped.model.terrain``; flat by default).
         seed: seed of the task's random generator.
@@ -119,6 +122,7 @@ class TaskConfig:
     dataset_reset_fraction: float = 0.5
     solver_iterations: int | None = None
     physics_dt: float | None = TASK_PHYSICS_DT
+    engine: str = "mujoco"
     domain_randomization: DomainRandomizationConfig = field(default_factory=DomainRandomizationConfig)
     terrain: TerrainConfig = field(default_factory=TerrainConfig)
     seed: int = 0
@@ -158,6 +162,10 @@ class TaskConfig:
         if self.observation not in OBSERVATION_PRESETS:
             raise ValueError(f"TaskConfig.observation must be one of {tuple(OBSERVATION_PRESETS)}, "
                              f"got {self.observation!r}")
+        check_engine(self.engine)
+        if self.engine != "mujoco" and self.domain_randomization.enabled and self.domain_randomization.trunk_com_offset:
+            raise ValueError("TaskConfig.engine: the PyBullet engine does not move the trunk's CoM "
+                             "(domain_randomization.trunk_com_offset must be 0)")
         if self.critic_observation not in CRITIC_OBSERVATIONS:
             raise ValueError(f"TaskConfig.critic_observation must be one of {CRITIC_OBSERVATIONS}, "
                              f"got {self.critic_observation!r}")

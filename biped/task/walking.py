@@ -34,7 +34,7 @@ from biped.core.robot import RobotSpec
 from biped.core.robots import BUILTIN_ROBOT, check_same_robot, get_robot
 from biped.model.scene import ground_reach, load_scene
 from biped.model.terrain import Terrain
-from biped.sim.batched import BatchedSim
+from biped.sim.engines import make_sim
 from biped.sim.randomization import delays, randomized_models
 from biped.task.commands import level_commands, sample_commands
 from biped.task.config import TaskConfig, default_config
@@ -102,8 +102,8 @@ class OmniWalkTask:
             models = [copy.copy(base) for _ in range(cfg.num_envs)]  # MjModel copies are deep
         self.terrain.apply(models)
         self.pushes = Pushes(dr, cfg.num_envs, substeps, base.opt.timestep)
-        self.sim = BatchedSim(models, cfg.num_envs, substeps, cfg.nthread,
-                              push_body=base.body("trunk").id if self.pushes.enabled else None)
+        self.sim = make_sim(cfg.engine, models, cfg.num_envs, substeps, cfg.nthread,
+                            base.body("trunk").id if self.pushes.enabled else None, robot.urdf)
         self.sensing = Sensing(cfg.observation, cfg.velocity_estimate_tau, cfg.velocity_estimate_noise, dr,
                                cfg.num_envs, CONTROL_DT, self.rng)
         #: the actor's past reports, stacked after its current one (``biped.task.history``)
