@@ -92,8 +92,8 @@ class ServoLaw:
 def rigid_dynamics(model: mujoco.MjModel, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
     """``(M, c)`` at ``data``'s state: the rigid mass matrix, the gravity and Coriolis forces.
 
-    """``(M, c)`` at ``data``'s state: the rigid mass matrix, the gravity and Coriolis forces.
-    (its site frames and velocities are then those of this state).
+    ``M`` is MuJoCo's without its armature [kg, kg·m²], ``c`` in [N, N·m]. Runs MuJoCo's kinematics and velocity
+    stages on ``data`` (its site frames and velocities are then those of this state).
     """
     mujoco.mj_kinematics(model, data)
     mujoco.mj_comPos(model, data)
