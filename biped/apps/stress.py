@@ -16,8 +16,10 @@ from biped.apps.args import add_robot_argument, number_arg, policy_or_shipped
 from biped.core.constants import POLICY_DIR
 from biped.core.io import jsonable, save_json
 from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE
+from biped.eval.sim2sim import compare_engines
 from biped.eval.stress import read_stress, run_stress, stress_conditions
 from biped.sim.engines import ENGINES, require_engine
+from biped.viz.sim2sim import write_sim2sim_report
 from biped.viz.stress import plot_stress, write_stress_report
 
 
@@ -38,7 +40,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="physics engine (default mujoco); pybullet: the second opinion, the optional extra "
                              "pip install -e '.[sim2sim]' (docs/analysis.md)")
     parser.add_argument("--baseline", default=None, metavar="DIR",
-                        help="another policy's stress output: shown beside this one in the table and figure")
+                        help="another policy's stress output: shown beside this one in the table and figure; "
+                             "the same policy's in the other engine: also sim2sim.md, side by side with its flags")
     parser.add_argument("--out", default="runs/stress", help="output folder (default runs/stress)")
     parser.add_argument("--no-figures", action="store_true", help="metrics.json and report.md only")
     parser.add_argument("--json", action="store_true", help="print metrics.json to stdout")
@@ -57,6 +60,12 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     result.pop("nominal_analyses")
+    other_engine = baseline is not None and baseline.get("engine", ENGINES[0]) != result["engine"]
+    if other_engine:  # the same test in two engines: side by side, with the sim-to-real flags
+        first, second = (baseline, result) if result["engine"] != ENGINES[0] else (result, baseline)
+        comparison = compare_engines(first, second)
+        result["sim2sim_flags"] = comparison["flags"]
+        write_sim2sim_report(out, comparison)
     save_json(out / "metrics.json", result)
     figures = [] if args.no_figures else [plot_stress(out, result, baseline)]
     write_stress_report(out, result, figures, baseline)

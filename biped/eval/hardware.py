@@ -154,3 +154,17 @@ def hardware_hints(analyses: Sequence[TraceAnalysis], zmp_margin_p5: float, zmp_
     if peak_force > limits.contact_force_ratio:
         flags.append(f"peak sole force {peak_force:.1f} body weights, over {limits.contact_force_ratio:.1f}")
     return {"joints": joints, "robot": robot, "flags": flags, "thresholds": asdict(limits)}
+
+
+def second_engine_flags(reference: Sequence[dict[str, Any]], second: Sequence[dict[str, Any]],
+                        engine: str) -> list[str]:
+    """One flag per stress condition the policy walks in MuJoCo and falls in the second engine under.
+
+    ``reference``, ``second``: the ``conditions`` rows of two stress results (``biped.eval.stress``), MuJoCo's and
+    ``engine``'s, paired by name: a row with no fall in the first and one in the second is a flag, in the
+    second's order. A policy that fits MuJoCo's contacts rather than walking is what it points at.
+    """
+    walks = {r["name"] for r in reference if r.get("episodes_with_fall") == 0}
+    return [f"walks in MuJoCo, falls in {engine} under {r['name']} ({r['episodes_with_fall']} episodes with a fall): "
+            "the gait leans on MuJoCo's contact model" for r in second
+            if r["name"] in walks and (r.get("episodes_with_fall") or 0) > 0]
