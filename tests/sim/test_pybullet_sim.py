@@ -71,7 +71,8 @@ def test_a_contact_sensor_is_minus_the_grounds_force():
     task = _task()
     layout = task.sim.worlds[0].sensors
     row = np.zeros(task.sim.nsensordata)
-    left, right = (task.sim.worlds[0].links.link_of_body[task.model.body(b).id] for b in task.robot.foot_bodies.values())
+    link_of_body = task.sim.worlds[0].links.link_of_body
+    left, right = (link_of_body[task.model.body(b).id] for b in task.robot.foot_bodies.values())
     links = np.array([left, left, right])
     forces = np.array([[1.0, 2.0, 30.0], [0.0, -1.0, 20.0], [0.5, 0.0, 40.0]])
     layout.fill_contacts(row, links, forces)
