@@ -7,9 +7,9 @@ Tolerances (docs/analysis.md, *Second engine*, gives the measured values):
 * the stand, held 2 s at the task's 4 ms step: joint angles within 0.02 rad of MuJoCo's, trunk height within
   2 mm, each sole's vertical force within 2 % of the weight of MuJoCo's, the two together within 0.5 % of m g;
 * a scripted joint trajectory in the air (sinusoidal targets clear of the joint limits, 1 s), against MuJoCo
-  at PyBullet's own step (4 ms / ``SPLIT``): each joint's servo torque within 1 % of its peak torque of
-  MuJoCo's at every step, RMS within 0.1 % (without contacts the implicit step is MuJoCo's own:
-  ``biped.sim.pybullet_pd``);
+  at PyBullet's own step (4 ms / ``SPLIT``): each joint's servo torque within 1e-9 of its peak torque of
+  MuJoCo's at every step (without contacts and limits the implicit step is MuJoCo's own,
+  ``biped.sim.pybullet_pd``: the same numbers to rounding);
 * a free fall of 0.3 s with the stand held: the trunk's height PyBullet's semi-implicit Euler (to 1e-6 m)
   and within ½ g t h of ½ g t².
 """
@@ -143,8 +143,7 @@ def test_a_scripted_joint_trajectory_gives_the_same_torques(name):
         torques[key] = np.array(rows)
         sim.close()
     error = np.abs(torques["pybullet"] - torques["mujoco"]) / peak
-    assert error.max() < 0.01
-    assert np.sqrt((error**2).mean()) < 0.001
+    assert error.max() < 1e-9
 
 
 @pytest.mark.parametrize("name", ROBOTS)
