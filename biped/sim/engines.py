@@ -2,25 +2,20 @@
 
 :func:`make_sim` builds either behind the same interface; PyBullet is an optional extra
 (``pip install -e ".[sim2sim]"``), imported only when a PyBullet simulator is made
-(:func:`import_pybullet`), so that everything else runs without it.
+(:func:`biped.sim.optional.import_pybullet`), so that everything else runs without it.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
-from types import ModuleType
 
 import mujoco
 
+from biped.sim.optional import import_pybullet
+
 #: The engines, the first the default.
 ENGINES = ("mujoco", "pybullet")
-#: What to do without PyBullet (one line).
-PYBULLET_MISSING = "biped stress --engine pybullet needs PyBullet: pip install -e '.[sim2sim]'"
-
-
-class EngineUnavailable(RuntimeError):
-    """An engine's package is not installed (the message says how to get it)."""
 
 
 def check_engine(engine: object) -> str:
@@ -28,19 +23,6 @@ def check_engine(engine: object) -> str:
     if not isinstance(engine, str) or engine not in ENGINES:
         raise ValueError(f"unknown physics engine {engine!r}; known: {', '.join(ENGINES)}")
     return engine
-
-
-def import_pybullet() -> ModuleType:
-    """The ``pybullet`` module.
-
-    Raises:
-        EngineUnavailable: PyBullet is not installed (:data:`PYBULLET_MISSING`).
-    """
-    try:
-        import pybullet
-    except ImportError:
-        raise EngineUnavailable(PYBULLET_MISSING) from None
-    return pybullet
 
 
 def require_engine(engine: object) -> str:

@@ -12,7 +12,7 @@ The state array is the truth: a row written by :meth:`set_qpos_qvel`, :meth:`set
 calling thread (``step_async`` runs the step at once and ``step_wait`` returns it): the same numbers for the
 same inputs, whichever groups the rows are stepped in.
 
-PyBullet is imported here, when a simulator is made (:func:`biped.sim.engines.import_pybullet`).
+PyBullet is imported here, when a simulator is made (:func:`biped.sim.optional.import_pybullet`).
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ import mujoco
 import numpy as np
 
 from biped.sim.batched import StepResult
-from biped.sim.engines import import_pybullet
+from biped.sim.optional import import_pybullet
 from biped.sim.pybullet_robot import twin_urdf
 from biped.sim.pybullet_world import PyBulletWorld
 

@@ -5,7 +5,8 @@ import sys
 
 import pytest
 
-from biped.sim.engines import ENGINES, PYBULLET_MISSING, EngineUnavailable, check_engine, import_pybullet
+from biped.sim.engines import ENGINES, check_engine
+from biped.sim.optional import PYBULLET_MISSING, EngineUnavailable, import_pybullet
 from biped.task.config import default_config
 
 

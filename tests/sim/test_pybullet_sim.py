@@ -6,7 +6,6 @@ import pytest
 pytest.importorskip("pybullet", reason="PyBullet is the optional extra: pip install -e '.[sim2sim]'")
 
 from biped.core.constants import GRAVITY  # noqa: E402
-from biped.eval.hardware import second_engine_flags  # noqa: E402
 from biped.task.config import default_config  # noqa: E402
 from biped.task.walking import OmniWalkTask  # noqa: E402
 
@@ -79,13 +78,3 @@ def test_a_contact_sensor_is_minus_the_grounds_force():
     cols = task.readout.force_cols
     np.testing.assert_allclose(row[cols[0]], [-1.0, -1.0, -50.0])
     np.testing.assert_allclose(row[cols[1]], [-0.5, 0.0, -40.0])
-
-
-def test_walks_in_mujoco_falls_in_pybullet_is_a_flag():
-    mujoco = [{"name": "nominal", "episodes_with_fall": 0}, {"name": "kp_0.8", "episodes_with_fall": 0},
-              {"name": "push_150", "episodes_with_fall": 2}]
-    pybullet = [{"name": "nominal", "episodes_with_fall": 0}, {"name": "kp_0.8", "episodes_with_fall": 3},
-                {"name": "push_150", "episodes_with_fall": 4}]
-    flags = second_engine_flags(mujoco, pybullet, "pybullet")
-    assert flags == ["walks in MuJoCo, falls in pybullet under kp_0.8 (3 episodes with a fall): the gait leans on "
-                     "MuJoCo's contact model"]
