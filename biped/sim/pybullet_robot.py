@@ -89,7 +89,8 @@ def twin_urdf(urdf: Path, model: mujoco.MjModel) -> str:
             if child.tag in ("collision", "visual"):
                 link.remove(child)
         if link.find("inertial") is None:
-            inertial = ET.SubElement(link, "inertial")
+            inertial = ET.SubElement(link, "inertial")  # with its origin: PyBullet warns of an inertial without
+            ET.SubElement(inertial, "origin", xyz="0 0 0", rpy="0 0 0")
             ET.SubElement(inertial, "mass", value="0")
             ET.SubElement(inertial, "inertia", ixx="0", ixy="0", ixz="0", iyy="0", iyz="0", izz="0")
     for joint in root.iter("joint"):
