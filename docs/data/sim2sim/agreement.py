@@ -11,14 +11,16 @@ tests/sim/test_pybullet_agreement.py holds the tolerances.
 
 import copy
 from pathlib import Path
+from typing import Any
 
+import mujoco
 import numpy as np
 
 import biped.sim.pybullet_world as pybullet_world
 from biped.core.constants import GRAVITY
 from biped.core.falls import is_fallen
 from biped.core.io import save_json
-from biped.core.robots import get_robot
+from biped.core.robots import Robot, get_robot
 from biped.model.from_urdf import stand_state
 from biped.model.scene import load_scene
 from biped.sim.batched import BatchedSim
@@ -26,17 +28,18 @@ from biped.sim.pybullet_sim import PyBulletSim
 from biped.task.readout import SensorReadout
 
 HERE = Path(__file__).parent
+Simulator = BatchedSim | PyBulletSim
 DT, SUBSTEPS = 0.004, 5
 
 
-def _scene(name):
+def _scene(name: str) -> tuple[Robot, mujoco.MjModel]:
     robot = get_robot(name)
     model = load_scene(robot.spec, drop_sensors=("imu_acc",), robot=robot)
     model.opt.timestep = DT
     return robot, model
 
 
-def _stand(robot, model, sim, steps):
+def _stand(robot: Robot, model: mujoco.MjModel, sim: Simulator, steps: int) -> dict[str, Any]:
     qpos, ctrl = stand_state(robot, model)
     sim.set_qpos_qvel(np.array([0]), qpos[None], np.zeros((1, sim.nv)))
     readout, rows = SensorReadout(model, robot.spec), []
@@ -48,7 +51,7 @@ def _stand(robot, model, sim, steps):
             "q": sim.qpos[0, 7:].tolist(), "sole_force": np.mean(rows[-10:], axis=0).tolist()}
 
 
-def _trajectory(robot, model, sim):
+def _trajectory(robot: Robot, model: mujoco.MjModel, sim: Simulator) -> np.ndarray:
     readout = SensorReadout(model, robot.spec)
     nominal, lower, upper = robot.spec.nominal_q(), robot.spec.array("lower"), robot.spec.array("upper")
     phase = np.linspace(0.0, np.pi, len(nominal))
