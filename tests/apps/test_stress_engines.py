@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-import biped.apps.stress as stress_app
+import biped.eval.stress
 from biped.apps.cli import main
 
 pytest.importorskip("pybullet", reason="PyBullet is the optional extra: pip install -e '.[sim2sim]'")
@@ -15,7 +15,8 @@ DATA = Path(__file__).parents[2] / "docs" / "data" / "sim2sim" / "omni-v2"
 
 def test_a_second_engines_run_beside_mujocos_writes_the_comparison(tmp_path, monkeypatch):
     recorded = json.loads((DATA / "pybullet" / "metrics.json").read_text())  # a committed run stands in for one
-    monkeypatch.setattr(stress_app, "run_stress", lambda *a, **k: {**recorded, "nominal_analyses": None})
+    monkeypatch.setattr(biped.eval.stress, "run_stress",  # what biped stress imports when it runs
+                        lambda *a, **k: {**recorded, "nominal_analyses": None})
     out = tmp_path / "out"
     args = ["stress", "--policy", "models/policies/omni-v2", "--engine", "pybullet", "--episodes", "4",
             "--baseline", str(DATA / "mujoco"), "--out", str(out), "--no-figures"]
