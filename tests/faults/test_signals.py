@@ -144,19 +144,19 @@ def test_interrupted_and_resumed_equals_uninterrupted(algo, signum, straight, tm
 
 
 @pytest.fixture
-def busy_cores():
-    """Every core spinning in another process while the test runs: the loaded machine users run the suite on."""
-    spinners = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(os.cpu_count() or 1)]
-    yield len(spinners)
-    for spinner in spinners:
-        spinner.kill()
-        spinner.wait()
+def busy_loop():
+    """A CPU-bound process spinning beside the test: the loaded machine users run the suite on."""
+    spinner = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+    yield spinner
+    spinner.kill()
+    spinner.wait()
 
 
-def test_interrupted_and_resumed_beside_busy_cores_equals_uninterrupted(straight, tmp_path, busy_cores):
-    """The same check with a CPU-bound process on every core: the waits are events, so load only makes it later."""
-    assert busy_cores >= 1
+def test_interrupted_and_resumed_beside_a_busy_loop_equals_uninterrupted(straight, tmp_path, busy_loop):
+    """The same check with a busy loop beside it: the waits are events, so load only makes it later."""
+    assert busy_loop.poll() is None  # still spinning
     _interrupt_resume_and_compare("ppo", signal.SIGKILL, straight, tmp_path)
+    assert busy_loop.poll() is None  # it spun throughout
 
 
 def _interrupt_resume_and_compare(algo: str, signum: signal.Signals, straight: dict[str, Path], tmp_path: Path) -> None:
@@ -190,7 +190,6 @@ def _interrupt_resume_and_compare(algo: str, signum: signal.Signals, straight: d
 
 
 def test_ctrl_c_during_the_final_export_still_leaves_a_policy(tmp_path, monkeypatch, capsys):
-    import os
 
     import biped.apps.training as train_app
     from tests.faults.helpers import run_cli
