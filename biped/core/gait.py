@@ -35,7 +35,8 @@ class GaitConfig:
         stance_steps: ``T_std``, double-support steps at the start of each half period.
         swing_steps: ``T_swi``, single-support (swing) steps in each half period.
         swing_height: ``h_max``, peak sole height above the floor at mid-swing [m].
-        dt: policy period [s].
+        dt: policy period [s]: the toolkit's one policy period, ``biped.core.periods.CONTROL_DT`` (a field so
+            that saved configs round-trip; any other value is refused: the task steps at that period).
 
     """
 
@@ -50,6 +51,8 @@ class GaitConfig:
 
     def __post_init__(self) -> None:
         check_fields(self)
+        if self.dt != CONTROL_DT:  # the footstep targets would run out of step with the task's clock
+            raise ValueError(f"GaitConfig.dt is the policy period, {CONTROL_DT} s (biped.core.periods); got {self.dt}")
         if self.period_steps <= 0 or self.period_steps % 2:
             raise ValueError(f"GaitConfig.period_steps must be a positive even number, got {self.period_steps}")
         if self.stance_steps < 0 or self.swing_steps <= 0:

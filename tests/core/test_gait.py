@@ -57,3 +57,13 @@ def test_config_validation():
     with pytest.raises(ValueError, match="swing_height"):
         GaitConfig(swing_height=0.0)
     GaitConfig(period_steps=36, stance_steps=4, swing_steps=14)  # a consistent variant is accepted
+
+
+def test_the_gait_runs_at_the_policy_period_only():
+    """``dt`` is the task's clock: another value would put the footstep targets out of step with it."""
+    from biped.core.gait import GaitConfig
+    from biped.core.periods import CONTROL_DT
+
+    assert GaitConfig().dt == CONTROL_DT
+    with pytest.raises(ValueError, match="GaitConfig.dt is the policy period"):
+        GaitConfig(dt=0.01)
