@@ -27,6 +27,8 @@ import mujoco
 import numpy as np
 from mujoco import rollout
 
+from biped.sim.state_views import StateViews
+
 _STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
 _CTRL_SPEC = mujoco.mjtState.mjSTATE_CTRL.value
 _XFRC_SPEC = _CTRL_SPEC | mujoco.mjtState.mjSTATE_XFRC_APPLIED.value
@@ -49,7 +51,7 @@ class StepResult:
     diverged: np.ndarray
 
 
-class BatchedSim:
+class BatchedSim(StateViews):
     """``num_envs`` copies of one MuJoCo model stepped together on a persistent thread pool.
 
     Args:
@@ -106,26 +108,7 @@ class BatchedSim:
         """Robots per thread-pool task for a rollout of ``n`` robots: about four tasks per thread."""
         return max(1, n // (self.nthread * 4))
 
-    # -- state access --------------------------------------------------------------------------------
-    @property
-    def qpos(self) -> np.ndarray:
-        """``(N, nq)`` view of the current positions."""
-        return self.state[:, self._qpos]
-
-    @property
-    def qvel(self) -> np.ndarray:
-        """``(N, nv)`` view of the current velocities."""
-        return self.state[:, self._qvel]
-
-    @property
-    def time(self) -> np.ndarray:
-        """``(N,)`` view of each robot's simulation clock [s]."""
-        return self.state[:, 0]
-
-    def get_state(self, env_ids: np.ndarray | None = None) -> np.ndarray:
-        """Copy of the full physics states ``(n, nstate)`` of ``env_ids`` (all if None)."""
-        return self.state.copy() if env_ids is None else self.state[env_ids].copy()
-
+    # -- state access (qpos, qvel, time, get_state: StateViews) -------------------------------------------
     def set_state(self, env_ids: np.ndarray, states: np.ndarray) -> None:
         """Overwrite the full physics states of ``env_ids`` with ``states`` ``(n, nstate)``."""
         self.state[env_ids] = states

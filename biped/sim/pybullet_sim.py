@@ -28,9 +28,10 @@ from biped.sim.batched import StepResult
 from biped.sim.optional import import_pybullet
 from biped.sim.pybullet_robot import twin_urdf
 from biped.sim.pybullet_world import PyBulletWorld
+from biped.sim.state_views import StateViews
 
 
-class PyBulletSim:
+class PyBulletSim(StateViews):
     """``num_envs`` robots, each in its own PyBullet world, behind ``BatchedSim``'s interface.
 
     Args:
@@ -71,26 +72,7 @@ class PyBulletSim:
         self._out_sensor = np.zeros((num_envs, substeps, m.nsensordata))
         self._pending: dict[tuple[int, int], StepResult] = {}
 
-    # -- state access ----------------------------------------------------------------------------------
-    @property
-    def qpos(self) -> np.ndarray:
-        """``(N, nq)`` view of the current positions (MuJoCo layout)."""
-        return self.state[:, self._qpos]
-
-    @property
-    def qvel(self) -> np.ndarray:
-        """``(N, nv)`` view of the current velocities (MuJoCo layout)."""
-        return self.state[:, self._qvel]
-
-    @property
-    def time(self) -> np.ndarray:
-        """``(N,)`` view of each robot's clock [s]."""
-        return self.state[:, 0]
-
-    def get_state(self, env_ids: np.ndarray | None = None) -> np.ndarray:
-        """Copy of the states ``(n, 1 + nq + nv)`` (clock, qpos, qvel) of ``env_ids`` (all if None)."""
-        return self.state.copy() if env_ids is None else self.state[env_ids].copy()
-
+    # -- state access (qpos, qvel, time, get_state: StateViews) -------------------------------------------
     def set_state(self, env_ids: np.ndarray, states: np.ndarray) -> None:
         """Overwrite the states of ``env_ids`` with ``states`` ``(n, 1 + nq + nv)``."""
         self.state[env_ids] = states

@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from biped.core.io import write_atomic
+from biped.eval.tracking import GAIN_DIRECTIONS
 from biped.viz.report import format_cell
 
 #: (key, header, scale) of the comparison table.
@@ -23,7 +24,7 @@ _COLUMNS = (
     ("power_mean_W", "mean power [W]", 1.0),
     ("hardware_flags", "hardware flags", 1.0),
 )
-_GAINS = ("forward", "backward", "left", "right", "turn_left", "turn_right")
+_GAINS = tuple(GAIN_DIRECTIONS)  # the speed gains, in biped.eval.tracking's order
 
 
 def _cell(pair: tuple[Any, Any], scale: float) -> str:

@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from biped.core.io import write_atomic
+from biped.eval.tracking import GAIN_DIRECTIONS
 from biped.viz.plots import plt, save_figure
 from biped.viz.report import format_cell, hardware_lines
 
@@ -31,7 +32,7 @@ _COLUMNS = (
     ("response_time_median_s", "response [s]", 1.0),
     ("zmp_margin_median", "ZMP margin median [cm]", 100.0),
 )
-_GAINS = ("forward", "backward", "left", "right", "turn_left", "turn_right")
+_GAINS = tuple(GAIN_DIRECTIONS)  # the speed gains, in biped.eval.tracking's order
 
 
 def _pair(value: Any, other: Any, scale: float) -> str:
