@@ -56,9 +56,15 @@ def check_command(command: Any, cfg: TaskConfig) -> None:
                          f"for: {ranges}")
 
 
+#: What one recorded step of :func:`rollout_policy` holds at most [bytes]: qpos, command, errors, fall flag as
+#: small arrays in lists (object headers included), then their stacked copies.
+_PLAY_STEP_BYTES = 1024
+
+
 def rollout_policy(policy: Callable[[np.ndarray], np.ndarray], task_overrides: dict[str, Any], steps: int,
                    command: np.ndarray | None, seed: int = 0) -> tuple[OmniWalkTask, np.ndarray, dict[str, np.ndarray]]:
     """One robot for ``steps`` policy steps; returns the task, qpos per step and per-step records."""
+    check_memory(_PLAY_STEP_BYTES * (steps + 1), f"{steps:,} policy steps of one robot")  # before any work
     cfg = evaluation_config(task_overrides, 1, 1, seed, steps + 1)
     if command is not None:
         check_command(command, cfg)
