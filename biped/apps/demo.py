@@ -62,6 +62,7 @@ def run_demo_pipeline(
     from biped.eval.analysis import analyze_trace
     from biped.eval.evaluate import evaluate_policy
     from biped.eval.replay import pd_replay, replay_summary
+    from biped.eval.rollout import check_rollout_memory
     from biped.eval.scenarios import DEFAULT_BOX, default_route
     from biped.eval.summary import summarize
     from biped.eval.trace import reference_trace
@@ -70,6 +71,8 @@ def run_demo_pipeline(
     from biped.viz.plots import plot_foot_heights, plot_top_view
     from biped.viz.video import render_video
 
+    if policy is not None:
+        check_rollout_memory(1, policy_steps)  # before the minute of planning, not after it
     t_start = time.perf_counter()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

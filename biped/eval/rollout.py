@@ -61,6 +61,11 @@ def check_command(command: Any, cfg: TaskConfig) -> None:
 _PLAY_STEP_BYTES = 1024
 
 
+def check_rollout_memory(episodes: int, steps: int) -> None:
+    """A one-line ``MemoryError`` when :func:`rollout_scenario`'s records of ``episodes`` × ``steps`` cannot fit."""
+    check_memory(2 * 80 * 8 * (steps + 1) * episodes, f"{episodes} episodes of {steps} steps")
+
+
 def rollout_policy(policy: Callable[[np.ndarray], np.ndarray], task_overrides: dict[str, Any], steps: int,
                    command: np.ndarray | None, seed: int = 0) -> tuple[OmniWalkTask, np.ndarray, dict[str, np.ndarray]]:
     """One robot for ``steps`` policy steps; returns the task, qpos per step and per-step records."""
@@ -123,7 +128,7 @@ def rollout_scenario(
     threads = nthread or max(1, min(episodes, os.cpu_count() or 1))
     cfg = evaluation_config(task_overrides, episodes, threads, seed, scenario.round_steps, conditions)
     # the records below and the traces copied from them: about 2 x 80 float64 per robot and sample
-    check_memory(2 * 80 * 8 * (steps + 1) * episodes, f"{episodes} episodes of {steps} steps")
+    check_rollout_memory(episodes, steps)
     task = OmniWalkTask(cfg)
     try:
         n = episodes

@@ -120,6 +120,7 @@ def test_numeric_flag_refuses_bad_value(command, flag, text, capsys):
     ["play", "--steps", "2", "--video", "clip.gif"],  # not what the encoder writes
     ["play", "--steps", str(10**12), "--video", "clip.mp4"],  # ran silently for ever: bounded by memory first
     ["demo", "--policy", "no-such-policy", "--no-video"],  # a typo is not "no policy"
+    ["demo", "--policy-steps", str(10**12), "--no-video"],  # refused after a minute of planning: now before it
 ], ids=lambda a: " ".join(a[:3]))
 def test_semantic_bad_values(args, capsys, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
