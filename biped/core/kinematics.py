@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 from scipy.spatial.transform import Rotation
 
 from biped.core.constants import FOOT_FRAMES, REQUIRED_URDF_FRAMES, SIDES
@@ -111,8 +112,6 @@ class RobotKinematics:
     """
 
     def __init__(self, urdf_path: Path | str, joint_names: tuple[str, ...]) -> None:
-        import pinocchio as pin
-
         path = Path(urdf_path)
         if not path.is_file():
             raise FileNotFoundError(f"{path}: URDF file not found")
@@ -141,8 +140,6 @@ class RobotKinematics:
     # -- configuration helpers ------------------------------------------------------------------------
     def configuration(self, p_world_trunk: np.ndarray, quat_xyzw: np.ndarray, joints: np.ndarray) -> np.ndarray:
         """Assemble a Pinocchio configuration from a base pose and joint positions in toolkit order."""
-        import pinocchio as pin
-
         q = pin.neutral(self.model)
         q[0:3] = p_world_trunk
         q[3:7] = quat_xyzw
@@ -173,28 +170,20 @@ class RobotKinematics:
     # -- kinematics -----------------------------------------------------------------------------------
     def frame_pose(self, q: np.ndarray, frame: str) -> np.ndarray:
         """``T_world_frame`` (4×4) of a frame at configuration ``q``."""
-        import pinocchio as pin
-
         pin.framesForwardKinematics(self.model, self.data, q)
         return self.data.oMf[self.model.getFrameId(frame)].homogeneous.copy()
 
     def foot_poses(self, q: np.ndarray) -> dict[str, np.ndarray]:
         """``{"left": T_world_left, "right": T_world_right}`` sole-centre poses (4×4)."""
-        import pinocchio as pin
-
         pin.framesForwardKinematics(self.model, self.data, q)
         return {side: self.data.oMf[fid].homogeneous.copy() for side, fid in self.foot_frame_ids.items()}
 
     def com(self, q: np.ndarray) -> np.ndarray:
         """CoM position ``p_world_com`` [m]."""
-        import pinocchio as pin
-
         return pin.centerOfMass(self.model, self.data, q).copy()
 
     def centroidal(self, q: np.ndarray, v: np.ndarray, a: np.ndarray | None = None) -> CentroidalState:
         """CoM, CoM velocity, centroidal momentum and its rate (zero acceleration if ``a`` is None)."""
-        import pinocchio as pin
-
         a = np.zeros(self.model.nv) if a is None else a
         pin.computeCentroidalMomentumTimeVariation(self.model, self.data, q, v, a)
         pin.centerOfMass(self.model, self.data, q, v)
@@ -220,8 +209,6 @@ class RobotKinematics:
         The one loop over a trajectory: one ``computeCentroidalMomentumTimeVariation`` per sample (it runs
         the forward kinematics that the sole poses need).
         """
-        import pinocchio as pin
-
         model, data = self.model, self.data
         T = len(q)
         com, h_lin, dh_lin, dh_ang = (np.empty((T, 3)) for _ in range(4))
