@@ -275,7 +275,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``biped demo``; raises ``ValueError`` with a one-line message on bad arguments (exit 2)."""
-    from biped.core.robots import BUILTIN_ROBOT, get_robot
+    from biped.core.robots import get_robot
 
     robot = args.robot or BUILTIN_ROBOT
     if args.policy is not None:

@@ -21,8 +21,14 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+from biped.core.body_tree import subtree
+
+if TYPE_CHECKING:  # imported where a sole is read: only a robot without sole_size needs MuJoCo
+    import mujoco
 
 __all__ = ["SoleBox", "soles_from_collisions"]
 
@@ -41,18 +47,6 @@ class SoleBox:
 
     offset: tuple[float, float, float]
     size: tuple[float, float]
-
-
-def _subtree(model: object, body: int) -> list[int]:
-    return [b for b in range(model.nbody) if _is_below(model, b, body)]  # type: ignore[attr-defined]
-
-
-def _is_below(model: object, b: int, top: int) -> bool:
-    while b > 0:
-        if b == top:
-            return True
-        b = int(model.body_parentid[b])  # type: ignore[attr-defined]
-    return False
 
 
 def soles_from_collisions(root: ET.Element, feet: Mapping[str, tuple[str, str]]) -> dict[str, SoleBox]:
@@ -87,21 +81,21 @@ def soles_from_collisions(root: ET.Element, feet: Mapping[str, tuple[str, str]])
     return soles
 
 
-def _sole(model: object, data: object, foot_link: str, sole_link: str) -> SoleBox:
-    foot, sole = model.body(foot_link).id, model.body(sole_link).id  # type: ignore[attr-defined]
-    bodies = set(_subtree(model, foot))
+def _sole(model: mujoco.MjModel, data: mujoco.MjData, foot_link: str, sole_link: str) -> SoleBox:
+    foot, sole = model.body(foot_link).id, model.body(sole_link).id
+    bodies = set(subtree(model, foot))
     corners = []
-    for g in range(model.ngeom):  # type: ignore[attr-defined]
-        if int(model.geom_bodyid[g]) not in bodies:  # type: ignore[attr-defined]
+    for g in range(model.ngeom):
+        if int(model.geom_bodyid[g]) not in bodies:
             continue
-        centre, half = model.geom_aabb[g, :3], model.geom_aabb[g, 3:]  # type: ignore[attr-defined]
+        centre, half = model.geom_aabb[g, :3], model.geom_aabb[g, 3:]
         local = centre + _CORNERS * half
-        corners.append(data.geom_xpos[g] + local @ data.geom_xmat[g].reshape(3, 3).T)  # type: ignore[attr-defined]
+        corners.append(data.geom_xpos[g] + local @ data.geom_xmat[g].reshape(3, 3).T)
     if not corners:
         raise ValueError(f"the foot link '{foot_link}' has no collision shape to read a sole from: "
                          "give feet.sole_size (and feet.sole_offset) in robot.toml")
-    R_world_sole = data.xmat[sole].reshape(3, 3)  # type: ignore[attr-defined]
-    in_sole = (np.concatenate(corners) - data.xpos[sole]) @ R_world_sole  # type: ignore[attr-defined]
+    R_world_sole = data.xmat[sole].reshape(3, 3)
+    in_sole = (np.concatenate(corners) - data.xpos[sole]) @ R_world_sole
     lo, hi = in_sole.min(axis=0), in_sole.max(axis=0)
     offset = (float(0.5 * (lo[0] + hi[0])), float(0.5 * (lo[1] + hi[1])), float(lo[2]))
     return SoleBox(offset, (float(hi[0] - lo[0]), float(hi[1] - lo[1])))

@@ -27,6 +27,8 @@ import mujoco
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from biped.core.body_tree import is_below
+
 #: MuJoCo geom types the twin can build, and the URDF geometry each becomes.
 _SHAPES = {int(mujoco.mjtGeom.mjGEOM_BOX): "box", int(mujoco.mjtGeom.mjGEOM_SPHERE): "sphere",
            int(mujoco.mjtGeom.mjGEOM_CAPSULE): "capsule", int(mujoco.mjtGeom.mjGEOM_CYLINDER): "cylinder"}
@@ -127,13 +129,7 @@ class LinkMap:
 
     def links_in_subtree(self, model: mujoco.MjModel, body: int) -> tuple[int, ...]:
         """The PyBullet links whose MuJoCo body is ``body`` or below it."""
-        def inside(b: int) -> bool:
-            while b > 0:
-                if b == body:
-                    return True
-                b = int(model.body_parentid[b])
-            return False
-        return tuple(link for link, b in self.body_of_link.items() if inside(b))
+        return tuple(link for link, b in self.body_of_link.items() if is_below(model, b, body))
 
 
 def link_map(p: object, client: int, body_uid: int, model: mujoco.MjModel) -> LinkMap:
