@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import copy
 import math
-import os
 import threading
 from dataclasses import dataclass
 from typing import Any
@@ -20,6 +19,7 @@ from learning.networks import CRITIC_DTYPES, ActorCritic, DeterministicPolicy, c
 from learning.protocols import mean_action_rows
 from learning.storage import RolloutStorage
 from learning.symmetry import mirror_tensors, symmetry_loss
+from learning.threads import update_threads
 from learning.validation import check_finite, check_int
 
 
@@ -281,7 +281,7 @@ class PPO:
         returned are those of the previous rollout's update (NaN the first time: nothing was learned yet).
         """
         if not self.cfg.async_update:
-            torch.set_num_threads(self.cfg.update_threads or os.cpu_count() or 1)
+            torch.set_num_threads(update_threads(self.cfg.update_threads))
             return self._learn(self.storage, self._last_values(last_obs), self.generator)
         stats = self._finish_learning()
         self._sync_behaviour()

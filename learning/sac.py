@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import copy
 import math
-import os
 from typing import Any
 
 import numpy as np
@@ -33,6 +32,7 @@ from learning.replay import HeteroReplay, HeteroReplayConfig, UniformReplay, Uni
 from learning.sac_config import REPLAY_KINDS, SACConfig
 from learning.squashed_gaussian import SquashedGaussianActor, SquashedMeanPolicy, squashed_gaussian_sample
 from learning.symmetry import mirror_tensors, symmetry_loss
+from learning.threads import update_threads
 
 __all__ = ["REPLAY_KINDS", "SAC", "SACConfig", "alpha_loss", "soft_q_target"]
 
@@ -321,7 +321,7 @@ class SAC:
         ``last_obs`` is unused: every transition already carries its own next observation.
         """
         del last_obs
-        torch.set_num_threads(self.cfg.update_threads or os.cpu_count() or 1)
+        torch.set_num_threads(update_threads(self.cfg.update_threads))
         self.replay.end_round(obs_scale=self._obs_scale())
         totals: dict[str, torch.Tensor] = {}
         counts: dict[str, int] = {}

@@ -1,6 +1,8 @@
 """Test-wide settings: no test sees a reference dataset the developer happened to generate, and no test
 writes into the developer's cache (working URDFs of test robots, datasets)."""
 
+import os
+
 import pytest
 
 
@@ -12,3 +14,19 @@ def _hermetic_cache(tmp_path_factory):
     mp.setenv("BIPED_CACHE_DIR", str(tmp_path_factory.mktemp("cache")))
     yield
     mp.undo()
+
+
+def pytest_configure(config):
+    """Under ``pytest -n N`` (pytest-xdist), worker ``k`` runs on core ``k mod cores`` alone, with its children.
+
+    Each worker's torch updates, MuJoCo threads and subprocesses then see one core (``biped.core.cores``,
+    ``learning.threads``): N workers on N cores share nothing, where unpinned each would start a thread per
+    core and the threads of both would wait on each other.
+    """
+    worker = os.environ.get("PYTEST_XDIST_WORKER", "")
+    if not worker.startswith("gw") or not hasattr(os, "sched_setaffinity"):
+        return
+    cores = sorted(os.sched_getaffinity(0))
+    count = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
+    if count <= len(cores):
+        os.sched_setaffinity(0, {cores[int(worker[2:]) % len(cores)]})

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import os
 from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
 
+from biped.core.cores import usable_cores
 from biped.core.memory import check_memory
 from biped.core.periods import CONTROL_DT
 from biped.core.progress import progress_iter
@@ -125,7 +125,7 @@ def rollout_scenario(
     """
     if episodes < 1 or steps < 1:
         raise ValueError(f"episodes and steps must be >= 1, got {episodes} and {steps}")
-    threads = nthread or max(1, min(episodes, os.cpu_count() or 1))
+    threads = nthread or max(1, min(episodes, usable_cores()))
     cfg = evaluation_config(task_overrides, episodes, threads, seed, scenario.round_steps, conditions)
     # the records below and the traces copied from them: about 2 x 80 float64 per robot and sample
     check_rollout_memory(episodes, steps)

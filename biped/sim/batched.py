@@ -18,7 +18,6 @@ is reported in ``StepResult.diverged``.
 
 from __future__ import annotations
 
-import os
 from collections.abc import Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
@@ -27,6 +26,7 @@ import mujoco
 import numpy as np
 from mujoco import rollout
 
+from biped.core.cores import usable_cores
 from biped.sim.state_views import StateViews
 
 _STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
@@ -80,7 +80,7 @@ class BatchedSim(StateViews):
         self.model = models[0]
         self.num_envs = num_envs
         self.substeps = substeps
-        self.nthread = nthread or os.cpu_count() or 1
+        self.nthread = nthread or usable_cores()
         self._datas = [mujoco.MjData(self.model) for _ in range(self.nthread)]
         self._pool = rollout.Rollout(nthread=self.nthread)
         self.nstate = mujoco.mj_stateSize(self.model, _STATE_SPEC)

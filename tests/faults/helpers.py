@@ -6,7 +6,9 @@ listed by hand: a new config key is fuzzed the day it is added.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import io
 import math
 import os
 import subprocess
@@ -115,6 +117,21 @@ def run_cli(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, str]:
     assert "Traceback" not in err, err
     lines = [line for line in err.splitlines() if line.strip()]
     return code, lines[-1] if lines else ""
+
+
+def biped_in_process(*args: str) -> tuple[int, str]:
+    """``biped *args`` in this process, outside any fixture: its exit code and its stderr.
+
+    What a test runs here costs no interpreter start and no imports (about 4 s a ``biped train``); what it
+    must interrupt runs as a :func:`biped_process`.
+    """
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+        try:
+            code = main(list(args))
+        except SystemExit as exit_:
+            code = int(exit_.code or 0)
+    return code, err.getvalue()
 
 
 def assert_one_line_error(capsys: pytest.CaptureFixture[str], *args: str, naming: tuple[str, ...] = ()) -> str:

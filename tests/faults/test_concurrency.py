@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 
 from learning.checkpoint import checkpoint_files, load_checkpoint
-from tests.faults.helpers import TINY_TRAIN, biped_process
+from tests.faults.helpers import TINY_TRAIN, biped_in_process, biped_process
 
 LONG = ["--steps", "100000000", "--rollout", "8", *TINY_TRAIN]
 
@@ -25,9 +25,9 @@ def _wait_for(path: Path, process) -> None:
 
 
 def _refused(args: list[str], holder_pid: int) -> str:
-    second = biped_process(*args)
-    _, err = second.communicate()
-    assert second.returncode == 2, err
+    """``biped *args`` from this process (another process than the holder) is refused, naming the holder."""
+    code, err = biped_in_process(*args)
+    assert code == 2, err
     last = err.strip().splitlines()[-1]
     assert "in use by another process" in last and f"PID {holder_pid}" in last, last
     assert "Traceback" not in err
@@ -58,9 +58,8 @@ def test_a_second_writer_is_refused_while_the_first_runs(tmp_path):
         assert load_checkpoint(path)["config"]["settings"]["seed"] == 1
     # the lock died with the process: the run resumes at once, and its rows stay one per iteration
     target = str(load_checkpoint(checkpoint_files(run)[-1])["runner"]["samples"] + 64)
-    resumed = biped_process("train", "--resume", str(run), "--steps", target, "--no-progress")
-    _, err = resumed.communicate()
-    assert resumed.returncode == 0, err
+    code, err = biped_in_process("train", "--resume", str(run), "--steps", target, "--no-progress")
+    assert code == 0, err
     iterations = _iterations(run)
     assert iterations == list(range(1, len(iterations) + 1))
 

@@ -1,6 +1,6 @@
 """Signals, for ``biped train``: kill -9, SIGTERM and SIGINT at random points, then ``--resume``.
 
-Each interrupted run, once resumed, must end bit-identical to an uninterrupted one: every tensor and array
+Each interrupted run (a child process), once resumed (here, in the test's process), must end bit-identical to an uninterrupted one: every tensor and array
 of its final checkpoint, every row of ``metrics.csv`` and every TensorBoard scalar (timings aside), and the
 exported policy. The interruption point is drawn at random (seeded per case) among the run's checkpoints,
 plus a random delay, so it lands anywhere: mid-rollout, mid-update, mid-write.
@@ -24,7 +24,7 @@ import pytest
 import torch
 
 from learning.checkpoint import latest_checkpoint, load_checkpoint
-from tests.faults.helpers import TINY_TRAIN, biped_process
+from tests.faults.helpers import TINY_TRAIN, biped_in_process, biped_process
 
 STEPS = 512  # 16 iterations of 4 robots x 8 steps
 ALGOS = {
@@ -32,8 +32,10 @@ ALGOS = {
     "ours": ["--algo", "ours", "--learner",
              json.dumps({"num_steps": 8, "batch_size": 16, "warmup_steps": 8, "utd_ratio": 0.5})],
 }
-CASES = [("ppo", signal.SIGKILL), ("ppo", signal.SIGTERM), ("ppo", signal.SIGINT),
-         ("ours", signal.SIGKILL), ("ours", signal.SIGTERM), ("ours", signal.SIGINT)]
+#: ``(algo, signal, beside a busy loop)``: one case runs beside a CPU-bound process, the loaded machine users
+#: run the suite on (the waits are events, so load only makes it later)
+CASES = [("ppo", signal.SIGKILL, True), ("ppo", signal.SIGTERM, False), ("ppo", signal.SIGINT, False),
+         ("ours", signal.SIGKILL, False), ("ours", signal.SIGTERM, False), ("ours", signal.SIGINT, False)]
 #: Logged values that measure the machine, not the run.
 TIMING = ("wall_time", "perf/")
 
@@ -52,13 +54,12 @@ def _finish(process) -> str:
 
 @pytest.fixture(scope="module")
 def straight(tmp_path_factory) -> dict[str, Path]:
-    """One uninterrupted run per algorithm."""
+    """One uninterrupted run per algorithm, in this process."""
     runs = {}
     for algo in ALGOS:
         out = tmp_path_factory.mktemp("straight") / algo
-        process = biped_process(*_train(out, algo))
-        err = _finish(process)
-        assert process.returncode == 0, err
+        code, err = biped_in_process(*_train(out, algo))
+        assert code == 0, err
         runs[algo] = out
     return runs
 
@@ -138,25 +139,24 @@ def _scalars(run: Path) -> dict[str, list[tuple[int, float]]]:
     return series
 
 
-@pytest.mark.parametrize(("algo", "signum"), CASES, ids=lambda x: getattr(x, "name", x))
-def test_interrupted_and_resumed_equals_uninterrupted(algo, signum, straight, tmp_path):
-    _interrupt_resume_and_compare(algo, signum, straight, tmp_path)
+def _case_id(case: object) -> str:
+    if isinstance(case, bool):
+        return "beside-a-busy-loop" if case else "idle"
+    return getattr(case, "name", str(case))
 
 
-@pytest.fixture
-def busy_loop():
-    """A CPU-bound process spinning beside the test: the loaded machine users run the suite on."""
+@pytest.mark.parametrize(("algo", "signum", "busy"), CASES, ids=_case_id)
+def test_interrupted_and_resumed_equals_uninterrupted(algo, signum, busy, straight, tmp_path):
+    if not busy:
+        _interrupt_resume_and_compare(algo, signum, straight, tmp_path)
+        return
     spinner = subprocess.Popen([sys.executable, "-c", "while True: pass"])
-    yield spinner
-    spinner.kill()
-    spinner.wait()
-
-
-def test_interrupted_and_resumed_beside_a_busy_loop_equals_uninterrupted(straight, tmp_path, busy_loop):
-    """The same check with a busy loop beside it: the waits are events, so load only makes it later."""
-    assert busy_loop.poll() is None  # still spinning
-    _interrupt_resume_and_compare("ppo", signal.SIGKILL, straight, tmp_path)
-    assert busy_loop.poll() is None  # it spun throughout
+    try:
+        _interrupt_resume_and_compare(algo, signum, straight, tmp_path)
+        assert spinner.poll() is None  # it spun throughout
+    finally:
+        spinner.kill()
+        spinner.wait()
 
 
 def _interrupt_resume_and_compare(algo: str, signum: signal.Signals, straight: dict[str, Path], tmp_path: Path) -> None:
@@ -174,9 +174,8 @@ def _interrupt_resume_and_compare(algo: str, signum: signal.Signals, straight: d
         assert process.returncode == -signal.SIGKILL
     else:  # a clean stop: checkpoint, export, exit 0
         assert process.returncode == 0 and "Traceback" not in err, err
-    resumed = biped_process("train", "--resume", str(out), "--no-progress")
-    err = _finish(resumed)
-    assert resumed.returncode == 0, err
+    code, err = biped_in_process("train", "--resume", str(out), "--no-progress")
+    assert code == 0, err
     a, b = _state(straight[algo]), _state(out)
     assert a.keys() == b.keys()
     for key in a:
