@@ -153,7 +153,7 @@ def run_demo_pipeline(
         model = load_scene(robot=robot)
         sole = get_robot(robot).dims.sole_size
         try:
-            qpos = walk.qpos()
+            qpos = get_robot(robot).held.full(walk.qpos(), walk.qvel())[0]  # held joints at their stand
             overlay = VideoOverlay((tuple(box),), walk.footsteps, walk.footstep_sides, sole,
                                    _captions("reference walk", walk.command, len(qpos), walk.dt))
             outputs.append(render_video(model, qpos, out / "demo.mp4", overlay=overlay))
@@ -163,7 +163,7 @@ def run_demo_pipeline(
                 n = min(len(trace.qpos), 600)
                 overlay = VideoOverlay((tuple(box),), trace.footsteps, trace.footstep_sides, sole,
                                        _captions("policy", trace.command, n, trace.dt))
-                outputs.append(render_video(model, trace.qpos[:n], out / "policy.mp4", overlay=overlay))
+                outputs.append(render_video(model, trace.physics_qpos()[:n], out / "policy.mp4", overlay=overlay))
                 videos.append("policy.mp4")
         except RuntimeError as err:
             log(f"video skipped: {err}")

@@ -1,4 +1,4 @@
-"""The working URDF of a robot: the user's URDF with the toolkit's names and the other joints merged.
+"""The working URDFs of a robot: the user's URDF with the toolkit's names, the other joints merged or held.
 
 Inside the toolkit every robot's parts have the same names, so that Pinocchio, placo and MuJoCo read any
 robot the way they read the built-in one (placo's ``HumanoidRobot`` needs a root link ``trunk`` and sole
@@ -15,8 +15,10 @@ the config's ...            becomes
 ``imu``                     ``imu``
 ==========================  ===========================================================================
 
-Joints that are not leg joints become fixed joints at their standing angle (``other_joints = "merge"``;
-their links' masses stay, fixed to their parents), or keep their type, renamed nowhere (``"hold"``).
+Joints that are not leg joints become fixed joints at their standing angle (their links' masses stay, fixed
+to their parents): always in the kinematic model Pinocchio and placo read, and in the physics model too
+with ``other_joints = "merge"``. With ``"hold"`` the physics model (``hold=True``) keeps them as they are,
+under their own names, for the scene's PD to hold (:mod:`biped.core.held_joints`).
 Other links or joints that already carry one of these names get the suffix ``_urdf``. The leg joints come
 first, in toolkit order (so MuJoCo's ``qpos[7:]`` starts with them). Mesh file names are
 made absolute (``package://`` ones found as :mod:`biped.core.urdf_packages` says), so the working URDF can
@@ -66,11 +68,12 @@ def _fold_angle(joint: ET.Element, angle: float) -> None:
             joint.remove(child)
 
 
-def working_urdf(cfg: RobotConfig) -> str:
-    """Return the working URDF text of ``cfg`` (see the module docstring).
+def working_urdf(cfg: RobotConfig, hold: bool = False) -> str:
+    """Return the working URDF text of ``cfg`` (see the module docstring): the other joints kept with ``hold``.
 
     Raises:
-        RobotConfigError: The URDF cannot be parsed, or the sole frame is not a link of a foot (one line).
+        RobotConfigError: The URDF cannot be parsed, the sole frame is not a link of a foot, or a held joint
+            has a leg joint's toolkit name (one line).
     """
     try:
         root = ET.parse(cfg.urdf).getroot()
@@ -101,6 +104,9 @@ def working_urdf(cfg: RobotConfig) -> str:
             link_names[name] = f"{name}_urdf"
     for name in joints:
         if name not in joint_names and name in taken_joints:
+            if hold and joints[name].get("type") in _MOVABLE:
+                raise RobotConfigError(f"{cfg.path}: held joint '{name}' has a leg joint's toolkit name; rename it "
+                                       "or merge it (other_joints = \"merge\")")
             joint_names[name] = f"{name}_urdf"
     for name, link in links.items():
         link.set("name", link_names.get(name, name))
@@ -113,7 +119,7 @@ def working_urdf(cfg: RobotConfig) -> str:
         for tag in ("parent", "child"):
             el = joint.find(tag)
             el.set("link", link_names.get(el.get("link"), el.get("link")))
-        if name not in leg_joints and joint.get("type") in _MOVABLE and cfg.other_joints == "merge":
+        if name not in leg_joints and joint.get("type") in _MOVABLE and not hold:
             _fold_angle(joint, cfg.stand.get(name, 0.0))
     for parent, sole, offset in extra:
         ET.SubElement(root, "link", name=sole)

@@ -21,9 +21,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from biped.core.held_joints import HeldJoints
 from biped.core.io import cache_dir, sha256_file, write_atomic
 from biped.core.robot import RobotSpec
-from biped.core.robot_config import RobotConfig, RobotConfigError, builtin_robots, load_robot
+from biped.core.robot_config import RobotConfig, RobotConfigError, load_robot
 from biped.core.robot_dimensions import RobotDimensions, measure_dimensions
 from biped.core.robot_envelope import CommandRange, read_command_range
 from biped.core.robot_model import RobotModelFacts, check_robot_model, spec_from_robot
@@ -53,9 +54,8 @@ def _canonical(cfg: RobotConfig, facts: RobotModelFacts) -> bool:
     """
     legs = all(joint == f"{side}_{role}" for side in _SIDES for role, joint in cfg.legs[side].items())
     feet = all(cfg.feet[side] == f"{side}_foot" and not any(cfg.sole_offset[side]) for side in _SIDES)
-    merged = cfg.other_joints == "hold" or not facts.other_joints
     names = legs and feet and cfg.trunk == "trunk" and cfg.imu in (None, "imu")
-    return names and merged and cfg.mjcf is not None
+    return names and not facts.other_joints and cfg.mjcf is not None
 
 
 def _renamed_spec(spec: RobotSpec) -> RobotSpec:
@@ -73,8 +73,12 @@ class Robot:
         facts: What :func:`~biped.core.robot_model.check_robot_model` read from the user's URDF.
         spec: Joints in toolkit order under the toolkit's names (``left_knee_pitch``).
         dims: The robot's size in the standing pose.
-        urdf: The working URDF (toolkit names): Pinocchio and placo read this.
+        urdf: The working URDF (toolkit names), every other joint fixed at the stand: the kinematic model
+            Pinocchio and placo read.
         content_hash: sha256 of the config and the model files it names.
+        scene_urdf: The physics model's working URDF: ``urdf`` itself unless joints are held, which it keeps.
+        held: The joints the physics holds by PD (:mod:`biped.core.held_joints`; empty unless
+            ``other_joints = "hold"``).
     """
 
     config: RobotConfig
@@ -83,6 +87,8 @@ class Robot:
     dims: RobotDimensions
     urdf: Path
     content_hash: str
+    scene_urdf: Path
+    held: HeldJoints
 
     @property
     def name(self) -> str:
@@ -141,18 +147,26 @@ def _load(path: Path) -> Robot:
     facts = check_robot_model(cfg)
     spec = _renamed_spec(spec_from_robot(cfg, facts))
     content_hash = _content_hash(cfg)
-    if _canonical(cfg, facts):
-        urdf = cfg.urdf
-    else:
-        urdf = robot_cache_dir() / f"{cfg.name}-{content_hash[:12]}" / "robot.urdf"
-        text = working_urdf(cfg)
-        if not urdf.is_file() or urdf.read_text() != text:
-            write_atomic(urdf, text)
+    folder = robot_cache_dir() / f"{cfg.name}-{content_hash[:12]}"
+    urdf = cfg.urdf if _canonical(cfg, facts) else _write_working(folder / "robot.urdf", working_urdf(cfg))
+    held = HeldJoints(spec.num_joints)
+    scene_urdf = urdf
+    if cfg.other_joints == "hold" and facts.other_joints:
+        held = HeldJoints(spec.num_joints, facts.other_joints,
+                          tuple(float(cfg.stand.get(name, 0.0)) for name in facts.other_joints))
+        scene_urdf = _write_working(folder / "scene.urdf", working_urdf(cfg, hold=True))
     try:
         dims = measure_dimensions(urdf, spec)
     except ValueError as err:
         raise RobotConfigError(f"{cfg.path}: {err}") from None
-    return Robot(cfg, facts, spec, dims, urdf, content_hash)
+    return Robot(cfg, facts, spec, dims, urdf, content_hash, scene_urdf, held)
+
+
+def _write_working(path: Path, text: str) -> Path:
+    """``path`` holding ``text``, written (atomically) only if it does not already."""
+    if not path.is_file() or path.read_text() != text:
+        write_atomic(path, text)
+    return path
 
 
 def get_robot(robot: str | Path | Robot | None = None) -> Robot:
@@ -174,17 +188,15 @@ def file_hashes(cfg: RobotConfig) -> dict[str, str]:
 
 
 def recorded_robot(name: object, config: object = None) -> str:
-    """What to load for a robot a run or dataset recorded: a built-in name as it is, else its recorded config.
+    """What to load for a robot a run or dataset recorded: its recorded config where it still is, else its name.
 
-    A robot given by path records its config's name (``odd``), which no lookup knows; its ``robot.toml``
-    (recorded beside it) finds it again. Falls back to ``name`` (a path, or an error naming it).
+    A robot given by path records its config's name (``odd``), which no lookup knows, and its ``robot.toml``,
+    which finds it again; the file comes first, since a robot given by path may carry a built-in robot's name.
+    Falls back to ``name`` (a built-in name, or an error naming it); the recorded hash then decides.
     """
-    text = str(name)
-    if text in builtin_robots():
-        return text
     if isinstance(config, str) and Path(config).is_file():
         return config
-    return text
+    return str(name)
 
 
 def _names_robot(recorded: object, robot: Robot) -> bool:

@@ -42,7 +42,7 @@ def raw_rollout_rate(task: OmniWalkTask, steps: int) -> float:
     sim = task.sim
     n, nstep = sim.num_envs, sim.substeps
     state = sim.get_state().copy()
-    ctrl = np.ascontiguousarray(np.repeat(task.q_target[:, None, :], nstep, axis=1))
+    ctrl = np.ascontiguousarray(np.repeat(task.robot.held.controls(task.q_target)[:, None, :], nstep, axis=1))
     out_state = np.zeros((n, nstep, sim.nstate))
     out_sensor = np.zeros((n, nstep, sim.nsensordata))
     datas = [mujoco.MjData(sim.model) for _ in range(sim.nthread)]

@@ -91,7 +91,7 @@ def pd_replay(
     fields, default_name = reference_fields(reference)
     robot_name = reference_robot(reference, robot)
     model = load_scene(robot=robot_name) if model_path is None else mujoco.MjModel.from_xml_path(str(model_path))
-    fall_height = get_robot(robot_name).dims.fall_height
+    fall_height, held = get_robot(robot_name).dims.fall_height, get_robot(robot_name).held
     if feedforward:
         try:
             torque_ff = np.asarray(fields("torque_ff"), dtype=np.float64)
@@ -100,7 +100,8 @@ def pd_replay(
         if torque_ff.shape != targets.shape or not np.all(np.isfinite(torque_ff)):
             raise ValueError(f"{default_name}: 'torque_ff' must be finite with shape {targets.shape}")
         # position actuators: force = kp (ctrl − q) − kv q̇; this ctrl gives kp (q_ref − q) + kv (q̇_ref − q̇) + τ_ff
-        kp, kv = model.actuator_gainprm[:, 0], -model.actuator_biasprm[:, 2]
+        legs = targets.shape[1]
+        kp, kv = model.actuator_gainprm[:legs, 0], -model.actuator_biasprm[:legs, 2]
         targets = targets + (torque_ff + kv * qvel_ref[:, 6:]) / kp
     try:
         substeps = substeps_per_policy_step(dt, model.opt.timestep)
@@ -108,9 +109,9 @@ def pd_replay(
         raise ValueError(f"{model_path or robot_name}: {err}") from None
     cop = ContactZmp(model, contact_threshold)
     data = cop.data
-    data.qpos[:] = qpos_ref[0]
-    data.qvel[:] = qvel_ref[0]
-    data.ctrl[:] = targets[0]
+    data.qpos[:], data.qvel[:] = held.full(qpos_ref[0], qvel_ref[0])  # held joints at their stand
+    controls = held.controls(targets)
+    data.ctrl[:] = controls[0]
     n_ref = len(qpos_ref)
     n_total = n_ref + int(round(hold_s / dt))
     ref_idx = np.minimum(np.arange(n_total + 1), n_ref - 1)
@@ -118,7 +119,7 @@ def pd_replay(
     fell = False
     for k in range(n_total + 1):
         if k > 0:
-            data.ctrl[:] = targets[ref_idx[k - 1]]
+            data.ctrl[:] = controls[ref_idx[k - 1]]
             for _ in range(substeps):
                 mujoco.mj_step(model, data)
         mujoco.mj_forward(model, data)  # contacts and forces at the recorded state
@@ -138,8 +139,8 @@ def pd_replay(
         name=name or f"{default_name} (PD{' + feed-forward' if feedforward else ''} tracking)",
         kind="pd_tracking",
         dt=dt,
-        qpos=np.array(qpos),
-        qvel=np.array(qvel),
+        qpos=np.array(qpos)[:, held.leg_positions],
+        qvel=np.array(qvel)[:, held.leg_velocities],
         command=fields("command").astype(np.float64)[idx],
         gait_time=fields("phase").astype(np.float64)[idx],
         contact=force_arr > contact_threshold,
@@ -148,7 +149,8 @@ def pd_replay(
         fall_times=[(count - 1) * dt] if fell else [],
         p_world_cop=np.array(p_cop),
         foot_force=force_arr,
-        qacc=np.array(qacc),
+        qacc=np.array(qacc)[:, held.leg_velocities],
+        q_held=np.array(qpos)[:, held.leg_positions.stop :] if len(held) else None,
         zmp_planned=fields("zmp_planned").astype(np.float64)[idx],
         footsteps=fields("footsteps").astype(np.float64),
         footstep_sides=fields("footstep_sides").astype(np.int64),

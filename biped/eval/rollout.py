@@ -189,8 +189,9 @@ def rollout_scenario(
             if own_contacts:
                 rec["cop"][k], rec["force"][k], rec["qacc"][k] = engine_contacts(
                     task.sim, task.readout.force_cols, threshold, rec["ground"][k])
+            controls = task.robot.held.controls(task.q_target)
             for i in range(len(cops)):
-                rec["cop"][k, i], rec["force"][k, i] = cops[i](task.sim.qpos[i], task.sim.qvel[i], task.q_target[i],
+                rec["cop"][k, i], rec["force"][k, i] = cops[i](task.sim.qpos[i], task.sim.qvel[i], controls[i],
                                                                rec["ground"][k, i])
                 rec["qacc"][k, i] = cops[i].data.qacc
 
@@ -207,14 +208,16 @@ def rollout_scenario(
             nxt = scenario.commands(ids, round_index, task.episode_step, task.state.p_world_trunk, task.state.yaw)
             task.set_commands(ids, nxt)
         traces = []
+        held = task.robot.held
+        legs_q, legs_v = held.leg_positions, held.leg_velocities  # the kinematic model's coordinates
         for i in range(n):
             traces.append(
                 Trace(
                     name=f"{scenario.name} env {i}",
                     kind="policy",
                     dt=CONTROL_DT,
-                    qpos=rec["qpos"][:, i].copy(),
-                    qvel=rec["qvel"][:, i].copy(),
+                    qpos=rec["qpos"][:, i, legs_q].copy(),
+                    qvel=rec["qvel"][:, i, legs_v].copy(),
                     command=rec["command"][:, i].copy(),
                     gait_time=rec["gait_time"][:, i].copy(),
                     contact=rec["force"][:, i] > threshold,
@@ -224,7 +227,7 @@ def rollout_scenario(
                     p_world_cop=rec["cop"][:, i].copy(),
                     foot_force=rec["force"][:, i].copy(),
                     sole_ground_z=rec["ground"][:, i].copy(),
-                    qacc=rec["qacc"][:, i].copy(),
+                    qacc=rec["qacc"][:, i, legs_v].copy(),
                     targets=rec["targets"][:, i].copy(),
                     target_sides=rec["target_sides"][:, i].copy(),
                     footsteps=scenario.footsteps,
@@ -234,6 +237,7 @@ def rollout_scenario(
                     pushes=int(task.pushes.started[i]),
                     torque=rec["torque"][:, i].copy(),
                     q_target=rec["q_target"][:, i].copy(),
+                    q_held=rec["qpos"][:, i, legs_q.stop :].copy() if len(held) else None,
                     robot=cfg.robot,
                 )
             )

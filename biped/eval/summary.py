@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from biped.core.robots import get_robot
 from biped.eval.analysis import TraceAnalysis
 
 #: Format tag of ``metrics.json``.
@@ -165,6 +166,8 @@ def summarize(analyses: Sequence[TraceAnalysis], episodes: int | None = None) ->
     falls = sum(t.falls for t in traces)
     sway = _sway(analyses)
     steps = [int(v.sum()) for v in valid]
+    held = [np.abs(t.q_held[v] - get_robot(t.robot).held.angles).ravel() for t, v in zip(traces, valid, strict=True)
+            if t.q_held is not None]
     metrics: dict[str, Any] = {
         "schema": SCHEMA,
         "falls": int(falls),
@@ -196,6 +199,8 @@ def summarize(analyses: Sequence[TraceAnalysis], episodes: int | None = None) ->
         **sway,
         "com_z_mean": _nan_stat(com[:, 2], "mean"),
         "com_z_std": float(np.std(com[:, 2])) if len(com) else math.nan,
+        # the kinematic quantities take the held joints at their stand: how far from it the physics let them go
+        "held_joint_deviation_max": _nan_stat(np.concatenate(held), "p", 100.0) if held else math.nan,
         "zmp": {
             "contact": contact,
             "centroidal": centroidal,

@@ -53,6 +53,8 @@ class Trace:
         pushes: Pushes the robot received (``biped.task.pushes``).
         torque: ``(T, J)`` actuator torque averaged over the step that ended at the sample [N·m], or None.
         q_target: ``(T, J)`` the PD targets after the sample's step [rad], or None.
+        q_held: ``(T, H)`` the held joints' angles [rad] (:mod:`biped.core.held_joints`; ``qpos`` and ``qvel``
+            are the legs' alone), or None: none held. The kinematic quantities treat them as at their stand.
         robot: The robot it is of (``biped.core.robots``).
     """
 
@@ -82,6 +84,7 @@ class Trace:
     pushes: int = 0
     torque: np.ndarray | None = None
     q_target: np.ndarray | None = None
+    q_held: np.ndarray | None = None
     robot: str = BUILTIN_ROBOT
 
     def __len__(self) -> int:
@@ -91,6 +94,10 @@ class Trace:
     def ground_z(self) -> np.ndarray:
         """``(T, 2)`` ground height under each sole [m] (zeros on flat ground)."""
         return np.zeros((len(self.qpos), 2)) if self.sole_ground_z is None else self.sole_ground_z
+
+    def physics_qpos(self) -> np.ndarray:
+        """``(T, nq)`` positions of the physics model: ``qpos`` then the held joints' angles (what renders it)."""
+        return self.qpos if self.q_held is None else np.concatenate([self.qpos, self.q_held], axis=1)
 
     @property
     def t(self) -> np.ndarray:

@@ -83,8 +83,8 @@ def scene_spec(robot: Robot) -> mujoco.MjSpec:
     cfg, spec = robot.config, robot.spec
     # MuJoCo's URDF extension, read while parsing: keep the visual shapes (meshes), every link as a body (the
     # sole and IMU frames carry sites) and the mesh paths as written (relative to the URDF's folder)
-    extension = _MUJOCO_EXTENSION.format(meshdir=robot.urdf.parent)
-    text = re.sub(r"(<robot\b[^>]*>)", r"\1" + extension, robot.urdf.read_text(), count=1)
+    extension = _MUJOCO_EXTENSION.format(meshdir=robot.scene_urdf.parent)
+    text = re.sub(r"(<robot\b[^>]*>)", r"\1" + extension, robot.scene_urdf.read_text(), count=1)
     try:
         ms = mujoco.MjSpec.from_string(text)
     except ValueError as err:

@@ -48,12 +48,20 @@ def non_foot_bodies(model: mujoco.MjModel) -> tuple[str, ...]:
 
 
 def _check_joint_order(robot: Robot, model: mujoco.MjModel) -> None:
-    """Refuse a scene whose ``qpos[7:7 + n]`` are not the leg joints in toolkit order (every layer reads them so)."""
-    for i, name in enumerate(robot.spec.joint_names):
+    """Refuse a scene whose ``qpos[7:]`` is not the leg joints in toolkit order, then the held ones, and no other.
+
+    Every layer reads the legs' state as a prefix of the physics state (:mod:`biped.core.held_joints`).
+    """
+    names = (*robot.spec.joint_names, *robot.held.names)
+    for i, name in enumerate(names):
         jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
-        if jid < 0 or model.jnt_qposadr[jid] != 7 + i:
+        if jid < 0 or model.jnt_qposadr[jid] != 7 + i or model.jnt_dofadr[jid] != 6 + i:
             raise ValueError(f"{robot.name}: the scene's joint {i} is not '{name}' (qpos[7:] must hold the leg "
-                             "joints in toolkit order)")
+                             "joints in toolkit order, then the held ones)")
+    n = len(names)
+    if (model.nq, model.nv, model.nu) != (7 + n, 6 + n, n):
+        raise ValueError(f"{robot.name}: the scene has {model.nq} positions, {model.nv} velocities and {model.nu} "
+                         f"actuators for {robot.spec.num_joints} leg joints and {len(robot.held)} held ones")
 
 
 def load_scene(spec: RobotSpec | None = None, drop_sensors: tuple[str, ...] = (),

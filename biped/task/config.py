@@ -169,10 +169,7 @@ class TaskConfig:
         if self.critic_observation not in CRITIC_OBSERVATIONS:
             raise ValueError(f"TaskConfig.critic_observation must be one of {CRITIC_OBSERVATIONS}, "
                              f"got {self.critic_observation!r}")
-        # a one-line RobotConfigError if it is not a usable robot
-        if get_robot(self.robot).config.other_joints != "merge":
-            raise ValueError(f"TaskConfig.robot {self.robot!r}: the task needs other_joints = \"merge\" (joints held "
-                             "by PD are for `biped model` only; docs/robots.md)")
+        get_robot(self.robot)  # a one-line RobotConfigError if it is not a usable robot
         unknown = set(self.reward_scales) - set(REWARDS)
         if unknown:
             raise ValueError(f"TaskConfig.reward_scales: unknown term(s) {sorted(unknown)}; known: {tuple(REWARDS)}")

@@ -70,11 +70,14 @@ def compute_state(
 ) -> TaskState:
     """The :class:`TaskState` of ``N`` robots from MuJoCo ``qpos`` ``(N, 7 + J)``, ``qvel`` ``(N, 6 + J)``, task arrays.
 
+    Held joints' columns after the legs' (``(N, 7 + J + H)``, :mod:`biped.core.held_joints`) are left out.
+
     ``p_path_sole``: the left sole centre in the path frame at the standing pose (x, y) [m] (the robot's).
     ``ground_z``: ``(N,)`` ground height under each trunk [m] (None: flat ground at 0).
     Every array is a copy or a view of one: the state stays valid after the simulator and the task move on.
     """
-    qpos, qvel = np.array(qpos), np.array(qvel)  # one copy each; the fields below are views of them
+    legs = q_target.shape[1]
+    qpos, qvel = np.array(qpos[:, : 7 + legs]), np.array(qvel[:, : 6 + legs])  # the fields below are views of them
     quat = qpos[:, 3:7]
     R = Rotation.from_quat(quat, scalar_first=True).as_matrix()
     footsteps, sides, path = footstep_targets(p_world_ref, yaw_ref, command, gait_time, gait, p_path_sole)

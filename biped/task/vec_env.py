@@ -96,7 +96,8 @@ class TaskEnv:
             init = self.task.default_initial_states(len(env_ids))
         if "perturbation" in request:
             scale = np.asarray(request["perturbation"], dtype=np.float64)
-            init.qpos[:, 7:] += self.task.rng.standard_normal(init.qpos[:, 7:].shape) * scale[:, None]
+            legs = slice(7, 7 + self.task.action_dim)  # the held joints keep their stand
+            init.qpos[:, legs] += self.task.rng.standard_normal(init.qpos[:, legs].shape) * scale[:, None]
             self._perturbation[env_ids] = scale
         if "level" in request:
             # a level sets the commands of standing starts only: a reference start keeps its walk's command,

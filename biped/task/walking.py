@@ -103,7 +103,7 @@ class OmniWalkTask:
         self.terrain.apply(models)
         self.pushes = Pushes(dr, cfg.num_envs, substeps, base.opt.timestep)
         self.sim = make_sim(cfg.engine, models, cfg.num_envs, substeps, cfg.nthread,
-                            base.body("trunk").id if self.pushes.enabled else None, robot.urdf)
+                            base.body("trunk").id if self.pushes.enabled else None, robot.scene_urdf)
         self.sensing = Sensing(cfg.observation, cfg.velocity_estimate_tau, cfg.velocity_estimate_noise, dr,
                                cfg.num_envs, CONTROL_DT, self.rng)
         #: the actor's past reports, stacked after its current one (``biped.task.history``)
@@ -232,7 +232,7 @@ class OmniWalkTask:
         """Reference states, their equivalent commands and gait phases (``reference.dataset``)."""
         if self.dataset is None:
             raise ValueError("dataset_initial_states: this task has no reference dataset")
-        qpos, qvel = self.dataset.state(traj_idx, time_idx)
+        qpos, qvel = self.robot.held.full(*self.dataset.state(traj_idx, time_idx))  # held joints at their stand
         return InitialStates(qpos=qpos, qvel=qvel, command=self.dataset.command(traj_idx, time_idx),
                              gait_time=self.dataset.phase(traj_idx, time_idx),
                              from_reference=np.ones(len(np.atleast_1d(traj_idx)), dtype=bool))
@@ -240,12 +240,13 @@ class OmniWalkTask:
     def stand_initial_states(self, n: int, rng: np.random.Generator | None = None) -> InitialStates:
         """Stand keyframe with small joint and velocity noise, double support, sampled commands (from ``rng``)."""
         rng = self.rng if rng is None else rng
-        qpos = np.zeros((n, self.sim.nq))
+        qpos = np.zeros((n, 7 + self.action_dim))
         qpos[:, 2] = self.robot.dims.stand_trunk_height
         qpos[:, 3] = 1.0
         noise = self.cfg.reset_joint_noise
         qpos[:, 7:] = self.spec.nominal_q() + rng.uniform(-noise, noise, size=(n, self.action_dim))
-        qvel = rng.uniform(-1.0, 1.0, size=(n, self.sim.nv)) * self.cfg.reset_velocity_noise
+        qvel = rng.uniform(-1.0, 1.0, size=(n, 6 + self.action_dim)) * self.cfg.reset_velocity_noise
+        qpos, qvel = self.robot.held.full(qpos, qvel)  # held joints at their stand, still
         return InitialStates(qpos=qpos, qvel=qvel, command=self.sample_commands(n, rng), gait_time=np.zeros(n))
 
     def reset(self, env_ids: np.ndarray | None = None, initial_states: InitialStates | None = None) -> np.ndarray:
@@ -272,14 +273,19 @@ class OmniWalkTask:
             self._obs[ids] = self._observe(sub, ids, reset=True)
 
     def _apply_reset(self, ids: np.ndarray, init: InitialStates) -> None:
-        n = len(ids)
-        for name, arr, width in (("qpos", init.qpos, self.sim.nq), ("qvel", init.qvel, self.sim.nv),
-                                 ("command", init.command, 3)):
-            if np.shape(arr) != (n, width):
-                raise ValueError(f"reset: initial_states.{name} must have shape {(n, width)}, got {np.shape(arr)}")
+        n, legs = len(ids), self.action_dim
+        shapes = (("qpos", init.qpos, (7 + legs, self.sim.nq)), ("qvel", init.qvel, (6 + legs, self.sim.nv)),
+                  ("command", init.command, (3,)))
+        for name, arr, widths in shapes:
+            if np.ndim(arr) != 2 or len(arr) != n or np.shape(arr)[1] not in widths:
+                shape = " or ".join(str((n, w)) for w in sorted(set(widths)))
+                raise ValueError(f"reset: initial_states.{name} must have shape {shape}, got {np.shape(arr)}")
             if not np.all(np.isfinite(arr)):
                 raise ValueError(f"reset: initial_states.{name} is not finite")
-        qpos = np.array(init.qpos, dtype=np.float64)
+        try:  # a start of the legs alone (a reference's): the held joints at their stand, still
+            qpos, qvel = self.robot.held.full(init.qpos, init.qvel)
+        except ValueError as err:
+            raise ValueError(f"reset: initial_states: {err}") from None
         qpos[:, 2] += self.terrain.height(qpos[:, :2], ids)  # the start's height is above the ground under it
         if init.lift_to_floor:
             # Joint noise, a flat sole on a slope or a tilted one across a square's edge can put part of a sole
@@ -287,9 +293,9 @@ class OmniWalkTask:
             sensors = self.sim.sensors_at(qpos, np.zeros((n, self.sim.nv)))
             face = self.readout.sole_face_points(sensors, START_SOLE_SPACING).reshape(n, -1, 3)
             qpos[:, 2] -= (face[..., 2] - self.terrain.height(face[..., :2], ids)).min(axis=1)
-        self.sim.set_qpos_qvel(ids, qpos, init.qvel)
+        self.sim.set_qpos_qvel(ids, qpos, qvel)
         self.terrain.follow(qpos[:, :2], ids, force=True)
-        q_target = qpos[:, 7:] if init.q_target is None else init.q_target
+        q_target = qpos[:, 7 : 7 + legs] if init.q_target is None else init.q_target
         self.q_target[ids] = np.clip(q_target, self._lower, self._upper)
         self._target_history[ids] = self.q_target[ids][:, None]
         self.last_action[ids] = 0.0
@@ -324,7 +330,7 @@ class OmniWalkTask:
         t0 = time.perf_counter()
         n = len(range(*rows.indices(self.num_envs)))
         actions = self._check_actions(actions, n)
-        ctrl = self._apply_actions(actions, rows)
+        ctrl = self.robot.held.controls(self._apply_actions(actions, rows))
         force = self.pushes.forces(rows)
         t1 = time.perf_counter()
         if background:

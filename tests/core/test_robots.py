@@ -86,7 +86,7 @@ def test_scaled_multiplies_lengths_areas_and_speeds_by_hand():
     assert scaled(_Sizes(), get_robot().dims, lengths=("step",), areas=("area",), speeds=("speed",)) == _Sizes()
 
 
-def test_another_robots_run_or_model_files_are_refused_in_one_line():
+def test_another_robots_run_or_model_files_are_refused_in_one_line(tmp_path):
     kid = get_robot("kid_biped")
     check_same_robot("x", "kid_biped", kid.content_hash, kid)
     with pytest.raises(ValueError, match="made for robot 'mou_biped', not 'kid_biped'") as err:
@@ -105,3 +105,7 @@ def test_another_robots_run_or_model_files_are_refused_in_one_line():
     assert recorded_robot("kid_biped", "/nowhere/robot.toml") == "kid_biped"
     assert recorded_robot("odd", str(kid.config.path)) == str(kid.config.path)  # a robot given by path
     assert recorded_robot("odd", "/nowhere/robot.toml") == "odd"
+    # a robot given by path under a built-in robot's name is found by its file, not by the name
+    copy = tmp_path / "robot.toml"
+    copy.write_text(kid.config.path.read_text().replace('urdf = "robot.urdf"', f'urdf = "{kid.config.urdf}"'))
+    assert recorded_robot("kid_biped", str(copy)) == str(copy)
