@@ -16,6 +16,19 @@ def _hermetic_cache(tmp_path_factory):
     mp.undo()
 
 
+#: What one test worker may take at its peak [bytes]: the whole suite in one process peaked at 3.4 GiB
+#: (``VmHWM``, 2-core AMD EPYC), with a margin.
+WORKER_BYTES = 4 * 1024**3
+
+
+def pytest_xdist_auto_num_workers(config):
+    """``pytest -n auto``: a worker per core this process may use, no more than the memory available holds."""
+    from biped.core.cores import usable_cores
+    from biped.core.memory import available_memory
+
+    return max(1, min(usable_cores(), available_memory() // WORKER_BYTES))
+
+
 def pytest_configure(config):
     """Under ``pytest -n N`` (pytest-xdist), worker ``k`` runs on core ``k mod cores`` alone, with its children.
 

@@ -1,9 +1,10 @@
 """Signals, for ``biped train``: kill -9, SIGTERM and SIGINT at random points, then ``--resume``.
 
-Each interrupted run (a child process), once resumed (here, in the test's process), must end bit-identical to an uninterrupted one: every tensor and array
-of its final checkpoint, every row of ``metrics.csv`` and every TensorBoard scalar (timings aside), and the
-exported policy. The interruption point is drawn at random (seeded per case) among the run's checkpoints,
-plus a random delay, so it lands anywhere: mid-rollout, mid-update, mid-write.
+Each interrupted run (a child process), once resumed (here, in the test's process), must end bit-identical
+to an uninterrupted one (here too): every tensor and array of its final checkpoint, every row of
+``metrics.csv`` and every TensorBoard scalar (timings aside), and the exported policy. The interruption
+point is drawn at random (seeded per case) among the run's checkpoints, plus a random delay, so it lands
+anywhere: mid-rollout, mid-update, mid-write.
 """
 
 from __future__ import annotations
