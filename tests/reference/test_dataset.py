@@ -165,6 +165,10 @@ def test_another_robots_dataset_is_refused(generated, tmp_path):
     meta["robot"] = "kid_biped"  # the kid's name on the built-in robot's 10-joint arrays
     meta["robot_hash"] = None
     (d / "reference.json").write_text(json.dumps(meta))
+    with pytest.raises(DatasetError, match="made for robot 'kid_biped', not 'mou_biped'"):  # its recorded config's
+        load_dataset(d)
+    meta.pop("robot_config")  # the name alone: the kid's arrays are checked
+    (d / "reference.json").write_text(json.dumps(meta))
     with pytest.raises(DatasetError, match=r"array 'q' has shape \(\d+, 10\), expected \(\d+, 12\)"):
         load_dataset(d)
 
