@@ -133,12 +133,14 @@ def scene_spec(robot: Robot) -> mujoco.MjSpec:
                         gainprm=[j.kp] + [0] * 9, biasprm=[0, -j.kp, -j.kd] + [0] * 7,
                         ctrlrange=[j.lower, j.upper], ctrllimited=1, forcerange=[-j.peak_torque, j.peak_torque],
                         forcelimited=1)
-    if cfg.other_joints == "hold":
+    if cfg.other_joints == "hold":  # a servo at the hip pitch's gains, within the joint's URDF effort
         kp, kd = cfg.kp["hip_pitch"], cfg.kd["hip_pitch"]
-        for name in robot.facts.other_joints:
+        for name in robot.held.names:
+            effort = float(np.abs(ms.joint(name).actfrcrange).max())
             ms.add_actuator(name=f"hold_{name}", target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT,
                             gaintype=mujoco.mjtGain.mjGAIN_FIXED, biastype=mujoco.mjtBias.mjBIAS_AFFINE,
-                            gainprm=[kp] + [0] * 9, biasprm=[0, -kp, -kd] + [0] * 7)
+                            gainprm=[kp] + [0] * 9, biasprm=[0, -kp, -kd] + [0] * 7,
+                            forcerange=[-effort, effort], forcelimited=int(effort > 0))
     kinds = mujoco.mjtSensor
     sensors = [("imu_quat", kinds.mjSENS_FRAMEQUAT, "imu"), ("imu_gyro", kinds.mjSENS_GYRO, "imu"),
                ("imu_vel", kinds.mjSENS_VELOCIMETER, "imu"), ("imu_acc", kinds.mjSENS_ACCELEROMETER, "imu")]

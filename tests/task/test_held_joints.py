@@ -53,6 +53,7 @@ def test_the_kinematic_model_fixes_the_arm_and_the_physics_model_keeps_it(robots
     scene = load_scene(robot=held)
     assert (scene.nq, scene.nv, scene.nu) == (20, 19, 13)
     assert scene.joint("arm_pitch").qposadr[0] == 19 and scene.actuator(12).name == "hold_arm_pitch"
+    np.testing.assert_array_equal(scene.actuator(12).forcerange, [-5.0, 5.0])  # the arm's URDF effort
     assert load_scene(robot=merged).nq == 19
 
 
@@ -143,3 +144,6 @@ def test_model_reference_train_analyze_stress_and_play_take_held_joints(held_kid
                  "--out", str(tmp_path / "stress"), "--no-figures", "--json"]) == 0
     capsys.readouterr()
     assert main(["play", "--policy", str(run), *robot, "--video", str(tmp_path / "held.mp4"), "--steps", "5"]) == 0
+    pytest.importorskip("pybullet")  # the second engine holds them with the same servos
+    assert main(["stress", "--policy", str(run), "--engine", "pybullet", "--conditions", "push_100", "--episodes",
+                 "1", "--steps", "20", "--out", str(tmp_path / "bullet"), "--no-figures", "--json"]) == 0

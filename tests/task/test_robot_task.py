@@ -54,9 +54,8 @@ def test_kid_stands_on_zero_actions(kid_task):
 
 
 def test_robots_the_task_cannot_use_are_named(tmp_path):
-    with pytest.raises(ValueError, match="other_joints = \"merge\"") as err:
-        default_config(robot=str(write_robot(tmp_path)))  # the odd robot holds its arm by PD
-    assert "\n" not in str(err.value)
+    odd = default_config(robot=str(write_robot(tmp_path)), num_envs=1, nthread=1, reference_dataset=None)
+    assert OmniWalkTask(odd).robot.held.names == ("arm_pitch",)  # it holds its arm by PD: the task takes it
     with pytest.raises(ValueError, match="no robot config"):
         default_config(robot="no_such_robot")
     with pytest.raises(ValueError, match="the spec's joints"):
