@@ -17,9 +17,11 @@ def register_envs() -> None:
     """
     import gymnasium
 
-    if ENV_ID not in gymnasium.registry:
+    from biped.core.robot_config import BUILTIN_ROBOT
+
+    if ENV_ID not in gymnasium.registry:  # the edge: an env made by id walks the built-in robot unless told
         gymnasium.register(id=ENV_ID, entry_point="biped.task.env:BipedEnv",
-                           vector_entry_point="biped.task.env:BipedVectorEnv")
+                           vector_entry_point="biped.task.env:BipedVectorEnv", kwargs={"robot": BUILTIN_ROBOT})
 
 
 register_envs()

@@ -30,7 +30,7 @@ import numpy as np
 
 from biped.core.io import cache_dir, one_line, read_json, save_json, sha256_file, write_atomic
 from biped.core.kinematics import pinocchio_to_mujoco
-from biped.core.robots import BUILTIN_ROBOT, Robot, check_same_robot, get_robot, recorded_robot
+from biped.core.robots import BUILTIN_ROBOT, UNNAMED_ROBOT, Robot, check_same_robot, get_robot, recorded_robot
 from biped.core.validate import plain_name
 from reference.walk import WalkTrajectory, WalkValidation
 
@@ -87,12 +87,12 @@ class DatasetError(ValueError):
     """A dataset file is missing, corrupt, or of another version or robot (one line naming the file)."""
 
 
-def robot_hash(robot: Robot | str | None = None) -> str:
+def robot_hash(robot: Robot | str) -> str:
     """The robot's content hash (``biped.core.robots``: its config and model files), what a dataset records."""
     return get_robot(robot).content_hash
 
 
-def default_dataset_dir(robot: Robot | str | None = None) -> Path:
+def default_dataset_dir(robot: Robot | str) -> Path:
     """Default dataset dir: ``reference-v<N>-<robot>-<hash>`` in :func:`biped.core.io.cache_dir`.
 
     ``$BIPED_REFERENCE_DIR`` replaces it for the built-in robot.
@@ -153,7 +153,7 @@ class ReferenceDataset:
         self.arrays = arrays
         self.meta = meta
         self.path = path
-        self.robot = robot if robot is not None else recorded_robot(meta.get("robot", BUILTIN_ROBOT),
+        self.robot = robot if robot is not None else recorded_robot(meta.get("robot", UNNAMED_ROBOT),
                                                                     meta.get("robot_config"))
         self.offsets = arrays["offsets"]
         self.footstep_offsets = arrays["footstep_offsets"]
@@ -396,7 +396,7 @@ def load_dataset(path: str | Path, check_robot: bool = True, robot: Robot | str 
             f"{json_path}: dataset version {meta.get('version')!r}, this code reads {DATASET_VERSION}; "
             "regenerate it with `biped reference`"
         )
-    recorded = meta.get("robot", BUILTIN_ROBOT)
+    recorded = meta.get("robot", UNNAMED_ROBOT)
     try:
         loaded = get_robot(robot if robot is not None else recorded_robot(recorded, meta.get("robot_config")))
         if check_robot:

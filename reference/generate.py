@@ -20,7 +20,7 @@ from biped.core.io import jsonable, one_line
 from biped.core.memory import check_memory
 from biped.core.processes import die_with_parent
 from biped.core.progress import progress_bar
-from biped.core.robots import BUILTIN_ROBOT, file_hashes, get_robot
+from biped.core.robots import file_hashes, get_robot
 from reference.dataset import (
     DATASET_FORMAT,
     DATASET_VERSION,
@@ -169,7 +169,8 @@ def generate_dataset(
     min_zmp_inside: float = 0.0,
     progress: bool = True,
     workers: int | None = None,
-    robot: str = BUILTIN_ROBOT,
+    *,
+    robot: str,
 ) -> ReferenceDataset:
     """Plan, generate, validate and save reference walks to ``n_goals`` sampled goals.
 
@@ -292,7 +293,7 @@ def generate_dataset(
     return dataset
 
 
-def load_or_generate(path: str | Path | None = None, progress: bool = True, robot: str = BUILTIN_ROBOT,
+def load_or_generate(path: str | Path | None = None, progress: bool = True, *, robot: str,
                      **kwargs: object) -> ReferenceDataset:
     """Load ``robot``'s dataset at ``path`` (default :func:`default_dataset_dir`), generating it first if absent.
 

@@ -85,6 +85,13 @@ def add_robot_argument(parser: argparse.ArgumentParser, what: str = "the robot")
                              "docs/robots.md)")
 
 
+def robot_or_builtin(robot: str | None) -> str:
+    """The robot a command was given, else the built-in robot: the one place a command picks a robot itself."""
+    from biped.core.robot_config import BUILTIN_ROBOT
+
+    return BUILTIN_ROBOT if robot is None else robot
+
+
 def robot_arg(text: str) -> str:
     """``argparse`` type of ``--robot``: the name, or the config's resolved path (a bad robot is one line)."""
     from biped.core.robot_config import RobotConfigError, builtin_robots, load_robot
@@ -107,7 +114,7 @@ def policy_or_shipped(policy: str | None, robot: str | None) -> str:
 
     if policy is not None:
         return policy
-    name = get_robot(robot).name
+    name = get_robot(robot_or_builtin(robot)).name
     folder = SHIPPED_POLICIES.get(name)
     if folder is None or not (folder / "policy.onnx").is_file():
         raise ValueError(f"robot {name!r} has no shipped policy; pass --policy (a run or policy folder)")

@@ -19,10 +19,9 @@ from typing import Any
 
 import numpy as np
 
-from biped.apps.args import add_robot_argument, number_arg
+from biped.apps.args import add_robot_argument, number_arg, robot_or_builtin
 from biped.core.constants import DEFAULT_POLICY, SHIPPED_POLICIES
 from biped.core.io import json_text, save_json, write_atomic
-from biped.core.robots import BUILTIN_ROBOT
 from biped.core.validate import AT_LEAST_ONE
 
 __all__ = ["add_arguments", "run", "run_demo_pipeline"]
@@ -45,7 +44,8 @@ def run_demo_pipeline(
     video: bool = True,
     policy_steps: int = 600,
     log: Any = print,
-    robot: str = BUILTIN_ROBOT,
+    *,
+    robot: str,
 ) -> dict[str, Any]:
     """Run the demo (see the module docstring) and return what ``metrics.json`` holds.
 
@@ -277,7 +277,7 @@ def run(args: argparse.Namespace) -> int:
     """Run ``biped demo``; raises ``ValueError`` with a one-line message on bad arguments (exit 2)."""
     from biped.core.robots import get_robot
 
-    robot = args.robot or BUILTIN_ROBOT
+    robot = robot_or_builtin(args.robot)
     if args.policy is not None:
         policy = Path(args.policy)
         onnx = policy / "policy.onnx" if policy.is_dir() else policy

@@ -6,7 +6,7 @@ import argparse
 import math
 from dataclasses import asdict
 
-from biped.apps.args import number_arg, robot_arg
+from biped.apps.args import number_arg, robot_arg, robot_or_builtin
 from biped.core.io import json_text
 from biped.core.validate import Bound
 from biped.model.mou_biped import LEG_JOINT_KINDS, PAPER_KD, PAPER_KP, design_spec
@@ -31,7 +31,7 @@ def run_robot(args: argparse.Namespace) -> int:
     from biped.model.from_urdf import stand_test as stand_from_urdf
     from biped.model.stand_gains import SUGGESTED_MARGIN, stand_stiffness
 
-    robot = get_robot(args.robot)
+    robot = get_robot(robot_or_builtin(args.robot))
     cfg, facts, spec, dims = robot.config, robot.facts, robot.spec, robot.dims
     model = build_scene(robot)
     check = check_scene(robot, model)

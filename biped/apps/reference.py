@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from biped.apps.args import add_robot_argument, number_arg
+from biped.apps.args import add_robot_argument, number_arg, robot_or_builtin
 from biped.core.io import json_text, save_json
 from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE, UNIT
 
@@ -75,7 +75,6 @@ def run(args: argparse.Namespace) -> int:
     Errors (``DatasetError`` and other ``ValueError``s) propagate: the ``biped`` CLI prints them as one
     line on stderr with exit code 2, like every other subcommand.
     """
-    from biped.core.robots import BUILTIN_ROBOT
     from reference.generate import generate_dataset
     from reference.walk.config import walk_config
 
@@ -85,7 +84,7 @@ def run(args: argparse.Namespace) -> int:
         return _audit(args)
     if getattr(args, "envelope", False):
         return _envelope(args)
-    robot = getattr(args, "robot", None) or BUILTIN_ROBOT
+    robot = robot_or_builtin(getattr(args, "robot", None))
     ds = generate_dataset(
         n_goals=args.goals,
         seed=args.seed,
@@ -142,11 +141,10 @@ def run(args: argparse.Namespace) -> int:
 
 def _compare(args: argparse.Namespace) -> int:
     """``biped reference --compare N``: the two optimizers side by side (``biped.eval.reference_compare``)."""
-    from biped.core.robots import BUILTIN_ROBOT
     from biped.eval.reference_compare import compare_optimizers
     from reference.walk.config import OPTIMIZERS
 
-    result = compare_optimizers(args.compare, args.seed, getattr(args, "robot", None) or BUILTIN_ROBOT)
+    result = compare_optimizers(args.compare, args.seed, robot=robot_or_builtin(getattr(args, "robot", None)))
     out = Path(args.out) if args.out is not None else Path("runs/reference-compare")
     path = save_json(out / "compare.json", result, indent=1)
     if getattr(args, "json", False):
@@ -180,11 +178,11 @@ def _compare(args: argparse.Namespace) -> int:
 
 def _envelope(args: argparse.Namespace) -> int:
     """``biped reference --envelope``: each direction's largest speed and the command box, from the task's range."""
-    from biped.core.robots import BUILTIN_ROBOT, get_robot
+    from biped.core.robots import get_robot
     from biped.task.config import command_box
     from reference.envelope import measure_envelope
 
-    robot = getattr(args, "robot", None) or BUILTIN_ROBOT  # a name or a path, as given: both load it
+    robot = robot_or_builtin(getattr(args, "robot", None))  # a name or a path, as given: both load it
     result = measure_envelope(robot, command_box(robot))
     out = Path(args.out) if args.out is not None else Path("runs/envelope") / get_robot(robot).name
     path = save_json(out / "envelope.json", result, indent=1)

@@ -198,11 +198,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Ship a run's policy and list what was written."""
-    from biped.core.robots import BUILTIN_ROBOT, check_same_robot, get_robot
+    from biped.core.robots import UNNAMED_ROBOT, check_same_robot, get_robot
 
     config_path = Path(args.run) / "config.json"
     config = read_json(config_path) if config_path.is_file() else {}
-    name = config.get("task", {}).get("robot", BUILTIN_ROBOT) if isinstance(config, dict) else BUILTIN_ROBOT
+    name = config.get("task", {}).get("robot", UNNAMED_ROBOT) if isinstance(config, dict) else UNNAMED_ROBOT
     recorded = config.get("robot", {}) if isinstance(config, dict) else {}
     robot = get_robot(args.robot if args.robot is not None else name)
     check_same_robot(f"run {args.run}", name, recorded.get("hash") if isinstance(recorded, dict) else None, robot)

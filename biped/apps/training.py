@@ -16,7 +16,7 @@ from typing import Any, ClassVar
 
 from biped.core.io import read_json, save_json, sha256_file
 from biped.core.memory import check_memory
-from biped.core.robots import BUILTIN_ROBOT, check_same_robot, file_hashes, get_robot
+from biped.core.robots import UNNAMED_ROBOT, check_same_robot, file_hashes, get_robot
 from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE, POSITIVE, Bound, check_fields, check_values
 from biped.eval.machine import record_machine
 from biped.task.config import TaskConfig, config_from_dict, config_to_dict
@@ -286,7 +286,7 @@ def _check_init_robot(init_from: str, robot: Any) -> None:  # noqa: ANN401 - a b
             config = read_json(candidate)
             if isinstance(config, dict) and isinstance(config.get("task"), dict):
                 recorded = config.get("robot") if isinstance(config.get("robot"), dict) else {}
-                check_same_robot(f"--init-from {init_from}", config["task"].get("robot", BUILTIN_ROBOT),
+                check_same_robot(f"--init-from {init_from}", config["task"].get("robot", UNNAMED_ROBOT),
                                  recorded.get("hash"), robot, recorded.get("files"))
             return
 

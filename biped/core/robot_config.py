@@ -48,6 +48,12 @@ __all__ = [
     "load_robot",
 ]
 
+#: The robot every command uses when it is given none: the paper's (``models/mou_biped``).
+BUILTIN_ROBOT = "mou_biped"
+#: The robot of a task config, run, dataset or policy that names none (the format's rule: files written before
+#: they named their robot are all the built-in robot's). What reads a config or a file uses this; no function
+#: falls back to a robot when its caller names none.
+UNNAMED_ROBOT = BUILTIN_ROBOT
 #: The leg roles (the usual order, trunk to foot; a robot's own order is its chain's); every leg has the first five.
 LEG_ROLES = ("hip_yaw", "hip_roll", "hip_pitch", "knee_pitch", "ankle_pitch", "ankle_roll")
 #: What happens to joints that are not leg joints: held at the standing pose by PD, or merged into the trunk.

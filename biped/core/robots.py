@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING
 from biped.core.held_joints import HeldJoints
 from biped.core.io import cache_dir, sha256_file, write_atomic
 from biped.core.robot import RobotSpec
-from biped.core.robot_config import RobotConfig, RobotConfigError, load_robot
+from biped.core.robot_config import BUILTIN_ROBOT, UNNAMED_ROBOT, RobotConfig, RobotConfigError, load_robot
 from biped.core.robot_dimensions import RobotDimensions, measure_dimensions
 from biped.core.robot_envelope import CommandRange, read_command_range
 from biped.core.robot_model import RobotModelFacts, check_robot_model, spec_from_robot
@@ -33,11 +33,10 @@ from biped.core.robot_urdf import foot_link_name, working_urdf
 if TYPE_CHECKING:
     from biped.core.kinematics import RobotKinematics
 
-__all__ = ["BUILTIN_ROBOT", "Robot", "check_same_robot", "file_hashes", "get_robot", "recorded_robot",
+__all__ = ["BUILTIN_ROBOT", "UNNAMED_ROBOT", "Robot", "check_same_robot", "file_hashes", "get_robot", "recorded_robot",
            "robot_cache_dir"]
 
 #: The robot every command uses unless told otherwise.
-BUILTIN_ROBOT = "mou_biped"
 _SIDES = ("left", "right")
 
 
@@ -169,15 +168,15 @@ def _write_working(path: Path, text: str) -> Path:
     return path
 
 
-def get_robot(robot: str | Path | Robot | None = None) -> Robot:
-    """The robot named by a built-in name, a ``robot.toml`` or its folder (None: :data:`BUILTIN_ROBOT`).
+def get_robot(robot: str | Path | Robot) -> Robot:
+    """The robot named by a built-in name, a ``robot.toml`` or its folder (or the robot itself).
 
     Loaded once per process. Raises:
         RobotConfigError: The config or its model is unusable (one line naming the file).
     """
     if isinstance(robot, Robot):
         return robot
-    cfg = load_robot(BUILTIN_ROBOT if robot is None else robot)
+    cfg = load_robot(robot)
     return _load(cfg.path)
 
 

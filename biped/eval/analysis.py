@@ -18,7 +18,7 @@ from biped.core.constants import GRAVITY
 from biped.core.frames import heading_velocity, roll_pitch_yaw, wrap_angle, yaw_from_matrix
 from biped.core.gait import foot_height_targets
 from biped.core.kinematics import RobotKinematics
-from biped.core.robots import BUILTIN_ROBOT, get_robot
+from biped.core.robots import get_robot
 from biped.core.support import support_margins
 from biped.core.zmp import support_ground_height, zmp_from_centroidal
 from biped.eval.contact_zmp import MIN_NORMAL_FORCE
@@ -114,7 +114,7 @@ class TraceAnalysis:
 _KIN: dict[tuple[int, str], RobotKinematics] = {}
 
 
-def _kinematics(robot: str = BUILTIN_ROBOT) -> RobotKinematics:
+def _kinematics(robot: str) -> RobotKinematics:
     key = (os.getpid(), robot)
     if key not in _KIN:
         _KIN[key] = get_robot(robot).kinematics()
@@ -132,8 +132,8 @@ def _centroidal_zmp(com: np.ndarray, dh_lin: np.ndarray, dh_ang: np.ndarray, mas
 
 
 def centroidal_quantities(
-    qpos: np.ndarray, qvel: np.ndarray, dt: float, segment: np.ndarray | None = None,
-    kin: RobotKinematics | None = None, ground_z: np.ndarray | float = 0.0,
+    qpos: np.ndarray, qvel: np.ndarray, dt: float, segment: np.ndarray | None, kin: RobotKinematics,
+    ground_z: np.ndarray | float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Sole poses, CoM and centroidal ZMP along MuJoCo states, accelerations by finite differences.
 
@@ -145,13 +145,12 @@ def centroidal_quantities(
         qvel: ``(T, 6 + J)`` MuJoCo velocities.
         dt: Sample period [s].
         segment: ``(T,)`` segment ids (differences never cross a boundary); None: one segment.
-        kin: Pinocchio model (the built-in robot's, cached, if None).
+        kin: The robot's Pinocchio model.
         ground_z: height of the ZMP's plane [m], one or ``(T,)`` (``biped.core.zmp.support_ground_height``).
 
     Returns:
         ``(T_feet (T, 2, 4, 4), p_world_com (T, 3) [m], p_world_zmp (T, 2) [m])``.
     """
-    kin = kin or _kinematics()
     q, v = kin.from_mujoco(qpos, qvel)
     assert v is not None
     a = np.zeros_like(v)
@@ -163,14 +162,13 @@ def centroidal_quantities(
     return c.T_world_feet, c.p_world_com, _centroidal_zmp(c.p_world_com, c.dh_linear, c.dh_angular, kin.mass, ground_z)
 
 
-def exact_zmp(qpos: np.ndarray, qvel: np.ndarray, qacc: np.ndarray, kin: RobotKinematics | None = None,
+def exact_zmp(qpos: np.ndarray, qvel: np.ndarray, qacc: np.ndarray, kin: RobotKinematics,
               ground_z: np.ndarray | float = 0.0) -> np.ndarray:
     """Centroidal ZMP ``(T, 2)`` [m] with MuJoCo's own accelerations instead of finite differences.
 
     MuJoCo's free-joint ``qacc`` is ``[p̈ (world), ω̇ (trunk)]``; Pinocchio's local ``a`` is
     ``[d/dt(R^T ṗ) = R^T p̈ − ω × v, ω̇]``. Equal to the CoP when both models agree (a model check).
     """
-    kin = kin or _kinematics()
     q, v = kin.from_mujoco(qpos, qvel)
     _, a = kin.from_mujoco(qpos, qacc)  # rotates p̈ into the trunk frame and permutes the joints
     assert v is not None and a is not None

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from biped.core.progress import progress_iter
-from biped.core.robots import BUILTIN_ROBOT, get_robot
+from biped.core.robots import UNNAMED_ROBOT, get_robot
 from biped.eval.analysis import TraceAnalysis, analyze_trace
 from biped.eval.hardware import hardware_hints
 from biped.eval.policy import OnnxPolicy, resolve_policy
@@ -50,7 +50,7 @@ def evaluate_policy(
     """
     t0 = time.perf_counter()
     onnx_path, task_cfg = resolve_policy(policy_path, robot)
-    robot = str(task_cfg.get("robot", BUILTIN_ROBOT))
+    robot = str(task_cfg.get("robot", UNNAMED_ROBOT))
     policy = OnnxPolicy(onnx_path)
     task = {**(task_cfg or {}), **(task_overrides or {})}
     if scenario == "training":  # the policy's own training commands, from its task config

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from biped.core.io import read_json, sha256_file
-from biped.core.robots import BUILTIN_ROBOT, check_same_robot, get_robot, recorded_robot
+from biped.core.robots import UNNAMED_ROBOT, check_same_robot, get_robot, recorded_robot
 
 #: Largest |action| a sound policy outputs: the task clips to [-1, 1], and a network whose outputs go far
 #: beyond (a bit-damaged file gives 1e35) is broken, not ambitious.
@@ -116,7 +116,7 @@ def resolve_policy(path: Path | str, robot: str | None = None) -> tuple[Path, di
     if config_path.exists() and not config_path.is_file():
         raise ValueError(f"{config_path}: not a regular file (a FIFO or device), not read")
     if not config_path.is_file():
-        if robot not in (None, BUILTIN_ROBOT):
+        if robot not in (None, UNNAMED_ROBOT):  # a bare policy file is the format's unnamed robot's
             raise ValueError(f"{path}: no config.json beside the policy to say which robot it is for")
         return path, {}
     _check_recorded_hashes(path)
@@ -128,7 +128,7 @@ def resolve_policy(path: Path | str, robot: str | None = None) -> tuple[Path, di
     if not isinstance(task_cfg, dict):
         raise ValueError(f"{config_path}: 'task' must be an object")
     recorded = config.get("robot", {})
-    name = task_cfg.get("robot", BUILTIN_ROBOT)
+    name = task_cfg.get("robot", UNNAMED_ROBOT)
     hash_ = recorded.get("hash") if isinstance(recorded, dict) else None
     files = recorded.get("files") if isinstance(recorded, dict) else None
     known = recorded_robot(name, recorded.get("config") if isinstance(recorded, dict) else None)

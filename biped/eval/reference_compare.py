@@ -12,7 +12,6 @@ from typing import Any
 
 import numpy as np
 
-from biped.core.robots import BUILTIN_ROBOT
 from biped.eval.replay import pd_replay
 from biped.eval.scenarios import default_route
 from reference.footsteps import PlanningError, goal_box, plan, planner_config, sample_goals
@@ -31,7 +30,7 @@ def _replays(walks: list[Any], feedforward: bool, robot: str) -> dict[str, float
     }
 
 
-def compare_optimizers(n_plans: int = 50, seed: int = 0, robot: str = BUILTIN_ROBOT) -> dict[str, Any]:
+def compare_optimizers(n_plans: int = 50, seed: int = 0, *, robot: str) -> dict[str, Any]:
     """Both optimizers on the first ``n_plans`` of ``sample_goals(n_plans, seed)`` and on the demo route (JSON-ready).
 
     For another robot the goals, the route and the configs are sized for it (``goal_box``, ``default_route``,

@@ -19,7 +19,7 @@ Commands are ``(vx [m/s], vy [m/s], ωz [rad/s])`` in the heading frame, as the 
                protocol (box [0.5, 0, 0]) it is ``straight``; it needs the policy's task config.
 =============  =================================================================================
 
-    scenario = get_scenario("switch", seed=0)
+    scenario = get_scenario("switch", seed=0, robot="mou_biped")
     cmd = scenario.commands(env_ids, round_index, round_step, state)   # (n, 3)
 """
 
@@ -33,7 +33,7 @@ import numpy as np
 
 from biped.core.frames import rotate2d, wrap_angle, yaw_from_matrix
 from biped.core.periods import CONTROL_DT
-from biped.core.robots import BUILTIN_ROBOT, get_robot
+from biped.core.robots import get_robot
 from biped.task.config import COMMAND_HIGH, COMMAND_LOW, EPISODE_STEPS, command_range
 
 if TYPE_CHECKING:  # only for annotations: planning and walk generation are imported lazily
@@ -65,7 +65,7 @@ DEFAULT_BOX = (0.9, 1.2, -0.25, 0.2)
 
 
 
-def command_scale(robot: str = BUILTIN_ROBOT) -> np.ndarray:
+def command_scale(robot: str) -> np.ndarray:
     """``(3,)`` factors of (vx, vy, ωz) for ``robot``: its speed scale on vx, vy; ωz keeps its value."""
     v = get_robot(robot).dims.speed_scale
     return np.array([v, v, 1.0])
@@ -120,7 +120,8 @@ _ROUTES: dict[tuple[object, ...], Route] = {}
 
 def default_route(
     goal: tuple[float, float, float] = DEFAULT_ROUTE_GOAL, box: tuple[float, float, float, float] = DEFAULT_BOX,
-    robot: str = BUILTIN_ROBOT,
+    *,
+    robot: str,
 ) -> Route:
     """Plan footsteps from (0, 0, 0) to ``goal`` around ``box`` and generate the walk (cached per process).
 
@@ -317,7 +318,7 @@ class Scenario:
         return out
 
 
-def get_scenario(name: str, seed: int = 0, round_steps: int = ROUND_STEPS, robot: str = BUILTIN_ROBOT) -> Scenario:
+def get_scenario(name: str, seed: int = 0, round_steps: int = ROUND_STEPS, *, robot: str) -> Scenario:
     """The scenario called ``name`` (see the module docstring), sized for ``robot``.
 
     The speeds vx, vy of the fixed commands are the built-in robot's times the robot's speed scale, turning

@@ -24,7 +24,7 @@ from reference.dynamics.contact_wrench import ContactWrenchConfig, contact_wrenc
 __all__ = ["stand_feasible", "start_coverage"]
 
 
-def stand_feasible(robot: Robot | str | None = None) -> dict[str, float]:
+def stand_feasible(robot: Robot | str) -> dict[str, float]:
     """The stand keyframe as a static double support: are there contact forces that hold it? (JSON-ready)."""
     robot = get_robot(robot)
     spec, kin = robot.spec, robot.kinematics()

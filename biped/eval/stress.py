@@ -21,7 +21,7 @@ from typing import Any
 
 from biped.core.io import parse_json
 from biped.core.periods import MODEL_PHYSICS_DT
-from biped.core.robots import BUILTIN_ROBOT
+from biped.core.robots import UNNAMED_ROBOT
 from biped.eval.scenarios import OMNI_COMMAND_STEPS, get_scenario
 from biped.sim.engines import require_engine
 from biped.sim.randomization import DomainRandomizationConfig
@@ -182,7 +182,7 @@ def run_stress(policy_path: str | Path, conditions: Sequence[str] | None = None,
     require_engine(engine)
     chosen = resolve_conditions(conditions)
     _, task_cfg = resolve_policy(policy_path, robot)
-    robot = str(task_cfg.get("robot", BUILTIN_ROBOT))
+    robot = str(task_cfg.get("robot", UNNAMED_ROBOT))
     chosen = [sized_condition(c, push_force_scale(robot)) for c in chosen]
     scenario = get_scenario(STRESS_SCENARIO, seed, round_steps=steps, robot=robot)
     t0 = time.perf_counter()

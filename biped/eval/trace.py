@@ -13,7 +13,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from biped.core.gait import GaitConfig
-from biped.core.robots import BUILTIN_ROBOT
 
 
 @dataclass
@@ -85,7 +84,7 @@ class Trace:
     torque: np.ndarray | None = None
     q_target: np.ndarray | None = None
     q_held: np.ndarray | None = None
-    robot: str = BUILTIN_ROBOT
+    robot: str = field(kw_only=True)
 
     def __len__(self) -> int:
         return len(self.qpos)
@@ -139,10 +138,19 @@ def reference_fields(reference: object) -> tuple[Callable[[str], np.ndarray], st
 
 
 def reference_robot(reference: object, robot: str | None = None) -> str:
-    """The robot of a reference: a dataset's robot, else ``robot`` (default: the built-in one)."""
+    """The robot of a reference: a dataset's or a walk's own, else ``robot``.
+
+    Raises:
+        ValueError: A reference that records no robot, given none (one line).
+    """
     if isinstance(reference, tuple):
         return str(reference[0].robot)
-    return robot or BUILTIN_ROBOT
+    recorded = getattr(reference, "robot", None)
+    if isinstance(recorded, str):
+        return recorded
+    if robot is None:
+        raise ValueError("a reference that records no robot needs the robot it was generated for (robot=...)")
+    return robot
 
 
 def reference_gait(reference: object) -> GaitConfig:

@@ -1,4 +1,4 @@
-"""Measurements that justify the model's choices: the robot's facts, the 10 s stand, passive damping.
+"""Measurements that justify the built-in robot's design: its facts, the 10 s stand, passive damping.
 
 ``biped model`` prints all of them; docs/robot.md records the figures.
 """
@@ -13,7 +13,7 @@ import numpy as np
 from biped.core.falls import is_fallen
 from biped.core.frames import tilt_from_quat
 from biped.core.robot import RobotSpec
-from biped.model.mou_biped import STRAIGHT_TRUNK_HEIGHT, TABLE1, TABLE1_PASSIVE_SCALE, design_spec
+from biped.model.mou_biped import ROBOT_NAME, STRAIGHT_TRUNK_HEIGHT, TABLE1, TABLE1_PASSIVE_SCALE, design_spec
 from biped.model.scene import load_scene
 
 
@@ -30,7 +30,7 @@ class RobotFacts:
 
 def robot_facts() -> RobotFacts:
     """Mass, straight-leg height, DoF and the stand CoM, measured on the compiled MuJoCo model."""
-    model = load_scene()
+    model = load_scene(robot=ROBOT_NAME)
     data = mujoco.MjData(model)
     # straight legs: all joints at 0, soles on the floor
     data.qpos[:] = 0.0
@@ -79,7 +79,7 @@ class StandResult:
 
 def stand_test(spec: RobotSpec | None = None, seconds: float = 10.0) -> StandResult:
     """Hold the ``stand`` keyframe's targets for ``seconds`` and report drift or the fall time."""
-    model = load_scene(spec or design_spec())
+    model = load_scene(spec or design_spec(), robot=ROBOT_NAME)
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, model.key("stand").id)
     start = data.qpos[:3].copy()
@@ -109,7 +109,7 @@ def passive_speed(joint: str, damping: float, seconds: float = 0.3) -> float:
     The robot floats without gravity and without actuators, so only the joint's inertia, its passive
     damping and the applied peak torque act; this measures what Table 1's damping would allow.
     """
-    model = load_scene()
+    model = load_scene(robot=ROBOT_NAME)
     model.opt.gravity[:] = 0.0
     model.actuator_gainprm[:, 0] = 0.0
     model.actuator_biasprm[:, :3] = 0.0

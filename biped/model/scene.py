@@ -65,8 +65,8 @@ def _check_joint_order(robot: Robot, model: mujoco.MjModel) -> None:
 
 
 def load_scene(spec: RobotSpec | None = None, drop_sensors: tuple[str, ...] = (),
-               terrain: TerrainConfig | None = None, robot: Robot | str | None = None) -> mujoco.MjModel:
-    """Compile ``robot``'s scene (the built-in robot by default); with ``spec``, set its PD gains.
+               terrain: TerrainConfig | None = None, *, robot: Robot | str) -> mujoco.MjModel:
+    """Compile ``robot``'s scene; with ``spec``, set its PD gains.
 
     ``drop_sensors`` names sensors to leave out of the compiled model (an unknown name is a one-line error).
     """

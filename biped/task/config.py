@@ -16,7 +16,7 @@ from biped.core.falls import FALL_MAX_TILT, FALL_MIN_TRUNK_HEIGHT
 from biped.core.gait import GaitConfig
 from biped.core.periods import CONTROL_DT, TASK_PHYSICS_DT
 from biped.core.robot_dimensions import scaled
-from biped.core.robots import BUILTIN_ROBOT, get_robot
+from biped.core.robots import BUILTIN_ROBOT, UNNAMED_ROBOT, get_robot
 from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE, POSITIVE, UNIT, Bound, check_fields, check_values
 from biped.model.terrain import TerrainConfig
 from biped.sim.engines import check_engine
@@ -126,7 +126,7 @@ class TaskConfig:
     domain_randomization: DomainRandomizationConfig = field(default_factory=DomainRandomizationConfig)
     terrain: TerrainConfig = field(default_factory=TerrainConfig)
     seed: int = 0
-    robot: str = BUILTIN_ROBOT
+    robot: str = field(kw_only=True)
     sized_for: str | None = None
 
     #: Allowed ranges of the numbers (types and finiteness come from the annotations).
@@ -244,9 +244,9 @@ def command_range(robot: str) -> tuple[tuple[float, float, float], tuple[float, 
     return measured if measured is not None else command_box(robot)
 
 
-def default_config(**overrides: Any) -> TaskConfig:
-    """The shipped task config, with keyword overrides (unknown keys raise a one-line error)."""
-    return config_from_dict(overrides)
+def default_config(robot: str, **overrides: Any) -> TaskConfig:
+    """The shipped task config sized for ``robot``, with keyword overrides (unknown keys raise a one-line error)."""
+    return config_from_dict({**overrides, "robot": robot})
 
 
 def config_from_dict(values: Mapping[str, Any]) -> TaskConfig:
@@ -257,7 +257,7 @@ def config_from_dict(values: Mapping[str, Any]) -> TaskConfig:
     """
     if not isinstance(values, Mapping):
         raise ValueError(f"task: must be a JSON object, got {values!r}")
-    robot = values.get("robot", BUILTIN_ROBOT)
+    robot = values.get("robot", UNNAMED_ROBOT)  # a config written before configs named their robot
     if not isinstance(robot, str) or not robot:
         raise ValueError(f"task.robot must be a robot name or a robot.toml path, got {robot!r}")
     sized = robot_defaults(robot)
@@ -265,7 +265,7 @@ def config_from_dict(values: Mapping[str, Any]) -> TaskConfig:
     if recorded != robot:
         raise ValueError(f"task.sized_for is {recorded!r}, its robot {robot!r}: a config edited to another robot "
                          "must drop sized_for (its defaults are set again)")
-    values = {**sized, **values, "sized_for": robot,
+    values = {**sized, **values, "robot": robot, "sized_for": robot,
               **{k: {**sized[k], **values[k]} for k in ("gait", "kernels", "domain_randomization")
                  if k in sized and isinstance(values.get(k), Mapping)}}
     nested = {"gait": GaitConfig, "kernels": RewardKernels, "domain_randomization": DomainRandomizationConfig,

@@ -56,6 +56,14 @@ def _check_action(action: Any, space: gym.spaces.Box, who: str) -> np.ndarray:
     return arr.astype(np.float64)
 
 
+def _config(owner: str, overrides: dict[str, Any]) -> TaskConfig:
+    """The task config of an env built from keyword overrides, which name its robot (``gymnasium.make``'s do)."""
+    if "robot" not in overrides:
+        raise ValueError(f"{owner}: name the robot (robot='mou_biped', a built-in name or a robot.toml path) "
+                         "or pass config=")
+    return default_config(**overrides)
+
+
 class BipedVectorEnv(VectorEnv):
     """``num_envs`` robots as one numpy ``VectorEnv`` (same-step autoreset, ``final_obs`` in info).
 
@@ -73,7 +81,7 @@ class BipedVectorEnv(VectorEnv):
     metadata = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": []}
 
     def __init__(self, num_envs: int = 64, config: TaskConfig | None = None, **overrides: Any) -> None:
-        cfg = config or default_config(num_envs=num_envs, **overrides)
+        cfg = config or _config("BipedVectorEnv", {"num_envs": num_envs, **overrides})
         self.task = OmniWalkTask(cfg)
         self.num_envs = cfg.num_envs
         self.single_observation_space, self.single_action_space = _spaces(self.task)
@@ -167,7 +175,7 @@ class BipedEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
 
     def __init__(self, render_mode: str | None = None, config: TaskConfig | None = None, **overrides: Any) -> None:
-        cfg = config or default_config(**{"num_envs": 1, "nthread": 1, **overrides})
+        cfg = config or _config("BipedEnv", {"num_envs": 1, "nthread": 1, **overrides})
         if cfg.num_envs != 1:
             raise ValueError(f"BipedEnv is one robot; got num_envs={cfg.num_envs} (use BipedVectorEnv)")
         if render_mode not in (None, "rgb_array"):

@@ -31,13 +31,13 @@ from biped.core.frames import yaw_from_matrix
 from biped.core.memory import check_memory
 from biped.core.periods import CONTROL_DT, substeps_per_policy_step
 from biped.core.robot import RobotSpec
-from biped.core.robots import BUILTIN_ROBOT, check_same_robot, get_robot
+from biped.core.robots import UNNAMED_ROBOT, check_same_robot, get_robot
 from biped.model.scene import ground_reach, load_scene
 from biped.model.terrain import Terrain
 from biped.sim.engines import make_sim
 from biped.sim.randomization import delays, randomized_models
 from biped.task.commands import level_commands, sample_commands
-from biped.task.config import TaskConfig, default_config
+from biped.task.config import TaskConfig
 from biped.task.history import ObservationHistory, history_layout
 from biped.task.observation import flatten, observation_layout, observation_terms
 from biped.task.path import advance_path, limit_path_lag
@@ -68,9 +68,9 @@ BYTES_PER_ROBOT = 16_000
 class OmniWalkTask:
     """``num_envs`` robots walking to commanded velocities and footsteps; batched numpy in, numpy out."""
 
-    def __init__(self, cfg: TaskConfig | None = None, spec: RobotSpec | None = None,
+    def __init__(self, cfg: TaskConfig, spec: RobotSpec | None = None,
                  dataset: ReferenceDataset | None = None) -> None:
-        self.cfg = cfg = cfg or default_config()
+        self.cfg = cfg
         self.robot = robot = get_robot(cfg.robot)
         self.spec = spec = spec or robot.spec
         if spec.joint_names != robot.spec.joint_names:
@@ -79,7 +79,7 @@ class OmniWalkTask:
         self.rng = np.random.default_rng(cfg.seed)
         self.dataset = dataset if dataset is not None else resolve_dataset(cfg.reference_dataset, cfg.robot)
         if dataset is not None:
-            check_same_robot(f"reference dataset {dataset.path}", dataset.meta.get("robot", BUILTIN_ROBOT),
+            check_same_robot(f"reference dataset {dataset.path}", dataset.meta.get("robot", UNNAMED_ROBOT),
                              dataset.meta.get("robot_hash"), robot, dataset.meta.get("robot_files"))
         # The task reads no accelerations; an accelerometer alone makes MuJoCo run its post-constraint
         # RNE at every substep (7.5 % of a physics step here).

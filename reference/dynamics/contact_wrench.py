@@ -97,7 +97,7 @@ _CORNERS = 4
 _CORNER_SIGNS = np.array([[1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0], [1.0, -1.0]])
 
 
-def model_friction(robot: Robot | str | None = None) -> float:
+def model_friction(robot: Robot | str) -> float:
     """Smallest sliding friction coefficient among the geoms of a robot's feet [-].
 
     MuJoCo gives a contact between two geoms of equal priority the larger of their two sliding frictions, so

@@ -143,6 +143,7 @@ def assemble_walk(
         start=_pose(start),
         goal=_pose(goal),
         validation=validation,
+        robot=config.robot,
     )
 
 

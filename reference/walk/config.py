@@ -99,7 +99,7 @@ class WalkConfig:
     velocity_limits: bool = True
     velocity_limit_scale: float = 0.9
     ground_z: float = 0.0
-    robot: str = BUILTIN_ROBOT
+    robot: str = field(kw_only=True)
 
     #: The lengths [m] that follow the robot's size (:func:`walk_config`); the swing height is the gait's, the
     #: CoM height follows the standing CoM.
@@ -192,7 +192,7 @@ class WalkConfig:
         return asdict(self)
 
 
-def walk_config(robot: str = BUILTIN_ROBOT, **overrides: Any) -> WalkConfig:  # noqa: ANN401
+def walk_config(robot: str, **overrides: Any) -> WalkConfig:  # noqa: ANN401
     """The default walk config sized for ``robot`` (``biped.core.robot_dimensions.scaled``), with overrides.
 
     The CoM height keeps the built-in robot's ratio to the standing CoM height (0.67 m of 0.689 m).
@@ -200,6 +200,6 @@ def walk_config(robot: str = BUILTIN_ROBOT, **overrides: Any) -> WalkConfig:  # 
     dims = get_robot(robot).dims
     gait = scaled(GaitConfig(), dims, lengths=("swing_height",))
     ratio = WalkConfig.com_height / get_robot(BUILTIN_ROBOT).dims.stand_com_height
-    sized = scaled(WalkConfig(), dims, lengths=WalkConfig.LENGTHS, gait=gait, robot=robot,
+    sized = scaled(WalkConfig(robot=robot), dims, lengths=WalkConfig.LENGTHS, gait=gait, robot=robot,
                    com_height=WalkConfig.com_height if robot == BUILTIN_ROBOT else ratio * dims.stand_com_height)
     return dataclasses.replace(sized, **overrides) if overrides else sized

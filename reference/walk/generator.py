@@ -67,8 +67,8 @@ class WalkGenerator:
         config: Walk parameters; ``config.robot`` is the robot (its working URDF, joint limits, sole size).
     """
 
-    def __init__(self, config: WalkConfig | None = None) -> None:
-        self.config = config or WalkConfig()
+    def __init__(self, config: WalkConfig) -> None:
+        self.config = config
         robot = get_robot(self.config.robot)
         self.spec = robot.spec
         with _quiet_fds():
@@ -418,17 +418,16 @@ class WalkGenerator:
 _GENERATORS: dict[tuple[WalkConfig, int], WalkGenerator] = {}
 
 
-def generate_walk(plan: object, config: WalkConfig | None = None) -> WalkTrajectory:
+def generate_walk(plan: object, config: WalkConfig) -> WalkTrajectory:
     """Generate the walk of ``plan`` with a cached :class:`WalkGenerator` for ``config``.
 
     Args:
         plan: A ``FootstepPlan`` or a list of footsteps (see :meth:`WalkGenerator.generate`).
-        config: Walk parameters (defaults if None).
+        config: Walk parameters (``walk_config(robot)`` for a robot's defaults).
 
     Raises:
         WalkGenerationError: See :meth:`WalkGenerator.generate`.
     """
-    config = config or WalkConfig()
     key = (config, os.getpid())
     if key not in _GENERATORS:
         _GENERATORS[key] = WalkGenerator(config)

@@ -191,6 +191,7 @@ class WalkTrajectory:
         start: Start midpoint pose of the plan (x, y, θ), or None.
         goal: Goal midpoint pose of the plan, or None.
         validation: Checks and statistics.
+        robot: The robot it was generated for (a built-in name or a ``robot.toml`` path: its ``WalkConfig.robot``).
     """
 
     dt: float
@@ -221,6 +222,7 @@ class WalkTrajectory:
     start: tuple[float, float, float] | None
     goal: tuple[float, float, float] | None
     validation: WalkValidation
+    robot: str
 
     @property
     def duration(self) -> float:

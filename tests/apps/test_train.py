@@ -9,6 +9,7 @@ import torch
 
 from biped.apps.cli import main
 from biped.apps.training import TrainSettings, build_runner
+from biped.core.robots import BUILTIN_ROBOT
 from biped.task.config import default_config
 from biped.task.vec_env import TaskEnv
 from biped.task.walking import OmniWalkTask
@@ -17,7 +18,7 @@ from learning.networks import native_bf16_matmul
 
 
 def test_task_env_reports_episodes_with_levels():
-    env = TaskEnv(OmniWalkTask(default_config(num_envs=4, nthread=1, episode_steps=3)), num_levels=6)
+    env = TaskEnv(OmniWalkTask(default_config(BUILTIN_ROBOT, num_envs=4, nthread=1, episode_steps=3)), num_levels=6)
     env.set_reset_request(lambda ids: {"level": np.full(len(ids), 1)})
     env.reset()
     for _ in range(3):
@@ -77,7 +78,7 @@ def test_train_cli_writes_run_folder_and_resumes(tmp_path, capsys):
     assert main([*args[:-5], "--out", str(fp32), *args[-3:], "--learner", '{"critic_dtype": "float32"}']) == 0
     assert json.loads((fp32 / "config.json").read_text())["critic_hidden_dtype"] == "float32"
     header = (out / "metrics.csv").read_text().splitlines()[0].split(",")
-    assert {f"reward/{t}" for t in default_config().reward_scales} <= set(header)
+    assert {f"reward/{t}" for t in default_config(BUILTIN_ROBOT).reward_scales} <= set(header)
     capsys.readouterr()
     assert main(["train", "--resume", str(out), "--steps", "128", "--no-progress"]) == 0
     resumed = capsys.readouterr().err
@@ -185,7 +186,7 @@ def test_train_cli_rejects_bad_config_key(capsys):
 def test_start_bank_with_and_without_dataset(tmp_path):
     from reference.generate import generate_dataset
 
-    task = OmniWalkTask(default_config(num_envs=3, nthread=1))
+    task = OmniWalkTask(default_config(BUILTIN_ROBOT, num_envs=3, nthread=1))
     env = TaskEnv(task)
     assert env.num_initial_states == 5 and env.bank.labels[0] == "stand/phase0"  # a standing start per phase bin
     assert env.initial_state_grid == ((1, 5), ("motion", "phase"))
@@ -194,8 +195,8 @@ def test_start_bank_with_and_without_dataset(tmp_path):
     np.testing.assert_allclose(task.gait_time, [0.0, 12.0, 24.0])
     task.close()
     folder = tmp_path / "ref"
-    generate_dataset(n_goals=4, seed=1, out_dir=folder, progress=False)
-    task = OmniWalkTask(default_config(num_envs=3, nthread=1, reference_dataset=str(folder)))
+    generate_dataset(n_goals=4, seed=1, out_dir=folder, progress=False, robot=BUILTIN_ROBOT)
+    task = OmniWalkTask(default_config(BUILTIN_ROBOT, num_envs=3, nthread=1, reference_dataset=str(folder)))
     env = TaskEnv(task)
     assert len(env.bank) == 7 * 5 and env.initial_state_grid == ((7, 5), ("motion", "phase"))
     cell = int(np.flatnonzero(env.bank._sizes)[0])  # a non-empty reference cell

@@ -12,13 +12,13 @@ import pytest
 from biped.core.robot_config import load_robot
 from biped.core.robot_dimensions import RobotDimensions, scaled
 from biped.core.robot_urdf import working_urdf
-from biped.core.robots import check_same_robot, file_hashes, get_robot, recorded_robot
+from biped.core.robots import BUILTIN_ROBOT, check_same_robot, file_hashes, get_robot, recorded_robot
 from biped.model.mou_biped import HIP_LATERAL, SHANK, SOLE_FORWARD, THIGH, design_spec, stand_trunk_height
 from tests.core.test_robot_config import odd_toml, odd_urdf, write_robot
 
 
 def test_builtin_robot_is_its_own_working_urdf_and_measures_as_its_generator_says():
-    robot = get_robot()
+    robot = get_robot(BUILTIN_ROBOT)
     assert robot.urdf == robot.config.urdf  # already in the toolkit's names: no copy
     d = robot.dims
     assert d.stand_trunk_height == pytest.approx(stand_trunk_height(design_spec()), abs=1e-12)
@@ -83,7 +83,8 @@ def test_scaled_multiplies_lengths_areas_and_speeds_by_hand():
     dims = RobotDimensions(0.4, 0.3, 0.01, 0.04, 0.15, (0.1, 0.05))  # leg 0.15 m: s = 0.25
     out = scaled(_Sizes(), dims, lengths=("step", "box"), areas=("area",), speeds=("speed",), kept=8.0)
     assert out == _Sizes(step=0.05, box=(0.25, -0.5), area=0.0025, speed=0.25, kept=8.0)  # √0.25 = 0.5
-    assert scaled(_Sizes(), get_robot().dims, lengths=("step",), areas=("area",), speeds=("speed",)) == _Sizes()
+    builtin = get_robot(BUILTIN_ROBOT).dims
+    assert scaled(_Sizes(), builtin, lengths=("step",), areas=("area",), speeds=("speed",)) == _Sizes()
 
 
 def test_another_robots_run_or_model_files_are_refused_in_one_line(tmp_path):

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 import torch
 
+from biped.core.robots import BUILTIN_ROBOT
 from biped.eval.machine import MACHINE_FILE, machine_records, matmul_rate, raw_rollout_rate, record_machine
 from biped.task.config import default_config
 from biped.task.walking import OmniWalkTask
@@ -16,7 +17,7 @@ from biped.viz.sweep_report import machine_line
 
 @pytest.fixture(scope="module")
 def task():
-    task = OmniWalkTask(default_config(num_envs=2, nthread=1, reference_dataset=None))
+    task = OmniWalkTask(default_config(BUILTIN_ROBOT, num_envs=2, nthread=1, reference_dataset=None))
     task.reset()
     yield task
     task.close()

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from biped.core.robots import get_robot
+from biped.core.robots import BUILTIN_ROBOT, get_robot
 from biped.eval.policy import resolve_policy
 from biped.eval.scenarios import get_scenario
 from biped.eval.stress import resolve_conditions, sized_condition
@@ -22,7 +22,8 @@ def test_scenarios_are_sized_by_the_robots_speed_scale():
     np.testing.assert_allclose(low, command_range("kid_biped")[0])
     np.testing.assert_allclose(high, command_range("kid_biped")[1])
     np.testing.assert_allclose(get_scenario("steer", robot="kid_biped").schedule()[0], [0.5 * v, 0.1 * v, 0.1])
-    np.testing.assert_allclose(get_scenario("steer").schedule()[0], [0.5, 0.1, 0.1])  # the built-in robot's
+    builtin = get_scenario("steer", robot=BUILTIN_ROBOT).schedule()[0]
+    np.testing.assert_allclose(builtin, [0.5, 0.1, 0.1])  # the built-in robot's
     draws = get_scenario("omni", seed=3, robot="kid_biped").commands(np.arange(50), np.zeros(50), np.zeros(50))
     assert np.all(np.abs(draws[:, :2]) <= high[:2]) and np.abs(draws[:, 2]).max() > 0.5 * v  # ωz keeps ±0.5
 

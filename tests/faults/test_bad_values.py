@@ -16,12 +16,13 @@ import torch
 
 from biped.apps.cli import _COMMANDS, build_parser
 from biped.apps.training import TrainSettings
+from biped.core.robots import BUILTIN_ROBOT
 from biped.task.config import TaskConfig, default_config
 from learning.ppo import PPOConfig
 from learning.sac import SACConfig
 from tests.faults.helpers import TINY_LEARNER, TINY_TASK, TINY_TRAIN, assert_one_line_error, bad_values, case_id, nest
 
-TASK_CASES = list(bad_values(TaskConfig, instance=default_config()))
+TASK_CASES = list(bad_values(TaskConfig, instance=default_config(BUILTIN_ROBOT)))
 PPO_CASES = list(bad_values(PPOConfig))
 SAC_CASES = list(bad_values(SACConfig))
 SETTINGS_CASES = list(bad_values(TrainSettings))

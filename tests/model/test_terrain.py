@@ -6,7 +6,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from biped.core.robots import get_robot
+from biped.core.robots import BUILTIN_ROBOT, get_robot
 from biped.model.scene import ground_reach, load_scene
 from biped.model.terrain import FLOOR_GEOM, TILE_PREFIX, Terrain, TerrainConfig, patch_radius, slope_quat_wxyz
 from biped.task.config import default_config
@@ -16,8 +16,8 @@ TAN5 = np.tan(np.deg2rad(5.0))
 
 def _terrain(n=1, seed=0, **cfg):
     cfg = TerrainConfig(**cfg)
-    terrain = Terrain(cfg, n, np.random.default_rng(seed), ground_reach(get_robot()))
-    base = load_scene(terrain=cfg)
+    terrain = Terrain(cfg, n, np.random.default_rng(seed), ground_reach(get_robot(BUILTIN_ROBOT)))
+    base = load_scene(terrain=cfg, robot=BUILTIN_ROBOT)
     models = [copy.copy(base) for _ in range(n)]
     terrain.apply(models)
     return terrain, models
@@ -33,7 +33,7 @@ def _ray_heights(model, points):
 
 
 def test_flat_terrain_adds_nothing_and_is_at_zero():
-    model = load_scene(terrain=TerrainConfig())
+    model = load_scene(terrain=TerrainConfig(), robot=BUILTIN_ROBOT)
     assert not any(model.geom(i).name.startswith(TILE_PREFIX) for i in range(model.ngeom))
     terrain = Terrain(TerrainConfig(), 3, np.random.default_rng(0), 1.0)
     np.testing.assert_array_equal(terrain.height(np.ones((3, 2))), np.zeros(3))
@@ -140,8 +140,8 @@ def test_bad_terrain_configs_are_one_line_errors():
 
 
 def test_configs_of_the_heightfield_terrain_still_load():
-    cfg = default_config(terrain={"kind": "steps", "extent": 10.0, "cell": 0.25})
+    cfg = default_config(BUILTIN_ROBOT, terrain={"kind": "steps", "extent": 10.0, "cell": 0.25})
     assert cfg.terrain == TerrainConfig(kind="steps")
     for bad in ("junk", float("nan"), -1.0):
         with pytest.raises(ValueError, match="task.terrain.cell .*must be a positive number"):
-            default_config(terrain={"kind": "steps", "cell": bad})
+            default_config(BUILTIN_ROBOT, terrain={"kind": "steps", "cell": bad})

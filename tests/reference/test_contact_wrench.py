@@ -14,7 +14,7 @@ import pinocchio as pin
 import pytest
 
 from biped.core.constants import GRAVITY
-from biped.core.robots import get_robot
+from biped.core.robots import BUILTIN_ROBOT, get_robot
 from biped.model.mou_biped import design_spec
 from reference.dynamics import ContactWrenchConfig, ContactWrenches, contact_wrenches, model_friction
 from reference.dynamics.contact_wrench import mjcf_friction
@@ -176,7 +176,7 @@ def test_horizontal_acceleration_beyond_the_inner_octagon_is_infeasible(kin, sta
 
 
 def test_model_friction_reads_the_foot_geoms(tmp_path):
-    assert model_friction() == 1.0 and model_friction("kid_biped") == 1.0
+    assert model_friction(BUILTIN_ROBOT) == 1.0 and model_friction("kid_biped") == 1.0
     bodies = "".join(
         f'<body name="{side}_foot_link" pos="0 {y} 0.1"><freejoint/>'
         f'<geom type="box" size="0.1 0.05 0.01" friction="{mu} 0.005 0.0001"/></body>'

@@ -9,6 +9,7 @@ import shutil
 import numpy as np
 import pytest
 
+from biped.core.robots import BUILTIN_ROBOT
 from reference import dataset as D
 from reference.dataset import DatasetError, ReferenceDataset, load_dataset
 from reference.generate import generate_dataset, load_or_generate
@@ -17,7 +18,7 @@ from reference.generate import generate_dataset, load_or_generate
 @pytest.fixture(scope="module")
 def generated(tmp_path_factory):
     out = tmp_path_factory.mktemp("ref") / "tiny"
-    ds = generate_dataset(n_goals=3, seed=0, out_dir=out, progress=False)
+    ds = generate_dataset(n_goals=3, seed=0, out_dir=out, progress=False, robot=BUILTIN_ROBOT)
     return out, ds
 
 
@@ -51,7 +52,7 @@ def test_round_trip(generated):
     assert loaded.n_trajectories == ds.n_trajectories == 3 - len(ds.meta["rejected"])
     assert loaded.n_samples == int(loaded.offsets[-1]) == len(loaded["t"])
     meta = loaded.meta
-    assert meta["version"] == D.DATASET_VERSION and meta["robot_hash"] == D.robot_hash()
+    assert meta["version"] == D.DATASET_VERSION and meta["robot_hash"] == D.robot_hash(BUILTIN_ROBOT)
     assert meta["parameters"]["n_goals"] == 3 and meta["parameters"]["seed"] == 0
     for key in ("numpy", "placo", "pinocchio", "mujoco"):
         assert key in meta["packages"]
@@ -76,10 +77,11 @@ def test_state_matches_trajectory(generated):
     np.testing.assert_allclose(q1, qpos[0])
     # the state of sample 0 of trajectory 0 equals the walk generator's MuJoCo layout
     from reference.footsteps import plan, sample_goals
-    from reference.walk import WalkGenerator
+    from reference.walk import WalkConfig, WalkGenerator
 
     goal_index = next(i for i in range(3) if i not in {r["index"] for r in ds.meta["rejected"]})
-    walk = WalkGenerator().generate(plan((0.0, 0.0, 0.0), sample_goals(3, seed=0)[goal_index]))
+    walk = WalkGenerator(WalkConfig(robot=BUILTIN_ROBOT)).generate(
+        plan((0.0, 0.0, 0.0), sample_goals(3, seed=0)[goal_index]))
     q0, v0 = ds.state(0, 5)
     np.testing.assert_allclose(q0, walk.qpos()[5], atol=1e-5)
     np.testing.assert_allclose(v0, walk.qvel()[5], atol=1e-4)
@@ -192,13 +194,13 @@ def test_missing_dataset(tmp_path):
 
 def test_load_or_generate_reuses(generated):
     out, ds = generated
-    again = load_or_generate(out, progress=False)
+    again = load_or_generate(out, progress=False, robot=BUILTIN_ROBOT)
     assert again.meta["created"] == ds.meta["created"]
 
 
 def test_the_progress_bar_stays_out_of_a_log(tmp_path, capsys):
     # stderr is captured here, not a terminal: a training's or a sweep's log gets no bar
-    generate_dataset(n_goals=1, seed=0, out_dir=tmp_path, progress=True, workers=1)
+    generate_dataset(n_goals=1, seed=0, out_dir=tmp_path, progress=True, workers=1, robot=BUILTIN_ROBOT)
     assert "reference walks" not in capsys.readouterr().err
 
 

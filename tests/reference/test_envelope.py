@@ -6,10 +6,11 @@ import math
 import numpy as np
 import pytest
 
+from biped.core.robots import BUILTIN_ROBOT
 from reference.envelope import EnvelopeConfig, Probe, _corner_factors, _largest, command_footsteps, measure_envelope
 from reference.footsteps import planner_config
 
-PLANNER = planner_config()  # foot separation 0.16 m, soles 0.11 m wide, 0.01 m apart at least
+PLANNER = planner_config(BUILTIN_ROBOT)  # foot separation 0.16 m, soles 0.11 m wide, 0.01 m apart at least
 
 
 def _poses(steps):

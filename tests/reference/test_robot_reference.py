@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from biped.core.robots import get_robot
+from biped.core.robots import BUILTIN_ROBOT, get_robot
 from reference.dataset import load_dataset
 from reference.footsteps import PlannerConfig, goal_box, planner_config
 from reference.generate import generate_dataset
@@ -15,8 +15,9 @@ from reference.walk import WalkConfig, walk_config
 
 
 def test_configs_are_the_builtin_ones_sized_for_the_robot():
-    assert walk_config() == WalkConfig() and planner_config() == PlannerConfig()
-    kid, mou = get_robot("kid_biped"), get_robot()
+    assert walk_config(BUILTIN_ROBOT) == WalkConfig(robot=BUILTIN_ROBOT)
+    assert planner_config(BUILTIN_ROBOT) == PlannerConfig()
+    kid, mou = get_robot("kid_biped"), get_robot(BUILTIN_ROBOT)
     w = walk_config("kid_biped")
     assert w.robot == "kid_biped" and w.gait.swing_height == pytest.approx(0.035)
     # the CoM height keeps the built-in robot's ratio to the standing CoM (0.67 m of 0.689 m)
@@ -50,8 +51,8 @@ def test_a_dataset_too_large_for_the_memory_is_refused_before_any_walk(tmp_path)
     from reference.generate import generate_dataset
 
     with pytest.raises(MemoryError, match="a dataset of 1,000,000,000 walks needs about") as err:
-        generate_dataset(n_goals=10**9, out_dir=tmp_path / "ds", progress=False, workers=1)
+        generate_dataset(n_goals=10**9, out_dir=tmp_path / "ds", progress=False, workers=1, robot=BUILTIN_ROBOT)
     assert "\n" not in str(err.value) and not (tmp_path / "ds").exists()
     for bad in (0, 2.5, True):
         with pytest.raises(ValueError, match="n_goals must be an int >= 1"):
-            generate_dataset(n_goals=bad, out_dir=tmp_path / "ds", progress=False, workers=1)
+            generate_dataset(n_goals=bad, out_dir=tmp_path / "ds", progress=False, workers=1, robot=BUILTIN_ROBOT)

@@ -5,6 +5,7 @@ import sys
 
 import pytest
 
+from biped.core.robots import BUILTIN_ROBOT
 from biped.sim.engines import ENGINES, check_engine
 from biped.sim.optional import PYBULLET_MISSING, EngineUnavailable, import_pybullet
 from biped.task.config import default_config
@@ -18,12 +19,12 @@ def test_an_unknown_engine_is_one_line(bad):
 
 
 def test_the_task_checks_its_engine():
-    assert default_config().engine == ENGINES[0] == "mujoco"
+    assert default_config(BUILTIN_ROBOT).engine == ENGINES[0] == "mujoco"
     with pytest.raises(ValueError, match="unknown physics engine"):
-        default_config(engine="bullet")
+        default_config(BUILTIN_ROBOT, engine="bullet")
     dr = {"enabled": True, "trunk_com_offset": 0.02}
     with pytest.raises(ValueError, match="trunk_com_offset"):
-        default_config(engine="pybullet", domain_randomization=dr)
+        default_config(BUILTIN_ROBOT, engine="pybullet", domain_randomization=dr)
 
 
 def test_without_pybullet_it_says_how_to_get_it(monkeypatch):

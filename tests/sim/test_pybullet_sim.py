@@ -6,12 +6,13 @@ import pytest
 pytest.importorskip("pybullet", reason="PyBullet is the optional extra: pip install -e '.[sim2sim]'")
 
 from biped.core.constants import GRAVITY  # noqa: E402
+from biped.core.robots import BUILTIN_ROBOT  # noqa: E402
 from biped.task.config import default_config  # noqa: E402
 from biped.task.walking import OmniWalkTask  # noqa: E402
 
 
 def _task(engine="pybullet", **extra):
-    cfg = default_config(num_envs=2, nthread=1, reference_dataset=None, seed=5, engine=engine, **extra)
+    cfg = default_config(BUILTIN_ROBOT, num_envs=2, nthread=1, reference_dataset=None, seed=5, engine=engine, **extra)
     return OmniWalkTask(cfg)
 
 

@@ -11,8 +11,10 @@ def test_one_factory_sizes_every_config_for_its_robot():
 
     from biped.task.config import TaskConfig, config_to_dict
 
+    with pytest.raises(TypeError, match="robot"):
+        TaskConfig()  # no robot is assumed
     with pytest.raises(ValueError, match="defaults were set for robot None, not 'mou_biped'"):
-        TaskConfig()  # only the factory knows the robot's sizes
+        TaskConfig(robot="mou_biped")  # only the factory knows the robot's sizes
     kid = default_config(robot="kid_biped")
     assert kid.min_trunk_height == pytest.approx(get_robot("kid_biped").dims.fall_height)
     with pytest.raises(ValueError, match="set for robot 'kid_biped', not 'mou_biped'"):

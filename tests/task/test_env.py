@@ -56,7 +56,9 @@ def test_use_after_close_is_a_clear_error_and_close_twice_is_harmless():
 def test_step_before_reset_is_a_clear_error():
     from biped.task.env import BipedEnv
 
-    env = BipedEnv(nthread=1)
+    with pytest.raises(ValueError, match="BipedEnv: name the robot"):  # built directly, no robot is assumed
+        BipedEnv(nthread=1)
+    env = BipedEnv(nthread=1, robot="mou_biped")
     with pytest.raises(RuntimeError, match=r"^BipedEnv: step\(\) before reset\(\)"):
         env.step(np.zeros(10, dtype=np.float32))
     env.reset(seed=0)

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from biped.core.robots import BUILTIN_ROBOT
 from biped.task.config import default_config
 from biped.task.history import ObservationHistory, history_layout, past_block
 from biped.task.symmetry import mirror_maps
@@ -41,7 +42,7 @@ def test_the_layout_of_the_past_repeats_the_reports_blocks():
 
 def test_the_task_stacks_its_own_reports_and_mirrors_the_past_as_the_present():
     def task(history):
-        return OmniWalkTask(default_config(num_envs=2, nthread=1, reference_dataset=None, seed=3,
+        return OmniWalkTask(default_config(BUILTIN_ROBOT, num_envs=2, nthread=1, reference_dataset=None, seed=3,
                                            observation_history=history,
                                            domain_randomization={"enabled": True, "push_interval_steps": 0}))
     plain, stacked = task(0), task(2)

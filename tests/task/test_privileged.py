@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 
+from biped.core.robots import BUILTIN_ROBOT
 from biped.eval.rollout import evaluation_config
 from biped.sim.randomization import perturbed_model
 from biped.task.config import default_config
@@ -16,7 +17,8 @@ PUSHED = {"enabled": True, "push_interval_steps": 5, "push_force": [100.0, 100.0
 
 
 def _task(critic, **extra):
-    cfg = default_config(num_envs=3, nthread=1, reference_dataset=None, critic_observation=critic, seed=4, **extra)
+    cfg = default_config(BUILTIN_ROBOT, num_envs=3, nthread=1, reference_dataset=None, critic_observation=critic,
+                         seed=4, **extra)
     return OmniWalkTask(cfg)
 
 
@@ -109,7 +111,7 @@ def test_the_mirror_knows_every_critic_block_and_is_an_involution():
 def test_an_evaluation_sees_what_the_actor_sees_and_a_bad_choice_is_one_line():
     assert evaluation_config({"critic_observation": "privileged"}, 1, 1, 0, 10).critic_observation == "actor"
     with pytest.raises(ValueError, match="critic_observation must be one of"):
-        default_config(critic_observation="oracle")
+        default_config(BUILTIN_ROBOT, critic_observation="oracle")
 
 
 def test_a_restored_task_observes_the_same_privileged_blocks():
@@ -121,7 +123,7 @@ def test_a_restored_task_observes_the_same_privileged_blocks():
         assert first.pushes.acting.any()  # saved while a push acts
         saved = first.state_dict()
         later = [first.step(np.full((3, first.action_dim), 0.1))[0] for _ in range(4)]
-        second = OmniWalkTask(default_config(num_envs=3, nthread=1, reference_dataset=None, seed=4,
+        second = OmniWalkTask(default_config(BUILTIN_ROBOT, num_envs=3, nthread=1, reference_dataset=None, seed=4,
                                              critic_observation="privileged", **extra))
         second.load_state_dict(saved)  # a resumed run: the same config, its state restored mid-push
         again = [second.step(np.full((3, second.action_dim), 0.1))[0] for _ in range(4)]

@@ -5,15 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from biped.core.robots import get_robot
+from biped.core.robots import BUILTIN_ROBOT, get_robot
 from biped.model.scene import load_scene
 from biped.task.readout import SensorReadout
 
 
 @pytest.fixture(scope="module")
 def scene():
-    robot = get_robot()
-    return load_scene(robot.spec, drop_sensors=("imu_acc",)), robot.spec
+    robot = get_robot(BUILTIN_ROBOT)
+    return load_scene(robot.spec, drop_sensors=("imu_acc",), robot=BUILTIN_ROBOT), robot.spec
 
 
 def test_reduction_over_substeps_by_hand(scene):
@@ -73,7 +73,7 @@ def test_a_foot_sensor_that_is_not_a_net_force_contact_sensor_is_named(scene):
     from biped.model.scene import scene_spec
     from biped.task.readout import force_columns
 
-    robot = get_robot()
+    robot = get_robot(BUILTIN_ROBOT)
     ms = scene_spec(robot)
     sensor = next(s for s in ms.sensors if s.name == "left_foot_force")
     ms.delete(sensor)
@@ -84,7 +84,7 @@ def test_a_foot_sensor_that_is_not_a_net_force_contact_sensor_is_named(scene):
 
 
 def test_a_scene_without_a_sole_sensor_is_a_one_line_error():
-    robot = get_robot()
-    model = load_scene(robot.spec, drop_sensors=("right_foot_force",))
+    robot = get_robot(BUILTIN_ROBOT)
+    model = load_scene(robot.spec, drop_sensors=("right_foot_force",), robot=BUILTIN_ROBOT)
     with pytest.raises(ValueError, match="no sensor 'right_foot_force'"):
         SensorReadout(model, robot.spec)

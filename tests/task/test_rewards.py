@@ -6,6 +6,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from biped.core.robots import BUILTIN_ROBOT
 from biped.task.config import default_config
 from biped.task.rewards import REWARDS, RewardInputs, RewardKernels, default_reward_scales, reward_velocity_tracking
 
@@ -82,9 +83,10 @@ def test_alive_is_zero_without_a_fall():
 
 
 def test_scales_and_term_list_come_from_the_table():
-    assert default_config().reward_scales == default_reward_scales() == {n: t.scale for n, t in REWARDS.items()}
+    scales = default_config(BUILTIN_ROBOT).reward_scales
+    assert scales == default_reward_scales() == {n: t.scale for n, t in REWARDS.items()}
     with pytest.raises(ValueError, match="unknown term"):
-        default_config(reward_scales={"not_a_term": 1.0})
+        default_config(BUILTIN_ROBOT, reward_scales={"not_a_term": 1.0})
 
 
 def test_standing_earns_little_velocity_reward():

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from biped.core.robots import get_robot
+from biped.core.robots import BUILTIN_ROBOT, get_robot
 from biped.task.config import COMMAND_HIGH, command_box, command_range, default_config, push_force_scale
 from biped.task.walking import OmniWalkTask
 from tests.core.test_robot_config import write_robot
@@ -38,7 +38,7 @@ def test_kid_defaults_are_the_builtin_ones_scaled_by_hand():
     assert cfg.gait.swing_height == pytest.approx(0.035) and cfg.min_trunk_height == pytest.approx(0.225)
     assert cfg.kernels.footstep == pytest.approx(0.05 * 0.25)  # an area: s²
     assert cfg.domain_randomization.trunk_com_offset == pytest.approx(0.01)
-    kid, mou = get_robot("kid_biped"), get_robot()
+    kid, mou = get_robot("kid_biped"), get_robot(BUILTIN_ROBOT)
     assert push_force_scale("kid_biped") == pytest.approx(kid.facts.total_mass / mou.facts.total_mass * v)
     assert default_config(robot="kid_biped", max_path_lag=0.05).max_path_lag == 0.05  # explicit values stay
 
@@ -60,4 +60,4 @@ def test_robots_the_task_cannot_use_are_named(tmp_path):
         default_config(robot="no_such_robot")
     with pytest.raises(ValueError, match="the spec's joints"):
         OmniWalkTask(default_config(robot="kid_biped", num_envs=1, nthread=1, reference_dataset=None),
-                     spec=get_robot().spec)
+                     spec=get_robot(BUILTIN_ROBOT).spec)

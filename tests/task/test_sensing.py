@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from biped.core.robots import BUILTIN_ROBOT
 from biped.sim.randomization import DomainRandomizationConfig
 from biped.task.config import config_from_dict, default_config
 from biped.task.pushes import Pushes
@@ -56,14 +57,15 @@ def test_an_observation_delay_hands_out_the_observation_of_that_many_steps_ago()
 
 
 def test_proprioceptive_preset_drops_the_estimated_blocks():
-    paper = OmniWalkTask(default_config(num_envs=1, nthread=1, reference_dataset=None))
-    proprio = OmniWalkTask(default_config(num_envs=1, nthread=1, reference_dataset=None, observation="proprioceptive"))
+    paper = OmniWalkTask(default_config(BUILTIN_ROBOT, num_envs=1, nthread=1, reference_dataset=None))
+    proprio = OmniWalkTask(default_config(BUILTIN_ROBOT, num_envs=1, nthread=1, reference_dataset=None,
+                                          observation="proprioceptive"))
     assert "trunk_lin_vel" not in proprio.obs_layout and "trunk_target_pos" not in proprio.obs_layout
     assert proprio.obs_dim == paper.obs_dim - 6
     paper.close()
     proprio.close()
     with pytest.raises(ValueError, match="observation must be one of"):
-        default_config(observation="telepathy")
+        default_config(BUILTIN_ROBOT, observation="telepathy")
 
 
 def test_pushes_last_their_duration_across_policy_steps():

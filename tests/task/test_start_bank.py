@@ -7,6 +7,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from biped.core.robots import BUILTIN_ROBOT
 from biped.task.config import COMMAND_HIGH, COMMAND_LOW, command_box, default_config
 from biped.task.start_bank import MOTIONS, StartBank, reference_cells
 
@@ -19,7 +20,8 @@ COMMANDS = [
     (0.2, 0.0, 0.4),  # turn left: 0.8 against 0.4
     (0.2, 0.1, -0.45),  # turn right
 ]
-PERIOD = default_config().gait.period_steps  # [policy steps]; with 2 phase bins, phase 0 is in bin 0, 0.6 T in bin 1
+#: [policy steps]; with 2 phase bins, phase 0 is in bin 0, 0.6 T in bin 1
+PERIOD = default_config(BUILTIN_ROBOT).gait.period_steps
 
 
 class _Walks:
@@ -66,13 +68,14 @@ def test_the_motion_is_told_in_the_command_boxs_units():
 def test_a_fixed_command_task_has_the_same_cells_as_the_default_task():
     # the paper's §5.2: PPO trains on [0.5, 0, 0]; its start bank still tells forward from turning walks
     def bank(**overrides: object) -> StartBank:
-        return StartBank(SimpleNamespace(cfg=default_config(**overrides), dataset=_Walks()), phase_bins=2)
+        cfg = default_config(BUILTIN_ROBOT, **overrides)
+        return StartBank(SimpleNamespace(cfg=cfg, dataset=_Walks()), phase_bins=2)
 
     fixed, default = bank(command_low=(0.5, 0.0, 0.0), command_high=(0.5, 0.0, 0.0)), bank()
     assert fixed.labels == default.labels
     assert len(fixed) == 2 * (1 + len(MOTIONS))
     assert [label for label in fixed.labels if "empty" in label] == ["turn_right/phase1 (empty: stands)"]
-    assert command_box(default_config().robot) == (COMMAND_LOW, COMMAND_HIGH)
+    assert command_box(default_config(BUILTIN_ROBOT).robot) == (COMMAND_LOW, COMMAND_HIGH)
 
 
 @pytest.mark.parametrize("low, high", [((0.5, 0.0, 0.0), (0.5, 0.0, 0.0)), ((-0.5, -0.5, np.nan), (0.5, 0.5, 0.5))])

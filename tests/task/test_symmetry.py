@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from biped.core.robots import BUILTIN_ROBOT
 from biped.task.config import default_config
 from biped.task.starts import InitialStates
 from biped.task.symmetry import mirror_maps, swap_halves
@@ -22,7 +23,7 @@ def _mirror_state(qpos, qvel, command, gait_time, q_target, half_steps):
 
 
 def test_observation_of_the_mirrored_state_is_the_mirrored_observation():
-    task = OmniWalkTask(default_config(num_envs=2, nthread=1, reference_dataset=None))
+    task = OmniWalkTask(default_config(BUILTIN_ROBOT, num_envs=2, nthread=1, reference_dataset=None))
     rng = np.random.default_rng(4)
     qpos = np.zeros(task.sim.nq)
     qpos[:3] = [0.3, 0.2, 0.72]
@@ -42,7 +43,7 @@ def test_observation_of_the_mirrored_state_is_the_mirrored_observation():
 
 
 def test_the_maps_are_involutions_of_the_derived_sizes():
-    task = OmniWalkTask(default_config(num_envs=1, nthread=1, reference_dataset=None))
+    task = OmniWalkTask(default_config(BUILTIN_ROBOT, num_envs=1, nthread=1, reference_dataset=None))
     obs_index, obs_sign, action_index, action_sign = mirror_maps(task.obs_layout, task.robot.facts.mirror.signs)
     assert len(obs_index) == task.obs_dim and len(action_index) == task.action_dim
     x = np.random.default_rng(0).normal(size=task.obs_dim)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from biped.core.robots import BUILTIN_ROBOT
 from biped.task.config import COMPLETION_TOLERANCE, default_config, robot_defaults
 from biped.task.vec_env import TaskEnv, episode_completed
 from biped.task.walking import OmniWalkTask
@@ -29,14 +30,14 @@ def test_small_commands_tracked_closely_complete_whatever_the_reward_kernel():
 
 
 def test_the_env_reports_completion_with_its_configs_tolerance():
-    cfg = default_config(num_envs=4, nthread=1, episode_steps=3, completion_tolerance=(10.0, 10.0, 10.0))
+    cfg = default_config(BUILTIN_ROBOT, num_envs=4, nthread=1, episode_steps=3, completion_tolerance=(10.0, 10.0, 10.0))
     env = TaskEnv(OmniWalkTask(cfg))
     env.reset()
     for _ in range(3):
         *_, info = env.step(np.zeros((4, env.action_dim)))
     assert info["episodes"]["completed"].all()  # 3 steps to the time-out, every error far inside 10
     env.task.close()
-    strict = TaskEnv(OmniWalkTask(default_config(num_envs=4, nthread=1, episode_steps=3,
+    strict = TaskEnv(OmniWalkTask(default_config(BUILTIN_ROBOT, num_envs=4, nthread=1, episode_steps=3,
                                                  completion_tolerance=(1e-9, 1e-9, 1e-9))))
     strict.reset()
     for _ in range(3):
@@ -47,7 +48,7 @@ def test_the_env_reports_completion_with_its_configs_tolerance():
 
 def test_the_tolerance_is_checked_and_scales_with_a_robots_speed():
     with pytest.raises(ValueError, match="completion_tolerance"):
-        default_config(completion_tolerance=(0.15, -0.1, 0.2))
+        default_config(BUILTIN_ROBOT, completion_tolerance=(0.15, -0.1, 0.2))
     kid = robot_defaults("kid_biped")["completion_tolerance"]
     ratio = kid[0] / COMPLETION_TOLERANCE[0]
     assert 0 < ratio < 1 and kid[1] == pytest.approx(COMPLETION_TOLERANCE[1] * ratio)

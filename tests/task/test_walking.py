@@ -7,6 +7,7 @@ import pytest
 
 from biped.core.frames import path_displacement
 from biped.core.gait import GaitConfig
+from biped.core.robots import BUILTIN_ROBOT
 from biped.model.mou_biped import HIP_LATERAL, SOLE_FORWARD, stand_trunk_height
 from biped.task.config import config_from_dict, default_config
 from biped.task.path import footstep_targets
@@ -16,7 +17,7 @@ from biped.task.walking import OmniWalkTask
 
 @pytest.fixture(scope="module")
 def task():
-    t = OmniWalkTask(default_config(num_envs=4, nthread=1))
+    t = OmniWalkTask(default_config(BUILTIN_ROBOT, num_envs=4, nthread=1))
     yield t
     t.close()
 
@@ -43,7 +44,7 @@ def test_observation_layout_and_size(task):
     assert sum(sizes[n] for n in paper_state) == 41  # the paper's 41-D state
     assert sizes["phase"] == 2 and sizes["foot_height_targets"] == 2 and sizes["joint_targets"] == 10
     assert task.obs_dim == sum(sizes.values()) == layout["joint_targets"].stop
-    small = OmniWalkTask(default_config(num_envs=1, nthread=1, include_joint_targets=False))
+    small = OmniWalkTask(default_config(BUILTIN_ROBOT, num_envs=1, nthread=1, include_joint_targets=False))
     assert small.obs_dim == task.obs_dim - 10  # derived, not declared
     small.close()
 
@@ -102,7 +103,7 @@ def test_step_reports_every_term_and_the_scaled_sum(task):
 
 
 def test_truncation_is_not_termination():
-    t = OmniWalkTask(default_config(num_envs=2, nthread=1, episode_steps=5))
+    t = OmniWalkTask(default_config(BUILTIN_ROBOT, num_envs=2, nthread=1, episode_steps=5))
     t.reset(initial_states=_stand_states(t, 2))
     for k in range(5):
         _, _, term, trunc, info = t.step(np.zeros((2, 10)))
@@ -143,7 +144,7 @@ def test_lift_to_floor_puts_lowest_sole_on_floor(task):
 
 
 def _rollout(seed, n, actions, nthread=1):
-    t = OmniWalkTask(default_config(num_envs=n, nthread=nthread, seed=seed))
+    t = OmniWalkTask(default_config(BUILTIN_ROBOT, num_envs=n, nthread=nthread, seed=seed))
     obs = [t.reset()]
     for a in actions:
         obs.append(t.step(a[:n])[0])
@@ -165,13 +166,13 @@ def test_same_seed_same_trajectory():
 def test_batched_equals_one_by_one():
     rng = np.random.default_rng(1)
     actions = rng.uniform(-0.5, 0.5, size=(25, 3, 10))
-    batched = OmniWalkTask(default_config(num_envs=3, nthread=2, episode_steps=1000))
+    batched = OmniWalkTask(default_config(BUILTIN_ROBOT, num_envs=3, nthread=2, episode_steps=1000))
     init = batched.default_initial_states(3)
     batched.reset(initial_states=init)
     for a in actions:
         batched.step(a)
     for i in range(3):
-        single = OmniWalkTask(default_config(num_envs=1, nthread=1, episode_steps=1000))
+        single = OmniWalkTask(default_config(BUILTIN_ROBOT, num_envs=1, nthread=1, episode_steps=1000))
         one = InitialStates(qpos=init.qpos[i:i + 1], qvel=init.qvel[i:i + 1], command=init.command[i:i + 1],
                             gait_time=init.gait_time[i:i + 1])
         single.reset(initial_states=one)
@@ -209,7 +210,7 @@ def test_groups_stepped_in_the_background_equal_the_same_groups_stepped_in_turn(
 
 
 def test_one_group_of_all_robots_is_the_plain_step():
-    cfg = default_config(num_envs=3, nthread=1, reference_dataset=None)
+    cfg = default_config(BUILTIN_ROBOT, num_envs=3, nthread=1, reference_dataset=None)
     plain, grouped = OmniWalkTask(cfg), OmniWalkTask(cfg)
     actions = np.random.default_rng(2).uniform(-1.0, 1.0, size=(60, 3, 10))
     for a in actions:
@@ -304,22 +305,22 @@ def test_config_errors_name_the_key():
 
 
 def test_physics_dt_sets_timestep_and_derives_substeps():
-    t = OmniWalkTask(default_config(num_envs=1, nthread=1))
+    t = OmniWalkTask(default_config(BUILTIN_ROBOT, num_envs=1, nthread=1))
     assert t.sim.dt == pytest.approx(0.004) and t.sim.substeps == 5  # the default 250 Hz, 50 Hz policy
     t.close()
-    t = OmniWalkTask(default_config(num_envs=1, nthread=1, physics_dt=None))
+    t = OmniWalkTask(default_config(BUILTIN_ROBOT, num_envs=1, nthread=1, physics_dt=None))
     assert t.sim.dt == pytest.approx(0.002) and t.sim.substeps == 10  # the model file's 500 Hz
     t.step(np.zeros((1, 10)))
     assert t.sim.state[0, 0] == pytest.approx(0.02)  # one policy step is 20 ms of physics either way
     t.close()
     with pytest.raises(ValueError, match="physics_dt 0.003 s does not divide"):
-        OmniWalkTask(default_config(num_envs=1, nthread=1, physics_dt=0.003))
+        OmniWalkTask(default_config(BUILTIN_ROBOT, num_envs=1, nthread=1, physics_dt=0.003))
     with pytest.raises(ValueError, match=r"physics_dt must be in \(0, 0.02\]"):
-        default_config(physics_dt=0.0)
+        default_config(BUILTIN_ROBOT, physics_dt=0.0)
 
 
 def test_domain_randomization_off_by_default_and_applies_when_on():
-    t = OmniWalkTask(default_config(num_envs=2, nthread=1))
+    t = OmniWalkTask(default_config(BUILTIN_ROBOT, num_envs=2, nthread=1))
     assert t.sim.models[0] is t.sim.models[1]
     t.close()
     t = OmniWalkTask(config_from_dict({"num_envs": 2, "nthread": 1, "domain_randomization": {"enabled": True}}))
@@ -335,12 +336,12 @@ def tiny_dataset(tmp_path_factory):
     from reference.generate import generate_dataset
 
     folder = tmp_path_factory.mktemp("reference")
-    generate_dataset(n_goals=3, seed=0, out_dir=folder, progress=False)
+    generate_dataset(n_goals=3, seed=0, out_dir=folder, progress=False, robot=BUILTIN_ROBOT)
     return folder
 
 
 def test_default_resets_draw_from_the_reference_dataset(tiny_dataset):
-    t = OmniWalkTask(default_config(num_envs=6, nthread=1, reference_dataset=str(tiny_dataset),
+    t = OmniWalkTask(default_config(BUILTIN_ROBOT, num_envs=6, nthread=1, reference_dataset=str(tiny_dataset),
                                     dataset_reset_fraction=1.0))
     assert t.dataset is not None
     state = t.rng.bit_generator.state
@@ -359,15 +360,15 @@ def test_default_resets_draw_from_the_reference_dataset(tiny_dataset):
 
 
 def test_auto_dataset_falls_back_to_standing():
-    t = OmniWalkTask(default_config(num_envs=2, nthread=1))  # conftest keeps the default folder empty
+    t = OmniWalkTask(default_config(BUILTIN_ROBOT, num_envs=2, nthread=1))  # conftest keeps the default folder empty
     assert t.dataset is None
     t.close()
     with pytest.raises(ValueError, match="reference.json|not found|No such"):
-        OmniWalkTask(default_config(num_envs=2, nthread=1, reference_dataset="/nonexistent/ref"))
+        OmniWalkTask(default_config(BUILTIN_ROBOT, num_envs=2, nthread=1, reference_dataset="/nonexistent/ref"))
 
 
 def test_reference_path_stays_within_the_lag_limit():
-    t = OmniWalkTask(default_config(num_envs=2, nthread=1, episode_steps=1000, reference_dataset=None))
+    t = OmniWalkTask(default_config(BUILTIN_ROBOT, num_envs=2, nthread=1, episode_steps=1000, reference_dataset=None))
     t.reset(initial_states=_stand_states(t, 2, command=(0.5, 0.0, 0.3)))
     for _ in range(80):  # a robot that does not walk: the path would run 0.8 m ahead without the limit
         obs, *_ = t.step(np.zeros((2, 10)))

@@ -6,7 +6,7 @@ import argparse
 import statistics
 from typing import Any
 
-from biped.apps.args import add_robot_argument, json_object_arg, number_arg
+from biped.apps.args import add_robot_argument, json_object_arg, number_arg, robot_or_builtin
 from biped.core.io import json_text
 from biped.core.validate import AT_LEAST_ONE
 from learning.registry import ALGORITHMS, get_algorithm
@@ -57,7 +57,7 @@ def _run_train(args: argparse.Namespace) -> int:
         if args.env_groups and args.env_groups > 1:
             variants[f"{algo}/g{args.env_groups}"] = (algo, {}, args.env_groups)
     runs: dict[str, list[dict]] = {name: [] for name in variants}
-    task = {**args.task, "robot": args.robot} if args.robot is not None else args.task
+    task = {"robot": robot_or_builtin(None), **args.task, **({"robot": args.robot} if args.robot else {})}
     for _ in range(args.rounds):  # interleaved, so that a drifting machine hits every variant alike
         for name, (algo, learner, groups) in variants.items():
             # an async update reaches its steady state (collection beside the update before) at iteration 3
@@ -102,7 +102,6 @@ def run(args: argparse.Namespace) -> int:
     from biped.apps.bench.env import bench_env
     from biped.apps.bench.footsteps import run as bench_footsteps
     from biped.apps.bench.walk import run as bench_walk
-    from biped.core.robots import BUILTIN_ROBOT
 
     if args.target == "train":
         return _run_train(args)
@@ -110,9 +109,9 @@ def run(args: argparse.Namespace) -> int:
         result = bench_footsteps(json_out=args.json)
         return 0 if result["pass_straight"] and result["pass_goals"] else 1
     if args.target == "walk":
-        bench_walk(json_out=args.json, robot=args.robot or BUILTIN_ROBOT)
+        bench_walk(json_out=args.json, robot=robot_or_builtin(args.robot))
         return 0
-    task = {**args.task, "robot": args.robot} if args.robot is not None else args.task
+    task = {"robot": robot_or_builtin(None), **args.task, **({"robot": args.robot} if args.robot else {})}
     result = bench_env(tuple(args.envs), args.steps, args.rounds, args.threads, task)
     if args.json:
         print(json_text(result))
