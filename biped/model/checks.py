@@ -10,11 +10,10 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from biped.core.falls import is_fallen
-from biped.core.frames import tilt_from_quat
 from biped.core.robot import RobotSpec
 from biped.model.mou_biped import ROBOT_NAME, STRAIGHT_TRUNK_HEIGHT, TABLE1, TABLE1_PASSIVE_SCALE, design_spec
 from biped.model.scene import load_scene
+from biped.model.stand import StandResult, hold_stand
 
 
 @dataclass(frozen=True)
@@ -50,57 +49,11 @@ def robot_facts() -> RobotFacts:
     )
 
 
-@dataclass(frozen=True)
-class StandResult:
-    """Outcome of holding the ``stand`` keyframe under PD with constant targets.
-
-    Attributes:
-        seconds: simulated time [s].
-        fell_at: time of the fall (``biped.core.falls``) [s], or None.
-        drift_xy: horizontal trunk displacement over the run [m].
-        drift_z: vertical trunk displacement [m].
-        late_drift: trunk displacement over the second half of the run [m] (settled or not).
-        tilt: final trunk tilt from upright [rad].
-
-    """
-
-    seconds: float
-    fell_at: float | None
-    drift_xy: float
-    drift_z: float
-    late_drift: float
-    tilt: float
-
-    @property
-    def stood(self) -> bool:
-        """True if the robot never fell."""
-        return self.fell_at is None
-
-
 def stand_test(spec: RobotSpec | None = None, seconds: float = 10.0) -> StandResult:
     """Hold the ``stand`` keyframe's targets for ``seconds`` and report drift or the fall time."""
     model = load_scene(spec or design_spec(), robot=ROBOT_NAME)
-    data = mujoco.MjData(model)
-    mujoco.mj_resetDataKeyframe(model, data, model.key("stand").id)
-    start = data.qpos[:3].copy()
-    steps = round(seconds / model.opt.timestep)
-    half = start
-    fell_at = None
-    for step in range(steps):
-        mujoco.mj_step(model, data)
-        if step == steps // 2:
-            half = data.qpos[:3].copy()
-        if is_fallen(data.qpos[2], data.qpos[3:7]):
-            fell_at = float(data.time)
-            break
-    return StandResult(
-        seconds=seconds,
-        fell_at=fell_at,
-        drift_xy=float(np.linalg.norm(data.qpos[:2] - start[:2])),
-        drift_z=float(data.qpos[2] - start[2]),
-        late_drift=float(np.linalg.norm(data.qpos[:3] - half)),
-        tilt=float(tilt_from_quat(data.qpos[3:7])),
-    )
+    key = model.key("stand")
+    return hold_stand(model, key.qpos, key.ctrl, seconds)[0]
 
 
 def passive_speed(joint: str, damping: float, seconds: float = 0.3) -> float:

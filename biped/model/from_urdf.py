@@ -21,7 +21,6 @@ fixed), with MuJoCo's own URDF import and :class:`mujoco.MjSpec` edits:
 
 from __future__ import annotations
 
-import copy
 import math
 import re
 from dataclasses import dataclass
@@ -32,10 +31,10 @@ import numpy as np
 import pinocchio as pin
 
 from biped.core.constants import ARMATURE, SOLE_FRICTION
-from biped.core.falls import is_fallen
 from biped.core.periods import MODEL_PHYSICS_DT
 from biped.core.robot_config import RobotConfigError
 from biped.core.robot_urdf import foot_link_name
+from biped.model.stand import hold_stand
 from biped.model.stand_gains import SUGGESTED_MARGIN, stand_stiffness
 
 if TYPE_CHECKING:
@@ -245,19 +244,9 @@ MAX_STAND_SCALE = 16.0
 def _fall_time(model: mujoco.MjModel, qpos: np.ndarray, ctrl: np.ndarray, seconds: float,
                kp_scale: float = 1.0) -> tuple[float | None, mujoco.MjData]:
     """Hold ``qpos`` by PD with every stiffness times ``kp_scale``: when it falls [s] (None: it stands)."""
-    model = copy.copy(model)
-    model.actuator_gainprm[:, 0] *= kp_scale
-    model.actuator_biasprm[:, 1] *= kp_scale
-    data = mujoco.MjData(model)
-    data.qpos[:] = qpos
-    data.ctrl[:] = ctrl
-    z0 = float(qpos[2])
-    for k in range(int(round(seconds / model.opt.timestep))):
-        mujoco.mj_step(model, data)
-        # the toolkit's fall rule with the height scaled to this robot: trunk below 60 % of its stand height
-        if is_fallen(data.qpos[2], data.qpos[3:7], min_trunk_height=0.6 * z0):
-            return (k + 1) * model.opt.timestep, data
-    return None, data
+    # the toolkit's fall rule with the height scaled to this robot: trunk below 60 % of its stand height
+    result, data = hold_stand(model, qpos, ctrl, seconds, kp_scale, min_trunk_height=0.6 * float(qpos[2]))
+    return result.fell_at, data
 
 
 def stand_scale(robot: Robot, model: mujoco.MjModel, seconds: float = 3.0, iterations: int = 8) -> float:
@@ -303,11 +292,8 @@ def stand_test(robot: Robot, model: mujoco.MjModel, seconds: float = 3.0) -> dic
         RobotConfigError: It falls (``biped.core.falls`` relative to its own stand height) (one line).
     """
     qpos, ctrl = stand_state(robot, model)
-    fell, data = _fall_time(model, qpos, ctrl, seconds)
-    if fell is not None:
+    result, data = hold_stand(model, qpos, ctrl, seconds, min_trunk_height=0.6 * float(qpos[2]))
+    if not result.stood:
         raise RobotConfigError(f"{robot.config.path}: the robot does not stand under its PD gains: it falls "
-                               f"after {fell:.2f} s; {_sag(robot, model, data, qpos)}")
-    w, x, y, z = data.qpos[3:7]
-    tilt = float(np.arccos(np.clip(1 - 2 * (x * x + y * y), -1, 1)))
-    return {"seconds": seconds, "drop_m": float(qpos[2]) - float(data.qpos[2]), "tilt_rad": tilt,
-            "drift_m": float(np.hypot(*(data.qpos[:2] - qpos[:2])))}
+                               f"after {result.fell_at:.2f} s; {_sag(robot, model, data, qpos)}")
+    return {"seconds": seconds, "drop_m": -result.drift_z, "tilt_rad": result.tilt, "drift_m": result.drift_xy}
