@@ -16,6 +16,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import hashlib
+import os
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -141,7 +142,9 @@ def _content_hash(cfg: RobotConfig) -> str:
 
 
 @functools.cache
-def _load(path: Path) -> Robot:
+def _load(path: Path, stamps: tuple[tuple[int, int], ...]) -> Robot:
+    """The robot of config ``path`` as its files are at ``stamps`` (the cache key: an edit loads it again)."""
+    del stamps
     cfg = load_robot(path)
     facts = check_robot_model(cfg)
     spec = _renamed_spec(spec_from_robot(cfg, facts))
@@ -168,16 +171,40 @@ def _write_working(path: Path, text: str) -> Path:
     return path
 
 
+#: ``(name or path as given, working folder) -> (config path, its files, their stamps)``: what a name resolved to.
+_RESOLVED: dict[tuple[str, str], tuple[Path, tuple[Path, ...], tuple[tuple[int, int], ...]]] = {}
+
+
+def _stamps(files: tuple[Path, ...]) -> tuple[tuple[int, int], ...]:
+    """``(mtime [ns], size [bytes])`` of each file: changed when a file is edited or replaced."""
+    return tuple((st.st_mtime_ns, st.st_size) for st in (f.stat() for f in files))
+
+
 def get_robot(robot: str | Path | Robot) -> Robot:
     """The robot named by a built-in name, a ``robot.toml`` or its folder (or the robot itself).
 
-    Loaded once per process. Raises:
+    Loaded once per process and per version of its files: a name or path asked again costs a ``stat`` of the
+    config and its model files (no parse), and an edited file is loaded again.
+
+    Raises:
         RobotConfigError: The config or its model is unusable (one line naming the file).
     """
     if isinstance(robot, Robot):
         return robot
+    key = (str(robot), os.getcwd())
+    hit = _RESOLVED.get(key)
+    if hit is not None:
+        path, files, stamps = hit
+        try:
+            if _stamps(files) == stamps:
+                return _load(path, stamps)
+        except OSError:
+            pass  # a file went away: resolve again (and fail in one line if it is gone)
     cfg = load_robot(robot)
-    return _load(cfg.path)
+    files = tuple(f for f in (cfg.path, cfg.urdf, cfg.mjcf) if f is not None)
+    stamps = _stamps(files)
+    _RESOLVED[key] = (cfg.path, files, stamps)
+    return _load(cfg.path, stamps)
 
 
 def file_hashes(cfg: RobotConfig) -> dict[str, str]:

@@ -110,3 +110,21 @@ def test_another_robots_run_or_model_files_are_refused_in_one_line(tmp_path):
     copy = tmp_path / "robot.toml"
     copy.write_text(kid.config.path.read_text().replace('urdf = "robot.urdf"', f'urdf = "{kid.config.urdf}"'))
     assert recorded_robot("kid_biped", str(copy)) == str(copy)
+
+
+def test_a_robot_asked_again_is_not_parsed_again_and_an_edited_one_is(tmp_path, monkeypatch):
+    import biped.core.robots as robots
+
+    kid = get_robot("kid_biped")
+    copy = tmp_path / "robot.toml"
+    copy.write_text(kid.config.path.read_text().replace('urdf = "robot.urdf"', f'urdf = "{kid.config.urdf}"'))
+    first = get_robot(str(copy))
+    parsed = []
+    real = robots.load_robot
+    monkeypatch.setattr(robots, "load_robot", lambda robot: parsed.append(robot) or real(robot))
+    assert get_robot(str(copy)) is first and get_robot("kid_biped") is kid and parsed == []  # a stat, no parse
+    copy.write_text(copy.read_text().replace("hip_yaw = 25", "hip_yaw = 125"))  # an edit (another size)
+    edited = get_robot(str(copy))
+    assert parsed[0] == str(copy) and edited is not first  # read again
+    assert edited.config.kp["hip_yaw"] == 125 and first.config.kp["hip_yaw"] == 25
+    assert edited.content_hash != first.content_hash
