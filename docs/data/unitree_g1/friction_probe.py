@@ -1,0 +1,49 @@
+"""What binds the G1's rejected reference walks: friction, not the CoM's acceleration (python this file).
+
+Three sampled goals: each walk's share of samples whose contact forces realise it at the model's friction
+and at 3x it, the CoM's horizontal acceleration (its finite differences, in g), and how many of the
+infeasible samples are in single support; the kid robot's walks beside it. Writes ``friction_probe.json``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+
+from biped.core.io import save_json
+from reference import footsteps
+from reference.walk import WalkGenerator, walk_config
+
+ROBOTS = ("unitree_g1", "kid_biped")
+
+
+def _walk_row(generator: WalkGenerator, plan: object) -> dict[str, float]:
+    walk = generator.generate(plan)
+    a_xy = np.linalg.norm(np.gradient(walk.com_vel, walk.dt, axis=0)[:, :2], axis=1) / 9.81
+    bad = ~walk.feasible
+    return {"contact_feasible": float(walk.validation.contact_feasible), "com_accel_xy_max_g": float(a_xy.max()),
+            "com_accel_xy_p95_g": float(np.percentile(a_xy, 95)),
+            "infeasible_in_single_support": float((~walk.contact[bad].all(axis=1)).mean()) if bad.any() else 0.0}
+
+
+def main() -> None:
+    """Write ``friction_probe.json`` beside this file."""
+    out = {}
+    for robot in ROBOTS:
+        pcfg = footsteps.planner_config(robot)
+        plans = [footsteps.plan((0.0, 0.0, 0.0), goal, None, pcfg)
+                 for goal in footsteps.sample_goals(3, *footsteps.goal_box(robot), seed=0)]
+        rows = {}
+        for label, scale in (("model friction", 1.0), ("3x friction", 3.0)):
+            generator = WalkGenerator(walk_config(robot))
+            friction = generator.wrench_config.friction * scale
+            generator.wrench_config = dataclasses.replace(generator.wrench_config, friction=friction)
+            rows[label] = {"friction": friction, "walks": [_walk_row(generator, p) for p in plans]}
+        out[robot] = rows
+    save_json(Path(__file__).with_name("friction_probe.json"), out)
+
+
+if __name__ == "__main__":
+    main()
