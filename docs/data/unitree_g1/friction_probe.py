@@ -1,8 +1,9 @@
 """What binds the G1's rejected reference walks: friction, not the CoM's acceleration (python this file).
 
 Three sampled goals: each walk's share of samples whose contact forces realise it at the model's friction
-and at 3x it, the CoM's horizontal acceleration (its finite differences, in g), and how many of the
-infeasible samples are in single support; the kid robot's walks beside it. Writes ``friction_probe.json``.
+and at 3x it, the CoM's horizontal acceleration (its finite differences, in g), how many of the infeasible
+samples are in single support and the median wrench the contacts leave unsupplied there (the contact-wrench
+QP's residual, against its tolerances); the kid robot's walks beside it. Writes ``friction_probe.json``.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+import reference.walk.generator as walk_generator
 from biped.core.io import save_json
 from reference import footsteps
 from reference.walk import WalkGenerator, walk_config
@@ -19,13 +21,23 @@ from reference.walk import WalkGenerator, walk_config
 ROBOTS = ("unitree_g1", "kid_biped")
 
 
-def _walk_row(generator: WalkGenerator, plan: object) -> dict[str, float]:
-    walk = generator.generate(plan)
+def _walk_row(generator: WalkGenerator, plan: object) -> dict[str, object]:
+    solved = []  # the generator's contact-wrench solution of the walk it returns (the last one it solves)
+    real = walk_generator.contact_wrenches
+    walk_generator.contact_wrenches = lambda *args, **kwargs: solved.append(real(*args, **kwargs)) or solved[-1]
+    try:
+        walk = generator.generate(plan)
+    finally:
+        walk_generator.contact_wrenches = real
+    wrenches = solved[-1]
     a_xy = np.linalg.norm(np.gradient(walk.com_vel, walk.dt, axis=0)[:, :2], axis=1) / 9.81
-    bad = ~walk.feasible
+    bad = ~wrenches.feasible
+    residual = np.abs(wrenches.residual[bad])
     return {"contact_feasible": float(walk.validation.contact_feasible), "com_accel_xy_max_g": float(a_xy.max()),
             "com_accel_xy_p95_g": float(np.percentile(a_xy, 95)),
-            "infeasible_in_single_support": float((~walk.contact[bad].all(axis=1)).mean()) if bad.any() else 0.0}
+            "infeasible_in_single_support": float((~walk.contact[bad].all(axis=1)).mean()) if bad.any() else 0.0,
+            "infeasible_residual_median_N_Nm": np.median(residual, axis=0).tolist() if bad.any() else None,
+            "force_tol_N": float(wrenches.force_tol), "moment_tol_Nm": float(wrenches.moment_tol)}
 
 
 def main() -> None:
