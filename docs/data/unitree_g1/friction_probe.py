@@ -3,7 +3,8 @@
 Three sampled goals: each walk's share of samples whose contact forces realise it at the model's friction
 and at 3x it, the CoM's horizontal acceleration (its finite differences, in g), how many of the infeasible
 samples are in single support and the median wrench the contacts leave unsupplied there (the contact-wrench
-QP's residual, against its tolerances); the kid robot's walks beside it. Writes ``friction_probe.json``.
+QP's residual, against its tolerances); the kid robot's walks beside it. Then the G1's walks with a lower
+CoM and a lower swing: the share realised and what each walk still fails. Writes ``friction_probe.json``.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ import numpy as np
 
 import reference.walk.generator as walk_generator
 from biped.core.io import save_json
+from biped.core.robots import get_robot
 from reference import footsteps
 from reference.walk import WalkGenerator, walk_config
 
@@ -40,6 +42,25 @@ def _walk_row(generator: WalkGenerator, plan: object) -> dict[str, object]:
             "force_tol_N": float(wrenches.force_tol), "moment_tol_Nm": float(wrenches.moment_tol)}
 
 
+def _gait_trials() -> dict[str, object]:
+    """The G1's walks with the CoM at 0.9x its sized height and the swing at half its height, alone and together."""
+    robot = "unitree_g1"
+    pcfg, base = footsteps.planner_config(robot), walk_config(robot)
+    plans = [footsteps.plan((0.0, 0.0, 0.0), goal, None, pcfg)
+             for goal in footsteps.sample_goals(3, *footsteps.goal_box(robot), seed=0)]
+    low_swing = dataclasses.replace(base.gait, swing_height=0.5 * base.gait.swing_height)
+    trials = {"sized": {}, "com 0.9x": {"com_height": 0.9 * base.com_height}, "swing 0.5x": {"gait": low_swing},
+              "com 0.9x, swing 0.5x": {"com_height": 0.9 * base.com_height, "gait": low_swing}}
+    scale = get_robot(robot).dims.length_scale
+    out = {}
+    for name, overrides in trials.items():
+        generator = WalkGenerator(dataclasses.replace(base, **overrides))
+        walks = [generator.generate(p).validation for p in plans]
+        out[name] = [{"contact_feasible": float(v.contact_feasible), "failures": v.failures(length_scale=scale)}
+                     for v in walks]
+    return out
+
+
 def main() -> None:
     """Write ``friction_probe.json`` beside this file."""
     out = {}
@@ -54,6 +75,7 @@ def main() -> None:
             generator.wrench_config = dataclasses.replace(generator.wrench_config, friction=friction)
             rows[label] = {"friction": friction, "walks": [_walk_row(generator, p) for p in plans]}
         out[robot] = rows
+    out["unitree_g1 gait"] = _gait_trials()
     save_json(Path(__file__).with_name("friction_probe.json"), out)
 
 
