@@ -68,7 +68,9 @@ _SIDES = ("left", "right")
 MAX_URDF_BYTES = 8 * 2**20
 MAX_URDF_LINKS = 1000
 _KEYS = {"name", "urdf", "mjcf", "trunk", "imu", "feet", "legs", "stand", "gains", "other_joints", "package_paths",
-         "link_collisions"}
+         "link_collisions", "walk"}
+#: ``[walk]``: the walking gait's sizes where the ones scaled from the built-in robot ask too much of a robot.
+WALK_KEYS = ("swing_height", "com_height")
 
 
 class RobotConfigError(ValueError):
@@ -97,6 +99,9 @@ class RobotConfig:
             and its parents (:mod:`biped.core.urdf_packages`).
         sole_offset: The sole centre in each side's ``feet`` frame [m] (zero: the frame is the sole centre).
         link_collisions: :data:`LINK_COLLISION_MODES` (a scene built from the URDF; an MJCF scene is as written).
+        walk: :data:`WALK_KEYS` given (``[walk]``): the swing foot's apex above the ground and the walking CoM's
+            height [m], in place of the sizes scaled from the built-in robot (``Robot.gait``,
+            ``reference.walk.walk_config``).
     """
 
     name: str
@@ -116,6 +121,7 @@ class RobotConfig:
     sole_offset: dict[str, tuple[float, float, float]] = field(
         default_factory=lambda: {side: (0.0, 0.0, 0.0) for side in _SIDES})
     link_collisions: str = "boxes"
+    walk: dict[str, float] = field(default_factory=dict)
 
     @property
     def roles(self) -> tuple[str, ...]:
@@ -323,6 +329,10 @@ def load_robot(robot: str | Path) -> RobotConfig:
     except ValueError as err:
         _fail(path, str(err))
     kp_kd = _read_gains(path, data, tuple(legs["left"]))
+    walk = _table(path, data, "walk", True)
+    unknown_walk = sorted(set(walk) - set(WALK_KEYS))
+    if unknown_walk:
+        _fail(path, f"unknown key(s) walk.{', walk.'.join(unknown_walk)} (known: {', '.join(WALK_KEYS)})")
     return RobotConfig(
         name=name,  # type: ignore[arg-type]
         path=path.resolve(),
@@ -340,6 +350,7 @@ def load_robot(robot: str | Path) -> RobotConfig:
         package_paths=package_paths,
         sole_offset=offsets,  # type: ignore[arg-type]
         link_collisions=collisions,
+        walk={str(k): _number(path, v, f"walk.{k}", positive=True) for k, v in walk.items()},
     )
 
 

@@ -22,11 +22,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from biped.core.gait import GaitConfig
 from biped.core.held_joints import HeldJoints
 from biped.core.io import cache_dir, sha256_file, write_atomic
 from biped.core.robot import RobotSpec
 from biped.core.robot_config import BUILTIN_ROBOT, UNNAMED_ROBOT, RobotConfig, RobotConfigError, load_robot
-from biped.core.robot_dimensions import RobotDimensions, measure_dimensions
+from biped.core.robot_dimensions import RobotDimensions, measure_dimensions, scaled
 from biped.core.robot_envelope import CommandRange, read_command_range
 from biped.core.robot_model import RobotModelFacts, check_robot_model, spec_from_robot
 from biped.core.robot_urdf import foot_link_name, working_urdf
@@ -125,6 +126,17 @@ class Robot:
         except ValueError as err:
             raise RobotConfigError(str(err)) from None
 
+    @functools.cached_property
+    def gait(self) -> GaitConfig:
+        """The walking gait at this robot's size, the task's and the reference's alike.
+
+        The built-in robot's, its swing height scaled by the length scale (``robot_dimensions.scaled``),
+        unless the config's ``[walk] swing_height`` sets it.
+        """
+        gait = scaled(GaitConfig(), self.dims, lengths=("swing_height",))
+        swing = self.config.walk.get("swing_height")
+        return gait if swing is None else dataclasses.replace(gait, swing_height=swing)
+
     def kinematics(self) -> RobotKinematics:
         """A fresh Pinocchio model of the working URDF, joints in toolkit order."""
         from biped.core.kinematics import RobotKinematics
@@ -161,7 +173,18 @@ def _load(path: Path, stamps: tuple[tuple[int, int], ...]) -> Robot:
         dims = measure_dimensions(urdf, spec)
     except ValueError as err:
         raise RobotConfigError(f"{cfg.path}: {err}") from None
+    _check_walk(cfg, dims)
     return Robot(cfg, facts, spec, dims, urdf, content_hash, scene_urdf, held)
+
+
+def _check_walk(cfg: RobotConfig, dims: RobotDimensions) -> None:
+    """``[walk]``'s sizes within the robot's: a swing below the leg's length, a CoM below its standing height."""
+    limits = {"swing_height": ("the leg length", dims.leg_length), "com_height": ("the standing CoM height",
+                                                                             dims.stand_com_height)}
+    for key, value in cfg.walk.items():
+        what, limit = limits[key]
+        if not value < limit:
+            raise RobotConfigError(f"{cfg.path}: 'walk.{key}' must be below {what} {limit:.4g} m, got {value!r}")
 
 
 def _write_working(path: Path, text: str) -> Path:

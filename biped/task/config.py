@@ -203,7 +203,7 @@ def robot_defaults(robot: str) -> dict[str, Any]:
     dims = get_robot(robot).dims
     v = dims.speed_scale
     max_path_lag = TaskConfig.max_path_lag * dims.length_scale
-    gait = scaled(GaitConfig(), dims, lengths=("swing_height",))
+    gait = get_robot(robot).gait
     kernels = scaled(RewardKernels(), dims, areas=("foot_height", "footstep", "forward"))
     force = push_force_scale(robot)
     base = DomainRandomizationConfig()

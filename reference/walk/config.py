@@ -195,11 +195,13 @@ class WalkConfig:
 def walk_config(robot: str, **overrides: Any) -> WalkConfig:  # noqa: ANN401
     """The default walk config sized for ``robot`` (``biped.core.robot_dimensions.scaled``), with overrides.
 
-    The CoM height keeps the built-in robot's ratio to the standing CoM height (0.67 m of 0.689 m).
+    The CoM height keeps the built-in robot's ratio to the standing CoM height (0.67 m of 0.689 m), and the
+    gait is the robot's (``Robot.gait``), unless the robot's ``[walk]`` sets them.
     """
-    dims = get_robot(robot).dims
-    gait = scaled(GaitConfig(), dims, lengths=("swing_height",))
+    target = get_robot(robot)
+    dims = target.dims
     ratio = WalkConfig.com_height / get_robot(BUILTIN_ROBOT).dims.stand_com_height
-    sized = scaled(WalkConfig(robot=robot), dims, lengths=WalkConfig.LENGTHS, gait=gait, robot=robot,
-                   com_height=WalkConfig.com_height if robot == BUILTIN_ROBOT else ratio * dims.stand_com_height)
+    com_height = WalkConfig.com_height if robot == BUILTIN_ROBOT else ratio * dims.stand_com_height
+    sized = scaled(WalkConfig(robot=robot), dims, lengths=WalkConfig.LENGTHS, gait=target.gait, robot=robot,
+                   com_height=target.config.walk.get("com_height", com_height))
     return dataclasses.replace(sized, **overrides) if overrides else sized

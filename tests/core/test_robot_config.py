@@ -206,3 +206,23 @@ def test_huge_urdfs_are_refused_before_any_model_is_built(tmp_path):
     with pytest.raises(RobotConfigError, match="is not XML"):
         load_robot(path)
     assert load_robot(write_robot(tmp_path)).urdf.is_file()  # the odd robot itself is inside the bounds
+
+
+def test_walk_sets_the_gaits_sizes_and_is_checked(tmp_path):
+    from biped.core.robots import get_robot
+    from biped.task.config import default_config
+    from reference.walk import walk_config
+
+    path = write_robot(tmp_path, odd_toml() + "\n[walk]\nswing_height = 0.02\ncom_height = 0.3\n")
+    assert load_robot(path).walk == {"swing_height": 0.02, "com_height": 0.3}
+    assert get_robot(path).gait.swing_height == 0.02 == default_config(str(path)).gait.swing_height
+    assert walk_config(str(path)).com_height == 0.3 and walk_config(str(path)).gait.swing_height == 0.02
+    for bad, message in (("height = 0.1", "unknown key.*walk.height"),
+                         ("swing_height = -0.02", "walk.swing_height' must be > 0"),
+                         ("com_height = nan", "walk.com_height' must be a finite number")):
+        (tmp_path / "robot.toml").write_text(odd_toml() + f"\n[walk]\n{bad}\n")
+        with pytest.raises(RobotConfigError, match=message):
+            load_robot(tmp_path / "robot.toml")
+    (tmp_path / "robot.toml").write_text(odd_toml() + "\n[walk]\ncom_height = 5.0\n")  # above the robot
+    with pytest.raises(RobotConfigError, match="walk.com_height' must be below the standing CoM height"):
+        get_robot(tmp_path / "robot.toml")

@@ -42,3 +42,15 @@ def test_it_stands_with_its_measured_margin(capsys):
     assert out["scene_check"]["com_error"] < 1e-9 and out["stand"]["tilt_rad"] < 0.1
     assert out["stand_scale"] < 0.55  # a margin of about 2 over the smallest gains that stand
     assert len(out["other_joints"]) == 17  # the waist and the arms, merged
+
+
+def test_its_lower_walk_gives_reference_walks_that_pass(tmp_path):
+    from biped.core.robots import get_robot
+    from reference.generate import generate_dataset
+    from reference.walk import walk_config
+
+    robot = get_robot("unitree_g1")
+    config = walk_config("unitree_g1")  # the robot.toml's [walk], not the sizes scaled from the built-in robot
+    assert (config.com_height, config.gait.swing_height, robot.gait.swing_height) == (0.61, 0.0373, 0.0373)
+    data = generate_dataset(n_goals=2, out_dir=tmp_path / "g1", progress=False, workers=1, robot="unitree_g1")
+    assert len(data.lengths) >= 1  # with the scaled gait every goal was rejected (docs/robots.md)

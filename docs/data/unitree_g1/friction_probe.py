@@ -15,12 +15,22 @@ from pathlib import Path
 import numpy as np
 
 import reference.walk.generator as walk_generator
+from biped.core.gait import GaitConfig
 from biped.core.io import save_json
-from biped.core.robots import get_robot
+from biped.core.robots import BUILTIN_ROBOT, get_robot
 from reference import footsteps
-from reference.walk import WalkGenerator, walk_config
+from reference.walk import WalkConfig, WalkGenerator, walk_config
 
 ROBOTS = ("unitree_g1", "kid_biped")
+
+
+def sized_walk_config(robot: str) -> WalkConfig:
+    """The walk config scaled from the built-in robot, ignoring the robot's own ``[walk]`` (what it replaced)."""
+    target, builtin = get_robot(robot), get_robot(BUILTIN_ROBOT)
+    config = walk_config(robot)
+    com = WalkConfig.com_height / builtin.dims.stand_com_height * target.dims.stand_com_height
+    swing = GaitConfig.swing_height * target.dims.length_scale
+    return dataclasses.replace(config, com_height=com, gait=dataclasses.replace(config.gait, swing_height=swing))
 
 
 def _walk_row(generator: WalkGenerator, plan: object) -> dict[str, object]:
@@ -45,7 +55,7 @@ def _walk_row(generator: WalkGenerator, plan: object) -> dict[str, object]:
 def _gait_trials() -> dict[str, object]:
     """The G1's walks with the CoM at 0.9x its sized height and the swing at half its height, alone and together."""
     robot = "unitree_g1"
-    pcfg, base = footsteps.planner_config(robot), walk_config(robot)
+    pcfg, base = footsteps.planner_config(robot), sized_walk_config(robot)
     plans = [footsteps.plan((0.0, 0.0, 0.0), goal, None, pcfg)
              for goal in footsteps.sample_goals(3, *footsteps.goal_box(robot), seed=0)]
     low_swing = dataclasses.replace(base.gait, swing_height=0.5 * base.gait.swing_height)
@@ -70,7 +80,7 @@ def main() -> None:
                  for goal in footsteps.sample_goals(3, *footsteps.goal_box(robot), seed=0)]
         rows = {}
         for label, scale in (("model friction", 1.0), ("3x friction", 3.0)):
-            generator = WalkGenerator(walk_config(robot))
+            generator = WalkGenerator(sized_walk_config(robot))
             friction = generator.wrench_config.friction * scale
             generator.wrench_config = dataclasses.replace(generator.wrench_config, friction=friction)
             rows[label] = {"friction": friction, "walks": [_walk_row(generator, p) for p in plans]}

@@ -1,20 +1,25 @@
-"""Why the G1's reference walks are rejected: six sampled goals, each walk's validation (python this file)."""
+"""Why the G1's reference walks were rejected with the built-in robot's gait, scaled (python this file).
+
+Six sampled goals, each walk's validation, with the gait its ``[walk]`` replaced.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
 
+from friction_probe import sized_walk_config
+
 from biped.core.io import save_json
 from reference import footsteps
 from reference import generate as g
-from reference.walk import WalkGenerator, walk_config
+from reference.walk import WalkGenerator
 
 ROBOT = "unitree_g1"
 
 
 def main() -> None:
     """Write ``reference_attempt.json`` beside this file."""
-    config, pcfg = walk_config(ROBOT), footsteps.planner_config(ROBOT)
+    config, pcfg = sized_walk_config(ROBOT), footsteps.planner_config(ROBOT)
     generator = WalkGenerator(config)
     rows = []
     for goal in footsteps.sample_goals(6, *footsteps.goal_box(ROBOT), seed=0):
