@@ -64,8 +64,6 @@ class HeldJoints:
         if widths != (7 + self.legs, 6 + self.legs):
             raise ValueError(f"HeldJoints.full: a state of {widths[0]} positions and {widths[1]} velocities is "
                              f"neither the legs' ({7 + self.legs}, {6 + self.legs}) nor the physics model's")
-        if not len(self):
-            return qpos.copy(), qvel.copy()
         angles = np.broadcast_to(np.asarray(self.angles), qpos.shape[:-1] + (len(self),))
         return (np.concatenate([qpos, angles], axis=-1),
                 np.concatenate([qvel, np.zeros(qvel.shape[:-1] + (len(self),))], axis=-1))

@@ -91,7 +91,8 @@ def pd_replay(
     fields, default_name = reference_fields(reference)
     robot_name = reference_robot(reference, robot)
     model = load_scene(robot=robot_name) if model_path is None else mujoco.MjModel.from_xml_path(str(model_path))
-    fall_height, held = get_robot(robot_name).dims.fall_height, get_robot(robot_name).held
+    loaded = get_robot(robot_name)
+    fall_height, held = loaded.dims.fall_height, loaded.held
     if feedforward:
         try:
             torque_ff = np.asarray(fields("torque_ff"), dtype=np.float64)

@@ -106,21 +106,8 @@ def case_id(case: tuple) -> str:
     return f"{case[0]}={text[:24]}"
 
 
-def run_cli(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, str]:
-    """``biped *args`` in this process: its exit code and the last line of stderr (argparse exits included)."""
-    capsys.readouterr()
-    try:
-        code = main(list(args))
-    except SystemExit as exit_:
-        code = int(exit_.code or 0)
-    err = capsys.readouterr().err
-    assert "Traceback" not in err, err
-    lines = [line for line in err.splitlines() if line.strip()]
-    return code, lines[-1] if lines else ""
-
-
 def biped_in_process(*args: str) -> tuple[int, str]:
-    """``biped *args`` in this process, outside any fixture: its exit code and its stderr.
+    """``biped *args`` in this process, with no pytest fixture needed: its exit code and its stderr.
 
     What a test runs here costs no interpreter start and no imports (about 4 s a ``biped train``); what it
     must interrupt runs as a :func:`biped_process`.
@@ -132,6 +119,15 @@ def biped_in_process(*args: str) -> tuple[int, str]:
         except SystemExit as exit_:
             code = int(exit_.code or 0)
     return code, err.getvalue()
+
+
+def run_cli(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, str]:
+    """``biped *args`` in this process: its exit code and the last line of stderr (argparse exits included)."""
+    capsys.readouterr()
+    code, err = biped_in_process(*args)
+    assert "Traceback" not in err, err
+    lines = [line for line in err.splitlines() if line.strip()]
+    return code, lines[-1] if lines else ""
 
 
 def assert_one_line_error(capsys: pytest.CaptureFixture[str], *args: str, naming: tuple[str, ...] = ()) -> str:
