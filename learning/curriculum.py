@@ -41,7 +41,9 @@ class CurriculumConfig:
 
     Attributes:
         num_levels: ``l_max + 1``, the number of difficulty levels in Λ (Eq. 13).
-        sigma: ``σ``; the kernel of Eq. 16 uses ``σ² = sigma ** 2``.
+        sigma: ``σ``; the kernel of Eq. 16 uses ``σ² = sigma ** 2``. 1.5 rather than 1: with σ = 1, Eq. 16
+            puts 96 % of resets on the current level, which is barely a distribution
+            (docs/learning-components.md).
         threshold: ``k``; the level advances when Pr(c) > k (strict, Algorithm 1).
         window: ``N``, the most recent episodes per level kept for Pr(l) (Eq. 15).
         min_episodes: episodes needed at level ``c`` before Algorithm 1 may advance it.
@@ -51,7 +53,7 @@ class CurriculumConfig:
     """
 
     num_levels: int = 6
-    sigma: float = 1.0
+    sigma: float = 1.5
     threshold: float = 0.8
     window: int = 100
     min_episodes: int = 50
@@ -90,8 +92,8 @@ class GaussianCurriculum:
     ``cur.record(levels_of_those_episodes, completed)``; once per round, ``cur.update()``.
     """
 
-    def __init__(self, config: CurriculumConfig | None = None) -> None:
-        self.config = config if config is not None else CurriculumConfig()
+    def __init__(self, config: CurriculumConfig) -> None:
+        self.config = config
         cfg = self.config
         self._rng = np.random.default_rng(cfg.seed)
         self._level = int(cfg.start_level)

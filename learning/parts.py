@@ -20,8 +20,8 @@ class CurriculumPart:
 
     name = "curriculum"
 
-    def __init__(self, config: CurriculumConfig | None = None) -> None:
-        self.curriculum = GaussianCurriculum(config or CurriculumConfig())
+    def __init__(self, config: CurriculumConfig) -> None:
+        self.curriculum = GaussianCurriculum(config)
 
     @property
     def num_levels(self) -> int:

@@ -48,9 +48,8 @@ ALGORITHMS: dict[str, AlgorithmSpec] = {
 
 ABLATIONS = ("no_replay", "no_init_agent", "no_curriculum", "fixed_entropy")
 
-#: Curriculum used by the registered algorithms. σ = 1.5 rather than 1: with σ = 1, Eq. 16 puts 96 % of
-#: resets on the current level, which is barely a distribution (docs/learning-components.md).
-CURRICULUM = CurriculumConfig(num_levels=6, sigma=1.5, threshold=0.8, window=100, min_episodes=50)
+#: Curriculum used by the registered algorithms: the config's own defaults (one definition of them).
+CURRICULUM = CurriculumConfig()
 
 
 

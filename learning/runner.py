@@ -61,7 +61,7 @@ class RunnerConfig:
             summed wall time (the ``wall_time`` column, across resumes) reaches it. None: samples only.
     """
 
-    total_samples: int = 1_000_000
+    total_samples: int
     checkpoint_every: int = 10
     keep_checkpoints: int = 3
     progress: bool = True

@@ -24,7 +24,7 @@ CLASS_DOCS: dict[str, tuple[str, str]] = {
     "biped.sim.randomization.DomainRandomizationConfig": ("task.md", "domain_randomization."),
     "biped.task.rewards.RewardKernels": ("task.md", "kernels."),
     "biped.core.gait.GaitConfig": ("task.md", "gait."),
-    "biped.apps.training.TrainSettings": ("learning.md", "settings."),
+    "biped.apps.train_settings.TrainSettings": ("learning.md", "settings."),
     "learning.runner.RunnerConfig": ("learning.md", "runner."),
     "learning.ppo.PPOConfig": ("learning.md", ""),
     "learning.sac_config.SACConfig": ("learning.md", ""),

@@ -38,7 +38,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TypeVar
 
-from biped.apps.training import TrainSettings, default_train_settings
+from biped.apps.train_settings import TrainSettings
+from biped.apps.training import default_train_settings
 from biped.core.io import parse_toml
 from biped.core.validate import plain_name
 from biped.eval.scenarios import SCENARIOS

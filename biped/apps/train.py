@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from biped.apps.args import add_robot_argument, json_object_arg, number_arg
+from biped.apps.train_settings import TrainSettings
 from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE, POSITIVE
 from learning.registry import ALGORITHMS, get_algorithm
 
@@ -14,7 +15,6 @@ RUN_FLAGS = {"algo": "--algo", "envs": "--envs", "seed": "--seed", "out": "--out
              "checkpoint_every": "--checkpoint-every", "no_replay": "--no-replay", "no_init_agent": "--no-init-agent",
              "no_curriculum": "--no-curriculum", "fixed_entropy": "--fixed-entropy", "async_update": "--async-update",
              "env_groups": "--env-groups", "robot": "--robot", "parts": "--parts"}
-DEFAULT_STEPS = 5_000_000
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -23,13 +23,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="algorithm (default ppo): "
                              + "; ".join(f"{k}: {v.description}" for k, v in ALGORITHMS.items()))
     parser.add_argument("--steps", type=number_arg(int, AT_LEAST_ONE), default=None,
-                        help=f"total samples (env steps, all envs); default {DEFAULT_STEPS:,}, or the run's own "
-                             "target with --resume")
+                        help=f"total samples (env steps, all envs); default {TrainSettings.total_samples:,}, or the "
+                             "run's own target with --resume")
     parser.add_argument("--wall-time", type=number_arg(float, POSITIVE), default=None, metavar="SECONDS",
                         help="a training-time budget as well: stop at the first iteration whose summed wall time "
                              "(across resumes) reaches it, whichever of --steps and this comes first")
     parser.add_argument("--envs", type=number_arg(int, AT_LEAST_ONE), default=None,
-                        help="parallel robots (default 64, the paper's)")
+                        help=f"parallel robots (default {TrainSettings.num_envs}, the paper's)")
     parser.add_argument("--seed", type=number_arg(int, NON_NEGATIVE), default=None, help="default 0")
     parser.add_argument("--out", default=None, help="run folder (default runs/<algo>-<seed>)")
     parser.add_argument("--resume", default=None, metavar="RUN",
@@ -70,7 +70,7 @@ def _given(args: argparse.Namespace, dest: str) -> bool:
 
 def run(args: argparse.Namespace) -> int:
     """Train or resume a run and print where its policy went."""
-    from biped.apps.training import TrainSettings, default_train_settings, resume, train
+    from biped.apps.training import default_train_settings, resume, train
 
     if args.resume:
         conflicting = [flag for dest, flag in RUN_FLAGS.items() if _given(args, dest)]
@@ -101,7 +101,7 @@ def run(args: argparse.Namespace) -> int:
                 raise ValueError(f"--robot {args.robot} and --task's robot {task['robot']!r} disagree")
             task["robot"] = args.robot
         settings = default_train_settings(
-            algo=algo, total_samples=DEFAULT_STEPS if args.steps is None else args.steps,
+            algo=algo, total_samples=defaults.total_samples if args.steps is None else args.steps,
             num_envs=defaults.num_envs if args.envs is None else args.envs, seed=seed, task=task,
             learner=learner, device=args.device, ablations=ablations, init_from=args.init_from,
             parts=dict(args.parts or {}),

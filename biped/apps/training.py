@@ -12,12 +12,13 @@ import shutil
 import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import Any
 
+from biped.apps.train_settings import TrainSettings
 from biped.core.io import read_json, save_json, sha256_file
 from biped.core.memory import check_memory
 from biped.core.robots import UNNAMED_ROBOT, check_same_robot, file_hashes, get_robot
-from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE, POSITIVE, Bound, check_fields, check_values
+from biped.core.validate import check_values
 from biped.eval.machine import record_machine
 from biped.task.config import TaskConfig, config_from_dict, config_to_dict
 from biped.task.vec_env import TaskEnv
@@ -40,36 +41,6 @@ from learning.registry import (
 from learning.run_lock import RunLock
 from learning.runner import Runner, RunnerConfig
 from learning.sac import SACConfig
-
-
-@dataclasses.dataclass(frozen=True)
-class TrainSettings:
-    """What ``biped train`` was asked for; written to ``config.json`` in the run folder."""
-
-    algo: str = "ppo"
-    total_samples: int = 1_000_000
-    num_envs: int = 64
-    seed: int = 0
-    task: dict[str, Any] = dataclasses.field(default_factory=dict)
-    learner: dict[str, Any] = dataclasses.field(default_factory=dict)
-    checkpoint_every: int = 10
-    keep_checkpoints: int = 3
-    device: str | None = None
-    ablations: dict[str, Any] = dataclasses.field(default_factory=dict)
-    init_from: str | None = None
-    env_groups: int = 1
-    parts: dict[str, Any] = dataclasses.field(default_factory=dict)
-    max_wall_time: float | None = None  # a training-time budget [s] besides total_samples (RunnerConfig)
-
-    BOUNDS: ClassVar[dict[str, Bound]] = {"total_samples": AT_LEAST_ONE, "num_envs": AT_LEAST_ONE,
-                                          "seed": NON_NEGATIVE, "checkpoint_every": AT_LEAST_ONE,
-                                          "keep_checkpoints": AT_LEAST_ONE, "env_groups": AT_LEAST_ONE,
-                                          "max_wall_time": POSITIVE}
-
-    def __post_init__(self) -> None:
-        check_fields(self)
-        if self.env_groups > self.num_envs:
-            raise ValueError(f"env_groups must be at most num_envs={self.num_envs}, got {self.env_groups}")
 
 
 def _configs(settings: TrainSettings) -> tuple[AlgorithmSpec, dict[str, Any], TaskConfig]:

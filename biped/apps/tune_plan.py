@@ -38,7 +38,8 @@ from pathlib import Path
 from typing import Any
 
 from biped.apps.sweep_plan import Evaluation, Trial, read_evaluation, read_plan_file, sized_to
-from biped.apps.training import TrainSettings, default_train_settings
+from biped.apps.train_settings import TrainSettings
+from biped.apps.training import default_train_settings
 from biped.viz.sweep_report import FINAL_METRICS
 from learning.registry import get_algorithm
 

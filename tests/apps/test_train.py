@@ -8,7 +8,8 @@ import pytest
 import torch
 
 from biped.apps.cli import main
-from biped.apps.training import TrainSettings, build_runner
+from biped.apps.train_settings import TrainSettings
+from biped.apps.training import build_runner
 from biped.core.robots import BUILTIN_ROBOT
 from biped.task.config import default_config
 from biped.task.vec_env import TaskEnv

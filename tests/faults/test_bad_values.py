@@ -15,7 +15,7 @@ import pytest
 import torch
 
 from biped.apps.cli import _COMMANDS, build_parser
-from biped.apps.training import TrainSettings
+from biped.apps.train_settings import TrainSettings
 from biped.core.robots import BUILTIN_ROBOT
 from biped.task.config import TaskConfig, default_config
 from learning.ppo import PPOConfig

@@ -80,7 +80,8 @@ def bench_train(algo: str = "ppo", iterations: int = 2, num_envs: int = 64, num_
     """
     import tempfile
 
-    from biped.apps.training import TrainSettings, build_runner
+    from biped.apps.train_settings import TrainSettings
+    from biped.apps.training import build_runner
 
     settings = TrainSettings(algo=algo, total_samples=iterations * num_envs * num_steps, num_envs=num_envs,
                              learner={"num_steps": num_steps, **(learner or {})}, checkpoint_every=10**6,
