@@ -87,19 +87,18 @@ class DatasetError(ValueError):
     """A dataset file is missing, corrupt, or of another version or robot (one line naming the file)."""
 
 
-def robot_hash(robot: Robot | str) -> str:
+def robot_hash(robot: Robot) -> str:
     """The robot's content hash (``biped.core.robots``: its config and model files), what a dataset records."""
-    return get_robot(robot).content_hash
+    return robot.content_hash
 
 
-def default_dataset_dir(robot: Robot | str) -> Path:
+def default_dataset_dir(robot: Robot) -> Path:
     """Default dataset dir: ``reference-v<N>-<robot>-<hash>`` in :func:`biped.core.io.cache_dir`.
 
     ``$BIPED_REFERENCE_DIR`` replaces it for the built-in robot.
     """
-    robot = get_robot(robot)
     env = os.environ.get("BIPED_REFERENCE_DIR")
-    if env and robot.name == BUILTIN_ROBOT:
+    if env and robot.is_builtin and robot.name == BUILTIN_ROBOT:
         return Path(env)
     name = f"reference-v{DATASET_VERSION}-{robot.name}-{robot.content_hash[:8]}"
     return cache_dir() / name
@@ -142,19 +141,18 @@ class ReferenceDataset:
             ``footstep_sides``, ``footstep_offsets``, ``goal``, ``start``, ``validation``).
         meta: The JSON metadata.
         path: Directory it came from, if any.
-        robot: The robot it is for, as :func:`biped.core.robots.get_robot` takes it (the config path it was
-            loaded with; None: the one it records).
+        robot: The robot it is for (None: the one its metadata records, loaded here).
     """
 
     def __init__(
         self, arrays: dict[str, np.ndarray], meta: dict[str, object], path: Path | None = None,
-        robot: str | None = None,
+        robot: Robot | None = None,
     ) -> None:
         self.arrays = arrays
         self.meta = meta
         self.path = path
-        self.robot = robot if robot is not None else recorded_robot(meta.get("robot", UNNAMED_ROBOT),
-                                                                    meta.get("robot_config"))
+        self.robot = robot if robot is not None else get_robot(recorded_robot(meta.get("robot", UNNAMED_ROBOT),
+                                                                              meta.get("robot_config")))
         self.offsets = arrays["offsets"]
         self.footstep_offsets = arrays["footstep_offsets"]
         # the samples a reset may start from (full-body ZMP inside, contact forces feasible),
@@ -329,7 +327,7 @@ class ReferenceDataset:
         arrays["validation"] = np.array(
             [[getattr(w.validation, f) for f in VALIDATION_FIELDS] for w in trajs], dtype=np.float64
         )
-        return cls(arrays, {**meta, "dt": trajs[0].dt})
+        return cls(arrays, {**meta, "dt": trajs[0].dt}, robot=trajs[0].robot)
 
 
 def npz_name(sha256: str) -> str:
@@ -423,7 +421,7 @@ def load_dataset(path: str | Path, check_robot: bool = True, robot: Robot | str 
     dt = meta.get("dt")
     if isinstance(dt, bool) or not isinstance(dt, (int, float)) or not math.isfinite(dt) or dt <= 0:
         raise DatasetError(f"{json_path}: 'dt' must be a finite number > 0 [s], got {dt!r}")
-    return ReferenceDataset(arrays, meta, directory, str(loaded.config.path))
+    return ReferenceDataset(arrays, meta, directory, loaded)
 
 
 def _check_arrays(path: Path, a: dict[str, np.ndarray], joints: int, sole_size: tuple[float, float]) -> None:

@@ -40,7 +40,7 @@ import numpy as np
 
 from biped.core.frames import path_displacement
 from biped.core.io import one_line
-from biped.core.robots import get_robot
+from biped.core.robots import Robot
 from reference.footsteps.config import PlannerConfig, planner_config
 from reference.footsteps.plans import Footstep, Side
 from reference.walk import WalkConfig, WalkGenerationError, WalkGenerator, WalkTrajectory, walk_config
@@ -198,12 +198,12 @@ def _largest(feasible: Callable[[float], Probe], step: float, top: float, bisect
 
 
 def measure_envelope(
-    robot: str, wanted: tuple[Sequence[float], Sequence[float]], config: EnvelopeConfig | None = None,
+    robot: Robot, wanted: tuple[Sequence[float], Sequence[float]], config: EnvelopeConfig | None = None,
 ) -> dict[str, Any]:
     """The envelope of ``robot``: each axis's largest speed, the command box inside it, every probe.
 
     Args:
-        robot: The robot (a built-in name or a ``robot.toml`` path).
+        robot: The robot.
         wanted: ``(low, high)`` of (vx, vy, ωz): the range the task would ask for, clipped to the envelope.
         config: How to probe (default :class:`EnvelopeConfig`).
 
@@ -223,8 +223,7 @@ def measure_envelope(
             or (want_low > 0).any() or (want_high < 0).any()):
         raise ValueError(f"envelope: the wanted box must be three finite low <= 0 <= high pairs, got "
                          f"{want_low.tolist()} .. {want_high.tolist()}")
-    loaded = get_robot(robot)
-    dims = loaded.dims
+    dims = robot.dims
     generator, planner = WalkGenerator(walk_config(robot)), planner_config(robot)
 
     def probe(command: Sequence[float]) -> Probe:
@@ -232,7 +231,7 @@ def measure_envelope(
 
     in_place = probe((0.0, 0.0, 0.0))
     if not in_place.feasible:
-        raise ValueError(f"robot {robot}: even stepping in place fails its checks ({'; '.join(in_place.failures)})")
+        raise ValueError(f"robot {robot.ref}: even stepping in place fails its checks ({'; '.join(in_place.failures)})")
     v = dims.speed_scale
     axes, probes = {}, {}
     for name, unit in AXES.items():
@@ -244,7 +243,7 @@ def measure_envelope(
     limits = np.array([max(axes[a], axes[b]) for a, b in (("forward", "backward"), ("left", "right"),
                                                           ("turn_left", "turn_right"))])
     factors, probes["corners"] = _corner_factors(probe, low, high, limits, config.shrink)
-    return {"robot": robot, "robot_hash": loaded.content_hash, "config": asdict(config), "axes": axes,
+    return {"robot": robot.ref, "robot_hash": robot.content_hash, "config": asdict(config), "axes": axes,
             "box": {"low": (factors * low).tolist(), "high": (factors * high).tolist(), "factors": factors.tolist(),
                     "clipped_low": low.tolist(), "clipped_high": high.tolist(),
                     "wanted_low": want_low.tolist(), "wanted_high": want_high.tolist()},

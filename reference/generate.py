@@ -20,7 +20,7 @@ from biped.core.io import jsonable, one_line
 from biped.core.memory import check_memory
 from biped.core.processes import die_with_parent
 from biped.core.progress import progress_bar
-from biped.core.robots import file_hashes, get_robot
+from biped.core.robots import Robot, file_hashes, get_robot
 from reference.dataset import (
     DATASET_FORMAT,
     DATASET_VERSION,
@@ -131,7 +131,7 @@ def _init_pool_worker(parent: int, *args: Any) -> None:  # noqa: ANN401 - _init_
 def _init_worker(config: WalkConfig, pcfg: object, start: tuple[float, float, float], min_zmp_inside: float) -> None:
     _WORKER.update(
         generator=WalkGenerator(config), pcfg=pcfg, repair=_repair_planner(pcfg), start=start,
-        min_inside=min_zmp_inside, length_scale=get_robot(config.robot).dims.length_scale,
+        min_inside=min_zmp_inside, length_scale=config.robot.dims.length_scale,
     )
 
 
@@ -170,7 +170,7 @@ def generate_dataset(
     progress: bool = True,
     workers: int | None = None,
     *,
-    robot: str,
+    robot: Robot | str,
 ) -> ReferenceDataset:
     """Plan, generate, validate and save reference walks to ``n_goals`` sampled goals.
 
@@ -192,7 +192,8 @@ def generate_dataset(
         min_zmp_inside: Reject trajectories whose full-body ZMP is inside less often than this [-].
         progress: Show a tqdm progress bar (on a terminal only).
         workers: Worker processes (None: one per CPU core the process may use; 1: in this process).
-        robot: The robot (a built-in name or a ``robot.toml`` path); ``config``, if given, must be for it.
+        robot: The robot (or what :func:`~biped.core.robots.get_robot` takes: resolved here, once);
+            ``config``, if given, must be for it.
 
     Returns:
         The dataset (also written to ``out_dir``).
@@ -207,6 +208,7 @@ def generate_dataset(
         workers = usable_cores()
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ValueError(f"workers must be an int >= 1, got {workers!r}")
+    robot = get_robot(robot)
     config = config or walk_config(robot)
     if config.robot != robot:
         raise ValueError(f"generate_dataset: the walk config is for robot {config.robot!r}, not {robot!r}")
@@ -260,7 +262,7 @@ def generate_dataset(
         raise DatasetError(f"{out}: no trajectory could be generated ({len(rejected)} goals rejected; the most "
                            f"common reason, {count} of {len(rejected)}: {reason})")
     stats = _summary(trajs)
-    loaded = get_robot(robot)
+    loaded = robot
     meta: dict[str, object] = {
         "format": DATASET_FORMAT,
         "version": DATASET_VERSION,
@@ -293,13 +295,14 @@ def generate_dataset(
     return dataset
 
 
-def load_or_generate(path: str | Path | None = None, progress: bool = True, *, robot: str,
+def load_or_generate(path: str | Path | None = None, progress: bool = True, *, robot: Robot | str,
                      **kwargs: object) -> ReferenceDataset:
     """Load ``robot``'s dataset at ``path`` (default :func:`default_dataset_dir`), generating it first if absent.
 
     A dataset of another version or of older model files is regenerated; one of another robot or a corrupt
-    one raises :class:`DatasetError`. ``kwargs`` go to :func:`generate_dataset`.
+    one raises :class:`DatasetError`. ``kwargs`` go to :func:`generate_dataset`. ``robot`` as there.
     """
+    robot = get_robot(robot)
     directory = Path(path) if path is not None else default_dataset_dir(robot)
     if (directory / JSON_NAME).is_file():
         try:

@@ -124,6 +124,48 @@ def test_only_viz_imports_matplotlib():
     assert not offenders, offenders
 
 
+#: Where a robot may be looked up by name or path (``get_robot``): the edges (docs/architecture.md, *Which robot*).
+#: Anything else receives the ``Robot`` value. ``module: functions`` (``*``: the whole module).
+ROBOT_LOOKUPS = {
+    "biped.apps": "*",  # the commands: --robot, a policy's or a run's recorded robot
+    "biped.core.robots": "*",  # get_robot itself
+    "biped.task.config": {"push_force_scale", "config_from_dict", "_names"},  # the built-in unit; the JSON edge
+    "reference.walk.config": {"walk_config"},  # a factory (and the built-in unit of its CoM height)
+    "reference.footsteps.config": {"planner_config"},  # a factory
+    "reference.generate": {"generate_dataset", "load_or_generate"},  # the dataset factories
+    "reference.dataset": {"load_dataset", "__init__"},  # a dataset file's recorded robot
+    "biped.eval.policy": {"resolve_policy"},  # a policy file's recorded robot
+    "biped.model.checks": "*",  # the built-in robot's own model checks
+    "biped.model.stand_gains": {"copy_with_gains"},  # loads the robot it writes with other gains
+}
+
+
+def _robot_lookups(path: Path) -> list[tuple[str, int]]:
+    """``(enclosing function, line)`` of every ``get_robot(...)`` call in a file."""
+    found = []
+
+    def visit(node: ast.AST, function: str) -> None:
+        for child in ast.iter_child_nodes(node):
+            name = child.name if isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef)) else function
+            if isinstance(child, ast.Call) and getattr(child.func, "id", None) == "get_robot":
+                found.append((function, child.lineno))
+            visit(child, name)
+
+    visit(ast.parse(path.read_text()), "<module>")
+    return found
+
+
+def test_a_robot_is_looked_up_only_at_the_edges():
+    wrong = []
+    for package in ("biped", "reference", "learning"):
+        for path in sorted((ROOT / package).rglob("*.py")):
+            module = _module_name(path)
+            allowed = next((v for k, v in ROBOT_LOOKUPS.items() if _within(module, k)), set())
+            wrong += [f"{module}:{line} in {function}()" for function, line in _robot_lookups(path)
+                      if allowed != "*" and function not in allowed]
+    assert wrong == [], "a robot looked up below the edges (pass the Robot value down): " + ", ".join(wrong)
+
+
 def test_no_import_cycles():
     # Tarjan's strongly connected components over the module graph; any component of 2+ modules is a cycle
     index, low, stack, on_stack, cycles = {}, {}, [], set(), []

@@ -6,9 +6,13 @@ import argparse
 import json
 from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from biped.core.io import TooDeep, parse_json
 from biped.core.validate import Bound, value_problem
+
+if TYPE_CHECKING:
+    from biped.core.robots import Robot
 
 
 def _file_text(text: str) -> str:
@@ -85,36 +89,34 @@ def add_robot_argument(parser: argparse.ArgumentParser, what: str = "the robot")
                              "docs/robots.md)")
 
 
-def robot_or_builtin(robot: str | None) -> str:
+def robot_or_builtin(robot: Robot | None) -> Robot:
     """The robot a command was given, else the built-in robot: the one place a command picks a robot itself."""
-    from biped.core.robot_config import BUILTIN_ROBOT
+    from biped.core.robots import BUILTIN_ROBOT, get_robot
 
-    return BUILTIN_ROBOT if robot is None else robot
+    return get_robot(BUILTIN_ROBOT) if robot is None else robot
 
 
-def robot_arg(text: str) -> str:
-    """``argparse`` type of ``--robot``: the name, or the config's resolved path (a bad robot is one line)."""
-    from biped.core.robot_config import RobotConfigError, builtin_robots, load_robot
+def robot_arg(text: str) -> Robot:
+    """``argparse`` type of ``--robot``: the robot a name or a path names, loaded once here (bad: one line)."""
+    from biped.core.robots import RobotConfigError, get_robot
 
     try:
-        cfg = load_robot(text)
+        return get_robot(text)
     except RobotConfigError as err:
         raise argparse.ArgumentTypeError(str(err)) from None
-    return text if text in builtin_robots() else str(cfg.path)
 
 
-def policy_or_shipped(policy: str | None, robot: str | None) -> str:
+def policy_or_shipped(policy: str | None, robot: Robot | None) -> str:
     """The ``--policy`` given, else the shipped policy of ``--robot`` (the built-in robot's by default).
 
     Raises:
         ValueError: The robot has no shipped policy (one line).
     """
     from biped.core.constants import SHIPPED_POLICIES
-    from biped.core.robots import get_robot
 
     if policy is not None:
         return policy
-    name = get_robot(robot_or_builtin(robot)).name
+    name = robot_or_builtin(robot).name
     folder = SHIPPED_POLICIES.get(name)
     if folder is None or not (folder / "policy.onnx").is_file():
         raise ValueError(f"robot {name!r} has no shipped policy; pass --policy (a run or policy folder)")

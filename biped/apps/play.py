@@ -47,7 +47,7 @@ def run(args: argparse.Namespace) -> int:
     from biped.viz.video import render_video
 
     steps = MP4_STEPS if args.steps is None else args.steps
-    path, task_cfg = resolve_policy(policy_or_shipped(args.policy, args.robot), args.robot)
+    path, task_cfg, _ = resolve_policy(policy_or_shipped(args.policy, args.robot), args.robot)
     policy = OnnxPolicy(path)
     task, qpos, records = rollout_policy(policy, task_cfg, steps, args.command, args.seed)
     video = render_video(task.model, qpos, args.video, every=1)

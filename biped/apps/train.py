@@ -71,6 +71,7 @@ def _given(args: argparse.Namespace, dest: str) -> bool:
 def run(args: argparse.Namespace) -> int:
     """Train or resume a run and print where its policy went."""
     from biped.apps.training import default_train_settings, resume, train
+    from biped.core.robots import get_robot
 
     if args.resume:
         conflicting = [flag for dest, flag in RUN_FLAGS.items() if _given(args, dest)]
@@ -97,9 +98,9 @@ def run(args: argparse.Namespace) -> int:
         defaults = TrainSettings()
         task = dict(args.task or {})
         if args.robot is not None:
-            if task.get("robot", args.robot) != args.robot:
-                raise ValueError(f"--robot {args.robot} and --task's robot {task['robot']!r} disagree")
-            task["robot"] = args.robot
+            if "robot" in task and get_robot(task["robot"]) != args.robot:
+                raise ValueError(f"--robot {args.robot.ref} and --task's robot {task['robot']!r} disagree")
+            task["robot"] = args.robot.ref
         settings = default_train_settings(
             algo=algo, total_samples=defaults.total_samples if args.steps is None else args.steps,
             num_envs=defaults.num_envs if args.envs is None else args.envs, seed=seed, task=task,

@@ -26,6 +26,7 @@ import mujoco
 import numpy as np
 
 from biped.core.periods import CONTROL_DT
+from biped.core.robots import Robot
 from biped.eval.policy import OnnxPolicy, check_policy, resolve_policy
 from biped.eval.rollout import check_command, evaluation_config
 from biped.task.starts import InitialStates
@@ -299,10 +300,10 @@ def drive(policy: Callable[[np.ndarray], np.ndarray], task_overrides: dict[str, 
 
 
 def play_in_viewer(policy_path: str, command: Iterable[float] | None, seed: int, max_steps: int | None,
-                   robot: str | None = None) -> int:
+                   robot: Robot | None = None) -> int:
     """``biped play --viewer``: the display check first, then the policy, then :func:`drive`; prints a summary."""
     require_display()
-    path, task_cfg = resolve_policy(policy_path, robot)
+    path, task_cfg, _ = resolve_policy(policy_path, robot)
     session = drive(OnnxPolicy(path), task_cfg, command, seed, max_steps)
     print(f"viewer session over: {session.steps} steps ({session.duration_s:.1f} s), falls {session.falls}")
     return 0

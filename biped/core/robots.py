@@ -26,7 +26,14 @@ from biped.core.gait import GaitConfig
 from biped.core.held_joints import HeldJoints
 from biped.core.io import cache_dir, sha256_file, write_atomic
 from biped.core.robot import RobotSpec
-from biped.core.robot_config import BUILTIN_ROBOT, UNNAMED_ROBOT, RobotConfig, RobotConfigError, load_robot
+from biped.core.robot_config import (
+    BUILTIN_ROBOT,
+    UNNAMED_ROBOT,
+    RobotConfig,
+    RobotConfigError,
+    builtin_robots,
+    load_robot,
+)
 from biped.core.robot_dimensions import RobotDimensions, measure_dimensions, scaled
 from biped.core.robot_envelope import CommandRange, read_command_range
 from biped.core.robot_model import RobotModelFacts, check_robot_model, spec_from_robot
@@ -65,7 +72,7 @@ def _renamed_spec(spec: RobotSpec) -> RobotSpec:
     return dataclasses.replace(spec, joints=joints, nominal_pose=pose)
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, repr=False)  # equality and repr below: by content hash, by ref
 class Robot:
     """One robot, ready for every layer above the model (see the module docstring).
 
@@ -95,6 +102,31 @@ class Robot:
     def name(self) -> str:
         """The config's robot name."""
         return self.config.name
+
+    @property
+    def is_builtin(self) -> bool:
+        """Whether this is a built-in robot's own config (by name or by the path of its ``robot.toml``)."""
+        shipped = builtin_robots().get(self.name)
+        return shipped is not None and shipped.resolve() == self.config.path
+
+    @property
+    def ref(self) -> str:
+        """What finds this robot again from a file: a built-in robot's name, else its ``robot.toml`` path.
+
+        What configs, runs, datasets and policies write; :func:`get_robot` reads it back (the content hash
+        they record beside it decides whether the files are still the same).
+        """
+        return self.name if self.is_builtin else str(self.config.path)
+
+    def __repr__(self) -> str:
+        return f"Robot({self.ref!r})"
+
+    def __eq__(self, other: object) -> bool:
+        """The same robot: the same config and model files (the content hash decides, by name or by path)."""
+        return isinstance(other, Robot) and other.content_hash == self.content_hash
+
+    def __hash__(self) -> int:
+        return hash(self.content_hash)
 
     @property
     def roles(self) -> tuple[str, ...]:

@@ -18,7 +18,7 @@ from biped.core.constants import GRAVITY
 from biped.core.frames import heading_velocity, roll_pitch_yaw, wrap_angle, yaw_from_matrix
 from biped.core.gait import foot_height_targets
 from biped.core.kinematics import RobotKinematics
-from biped.core.robots import get_robot
+from biped.core.robots import Robot
 from biped.core.support import support_margins
 from biped.core.zmp import support_ground_height, zmp_from_centroidal
 from biped.eval.contact_zmp import MIN_NORMAL_FORCE
@@ -111,13 +111,13 @@ class TraceAnalysis:
         return self.T_feet[:, :, :3, 3]
 
 
-_KIN: dict[tuple[int, str], RobotKinematics] = {}
+_KIN: dict[tuple[int, Robot], RobotKinematics] = {}
 
 
-def _kinematics(robot: str) -> RobotKinematics:
+def _kinematics(robot: Robot) -> RobotKinematics:
     key = (os.getpid(), robot)
     if key not in _KIN:
-        _KIN[key] = get_robot(robot).kinematics()
+        _KIN[key] = robot.kinematics()
     return _KIN[key]
 
 
@@ -205,7 +205,7 @@ def analyze_trace(trace: Trace, sole_size: tuple[float, float] | None = None,
         sole_size: Sole (length, width) [m]; the trace's robot's if None.
         kin: Pinocchio model (the trace's robot's, cached, if None).
     """
-    size = sole_size or get_robot(trace.robot).dims.sole_size
+    size = sole_size or trace.robot.dims.sole_size
     kin = kin or _kinematics(trace.robot)
     T = len(trace)
     contact = trace.contact.astype(bool)

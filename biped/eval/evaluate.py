@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from biped.core.progress import progress_iter
-from biped.core.robots import UNNAMED_ROBOT, get_robot
+from biped.core.robots import UNNAMED_ROBOT, Robot
 from biped.eval.analysis import TraceAnalysis, analyze_trace
 from biped.eval.hardware import hardware_hints
 from biped.eval.policy import OnnxPolicy, resolve_policy
@@ -34,7 +34,7 @@ def evaluate_policy(
     seed: int = 0,
     task_overrides: dict[str, Any] | None = None,
     conditions: dict[str, Any] | None = None,
-    robot: str | None = None,
+    robot: Robot | None = None,
 ) -> tuple[dict[str, Any], list[TraceAnalysis], Scenario]:
     """Roll a policy out on a scenario and analyse it: ``(metrics, analyses, scenario)``; writes nothing.
 
@@ -49,10 +49,9 @@ def evaluate_policy(
         ValueError: Not an ONNX policy, or its sizes do not fit the task (one line).
     """
     t0 = time.perf_counter()
-    onnx_path, task_cfg = resolve_policy(policy_path, robot)
-    robot = str(task_cfg.get("robot", UNNAMED_ROBOT))
+    onnx_path, task_cfg, robot = resolve_policy(policy_path, robot)
     policy = OnnxPolicy(onnx_path)
-    task = {**(task_cfg or {}), **(task_overrides or {})}
+    task = {**(task_cfg or {}), **(task_overrides or {}), "robot": robot}
     if scenario == "training":  # the policy's own training commands, from its task config
         trained = config_from_dict(task)
         sc = training_scenario(trained.command_low, trained.command_high, trained.command_resample_steps, seed)
@@ -67,7 +66,8 @@ def evaluate_policy(
     if sc.route is not None:  # the route's reference walk: the policy's COM and ZMP against its
         route_trace = reference_trace(sc.route.walk, robot=robot)
         metrics["reference_overlay"] = reference_overlay(analyses[0], analyze_trace(route_trace))
-    metrics["source"] = {"kind": "policy", "path": str(onnx_path), "obs_dim": int(policy.obs_dim), "robot": robot}
+    metrics["source"] = {"kind": "policy", "path": str(onnx_path), "obs_dim": int(policy.obs_dim),
+                         "robot": task_cfg.get("robot", UNNAMED_ROBOT)}
     metrics["scenario"] = sc.as_dict()
     metrics["seed"] = seed
     metrics["task_overrides"] = dict(task_overrides or {})
@@ -78,7 +78,7 @@ def evaluate_policy(
 
 def evaluate_reference(
     dataset_path: str | Path, episodes: int = 3, init_probabilities: np.ndarray | None = None,
-    robot: str | None = None,
+    robot: Robot | None = None,
 ) -> tuple[dict[str, Any], list[TraceAnalysis]]:
     """Analyse the first ``episodes`` walks of a reference dataset: kinematic replay, with PD replay falls.
 
@@ -97,7 +97,7 @@ def evaluate_reference(
     if not path.exists():
         raise FileNotFoundError(f"{path}: no such reference dataset folder")
     dataset = load_dataset(path, robot=robot)  # ``robot`` (if given) must be the dataset's
-    robot = get_robot(dataset.robot)
+    robot = dataset.robot
     count = min(max(1, episodes), dataset.n_trajectories)
     analyses, replays, ff_replays, audits = [], [], [], []
     kin, spec = robot.kinematics(), robot.spec
@@ -115,7 +115,7 @@ def evaluate_reference(
     metrics["feasibility"] = {
         "dataset": {k: stats.get(k) for k in FEASIBILITY_KEYS if k in stats},
         "audit": {"walks": count, **audit_summary(audits)},
-        "coverage": start_coverage(dataset, default_config(robot=robot.name), probabilities=init_probabilities),
+        "coverage": start_coverage(dataset, default_config(robot), probabilities=init_probabilities),
     }
     metrics["source"] = {"kind": "reference", "path": str(path), "n_trajectories": dataset.n_trajectories,
                          "robot": robot.name}

@@ -31,7 +31,6 @@ import numpy as np
 
 from biped.core.constants import GRAVITY
 from biped.core.robot import RobotSpec
-from biped.core.robots import get_robot
 from biped.eval.analysis import TraceAnalysis
 
 
@@ -99,7 +98,7 @@ def hardware_hints(analyses: Sequence[TraceAnalysis], zmp_margin_p5: float, zmp_
     """
     if spec is None and not analyses:
         raise ValueError("hardware hints need at least one policy trace (or the robot's spec)")
-    spec = spec or get_robot(analyses[0].trace.robot).spec
+    spec = spec or analyses[0].trace.robot.spec
     limits = thresholds or HintThresholds()
     missing = [a.trace.name for a in analyses if a.trace.torque is None or a.trace.q_target is None]
     if missing:

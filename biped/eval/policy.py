@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from biped.core.io import read_json, sha256_file
-from biped.core.robots import UNNAMED_ROBOT, check_same_robot, get_robot, recorded_robot
+from biped.core.robots import UNNAMED_ROBOT, Robot, check_same_robot, get_robot, recorded_robot
 
 #: Largest |action| a sound policy outputs: the task clips to [-1, 1], and a network whose outputs go far
 #: beyond (a bit-damaged file gives 1e35) is broken, not ambitious.
@@ -99,11 +99,12 @@ def _check_recorded_hashes(onnx_path: Path) -> None:
                              "the run, which exports it anew)")
 
 
-def resolve_policy(path: Path | str, robot: str | None = None) -> tuple[Path, dict[str, Any]]:
-    """A policy file, or a run / policy folder holding ``policy.onnx`` (and its ``config.json``), and its task.
+def resolve_policy(path: Path | str, robot: Robot | None = None) -> tuple[Path, dict[str, Any], Robot]:
+    """A policy file, or a run / policy folder holding ``policy.onnx`` (and its ``config.json``), its task, its robot.
 
     The task config names the robot the policy was trained for (the built-in one for policies older than
-    robot configs); ``config.json``'s ``robot`` block also records its content hash.
+    robot configs); ``config.json``'s ``robot`` block also records its content hash. The robot is loaded here,
+    the policy's edge: ``robot`` if given (it must be the policy's), else the one the policy records.
 
     Raises:
         ValueError: ``robot`` is given and is not the policy's, or the policy's robot's model files changed
@@ -116,9 +117,10 @@ def resolve_policy(path: Path | str, robot: str | None = None) -> tuple[Path, di
     if config_path.exists() and not config_path.is_file():
         raise ValueError(f"{config_path}: not a regular file (a FIFO or device), not read")
     if not config_path.is_file():
-        if robot not in (None, UNNAMED_ROBOT):  # a bare policy file is the format's unnamed robot's
+        unnamed = get_robot(UNNAMED_ROBOT)  # a bare policy file is the format's unnamed robot's
+        if robot is not None and robot != unnamed:
             raise ValueError(f"{path}: no config.json beside the policy to say which robot it is for")
-        return path, {}
+        return path, {}, unnamed
     _check_recorded_hashes(path)
     config = read_json(config_path)
     if not isinstance(config, dict) or "task" not in config:
@@ -132,8 +134,9 @@ def resolve_policy(path: Path | str, robot: str | None = None) -> tuple[Path, di
     hash_ = recorded.get("hash") if isinstance(recorded, dict) else None
     files = recorded.get("files") if isinstance(recorded, dict) else None
     known = recorded_robot(name, recorded.get("config") if isinstance(recorded, dict) else None)
-    check_same_robot(f"policy {path}", name, hash_, get_robot(robot if robot is not None else known), files)
-    return path, task_cfg
+    loaded = robot if robot is not None else get_robot(known)
+    check_same_robot(f"policy {path}", name, hash_, loaded, files)
+    return path, task_cfg, loaded
 
 
 def check_policy(policy: Callable[[np.ndarray], np.ndarray], obs: np.ndarray, action_dim: int) -> None:

@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from biped.core.robots import Robot
 from biped.eval.replay import pd_replay
 from biped.eval.scenarios import default_route
 from reference.footsteps import PlanningError, goal_box, plan, planner_config, sample_goals
@@ -21,7 +22,7 @@ from reference.walk.config import OPTIMIZERS
 __all__ = ["compare_optimizers"]
 
 
-def _replays(walks: list[Any], feedforward: bool, robot: str) -> dict[str, float]:
+def _replays(walks: list[Any], feedforward: bool, robot: Robot) -> dict[str, float]:
     results = [pd_replay(w, feedforward=feedforward, robot=robot)[1] for w in walks]
     return {
         "fell": int(sum(r.fell for r in results)),
@@ -30,7 +31,7 @@ def _replays(walks: list[Any], feedforward: bool, robot: str) -> dict[str, float
     }
 
 
-def compare_optimizers(n_plans: int = 50, seed: int = 0, *, robot: str) -> dict[str, Any]:
+def compare_optimizers(n_plans: int = 50, seed: int = 0, *, robot: Robot) -> dict[str, Any]:
     """Both optimizers on the first ``n_plans`` of ``sample_goals(n_plans, seed)`` and on the demo route (JSON-ready).
 
     For another robot the goals, the route and the configs are sized for it (``goal_box``, ``default_route``,
@@ -48,7 +49,7 @@ def compare_optimizers(n_plans: int = 50, seed: int = 0, *, robot: str) -> dict[
     goals = sample_goals(n_plans, *goal_box(robot), seed=seed)
     route_plan = default_route(robot=robot).plan
     pcfg = planner_config(robot)
-    out: dict[str, Any] = {"plans": n_plans, "seed": seed, "robot": robot}
+    out: dict[str, Any] = {"plans": n_plans, "seed": seed, "robot": robot.ref}
     for optimizer in OPTIMIZERS:
         generator = WalkGenerator(walk_config(robot, optimizer=optimizer))
         walks, failed, solve_s = [], 0, []

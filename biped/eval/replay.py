@@ -19,7 +19,7 @@ import numpy as np
 from biped.core.falls import fall_reason, is_fallen
 from biped.core.frames import tilt_from_quat
 from biped.core.periods import substeps_per_policy_step
-from biped.core.robots import get_robot
+from biped.core.robots import Robot
 from biped.eval.contact_zmp import ContactZmp
 from biped.eval.trace import Trace, reference_arrays, reference_fields, reference_robot
 from biped.model.scene import load_scene
@@ -64,7 +64,7 @@ def pd_replay(
     name: str | None = None,
     model_path: str | Path | None = None,
     feedforward: bool = False,
-    robot: str | None = None,
+    robot: Robot | None = None,
 ) -> tuple[Trace, ReplayResult]:
     """Replay a reference open loop (see the module docstring): the trace, one sample per period, and its summary.
 
@@ -89,9 +89,8 @@ def pd_replay(
     """
     qpos_ref, qvel_ref, targets, dt = reference_arrays(reference)
     fields, default_name = reference_fields(reference)
-    robot_name = reference_robot(reference, robot)
-    model = load_scene(robot=robot_name) if model_path is None else mujoco.MjModel.from_xml_path(str(model_path))
-    loaded = get_robot(robot_name)
+    loaded = reference_robot(reference, robot)
+    model = load_scene(robot=loaded) if model_path is None else mujoco.MjModel.from_xml_path(str(model_path))
     fall_height, held = loaded.dims.fall_height, loaded.held
     if feedforward:
         try:
@@ -107,7 +106,7 @@ def pd_replay(
     try:
         substeps = substeps_per_policy_step(dt, model.opt.timestep)
     except ValueError as err:
-        raise ValueError(f"{model_path or robot_name}: {err}") from None
+        raise ValueError(f"{model_path or loaded.ref}: {err}") from None
     cop = ContactZmp(model, contact_threshold)
     data = cop.data
     data.qpos[:], data.qvel[:] = held.full(qpos_ref[0], qvel_ref[0])  # held joints at their stand
@@ -155,7 +154,7 @@ def pd_replay(
         zmp_planned=fields("zmp_planned").astype(np.float64)[idx],
         footsteps=fields("footsteps").astype(np.float64),
         footstep_sides=fields("footstep_sides").astype(np.int64),
-        robot=robot_name,
+        robot=loaded,
     )
     # the states after each period, short of the fall, against the reference samples they should match
     before = slice(1, count - 1 if fell else count)

@@ -19,7 +19,7 @@ Commands are ``(vx [m/s], vy [m/s], ωz [rad/s])`` in the heading frame, as the 
                protocol (box [0.5, 0, 0]) it is ``straight``; it needs the policy's task config.
 =============  =================================================================================
 
-    scenario = get_scenario("switch", seed=0, robot="mou_biped")
+    scenario = get_scenario("switch", seed=0, robot=get_robot("mou_biped"))
     cmd = scenario.commands(env_ids, round_index, round_step, state)   # (n, 3)
 """
 
@@ -33,7 +33,7 @@ import numpy as np
 
 from biped.core.frames import rotate2d, wrap_angle, yaw_from_matrix
 from biped.core.periods import CONTROL_DT
-from biped.core.robots import get_robot
+from biped.core.robots import Robot
 from biped.task.config import COMMAND_HIGH, COMMAND_LOW, EPISODE_STEPS, command_range
 
 if TYPE_CHECKING:  # only for annotations: planning and walk generation are imported lazily
@@ -65,9 +65,9 @@ DEFAULT_BOX = (0.9, 1.2, -0.25, 0.2)
 
 
 
-def command_scale(robot: str) -> np.ndarray:
+def command_scale(robot: Robot) -> np.ndarray:
     """``(3,)`` factors of (vx, vy, ωz) for ``robot``: its speed scale on vx, vy; ωz keeps its value."""
-    v = get_robot(robot).dims.speed_scale
+    v = robot.dims.speed_scale
     return np.array([v, v, 1.0])
 
 
@@ -121,7 +121,7 @@ _ROUTES: dict[tuple[object, ...], Route] = {}
 def default_route(
     goal: tuple[float, float, float] = DEFAULT_ROUTE_GOAL, box: tuple[float, float, float, float] = DEFAULT_BOX,
     *,
-    robot: str,
+    robot: Robot,
 ) -> Route:
     """Plan footsteps from (0, 0, 0) to ``goal`` around ``box`` and generate the walk (cached per process).
 
@@ -137,7 +137,7 @@ def default_route(
         from reference.footsteps import plan, planner_config
         from reference.walk import generate_walk, walk_config
 
-        s = get_robot(robot).dims.length_scale
+        s = robot.dims.length_scale
         grid = box_grid(tuple(b * s for b in box), (-1.0 * s, -1.5 * s), (4.0 * s, 3.0 * s), 0.05 * s)
         target = (goal[0] * s, goal[1] * s, goal[2])
         footstep_plan = plan((0.0, 0.0, 0.0), target, grid, planner_config(robot))
@@ -318,7 +318,7 @@ class Scenario:
         return out
 
 
-def get_scenario(name: str, seed: int = 0, round_steps: int = ROUND_STEPS, *, robot: str) -> Scenario:
+def get_scenario(name: str, seed: int = 0, round_steps: int = ROUND_STEPS, *, robot: Robot) -> Scenario:
     """The scenario called ``name`` (see the module docstring), sized for ``robot``.
 
     The speeds vx, vy of the fixed commands are the built-in robot's times the robot's speed scale, turning

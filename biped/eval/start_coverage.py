@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from biped.core.robots import Robot, get_robot
+from biped.core.robots import Robot
 from biped.task.config import TaskConfig, command_box
 from biped.task.start_bank import MOTIONS, reference_cells
 from reference.dataset import ReferenceDataset
@@ -24,9 +24,8 @@ from reference.dynamics.contact_wrench import ContactWrenchConfig, contact_wrenc
 __all__ = ["stand_feasible", "start_coverage"]
 
 
-def stand_feasible(robot: Robot | str) -> dict[str, float]:
+def stand_feasible(robot: Robot) -> dict[str, float]:
     """The stand keyframe as a static double support: are there contact forces that hold it? (JSON-ready)."""
-    robot = get_robot(robot)
     spec, kin = robot.spec, robot.kinematics()
     q = kin.configuration(np.array([0.0, 0.0, robot.dims.stand_trunk_height]), np.array([0.0, 0.0, 0.0, 1.0]),
                           spec.nominal_q())

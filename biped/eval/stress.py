@@ -21,7 +21,7 @@ from typing import Any
 
 from biped.core.io import parse_json
 from biped.core.periods import MODEL_PHYSICS_DT
-from biped.core.robots import UNNAMED_ROBOT
+from biped.core.robots import UNNAMED_ROBOT, Robot
 from biped.eval.scenarios import OMNI_COMMAND_STEPS, get_scenario
 from biped.sim.engines import require_engine
 from biped.sim.randomization import DomainRandomizationConfig
@@ -162,7 +162,7 @@ def _row(metrics: dict[str, Any], condition: Condition, episodes_with_fall: int)
 
 def run_stress(policy_path: str | Path, conditions: Sequence[str] | None = None, episodes: int = 20,
                steps: int = 1800, seed: int = 0, progress: Callable[[str], None] | None = None,
-               robot: str | None = None, engine: str = "mujoco") -> dict[str, Any]:
+               robot: Robot | None = None, engine: str = "mujoco") -> dict[str, Any]:
     """Run the policy through each condition; returns ``{"conditions": [rows], "nominal": metrics, ...}``.
 
     ``engine``: the physics engine every condition runs in (``biped.sim.engines.ENGINES``): ``"pybullet"`` is
@@ -181,8 +181,7 @@ def run_stress(policy_path: str | Path, conditions: Sequence[str] | None = None,
         raise ValueError(f"stress: episodes and steps must be >= 1, got {episodes} and {steps}")
     require_engine(engine)
     chosen = resolve_conditions(conditions)
-    _, task_cfg = resolve_policy(policy_path, robot)
-    robot = str(task_cfg.get("robot", UNNAMED_ROBOT))
+    _, task_cfg, robot = resolve_policy(policy_path, robot)
     chosen = [sized_condition(c, push_force_scale(robot)) for c in chosen]
     scenario = get_scenario(STRESS_SCENARIO, seed, round_steps=steps, robot=robot)
     t0 = time.perf_counter()
@@ -198,7 +197,8 @@ def run_stress(policy_path: str | Path, conditions: Sequence[str] | None = None,
         if progress is not None:
             progress(f"{c.name}: {rows[-1]['falls']} falls, {rows[-1]['episodes_with_fall']}/{episodes} episodes "
                      f"with a fall ({rows[-1]['wall_time_s']:.0f} s)")
-    return {"schema": STRESS_SCHEMA, "policy": str(policy_path), "robot": robot, "engine": engine, "push_force_scale":
+    return {"schema": STRESS_SCHEMA, "policy": str(policy_path), "robot": task_cfg.get("robot", UNNAMED_ROBOT),
+            "engine": engine, "push_force_scale":
             push_force_scale(robot), "episodes": episodes, "steps": steps, "seed": seed,
             "scenario": scenario.as_dict(), "conditions": rows, "nominal": nominal,
             "nominal_analyses": analyses, "wall_time_s": time.perf_counter() - t0}

@@ -13,7 +13,6 @@ from typing import Any
 
 import numpy as np
 
-from biped.core.robots import get_robot
 from biped.eval.analysis import TraceAnalysis
 
 #: Format tag of ``metrics.json``.
@@ -166,7 +165,7 @@ def summarize(analyses: Sequence[TraceAnalysis], episodes: int | None = None) ->
     falls = sum(t.falls for t in traces)
     sway = _sway(analyses)
     steps = [int(v.sum()) for v in valid]
-    held = [np.abs(t.q_held[v] - get_robot(t.robot).held.angles).ravel() for t, v in zip(traces, valid, strict=True)
+    held = [np.abs(t.q_held[v] - t.robot.held.angles).ravel() for t, v in zip(traces, valid, strict=True)
             if t.q_held is not None]
     metrics: dict[str, Any] = {
         "schema": SCHEMA,

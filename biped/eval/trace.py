@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from biped.core.gait import GaitConfig
+from biped.core.robots import Robot
 
 
 @dataclass
@@ -84,7 +85,7 @@ class Trace:
     torque: np.ndarray | None = None
     q_target: np.ndarray | None = None
     q_held: np.ndarray | None = None
-    robot: str = field(kw_only=True)
+    robot: Robot = field(kw_only=True)
 
     def __len__(self) -> int:
         return len(self.qpos)
@@ -137,16 +138,16 @@ def reference_fields(reference: object) -> tuple[Callable[[str], np.ndarray], st
     return (lambda name: np.asarray(getattr(reference, name))), "walk"
 
 
-def reference_robot(reference: object, robot: str | None = None) -> str:
+def reference_robot(reference: object, robot: Robot | None = None) -> Robot:
     """The robot of a reference: a dataset's or a walk's own, else ``robot``.
 
     Raises:
         ValueError: A reference that records no robot, given none (one line).
     """
     if isinstance(reference, tuple):
-        return str(reference[0].robot)
+        return reference[0].robot
     recorded = getattr(reference, "robot", None)
-    if isinstance(recorded, str):
+    if isinstance(recorded, Robot):
         return recorded
     if robot is None:
         raise ValueError("a reference that records no robot needs the robot it was generated for (robot=...)")
@@ -163,7 +164,7 @@ def reference_gait(reference: object) -> GaitConfig:
 
 
 def reference_trace(reference: object, name: str | None = None, gait: GaitConfig | None = None,
-                    robot: str | None = None) -> Trace:
+                    robot: Robot | None = None) -> Trace:
     """A reference walk replayed kinematically (``qpos`` set, no dynamics): planned contacts, placo ZMP beside.
 
     Args:

@@ -11,6 +11,7 @@ import mujoco
 import numpy as np
 
 from biped.core.robot import RobotSpec
+from biped.core.robots import get_robot
 from biped.model.mou_biped import ROBOT_NAME, STRAIGHT_TRUNK_HEIGHT, TABLE1, TABLE1_PASSIVE_SCALE, design_spec
 from biped.model.scene import load_scene
 from biped.model.stand import StandResult, hold_stand
@@ -29,7 +30,7 @@ class RobotFacts:
 
 def robot_facts() -> RobotFacts:
     """Mass, straight-leg height, DoF and the stand CoM, measured on the compiled MuJoCo model."""
-    model = load_scene(robot=ROBOT_NAME)
+    model = load_scene(robot=get_robot(ROBOT_NAME))
     data = mujoco.MjData(model)
     # straight legs: all joints at 0, soles on the floor
     data.qpos[:] = 0.0
@@ -51,7 +52,7 @@ def robot_facts() -> RobotFacts:
 
 def stand_test(spec: RobotSpec | None = None, seconds: float = 10.0) -> StandResult:
     """Hold the ``stand`` keyframe's targets for ``seconds`` and report drift or the fall time."""
-    model = load_scene(spec or design_spec(), robot=ROBOT_NAME)
+    model = load_scene(spec or design_spec(), robot=get_robot(ROBOT_NAME))
     key = model.key("stand")
     return hold_stand(model, key.qpos, key.ctrl, seconds)[0]
 
@@ -62,7 +63,7 @@ def passive_speed(joint: str, damping: float, seconds: float = 0.3) -> float:
     The robot floats without gravity and without actuators, so only the joint's inertia, its passive
     damping and the applied peak torque act; this measures what Table 1's damping would allow.
     """
-    model = load_scene(robot=ROBOT_NAME)
+    model = load_scene(robot=get_robot(ROBOT_NAME))
     model.opt.gravity[:] = 0.0
     model.actuator_gainprm[:, 0] = 0.0
     model.actuator_biasprm[:, :3] = 0.0

@@ -10,7 +10,7 @@ import mujoco
 import numpy as np
 
 from biped.core.robot import RobotSpec
-from biped.core.robots import Robot, get_robot
+from biped.core.robots import Robot
 from biped.model.terrain import TerrainConfig, add_terrain
 
 __all__ = ["ground_reach", "load_scene", "non_foot_bodies", "scene_spec"]
@@ -65,12 +65,11 @@ def _check_joint_order(robot: Robot, model: mujoco.MjModel) -> None:
 
 
 def load_scene(spec: RobotSpec | None = None, drop_sensors: tuple[str, ...] = (),
-               terrain: TerrainConfig | None = None, *, robot: Robot | str) -> mujoco.MjModel:
+               terrain: TerrainConfig | None = None, *, robot: Robot) -> mujoco.MjModel:
     """Compile ``robot``'s scene; with ``spec``, set its PD gains.
 
     ``drop_sensors`` names sensors to leave out of the compiled model (an unknown name is a one-line error).
     """
-    robot = get_robot(robot)
     mj_spec = scene_spec(robot, terrain)
     by_name = {s.name: s for s in mj_spec.sensors}
     for name in drop_sensors:

@@ -16,7 +16,7 @@ from biped.core.falls import FALL_MAX_TILT, FALL_MIN_TRUNK_HEIGHT
 from biped.core.gait import GaitConfig
 from biped.core.periods import CONTROL_DT, TASK_PHYSICS_DT
 from biped.core.robot_dimensions import scaled
-from biped.core.robots import BUILTIN_ROBOT, UNNAMED_ROBOT, get_robot
+from biped.core.robots import BUILTIN_ROBOT, UNNAMED_ROBOT, Robot, RobotConfigError, get_robot
 from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE, POSITIVE, UNIT, Bound, check_fields, check_values
 from biped.model.terrain import TerrainConfig
 from biped.sim.engines import check_engine
@@ -87,8 +87,9 @@ class TaskConfig:
         domain_randomization: off by default.
         terrain: the ground (``biped.model.terrain``; flat by default).
         seed: seed of the task's random generator.
-        robot: the robot: a built-in name or a ``robot.toml`` path (``biped.core.robots``). Its size and
-            envelope set the defaults of the commands, lengths and speeds above (:func:`robot_defaults`).
+        robot: the robot (``biped.core.robots.Robot``; a JSON config names it by its built-in name or its
+            ``robot.toml`` path, :attr:`Robot.ref`). Its size and envelope set the defaults of the commands,
+            lengths and speeds above (:func:`robot_defaults`).
         sized_for: the robot those defaults were set for, written by the one factory (:func:`default_config`,
             :func:`config_from_dict`); a config built otherwise, or copied with another robot, is refused, so
             no default depends on which constructor made it.
@@ -126,7 +127,7 @@ class TaskConfig:
     domain_randomization: DomainRandomizationConfig = field(default_factory=DomainRandomizationConfig)
     terrain: TerrainConfig = field(default_factory=TerrainConfig)
     seed: int = 0
-    robot: str = field(kw_only=True)
+    robot: Robot = field(kw_only=True)
     sized_for: str | None = None
 
     #: Allowed ranges of the numbers (types and finiteness come from the annotations).
@@ -153,9 +154,13 @@ class TaskConfig:
     }
 
     def __post_init__(self) -> None:
-        if self.sized_for != self.robot:
-            raise ValueError(f"TaskConfig: its defaults were set for robot {self.sized_for!r}, not {self.robot!r}: "
-                             "build it with biped.task.config.default_config(robot=..., ...) or config_from_dict")
+        if not isinstance(self.robot, Robot):
+            raise ValueError(f"TaskConfig.robot must be a loaded robot (biped.core.robots.get_robot), got "
+                             f"{self.robot!r}: build the config with default_config(robot, ...) or config_from_dict")
+        if self.sized_for != self.robot.ref:
+            raise ValueError(f"TaskConfig: its defaults were set for robot {self.sized_for!r}, not "
+                             f"{self.robot.ref!r}: build it with biped.task.config.default_config(robot, ...) or "
+                             "config_from_dict")
         check_fields(self)
         if any(lo > hi for lo, hi in zip(self.command_low, self.command_high, strict=True)):
             raise ValueError(f"TaskConfig.command_low {self.command_low} exceeds command_high {self.command_high}")
@@ -169,25 +174,23 @@ class TaskConfig:
         if self.critic_observation not in CRITIC_OBSERVATIONS:
             raise ValueError(f"TaskConfig.critic_observation must be one of {CRITIC_OBSERVATIONS}, "
                              f"got {self.critic_observation!r}")
-        get_robot(self.robot)  # a one-line RobotConfigError if it is not a usable robot
         unknown = set(self.reward_scales) - set(REWARDS)
         if unknown:
             raise ValueError(f"TaskConfig.reward_scales: unknown term(s) {sorted(unknown)}; known: {tuple(REWARDS)}")
 
 
-def push_force_scale(robot: str) -> float:
+def push_force_scale(robot: Robot) -> float:
     r"""Factor of a push force [N] for ``robot``: its mass over the built-in robot's, times :math:`\sqrt{s}`.
 
     A push of force ``F`` for ``t`` changes the trunk's speed by ``F t / m``; this keeps that change at the
     robot's Froude number (1 for the built-in robot).
     """
-    if robot == BUILTIN_ROBOT:
+    if robot.is_builtin and robot.name == BUILTIN_ROBOT:
         return 1.0
-    target = get_robot(robot)
-    return target.facts.total_mass / get_robot(BUILTIN_ROBOT).facts.total_mass * target.dims.speed_scale
+    return robot.facts.total_mass / get_robot(BUILTIN_ROBOT).facts.total_mass * robot.dims.speed_scale
 
 
-def robot_defaults(robot: str) -> dict[str, Any]:
+def robot_defaults(robot: Robot) -> dict[str, Any]:
     r"""The defaults that follow the robot: its command range (:func:`command_range`), and its size's.
 
     The built-in robot has only its command range. With the length scale :math:`s` and the speed scale
@@ -198,12 +201,12 @@ def robot_defaults(robot: str) -> dict[str, Any]:
     speed at the robot's Froude number).
     """
     low, high = command_range(robot)
-    if robot == BUILTIN_ROBOT:
+    if robot.is_builtin and robot.name == BUILTIN_ROBOT:
         return {"command_low": low, "command_high": high}
-    dims = get_robot(robot).dims
+    dims = robot.dims
     v = dims.speed_scale
     max_path_lag = TaskConfig.max_path_lag * dims.length_scale
-    gait = get_robot(robot).gait
+    gait = robot.gait
     kernels = scaled(RewardKernels(), dims, areas=("foot_height", "footstep", "forward"))
     force = push_force_scale(robot)
     base = DomainRandomizationConfig()
@@ -221,31 +224,35 @@ def robot_defaults(robot: str) -> dict[str, Any]:
     }
 
 
-def command_box(robot: str) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+def command_box(robot: Robot) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
     """The paper's command box at the robot's size ``(low, high)`` of (vx [m/s], vy [m/s], ωz [rad/s]).
 
     :data:`COMMAND_LOW` and :data:`COMMAND_HIGH` with vx, vy times the robot's speed scale √s (ωz keeps its
     range): the units in which a reference walk's motion is told (``biped.task.start_bank.reference_cells``)
     and the range the envelope is measured from, whatever range a task trains on.
     """
-    v = get_robot(robot).dims.speed_scale if robot != BUILTIN_ROBOT else 1.0
+    v = 1.0 if robot.is_builtin and robot.name == BUILTIN_ROBOT else robot.dims.speed_scale
     return (COMMAND_LOW[0] * v, COMMAND_LOW[1] * v, COMMAND_LOW[2]), (COMMAND_HIGH[0] * v, COMMAND_HIGH[1] * v,
                                                                       COMMAND_HIGH[2])
 
 
-def command_range(robot: str) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+def command_range(robot: Robot) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
     """The commands a task asks ``robot`` for by default: its measured envelope's box, else :func:`command_box`.
 
     The box is ``envelope.json`` beside the robot's config (``biped reference --envelope``,
     :mod:`biped.core.robot_envelope`): every command in it is a walk the reference generator realises
     within the robot's limits; `omni` and `biped stress` draw from it too.
     """
-    measured = get_robot(robot).command_range
+    measured = robot.command_range
     return measured if measured is not None else command_box(robot)
 
 
-def default_config(robot: str, **overrides: Any) -> TaskConfig:
-    """The shipped task config sized for ``robot``, with keyword overrides (unknown keys raise a one-line error)."""
+def default_config(robot: Robot | str, **overrides: Any) -> TaskConfig:
+    """The shipped task config sized for ``robot``, with keyword overrides (unknown keys raise a one-line error).
+
+    ``robot`` is a loaded robot, or what :func:`~biped.core.robots.get_robot` takes (a built-in name or a
+    ``robot.toml`` path): resolved here, once.
+    """
     return config_from_dict({**overrides, "robot": robot})
 
 
@@ -257,15 +264,16 @@ def config_from_dict(values: Mapping[str, Any]) -> TaskConfig:
     """
     if not isinstance(values, Mapping):
         raise ValueError(f"task: must be a JSON object, got {values!r}")
-    robot = values.get("robot", UNNAMED_ROBOT)  # a config written before configs named their robot
-    if not isinstance(robot, str) or not robot:
-        raise ValueError(f"task.robot must be a robot name or a robot.toml path, got {robot!r}")
+    given = values.get("robot", UNNAMED_ROBOT)  # a config written before configs named their robot
+    if not isinstance(given, Robot) and (not isinstance(given, str) or not given):
+        raise ValueError(f"task.robot must be a robot name or a robot.toml path, got {given!r}")
+    robot = get_robot(given)  # the config's edge: the robot is resolved here, once
     sized = robot_defaults(robot)
-    recorded = values.get("sized_for", robot)  # a config written by config_to_dict records it
-    if recorded != robot:
-        raise ValueError(f"task.sized_for is {recorded!r}, its robot {robot!r}: a config edited to another robot "
-                         "must drop sized_for (its defaults are set again)")
-    values = {**sized, **values, "robot": robot, "sized_for": robot,
+    recorded = values.get("sized_for", robot.ref)  # a config written by config_to_dict records it
+    if not _names(recorded, robot):
+        raise ValueError(f"task.sized_for is {recorded!r}, its robot {robot.ref!r}: a config edited to another "
+                         "robot must drop sized_for (its defaults are set again)")
+    values = {**sized, **values, "robot": robot, "sized_for": robot.ref,
               **{k: {**sized[k], **values[k]} for k in ("gait", "kernels", "domain_randomization")
                  if k in sized and isinstance(values.get(k), Mapping)}}
     nested = {"gait": GaitConfig, "kernels": RewardKernels, "domain_randomization": DomainRandomizationConfig,
@@ -291,6 +299,26 @@ def config_from_dict(values: Mapping[str, Any]) -> TaskConfig:
     return TaskConfig(**kwargs)
 
 
+def _names(recorded: object, robot: Robot) -> bool:
+    """Whether a recorded ``sized_for`` (a name or a path, as written then) is ``robot``: the content decides."""
+    if recorded == robot.ref:
+        return True
+    try:
+        return isinstance(recorded, str) and get_robot(recorded) == robot
+    except RobotConfigError:
+        return False  # a robot that is gone is not this one
+
+
 def config_to_dict(cfg: TaskConfig) -> dict[str, Any]:
-    """JSON-ready dict of a config (the inverse of :func:`config_from_dict`)."""
-    return dataclasses.asdict(cfg)
+    """JSON-ready dict of a config (the inverse of :func:`config_from_dict`); the robot as its :attr:`Robot.ref`."""
+    return {f.name: cfg.robot.ref if f.name == "robot" else _plain(getattr(cfg, f.name))
+            for f in dataclasses.fields(cfg)}
+
+
+def _plain(value: Any) -> Any:  # noqa: ANN401 - a config field's value
+    """A field's value as JSON-ready data (nested configs as dicts, as ``dataclasses.asdict`` makes them)."""
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return dataclasses.asdict(value)
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    return value

@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:
+    from biped.core.robots import Robot
     from reference.dataset import ReferenceDataset
 
 
@@ -40,7 +41,7 @@ class InitialStates:
         return np.zeros(n, dtype=bool) if self.from_reference is None else np.asarray(self.from_reference, bool)
 
 
-def resolve_dataset(source: str | None, robot: str) -> ReferenceDataset | None:
+def resolve_dataset(source: str | None, robot: Robot) -> ReferenceDataset | None:
     """The reference dataset of ``robot`` a ``TaskConfig.reference_dataset`` names (see there); None for none.
 
     Raises:

@@ -31,7 +31,7 @@ from biped.core.frames import yaw_from_matrix
 from biped.core.memory import check_memory
 from biped.core.periods import CONTROL_DT, substeps_per_policy_step
 from biped.core.robot import RobotSpec
-from biped.core.robots import UNNAMED_ROBOT, check_same_robot, get_robot
+from biped.core.robots import UNNAMED_ROBOT, check_same_robot
 from biped.model.scene import ground_reach, load_scene
 from biped.model.terrain import Terrain
 from biped.sim.engines import make_sim
@@ -71,7 +71,7 @@ class OmniWalkTask:
     def __init__(self, cfg: TaskConfig, spec: RobotSpec | None = None,
                  dataset: ReferenceDataset | None = None) -> None:
         self.cfg = cfg
-        self.robot = robot = get_robot(cfg.robot)
+        self.robot = robot = cfg.robot
         self.spec = spec = spec or robot.spec
         if spec.joint_names != robot.spec.joint_names:
             raise ValueError(f"OmniWalkTask: the spec's joints {spec.joint_names} are not robot "

@@ -28,7 +28,6 @@ import numpy as np  # noqa: E402
 from matplotlib.patches import Polygon  # noqa: E402
 
 from biped.core.frames import yaw_from_matrix  # noqa: E402
-from biped.core.robots import get_robot  # noqa: E402
 from biped.viz.plots import REPORT_DPI, SIDE_COLOURS, draw_grid, save_figure, sole_outline, square_top_view  # noqa: E402
 
 if TYPE_CHECKING:
@@ -78,7 +77,7 @@ def plot_zmp_top_view(a: TraceAnalysis, path: str | Path, grid: object = None, t
         grid: Optional ``GridMap`` whose occupied cells are drawn in grey.
         title: Figure title.
     """
-    size = get_robot(a.trace.robot).dims.sole_size
+    size = a.trace.robot.dims.sole_size
     sel = _first_round(a)
     fig, ax = plt.subplots(figsize=(7, 6.5))
     if grid is not None:

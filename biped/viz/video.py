@@ -133,7 +133,7 @@ def kinematic_frames(
     elevation: float = -15.0,
     montage: int = 6,
     *,
-    robot: Robot | str,
+    robot: Robot,
 ) -> list[Path]:
     """Render a kinematic replay (``qpos`` set, ``mj_forward``) to PNG frames, plus a montage strip.
 

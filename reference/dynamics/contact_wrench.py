@@ -85,7 +85,7 @@ import qpsolvers
 
 from biped.core.constants import GRAVITY, SIDES, SOLE_FRICTION
 from biped.core.kinematics import RobotKinematics
-from biped.core.robots import Robot, get_robot
+from biped.core.robots import Robot
 from biped.core.support import edge_signed_distances, polygon_edges
 from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE, POSITIVE, Bound, check_fields, float_array
 from reference.dynamics.contact_qp import solve_contact_qp
@@ -97,7 +97,7 @@ _CORNERS = 4
 _CORNER_SIGNS = np.array([[1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0], [1.0, -1.0]])
 
 
-def model_friction(robot: Robot | str) -> float:
+def model_friction(robot: Robot) -> float:
     """Smallest sliding friction coefficient among the geoms of a robot's feet [-].
 
     MuJoCo gives a contact between two geoms of equal priority the larger of their two sliding frictions, so
@@ -109,7 +109,6 @@ def model_friction(robot: Robot | str) -> float:
     Raises:
         ValueError: The MJCF has no foot body or the foot bodies no geom (one line).
     """
-    robot = get_robot(robot)
     if robot.config.mjcf is None:
         return SOLE_FRICTION[0]
     return mjcf_friction(robot.config.mjcf, tuple(robot.foot_bodies.values()))

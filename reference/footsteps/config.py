@@ -22,7 +22,7 @@ import numpy as np
 
 from biped.core.frames import wrap_angle
 from biped.core.robot_dimensions import scaled
-from biped.core.robots import get_robot
+from biped.core.robots import Robot, get_robot
 from reference.footsteps.plans import Pose, Side
 
 
@@ -330,7 +330,7 @@ def _within_bounds(d: Pose, cfg: PlannerConfig, tol: float = 1e-9) -> bool:
     )
 
 
-def planner_config(robot: str, **overrides: Any) -> PlannerConfig:  # noqa: ANN401
+def planner_config(robot: Robot | str, **overrides: Any) -> PlannerConfig:  # noqa: ANN401
     """The default planner config for ``robot``: its soles and hip offset, the step bounds sized for it.
 
     Lengths scale with the robot's leg (``biped.core.robot_dimensions.scaled``); the built-in robot gets the

@@ -7,16 +7,16 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from biped.core.robots import get_robot
+from biped.core.robots import Robot
 
 #: The built-in robot's goal box: (x [m], y [m], θ [rad]) lower and upper corners (see :func:`sample_goals`).
 GOAL_LOW = (0.0, -1.0, -math.pi / 2)
 GOAL_HIGH = (1.0, 1.0, math.pi / 2)
 
 
-def goal_box(robot: str) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+def goal_box(robot: Robot) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
     """``(low, high)`` goal corners for ``robot``: the distances scale with its leg (``length_scale``)."""
-    s = get_robot(robot).dims.length_scale
+    s = robot.dims.length_scale
     return ((GOAL_LOW[0] * s, GOAL_LOW[1] * s, GOAL_LOW[2]), (GOAL_HIGH[0] * s, GOAL_HIGH[1] * s, GOAL_HIGH[2]))
 
 

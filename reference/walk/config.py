@@ -10,7 +10,7 @@ from typing import Any, ClassVar
 from biped.core.constants import GRAVITY
 from biped.core.gait import GaitConfig
 from biped.core.robot_dimensions import scaled
-from biped.core.robots import BUILTIN_ROBOT, get_robot
+from biped.core.robots import BUILTIN_ROBOT, Robot, get_robot
 
 __all__ = ["OPTIMIZERS", "WalkConfig", "walk_config"]
 
@@ -64,7 +64,7 @@ class WalkConfig:
         velocity_limit_scale: The IK's velocity limits as a share of Table 1's [-]; below 1 so that the
             walk leaves the policy and the PD loop headroom (the dataset's target: ≤ 0.9x everywhere).
         ground_z: Floor height [m].
-        robot: The robot (a built-in name or a ``robot.toml`` path, ``biped.core.robots``); with ankle roll
+        robot: The robot (``biped.core.robots.Robot``; ``as_dict`` names it by ``Robot.ref``); with ankle roll
             the foot roll/pitch tasks are hard (the foot can stay flat wherever it is placed).
             :func:`walk_config` sizes the lengths above (:data:`LENGTHS`) for it.
     """
@@ -99,7 +99,7 @@ class WalkConfig:
     velocity_limits: bool = True
     velocity_limit_scale: float = 0.9
     ground_z: float = 0.0
-    robot: str = field(kw_only=True)
+    robot: Robot = field(kw_only=True)
 
     #: The lengths [m] that follow the robot's size (:func:`walk_config`); the swing height is the gait's, the
     #: CoM height follows the standing CoM.
@@ -188,20 +188,23 @@ class WalkConfig:
         return "WalkConfig(" + ", ".join(parts) + ")"
 
     def as_dict(self) -> dict[str, object]:
-        """JSON-ready dict of the parameters (the gait config nested)."""
-        return asdict(self)
+        """JSON-ready dict of the parameters (the gait config nested, the robot as its ``Robot.ref``)."""
+        plain = {"robot": self.robot.ref, "gait": asdict(self.gait)}
+        return {f.name: plain.get(f.name, getattr(self, f.name)) for f in fields(self)}
 
 
-def walk_config(robot: str, **overrides: Any) -> WalkConfig:  # noqa: ANN401
+def walk_config(robot: Robot | str, **overrides: Any) -> WalkConfig:  # noqa: ANN401
     """The default walk config sized for ``robot`` (``biped.core.robot_dimensions.scaled``), with overrides.
 
     The CoM height keeps the built-in robot's ratio to the standing CoM height (0.67 m of 0.689 m), and the
-    gait is the robot's (``Robot.gait``), unless the robot's ``[walk]`` sets them.
+    gait is the robot's (``Robot.gait``), unless the robot's ``[walk]`` sets them. ``robot`` is a loaded robot
+    or what :func:`~biped.core.robots.get_robot` takes: resolved here, once.
     """
     target = get_robot(robot)
     dims = target.dims
     ratio = WalkConfig.com_height / get_robot(BUILTIN_ROBOT).dims.stand_com_height
-    com_height = WalkConfig.com_height if robot == BUILTIN_ROBOT else ratio * dims.stand_com_height
-    sized = scaled(WalkConfig(robot=robot), dims, lengths=WalkConfig.LENGTHS, gait=target.gait, robot=robot,
+    builtin = target.is_builtin and target.name == BUILTIN_ROBOT
+    com_height = WalkConfig.com_height if builtin else ratio * dims.stand_com_height
+    sized = scaled(WalkConfig(robot=target), dims, lengths=WalkConfig.LENGTHS, gait=target.gait, robot=target,
                    com_height=target.config.walk.get("com_height", com_height))
     return dataclasses.replace(sized, **overrides) if overrides else sized

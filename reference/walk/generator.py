@@ -21,7 +21,6 @@ from scipy.spatial.transform import Rotation
 from biped.core.constants import FOOT_FRAMES, GRAVITY
 from biped.core.frames import mean_angle
 from biped.core.io import one_line
-from biped.core.robots import get_robot
 from biped.core.zmp import zmp_from_centroidal
 from reference.dynamics.centroidal import CentroidalConfig, CentroidalPlan
 from reference.dynamics.contact_wrench import ContactWrenchConfig, contact_wrenches, model_friction
@@ -69,7 +68,7 @@ class WalkGenerator:
 
     def __init__(self, config: WalkConfig) -> None:
         self.config = config
-        robot = get_robot(self.config.robot)
+        robot = self.config.robot
         self.spec = robot.spec
         with _quiet_fds():
             self.robot = placo.HumanoidRobot(str(robot.urdf))

@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
 from biped.core.kinematics import pinocchio_to_mujoco
+
+if TYPE_CHECKING:
+    from biped.core.robots import Robot
 
 __all__ = [
     "SIDE_CODES",
@@ -191,7 +194,7 @@ class WalkTrajectory:
         start: Start midpoint pose of the plan (x, y, θ), or None.
         goal: Goal midpoint pose of the plan, or None.
         validation: Checks and statistics.
-        robot: The robot it was generated for (a built-in name or a ``robot.toml`` path: its ``WalkConfig.robot``).
+        robot: The robot it was generated for (its ``WalkConfig.robot``).
     """
 
     dt: float
@@ -222,7 +225,7 @@ class WalkTrajectory:
     start: tuple[float, float, float] | None
     goal: tuple[float, float, float] | None
     validation: WalkValidation
-    robot: str
+    robot: Robot
 
     @property
     def duration(self) -> float:

@@ -152,7 +152,7 @@ class FakeViewer:
 
 @pytest.fixture(scope="module")
 def shipped():
-    path, task_cfg = resolve_policy(DEFAULT_POLICY)
+    path, task_cfg, _ = resolve_policy(DEFAULT_POLICY)
     return OnnxPolicy(path), task_cfg
 
 

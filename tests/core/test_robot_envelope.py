@@ -39,8 +39,8 @@ def test_a_bad_or_stale_envelope_is_one_line_naming_the_file(tmp_path, content, 
 def test_the_shipped_robots_ask_for_their_measured_box_and_scenarios_draw_from_it():
     from biped.eval.scenarios import get_scenario
 
-    for robot in ("mou_biped", "kid_biped"):
-        measured = json.loads((get_robot(robot).config.path.parent / ENVELOPE_FILE).read_text())["box"]
+    for robot in (get_robot("mou_biped"), get_robot("kid_biped")):
+        measured = json.loads((robot.config.path.parent / ENVELOPE_FILE).read_text())["box"]
         box = command_range(robot)
         assert box == (tuple(measured["low"]), tuple(measured["high"]))
         paper = command_box(robot)
@@ -49,4 +49,4 @@ def test_the_shipped_robots_ask_for_their_measured_box_and_scenarios_draw_from_i
         assert (cfg.command_low, cfg.command_high) == box
         omni = get_scenario("omni", robot=robot).schedule()
         assert (omni >= box[0]).all() and (omni <= box[1]).all()
-    assert command_range("mou_biped")[1][1] < 0.5  # the paper's 0.5 m/s sideways is not a walk of this leg
+    assert command_range(get_robot("mou_biped"))[1][1] < 0.5  # the paper's 0.5 m/s sideways is not a walk of this leg

@@ -13,7 +13,7 @@ import pytest
 from biped.apps.analyze import add_arguments as add_analyze_arguments
 from biped.apps.analyze import run as run_analyze
 from biped.core.constants import GRAVITY
-from biped.core.robots import BUILTIN_ROBOT
+from biped.core.robots import BUILTIN_ROBOT, get_robot
 from biped.core.zmp import support_ground_height
 from biped.eval.analysis import analyze_trace, tracking_errors
 from biped.eval.replay import pd_replay
@@ -53,7 +53,7 @@ def short_walk():
     from reference.footsteps import plan
     from reference.walk import WalkConfig, generate_walk
 
-    return generate_walk(plan((0.0, 0.0, 0.0), (0.6, 0.1, 0.2)), WalkConfig(robot=BUILTIN_ROBOT))
+    return generate_walk(plan((0.0, 0.0, 0.0), (0.6, 0.1, 0.2)), WalkConfig(robot=get_robot(BUILTIN_ROBOT)))
 
 
 @pytest.fixture(scope="module")
@@ -103,7 +103,7 @@ def _synthetic_trace(qpos: np.ndarray, qvel: np.ndarray, dt: float, cop: np.ndar
     n = len(qpos)
     return Trace(name="synthetic", kind="kinematic", dt=dt, qpos=qpos, qvel=qvel, command=np.zeros((n, 3)),
                  gait_time=np.zeros(n), contact=np.ones((n, 2), dtype=bool), segment=np.zeros(n, dtype=np.int64),
-                 p_world_cop=cop, robot=BUILTIN_ROBOT)
+                 p_world_cop=cop, robot=get_robot(BUILTIN_ROBOT))
 
 
 def test_support_margins_of_known_zmp_path():
@@ -243,7 +243,7 @@ def test_reference_centroidal_matches_the_walk_generator(short_walk):
     from reference.walk import WalkConfig, generate_walk
 
     walk = generate_walk(plan((0.0, 0.0, 0.0), (0.6, 0.1, 0.2)),
-                         WalkConfig(correction_iterations=0, robot=BUILTIN_ROBOT))
+                         WalkConfig(correction_iterations=0, robot=get_robot(BUILTIN_ROBOT)))
     m = summarize([analyze_trace(reference_trace(walk))])
     assert m["zmp"]["centroidal_vs_stored_rms"] < CENTROIDAL_VS_WALK_UNCORRECTED_RMS_TOL
 
@@ -265,15 +265,15 @@ def test_pd_tracking_contact_zmp(short_walk):
 def test_scenarios_are_named_and_seeded():
     ids = np.arange(3)
     for name in ("straight", "steer", "switch", "omni"):
-        sc = get_scenario(name, robot=BUILTIN_ROBOT)
+        sc = get_scenario(name, robot=get_robot(BUILTIN_ROBOT))
         assert sc.schedule().shape == (600, 3)
-    assert np.allclose(get_scenario("steer", robot=BUILTIN_ROBOT).schedule()[0], [0.5, 0.1, 0.1])
-    sw = get_scenario("switch", robot=BUILTIN_ROBOT).schedule()
+    assert np.allclose(get_scenario("steer", robot=get_robot(BUILTIN_ROBOT)).schedule()[0], [0.5, 0.1, 0.1])
+    sw = get_scenario("switch", robot=get_robot(BUILTIN_ROBOT)).schedule()
     assert np.allclose(sw[199], [0.5, 0, 0]) and np.allclose(sw[200], [0.5, 0, 0.4]) and np.allclose(sw[400], sw[0])
-    omni = get_scenario("omni", seed=1, robot=BUILTIN_ROBOT)
+    omni = get_scenario("omni", seed=1, robot=get_robot(BUILTIN_ROBOT))
     first = omni.commands(ids, np.zeros(3), np.zeros(3))
     for seed, same in ((1, True), (2, False)):
-        again = get_scenario("omni", seed=seed, robot=BUILTIN_ROBOT).commands(ids, np.zeros(3), np.zeros(3))
+        again = get_scenario("omni", seed=seed, robot=get_robot(BUILTIN_ROBOT)).commands(ids, np.zeros(3), np.zeros(3))
         assert np.allclose(first, again) == same
     assert not np.allclose(first[0], first[1])  # each env has its own schedule
     sched = omni.schedule()
@@ -281,17 +281,17 @@ def test_scenarios_are_named_and_seeded():
     changes = np.flatnonzero(np.any(np.diff(sched, axis=0) != 0, axis=1)) + 1
     assert changes.tolist() == [150, 300, 450]
     with pytest.raises(ValueError, match="unknown scenario 'zigzag'"):
-        get_scenario("zigzag", robot=BUILTIN_ROBOT)
+        get_scenario("zigzag", robot=get_robot(BUILTIN_ROBOT))
     assert set(SCENARIOS) == {"straight", "steer", "switch", "omni", "footsteps", "training"}
     with pytest.raises(ValueError, match="needs the policy's task config"):
-        get_scenario("training", robot=BUILTIN_ROBOT)
+        get_scenario("training", robot=get_robot(BUILTIN_ROBOT))
 
 
 def test_the_training_scenario_draws_in_the_policys_box_and_switches_as_it_trained():
     ids = np.arange(4)
     # §5.2 PPO: the degenerate box [0.5, 0, 0] is one fixed command, as `straight`, with no switches
     fixed = training_scenario((0.5, 0.0, 0.0), (0.5, 0.0, 0.0), 0, seed=3)
-    straight = get_scenario("straight", robot=BUILTIN_ROBOT)
+    straight = get_scenario("straight", robot=get_robot(BUILTIN_ROBOT))
     assert np.allclose(fixed.schedule(), straight.schedule()) and not fixed.has_switches
     # a box, a new command every 100 steps: piecewise constant on [0, 100), [100, 200), ..., inside the box
     low, high = (-0.2, 0.0, -0.5), (0.4, 0.1, 0.5)
@@ -328,7 +328,7 @@ def test_footstep_route_follower_reaches_the_goal():
     from biped.core.frames import path_displacement
     from reference.footsteps import DEFAULT_CONFIG
 
-    sc = get_scenario("footsteps", robot=BUILTIN_ROBOT)
+    sc = get_scenario("footsteps", robot=get_robot(BUILTIN_ROBOT))
     route = sc.route
     assert route is not None and not route.walk.validation.failures()
     fs = route.footsteps

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from biped.core.constants import GRAVITY
-from biped.core.robots import BUILTIN_ROBOT
+from biped.core.robots import BUILTIN_ROBOT, get_robot
 from biped.eval.analysis import analyze_trace
 from biped.eval.hardware import hardware_hints
 from biped.eval.trace import Trace
@@ -33,7 +33,7 @@ def _trace(with_drives: bool = True, drop: float = 0.005) -> Trace:
     return Trace(name="synthetic", kind="policy", dt=DT, qpos=qpos, qvel=qvel, command=np.zeros((N, 3)),
                  gait_time=np.zeros(N), contact=contact, segment=np.zeros(N, dtype=np.int64), foot_force=force,
                  torque=torque if with_drives else None, q_target=q_target if with_drives else None,
-                 robot=BUILTIN_ROBOT)
+                 robot=get_robot(BUILTIN_ROBOT))
 
 
 def test_hints_by_hand():

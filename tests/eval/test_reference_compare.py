@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import pytest
 
-from biped.core.robots import BUILTIN_ROBOT
+from biped.core.robots import BUILTIN_ROBOT, get_robot
 from biped.eval.reference_compare import compare_optimizers
 
 
 def test_compare_one_plan_both_optimizers():
-    r = compare_optimizers(1, seed=0, robot=BUILTIN_ROBOT)
+    r = compare_optimizers(1, seed=0, robot=get_robot(BUILTIN_ROBOT))
     assert r["plans"] == 1
     for name in ("lipm", "centroidal"):
         e = r[name]
@@ -23,4 +23,4 @@ def test_compare_one_plan_both_optimizers():
 @pytest.mark.parametrize("bad", [0, -3, 1.5, True])
 def test_bad_plan_count_is_refused(bad):
     with pytest.raises(ValueError, match="n_plans"):
-        compare_optimizers(bad, robot=BUILTIN_ROBOT)
+        compare_optimizers(bad, robot=get_robot(BUILTIN_ROBOT))

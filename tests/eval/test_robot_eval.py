@@ -18,13 +18,14 @@ def test_scenarios_are_sized_by_the_robots_speed_scale():
     from biped.task.config import command_range
 
     v = math.sqrt(0.5)
-    low, high = get_scenario("omni", robot="kid_biped").command_range  # the kid's measured envelope box
-    np.testing.assert_allclose(low, command_range("kid_biped")[0])
-    np.testing.assert_allclose(high, command_range("kid_biped")[1])
-    np.testing.assert_allclose(get_scenario("steer", robot="kid_biped").schedule()[0], [0.5 * v, 0.1 * v, 0.1])
-    builtin = get_scenario("steer", robot=BUILTIN_ROBOT).schedule()[0]
+    low, high = get_scenario("omni", robot=get_robot("kid_biped")).command_range  # the kid's measured envelope box
+    np.testing.assert_allclose(low, command_range(get_robot("kid_biped"))[0])
+    np.testing.assert_allclose(high, command_range(get_robot("kid_biped"))[1])
+    kid = get_robot("kid_biped")
+    np.testing.assert_allclose(get_scenario("steer", robot=kid).schedule()[0], [0.5 * v, 0.1 * v, 0.1])
+    builtin = get_scenario("steer", robot=get_robot(BUILTIN_ROBOT)).schedule()[0]
     np.testing.assert_allclose(builtin, [0.5, 0.1, 0.1])  # the built-in robot's
-    draws = get_scenario("omni", seed=3, robot="kid_biped").commands(np.arange(50), np.zeros(50), np.zeros(50))
+    draws = get_scenario("omni", seed=3, robot=kid).commands(np.arange(50), np.zeros(50), np.zeros(50))
     assert np.all(np.abs(draws[:, :2]) <= high[:2]) and np.abs(draws[:, 2]).max() > 0.5 * v  # ωz keeps ±0.5
 
 
@@ -40,11 +41,11 @@ def _policy_folder(tmp_path, task_robot, recorded=None):
 def test_a_policy_for_another_robot_is_refused_in_one_line(tmp_path):
     kid = get_robot("kid_biped")
     folder = _policy_folder(tmp_path, "kid_biped", {"name": "kid_biped", "hash": kid.content_hash})
-    path, task = resolve_policy(folder)
-    assert task["robot"] == "kid_biped" and path.name == "policy.onnx"
-    assert resolve_policy(folder, "kid_biped")[1] == task
+    path, task, robot = resolve_policy(folder)
+    assert task["robot"] == "kid_biped" and path.name == "policy.onnx" and robot is kid
+    assert resolve_policy(folder, kid)[1] == task
     with pytest.raises(ValueError, match="made for robot 'kid_biped', not 'mou_biped'") as err:
-        resolve_policy(folder, "mou_biped")
+        resolve_policy(folder, get_robot("mou_biped"))
     assert "\n" not in str(err.value)
     stale = _policy_folder(tmp_path, "kid_biped", {"name": "kid_biped", "hash": "f" * 64})
     with pytest.raises(ValueError, match="other model files"):

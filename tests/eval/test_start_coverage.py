@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from biped.core.robots import BUILTIN_ROBOT
+from biped.core.robots import BUILTIN_ROBOT, get_robot
 from biped.eval.start_coverage import stand_feasible, start_coverage
 from biped.task.config import default_config
 from reference.generate import generate_dataset
@@ -18,7 +18,7 @@ def dataset(tmp_path_factory):
 
 
 def test_stand_keyframe_is_held_by_contact_forces():
-    s = stand_feasible(BUILTIN_ROBOT)
+    s = stand_feasible(get_robot(BUILTIN_ROBOT))
     assert s["feasible"] and s["cop_margin_m"] > 0.01 and s["torque_ratio"] < 1.0
 
 

@@ -17,7 +17,7 @@ TAN5 = np.tan(np.deg2rad(5.0))
 def _terrain(n=1, seed=0, **cfg):
     cfg = TerrainConfig(**cfg)
     terrain = Terrain(cfg, n, np.random.default_rng(seed), ground_reach(get_robot(BUILTIN_ROBOT)))
-    base = load_scene(terrain=cfg, robot=BUILTIN_ROBOT)
+    base = load_scene(terrain=cfg, robot=get_robot(BUILTIN_ROBOT))
     models = [copy.copy(base) for _ in range(n)]
     terrain.apply(models)
     return terrain, models
@@ -33,7 +33,7 @@ def _ray_heights(model, points):
 
 
 def test_flat_terrain_adds_nothing_and_is_at_zero():
-    model = load_scene(terrain=TerrainConfig(), robot=BUILTIN_ROBOT)
+    model = load_scene(terrain=TerrainConfig(), robot=get_robot(BUILTIN_ROBOT))
     assert not any(model.geom(i).name.startswith(TILE_PREFIX) for i in range(model.ngeom))
     terrain = Terrain(TerrainConfig(), 3, np.random.default_rng(0), 1.0)
     np.testing.assert_array_equal(terrain.height(np.ones((3, 2))), np.zeros(3))

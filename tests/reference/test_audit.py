@@ -58,7 +58,7 @@ def test_stored_zmp_is_the_zmp_of_the_stored_motion(kin):
     steps += [Footstep(0.1 * k, 0.08 if k % 2 else -0.08, 0.0, "left" if k % 2 else "right") for k in range(1, 5)]
     steps += [Footstep(0.4, -0.08 if steps[-1].side == "left" else 0.08, 0.0,
                        "right" if steps[-1].side == "left" else "left")]
-    walk = WalkGenerator(WalkConfig(robot=BUILTIN_ROBOT)).generate(steps)
+    walk = WalkGenerator(WalkConfig(robot=get_robot(BUILTIN_ROBOT))).generate(steps)
     names = ("base_pos", "base_quat", "q", "qd", "feet_pos", "feet_yaw", "contact", "zmp")
     arrays = {k: getattr(walk, k) for k in names}
     spec = design_spec()

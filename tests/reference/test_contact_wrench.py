@@ -176,7 +176,7 @@ def test_horizontal_acceleration_beyond_the_inner_octagon_is_infeasible(kin, sta
 
 
 def test_model_friction_reads_the_foot_geoms(tmp_path):
-    assert model_friction(BUILTIN_ROBOT) == 1.0 and model_friction("kid_biped") == 1.0
+    assert model_friction(get_robot(BUILTIN_ROBOT)) == 1.0 and model_friction(get_robot("kid_biped")) == 1.0
     bodies = "".join(
         f'<body name="{side}_foot_link" pos="0 {y} 0.1"><freejoint/>'
         f'<geom type="box" size="0.1 0.05 0.01" friction="{mu} 0.005 0.0001"/></body>'

@@ -9,7 +9,7 @@ import shutil
 import numpy as np
 import pytest
 
-from biped.core.robots import BUILTIN_ROBOT
+from biped.core.robots import BUILTIN_ROBOT, get_robot
 from reference import dataset as D
 from reference.dataset import DatasetError, ReferenceDataset, load_dataset
 from reference.generate import generate_dataset, load_or_generate
@@ -52,7 +52,7 @@ def test_round_trip(generated):
     assert loaded.n_trajectories == ds.n_trajectories == 3 - len(ds.meta["rejected"])
     assert loaded.n_samples == int(loaded.offsets[-1]) == len(loaded["t"])
     meta = loaded.meta
-    assert meta["version"] == D.DATASET_VERSION and meta["robot_hash"] == D.robot_hash(BUILTIN_ROBOT)
+    assert meta["version"] == D.DATASET_VERSION and meta["robot_hash"] == D.robot_hash(get_robot(BUILTIN_ROBOT))
     assert meta["parameters"]["n_goals"] == 3 and meta["parameters"]["seed"] == 0
     for key in ("numpy", "placo", "pinocchio", "mujoco"):
         assert key in meta["packages"]
@@ -80,7 +80,7 @@ def test_state_matches_trajectory(generated):
     from reference.walk import WalkConfig, WalkGenerator
 
     goal_index = next(i for i in range(3) if i not in {r["index"] for r in ds.meta["rejected"]})
-    walk = WalkGenerator(WalkConfig(robot=BUILTIN_ROBOT)).generate(
+    walk = WalkGenerator(WalkConfig(robot=get_robot(BUILTIN_ROBOT))).generate(
         plan((0.0, 0.0, 0.0), sample_goals(3, seed=0)[goal_index]))
     q0, v0 = ds.state(0, 5)
     np.testing.assert_allclose(q0, walk.qpos()[5], atol=1e-5)

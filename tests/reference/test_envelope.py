@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from biped.core.robots import BUILTIN_ROBOT
+from biped.core.robots import BUILTIN_ROBOT, get_robot
 from reference.envelope import EnvelopeConfig, Probe, _corner_factors, _largest, command_footsteps, measure_envelope
 from reference.footsteps import planner_config
 
@@ -85,7 +85,7 @@ def test_the_box_gives_up_on_the_axis_nearest_its_own_limit_until_every_corner_w
 def test_a_coarse_envelope_of_the_kid_robot_is_measured_from_real_walks():
     config = EnvelopeConfig(cycles=3, linear_step=0.3, linear_max=0.6, turn_step=0.5, turn_max=0.5, bisections=0)
     wanted = ((-0.35, -0.35, -0.5), (0.35, 0.35, 0.5))
-    result = measure_envelope("kid_biped", wanted, config)
+    result = measure_envelope(get_robot("kid_biped"), wanted, config)
     assert result["in_place"]["feasible"] and result["in_place"]["walked"] == pytest.approx([0, 0, 0], abs=1e-3)
     # the kid's speed scale is 0.707: linear probes at 0.212 m/s, 0.424 m/s
     forward = result["probes"]["forward"]
@@ -110,9 +110,9 @@ def test_bad_settings_are_one_line(bad, words):
 
 def test_a_wanted_box_without_the_stand_is_refused_before_any_walk():
     with pytest.raises(ValueError, match="low <= 0 <= high"):
-        measure_envelope("kid_biped", ((0.1, -0.1, -0.1), (0.5, 0.1, 0.1)))
+        measure_envelope(get_robot("kid_biped"), ((0.1, -0.1, -0.1), (0.5, 0.1, 0.1)))
     with pytest.raises(ValueError, match="low <= 0 <= high"):
-        measure_envelope("kid_biped", ((0.0, 0.0), (0.1, 0.1)))
+        measure_envelope(get_robot("kid_biped"), ((0.0, 0.0), (0.1, 0.1)))
 
 
 def test_the_cli_writes_the_envelope_and_prints_each_direction(tmp_path, capsys, monkeypatch):

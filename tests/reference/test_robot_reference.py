@@ -15,17 +15,17 @@ from reference.walk import WalkConfig, walk_config
 
 
 def test_configs_are_the_builtin_ones_sized_for_the_robot():
-    assert walk_config(BUILTIN_ROBOT) == WalkConfig(robot=BUILTIN_ROBOT)
+    assert walk_config(BUILTIN_ROBOT) == WalkConfig(robot=get_robot(BUILTIN_ROBOT))
     assert planner_config(BUILTIN_ROBOT) == PlannerConfig()
     kid, mou = get_robot("kid_biped"), get_robot(BUILTIN_ROBOT)
     w = walk_config("kid_biped")
-    assert w.robot == "kid_biped" and w.gait.swing_height == pytest.approx(0.035)
+    assert w.robot is kid and w.gait.swing_height == pytest.approx(0.035)
     # the CoM height keeps the built-in robot's ratio to the standing CoM (0.67 m of 0.689 m)
     assert w.com_height == pytest.approx(0.67 * kid.dims.stand_com_height / mou.dims.stand_com_height)
     p = planner_config("kid_biped")
     assert (p.sole_length, p.sole_width) == (0.12, 0.065) and p.foot_separation == pytest.approx(0.09)
     assert p.dx_max == pytest.approx(0.09) and p.dy_min == pytest.approx(0.075)  # 0.18 and 0.15 halved
-    low, high = goal_box("kid_biped")
+    low, high = goal_box(get_robot("kid_biped"))
     assert high == pytest.approx((0.5, 0.5, math.pi / 2)) and low == pytest.approx((0.0, -0.5, -math.pi / 2))
 
 

@@ -75,7 +75,7 @@ PLANS = {"straight": straight_plan(), "turn": turn_plan(), "lateral": lateral_pl
 
 @pytest.fixture(scope="module")
 def generator():
-    return WalkGenerator(WalkConfig(robot=BUILTIN_ROBOT))
+    return WalkGenerator(WalkConfig(robot=get_robot(BUILTIN_ROBOT)))
 
 
 @pytest.fixture(scope="module")
@@ -86,7 +86,7 @@ def walks(generator):
 @pytest.fixture(scope="module")
 def fine_walk():
     """The straight walk at the IK rate (100 Hz output), for finite differences in the tests."""
-    return WalkGenerator(WalkConfig(output_rate=100.0, robot=BUILTIN_ROBOT)).generate(PLANS["straight"])
+    return WalkGenerator(WalkConfig(output_rate=100.0, robot=get_robot(BUILTIN_ROBOT))).generate(PLANS["straight"])
 
 
 def test_output_rate_and_shapes(walks):
@@ -146,7 +146,7 @@ def test_joint_position_and_velocity_limits(walks, name):
 @pytest.mark.parametrize("name", list(PLANS))
 def test_zmp_qp_keeps_the_margin(walks, name):
     """The sequential ZMP QP puts the full-body ZMP at least its margin (less the tolerance) inside."""
-    cfg = WalkConfig(robot=BUILTIN_ROBOT)
+    cfg = WalkConfig(robot=get_robot(BUILTIN_ROBOT))
     v = walks[name].validation
     assert v.zmp_margin_min >= cfg.zmp_qp_margin - cfg.zmp_qp_tolerance - 1e-3
     assert v.contact_feasible >= 0.9 and 0.0 <= v.torque_within <= 1.0
@@ -154,8 +154,8 @@ def test_zmp_qp_keeps_the_margin(walks, name):
 
 def test_centroidal_optimizer_path():
     """``optimizer="centroidal"``: IPOPT solves the plan, the IK tracks its CoM, the ZMP QP corrects the rest."""
-    lipm = WalkGenerator(WalkConfig(robot=BUILTIN_ROBOT))
-    gen = WalkGenerator(WalkConfig(optimizer="centroidal", robot=BUILTIN_ROBOT))
+    lipm = WalkGenerator(WalkConfig(robot=get_robot(BUILTIN_ROBOT)))
+    gen = WalkGenerator(WalkConfig(optimizer="centroidal", robot=get_robot(BUILTIN_ROBOT)))
     w = gen.generate(PLANS["straight"])
     plan = gen.last_centroidal
     assert plan is not None and plan.success
@@ -281,13 +281,13 @@ def test_placo_failure_is_wrapped(generator):
 def test_absurd_parameter_is_wrapped():
     """A 10 cm ZMP margin on an 11 cm wide sole leaves no room for the ZMP: placo's LIPM QP fails."""
     with pytest.raises(WalkGenerationError, match=r"zmp_margin=0\.1.*Failed to plan CoM") as info:
-        WalkGenerator(WalkConfig(zmp_margin=0.1, robot=BUILTIN_ROBOT)).generate(PLANS["straight"])
+        WalkGenerator(WalkConfig(zmp_margin=0.1, robot=get_robot(BUILTIN_ROBOT))).generate(PLANS["straight"])
     assert "\n" not in str(info.value)
 
 
 def test_unreachable_com_fails_validation():
     """A 1.5 m CoM height on 0.7 m legs cannot be tracked: the walk comes back but fails its checks."""
-    walk = WalkGenerator(WalkConfig(com_height=1.5, robot=BUILTIN_ROBOT)).generate(PLANS["straight"])
+    walk = WalkGenerator(WalkConfig(com_height=1.5, robot=get_robot(BUILTIN_ROBOT))).generate(PLANS["straight"])
     assert any("CoM residual" in f for f in walk.validation.failures())
 
 
@@ -302,17 +302,17 @@ def test_malformed_plan_is_rejected(generator):
 
 def test_config_validation():
     with pytest.raises(ValueError, match="optimizer"):
-        WalkConfig(optimizer="spline", robot=BUILTIN_ROBOT)
+        WalkConfig(optimizer="spline", robot=get_robot(BUILTIN_ROBOT))
     with pytest.raises(ValueError, match="velocity_limit_scale"):
-        WalkConfig(velocity_limit_scale=1.5, robot=BUILTIN_ROBOT)
+        WalkConfig(velocity_limit_scale=1.5, robot=get_robot(BUILTIN_ROBOT))
     with pytest.raises(ValueError, match="zmp_qp_trust_region"):
-        WalkConfig(zmp_qp_trust_region=0.0, robot=BUILTIN_ROBOT)
+        WalkConfig(zmp_qp_trust_region=0.0, robot=get_robot(BUILTIN_ROBOT))
     with pytest.raises(ValueError, match="integer multiple"):
-        WalkConfig(ik_rate=75.0, robot=BUILTIN_ROBOT)
+        WalkConfig(ik_rate=75.0, robot=get_robot(BUILTIN_ROBOT))
     with pytest.raises(ValueError, match="lipm_dt"):
-        WalkConfig(lipm_dt=0.05, robot=BUILTIN_ROBOT)
+        WalkConfig(lipm_dt=0.05, robot=get_robot(BUILTIN_ROBOT))
     with pytest.raises(ValueError, match="finite"):
-        WalkConfig(com_height=float("nan"), robot=BUILTIN_ROBOT)
+        WalkConfig(com_height=float("nan"), robot=get_robot(BUILTIN_ROBOT))
 
 
 def test_deterministic(generator):

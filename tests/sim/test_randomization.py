@@ -4,7 +4,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from biped.core.robots import BUILTIN_ROBOT
+from biped.core.robots import BUILTIN_ROBOT, get_robot
 from biped.model.scene import load_scene
 from biped.sim.batched import BatchedSim
 from biped.sim.randomization import DomainRandomizationConfig, perturbed_model, push_forces, randomized_models
@@ -12,7 +12,7 @@ from biped.sim.randomization import DomainRandomizationConfig, perturbed_model, 
 
 @pytest.fixture(scope="module")
 def base():
-    return load_scene(robot=BUILTIN_ROBOT)
+    return load_scene(robot=get_robot(BUILTIN_ROBOT))
 
 
 def test_perturbed_model_scales_what_it_names_and_leaves_the_base_alone(base):

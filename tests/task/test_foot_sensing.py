@@ -148,7 +148,7 @@ def single_support_errors(policy: str, robots: int, steps: int) -> np.ndarray:
 
     A single-support step is one in which the other foot carries nothing; the first 20 steps settle.
     """
-    onnx, train_cfg = resolve_policy(policy)
+    onnx, train_cfg, _ = resolve_policy(policy)
     task = OmniWalkTask(evaluation_config(train_cfg, robots, 1, 0, 600, {}))
     act = OnnxPolicy(onnx)
     model = task.model

@@ -13,7 +13,7 @@ from biped.task.readout import SensorReadout
 @pytest.fixture(scope="module")
 def scene():
     robot = get_robot(BUILTIN_ROBOT)
-    return load_scene(robot.spec, drop_sensors=("imu_acc",), robot=BUILTIN_ROBOT), robot.spec
+    return load_scene(robot.spec, drop_sensors=("imu_acc",), robot=get_robot(BUILTIN_ROBOT)), robot.spec
 
 
 def test_reduction_over_substeps_by_hand(scene):
@@ -85,6 +85,6 @@ def test_a_foot_sensor_that_is_not_a_net_force_contact_sensor_is_named(scene):
 
 def test_a_scene_without_a_sole_sensor_is_a_one_line_error():
     robot = get_robot(BUILTIN_ROBOT)
-    model = load_scene(robot.spec, drop_sensors=("right_foot_force",), robot=BUILTIN_ROBOT)
+    model = load_scene(robot.spec, drop_sensors=("right_foot_force",), robot=get_robot(BUILTIN_ROBOT))
     with pytest.raises(ValueError, match="no sensor 'right_foot_force'"):
         SensorReadout(model, robot.spec)

@@ -33,13 +33,14 @@ def test_kid_defaults_are_the_builtin_ones_scaled_by_hand():
     cfg = default_config(robot="kid_biped")
     v = math.sqrt(0.5)  # the kid's leg is half the built-in one's: s = 0.5
     # the paper's box at its size is the envelope's starting point; the task asks for the measured box in it
-    assert command_box("kid_biped")[1] == pytest.approx((COMMAND_HIGH[0] * v, COMMAND_HIGH[1] * v, COMMAND_HIGH[2]))
-    assert cfg.command_high == command_range("kid_biped")[1] and cfg.command_high[1] < COMMAND_HIGH[1] * v
+    assert command_box(get_robot("kid_biped"))[1] == pytest.approx((COMMAND_HIGH[0] * v, COMMAND_HIGH[1] * v,
+                                                                    COMMAND_HIGH[2]))
+    assert cfg.command_high == command_range(get_robot("kid_biped"))[1] and cfg.command_high[1] < COMMAND_HIGH[1] * v
     assert cfg.gait.swing_height == pytest.approx(0.035) and cfg.min_trunk_height == pytest.approx(0.225)
     assert cfg.kernels.footstep == pytest.approx(0.05 * 0.25)  # an area: s²
     assert cfg.domain_randomization.trunk_com_offset == pytest.approx(0.01)
     kid, mou = get_robot("kid_biped"), get_robot(BUILTIN_ROBOT)
-    assert push_force_scale("kid_biped") == pytest.approx(kid.facts.total_mass / mou.facts.total_mass * v)
+    assert push_force_scale(get_robot("kid_biped")) == pytest.approx(kid.facts.total_mass / mou.facts.total_mass * v)
     assert default_config(robot="kid_biped", max_path_lag=0.05).max_path_lag == 0.05  # explicit values stay
 
 

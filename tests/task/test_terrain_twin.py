@@ -54,7 +54,7 @@ def _twin_models(task: OmniWalkTask, kind: str) -> list[mujoco.MjModel]:
 
 
 def _task(kind: str, n: int) -> tuple[OmniWalkTask, OnnxPolicy]:
-    onnx, train_cfg = resolve_policy("models/policies/omni-v2")
+    onnx, train_cfg, _ = resolve_policy("models/policies/omni-v2")
     terrain = {"kind": "slope", "slope_deg": [5.0, 5.0], "slope_direction": 0.0} if kind == "slope" else \
         {"kind": "steps", "step_height": 0.02, "tile": 1.0}
     cfg = evaluation_config(train_cfg, n, 1, 0, 600, {"terrain": terrain})

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from biped.core.robots import BUILTIN_ROBOT
+from biped.core.robots import BUILTIN_ROBOT, get_robot
 from biped.task.config import COMPLETION_TOLERANCE, default_config, robot_defaults
 from biped.task.vec_env import TaskEnv, episode_completed
 from biped.task.walking import OmniWalkTask
@@ -49,7 +49,7 @@ def test_the_env_reports_completion_with_its_configs_tolerance():
 def test_the_tolerance_is_checked_and_scales_with_a_robots_speed():
     with pytest.raises(ValueError, match="completion_tolerance"):
         default_config(BUILTIN_ROBOT, completion_tolerance=(0.15, -0.1, 0.2))
-    kid = robot_defaults("kid_biped")["completion_tolerance"]
+    kid = robot_defaults(get_robot("kid_biped"))["completion_tolerance"]
     ratio = kid[0] / COMPLETION_TOLERANCE[0]
     assert 0 < ratio < 1 and kid[1] == pytest.approx(COMPLETION_TOLERANCE[1] * ratio)
     assert kid[2] == COMPLETION_TOLERANCE[2]  # a turning rate [rad/s] keeps its tolerance

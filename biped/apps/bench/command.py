@@ -57,7 +57,7 @@ def _run_train(args: argparse.Namespace) -> int:
         if args.env_groups and args.env_groups > 1:
             variants[f"{algo}/g{args.env_groups}"] = (algo, {}, args.env_groups)
     runs: dict[str, list[dict]] = {name: [] for name in variants}
-    task = {"robot": robot_or_builtin(None), **args.task, **({"robot": args.robot} if args.robot else {})}
+    task = {"robot": robot_or_builtin(None).ref, **args.task, **({"robot": args.robot.ref} if args.robot else {})}
     for _ in range(args.rounds):  # interleaved, so that a drifting machine hits every variant alike
         for name, (algo, learner, groups) in variants.items():
             # an async update reaches its steady state (collection beside the update before) at iteration 3
@@ -111,7 +111,7 @@ def run(args: argparse.Namespace) -> int:
     if args.target == "walk":
         bench_walk(json_out=args.json, robot=robot_or_builtin(args.robot))
         return 0
-    task = {"robot": robot_or_builtin(None), **args.task, **({"robot": args.robot} if args.robot else {})}
+    task = {"robot": robot_or_builtin(None).ref, **args.task, **({"robot": args.robot.ref} if args.robot else {})}
     result = bench_env(tuple(args.envs), args.steps, args.rounds, args.threads, task)
     if args.json:
         print(json_text(result))
