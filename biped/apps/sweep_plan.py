@@ -23,12 +23,14 @@ A sweep file is TOML (``configs/sweeps/*.toml``)::
     parts = {}
     ablations = {}              # e.g. {no_replay = true} or {fixed_entropy = 0.2}
     seeds = [2]                 # this block's seeds, where they differ from the sweep's (optional)
+    tuned = "runs/tune/tune.json"   # each algorithm's best settings of a finished `biped tune` (optional)
 
 A trial is named ``[label-]<algorithm>[-ablations]-s<seed>``; its *method* is the name without the seed, the
 unit the statistics group by. Trials are ordered seed by seed, so a sweep stopped halfway has every method
 at the same number of seeds. A block's own ``seeds`` completes a method whose other seeds another sweep ran
 (``biped analyze --compare`` pools both). Every value is checked here, before any work (one-line errors
-naming the key).
+naming the key). ``tuned`` (a path from the current folder) gives each algorithm of the block the best
+parameters of the tuning's method of the same name (``biped.apps.tuned``); a key the block also sets is refused.
 """
 
 from __future__ import annotations
@@ -40,6 +42,7 @@ from typing import Any, TypeVar
 
 from biped.apps.train_settings import TrainSettings
 from biped.apps.training import default_train_settings
+from biped.apps.tuned import GROUPS, tuned_overrides
 from biped.core.io import parse_toml
 from biped.core.validate import plain_name
 from biped.eval.scenarios import SCENARIOS
@@ -48,7 +51,7 @@ from learning.registry import ABLATIONS, ablate, get_algorithm
 
 T = TypeVar("T")
 _TOP_KEYS = {"name", "steps", "wall_time", "seeds", "cpus_per_trial", "envs", "evaluate", "grid"}
-_GRID_KEYS = {"algos", "label", "task", "learner", "parts", "ablations", "envs", "seeds"}
+_GRID_KEYS = {"algos", "label", "task", "learner", "parts", "ablations", "envs", "seeds", "tuned"}
 _EVAL_KEYS = {"scenario", "episodes", "steps", "seed", "stress", "also"}
 #: settings that size a trial to its machine, not part of what it learns: ignored when a run folder is matched
 THREAD_KEYS = {"task": ("nthread",), "learner": ("update_threads",)}
@@ -209,6 +212,26 @@ def read_plan_file(path: str | Path, what: str, plan: Callable[[dict[str, Any], 
         raise ValueError(f"{path}: {err}") from None
 
 
+def _block_overrides(where: str, block: dict[str, Any], algo: str) -> dict[str, dict[str, Any]]:
+    """A block's task, learner and parts overrides for ``algo``: its tuned settings, then its own (not both)."""
+    own = {group: _table(f"{where}.{group}", block.get(group, {})) for group in GROUPS}
+    if "tuned" not in block:
+        return own
+    tune_file = block["tuned"]
+    if not isinstance(tune_file, str) or not tune_file:
+        raise ValueError(f"{where}.tuned must be the path of a tune.json, got {tune_file!r}")
+    try:
+        tuned = tuned_overrides(tune_file, algo)
+    except ValueError as err:
+        raise ValueError(f"{where}.tuned ({algo}): {err}") from None
+    for group in GROUPS:
+        both = sorted(set(tuned[group]) & set(own[group]))
+        if both:
+            raise ValueError(f"{where}: {group}.{both[0]} is set by the block and by its tuning {tune_file} "
+                             "(drop one)")
+    return {group: {**tuned[group], **own[group]} for group in GROUPS}
+
+
 def _plan(data: dict[str, Any], path: Path) -> SweepPlan:
     _unknown("sweep", data, _TOP_KEYS)
     name = plain_name("name", data.get("name", path.stem))  # the default folder runs/sweeps/NAME
@@ -246,14 +269,14 @@ def _plan(data: dict[str, Any], path: Path) -> SweepPlan:
             for algo in algos:
                 spec, _ = ablate(get_algorithm(algo), ablations)
                 method = f"{label}-{spec.name}" if label else spec.name
-                task, learner = sized_to(cpus, algo, _table(f"{where}.task", block.get("task", {})),
-                                         _table(f"{where}.learner", block.get("learner", {})))
+                given = _block_overrides(where, block, algo)
+                task, learner = sized_to(cpus, algo, given["task"], given["learner"])
                 try:
                     settings = default_train_settings(
                         algo=algo, total_samples=steps, seed=seed, task=task, learner=learner,
                         max_wall_time=None if wall_time is None else float(wall_time),
                         num_envs=_positive_int(f"{where}.envs", block.get("envs", envs)),
-                        parts=_table(f"{where}.parts", block.get("parts", {})), ablations=dict(ablations))
+                        parts=given["parts"], ablations=dict(ablations))
                 except (TypeError, ValueError) as err:
                     raise ValueError(f"{where} ({algo}): {err}") from None
                 trials.append(Trial(f"{method}-s{seed}", method, settings))

@@ -40,13 +40,13 @@ from typing import Any
 from biped.apps.sweep_plan import Evaluation, Trial, read_evaluation, read_plan_file, sized_to
 from biped.apps.train_settings import TrainSettings
 from biped.apps.training import default_train_settings
+from biped.apps.tuned import GROUPS, set_dotted
 from biped.viz.sweep_report import FINAL_METRICS
 from learning.registry import get_algorithm
 
 _TOP_KEYS = {"name", "steps", "wall_time", "seeds", "trials", "objective", "sampler_seed", "cpus_per_trial", "envs",
              "task", "evaluate", "methods"}
 _METHOD_KEYS = {"algo", "task", "learner", "parts", "space"}
-_GROUPS = ("learner", "task", "parts")
 #: weight of the summed mean tracking errors [per m/s or rad/s] in ``falls_then_tracking``: one fall in 32 robots
 #: (0.031) outweighs 0.1 of summed error (0.01), so falls decide and tracking breaks their ties
 TRACKING_WEIGHT = 0.1
@@ -127,21 +127,14 @@ class TunePlan:
 
     def run_trial(self, method: TuneMethod, number: int, seed: int, params: dict[str, Any]) -> Trial:
         """The training run of trial ``number`` of ``method`` on ``seed`` with ``params`` (name → value)."""
-        overrides = {group: dict(method.fixed.get(group, {})) for group in _GROUPS}
+        overrides = {group: dict(method.fixed.get(group, {})) for group in GROUPS}
         for parameter in method.space:
-            group, *keys = parameter.path
-            _set(overrides[group], keys, params[parameter.name])
+            set_dotted(overrides, parameter.path, params[parameter.name])
         task, learner = sized_to(self.cpus_per_trial, method.algo, overrides["task"], overrides["learner"])
         settings = default_train_settings(algo=method.algo, total_samples=self.steps, seed=seed, task=task,
                                           learner=learner, max_wall_time=self.wall_time, parts=overrides["parts"],
                                           num_envs=self.envs)
         return Trial(f"{method.name}-t{number}-s{seed}", method.name, settings)
-
-
-def _set(table: dict[str, Any], keys: list[str], value: Any) -> None:  # noqa: ANN401
-    for key in keys[:-1]:
-        table = table.setdefault(key, {})
-    table[keys[-1]] = value
 
 
 def _integer(where: str, value: Any, minimum: int) -> int:  # noqa: ANN401
@@ -162,7 +155,7 @@ def _table(where: str, value: Any, known: set[str] | None = None) -> dict[str, A
 def _parameter(where: str, key: str, spec: Any) -> Parameter:  # noqa: ANN401
     path = tuple(key.split("."))
     group = path[0]
-    if group not in _GROUPS or len(path) != (3 if group == "parts" else 2) or not all(path):
+    if group not in GROUPS or len(path) != (3 if group == "parts" else 2) or not all(path):
         raise ValueError(f"{where}: '{key}' must be learner.KEY, task.KEY or parts.PART.KEY")
     spec = _table(f"{where}.{key}", spec, {"low", "high", "log", "choices"})
     if "choices" in spec:
@@ -184,7 +177,7 @@ def _method(name: str, table: Any, plan_task: dict[str, Any], base: dict[str, An
     if not isinstance(algo, str):
         raise ValueError(f"{where}.algo must name an algorithm, got {algo!r}")
     get_algorithm(algo)
-    fixed = {group: dict(_table(f"{where}.{group}", table.get(group, {}))) for group in _GROUPS}
+    fixed = {group: dict(_table(f"{where}.{group}", table.get(group, {}))) for group in GROUPS}
     fixed["task"] = {**plan_task, **fixed["task"]}
     searched = _table(f"{where}.space", table.get("space", {}))
     space = tuple(_parameter(f"{where}.space", k, v) for k, v in searched.items())
