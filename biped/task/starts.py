@@ -9,6 +9,7 @@ import numpy as np
 
 if TYPE_CHECKING:
     from biped.core.robots import Robot
+    from biped.task.walking import OmniWalkTask
     from reference.dataset import ReferenceDataset
 
 
@@ -58,3 +59,55 @@ def resolve_dataset(source: str | None, robot: Robot) -> ReferenceDataset | None
     if source == "default":
         return load_or_generate(robot=robot)
     return load_dataset(source, robot=robot)
+
+
+def stand_starts(task: OmniWalkTask, n: int, rng: np.random.Generator) -> InitialStates:
+    """``n`` stands: the stand keyframe with small joint and velocity noise, double support, sampled commands.
+
+    The joints are uniform within ``±reset_joint_noise`` [rad] of the stand, the velocities within
+    ``±reset_velocity_noise``; the held joints at their stand, still. Everything is drawn from ``rng``.
+    """
+    cfg, legs = task.cfg, task.action_dim
+    qpos = np.zeros((n, 7 + legs))
+    qpos[:, 2] = task.robot.dims.stand_trunk_height
+    qpos[:, 3] = 1.0
+    noise = cfg.reset_joint_noise
+    qpos[:, 7:] = task.spec.nominal_q() + rng.uniform(-noise, noise, size=(n, legs))
+    qvel = rng.uniform(-1.0, 1.0, size=(n, 6 + legs)) * cfg.reset_velocity_noise
+    qpos, qvel = task.robot.held.full(qpos, qvel)
+    return InitialStates(qpos=qpos, qvel=qvel, command=task.sample_commands(n, rng), gait_time=np.zeros(n))
+
+
+def reference_starts(task: OmniWalkTask, traj_idx: np.ndarray, time_idx: np.ndarray) -> InitialStates:
+    """The task's reference walks' states at ``(traj_idx, time_idx)``, with their equivalent commands and phases.
+
+    Raises:
+        ValueError: The task has no reference dataset (one line).
+    """
+    dataset = task.dataset
+    if dataset is None:
+        raise ValueError("dataset_initial_states: this task has no reference dataset")
+    qpos, qvel = task.robot.held.full(*dataset.state(traj_idx, time_idx))  # held joints at their stand
+    return InitialStates(qpos=qpos, qvel=qvel, command=dataset.command(traj_idx, time_idx),
+                         gait_time=dataset.phase(traj_idx, time_idx),
+                         from_reference=np.ones(len(np.atleast_1d(traj_idx)), dtype=bool))
+
+
+def default_starts(task: OmniWalkTask, n: int, rng: np.random.Generator) -> InitialStates:
+    """The task's default resets: a ``dataset_reset_fraction`` share of reference states, the rest stands.
+
+    Each row is a reference state with probability ``dataset_reset_fraction`` (when the task has a dataset),
+    drawn uniformly over the dataset's feasible samples; every draw comes from ``rng``.
+    """
+    init = stand_starts(task, n, rng)
+    if task.dataset is None or task.cfg.dataset_reset_fraction == 0.0:
+        return init
+    from_data = np.flatnonzero(rng.uniform(size=n) < task.cfg.dataset_reset_fraction)
+    if len(from_data):
+        traj, time_idx = task.dataset.sample(rng, len(from_data))
+        ref = reference_starts(task, traj, time_idx)
+        for name in ("qpos", "qvel", "command", "gait_time"):
+            getattr(init, name)[from_data] = getattr(ref, name)
+        init.from_reference = np.zeros(n, dtype=bool)
+        init.from_reference[from_data] = True
+    return init

@@ -46,7 +46,7 @@ from biped.task.pushes import Pushes
 from biped.task.readout import Sensed, SensorReadout
 from biped.task.rewards import REWARDS, RewardInputs, reward_terms
 from biped.task.sensing import Sensing
-from biped.task.starts import InitialStates, resolve_dataset
+from biped.task.starts import InitialStates, default_starts, reference_starts, resolve_dataset, stand_starts
 from biped.task.state import TaskState, compute_state
 
 if TYPE_CHECKING:
@@ -210,44 +210,16 @@ class OmniWalkTask:
         self.command[env_ids] = commands
 
     def default_initial_states(self, n: int, rng: np.random.Generator | None = None) -> InitialStates:
-        """Default resets: a ``dataset_reset_fraction`` share from the reference dataset, the rest standing.
-
-        ``rng``: the generator to draw from (default the task's own).
-        """
-        rng = self.rng if rng is None else rng
-        init = self.stand_initial_states(n, rng)
-        if self.dataset is None or self.cfg.dataset_reset_fraction == 0.0:
-            return init
-        from_data = np.flatnonzero(rng.uniform(size=n) < self.cfg.dataset_reset_fraction)
-        if len(from_data):
-            traj, time_idx = self.dataset.sample(rng, len(from_data))
-            ref = self.dataset_initial_states(traj, time_idx)
-            for name in ("qpos", "qvel", "command", "gait_time"):
-                getattr(init, name)[from_data] = getattr(ref, name)
-            init.from_reference = np.zeros(n, dtype=bool)
-            init.from_reference[from_data] = True
-        return init
+        """Default resets (:func:`biped.task.starts.default_starts`), drawn from ``rng`` (default the task's own)."""
+        return default_starts(self, n, self.rng if rng is None else rng)
 
     def dataset_initial_states(self, traj_idx: np.ndarray, time_idx: np.ndarray) -> InitialStates:
-        """Reference states, their equivalent commands and gait phases (``reference.dataset``)."""
-        if self.dataset is None:
-            raise ValueError("dataset_initial_states: this task has no reference dataset")
-        qpos, qvel = self.robot.held.full(*self.dataset.state(traj_idx, time_idx))  # held joints at their stand
-        return InitialStates(qpos=qpos, qvel=qvel, command=self.dataset.command(traj_idx, time_idx),
-                             gait_time=self.dataset.phase(traj_idx, time_idx),
-                             from_reference=np.ones(len(np.atleast_1d(traj_idx)), dtype=bool))
+        """Reference states, their equivalent commands and gait phases (:func:`biped.task.starts.reference_starts`)."""
+        return reference_starts(self, traj_idx, time_idx)
 
     def stand_initial_states(self, n: int, rng: np.random.Generator | None = None) -> InitialStates:
-        """Stand keyframe with small joint and velocity noise, double support, sampled commands (from ``rng``)."""
-        rng = self.rng if rng is None else rng
-        qpos = np.zeros((n, 7 + self.action_dim))
-        qpos[:, 2] = self.robot.dims.stand_trunk_height
-        qpos[:, 3] = 1.0
-        noise = self.cfg.reset_joint_noise
-        qpos[:, 7:] = self.spec.nominal_q() + rng.uniform(-noise, noise, size=(n, self.action_dim))
-        qvel = rng.uniform(-1.0, 1.0, size=(n, 6 + self.action_dim)) * self.cfg.reset_velocity_noise
-        qpos, qvel = self.robot.held.full(qpos, qvel)  # held joints at their stand, still
-        return InitialStates(qpos=qpos, qvel=qvel, command=self.sample_commands(n, rng), gait_time=np.zeros(n))
+        """Noisy stands (:func:`biped.task.starts.stand_starts`), drawn from ``rng`` (default the task's own)."""
+        return stand_starts(self, n, self.rng if rng is None else rng)
 
     def reset(self, env_ids: np.ndarray | None = None, initial_states: InitialStates | None = None) -> np.ndarray:
         """Reset ``env_ids`` (all if None) to ``initial_states`` (default: :meth:`default_initial_states`).
