@@ -176,12 +176,18 @@ class Robot:
         return RobotKinematics(self.urdf, self.spec.joint_names)
 
 
+def _mjcf_includes(cfg: RobotConfig) -> tuple[Path, ...]:
+    """The files the config's MJCF scene includes (none without one)."""
+    if cfg.mjcf is None:
+        return ()
+    return tuple(cfg.mjcf.parent / name for name in re.findall(r'<include\s+file="([^"]+)"', cfg.mjcf.read_text()))
+
+
 def _content_hash(cfg: RobotConfig) -> str:
     """The config's hash, extended with the files its MJCF includes."""
     h = hashlib.sha256(cfg.content_hash().encode())
-    if cfg.mjcf is not None:
-        for name in re.findall(r'<include\s+file="([^"]+)"', cfg.mjcf.read_text()):
-            h.update((cfg.mjcf.parent / name).read_bytes())
+    for path in _mjcf_includes(cfg):
+        h.update(path.read_bytes())
     return h.hexdigest()
 
 
@@ -256,7 +262,7 @@ def get_robot(robot: str | Path | Robot) -> Robot:
         except OSError:
             pass  # a file went away: resolve again (and fail in one line if it is gone)
     cfg = load_robot(robot)
-    files = tuple(f for f in (cfg.path, cfg.urdf, cfg.mjcf) if f is not None)
+    files = (*(f for f in (cfg.path, cfg.urdf, cfg.mjcf) if f is not None), *_mjcf_includes(cfg))
     stamps = _stamps(files)
     _RESOLVED[key] = (cfg.path, files, stamps)
     return _load(cfg.path, stamps)

@@ -128,3 +128,17 @@ def test_a_robot_asked_again_is_not_parsed_again_and_an_edited_one_is(tmp_path, 
     assert parsed[0] == str(copy) and edited is not first  # read again
     assert edited.config.kp["hip_yaw"] == 125 and first.config.kp["hip_yaw"] == 25
     assert edited.content_hash != first.content_hash
+
+
+def test_an_edited_file_that_the_mjcf_includes_loads_the_robot_again(tmp_path):
+    import shutil
+
+    builtin = get_robot("mou_biped")
+    folder = tmp_path / "copy"
+    shutil.copytree(builtin.config.path.parent, folder)
+    first = get_robot(folder)
+    assert get_robot(folder) is first and first == builtin  # the same files: the same robot
+    included = folder / "robot.xml"  # scene.xml includes it
+    included.write_text(included.read_text() + "<!-- an edit -->\n")
+    edited = get_robot(folder)
+    assert edited is not first and edited.content_hash != first.content_hash and edited != builtin
