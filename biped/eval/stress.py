@@ -116,16 +116,22 @@ def stress_conditions() -> dict[str, Condition]:
     return {c.name: c for c in rows}
 
 
-def resolve_conditions(names: Sequence[str] | None) -> list[Condition]:
-    """The conditions ``names`` (all when None), ``nominal`` always first; an unknown name is a one-line error."""
+def resolve_conditions(names: Sequence[str | Condition] | None) -> list[Condition]:
+    """The conditions ``names`` (all when None), ``nominal`` always first; an unknown name is a one-line error.
+
+    A :class:`Condition` among them is taken as it is (a study's own perturbation, under its own name).
+    """
     known = stress_conditions()
     if names is None:
         return list(known.values())
-    unknown = [n for n in names if n not in known]
+    unknown = [n for n in names if not isinstance(n, Condition) and n not in known]
     if unknown:
-        raise ValueError(f"stress: unknown condition(s) {', '.join(unknown)}; known: {', '.join(known)}")
-    chosen = ["nominal", *[n for n in names if n != "nominal"]]
-    return [known[n] for n in dict.fromkeys(chosen)]
+        raise ValueError(f"stress: unknown condition(s) {', '.join(map(str, unknown))}; known: {', '.join(known)}")
+    chosen = {"nominal": known["nominal"]}
+    for item in names:
+        condition = item if isinstance(item, Condition) else known[item]
+        chosen.setdefault(condition.name, condition)
+    return list(chosen.values())
 
 
 def sized_condition(condition: Condition, force_scale: float) -> Condition:
@@ -160,7 +166,7 @@ def _row(metrics: dict[str, Any], condition: Condition, episodes_with_fall: int)
     return row
 
 
-def run_stress(policy_path: str | Path, conditions: Sequence[str] | None = None, episodes: int = 20,
+def run_stress(policy_path: str | Path, conditions: Sequence[str | Condition] | None = None, episodes: int = 20,
                steps: int = 1800, seed: int = 0, progress: Callable[[str], None] | None = None,
                robot: Robot | None = None, engine: str = "mujoco") -> dict[str, Any]:
     """Run the policy through each condition; returns ``{"conditions": [rows], "nominal": metrics, ...}``.

@@ -13,7 +13,7 @@ from biped.core.robot import RobotSpec
 from biped.core.robots import Robot
 from biped.model.terrain import TerrainConfig, add_terrain
 
-__all__ = ["ground_reach", "load_scene", "non_foot_bodies", "scene_spec"]
+__all__ = ["ground_reach", "load_scene", "non_foot_bodies", "scene_spec", "set_physics"]
 
 #: Suffix of the scene sensors that report a body's contact with the floor.
 FLOOR_CONTACT = "_floor_contact"
@@ -87,3 +87,28 @@ def load_scene(spec: RobotSpec | None = None, drop_sensors: tuple[str, ...] = ()
             model.actuator_biasprm[i, 1] = -joint.kp
             model.actuator_biasprm[i, 2] = -joint.kd
     return model
+
+
+def set_physics(model: mujoco.MjModel, iterations: int | None = None, timestep: float | None = None,
+                contact_timeconst: float | None = None, friction_cone: str | None = None) -> None:
+    """Set a compiled model's solver options in place (None leaves the model's own).
+
+    Args:
+        model: The model.
+        iterations: The solver's iterations.
+        timestep: The physics step [s].
+        contact_timeconst: Every geom's contact time constant [s] (``solref[0]``; the damping ratio stays), so
+            that every contact gets it whatever the pair's mix.
+        friction_cone: ``"pyramidal"`` or ``"elliptic"`` (``mujoco.mjtCone``).
+    """
+    if iterations is not None:
+        model.opt.iterations = iterations
+    if timestep is not None:
+        model.opt.timestep = timestep
+    if contact_timeconst is not None:
+        model.geom_solref[:, 0] = contact_timeconst
+    if friction_cone is not None:
+        cones = {"pyramidal": mujoco.mjtCone.mjCONE_PYRAMIDAL, "elliptic": mujoco.mjtCone.mjCONE_ELLIPTIC}
+        if friction_cone not in cones:
+            raise ValueError(f"friction_cone must be one of {tuple(cones)}, got {friction_cone!r}")
+        model.opt.cone = cones[friction_cone]

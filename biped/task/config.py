@@ -14,7 +14,7 @@ from typing import Any, ClassVar
 
 from biped.core.falls import FALL_MAX_TILT, FALL_MIN_TRUNK_HEIGHT
 from biped.core.gait import GaitConfig
-from biped.core.periods import CONTROL_DT, TASK_PHYSICS_DT
+from biped.core.periods import CONTROL_DT, MODEL_PHYSICS_DT, TASK_PHYSICS_DT
 from biped.core.robot_dimensions import scaled
 from biped.core.robots import BUILTIN_ROBOT, UNNAMED_ROBOT, Robot, RobotConfigError, get_robot
 from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE, POSITIVE, UNIT, Bound, check_fields, check_values
@@ -35,6 +35,8 @@ COMMAND_HIGH: tuple[float, float, float] = (0.5, 0.5, 0.5)
 COMPLETION_TOLERANCE: tuple[float, float, float] = (0.15, 0.15, 0.2)
 #: Policy steps per episode: 600 = 12 s at 50 Hz (§5.1); the evaluation scenarios play rounds of this length.
 EPISODE_STEPS = 600
+#: MuJoCo's friction cones by name (``TaskConfig.friction_cone``).
+FRICTION_CONES = ("pyramidal", "elliptic")
 #: A sole is in contact above this normal force [N] (the task's contact flags and the PD replay's alike).
 CONTACT_FORCE_THRESHOLD = 5.0
 
@@ -82,6 +84,10 @@ class TaskConfig:
         physics_dt: MuJoCo timestep [s]; None takes the model's 0.002 s (the paper's 500 Hz). The default
             0.004 s (250 Hz) halves the physics cost; a policy trained at 500 Hz scores the same at 250 Hz
             and back (docs/task.md). The policy period stays ``control_dt``, a whole number of timesteps.
+        contact_timeconst: the contacts' time constant [s] (MuJoCo's ``solref``, damping ratio 1; None: the
+            model's 0.02 s). Smaller is stiffer; MuJoCo needs at least two physics steps. A question for the
+            second engine's differences (docs/analysis.md), not a training setting.
+        friction_cone: MuJoCo's friction cone, ``"pyramidal"`` or ``"elliptic"`` (None: the model's pyramidal).
         engine: the physics engine that steps the robots (``biped.sim.engines.ENGINES``): ``"mujoco"`` (training),
             or ``"pybullet"``, the second opinion of ``biped stress --engine pybullet`` (same models, same step).
         domain_randomization: off by default.
@@ -123,6 +129,8 @@ class TaskConfig:
     dataset_reset_fraction: float = 0.5
     solver_iterations: int | None = None
     physics_dt: float | None = TASK_PHYSICS_DT
+    contact_timeconst: float | None = None
+    friction_cone: str | None = None
     engine: str = "mujoco"
     domain_randomization: DomainRandomizationConfig = field(default_factory=DomainRandomizationConfig)
     terrain: TerrainConfig = field(default_factory=TerrainConfig)
@@ -150,6 +158,7 @@ class TaskConfig:
         "velocity_estimate_noise": Bound(0.0, 10.0),
         "solver_iterations": AT_LEAST_ONE,
         "physics_dt": Bound(0.0, CONTROL_DT, low_open=True),  # [s]; the policy period is a whole number of them
+        "contact_timeconst": Bound(0.0, 1.0, low_open=True),  # [s]
         "seed": NON_NEGATIVE,
     }
 
@@ -171,12 +180,27 @@ class TaskConfig:
         if self.engine != "mujoco" and self.domain_randomization.enabled and self.domain_randomization.trunk_com_offset:
             raise ValueError("TaskConfig.engine: the PyBullet engine does not move the trunk's CoM "
                              "(domain_randomization.trunk_com_offset must be 0)")
+        self._check_contact_model()
         if self.critic_observation not in CRITIC_OBSERVATIONS:
             raise ValueError(f"TaskConfig.critic_observation must be one of {CRITIC_OBSERVATIONS}, "
                              f"got {self.critic_observation!r}")
         unknown = set(self.reward_scales) - set(REWARDS)
         if unknown:
             raise ValueError(f"TaskConfig.reward_scales: unknown term(s) {sorted(unknown)}; known: {tuple(REWARDS)}")
+
+
+    def _check_contact_model(self) -> None:
+        """The contact options: a cone MuJoCo has, a time constant of two physics steps or more, MuJoCo's only."""
+        if self.friction_cone not in (None, *FRICTION_CONES):
+            raise ValueError(f"TaskConfig.friction_cone must be one of {FRICTION_CONES} or null, "
+                             f"got {self.friction_cone!r}")
+        step = MODEL_PHYSICS_DT if self.physics_dt is None else self.physics_dt
+        if self.contact_timeconst is not None and self.contact_timeconst < 2.0 * step:
+            raise ValueError(f"TaskConfig.contact_timeconst must be at least two physics steps ({2.0 * step:g} s), "
+                             f"got {self.contact_timeconst!r}")
+        if self.engine != "mujoco" and (self.contact_timeconst, self.friction_cone) != (None, None):
+            raise ValueError("TaskConfig.engine: contact_timeconst and friction_cone are MuJoCo's options; the "
+                             "PyBullet engine has its own rigid contacts")
 
 
 def push_force_scale(robot: Robot) -> float:

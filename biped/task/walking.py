@@ -32,7 +32,7 @@ from biped.core.memory import check_memory
 from biped.core.periods import CONTROL_DT, substeps_per_policy_step
 from biped.core.robot import RobotSpec
 from biped.core.robots import UNNAMED_ROBOT, check_same_robot
-from biped.model.scene import ground_reach, load_scene
+from biped.model.scene import ground_reach, load_scene, set_physics
 from biped.model.terrain import Terrain
 from biped.sim.engines import make_sim
 from biped.sim.randomization import delays, randomized_models
@@ -84,10 +84,7 @@ class OmniWalkTask:
         # The task reads no accelerations; an accelerometer alone makes MuJoCo run its post-constraint
         # RNE at every substep (7.5 % of a physics step here).
         base = load_scene(spec, drop_sensors=("imu_acc",), terrain=cfg.terrain, robot=robot)
-        if cfg.solver_iterations is not None:
-            base.opt.iterations = cfg.solver_iterations
-        if cfg.physics_dt is not None:
-            base.opt.timestep = cfg.physics_dt
+        set_physics(base, cfg.solver_iterations, cfg.physics_dt, cfg.contact_timeconst, cfg.friction_cone)
         try:
             substeps = substeps_per_policy_step(CONTROL_DT, base.opt.timestep)
         except ValueError as err:

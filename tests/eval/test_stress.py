@@ -7,7 +7,14 @@ import pytest
 from biped.apps.cli import main
 from biped.core.constants import MODELS_DIR
 from biped.eval.rollout import evaluation_config
-from biped.eval.stress import PUSH_INTERVAL_STEPS, resolve_conditions, run_stress, sized_condition, stress_conditions
+from biped.eval.stress import (
+    PUSH_INTERVAL_STEPS,
+    Condition,
+    resolve_conditions,
+    run_stress,
+    sized_condition,
+    stress_conditions,
+)
 
 V1 = MODELS_DIR / "policies" / "omni-v1"
 
@@ -24,6 +31,8 @@ def test_every_condition_is_a_valid_task_config_and_nominal_comes_first():
     assert [c.name for c in resolve_conditions(["kp_0.8", "nominal"])] == ["nominal", "kp_0.8"]
     with pytest.raises(ValueError, match="unknown condition"):
         resolve_conditions(["lava"])
+    own = Condition("stiff", "stiffer contacts", {"physics_dt": 0.002, "contact_timeconst": 0.004})
+    assert resolve_conditions([own, "kp_0.8", "kp_0.8"]) == [conditions["nominal"], own, conditions["kp_0.8"]]
 
 
 def test_pushes_come_at_a_random_phase_unless_the_condition_says_at_the_switch():
