@@ -12,6 +12,7 @@ import json
 
 import numpy as np
 
+from biped.core.robots import BUILTIN_ROBOT, get_robot
 from biped.eval.analysis import trace_velocities
 from biped.eval.evaluate import evaluate_policy
 from biped.eval.scenarios import get_scenario
@@ -29,7 +30,8 @@ def _first(ok: np.ndarray, length: int) -> int:
 
 def measure(policy: str) -> dict[str, float]:
     """The three medians [s] of one policy, and the toolkit's own."""
-    metrics, analyses, _ = evaluate_policy(policy, get_scenario("omni", 0, round_steps=1800), 20, 1800, 0)
+    scenario = get_scenario("omni", 0, round_steps=1800, robot=get_robot(BUILTIN_ROBOT))
+    metrics, analyses, _ = evaluate_policy(policy, scenario, 20, 1800, 0)
     tolerance = np.asarray(RESPONSE_TOLERANCE)
     first, held, averaged = [], [], []
     for a in analyses:

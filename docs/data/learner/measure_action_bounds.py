@@ -26,7 +26,7 @@ ENVS, STEPS, RESAMPLE = 64, 1200, 150
 
 def main() -> None:
     """Roll omni-v2 out and write the percentiles."""
-    path, task_cfg = resolve_policy(POLICY)
+    path, task_cfg, _ = resolve_policy(POLICY)
     policy = OnnxPolicy(path)
     std = np.exp(load_networks(POLICY / "policy.pt")["algo"]["model"]["actor.log_std"].numpy())
     cfg = evaluation_config(task_cfg, ENVS, 1, 0, STEPS + 1, {"command_resample_steps": RESAMPLE})

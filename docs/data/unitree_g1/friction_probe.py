@@ -57,7 +57,7 @@ def _gait_trials() -> dict[str, object]:
     robot = "unitree_g1"
     pcfg, base = footsteps.planner_config(robot), sized_walk_config(robot)
     plans = [footsteps.plan((0.0, 0.0, 0.0), goal, None, pcfg)
-             for goal in footsteps.sample_goals(3, *footsteps.goal_box(robot), seed=0)]
+             for goal in footsteps.sample_goals(3, *footsteps.goal_box(get_robot(robot)), seed=0)]
     low_swing = dataclasses.replace(base.gait, swing_height=0.5 * base.gait.swing_height)
     trials = {"sized": {}, "com 0.9x": {"com_height": 0.9 * base.com_height}, "swing 0.5x": {"gait": low_swing},
               "com 0.9x, swing 0.5x": {"com_height": 0.9 * base.com_height, "gait": low_swing}}
@@ -77,7 +77,7 @@ def main() -> None:
     for robot in ROBOTS:
         pcfg = footsteps.planner_config(robot)
         plans = [footsteps.plan((0.0, 0.0, 0.0), goal, None, pcfg)
-                 for goal in footsteps.sample_goals(3, *footsteps.goal_box(robot), seed=0)]
+                 for goal in footsteps.sample_goals(3, *footsteps.goal_box(get_robot(robot)), seed=0)]
         rows = {}
         for label, scale in (("model friction", 1.0), ("3x friction", 3.0)):
             generator = WalkGenerator(sized_walk_config(robot))
