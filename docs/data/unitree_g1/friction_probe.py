@@ -19,7 +19,8 @@ from biped.core.gait import GaitConfig
 from biped.core.io import save_json
 from biped.core.robots import BUILTIN_ROBOT, get_robot
 from reference import footsteps
-from reference.walk import WalkConfig, WalkGenerator, walk_config
+from reference.dynamics.contact_wrench import ContactWrenches
+from reference.walk import WalkConfig, WalkGenerator, WalkTrajectory, walk_config
 
 ROBOTS = ("unitree_g1", "kid_biped")
 
@@ -33,15 +34,20 @@ def sized_walk_config(robot: str) -> WalkConfig:
     return dataclasses.replace(config, com_height=com, gait=dataclasses.replace(config.gait, swing_height=swing))
 
 
-def _walk_row(generator: WalkGenerator, plan: object) -> dict[str, object]:
-    solved = []  # the generator's contact-wrench solution of the walk it returns (the last one it solves)
+def solved_walk(generator: WalkGenerator, plan: object) -> tuple[WalkTrajectory, ContactWrenches]:
+    """A walk and the generator's contact-wrench solution of it (the last one it solves, of the walk it returns)."""
+    solved = []
     real = walk_generator.contact_wrenches
     walk_generator.contact_wrenches = lambda *args, **kwargs: solved.append(real(*args, **kwargs)) or solved[-1]
     try:
         walk = generator.generate(plan)
     finally:
         walk_generator.contact_wrenches = real
-    wrenches = solved[-1]
+    return walk, solved[-1]
+
+
+def _walk_row(generator: WalkGenerator, plan: object) -> dict[str, object]:
+    walk, wrenches = solved_walk(generator, plan)
     a_xy = np.linalg.norm(np.gradient(walk.com_vel, walk.dt, axis=0)[:, :2], axis=1) / 9.81
     bad = ~wrenches.feasible
     residual = np.abs(wrenches.residual[bad])
