@@ -45,6 +45,8 @@ class DomainRandomizationConfig:
         trunk_com_offset: +- range of the trunk CoM shift per axis [m].
         kp_scale: multiplies the PD stiffness (the damping is scaled alike).
         motor_strength: multiplies every actuator's torque limit.
+        contact_timeconst: range of each robot's contact time constant [s] (MuJoCo's ``solref``, every geom;
+            smaller is stiffer), None: the model's. The task checks it against its physics step.
         push_interval_steps: policy steps between pushes (0: no pushes).
         push_force: range of a push's horizontal force at the trunk [N].
         push_duration: how long a push lasts [s].
@@ -67,6 +69,7 @@ class DomainRandomizationConfig:
     trunk_com_offset: float = 0.02
     kp_scale: tuple[float, float] = (0.8, 1.2)
     motor_strength: tuple[float, float] = (0.9, 1.1)
+    contact_timeconst: tuple[float, float] | None = None
     push_interval_steps: int = 150
     push_force: tuple[float, float] = (0.0, 150.0)
     push_duration: float = 0.1
@@ -85,7 +88,8 @@ class DomainRandomizationConfig:
 
     BOUNDS: ClassVar[dict[str, Bound]] = {
         "friction_scale": POSITIVE, "mass_scale": POSITIVE, "trunk_mass_scale": POSITIVE, "kp_scale": POSITIVE,
-        "motor_strength": POSITIVE, "trunk_com_offset": Bound(0.0, 0.2), "push_interval_steps": NON_NEGATIVE,
+        "motor_strength": POSITIVE, "contact_timeconst": Bound(0.0, 1.0, low_open=True),
+        "trunk_com_offset": Bound(0.0, 0.2), "push_interval_steps": NON_NEGATIVE,
         "push_ramp_steps": NON_NEGATIVE, "push_force": Bound(0.0, 10_000.0),
         "push_duration": Bound(0.0, 10.0, low_open=True),
         "push_direction": Bound(-10.0, 10.0), "action_delay_steps": Bound(0, 50),
@@ -117,7 +121,8 @@ class DomainRandomizationConfig:
     def changes_models(self) -> bool:
         """Whether any model parameter is perturbed (else every robot shares the base model)."""
         scales = (self.friction_scale, self.mass_scale, self.trunk_mass_scale, self.kp_scale, self.motor_strength)
-        return self.enabled and (any(s != (1.0, 1.0) for s in scales) or self.trunk_com_offset > 0.0)
+        return self.enabled and (any(s != (1.0, 1.0) for s in scales) or self.trunk_com_offset > 0.0
+                                 or self.contact_timeconst is not None)
 
     def noise(self) -> dict[str, float]:
         """``{block: std}`` of the noisy observation blocks (empty when disabled or all zero)."""
@@ -132,11 +137,12 @@ class DomainRandomizationConfig:
 
 def perturbed_model(base: mujoco.MjModel, friction_scale: float = 1.0, mass_scale: np.ndarray | float = 1.0,
                     trunk_mass_scale: float = 1.0, trunk_com_offset: np.ndarray | None = None, kp_scale: np.ndarray |
-                    float = 1.0, motor_strength: float = 1.0) -> mujoco.MjModel:
-    """A copy of ``base`` with friction, masses, trunk mass and CoM, PD gains and torque limits changed.
+                    float = 1.0, motor_strength: float = 1.0, contact_timeconst: float | None = None) -> mujoco.MjModel:
+    """A copy of ``base`` with friction, masses, trunk mass and CoM, PD gains, torque limits and contacts changed.
 
     ``mass_scale`` is one factor or one per body, ``kp_scale`` one or one per actuator; ``trunk_com_offset``
-    [m] shifts the trunk's CoM. ``base`` is unchanged.
+    [m] shifts the trunk's CoM; ``contact_timeconst`` [s] is every geom's (None: ``base``'s). ``base`` is
+    unchanged.
     """
     m = copy.copy(base)  # MjModel copies are deep
     trunk = base.body("trunk").id
@@ -153,15 +159,18 @@ def perturbed_model(base: mujoco.MjModel, friction_scale: float = 1.0, mass_scal
     m.actuator_biasprm[:, 1] = base.actuator_biasprm[:, 1] * k
     m.actuator_biasprm[:, 2] = base.actuator_biasprm[:, 2] * k
     m.actuator_forcerange[:] = base.actuator_forcerange * motor_strength
+    if contact_timeconst is not None:
+        m.geom_solref[:, 0] = contact_timeconst
     return m
 
 
 def randomized_models(
     base: mujoco.MjModel, num_envs: int, rng: np.random.Generator, cfg: DomainRandomizationConfig
 ) -> list[mujoco.MjModel]:
-    """One model per robot with friction, masses, trunk mass and CoM, PD gains and strength drawn from ``cfg``.
+    """One model per robot with friction, masses, trunk mass and CoM, PD gains, strength and contacts from ``cfg``.
 
-    Every robot shares ``base`` when no model parameter is perturbed.
+    Every robot shares ``base`` when no model parameter is perturbed. A robot's contact time constant is its
+    last draw, and only drawn with a range: a config without one draws what it drew before the range existed.
     """
     if not cfg.changes_models():
         return [base] * num_envs
@@ -171,7 +180,9 @@ def randomized_models(
                             trunk_mass_scale=rng.uniform(*cfg.trunk_mass_scale),
                             trunk_com_offset=rng.uniform(-cfg.trunk_com_offset, cfg.trunk_com_offset, 3),
                             kp_scale=rng.uniform(*cfg.kp_scale, size=base.nu),
-                            motor_strength=rng.uniform(*cfg.motor_strength))
+                            motor_strength=rng.uniform(*cfg.motor_strength),
+                            contact_timeconst=None if cfg.contact_timeconst is None
+                            else rng.uniform(*cfg.contact_timeconst))
             for _ in range(num_envs)]
 
 

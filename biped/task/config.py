@@ -195,10 +195,14 @@ class TaskConfig:
             raise ValueError(f"TaskConfig.friction_cone must be one of {FRICTION_CONES} or null, "
                              f"got {self.friction_cone!r}")
         step = MODEL_PHYSICS_DT if self.physics_dt is None else self.physics_dt
-        if self.contact_timeconst is not None and self.contact_timeconst < 2.0 * step:
-            raise ValueError(f"TaskConfig.contact_timeconst must be at least two physics steps ({2.0 * step:g} s), "
-                             f"got {self.contact_timeconst!r}")
-        if self.engine != "mujoco" and (self.contact_timeconst, self.friction_cone) != (None, None):
+        dr = self.domain_randomization
+        drawn = dr.contact_timeconst if dr.enabled else None
+        for name, value in (("contact_timeconst", self.contact_timeconst),
+                            ("domain_randomization.contact_timeconst", None if drawn is None else drawn[0])):
+            if value is not None and value < 2.0 * step:
+                raise ValueError(f"TaskConfig.{name} must be at least two physics steps ({2.0 * step:g} s), "
+                                 f"got {value!r}")
+        if self.engine != "mujoco" and (self.contact_timeconst, self.friction_cone, drawn) != (None, None, None):
             raise ValueError("TaskConfig.engine: contact_timeconst and friction_cone are MuJoCo's options; the "
                              "PyBullet engine has its own rigid contacts")
 

@@ -9,8 +9,8 @@ exported policy takes the actor's part alone. Training-time values, never a depl
 ``true_lin_vel``    the trunk's exact linear velocity, trunk frame [m/s] (the actor gets an estimate)
 ``true_ang_vel``    its exact angular velocity, trunk frame [rad/s] (the actor's gyro is noisy and late)
 ``push_force``      the push on the trunk during the last step, heading frame [N] (0 between pushes)
-``model_params``    friction, trunk mass, PD gain and torque-limit factors against the nominal model, and
-                    the trunk's CoM offset in the trunk frame [m]
+``model_params``    friction, trunk mass, PD gain and torque-limit factors against the nominal model, the
+                    trunk's CoM offset in the trunk frame [m], and the contact time constant's factor
 ``ground_sagittal`` the ground ``a`` ahead of and behind the trunk, above the ground under it [m]
 ``ground_lateral``  the same ``a`` to its left and right [m] (``a`` = 0.2 m × the robot's length scale)
 ``obs_delay``       the actor's observation latency [policy steps]
@@ -56,20 +56,24 @@ def actor_obs_dim(layout: Mapping[str, slice]) -> int:
 
 
 def model_factors(base: mujoco.MjModel, models: list[mujoco.MjModel]) -> np.ndarray:
-    """``(N, 7)`` per robot: friction, trunk mass, mean kp and torque-limit factors, trunk CoM offset [m].
+    """``(N, 8)`` per robot: friction, trunk mass, mean kp, torque-limit factors, trunk CoM offset [m], contact.
+
+    The last is the contact time constant's factor (``solref``'s first entry of the first geom: the
+    randomization sets every geom's alike).
 
     Read from each robot's model against ``base`` (what ``biped.sim.randomization`` changed), so any
     randomization, or none (all factors 1, offset 0), is described the same way.
     """
     trunk = base.body("trunk").id
     kp0 = base.actuator_gainprm[:, 0]
-    out = np.empty((len(models), 7))
+    out = np.empty((len(models), 8))
     for i, m in enumerate(models):
         out[i, 0] = m.geom_friction[0, 0] / base.geom_friction[0, 0] if base.geom_friction[0, 0] else 1.0
         out[i, 1] = m.body_mass[trunk] / base.body_mass[trunk]
         out[i, 2] = float(np.mean(m.actuator_gainprm[:, 0] / kp0))
         out[i, 3] = float(np.mean(m.actuator_forcerange[:, 1] / base.actuator_forcerange[:, 1]))
-        out[i, 4:] = m.body_ipos[trunk] - base.body_ipos[trunk]
+        out[i, 4:7] = m.body_ipos[trunk] - base.body_ipos[trunk]
+        out[i, 7] = m.geom_solref[0, 0] / base.geom_solref[0, 0]
     return out
 
 

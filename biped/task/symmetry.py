@@ -44,7 +44,7 @@ _SIGNS: dict[str, tuple[float, ...]] = {
     "true_lin_vel": (1.0, -1.0, 1.0),
     "true_ang_vel": (-1.0, 1.0, -1.0),
     "push_force": (1.0, -1.0, 1.0),
-    "model_params": (1.0, 1.0, 1.0, 1.0, 1.0, -1.0, 1.0),  # friction, mass, kp, strength; CoM offset (x, y, z)
+    "model_params": (1.0, 1.0, 1.0, 1.0, 1.0, -1.0, 1.0, 1.0),  # friction, mass, kp, strength; CoM (x, y, z); contact
     "ground_sagittal": (1.0, 1.0),
     "obs_delay": (1.0,),
 }

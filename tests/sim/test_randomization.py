@@ -83,3 +83,31 @@ def test_ranges_from_json_lists_are_checked_too():
 
     with pytest.raises(ValueError, match="kp_scale must satisfy low <= high"):
         config_from_dict({"domain_randomization": {"kp_scale": [1.2, 0.8]}})
+
+
+def test_contact_stiffness_is_drawn_per_robot_last_and_only_with_a_range(base):
+    plain = DomainRandomizationConfig(enabled=True)
+    drawn = DomainRandomizationConfig(enabled=True, contact_timeconst=(0.008, 0.02))
+    old = randomized_models(base, 3, np.random.default_rng(4), plain)
+    new = randomized_models(base, 3, np.random.default_rng(4), drawn)
+    # robot 0 draws what it drew without the range, then its time constant (the next robot's draws move on)
+    np.testing.assert_array_equal(new[0].geom_friction, old[0].geom_friction)
+    np.testing.assert_array_equal(new[0].actuator_forcerange, old[0].actuator_forcerange)
+    np.testing.assert_array_equal(old[0].geom_solref, base.geom_solref)
+    values = [float(np.unique(m.geom_solref[:, 0])[0]) for m in new]  # one value on every geom of a robot
+    assert all(0.008 <= v <= 0.02 for v in values) and len(set(values)) == 3
+    np.testing.assert_array_equal(new[0].geom_solref[:, 1], base.geom_solref[:, 1])  # the damping ratio stays
+    assert perturbed_model(base, contact_timeconst=0.01).geom_solref[0, 0] == 0.01
+    assert DomainRandomizationConfig.neutral(contact_timeconst=(0.01, 0.01)).changes_models()
+
+
+def test_the_task_refuses_a_contact_range_below_two_physics_steps_or_in_pybullet():
+    from biped.task.config import default_config
+
+    dr = {"enabled": True, "contact_timeconst": [0.006, 0.02]}
+    with pytest.raises(ValueError, match=r"domain_randomization.contact_timeconst must be at least two physics"):
+        default_config(BUILTIN_ROBOT, domain_randomization=dr)  # the default 4 ms step
+    assert default_config(BUILTIN_ROBOT, domain_randomization=dr, physics_dt=0.002)
+    with pytest.raises(ValueError, match="MuJoCo's options"):
+        default_config(BUILTIN_ROBOT, engine="pybullet", domain_randomization={**dr, "contact_timeconst": [0.01, 0.02],
+                                                                              "trunk_com_offset": 0.0})

@@ -26,7 +26,7 @@ def test_the_actors_observation_is_untouched_and_the_critics_blocks_follow_it():
     plain, privileged = _task("actor", domain_randomization=PUSHED), _task("privileged", domain_randomization=PUSHED)
     try:
         k = privileged.actor_obs_dim
-        assert k == plain.obs_dim == actor_obs_dim(plain.obs_layout) and privileged.obs_dim == k + 3 + 3 + 3 + 7 + 4 + 1
+        assert k == plain.obs_dim == actor_obs_dim(plain.obs_layout) and privileged.obs_dim == k + 3 + 3 + 3 + 8 + 4 + 1
         assert list(privileged.obs_layout)[-len(PRIVILEGED_BLOCKS):] == list(PRIVILEGED_BLOCKS)
         rng = np.random.default_rng(0)
         for _ in range(8):
@@ -87,9 +87,9 @@ def test_model_factors_read_what_the_randomization_changed():
     try:
         base = task.model
         m = perturbed_model(base, friction_scale=0.5, trunk_mass_scale=1.2, kp_scale=0.8, motor_strength=0.9,
-                            trunk_com_offset=np.array([0.01, -0.02, 0.0]))
-        np.testing.assert_allclose(model_factors(base, [base, m]),
-                                   [[1, 1, 1, 1, 0, 0, 0], [0.5, 1.2, 0.8, 0.9, 0.01, -0.02, 0.0]], atol=1e-12)
+                            trunk_com_offset=np.array([0.01, -0.02, 0.0]), contact_timeconst=0.01)
+        np.testing.assert_allclose(model_factors(base, [base, m]),  # the scene's time constant is 0.02 s
+                                   [[1, 1, 1, 1, 0, 0, 0, 1], [0.5, 1.2, 0.8, 0.9, 0.01, -0.02, 0.0, 0.5]], atol=1e-12)
     finally:
         task.close()
 
