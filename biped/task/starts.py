@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
 if TYPE_CHECKING:
+    from biped.core.robot import RobotSpec
     from biped.core.robots import Robot
-    from biped.task.walking import OmniWalkTask
+    from biped.task.config import TaskConfig
     from reference.dataset import ReferenceDataset
 
 
@@ -61,7 +62,21 @@ def resolve_dataset(source: str | None, robot: Robot) -> ReferenceDataset | None
     return load_dataset(source, robot=robot)
 
 
-def stand_starts(task: OmniWalkTask, n: int, rng: np.random.Generator) -> InitialStates:
+class StartSource(Protocol):
+    """What a start distribution reads of its task (``biped.task.walking.OmniWalkTask`` has it all)."""
+
+    cfg: TaskConfig
+    robot: Robot
+    spec: RobotSpec
+    dataset: ReferenceDataset | None
+    action_dim: int
+
+    def sample_commands(self, n: int, rng: np.random.Generator | None = None) -> np.ndarray:
+        """``(n, 3)`` commands of the task's range."""
+        ...
+
+
+def stand_starts(task: StartSource, n: int, rng: np.random.Generator) -> InitialStates:
     """``n`` stands: the stand keyframe with small joint and velocity noise, double support, sampled commands.
 
     The joints are uniform within ``±reset_joint_noise`` [rad] of the stand, the velocities within
@@ -78,7 +93,7 @@ def stand_starts(task: OmniWalkTask, n: int, rng: np.random.Generator) -> Initia
     return InitialStates(qpos=qpos, qvel=qvel, command=task.sample_commands(n, rng), gait_time=np.zeros(n))
 
 
-def reference_starts(task: OmniWalkTask, traj_idx: np.ndarray, time_idx: np.ndarray) -> InitialStates:
+def reference_starts(task: StartSource, traj_idx: np.ndarray, time_idx: np.ndarray) -> InitialStates:
     """The task's reference walks' states at ``(traj_idx, time_idx)``, with their equivalent commands and phases.
 
     Raises:
@@ -93,7 +108,7 @@ def reference_starts(task: OmniWalkTask, traj_idx: np.ndarray, time_idx: np.ndar
                          from_reference=np.ones(len(np.atleast_1d(traj_idx)), dtype=bool))
 
 
-def default_starts(task: OmniWalkTask, n: int, rng: np.random.Generator) -> InitialStates:
+def default_starts(task: StartSource, n: int, rng: np.random.Generator) -> InitialStates:
     """The task's default resets: a ``dataset_reset_fraction`` share of reference states, the rest stands.
 
     Each row is a reference state with probability ``dataset_reset_fraction`` (when the task has a dataset),
