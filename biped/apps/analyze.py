@@ -20,6 +20,7 @@ from biped.core.io import json_text, save_json
 from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE
 
 if TYPE_CHECKING:
+    from biped.core.robots import Robot
     from biped.eval.analysis import TraceAnalysis
     from biped.eval.scenarios import Scenario
 
@@ -34,7 +35,7 @@ def analyze_policy(
     run_dir: str | Path | None = None,
     figures: bool = True,
     task_overrides: dict[str, Any] | None = None,
-    robot: str | None = None,
+    robot: Robot | None = None,
 ) -> dict[str, Any]:
     """Roll a policy out on a scenario, analyse it and (with ``out_dir``) write metrics, report and figures.
 
@@ -102,7 +103,7 @@ def analyze_reference(
     out_dir: str | Path | None = None,
     run_dir: str | Path | None = None,
     figures: bool = True,
-    robot: str | None = None,
+    robot: Robot | None = None,
 ) -> dict[str, Any]:
     """Analyse the first ``episodes`` walks of a reference dataset (``biped.eval.evaluate.evaluate_reference``).
 

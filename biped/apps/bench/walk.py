@@ -16,11 +16,12 @@ import time
 import numpy as np
 
 from biped.core.io import json_text
+from biped.core.robots import Robot
 from reference.footsteps import goal_box, plan, planner_config, sample_goals
 from reference.walk import WalkGenerator, walk_config
 
 
-def run(*, robot: str, json_out: bool = False, goals: int = 12, repeats: int = 3, seed: int = 0) -> dict:
+def run(*, robot: Robot, json_out: bool = False, goals: int = 12, repeats: int = 3, seed: int = 0) -> dict:
     """Time the walk generator on ``goals`` planned walks (``sample_goals(goals, seed)``), ``repeats`` times.
 
     Args:
