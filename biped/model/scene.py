@@ -9,14 +9,20 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from biped.core.constants import SIDES
 from biped.core.robot import RobotSpec
 from biped.core.robots import Robot
 from biped.model.terrain import TerrainConfig, add_terrain
 
-__all__ = ["ground_reach", "load_scene", "non_foot_bodies", "scene_spec", "set_physics"]
+__all__ = ["COP_SENSOR", "add_cop_sensors", "ground_reach", "load_scene", "non_foot_bodies", "scene_spec",
+           "set_physics"]
 
 #: Suffix of the scene sensors that report a body's contact with the floor.
 FLOOR_CONTACT = "_floor_contact"
+#: Suffix of each foot's centre-of-pressure sensor, ``{side}_foot_cop`` (world frame [m]; zeros without contact).
+COP_SENSOR = "_foot_cop"
+#: MuJoCo's contact-sensor reduction to the net force (``intprm[1]``; the XML's ``reduce="netforce"``).
+NETFORCE = 3
 
 
 def ground_reach(robot: Robot) -> float:
@@ -36,9 +42,24 @@ def scene_spec(robot: Robot, terrain: TerrainConfig | None = None) -> mujoco.MjS
         from biped.model.from_urdf import scene_spec as from_urdf  # local: from_urdf is the heavier path
 
         ms = from_urdf(robot)
+    add_cop_sensors(ms)
     if terrain is not None and terrain.kind != "flat":
         add_terrain(ms, terrain, tuple(robot.foot_bodies.values()), ground_reach(robot))
     return ms
+
+
+def add_cop_sensors(ms: mujoco.MjSpec) -> None:
+    """Each foot's centre of pressure: its force sensor's contacts reduced to their net force, at their point.
+
+    MuJoCo's ``netforce`` reduction reports the contacts' force-weighted centroid, the foot's CoP on the
+    ground it stands on (world frame [m]; zeros when the foot touches nothing).
+    """
+    sensors = {s.name: s for s in ms.sensors}
+    pos = 1 << int(mujoco.mjtConDataField.mjCONDATA_POS)
+    for side in SIDES:
+        force = sensors[f"{side}_foot_force"]
+        ms.add_sensor(name=f"{side}{COP_SENSOR}", type=mujoco.mjtSensor.mjSENS_CONTACT, objtype=force.objtype,
+                      objname=force.objname, reftype=force.reftype, refname=force.refname, intprm=[pos, NETFORCE, 1])
 
 
 def non_foot_bodies(model: mujoco.MjModel) -> tuple[str, ...]:

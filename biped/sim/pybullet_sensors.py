@@ -14,7 +14,8 @@ that act during it):
 ``contact``       with the world, from PyBullet's contact points of the step: ``found`` counts the body's
                   (or subtree's) points on the ground; ``force`` with ``netforce`` is their summed force,
                   world frame, as MuJoCo reports it: the robot's force on the ground, :math:`-\sum_i f_i` of
-                  the ground's forces :math:`f_i`
+                  the ground's forces :math:`f_i`; ``pos`` with ``netforce`` is their force-weighted centroid,
+                  :math:`\sum_i f_{z,i} p_i / \sum_i f_{z,i}` (the foot's centre of pressure; zeros without one)
 ===============  ========================================================================================
 
 The kinematic rows (site frames and velocities, joints) are functions of the state alone: they are MuJoCo's
@@ -38,16 +39,20 @@ _SITE_KINDS = (int(_S.mjSENS_FRAMEPOS), int(_S.mjSENS_FRAMEQUAT), int(_S.mjSENS_
 _JOINT_KINDS = (int(_S.mjSENS_JOINTPOS), int(_S.mjSENS_JOINTVEL))
 _FOUND = 1 << int(mujoco.mjtConDataField.mjCONDATA_FOUND)
 _FORCE = 1 << int(mujoco.mjtConDataField.mjCONDATA_FORCE)
+_POS = 1 << int(mujoco.mjtConDataField.mjCONDATA_POS)
 _NETFORCE = 3
 
 
 @dataclass(frozen=True)
 class ContactSensor:
-    """A contact sensor against the world: its columns, the links it sums over and whether it counts or sums force."""
+    """A contact sensor against the world: its columns, the links it sums over and what it reports.
+
+    ``kind``: ``"found"`` (the points counted), ``"force"`` (their net force) or ``"pos"`` (their centroid).
+    """
 
     cols: slice
     links: frozenset[int]
-    force: bool
+    kind: str
 
 
 class SensorLayout:
@@ -93,11 +98,12 @@ class SensorLayout:
             members = tuple(link for link, b in links.body_of_link.items() if b == obj)
         else:
             members = ()
-        force = data == _FORCE and reduce == _NETFORCE
-        if not against_world or not members or not (force or data == _FOUND):
+        kinds = {(_FOUND, reduce): "found", (_FORCE, _NETFORCE): "force", (_POS, _NETFORCE): "pos"}
+        kind = kinds.get((data, reduce))
+        if not against_world or not members or kind is None:
             raise ValueError(f"PyBullet engine: contact sensor {name!r} is neither a body's contact count nor a "
-                             "subtree's net force against the world")
-        return ContactSensor(cols, frozenset(members), force)
+                             "subtree's net force or its point against the world")
+        return ContactSensor(cols, frozenset(members), kind)
 
     def fill_kinematics(self, row: np.ndarray, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         """Write the site and joint sensors of ``data``'s state (after MuJoCo's kinematics and ``mj_comVel``)."""
@@ -109,9 +115,20 @@ class SensorLayout:
         """Write the actuator sensors from the servos' ``(J,)`` forces (actuator order) [N·m]."""
         row[self.actuator_cols] = actuator_force[self.actuator_ids]
 
-    def fill_contacts(self, row: np.ndarray, contact_links: np.ndarray, f_world_ground: np.ndarray) -> None:
-        """Write the contact sensors from the step's ground contacts: ``(K,)`` robot links, ``(K, 3)`` ground forces."""
+    def fill_contacts(self, row: np.ndarray, contact_links: np.ndarray, f_world_ground: np.ndarray,
+                      p_world_contact: np.ndarray) -> None:
+        """Write the contact sensors from the step's ground contacts.
+
+        ``(K,)`` robot links, ``(K, 3)`` the ground's forces on them [N] and ``(K, 3)`` the points [m], world frame.
+        """
         members = self._members[contact_links + 1]  # (K, C)
         for k, s in enumerate(self.contacts):
             mine = members[:, k]
-            row[s.cols] = -f_world_ground[mine].sum(axis=0) if s.force else float(mine.sum())
+            if s.kind == "force":
+                row[s.cols] = -f_world_ground[mine].sum(axis=0)
+            elif s.kind == "pos":
+                load = f_world_ground[mine, 2]
+                total = load.sum()
+                row[s.cols] = (load @ p_world_contact[mine]) / total if total > 0.0 else 0.0
+            else:
+                row[s.cols] = float(mine.sum())

@@ -184,7 +184,7 @@ class PyBulletWorld:
         self.contact_links, self.contact_forces = np.concatenate(links), np.concatenate(forces)
         self.contact_points = np.concatenate([self._points_of_steps.pop(0) for _ in range(SPLIT)])
         self.sensors.fill_actuators(row, servo)
-        self.sensors.fill_contacts(row, self.contact_links, self.contact_forces)
+        self.sensors.fill_contacts(row, self.contact_links, self.contact_forces, self.contact_points)
         self.qacc[:] = (self.qvel - qvel0) / self.dt
 
     def _pybullet_step(self, q_target: np.ndarray, force: np.ndarray | None, row: np.ndarray | None) -> np.ndarray:

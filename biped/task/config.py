@@ -222,10 +222,10 @@ def robot_defaults(robot: Robot) -> dict[str, Any]:
     r"""The defaults that follow the robot: its command range (:func:`command_range`), and its size's.
 
     The built-in robot has only its command range. With the length scale :math:`s` and the speed scale
-    :math:`\sqrt{s}` (``biped.core.robot_dimensions``): the swing height, the fall height and the path
-    lag [m] by :math:`s`, the kernels of the foot-height, footstep and forward terms [m²] by :math:`s^2`;
-    the randomization's trunk CoM offset and position noise [m] by :math:`s`, its velocity noise [m/s] by
-    :math:`\sqrt{s}`, and its push force [N] by the mass ratio times :math:`\sqrt{s}` (the same change of
+    :math:`\sqrt{s}` (``biped.core.robot_dimensions``): the swing height, the fall height, the path lag and
+    the ZMP margin's kernel [m] by :math:`s`, the kernels of the foot-height, footstep and forward terms [m²]
+    by :math:`s^2`; the randomization's trunk CoM offset and position noise [m] by :math:`s`, its velocity
+    noise [m/s] by :math:`\sqrt{s}`, and its push force [N] by the mass ratio times :math:`\sqrt{s}` (the same change of
     speed at the robot's Froude number).
     """
     low, high = command_range(robot)
@@ -235,7 +235,7 @@ def robot_defaults(robot: Robot) -> dict[str, Any]:
     v = dims.speed_scale
     max_path_lag = TaskConfig.max_path_lag * dims.length_scale
     gait = robot.gait
-    kernels = scaled(RewardKernels(), dims, areas=("foot_height", "footstep", "forward"))
+    kernels = scaled(RewardKernels(), dims, lengths=("zmp_margin",), areas=("foot_height", "footstep", "forward"))
     force = push_force_scale(robot)
     base = DomainRandomizationConfig()
     randomization = scaled(base, dims, lengths=("trunk_com_offset", "noise_trunk_target_pos", "noise_footsteps"),

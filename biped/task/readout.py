@@ -15,6 +15,17 @@ foot (MuJoCo's contact sensor over the foot's subtree against the world body, ev
 counted), the one definition the task and the analysis share. The sole positions are the last
 substep's; a non-foot contact is one at any substep.
 
+The ZMP margin (:meth:`SensorReadout.zmp_margin`, the ``zmp_margin`` reward's input) is the last substep's:
+the feet's centres of pressure (``{side}_foot_cop``, ``biped.model.scene.add_cop_sensors``) weighted by
+their loads,
+
+.. math::
+
+    p_{zmp} = \frac{\sum_{side} f_{z,side}\, p_{cop,side}}{\sum_{side} f_{z,side}},
+
+and its signed distance to the support polygon of the soles in contact (``biped.core.support``: > 0
+inside), NaN in flight.
+
 What the *policy* observes (noise, latency, dropped terms) is ``biped.task.sensing``; this module is
 what the task itself reads to reward and terminate.
 """
@@ -29,7 +40,8 @@ from scipy.spatial.transform import Rotation
 
 from biped.core.constants import SIDES
 from biped.core.robot import RobotSpec
-from biped.model.scene import non_foot_bodies
+from biped.core.support import support_margins
+from biped.model.scene import COP_SENSOR, non_foot_bodies
 
 
 def force_columns(model: mujoco.MjModel) -> np.ndarray:
@@ -66,6 +78,7 @@ class Sensed:
         contact: ``(N, 2)`` bool, ``sole_force`` above ``contact_force_threshold`` (left, right).
         sole_pos: ``(N, 2, 3)`` sole centres at the last substep, world frame [m].
         non_foot_contact: ``(N,)`` bool, a non-foot body touched the floor during the step.
+        zmp_margin: ``(N,)`` the last substep's ZMP margin [m] (:meth:`SensorReadout.zmp_margin`), where asked for.
     """
 
     torque: np.ndarray
@@ -73,6 +86,7 @@ class Sensed:
     contact: np.ndarray
     sole_pos: np.ndarray
     non_foot_contact: np.ndarray
+    zmp_margin: np.ndarray | None = None
 
 
 class SensorReadout:
@@ -84,7 +98,8 @@ class SensorReadout:
             for i in range(model.nsensor)
         }
         missing = [name for name in (*(f"{j}_torque" for j in spec.joint_names),
-                                     *(f"{side}_foot_{kind}" for side in SIDES for kind in ("force", "pos", "quat")))
+                                     *(f"{side}_foot_{kind}" for side in SIDES for kind in ("force", "pos", "quat")),
+                                     *(f"{side}{COP_SENSOR}" for side in SIDES))
                    if name not in sensor]
         if missing:
             raise ValueError(f"SensorReadout: the scene has no sensor {missing[0]!r}")
@@ -96,6 +111,7 @@ class SensorReadout:
         self.force_cols = force_columns(model)
         self.sole_cols = np.concatenate([sensor[f"{side}_foot_pos"] for side in SIDES])
         self.sole_quat_cols = np.concatenate([sensor[f"{side}_foot_quat"] for side in SIDES])
+        self.cop_cols = np.array([sensor[f"{side}{COP_SENSOR}"] for side in SIDES])
         self.sole_size = spec.sole_size
 
     def sole_positions(self, sensordata: np.ndarray) -> np.ndarray:
@@ -121,10 +137,31 @@ class SensorReadout:
         R = Rotation.from_quat(quat, scalar_first=True).as_matrix().reshape(n, len(SIDES), 3, 3)
         return np.einsum("nsij,kj->nski", R, p_sole) + self.sole_positions(sensordata)[:, :, None, :]
 
-    def read(self, sensordata: np.ndarray, contact_force_threshold: float) -> Sensed:
+    def zmp_margin(self, sensordata: np.ndarray, contact_force_threshold: float) -> np.ndarray:
+        """``(N,)`` the ZMP's signed distance to the support polygon [m] from one ``(N, nsensordata)`` row each.
+
+        > 0 inside; NaN where no sole carries more than ``contact_force_threshold`` [N] (flight).
+        """
+        n = len(sensordata)
+        load = sole_loads(sensordata[:, self.force_cols])  # (N, 2)
+        contact = load > contact_force_threshold
+        weight = np.where(contact, load, 0.0)
+        total = weight.sum(axis=1)
+        cop = sensordata[:, self.cop_cols][..., :2]  # (N, 2, 2)
+        zmp = np.einsum("ns,nsk->nk", weight, cop) / np.where(total > 0.0, total, 1.0)[:, None]
+        T_world_feet = np.zeros((n, len(SIDES), 4, 4))
+        quat = sensordata[:, self.sole_quat_cols].reshape(n * len(SIDES), 4)
+        T_world_feet[..., :3, :3] = Rotation.from_quat(quat, scalar_first=True).as_matrix().reshape(n, len(SIDES), 3, 3)
+        T_world_feet[..., :3, 3] = self.sole_positions(sensordata)
+        T_world_feet[..., 3, 3] = 1.0
+        margin = support_margins(zmp, T_world_feet, contact, self.sole_size)
+        return np.where(contact.any(axis=1), margin, np.nan)
+
+    def read(self, sensordata: np.ndarray, contact_force_threshold: float, zmp: bool = False) -> Sensed:
         """Reduce one step's ``(N, substeps, nsensordata)`` sensor values to :class:`Sensed`.
 
-        ``contact_force_threshold``: the mean sole normal force above which a sole is in contact [N].
+        ``contact_force_threshold``: the mean sole normal force above which a sole is in contact [N];
+        ``zmp``: also the ZMP margin (what only the ``zmp_margin`` reward reads).
         """
         sole_force = sole_loads(sensordata[:, :, self.force_cols]).mean(axis=1)
         return Sensed(
@@ -133,4 +170,5 @@ class SensorReadout:
             contact=sole_force > contact_force_threshold,
             sole_pos=self.sole_positions(sensordata[:, -1]),
             non_foot_contact=(sensordata[:, :, self.contact_cols] > 0).any(axis=(1, 2)),
+            zmp_margin=self.zmp_margin(sensordata[:, -1], contact_force_threshold) if zmp else None,
         )

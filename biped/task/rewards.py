@@ -1,6 +1,7 @@
 r"""The reward: one pure function per term (Table 2, Eq. 21, signs fixed) and the table that weighs them.
 
-Every term is ``exp(-err / σ)`` in [0, 1] except ``alive`` (−1 at a fall); the step reward is
+Every term is ``exp(-err / σ)`` in [0, 1] except ``alive`` (−1 at a fall) and ``zmp_margin`` (in [−1, 1]);
+the step reward is
 
 .. math::
 
@@ -8,7 +9,8 @@ Every term is ``exp(-err / σ)`` in [0, 1] except ``alive`` (−1 at a fall); th
 
 with the weights ``w_i`` of :data:`REWARDS` (overridable per term by ``TaskConfig.reward_scales``). The
 table is the only list of terms: the term names, the default scales and the ``reward/<name>`` log keys all
-come from it. To add a term, write its function here and add one :class:`RewardTerm` row.
+come from it. To add a term, write its function here and add one :class:`RewardTerm` row. A term without a
+default scale (``zmp_margin``) is off unless a config gives it one.
 """
 
 from __future__ import annotations
@@ -40,6 +42,7 @@ class RewardKernels:
         foot_height: σ of r_per [m²] (wide on purpose: a narrow kernel pays standing still).
         footstep: σ of r_imi [m²].
         forward: σ of r_for [m²].
+        zmp_margin: the ZMP margin [m] that earns the whole ``zmp_margin`` reward.
     """
 
     velocity_delta: float = 1.0
@@ -50,10 +53,11 @@ class RewardKernels:
     foot_height: float = 0.0025
     footstep: float = 0.05
     forward: float = 0.25
+    zmp_margin: float = 0.01
 
     BOUNDS: ClassVar[dict[str, Bound]] = dict.fromkeys(
         ("velocity_delta", "velocity_sigma_min", "orientation", "action", "torque", "foot_height", "footstep",
-         "forward"), POSITIVE)
+         "forward", "zmp_margin"), POSITIVE)
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -109,6 +113,16 @@ def reward_forward_progress(p_root_xy: np.ndarray, p_target_xy: np.ndarray, sigm
     return np.exp(-ordered_sum((p_target_xy - p_root_xy) ** 2, axis=1) / sigma)
 
 
+def reward_zmp_margin(margin: np.ndarray, target: float) -> np.ndarray:
+    r"""r_zmp = clip(d / d*, −1, 1): the ZMP's signed distance ``d`` to its support polygon, up to the margin d*.
+
+    Not in Table 2 (#43): a gait that keeps its ZMP on the sole's edge tips over at the first disturbance.
+    Linear, so every millimetre inside pays the same up to ``target``, and a ZMP outside costs as much; 0 in
+    flight (``d`` NaN), where no support polygon exists.
+    """
+    return np.where(np.isnan(margin), 0.0, np.clip(np.nan_to_num(margin) / target, -1.0, 1.0))
+
+
 def reward_contact_phase(contact: np.ndarray, stance: np.ndarray) -> np.ndarray:
     """Share of feet whose contact matches the gait function (stance: contact, swing: none).
 
@@ -132,6 +146,8 @@ class RewardInputs:
         sole_pos: ``(N, 2, 3)`` sole centres at the end of the step [m].
         sole_height: ``(N, 2)`` their height above the ground under them [m] (``Terrain.height``).
         terminated: ``(N,)`` bool, episodes that ended in a fall.
+        zmp_margin: ``(N,)`` the ZMP's signed distance to the support polygon [m], NaN in flight; None unless
+            the ``zmp_margin`` term is on (``biped.task.readout.SensorReadout.zmp_margin``).
     """
 
     state: TaskState
@@ -144,13 +160,14 @@ class RewardInputs:
     sole_pos: np.ndarray
     sole_height: np.ndarray
     terminated: np.ndarray
+    zmp_margin: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
 class RewardTerm:
-    """One row of the reward table: its default weight and how it reads :class:`RewardInputs`."""
+    """One row of the reward table: its default weight (None: off unless asked for) and how it reads its inputs."""
 
-    scale: float
+    scale: float | None
     compute: Callable[[RewardInputs, RewardKernels], np.ndarray]
 
 
@@ -170,12 +187,13 @@ REWARDS: dict[str, RewardTerm] = {
     "forward_progress": RewardTerm(0.3, lambda x, k: reward_forward_progress(
         x.state.p_world_trunk[:, :2], x.state.footstep_path[:, 1], k.forward)),
     "contact_phase": RewardTerm(1.0, lambda x, k: reward_contact_phase(x.contact, x.state.stance)),
+    "zmp_margin": RewardTerm(None, lambda x, k: reward_zmp_margin(x.zmp_margin, k.zmp_margin)),
 }
 
 
 def default_reward_scales() -> dict[str, float]:
-    """``{term: default scale}`` of :data:`REWARDS`."""
-    return {name: term.scale for name, term in REWARDS.items()}
+    """``{term: default scale}`` of the terms of :data:`REWARDS` that are on by default."""
+    return {name: term.scale for name, term in REWARDS.items() if term.scale is not None}
 
 
 def reward_terms(inputs: RewardInputs, kernels: RewardKernels, names: tuple[str, ...]) -> dict[str, np.ndarray]:

@@ -114,6 +114,7 @@ class OmniWalkTask:
         self.action_dim = spec.num_joints
         #: the reward terms this task computes, in the reward table's order (those with a scale)
         self.reward_terms = tuple(name for name in REWARDS if name in cfg.reward_scales)
+        self._zmp = "zmp_margin" in self.reward_terms  # the one term that needs the ZMP, computed for it only
         self.readout = SensorReadout(base, spec)
         #: the left sole centre in the pelvis path frame at the standing pose [m] (the right one mirrored)
         self._p_path_sole = (robot.dims.sole_forward, robot.dims.hip_lateral)
@@ -326,7 +327,7 @@ class OmniWalkTask:
         self._advance_clocks(rows)
         state = self._compute_state(rows)
         self._store_state(rows, state)
-        sensed = self.readout.read(result.sensordata, self.cfg.contact_force_threshold)
+        sensed = self.readout.read(result.sensordata, self.cfg.contact_force_threshold, self._zmp)
         terminated = self._terminations(state, sensed, result.diverged)
         truncated = (self.episode_step[rows] >= self.cfg.episode_steps) & ~terminated
         terms, reward = self._rewards(state, actions, sensed, terminated, result.diverged, rows)
@@ -424,6 +425,7 @@ class OmniWalkTask:
             sole_pos=sensed.sole_pos,
             sole_height=self.sole_heights(sensed.sole_pos, rows),
             terminated=terminated,
+            zmp_margin=sensed.zmp_margin,
         )
         terms = reward_terms(inputs, self.cfg.kernels, self.reward_terms)
         if diverged.any():  # a diverged robot's physics is garbage

@@ -22,6 +22,7 @@ from typing import Any
 import pytest
 
 from biped.apps.cli import main
+from biped.core.robots import Robot
 from biped.core.validate import Bound
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -48,6 +49,8 @@ def bad_for(hint: Any, bound: Bound | None = None, default: Any = None) -> list[
     origin, args = typing.get_origin(hint), typing.get_args(hint)
     if hint is Any:
         return []
+    if hint is Robot:  # a value in memory, a name or a robot.toml path in a file
+        return [5, [1], "no_such_robot"]
     if origin in (typing.Union, types.UnionType):
         members = [a for a in args if a is not type(None)]
         return [v for v in bad_for(members[0], bound, default) if v is not None]
@@ -89,7 +92,7 @@ def bad_values(cls: type, prefix: str = "", instance: Any = None) -> Iterator[tu
         hint, default = hints[f.name], getattr(instance, f.name)
         for value in bad_for(hint, bounds.get(f.name), default):
             yield prefix + f.name, value, f.name
-        if dataclasses.is_dataclass(hint):
+        if dataclasses.is_dataclass(hint) and hint is not Robot:
             for sub, value, name in bad_values(hint):
                 yield f"{prefix}{f.name}.{sub}", value, name
 

@@ -52,3 +52,29 @@ def test_contact_options_the_task_refuses(overrides, message):
     with pytest.raises(ValueError) as err:
         default_config("mou_biped", **overrides)
     assert message in str(err.value) and "\n" not in str(err.value)
+
+
+def test_the_cop_sensor_is_the_load_weighted_point_of_the_foots_contacts():
+    model = load_scene(robot=get_robot("mou_biped"))
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, 0)
+    data.ctrl[:] = data.qpos[7 : 7 + model.nu]
+    trunk = model.body("trunk").id
+    for _ in range(300):  # leaning forward under a steady 20 N push: the CoPs move toward the toes
+        data.xfrc_applied[trunk, 0] = 20.0
+        mujoco.mj_step(model, data)
+    for side in ("left", "right"):
+        sensor = model.sensor(f"{side}_foot_cop")
+        cop = data.sensordata[sensor.adr[0] : sensor.adr[0] + 3]
+        foot = model.body(f"{side}_foot_link").id
+        load, moment = 0.0, np.zeros(3)
+        for i in range(data.ncon):
+            c = data.contact[i]
+            if foot in (model.geom_bodyid[c.geom1], model.geom_bodyid[c.geom2]):
+                f = np.zeros(6)
+                mujoco.mj_contactForce(model, data, i, f)
+                fz = abs((c.frame.reshape(3, 3).T @ f[:3])[2])
+                load, moment = load + fz, moment + fz * c.pos
+        assert load > 0.0
+        np.testing.assert_allclose(cop, moment / load, atol=1e-9)
+        assert cop[0] > data.sensordata[model.sensor(f"{side}_foot_pos").adr[0]]  # ahead of the sole centre

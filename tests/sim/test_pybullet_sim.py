@@ -75,7 +75,20 @@ def test_a_contact_sensor_is_minus_the_grounds_force():
     left, right = (link_of_body[task.model.body(b).id] for b in task.robot.foot_bodies.values())
     links = np.array([left, left, right])
     forces = np.array([[1.0, 2.0, 30.0], [0.0, -1.0, 20.0], [0.5, 0.0, 40.0]])
-    layout.fill_contacts(row, links, forces)
+    points = np.array([[0.1, 0.0, 0.0], [0.2, 0.05, 0.0], [0.3, -0.2, 0.01]])
+    layout.fill_contacts(row, links, forces, points)
     cols = task.readout.force_cols
     np.testing.assert_allclose(row[cols[0]], [-1.0, -1.0, -50.0])
     np.testing.assert_allclose(row[cols[1]], [-0.5, 0.0, -40.0])
+    cop = task.readout.cop_cols  # the load-weighted point: (30 p0 + 20 p1) / 50 on the left, p2 on the right
+    np.testing.assert_allclose(row[cop[0]], [0.14, 0.02, 0.0])
+    np.testing.assert_allclose(row[cop[1]], [0.3, -0.2, 0.01])
+
+
+def test_a_foot_off_the_ground_has_no_centre_of_pressure():
+    task = _task()
+    layout = task.sim.worlds[0].sensors
+    row = np.full(task.sim.nsensordata, 7.0)
+    layout.fill_contacts(row, np.zeros(0, dtype=int), np.zeros((0, 3)), np.zeros((0, 3)))
+    for cols in task.readout.cop_cols:
+        np.testing.assert_array_equal(row[cols], 0.0)

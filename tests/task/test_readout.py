@@ -67,6 +67,31 @@ def test_sole_face_points_of_a_turned_sole_by_hand(scene):
     assert spacing.max() <= 0.01 + 1e-12  # no two neighbours further apart than asked
 
 
+def test_zmp_margin_of_the_loaded_soles_by_hand(scene):
+    model, spec = scene
+    readout = SensorReadout(model, spec)
+    half_l, half_w = spec.sole_size[0] / 2, spec.sole_size[1] / 2
+    rows = np.zeros((3, model.nsensordata))
+    rows[:, readout.sole_quat_cols] = [1.0, 0.0, 0.0, 0.0] * 2  # both soles unturned
+    rows[:, readout.sole_cols] = [0.0, 0.1, 0.0, 0.0, -0.1, 0.0]  # left at y = 0.1, right at y = -0.1
+    # robot 0: left only loaded (100 N), its CoP 0.01 m behind its front edge and 0.02 m inside its left edge
+    rows[0, readout.force_cols[0, 2]] = -100.0
+    rows[0, readout.cop_cols[0]] = [half_l - 0.01, 0.1 + half_w - 0.02, 0.0]
+    # robot 1: both loaded, 300 N and 100 N at their centres: the ZMP is at y = 0.05, inside the hull of both
+    rows[1, readout.force_cols[:, 2]] = [-300.0, -100.0]
+    rows[1, readout.cop_cols[0]], rows[1, readout.cop_cols[1]] = [0.0, 0.1, 0.0], [0.0, -0.1, 0.0]
+    # robot 2: flight (a load below the threshold counts as none)
+    rows[2, readout.force_cols[0, 2]] = -1.0
+    margin = readout.zmp_margin(rows, contact_force_threshold=5.0)
+    assert margin[0] == pytest.approx(0.01)  # the front edge is the nearest
+    assert margin[1] == pytest.approx(min(half_l, 0.1 + half_w - 0.05))  # the hull's front/back or left edge
+    assert np.isnan(margin[2])
+    rows[0, readout.cop_cols[0]] = [half_l + 0.03, 0.1, 0.0]  # a CoP ahead of the sole: outside by 3 cm
+    assert readout.zmp_margin(rows[:1], 5.0)[0] == pytest.approx(-0.03)
+    sensed = readout.read(rows[:, None, :], 5.0, zmp=True)
+    assert readout.read(rows[:, None, :], 5.0).zmp_margin is None and sensed.zmp_margin[0] == pytest.approx(-0.03)
+
+
 def test_a_foot_sensor_that_is_not_a_net_force_contact_sensor_is_named(scene):
     import mujoco
 

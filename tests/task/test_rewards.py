@@ -6,12 +6,12 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from biped.core.robots import BUILTIN_ROBOT
+from biped.core.robots import BUILTIN_ROBOT, get_robot
 from biped.task.config import default_config
 from biped.task.rewards import REWARDS, RewardInputs, RewardKernels, default_reward_scales, reward_velocity_tracking
 
 K = RewardKernels(velocity_delta=1.0, velocity_sigma_min=0.01, orientation=0.02, action=1.0, torque=0.2,
-                  foot_height=0.0025, footstep=0.05, forward=0.25)
+                  foot_height=0.0025, footstep=0.05, forward=0.25, zmp_margin=0.01)
 
 
 def _inputs(**changes):
@@ -29,7 +29,7 @@ def _inputs(**changes):
                   last_torque=np.zeros((1, 10)), peak_torque=np.full(10, 10.0),
                   contact=np.ones((1, 2), dtype=bool),
                   sole_pos=np.array([[[0.0, 0.1, 0.0], [0.0, -0.1, 0.0]]]), sole_height=np.zeros((1, 2)),
-                  terminated=np.zeros(1, dtype=bool))
+                  terminated=np.zeros(1, dtype=bool), zmp_margin=np.array([0.01]))
     fields.update({k: v for k, v in changes.items() if not k.startswith("state_")})
     return RewardInputs(state=SimpleNamespace(**state), **fields)
 
@@ -53,6 +53,8 @@ CASES = {
     "forward_progress": (_inputs(state_footstep_path=np.array([[[0.0, 0.0], [0.3, 0.4], [0.0, 0.0]]])),
                          math.exp(-0.25 / 0.25)),
     "contact_phase": (_inputs(contact=np.array([[True, False]])), 0.5),
+    # 4 mm inside: 0.4 of the 1 cm that earns it all
+    "zmp_margin": (_inputs(zmp_margin=np.array([0.004])), 0.4),
 }
 
 
@@ -84,7 +86,7 @@ def test_alive_is_zero_without_a_fall():
 
 def test_scales_and_term_list_come_from_the_table():
     scales = default_config(BUILTIN_ROBOT).reward_scales
-    assert scales == default_reward_scales() == {n: t.scale for n, t in REWARDS.items()}
+    assert scales == default_reward_scales() == {n: t.scale for n, t in REWARDS.items() if t.scale is not None}
     with pytest.raises(ValueError, match="unknown term"):
         default_config(BUILTIN_ROBOT, reward_scales={"not_a_term": 1.0})
 
@@ -93,3 +95,35 @@ def test_standing_earns_little_velocity_reward():
     # the standing-still trap: with a 0.5 m/s command, standing must earn almost nothing
     r = reward_velocity_tracking(np.zeros((1, 2)), np.zeros(1), np.array([[0.5, 0.0, 0.0]]), 0.2, 0.01)
     assert r[0] < 0.01
+
+
+def test_the_zmp_margin_term_by_hand_and_off_by_default():
+    from biped.task.rewards import reward_zmp_margin
+
+    np.testing.assert_allclose(reward_zmp_margin(np.array([0.005, 0.02, -0.004, -0.5, np.nan]), 0.01),
+                               [0.5, 1.0, -0.4, -1.0, 0.0])
+    assert "zmp_margin" not in default_reward_scales() and REWARDS["zmp_margin"].scale is None
+    cfg = default_config(BUILTIN_ROBOT, reward_scales={"zmp_margin": 2.0})
+    assert cfg.reward_scales["zmp_margin"] == 2.0 and cfg.reward_scales["alive"] == REWARDS["alive"].scale
+    kid = default_config("kid_biped")
+    assert kid.kernels.zmp_margin == pytest.approx(0.01 * get_robot("kid_biped").dims.length_scale)
+
+
+def test_the_task_pays_the_zmp_margin_it_reads_when_the_term_is_on():
+    from biped.task.walking import OmniWalkTask
+
+    task = OmniWalkTask(default_config(BUILTIN_ROBOT, num_envs=2, nthread=1, reference_dataset=None,
+                                       reward_scales={"zmp_margin": 1.0}))
+    plain = OmniWalkTask(default_config(BUILTIN_ROBOT, num_envs=2, nthread=1, reference_dataset=None))
+    try:
+        task.reset(), plain.reset()
+        for _ in range(5):
+            _, reward, _, _, info = task.step(np.zeros((2, task.action_dim)))
+            _, reward_plain, _, _, info_plain = plain.step(np.zeros((2, plain.action_dim)))
+        term = info["reward_terms"]["zmp_margin"]
+        assert "zmp_margin" not in info_plain["reward_terms"]
+        assert np.all(term > 0.0) and np.all(term <= 1.0)  # standing: the ZMP inside the soles' hull
+        np.testing.assert_allclose(reward, reward_plain + term)  # the same robots, one more term
+    finally:
+        task.close()
+        plain.close()
