@@ -235,7 +235,8 @@ def robot_defaults(robot: Robot) -> dict[str, Any]:
     v = dims.speed_scale
     max_path_lag = TaskConfig.max_path_lag * dims.length_scale
     gait = robot.gait
-    kernels = scaled(RewardKernels(), dims, lengths=("zmp_margin",), areas=("foot_height", "footstep", "forward"))
+    kernels = scaled(RewardKernels(), dims, lengths=("zmp_margin",),
+                     areas=("foot_height", "footstep", "forward", "landing"))
     force = push_force_scale(robot)
     base = DomainRandomizationConfig()
     randomization = scaled(base, dims, lengths=("trunk_com_offset", "noise_trunk_target_pos", "noise_footsteps"),

@@ -43,6 +43,7 @@ class RewardKernels:
         footstep: σ of r_imi [m²].
         forward: σ of r_for [m²].
         zmp_margin: the ZMP margin [m] that earns the whole ``zmp_margin`` reward.
+        landing: σ of r_land on a touch-down's squared distance to its target [m²].
     """
 
     velocity_delta: float = 1.0
@@ -54,10 +55,11 @@ class RewardKernels:
     footstep: float = 0.05
     forward: float = 0.25
     zmp_margin: float = 0.01
+    landing: float = 0.0025
 
     BOUNDS: ClassVar[dict[str, Bound]] = dict.fromkeys(
         ("velocity_delta", "velocity_sigma_min", "orientation", "action", "torque", "foot_height", "footstep",
-         "forward", "zmp_margin"), POSITIVE)
+         "forward", "zmp_margin", "landing"), POSITIVE)
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -123,6 +125,20 @@ def reward_zmp_margin(margin: np.ndarray, target: float) -> np.ndarray:
     return np.where(np.isnan(margin), 0.0, np.clip(np.nan_to_num(margin) / target, -1.0, 1.0))
 
 
+def reward_landing(touchdown: np.ndarray, p_feet_xy: np.ndarray, p_targets_xy: np.ndarray,
+                   sigma: float) -> np.ndarray:
+    r"""r_land = Σ_feet [touch-down] exp(−‖p_tar − p‖² / σ): paid once per step, as the foot lands.
+
+    Not in Table 2 (#43): ``footstep`` pulls each foot toward its target all the time, this scores where it
+    lands. A foot that lands early still aims at the next footstep, one that lands late at the footstep its
+    clock has just passed (:func:`biped.task.path.current_foot_targets`), as the analysis's landing error does.
+
+    .. math:: r_{land} = \sum_{f} \mathbb{1}[\text{touch-down}_f] \, e^{-\lVert p^{tar}_f - p_f \rVert^2 / \sigma}
+    """
+    err = ordered_sum((p_targets_xy - p_feet_xy) ** 2, axis=2)  # (N, 2)
+    return ordered_sum(np.where(touchdown, np.exp(-err / sigma), 0.0), axis=1)
+
+
 def reward_contact_phase(contact: np.ndarray, stance: np.ndarray) -> np.ndarray:
     """Share of feet whose contact matches the gait function (stance: contact, swing: none).
 
@@ -148,6 +164,8 @@ class RewardInputs:
         terminated: ``(N,)`` bool, episodes that ended in a fall.
         zmp_margin: ``(N,)`` the ZMP's signed distance to the support polygon [m], NaN in flight; None unless
             the ``zmp_margin`` term is on (``biped.task.readout.SensorReadout.zmp_margin``).
+        touchdown: ``(N, 2)`` bool, soles in contact now that were not after the previous step (none in an
+            episode's first step).
     """
 
     state: TaskState
@@ -161,6 +179,7 @@ class RewardInputs:
     sole_height: np.ndarray
     terminated: np.ndarray
     zmp_margin: np.ndarray | None = None
+    touchdown: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -188,6 +207,8 @@ REWARDS: dict[str, RewardTerm] = {
         x.state.p_world_trunk[:, :2], x.state.footstep_path[:, 1], k.forward)),
     "contact_phase": RewardTerm(1.0, lambda x, k: reward_contact_phase(x.contact, x.state.stance)),
     "zmp_margin": RewardTerm(None, lambda x, k: reward_zmp_margin(x.zmp_margin, k.zmp_margin)),
+    "landing": RewardTerm(None, lambda x, k: reward_landing(
+        x.touchdown, x.sole_pos[:, :, :2], current_foot_targets(x.state.footsteps, x.state.footstep_sides), k.landing)),
 }
 
 

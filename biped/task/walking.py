@@ -127,6 +127,7 @@ class OmniWalkTask:
         self.last_action = np.zeros((n, self.action_dim))
         self.last_torque = np.zeros((n, self.action_dim))
         self._torque_valid = np.zeros(n, dtype=bool)
+        self._last_contact = np.ones((n, 2), dtype=bool)  # soles in contact after the last step (left, right)
         self.command = np.zeros((n, 3))
         #: what a resampled command of env ids is drawn from (None: uniform over the task's range); the
         #: curriculum's env keeps each episode's commands inside its level's box (``TaskEnv``)
@@ -270,6 +271,7 @@ class OmniWalkTask:
         self._target_history[ids] = self.q_target[ids][:, None]
         self.last_action[ids] = 0.0
         self._torque_valid[ids] = False
+        self._last_contact[ids] = True  # an episode's first step counts no touch-down
         self.command[ids] = init.command
         self.yaw_ref[ids] = yaw_from_matrix(Rotation.from_quat(qpos[:, 3:7], scalar_first=True).as_matrix())
         self.p_world_ref[ids] = qpos[:, :2]
@@ -334,6 +336,7 @@ class OmniWalkTask:
         self.last_action[rows] = actions
         self.last_torque[rows] = sensed.torque
         self._torque_valid[rows] = True
+        self._last_contact[rows] = sensed.contact
         self.episode_return[rows] += reward
         obs = self._observe(state, rows, reset=False)
         obs[result.diverged] = 0.0
@@ -426,6 +429,7 @@ class OmniWalkTask:
             sole_height=self.sole_heights(sensed.sole_pos, rows),
             terminated=terminated,
             zmp_margin=sensed.zmp_margin,
+            touchdown=sensed.contact & ~self._last_contact[rows],
         )
         terms = reward_terms(inputs, self.cfg.kernels, self.reward_terms)
         if diverged.any():  # a diverged robot's physics is garbage
@@ -448,7 +452,9 @@ class OmniWalkTask:
 
     # -- checkpoints ----------------------------------------------------------------------------------
     _STATE_ARRAYS = ("q_target", "_target_history", "last_action", "last_torque", "_torque_valid", "command",
-                     "p_world_ref", "yaw_ref", "gait_time", "episode_step", "episode_return", "_delay", "_obs")
+                     "p_world_ref", "yaw_ref", "gait_time", "episode_step", "episode_return", "_delay", "_obs",
+                     "_last_contact")
+    _LATER_ARRAYS = ("_last_contact",)  # not in an older checkpoint: kept as they are (no touch-down counted)
 
     def state_dict(self) -> dict[str, Any]:
         """Everything needed to continue bit-identically: physics states, task arrays, generator."""
@@ -464,13 +470,13 @@ class OmniWalkTask:
     def load_state_dict(self, state: Mapping[str, Any]) -> None:
         """Restore :meth:`state_dict` (shapes must match this task's)."""
         for name in ("sim_state", "rng", "pushes", "sensing", *self._STATE_ARRAYS):
-            if name not in state:
+            if name not in state and name not in self._LATER_ARRAYS:
                 raise KeyError(name)
         if np.shape(state["sim_state"]) != self.sim.state.shape:
             raise ValueError(f"size mismatch for sim_state: {np.shape(state['sim_state'])} vs {self.sim.state.shape}")
         self.sim.state[:] = state["sim_state"]
         self.rng.bit_generator.state = state["rng"]
-        for name in self._STATE_ARRAYS:
+        for name in (n for n in self._STATE_ARRAYS if n in state):
             current = getattr(self, name)
             if np.shape(state[name]) != current.shape:
                 raise ValueError(f"size mismatch for {name}: {np.shape(state[name])} vs {current.shape}")
@@ -487,10 +493,7 @@ class OmniWalkTask:
 
     def memory_per_env_bytes(self) -> int:
         """Approximate bytes per robot: simulator buffers plus the task's arrays."""
-        task_arrays = sum(
-            a.nbytes for a in (self.q_target, self._target_history, self.last_action, self.last_torque, self.command,
-                               self.p_world_ref, self.yaw_ref, self.gait_time, self.episode_step)
-        )
+        task_arrays = sum(getattr(self, name).nbytes for name in self._STATE_ARRAYS)  # the per-robot arrays
         models = self.sim.models
         model_bytes = 0 if models[0] is models[-1] else models[0].nbuffer  # per-env models under DR
         return (self.sim.memory_bytes() + task_arrays) // self.num_envs + model_bytes

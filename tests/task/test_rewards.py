@@ -11,7 +11,7 @@ from biped.task.config import default_config
 from biped.task.rewards import REWARDS, RewardInputs, RewardKernels, default_reward_scales, reward_velocity_tracking
 
 K = RewardKernels(velocity_delta=1.0, velocity_sigma_min=0.01, orientation=0.02, action=1.0, torque=0.2,
-                  foot_height=0.0025, footstep=0.05, forward=0.25, zmp_margin=0.01)
+                  foot_height=0.0025, footstep=0.05, forward=0.25, zmp_margin=0.01, landing=0.0025)
 
 
 def _inputs(**changes):
@@ -29,7 +29,8 @@ def _inputs(**changes):
                   last_torque=np.zeros((1, 10)), peak_torque=np.full(10, 10.0),
                   contact=np.ones((1, 2), dtype=bool),
                   sole_pos=np.array([[[0.0, 0.1, 0.0], [0.0, -0.1, 0.0]]]), sole_height=np.zeros((1, 2)),
-                  terminated=np.zeros(1, dtype=bool), zmp_margin=np.array([0.01]))
+                  terminated=np.zeros(1, dtype=bool), zmp_margin=np.array([0.01]),
+                  touchdown=np.array([[False, True]]))  # the right foot lands, on its footstep
     fields.update({k: v for k, v in changes.items() if not k.startswith("state_")})
     return RewardInputs(state=SimpleNamespace(**state), **fields)
 
@@ -55,6 +56,9 @@ CASES = {
     "contact_phase": (_inputs(contact=np.array([[True, False]])), 0.5),
     # 4 mm inside: 0.4 of the 1 cm that earns it all
     "zmp_margin": (_inputs(zmp_margin=np.array([0.004])), 0.4),
+    # the right foot lands 3 cm ahead and 4 cm outside its footstep: 5 cm off, e^(-0.0025 / 0.0025)
+    "landing": (_inputs(touchdown=np.array([[False, True]]),
+                        sole_pos=np.array([[[0.0, 0.1, 0.0], [0.03, -0.14, 0.0]]])), math.exp(-1.0)),
 }
 
 
@@ -127,3 +131,44 @@ def test_the_task_pays_the_zmp_margin_it_reads_when_the_term_is_on():
     finally:
         task.close()
         plain.close()
+
+
+def test_landing_pays_each_touchdown_once_at_its_own_target():
+    from biped.task.rewards import reward_landing
+
+    feet = np.array([[[0.0, 0.1], [0.0, -0.1]]] * 3)
+    targets = np.array([[[0.0, 0.1], [0.05, -0.1]]] * 3)
+    touchdown = np.array([[False, False], [True, False], [True, True]])
+    np.testing.assert_allclose(reward_landing(touchdown, feet, targets, 0.0025),
+                               [0.0, 1.0, 1.0 + math.exp(-1.0)])
+    assert "landing" not in default_reward_scales() and REWARDS["landing"].scale is None
+    kid = default_config("kid_biped")
+    assert kid.kernels.landing == pytest.approx(0.0025 * get_robot("kid_biped").dims.length_scale ** 2)
+
+
+def test_the_task_finds_touchdowns_from_the_contacts_of_consecutive_steps():
+    from biped.task.walking import OmniWalkTask
+
+    task = OmniWalkTask(default_config(BUILTIN_ROBOT, num_envs=2, nthread=1, reference_dataset=None,
+                                       reward_scales={"landing": 1.0}))
+    try:
+        task.reset(initial_states=task.stand_initial_states(2))
+        zero = np.zeros((2, task.action_dim))
+        landed = np.zeros(2)
+        for _ in range(10):  # a stand starts a few millimetres up: each sole lands once, then stays down
+            _, _, _, _, info = task.step(zero)
+            landed += info["reward_terms"]["landing"] > 0.0
+        for _ in range(3):
+            _, _, _, _, info = task.step(zero)
+            assert np.all(info["contact"]) and np.all(info["reward_terms"]["landing"] == 0.0)
+        assert np.all(landed >= 1)
+        task._last_contact[1, 0] = False  # robot 1's left sole was in the air a step ago: it lands now
+        _, _, _, _, info = task.step(zero)
+        term = info["reward_terms"]["landing"]
+        assert term[0] == 0.0 and 0.0 < term[1] <= 1.0
+        saved = task.state_dict()
+        assert np.all(saved["_last_contact"])
+        del saved["_last_contact"]  # a checkpoint from before the term: it loads, nothing counted as landed
+        task.load_state_dict(saved)
+    finally:
+        task.close()
