@@ -70,12 +70,23 @@ def _push_conditions() -> list[Condition]:
                       _push(150.0, phase=phase)),
             Condition(f"push_150_side{suffix}", f"150 N x 0.1 s {when}, towards +y of the world (sideways at the "
                       "start)", _push(150.0, math.pi / 2, phase)),
+            Condition(f"push_200{suffix}", f"200 N x 0.1 s at the trunk {when}, random direction",
+                      _push(200.0, phase=phase)),
         ]
     return rows
 
 
-def _slope(direction: float) -> dict[str, Any]:
-    return {"terrain": {"kind": "slope", "slope_deg": [5.0, 5.0], "slope_direction": direction}}
+def _slope(direction: float, degrees: float) -> dict[str, Any]:
+    return {"terrain": {"kind": "slope", "slope_deg": [degrees, degrees], "slope_direction": direction}}
+
+
+def _slope_conditions() -> list[Condition]:
+    """5° and 8° planes rising along +x, −x and +y of the world (the start heading is +x)."""
+    return [Condition(f"slope_{way}_{deg}deg", f"{deg} deg slope {what}", _slope(direction, float(deg)))
+            for deg in (5, 8)
+            for way, direction, what in (("up", 0.0, "rising along +x (uphill at the start heading)"),
+                                         ("down", math.pi, "falling along +x (downhill at the start heading)"),
+                                         ("across", math.pi / 2, "rising along +y (across the start heading)"))]
 
 
 #: Observation noise of the stress test: 0.01 rad and 0.1 rad/s on the joints, 0.05 rad/s gyro, 0.01 rad tilt.
@@ -93,10 +104,10 @@ def stress_conditions() -> dict[str, Condition]:
                   _perturbed(observation_delay_steps=(1, 1))),
         Condition("obs_noise", "Gaussian noise: joints 0.01 rad and 0.1 rad/s, gyro 0.05 rad/s, tilt 0.01 rad",
                   _perturbed(**_NOISE)),
-        Condition("slope_up_5deg", "5 deg slope rising along +x (uphill at the start heading)", _slope(0.0)),
-        Condition("slope_down_5deg", "5 deg slope falling along +x (downhill at the start heading)", _slope(math.pi)),
-        Condition("slope_across_5deg", "5 deg slope rising along +y (across the start heading)", _slope(math.pi / 2)),
+        *_slope_conditions(),
         Condition("steps_2cm", "1 m squares, every other one 2 cm higher", {"terrain": {"kind": "steps"}}),
+        Condition("steps_4cm", "1 m squares, every other one 4 cm higher",
+                  {"terrain": {"kind": "steps", "step_height": 0.04}}),
         Condition("rough_2cm", "0.25 m squares at random heights in [0, 2] cm", {"terrain": {"kind": "rough"}}),
         Condition("friction_0.3", "friction x 0.3", _perturbed(friction_scale=(0.3, 0.3))),
         Condition("friction_1.5", "friction x 1.5", _perturbed(friction_scale=(1.5, 1.5))),

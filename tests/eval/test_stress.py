@@ -1,6 +1,7 @@
 """The stress conditions: names, valid task configs, a tiny paired run, and the CLI's outputs and errors."""
 
 import json
+import math
 
 import pytest
 
@@ -38,13 +39,25 @@ def test_every_condition_is_a_valid_task_config_and_nominal_comes_first():
 def test_pushes_come_at_a_random_phase_unless_the_condition_says_at_the_switch():
     pushed = {n: c for n, c in stress_conditions().items() if c.task.get("domain_randomization", {}).get(
         "push_interval_steps")}
-    assert {"push_100", "push_150", "push_150_side", "push_100_at_switch", "push_150_at_switch",
-            "push_150_side_at_switch", "combined"} == set(pushed)
+    assert {"push_100", "push_150", "push_150_side", "push_200", "push_100_at_switch", "push_150_at_switch",
+            "push_150_side_at_switch", "push_200_at_switch", "combined"} == set(pushed)
     for name, c in pushed.items():
         dr = evaluation_config({}, 1, 1, 0, 100, c.task).domain_randomization
         assert dr.push_interval_steps == PUSH_INTERVAL_STEPS
         assert dr.push_phase == ("switch" if name.endswith("_at_switch") else "random")
         assert ("switch" in c.description) == name.endswith("_at_switch")
+
+
+def test_the_terrain_conditions_are_the_planes_and_squares_they_name():
+    conditions = stress_conditions()
+    for deg in (5, 8):
+        for way, direction in (("up", 0.0), ("down", math.pi), ("across", math.pi / 2)):
+            terrain = evaluation_config({}, 1, 1, 0, 100, conditions[f"slope_{way}_{deg}deg"].task).terrain
+            assert terrain.kind == "slope" and tuple(terrain.slope_deg) == (deg, deg)
+            assert terrain.slope_direction == pytest.approx(direction)
+    for name, height in (("steps_2cm", 0.02), ("steps_4cm", 0.04)):
+        terrain = evaluation_config({}, 1, 1, 0, 100, conditions[name].task).terrain
+        assert terrain.kind == "steps" and terrain.step_height == height and terrain.step_height_min is None
 
 
 def test_push_sizing_relabels_only_the_conditions_that_push():
