@@ -23,6 +23,7 @@ from biped.core.io import parse_json
 from biped.core.periods import MODEL_PHYSICS_DT
 from biped.core.robots import UNNAMED_ROBOT, Robot
 from biped.eval.scenarios import OMNI_COMMAND_STEPS, get_scenario
+from biped.model.terrain import TerrainConfig
 from biped.sim.engines import require_engine
 from biped.sim.randomization import DomainRandomizationConfig
 from biped.task.config import push_force_scale
@@ -145,15 +146,32 @@ def resolve_conditions(names: Sequence[str | Condition] | None) -> list[Conditio
     return list(chosen.values())
 
 
-def sized_condition(condition: Condition, force_scale: float) -> Condition:
-    """``condition`` with its push forces [N] times ``force_scale`` (the condition itself if 1 or no push)."""
-    dr = condition.task.get("domain_randomization", {})
-    if force_scale == 1.0 or not dr.get("push_interval_steps"):  # every condition's randomization has a force
+#: The terrain lengths a condition's ground is sized by for another robot (its slopes are angles: they stay).
+_TERRAIN_LENGTHS = ("step_height", "tile", "rough_height", "rough_tile")
+
+
+def sized_condition(condition: Condition, force_scale: float, length_scale: float) -> Condition:
+    """``condition`` for another robot: push forces and the ground's squares sized by its scales.
+
+    Push forces [N] times ``force_scale``; the heights and sides of ``steps`` and ``rough`` squares times
+    ``length_scale``; the condition itself where neither applies (or both scales are 1).
+    """
+    task, notes = dict(condition.task), []
+    dr = task.get("domain_randomization", {})
+    if force_scale != 1.0 and dr.get("push_interval_steps"):  # every condition's randomization has a force
+        force = tuple(f * force_scale for f in dr["push_force"])
+        task["domain_randomization"] = {**dr, "push_force": force}
+        notes.append(f"forces x {force_scale:.3f} = {force[1]:.1f} N")
+    terrain = task.get("terrain", {})
+    if length_scale != 1.0 and terrain.get("kind") in ("steps", "rough"):
+        base = {k: terrain.get(k, getattr(TerrainConfig, k)) for k in _TERRAIN_LENGTHS}
+        task["terrain"] = {**terrain, **{k: v * length_scale for k, v in base.items()}}
+        height = task["terrain"]["step_height" if terrain["kind"] == "steps" else "rough_height"]
+        notes.append(f"heights and squares x {length_scale:.3f}: {100 * height:.1f} cm")
+    if not notes:
         return condition
-    force = tuple(f * force_scale for f in dr["push_force"])
-    task = {**condition.task, "domain_randomization": {**dr, "push_force": force}}
-    return dataclasses.replace(condition, task=task, description=f"{condition.description} (forces x {force_scale:.3f}"
-                                                                  f" = {force[1]:.1f} N for this robot)")
+    return dataclasses.replace(condition, task=task,
+                               description=f"{condition.description} ({'; '.join(notes)} for this robot)")
 
 
 #: The per-condition numbers of the stress table (keys of ``evaluate_policy``'s metrics, dotted for nesting).
@@ -186,7 +204,8 @@ def run_stress(policy_path: str | Path, conditions: Sequence[str | Condition] | 
     the second opinion, the same conditions, seeds and commands in another engine (docs/analysis.md).
 
     The conditions are the built-in robot's; for another robot the push forces are sized like its training
-    pushes (:func:`~biped.task.config.push_force_scale`: the same change of speed at its Froude number).
+    pushes (:func:`~biped.task.config.push_force_scale`: the same change of speed at its Froude number) and
+    the squares of ``steps`` and ``rough`` by its length scale (slopes are angles; :func:`sized_condition`).
 
     Raises:
         ValueError: Unknown condition names or bad sizes (one line).
@@ -199,7 +218,7 @@ def run_stress(policy_path: str | Path, conditions: Sequence[str | Condition] | 
     require_engine(engine)
     chosen = resolve_conditions(conditions)
     _, task_cfg, robot = resolve_policy(policy_path, robot)
-    chosen = [sized_condition(c, push_force_scale(robot)) for c in chosen]
+    chosen = [sized_condition(c, push_force_scale(robot), robot.dims.length_scale) for c in chosen]
     scenario = get_scenario(STRESS_SCENARIO, seed, round_steps=steps, robot=robot)
     t0 = time.perf_counter()
     rows, nominal, analyses = [], None, None
@@ -215,8 +234,8 @@ def run_stress(policy_path: str | Path, conditions: Sequence[str | Condition] | 
             progress(f"{c.name}: {rows[-1]['falls']} falls, {rows[-1]['episodes_with_fall']}/{episodes} episodes "
                      f"with a fall ({rows[-1]['wall_time_s']:.0f} s)")
     return {"schema": STRESS_SCHEMA, "policy": str(policy_path), "robot": task_cfg.get("robot", UNNAMED_ROBOT),
-            "engine": engine, "push_force_scale":
-            push_force_scale(robot), "episodes": episodes, "steps": steps, "seed": seed,
+            "engine": engine, "push_force_scale": push_force_scale(robot),
+            "length_scale": robot.dims.length_scale, "episodes": episodes, "steps": steps, "seed": seed,
             "scenario": scenario.as_dict(), "conditions": rows, "nominal": nominal,
             "nominal_analyses": analyses, "wall_time_s": time.perf_counter() - t0}
 

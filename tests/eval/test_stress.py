@@ -62,10 +62,22 @@ def test_the_terrain_conditions_are_the_planes_and_squares_they_name():
 
 def test_push_sizing_relabels_only_the_conditions_that_push():
     conditions = stress_conditions()
-    sized = {n: sized_condition(c, 0.5) for n, c in conditions.items()}
+    sized = {n: sized_condition(c, 0.5, 1.0) for n, c in conditions.items()}
     assert sized["push_100"].task["domain_randomization"]["push_force"] == (50.0, 50.0)
     assert "50.0 N for this robot" in sized["push_100"].description
-    for name in ("friction_0.3", "obs_latency_20ms", "kp_0.8", "slope_up_5deg"):  # every condition was relabelled
+    for name in ("friction_0.3", "obs_latency_20ms", "kp_0.8", "slope_up_5deg", "steps_4cm"):  # none relabelled
+        assert sized[name] == conditions[name]
+
+
+def test_a_smaller_robot_gets_smaller_squares_and_the_same_slopes():
+    conditions = stress_conditions()
+    sized = {n: sized_condition(c, 1.0, 0.5) for n, c in conditions.items()}
+    steps = evaluation_config({}, 1, 1, 0, 100, sized["steps_4cm"].task).terrain
+    assert (steps.step_height, steps.tile) == (0.02, 0.5) and "2.0 cm for this robot" in sized["steps_4cm"].description
+    rough = evaluation_config({}, 1, 1, 0, 100, sized["rough_2cm"].task).terrain
+    assert (rough.rough_height, rough.rough_tile) == (0.01, 0.125)
+    assert evaluation_config({}, 1, 1, 0, 100, sized["steps_2cm"].task).terrain.step_height == 0.01
+    for name in ("slope_up_8deg", "push_100", "nominal"):  # angles and forces are not lengths
         assert sized[name] == conditions[name]
 
 
