@@ -167,6 +167,7 @@ def rollout_scenario(
             "segment": np.zeros((T, n), dtype=np.int64),
             "torque": np.zeros((T, n, task.action_dim)),
             "q_target": np.zeros((T, n, task.action_dim)),
+            "push": np.zeros((T, n, 3)),
         }
         falls = np.zeros(n, dtype=np.int64)
         fall_times: list[list[float]] = [[] for _ in range(n)]
@@ -182,6 +183,7 @@ def rollout_scenario(
             rec["segment"][k] = round_index
             rec["torque"][k] = task.last_torque
             rec["q_target"][k] = task.q_target
+            rec["push"][k] = task.pushes.acting_force(ids)
             # every height above the ground under the soles; the loads (the task's sensors) at the instant of
             # the sample, as the centre of pressure is
             soles = task.readout.sole_positions(task.sim.sensors_at(task.sim.qpos, task.sim.qvel))
@@ -235,6 +237,7 @@ def rollout_scenario(
                     has_switches=scenario.has_switches,
                     fall_times=fall_times[i],
                     pushes=int(task.pushes.started[i]),
+                    push_force=rec["push"][:, i].copy(),
                     torque=rec["torque"][:, i].copy(),
                     q_target=rec["q_target"][:, i].copy(),
                     q_held=rec["qpos"][:, i, legs_q.stop :].copy() if len(held) else None,

@@ -189,6 +189,7 @@ def _row(metrics: dict[str, Any], condition: Condition, episodes_with_fall: int)
             value = value.get(part, float("nan")) if isinstance(value, dict) else float("nan")
         row[key.split(".")[-1]] = value
     row["speed_gain"] = metrics.get("tracking", {}).get("speed_gain", {})
+    row["push_response"] = metrics.get("push_response")
     row["hardware_flags"] = list(metrics["hardware"]["flags"])
     row["power_mean_W"] = metrics["hardware"]["robot"]["power_mean_W"]
     row["peak_contact_force_over_weight"] = metrics["hardware"]["robot"]["peak_contact_force_over_weight"]

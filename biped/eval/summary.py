@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from biped.eval.analysis import TraceAnalysis
+from biped.eval.push_response import push_response
 
 #: Format tag of ``metrics.json``.
 SCHEMA = "biped-analyze/1"
@@ -175,6 +176,7 @@ def summarize(analyses: Sequence[TraceAnalysis], episodes: int | None = None) ->
         "steps_per_episode": int(max(steps)) if steps else 0,
         "falls_per_round": falls / segments if segments else math.nan,
         "pushes": int(sum(t.pushes for t in traces)),
+        "push_response": push_response(traces),
         "first_fall_s": min((t.fall_times[0] for t in traces if t.fall_times), default=math.nan),
         "vx_abs_err": _nan_stat(err[:, 0], "mean"),
         "vy_abs_err": _nan_stat(err[:, 1], "mean"),

@@ -51,6 +51,8 @@ class Trace:
         has_switches: The commands switch on purpose (sway at switches applies).
         fall_times: Time of each fall since the start of the rollout [s].
         pushes: Pushes the robot received (``biped.task.pushes``).
+        push_force: ``(T, 3)`` world-frame force of the push that acted during the step that ended at the
+            sample [N] (zeros: none), or None: not recorded.
         torque: ``(T, J)`` actuator torque averaged over the step that ended at the sample [N·m], or None.
         q_target: ``(T, J)`` the PD targets after the sample's step [rad], or None.
         q_held: ``(T, H)`` the held joints' angles [rad] (:mod:`biped.core.held_joints`; ``qpos`` and ``qvel``
@@ -82,6 +84,7 @@ class Trace:
     has_switches: bool = False
     fall_times: list[float] = field(default_factory=list)
     pushes: int = 0
+    push_force: np.ndarray | None = None
     torque: np.ndarray | None = None
     q_target: np.ndarray | None = None
     q_held: np.ndarray | None = None

@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from biped.core.io import write_atomic
+from biped.eval.push_response import DIRECTIONS
 from biped.eval.tracking import GAIN_DIRECTIONS
 from biped.viz.plots import plt, save_figure
 from biped.viz.report import format_cell, hardware_lines
@@ -65,6 +66,7 @@ def write_stress_report(out: Path, result: dict[str, Any], figures: Sequence[Pat
         cells = [_pair(row["speed_gain"].get(g), None if other is None else other["speed_gain"].get(g), 1.0)
                  for g in _GAINS]
         lines.append(f"| `{row['name']}` | " + " | ".join(cells) + " |")
+    lines += _push_lines(result["conditions"])
     lines += ["", "## Conditions", ""] + [f"- `{r['name']}`: {r['description']}" for r in result["conditions"]]
     lines += ["", "## Hardware flags per condition", ""]
     for row in result["conditions"]:
@@ -79,6 +81,24 @@ def write_stress_report(out: Path, result: dict[str, Any], figures: Sequence[Pat
     path = out / "report.md"
     write_atomic(path, "\n".join(lines).rstrip() + "\n")
     return path
+
+
+def _push_lines(rows: Sequence[dict[str, Any]]) -> list[str]:
+    """The table of falls after pushes by direction, for the conditions that push (none: no lines)."""
+    pushed = [r for r in rows if (r.get("push_response") or {}).get("left", {}).get("pushes") is not None
+              and sum(r["push_response"][d]["pushes"] for d in DIRECTIONS)]
+    if not pushed:
+        return []
+    window = pushed[0]["push_response"]["window_s"]
+    lines = ["", f"## Falls after pushes, by direction (a fall within {window:g} s; heading frame)", "",
+             "| condition | " + " | ".join(f"{d}: fell / pushes" for d in DIRECTIONS) + " | left vs right p |",
+             "|---" * (len(DIRECTIONS) + 2) + "|"]
+    for row in pushed:
+        response = row["push_response"]
+        cells = [f"{response[d]['followed_by_fall']} / {response[d]['pushes']}" for d in DIRECTIONS]
+        lines.append(f"| `{row['name']}` | " + " | ".join(cells) + f" | {format_cell(response['left_right_p'], 1.0)} |")
+    lines += ["", "p: Fisher's exact test of left against right (small: the sides' fall rates differ beyond chance)."]
+    return lines
 
 
 def _value(value: float | None) -> float:

@@ -54,7 +54,7 @@ def test_a_policy_for_another_robot_is_refused_in_one_line(tmp_path):
 
 def test_stress_pushes_follow_the_robots_mass_and_speed():
     push = next(c for c in resolve_conditions(["push_100"]) if c.name == "push_100")
-    assert sized_condition(push, 1.0) is push
-    kid = sized_condition(push, 0.25)
+    assert sized_condition(push, 1.0, 1.0) is push and sized_condition(push, 1.0, 0.5) is push
+    kid = sized_condition(push, 0.25, 0.5)
     assert kid.task["domain_randomization"]["push_force"] == (25.0, 25.0)
     assert "25.0 N" in kid.description and push.task["domain_randomization"]["push_force"] == (100.0, 100.0)

@@ -1,0 +1,83 @@
+r"""What followed each push: which way it pushed the robot, and whether a fall came after it.
+
+A push starts at the first sample whose step a push force acted in (``Trace.push_force``, world frame).
+Its direction is told in the robot's heading frame at the sample before it (the trunk's yaw ψ):
+
+.. math:: \beta = \operatorname{atan2}(F_y, F_x) - \psi
+
+``front`` for :math:`|\beta| < 45°`, ``left`` for :math:`45° \le \beta \le 135°`, ``right`` for the mirror
+image, ``back`` otherwise. A push is *followed by a fall* when the robot falls within
+:data:`FALL_WINDOW_S` of its start (before the next push of a stress condition, one each 3 s).
+
+Whether falls depend on the side is Fisher's exact test on the 2 × 2 table (left, right) × (fell, did
+not): its two-sided p-value, small when the two sides' fall rates differ by more than chance gives with
+that many pushes. A symmetric robot with a symmetric policy should show none.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+from scipy.stats import fisher_exact
+
+from biped.core.frames import wrap_angle, yaw_from_matrix
+from biped.eval.trace import Trace
+
+#: A fall this soon after a push's start is the push's [s].
+FALL_WINDOW_S = 2.0
+#: The directions of :func:`push_sides`, in the heading frame.
+DIRECTIONS = ("front", "left", "back", "right")
+
+
+def push_starts(push_force: np.ndarray) -> np.ndarray:
+    """``(P,)`` the samples at which a push starts: a force acts in their step and did not in the one before."""
+    acting = np.linalg.norm(push_force, axis=1) > 0.0
+    before = np.concatenate([[False], acting[:-1]])
+    return np.flatnonzero(acting & ~before)
+
+
+def push_sides(trace: Trace) -> tuple[np.ndarray, np.ndarray]:
+    """``(direction index into DIRECTIONS (P,), followed by a fall (P,) bool)`` for each push of ``trace``."""
+    if trace.push_force is None:
+        raise ValueError(f"{trace.name}: the trace has no push forces")
+    starts = push_starts(trace.push_force)
+    if not len(starts):
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=bool)
+    before = np.maximum(starts - 1, 0)
+    R = Rotation.from_quat(trace.qpos[before, 3:7], scalar_first=True).as_matrix()
+    force = trace.push_force[starts]
+    beta = wrap_angle(np.arctan2(force[:, 1], force[:, 0]) - yaw_from_matrix(R))
+    quarter = np.pi / 4
+    direction = np.where(np.abs(beta) < quarter, 0, np.where(beta >= 3 * quarter, 2, np.where(
+        beta > quarter, 1, np.where(beta <= -3 * quarter, 2, 3))))
+    t_start = starts * trace.dt
+    falls = np.asarray(trace.fall_times, dtype=np.float64)
+    fell = np.array([bool(np.any((falls >= t) & (falls <= t + FALL_WINDOW_S))) for t in t_start])
+    return direction.astype(np.int64), fell
+
+
+def push_response(traces: Sequence[Trace]) -> dict[str, Any] | None:
+    """Pushes and the falls after them per direction, and the left/right test; None if no trace records pushes.
+
+    Returns ``{"window_s", "<direction>": {"pushes", "followed_by_fall"}, "left_right_p"}``: the p-value is
+    NaN without a push to one side or the other.
+    """
+    recorded = [t for t in traces if t.push_force is not None]
+    if not recorded:
+        return None
+    sides = [push_sides(t) for t in recorded]
+    direction = np.concatenate([d for d, _ in sides])
+    fell = np.concatenate([f for _, f in sides])
+    out: dict[str, Any] = {"window_s": FALL_WINDOW_S}
+    for k, name in enumerate(DIRECTIONS):
+        mine = direction == k
+        out[name] = {"pushes": int(mine.sum()), "followed_by_fall": int(fell[mine].sum())}
+    left, right = out["left"], out["right"]
+    table = [[left["followed_by_fall"], left["pushes"] - left["followed_by_fall"]],
+             [right["followed_by_fall"], right["pushes"] - right["followed_by_fall"]]]
+    out["left_right_p"] = float(fisher_exact(table).pvalue) if left["pushes"] and right["pushes"] else math.nan
+    return out

@@ -1,0 +1,78 @@
+import math
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from biped.core.constants import MODELS_DIR
+from biped.core.robots import BUILTIN_ROBOT, get_robot
+from biped.eval.push_response import DIRECTIONS, push_response, push_sides, push_starts
+from biped.eval.trace import Trace
+
+DT = 0.02
+
+
+def _trace(push_force, yaw=0.0, fall_times=(), record=True):
+    T = len(push_force)
+    qpos = np.zeros((T, 17))
+    qpos[:, 3:7] = Rotation.from_euler("z", yaw).as_quat(scalar_first=True)
+    return Trace(name="hand", kind="policy", dt=DT, qpos=qpos, qvel=np.zeros((T, 16)), command=np.zeros((T, 3)),
+                 gait_time=np.zeros(T), contact=np.ones((T, 2), dtype=bool), segment=np.zeros(T, dtype=np.int64),
+                 fall_times=list(fall_times), push_force=np.asarray(push_force, dtype=float) if record else None,
+                 robot=get_robot(BUILTIN_ROBOT))
+
+
+def _pushes(forces, every=150, length=5):
+    """A force history with each of ``forces`` acting ``length`` steps, one every ``every`` steps from step 10."""
+    f = np.zeros((10 + every * len(forces), 3))
+    for k, force in enumerate(forces):
+        f[10 + every * k : 10 + every * k + length] = force
+    return f
+
+
+def test_a_push_starts_where_a_force_begins_to_act():
+    f = np.zeros((6, 3))
+    f[[1, 2, 4]] = [1.0, 0.0, 0.0]
+    np.testing.assert_array_equal(push_starts(f), [1, 4])
+
+
+def test_directions_are_told_in_the_heading_frame():
+    # facing world +y: a world +x push comes from its left and pushes it to its right; -x to its left
+    trace = _trace(_pushes([[100, 0, 0], [-100, 0, 0], [0, 100, 0], [0, -100, 0], [70, 80, 0]]), yaw=math.pi / 2)
+    direction, fell = push_sides(trace)
+    assert [DIRECTIONS[d] for d in direction] == ["right", "left", "front", "back", "front"]
+    assert not fell.any()
+
+
+def test_a_fall_within_the_window_is_the_pushs():
+    starts = 10 + 150 * np.arange(3)  # the pushes start at 0.2, 3.2 and 6.2 s
+    trace = _trace(_pushes([[0, 100, 0]] * 3), fall_times=[starts[0] * DT + 1.0, starts[1] * DT + 2.5])
+    _, fell = push_sides(trace)
+    np.testing.assert_array_equal(fell, [True, False, False])
+
+
+def test_left_against_right_by_fishers_exact_test():
+    # three pushes to the left, all followed by a fall; three to the right, none: p = 2 / C(6, 3) = 0.1
+    left = _trace(_pushes([[0, 150, 0]] * 3), fall_times=[(10 + 150 * k) * DT + 0.5 for k in range(3)])
+    right = _trace(_pushes([[0, -150, 0]] * 3))
+    response = push_response([left, right])
+    assert response["left"] == {"pushes": 3, "followed_by_fall": 3}
+    assert response["right"] == {"pushes": 3, "followed_by_fall": 0}
+    assert response["front"]["pushes"] == response["back"]["pushes"] == 0
+    assert response["left_right_p"] == pytest.approx(0.1)
+    assert math.isnan(push_response([left])["left_right_p"])  # no push to the right: no test
+    assert push_response([_trace(np.zeros((5, 3)), record=False)]) is None
+    with pytest.raises(ValueError, match="no push forces"):
+        push_sides(_trace(np.zeros((5, 3)), record=False))
+
+
+def test_a_stress_rollout_counts_every_push_it_received():
+    from biped.eval.evaluate import evaluate_policy
+    from biped.eval.stress import stress_conditions
+
+    metrics, analyses, _ = evaluate_policy(MODELS_DIR / "policies" / "omni-v2", "omni", episodes=2, steps=460,
+                                           conditions=stress_conditions()["push_100"].task)
+    response = metrics["push_response"]
+    assert metrics["pushes"] >= 2  # one per 3 s window after the first, per robot
+    assert sum(response[d]["pushes"] for d in DIRECTIONS) == metrics["pushes"]
+    assert all(len(push_starts(a.trace.push_force)) == a.trace.pushes for a in analyses)
