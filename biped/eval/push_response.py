@@ -7,7 +7,9 @@ Its direction is told in the robot's heading frame at the sample before it (the 
 
 ``front`` for :math:`|\beta| < 45°`, ``left`` for :math:`45° \le \beta \le 135°`, ``right`` for the mirror
 image, ``back`` otherwise. A push is *followed by a fall* when the robot falls within
-:data:`FALL_WINDOW_S` of its start (before the next push of a stress condition, one each 3 s).
+:data:`FALL_WINDOW_S` of its start and before the next push starts: a stress condition pushes once per
+3 s window at a random moment of it, so two pushes may come closer than the window, and a fall is the
+latest one's.
 
 Whether falls depend on the side is Fisher's exact test on the 2 × 2 table (left, right) × (fell, did
 not): its two-sided p-value, small when the two sides' fall rates differ by more than chance gives with
@@ -55,8 +57,11 @@ def push_sides(trace: Trace) -> tuple[np.ndarray, np.ndarray]:
     direction = np.where(np.abs(beta) < quarter, 0, np.where(beta >= 3 * quarter, 2, np.where(
         beta > quarter, 1, np.where(beta <= -3 * quarter, 2, 3))))
     t_start = starts * trace.dt
-    falls = np.asarray(trace.fall_times, dtype=np.float64)
-    fell = np.array([bool(np.any((falls >= t) & (falls <= t + FALL_WINDOW_S))) for t in t_start])
+    fell = np.zeros(len(starts), dtype=bool)
+    for t_fall in trace.fall_times:  # each fall is the latest push's before it, if that came within the window
+        last = int(np.searchsorted(t_start, t_fall, side="right")) - 1
+        if last >= 0 and t_fall - t_start[last] <= FALL_WINDOW_S:
+            fell[last] = True
     return direction.astype(np.int64), fell
 
 

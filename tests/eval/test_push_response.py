@@ -49,6 +49,10 @@ def test_a_fall_within_the_window_is_the_pushs():
     trace = _trace(_pushes([[0, 100, 0]] * 3), fall_times=[starts[0] * DT + 1.0, starts[1] * DT + 2.5])
     _, fell = push_sides(trace)
     np.testing.assert_array_equal(fell, [True, False, False])
+    close = np.zeros((200, 3))
+    close[[10, 60]] = [0.0, 100.0, 0.0]  # two pushes 1 s apart, a fall 0.5 s after the second: the second's
+    _, fell = push_sides(_trace(close, fall_times=[60 * DT + 0.5]))
+    np.testing.assert_array_equal(fell, [False, True])
 
 
 def test_left_against_right_by_fishers_exact_test():
@@ -76,3 +80,4 @@ def test_a_stress_rollout_counts_every_push_it_received():
     assert metrics["pushes"] >= 2  # one per 3 s window after the first, per robot
     assert sum(response[d]["pushes"] for d in DIRECTIONS) == metrics["pushes"]
     assert all(len(push_starts(a.trace.push_force)) == a.trace.pushes for a in analyses)
+    assert sum(response[d]["followed_by_fall"] for d in DIRECTIONS) <= metrics["falls"]
