@@ -27,3 +27,24 @@ def test_a_shipped_task_file_builds_a_task_that_steps(path):
         assert task.actor_obs_dim <= task.obs_dim
     finally:
         task.close()
+
+
+def test_the_kid_trains_on_the_next_policys_task_at_its_size():
+    from biped.core.robots import get_robot
+    from biped.model.terrain import TerrainConfig
+    from biped.task.config import push_force_scale
+
+    folder = FILES[0].parent
+    kid, big = (json.loads((folder / name).read_text()) for name in ("kid-v2-task.json", "omni-v3-task.json"))
+    robot = get_robot(kid["robot"])
+    s = robot.dims.length_scale
+    force = kid["domain_randomization"]["push_force"]
+    assert force[1] == pytest.approx(big["domain_randomization"]["push_force"][1] * push_force_scale(robot), rel=1e-3)
+    terrain = config_from_dict({**kid, "reference_dataset": None}).terrain
+    assert terrain.step_height == pytest.approx(big["terrain"]["step_height"] * s)
+    built_in = TerrainConfig()
+    assert (terrain.tile, terrain.rough_height, terrain.rough_tile) == pytest.approx(
+        (built_in.tile * s, built_in.rough_height * s, built_in.rough_tile * s))
+    assert tuple(terrain.slope_deg) == tuple(big["terrain"]["slope_deg"])  # angles are not lengths
+    for key in ("observation_history", "critic_observation", "command_resample_steps"):
+        assert kid[key] == big[key]
