@@ -20,10 +20,9 @@ from typing import Any
 
 import numpy as np
 
+from biped.core.periods import SETTLE_S
 from biped.eval.analysis import TraceAnalysis, trace_velocities
 
-#: The last part of a command window that counts as settled [s].
-SETTLE_S = 1.0
 #: Windows shorter than this are left out of the settled errors and gains [s].
 MIN_WINDOW_S = 2.0
 #: Commands at least this large (per axis) give a speed gain ([m/s], [rad/s]).

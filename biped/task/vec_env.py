@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from biped.core.periods import CONTROL_DT, SETTLE_S
 from biped.task.start_bank import StartBank
 from biped.task.starts import InitialStates
 from biped.task.symmetry import mirror_maps
@@ -33,6 +34,24 @@ def episode_completed(timed_out: np.ndarray, mean_abs_err: np.ndarray,
     level 0 for 10 M samples while tracking better than PPO on the full range (docs/learning-components.md).
     """
     return np.asarray(timed_out, dtype=bool) & np.all(np.asarray(mean_abs_err) <= np.asarray(tolerance), axis=-1)
+
+
+def settled_steps(steps_taken: np.ndarray, resample_steps: int, settle_steps: int) -> np.ndarray:
+    r"""``(B,)`` bool: whether the step each episode just took (its ``steps_taken``-th) counts toward completion.
+
+    With commands switching every :math:`P` = ``resample_steps`` steps, a step counts when it lies in the
+    last :math:`L` = ``settle_steps`` of its command window, after the response to the switch, as the
+    evaluation's settled errors count (``biped.eval.tracking``); with one command per episode
+    (:math:`P = 0`), every step counts, Eq. 14 as the paper has it:
+
+    .. math:: \text{counts}(k) = [P = 0] \lor [\,(k - 1) \bmod P \ge P - L\,]
+
+    A window of the response alone would fail every robot that turns: the paper's episodes never switched.
+    """
+    steps_taken = np.asarray(steps_taken, dtype=np.int64)
+    if resample_steps == 0:
+        return np.ones(steps_taken.shape, dtype=bool)
+    return (steps_taken - 1) % resample_steps >= resample_steps - min(settle_steps, resample_steps)
 
 
 class TaskEnv:
@@ -69,6 +88,10 @@ class TaskEnv:
         self.num_initial_states = len(self.bank)
         self.initial_state_grid = self.bank.grid
         self._err_sum = np.zeros((n, 3))
+        #: the completion test's sums: tracking errors of the steps that count (:func:`settled_steps`), and those steps
+        self._settled_sum = np.zeros((n, 3))
+        self._settled_count = np.zeros(n)
+        self._settle_steps = round(SETTLE_S / CONTROL_DT)
         self._before: dict[tuple[int, int], tuple[np.ndarray, ...]] = {}  # requests of the rows now stepping
         #: groups' physics on the simulator's background thread (False: the same steps, one after another)
         self.background_physics = True
@@ -118,7 +141,7 @@ class TaskEnv:
 
     def reset(self) -> np.ndarray:
         """Reset every robot (through the installed request function)."""
-        self._err_sum[:] = 0.0
+        self._err_sum[:], self._settled_sum[:], self._settled_count[:] = 0.0, 0.0, 0.0
         return self.task.reset()
 
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
@@ -139,18 +162,25 @@ class TaskEnv:
         """Finish the step of ``envs``; ``info["episodes"]`` has the episodes that ended (global ``env_ids``)."""
         levels_before, starts_before, perturbation_before = self._before.pop(envs.indices(self.num_envs)[:2])
         obs, reward, terminated, truncated, info = self.task.step_wait(envs)
-        err_sum = self._err_sum[envs]  # a view
-        err_sum += info["tracking_abs_err"]
+        err_sum, settled_sum, settled_count = self._err_sum[envs], self._settled_sum[envs], self._settled_count[envs]
+        err_sum += info["tracking_abs_err"]  # views: these write the accumulators
         done = terminated | truncated
+        taken = np.where(done, info["episode_length"], self.task.episode_step[envs])  # before a reset zeroed it
+        counts = settled_steps(taken, self.task.cfg.command_resample_steps, self._settle_steps)
+        settled_sum += info["tracking_abs_err"] * counts[:, None]
+        settled_count += counts
         if done.any():
             ids = np.flatnonzero(done)
             length = info["episode_length"][ids].astype(np.float64)
             mean_err = err_sum[ids] / length[:, None]
+            settled_err = settled_sum[ids] / np.maximum(settled_count[ids], 1.0)[:, None]
+            completed = episode_completed(truncated[ids] & (settled_count[ids] > 0), settled_err,
+                                          self.task.cfg.completion_tolerance)
             info["episodes"] = {
                 "env_ids": envs.indices(self.num_envs)[0] + ids,
                 "return": info["episode_return"][ids],
                 "length": length,
-                "completed": episode_completed(truncated[ids], mean_err, self.task.cfg.completion_tolerance),
+                "completed": completed,
                 "vx_abs_err": mean_err[:, 0],
                 "vy_abs_err": mean_err[:, 1],
                 "wz_abs_err": mean_err[:, 2],
@@ -158,13 +188,14 @@ class TaskEnv:
                 "start_index": starts_before[ids],
                 "perturbation": perturbation_before[ids],
             }
-            err_sum[ids] = 0.0
+            err_sum[ids], settled_sum[ids], settled_count[ids] = 0.0, 0.0, 0.0
         return obs, reward, terminated, truncated, info
 
     def state_dict(self) -> dict[str, Any]:
         """Task state plus the episode accumulators."""
         return {"task": self.task.state_dict(), "level": self._level.copy(), "start": self._start.copy(),
-                "perturbation": self._perturbation.copy(), "err_sum": self._err_sum.copy()}
+                "perturbation": self._perturbation.copy(), "err_sum": self._err_sum.copy(),
+                "settled_sum": self._settled_sum.copy(), "settled_count": self._settled_count.copy()}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         """Restore :meth:`state_dict` (an older checkpoint's ``track_sum`` is not used any more)."""
@@ -173,3 +204,6 @@ class TaskEnv:
         self._start[:] = state["start"]
         self._perturbation[:] = state["perturbation"]
         self._err_sum[:] = state["err_sum"]
+        if "settled_sum" in state:  # an older checkpoint's episodes in progress are judged on what follows
+            self._settled_sum[:] = state["settled_sum"]
+            self._settled_count[:] = state["settled_count"]

@@ -53,3 +53,33 @@ def test_the_tolerance_is_checked_and_scales_with_a_robots_speed():
     ratio = kid[0] / COMPLETION_TOLERANCE[0]
     assert 0 < ratio < 1 and kid[1] == pytest.approx(COMPLETION_TOLERANCE[1] * ratio)
     assert kid[2] == COMPLETION_TOLERANCE[2]  # a turning rate [rad/s] keeps its tolerance
+
+
+def test_with_switching_commands_only_each_windows_settled_end_counts():
+    from biped.task.vec_env import settled_steps
+
+    k = np.array([1, 100, 101, 150, 151, 250, 251, 300])
+    assert settled_steps(k, 150, 50).tolist() == [False, False, True, True, False, False, True, True]
+    assert settled_steps(k, 0, 50).all()  # one command per episode: every step, Eq. 14 as the paper has it
+    assert settled_steps(k, 20, 50).all()  # windows shorter than the settling time count whole
+
+
+def test_the_env_judges_completion_on_the_settled_steps_it_sums():
+    cfg = default_config(BUILTIN_ROBOT, num_envs=2, nthread=1, episode_steps=120, command_resample_steps=60,
+                         reference_dataset=None, min_trunk_height=0.01, max_tilt=3.0,
+                         completion_tolerance=(10.0, 10.0, 10.0))
+    env = TaskEnv(OmniWalkTask(cfg))
+    try:
+        env.reset()
+        expected = np.zeros((2, 3))
+        for k in range(1, 120):
+            *_, info = env.step(np.zeros((2, env.action_dim)))
+            assert "episodes" not in info  # nothing falls: falls are off
+            if (k - 1) % 60 >= 10:  # the last 50 steps (1 s) of each 60-step window
+                expected += info["tracking_abs_err"]
+        assert env._settled_count.tolist() == [99.0, 99.0]  # 50 of the first window, 49 of the second so far
+        np.testing.assert_allclose(env._settled_sum, expected)
+        *_, info = env.step(np.zeros((2, env.action_dim)))
+        assert info["episodes"]["completed"].all() and not env._settled_count.any()
+    finally:
+        env.task.close()
