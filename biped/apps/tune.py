@@ -113,11 +113,14 @@ def write_status(plan: TunePlan, out: Path, studies: dict[str, Any]) -> dict[str
     status: dict[str, Any] = {"name": plan.name, "file": str(plan.path), "objective": plan.objective,
                               "maximize": plan.maximize, "trials_per_method": plan.trials,
                               "seeds": list(plan.seeds), "methods": {}}
+    methods = {m.name: m for m in plan.methods}
     for name, study in studies.items():
         done = study.get_trials(states=(TrialState.COMPLETE,))
         best = (max if plan.maximize else min)(done, key=lambda t: t.value) if done else None
         status["methods"][name] = {
             "complete": len(done),
+            # what every trial held fixed besides the plan's task: a comparison trains with it too (``tuned``)
+            "fixed": {group: methods[name].fixed[group] for group in ("learner", "parts")},
             "trials": [{"number": t.number, "state": t.state.name, "params": t.params,
                         "value": t.value if t.value is not None and math.isfinite(t.value) else None}
                        for t in study.trials],

@@ -39,6 +39,9 @@ def _fail(path: Path, why: str) -> None:
 def tuned_overrides(path: str | Path, method: str) -> dict[str, dict[str, Any]]:
     """``{"learner": {...}, "task": {...}, "parts": {...}}``: the best parameters of ``method`` in a ``tune.json``.
 
+    The method's fixed learner and part settings (``fixed``, what every trial held besides the plan's task)
+    come first, its best trial's parameters on top.
+
     Raises:
         ValueError: Not a tune file, no such method, a tuning not finished for it, or a parameter that is
             not ``learner.KEY``, ``task.KEY`` or ``parts.PART.KEY`` with a finite value (one line naming the file).
@@ -58,7 +61,11 @@ def tuned_overrides(path: str | Path, method: str) -> dict[str, dict[str, Any]]:
     if complete != total or not isinstance(best, dict) or not isinstance(best.get("params"), dict):
         _fail(path, f"the tuning of '{method}' is not finished ({complete} of {total} trials complete): finish "
                     "it (biped tune FILE --out DIR) before a sweep reads its best settings")
-    overrides: dict[str, dict[str, Any]] = {group: {} for group in GROUPS}
+    fixed = entry.get("fixed", {})  # a tuning written before it recorded them held nothing fixed but its task
+    if not isinstance(fixed, dict) or not set(fixed) <= {"learner", "parts"} or not all(
+            isinstance(v, dict) for v in fixed.values()):
+        _fail(path, f"'{method}' fixed settings must be learner and parts tables, got {fixed!r}")
+    overrides: dict[str, dict[str, Any]] = {group: dict(fixed.get(group, {})) for group in GROUPS}
     for name, value in best["params"].items():
         keys = tuple(str(name).split("."))
         if keys[0] not in GROUPS or len(keys) != (3 if keys[0] == "parts" else 2) or not all(keys):

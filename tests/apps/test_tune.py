@@ -123,6 +123,13 @@ def test_a_tiny_tuning_trains_evaluates_and_lists(tmp_path, capsys):
         assert json.loads((run / "eval-straight" / "metrics.json").read_text())["episodes"] == 2
     assert main(["tune", str(path), "--out", str(out), "--list"]) == 0
     assert "ppo: 2 of 2 trials" in capsys.readouterr().out
+    from biped.apps.tuned import tuned_overrides
+
+    assert status["methods"]["ppo"]["fixed"] == {"learner": {"num_steps": 8, "epochs": 1, "num_minibatches": 1},
+                                                 "parts": {}}
+    learner = tuned_overrides(out / "tune.json", "ppo")["learner"]  # what a comparison trains with: both
+    assert learner["num_steps"] == 8 and learner["learning_rate"] == status["methods"]["ppo"]["best"]["params"][
+        "learner.learning_rate"]
 
 
 def test_falls_then_tracking_lets_falls_decide_and_tracking_break_their_ties(tmp_path):

@@ -30,6 +30,20 @@ def test_the_best_parameters_become_nested_overrides(tmp_path):
                    "parts": {"curriculum": {"threshold": 0.7}}}
 
 
+def test_what_the_tuning_held_fixed_comes_with_the_best_parameters(tmp_path):
+    path = _tune_file(tmp_path)
+    data = json.loads(path.read_text())
+    data["methods"]["clppo"]["fixed"] = {"learner": {"mean_action_envs": 8}, "parts": {"curriculum": {"sigma": 1.0}}}
+    path.write_text(json.dumps(data))
+    got = tuned_overrides(path, "clppo")
+    assert got["learner"] == {"mean_action_envs": 8, "learning_rate": 2.5e-4, "epochs": 7}
+    assert got["parts"] == {"curriculum": {"sigma": 1.0, "threshold": 0.7}}
+    data["methods"]["clppo"]["fixed"] = {"task": {"nthread": 1}}
+    path.write_text(json.dumps(data))
+    with pytest.raises(ValueError, match="fixed settings must be learner and parts tables"):
+        tuned_overrides(path, "clppo")
+
+
 def test_setting_a_dotted_key_leaves_a_shared_table_as_it_was():
     shared = {"curriculum": {"sigma": 1.5}}
     overrides = {"parts": shared}
