@@ -41,9 +41,20 @@ def _study(plan: TunePlan, method: TuneMethod, out: Path) -> Any:  # noqa: ANN40
     folder = out / method.name
     folder.mkdir(parents=True, exist_ok=True)
     storage = JournalStorage(JournalFileBackend(str(folder / "study.log")))
-    sampler = optuna.samplers.TPESampler(seed=plan.sampler_seed, n_startup_trials=max(1, plan.trials // 3))
-    return optuna.create_study(study_name=method.name, storage=storage, sampler=sampler, load_if_exists=True,
-                               direction="maximize" if plan.maximize else "minimize")
+    return optuna.create_study(study_name=method.name, storage=storage, sampler=_sampler(plan, 0),
+                               load_if_exists=True, direction="maximize" if plan.maximize else "minimize")
+
+
+def _sampler(plan: TunePlan, asked: int) -> Any:  # noqa: ANN401 - an optuna sampler
+    """The sampler for a study's next ask, after ``asked`` trials: seeded by the plan's seed and that count.
+
+    Seeding by the history, not once per process, makes a tune that was stopped and started again ask what
+    an uninterrupted one asks; a sampler seeded once replayed its first suggestion after every restart (the
+    same parameters trained twice).
+    """
+    import optuna
+
+    return optuna.samplers.TPESampler(seed=plan.sampler_seed + asked, n_startup_trials=max(1, plan.trials // 3))
 
 
 def score_run(plan: TunePlan, run_dir: Path) -> float:
@@ -82,6 +93,7 @@ def run_tune(plan: TunePlan, out: Path, execute: Executor = execute_trial) -> di
         if stale:  # asked by a call that stopped: finish it with its own parameters
             number, params = stale[0].number, stale[0].params
         else:
+            study.sampler = _sampler(plan, len(study.trials))
             asked = study.ask({p.name: p.distribution() for p in method.space})
             number, params = asked.number, asked.params
         values = [_run(plan, out, plan.run_trial(method, number, seed, params), execute) for seed in plan.seeds]

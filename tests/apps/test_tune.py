@@ -137,3 +137,16 @@ def test_falls_then_tracking_lets_falls_decide_and_tracking_break_their_ties(tmp
     assert objective_value("falls_per_episode", sloppy) == 0.0
     plan = read_tune(_write(tmp_path, TINY.replace('"falls_per_episode"', '"falls_then_tracking"')))
     assert not plan.maximize
+
+
+def test_a_restarted_tune_asks_new_parameters_as_an_uninterrupted_one_does(tmp_path):
+    plan = read_tune(_write(tmp_path, TINY.replace("trials = 2", "trials = 3")))
+    execute, _ = _fake({})
+    straight = run_tune(plan, tmp_path / "straight", execute)["methods"]["ppo"]["trials"]
+    # the same tune, its process stopped after each trial (a new session each time)
+    for stop_after in range(1, 4):
+        one = read_tune(_write(tmp_path, TINY.replace("trials = 2", f"trials = {stop_after}")))
+        restarted = run_tune(one, tmp_path / "restarted", execute)["methods"]["ppo"]["trials"]
+    params = [t["params"] for t in restarted]
+    assert len({json.dumps(p, sort_keys=True) for p in params}) == 3  # the old sampler asked trial 0's again
+    assert params == [t["params"] for t in straight]
