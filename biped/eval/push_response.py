@@ -5,9 +5,9 @@ Its direction is told in the robot's heading frame at the sample before it (the 
 
 .. math:: \beta = \operatorname{atan2}(F_y, F_x) - \psi
 
-``front`` for :math:`|\beta| < 45°`, ``left`` for :math:`45° \le \beta \le 135°`, ``right`` for the mirror
-image, ``back`` otherwise. A push is *followed by a fall* when the robot falls within
-:data:`FALL_WINDOW_S` of its start and before the next push starts: a stress condition pushes once per
+``front`` for :math:`-45° \le \beta < 45°`, ``left`` for :math:`45° \le \beta < 135°`, ``back`` for
+:math:`135° \le \beta < 225°`, ``right`` for the last quarter. A push is *followed by a fall* when the robot
+falls within :data:`FALL_WINDOW_S` of its start and before the next push starts: a stress condition pushes once per
 3 s window at a random moment of it, so two pushes may come closer than the window, and a fall is the
 latest one's.
 
@@ -53,9 +53,8 @@ def push_sides(trace: Trace) -> tuple[np.ndarray, np.ndarray]:
     R = Rotation.from_quat(trace.qpos[before, 3:7], scalar_first=True).as_matrix()
     force = trace.push_force[starts]
     beta = wrap_angle(np.arctan2(force[:, 1], force[:, 0]) - yaw_from_matrix(R))
-    quarter = np.pi / 4
-    direction = np.where(np.abs(beta) < quarter, 0, np.where(beta >= 3 * quarter, 2, np.where(
-        beta > quarter, 1, np.where(beta <= -3 * quarter, 2, 3))))
+    # quarter turns from the front, counter-clockwise: [-45°, 45°) front, [45°, 135°) left, ... (DIRECTIONS' order)
+    direction = np.floor((beta + np.pi / 4) / (np.pi / 2)) % len(DIRECTIONS)
     t_start = starts * trace.dt
     fell = np.zeros(len(starts), dtype=bool)
     for t_fall in trace.fall_times:  # each fall is the latest push's before it, if that came within the window

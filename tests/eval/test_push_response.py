@@ -42,6 +42,8 @@ def test_directions_are_told_in_the_heading_frame():
     direction, fell = push_sides(trace)
     assert [DIRECTIONS[d] for d in direction] == ["right", "left", "front", "back", "front"]
     assert not fell.any()
+    on_edges = _trace(_pushes([[1, 1, 0], [-1, 1, 0], [-1, -1, 0], [1, -1, 0]]))  # 45°, 135°, -135°, -45°
+    assert [DIRECTIONS[d] for d in push_sides(on_edges)[0]] == ["left", "back", "right", "front"]
 
 
 def test_a_fall_within_the_window_is_the_pushs():
