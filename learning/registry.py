@@ -91,6 +91,23 @@ def ablate(spec: AlgorithmSpec, ablations: Mapping[str, Any] | None) -> tuple[Al
     return AlgorithmSpec(name, spec.learner, parts, spec.description), overrides
 
 
+#: 1 in this many envs acts with the mean action where a curriculum judges the policy (8 of 64, as tuned)
+CURRICULUM_GATE_SHARE = 8
+
+
+def derived_defaults(spec: AlgorithmSpec, num_envs: int) -> dict[str, Any]:
+    """The learner settings that follow from the algorithm and the run's size (an override replaces them).
+
+    A curriculum is judged on mean-action episodes: the last ``num_envs // CURRICULUM_GATE_SHARE`` envs
+    act with the mean action and only their episodes gate a level (below that many envs none do, and the
+    gate reads the sampled-action episodes). Exploration noise otherwise decides the gate: with it CLPPO
+    never left level 0 in five tuning trials (docs/comparison.md).
+    """
+    if not isinstance(num_envs, int) or isinstance(num_envs, bool) or num_envs < 1:
+        raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
+    return {"mean_action_envs": num_envs // CURRICULUM_GATE_SHARE} if "curriculum" in spec.parts else {}
+
+
 def learner_config_class(spec: AlgorithmSpec) -> type:
     """The config dataclass of ``spec``'s learner (``PPOConfig``, ``SACConfig``)."""
     return _learner_configs()[spec.learner]

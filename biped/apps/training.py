@@ -34,6 +34,7 @@ from learning.registry import (
     AlgorithmSpec,
     ablate,
     build,
+    derived_defaults,
     get_algorithm,
     learner_config,
     learner_config_class,
@@ -54,7 +55,8 @@ def _configs(settings: TrainSettings) -> tuple[AlgorithmSpec, dict[str, Any], Ta
     # Training draws starts from the reference dataset (generated on first use, ~30 s) unless told otherwise.
     task_cfg = config_from_dict({"reference_dataset": "default", **settings.task, "num_envs": settings.num_envs,
                                  "seed": settings.seed})
-    return spec, {**ablation_overrides, **settings.learner}, task_cfg
+    learner = {**derived_defaults(spec, settings.num_envs), **ablation_overrides, **settings.learner}
+    return spec, learner, task_cfg
 
 
 #: the initial-state agent's settings before runs recorded their parts (#19 added per-cell credit and a floor)

@@ -9,7 +9,7 @@ import torch
 
 from biped.apps.cli import main
 from biped.apps.train_settings import TrainSettings
-from biped.apps.training import build_runner
+from biped.apps.training import build_runner, keep_saved_config
 from biped.core.robots import BUILTIN_ROBOT
 from biped.task.config import default_config
 from biped.task.vec_env import TaskEnv
@@ -133,6 +133,22 @@ def test_resume_keeps_the_runs_own_config_where_defaults_changed(tmp_path, capsy
     assert resumed["settings"]["learner"] == {"num_steps": 8, "epochs": 3}
     assert resumed["learner"]["critic_dtype"] == "auto"
     assert len((out / "metrics.csv").read_text().splitlines()) == 1 + 4
+
+
+def test_a_curriculum_run_gates_on_mean_action_envs_by_default_and_an_older_run_keeps_its_zero(tmp_path):
+    task = {"nthread": 1, "reference_dataset": None}
+    clppo = TrainSettings(algo="clppo", total_samples=64, num_envs=16, task=task)
+    runner, env = build_runner(clppo, tmp_path / "a", progress=False)
+    assert runner.learner.mean_action_envs == 2  # 16 // 8, derived from the run's size
+    env.task.close()
+    chosen = dataclasses.replace(clppo, learner={"mean_action_envs": 5})
+    runner, env = build_runner(chosen, tmp_path / "b", progress=False)
+    assert runner.learner.mean_action_envs == 5  # an override replaces the derived value
+    env.task.close()
+    pinned, names = keep_saved_config(clppo, {"learner": {"mean_action_envs": 0}})
+    assert pinned.learner == {"mean_action_envs": 0} and names == ["learner.mean_action_envs"]
+    ppo = dataclasses.replace(clppo, algo="ppo")
+    assert keep_saved_config(ppo, {"learner": {"mean_action_envs": 0}})[1] == []
 
 
 def test_init_from_takes_weights_and_optimiser_but_starts_fresh(tmp_path):
