@@ -2,6 +2,7 @@
 
     biped tune configs/tune/compare.toml --out ~/runs/tune        # run (again: it resumes)
     biped tune configs/tune/compare.toml --out ~/runs/tune --list # what is done; run nothing
+    biped tune configs/tune/compare.toml --out ~/runs/tune --collect docs/data/tune  # the journal, to commit
 
 The method with the fewest complete trials goes next, so a tuning stopped at any point has given every
 method the same number of trials (±1). A trial trains one run per tuning seed (``biped train``, then ``biped analyze``,
@@ -15,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import shutil
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -22,7 +24,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from biped.apps.sweep import execute_trial, trial_commands, trial_state
-from biped.core.io import read_json, save_json
+from biped.core.io import read_json, save_json, write_atomic
 
 if TYPE_CHECKING:
     from biped.apps.sweep_plan import Trial
@@ -130,11 +132,47 @@ def write_status(plan: TunePlan, out: Path, studies: dict[str, Any]) -> dict[str
     return status
 
 
+def collect(plan: TunePlan, out: Path, dest: Path) -> list[str]:
+    """Copy what a tuning needs to go on elsewhere, and its evidence, from ``out`` into ``dest``.
+
+    Each method's journal (up to its last complete line: a trial being told may be mid-write), ``tune.json``
+    of those journals, and every evaluated run's small files (:data:`biped.apps.sweep.TRIAL_FILES`, the
+    evaluation's, ``machine.json``; no checkpoints). ``cp -r DEST/. OUT/`` on a new machine and the same
+    ``biped tune`` goes on from there: a trial that was running starts again. Returns the runs copied.
+    """
+    from biped.apps.sweep import EVAL_FILES, TRIAL_FILES
+    from biped.eval.machine import MACHINE_FILE
+
+    copied = []
+    for method in plan.methods:
+        journal = out / method.name / "study.log"
+        if not journal.is_file():
+            continue
+        text = journal.read_text()
+        (dest / method.name).mkdir(parents=True, exist_ok=True)
+        write_atomic(dest / method.name / "study.log", text[:text.rfind("\n") + 1])
+        for run_dir in sorted((out / method.name).glob("t*-s*")):
+            if not (run_dir / plan.evaluate.folder / "metrics.json").is_file():
+                continue  # not evaluated yet: it trains again from its start where the folder is lost
+            target = dest / method.name / run_dir.name
+            for folder, files in (("", (*TRIAL_FILES, MACHINE_FILE)), (plan.evaluate.folder, EVAL_FILES)):
+                (target / folder).mkdir(parents=True, exist_ok=True)
+                for file in files:
+                    if (run_dir / folder / file).is_file():
+                        shutil.copyfile(run_dir / folder / file, target / folder / file)
+            copied.append(f"{method.name}-{run_dir.name}")
+    write_status(plan, dest, {m.name: _study(plan, m, dest) for m in plan.methods})
+    return copied
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``biped tune``."""
     parser.add_argument("file", help="tune file (TOML: methods × search spaces; configs/tune/)")
     parser.add_argument("--out", default=None, help="tuning folder (default runs/tune/NAME)")
     parser.add_argument("--list", action="store_true", help="print each method's trials so far; run nothing")
+    parser.add_argument("--collect", default=None, metavar="DEST",
+                        help="copy the journals, tune.json and the evaluated runs' small files into DEST (to commit; "
+                             "`cp -r DEST/. OUT/` goes on from there on another machine); run nothing")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -143,6 +181,14 @@ def run(args: argparse.Namespace) -> int:
 
     plan = read_tune(args.file)
     out = Path(args.out or f"runs/tune/{plan.name}")
+    if args.collect:
+        if not out.is_dir():
+            raise FileNotFoundError(f"{out}: no tuning folder there")
+        if Path(args.collect).resolve() == out.resolve():
+            raise ValueError(f"--collect {args.collect}: that is the tuning folder itself; name another folder")
+        copied = collect(plan, out, Path(args.collect))
+        print(f"{args.collect}: {len(copied)} evaluated runs ({', '.join(copied) or 'none yet'})")
+        return 0
     out.mkdir(parents=True, exist_ok=True)
     if args.list:
         status = write_status(plan, out, {m.name: _study(plan, m, out) for m in plan.methods})

@@ -157,3 +157,28 @@ def test_a_restarted_tune_asks_new_parameters_as_an_uninterrupted_one_does(tmp_p
     params = [t["params"] for t in restarted]
     assert len({json.dumps(p, sort_keys=True) for p in params}) == 3  # the old sampler asked trial 0's again
     assert params == [t["params"] for t in straight]
+
+
+def test_a_collected_tuning_goes_on_elsewhere_as_it_would_have_here(tmp_path, capsys):
+    import shutil
+
+    execute, _ = _fake({})
+    three = read_tune(_write(tmp_path, TINY.replace("trials = 2", "trials = 3")))
+    straight = run_tune(three, tmp_path / "straight", execute)["methods"]["ppo"]["trials"]
+    path = _write(tmp_path, TINY)  # this machine stops after two trials
+    run_tune(read_tune(path), tmp_path / "here", execute)
+    with open(tmp_path / "here" / "ppo" / "study.log", "a") as journal:
+        journal.write('{"op_code": 5, "worker_id": "cut off mid-wri')  # a line being written as it is read
+    kept = tmp_path / "kept"
+    assert main(["tune", str(path), "--out", str(tmp_path / "here"), "--collect", str(kept)]) == 0
+    assert "kept: 2 evaluated runs (ppo-t0-s5, ppo-t1-s5)" in capsys.readouterr().out.replace(str(tmp_path) + "/", "")
+    assert sorted(p.name for p in (kept / "ppo").iterdir()) == ["study.log", "t0-s5", "t1-s5"]
+    assert (kept / "ppo" / "study.log").read_text().endswith("}\n")
+    assert sorted(p.name for p in (kept / "ppo" / "t1-s5").iterdir()) == ["eval-straight", "metrics.csv"]
+    assert json.loads((kept / "tune.json").read_text())["methods"]["ppo"]["complete"] == 2
+    shutil.copytree(kept, tmp_path / "there")  # another machine: `cp -r DEST/. OUT/`, the same command
+    elsewhere = run_tune(three, tmp_path / "there", execute)["methods"]["ppo"]["trials"]
+    assert [t["params"] for t in elsewhere] == [t["params"] for t in straight]
+    assert main(["tune", str(path), "--out", str(tmp_path / "nowhere"), "--collect", str(kept)]) == 2
+    assert main(["tune", str(path), "--out", str(kept), "--collect", str(kept)]) == 2
+    assert capsys.readouterr().err.count("\n") == 2
