@@ -130,31 +130,33 @@ class SensorReadout:
         grid = np.stack(np.meshgrid(x, y, indexing="ij"), axis=-1).reshape(-1, 2)
         return self._on_soles(sensordata, np.column_stack([grid, np.zeros(len(grid))]))
 
+    def T_world_soles(self, sensordata: np.ndarray) -> np.ndarray:
+        """``(N, 2, 4, 4)`` each sole frame's pose in the world (left, right) from ``(N, nsensordata)`` rows."""
+        n = len(sensordata)
+        quat = sensordata[:, self.sole_quat_cols].reshape(n * len(SIDES), 4)  # MuJoCo's wxyz
+        T = np.zeros((n, len(SIDES), 4, 4))
+        T[..., :3, :3] = Rotation.from_quat(quat, scalar_first=True).as_matrix().reshape(n, len(SIDES), 3, 3)
+        T[..., :3, 3] = self.sole_positions(sensordata)
+        T[..., 3, 3] = 1.0
+        return T
+
     def _on_soles(self, sensordata: np.ndarray, p_sole: np.ndarray) -> np.ndarray:
         """``(N, 2, K, 3)`` world positions of ``(K, 3)`` points in each sole's frame (left, right) [m]."""
-        n = len(sensordata)
-        quat = sensordata[:, self.sole_quat_cols].reshape(n * len(SIDES), 4)
-        R = Rotation.from_quat(quat, scalar_first=True).as_matrix().reshape(n, len(SIDES), 3, 3)
-        return np.einsum("nsij,kj->nski", R, p_sole) + self.sole_positions(sensordata)[:, :, None, :]
+        T = self.T_world_soles(sensordata)
+        return np.einsum("nsij,kj->nski", T[..., :3, :3], p_sole) + T[..., None, :3, 3]
 
     def zmp_margin(self, sensordata: np.ndarray, contact_force_threshold: float) -> np.ndarray:
         """``(N,)`` the ZMP's signed distance to the support polygon [m] from one ``(N, nsensordata)`` row each.
 
         > 0 inside; NaN where no sole carries more than ``contact_force_threshold`` [N] (flight).
         """
-        n = len(sensordata)
         load = sole_loads(sensordata[:, self.force_cols])  # (N, 2)
         contact = load > contact_force_threshold
         weight = np.where(contact, load, 0.0)
         total = weight.sum(axis=1)
         cop = sensordata[:, self.cop_cols][..., :2]  # (N, 2, 2)
         zmp = np.einsum("ns,nsk->nk", weight, cop) / np.where(total > 0.0, total, 1.0)[:, None]
-        T_world_feet = np.zeros((n, len(SIDES), 4, 4))
-        quat = sensordata[:, self.sole_quat_cols].reshape(n * len(SIDES), 4)
-        T_world_feet[..., :3, :3] = Rotation.from_quat(quat, scalar_first=True).as_matrix().reshape(n, len(SIDES), 3, 3)
-        T_world_feet[..., :3, 3] = self.sole_positions(sensordata)
-        T_world_feet[..., 3, 3] = 1.0
-        margin = support_margins(zmp, T_world_feet, contact, self.sole_size)
+        margin = support_margins(zmp, self.T_world_soles(sensordata), contact, self.sole_size)
         return np.where(contact.any(axis=1), margin, np.nan)
 
     def read(self, sensordata: np.ndarray, contact_force_threshold: float, zmp: bool = False) -> Sensed:

@@ -67,6 +67,19 @@ def test_sole_face_points_of_a_turned_sole_by_hand(scene):
     assert spacing.max() <= 0.01 + 1e-12  # no two neighbours further apart than asked
 
 
+def test_sole_poses_of_a_turned_sole_by_hand(scene):
+    model, spec = scene
+    readout = SensorReadout(model, spec)
+    row = np.zeros((1, model.nsensordata))
+    row[0, readout.sole_cols] = [1.0, 2.0, 0.5, -1.0, 0.0, 0.25]
+    # wxyz: the left sole turned by +90 deg about z, the right one by 180 deg about x
+    row[0, readout.sole_quat_cols] = [np.cos(np.pi / 4), 0.0, 0.0, np.sin(np.pi / 4), 0.0, 1.0, 0.0, 0.0]
+    T = readout.T_world_soles(row)
+    np.testing.assert_allclose(T[0, 0], [[0, -1, 0, 1.0], [1, 0, 0, 2.0], [0, 0, 1, 0.5], [0, 0, 0, 1]], atol=1e-12)
+    np.testing.assert_allclose(T[0, 1], [[1, 0, 0, -1.0], [0, -1, 0, 0.0], [0, 0, -1, 0.25], [0, 0, 0, 1]],
+                               atol=1e-12)
+
+
 def test_zmp_margin_of_the_loaded_soles_by_hand(scene):
     model, spec = scene
     readout = SensorReadout(model, spec)

@@ -12,9 +12,7 @@ soles' polygon. 16 robots on flat ground, a command from the robot's range held 
 from pathlib import Path
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
-from biped.core.constants import SIDES
 from biped.core.io import save_json
 from biped.core.support import support_margins
 from biped.eval.contact_zmp import ContactZmp
@@ -32,11 +30,7 @@ def _analysis_margins(task: OmniWalkTask, cops: list[ContactZmp]) -> np.ndarray:
     n = task.num_envs
     sensors = task.sim.sensors_at(task.sim.qpos, task.sim.qvel)
     readout = task.readout
-    T = np.zeros((n, len(SIDES), 4, 4))
-    quat = sensors[:, readout.sole_quat_cols].reshape(-1, 4)
-    T[..., :3, :3] = Rotation.from_quat(quat, scalar_first=True).as_matrix().reshape(n, len(SIDES), 3, 3)
-    T[..., :3, 3] = readout.sole_positions(sensors)
-    T[..., 3, 3] = 1.0
+    T = readout.T_world_soles(sensors)
     controls = task.robot.held.controls(task.q_target)
     out = np.full(n, np.nan)
     for i, cop in enumerate(cops):
