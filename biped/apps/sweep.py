@@ -341,6 +341,15 @@ def collect(plan: SweepPlan, out: Path, dest: Path) -> list[str]:
     return done
 
 
+def collect_destination(dest: str, out: Path, what: str) -> Path:
+    """``--collect DEST`` checked against the ``what`` folder ``out`` it copies from (one-line errors)."""
+    if not out.is_dir():
+        raise FileNotFoundError(f"{out}: no {what} folder there")
+    if Path(dest).resolve() == out.resolve():
+        raise ValueError(f"--collect {dest}: that is the {what} folder itself; name another folder")
+    return Path(dest)
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``biped sweep``."""
     parser.add_argument("file", help="sweep file (TOML: algorithms × overrides × seeds; configs/sweeps/)")
@@ -369,11 +378,7 @@ def run(args: argparse.Namespace) -> int:
             print(f"{t.name}: {trial_state(t, out / t.name, plan.evaluate)}")
         return 0
     if args.collect:
-        if not out.is_dir():
-            raise FileNotFoundError(f"{out}: no sweep folder there")
-        if Path(args.collect).resolve() == out.resolve():
-            raise ValueError(f"--collect {args.collect}: that is the sweep folder itself; name another folder")
-        copied = collect(plan, out, Path(args.collect))
+        copied = collect(plan, out, collect_destination(args.collect, out, "sweep"))
         print(f"{args.collect}: {len(copied)} of {len(plan.trials)} trials ({', '.join(copied) or 'none finished'})")
         return 0
     status = run_sweep(plan, out, args.address, args.cpus, only=args.only)

@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from biped.apps.sweep import execute_trial, trial_commands, trial_state
+from biped.apps.sweep import collect_destination, execute_trial, trial_commands, trial_state
 from biped.core.io import read_json, save_json, write_atomic
 
 if TYPE_CHECKING:
@@ -182,11 +182,7 @@ def run(args: argparse.Namespace) -> int:
     plan = read_tune(args.file)
     out = Path(args.out or f"runs/tune/{plan.name}")
     if args.collect:
-        if not out.is_dir():
-            raise FileNotFoundError(f"{out}: no tuning folder there")
-        if Path(args.collect).resolve() == out.resolve():
-            raise ValueError(f"--collect {args.collect}: that is the tuning folder itself; name another folder")
-        copied = collect(plan, out, Path(args.collect))
+        copied = collect(plan, out, collect_destination(args.collect, out, "tuning"))
         print(f"{args.collect}: {len(copied)} evaluated runs ({', '.join(copied) or 'none yet'})")
         return 0
     out.mkdir(parents=True, exist_ok=True)
