@@ -14,6 +14,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from biped.apps.train_defaults import tuned_defaults
 from biped.apps.train_settings import TrainSettings
 from biped.core.io import read_json, save_json, sha256_file
 from biped.core.memory import check_memory
@@ -55,7 +56,8 @@ def _configs(settings: TrainSettings) -> tuple[AlgorithmSpec, dict[str, Any], Ta
     # Training draws starts from the reference dataset (generated on first use, ~30 s) unless told otherwise.
     task_cfg = config_from_dict({"reference_dataset": "default", **settings.task, "num_envs": settings.num_envs,
                                  "seed": settings.seed})
-    learner = {**derived_defaults(spec, settings.num_envs), **ablation_overrides, **settings.learner}
+    learner = {**derived_defaults(spec, settings.num_envs), **tuned_defaults(settings.algo), **ablation_overrides,
+               **settings.learner}
     return spec, learner, task_cfg
 
 
