@@ -347,6 +347,8 @@ def collect_destination(dest: str, out: Path, what: str) -> Path:
         raise FileNotFoundError(f"{out}: no {what} folder there")
     if Path(dest).resolve() == out.resolve():
         raise ValueError(f"--collect {dest}: that is the {what} folder itself; name another folder")
+    if Path(dest).exists() and not Path(dest).is_dir():
+        raise ValueError(f"--collect {dest}: a file is there, not a folder")
     return Path(dest)
 
 

@@ -8,6 +8,7 @@ from biped.apps.train_defaults import TUNED_DEFAULTS, TUNED_FROM, tuned_defaults
 from biped.apps.train_settings import TrainSettings
 from biped.apps.training import keep_saved_config
 from biped.apps.tuned import tuned_overrides
+from biped.core.io import read_json
 from learning.registry import ALGORITHMS, derived_defaults, get_algorithm
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -17,8 +18,6 @@ ROOT = Path(__file__).resolve().parents[2]
 def test_each_tuned_default_is_its_tunings_best_trial(algo):
     path, trial = TUNED_FROM[algo]
     best = tuned_overrides(ROOT / path, algo)  # refuses a tuning that is not finished
-    from biped.core.io import read_json
-
     assert read_json(ROOT / path)["methods"][algo]["best"]["number"] == trial
     assert best["task"] == {} and best["parts"] == {}
     # what the tuning held fixed is what the run's size derives (the curriculum gate), the rest is tuned

@@ -181,4 +181,6 @@ def test_a_collected_tuning_goes_on_elsewhere_as_it_would_have_here(tmp_path, ca
     assert [t["params"] for t in elsewhere] == [t["params"] for t in straight]
     assert main(["tune", str(path), "--out", str(tmp_path / "nowhere"), "--collect", str(kept)]) == 2
     assert main(["tune", str(path), "--out", str(kept), "--collect", str(kept)]) == 2
-    assert capsys.readouterr().err.count("\n") == 2
+    assert main(["tune", str(path), "--out", str(kept), "--collect", str(kept / "tune.json")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 3 and "a file is there, not a folder" in err
