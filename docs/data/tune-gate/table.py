@@ -15,7 +15,7 @@ HERE = Path(__file__).resolve().parent
 
 
 def rows() -> list[str]:
-    """One markdown row per evaluated trial, method by method, then the best trial of each."""
+    """The header and one markdown row per evaluated trial, method by method, its best trial's number in bold."""
     tune = read_json(HERE / "tune.json")
     out = ["| method | trial | falls / 32 | \\|vx\\|, \\|vy\\|, \\|ωz\\| err | curriculum at 5 M "
            "| samples to walk [M] | objective |", "|---|---|---|---|---|---|---|"]
