@@ -21,7 +21,16 @@ from biped.eval.machine import machine_records
 from biped.eval.statistics import curve_intervals, interval_estimates, probability_of_improvement
 from biped.eval.stress import STRESS_FOLDER, read_stress
 from biped.viz.plots import REPORT_DPI, save_figure
-from biped.viz.training import FINAL_ROWS, LINEAR_ERROR_KEYS, final_value, read_metrics_csv, run_summary
+from biped.viz.training import (
+    FINAL_ROWS,
+    LINEAR_ERROR_KEYS,
+    SPREAD_KEYS,
+    final_value,
+    read_metrics_csv,
+    run_summary,
+    spread_at_walk,
+    time_to_walk,
+)
 
 #: final metrics: key → (label, higher is better, scale for the table); the evaluation's labels are
 #: :func:`final_metrics`'s, which name its scenario and steps
@@ -230,6 +239,21 @@ def few_seeds_caveat(runs: dict[str, int]) -> list[str]:
             "Run more seeds before reading a ranking from them.", ""]
 
 
+def walk_table(walks: dict[str, dict[str, dict[str, float]]]) -> list[str]:
+    """Each trial's samples and time to walk and the policy's :data:`SPREAD_KEYS` then (``–``: never walked)."""
+    lines = ["## When each run first walked", "",
+             "The policy's spread at that row of its training log, as each learner logs it "
+             "(PPO: its Gaussian; the SAC-style learners: the pre-tanh σ, −log π of the squashed action).", "",
+             "| method | trial | samples [M] | time [min] | mean action σ | entropy [nats] |",
+             "|---|---|---|---|---|---|"]
+    for method, trials in walks.items():
+        for name, w in trials.items():
+            cells = [w["samples_to_walk"] * 1e-6, w["time_to_walk_s"] / 60, *(w[f"{k}@walk"] for k in SPREAD_KEYS)]
+            lines.append(f"| {method} | {name} | " + " | ".join("–" if not math.isfinite(c) else f"{c:.3g}"
+                                                                 for c in cells) + " |")
+    return [*lines, ""]
+
+
 def _cell(estimate: tuple[float, float, float], scale: float) -> str:
     point, low, high = (v * scale for v in estimate)
     digits = 0 if abs(point) >= 100 else 3
@@ -280,6 +304,7 @@ def compare_sweep(sweep_dirs: str | Path | Sequence[str | Path], out_dir: str | 
     runs: dict[str, list[dict[str, np.ndarray]]] = {}
     source: dict[str, Path] = {}
     machines: dict[str, list[list[dict[str, Any]]]] = {}  # per method, per trial: its machine.json records
+    walks: dict[str, dict[str, dict[str, float]]] = {}  # per method, per trial: when it first walked, how spread
     for sweep_dir, sweep in zip(dirs, statuses, strict=True):
         for name, trial in sweep["trials"].items():
             run_dir = sweep_dir / name
@@ -301,6 +326,7 @@ def compare_sweep(sweep_dirs: str | Path | Sequence[str | Path], out_dir: str | 
             scores.setdefault(trial["method"], []).append(row)
             runs.setdefault(trial["method"], []).append(cols)
             machines.setdefault(trial["method"], []).append(machine_records(run_dir))
+            walks.setdefault(trial["method"], {})[name] = {**time_to_walk(cols), **spread_at_walk(cols)}
     if not scores:
         raise FileNotFoundError(f"{', '.join(map(str, dirs))}: no trial has finished its training and evaluation yet")
     if methods is not None:
@@ -308,8 +334,8 @@ def compare_sweep(sweep_dirs: str | Path | Sequence[str | Path], out_dir: str | 
         if missing or len(set(methods)) != len(methods) or not methods:
             raise ValueError(f"methods {list(methods)}: each must be named once and have a finished trial; "
                              f"{', '.join(map(str, dirs))} have {', '.join(scores)}")
-        scores, runs, machines = ({m: scores[m] for m in methods}, {m: runs[m] for m in methods},
-                                  {m: machines[m] for m in methods})
+        scores, runs, machines, walks = ({m: scores[m] for m in methods}, {m: runs[m] for m in methods},
+                                         {m: machines[m] for m in methods}, {m: walks[m] for m in methods})
     equal_time = min(float(c["wall_time"][-1]) for cols in runs.values() for c in cols)
     metrics |= equal_time_metrics(equal_time)
     starts = [k for k in START_METRICS if all(k in row for rows in scores.values() for row in rows)]
@@ -361,6 +387,7 @@ def compare_sweep(sweep_dirs: str | Path | Sequence[str | Path], out_dir: str | 
         lines += ["## The initial-state agent at the end of training", "",
                   f"Its distribution over the start cells, over the last {FINAL_ROWS} iterations: exp H(p) is K for a "
                   "uniform distribution over K cells, 1 for a single cell.", "", *table(starts)]
+    lines += walk_table(walks)
     for key, pairs in improvement.items():
         lines += [f"## P(row better than column): {metrics[key][0]}", "",
                   "| | " + " | ".join(methods) + " |", "|---|" + "---|" * len(methods)]
@@ -373,7 +400,7 @@ def compare_sweep(sweep_dirs: str | Path | Sequence[str | Path], out_dir: str | 
     write_atomic(out_dir / "compare.md", "\n".join(lines).rstrip() + "\n")
     result = {"sweep": status["name"], "methods": {m: len(scores[m]) for m in methods}, "equal_time_s": equal_time,
               "undefined": undefined, "machines": machines,
-              "scores": {m: scores[m] for m in methods},
+              "scores": {m: scores[m] for m in methods}, "walks": walks,
               "iqm": {k: {m: list(v) for m, v in est.items()} for k, est in estimates.items()},
               "probability_of_improvement": {k: {f"{x} > {y}": list(v) for (x, y), v in pairs.items()}
                                              for k, pairs in improvement.items()},

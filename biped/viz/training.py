@@ -96,22 +96,46 @@ WALK_MIN_EPISODE_LENGTH = 400.0
 WALK_MIN_CONTACT_PHASE = 0.8
 
 
-def time_to_walk(cols: dict[str, np.ndarray], window: int = 5) -> dict[str, float]:
-    """First row where the ``window``-row means reach both walking thresholds: its samples and wall time [s].
+def walk_row(cols: dict[str, np.ndarray], window: int = 5) -> int | None:
+    r"""The first row where the ``window``-row means reach both walking thresholds; None if the run never walks.
 
-    NaN where the run never walks (or lacks the columns).
+    .. math:: \bar L_t = \tfrac1w \textstyle\sum_{i=t-w+1}^{t} L_i \ge 400, \quad
+              \bar c_t = \tfrac1w \textstyle\sum_{i=t-w+1}^{t} c_i \ge 0.8
+
+    with :math:`L` the mean episode length and :math:`c` the contact-phase reward (None also where the
+    run lacks the columns or has fewer than ``window`` rows).
     """
     keys = ("episode/length", "reward/contact_phase", "samples", "wall_time")
     if any(k not in cols for k in keys) or len(cols["samples"]) < window:
-        return {"samples_to_walk": math.nan, "time_to_walk_s": math.nan}
+        return None
     kernel = np.ones(window) / window
     length = np.convolve(np.nan_to_num(cols["episode/length"]), kernel, mode="valid")
     phase = np.convolve(np.nan_to_num(cols["reward/contact_phase"]), kernel, mode="valid")
     hits = np.flatnonzero((length >= WALK_MIN_EPISODE_LENGTH) & (phase >= WALK_MIN_CONTACT_PHASE))
-    if len(hits) == 0:
+    return int(hits[0]) + window - 1 if len(hits) else None
+
+
+def time_to_walk(cols: dict[str, np.ndarray], window: int = 5) -> dict[str, float]:
+    """The samples and wall time [s] at :func:`walk_row`; NaN where the run never walks (or lacks the columns)."""
+    row = walk_row(cols, window)
+    if row is None:
         return {"samples_to_walk": math.nan, "time_to_walk_s": math.nan}
-    row = hits[0] + window - 1
     return {"samples_to_walk": float(cols["samples"][row]), "time_to_walk_s": float(cols["wall_time"][row])}
+
+
+#: the policy's spread logged by every learner: its mean action σ and its entropy estimate [nats]
+SPREAD_KEYS = ("policy/std", "policy/entropy")
+
+
+def spread_at_walk(cols: dict[str, np.ndarray], window: int = 5) -> dict[str, float]:
+    r"""The policy's :data:`SPREAD_KEYS` at :func:`walk_row`: how much it still explored when it first walked.
+
+    NaN where the run never walks or did not log the key. What the numbers mean is the learner's: PPO's
+    σ is its Gaussian's and its entropy the Gaussian's; the SAC-style learners' σ is the pre-tanh
+    Gaussian's and their entropy :math:`-\log\pi(a\mid s)` of the squashed action, averaged over the batch.
+    """
+    row = walk_row(cols, window)
+    return {f"{k}@walk": float(cols[k][row]) if row is not None and k in cols else math.nan for k in SPREAD_KEYS}
 
 
 #: a run's end is the mean of its last FINAL_ROWS logged rows (one row per iteration)

@@ -268,3 +268,19 @@ def test_a_comparison_of_single_runs_says_its_statistics_describe_only_those_run
     md = (tmp_path / "cmp" / "compare.md").read_text()
     assert "**Few seeds**: a (n = 1), b (n = 1)" in md and "describe these runs, not the method" in md
     assert few_seeds_caveat({"a": 3, "b": 5}) == []
+
+
+def test_the_policys_spread_is_read_at_the_row_where_each_run_first_walked(tmp_path):
+    sweep = tmp_path / "sweep"
+    spread = {"policy/std": [0.1 * i for i in range(1, 11)], "policy/entropy": [-float(i) for i in range(1, 11)]}
+    _trial(sweep / "a-s0", [1.0] * 10, 0, 0.1, walk_at=3, extra=spread)   # walks at row 6 (6,000 samples, 12 s)
+    _trial(sweep / "b-s0", [1.0] * 10, 0, 0.1, walk_at=None, extra=spread)  # never walks
+    (sweep / "sweep.json").write_text(json.dumps({"name": "toy", "evaluate": {"scenario": "omni", "steps": 100},
+                                                  "trials": {n: {"method": n[0], "state": "done"}
+                                                             for n in ("a-s0", "b-s0")}}))
+    assert _compare(str(sweep), "--out", str(tmp_path / "cmp")) == 0
+    walks = json.loads((tmp_path / "cmp" / "compare.json").read_text())["walks"]
+    assert walks["a"]["a-s0"] == {"samples_to_walk": 6000.0, "time_to_walk_s": 12.0,
+                                  "policy/std@walk": pytest.approx(0.6), "policy/entropy@walk": -6.0}
+    md = (tmp_path / "cmp" / "compare.md").read_text()
+    assert "| a | a-s0 | 0.006 | 0.2 | 0.6 | -6 |" in md and "| b | b-s0 | – | – | – | – |" in md
