@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -273,6 +274,130 @@ def _sweep_status(sweep_dir: Path) -> dict[str, Any]:
     return status
 
 
+@dataclass
+class SweepTrials:
+    """The finished trials of one or more sweeps, per method in the order met: what :func:`compare_sweep` reads."""
+
+    scores: dict[str, list[dict[str, float]]] = field(default_factory=dict)  # per trial: its final metrics
+    runs: dict[str, list[dict[str, np.ndarray]]] = field(default_factory=dict)  # per trial: its metrics.csv
+    machines: dict[str, list[list[dict[str, Any]]]] = field(default_factory=dict)  # per trial: machine.json
+    walks: dict[str, dict[str, dict[str, float]]] = field(default_factory=dict)  # trial → when it walked, spread
+
+    def only(self, methods: Sequence[str], where: str) -> SweepTrials:
+        """These methods only, in this order; ``where`` names the sweeps in the one-line error.
+
+        Raises:
+            ValueError: A method named twice or without a finished trial, or none named.
+        """
+        missing = [m for m in methods if m not in self.scores]
+        if missing or len(set(methods)) != len(methods) or not methods:
+            raise ValueError(f"methods {list(methods)}: each must be named once and have a finished trial; "
+                             f"{where} have {', '.join(self.scores)}")
+        return SweepTrials(*({m: part[m] for m in methods}
+                             for part in (self.scores, self.runs, self.machines, self.walks)))
+
+
+def gather_trials(dirs: Sequence[Path], statuses: Sequence[dict[str, Any]]) -> SweepTrials:
+    """Every trial of these sweeps that finished its training and its evaluations, scored.
+
+    Raises:
+        FileNotFoundError: No trial finished (one line).
+        ValueError: One trial in two sweeps (one line).
+    """
+    e = statuses[0]["evaluate"]
+    evaluation, stress, also = f"eval-{e['scenario']}", list(e.get("stress", [])), list(e.get("also", []))
+    found = SweepTrials()
+    source: dict[str, Path] = {}
+    for sweep_dir, sweep in zip(dirs, statuses, strict=True):
+        for name, trial in sweep["trials"].items():
+            run_dir = sweep_dir / name
+            eval_path = run_dir / evaluation / "metrics.json"
+            evaluated = eval_path.is_file() and all((run_dir / f"eval-{a}" / "metrics.json").is_file() for a in also)
+            if trial.get("state") != "done" or not (run_dir / "metrics.csv").is_file() or not evaluated:
+                continue
+            if name in source:
+                raise ValueError(f"trial {name} is in {source[name]} and in {sweep_dir}: give each seed once")
+            source[name] = sweep_dir
+            cols = read_metrics_csv(run_dir)
+            row = trial_scores(cols, read_json(eval_path))
+            if stress:
+                stress_dir = run_dir / evaluation / STRESS_FOLDER
+                row |= stress_scores(read_stress(stress_dir), stress, stress_dir / "metrics.json")
+            for scenario in also:
+                row |= also_scores(read_json(run_dir / f"eval-{scenario}" / "metrics.json"), scenario)
+            method = trial["method"]
+            found.scores.setdefault(method, []).append(row | start_scores(cols))
+            found.runs.setdefault(method, []).append(cols)
+            found.machines.setdefault(method, []).append(machine_records(run_dir))
+            found.walks.setdefault(method, {})[name] = {**time_to_walk(cols), **spread_at_walk(cols)}
+    if not found.scores:
+        raise FileNotFoundError(f"{', '.join(map(str, dirs))}: no trial has finished its training and evaluation yet")
+    return found
+
+
+def _statistics(trials: SweepTrials, metrics: dict[str, tuple[str, bool, float]], reps: int) -> dict[str, Any]:
+    """Per metric defined for every run: the IQM intervals and P(X > Y); which metrics are undefined."""
+    by_metric = {k: {m: np.array([s[k] for s in rows]) for m, rows in trials.scores.items()} for k in metrics}
+    # a training value a run had not logged by the time it is read at (no episode ended yet): no statistic
+    undefined = [k for k, v in by_metric.items() if not all(np.isfinite(a).all() for a in v.values())]
+    by_metric = {k: v for k, v in by_metric.items() if k not in undefined}
+    return {"undefined": undefined,
+            "estimates": {k: interval_estimates(v, reps=reps) for k, v in by_metric.items()},
+            "improvement": {k: probability_of_improvement(v, metrics[k][1], reps=reps) for k, v in by_metric.items()
+                            if len(v) > 1}}
+
+
+def _markdown(name: str, e: dict[str, Any], trials: SweepTrials, metrics: dict[str, tuple[str, bool, float]],
+              stats: dict[str, Any], equal_time: float, starts: list[str]) -> list[str]:
+    """``compare.md``'s lines but its figures: each table, the machines, the walks, the P(X > Y) matrices."""
+    methods, scores, estimates, undefined = list(trials.scores), trials.scores, stats["estimates"], stats["undefined"]
+    stress, also, steps = list(e.get("stress", [])), list(e.get("also", [])), int(e["steps"])
+
+    def table(keys: Sequence[str], walked: bool = False) -> list[str]:
+        keys = [k for k in keys if k not in undefined]
+        head = "| method | n | " + ("walked | " if walked else "") + " | ".join(metrics[k][0] for k in keys) + " |"
+        out = [head, "|---|---|" + ("---|" if walked else "") + "---|" * len(keys)]
+        for m in methods:
+            count = f"{int(sum(s['walked'] for s in scores[m]))} | " if walked else ""
+            out.append(f"| {m} | {len(scores[m])} | {count}"
+                       + " | ".join(_cell(estimates[k][m], metrics[k][2]) for k in keys) + " |")
+        return [*out, ""]
+
+    lines = [f"# Sweep `{name}`: {len(methods)} method{'s' if len(methods) != 1 else ''}, evaluated on "
+             f"`{e['scenario']}`", "", "IQM across seeds [95 % stratified-bootstrap interval], rliable; n = finished "
+             "trials.", "", *few_seeds_caveat({m: len(rows) for m, rows in scores.items()}),
+             "## At the end of each run (the per-sample view)", "",
+             *table(list(final_metrics(e["scenario"], steps)), walked=True),
+             "A run that never walked counts at its budget in the time and samples to walk.", "",
+             f"## At equal training time, {equal_time / 60:.1f} min (the per-second view)", "",
+             "Every run read at the wall time of the shortest one: its samples by then, and its training over the "
+             f"{FINAL_ROWS} iterations up to it.", "", *table(list(equal_time_metrics(equal_time))),
+             machine_line(trials.machines), ""]
+    if undefined:
+        lines += [f"Not defined for every run, so left out: {', '.join(metrics[k][0] for k in undefined)}.", ""]
+    if stress:
+        lines += [f"## Under perturbation: `biped stress`, {e.get('episodes')} robots × {steps} steps", "",
+                  *table(list(stress_metrics(stress)))]
+    for scenario in also:
+        lines += [f"## On `{scenario}`, {e.get('episodes')} robots × {steps} steps", "",
+                  *([TRAINING_NOTE, ""] if scenario == "training" else []),
+                  *table([k for k in also_metrics([scenario], steps)])]
+    if starts:
+        lines += ["## The initial-state agent at the end of training", "",
+                  f"Its distribution over the start cells, over the last {FINAL_ROWS} iterations: exp H(p) is K for a "
+                  "uniform distribution over K cells, 1 for a single cell.", "", *table(starts)]
+    lines += walk_table(trials.walks)
+    for key, pairs in stats["improvement"].items():
+        lines += [f"## P(row better than column): {metrics[key][0]}", "",
+                  "| | " + " | ".join(methods) + " |", "|---|" + "---|" * len(methods)]
+        for x in methods:
+            lines.append(f"| {x} | " + " | ".join(
+                "–" if x == y else f"{pairs[(x, y)][0]:.2f} [{pairs[(x, y)][1]:.2f}, {pairs[(x, y)][2]:.2f}]"
+                for y in methods) + " |")
+        lines.append("")
+    return lines
+
+
 def compare_sweep(sweep_dirs: str | Path | Sequence[str | Path], out_dir: str | Path, reps: int = 2000,
                   methods: Sequence[str] | None = None) -> dict[str, Any]:
     """Write the comparison of the methods of one or more sweeps into ``out_dir``; returns ``compare.json``'s content.
@@ -295,115 +420,31 @@ def compare_sweep(sweep_dirs: str | Path | Sequence[str | Path], out_dir: str | 
         if s["evaluate"] != statuses[0]["evaluate"]:
             raise ValueError(f"{d}: evaluated with {s['evaluate']}, {dirs[0]} with {statuses[0]['evaluate']}; "
                              "compare sweeps evaluated alike")
-    status = {"name": " + ".join(s["name"] for s in statuses), "evaluate": statuses[0]["evaluate"]}
-    e = status["evaluate"]
-    evaluation, stress, also = f"eval-{e['scenario']}", list(e.get("stress", [])), list(e.get("also", []))
-    final = final_metrics(e["scenario"], int(e["steps"]))
-    metrics = {**final, **stress_metrics(stress), **also_metrics(also, int(e["steps"]))}
-    scores: dict[str, list[dict[str, float]]] = {}
-    runs: dict[str, list[dict[str, np.ndarray]]] = {}
-    source: dict[str, Path] = {}
-    machines: dict[str, list[list[dict[str, Any]]]] = {}  # per method, per trial: its machine.json records
-    walks: dict[str, dict[str, dict[str, float]]] = {}  # per method, per trial: when it first walked, how spread
-    for sweep_dir, sweep in zip(dirs, statuses, strict=True):
-        for name, trial in sweep["trials"].items():
-            run_dir = sweep_dir / name
-            eval_path = run_dir / evaluation / "metrics.json"
-            evaluated = eval_path.is_file() and all((run_dir / f"eval-{a}" / "metrics.json").is_file() for a in also)
-            if trial.get("state") != "done" or not (run_dir / "metrics.csv").is_file() or not evaluated:
-                continue
-            if name in source:
-                raise ValueError(f"trial {name} is in {source[name]} and in {sweep_dir}: give each seed once")
-            source[name] = sweep_dir
-            cols = read_metrics_csv(run_dir)
-            row = trial_scores(cols, read_json(eval_path))
-            if stress:
-                stress_dir = run_dir / evaluation / STRESS_FOLDER
-                row |= stress_scores(read_stress(stress_dir), stress, stress_dir / "metrics.json")
-            for scenario in also:
-                row |= also_scores(read_json(run_dir / f"eval-{scenario}" / "metrics.json"), scenario)
-            row |= start_scores(cols)
-            scores.setdefault(trial["method"], []).append(row)
-            runs.setdefault(trial["method"], []).append(cols)
-            machines.setdefault(trial["method"], []).append(machine_records(run_dir))
-            walks.setdefault(trial["method"], {})[name] = {**time_to_walk(cols), **spread_at_walk(cols)}
-    if not scores:
-        raise FileNotFoundError(f"{', '.join(map(str, dirs))}: no trial has finished its training and evaluation yet")
+    name, e = " + ".join(s["name"] for s in statuses), statuses[0]["evaluate"]
+    trials = gather_trials(dirs, statuses)
     if methods is not None:
-        missing = [m for m in methods if m not in scores]
-        if missing or len(set(methods)) != len(methods) or not methods:
-            raise ValueError(f"methods {list(methods)}: each must be named once and have a finished trial; "
-                             f"{', '.join(map(str, dirs))} have {', '.join(scores)}")
-        scores, runs, machines, walks = ({m: scores[m] for m in methods}, {m: runs[m] for m in methods},
-                                         {m: machines[m] for m in methods}, {m: walks[m] for m in methods})
-    equal_time = min(float(c["wall_time"][-1]) for cols in runs.values() for c in cols)
-    metrics |= equal_time_metrics(equal_time)
-    starts = [k for k in START_METRICS if all(k in row for rows in scores.values() for row in rows)]
-    metrics |= {k: START_METRICS[k] for k in starts}
-    for method, rows in scores.items():
-        for row, cols in zip(rows, runs[method], strict=True):
+        trials = trials.only(methods, ", ".join(map(str, dirs)))
+    equal_time = min(float(c["wall_time"][-1]) for cols in trials.runs.values() for c in cols)
+    for rows, runs in zip(trials.scores.values(), trials.runs.values(), strict=True):
+        for row, cols in zip(rows, runs, strict=True):
             row |= equal_time_scores(cols, equal_time)
-    by_metric = {k: {m: np.array([s[k] for s in rows]) for m, rows in scores.items()} for k in metrics}
-    # a training value a run had not logged by the time it is read at (no episode ended yet): no statistic
-    undefined = [k for k, v in by_metric.items() if not all(np.isfinite(a).all() for a in v.values())]
-    by_metric = {k: v for k, v in by_metric.items() if k not in undefined}
-    estimates = {k: interval_estimates(v, reps=reps) for k, v in by_metric.items()}
-    improvement = {k: probability_of_improvement(v, metrics[k][1], reps=reps) for k, v in by_metric.items()
-                   if len(v) > 1}
+    starts = [k for k in START_METRICS if all(k in row for rows in trials.scores.values() for row in rows)]
+    metrics = {**final_metrics(e["scenario"], int(e["steps"])), **stress_metrics(list(e.get("stress", []))),
+               **also_metrics(list(e.get("also", [])), int(e["steps"])), **equal_time_metrics(equal_time),
+               **{k: START_METRICS[k] for k in starts}}
+    stats = _statistics(trials, metrics, reps)
     out_dir.mkdir(parents=True, exist_ok=True)
-    figures = [plot_curve_bands(runs, out_dir / "sweep_curves_samples.png", "samples", reps // 4),
-               plot_curve_bands(runs, out_dir / "sweep_curves_wall_time.png", "wall_time", reps // 4)]
-    methods = list(scores)
-
-    def table(keys: Sequence[str], walked: bool = False) -> list[str]:
-        keys = [k for k in keys if k not in undefined]
-        head = "| method | n | " + ("walked | " if walked else "") + " | ".join(metrics[k][0] for k in keys) + " |"
-        out = [head, "|---|---|" + ("---|" if walked else "") + "---|" * len(keys)]
-        for m in methods:
-            count = f"{int(sum(s['walked'] for s in scores[m]))} | " if walked else ""
-            out.append(f"| {m} | {len(scores[m])} | {count}"
-                       + " | ".join(_cell(estimates[k][m], metrics[k][2]) for k in keys) + " |")
-        return [*out, ""]
-
-    lines = [f"# Sweep `{status['name']}`: {len(methods)} method{'s' if len(methods) != 1 else ''}, evaluated on "
-             f"`{e['scenario']}`", "", "IQM across seeds [95 % stratified-bootstrap interval], rliable; n = finished "
-             "trials.", "", *few_seeds_caveat({m: len(rows) for m, rows in scores.items()}),
-             "## At the end of each run (the per-sample view)", "", *table(list(final), True),
-             "A run that never walked counts at its budget in the time and samples to walk.", "",
-             f"## At equal training time, {equal_time / 60:.1f} min (the per-second view)", "",
-             "Every run read at the wall time of the shortest one: its samples by then, and its training over the "
-             f"{FINAL_ROWS} iterations up to it.", "", *table(list(equal_time_metrics(equal_time))),
-             machine_line(machines), ""]
-    if undefined:
-        lines += [f"Not defined for every run, so left out: {', '.join(metrics[k][0] for k in undefined)}.", ""]
-    if stress:
-        lines += [f"## Under perturbation: `biped stress`, {e.get('episodes')} robots × {e.get('steps')} steps", "",
-                  *table(list(stress_metrics(stress)))]
-    for scenario in also:
-        lines += [f"## On `{scenario}`, {e.get('episodes')} robots × {e.get('steps')} steps", "",
-                  *([TRAINING_NOTE, ""] if scenario == "training" else []),
-                  *table([k for k in also_metrics([scenario], int(e["steps"]))])]
-    if starts:
-        lines += ["## The initial-state agent at the end of training", "",
-                  f"Its distribution over the start cells, over the last {FINAL_ROWS} iterations: exp H(p) is K for a "
-                  "uniform distribution over K cells, 1 for a single cell.", "", *table(starts)]
-    lines += walk_table(walks)
-    for key, pairs in improvement.items():
-        lines += [f"## P(row better than column): {metrics[key][0]}", "",
-                  "| | " + " | ".join(methods) + " |", "|---|" + "---|" * len(methods)]
-        for x in methods:
-            lines.append(f"| {x} | " + " | ".join(
-                "–" if x == y else f"{pairs[(x, y)][0]:.2f} [{pairs[(x, y)][1]:.2f}, {pairs[(x, y)][2]:.2f}]"
-                for y in methods) + " |")
-        lines.append("")
-    lines += [f"![{p.stem}]({p.name})" for p in figures]
+    figures = [plot_curve_bands(trials.runs, out_dir / "sweep_curves_samples.png", "samples", reps // 4),
+               plot_curve_bands(trials.runs, out_dir / "sweep_curves_wall_time.png", "wall_time", reps // 4)]
+    lines = [*_markdown(name, e, trials, metrics, stats, equal_time, starts),
+             *(f"![{p.stem}]({p.name})" for p in figures)]
     write_atomic(out_dir / "compare.md", "\n".join(lines).rstrip() + "\n")
-    result = {"sweep": status["name"], "methods": {m: len(scores[m]) for m in methods}, "equal_time_s": equal_time,
-              "undefined": undefined, "machines": machines,
-              "scores": {m: scores[m] for m in methods}, "walks": walks,
-              "iqm": {k: {m: list(v) for m, v in est.items()} for k, est in estimates.items()},
+    result = {"sweep": name, "methods": {m: len(rows) for m, rows in trials.scores.items()},
+              "equal_time_s": equal_time, "undefined": stats["undefined"], "machines": trials.machines,
+              "scores": trials.scores, "walks": trials.walks,
+              "iqm": {k: {m: list(v) for m, v in est.items()} for k, est in stats["estimates"].items()},
               "probability_of_improvement": {k: {f"{x} > {y}": list(v) for (x, y), v in pairs.items()}
-                                             for k, pairs in improvement.items()},
+                                             for k, pairs in stats["improvement"].items()},
               "figures": [str(p) for p in figures]}
     save_json(out_dir / "compare.json", result)
     return result
