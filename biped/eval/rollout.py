@@ -11,8 +11,8 @@ from biped.core.cores import usable_cores
 from biped.core.memory import check_memory
 from biped.core.periods import CONTROL_DT
 from biped.core.progress import progress_iter
-from biped.eval.contact_zmp import ContactZmp, engine_contacts
 from biped.eval.policy import check_policy
+from biped.eval.recorder import RolloutRecord
 from biped.eval.scenarios import Scenario
 from biped.eval.trace import Trace
 from biped.task.config import TaskConfig, config_from_dict
@@ -131,9 +131,8 @@ def rollout_scenario(
     check_rollout_memory(episodes, steps)
     task = OmniWalkTask(cfg)
     try:
-        n = episodes
-        ids = np.arange(n)
-        round_index = np.zeros(n, dtype=np.int64)
+        ids = np.arange(episodes)
+        round_index = np.zeros(episodes, dtype=np.int64)
 
         def initial_states(env_ids: np.ndarray) -> InitialStates:
             init = task.default_initial_states(len(env_ids))
@@ -141,64 +140,18 @@ def rollout_scenario(
                                     init.qpos[:, :3], np.zeros(len(env_ids)))
             return InitialStates(init.qpos, init.qvel, cmd, init.gait_time)
 
-        obs = task.reset(initial_states=initial_states(ids))
-        check_policy(policy, obs, task.action_dim)
-
         def on_reset(env_ids: np.ndarray) -> InitialStates:
             round_index[env_ids] += 1
             return initial_states(env_ids)
 
+        obs = task.reset(initial_states=initial_states(ids))
+        check_policy(policy, obs, task.action_dim)
         task.initial_state_fn = on_reset
-        own_contacts = cfg.engine != "mujoco"  # a second engine's own contacts, not MuJoCo's at its states
-        cops = [] if own_contacts else [ContactZmp(m, cfg.contact_force_threshold) for m in task.sim.models]
-        threshold = cfg.contact_force_threshold
-        T = steps + 1
-        rec = {
-            "qpos": np.zeros((T, n, task.sim.nq)),
-            "qvel": np.zeros((T, n, task.sim.nv)),
-            "command": np.zeros((T, n, 3)),
-            "gait_time": np.zeros((T, n)),
-            "cop": np.zeros((T, n, 2)),
-            "force": np.zeros((T, n, 2)),
-            "ground": np.zeros((T, n, 2)),
-            "qacc": np.zeros((T, n, task.sim.nv)),
-            "targets": np.zeros((T, n, 3, 3)),
-            "target_sides": np.zeros((T, n, 3), dtype=np.int64),
-            "segment": np.zeros((T, n), dtype=np.int64),
-            "torque": np.zeros((T, n, task.action_dim)),
-            "q_target": np.zeros((T, n, task.action_dim)),
-            "push": np.zeros((T, n, 3)),
-        }
-        falls = np.zeros(n, dtype=np.int64)
-        fall_times: list[list[float]] = [[] for _ in range(n)]
-
-        def record(k: int, active_command: np.ndarray) -> None:
-            s = task.state
-            rec["qpos"][k] = task.sim.qpos
-            rec["qvel"][k] = task.sim.qvel
-            rec["command"][k] = active_command
-            rec["gait_time"][k] = task.gait_time
-            rec["targets"][k] = s.footsteps
-            rec["target_sides"][k] = s.footstep_sides
-            rec["segment"][k] = round_index
-            rec["torque"][k] = task.last_torque
-            rec["q_target"][k] = task.q_target
-            rec["push"][k] = task.pushes.acting_force(ids)
-            # every height above the ground under the soles; the loads (the task's sensors) at the instant of
-            # the sample, as the centre of pressure is
-            soles = task.readout.sole_positions(task.sim.sensors_at(task.sim.qpos, task.sim.qvel))
-            rec["ground"][k] = task.terrain.height(soles[..., :2])
-            if own_contacts:
-                rec["cop"][k], rec["force"][k], rec["qacc"][k] = engine_contacts(
-                    task.sim, task.readout.force_cols, threshold, rec["ground"][k])
-            controls = task.robot.held.controls(task.q_target)
-            for i in range(len(cops)):
-                rec["cop"][k, i], rec["force"][k, i] = cops[i](task.sim.qpos[i], task.sim.qvel[i], controls[i],
-                                                               rec["ground"][k, i])
-                rec["qacc"][k, i] = cops[i].data.qacc
-
-        record(0, task.command.copy())
-        for k in progress_iter(range(1, T), f"{scenario.name}: {n} robots"):
+        record = RolloutRecord(task, steps + 1)
+        falls = np.zeros(episodes, dtype=np.int64)
+        fall_times: list[list[float]] = [[] for _ in range(episodes)]
+        record.record(0, task.command.copy(), round_index)
+        for k in progress_iter(range(1, steps + 1), f"{scenario.name}: {episodes} robots"):
             active = task.command.copy()
             obs, _, terminated, truncated, _ = task.step(policy(obs))
             for i in np.flatnonzero(terminated):
@@ -206,44 +159,9 @@ def rollout_scenario(
                 fall_times[i].append(k * CONTROL_DT)
             done = terminated | truncated
             # a robot that ended this step was reset inside it: the sample is its next round's first state
-            record(k, np.where(done[:, None], task.command, active))
-            nxt = scenario.commands(ids, round_index, task.episode_step, task.state.p_world_trunk, task.state.yaw)
-            task.set_commands(ids, nxt)
-        traces = []
-        held = task.robot.held
-        legs_q, legs_v = held.leg_positions, held.leg_velocities  # the kinematic model's coordinates
-        for i in range(n):
-            traces.append(
-                Trace(
-                    name=f"{scenario.name} env {i}",
-                    kind="policy",
-                    dt=CONTROL_DT,
-                    qpos=rec["qpos"][:, i, legs_q].copy(),
-                    qvel=rec["qvel"][:, i, legs_v].copy(),
-                    command=rec["command"][:, i].copy(),
-                    gait_time=rec["gait_time"][:, i].copy(),
-                    contact=rec["force"][:, i] > threshold,
-                    segment=rec["segment"][:, i].copy(),
-                    falls=int(falls[i]),
-                    gait=cfg.gait,
-                    p_world_cop=rec["cop"][:, i].copy(),
-                    foot_force=rec["force"][:, i].copy(),
-                    sole_ground_z=rec["ground"][:, i].copy(),
-                    qacc=rec["qacc"][:, i, legs_v].copy(),
-                    targets=rec["targets"][:, i].copy(),
-                    target_sides=rec["target_sides"][:, i].copy(),
-                    footsteps=scenario.footsteps,
-                    footstep_sides=scenario.footstep_sides,
-                    has_switches=scenario.has_switches,
-                    fall_times=fall_times[i],
-                    pushes=int(task.pushes.started[i]),
-                    push_force=rec["push"][:, i].copy(),
-                    torque=rec["torque"][:, i].copy(),
-                    q_target=rec["q_target"][:, i].copy(),
-                    q_held=rec["qpos"][:, i, legs_q.stop :].copy() if len(held) else None,
-                    robot=cfg.robot,
-                )
-            )
-        return traces
+            record.record(k, np.where(done[:, None], task.command, active), round_index)
+            task.set_commands(ids, scenario.commands(ids, round_index, task.episode_step, task.state.p_world_trunk,
+                                                     task.state.yaw))
+        return record.traces(scenario, falls, fall_times)
     finally:
         task.close()
