@@ -15,7 +15,7 @@ import argparse
 import math
 import time
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -23,6 +23,9 @@ from biped.apps.args import add_robot_argument, number_arg, robot_or_builtin
 from biped.core.constants import DEFAULT_POLICY, SHIPPED_POLICIES
 from biped.core.io import json_text, save_json, write_atomic
 from biped.core.validate import AT_LEAST_ONE
+
+if TYPE_CHECKING:
+    from biped.core.robots import Robot
 
 __all__ = ["add_arguments", "run", "run_demo_pipeline"]
 
@@ -38,6 +41,106 @@ def _captions(what: str, command: np.ndarray, frames: int, dt: float) -> list[st
             for k, (vx, vy, wz) in enumerate(cmd)]
 
 
+def _reference(route: Any, out: Path, log: Any, robot: Robot) -> tuple[dict[str, Any], list[Path]]:
+    """Steps 1–3: the plan and walk of ``route`` saved and validated, and the walk replayed kinematically."""
+    from biped.apps.analyze import write_analysis
+    from biped.eval.analysis import analyze_trace
+    from biped.eval.summary import summarize
+    from biped.eval.trace import reference_trace
+    from biped.viz.plots import plot_foot_heights, plot_top_view
+
+    walk, plan = route.walk, route.plan
+    plan.save(out / "plan.json")
+    outputs = [out / "plan.json"]
+    kin = analyze_trace(reference_trace(walk, "reference walk (kinematic replay)", robot=robot))
+    kin_metrics = summarize([kin])
+    kin_metrics["source"] = {"kind": "reference", "path": str(out / "plan.json")}
+    kin_metrics["validation"] = walk.validation.as_dict()
+    outputs += write_analysis(out / "reference", kin_metrics, [kin], route.grid,
+                              title="Reference walk, kinematic replay")
+    outputs.append(plot_top_view(walk, out / "reference" / "walk_top_view.png", route.grid,
+                                 "Reference walk: footsteps, placo and full-body ZMP, CoM",
+                                 sole_size=robot.dims.sole_size))
+    outputs.append(plot_foot_heights(walk, out / "reference" / "walk_foot_heights.png",
+                                     title="Reference walk: sole heights"))
+    zmp = kin_metrics["zmp"]
+    log(f"kinematic replay: centroidal ZMP inside {_pct(kin_metrics['zmp_inside_frac'])} %, margin p5 "
+        f"{_pct(kin_metrics['zmp_margin_p5'])} cm; placo ZMP inside {_pct(zmp['planned']['inside_frac'])} %; "
+        f"centroidal vs placo RMS {_pct(zmp['centroidal_vs_planned_rms'])} cm")
+    return kin_metrics, outputs
+
+
+def _pd_tracking(route: Any, out: Path, log: Any, robot: Robot) -> tuple[dict[str, Any], Any, Any, list[Path]]:
+    """Step 4: the walk tracked open loop by the PD actuators, without and with its feed-forward torques."""
+    from biped.apps.analyze import write_analysis
+    from biped.eval.analysis import analyze_trace
+    from biped.eval.replay import pd_replay, replay_summary
+    from biped.eval.summary import summarize
+
+    pd_trace, replay = pd_replay(route.walk, name="reference walk (open-loop PD tracking)", robot=robot)
+    pd = analyze_trace(pd_trace)
+    pd_metrics = summarize([pd])
+    pd_metrics["pd_replay"] = replay_summary([replay])
+    _, replay_ff = pd_replay(route.walk, feedforward=True, robot=robot)  # + the feed-forward torques, velocities
+    pd_metrics["pd_ff_replay"] = replay_summary([replay_ff])
+    outputs = write_analysis(out / "pd_tracking", pd_metrics, [pd], route.grid,
+                             title="Reference walk, open-loop PD tracking in MuJoCo")
+    state = f"fell ({replay.reason}) at {replay.survived_s:.2f} s" if replay.fell else "stayed up"
+    state_ff = f"fell ({replay_ff.reason}) at {replay_ff.survived_s:.2f} s" if replay_ff.fell else "stayed up"
+    log(f"open-loop PD replay ({replay.duration_s:.2f} s with the 1 s hold): {state}, with feed-forward "
+        f"{state_ff}; CoP vs centroidal ZMP RMS "
+        f"{_pct(pd_metrics['zmp']['centroidal_vs_contact_rms'])} cm, exact-acceleration ZMP vs CoP "
+        f"{pd_metrics['zmp']['exact_vs_contact_rms']:.1e} m")
+    return pd_metrics, replay, replay_ff, outputs
+
+
+def _policy(policy: str | Path | None, steps: int, route: Any, out: Path,
+            robot: Robot) -> tuple[dict[str, Any] | None, list[Any], str, list[Path]]:
+    """Step 5: the policy on the ``footsteps`` scenario along the route; its metrics, analyses and one-line note."""
+    from biped.apps.analyze import write_analysis
+    from biped.eval.evaluate import evaluate_policy
+
+    if policy is None:
+        return None, [], "no policy requested (--no-policy)", []
+    path = Path(policy)
+    onnx = path / "policy.onnx" if path.is_dir() else path
+    if not onnx.is_file():
+        return None, [], f"no shipped policy at {onnx}: policy evaluation skipped", []
+    metrics, analyses, _ = evaluate_policy(path, "footsteps", episodes=1, steps=steps, robot=robot)
+    outputs = write_analysis(out / "policy", metrics, analyses, route.grid,
+                             title="Shipped policy on the footsteps scenario")
+    note = (f"policy {onnx}: {metrics['falls']} falls in {steps} steps, landing error "
+            f"median {_pct(metrics['footstep_err_median'])} cm")
+    return metrics, analyses, note, outputs
+
+
+def _videos(route: Any, box: list[float], policy_analyses: list[Any], out: Path, log: Any,
+            robot: Robot) -> tuple[list[str], list[Path]]:
+    """The reference walk's MP4 and the policy's (its first 600 steps); none, with a note, without a renderer."""
+    from biped.model.scene import load_scene
+    from biped.viz.overlay import VideoOverlay
+    from biped.viz.video import render_video
+
+    walk, videos, outputs = route.walk, [], []
+    model, sole = load_scene(robot=robot), robot.dims.sole_size
+    try:
+        qpos = robot.held.full(walk.qpos(), walk.qvel())[0]  # held joints at their stand
+        overlay = VideoOverlay((tuple(box),), walk.footsteps, walk.footstep_sides, sole,
+                               _captions("reference walk", walk.command, len(qpos), walk.dt))
+        outputs.append(render_video(model, qpos, out / "demo.mp4", overlay=overlay))
+        videos.append("demo.mp4")
+        if policy_analyses:
+            trace = policy_analyses[0].trace
+            n = min(len(trace.qpos), 600)
+            overlay = VideoOverlay((tuple(box),), trace.footsteps, trace.footstep_sides, sole,
+                                   _captions("policy", trace.command, n, trace.dt))
+            outputs.append(render_video(model, trace.physics_qpos()[:n], out / "policy.mp4", overlay=overlay))
+            videos.append("policy.mp4")
+    except RuntimeError as err:
+        log(f"video skipped: {err}")
+    return videos, outputs
+
+
 def run_demo_pipeline(
     out_dir: str | Path = "runs/demo",
     policy: str | Path | None = DEFAULT_POLICY,
@@ -45,7 +148,7 @@ def run_demo_pipeline(
     policy_steps: int = 600,
     log: Any = print,
     *,
-    robot: str,
+    robot: Robot,
 ) -> dict[str, Any]:
     """Run the demo (see the module docstring) and return what ``metrics.json`` holds.
 
@@ -57,118 +160,42 @@ def run_demo_pipeline(
         log: Where progress lines go.
         robot: The robot (its route is sized for it; the policy must be for it).
     """
-    from biped.apps.analyze import write_analysis
-    from biped.core.robots import get_robot
-    from biped.eval.analysis import analyze_trace
-    from biped.eval.evaluate import evaluate_policy
-    from biped.eval.replay import pd_replay, replay_summary
     from biped.eval.rollout import check_rollout_memory
     from biped.eval.scenarios import DEFAULT_BOX, default_route
-    from biped.eval.summary import summarize
-    from biped.eval.trace import reference_trace
-    from biped.model.scene import load_scene
-    from biped.viz.overlay import VideoOverlay
-    from biped.viz.plots import plot_foot_heights, plot_top_view
-    from biped.viz.video import render_video
 
     if policy is not None:
         check_rollout_memory(1, policy_steps)  # before the minute of planning, not after it
     t_start = time.perf_counter()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    outputs: list[Path] = []
     timings: dict[str, float] = {}
-    # -- 1-2: plan, generate, validate ----------------------------------------------------------------
-    t0 = time.perf_counter()
-    route = default_route(robot=robot)
+
+    def timed(key: str, part: Any, *args: Any, **kwargs: Any) -> Any:
+        t0 = time.perf_counter()
+        result = part(*args, **kwargs)
+        timings[key] = time.perf_counter() - t0
+        return result
+
+    route = timed("plan_and_generate_s", default_route, robot=robot)
     walk, plan = route.walk, route.plan
-    plan.save(out / "plan.json")
-    outputs.append(out / "plan.json")
-    failures = walk.validation.failures(length_scale=get_robot(robot).dims.length_scale)
-    timings["plan_and_generate_s"] = time.perf_counter() - t0
-    log(f"robot {robot}: planned {plan.num_steps} footsteps to {tuple(round(g, 3) for g in plan.goal)} "
+    failures = walk.validation.failures(length_scale=robot.dims.length_scale)
+    log(f"robot {robot.name}: planned {plan.num_steps} footsteps to {tuple(round(g, 3) for g in plan.goal)} "
         f"({plan.planning_time_s:.2f} s); walk of {walk.duration:.2f} s: "
         f"{'valid' if not failures else 'INVALID: ' + '; '.join(failures)}")
-    # -- 3: kinematic replay --------------------------------------------------------------------------
-    t0 = time.perf_counter()
-    kin = analyze_trace(reference_trace(walk, "reference walk (kinematic replay)", robot=robot))
-    kin_metrics = summarize([kin])
-    kin_metrics["source"] = {"kind": "reference", "path": str(out / "plan.json")}
-    kin_metrics["validation"] = walk.validation.as_dict()
-    outputs += write_analysis(out / "reference", kin_metrics, [kin], route.grid,
-                              title="Reference walk, kinematic replay")
-    outputs.append(plot_top_view(walk, out / "reference" / "walk_top_view.png", route.grid,
-                                 "Reference walk: footsteps, placo and full-body ZMP, CoM",
-                                 sole_size=get_robot(robot).dims.sole_size))
-    outputs.append(plot_foot_heights(walk, out / "reference" / "walk_foot_heights.png",
-                                     title="Reference walk: sole heights"))
-    timings["reference_analysis_s"] = time.perf_counter() - t0
-    zmp = kin_metrics["zmp"]
-    log(f"kinematic replay: centroidal ZMP inside {_pct(kin_metrics['zmp_inside_frac'])} %, margin p5 "
-        f"{_pct(kin_metrics['zmp_margin_p5'])} cm; placo ZMP inside {_pct(zmp['planned']['inside_frac'])} %; "
-        f"centroidal vs placo RMS {_pct(zmp['centroidal_vs_planned_rms'])} cm")
-    # -- 4: open-loop PD tracking ---------------------------------------------------------------------
-    t0 = time.perf_counter()
-    pd_trace, replay = pd_replay(walk, name="reference walk (open-loop PD tracking)", robot=robot)
-    pd = analyze_trace(pd_trace)
-    pd_metrics = summarize([pd])
-    pd_metrics["pd_replay"] = replay_summary([replay])
-    _, replay_ff = pd_replay(walk, feedforward=True, robot=robot)  # + the walk's feed-forward torques, velocities
-    pd_metrics["pd_ff_replay"] = replay_summary([replay_ff])
-    outputs += write_analysis(out / "pd_tracking", pd_metrics, [pd], route.grid,
-                              title="Reference walk, open-loop PD tracking in MuJoCo")
-    timings["pd_tracking_s"] = time.perf_counter() - t0
-    state = f"fell ({replay.reason}) at {replay.survived_s:.2f} s" if replay.fell else "stayed up"
-    state_ff = f"fell ({replay_ff.reason}) at {replay_ff.survived_s:.2f} s" if replay_ff.fell else "stayed up"
-    log(f"open-loop PD replay ({replay.duration_s:.2f} s with the 1 s hold): {state}, with feed-forward "
-        f"{state_ff}; CoP vs centroidal ZMP RMS "
-        f"{_pct(pd_metrics['zmp']['centroidal_vs_contact_rms'])} cm, exact-acceleration ZMP vs CoP "
-        f"{pd_metrics['zmp']['exact_vs_contact_rms']:.1e} m")
-    # -- 5: the shipped policy --------------------------------------------------------------------------
-    policy_metrics: dict[str, Any] | None = None
-    policy_note = ""
-    policy_analyses = []
-    if policy is None:
-        policy_note = "no policy requested (--no-policy)"
-    else:
-        path = Path(policy)
-        onnx = path / "policy.onnx" if path.is_dir() else path
-        if not onnx.is_file():
-            policy_note = f"no shipped policy at {onnx}: policy evaluation skipped"
-        else:
-            t0 = time.perf_counter()
-            policy_metrics, policy_analyses, sc = evaluate_policy(path, "footsteps", episodes=1, steps=policy_steps,
-                                                                  robot=robot)
-            outputs += write_analysis(out / "policy", policy_metrics, policy_analyses, route.grid,
-                                      title="Shipped policy on the footsteps scenario")
-            timings["policy_s"] = time.perf_counter() - t0
-            policy_note = (f"policy {onnx}: {policy_metrics['falls']} falls in {policy_steps} steps, landing error "
-                           f"median {_pct(policy_metrics['footstep_err_median'])} cm")
+    kin_metrics, outputs = timed("reference_analysis_s", _reference, route, out, log, robot)
+    pd_metrics, replay, replay_ff, written = timed("pd_tracking_s", _pd_tracking, route, out, log, robot)
+    outputs += written
+    policy_metrics, policy_analyses, policy_note, written = timed("policy_s", _policy, policy, policy_steps, route,
+                                                                  out, robot)
+    if policy_metrics is None:
+        del timings["policy_s"]  # nothing was evaluated
+    outputs += written
     log(policy_note)
-    box = [b * get_robot(robot).dims.length_scale for b in DEFAULT_BOX]
-    # -- videos -------------------------------------------------------------------------------------------
+    box = [b * robot.dims.length_scale for b in DEFAULT_BOX]
     videos: list[str] = []
     if video:
-        t0 = time.perf_counter()
-        model = load_scene(robot=robot)
-        sole = get_robot(robot).dims.sole_size
-        try:
-            qpos = get_robot(robot).held.full(walk.qpos(), walk.qvel())[0]  # held joints at their stand
-            overlay = VideoOverlay((tuple(box),), walk.footsteps, walk.footstep_sides, sole,
-                                   _captions("reference walk", walk.command, len(qpos), walk.dt))
-            outputs.append(render_video(model, qpos, out / "demo.mp4", overlay=overlay))
-            videos.append("demo.mp4")
-            if policy_analyses:
-                trace = policy_analyses[0].trace
-                n = min(len(trace.qpos), 600)
-                overlay = VideoOverlay((tuple(box),), trace.footsteps, trace.footstep_sides, sole,
-                                       _captions("policy", trace.command, n, trace.dt))
-                outputs.append(render_video(model, trace.physics_qpos()[:n], out / "policy.mp4", overlay=overlay))
-                videos.append("policy.mp4")
-        except RuntimeError as err:
-            log(f"video skipped: {err}")
-        timings["video_s"] = time.perf_counter() - t0
-    # -- report -----------------------------------------------------------------------------------------
+        videos, written = timed("video_s", _videos, route, box, policy_analyses, out, log, robot)
+        outputs += written
     wall = time.perf_counter() - t_start
     result = {
         "wall_time_s": wall,
@@ -275,8 +302,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``biped demo``; raises ``ValueError`` with a one-line message on bad arguments (exit 2)."""
-    from biped.core.robots import get_robot
-
     robot = robot_or_builtin(args.robot)
     if args.policy is not None:
         policy = Path(args.policy)
@@ -284,7 +309,7 @@ def run(args: argparse.Namespace) -> int:
         if not args.no_policy and not onnx.is_file():
             raise FileNotFoundError(f"--policy {args.policy}: no policy.onnx there (a typo? --no-policy skips it)")
     else:  # the robot's shipped policy; skipped with a note where there is none
-        policy = SHIPPED_POLICIES.get(get_robot(robot).name, Path(f"models/policies/{get_robot(robot).name}"))
+        policy = SHIPPED_POLICIES.get(robot.name, Path(f"models/policies/{robot.name}"))
     result = run_demo_pipeline(args.out, None if args.no_policy else policy, not args.no_video,
                                args.policy_steps, log=(lambda *_: None) if args.json else print, robot=robot)
     if args.json:
