@@ -6,6 +6,8 @@ r"""The toolkit's clocks, side by side: the policy period, the physics timesteps
                                   (the paper's)
 ``TASK_PHYSICS_DT``     0.004 s   the task's default timestep (``TaskConfig.physics_dt``), 250 Hz: half the
                                   physics cost, the policies' figures unchanged (docs/task.md)
+``COMMAND_WINDOW_S``    3.0 s     how long a command holds: the ``omni`` scenario's switches and the task's
+                                  default ``command_resample_steps`` (training sees the switches it is judged on)
 ``SETTLE_S``            1.0 s     the last part of a command window whose tracking counts as settled (the
                                   evaluation's settled errors; the curriculum's test under switching commands)
 ======================  ========  =========================================================================
@@ -16,7 +18,8 @@ One policy step is :math:`n = T_{control} / T_{physics}` physics steps, a whole 
 
 from __future__ import annotations
 
-__all__ = ["CONTROL_DT", "MODEL_PHYSICS_DT", "SETTLE_S", "TASK_PHYSICS_DT", "substeps_per_policy_step"]
+__all__ = ["COMMAND_WINDOW_S", "CONTROL_DT", "MODEL_PHYSICS_DT", "SETTLE_S", "TASK_PHYSICS_DT",
+           "substeps_per_policy_step"]
 
 #: Policy period [s]: 50 Hz, the paper's (§5.1). The gait function counts time in these steps.
 CONTROL_DT = 0.02
@@ -24,6 +27,8 @@ CONTROL_DT = 0.02
 MODEL_PHYSICS_DT = 0.002
 #: The task's default MuJoCo timestep [s]: 250 Hz.
 TASK_PHYSICS_DT = 0.004
+#: How long one command holds [s]: the ``omni`` scenario's window and the task's default between draws.
+COMMAND_WINDOW_S = 3.0
 #: The last part of a command window whose tracking counts as settled [s].
 SETTLE_S = 1.0
 

@@ -34,7 +34,7 @@ import numpy as np
 from biped.core.frames import rotate2d, wrap_angle, yaw_from_matrix
 from biped.core.periods import CONTROL_DT
 from biped.core.robots import Robot
-from biped.task.config import COMMAND_HIGH, COMMAND_LOW, EPISODE_STEPS, command_range
+from biped.task.config import COMMAND_HIGH, COMMAND_LOW, COMMAND_STEPS, EPISODE_STEPS, command_range
 
 if TYPE_CHECKING:  # only for annotations: planning and walk generation are imported lazily
     from reference.footsteps import FootstepPlan, GridMap
@@ -54,8 +54,8 @@ __all__ = [
 
 #: Policy steps per round: the task's episode (600 steps, 12 s at 50 Hz).
 ROUND_STEPS = EPISODE_STEPS
-#: Policy steps between the ``omni`` scenario's commands (3 s).
-OMNI_COMMAND_STEPS = round(3.0 / CONTROL_DT)
+#: Policy steps between the ``omni`` scenario's commands (3 s): the task's default window.
+OMNI_COMMAND_STEPS = COMMAND_STEPS
 #: Names of the scenarios :func:`get_scenario` knows, in the order of the docs.
 SCENARIOS = ("straight", "steer", "switch", "omni", "footsteps", "training")
 #: Goal midpoint pose of the default route (x [m], y [m], θ [rad]): 2 m ahead, turned left, past a box.

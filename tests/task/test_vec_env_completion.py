@@ -30,7 +30,9 @@ def test_small_commands_tracked_closely_complete_whatever_the_reward_kernel():
 
 
 def test_the_env_reports_completion_with_its_configs_tolerance():
-    cfg = default_config(BUILTIN_ROBOT, num_envs=4, nthread=1, episode_steps=3, completion_tolerance=(10.0, 10.0, 10.0))
+    # one command per episode (every step counts): a 3-step episode has no settled end of a 150-step window
+    cfg = default_config(BUILTIN_ROBOT, num_envs=4, nthread=1, episode_steps=3, command_resample_steps=0,
+                         completion_tolerance=(10.0, 10.0, 10.0))
     env = TaskEnv(OmniWalkTask(cfg))
     env.reset()
     for _ in range(3):
@@ -38,7 +40,7 @@ def test_the_env_reports_completion_with_its_configs_tolerance():
     assert info["episodes"]["completed"].all()  # 3 steps to the time-out, every error far inside 10
     env.task.close()
     strict = TaskEnv(OmniWalkTask(default_config(BUILTIN_ROBOT, num_envs=4, nthread=1, episode_steps=3,
-                                                 completion_tolerance=(1e-9, 1e-9, 1e-9))))
+                                                 command_resample_steps=0, completion_tolerance=(1e-9, 1e-9, 1e-9))))
     strict.reset()
     for _ in range(3):
         *_, info = strict.step(np.zeros((4, strict.action_dim)))
