@@ -112,22 +112,11 @@ def _sway(analyses: Sequence[TraceAnalysis]) -> dict[str, float]:
     }
 
 
-def summarize(analyses: Sequence[TraceAnalysis], episodes: int | None = None) -> dict[str, Any]:
-    """Pool analyses into the flat metrics dict of ``metrics.json`` (NaN where not applicable).
-
-    The headline ZMP (``zmp_*``) is the contact-force ZMP when the traces have contact forces (MuJoCo
-    rollouts), else the centroidal one (kinematic replays); both, and placo's, are under ``zmp``.
-    """
-    traces = [a.trace for a in analyses]
+def _zmp_metrics(analyses: Sequence[TraceAnalysis], has_contact: bool) -> dict[str, Any]:
+    """The ``zmp`` block: each ZMP's margin statistics and the distances between the ZMPs, over valid samples."""
     valid = [a.valid for a in analyses]
-    err = np.concatenate([a.tracking_err[v] for a, v in zip(analyses, valid, strict=True)])
-    has_contact = all(t.p_world_cop is not None for t in traces)
-    centroidal = _zmp_stats([a.margin_centroidal[v] for a, v in zip(analyses, valid, strict=True)])
     contact = _zmp_stats([a.margin_contact[v] for a, v in zip(analyses, valid, strict=True)
                           if a.margin_contact is not None]) if has_contact else None
-    planned = _zmp_stats([a.margin_planned[v] for a, v in zip(analyses, valid, strict=True)
-                          if a.margin_planned is not None])
-    primary = contact if has_contact else centroidal
 
     def distances(first: str, second: str) -> np.ndarray | None:
         """Per-sample distances between two ZMPs (attribute names of the analysis or of its trace)."""
@@ -142,33 +131,73 @@ def summarize(analyses: Sequence[TraceAnalysis], episodes: int | None = None) ->
                 parts.append(np.linalg.norm(x[keep] - y[keep], axis=1))
         return np.concatenate(parts) if parts else None
 
-    def diff_rms(other: str, first: str = "zmp_centroidal") -> float:
+    def diff(other: str, stat: str, first: str = "zmp_centroidal") -> float:
         d = distances(first, other)
-        return math.nan if d is None else _nan_stat(d, "rms")
+        return math.nan if d is None else (_nan_stat(d, "rms") if stat == "rms" else _nan_stat(d, "p", 95.0))
 
-    def diff_p95(other: str, first: str = "zmp_centroidal") -> float:
-        d = distances(first, other)
-        return math.nan if d is None else _nan_stat(d, "p", 95.0)
+    return {
+        "contact": contact,
+        "centroidal": _zmp_stats([a.margin_centroidal[v] for a, v in zip(analyses, valid, strict=True)]),
+        "planned": _zmp_stats([a.margin_planned[v] for a, v in zip(analyses, valid, strict=True)
+                               if a.margin_planned is not None]),
+        "centroidal_vs_contact_rms": diff("p_world_cop", "rms"),
+        "centroidal_vs_contact_p95": diff("p_world_cop", "p95"),
+        "centroidal_vs_planned_rms": diff("zmp_planned", "rms"),
+        "centroidal_vs_planned_p95": diff("zmp_planned", "p95"),
+        "centroidal_vs_stored_rms": diff("zmp_reference", "rms"),
+        "exact_vs_contact_rms": diff("p_world_cop", "rms", "zmp_exact"),
+        "exact_vs_contact_p95": diff("p_world_cop", "p95", "zmp_exact"),
+        "centroidal_vs_exact_rms": diff("zmp_exact", "rms"),
+    }
 
-    h = np.concatenate([a.foot_height[v] for a, v in zip(analyses, valid, strict=True)])
-    h_tar = np.concatenate([a.foot_height_target[v] for a, v in zip(analyses, valid, strict=True)])
+
+def _foot_metrics(analyses: Sequence[TraceAnalysis]) -> dict[str, Any]:
+    """Sole heights against the gait's targets, per foot, and the swing apexes' left/right asymmetry."""
+    h = np.concatenate([a.foot_height[a.valid] for a in analyses])
+    h_tar = np.concatenate([a.foot_height_target[a.valid] for a in analyses])
     apex_l = [_apex(a.foot_height[:, 0], a.foot_height_target[:, 0], a.valid) for a in analyses]
     apex_r = [_apex(a.foot_height[:, 1], a.foot_height_target[:, 1], a.valid) for a in analyses]
     apex_left, apex_right = _nan_stat(np.array(apex_l), "mean"), _nan_stat(np.array(apex_r), "mean")
     asym = abs(apex_left - apex_right) / (0.5 * (apex_left + apex_right)) if apex_left + apex_right > 0 else math.nan
+    return {"foot_height_rms": _nan_stat((h - h_tar).ravel(), "rms"),
+            "foot_height_rms_left": _nan_stat(h[:, 0] - h_tar[:, 0], "rms"),
+            "foot_height_rms_right": _nan_stat(h[:, 1] - h_tar[:, 1], "rms"),
+            "swing_apex_left": apex_left, "swing_apex_right": apex_right, "foot_height_asymmetry": asym}
+
+
+def _landing_metrics(analyses: Sequence[TraceAnalysis]) -> dict[str, Any]:
+    """Touch-down errors: against the planned footsteps where the traces have them, else the task's targets."""
     err_target = np.concatenate([a.td_err_target for a in analyses]) if analyses else np.zeros(0)
     err_plan = np.concatenate([a.td_err_planned for a in analyses]) if analyses else np.zeros(0)
     yaw_plan = np.concatenate([a.td_yaw_err_planned for a in analyses]) if analyses else np.zeros(0)
-    planned_steps = any(t.footsteps is not None for t in traces)
+    planned_steps = any(a.trace.footsteps is not None for a in analyses)
     landing = err_plan if planned_steps else err_target
-    com = np.concatenate([a.com[v] for a, v in zip(analyses, valid, strict=True)])
+    return {"footstep_err_median": _nan_stat(landing, "p", 50.0),
+            "footstep_err_p95": _nan_stat(landing, "p", 95.0),
+            "footstep_err_reference": "planned" if planned_steps else ("task_targets" if len(err_target) else None),
+            "footstep_target_err_median": _nan_stat(err_target, "p", 50.0),
+            "footstep_yaw_err_median": _nan_stat(yaw_plan, "p", 50.0),
+            "touchdowns": int(len(landing))}
+
+
+def summarize(analyses: Sequence[TraceAnalysis], episodes: int | None = None) -> dict[str, Any]:
+    """Pool analyses into the flat metrics dict of ``metrics.json`` (NaN where not applicable).
+
+    The headline ZMP (``zmp_*``) is the contact-force ZMP when the traces have contact forces (MuJoCo
+    rollouts), else the centroidal one (kinematic replays); both, and placo's, are under ``zmp``.
+    """
+    traces = [a.trace for a in analyses]
+    err = np.concatenate([a.tracking_err[a.valid] for a in analyses])
+    has_contact = all(t.p_world_cop is not None for t in traces)
+    zmp = _zmp_metrics(analyses, has_contact)
+    primary = zmp["contact"] if has_contact else zmp["centroidal"]
+    com = np.concatenate([a.com[a.valid] for a in analyses])
     segments = sum(len(np.unique(a.trace.segment[a.valid])) for a in analyses)
     falls = sum(t.falls for t in traces)
-    sway = _sway(analyses)
-    steps = [int(v.sum()) for v in valid]
-    held = [np.abs(t.q_held[v] - t.robot.held.angles).ravel() for t, v in zip(traces, valid, strict=True)
+    steps = [int(a.valid.sum()) for a in analyses]
+    held = [np.abs(t.q_held[a.valid] - t.robot.held.angles).ravel() for t, a in zip(traces, analyses, strict=True)
             if t.q_held is not None]
-    metrics: dict[str, Any] = {
+    return {
         "schema": SCHEMA,
         "falls": int(falls),
         "episodes": int(episodes if episodes is not None else len(traces)),
@@ -185,38 +214,15 @@ def summarize(analyses: Sequence[TraceAnalysis], episodes: int | None = None) ->
         "zmp_inside_frac": primary["inside_frac"] if primary else math.nan,
         "zmp_margin_p5": primary["margin_p5"] if primary else math.nan,
         "zmp_margin_median": primary["margin_median"] if primary else math.nan,
-        "foot_height_rms": _nan_stat((h - h_tar).ravel(), "rms"),
-        "foot_height_rms_left": _nan_stat(h[:, 0] - h_tar[:, 0], "rms"),
-        "foot_height_rms_right": _nan_stat(h[:, 1] - h_tar[:, 1], "rms"),
-        "swing_apex_left": apex_left,
-        "swing_apex_right": apex_right,
-        "foot_height_asymmetry": asym,
-        "footstep_err_median": _nan_stat(landing, "p", 50.0),
-        "footstep_err_p95": _nan_stat(landing, "p", 95.0),
-        "footstep_err_reference": "planned" if planned_steps else ("task_targets" if len(err_target) else None),
-        "footstep_target_err_median": _nan_stat(err_target, "p", 50.0),
-        "footstep_yaw_err_median": _nan_stat(yaw_plan, "p", 50.0),
-        "touchdowns": int(len(landing)),
-        **sway,
+        **_foot_metrics(analyses),
+        **_landing_metrics(analyses),
+        **_sway(analyses),
         "com_z_mean": _nan_stat(com[:, 2], "mean"),
         "com_z_std": float(np.std(com[:, 2])) if len(com) else math.nan,
         # the kinematic quantities take the held joints at their stand: how far from it the physics let them go
         "held_joint_deviation_max": _nan_stat(np.concatenate(held), "p", 100.0) if held else math.nan,
-        "zmp": {
-            "contact": contact,
-            "centroidal": centroidal,
-            "planned": planned,
-            "centroidal_vs_contact_rms": diff_rms("p_world_cop"),
-            "centroidal_vs_contact_p95": diff_p95("p_world_cop"),
-            "centroidal_vs_planned_rms": diff_rms("zmp_planned"),
-            "centroidal_vs_planned_p95": diff_p95("zmp_planned"),
-            "centroidal_vs_stored_rms": diff_rms("zmp_reference"),
-            "exact_vs_contact_rms": diff_rms("p_world_cop", "zmp_exact"),
-            "exact_vs_contact_p95": diff_p95("p_world_cop", "zmp_exact"),
-            "centroidal_vs_exact_rms": diff_rms("zmp_exact"),
-        },
+        "zmp": zmp,
     }
-    return metrics
 
 
 def _nanmean0(x: np.ndarray) -> np.ndarray:
