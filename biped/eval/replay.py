@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -57,6 +58,53 @@ class ReplayResult:
         return asdict(self)
 
 
+def _feedforward_targets(fields: Any, name: str, targets: np.ndarray, qvel_ref: np.ndarray,
+                         model: mujoco.MjModel) -> np.ndarray:
+    """Position targets that make each position actuator apply ``kp (q_ref − q) + kv (q̇_ref − q̇) + τ_ff``.
+
+    A position actuator's force is ``kp (ctrl − q) − kv q̇``, so ``ctrl = q_ref + (τ_ff + kv q̇_ref) / kp``.
+
+    Raises:
+        ValueError: The reference has no finite ``torque_ff`` of the targets' shape (one line).
+    """
+    try:
+        torque_ff = np.asarray(fields("torque_ff"), dtype=np.float64)
+    except (KeyError, AttributeError):
+        raise ValueError(f"{name}: feedforward needs the reference's 'torque_ff' (dataset v2)") from None
+    if torque_ff.shape != targets.shape or not np.all(np.isfinite(torque_ff)):
+        raise ValueError(f"{name}: 'torque_ff' must be finite with shape {targets.shape}")
+    legs = targets.shape[1]
+    kp, kv = model.actuator_gainprm[:legs, 0], -model.actuator_biasprm[:legs, 2]
+    return targets + (torque_ff + kv * qvel_ref[:, 6:]) / kp
+
+
+def _simulate(cop: ContactZmp, start: tuple[np.ndarray, np.ndarray], controls: np.ndarray, substeps: int,
+              fall_height: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool]:
+    """Step from ``start`` under ``controls[k - 1]`` for period ``k`` until the controls end or the robot falls.
+
+    Returns qpos, qvel, qacc, the centre of pressure and the sole forces at each recorded state (the start
+    first), and whether it fell (the fallen state is the last one recorded).
+    """
+    model, data = cop.model, cop.data
+    data.qpos[:], data.qvel[:] = start
+    data.ctrl[:] = controls[0]
+    rows: dict[str, list[np.ndarray]] = {"qpos": [], "qvel": [], "qacc": [], "cop": [], "force": []}
+    fell = False
+    for k in range(len(controls)):
+        if k > 0:
+            data.ctrl[:] = controls[k - 1]
+            for _ in range(substeps):
+                mujoco.mj_step(model, data)
+        mujoco.mj_forward(model, data)  # contacts and forces at the recorded state
+        p, f = cop.from_data(data)
+        for key, value in (("qpos", data.qpos), ("qvel", data.qvel), ("qacc", data.qacc), ("cop", p), ("force", f)):
+            rows[key].append(np.array(value, copy=True))
+        if k > 0 and bool(is_fallen(data.qpos[2], data.qpos[3:7], min_trunk_height=fall_height)):
+            fell = True
+            break
+    return (*(np.array(rows[k]) for k in ("qpos", "qvel", "qacc", "cop", "force")), fell)
+
+
 def pd_replay(
     reference: object,
     hold_s: float = 1.0,
@@ -93,64 +141,35 @@ def pd_replay(
     model = load_scene(robot=loaded) if model_path is None else mujoco.MjModel.from_xml_path(str(model_path))
     fall_height, held = loaded.dims.fall_height, loaded.held
     if feedforward:
-        try:
-            torque_ff = np.asarray(fields("torque_ff"), dtype=np.float64)
-        except (KeyError, AttributeError):
-            raise ValueError(f"{default_name}: feedforward needs the reference's 'torque_ff' (dataset v2)") from None
-        if torque_ff.shape != targets.shape or not np.all(np.isfinite(torque_ff)):
-            raise ValueError(f"{default_name}: 'torque_ff' must be finite with shape {targets.shape}")
-        # position actuators: force = kp (ctrl − q) − kv q̇; this ctrl gives kp (q_ref − q) + kv (q̇_ref − q̇) + τ_ff
-        legs = targets.shape[1]
-        kp, kv = model.actuator_gainprm[:legs, 0], -model.actuator_biasprm[:legs, 2]
-        targets = targets + (torque_ff + kv * qvel_ref[:, 6:]) / kp
+        targets = _feedforward_targets(fields, default_name, targets, qvel_ref, model)
     try:
         substeps = substeps_per_policy_step(dt, model.opt.timestep)
     except ValueError as err:
         raise ValueError(f"{model_path or loaded.ref}: {err}") from None
-    cop = ContactZmp(model, contact_threshold)
-    data = cop.data
-    data.qpos[:], data.qvel[:] = held.full(qpos_ref[0], qvel_ref[0])  # held joints at their stand
-    controls = held.controls(targets)
-    data.ctrl[:] = controls[0]
     n_ref = len(qpos_ref)
     n_total = n_ref + int(round(hold_s / dt))
     ref_idx = np.minimum(np.arange(n_total + 1), n_ref - 1)
-    qpos, qvel, qacc, p_cop, force = [], [], [], [], []
-    fell = False
-    for k in range(n_total + 1):
-        if k > 0:
-            data.ctrl[:] = controls[ref_idx[k - 1]]
-            for _ in range(substeps):
-                mujoco.mj_step(model, data)
-        mujoco.mj_forward(model, data)  # contacts and forces at the recorded state
-        p, f = cop.from_data(data)
-        qpos.append(data.qpos.copy())
-        qvel.append(data.qvel.copy())
-        qacc.append(data.qacc.copy())
-        p_cop.append(p)
-        force.append(f)
-        if k > 0 and bool(is_fallen(data.qpos[2], data.qpos[3:7], min_trunk_height=fall_height)):
-            fell = True
-            break
+    start = held.full(qpos_ref[0], qvel_ref[0])  # held joints at their stand
+    qpos, qvel, qacc, p_cop, force_arr, fell = _simulate(ContactZmp(model, contact_threshold), start,
+                                                         held.controls(targets)[ref_idx], substeps, fall_height)
     count = len(qpos)
     idx = ref_idx[:count]
-    force_arr = np.array(force)
     trace = Trace(
         name=name or f"{default_name} (PD{' + feed-forward' if feedforward else ''} tracking)",
         kind="pd_tracking",
         dt=dt,
-        qpos=np.array(qpos)[:, held.leg_positions],
-        qvel=np.array(qvel)[:, held.leg_velocities],
+        qpos=qpos[:, held.leg_positions],
+        qvel=qvel[:, held.leg_velocities],
         command=fields("command").astype(np.float64)[idx],
         gait_time=fields("phase").astype(np.float64)[idx],
         contact=force_arr > contact_threshold,
         segment=np.zeros(count, dtype=np.int64),
         falls=int(fell),
         fall_times=[(count - 1) * dt] if fell else [],
-        p_world_cop=np.array(p_cop),
+        p_world_cop=p_cop,
         foot_force=force_arr,
-        qacc=np.array(qacc)[:, held.leg_velocities],
-        q_held=np.array(qpos)[:, held.leg_positions.stop :] if len(held) else None,
+        qacc=qacc[:, held.leg_velocities],
+        q_held=qpos[:, held.leg_positions.stop :] if len(held) else None,
         zmp_planned=fields("zmp_planned").astype(np.float64)[idx],
         footsteps=fields("footsteps").astype(np.float64),
         footstep_sides=fields("footstep_sides").astype(np.int64),
