@@ -68,24 +68,42 @@ def solve_contact_qp(
     removed. Rows: 6 dynamics equalities per sample; 4 friction rows per loaded corner and 12 ``-s <= 0``.
     """
     T = len(contact)
-    t_idx = np.arange(T)
-    var = t_idx[:, None] * _NVAR + np.arange(_NVAR)  # (T, 36)
+    var = np.arange(T)[:, None] * _NVAR + np.arange(_NVAR)  # (T, 36)
     fvar = var[:, :_NF].reshape(T, 2, 3 * _CORNERS)
-    svar = var[:, _NF:]  # (T, 6): the residual slack
     keep = np.ones((T, _NVAR), dtype=bool)
     keep[:, :_NF] = np.repeat(contact, 3 * _CORNERS, axis=1)
     keep = keep.ravel()
-    col = np.cumsum(keep) - 1
-    n = int(keep.sum())
+    col = np.cumsum(keep) - 1  # full layout → kept variable
+    P = _objective(config, contact, G / half_length, fvar, var[:, _NF:], col)
+    Aeq, beq = _dynamics_rows(contact, wrench, lever, fvar, var[:, _NF:], col, weight, half_length)
+    Gin = _friction_rows(config, fvar.reshape(T, 2, _CORNERS, 3)[contact].reshape(-1, 3), col)
+    qvec, h = np.zeros(P.shape[0]), np.zeros(Gin.shape[0])
+    if config.solver in DENSE_SOLVERS:
+        x = _solve_dense(config, P, qvec, Gin, h, Aeq, beq, keep.reshape(T, _NVAR).sum(axis=1), contact)
+    else:
+        x = _solve_sparse(config, P, qvec, Gin, h, Aeq, beq, T)
+    full = np.zeros(T * _NVAR)
+    full[keep] = x
+    return full.reshape(T, _NVAR)[:, :_NF].reshape(T, 2, 3 * _CORNERS)
 
-    # Objective per loaded foot: 2 w_spread (I - 1/4 11^T ⊗ I3) + 2 w_moment B^T B + 2ε I (B: G's moment rows / ℓ).
-    B = G[:, :, 3:6] / half_length
+
+def _objective(config: ContactQpSettings, contact: np.ndarray, G_scaled: np.ndarray, fvar: np.ndarray,
+               svar: np.ndarray, col: np.ndarray) -> sp.csc_matrix:
+    r"""The QP's Hessian over the kept variables: per loaded foot and per residual slack.
+
+    .. math:: P_{foot} = 2 w_{spread} (I - \tfrac14 \mathbf{1}\mathbf{1}^T \otimes I_3)
+              + 2 w_{moment} B^T B + 2 \varepsilon I
+
+    with :math:`B` the moment rows of ``G_scaled`` (``G / ℓ``); each slack weighs ``residual_weight``.
+    """
+    T, n = len(contact), int(col[-1]) + 1
+    B = G_scaled[:, :, 3:6]
     spread = np.eye(12) - np.kron(np.full((_CORNERS, _CORNERS), 1.0 / _CORNERS), np.eye(3))
     block = 2.0 * config.moment_weight * np.einsum("tski,tskj->tsij", B, B)
     block += 2.0 * config.cop_weight * spread + 2.0 * config.force_weight * np.eye(12)
     block = block[contact]  # (L, 12, 12)
     fv = fvar[contact]  # (L, 12)
-    P = sp.csc_matrix(
+    return sp.csc_matrix(
         (
             np.concatenate([block.ravel(), np.full(6 * T, config.residual_weight)]),
             (
@@ -95,9 +113,17 @@ def solve_contact_qp(
         ),
         shape=(n, n),
     )
-    qvec = np.zeros(n)
 
-    # Dynamics rows: Σ_c [I; [lever_c]× / ℓ] f_c + s+ - s- = [f_need; m_need / ℓ] / (m g).
+
+def _dynamics_rows(contact: np.ndarray, wrench: np.ndarray, lever: np.ndarray, fvar: np.ndarray, svar: np.ndarray,
+                   col: np.ndarray, weight: float, half_length: float) -> tuple[sp.csc_matrix, np.ndarray]:
+    r"""Six equalities per sample: the corner forces and the slack supply the base wrench.
+
+    .. math:: \sum_c \begin{bmatrix} I \\ [r_c]_\times / \ell \end{bmatrix} f_c + s^+ - s^- =
+              \begin{bmatrix} f_{need} \\ m_{need} / \ell \end{bmatrix} / (m g)
+    """
+    T, n = len(contact), int(col[-1]) + 1
+    t_idx = np.arange(T)
     cv = fvar.reshape(T, 2, _CORNERS, 3)[contact]  # (L, 4, 3) corner variables
     lv = lever[contact] / half_length  # (L, 4, 3)
     row0 = 6 * np.repeat(t_idx, 2).reshape(T, 2)[contact]  # (L,) first dynamics row of the sample
@@ -119,52 +145,57 @@ def solve_contact_qp(
         shape=(6 * T, n),
     )
     scale = np.array([1.0, 1.0, 1.0, 1.0 / half_length, 1.0 / half_length, 1.0 / half_length]) / weight
-    beq = (wrench * scale).ravel()
+    return Aeq, (wrench * scale).ravel()
 
-    # Inequalities: per loaded corner the inner friction octagon, d_i · f_t - μ cos(π/8) f_z <= 0 for the
-    # 8 directions d_i = (cos iπ/4, sin iπ/4): its vertices lie on the cone, so it is inside it.
+
+def _friction_rows(config: ContactQpSettings, corner_vars: np.ndarray, col: np.ndarray) -> sp.csc_matrix:
+    r"""Per loaded corner the inner friction octagon, :math:`d_i \cdot f_t - \mu \cos(\pi/8) f_z \le 0`.
+
+    The 8 directions are :math:`d_i = (\cos i\pi/4, \sin i\pi/4)`: the octagon's vertices lie on the cone,
+    so it is inside it. ``corner_vars`` ``(K, 3)`` are the loaded corners' variables in the full layout.
+    """
+    n = int(col[-1]) + 1
     angles = np.arange(_FACETS) * (2.0 * math.pi / _FACETS)
     facet = np.stack(
         [np.cos(angles), np.sin(angles), np.full(_FACETS, -config.friction * math.cos(math.pi / _FACETS))], axis=1
     )  # (8, 3)
-    cv = cv.reshape(-1, 3)
-    K = len(cv)
-    fr_cols = np.broadcast_to(cv[:, None, :], (K, _FACETS, 3))
+    K = len(corner_vars)
+    fr_cols = np.broadcast_to(corner_vars[:, None, :], (K, _FACETS, 3))
     fr_vals = np.broadcast_to(facet, (K, _FACETS, 3))
     g_rows = np.repeat(np.arange(_FACETS * K), 3)
-    g_cols = col[fr_cols.ravel()]
-    Gin = sp.csc_matrix((fr_vals.ravel(), (g_rows, g_cols)), shape=(_FACETS * K, n))
-    h = np.zeros(_FACETS * K)
+    return sp.csc_matrix((fr_vals.ravel(), (g_rows, col[fr_cols.ravel()])), shape=(_FACETS * K, n))
 
-    if config.solver in DENSE_SOLVERS:
-        # the samples are independent: one small dense QP each (an active-set solver takes ~40 µs on one)
-        counts = keep.reshape(T, _NVAR).sum(axis=1)
-        c0 = np.concatenate([[0], np.cumsum(counts)])
-        g0 = np.concatenate([[0], np.cumsum(_FACETS * _CORNERS * contact.sum(axis=1))])
-        Pb = _dense_blocks(P, c0, c0, T)
-        Ab = _dense_blocks(Aeq, 6 * np.arange(T + 1), c0, T)
-        Gb = _dense_blocks(Gin, g0, c0, T)
-        x = np.empty(n)
-        for t in range(T):
-            nc, ng = counts[t], g0[t + 1] - g0[t]
-            cs = slice(c0[t], c0[t + 1])
-            xt = qpsolvers.solve_qp(  # contiguous copies: daqp reads the raw buffers
-                np.ascontiguousarray(Pb[t, :nc, :nc]),
-                qvec[cs],
-                np.ascontiguousarray(Gb[t, :ng, :nc]) if ng else None,
-                h[g0[t] : g0[t + 1]] if ng else None,
-                np.ascontiguousarray(Ab[t, :6, :nc]),
-                beq[6 * t : 6 * t + 6],
-                solver=config.solver,
-            )
-            if xt is None:
-                raise RuntimeError(f"contact_wrenches: {config.solver} found no solution at sample {t} of {T}")
-            x[cs] = xt
-    else:
-        x = _solve_sparse(config, P, qvec, Gin, h, Aeq, beq, T)
-    full = np.zeros(T * _NVAR)
-    full[keep] = x
-    return full.reshape(T, _NVAR)[:, :_NF].reshape(T, 2, 3 * _CORNERS)
+
+def _solve_dense(config: ContactQpSettings, P: sp.csc_matrix, qvec: np.ndarray, Gin: sp.csc_matrix, h: np.ndarray,
+                 Aeq: sp.csc_matrix, beq: np.ndarray, counts: np.ndarray, contact: np.ndarray) -> np.ndarray:
+    """The samples are independent: one small dense QP each (an active-set solver takes ~40 µs on one).
+
+    Raises:
+        RuntimeError: The solver found no solution at some sample (one line).
+    """
+    T = len(counts)
+    c0 = np.concatenate([[0], np.cumsum(counts)])
+    g0 = np.concatenate([[0], np.cumsum(_FACETS * _CORNERS * contact.sum(axis=1))])
+    Pb = _dense_blocks(P, c0, c0, T)
+    Ab = _dense_blocks(Aeq, 6 * np.arange(T + 1), c0, T)
+    Gb = _dense_blocks(Gin, g0, c0, T)
+    x = np.empty(int(c0[-1]))
+    for t in range(T):
+        nc, ng = counts[t], g0[t + 1] - g0[t]
+        cs = slice(c0[t], c0[t + 1])
+        xt = qpsolvers.solve_qp(  # contiguous copies: daqp reads the raw buffers
+            np.ascontiguousarray(Pb[t, :nc, :nc]),
+            qvec[cs],
+            np.ascontiguousarray(Gb[t, :ng, :nc]) if ng else None,
+            h[g0[t] : g0[t + 1]] if ng else None,
+            np.ascontiguousarray(Ab[t, :6, :nc]),
+            beq[6 * t : 6 * t + 6],
+            solver=config.solver,
+        )
+        if xt is None:
+            raise RuntimeError(f"contact_wrenches: {config.solver} found no solution at sample {t} of {T}")
+        x[cs] = xt
+    return x
 
 
 def _dense_blocks(M: sp.spmatrix, row0: np.ndarray, col0: np.ndarray, T: int) -> np.ndarray:
