@@ -32,6 +32,10 @@ def _brief(v: object, limit: int = 80) -> str:
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
+#: The left (+1) and right (−1) sole poses (x [m], y [m], θ [rad]) of a stance, as ``_feet_at`` gives them.
+Feet = dict[int, tuple[float, float, float]]
+
+
 def _as_pose(v: Sequence[float] | np.ndarray, name: str, config: PlannerConfig) -> Pose:
     """Return ``v`` as an (x, y, theta) pose with theta wrapped.
 
@@ -103,16 +107,7 @@ def plan(
     start_feet = _feet_at(s, h)
     goal_feet = _feet_at(g, h)
     if grid is not None:
-        for what, pose, feet in (("start", s, start_feet), ("goal", g, goal_feet)):
-            arr = np.array([feet[1], feet[-1]])
-            free = grid.soles_free(arr[:, 0], arr[:, 1], arr[:, 2], config.sole_length, config.sole_width)
-            if not free.all():
-                bad = " and ".join(
-                    n for n, ok in zip(("left", "right"), free.tolist(), strict=True) if not ok
-                )
-                raise GoalInCollision(
-                    f"{what} pose {_fmt(pose)}: {bad} foot overlaps an obstacle or leaves the map"
-                )
+        _check_free(grid, config, (("start", s, start_feet), ("goal", g, goal_feet)))
 
     def result(steps: list[Footstep], cost: float, expansions: int, eps: float) -> FootstepPlan:
         return FootstepPlan(steps, s, g, float(cost), int(expansions), float(eps), time.perf_counter() - t0)
@@ -138,20 +133,52 @@ def plan(
             )
 
     if grid is not None and config.reachability_check and not grid.is_empty:
-        prep = _prepared(config)
-        lab = grid._foot_components(
-            0.5 * (prep.jump + grid.resolution * math.sqrt(2.0)) + grid.resolution, 0.5 * config.sole_width
-        )
-        for sign, name in ((1, "left"), (-1, "right")):
-            a = grid.world_to_cell(start_feet[sign][0], start_feet[sign][1])
-            b = grid.world_to_cell(goal_feet[sign][0], goal_feet[sign][1])
-            la, lb = int(lab[int(a[1]), int(a[0])]), int(lab[int(b[1]), int(b[0])])
-            if la == 0 or la != lb:
-                raise Unreachable(
-                    f"goal {_fmt(g)} unreachable from start {_fmt(s)}: the {name} foot cannot cross the "
-                    f"obstacles between them (map connectivity, max foot travel {prep.jump:.2f} m)"
-                )
+        _check_reachable(grid, config, s, g, start_feet, goal_feet)
+    steps_best, expansions, proven = _anytime_search(s, g, grid, config, deadline)
+    return result(steps_best, plan_cost(steps_best, config), expansions, max(1.0, proven))
 
+
+def _check_free(grid: GridMap, config: PlannerConfig, ends: Sequence[tuple[str, Pose, Feet]]) -> None:
+    """Raise :class:`GoalInCollision` (one line) where a start or goal sole overlaps an obstacle or leaves the map."""
+    for what, pose, feet in ends:
+        arr = np.array([feet[1], feet[-1]])
+        free = grid.soles_free(arr[:, 0], arr[:, 1], arr[:, 2], config.sole_length, config.sole_width)
+        if not free.all():
+            bad = " and ".join(n for n, ok in zip(("left", "right"), free.tolist(), strict=True) if not ok)
+            raise GoalInCollision(f"{what} pose {_fmt(pose)}: {bad} foot overlaps an obstacle or leaves the map")
+
+
+def _check_reachable(grid: GridMap, config: PlannerConfig, s: Pose, g: Pose, start_feet: Feet,
+                     goal_feet: Feet) -> None:
+    """Raise :class:`Unreachable` (one line) where a foot's start and goal lie in different free regions.
+
+    Regions are the map's connected components for a sole that may jump the planner's largest foot travel.
+    """
+    prep = _prepared(config)
+    lab = grid._foot_components(
+        0.5 * (prep.jump + grid.resolution * math.sqrt(2.0)) + grid.resolution, 0.5 * config.sole_width
+    )
+    for sign, name in ((1, "left"), (-1, "right")):
+        a = grid.world_to_cell(start_feet[sign][0], start_feet[sign][1])
+        b = grid.world_to_cell(goal_feet[sign][0], goal_feet[sign][1])
+        la, lb = int(lab[int(a[1]), int(a[0])]), int(lab[int(b[1]), int(b[0])])
+        if la == 0 or la != lb:
+            raise Unreachable(
+                f"goal {_fmt(g)} unreachable from start {_fmt(s)}: the {name} foot cannot cross the "
+                f"obstacles between them (map connectivity, max foot travel {prep.jump:.2f} m)"
+            )
+
+
+def _anytime_search(s: Pose, g: Pose, grid: GridMap | None, config: PlannerConfig,
+                    deadline: float) -> tuple[list[Footstep], int, float]:
+    """ARA*: search at ``epsilon_initial``, then lower epsilon until ``epsilon_final`` or the deadline.
+
+    Returns the best path found, the expansions, and the best proven suboptimality bound of it.
+
+    Raises:
+        Unreachable: The open list ran out without a path (one line).
+        PlanningTimeout: The budget ran out before any path was found (one line).
+    """
     search = _AraStar(s, g, grid, config, _Heuristic(g, config, grid))
     eps = config.epsilon_initial
     search.seed(eps)
@@ -181,7 +208,7 @@ def plan(
             f"no footstep plan from {_fmt(s)} to {_fmt(g)} within the {_budget(config)} "
             f"({search.expansions} expansions at epsilon={eps:g})"
         )
-    return result(steps_best, plan_cost(steps_best, config), search.expansions, max(1.0, proven))
+    return steps_best, search.expansions, proven
 
 
 def _budget(config: PlannerConfig) -> str:
