@@ -28,7 +28,7 @@ from reference.walk.assemble import IKPass, IKTargets, assemble_walk
 from reference.walk.centroidal_targets import centroidal_targets
 from reference.walk.config import WalkConfig
 from reference.walk.signals import finite_difference_states
-from reference.walk.supports import SupportSchedule, footstep_frame, support_parts
+from reference.walk.supports import SupportPart, SupportSchedule, footstep_frame, support_parts
 from reference.walk.trajectory import SIDE_CODES, FootstepLike, WalkGenerationError, WalkTrajectory
 from reference.walk.zmp_qp import linearise_zmp, solve_zmp_qp
 
@@ -211,12 +211,22 @@ class WalkGenerator:
 
     def _generate(self, steps: list[FootstepLike], start: object, goal: object) -> WalkTrajectory:
         self._check_steps(steps, start, goal)
-        cfg, params, robot = self.config, self.params, self.robot
-        # -- initial stand on the plan's first two feet ---------------------------------------------
+        q_init = self._initial_stand(steps)
+        traj, parts = self._lipm_plan(steps, start, goal)
+        targets, schedule = self._ik_targets(traj, parts, steps)
+        passes = self._corrected_passes(q_init, targets, schedule)
+        best = max(passes, key=lambda p: p.score)
+        wrenches = contact_wrenches(self.kin, best.q[schedule.out], best.v, best.a, schedule.contact_at_output(),
+                                    self.spec.array("peak_torque"), self.spec.sole_size, self.wrench_config)
+        return assemble_walk(self.config, self.spec, schedule, targets, passes, best, wrenches, start, goal)
+
+    def _initial_stand(self, steps: list[FootstepLike]) -> np.ndarray:
+        """The stand on the plan's first two feet: its configuration, also set as placo's robot state."""
+        robot = self.robot
         fl = next(s for s in steps[:2] if s.side == "left")
         fr = next(s for s in steps[:2] if s.side == "right")
         yaw0 = mean_angle(fl.theta, fr.theta)
-        mid = np.array([(fl.x + fr.x) / 2, (fl.y + fr.y) / 2, cfg.ground_z])
+        mid = np.array([(fl.x + fr.x) / 2, (fl.y + fr.y) / 2, self.config.ground_z])
         R0 = Rotation.from_euler("z", yaw0)
         q_init = self._q_stand.copy()
         q_init[:3] = mid + R0.apply(self._p_mid_trunk)
@@ -224,7 +234,16 @@ class WalkGenerator:
         robot.state.q = q_init
         robot.state.qd = np.zeros(robot.model.nv)
         robot.update_kinematics()
-        # -- placo supports and LIPM plan -------------------------------------------------------------
+        return q_init
+
+    def _lipm_plan(self, steps: list[FootstepLike], start: object,
+                   goal: object) -> tuple[placo.WPGTrajectory, list[SupportPart]]:
+        """The placo supports and LIPM plan of the footsteps, and the support parts that must time alike.
+
+        Raises:
+            WalkGenerationError: placo's plan ends at another time than the parts (one line).
+        """
+        cfg, params = self.config, self.params
         footsteps = placo.Footsteps()
         for s in steps:
             f = placo.Footstep(params.foot_width, params.foot_length)
@@ -232,23 +251,21 @@ class WalkGenerator:
             f.frame = footstep_frame(float(s.x), float(s.y), float(s.theta), cfg.ground_z)
             footsteps.append(f)
         supports = placo.FootstepsPlanner.make_supports(footsteps, 0.0, True, True, True)
-        com0 = robot.com_world()
-        traj = self.wpg.plan(supports, com0, 0.0)
-        d_ds, d_ss = params.double_support_duration(), params.single_support_duration
-        parts = support_parts(
-            steps,
-            start_end=params.startend_double_support_duration(),
-            double=d_ds,
-            single=d_ss,
-            sole_size=self.spec.sole_size,
-            ground_z=cfg.ground_z,
-        )
+        traj = self.wpg.plan(supports, self.robot.com_world(), 0.0)
+        parts = support_parts(steps, start_end=params.startend_double_support_duration(),
+                              double=params.double_support_duration(), single=params.single_support_duration,
+                              sole_size=self.spec.sole_size, ground_z=cfg.ground_z)
         if abs(parts[-1].t1 - traj.t_end) > 1e-6:
             raise WalkGenerationError(
                 f"{self.describe(steps, start, goal)}: placo's timing ({traj.t_end:.3f} s) differs from the "
                 f"expected {parts[-1].t1:.3f} s"
             )
-        # -- IK targets at the IK rate --------------------------------------------------------------------
+        return traj, parts
+
+    def _ik_targets(self, traj: placo.WPGTrajectory, parts: list[SupportPart],
+                    steps: list[FootstepLike]) -> tuple[IKTargets, SupportSchedule]:
+        """The IK's targets at the IK rate (placo's, or the centroidal optimiser's CoM) and the support schedule."""
+        cfg, params = self.config, self.params
         dt = 1.0 / cfg.ik_rate
         n = int(round(traj.t_end / dt)) + 1
         t = np.arange(n) * dt
@@ -261,32 +278,34 @@ class WalkGenerator:
             R_trunk=np.array([traj.get_R_world_trunk(ti) for ti in t_eval]),
             zmp_planned=np.array([traj.get_p_world_ZMP(ti, cfg.omega) for ti in t_eval[:: cfg.output_stride]]),
         )
-        schedule = SupportSchedule(steps, parts, t, np.arange(0, n, cfg.output_stride), cfg.ground_z, d_ss + d_ds)
-        t_out = t[schedule.out]
+        period = params.single_support_duration + params.double_support_duration()
+        schedule = SupportSchedule(steps, parts, t, np.arange(0, n, cfg.output_stride), cfg.ground_z, period)
         self.last_centroidal = None
         if cfg.optimizer == "centroidal":
-            optimised = centroidal_targets(
-                schedule,
-                t,
-                targets.com,
-                self.kin.mass,
-                cfg.com_height,
-                cfg.centroidal_dt,
-                self.spec.sole_size,
-                cfg.ground_z,
-                self.centroidal_config,
-            )
+            optimised = centroidal_targets(schedule, t, targets.com, self.kin.mass, cfg.com_height,
+                                           cfg.centroidal_dt, self.spec.sole_size, cfg.ground_z,
+                                           self.centroidal_config)
             self.last_centroidal = optimised.plan
+            t_out = t[schedule.out]
             zmp_plan = np.stack([np.interp(t_out, optimised.plan.t, optimised.plan.zmp[:, i]) for i in range(2)], 1)
             targets = dataclasses.replace(
                 targets, com=optimised.com, angular_momentum=optimised.angular_momentum, zmp_planned=zmp_plan
             )
-        # -- IK passes with the ZMP correction (sequential QP); keep the best pass ---------------------------
+        return targets, schedule
+
+    def _corrected_passes(self, q_init: np.ndarray, targets: IKTargets, schedule: SupportSchedule) -> list[IKPass]:
+        """IK passes with the ZMP correction, a sequential QP on the CoM's offset, until it stops paying.
+
+        The first pass tracks the targets as they are; each next one shifts the CoM by the QP's offset,
+        until the full-body ZMP keeps the margin, a pass gains less than 10 %, or the QP or IK fails.
+        """
+        cfg, t = self.config, targets.t
+        t_out = t[schedule.out]
         normals, offsets = schedule.halfspaces()
         dt_out = 1.0 / cfg.output_rate
 
         def offset_of(delta: np.ndarray) -> np.ndarray:
-            off = np.zeros((n, 3))
+            off = np.zeros((len(t), 3))
             off[:, 0] = np.interp(t, t_out, delta[:, 0])
             off[:, 1] = np.interp(t, t_out, delta[:, 1])
             return off
@@ -305,35 +324,15 @@ class WalkGenerator:
             lin = linearise_zmp(self.kin, current.q[schedule.out], current.com, current.force, dt_out, cfg.ground_z)
             try:
                 delta = solve_zmp_qp(
-                    lin,
-                    current.zmp,
-                    delta,
-                    normals,
-                    offsets,
-                    dt_out,
-                    margin=cfg.zmp_qp_margin,
-                    offset_weight=cfg.zmp_qp_offset_weight,
-                    acceleration_weight=cfg.zmp_qp_acceleration_weight,
-                    step_weight=cfg.zmp_qp_step_weight,
-                    slack_weight=cfg.zmp_qp_slack_weight,
+                    lin, current.zmp, delta, normals, offsets, dt_out, margin=cfg.zmp_qp_margin,
+                    offset_weight=cfg.zmp_qp_offset_weight, acceleration_weight=cfg.zmp_qp_acceleration_weight,
+                    step_weight=cfg.zmp_qp_step_weight, slack_weight=cfg.zmp_qp_slack_weight,
                     trust_region=cfg.zmp_qp_trust_region,
                 )
                 passes.append(self._ik_pass(q_init, targets, offset_of(delta), schedule))
             except RuntimeError:
                 break  # the QP or the shifted CoM's IK failed: keep the passes that worked
-        best = max(passes, key=lambda p: p.score)
-        contact = schedule.contact_at_output()
-        wrenches = contact_wrenches(
-            self.kin,
-            best.q[schedule.out],
-            best.v,
-            best.a,
-            contact,
-            self.spec.array("peak_torque"),
-            self.spec.sole_size,
-            self.wrench_config,
-        )
-        return assemble_walk(cfg, self.spec, schedule, targets, passes, best, wrenches, start, goal)
+        return passes
 
     def _ik_pass(
         self,
