@@ -159,6 +159,48 @@ def _one_goal(goal: np.ndarray) -> tuple[WalkTrajectory | None, str | None, bool
     return None, reason, False
 
 
+def _walk_to_goals(goals: np.ndarray, initargs: tuple[object, ...], workers: int,
+                   progress: bool) -> tuple[list[WalkTrajectory], list[dict[str, object]], list[int]]:
+    """Each goal planned, walked and validated, in ``workers`` spawned processes or this one, in goal order.
+
+    Returns the kept walks, the rejected goals (index, goal, reason) and the indices of the repaired ones.
+    """
+    trajs: list[WalkTrajectory] = []
+    rejected: list[dict[str, object]] = []
+    repaired: list[int] = []
+    bar = progress_bar(len(goals), "reference walks", "goal") if progress else None
+    if workers == 1:
+        _init_worker(*initargs)
+        results: object = map(_one_goal, goals)
+        pool = None
+    else:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        # spawned, not forked: the caller (a training run) may hold threads (torch, MuJoCo) a fork would copy
+        context = multiprocessing.get_context("spawn")
+        pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_init_pool_worker,
+                                   initargs=(os.getpid(), *initargs))
+        results = pool.map(_one_goal, goals, chunksize=max(1, len(goals) // (8 * workers)))
+    try:
+        for i, (walk, reason, was_repaired) in enumerate(results):  # type: ignore[arg-type]
+            if walk is not None:
+                trajs.append(walk)
+                if was_repaired:
+                    repaired.append(i)
+            else:
+                rejected.append({"index": i, "goal": [float(g) for g in goals[i]], "reason": reason})
+            if bar is not None:
+                bar.update(1)
+                bar.set_postfix(kept=len(trajs), rejected=len(rejected))
+    finally:
+        if pool is not None:
+            pool.shutdown()
+    if bar is not None:
+        bar.close()
+    return trajs, rejected, repaired
+
+
 def generate_dataset(
     n_goals: int = 800,
     seed: int = 0,
@@ -219,42 +261,10 @@ def generate_dataset(
     check_memory(2 * n_goals * BYTES_PER_WALK, f"a dataset of {n_goals:,} walks")
     goals = footsteps.sample_goals(n_goals, *footsteps.goal_box(robot), seed=seed)
     pcfg = planner_config if planner_config is not None else footsteps.planner_config(robot)
-    trajs: list[WalkTrajectory] = []
-    rejected: list[dict[str, object]] = []
-    repaired: list[int] = []
     t0 = time.perf_counter()
     cpu0 = _cpu_seconds()
-    bar = progress_bar(len(goals), "reference walks", "goal") if progress else None
     initargs = (config, pcfg, tuple(float(v) for v in start), float(min_zmp_inside))
-    if workers == 1:
-        _init_worker(*initargs)
-        results: object = map(_one_goal, goals)
-        pool = None
-    else:
-        import multiprocessing
-        from concurrent.futures import ProcessPoolExecutor
-
-        # spawned, not forked: the caller (a training run) may hold threads (torch, MuJoCo) a fork would copy
-        context = multiprocessing.get_context("spawn")
-        pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_init_pool_worker,
-                                   initargs=(os.getpid(), *initargs))
-        results = pool.map(_one_goal, goals, chunksize=max(1, len(goals) // (8 * workers)))
-    try:
-        for i, (walk, reason, was_repaired) in enumerate(results):  # type: ignore[arg-type]
-            if walk is not None:
-                trajs.append(walk)
-                if was_repaired:
-                    repaired.append(i)
-            else:
-                rejected.append({"index": i, "goal": [float(g) for g in goals[i]], "reason": reason})
-            if bar is not None:
-                bar.update(1)
-                bar.set_postfix(kept=len(trajs), rejected=len(rejected))
-    finally:
-        if pool is not None:
-            pool.shutdown()
-    if bar is not None:
-        bar.close()
+    trajs, rejected, repaired = _walk_to_goals(goals, initargs, workers, progress)
     wall, cpu = time.perf_counter() - t0, _cpu_seconds() - cpu0
     if not trajs:
         reasons = Counter(str(r["reason"]) for r in rejected)
@@ -262,15 +272,14 @@ def generate_dataset(
         raise DatasetError(f"{out}: no trajectory could be generated ({len(rejected)} goals rejected; the most "
                            f"common reason, {count} of {len(rejected)}: {reason})")
     stats = _summary(trajs)
-    loaded = robot
     meta: dict[str, object] = {
         "format": DATASET_FORMAT,
         "version": DATASET_VERSION,
         "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-        "robot": loaded.name,
-        "robot_hash": loaded.content_hash,
-        "robot_config": str(loaded.config.path),
-        "robot_files": file_hashes(loaded.config),
+        "robot": robot.name,
+        "robot_hash": robot.content_hash,
+        "robot_config": str(robot.config.path),
+        "robot_files": file_hashes(robot.config),
         "parameters": {
             "n_goals": int(n_goals),
             "seed": int(seed),
