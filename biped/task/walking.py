@@ -17,7 +17,6 @@ states and commands instead of the uniform sampler.
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import time
 from collections.abc import Callable, Mapping
@@ -28,28 +27,25 @@ from scipy.spatial.transform import Rotation
 
 from biped.core.falls import is_fallen
 from biped.core.frames import yaw_from_matrix
-from biped.core.memory import check_memory
-from biped.core.periods import CONTROL_DT, substeps_per_policy_step
+from biped.core.periods import CONTROL_DT
 from biped.core.robot import RobotSpec
 from biped.core.robots import UNNAMED_ROBOT, check_same_robot
-from biped.model.scene import ground_reach, load_scene, set_physics
-from biped.model.terrain import Terrain
-from biped.sim.engines import make_sim
-from biped.sim.randomization import delays, randomized_models
+from biped.sim.randomization import delays
 from biped.task.commands import level_commands, sample_commands
 from biped.task.config import TaskConfig
 from biped.task.history import ObservationHistory, history_layout
 from biped.task.observation import flatten, observation_layout, observation_terms
 from biped.task.path import advance_path, limit_path_lag
 from biped.task.privileged import PrivilegedObservation, actor_obs_dim
-from biped.task.pushes import Pushes
 from biped.task.readout import Sensed, SensorReadout
 from biped.task.rewards import REWARDS, RewardInputs, reward_terms
 from biped.task.sensing import Sensing
 from biped.task.starts import InitialStates, default_starts, reference_starts, resolve_dataset, stand_starts
 from biped.task.state import TaskState, compute_state
+from biped.task.world import build_world
 
 if TYPE_CHECKING:
+
     from reference.dataset import ReferenceDataset
 
 
@@ -59,10 +55,6 @@ ALL_ROWS = slice(None)
 #: Spacing [m] of the points of a sole's face a start is lifted by: a sole tilted by up to 0.2 rad across a
 #: square's edge stays within 1 mm of the ground between them (``SensorReadout.sole_face_points``).
 START_SOLE_SPACING = 0.004
-
-#: Memory one robot of the task takes [bytes], measured at 4096 robots (about 10 kB), with a margin;
-#: with domain randomization each robot also holds its own ``MjModel`` copy.
-BYTES_PER_ROBOT = 16_000
 
 
 class OmniWalkTask:
@@ -81,26 +73,8 @@ class OmniWalkTask:
         if dataset is not None:
             check_same_robot(f"reference dataset {dataset.path}", dataset.meta.get("robot", UNNAMED_ROBOT),
                              dataset.meta.get("robot_hash"), robot, dataset.meta.get("robot_files"))
-        # The task reads no accelerations; an accelerometer alone makes MuJoCo run its post-constraint
-        # RNE at every substep (7.5 % of a physics step here).
-        base = load_scene(spec, drop_sensors=("imu_acc",), terrain=cfg.terrain, robot=robot)
-        set_physics(base, cfg.solver_iterations, cfg.physics_dt, cfg.contact_timeconst, cfg.friction_cone)
-        try:
-            substeps = substeps_per_policy_step(CONTROL_DT, base.opt.timestep)
-        except ValueError as err:
-            raise ValueError(f"TaskConfig.{err}") from None
+        base, models, self.terrain, self.pushes, self.sim = build_world(cfg, spec, self.rng)
         dr = cfg.domain_randomization
-        self.terrain = Terrain(cfg.terrain, cfg.num_envs, self.rng, ground_reach(robot))
-        own_ground = self.terrain.needs_own_models()
-        check_memory(cfg.num_envs * (BYTES_PER_ROBOT + (base.nbuffer if own_ground or dr.changes_models() else 0)),
-                     f"task.num_envs={cfg.num_envs}")
-        models = randomized_models(base, cfg.num_envs, self.rng, dr)
-        if own_ground and len({id(m) for m in models}) < len(models):  # shared: no randomized copy to keep
-            models = [copy.copy(base) for _ in range(cfg.num_envs)]  # MjModel copies are deep
-        self.terrain.apply(models)
-        self.pushes = Pushes(dr, cfg.num_envs, substeps, base.opt.timestep)
-        self.sim = make_sim(cfg.engine, models, cfg.num_envs, substeps, cfg.nthread,
-                            base.body("trunk").id if self.pushes.enabled else None, robot.scene_urdf)
         self.sensing = Sensing(cfg.observation, cfg.velocity_estimate_tau, cfg.velocity_estimate_noise, dr,
                                cfg.num_envs, CONTROL_DT, self.rng)
         #: the actor's past reports, stacked after its current one (``biped.task.history``)
@@ -121,7 +95,21 @@ class OmniWalkTask:
         self._lower, self._upper = spec.array("lower"), spec.array("upper")
         self._peak = spec.array("peak_torque")
         self._delay = delays(n, self.rng, dr.action_delay_steps, dr.enabled)
-        # batched task state
+        self._init_batched_state(n)
+        obs = self.reset()
+        actor = history_layout(observation_layout(self.sensing.kept(self._observation_terms(self.state))),
+                               cfg.observation_history)
+        end = max(block.stop for block in actor.values())
+        privileged = observation_layout(self._privileged_terms(self.state, ALL_ROWS))
+        #: the observation's blocks: the actor's report and its past, then the critic's privileged ones (if any)
+        self.obs_layout = {**actor, **{k: slice(v.start + end, v.stop + end) for k, v in privileged.items()}}
+        self.obs_dim = obs.shape[1]
+        #: the actor's prefix of the observation: what the sensors give, the exported policy's input
+        self.actor_obs_dim = actor_obs_dim(self.obs_layout)
+
+    def _init_batched_state(self, n: int) -> None:
+        """The task's per-robot arrays at their values before the first reset, and its hooks."""
+        spec = self.spec
         self.q_target = np.tile(spec.nominal_q(), (n, 1))
         self._target_history = np.repeat(self.q_target[:, None], int(self._delay.max(initial=0)) + 1, 1)
         self.last_action = np.zeros((n, self.action_dim))
@@ -144,16 +132,6 @@ class OmniWalkTask:
         #: accumulated wall time [s] of each part of :meth:`step` (read by ``biped bench env``)
         self.timings = {"physics": 0.0, "task": 0.0, "reset": 0.0}
         self._stepping: dict[tuple[int, int], tuple[np.ndarray, Any]] = {}  # rows started, not yet finished
-        obs = self.reset()
-        actor = history_layout(observation_layout(self.sensing.kept(self._observation_terms(self.state))),
-                               cfg.observation_history)
-        end = max(block.stop for block in actor.values())
-        privileged = observation_layout(self._privileged_terms(self.state, ALL_ROWS))
-        #: the observation's blocks: the actor's report and its past, then the critic's privileged ones (if any)
-        self.obs_layout = {**actor, **{k: slice(v.start + end, v.stop + end) for k, v in privileged.items()}}
-        self.obs_dim = obs.shape[1]
-        #: the actor's prefix of the observation: what the sensors give, the exported policy's input
-        self.actor_obs_dim = actor_obs_dim(self.obs_layout)
 
     # -- state ----------------------------------------------------------------------------------------
     @property
