@@ -196,35 +196,22 @@ def _touchdowns(contact: np.ndarray, segment: np.ndarray) -> tuple[np.ndarray, n
     return np.asarray(index, dtype=np.int64)[order], np.asarray(side, dtype=np.int64)[order]
 
 
-def analyze_trace(trace: Trace, sole_size: tuple[float, float] | None = None,
-                  kin: RobotKinematics | None = None) -> TraceAnalysis:
-    """Derive the per-sample quantities of a trace (see :class:`TraceAnalysis`).
+def _sample_masks(trace: Trace) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The ``(T,)`` masks of a trace's samples: valid, steady, the switches, the switch windows.
 
-    Args:
-        trace: The rollout.
-        sole_size: Sole (length, width) [m]; the trace's robot's if None.
-        kin: Pinocchio model (the trace's robot's, cached, if None).
+    Valid: not a round's first sample; steady: valid and past :data:`START_TRANSIENT_S`; switches: the
+    command changed (for a scenario that switches); windows: the steady samples within
+    :data:`SWITCH_WINDOW_S` of a switch in the same round.
     """
-    size = sole_size or trace.robot.dims.sole_size
-    kin = kin or _kinematics(trace.robot)
     T = len(trace)
-    contact = trace.contact.astype(bool)
-    plane_z = support_ground_height(trace.ground_z, contact)  # every height is above the ground under it
-    feet, com, zmp = centroidal_quantities(trace.qpos, trace.qvel, trace.dt, trace.segment, kin, plane_z)
-    margin_c = support_margins(zmp, feet, contact, size)
-    margin_cop = None if trace.p_world_cop is None else support_margins(trace.p_world_cop, feet, contact, size)
-    margin_plan = None if trace.zmp_planned is None else support_margins(trace.zmp_planned, feet, contact, size)
-    roll, pitch, _ = roll_pitch_yaw(Rotation.from_quat(trace.qpos[:, 3:7], scalar_first=True).as_matrix())
     start = np.zeros(T, dtype=bool)
     start[0] = True
     start[1:] = trace.segment[1:] != trace.segment[:-1]
     valid = ~start
-    # samples since the start of their segment
-    since = np.zeros(T, dtype=np.int64)
+    since = np.zeros(T, dtype=np.int64)  # samples since the start of their segment
     for run in _segment_runs(trace.segment):
         since[run] = np.arange(run.stop - run.start)
-    transient = int(round(START_TRANSIENT_S / trace.dt))
-    steady = valid & (since >= transient)
+    steady = valid & (since >= int(round(START_TRANSIENT_S / trace.dt)))
     switch = np.zeros(T, dtype=bool)
     if trace.has_switches:
         changed = np.any(np.abs(np.diff(trace.command, axis=0)) > 1e-9, axis=1)
@@ -234,8 +221,16 @@ def analyze_trace(trace: Trace, sole_size: tuple[float, float] | None = None,
     for k in np.flatnonzero(switch):
         lo, hi = max(0, k - half), min(T, k + half + 1)
         window[lo:hi] |= trace.segment[lo:hi] == trace.segment[k]
-    window &= steady
-    td_index, td_side = _touchdowns(contact, trace.segment)
+    return valid, steady, switch, window & steady
+
+
+def _landing_errors(trace: Trace, feet: np.ndarray, td_index: np.ndarray,
+                    td_side: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per touch-down: the landing errors against the task's targets and against the planned footsteps.
+
+    The distance [m] to the task's target, to the nearest planned footstep of that foot, and the yaw
+    error [rad] to that footstep; NaN where the trace has no such targets.
+    """
     R_land = feet[td_index, td_side, :3, :3]
     p_land = feet[td_index, td_side, :2, 3]
     yaw_land = yaw_from_matrix(R_land)
@@ -255,6 +250,30 @@ def analyze_trace(trace: Trace, sole_size: tuple[float, float] | None = None,
                 j = int(np.argmin(d))
                 err_plan[m] = d[j]
                 yaw_plan[m] = abs(float(wrap_angle(yaw_land[m] - same[j, 2])))
+    return err_target, err_plan, yaw_plan
+
+
+def analyze_trace(trace: Trace, sole_size: tuple[float, float] | None = None,
+                  kin: RobotKinematics | None = None) -> TraceAnalysis:
+    """Derive the per-sample quantities of a trace (see :class:`TraceAnalysis`).
+
+    Args:
+        trace: The rollout.
+        sole_size: Sole (length, width) [m]; the trace's robot's if None.
+        kin: Pinocchio model (the trace's robot's, cached, if None).
+    """
+    size = sole_size or trace.robot.dims.sole_size
+    kin = kin or _kinematics(trace.robot)
+    contact = trace.contact.astype(bool)
+    plane_z = support_ground_height(trace.ground_z, contact)  # every height is above the ground under it
+    feet, com, zmp = centroidal_quantities(trace.qpos, trace.qvel, trace.dt, trace.segment, kin, plane_z)
+    margin_c = support_margins(zmp, feet, contact, size)
+    margin_cop = None if trace.p_world_cop is None else support_margins(trace.p_world_cop, feet, contact, size)
+    margin_plan = None if trace.zmp_planned is None else support_margins(trace.zmp_planned, feet, contact, size)
+    roll, pitch, _ = roll_pitch_yaw(Rotation.from_quat(trace.qpos[:, 3:7], scalar_first=True).as_matrix())
+    valid, steady, switch, window = _sample_masks(trace)
+    td_index, td_side = _touchdowns(contact, trace.segment)
+    err_target, err_plan, yaw_plan = _landing_errors(trace, feet, td_index, td_side)
     return TraceAnalysis(
         trace=trace,
         T_feet=feet,
