@@ -315,15 +315,7 @@ def contact_wrenches(
     T, nv = v.shape
 
     tau, J, R_sole, p_sole, R_base, p_base, p_com = _pinocchio_pass(kin, q, v, a)
-    r_local = np.zeros((_CORNERS, 3))
-    r_local[:, :2] = _CORNER_SIGNS * (half - config.cop_margin)
-    r_world = np.einsum("tsij,cj->tsci", R_sole, r_local)  # (T, 2, 4, 3) sole centre -> corner
-
-    # Foot wrench map: w_s = [Σ f_c, Σ r_c × f_c] = G_s f_s, G_s (6 × 12) per foot.
-    G = np.zeros((T, 2, 6, _CORNERS, 3))
-    G[:, :, 0:3] = np.eye(3)[None, None, :, None, :]
-    G[:, :, 3:6] = _skew(r_world).transpose(0, 1, 3, 2, 4)  # (T, 2, 3, 4, 3): [r_c]× per corner
-    G = G.reshape(T, 2, 6, 3 * _CORNERS)
+    r_world, G = _wrench_map(R_sole, half - config.cop_margin)
 
     # The base rows of RNEA moved to the floor point below the CoM, world axes.
     p_ref = _reference_point(p_com, p_sole, contact)
@@ -346,19 +338,8 @@ def contact_wrenches(
     torques = kin.joint_velocities(tau - contact_tau)
     torque_ratio = np.max(np.abs(torques) / torque_limits, axis=1)
 
-    F, M = foot_wrench[..., :3], foot_wrench[..., 3:]
-    loaded = contact & (F[..., 2] >= min_load)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        offset = np.stack([-M[..., 1], M[..., 0]], axis=-1) / F[..., 2:3]
-        cop = np.where(loaded[..., None], p_sole[..., :2] + offset, np.nan)
-        use = np.linalg.norm(F[..., :2], axis=-1) / (config.friction * F[..., 2])
-    full = np.zeros((_CORNERS, 3))
-    full[:, :2] = _CORNER_SIGNS * half
-    sole_xy = (np.einsum("tsij,cj->tsci", R_sole, full) + p_sole[:, :, None, :])[..., :2]
-    margin = edge_signed_distances(np.where(loaded[..., None], cop, 0.0), *polygon_edges(sole_xy))
-    has_load = loaded.any(axis=1)
-    cop_margin = np.where(has_load, np.min(np.where(loaded, margin, np.inf), axis=1), np.nan)
-    friction_use = np.where(has_load, np.max(np.where(loaded, use, -np.inf), axis=1), np.nan)
+    loaded, cop, cop_margin, friction_use = _sole_loads(foot_wrench, contact & (foot_wrench[..., 2] >= min_load),
+                                                        R_sole, p_sole, half, config.friction)
     return ContactWrenches(
         forces=forces,
         corners=np.where(contact[:, :, None, None], r_world + p_sole[:, :, None, :], 0.0),
@@ -376,6 +357,49 @@ def contact_wrenches(
         force_tol=force_tol,
         moment_tol=moment_tol,
     )
+
+
+def _wrench_map(R_sole: np.ndarray, half: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    r"""The corners and each foot's wrench map from its corner forces, at the sole centre, world axes.
+
+    .. math:: w_s = \begin{bmatrix} \sum_c f_c \\ \sum_c r_c \times f_c \end{bmatrix} = G_s f_s,
+              \quad G_s \in \mathbb{R}^{6 \times 12}
+
+    ``R_sole`` ``(T, 2, 3, 3)``; ``half`` the corners' half length and width in the sole frame [m].
+    Returns ``r_world`` ``(T, 2, 4, 3)`` (sole centre → corner) and ``G`` ``(T, 2, 6, 12)``.
+    """
+    T = len(R_sole)
+    r_local = np.zeros((_CORNERS, 3))
+    r_local[:, :2] = _CORNER_SIGNS * half
+    r_world = np.einsum("tsij,cj->tsci", R_sole, r_local)  # (T, 2, 4, 3) sole centre -> corner
+    G = np.zeros((T, 2, 6, _CORNERS, 3))
+    G[:, :, 0:3] = np.eye(3)[None, None, :, None, :]
+    G[:, :, 3:6] = _skew(r_world).transpose(0, 1, 3, 2, 4)  # (T, 2, 3, 4, 3): [r_c]× per corner
+    return r_world, G.reshape(T, 2, 6, 3 * _CORNERS)
+
+
+def _sole_loads(foot_wrench: np.ndarray, loaded: np.ndarray, R_sole: np.ndarray, p_sole: np.ndarray,
+                half: np.ndarray, friction: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    r"""Each loaded sole's centre of pressure, and per sample the smallest CoP margin and the largest friction use.
+
+    .. math:: p_{cop} = p_s + (-M_y, M_x) / F_z, \qquad u = \lVert F_{xy} \rVert / (\mu F_z)
+
+    The margin is the CoP's signed distance to the whole sole's edges (inside > 0); NaN where no sole is
+    loaded. Returns ``loaded`` (as given), ``cop`` ``(T, 2, 2)``, ``cop_margin`` ``(T,)``, ``friction_use`` ``(T,)``.
+    """
+    F, M = foot_wrench[..., :3], foot_wrench[..., 3:]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        offset = np.stack([-M[..., 1], M[..., 0]], axis=-1) / F[..., 2:3]
+        cop = np.where(loaded[..., None], p_sole[..., :2] + offset, np.nan)
+        use = np.linalg.norm(F[..., :2], axis=-1) / (friction * F[..., 2])
+    full = np.zeros((_CORNERS, 3))
+    full[:, :2] = _CORNER_SIGNS * half
+    sole_xy = (np.einsum("tsij,cj->tsci", R_sole, full) + p_sole[:, :, None, :])[..., :2]
+    margin = edge_signed_distances(np.where(loaded[..., None], cop, 0.0), *polygon_edges(sole_xy))
+    has_load = loaded.any(axis=1)
+    cop_margin = np.where(has_load, np.min(np.where(loaded, margin, np.inf), axis=1), np.nan)
+    friction_use = np.where(has_load, np.max(np.where(loaded, use, -np.inf), axis=1), np.nan)
+    return loaded, cop, cop_margin, friction_use
 
 
 # -- input checks ------------------------------------------------------------------------------------------
