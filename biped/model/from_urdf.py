@@ -79,7 +79,17 @@ def scene_spec(robot: Robot) -> mujoco.MjSpec:
     Raises:
         RobotConfigError: MuJoCo cannot load the working URDF (one line).
     """
-    cfg, spec = robot.config, robot.spec
+    ms = _urdf_spec(robot)
+    colliding = _collisions(ms, robot.config.link_collisions == "boxes")
+    _floor_and_soles(ms, robot)
+    _actuators(ms, robot)
+    _sensors(ms, robot, colliding)
+    return ms
+
+
+def _urdf_spec(robot: Robot) -> mujoco.MjSpec:
+    """The working URDF as a spec: its visuals kept, its inertials only, the model period, a free trunk."""
+    cfg = robot.config
     # MuJoCo's URDF extension, read while parsing: keep the visual shapes (meshes), every link as a body (the
     # sole and IMU frames carry sites) and the mesh paths as written (relative to the URDF's folder)
     extension = _MUJOCO_EXTENSION.format(meshdir=robot.scene_urdf.parent)
@@ -91,34 +101,48 @@ def scene_spec(robot: Robot) -> mujoco.MjSpec:
     ms.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE  # the URDF's inertials only
     ms.option.timestep = MODEL_PHYSICS_DT
     ms.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
-    trunk = ms.body("trunk")
-    trunk.add_freejoint()
-    # collisions: the sole boxes and every other link's shapes touch the floor, nothing touches itself
+    ms.body("trunk").add_freejoint()
+    return ms
+
+
+def _collisions(ms: mujoco.MjSpec, boxes: bool) -> list[str]:
+    """The sole boxes and every other link's shapes touch the floor, nothing touches itself; the bodies that do.
+
+    ``boxes``: a collision mesh becomes the box fitted around it (its touching the ground ends an episode).
+    """
     feet = _foot_subtree(ms, "left") | _foot_subtree(ms, "right")
     colliding = []
-    boxes = cfg.link_collisions == "boxes"
     ms.compiler.fitaabb = True  # a box given a mesh is fitted around it (MuJoCo's mesh-fitted primitives)
     for geom in ms.geoms:
         body = geom.parent.name
         shape = geom.group == _URDF_COLLISION_GROUP and body not in feet  # visuals (group 1) are drawn only
         geom.contype, geom.conaffinity = 0, _FOOT_CONTACT if shape else 0
         if shape and boxes and geom.type == mujoco.mjtGeom.mjGEOM_MESH:
-            geom.type = mujoco.mjtGeom.mjGEOM_BOX  # its touching the ground ends an episode: its box says so
+            geom.type = mujoco.mjtGeom.mjGEOM_BOX
         if shape and body not in colliding:
             colliding.append(body)
+    return colliding
+
+
+def _floor_and_soles(ms: mujoco.MjSpec, robot: Robot) -> None:
+    """The floor plane, a light, each sole's contact box and site, and the IMU's site."""
     world = ms.worldbody
     world.add_geom(type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05], name="floor",
                    contype=_FOOT_CONTACT, conaffinity=0, rgba=[0.8, 0.8, 0.8, 1], friction=list(SOLE_FRICTION))
     world.add_light(pos=[0, 0, 3], dir=[0, 0, -1])
-    half = [spec.sole_size[0] / 2, spec.sole_size[1] / 2]
+    half = [robot.spec.sole_size[0] / 2, robot.spec.sole_size[1] / 2]
     for side in ("left", "right"):
         sole = ms.body(f"{side}_foot")
         sole.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[half[0], half[1], 0.005], pos=[0, 0, 0.005],
                       name=f"{side}_sole_geom", contype=0, conaffinity=_FOOT_CONTACT, friction=list(SOLE_FRICTION))
         sole.add_site(name=f"{side}_foot", pos=[0, 0, 0])
-    imu_body = ms.body("imu") if cfg.imu else trunk
+    imu_body = ms.body("imu") if robot.config.imu else ms.body("trunk")
     imu_body.add_site(name="imu", pos=[0, 0, 0])
-    # joints: toolkit actuators, the other joints held (merged ones are fixed in the working URDF)
+
+
+def _actuators(ms: mujoco.MjSpec, robot: Robot) -> None:
+    """The toolkit's PD actuators on the leg joints, and servos on the held joints (merged ones are fixed)."""
+    cfg, spec = robot.config, robot.spec
     legs = {j.name: j for j in spec.joints}
     for joint in list(ms.joints):
         if joint.type == mujoco.mjtJoint.mjJNT_FREE:
@@ -140,6 +164,10 @@ def scene_spec(robot: Robot) -> mujoco.MjSpec:
                             gaintype=mujoco.mjtGain.mjGAIN_FIXED, biastype=mujoco.mjtBias.mjBIAS_AFFINE,
                             gainprm=[kp] + [0] * 9, biasprm=[0, -kp, -kd] + [0] * 7,
                             forcerange=[-effort, effort], forcelimited=int(effort > 0))
+
+
+def _sensors(ms: mujoco.MjSpec, robot: Robot, colliding: list[str]) -> None:
+    """The IMU, the feet's net forces and poses, the joint torques, and each colliding body's floor contact."""
     kinds = mujoco.mjtSensor
     sensors = [("imu_quat", kinds.mjSENS_FRAMEQUAT, "imu"), ("imu_gyro", kinds.mjSENS_GYRO, "imu"),
                ("imu_vel", kinds.mjSENS_VELOCIMETER, "imu"), ("imu_acc", kinds.mjSENS_ACCELEROMETER, "imu")]
@@ -154,14 +182,13 @@ def scene_spec(robot: Robot) -> mujoco.MjSpec:
         for suffix, kind in (("pos", mujoco.mjtSensor.mjSENS_FRAMEPOS), ("quat", mujoco.mjtSensor.mjSENS_FRAMEQUAT)):
             s = ms.add_sensor(name=f"{side}_foot_{suffix}", type=kind, objname=f"{side}_foot")
             s.objtype = mujoco.mjtObj.mjOBJ_SITE
-    for j in spec.joints:
+    for j in robot.spec.joints:
         s = ms.add_sensor(name=f"{j.name}_torque", type=mujoco.mjtSensor.mjSENS_ACTUATORFRC, objname=j.name)
         s.objtype = mujoco.mjtObj.mjOBJ_ACTUATOR
     for body in colliding:  # the scene sensors: a non-foot body on the floor ends an episode
         ms.add_sensor(name=f"{body}_floor_contact", type=mujoco.mjtSensor.mjSENS_CONTACT,
                       objtype=mujoco.mjtObj.mjOBJ_BODY, objname=body, reftype=mujoco.mjtObj.mjOBJ_BODY,
                       refname="world", intprm=[1, 0, 1])
-    return ms
 
 
 def build_scene(robot: Robot) -> mujoco.MjModel:
