@@ -4,10 +4,14 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from biped.apps.args import add_robot_argument, number_arg, robot_or_builtin
 from biped.core.io import json_text, save_json
 from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE, UNIT
+
+if TYPE_CHECKING:
+    from reference.dataset import ReferenceDataset
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -96,24 +100,29 @@ def run(args: argparse.Namespace) -> int:
         workers=getattr(args, "workers", None),
     )
     meta = ds.meta
-    stats = meta["validation"]
-    gen = meta["generation"]
-    rejected = meta["rejected"]
+    stats, gen, rejected = meta["validation"], meta["generation"], meta["rejected"]
     assert isinstance(stats, dict) and isinstance(gen, dict) and isinstance(rejected, list)
     if getattr(args, "json", False):
-        print(
-            json_text(
-                {"path": str(ds.path), "validation": stats, "generation": gen, "rejected": len(rejected)}
-            )
-        )
-        return 0
-    size = sum(f.stat().st_size for f in Path(ds.path or ".").glob("reference.*"))
+        print(json_text({"path": str(ds.path), "validation": stats, "generation": gen, "rejected": len(rejected)}))
+    else:
+        _print_dataset(ds, stats, gen, len(rejected), args.goals)
+    return 0
+
+
+def _print_dataset(ds: ReferenceDataset, stats: dict[str, Any], gen: dict[str, Any], rejected: int,
+                   goals: int) -> None:
+    """What ``biped reference`` made: where, how much, how fast, and its validation in four lines."""
+    from reference.dataset import JSON_NAME
+
+    meta = ds.meta
+    folder = Path(ds.path or ".")
+    size = sum((folder / name).stat().st_size for name in (JSON_NAME, str(meta["npz_file"])))
     print(
         f"robot {meta['robot']}: wrote {ds.path} ({ds.n_trajectories} walks, {ds.n_samples} samples at "
         f"{1 / ds.dt:g} Hz, "
         f"{stats['duration_s']:.0f} s of gait, {size / 1e6:.1f} MB) in {gen['wall_s']:.1f} s "
         f"({gen['realtime_ratio_cpu']:.0f}x real time per core); "
-        f"{len(rejected)} of {args.goals} goals rejected"
+        f"{rejected} of {goals} goals rejected"
     )
     print(
         f"ZMP inside the support polygon: planned {stats['zmp_planned_inside']:.3f}; point-mass (LIPM) "
@@ -136,7 +145,6 @@ def run(args: argparse.Namespace) -> int:
         f"{stats['torque_ratio_max']:.2f}x); {100 * stats['feasible_samples']:.1f} % of the samples are reset "
         f"states (ZMP inside, forces feasible); {len(meta.get('repaired', []))} walks re-planned"
     )
-    return 0
 
 
 def _compare(args: argparse.Namespace) -> int:

@@ -49,3 +49,11 @@ def test_every_commands_help_loads_no_simulator_solver_or_learner(command):
             f"print(' '.join(m for m in {heavy!r} if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code, command], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == ""
+
+
+def test_reference_reports_the_size_of_the_files_it_wrote(tmp_path, capsys):
+    out = tmp_path / "ds"
+    assert main(["reference", "--goals", "1", "--seed", "3", "--workers", "1", "--no-progress", "--out", str(out)]) == 0
+    first = capsys.readouterr().out.splitlines()[0]
+    written = sum(f.stat().st_size for f in out.iterdir())  # reference.json and the arrays it names
+    assert f"{written / 1e6:.1f} MB)" in first and written > 50_000, first
