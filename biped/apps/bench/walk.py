@@ -41,23 +41,8 @@ def run(*, robot: Robot, json_out: bool = False, goals: int = 12, repeats: int =
     pcfg = planner_config(robot)
     plans = [plan((0.0, 0.0, 0.0), g, None, pcfg) for g in sample_goals(goals, *goal_box(robot), seed=seed)]
     generator.generate(plans[0])  # warm-up
-    best_wall = best_cpu = float("inf")
-    walks = []
-    for _ in range(repeats):
-        w0, c0 = time.perf_counter(), time.process_time()
-        walks = [generator.generate(p) for p in plans]
-        best_wall = min(best_wall, time.perf_counter() - w0)
-        best_cpu = min(best_cpu, time.process_time() - c0)
+    walks, best_wall, best_cpu = _best_pass(generator, plans, repeats)
     gait_s = sum(w.duration for w in walks)
-    # the "typical plan": median number of steps
-    order = np.argsort([p.num_steps for p in plans])
-    typical = plans[int(order[len(order) // 2])]
-    tw, tc = [], []
-    for _ in range(max(repeats, 3)):
-        w0, c0 = time.perf_counter(), time.process_time()
-        walk = generator.generate(typical)
-        tw.append(time.perf_counter() - w0)
-        tc.append(time.process_time() - c0)
     n = np.array([w.validation.samples for w in walks], dtype=float)
 
     def share(name: str) -> float:
@@ -70,13 +55,7 @@ def run(*, robot: Robot, json_out: bool = False, goals: int = 12, repeats: int =
         "gait_s": gait_s,
         "realtime_ratio_wall": gait_s / best_wall,
         "realtime_ratio_cpu": gait_s / best_cpu,
-        "typical_plan": {
-            "steps": typical.num_steps,
-            "goal": [float(v) for v in typical.goal],
-            "gait_s": walk.duration,
-            "realtime_ratio_wall": walk.duration / min(tw),
-            "realtime_ratio_cpu": walk.duration / max(min(tc), 1e-9),
-        },
+        "typical_plan": _typical_plan(generator, plans, max(repeats, 3)),
         "zmp_inside": {
             "planned": share("zmp_planned_inside"),
             "lipm_before": share("zmp_lipm_inside_before"),
@@ -90,28 +69,49 @@ def run(*, robot: Robot, json_out: bool = False, goals: int = 12, repeats: int =
     if json_out:
         print(json_text(result))
     else:
-        z = result["zmp_inside"]
-        t = result["typical_plan"]
-        print(f"walk generation: {goals} plans, {gait_s:.1f} s of gait at {config.ik_rate:g} Hz IK")
-        print(
-            f"  {result['realtime_ratio_cpu']:.0f}x real time per core (CPU time), "
-            f"{result['realtime_ratio_wall']:.0f}x wall clock"
-        )
-        print(
-            f"  typical plan ({t['steps']} steps, {t['gait_s']:.2f} s): {t['realtime_ratio_cpu']:.0f}x CPU, "
-            f"{t['realtime_ratio_wall']:.0f}x wall"
-        )
-        print(
-            f"  ZMP inside support polygon: planned {z['planned']:.3f}; LIPM (point mass) "
-            f"{z['lipm_before']:.3f} -> {z['lipm_after']:.3f}; full body {z['full_body_before']:.3f} -> "
-            f"{z['full_body_after']:.3f}"
-        )
-        print(
-            f"  landing error max {1000 * result['landing_error_max_m']:.2f} mm, "
-            f"yaw {result['landing_yaw_error_max_rad']:.4f} rad"
-        )
+        _print_result(result, config.ik_rate)
     return result
 
+
+def _best_pass(generator: WalkGenerator, plans: list, repeats: int) -> tuple[list, float, float]:
+    """The walks of the plans, and the best wall and CPU time [s] of ``repeats`` passes over them."""
+    best_wall = best_cpu = float("inf")
+    walks = []
+    for _ in range(repeats):
+        w0, c0 = time.perf_counter(), time.process_time()
+        walks = [generator.generate(p) for p in plans]
+        best_wall = min(best_wall, time.perf_counter() - w0)
+        best_cpu = min(best_cpu, time.process_time() - c0)
+    return walks, best_wall, best_cpu
+
+
+def _typical_plan(generator: WalkGenerator, plans: list, repeats: int) -> dict:
+    """The plan of median step count, generated ``repeats`` times: its figures at its best time."""
+    order = np.argsort([p.num_steps for p in plans])
+    typical = plans[int(order[len(order) // 2])]
+    tw, tc = [], []
+    for _ in range(repeats):
+        w0, c0 = time.perf_counter(), time.process_time()
+        walk = generator.generate(typical)
+        tw.append(time.perf_counter() - w0)
+        tc.append(time.process_time() - c0)
+    return {"steps": typical.num_steps, "goal": [float(v) for v in typical.goal], "gait_s": walk.duration,
+            "realtime_ratio_wall": walk.duration / min(tw), "realtime_ratio_cpu": walk.duration / max(min(tc), 1e-9)}
+
+
+def _print_result(result: dict, ik_rate: float) -> None:
+    """The benchmark's result as five lines of text."""
+    z, t = result["zmp_inside"], result["typical_plan"]
+    print(f"walk generation: {result['plans']} plans, {result['gait_s']:.1f} s of gait at {ik_rate:g} Hz IK")
+    print(f"  {result['realtime_ratio_cpu']:.0f}x real time per core (CPU time), "
+          f"{result['realtime_ratio_wall']:.0f}x wall clock")
+    print(f"  typical plan ({t['steps']} steps, {t['gait_s']:.2f} s): {t['realtime_ratio_cpu']:.0f}x CPU, "
+          f"{t['realtime_ratio_wall']:.0f}x wall")
+    print(f"  ZMP inside support polygon: planned {z['planned']:.3f}; LIPM (point mass) "
+          f"{z['lipm_before']:.3f} -> {z['lipm_after']:.3f}; full body {z['full_body_before']:.3f} -> "
+          f"{z['full_body_after']:.3f}")
+    print(f"  landing error max {1000 * result['landing_error_max_m']:.2f} mm, "
+          f"yaw {result['landing_yaw_error_max_rad']:.4f} rad")
 
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
