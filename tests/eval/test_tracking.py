@@ -46,3 +46,11 @@ def test_gains_settled_errors_and_response_by_hand():
     # within 0.1 of each command from sample 10 on (the first window starts at sample 1): 10, 11, 11 samples
     assert out["response_time_median_s"] == pytest.approx(11 * 0.02)
     assert out["response_reached"] == 1.0
+
+
+def test_the_omni_scenario_switches_commands_as_often_as_the_task_trains_by_default():
+    from biped.core.robots import BUILTIN_ROBOT
+    from biped.eval.scenarios import OMNI_COMMAND_STEPS
+    from biped.task.config import default_config
+
+    assert OMNI_COMMAND_STEPS == default_config(BUILTIN_ROBOT).command_resample_steps == 150  # 3 s windows

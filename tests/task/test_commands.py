@@ -33,12 +33,11 @@ def test_a_level_outside_the_curriculum_is_one_line():
     assert "\n" not in str(err.value)
 
 
-def test_by_default_the_task_switches_commands_as_the_omni_evaluation_does():
+def test_by_default_the_task_draws_a_new_command_every_3_s():
     from biped.core.periods import COMMAND_WINDOW_S, CONTROL_DT
     from biped.core.robots import BUILTIN_ROBOT
-    from biped.eval.scenarios import OMNI_COMMAND_STEPS
     from biped.task.config import COMMAND_STEPS, default_config
 
     assert COMMAND_STEPS == 150 == round(COMMAND_WINDOW_S / CONTROL_DT)  # 3 s at 50 Hz
-    assert default_config(BUILTIN_ROBOT).command_resample_steps == COMMAND_STEPS == OMNI_COMMAND_STEPS
+    assert default_config(BUILTIN_ROBOT).command_resample_steps == COMMAND_STEPS
     assert default_config(BUILTIN_ROBOT, command_resample_steps=0).command_resample_steps == 0  # the paper's
