@@ -26,6 +26,7 @@ class RolloutRecord:
         self.task = task
         n, sim = task.num_envs, task.sim
         self.threshold = task.cfg.contact_force_threshold
+        self._ids = np.arange(n)  # every robot, as the pushes are asked for them each sample
         self.own_contacts = task.cfg.engine != "mujoco"  # a second engine's own contacts, not MuJoCo's
         self.cops = [] if self.own_contacts else [ContactZmp(m, self.threshold) for m in sim.models]
         shapes = {"qpos": (sim.nq,), "qvel": (sim.nv,), "command": (3,), "gait_time": (), "cop": (2,),
@@ -42,7 +43,7 @@ class RolloutRecord:
         rec["command"][k], rec["gait_time"][k] = active_command, task.gait_time
         rec["targets"][k], rec["target_sides"][k], rec["segment"][k] = s.footsteps, s.footstep_sides, round_index
         rec["torque"][k], rec["q_target"][k] = task.last_torque, task.q_target
-        rec["push"][k] = task.pushes.acting_force(np.arange(task.num_envs))
+        rec["push"][k] = task.pushes.acting_force(self._ids)
         # every height above the ground under the soles; the loads (the task's sensors) at the instant of
         # the sample, as the centre of pressure is
         soles = task.readout.sole_positions(task.sim.sensors_at(task.sim.qpos, task.sim.qvel))
