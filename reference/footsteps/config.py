@@ -101,6 +101,12 @@ class PlannerConfig:
                                           "goal_tolerance_xy", "lattice_xy")
 
     def __post_init__(self) -> None:
+        self._check_types()
+        self._check_ranges()
+        self._check_actions()
+
+    def _check_types(self) -> None:
+        """Each field's type: bools, an int bin count, a tuple of actions, and finite numbers elsewhere."""
         for f in fields(self):
             value = getattr(self, f.name)
             if f.name in ("fast_path", "grid_heuristic", "reachability_check"):
@@ -118,6 +124,9 @@ class PlannerConfig:
                 or not math.isfinite(value)
             ):
                 raise ValueError(f"PlannerConfig.{f.name} must be a finite number, got {value!r}")
+
+    def _check_ranges(self) -> None:
+        """The bounds' signs and order, soles that cannot overlap at dy_min, and the search's budgets."""
 
         def need(cond: bool, name: str, why: str) -> None:
             if not cond:
@@ -156,6 +165,9 @@ class PlannerConfig:
         need(self.epsilon_initial >= self.epsilon_final, "epsilon_initial", "must be >= epsilon_final")
         need(self.epsilon_step > 0, "epsilon_step", "must be > 0")
         need(self.lattice_xy > 0, "lattice_xy", "must be > 0")
+
+    def _check_actions(self) -> None:
+        """Each action is a finite (dx, dy, dtheta) inside the displacement bounds whose soles do not overlap."""
         for i, a in enumerate(self.actions):
             if len(a) != 3 or not all(isinstance(v, (int, float)) and math.isfinite(v) for v in a):
                 raise ValueError(f"PlannerConfig.actions[{i}] must be a (dx, dy, dtheta) tuple, got {a!r}")
