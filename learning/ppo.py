@@ -17,7 +17,7 @@ import torch
 
 from learning.networks import CRITIC_DTYPES, ActorCritic, DeterministicPolicy, check_actor_obs_dim, critic_hidden_dtype
 from learning.protocols import mean_action_rows
-from learning.storage import RolloutStorage
+from learning.storage import Batch, RolloutStorage
 from learning.symmetry import mirror_tensors, symmetry_loss
 from learning.threads import update_threads
 from learning.validation import check_finite, check_int
@@ -335,44 +335,57 @@ class PPO:
         count = 0
         for batch in storage.minibatches(cfg.num_minibatches, cfg.epochs, generator,
                                          self.num_envs - cfg.mean_action_envs):
-            dist = self.model.actor.distribution(batch.obs)
-            log_probs = dist.log_prob(batch.actions).sum(-1)
-            entropy = dist.entropy().sum(-1).mean()
-            adv = (batch.advantages - batch.advantages.mean()) / (batch.advantages.std() + 1e-8)
-            with torch.no_grad():
-                kl = gaussian_kl(batch.mu, batch.sigma, dist.mean, dist.stddev)
-            if cfg.desired_kl is not None:
-                if kl > 2.0 * cfg.desired_kl:
-                    self.learning_rate = max(1e-5, self.learning_rate / 1.5)
-                elif kl < 0.5 * cfg.desired_kl:
-                    self.learning_rate = min(1e-2, self.learning_rate * 1.5)
-                for group in self.optimizer.param_groups:
-                    group["lr"] = self.learning_rate
-            surrogate = clipped_surrogate_loss(log_probs, batch.log_probs, adv, cfg.clip,
-                                               None if weights is None else batch.weights)
-            values = self.model.critic(batch.obs, self.critic_hidden_dtype)
-            value_loss = clipped_value_loss(values, batch.values, batch.returns, cfg.clip)
-            loss = surrogate + cfg.value_coef * value_loss - cfg.entropy_coef * entropy
-            if self.mirror is not None:
-                symmetry = symmetry_loss(self.model.actor.mu, self.model.normalizer, batch.obs, dist.mean,
-                                         self.mirror)
-                loss = loss + cfg.symmetry_coef * symmetry
-                sums["symmetry"] += float(symmetry.detach())
-            self.optimizer.zero_grad()
-            loss.backward()
-            # Clip actor and critic apart: returns here are O(100), and one global norm would let the
-            # critic's large gradients shrink the actor's step to almost nothing.
-            torch.nn.utils.clip_grad_norm_(self.model.actor.parameters(), cfg.max_grad_norm)
-            torch.nn.utils.clip_grad_norm_(self.model.critic.parameters(), cfg.max_grad_norm)
-            self.optimizer.step()
-            with torch.no_grad():
-                ratio = torch.exp(log_probs - batch.log_probs)
-                clip_fraction = ((ratio - 1.0).abs() > cfg.clip).float().mean()
-            for key, value in (("surrogate", surrogate), ("value", value_loss), ("entropy", entropy), ("kl", kl),
-                               ("clip_fraction", clip_fraction)):
-                sums[key] += float(value.detach())
+            self._minibatch_step(batch, weighted=weights is not None, sums=sums)
             count += 1
         storage.clear()
+        return self._update_stats(sums, count, weights)
+
+    def _minibatch_step(self, batch: Batch, weighted: bool, sums: dict[str, float]) -> None:
+        """One gradient step of the clipped surrogate, value and entropy (and mirror) losses; adds to ``sums``."""
+        cfg = self.cfg
+        dist = self.model.actor.distribution(batch.obs)
+        log_probs = dist.log_prob(batch.actions).sum(-1)
+        entropy = dist.entropy().sum(-1).mean()
+        adv = (batch.advantages - batch.advantages.mean()) / (batch.advantages.std() + 1e-8)
+        with torch.no_grad():
+            kl = gaussian_kl(batch.mu, batch.sigma, dist.mean, dist.stddev)
+        if cfg.desired_kl is not None:
+            self._adapt_learning_rate(float(kl))
+        surrogate = clipped_surrogate_loss(log_probs, batch.log_probs, adv, cfg.clip,
+                                           batch.weights if weighted else None)
+        values = self.model.critic(batch.obs, self.critic_hidden_dtype)
+        value_loss = clipped_value_loss(values, batch.values, batch.returns, cfg.clip)
+        loss = surrogate + cfg.value_coef * value_loss - cfg.entropy_coef * entropy
+        if self.mirror is not None:
+            symmetry = symmetry_loss(self.model.actor.mu, self.model.normalizer, batch.obs, dist.mean, self.mirror)
+            loss = loss + cfg.symmetry_coef * symmetry
+            sums["symmetry"] += float(symmetry.detach())
+        self.optimizer.zero_grad()
+        loss.backward()
+        # Clip actor and critic apart: returns here are O(100), and one global norm would let the
+        # critic's large gradients shrink the actor's step to almost nothing.
+        torch.nn.utils.clip_grad_norm_(self.model.actor.parameters(), cfg.max_grad_norm)
+        torch.nn.utils.clip_grad_norm_(self.model.critic.parameters(), cfg.max_grad_norm)
+        self.optimizer.step()
+        with torch.no_grad():
+            ratio = torch.exp(log_probs - batch.log_probs)
+            clip_fraction = ((ratio - 1.0).abs() > cfg.clip).float().mean()
+        for key, value in (("surrogate", surrogate), ("value", value_loss), ("entropy", entropy), ("kl", kl),
+                           ("clip_fraction", clip_fraction)):
+            sums[key] += float(value.detach())
+
+    def _adapt_learning_rate(self, kl: float) -> None:
+        """The adaptive step size toward ``desired_kl``: ÷1.5 above twice it, ×1.5 below half, in [1e-5, 1e-2]."""
+        desired = self.cfg.desired_kl
+        if kl > 2.0 * desired:
+            self.learning_rate = max(1e-5, self.learning_rate / 1.5)
+        elif kl < 0.5 * desired:
+            self.learning_rate = min(1e-2, self.learning_rate * 1.5)
+        for group in self.optimizer.param_groups:
+            group["lr"] = self.learning_rate
+
+    def _update_stats(self, sums: dict[str, float], count: int, weights: float | None) -> dict[str, float]:
+        """The update's logged means over its ``count`` minibatch steps, the policy's σ and the step size."""
         stats = {f"loss/{k}": v / count for k, v in sums.items() if k in ("surrogate", "value")}
         if self.mirror is not None:
             stats["loss/symmetry"] = sums["symmetry"] / count
