@@ -201,6 +201,35 @@ def _walk_to_goals(goals: np.ndarray, initargs: tuple[object, ...], workers: int
     return trajs, rejected, repaired
 
 
+def _nothing_generated(out: Path, rejected: list[dict[str, object]]) -> DatasetError:
+    """The one-line error for a run that kept no walk: how many goals were rejected and the commonest reason."""
+    reasons = Counter(str(r["reason"]) for r in rejected)
+    reason, count = reasons.most_common(1)[0] if reasons else ("none given", 0)
+    return DatasetError(f"{out}: no trajectory could be generated ({len(rejected)} goals rejected; the most "
+                        f"common reason, {count} of {len(rejected)}: {reason})")
+
+
+def _metadata(robot: Robot, parameters: dict[str, object], stats: dict[str, object],
+              generation: dict[str, object], repaired: list[int],
+              rejected: list[dict[str, object]]) -> dict[str, object]:
+    """The dataset's ``reference.json``: format, the robot and its files, the run's parameters and results."""
+    return {
+        "format": DATASET_FORMAT,
+        "version": DATASET_VERSION,
+        "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        "robot": robot.name,
+        "robot_hash": robot.content_hash,
+        "robot_config": str(robot.config.path),
+        "robot_files": file_hashes(robot.config),
+        "parameters": parameters,
+        "packages": _package_versions(),
+        "validation": stats,
+        "generation": generation,
+        "repaired": repaired,
+        "rejected": rejected,
+    }
+
+
 def generate_dataset(
     n_goals: int = 800,
     seed: int = 0,
@@ -267,38 +296,23 @@ def generate_dataset(
     trajs, rejected, repaired = _walk_to_goals(goals, initargs, workers, progress)
     wall, cpu = time.perf_counter() - t0, _cpu_seconds() - cpu0
     if not trajs:
-        reasons = Counter(str(r["reason"]) for r in rejected)
-        reason, count = reasons.most_common(1)[0] if reasons else ("none given", 0)
-        raise DatasetError(f"{out}: no trajectory could be generated ({len(rejected)} goals rejected; the most "
-                           f"common reason, {count} of {len(rejected)}: {reason})")
+        raise _nothing_generated(out, rejected)
     stats = _summary(trajs)
-    meta: dict[str, object] = {
-        "format": DATASET_FORMAT,
-        "version": DATASET_VERSION,
-        "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-        "robot": robot.name,
-        "robot_hash": robot.content_hash,
-        "robot_config": str(robot.config.path),
-        "robot_files": file_hashes(robot.config),
-        "parameters": {
-            "n_goals": int(n_goals),
-            "seed": int(seed),
-            "start": [float(s) for s in start],
-            "min_zmp_inside": float(min_zmp_inside),
-            "walk": config.as_dict(),
-            "planner": jsonable(pcfg),
-        },
-        "packages": _package_versions(),
-        "validation": stats,
-        "generation": {
-            "wall_s": wall,
-            "cpu_s": cpu,
-            "realtime_ratio_cpu": stats["duration_s"] / cpu if cpu > 0 else None,
-            "workers": workers,
-        },
-        "repaired": repaired,
-        "rejected": rejected,
+    parameters = {
+        "n_goals": int(n_goals),
+        "seed": int(seed),
+        "start": [float(s) for s in start],
+        "min_zmp_inside": float(min_zmp_inside),
+        "walk": config.as_dict(),
+        "planner": jsonable(pcfg),
     }
+    generation = {
+        "wall_s": wall,
+        "cpu_s": cpu,
+        "realtime_ratio_cpu": stats["duration_s"] / cpu if cpu > 0 else None,
+        "workers": workers,
+    }
+    meta = _metadata(robot, parameters, stats, generation, repaired, rejected)
     dataset = ReferenceDataset.from_trajectories(trajs, meta)
     save_dataset(dataset, out)
     return dataset
