@@ -10,6 +10,7 @@ robot stays up, and (through the recorded contacts) the contact-force ZMP of a d
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -152,10 +153,21 @@ def pd_replay(
     start = held.full(qpos_ref[0], qvel_ref[0])  # held joints at their stand
     qpos, qvel, qacc, p_cop, force_arr, fell = _simulate(ContactZmp(model, contact_threshold), start,
                                                          held.controls(targets)[ref_idx], substeps, fall_height)
+    idx = ref_idx[:len(qpos)]
+    label = name or f"{default_name} (PD{' + feed-forward' if feedforward else ''} tracking)"
+    trace = _replay_trace(label, dt, (qpos, qvel, qacc, p_cop, force_arr, fell), fields, idx, contact_threshold,
+                          loaded)
+    return trace, _replay_result(trace, qpos_ref, idx, n_total, dt, fall_height)
+
+
+def _replay_trace(label: str, dt: float, simulated: tuple, fields: Callable[[str], np.ndarray], idx: np.ndarray,
+                  contact_threshold: float, robot: Robot) -> Trace:
+    """The replay's trace: the simulated legs' states (held joints apart) beside the reference's samples ``idx``."""
+    qpos, qvel, qacc, p_cop, force_arr, fell = simulated
+    held = robot.held
     count = len(qpos)
-    idx = ref_idx[:count]
-    trace = Trace(
-        name=name or f"{default_name} (PD{' + feed-forward' if feedforward else ''} tracking)",
+    return Trace(
+        name=label,
         kind="pd_tracking",
         dt=dt,
         qpos=qpos[:, held.leg_positions],
@@ -173,12 +185,17 @@ def pd_replay(
         zmp_planned=fields("zmp_planned").astype(np.float64)[idx],
         footsteps=fields("footsteps").astype(np.float64),
         footstep_sides=fields("footstep_sides").astype(np.int64),
-        robot=loaded,
+        robot=robot,
     )
-    # the states after each period, short of the fall, against the reference samples they should match
+
+
+def _replay_result(trace: Trace, qpos_ref: np.ndarray, idx: np.ndarray, n_total: int, dt: float,
+                   fall_height: float) -> ReplayResult:
+    """The replay's summary: the states after each period, short of a fall, against the samples they should match."""
+    count, fell, n_ref = len(trace.qpos), bool(trace.falls), len(qpos_ref)
     before = slice(1, count - 1 if fell else count)
     q, q_ref = trace.qpos[before], qpos_ref[idx[before]]
-    result = ReplayResult(
+    return ReplayResult(
         duration_s=n_total * dt,
         survived_s=(count - 1) * dt if fell else n_total * dt,
         fell=fell,
@@ -189,7 +206,6 @@ def pd_replay(
         drift_xy=float(np.hypot(*(trace.qpos[-1, :2] - qpos_ref[idx[-1], :2]))),
         joint_rms=math.sqrt(float(np.mean((q[:, 7:] - q_ref[:, 7:]) ** 2))) if len(q) else math.nan,
     )
-    return trace, result
 
 
 def replay_summary(results: list[ReplayResult]) -> dict[str, object]:
