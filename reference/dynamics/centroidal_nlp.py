@@ -123,49 +123,13 @@ class Nlp:
         # sums over the 8 corner slots of a knot: (24, K) layout, row = 3 * (foot * 4 + corner) + axis
         sum8 = cs.sparsify(cs.DM(np.kron(np.ones((1, 2 * _CORNERS)), np.eye(3))))  # (3, 24)
         A24 = cs.reshape(A_full, 24, K)
-        pxf = cs.mtimes(sum8, cs.reshape(cs.cross(P_full, A_full), 24, K))  # Σ p × f / m
         L_dot = S - cs.repmat(cs.DM([0.0, 0.0, g]), 1, K)  # l̇ / m
-        dyn = cs.vertcat(  # semi-implicit Euler
-            V[:, 1:] - V[:, :-1] - dt * L_dot[:, :-1],
-            H[:, 1:] - H[:, :-1] - dt * T[:, :-1],
-            C[:, 1:] - C[:, :-1] - dt * V[:, 1:],
-        )
-        lifted = cs.vertcat(S - cs.mtimes(sum8, A24), T - pxf + cs.cross(C, S))
-        mu = cfg.friction / math.sqrt(2.0)
-        fric = cs.vertcat(
-            A[0, :] - mu * A[2, :], -A[0, :] - mu * A[2, :], A[1, :] - mu * A[2, :], -A[1, :] - mu * A[2, :]
-        )
-        constraints = cs.vertcat(cs.vec(dyn), cs.vec(lifted), cs.vec(fric))
+        constraints = _constraints(C, V, H, S, T, A, A24, A_full, P_full, L_dot, sum8, dt, cfg.friction)
         n_eq = 9 * (K - 1) + 6 * K
         self.lbg = np.concatenate([np.zeros(n_eq), np.full(4 * n, -np.inf)])
         self.ubg = np.zeros(n_eq + 4 * n)
-
-        dA = A24[:, 1:] - A24[:, :-1]
-        spread_op = cs.sparsify(cs.DM(np.eye(12) - np.kron(np.full((_CORNERS, _CORNERS), 1 / _CORNERS), np.eye(3))))
-        spread = cs.mtimes(spread_op, cs.reshape(A_full, 12, 2 * K))  # corner minus sole mean, per sole
-        # J = ‖r‖²: r is affine in x, so the objective's Hessian 2 RᵀR is a constant, computed once here;
-        # casadi's own Hessian of J (AD with star colouring over all variables) was the largest part of the build
-        residual = cs.vertcat(
-            math.sqrt(dt * cfg.w_angular_momentum) * cs.vec(H),
-            math.sqrt(cfg.w_force_rate / dt) * cs.vec(dA),
-            math.sqrt(dt * cfg.w_linear_rate) * cs.vec(L_dot),
-            math.sqrt(dt * cfg.w_angular_rate) * cs.vec(T),
-            math.sqrt(dt * cfg.w_com) * cs.vec(C - c_ref),
-            math.sqrt(dt * cfg.w_cop_center) * cs.vec(spread),
-            math.sqrt(dt * cfg.w_tangential) * cs.vec(A[0:2, :]),
-        )
-        R = cs.Function("residual_jacobian", [x, p], [cs.jacobian(residual, x)])(0, 0)
-        lam_f, lam_g = cs.SX.sym("lam_f"), cs.SX.sym("lam_g", constraints.numel())
-        hess = cs.triu(lam_f * cs.SX(2.0 * cs.mtimes(R.T, R)) + cs.hessian(cs.dot(lam_g, constraints), x)[0])
-        lagrangian_hessian = cs.Function(
-            "lagrangian_hessian", [x, p, lam_f, lam_g], [hess], ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"]
-        )
-        self.solver = cs.nlpsol(
-            "centroidal",
-            "ipopt",
-            {"x": x, "p": p, "f": cs.sumsqr(residual), "g": constraints},
-            {"ipopt": cfg.ipopt_options(), "print_time": False, "hess_lag": lagrangian_hessian},
-        )
+        residual = _residual(C, H, T, A, A24, A_full, L_dot, c_ref, dt, cfg)
+        self.solver = _solver(x, p, residual, constraints, cfg)
 
     def parameters(self, points: np.ndarray, com_init: np.ndarray) -> np.ndarray:
         """The parameter vector: loaded corner positions ``(3, n)`` then the reference CoM ``(3, K)``."""
@@ -265,3 +229,64 @@ class Nlp:
             status=status,
             success=success,
         )
+
+
+def _constraints(C: cs.SX, V: cs.SX, H: cs.SX, S: cs.SX, T: cs.SX, A: cs.SX, A24: cs.SX, A_full: cs.SX,
+                 P_full: cs.SX, L_dot: cs.SX, sum8: cs.DM, dt: float, friction: float) -> cs.SX:
+    r"""The semi-implicit Euler dynamics, the lifted wrench sums and the corners' linearised friction cones.
+
+    .. math::
+
+        v_{k+1} - v_k = dt\, \dot l_k / m, \quad h_{k+1} - h_k = dt\, \dot\kappa_k / m, \quad
+        c_{k+1} - c_k = dt\, v_{k+1}, \quad |f_x|, |f_y| \le \tfrac{\mu}{\sqrt 2} f_z
+    """
+    pxf = cs.mtimes(sum8, cs.reshape(cs.cross(P_full, A_full), 24, A24.shape[1]))  # Σ p × f / m
+    dyn = cs.vertcat(  # semi-implicit Euler
+        V[:, 1:] - V[:, :-1] - dt * L_dot[:, :-1],
+        H[:, 1:] - H[:, :-1] - dt * T[:, :-1],
+        C[:, 1:] - C[:, :-1] - dt * V[:, 1:],
+    )
+    lifted = cs.vertcat(S - cs.mtimes(sum8, A24), T - pxf + cs.cross(C, S))
+    mu = friction / math.sqrt(2.0)
+    fric = cs.vertcat(
+        A[0, :] - mu * A[2, :], -A[0, :] - mu * A[2, :], A[1, :] - mu * A[2, :], -A[1, :] - mu * A[2, :]
+    )
+    return cs.vertcat(cs.vec(dyn), cs.vec(lifted), cs.vec(fric))
+
+
+def _residual(C: cs.SX, H: cs.SX, T: cs.SX, A: cs.SX, A24: cs.SX, A_full: cs.SX, L_dot: cs.SX, c_ref: cs.SX,
+              dt: float, cfg: CentroidalSettings) -> cs.SX:
+    """The weighted residual r whose ‖r‖² is the objective (momentum, force rates, CoM tracking, CoP spread)."""
+    K = A24.shape[1]
+    dA = A24[:, 1:] - A24[:, :-1]
+    spread_op = cs.sparsify(cs.DM(np.eye(12) - np.kron(np.full((_CORNERS, _CORNERS), 1 / _CORNERS), np.eye(3))))
+    spread = cs.mtimes(spread_op, cs.reshape(A_full, 12, 2 * K))  # corner minus sole mean, per sole
+    return cs.vertcat(
+        math.sqrt(dt * cfg.w_angular_momentum) * cs.vec(H),
+        math.sqrt(cfg.w_force_rate / dt) * cs.vec(dA),
+        math.sqrt(dt * cfg.w_linear_rate) * cs.vec(L_dot),
+        math.sqrt(dt * cfg.w_angular_rate) * cs.vec(T),
+        math.sqrt(dt * cfg.w_com) * cs.vec(C - c_ref),
+        math.sqrt(dt * cfg.w_cop_center) * cs.vec(spread),
+        math.sqrt(dt * cfg.w_tangential) * cs.vec(A[0:2, :]),
+    )
+
+
+def _solver(x: cs.SX, p: cs.SX, residual: cs.SX, constraints: cs.SX, cfg: CentroidalSettings) -> cs.Function:
+    """IPOPT on ‖r‖² with the exact Lagrangian Hessian, the objective's part 2 RᵀR computed once.
+
+    r is affine in x, so the objective's Hessian is a constant; casadi's own Hessian of ‖r‖² (AD with star
+    colouring over all variables) was the largest part of the build.
+    """
+    R = cs.Function("residual_jacobian", [x, p], [cs.jacobian(residual, x)])(0, 0)
+    lam_f, lam_g = cs.SX.sym("lam_f"), cs.SX.sym("lam_g", constraints.numel())
+    hess = cs.triu(lam_f * cs.SX(2.0 * cs.mtimes(R.T, R)) + cs.hessian(cs.dot(lam_g, constraints), x)[0])
+    lagrangian_hessian = cs.Function(
+        "lagrangian_hessian", [x, p, lam_f, lam_g], [hess], ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"]
+    )
+    return cs.nlpsol(
+        "centroidal",
+        "ipopt",
+        {"x": x, "p": p, "f": cs.sumsqr(residual), "g": constraints},
+        {"ipopt": cfg.ipopt_options(), "print_time": False, "hess_lag": lagrangian_hessian},
+    )
