@@ -9,7 +9,8 @@ from models import MODELS_DIR
 POLICY_DIR = MODELS_DIR / "policies" / "omni-v2"
 DEFAULT_POLICY = POLICY_DIR / "policy.onnx"
 #: Each shipped robot's shipped policy folder (``biped play --robot NAME`` uses it by default).
-SHIPPED_POLICIES = {"mou_biped": POLICY_DIR, "kid_biped": MODELS_DIR / "policies" / "kid-omni-v1"}
+SHIPPED_POLICIES = {"mou_biped": POLICY_DIR, "kid_biped": MODELS_DIR / "policies" / "kid-omni-v1",
+                    "unitree_g1": MODELS_DIR / "policies" / "g1-omni-v1"}
 
 SIDES = ("left", "right")
 #: Root link (the pelvis). placo's HumanoidRobot requires this name.

@@ -7,6 +7,10 @@ import json
 import pytest
 
 from biped.apps.cli import main
+from biped.core.constants import SHIPPED_POLICIES
+from biped.core.robot_config import UNNAMED_ROBOT
+from biped.core.robots import get_robot
+from biped.eval.policy import resolve_policy
 
 
 def test_the_whole_pipeline_runs_on_the_kid_robot(tmp_path, capsys):
@@ -107,3 +111,11 @@ def subprocess_main(argv):
 
     done = subprocess.run([sys.executable, "-m", "biped", *argv], capture_output=True, text=True, check=False)
     return done.returncode, done.stderr
+
+
+@pytest.mark.parametrize("name", sorted(SHIPPED_POLICIES))
+def test_each_robots_shipped_policy_is_for_its_current_files(name):
+    """A shipped policy records its robot and that robot's content hash; editing the robot's files breaks this."""
+    onnx, task_cfg, robot = resolve_policy(SHIPPED_POLICIES[name], get_robot(name))
+    assert onnx.is_file() and robot.name == name and task_cfg.get("robot", UNNAMED_ROBOT) == name
+    assert all((onnx.parent / report / "metrics.json").is_file() for report in ("analysis-omni", "stress"))

@@ -170,7 +170,8 @@ def single_support_errors(policy: str, robots: int, steps: int) -> np.ndarray:
     return np.array(errors)
 
 
-@pytest.mark.parametrize("policy", ["models/policies/omni-v2", "models/policies/kid-omni-v1"])
+@pytest.mark.parametrize("policy", ["models/policies/omni-v2", "models/policies/kid-omni-v1",
+                                    "models/policies/g1-omni-v1"])
 def test_in_single_support_the_stance_foot_carries_the_weight(policy):
     r"""Over a step, the ground's mean vertical force is :math:`m (g + \Delta \bar v_z / T)` (Newton)."""
     errors = single_support_errors(policy, 4, 150)
