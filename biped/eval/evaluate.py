@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from biped.core.memory import release_freed_memory
 from biped.core.progress import progress_iter
 from biped.core.robots import UNNAMED_ROBOT, Robot
 from biped.eval.analysis import TraceAnalysis, analyze_trace
@@ -58,10 +59,11 @@ def evaluate_policy(
     else:
         sc = get_scenario(scenario, seed, robot=robot) if isinstance(scenario, str) else scenario
     traces = rollout_scenario(policy, sc, episodes, steps, task, seed, conditions=conditions)
+    release_freed_memory()  # the rollout's world, before the next evaluation of this process builds its own
     analyses = [analyze_trace(tr) for tr in traces]
     metrics = summarize(analyses, episodes)
     if sc.random_every or sc.has_switches:
-        metrics["tracking"] = tracking_summary(analyses)
+        metrics["tracking"] = tracking_summary(analyses, sc.command_range)
     metrics["hardware"] = hardware_hints(analyses, metrics["zmp_margin_p5"], metrics["zmp_margin_median"])
     if sc.route is not None:  # the route's reference walk: the policy's COM and ZMP against its
         route_trace = reference_trace(sc.route.walk, robot=robot)

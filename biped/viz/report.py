@@ -90,15 +90,19 @@ def tracking_lines(tracking: dict[str, Any] | None) -> list[str]:
     if not tracking:
         return []
     gains = tracking["speed_gain"]
+    least = tracking.get("speed_gain_min_command") or {}  # absent from results made before it was recorded
     return ["", "## Command tracking", "",
-            "Per command window (docs/analysis.md): settled = the window's last second; gains for |command| ≥ 0.3.",
+            "Per command window (docs/analysis.md): settled = the window's last second; gains for commands of at "
+            "least 0.6 of the range's extreme on their side.",
             "", r"| settled \|vx err\| [m/s] | \|vy err\| [m/s] | \|ωz err\| [rad/s] | response median [s] | "
             "reached [%] | windows |", "|---|---|---|---|---|---|",
             f"| {format_cell(tracking['settled_vx_abs_err'])} | {format_cell(tracking['settled_vy_abs_err'])} | "
             f"{format_cell(tracking['settled_wz_abs_err'])} | {format_cell(tracking['response_time_median_s'])} | "
             f"{format_cell(tracking['response_reached'], 100)} | {tracking['windows']} |",
             "", "| speed gain | " + " | ".join(gains) + " |", "|---" * (len(gains) + 1) + "|",
-            "| settled v / v_cmd | " + " | ".join(format_cell(g) for g in gains.values()) + " |"]
+            "| settled v / v_cmd | " + " | ".join(format_cell(g) for g in gains.values()) + " |",
+            *(["| from command [m/s, rad/s] | " + " | ".join(format_cell(least.get(g)) for g in gains) + " |"]
+              if least else [])]
 
 
 def feasibility_lines(feasibility: dict[str, Any] | None) -> list[str]:
