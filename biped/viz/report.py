@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from biped.core.io import read_json, save_json, write_atomic
+from biped.eval.tracking import GAIN_MIN_FRACTION
 from biped.viz.training import (
     FINAL_ROWS,
     RUN_KEYS,
@@ -93,7 +94,7 @@ def tracking_lines(tracking: dict[str, Any] | None) -> list[str]:
     least = tracking.get("speed_gain_min_command") or {}  # absent from results made before it was recorded
     return ["", "## Command tracking", "",
             "Per command window (docs/analysis.md): settled = the window's last second; gains for commands of at "
-            "least 0.6 of the range's extreme on their side.",
+            f"least {GAIN_MIN_FRACTION:g} of the range's extreme on their side.",
             "", r"| settled \|vx err\| [m/s] | \|vy err\| [m/s] | \|ωz err\| [rad/s] | response median [s] | "
             "reached [%] | windows |", "|---|---|---|---|---|---|",
             f"| {format_cell(tracking['settled_vx_abs_err'])} | {format_cell(tracking['settled_vy_abs_err'])} | "

@@ -15,7 +15,7 @@ import numpy as np
 
 from biped.core.io import write_atomic
 from biped.eval.push_response import DIRECTIONS
-from biped.eval.tracking import GAIN_DIRECTIONS
+from biped.eval.tracking import GAIN_DIRECTIONS, GAIN_MIN_FRACTION
 from biped.viz.plots import plt, save_figure
 from biped.viz.report import format_cell, hardware_lines
 
@@ -59,7 +59,8 @@ def write_stress_report(out: Path, result: dict[str, Any], figures: Sequence[Pat
         other = base_rows.get(row["name"])
         cells = [_pair(row[k], None if other is None else other.get(k), s) for k, _, s in _COLUMNS]
         lines.append(f"| `{row['name']}` | " + " | ".join(cells) + " |")
-    lines += ["", "## Speed gains (settled v / v_cmd, |command| ≥ 0.3)", "",
+    lines += ["", f"## Speed gains (settled v / v_cmd, commands of at least {GAIN_MIN_FRACTION:g} of the range's "
+              "extreme on their side)", "",
               "| condition | " + " | ".join(_GAINS) + " |", "|---" * (len(_GAINS) + 1) + "|"]
     for row in result["conditions"]:
         other = base_rows.get(row["name"])
