@@ -5,6 +5,7 @@ from __future__ import annotations
 import heapq
 import math
 import time
+from typing import NamedTuple
 
 import numpy as np
 
@@ -72,6 +73,20 @@ def _final_step(
     if not _within_bounds(d, cfg, tol=0.0) or _soles_overlap(d[0], d[1], d[2], prep.hl, prep.hw):
         return None
     return _step_cost(d, cfg)
+
+
+class _Successors(NamedTuple):
+    """One expansion's actions as lists (indexed by action): which are valid, their keys, costs and poses."""
+
+    sign: int
+    valid: list[int]
+    keys: list[int]
+    g: list[float]
+    h: list[float]
+    x: list[float]
+    y: list[float]
+    theta: list[float]
+    near_goal: list[bool]
 
 
 class _AraStar:
@@ -153,20 +168,10 @@ class _AraStar:
 
     def improve_path(self, eps: float, deadline: float) -> bool:
         """Run weighted A* until the goal is proven eps-optimal; return False at the deadline or expansion budget."""
-        heap = self.heap
-        best, closed, open_keys, incons = self.best, self.closed, self.open_keys, self.incons
-        nx, ny, nth, nsign, ng, nkey = self.nx, self.ny, self.nth, self.nsign, self.ng, self.nkey
-        cfg, grid, heur = self.cfg, self.grid, self.heur
-        swing = self.prep.swing
-        costs = self.prep.costs
-        length, width = cfg.sole_length, cfg.sole_width
-        tol_xy, tol_th = cfg.goal_tolerance_xy, cfg.goal_tolerance_theta
-        inv_lat, inv_bin, nbins = self.inv_lat, self.inv_bin, cfg.lattice_theta_bins
-        offset = float(_KEY_OFFSET)
+        heap, best, closed, nkey = self.heap, self.best, self.closed, self.nkey
         limit = self.expand_limit
-        max_expansions = cfg.max_expansions or math.inf
-        perf = time.perf_counter
-        heappush, heappop = heapq.heappush, heapq.heappop
+        max_expansions = self.cfg.max_expansions or math.inf
+        perf, heappop = time.perf_counter, heapq.heappop
         while heap:
             if self.g_goal <= heap[0][0]:
                 return True
@@ -176,56 +181,71 @@ class _AraStar:
             key = nkey[n]
             if best[key] != n or key in closed:
                 continue  # stale entry: the key was improved or already expanded in this iteration
-            open_keys.discard(key)
+            self.open_keys.discard(key)
             closed.add(key)
-            x, y, th, g = nx[n], ny[n], nth[n], ng[n]
-            if abs(x) > limit or abs(y) > limit:
+            if abs(self.nx[n]) > limit or abs(self.ny[n]) > limit:
                 continue  # a dead end: its successors could leave the range of unique lattice keys
             self.expansions += 1
-            sign = -nsign[n]
-            adx, ady, adth = swing[sign]
-            c, s = math.cos(th), math.sin(th)
-            sx = x + c * adx - s * ady
-            sy = y + s * adx + c * ady
-            sth = wrap_angle(th + adth)
-            cs, ss = np.cos(sth), np.sin(sth)
-            sg = g + costs
-            hv = heur(sx, sy, cs, ss, sth, sign)
-            valid = sg + hv < self.g_goal  # cannot improve the incumbent otherwise
-            if grid is not None:
-                valid &= grid._free_cs(sx, sy, cs, ss, length, width)
-            idxs = np.flatnonzero(valid)
-            if idxs.size == 0:
-                continue
-            gf = self.goal_feet[sign]
-            near = (np.hypot(sx - gf[0], sy - gf[1]) <= tol_xy) & (np.abs(wrap_angle(sth - gf[2])) <= tol_th)
-            kx = np.floor(sx * inv_lat + 0.5) + offset
-            ky = np.floor(sy * inv_lat + 0.5) + offset
-            kt = np.floor(sth * inv_bin + 0.5) % nbins
-            keys = (
-                (kx.astype(np.int64) << 40)
-                | (ky.astype(np.int64) << 19)
-                | (kt.astype(np.int64) << 1)
-                | int(sign > 0)
-            ).tolist()
-            sgl, hvl = sg.tolist(), hv.tolist()
-            sxl, syl, sthl = sx.tolist(), sy.tolist(), sth.tolist()
-            nearl = near.tolist()
-            for i in idxs.tolist():
-                k = keys[i]
-                gi = sgl[i]
-                b = best.get(k)
-                if b is not None and ng[b] <= gi:
-                    continue
-                idx = self._add(sxl[i], syl[i], sthl[i], sign, gi, hvl[i], n, k)
-                if k in closed:
-                    incons.add(k)
-                else:
-                    heappush(heap, (gi + eps * hvl[i], idx))
-                    open_keys.add(k)
-                if nearl[i]:
-                    self._try_goal(idx)
+            successors = self._successors(n)
+            if successors is not None:
+                self._relax(n, eps, successors)
         return True
+
+    def _successors(self, n: int) -> _Successors | None:
+        r"""Every action from node ``n`` at once: the swing foot's poses, costs and keys; None if none is valid.
+
+        The swing foot lands at the stance pose composed with the action's displacement,
+
+        .. math::
+
+            (x', y') = (x, y) + R(\theta)\,(\Delta x, \Delta y), \qquad \theta' = \mathrm{wrap}(\theta + \Delta\theta),
+
+        and an action is kept where ``g + c + h`` can still improve the incumbent and the sole is on free ground.
+        """
+        cfg, grid = self.cfg, self.grid
+        x, y, th, g = self.nx[n], self.ny[n], self.nth[n], self.ng[n]
+        sign = -self.nsign[n]
+        adx, ady, adth = self.prep.swing[sign]
+        c, s = math.cos(th), math.sin(th)
+        sx = x + c * adx - s * ady
+        sy = y + s * adx + c * ady
+        sth = wrap_angle(th + adth)
+        cs, ss = np.cos(sth), np.sin(sth)
+        sg = g + self.prep.costs
+        hv = self.heur(sx, sy, cs, ss, sth, sign)
+        valid = sg + hv < self.g_goal  # cannot improve the incumbent otherwise
+        if grid is not None:
+            valid &= grid._free_cs(sx, sy, cs, ss, cfg.sole_length, cfg.sole_width)
+        idxs = np.flatnonzero(valid)
+        if idxs.size == 0:
+            return None
+        gf = self.goal_feet[sign]
+        near = (np.hypot(sx - gf[0], sy - gf[1]) <= cfg.goal_tolerance_xy) & (
+            np.abs(wrap_angle(sth - gf[2])) <= cfg.goal_tolerance_theta)
+        kx = np.floor(sx * self.inv_lat + 0.5) + float(_KEY_OFFSET)
+        ky = np.floor(sy * self.inv_lat + 0.5) + float(_KEY_OFFSET)
+        kt = np.floor(sth * self.inv_bin + 0.5) % cfg.lattice_theta_bins
+        keys = ((kx.astype(np.int64) << 40) | (ky.astype(np.int64) << 19) | (kt.astype(np.int64) << 1)
+                | int(sign > 0))
+        return _Successors(sign, idxs.tolist(), keys.tolist(), sg.tolist(), hv.tolist(), sx.tolist(), sy.tolist(),
+                           sth.tolist(), near.tolist())
+
+    def _relax(self, parent: int, eps: float, succ: _Successors) -> None:
+        """Add each successor that improves its key's best node: to OPEN, or to INCONS if its key was expanded."""
+        best, ng, closed, heap = self.best, self.ng, self.closed, self.heap
+        for i in succ.valid:
+            k, gi = succ.keys[i], succ.g[i]
+            b = best.get(k)
+            if b is not None and ng[b] <= gi:
+                continue
+            idx = self._add(succ.x[i], succ.y[i], succ.theta[i], succ.sign, gi, succ.h[i], parent, k)
+            if k in closed:
+                self.incons.add(k)
+            else:
+                heapq.heappush(heap, (gi + eps * succ.h[i], idx))
+                self.open_keys.add(k)
+            if succ.near_goal[i]:
+                self._try_goal(idx)
 
     def bound(self) -> float:
         """Return g(goal) / min(g + h) over OPEN and INCONS: the proven sub-optimality of the incumbent."""
