@@ -366,6 +366,15 @@ def get_scenario(name: str, seed: int = 0, round_steps: int = ROUND_STEPS, *, ro
     raise ValueError(f"unknown scenario '{name}' (known: {', '.join(SCENARIOS)})")
 
 
+def checked_command_box(command_low: Sequence[float], command_high: Sequence[float],
+                        what: str) -> tuple[np.ndarray, np.ndarray]:
+    """``(low, high)`` as float arrays, or a one-line ``ValueError`` naming ``what``: three finite low <= high pairs."""
+    low, high = np.asarray(command_low, dtype=np.float64), np.asarray(command_high, dtype=np.float64)
+    if low.shape != (3,) or high.shape != (3,) or not np.isfinite([*low, *high]).all() or (low > high).any():
+        raise ValueError(f"{what} must be three finite low <= high pairs, got {low.tolist()} .. {high.tolist()}")
+    return low, high
+
+
 def training_scenario(
     command_low: Sequence[float], command_high: Sequence[float], resample_steps: int, seed: int = 0,
     round_steps: int = ROUND_STEPS,
@@ -384,10 +393,7 @@ def training_scenario(
     Raises:
         ValueError: A box that is not three finite ``low <= high`` pairs, or a negative ``resample_steps`` (one line).
     """
-    low, high = np.asarray(command_low, dtype=np.float64), np.asarray(command_high, dtype=np.float64)
-    if low.shape != (3,) or high.shape != (3,) or not np.isfinite([*low, *high]).all() or (low > high).any():
-        raise ValueError(f"training scenario: command box must be three finite low <= high pairs, got "
-                         f"{low.tolist()} .. {high.tolist()}")
+    low, high = checked_command_box(command_low, command_high, "training scenario: command box")
     if isinstance(resample_steps, bool) or not isinstance(resample_steps, int) or resample_steps < 0:
         raise ValueError(f"training scenario: resample_steps must be an integer >= 0, got {resample_steps!r}")
     every = resample_steps or round_steps

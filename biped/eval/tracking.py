@@ -30,6 +30,7 @@ import numpy as np
 
 from biped.core.periods import SETTLE_S
 from biped.eval.analysis import TraceAnalysis, trace_velocities
+from biped.eval.scenarios import checked_command_box
 
 #: Windows shorter than this are left out of the settled errors and gains [s].
 MIN_WINDOW_S = 2.0
@@ -62,10 +63,7 @@ def gain_thresholds(command_low: Sequence[float], command_high: Sequence[float])
     Raises:
         ValueError: A range that is not three finite ``low <= high`` pairs (one line).
     """
-    low, high = np.asarray(command_low, dtype=np.float64), np.asarray(command_high, dtype=np.float64)
-    if low.shape != (3,) or high.shape != (3,) or not np.isfinite([*low, *high]).all() or (low > high).any():
-        raise ValueError(f"tracking: command range must be three finite low <= high pairs, got {low.tolist()} .. "
-                         f"{high.tolist()}")
+    low, high = checked_command_box(command_low, command_high, "tracking: command range")
     out = {}
     for name, (axis, sign) in GAIN_DIRECTIONS.items():
         extreme = high[axis] if sign > 0 else -low[axis]
