@@ -8,8 +8,9 @@ pushes received, mean and settled tracking errors.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
+
+from biped.eval.stress import read_stress
 
 REPORT = Path(__file__).resolve().parents[3] / "models" / "policies" / "g1-omni-v1" / "stress" / "metrics.json"
 
@@ -28,6 +29,6 @@ def rows(report: dict) -> list[str]:
 
 
 if __name__ == "__main__":
-    report = json.loads(REPORT.read_text())
+    report = read_stress(REPORT)
     print(f"push forces x {report['push_force_scale']:.3f}")
     print("\n".join(rows(report)))
