@@ -138,5 +138,14 @@ def main(argv: list[str]) -> int:
     return 0
 
 
+def run(argv: list[str]) -> int:
+    """:func:`main`, with an unreadable result as one line on stderr (exit 1)."""
+    try:
+        return main(argv)
+    except ValueError as err:
+        print(f"targets: {err}", file=sys.stderr)
+        return 1
+
+
 if __name__ == "__main__":
-    sys.exit(main(sys.argv[1:]))
+    sys.exit(run(sys.argv[1:]))
