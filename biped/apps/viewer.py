@@ -10,6 +10,7 @@ says so in one line before anything is loaded.
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 import queue
 import re
@@ -29,6 +30,7 @@ from biped.core.periods import CONTROL_DT
 from biped.core.robots import Robot
 from biped.eval.policy import OnnxPolicy, check_policy, resolve_policy
 from biped.eval.rollout import check_command, evaluation_config
+from biped.eval.scenarios import checked_command_box
 from biped.task.starts import InitialStates
 from biped.task.walking import OmniWalkTask
 
@@ -69,15 +71,15 @@ class KeyboardCommand:
     def __init__(self, low: Iterable[float], high: Iterable[float], initial: Iterable[float] = (0.0, 0.0, 0.0),
                  linear_step_m_per_s: float = LINEAR_STEP_M_PER_S,
                  yaw_step_rad_per_s: float = YAW_STEP_RAD_PER_S) -> None:
-        self.low = np.asarray(tuple(low), dtype=np.float64)
-        self.high = np.asarray(tuple(high), dtype=np.float64)
-        if self.low.shape != (3,) or self.high.shape != (3,) or np.any(self.low > self.high):
-            raise ValueError(f"command range must be three (low, high) pairs with low <= high, got low "
-                             f"{tuple(self.low)} and high {tuple(self.high)}")
-        if not linear_step_m_per_s > 0 or not yaw_step_rad_per_s > 0:
-            raise ValueError(f"key steps must be > 0, got {linear_step_m_per_s} m/s and {yaw_step_rad_per_s} rad/s")
+        self.low, self.high = checked_command_box(tuple(low), tuple(high), "viewer: command range")
+        if not all(0 < step < math.inf for step in (linear_step_m_per_s, yaw_step_rad_per_s)):
+            raise ValueError(f"viewer: key steps must be finite and > 0, got {linear_step_m_per_s} m/s and "
+                             f"{yaw_step_rad_per_s} rad/s")
         self.step_sizes = (linear_step_m_per_s, linear_step_m_per_s, yaw_step_rad_per_s)
-        self._command = self._clip(np.asarray(tuple(initial), dtype=np.float64))
+        start = np.asarray(tuple(initial), dtype=np.float64)
+        if start.shape != (3,) or not np.isfinite(start).all():
+            raise ValueError(f"viewer: initial command must be three finite numbers, got {start.tolist()}")
+        self._command = self._clip(start)
 
     @property
     def command(self) -> tuple[float, float, float]:

@@ -72,9 +72,18 @@ def test_space_stops_and_other_keys_change_nothing():
 
 def test_initial_command_is_clipped_and_bad_ranges_are_one_line_errors():
     assert KeyboardCommand(LOW, HIGH, initial=(2.0, -2.0, 0.25)).command == (0.5, -0.5, 0.25)
-    for low, high in (((0.0, 0.0), (1.0, 1.0)), ((1.0, 0.0, 0.0), (0.0, 1.0, 1.0))):
-        with pytest.raises(ValueError, match="low <= high") as err:
+    for low, high in (((0.0, 0.0), (1.0, 1.0)), ((1.0, 0.0, 0.0), (0.0, 1.0, 1.0)),
+                      ((float("nan"), 0.0, 0.0), (1.0, 1.0, 1.0)), ((0.0, 0.0, 0.0), (1.0, float("inf"), 1.0))):
+        with pytest.raises(ValueError, match="viewer: command range .*low <= high") as err:
             KeyboardCommand(low, high)
+        assert "\n" not in str(err.value)
+    for initial in ((float("nan"), 0.0, 0.0), (0.0, 0.0)):
+        with pytest.raises(ValueError, match="viewer: initial command") as err:
+            KeyboardCommand(LOW, HIGH, initial=initial)
+        assert "\n" not in str(err.value)
+    for step in (0.0, float("inf"), float("nan")):
+        with pytest.raises(ValueError, match="viewer: key steps") as err:
+            KeyboardCommand(LOW, HIGH, linear_step_m_per_s=step)
         assert "\n" not in str(err.value)
 
 
