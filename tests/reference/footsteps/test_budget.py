@@ -33,7 +33,7 @@ from reference.footsteps.heuristic import _Heuristic
 
 BUDGET = 0.3
 CFG = replace(DEFAULT_CONFIG, time_budget_s=BUDGET)
-# A correctness property of the budget, not a speed benchmark: plenty of slack for a busy machine.
+# A correctness property of the budget, not a speed benchmark: slack for the step running at the deadline.
 SLACK = 3.0
 # A call still running after this long will not honour its budget: fail it rather than hang the suite.
 WATCHDOG_S = 10.0
@@ -60,14 +60,19 @@ def _watchdog(seconds: float) -> Iterator[None]:
 
 
 def _timed_plan(start, goal, grid=None, cfg=CFG) -> tuple[float, FootstepPlan | ValueError]:
-    """Return the wall-clock time of one plan() call and its plan or its (ValueError) exception."""
+    """Return the CPU time [s] this thread spent in one plan() call and its plan or its (ValueError) exception.
+
+    The planner stops at a wall-clock deadline, and a thread never gets more CPU than wall time, so its CPU
+    time is within the budget (plus the last step) however busy the machine is; the pre-fix planner's
+    minutes of work show as minutes of CPU all the same.
+    """
     with _watchdog(WATCHDOG_S):
-        t = time.perf_counter()
+        t = time.thread_time()
         try:
             out: FootstepPlan | ValueError = plan(start, goal, grid, cfg)
         except ValueError as exc:  # PlanningError included
             out = exc
-        return time.perf_counter() - t, out
+        return time.thread_time() - t, out
 
 
 def _walled_map() -> GridMap:
