@@ -309,15 +309,22 @@ def test_the_sweeps_stop_file_stops_a_running_trial_and_starts_no_other_command(
     from biped.apps.sweep import STOP_FILE, execute_trial
     from biped.apps.sweep_plan import Evaluation
 
-    run_dir, marker = tmp_path / "t", tmp_path / "got-sigterm"
-    child = _sigterm_child(marker)
+    run_dir, marker, started = tmp_path / "t", tmp_path / "got-sigterm", tmp_path / "started"
+    child = _sigterm_child(marker, started)
     later = f"open({str(tmp_path / 'second-ran')!r}, 'w')"
-    threading.Timer(1.5, (tmp_path / STOP_FILE).touch).start()  # what a stopping sweep writes
-    t0 = time.time()
+
+    def stop_once_started() -> None:
+        """What a stopping sweep writes, once the command has its SIGTERM handler (an event, not a delay)."""
+        while not started.exists():
+            time.sleep(0.01)
+        (tmp_path / STOP_FILE).touch()
+
+    threading.Thread(target=stop_once_started, daemon=True).start()
     with pytest.raises(KeyboardInterrupt, match=STOP_FILE):
         execute_trial("t", [[sys.executable, "-c", child, "train"], [sys.executable, "-c", later, "analyze"]],
                       str(run_dir), 1, Evaluation())
-    assert marker.exists() and not (tmp_path / "second-ran").exists() and time.time() - t0 < 30
+    # the marker is written only on SIGTERM: the 60 s sleep was cut short, and the next command never ran
+    assert marker.exists() and not (tmp_path / "second-ran").exists()
     # with the file still there, a trial that has not started runs nothing
     result = execute_trial("u", [[sys.executable, "-c", later, "analyze"]], str(tmp_path / "u"), 1, Evaluation())
     assert result["interrupted"] and not (tmp_path / "second-ran").exists()
