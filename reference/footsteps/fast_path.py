@@ -23,6 +23,46 @@ from reference.footsteps.heuristic import _Heuristic
 from reference.footsteps.plans import Footstep, Pose, Side
 
 
+def _steps_left(stance: tuple[float, float, float], goal_foot: tuple[float, float, float], sign: int,
+                hip_offset: float, dx_range: tuple[float, float], lat_cap: float) -> float:
+    r"""Steps still to walk, at least 1: the remaining midpoint travel in the stance frame on an ellipse.
+
+    .. math::
+
+        n = \max\Big(1, \big\|\big(\tfrac{m_x}{d_x},\ \tfrac{m_y - h}{c_y}\big)\big\|\Big)
+
+    with ``m`` the goal midpoint in the stance frame, ``d_x`` the forward (or backward) step limit, ``h`` the
+    hip offset and ``c_y`` the average lateral midpoint travel per step; a turn spread over ``n`` steps.
+    """
+    dx_lo, dx_hi = dx_range
+    gx = goal_foot[0] - sign * hip_offset * math.sin(goal_foot[2])
+    gy = goal_foot[1] + sign * hip_offset * math.cos(goal_foot[2])
+    m = _relative(stance, (gx, gy, 0.0), 1)
+    lx = m[0] / (dx_hi if m[0] >= 0 else -dx_lo) if dx_hi > 0 and dx_lo < 0 else 0.0
+    ly = (m[1] - hip_offset) / lat_cap
+    return max(1.0, math.hypot(lx, ly))
+
+
+def _clear_of_stance(d: tuple[float, float, float], cfg: PlannerConfig) -> tuple[float, float, float] | None:
+    """The step ``d`` (dx, dy, dtheta) moved off the stance sole, or None where no candidate clears it.
+
+    Pushes outward first, then gives up some of the turn, on a 9 x 5 grid of (dy up to dy_max, share of the
+    turn kept), the cheapest clear candidate by (outward push / dy range + turn given up); dtheta = 0 at
+    dy_min never overlaps.
+    """
+    dys = np.linspace(d[1], cfg.dy_max, 9)
+    scales = np.array([1.0, 0.75, 0.5, 0.25, 0.0])
+    gy, gs = np.meshgrid(dys, scales, indexing="ij")
+    gt = gs * d[2]
+    bad = _soles_overlap_np(np.full(gy.shape, d[0]), gy, gt, cfg)
+    score = (gy - d[1]) / (cfg.dy_max - cfg.dy_min) + (1.0 - gs)
+    score[bad] = np.inf
+    k = np.unravel_index(int(np.argmin(score)), score.shape)
+    if not np.isfinite(score[k]):
+        return None
+    return d[0], float(gy[k]), float(gt[k])
+
+
 def _greedy(
     start_feet: dict[int, tuple[float, float, float]],
     goal_feet: dict[int, tuple[float, float, float]],
@@ -64,13 +104,7 @@ def _greedy(
         want = _relative(stance, goal_feet[sign], sign)
         turn = want[2]
         if pace_turn:
-            # Remaining midpoint travel in the stance frame, in steps (an ellipse of per-step capacity).
-            gx = goal_feet[sign][0] - sign * h * math.sin(goal_feet[sign][2])
-            gy = goal_feet[sign][1] + sign * h * math.cos(goal_feet[sign][2])
-            m = _relative(stance, (gx, gy, 0.0), 1)
-            lx = m[0] / (dx_hi if m[0] >= 0 else -dx_lo) if dx_hi > 0 and dx_lo < 0 else 0.0
-            ly = (m[1] - h) / lat_cap
-            turn /= max(1.0, math.hypot(lx, ly))
+            turn /= _steps_left(stance, goal_feet[sign], sign, h, (dx_lo, dx_hi), lat_cap)
         d = (
             min(max(want[0], dx_lo), dx_hi),
             min(max(want[1], dy_lo), dy_hi),
@@ -79,18 +113,10 @@ def _greedy(
         exact = d == want
         if _soles_overlap(d[0], d[1], d[2], prep.hl, prep.hw):
             exact = False
-            # Push outward first, then give up some of the turn; dtheta = 0 at dy_min never overlaps.
-            dys = np.linspace(d[1], cfg.dy_max, 9)
-            scales = np.array([1.0, 0.75, 0.5, 0.25, 0.0])
-            gy, gs = np.meshgrid(dys, scales, indexing="ij")
-            gt = gs * d[2]
-            bad = _soles_overlap_np(np.full(gy.shape, d[0]), gy, gt, cfg)
-            score = (gy - d[1]) / (cfg.dy_max - cfg.dy_min) + (1.0 - gs)
-            score[bad] = np.inf
-            k = np.unravel_index(int(np.argmin(score)), score.shape)
-            if not np.isfinite(score[k]):
+            cleared = _clear_of_stance(d, cfg)
+            if cleared is None:
                 return None
-            d = (d[0], float(gy[k]), float(gt[k]))
+            d = cleared
         new = goal_feet[sign] if exact else _compose(stance, d, sign)
         cost += _step_cost(d if not exact else want, cfg)
         feet[sign] = new
