@@ -19,6 +19,7 @@ body, any other (a fused link) belongs to the body of its nearest ancestor that 
 
 from __future__ import annotations
 
+import warnings
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
@@ -54,8 +55,14 @@ def ground_geoms(model: mujoco.MjModel) -> dict[int, tuple[int, ...]]:
 
 
 def _origin(pos: np.ndarray, quat_wxyz: np.ndarray) -> ET.Element:
-    """A URDF ``<origin>`` of a MuJoCo pose (``rpy``: roll, pitch, yaw about the fixed axes)."""
-    rpy = Rotation.from_quat(quat_wxyz, scalar_first=True).as_euler("xyz")
+    """A URDF ``<origin>`` of a MuJoCo pose (``rpy``: roll, pitch, yaw about the fixed axes).
+
+    At a pitch of ±90° (G1's pelvis frames) the roll and yaw share one axis: scipy warns and sets yaw to 0,
+    and the roll it returns then carries the whole turn, so the rotation is exact and the warning is noise.
+    """
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="Gimbal lock detected", category=UserWarning)
+        rpy = Rotation.from_quat(quat_wxyz, scalar_first=True).as_euler("xyz")
     return ET.Element("origin", xyz=" ".join(f"{v:.17g}" for v in pos), rpy=" ".join(f"{v:.17g}" for v in rpy))
 
 
