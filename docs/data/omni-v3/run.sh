@@ -1,0 +1,63 @@
+#!/bin/bash
+# #43's pipeline, resumable: a step that finished is skipped (its marker in runs/omni-v3-pipeline/), and
+# training resumes from its last checkpoint, so the same command goes on after a machine restart (run it
+# with nohup; one job at a time; commit each policy folder as its steps finish).
+#   ALGO=mppo bash docs/data/omni-v3/run.sh            # ALGO: the winner of docs/comparison.md (#42)
+# Steps: the old policies' stress and analysis again on the current code, in place (the baselines of the
+# v2 -> v3 table: the shipped ones predate the envelope's command range and the 8 deg, 4 cm and 200 N
+# conditions), then per robot: train on the #43 task from scratch, ship, analyze (100 robots x 1,800 steps
+# of `omni`), stress (50 episodes x 1,800 steps per condition). Logs: runs/omni-v3-pipeline/.
+set -euo pipefail
+: "${ALGO:?set ALGO to the winner of the comparison: ppo, mppo, clppo or ours}"
+STEPS=${STEPS:-40000000}          # samples for omni-v3 (omni-v2 cost 48.3 M in all, from omni-v1)
+KID_STEPS=${KID_STEPS:-25000000}  # samples for kid-omni-v2 (kid-omni-v1 cost 25 M)
+cd "$(git rev-parse --show-toplevel)"
+LOG=${LOG:-runs/omni-v3-pipeline}
+mkdir -p "$LOG"
+P=${POLICIES:-models/policies}
+
+step() {  # step NAME COMMAND...: run COMMAND unless it finished before (its marker in $LOG)
+  local name=$1; shift
+  if [ -e "$LOG/$name.done" ]; then echo "$name: done"; return; fi
+  echo "$name: $(date -u +%FT%TZ) $*" | tee -a "$LOG/steps.log"
+  "$@" > "$LOG/$name.log" 2>&1
+  echo "$name: finished $(date -u +%FT%TZ)" | tee -a "$LOG/steps.log"
+  touch "$LOG/$name.done"
+}
+
+train() {  # train RUN ROBOT TASK SAMPLES: a fresh run, or the resume of one
+  local run=$1 robot=$2 task=$3 samples=$4
+  if [ -e "$run/checkpoints" ]; then
+    biped train --resume "$run" --steps "$samples" --no-progress
+  else
+    biped train --algo "$ALGO" --robot "$robot" --task "$task" --steps "$samples" --out "$run" --no-progress
+  fi
+}
+
+stress() {  # stress POLICY ROBOT: 50 episodes x 1,800 steps per condition into POLICY/stress (replaced)
+  biped stress --policy "$1" --robot "$2" --episodes 50 --steps 1800 --out "$1/stress.tmp"
+  rm -rf "$1/stress" && mv "$1/stress.tmp" "$1/stress"
+}
+
+analyze() {  # analyze POLICY ROBOT: 100 robots x 1,800 steps of `omni` into POLICY/analysis-omni (replaced)
+  biped analyze --policy "$1" --robot "$2" --scenario omni --episodes 100 --steps 1800 --out "$1/analysis-omni.tmp"
+  rm -rf "$1/analysis-omni" && mv "$1/analysis-omni.tmp" "$1/analysis-omni"
+}
+
+for old in omni-v2:mou_biped kid-omni-v1:kid_biped; do
+  policy=${old%%:*} robot=${old##*:}
+  step "stress-$policy" stress "$P/$policy" "$robot"
+  step "analyze-$policy" analyze "$P/$policy" "$robot"
+done
+
+step train-omni-v3 train runs/omni-v3 mou_biped configs/omni-v3-task.json "$STEPS"
+step ship-omni-v3 biped ship runs/omni-v3 --out "$P/omni-v3"
+step analyze-omni-v3 analyze "$P/omni-v3" mou_biped
+step stress-omni-v3 stress "$P/omni-v3" mou_biped
+
+step train-kid-omni-v2 train runs/kid-omni-v2 kid_biped configs/kid-v2-task.json "$KID_STEPS"
+step ship-kid-omni-v2 biped ship runs/kid-omni-v2 --robot kid_biped --out "$P/kid-omni-v2"
+step analyze-kid-omni-v2 analyze "$P/kid-omni-v2" kid_biped
+step stress-kid-omni-v2 stress "$P/kid-omni-v2" kid_biped
+
+python docs/data/omni-v3/targets.py "$P/omni-v2/stress" "$P/omni-v3/stress" | tee "$LOG/targets.md"
