@@ -46,5 +46,5 @@ def test_the_kid_trains_on_the_next_policys_task_at_its_size():
     assert (terrain.tile, terrain.rough_height, terrain.rough_tile) == pytest.approx(
         (built_in.tile * s, built_in.rough_height * s, built_in.rough_tile * s))
     assert tuple(terrain.slope_deg) == tuple(big["terrain"]["slope_deg"])  # angles are not lengths
-    for key in ("observation_history", "critic_observation", "command_resample_steps"):
+    for key in ("observation_history", "critic_observation", "command_resample_steps", "reward_scales"):
         assert kid[key] == big[key]
