@@ -3,6 +3,7 @@
 # training resumes from its last checkpoint, so the same command goes on after a machine restart (run it
 # with nohup; one job at a time; commit each policy folder as its steps finish).
 #   ALGO=mppo bash docs/data/omni-v3/run.sh            # ALGO: the winner of docs/comparison.md (#42)
+#   TRAIN_FLAGS="--async-update" ALGO=mppo bash ...     # more options for a fresh training (not a resume)
 # Steps: the old policies' stress and analysis again on the current code, in place (the baselines of the
 # v2 -> v3 table: the shipped ones predate the envelope's command range and the 8 deg, 4 cm and 200 N
 # conditions), then per robot: train on the #43 task from scratch, ship, analyze (100 robots x 1,800 steps
@@ -30,7 +31,9 @@ train() {  # train RUN ROBOT TASK SAMPLES: a fresh run, or the resume of one
   if [ -e "$run/checkpoints" ]; then
     biped train --resume "$run" --steps "$samples" --no-progress
   else
-    biped train --algo "$ALGO" --robot "$robot" --task "$task" --steps "$samples" --out "$run" --no-progress
+    # shellcheck disable=SC2086  # TRAIN_FLAGS: more `biped train` options, e.g. "--async-update", word-split
+    biped train --algo "$ALGO" --robot "$robot" --task "$task" --steps "$samples" --out "$run" --no-progress \
+      ${TRAIN_FLAGS:-}
   fi
 }
 
