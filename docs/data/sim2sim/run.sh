@@ -6,7 +6,7 @@ OUT=${OUT:-$SNAP/docs/data/sim2sim}
 C=nominal,push_100,push_150,push_150_side,action_latency_20ms,obs_latency_20ms,friction_0.3,friction_1.5,trunk_mass_1.2,link_mass_1.1,kp_0.8,kp_1.2,slope_up_5deg,slope_down_5deg,steps_2cm
 EP=4
 cd $SNAP
-for policy in omni-v2 kid-omni-v1; do
+for policy in ${POLICIES:-omni-v2 kid-omni-v1}; do  # e.g. POLICIES="omni-v3 kid-omni-v2"
   for engine in pybullet mujoco; do
     tmp=$OUT/.tmp-$policy-$engine
     rm -rf $tmp
