@@ -14,13 +14,18 @@ from biped.eval.stress import read_stress
 from biped.viz.sim2sim import sim2sim_markdown
 
 HERE = Path(__file__).parent
-POLICIES = ("omni-v2", "kid-omni-v1")
+
+
+def policies() -> list[str]:
+    """The policies run on both engines: each folder here with a ``mujoco`` and a ``pybullet`` result."""
+    both = [p.name for p in HERE.iterdir() if all((p / e / "metrics.json").is_file() for e in ("mujoco", "pybullet"))]
+    return sorted(both, key=lambda name: (name.startswith("kid-"), name))  # the built-in robot's first
 
 
 def main() -> None:
     """Write ``tables.md`` beside this file."""
     lines = []
-    for policy in POLICIES:
+    for policy in policies():
         comparison = compare_engines(read_stress(HERE / policy / "mujoco"), read_stress(HERE / policy / "pybullet"))
         lines += [f"### `{policy}`", "", *sim2sim_markdown(comparison), ""]
     write_atomic(HERE / "tables.md", "\n".join(lines))
