@@ -17,9 +17,10 @@ from tests.faults.helpers import TINY_TRAIN, biped_in_process, biped_process
 LONG = ["--steps", "100000000", "--rollout", "8", *TINY_TRAIN]
 
 
-def _wait_for(path: Path, process) -> None:
-    """Wait until ``path`` exists; the process ending first fails (events, no clock: a busy machine is slower)."""
-    while not path.exists():
+def _wait_for_checkpoint(run: Path, process) -> None:
+    """Wait until ``run`` holds a checkpoint (not just its folder, made before the first one is written); the
+    process ending first fails (events, no clock: a busy machine is slower)."""
+    while not checkpoint_files(run):
         assert process.poll() is None, process.communicate()[1]
         time.sleep(0.01)
 
@@ -44,7 +45,7 @@ def test_a_second_writer_is_refused_while_the_first_runs(tmp_path):
     run = tmp_path / "run"
     first = biped_process("train", "--out", str(run), "--seed", "1", *LONG)
     try:
-        _wait_for(run / "checkpoints", first)
+        _wait_for_checkpoint(run, first)
         _refused(["train", "--out", str(run), "--seed", "2", *LONG], first.pid)  # a second start
         _refused(["train", "--resume", str(run), "--no-progress"], first.pid)  # a resume of the live run
         _refused(["ship", str(run), "--out", str(tmp_path / "shipped")], first.pid)  # a ship of a moving target
