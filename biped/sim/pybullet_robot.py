@@ -57,8 +57,9 @@ def ground_geoms(model: mujoco.MjModel) -> dict[int, tuple[int, ...]]:
 def _origin(pos: np.ndarray, quat_wxyz: np.ndarray) -> ET.Element:
     """A URDF ``<origin>`` of a MuJoCo pose (``rpy``: roll, pitch, yaw about the fixed axes).
 
-    At a pitch of ±90° (G1's pelvis frames) the roll and yaw share one axis: scipy warns and sets yaw to 0,
-    and the roll it returns then carries the whole turn, so the rotation is exact and the warning is noise.
+    At a pitch of ±90° (G1's shoulder capsules, its waist's inertia frame) the roll and yaw share one axis:
+    scipy warns and sets yaw to 0, and the roll it returns then carries the whole turn, so the rotation is
+    exact and the warning is noise.
     """
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message="Gimbal lock detected", category=UserWarning)
