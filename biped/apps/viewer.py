@@ -10,7 +10,6 @@ says so in one line before anything is loaded.
 from __future__ import annotations
 
 import dataclasses
-import math
 import os
 import queue
 import re
@@ -28,6 +27,7 @@ import numpy as np
 
 from biped.core.periods import CONTROL_DT
 from biped.core.robots import Robot
+from biped.core.validate import POSITIVE, float_array, value_problem
 from biped.eval.policy import OnnxPolicy, check_policy, resolve_policy
 from biped.eval.rollout import check_command, evaluation_config
 from biped.eval.scenarios import checked_command_box
@@ -72,14 +72,12 @@ class KeyboardCommand:
                  linear_step_m_per_s: float = LINEAR_STEP_M_PER_S,
                  yaw_step_rad_per_s: float = YAW_STEP_RAD_PER_S) -> None:
         self.low, self.high = checked_command_box(tuple(low), tuple(high), "viewer: command range")
-        if not all(0 < step < math.inf for step in (linear_step_m_per_s, yaw_step_rad_per_s)):
-            raise ValueError(f"viewer: key steps must be finite and > 0, got {linear_step_m_per_s} m/s and "
-                             f"{yaw_step_rad_per_s} rad/s")
+        for name, step in (("linear_step_m_per_s", linear_step_m_per_s), ("yaw_step_rad_per_s", yaw_step_rad_per_s)):
+            problem = value_problem(float, step, POSITIVE)
+            if problem:
+                raise ValueError(f"viewer: key steps: {name} {problem}")
         self.step_sizes = (linear_step_m_per_s, linear_step_m_per_s, yaw_step_rad_per_s)
-        start = np.asarray(tuple(initial), dtype=np.float64)
-        if start.shape != (3,) or not np.isfinite(start).all():
-            raise ValueError(f"viewer: initial command must be three finite numbers, got {start.tolist()}")
-        self._command = self._clip(start)
+        self._command = self._clip(float_array("viewer: initial command", tuple(initial), (3,)))
 
     @property
     def command(self) -> tuple[float, float, float]:
