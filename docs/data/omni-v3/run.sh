@@ -37,14 +37,18 @@ train() {  # train RUN ROBOT TASK SAMPLES: a fresh run, or the resume of one
   fi
 }
 
-stress() {  # stress POLICY ROBOT: 50 episodes x 1,800 steps per condition into POLICY/stress (replaced)
-  biped stress --policy "$1" --robot "$2" --episodes 50 --steps 1800 --out "$1/stress.tmp"
-  rm -rf "$1/stress" && mv "$1/stress.tmp" "$1/stress"
+into() {  # into DIR COMMAND...: COMMAND --out DIR.tmp, then DIR replaced by it (a failed run leaves DIR as it was)
+  local dir=$1; shift
+  "$@" --out "$dir.tmp"
+  rm -rf "$dir" && mv "$dir.tmp" "$dir"
 }
 
-analyze() {  # analyze POLICY ROBOT: 100 robots x 1,800 steps of `omni` into POLICY/analysis-omni (replaced)
-  biped analyze --policy "$1" --robot "$2" --scenario omni --episodes 100 --steps 1800 --out "$1/analysis-omni.tmp"
-  rm -rf "$1/analysis-omni" && mv "$1/analysis-omni.tmp" "$1/analysis-omni"
+stress() {  # stress POLICY ROBOT: 50 episodes x 1,800 steps per condition into POLICY/stress
+  into "$1/stress" biped stress --policy "$1" --robot "$2" --episodes 50 --steps 1800
+}
+
+analyze() {  # analyze POLICY ROBOT: 100 robots x 1,800 steps of `omni` into POLICY/analysis-omni
+  into "$1/analysis-omni" biped analyze --policy "$1" --robot "$2" --scenario omni --episodes 100 --steps 1800
 }
 
 for old in omni-v2:mou_biped kid-omni-v1:kid_biped; do
