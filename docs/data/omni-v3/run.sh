@@ -4,10 +4,11 @@
 # with nohup; one job at a time; commit each policy folder as its steps finish).
 #   ALGO=mppo bash docs/data/omni-v3/run.sh            # ALGO: the winner of docs/comparison.md (#42)
 #   TRAIN_FLAGS="--async-update" ALGO=mppo bash ...     # more options for a fresh training (not a resume)
-# Steps: the old policies' stress and analysis again on the current code, in place (the baselines of the
-# v2 -> v3 table: the shipped ones predate the envelope's command range and the 8 deg, 4 cm and 200 N
-# conditions), then per robot: train on the #43 task from scratch, ship, analyze (100 robots x 1,800 steps
-# of `omni`), stress (50 episodes x 1,800 steps per condition). Logs: runs/omni-v3-pipeline/.
+# Steps: train omni-v3 on the #43 task from scratch (first, so that a run that does not learn shows early);
+# the old policies' stress and analysis again on the current code, in place (the baselines of the v2 -> v3
+# table: the shipped ones predate the envelope's command range and the 8 deg, 4 cm and 200 N conditions);
+# then per robot: ship, analyze (100 robots x 1,800 steps of `omni`), stress (50 episodes x 1,800 steps
+# per condition), kid-omni-v2 trained and measured after omni-v3. Logs: runs/omni-v3-pipeline/.
 set -euo pipefail
 : "${ALGO:?set ALGO to the winner of the comparison: ppo, mppo, clppo or ours}"
 STEPS=${STEPS:-40000000}          # samples for omni-v3 (omni-v2 cost 48.3 M in all, from omni-v1)
@@ -51,13 +52,14 @@ analyze() {  # analyze POLICY ROBOT: 100 robots x 1,800 steps of `omni` into POL
   into "$1/analysis-omni" biped analyze --policy "$1" --robot "$2" --scenario omni --episodes 100 --steps 1800
 }
 
+step train-omni-v3 train runs/omni-v3 mou_biped configs/omni-v3-task.json "$STEPS"
+
 for old in omni-v2:mou_biped kid-omni-v1:kid_biped; do
   policy=${old%%:*} robot=${old##*:}
   step "stress-$policy" stress "$P/$policy" "$robot"
   step "analyze-$policy" analyze "$P/$policy" "$robot"
 done
 
-step train-omni-v3 train runs/omni-v3 mou_biped configs/omni-v3-task.json "$STEPS"
 step ship-omni-v3 biped ship runs/omni-v3 --out "$P/omni-v3"
 step analyze-omni-v3 analyze "$P/omni-v3" mou_biped
 step stress-omni-v3 stress "$P/omni-v3" mou_biped
