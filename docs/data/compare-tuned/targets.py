@@ -5,7 +5,7 @@ trials, ``docs/data/paper52-tuned/`` (the paper's §5.2 protocol), compares each
 :func:`biped.viz.sweep_report.compare_sweep` (the same statistics as ``biped analyze --compare``, into a
 temporary folder) and prints the targets table of docs/comparison.md: ``ours`` against each PPO variant
 (P(ours better) on ``omni`` falls and each tracking error, with its 95 % interval), ``ours``' samples to
-walk, the best method's time to walk, and each method's spread when it first walked.
+walk, the best method's time to walk, each method's spread when it first walked, and each trial's row.
 """
 
 from __future__ import annotations
@@ -24,6 +24,8 @@ SWEEPS = {"default task": HERE, "§5.2 protocol": HERE.parent / "paper52-tuned"}
 #: the metrics on which ``ours`` must beat each PPO variant (lower is better for all)
 HEAD_TO_HEAD = {"falls_per_episode": "falls", "vx_abs_err": "\\|vx\\| err", "vy_abs_err": "\\|vy\\| err",
                 "wz_abs_err": "\\|ωz\\| err"}
+#: the sweeps' stress conditions (``[evaluate].stress``), falls per episode of each trial
+STRESS = ("push_150", "combined")
 
 
 def _base(method: str) -> str:
@@ -66,6 +68,22 @@ def walking(result: dict) -> list[str]:
     return rows
 
 
+def per_trial(result: dict) -> list[str]:
+    """Rows per finished trial: ``omni`` falls and errors, stress falls per episode, when it first walked.
+
+    ``scores`` and ``walks`` hold a method's trials in the same order (``compare_sweep`` appends both per run).
+    """
+    rows = []
+    for method, scores in result["scores"].items():
+        for name, score in zip(result["walks"][method], scores, strict=True):
+            stress = " | ".join(f"{score.get(f'stress/{c}', math.nan):.2f}" for c in STRESS)
+            walked = (f"{score['samples_to_walk'] / 1e6:.2f} | {score['time_to_walk_s'] / 60:.1f}"
+                      if score["walked"] else "– | –")
+            errors = " | ".join(f"{score[k]:.3f}" for k in ("vx_abs_err", "vy_abs_err", "wz_abs_err"))
+            rows.append(f"| {name} | {score['falls_per_episode'] * 100:.0f} | {errors} | {stress} | {walked} |")
+    return rows
+
+
 def main() -> int:
     """Print the tables of every protocol with finished trials."""
     for protocol, folder in SWEEPS.items():
@@ -85,6 +103,10 @@ def main() -> int:
         print("\n| method | walked | samples to walk [M], IQM | time to walk [min], IQM | σ then | entropy then |")
         print("|---|---|---|---|---|---|")
         print("\n".join(walking(result)) + "\n")
+        print("| trial | `omni` falls per 100 robots | \\|vx\\| err | \\|vy\\| err | \\|ωz\\| err | "
+              + " | ".join(f"{c} falls/episode" for c in STRESS) + " | walked at [M samples] | [min] |")
+        print("|---|---|---|---|---|" + "---|" * len(STRESS) + "---|---|")
+        print("\n".join(per_trial(result)) + "\n")
     return 0
 
 

@@ -36,6 +36,9 @@ train() {  # train RUN ROBOT TASK SAMPLES: a fresh run, or the resume of one
     biped train --algo "$ALGO" --robot "$robot" --task "$task" --steps "$samples" --out "$run" --no-progress \
       ${TRAIN_FLAGS:-}
   fi
+  # a training stopped by a signal exits 0 too: only its summary says whether it spent its steps
+  python -c 'import json, sys; sys.exit(json.load(open(sys.argv[1]))["reason"] != "done")' "$run/summary.json" ||
+    { echo "$run: stopped before its $samples samples; the same command resumes it" >&2; return 1; }
 }
 
 into() {  # into DIR COMMAND...: COMMAND --out DIR.tmp, then DIR replaced by it (a failed run leaves DIR as it was)
