@@ -18,6 +18,7 @@ A sweep file is TOML (``configs/sweeps/*.toml``)::
     [[grid]]                    # one block per group of trials
     algos = ["ppo", "clppo", "mppo", "ours"]
     label = ""                  # prefix of the trial names (optional)
+    task_file = "configs/omni-v3-task.json"   # a JSON task config the block's `task` overrides, key by key (optional)
     task = {}                   # --task, --learner, --parts overrides (optional)
     learner = {}
     parts = {}
@@ -29,7 +30,9 @@ A trial is named ``[label-]<algorithm>[-ablations]-s<seed>``; its *method* is th
 unit the statistics group by. Trials are ordered seed by seed, so a sweep stopped halfway has every method
 at the same number of seeds. A block's own ``seeds`` completes a method whose other seeds another sweep ran
 (``biped analyze --compare`` pools both). Every value is checked here, before any work (one-line errors
-naming the key). ``tuned`` (a path from the current folder) gives each algorithm of the block the best
+naming the key). ``task_file`` (a path from the current folder, as ``biped train --task FILE`` takes) is read
+here, so a trial's settings hold its values, and the file's robot, if it names one, is the trial's robot.
+``tuned`` (a path from the current folder) gives each algorithm of the block the best
 parameters of the tuning's method of the same name (``biped.apps.tuned``); a key the block also sets is refused.
 """
 
@@ -43,7 +46,7 @@ from typing import Any, TypeVar
 from biped.apps.train_settings import TrainSettings
 from biped.apps.training import default_train_settings
 from biped.apps.tuned import GROUPS, tuned_overrides
-from biped.core.io import parse_toml
+from biped.core.io import parse_toml, read_json
 from biped.core.validate import plain_name
 from biped.eval.scenarios import SCENARIOS
 from biped.eval.stress import STRESS_FOLDER, stress_conditions
@@ -51,7 +54,7 @@ from learning.registry import ABLATIONS, ablate, get_algorithm
 
 T = TypeVar("T")
 _TOP_KEYS = {"name", "steps", "wall_time", "seeds", "cpus_per_trial", "envs", "evaluate", "grid"}
-_GRID_KEYS = {"algos", "label", "task", "learner", "parts", "ablations", "envs", "seeds", "tuned"}
+_GRID_KEYS = {"algos", "label", "task_file", "task", "learner", "parts", "ablations", "envs", "seeds", "tuned"}
 _EVAL_KEYS = {"scenario", "episodes", "steps", "seed", "stress", "also"}
 #: settings that size a trial to its machine, not part of what it learns: ignored when a run folder is matched
 THREAD_KEYS = {"task": ("nthread",), "learner": ("update_threads",)}
@@ -212,9 +215,26 @@ def read_plan_file(path: str | Path, what: str, plan: Callable[[dict[str, Any], 
         raise ValueError(f"{path}: {err}") from None
 
 
+def _task_file(where: str, block: dict[str, Any]) -> dict[str, Any]:
+    """The block's ``task_file`` read (a JSON object), the base its ``task`` table overrides; ``{}`` without one."""
+    if "task_file" not in block:
+        return {}
+    name = block["task_file"]
+    if not isinstance(name, str) or not name or not Path(name).is_file():
+        raise ValueError(f"{where}.task_file must be the path of a JSON task config, got {name!r}")
+    values = read_json(name, what="not a JSON task config")
+    if not isinstance(values, dict):
+        raise ValueError(f"{where}.task_file {name}: expected a JSON object")
+    return values
+
+
 def _block_overrides(where: str, block: dict[str, Any], algo: str) -> dict[str, dict[str, Any]]:
-    """A block's task, learner and parts overrides for ``algo``: its tuned settings, then its own (not both)."""
+    """A block's task, learner and parts overrides for ``algo``: its tuned settings, then its own (not both).
+
+    Its own task is its ``task_file``'s, overridden key by key by its ``task`` table.
+    """
     own = {group: _table(f"{where}.{group}", block.get(group, {})) for group in GROUPS}
+    own["task"] = {**_task_file(where, block), **own["task"]}
     if "tuned" not in block:
         return own
     tune_file = block["tuned"]

@@ -59,6 +59,38 @@ def test_a_block_with_its_own_seeds_runs_only_those_in_the_sweeps_seed_order(tmp
     assert plan.trials[2].settings.seed == 2 and plan.methods == ("ppo", "more-ppo")
 
 
+def test_a_task_file_is_the_base_its_blocks_task_overrides_key_by_key(tmp_path):
+    base = {"robot": "kid_biped", "episode_steps": 30, "reference_dataset": "none", "observation_history": 2}
+    (tmp_path / "task.json").write_text(json.dumps(base))
+    text = TINY.replace("task = {episode_steps = 12, ", f'task_file = "{tmp_path / "task.json"}"\ntask = {{')
+    plan = read_sweep(_write(tmp_path, text.replace('reference_dataset = "none"}', "observation_history = 0}")))
+    task = plan.trials[0].settings.task
+    # the file's values, the block's where it sets one, and the trial's threads: what `biped train --task` gets
+    assert task == {"nthread": 1, "robot": "kid_biped", "episode_steps": 30, "reference_dataset": "none",
+                    "observation_history": 0}
+    train = trial_commands(plan.trials[0], tmp_path / "run", plan.evaluate, "new")[0]
+    assert json.loads(train[train.index("--task") + 1]) == task
+
+
+@pytest.mark.parametrize("task_file, message", [
+    ("'missing.json'", "grid[0].task_file must be the path of a JSON task config, got 'missing.json'"),
+    ("3", "grid[0].task_file must be the path of a JSON task config, got 3"),
+    ("'{list}'", "grid[0].task_file {list}: expected a JSON object"),
+    ("'{bad}'", "not a JSON task config"),
+    ("'{unknown}'", "task: unknown key 'gamma'"),
+])
+def test_a_bad_task_file_is_one_line_naming_the_key(tmp_path, capsys, task_file, message):
+    files = {"list": "[1, 2]", "bad": "{oops", "unknown": '{"gamma": 0.9}'}
+    for name, text in files.items():
+        (tmp_path / f"{name}.json").write_text(text)
+    paths = {name: str(tmp_path / f"{name}.json") for name in files}
+    task_file, message = task_file.format(**paths), message.format(**paths)
+    path = _write(tmp_path, f"steps = 5\n[[grid]]\nalgos = ['ppo']\ntask_file = {task_file}\n")
+    assert main(["sweep", str(path), "--list"]) == 2
+    err = capsys.readouterr().err
+    assert message in err and str(path) in err and err.count("\n") == 1
+
+
 def test_a_wall_time_budget_reaches_the_commands_and_ends_a_trial(tmp_path):
     plan = read_sweep(_write(tmp_path, TINY.replace("steps = 64\n", "steps = 64\nwall_time = 90\n", 1)))
     trial, run_dir = plan.trials[0], tmp_path / "run"
