@@ -23,7 +23,8 @@ the robot's reach (``reach`` [m], from its size) of the square under the trunk a
 squares when the trunk enters another square (:meth:`Terrain.follow`), its tiles taking the heights of
 the squares they move to. The ground under the feet never changes by a move, and it covers every place
 the robot can walk to, however far. Only the soles collide with the tiles (:data:`_TERRAIN_BIT`; a fall
-is seen by the trunk's height above the ground); the floor plane is moved out of reach under them.
+is seen by the trunk's height above the ground), and only with their own kind's (``mixed`` holds both patches); the
+floor plane is moved out of reach under them.
 
 :meth:`Terrain.height` is the one definition of the ground height that the task's rewards, its height
 input, its fall detection, its resets and the analysis use.
@@ -248,6 +249,10 @@ class Terrain:
             kind = TERRAIN_KINDS[self.kinds[i]]
             model.geom_pos[floor] = (0.0, 0.0, -_HIDDEN if kind in TILED else 0.0)
             model.geom_quat[floor] = slope_quat_wxyz(*self.slope[i]) if kind == "slope" else (1.0, 0.0, 0.0, 0.0)
+            for tiled, tiles in self._tile_ids.items():
+                # another kind's tiles stay out of reach (:meth:`follow`): out of the collision search too, so the
+                # physics tests no sole against them (the same contacts, less work)
+                model.geom_conaffinity[tiles] = _TERRAIN_BIT if tiled == kind else 0
         self.follow(np.zeros((self.num_envs, 2)), force=True)
 
     def follow(self, p_world_trunk_xy: np.ndarray, rows: slice | np.ndarray = slice(None), force: bool = False) -> None:

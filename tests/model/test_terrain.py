@@ -128,6 +128,18 @@ def test_mixed_terrain_gives_robots_their_own_ground():
         terrain.apply([models[0]] * 8)
 
 
+def test_a_robot_collides_only_with_its_own_kinds_tiles():
+    terrain, models = _terrain(n=8, kind="mixed", slope_direction=None)
+    sole = models[0].geom_contype[models[0].geom_bodyid != 0].max()
+    assert set(terrain.kinds.tolist()) == {0, 1, 2, 3}  # flat, slope, steps, rough: every case below
+    for kind, model in zip(terrain.kinds, models, strict=True):
+        for tiled in ("steps", "rough"):
+            tiles = [g for g in range(model.ngeom) if model.geom(g).name.startswith(f"{TILE_PREFIX}{tiled}_")]
+            # the soles' terrain bit meets these tiles' conaffinity only on the robot's own tiled kind
+            touched = {bool(sole & model.geom_conaffinity[g]) for g in tiles}
+            assert touched == {("flat", "slope", "steps", "rough")[kind] == tiled}
+
+
 def test_bad_terrain_configs_are_one_line_errors():
     with pytest.raises(ValueError, match="kind must be one of"):
         TerrainConfig(kind="lava")
