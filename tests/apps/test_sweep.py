@@ -62,8 +62,14 @@ def test_a_block_with_its_own_seeds_runs_only_those_in_the_sweeps_seed_order(tmp
 def test_a_task_file_is_the_base_its_blocks_task_overrides_key_by_key(tmp_path):
     base = {"robot": "kid_biped", "episode_steps": 30, "reference_dataset": "none", "observation_history": 2}
     (tmp_path / "task.json").write_text(json.dumps(base))
-    text = TINY.replace("task = {episode_steps = 12, ", f'task_file = "{tmp_path / "task.json"}"\ntask = {{')
-    plan = read_sweep(_write(tmp_path, text.replace('reference_dataset = "none"}', "observation_history = 0}")))
+    plan = read_sweep(_write(tmp_path, f"""steps = 64
+cpus_per_trial = 1
+
+[[grid]]
+algos = ["ppo"]
+task_file = "{tmp_path / 'task.json'}"
+task = {{observation_history = 0}}
+"""))
     task = plan.trials[0].settings.task
     # the file's values, the block's where it sets one, and the trial's threads: what `biped train --task` gets
     assert task == {"nthread": 1, "robot": "kid_biped", "episode_steps": 30, "reference_dataset": "none",
