@@ -220,7 +220,11 @@ def _task_file(where: str, block: dict[str, Any]) -> dict[str, Any]:
     if "task_file" not in block:
         return {}
     name = block["task_file"]
-    if not isinstance(name, str) or not name or not Path(name).is_file():
+    try:
+        found = isinstance(name, str) and bool(name) and Path(name).is_file()
+    except (OSError, ValueError):  # a name too long for the file system, or with a NUL byte
+        found = False
+    if not found:
         raise ValueError(f"{where}.task_file must be the path of a JSON task config, got {name!r}")
     values = read_json(name, what="not a JSON task config")
     if not isinstance(values, dict):

@@ -81,6 +81,7 @@ task = {{observation_history = 0}}
 @pytest.mark.parametrize("task_file, message", [
     ("'missing.json'", "grid[0].task_file must be the path of a JSON task config, got 'missing.json'"),
     ("3", "grid[0].task_file must be the path of a JSON task config, got 3"),
+    ("'" + "x" * 300 + "'", "grid[0].task_file must be the path of a JSON task config"),
     ("'{list}'", "grid[0].task_file {list}: expected a JSON object"),
     ("'{bad}'", "not a JSON task config"),
     ("'{unknown}'", "task: unknown key 'gamma'"),
