@@ -233,12 +233,8 @@ def _task_file(where: str, block: dict[str, Any]) -> dict[str, Any]:
 
 
 def _block_overrides(where: str, block: dict[str, Any], algo: str) -> dict[str, dict[str, Any]]:
-    """A block's task, learner and parts overrides for ``algo``: its tuned settings, then its own (not both).
-
-    Its own task is its ``task_file``'s, overridden key by key by its ``task`` table.
-    """
+    """A block's task, learner and parts overrides for ``algo``: its tuned settings, then its own (not both)."""
     own = {group: _table(f"{where}.{group}", block.get(group, {})) for group in GROUPS}
-    own["task"] = {**_task_file(where, block), **own["task"]}
     if "tuned" not in block:
         return own
     tune_file = block["tuned"]
@@ -284,6 +280,8 @@ def _plan(data: dict[str, Any], path: Path) -> SweepPlan:
         if label != "":  # it prefixes the trials' folder names: it must not leave the sweep's folder
             plain_name(f"{where}.label", label)
         block_seeds = _seeds(f"{where}.seeds", block["seeds"]) if "seeds" in block else seeds
+        # its task_file read once, here: the base its own task table overrides key by key, for every trial
+        block = {**block, "task": {**_task_file(where, block), **_table(f"{where}.task", block.get("task", {}))}}
         blocks.append((where, block, algos, ablations, label, block_seeds))
     trials: list[Trial] = []
     for seed in dict.fromkeys([*seeds, *(s for *_, block_seeds in blocks for s in block_seeds)]):
