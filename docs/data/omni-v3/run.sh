@@ -3,7 +3,7 @@
 # training resumes from its last checkpoint, so the same command goes on after a machine restart (run it
 # with nohup; one job at a time; commit each policy folder as its steps finish).
 #   ALGO=mppo bash docs/data/omni-v3/run.sh            # ALGO: the winner of docs/comparison.md (#42)
-#   TRAIN_FLAGS="--async-update" ALGO=mppo bash ...     # more options for a fresh training (not a resume)
+#   TRAIN_FLAGS="--async-update" ALGO=mppo bash ...     # options for a fresh training (a resume keeps its own)
 # Steps: train omni-v3 on the #43 task from scratch (first, so that a run that does not learn shows early);
 # the old policies' stress and analysis again on the current code, in place (the baselines of the v2 -> v3
 # table: the shipped ones predate the envelope's command range and the 8 deg, 4 cm and 200 N conditions);
@@ -13,6 +13,9 @@ set -euo pipefail
 : "${ALGO:?set ALGO to the winner of the comparison: ppo, mppo, clppo or ours}"
 STEPS=${STEPS:-40000000}          # samples for omni-v3 (omni-v2 cost 48.3 M in all, from omni-v1)
 KID_STEPS=${KID_STEPS:-25000000}  # samples for kid-omni-v2 (kid-omni-v1 cost 25 M)
+# omni-v3's learner options (docs/task.md), the default for every fresh training here, so that kid-omni-v2,
+# started by a later resume of this script, trains like omni-v3 did
+TRAIN_FLAGS=${TRAIN_FLAGS-'--learner {"symmetry_coef":0.5}'}
 cd "$(git rev-parse --show-toplevel)"
 LOG=${LOG:-runs/omni-v3-pipeline}
 mkdir -p "$LOG"
