@@ -14,6 +14,13 @@ latest one's.
 Whether falls depend on the side is Fisher's exact test on the 2 × 2 table (left, right) × (fell, did
 not): its two-sided p-value, small when the two sides' fall rates differ by more than chance gives with
 that many pushes. A symmetric robot with a symmetric policy should show none.
+
+A sideways push is also told by the support at the sample before it (``Trace.contact``): on one foot,
+it pushes *toward the swing foot* (a push to the left with the left foot in the air), which can step out
+under the robot, or *toward the stance foot*, where the swing foot would have to cross in front of it
+or wait for the next step; on both feet, *double*; on neither, *flight*. Capturability (Koolen et al.
+2012, Part 1) says the second is the harder one for a leg of little lateral reach (±10° of hip roll here,
+no ankle roll); the same Fisher test on swing side against stance side says whether the falls show it.
 """
 
 from __future__ import annotations
@@ -33,6 +40,8 @@ from biped.eval.trace import Trace
 FALL_WINDOW_S = 2.0
 #: The directions of :func:`push_sides`, in the heading frame.
 DIRECTIONS = ("front", "left", "back", "right")
+#: The supports of :func:`sideways_support`, of a sideways push.
+SUPPORTS = ("swing_side", "stance_side", "double", "flight")
 
 
 def push_starts(push_force: np.ndarray) -> np.ndarray:
@@ -64,11 +73,44 @@ def push_sides(trace: Trace) -> tuple[np.ndarray, np.ndarray]:
     return direction.astype(np.int64), fell
 
 
+def sideways_support(direction: np.ndarray, contact_before: np.ndarray) -> np.ndarray:
+    """``(P,)`` index into :data:`SUPPORTS` of each push, -1 for a push to the front or back.
+
+    Args:
+        direction: ``(P,)`` index into :data:`DIRECTIONS` (:func:`push_sides`).
+        contact_before: ``(P, 2)`` bool, left/right sole in contact at the sample before the push.
+    """
+    contact_before = np.asarray(contact_before, dtype=bool)
+    left, right = contact_before[:, 0], contact_before[:, 1]
+    pushed_left = np.asarray(direction) == DIRECTIONS.index("left")
+    # on one foot: the push is toward the swing foot when that foot is on the side pushed to
+    swing_left = right & ~left
+    support = np.where(swing_left == pushed_left, SUPPORTS.index("swing_side"), SUPPORTS.index("stance_side"))
+    support = np.where(left & right, SUPPORTS.index("double"), support)
+    support = np.where(~left & ~right, SUPPORTS.index("flight"), support)
+    sideways = np.isin(direction, [DIRECTIONS.index("left"), DIRECTIONS.index("right")])
+    return np.where(sideways, support, -1).astype(np.int64)
+
+
+def _fisher_p(a: dict[str, int], b: dict[str, int]) -> float:
+    """Fisher's exact two-sided p of two ``{"pushes", "followed_by_fall"}`` counts; NaN if either has no push."""
+    if not (a["pushes"] and b["pushes"]):
+        return math.nan
+    table = [[a["followed_by_fall"], a["pushes"] - a["followed_by_fall"]],
+             [b["followed_by_fall"], b["pushes"] - b["followed_by_fall"]]]
+    return float(fisher_exact(table).pvalue)
+
+
+def _counts(fell: np.ndarray, mine: np.ndarray) -> dict[str, int]:
+    return {"pushes": int(mine.sum()), "followed_by_fall": int(fell[mine].sum())}
+
+
 def push_response(traces: Sequence[Trace]) -> dict[str, Any] | None:
     """Pushes and the falls after them per direction, and the left/right test; None if no trace records pushes.
 
-    Returns ``{"window_s", "<direction>": {"pushes", "followed_by_fall"}, "left_right_p"}``: the p-value is
-    NaN without a push to one side or the other.
+    Returns ``{"window_s", "<direction>": {"pushes", "followed_by_fall"}, "left_right_p", "sideways":
+    {"<support>": {"pushes", "followed_by_fall"}, "swing_stance_p"}}``: a p-value is NaN without a push in
+    one of its two groups.
     """
     recorded = [t for t in traces if t.push_force is not None]
     if not recorded:
@@ -76,12 +118,13 @@ def push_response(traces: Sequence[Trace]) -> dict[str, Any] | None:
     sides = [push_sides(t) for t in recorded]
     direction = np.concatenate([d for d, _ in sides])
     fell = np.concatenate([f for _, f in sides])
+    contact = np.concatenate([t.contact[np.maximum(push_starts(t.push_force) - 1, 0)] for t in recorded])
+    support = sideways_support(direction, contact.reshape(-1, 2))
     out: dict[str, Any] = {"window_s": FALL_WINDOW_S}
     for k, name in enumerate(DIRECTIONS):
-        mine = direction == k
-        out[name] = {"pushes": int(mine.sum()), "followed_by_fall": int(fell[mine].sum())}
-    left, right = out["left"], out["right"]
-    table = [[left["followed_by_fall"], left["pushes"] - left["followed_by_fall"]],
-             [right["followed_by_fall"], right["pushes"] - right["followed_by_fall"]]]
-    out["left_right_p"] = float(fisher_exact(table).pvalue) if left["pushes"] and right["pushes"] else math.nan
+        out[name] = _counts(fell, direction == k)
+    out["left_right_p"] = _fisher_p(out["left"], out["right"])
+    sideways: dict[str, Any] = {name: _counts(fell, support == k) for k, name in enumerate(SUPPORTS)}
+    sideways["swing_stance_p"] = _fisher_p(sideways["swing_side"], sideways["stance_side"])
+    out["sideways"] = sideways
     return out

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from biped.core.io import write_atomic
-from biped.eval.push_response import DIRECTIONS
+from biped.eval.push_response import DIRECTIONS, SUPPORTS
 from biped.eval.tracking import GAIN_DIRECTIONS, GAIN_MIN_FRACTION
 from biped.viz.plots import plt, save_figure
 from biped.viz.report import format_cell, hardware_lines
@@ -99,7 +99,24 @@ def _push_lines(rows: Sequence[dict[str, Any]]) -> list[str]:
         cells = [f"{response[d]['followed_by_fall']} / {response[d]['pushes']}" for d in DIRECTIONS]
         lines.append(f"| `{row['name']}` | " + " | ".join(cells) + f" | {format_cell(response['left_right_p'], 1.0)} |")
     lines += ["", "p: Fisher's exact test of left against right (small: the sides' fall rates differ beyond chance)."]
-    return lines
+    return lines + _support_lines(pushed)
+
+
+def _support_lines(pushed: Sequence[dict[str, Any]]) -> list[str]:
+    """Sideways pushes by the support before them (results that predate the split: no lines)."""
+    rows = [r for r in pushed if "sideways" in r["push_response"]]
+    if not rows:
+        return []
+    lines = ["", "## Sideways pushes, by the support before them (`biped/eval/push_response.py`)", "",
+             "| condition | " + " | ".join(f"{s.replace('_', ' ')}: fell / pushes" for s in SUPPORTS)
+             + " | swing vs stance p |", "|---" * (len(SUPPORTS) + 2) + "|"]
+    for row in rows:
+        sideways = row["push_response"]["sideways"]
+        cells = [f"{sideways[s]['followed_by_fall']} / {sideways[s]['pushes']}" for s in SUPPORTS]
+        lines.append(f"| `{row['name']}` | " + " | ".join(cells)
+                     + f" | {format_cell(sideways['swing_stance_p'], 1.0)} |")
+    return lines + ["", "swing side: pushed toward the foot in the air, which can step out; stance side: toward "
+                        "the foot on the ground, which the swing foot would have to cross."]
 
 
 def _value(value: float | None) -> float:

@@ -6,18 +6,20 @@ from scipy.spatial.transform import Rotation
 
 from biped.core.constants import MODELS_DIR
 from biped.core.robots import BUILTIN_ROBOT, get_robot
-from biped.eval.push_response import DIRECTIONS, push_response, push_sides, push_starts
+from biped.eval.push_response import DIRECTIONS, SUPPORTS, push_response, push_sides, push_starts, sideways_support
 from biped.eval.trace import Trace
 
 DT = 0.02
 
 
-def _trace(push_force, yaw=0.0, fall_times=(), record=True):
+def _trace(push_force, yaw=0.0, fall_times=(), record=True, contact=None):
     T = len(push_force)
     qpos = np.zeros((T, 17))
     qpos[:, 3:7] = Rotation.from_euler("z", yaw).as_quat(scalar_first=True)
     return Trace(name="hand", kind="policy", dt=DT, qpos=qpos, qvel=np.zeros((T, 16)), command=np.zeros((T, 3)),
-                 gait_time=np.zeros(T), contact=np.ones((T, 2), dtype=bool), segment=np.zeros(T, dtype=np.int64),
+                 gait_time=np.zeros(T),
+                 contact=np.ones((T, 2), dtype=bool) if contact is None else np.asarray(contact, dtype=bool),
+                 segment=np.zeros(T, dtype=np.int64),
                  fall_times=list(fall_times), push_force=np.asarray(push_force, dtype=float) if record else None,
                  robot=get_robot(BUILTIN_ROBOT))
 
@@ -72,6 +74,33 @@ def test_left_against_right_by_fishers_exact_test():
         push_sides(_trace(np.zeros((5, 3)), record=False))
 
 
+def test_a_sideways_push_is_told_by_the_support_before_it():
+    left, right, front = (DIRECTIONS.index(d) for d in ("left", "right", "front"))
+    direction = np.array([left, left, right, right, left, right, front])
+    # left foot up (right stance), left foot down (left stance), both, neither; by hand
+    contact = np.array([[0, 1], [1, 0], [0, 1], [1, 0], [1, 1], [0, 0], [0, 1]], dtype=bool)
+    got = [SUPPORTS[k] if k >= 0 else None for k in sideways_support(direction, contact)]
+    assert got == ["swing_side", "stance_side", "stance_side", "swing_side", "double", "flight", None]
+
+
+def test_falls_by_support_and_swing_against_stance():
+    # a push to the left every 150 steps from step 10; the left foot in the air before the first three,
+    # on the ground (right foot up) before the last three; every stance-side push followed by a fall
+    f = _pushes([[0, 150, 0]] * 6)
+    contact = np.ones((len(f), 2), dtype=bool)
+    starts = 10 + 150 * np.arange(6)
+    contact[starts[:3] - 1] = [False, True]
+    contact[starts[3:] - 1] = [True, False]
+    trace = _trace(f, contact=contact, fall_times=[s * DT + 0.5 for s in starts[3:]])
+    sideways = push_response([trace])["sideways"]
+    assert sideways["swing_side"] == {"pushes": 3, "followed_by_fall": 0}
+    assert sideways["stance_side"] == {"pushes": 3, "followed_by_fall": 3}
+    assert sideways["double"] == sideways["flight"] == {"pushes": 0, "followed_by_fall": 0}
+    assert sideways["swing_stance_p"] == pytest.approx(0.1)  # 2 / C(6, 3), as left against right above
+    forward = push_response([_trace(_pushes([[150, 0, 0]] * 2))])["sideways"]
+    assert sum(forward[s]["pushes"] for s in SUPPORTS) == 0 and math.isnan(forward["swing_stance_p"])
+
+
 def test_a_stress_rollout_counts_every_push_it_received():
     from biped.eval.evaluate import evaluate_policy
     from biped.eval.stress import stress_conditions
@@ -83,3 +112,5 @@ def test_a_stress_rollout_counts_every_push_it_received():
     assert sum(response[d]["pushes"] for d in DIRECTIONS) == metrics["pushes"]
     assert all(len(push_starts(a.trace.push_force)) == a.trace.pushes for a in analyses)
     assert sum(response[d]["followed_by_fall"] for d in DIRECTIONS) <= metrics["falls"]
+    sideways = sum(response["sideways"][s]["pushes"] for s in SUPPORTS)
+    assert sideways == response["left"]["pushes"] + response["right"]["pushes"]

@@ -7,6 +7,7 @@ import pytest
 
 from biped.apps.cli import main
 from biped.core.constants import MODELS_DIR
+from biped.eval.push_response import SUPPORTS
 from biped.eval.rollout import evaluation_config
 from biped.eval.stress import (
     PUSH_INTERVAL_STEPS,
@@ -16,6 +17,7 @@ from biped.eval.stress import (
     sized_condition,
     stress_conditions,
 )
+from biped.viz.stress import write_stress_report
 
 V1 = MODELS_DIR / "policies" / "omni-v1"
 
@@ -95,6 +97,12 @@ def test_tiny_stress_run_pairs_conditions_and_writes_its_outputs(tmp_path):
     # the second command window starts at step 150: each robot, up until then, gets its one push there
     assert rows["nominal"]["pushes"] == 0 and rows["push_100_at_switch"]["pushes"] == 2
     assert out["scenario"]["round_steps"] == 160  # continuous episodes
+    report = write_stress_report(tmp_path, out, []).read_text()
+    sideways = rows["push_100_at_switch"]["push_response"]["sideways"]
+    table = report.split("## Sideways pushes, by the support before them")[1]
+    line = next(ln for ln in table.splitlines() if ln.startswith("| `push_100_at_switch` |"))
+    assert line.split("|")[1:-2] == [" `push_100_at_switch` "] + [
+        f" {sideways[s]['followed_by_fall']} / {sideways[s]['pushes']} " for s in SUPPORTS]
     code = main(["stress", "--policy", str(V1), "--conditions", "nominal,kp_1.2", "--episodes", "2", "--steps", "30",
                  "--out", str(tmp_path / "a"), "--no-figures"])
     assert code == 0
