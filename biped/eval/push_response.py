@@ -51,13 +51,17 @@ def push_starts(push_force: np.ndarray) -> np.ndarray:
     return np.flatnonzero(acting & ~before)
 
 
-def push_sides(trace: Trace) -> tuple[np.ndarray, np.ndarray]:
-    """``(direction index into DIRECTIONS (P,), followed by a fall (P,) bool)`` for each push of ``trace``."""
+def push_sides(trace: Trace) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(direction, followed by a fall, support)``, each ``(P,)``, for each push of ``trace``.
+
+    ``direction`` indexes :data:`DIRECTIONS`; ``support`` indexes :data:`SUPPORTS`, -1 for a push to the front
+    or back (:func:`sideways_support`, of the contacts at the sample before the push).
+    """
     if trace.push_force is None:
         raise ValueError(f"{trace.name}: the trace has no push forces")
     starts = push_starts(trace.push_force)
     if not len(starts):
-        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=bool)
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=bool), np.zeros(0, dtype=np.int64)
     before = np.maximum(starts - 1, 0)
     R = Rotation.from_quat(trace.qpos[before, 3:7], scalar_first=True).as_matrix()
     force = trace.push_force[starts]
@@ -70,7 +74,8 @@ def push_sides(trace: Trace) -> tuple[np.ndarray, np.ndarray]:
         last = int(np.searchsorted(t_start, t_fall, side="right")) - 1
         if last >= 0 and t_fall - t_start[last] <= FALL_WINDOW_S:
             fell[last] = True
-    return direction.astype(np.int64), fell
+    direction = direction.astype(np.int64)
+    return direction, fell, sideways_support(direction, trace.contact[before])
 
 
 def sideways_support(direction: np.ndarray, contact_before: np.ndarray) -> np.ndarray:
@@ -115,11 +120,7 @@ def push_response(traces: Sequence[Trace]) -> dict[str, Any] | None:
     recorded = [t for t in traces if t.push_force is not None]
     if not recorded:
         return None
-    sides = [push_sides(t) for t in recorded]
-    direction = np.concatenate([d for d, _ in sides])
-    fell = np.concatenate([f for _, f in sides])
-    contact = np.concatenate([t.contact[np.maximum(push_starts(t.push_force) - 1, 0)] for t in recorded])
-    support = sideways_support(direction, contact.reshape(-1, 2))
+    direction, fell, support = (np.concatenate(a) for a in zip(*(push_sides(t) for t in recorded), strict=True))
     out: dict[str, Any] = {"window_s": FALL_WINDOW_S}
     for k, name in enumerate(DIRECTIONS):
         out[name] = _counts(fell, direction == k)

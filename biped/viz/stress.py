@@ -85,38 +85,36 @@ def write_stress_report(out: Path, result: dict[str, Any], figures: Sequence[Pat
 
 
 def _push_lines(rows: Sequence[dict[str, Any]]) -> list[str]:
-    """The table of falls after pushes by direction, for the conditions that push (none: no lines)."""
+    """The tables of falls after pushes by direction, and of sideways ones by support (none pushed: no lines)."""
     pushed = [r for r in rows if (r.get("push_response") or {}).get("left", {}).get("pushes") is not None
               and sum(r["push_response"][d]["pushes"] for d in DIRECTIONS)]
     if not pushed:
         return []
     window = pushed[0]["push_response"]["window_s"]
-    lines = ["", f"## Falls after pushes, by direction (a fall within {window:g} s; heading frame)", "",
-             "| condition | " + " | ".join(f"{d}: fell / pushes" for d in DIRECTIONS) + " | left vs right p |",
-             "|---" * (len(DIRECTIONS) + 2) + "|"]
-    for row in pushed:
-        response = row["push_response"]
-        cells = [f"{response[d]['followed_by_fall']} / {response[d]['pushes']}" for d in DIRECTIONS]
-        lines.append(f"| `{row['name']}` | " + " | ".join(cells) + f" | {format_cell(response['left_right_p'], 1.0)} |")
-    lines += ["", "p: Fisher's exact test of left against right (small: the sides' fall rates differ beyond chance)."]
-    return lines + _support_lines(pushed)
+    lines = _fall_table(f"Falls after pushes, by direction (a fall within {window:g} s; heading frame)", DIRECTIONS,
+                        "left vs right p", [(r["name"], r["push_response"], r["push_response"]["left_right_p"])
+                                            for r in pushed],
+                        "p: Fisher's exact test of left against right (small: the sides' fall rates differ beyond "
+                        "chance).")
+    split = [r for r in pushed if "sideways" in r["push_response"]]  # results that predate the split: none
+    if split:
+        lines += _fall_table("Sideways pushes, by the support before them (`biped/eval/push_response.py`)", SUPPORTS,
+                             "swing vs stance p", [(r["name"], r["push_response"]["sideways"],
+                                                    r["push_response"]["sideways"]["swing_stance_p"]) for r in split],
+                             "swing side: pushed toward the foot in the air, which can step out; stance side: toward "
+                             "the foot on the ground, which the swing foot would have to cross.")
+    return lines
 
 
-def _support_lines(pushed: Sequence[dict[str, Any]]) -> list[str]:
-    """Sideways pushes by the support before them (results that predate the split: no lines)."""
-    rows = [r for r in pushed if "sideways" in r["push_response"]]
-    if not rows:
-        return []
-    lines = ["", "## Sideways pushes, by the support before them (`biped/eval/push_response.py`)", "",
-             "| condition | " + " | ".join(f"{s.replace('_', ' ')}: fell / pushes" for s in SUPPORTS)
-             + " | swing vs stance p |", "|---" * (len(SUPPORTS) + 2) + "|"]
-    for row in rows:
-        sideways = row["push_response"]["sideways"]
-        cells = [f"{sideways[s]['followed_by_fall']} / {sideways[s]['pushes']}" for s in SUPPORTS]
-        lines.append(f"| `{row['name']}` | " + " | ".join(cells)
-                     + f" | {format_cell(sideways['swing_stance_p'], 1.0)} |")
-    return lines + ["", "swing side: pushed toward the foot in the air, which can step out; stance side: toward "
-                        "the foot on the ground, which the swing foot would have to cross."]
+def _fall_table(heading: str, groups: Sequence[str], p_header: str,
+                rows: Sequence[tuple[str, dict[str, Any], float]], note: str) -> list[str]:
+    """A section of ``fell / pushes`` per group and a p-value per ``(condition, counts by group, p)`` row."""
+    header = " | ".join(f"{g.replace('_', ' ')}: fell / pushes" for g in groups)
+    lines = ["", f"## {heading}", "", f"| condition | {header} | {p_header} |", "|---" * (len(groups) + 2) + "|"]
+    for name, counts, p in rows:
+        cells = [f"{counts[g]['followed_by_fall']} / {counts[g]['pushes']}" for g in groups]
+        lines.append(f"| `{name}` | " + " | ".join(cells) + f" | {format_cell(p, 1.0)} |")
+    return lines + ["", note]
 
 
 def _value(value: float | None) -> float:

@@ -41,9 +41,10 @@ def test_a_push_starts_where_a_force_begins_to_act():
 def test_directions_are_told_in_the_heading_frame():
     # facing world +y: a world +x push comes from its left and pushes it to its right; -x to its left
     trace = _trace(_pushes([[100, 0, 0], [-100, 0, 0], [0, 100, 0], [0, -100, 0], [70, 80, 0]]), yaw=math.pi / 2)
-    direction, fell = push_sides(trace)
+    direction, fell, support = push_sides(trace)
     assert [DIRECTIONS[d] for d in direction] == ["right", "left", "front", "back", "front"]
     assert not fell.any()
+    assert [SUPPORTS[k] if k >= 0 else None for k in support] == ["double", "double", None, None, None]
     on_edges = _trace(_pushes([[1, 1, 0], [-1, 1, 0], [-1, -1, 0], [1, -1, 0]]))  # 45°, 135°, -135°, -45°
     assert [DIRECTIONS[d] for d in push_sides(on_edges)[0]] == ["left", "back", "right", "front"]
 
@@ -51,11 +52,11 @@ def test_directions_are_told_in_the_heading_frame():
 def test_a_fall_within_the_window_is_the_pushs():
     starts = 10 + 150 * np.arange(3)  # the pushes start at 0.2, 3.2 and 6.2 s
     trace = _trace(_pushes([[0, 100, 0]] * 3), fall_times=[starts[0] * DT + 1.0, starts[1] * DT + 2.5])
-    _, fell = push_sides(trace)
+    _, fell, _ = push_sides(trace)
     np.testing.assert_array_equal(fell, [True, False, False])
     close = np.zeros((200, 3))
     close[[10, 60]] = [0.0, 100.0, 0.0]  # two pushes 1 s apart, a fall 0.5 s after the second: the second's
-    _, fell = push_sides(_trace(close, fall_times=[60 * DT + 0.5]))
+    _, fell, _ = push_sides(_trace(close, fall_times=[60 * DT + 0.5]))
     np.testing.assert_array_equal(fell, [False, True])
 
 
