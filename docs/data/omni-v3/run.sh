@@ -5,13 +5,15 @@
 #   ALGO=mppo bash docs/data/omni-v3/run.sh            # ALGO: the winner of docs/comparison.md (#42)
 #   TRAIN_FLAGS="--async-update" ALGO=mppo bash ...     # options for a fresh training (a resume keeps its own)
 # Steps: train omni-v3 on the #43 task from scratch (first, so that a run that does not learn shows early);
+# ship it, analyze (100 robots x 1,800 steps of `omni`), stress (50 episodes x 1,800 steps per condition);
 # the old policies' stress and analysis again on the current code, in place (the baselines of the v2 -> v3
 # table: the shipped ones predate the envelope's command range and the 8 deg, 4 cm and 200 N conditions);
-# then per robot: ship, analyze (100 robots x 1,800 steps of `omni`), stress (50 episodes x 1,800 steps
-# per condition), kid-omni-v2 trained and measured after omni-v3. Logs: runs/omni-v3-pipeline/.
+# kid-omni-v2 trained and measured last. Logs: runs/omni-v3-pipeline/.
 set -euo pipefail
 : "${ALGO:?set ALGO to the winner of the comparison: ppo, mppo, clppo or ours}"
-STEPS=${STEPS:-40000000}          # samples for omni-v3 (omni-v2 cost 48.3 M in all, from omni-v1)
+# samples for omni-v3: what one session trains (a run folder does not outlive its machine; 20 M take ~2.1 h
+# at ~2,600 samples/s on a 2-core AMD EPYC), omni-v2 cost 48.3 M in all, from omni-v1
+STEPS=${STEPS:-20000000}
 KID_STEPS=${KID_STEPS:-25000000}  # samples for kid-omni-v2 (kid-omni-v1 cost 25 M)
 # omni-v3's learner options (docs/task.md), the default for every fresh training here, so that kid-omni-v2,
 # started by a later resume of this script, trains like omni-v3 did
@@ -60,15 +62,15 @@ analyze() {  # analyze POLICY ROBOT: 100 robots x 1,800 steps of `omni` into POL
 
 step train-omni-v3 train runs/omni-v3 mou_biped configs/omni-v3-task.json "$STEPS"
 
+step ship-omni-v3 biped ship runs/omni-v3 --out "$P/omni-v3"
+step analyze-omni-v3 analyze "$P/omni-v3" mou_biped
+step stress-omni-v3 stress "$P/omni-v3" mou_biped
+
 for old in omni-v2:mou_biped kid-omni-v1:kid_biped; do
   policy=${old%%:*} robot=${old##*:}
   step "stress-$policy" stress "$P/$policy" "$robot"
   step "analyze-$policy" analyze "$P/$policy" "$robot"
 done
-
-step ship-omni-v3 biped ship runs/omni-v3 --out "$P/omni-v3"
-step analyze-omni-v3 analyze "$P/omni-v3" mou_biped
-step stress-omni-v3 stress "$P/omni-v3" mou_biped
 
 step train-kid-omni-v2 train runs/kid-omni-v2 kid_biped configs/kid-v2-task.json "$KID_STEPS"
 step ship-kid-omni-v2 biped ship runs/kid-omni-v2 --robot kid_biped --out "$P/kid-omni-v2"
