@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 from dataclasses import asdict
 
@@ -20,6 +21,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--robot", type=robot_arg, default=None, metavar="NAME|PATH",
                         help="check a robot from its config (robot.toml) and URDF: the model checks, the MuJoCo scene "
                              "built from the URDF against Pinocchio, and a stand under its PD gains (docs/robots.md)")
+    parser.add_argument("--capture", action="store_true",
+                        help="instead: the largest push the robot could recover from with its gait's clock, per "
+                             "direction and phase (the LIPM's capturability bound, biped.eval.capturability)")
+    parser.add_argument("--step-time", type=number_arg(float, Bound(0.05, 2.0)), default=None, metavar="S",
+                        help="with --capture: a touchdown every S seconds instead of the gait's half period (its "
+                             "double-support share kept): what a faster clock would recover from")
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of text")
 
 
@@ -68,10 +75,56 @@ def run_robot(args: argparse.Namespace) -> int:
     return 0
 
 
+def run_capture(args: argparse.Namespace) -> int:
+    """``biped model --capture``: the capturability bound of the robot's stress pushes (docs/analysis.md)."""
+    from biped.core.robots import get_robot
+    from biped.eval.capturability import CASES, capture_model, push_table, uncapturable_share
+    from biped.eval.stress import PUSH_DURATION_S, PUSH_FORCES_N, PUSH_INTERVAL_STEPS, STRESS_STEPS
+    from biped.task.config import push_force_scale
+
+    robot = get_robot(robot_or_builtin(args.robot))
+    model = capture_model(robot, robot.gait)
+    if args.step_time is not None:
+        model = dataclasses.replace(model, step_time=args.step_time,
+                                    double_support=model.double_support * args.step_time / model.step_time)
+    table = push_table(model, PUSH_DURATION_S)
+    forces = [f * push_force_scale(robot) for f in PUSH_FORCES_N]
+    share = {case: {f"{f:.4g}": sum(f <= top for top in table[case]) / len(table[case]) for f in forces}
+             for case in CASES}
+    pushes = STRESS_STEPS // PUSH_INTERVAL_STEPS
+    lost = {f"{f:.4g}": uncapturable_share(model, f, PUSH_DURATION_S) for f in forces}
+    episodes = {f: 1.0 - (1.0 - p) ** pushes for f, p in lost.items()}
+    if args.json:
+        print(json_text({"robot": robot.name, "hash": robot.content_hash, "model": asdict(model),
+                         "omega": model.omega, "push_duration_s": PUSH_DURATION_S, "largest_push_n": table,
+                         "stress_forces_n": forces, "share_of_phases_captured": share,
+                         "uncapturable_share": lost, "pushes_per_episode": pushes,
+                         "episodes_with_uncapturable_push": episodes}))
+        return 0
+    w_min, w_stand, w_max = model.width
+    print(f"robot {robot.name}: {model.mass:.2f} kg, CoM {model.com_height:.3f} m (omega {model.omega:.2f} 1/s), a "
+          f"touchdown every {model.step_time:.2f} s ({model.double_support:.2f} s double support); sole "
+          f"{2 * model.sole_half[0]:.3f} x {2 * model.sole_half[1]:.3f} m; step reach {model.step_reach:.3f} m; "
+          f"width {w_min:.3f} .. {w_max:.3f} m (standing {w_stand:.3f}); trunk flywheel {100 * model.flywheel[0]:.1f}"
+          f" / {100 * model.flywheel[1]:.1f} cm (front / sideways)")
+    print(f"largest push of {PUSH_DURATION_S} s the bound recovers from [N], by the time since the last touchdown:")
+    print(f"{'phase [s]':<14}" + "".join(f"{p:>7.2f}" for p in table["phase_s"]))
+    for case in CASES:
+        print(f"{case:<14}" + "".join(f"{f:>7.0f}" for f in table[case]))
+    for f in forces:
+        key = f"{f:.4g}"
+        print(f"{key} N: captured at " + ", ".join(f"{100 * share[c][key]:.0f} % of the phases {c}" for c in CASES)
+              + f"; in a random direction at a random phase {100 * lost[key]:.1f} % of the pushes are not, so "
+                f"{100 * episodes[key]:.0f} % of the stress episodes ({pushes} pushes) hold at least one")
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
     """Print the robot's facts and stand it; exit 1 if it fell."""
     from biped.model.checks import damping_table, robot_facts, stand_test
 
+    if getattr(args, "capture", False):
+        return run_capture(args)
     if getattr(args, "robot", None) is not None:
         return run_robot(args)
     spec = design_spec()

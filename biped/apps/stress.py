@@ -15,13 +15,14 @@ from pathlib import Path
 from biped.apps.args import add_robot_argument, number_arg, policy_or_shipped
 from biped.core.constants import POLICY_DIR
 from biped.core.io import jsonable, save_json
+from biped.core.periods import CONTROL_DT
 from biped.core.validate import AT_LEAST_ONE, NON_NEGATIVE
 from biped.sim.engines import ENGINES, require_engine
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``biped stress``."""
-    from biped.eval.stress import stress_conditions
+    from biped.eval.stress import STRESS_STEPS, stress_conditions
 
     parser.add_argument("--policy", default=None,
                         help=f"policy.onnx, or a run / policy folder (default: the robot's shipped one; "
@@ -31,8 +32,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help=f"comma-separated conditions (default: all): {', '.join(stress_conditions())}")
     parser.add_argument("--episodes", type=number_arg(int, AT_LEAST_ONE), default=20,
                         help="robots per condition (default 20)")
-    parser.add_argument("--steps", type=number_arg(int, AT_LEAST_ONE), default=1800,
-                        help="policy steps per continuous episode (default 1800 = 36 s)")
+    parser.add_argument("--steps", type=number_arg(int, AT_LEAST_ONE), default=STRESS_STEPS,
+                        help=f"policy steps per continuous episode (default {STRESS_STEPS} = "
+                             f"{STRESS_STEPS * CONTROL_DT:.0f} s)")
     parser.add_argument("--seed", type=number_arg(int, NON_NEGATIVE), default=0, help="command schedule and reset seed")
     parser.add_argument("--engine", default=ENGINES[0], metavar="{" + ",".join(ENGINES) + "}",
                         help="physics engine (default mujoco); pybullet: the second opinion, the optional extra "

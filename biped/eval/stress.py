@@ -54,8 +54,15 @@ def _perturbed(**changes: Any) -> dict[str, Any]:
 PUSH_INTERVAL_STEPS = OMNI_COMMAND_STEPS
 
 
+#: Policy steps of one stress episode by default (36 s): 12 pushes of each push condition.
+STRESS_STEPS = 1800
+#: How long each of the stress test's pushes lasts [s], and their forces [N] (at the built-in robot's size).
+PUSH_DURATION_S = 0.1
+PUSH_FORCES_N = (100.0, 150.0, 200.0)
+
+
 def _push(force: float, direction: float | None = None, phase: str = "random") -> dict[str, Any]:
-    return _perturbed(push_interval_steps=PUSH_INTERVAL_STEPS, push_force=(force, force), push_duration=0.1,
+    return _perturbed(push_interval_steps=PUSH_INTERVAL_STEPS, push_force=(force, force), push_duration=PUSH_DURATION_S,
                       push_direction=direction, push_phase=phase)
 
 
@@ -64,15 +71,16 @@ def _push_conditions() -> list[Condition]:
     rows = []
     for phase, suffix, when in (("random", "", "at a random moment of each 3 s command"),
                                 ("switch", "_at_switch", "at each 3 s command switch")):
+        low, middle, high = PUSH_FORCES_N
         rows += [
-            Condition(f"push_100{suffix}", f"100 N x 0.1 s at the trunk {when}, random direction",
-                      _push(100.0, phase=phase)),
-            Condition(f"push_150{suffix}", f"150 N x 0.1 s at the trunk {when}, random direction",
-                      _push(150.0, phase=phase)),
-            Condition(f"push_150_side{suffix}", f"150 N x 0.1 s {when}, towards +y of the world (sideways at the "
-                      "start)", _push(150.0, math.pi / 2, phase)),
-            Condition(f"push_200{suffix}", f"200 N x 0.1 s at the trunk {when}, random direction",
-                      _push(200.0, phase=phase)),
+            Condition(f"push_{low:.0f}{suffix}", f"{low:.0f} N x {PUSH_DURATION_S} s at the trunk {when}, random "
+                      "direction", _push(low, phase=phase)),
+            Condition(f"push_{middle:.0f}{suffix}", f"{middle:.0f} N x {PUSH_DURATION_S} s at the trunk {when}, "
+                      "random direction", _push(middle, phase=phase)),
+            Condition(f"push_{middle:.0f}_side{suffix}", f"{middle:.0f} N x {PUSH_DURATION_S} s {when}, towards +y "
+                      "of the world (sideways at the start)", _push(middle, math.pi / 2, phase)),
+            Condition(f"push_{high:.0f}{suffix}", f"{high:.0f} N x {PUSH_DURATION_S} s at the trunk {when}, random "
+                      "direction", _push(high, phase=phase)),
         ]
     return rows
 
