@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+from pathlib import Path
 
 import pytest
 
@@ -137,3 +138,12 @@ def test_the_cli_prints_the_bound(capsys):
     assert "a touchdown every 0.20 s" in capsys.readouterr().out
     with pytest.raises(SystemExit):
         main(["model", "--capture", "--step-time", "0"])
+
+
+@pytest.mark.parametrize("name", ["mou_biped", "kid_biped"])
+def test_the_committed_tables_are_what_the_code_gives(name, capsys):
+    # docs/analysis.md cites these files: a change to the bound or the robot must regenerate them
+    # (biped model --capture --robot NAME --json > docs/data/capturability/NAME.json)
+    committed = json.loads((Path(__file__).parents[2] / "docs/data/capturability" / f"{name}.json").read_text())
+    assert main(["model", "--capture", "--robot", name, "--json"]) == 0
+    assert json.loads(capsys.readouterr().out) == committed
