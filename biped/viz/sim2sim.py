@@ -20,7 +20,7 @@ _COLUMNS = (
     ("vx_abs_err", "\\|vx err\\| [m/s]", 1.0),
     ("vy_abs_err", "\\|vy err\\| [m/s]", 1.0),
     ("wz_abs_err", "\\|ωz err\\| [rad/s]", 1.0),
-    ("zmp_margin_median", "ZMP margin median [mm]", 1000.0),
+    ("zmp_margin_median", "ZMP margin median [cm]", 100.0),
     ("power_mean_W", "mean power [W]", 1.0),
     ("hardware_flags", "hardware flags", 1.0),
 )
