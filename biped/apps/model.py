@@ -81,6 +81,7 @@ def run_capture(args: argparse.Namespace) -> int:
     from biped.eval.capturability import CASES, capture_model, push_table, uncapturable_share
     from biped.eval.stress import PUSH_DURATION_S, PUSH_FORCES_N, PUSH_INTERVAL_STEPS, STRESS_STEPS
     from biped.task.config import push_force_scale
+    from biped.task.pushes import pushes_per_episode
 
     robot = get_robot(robot_or_builtin(args.robot))
     model = capture_model(robot, robot.gait)
@@ -91,7 +92,7 @@ def run_capture(args: argparse.Namespace) -> int:
     forces = [f * push_force_scale(robot) for f in PUSH_FORCES_N]
     share = {case: {f"{f:.4g}": sum(f <= top for top in table[case]) / len(table[case]) for f in forces}
              for case in CASES}
-    pushes = STRESS_STEPS // PUSH_INTERVAL_STEPS
+    pushes = pushes_per_episode(STRESS_STEPS, PUSH_INTERVAL_STEPS)
     lost = {f"{f:.4g}": uncapturable_share(model, f, PUSH_DURATION_S) for f in forces}
     episodes = {f: 1.0 - (1.0 - p) ** pushes for f, p in lost.items()}
     if args.json:

@@ -34,6 +34,16 @@ import numpy as np
 from biped.sim.randomization import DomainRandomizationConfig, push_forces
 
 
+def pushes_per_episode(steps: int, interval: int) -> int:
+    """The pushes in an episode of ``steps`` policy steps: one in each whole ``interval``-step window after the first.
+
+    A robot that stays up gets them all, at either phase (a part window at the end may hold one more).
+    """
+    if steps < 0 or interval < 1:
+        raise ValueError(f"need steps >= 0 and interval >= 1, got {steps}, {interval}")
+    return max(0, steps // interval - 1)
+
+
 class Pushes:
     """The push schedule of ``num_envs`` robots and the force each one is under."""
 

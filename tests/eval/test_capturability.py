@@ -130,7 +130,7 @@ def test_bad_models_are_refused(changes):
 def test_the_cli_prints_the_bound(capsys):
     assert main(["model", "--capture", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert out["robot"] == "mou_biped" and out["pushes_per_episode"] == 12
+    assert out["robot"] == "mou_biped" and out["pushes_per_episode"] == 11
     assert out["stress_forces_n"] == [100.0, 150.0, 200.0]
     assert len(out["largest_push_n"]["stance_side"]) == len(out["largest_push_n"]["phase_s"]) == 10
     assert all(0.0 <= v <= 1.0 for v in out["uncapturable_share"].values())

@@ -1,13 +1,15 @@
 """The push curriculum: the largest push grows with each robot's steps, by hand; old checkpoints still load."""
 
 import numpy as np
+import pytest
 
 from biped.sim.randomization import DomainRandomizationConfig
-from biped.task.pushes import Pushes
+from biped.task.pushes import Pushes, pushes_per_episode
 
 
-def _pushes(ramp, n=4, low=50.0, high=200.0):
-    cfg = DomainRandomizationConfig(enabled=True, push_interval_steps=10, push_force=(low, high), push_ramp_steps=ramp)
+def _pushes(ramp, n=4, low=50.0, high=200.0, phase="random"):
+    cfg = DomainRandomizationConfig(enabled=True, push_interval_steps=10, push_force=(low, high), push_ramp_steps=ramp,
+                                    push_phase=phase)
     return Pushes(cfg, n, 5, 0.004)
 
 
@@ -47,3 +49,19 @@ def test_a_checkpoint_from_before_the_curriculum_loads_with_no_step_counted():
     assert (restored.steps == 0).all() and not restored.acting.any()
     restored.load_state_dict(state)
     np.testing.assert_array_equal(restored.steps, pushes.steps)
+
+
+@pytest.mark.parametrize("phase", ["random", "switch"])
+def test_an_episode_holds_a_push_in_each_window_after_the_first(phase):
+    # 60 steps in windows of 10: windows 1..5 each push once, whatever the phase drawn; the task's order in
+    # each step (OmniWalkTask.step_async, step_wait): this step's forces, then the schedule at its episode step
+    pushes, rng = _pushes(0, n=64, phase=phase), np.random.default_rng(1)
+    for k in range(60):
+        pushes.forces(slice(None))
+        pushes.schedule(np.full(64, k), slice(None), rng)
+    assert pushes_per_episode(60, 10) == 5
+    np.testing.assert_array_equal(pushes.started, 5)
+    assert pushes_per_episode(1800, 150) == 11 and pushes_per_episode(5, 10) == 0
+    with pytest.raises(ValueError):
+        pushes_per_episode(10, 0)
+
