@@ -21,6 +21,10 @@ under the robot, or *toward the stance foot*, where the swing foot would have to
 or wait for the next step; on both feet, *double*; on neither, *flight*. Capturability (Koolen et al.
 2012, Part 1) says the second is the harder one for a leg of little lateral reach (±10° of hip roll here,
 no ankle roll); the same Fisher test on swing side against stance side says whether the falls show it.
+
+Each push is also judged by that bound (:func:`within_bound`): *within* it, a pendulum on the gait's clock
+could recover; *beyond* it, none could. Falls after pushes within the bound are the policy's to remove;
+falls after pushes beyond it are the robot's and its clock's.
 """
 
 from __future__ import annotations
@@ -34,6 +38,7 @@ from scipy.spatial.transform import Rotation
 from scipy.stats import fisher_exact
 
 from biped.core.frames import wrap_angle, yaw_from_matrix
+from biped.eval.capturability import CaptureModel, capture_model, captured
 from biped.eval.trace import Trace
 
 #: A fall this soon after a push's start is the push's [s].
@@ -97,6 +102,38 @@ def sideways_support(direction: np.ndarray, contact_before: np.ndarray) -> np.nd
     return np.where(sideways, support, -1).astype(np.int64)
 
 
+def within_bound(trace: Trace, model: CaptureModel) -> np.ndarray:
+    """``(P,)`` bool: whether the capturability bound (:mod:`biped.eval.capturability`) captures each push.
+
+    Each push is taken as the bound takes it, on the gait's clock at the sample before it: the time since
+    the clock's last touchdown, and the foot that carries in this half period (the left in the first half,
+    :func:`biped.core.gait.stance_mask`); its force split into the heading frame's front and sideways parts,
+    the sideways part toward the carrying foot's side (``stance_side``) or the other (``swing_side``); its
+    duration the samples it acts in. The bound captures it when it captures both parts.
+    """
+    if trace.push_force is None:
+        raise ValueError(f"{trace.name}: the trace has no push forces")
+    starts = push_starts(trace.push_force)
+    acting = np.linalg.norm(trace.push_force, axis=1) > 0.0
+    before = np.maximum(starts - 1, 0)
+    yaw = yaw_from_matrix(Rotation.from_quat(trace.qpos[before, 3:7], scalar_first=True).as_matrix())
+    force = trace.push_force[starts]
+    front = np.abs(force[:, 0] * np.cos(yaw) + force[:, 1] * np.sin(yaw))
+    side = -force[:, 0] * np.sin(yaw) + force[:, 1] * np.cos(yaw)
+    gait = trace.gait
+    clock = np.mod(trace.gait_time[before], gait.period_steps)
+    left_carries = clock < gait.half_steps
+    phase = np.mod(clock, gait.half_steps) * gait.dt
+    out = np.zeros(len(starts), dtype=bool)
+    for k, start in enumerate(starts):
+        stop = start + int(np.argmin(acting[start:])) if not acting[start:].all() else len(acting)
+        duration = (stop - start) * trace.dt
+        case = "stance_side" if (side[k] > 0) == left_carries[k] else "swing_side"
+        out[k] = (captured(model, "front", float(front[k]), duration, float(phase[k]))
+                  and captured(model, case, float(abs(side[k])), duration, float(phase[k])))
+    return out
+
+
 def _fisher_p(a: dict[str, int], b: dict[str, int]) -> float:
     """Fisher's exact two-sided p of two ``{"pushes", "followed_by_fall"}`` counts; NaN if either has no push."""
     if not (a["pushes"] and b["pushes"]):
@@ -114,8 +151,9 @@ def push_response(traces: Sequence[Trace]) -> dict[str, Any] | None:
     """Pushes and the falls after them per direction, and the left/right test; None if no trace records pushes.
 
     Returns ``{"window_s", "<direction>": {"pushes", "followed_by_fall"}, "left_right_p", "sideways":
-    {"<support>": {"pushes", "followed_by_fall"}, "swing_stance_p"}}``: a p-value is NaN without a push in
-    one of its two groups.
+    {"<support>": {"pushes", "followed_by_fall"}, "swing_stance_p"}, "bound": {"within", "beyond":
+    {"pushes", "followed_by_fall"}, "within_beyond_p"}}`` (``bound``: by :func:`within_bound`, the robot's
+    bound measured once): a p-value is NaN without a push in one of its two groups.
     """
     recorded = [t for t in traces if t.push_force is not None]
     if not recorded:
@@ -128,4 +166,9 @@ def push_response(traces: Sequence[Trace]) -> dict[str, Any] | None:
     sideways: dict[str, Any] = {name: _counts(fell, support == k) for k, name in enumerate(SUPPORTS)}
     sideways["swing_stance_p"] = _fisher_p(sideways["swing_side"], sideways["stance_side"])
     out["sideways"] = sideways
+    model = capture_model(recorded[0].robot, recorded[0].gait)
+    within = np.concatenate([within_bound(t, model) for t in recorded])
+    bound: dict[str, Any] = {"within": _counts(fell, within), "beyond": _counts(fell, ~within)}
+    bound["within_beyond_p"] = _fisher_p(bound["within"], bound["beyond"])
+    out["bound"] = bound
     return out

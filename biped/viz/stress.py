@@ -103,6 +103,13 @@ def _push_lines(rows: Sequence[dict[str, Any]]) -> list[str]:
                                                     r["push_response"]["sideways"]["swing_stance_p"]) for r in split],
                              "swing side: pushed toward the foot in the air, which can step out; stance side: toward "
                              "the foot on the ground, which the swing foot would have to cross.")
+    judged = [r for r in pushed if "bound" in r["push_response"]]  # results that predate the bound: none
+    if judged:
+        lines += _fall_table("Pushes by the capturability bound (`biped model --capture`)", ("within", "beyond"),
+                             "within vs beyond p", [(r["name"], r["push_response"]["bound"],
+                                                     r["push_response"]["bound"]["within_beyond_p"]) for r in judged],
+                             "within: a pendulum on the gait's clock could recover from the push; beyond: none could "
+                             "(docs/analysis.md). Falls after pushes within the bound are the policy's to remove.")
     return lines
 
 

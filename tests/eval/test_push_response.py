@@ -6,18 +6,27 @@ from scipy.spatial.transform import Rotation
 
 from biped.core.constants import MODELS_DIR
 from biped.core.robots import BUILTIN_ROBOT, get_robot
-from biped.eval.push_response import DIRECTIONS, SUPPORTS, push_response, push_sides, push_starts, sideways_support
+from biped.eval.capturability import capture_model, largest_push
+from biped.eval.push_response import (
+    DIRECTIONS,
+    SUPPORTS,
+    push_response,
+    push_sides,
+    push_starts,
+    sideways_support,
+    within_bound,
+)
 from biped.eval.trace import Trace
 
 DT = 0.02
 
 
-def _trace(push_force, yaw=0.0, fall_times=(), record=True, contact=None):
+def _trace(push_force, yaw=0.0, fall_times=(), record=True, contact=None, gait_time=None):
     T = len(push_force)
     qpos = np.zeros((T, 17))
     qpos[:, 3:7] = Rotation.from_euler("z", yaw).as_quat(scalar_first=True)
     return Trace(name="hand", kind="policy", dt=DT, qpos=qpos, qvel=np.zeros((T, 16)), command=np.zeros((T, 3)),
-                 gait_time=np.zeros(T),
+                 gait_time=np.zeros(T) if gait_time is None else np.asarray(gait_time, dtype=float),
                  contact=np.ones((T, 2), dtype=bool) if contact is None else np.asarray(contact, dtype=bool),
                  segment=np.zeros(T, dtype=np.int64),
                  fall_times=list(fall_times), push_force=np.asarray(push_force, dtype=float) if record else None,
@@ -102,6 +111,31 @@ def test_falls_by_support_and_swing_against_stance():
     assert sum(forward[s]["pushes"] for s in SUPPORTS) == 0 and math.isnan(forward["swing_stance_p"])
 
 
+def test_each_push_is_judged_by_the_bound_on_the_gaits_clock():
+    # two pushes 150 steps apart (samples 10 and 160), the clock at the start of its first half before the
+    # first (the left foot carries) and of its second half before the second (the right carries); both at
+    # 0 s since the clock's touchdown, 0.1 s long (5 samples)
+    robot = get_robot(BUILTIN_ROBOT)
+    model = capture_model(robot, robot.gait)
+    stance, swing, front = (largest_push(model, case, 0.1, 0.0) for case in ("stance_side", "swing_side", "front"))
+    clock = np.zeros(10 + 150 * 2)
+    clock[159] = robot.gait.half_steps
+    between = (stance + swing) / 2  # beyond the bound toward the stance foot, within it toward the swing foot
+
+    def judged(force, yaw=0.0):
+        return within_bound(_trace(_pushes([force] * 2), yaw=yaw, gait_time=clock), model).tolist()
+
+    assert judged([0, between, 0]) == [False, True]  # to the left: toward the left foot, then toward the swing foot
+    assert judged([0, -between, 0]) == [True, False]
+    assert judged([0, stance - 5, 0]) == [True, True]
+    assert judged([between, 0, 0], yaw=math.pi / 2) == [True, False]  # world +x is the heading's right
+    assert judged([front - 5, 0, 0]) == [True, True] and judged([front + 5, 0, 0]) == [False, False]
+    fell = _trace(_pushes([[0, between, 0]] * 2), gait_time=clock, fall_times=[10 * DT + 0.5])
+    bound = push_response([fell])["bound"]
+    assert bound["beyond"] == {"pushes": 1, "followed_by_fall": 1}
+    assert bound["within"] == {"pushes": 1, "followed_by_fall": 0}
+
+
 def test_a_stress_rollout_counts_every_push_it_received():
     from biped.eval.evaluate import evaluate_policy
     from biped.eval.stress import stress_conditions
@@ -115,3 +149,4 @@ def test_a_stress_rollout_counts_every_push_it_received():
     assert sum(response[d]["followed_by_fall"] for d in DIRECTIONS) <= metrics["falls"]
     sideways = sum(response["sideways"][s]["pushes"] for s in SUPPORTS)
     assert sideways == response["left"]["pushes"] + response["right"]["pushes"]
+    assert response["bound"]["within"]["pushes"] + response["bound"]["beyond"]["pushes"] == metrics["pushes"]

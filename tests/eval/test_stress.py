@@ -103,6 +103,11 @@ def test_tiny_stress_run_pairs_conditions_and_writes_its_outputs(tmp_path):
     line = next(ln for ln in table.splitlines() if ln.startswith("| `push_100_at_switch` |"))
     assert line.split("|")[1:-2] == [" `push_100_at_switch` "] + [
         f" {sideways[s]['followed_by_fall']} / {sideways[s]['pushes']} " for s in SUPPORTS]
+    bound = rows["push_100_at_switch"]["push_response"]["bound"]
+    table = report.split("## Pushes by the capturability bound")[1]
+    line = next(ln for ln in table.splitlines() if ln.startswith("| `push_100_at_switch` |"))
+    assert line.split("|")[2:4] == [f" {bound[g]['followed_by_fall']} / {bound[g]['pushes']} "
+                                    for g in ("within", "beyond")]
     code = main(["stress", "--policy", str(V1), "--conditions", "nominal,kp_1.2", "--episodes", "2", "--steps", "30",
                  "--out", str(tmp_path / "a"), "--no-figures"])
     assert code == 0
