@@ -2,9 +2,10 @@
 
 Reads two ``biped stress`` results (a ``metrics.json`` or the folder holding it; by default the shipped
 ``omni-v2`` and ``omni-v3``) and prints the targets table of #43 with a column each and whether the new one
-meets the target, then the kid robot's lines (``kid-omni-v1`` beside ``kid-omni-v2``). A result that is not
-there yet is a column of dashes; two results measured with different episodes, steps or commands say so,
-since their counts are then not comparable.
+meets the target, the falls after pushes within and beyond the capturability bound, then the kid robot's
+lines (``kid-omni-v1`` beside ``kid-omni-v2``). A result that is not there yet is a column of dashes; two
+results measured with different episodes, steps or commands say so, since their counts are then not
+comparable.
 """
 
 from __future__ import annotations
@@ -101,6 +102,25 @@ def perturbed_lines(results: list[dict[str, dict[str, Any]]], episodes: list[flo
     return out
 
 
+def bound_lines(title: str, paths: list[Path]) -> list[str]:
+    """Falls after the pushes within and beyond the capturability bound, each result's, per push condition."""
+    results = [rows_of(load(p)) for p in paths]
+    names = [p.parent.name if p.name == "stress" else p.name for p in paths]
+    head = [f"### {title}", "", "| condition | " + " | ".join(f"{n}: {g}" for n in names for g in ("within", "beyond"))
+            + " |", "|---" * (2 * len(names) + 1) + "|"]
+    rows = []
+    for name in SIDED:
+        cells = []
+        for result in results:
+            bound = (result.get(name, {}).get("push_response") or {}).get("bound")
+            cells += ["–", "–"] if bound is None else [f"{bound[g]['followed_by_fall']} / {bound[g]['pushes']}"
+                                                       for g in ("within", "beyond")]
+        rows.append(f"| `{name}` | " + " | ".join(cells) + " |")
+    note = ("Falls after pushes / pushes: *within* the bound a pendulum on the gait's clock could recover, *beyond* it "
+            "none could (`biped model --capture`, docs/analysis.md); a result measured before the bound: dashes.")
+    return head + rows + ["", note, ""]
+
+
 def comparable(results: list[dict[str, Any] | None]) -> str | None:
     """Why two results' counts cannot be compared (different episodes, steps or commands), or None."""
     present = [r for r in results if r is not None]
@@ -130,6 +150,7 @@ def main(argv: list[str]) -> int:
     old, new = (Path(a) for a in argv) if argv else (POLICIES / "omni-v2" / "stress", POLICIES / "omni-v3" / "stress")
     lines = table("The built-in robot", [old, new],
                   lambda rows, episodes: nominal_lines(rows) + perturbed_lines(rows, episodes))
+    lines += bound_lines("The built-in robot's pushes by the capturability bound", [old, new])
     kid = [POLICIES / "kid-omni-v1" / "stress", POLICIES / "kid-omni-v2" / "stress"]
     lines += table("The kid robot", kid, lambda rows, episodes: [
         line(f"episodes with a fall, `{name}`", "0", [_number(r.get(name, {}).get("episodes_with_fall")) for r in rows],
