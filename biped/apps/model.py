@@ -126,6 +126,8 @@ def run(args: argparse.Namespace) -> int:
 
     if getattr(args, "capture", False):
         return run_capture(args)
+    if getattr(args, "step_time", None) is not None:
+        raise ValueError("--step-time is an option of --capture")
     if getattr(args, "robot", None) is not None:
         return run_robot(args)
     spec = design_spec()

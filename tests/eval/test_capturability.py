@@ -138,6 +138,8 @@ def test_the_cli_prints_the_bound(capsys):
     assert "a touchdown every 0.20 s" in capsys.readouterr().out
     with pytest.raises(SystemExit):
         main(["model", "--capture", "--step-time", "0"])
+    assert main(["model", "--step-time", "0.2"]) == 2  # an option of --capture only: one line
+    assert "--step-time is an option of --capture" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("name", ["mou_biped", "kid_biped"])
