@@ -4,7 +4,7 @@
 2. generate and validate the placo reference walk;
 3. replay it kinematically (ZMP from centroidal dynamics beside placo's, COM, feet) and render an MP4;
 4. track it open loop with the PD actuators in MuJoCo (survival, and the contact-force ZMP);
-5. run the shipped policy (``models/policies/omni-v2/policy.onnx``) on the ``footsteps`` scenario along
+5. run the shipped policy (``models/policies/omni-v3/policy.onnx``) on the ``footsteps`` scenario along
    the same route, if it exists (otherwise say so and skip);
 6. write ``report.md``, ``metrics.json``, the figures and the videos to ``runs/demo/`` (``--out``).
 """

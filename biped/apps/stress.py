@@ -1,8 +1,8 @@
 """``biped stress``: a policy through named perturbations (``biped.eval.stress``): metrics.json, report.md, stress.png.
 
-biped stress --policy models/policies/omni-v2 --episodes 50 --out runs/stress/v2
-biped stress --policy models/policies/omni-v1 --episodes 50 --out runs/stress/v1 --baseline runs/stress/v2
-biped stress --policy models/policies/omni-v2 --engine pybullet --out runs/stress/v2-pybullet --baseline runs/stress/v2
+biped stress --policy models/policies/omni-v3 --episodes 50 --out runs/stress/v3
+biped stress --policy models/policies/omni-v2 --episodes 50 --out runs/stress/v2 --baseline runs/stress/v3
+biped stress --policy models/policies/omni-v3 --engine pybullet --out runs/stress/v3-pybullet --baseline runs/stress/v3
 """
 
 from __future__ import annotations

@@ -5,8 +5,8 @@ from __future__ import annotations
 from models import MODELS_DIR
 
 #: The shipped omnidirectional policy (``biped demo``, ``play`` and ``stress`` use it by default); ``omni-v1``
-#: beside it stays for comparison.
-POLICY_DIR = MODELS_DIR / "policies" / "omni-v2"
+#: and ``omni-v2`` beside it stay for comparison.
+POLICY_DIR = MODELS_DIR / "policies" / "omni-v3"
 DEFAULT_POLICY = POLICY_DIR / "policy.onnx"
 #: Each shipped robot's shipped policy folder (``biped play --robot NAME`` uses it by default).
 SHIPPED_POLICIES = {"mou_biped": POLICY_DIR, "kid_biped": MODELS_DIR / "policies" / "kid-omni-v1",

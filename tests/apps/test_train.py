@@ -304,8 +304,11 @@ def test_init_from_a_shipped_weights_file_takes_its_networks(tmp_path):
     from biped.core.constants import POLICY_DIR
     from learning.checkpoint import load_weights
 
-    settings = TrainSettings(algo="ppo", total_samples=64, num_envs=2, task={"nthread": 1, "reference_dataset": None},
-                             learner={"num_steps": 8})
+    # the shipped policy's own observation (its history and privileged critic): a fine-tune of it on its task
+    shipped_task = {k: v for k, v in json.loads((POLICY_DIR / "config.json").read_text())["task"].items()
+                    if k in ("observation", "observation_history", "critic_observation")}
+    settings = TrainSettings(algo="ppo", total_samples=64, num_envs=2,
+                             task={**shipped_task, "nthread": 1, "reference_dataset": None}, learner={"num_steps": 8})
     runner, env = build_runner(settings, tmp_path / "ft", progress=False)
     runner.init_from(POLICY_DIR / "policy.pt")
     shipped = load_weights(POLICY_DIR / "policy.pt")["algo"]["model"]
