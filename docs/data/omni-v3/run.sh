@@ -14,7 +14,7 @@ set -euo pipefail
 # samples for omni-v3: what one session trains (a run folder does not outlive its machine; 20 M take ~2.1 h
 # at ~2,600 samples/s on a 2-core AMD EPYC), omni-v2 cost 48.3 M in all, from omni-v1
 STEPS=${STEPS:-20000000}
-KID_STEPS=${KID_STEPS:-25000000}  # samples for kid-omni-v2 (kid-omni-v1 cost 25 M)
+KID_STEPS=${KID_STEPS:-20000000}  # samples for kid-omni-v2, one session's too (kid-omni-v1 cost 25 M)
 # omni-v3's learner options (docs/task.md), the default for every fresh training here, so that kid-omni-v2,
 # started by a later resume of this script, trains like omni-v3 did
 TRAIN_FLAGS=${TRAIN_FLAGS-'--learner {"symmetry_coef":0.5}'}
@@ -22,6 +22,15 @@ cd "$(git rev-parse --show-toplevel)"
 LOG=${LOG:-runs/omni-v3-pipeline}
 mkdir -p "$LOG"
 P=${POLICIES:-models/policies}
+
+done_if() {  # done_if NAME PATH: NAME's marker when PATH, its committed output, exists (runs/ dies with a machine)
+  if [ -e "$2" ]; then touch "$LOG/$1.done"; fi
+}
+
+remeasured() {  # remeasured POLICY: its stress has the conditions added since it shipped (the baselines' re-run)
+  python -c 'import json, sys; rows = json.load(open(sys.argv[1]))["conditions"]
+sys.exit(not any(r["name"] == "push_200" for r in rows))' "$1/stress/metrics.json" 2>/dev/null
+}
 
 step() {  # step NAME COMMAND...: run COMMAND unless it finished before (its marker in $LOG)
   local name=$1; shift
@@ -59,6 +68,16 @@ stress() {  # stress POLICY ROBOT: 50 episodes x 1,800 steps per condition into 
 analyze() {  # analyze POLICY ROBOT: 100 robots x 1,800 steps of `omni` into POLICY/analysis-omni
   into "$1/analysis-omni" biped analyze --policy "$1" --robot "$2" --scenario omni --episodes 100 --steps 1800
 }
+
+for name in omni-v3 kid-omni-v2; do  # what is committed is done, on any machine
+  done_if "train-$name" "$P/$name/summary.json"
+  done_if "ship-$name" "$P/$name/summary.json"
+  done_if "analyze-$name" "$P/$name/analysis-omni/metrics.json"
+  done_if "stress-$name" "$P/$name/stress/metrics.json"
+done
+for name in omni-v2 kid-omni-v1; do
+  if remeasured "$P/$name"; then touch "$LOG/stress-$name.done"; fi
+done
 
 step train-omni-v3 train runs/omni-v3 mou_biped configs/omni-v3-task.json "$STEPS"
 
