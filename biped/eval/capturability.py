@@ -127,7 +127,8 @@ def capture_model(robot: Robot, gait: GaitConfig) -> CaptureModel:
     from reference.footsteps.config import PlannerConfig
 
     dims, spec = robot.dims, robot.spec
-    kin = _Kinematics(robot.urdf, dict(spec.nominal_pose))
+    stand = dict(spec.nominal_pose)
+    kin = _Kinematics(robot.urdf, stand)
     joints = {j.name: j for j in spec.joints}
     rolls = [name for name, j in joints.items() if j.kind == "hip_roll"]
     widths = [kin.width(dict(zip(rolls, limits, strict=True)))
@@ -139,8 +140,8 @@ def capture_model(robot: Robot, gait: GaitConfig) -> CaptureModel:
     omega = lipm_omega(com_height)
 
     def gain(joint: str, axis: int) -> float:
-        j, stand = joints[joint], dict(spec.nominal_pose).get(joint, 0.0)
-        angle = min(max(j.upper - stand, stand - j.lower), FALL_MAX_TILT)
+        j, at = joints[joint], stand.get(joint, 0.0)
+        angle = min(max(j.upper - at, at - j.lower), FALL_MAX_TILT)
         return flywheel_gain(j.peak_torque, kin.trunk_inertia(joint, axis), angle, mass, omega)
 
     return CaptureModel(
@@ -233,8 +234,12 @@ def captured(model: CaptureModel, case: str, force: float, duration: float, phas
     c = force / (model.mass * model.omega**2)  # the push's pull on the ICP, in metres
     xi = gait_icp(model, other, phase) - model.flywheel[1 if sideways else 0]  # the trunk swung at once
     t, steps = 0.0, 0
+
+    def support_edge() -> float:  # the CoP's farthest reach along the push, on the feet that carry
+        return (max(last, other) if other_down else last) + reach
+
     while steps <= MAX_STEPS:
-        edge = max(last, other) + reach if other_down else last + reach
+        edge = support_edge()
         t_next = min(e for e in (duration, lift, touchdown) if e > t)
         pull = c if t < duration else 0.0
         xi = edge + (xi - edge + pull) * math.exp(model.omega * (t_next - t)) - pull
@@ -250,8 +255,7 @@ def captured(model: CaptureModel, case: str, force: float, duration: float, phas
             other_down = True
         elif t == lift:
             other_down = False
-        edge = max(last, other) + reach if other_down else last + reach
-        if t >= duration and xi <= edge:
+        if t >= duration and xi <= support_edge():
             return True
     return False
 
@@ -269,8 +273,13 @@ def largest_push(model: CaptureModel, case: str, duration: float, phase: float, 
 
 def push_table(model: CaptureModel, duration: float, phases: int = 10) -> dict[str, list[float]]:
     """The largest push per case (:data:`CASES`) at ``phases`` evenly spaced phases of a half period [N]."""
-    grid = [model.step_time * k / phases for k in range(phases)]
+    grid = _phases(model, phases)
     return {case: [largest_push(model, case, duration, p) for p in grid] for case in CASES} | {"phase_s": grid}
+
+
+def _phases(model: CaptureModel, phases: int) -> list[float]:
+    """``phases`` evenly spaced times after a touchdown [s], from 0, over a half period."""
+    return [model.step_time * k / phases for k in range(phases)]
 
 
 def uncapturable_share(model: CaptureModel, force: float, duration: float, directions: int = 72,
@@ -284,7 +293,7 @@ def uncapturable_share(model: CaptureModel, force: float, duration: float, direc
     if not (math.isfinite(force) and force >= 0 and directions >= 1 and phases >= 1):
         raise ValueError(f"need a finite force >= 0 N and at least one direction and phase; got {force}, "
                          f"{directions}, {phases}")
-    grid = [model.step_time * k / phases for k in range(phases)]
+    grid = _phases(model, phases)
     angles = [2.0 * math.pi * (k + 0.5) / directions for k in range(directions)]
     lost = 0
     for beta in angles:

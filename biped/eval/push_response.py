@@ -56,21 +56,26 @@ def push_starts(push_force: np.ndarray) -> np.ndarray:
     return np.flatnonzero(acting & ~before)
 
 
+def _pushes_seen(trace: Trace) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(starts, the samples before them, the trunk's yaw there [rad], the force at each start [N])``."""
+    if trace.push_force is None:
+        raise ValueError(f"{trace.name}: the trace has no push forces")
+    starts = push_starts(trace.push_force)
+    before = np.maximum(starts - 1, 0)
+    yaw = yaw_from_matrix(Rotation.from_quat(trace.qpos[before, 3:7], scalar_first=True).as_matrix())
+    return starts, before, yaw, trace.push_force[starts]
+
+
 def push_sides(trace: Trace) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(direction, followed by a fall, support)``, each ``(P,)``, for each push of ``trace``.
 
     ``direction`` indexes :data:`DIRECTIONS`; ``support`` indexes :data:`SUPPORTS`, -1 for a push to the front
     or back (:func:`sideways_support`, of the contacts at the sample before the push).
     """
-    if trace.push_force is None:
-        raise ValueError(f"{trace.name}: the trace has no push forces")
-    starts = push_starts(trace.push_force)
+    starts, before, yaw, force = _pushes_seen(trace)
     if not len(starts):
         return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=bool), np.zeros(0, dtype=np.int64)
-    before = np.maximum(starts - 1, 0)
-    R = Rotation.from_quat(trace.qpos[before, 3:7], scalar_first=True).as_matrix()
-    force = trace.push_force[starts]
-    beta = wrap_angle(np.arctan2(force[:, 1], force[:, 0]) - yaw_from_matrix(R))
+    beta = wrap_angle(np.arctan2(force[:, 1], force[:, 0]) - yaw)
     # quarter turns from the front, counter-clockwise: [-45°, 45°) front, [45°, 135°) left, ... (DIRECTIONS' order)
     direction = np.floor((beta + np.pi / 4) / (np.pi / 2)) % len(DIRECTIONS)
     t_start = starts * trace.dt
@@ -111,13 +116,8 @@ def within_bound(trace: Trace, model: CaptureModel) -> np.ndarray:
     the sideways part toward the carrying foot's side (``stance_side``) or the other (``swing_side``); its
     duration the samples it acts in. The bound captures it when it captures both parts.
     """
-    if trace.push_force is None:
-        raise ValueError(f"{trace.name}: the trace has no push forces")
-    starts = push_starts(trace.push_force)
+    starts, before, yaw, force = _pushes_seen(trace)
     acting = np.linalg.norm(trace.push_force, axis=1) > 0.0
-    before = np.maximum(starts - 1, 0)
-    yaw = yaw_from_matrix(Rotation.from_quat(trace.qpos[before, 3:7], scalar_first=True).as_matrix())
-    force = trace.push_force[starts]
     front = np.abs(force[:, 0] * np.cos(yaw) + force[:, 1] * np.sin(yaw))
     side = -force[:, 0] * np.sin(yaw) + force[:, 1] * np.cos(yaw)
     gait = trace.gait

@@ -54,7 +54,8 @@ def _perturbed(**changes: Any) -> dict[str, Any]:
 PUSH_INTERVAL_STEPS = OMNI_COMMAND_STEPS
 
 
-#: Policy steps of one stress episode by default (36 s): 12 pushes of each push condition.
+#: Policy steps of one stress episode by default (36 s): 11 pushes of each push condition
+#: (``biped.task.pushes.pushes_per_episode``).
 STRESS_STEPS = 1800
 #: How long each of the stress test's pushes lasts [s], and their forces [N] (at the built-in robot's size).
 PUSH_DURATION_S = 0.1
